@@ -1,0 +1,98 @@
+#include <gtest/gtest.h>
+
+#include "vigil/core/chi2.h"
+#include "vigil/core/random.h"
+#include "vigil/core/so3.h"
+#include "vigil/core/time.h"
+
+namespace vigil {
+namespace {
+
+TEST(Time, SecondsRoundTripIsExactForSampleGrid) {
+  for (int k = 0; k < 100000; k += 997) {
+    const TimeNs t = static_cast<TimeNs>(k) * 5'000'000;  // 200 Hz grid
+    EXPECT_EQ(FromSeconds(ToSeconds(t)), t);
+  }
+}
+
+TEST(So3, ExpLogRoundTrip) {
+  Rng rng(7);
+  for (int i = 0; i < 200; ++i) {
+    Vector3d phi = rng.NormalVector<3>();
+    if (phi.norm() > 3.0) phi *= 3.0 / phi.norm();
+    EXPECT_LT((Log(Exp(phi)) - phi).norm(), 1e-10);
+  }
+  const Vector3d tiny(1e-9, -2e-9, 3e-10);
+  EXPECT_LT((Log(Exp(tiny)) - tiny).norm(), 1e-18);
+}
+
+TEST(So3, QuaternionExpMatchesMatrixExp) {
+  Rng rng(11);
+  for (int i = 0; i < 50; ++i) {
+    const Vector3d phi = rng.NormalVector<3>();
+    EXPECT_LT((ExpQ(phi).toRotationMatrix() - Exp(phi)).norm(), 1e-12);
+  }
+}
+
+TEST(So3, PaperQuaternionKinematicsGiveMinusSkewOmegaR) {
+  // math.md (1.1): q̇ = ½ [0; -ω] ⊗ q  ⇔  Ṙ = -[ω]_× R.
+  const Quaterniond q = ExpQ(Vector3d(0.3, -0.2, 1.1));
+  const Vector3d w(0.4, -0.7, 0.2);
+  const double h = 1e-6;
+  const Matrix3d R_next = (ExpQ(-w * h) * q).toRotationMatrix();
+  const Matrix3d R_dot = (R_next - q.toRotationMatrix()) / h;
+  EXPECT_LT((R_dot + Skew(w) * q.toRotationMatrix()).norm(), 1e-5);
+}
+
+TEST(So3, PureYawQuaternionIsConjugateOfBeardMcLain) {
+  // math.md §1.2 example: yaw ψ gives q_BN = [cos ψ/2, 0, 0, -sin ψ/2].
+  const double psi = 0.7;
+  Matrix3d R_NB;
+  R_NB << std::cos(psi), -std::sin(psi), 0, std::sin(psi), std::cos(psi), 0, 0, 0, 1;
+  Quaterniond q_BN(R_NB.transpose());
+  if (q_BN.w() < 0) q_BN.coeffs() *= -1;
+  EXPECT_NEAR(q_BN.w(), std::cos(psi / 2), 1e-12);
+  EXPECT_NEAR(q_BN.z(), -std::sin(psi / 2), 1e-12);
+}
+
+TEST(So3, RightJacobianMatchesNumeric) {
+  const Vector3d phi(0.4, -0.3, 0.9);
+  const Matrix3d Jr = RightJacobian(phi);
+  const double h = 1e-6;
+  for (int i = 0; i < 3; ++i) {
+    const Vector3d d = Vector3d::Unit(i) * h;
+    const Vector3d col = Log(Exp(phi).transpose() * Exp(phi + d)) / h;
+    EXPECT_LT((col - Jr.col(i)).norm(), 1e-5);
+  }
+}
+
+TEST(So3, AttitudeErrorIsLeftPerturbation) {
+  const Quaterniond q_est = ExpQ(Vector3d(0.1, 0.2, -0.3));
+  const Vector3d dtheta(0.01, -0.02, 0.005);
+  const Quaterniond q_true = ExpQ(dtheta) * q_est;
+  EXPECT_LT((AttitudeError(q_true, q_est) - dtheta).norm(), 1e-12);
+}
+
+TEST(ChiSquare, QuantilesMatchPublishedTables) {
+  // Values quoted in math.md §7.2.
+  EXPECT_NEAR(ChiSquareQuantile(1 - 1e-2, 2), 9.21, 0.01);
+  EXPECT_NEAR(ChiSquareQuantile(1 - 1e-3, 2), 13.82, 0.01);
+  EXPECT_NEAR(ChiSquareQuantile(1 - 1e-5, 2), 23.03, 0.01);
+  EXPECT_NEAR(ChiSquareQuantile(1 - 1e-3, 3), 16.27, 0.01);
+  EXPECT_NEAR(ChiSquareQuantile(0.95, 1), 3.841, 0.001);
+  EXPECT_NEAR(ChiSquareQuantile(0.05, 10), 3.940, 0.001);
+  EXPECT_NEAR(ChiSquareCdf(ChiSquareQuantile(0.3, 7.5), 7.5), 0.3, 1e-12);
+}
+
+TEST(ChiSquare, MonteCarloBoundsShrinkWithRuns) {
+  const ChiSquareBounds b20 = MeanChiSquareBounds(3, 20);
+  // χ²(60) quantiles 40.482 (2.5 %) and 83.298 (97.5 %), divided by 20 runs.
+  EXPECT_NEAR(b20.lower, 40.482 / 20, 1e-3);
+  EXPECT_NEAR(b20.upper, 83.298 / 20, 1e-3);
+  const ChiSquareBounds b100 = MeanChiSquareBounds(3, 100);
+  EXPECT_GT(b100.lower, b20.lower);
+  EXPECT_LT(b100.upper, b20.upper);
+}
+
+}  // namespace
+}  // namespace vigil

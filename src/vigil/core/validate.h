@@ -1,0 +1,17 @@
+// Field validation for options structs: each helper throws InputError naming "<where>.<field>"
+// and the offending value, so that a bad config value is reported where the user wrote it.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+
+namespace vigil {
+
+void RequireFinite(double value, const std::string& where, const char* field);
+void RequireNonNegative(double value, const std::string& where, const char* field);
+void RequirePositive(double value, const std::string& where, const char* field);
+void RequireInRange(double value, double lo, double hi, const std::string& where,
+                    const char* field);
+void RequireFinite(const Eigen::Vector3d& value, const std::string& where, const char* field);
+
+}  // namespace vigil

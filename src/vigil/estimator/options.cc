@@ -1,0 +1,32 @@
+#include "vigil/estimator/options.h"
+
+#include "vigil/core/error.h"
+#include "vigil/core/validate.h"
+
+namespace vigil {
+
+void InitialSigmas::Validate(const std::string& where) const {
+  RequirePositive(p_m, where, "p_m");
+  RequirePositive(theta_deg, where, "theta_deg");
+  RequirePositive(v_mps, where, "v_mps");
+  RequirePositive(beta_a_mps2, where, "beta_a_mps2");
+  RequirePositive(beta_w_rps, where, "beta_w_rps");
+}
+
+void GpsUpdateOptions::Validate(const std::string& where) const {
+  RequireInRange(gate_probability, 0.5, 1.0, where, "gate_probability");
+  RequireFinite(lever_arm_B, where, "lever_arm_B");
+}
+
+void EstimatorOptions::Validate(const std::string& where) const {
+  RequireFinite(g_N, where, "g_N");
+  if (g_N.norm() < 1.0 || g_N.norm() > 20.0) {
+    throw InputError(where + ".g_N: gravity magnitude must be between 1 and 20 m/s²");
+  }
+  imu_noise.Validate(where + ".imu_noise");
+  initial.Validate(where + ".initial");
+  gps.Validate(where + ".gps");
+  RequireInRange(max_clones, 0, 200, where, "max_clones");
+}
+
+}  // namespace vigil

@@ -1,0 +1,32 @@
+// Generic ESKF measurement update (math.md §3.5): innovation covariance, χ² gate, Joseph-form
+// covariance update. Every measurement type returns the same UpdateReport (style.md §4), which the
+// logs, the integrity monitor and the report consume.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+
+#include "vigil/core/time.h"
+
+namespace vigil {
+
+enum class MeasurementKind { kGpsPosition, kGpsVelocity, kCamera };
+
+/// Stable lower-case name of a kind ("gps_position", ...), used in files.
+const char* ToString(MeasurementKind kind);
+
+/// What one update did. `accepted` is false when the gate rejected the measurement (then the
+/// state is unchanged) or when the input itself was unusable (`reason` says why).
+struct UpdateReport {
+  TimeNs t_ns = 0;
+  MeasurementKind kind = MeasurementKind::kGpsPosition;
+  Eigen::VectorXd innovation;  ///< r = z - h(x̂)
+  Eigen::MatrixXd S;           ///< innovation covariance H P Hᵀ + R
+  double nis = 0.0;            ///< rᵀ S⁻¹ r
+  int dof = 0;
+  double gate = 0.0;           ///< χ² threshold applied (infinity: no gate)
+  bool accepted = false;
+  std::string reason;          ///< empty when accepted; else "gate", "non-finite input", ...
+};
+
+}  // namespace vigil

@@ -1,0 +1,83 @@
+// What one run leaves behind, in memory: truth, estimate with its covariance, every update
+// report, the metrics. io/run_io.h writes and reads it as the files of a run folder; the metrics
+// and the report are computed from it.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <string>
+#include <vector>
+
+#include "vigil/core/time.h"
+#include "vigil/estimator/update.h"
+#include "vigil/sensors/types.h"
+
+namespace vigil {
+
+/// The filter's estimate at one instant with the marginal covariances needed for consistency.
+struct EstimateSample {
+  TimeNs t_ns = 0;
+  Eigen::Vector3d p_NB = Eigen::Vector3d::Zero();
+  Eigen::Quaterniond q_BN = Eigen::Quaterniond::Identity();
+  Eigen::Vector3d v_N = Eigen::Vector3d::Zero();
+  Eigen::Vector3d beta_a = Eigen::Vector3d::Zero();
+  Eigen::Vector3d beta_w = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d P_p = Eigen::Matrix3d::Zero();      ///< position covariance in N, m²
+  Eigen::Matrix3d P_theta = Eigen::Matrix3d::Zero();  ///< attitude-error covariance (left, B), rad²
+  Eigen::Matrix3d P_v_N = Eigen::Matrix3d::Zero();    ///< velocity covariance in N, (m/s)²
+  Eigen::Vector3d sigma_beta_a = Eigen::Vector3d::Zero();  ///< m/s²
+  Eigen::Vector3d sigma_beta_w = Eigen::Vector3d::Zero();  ///< rad/s
+  bool has_covariance = true;  ///< false for estimates read from a plain TUM file
+};
+
+/// The headline figures of a run (scenarios.md §3). NaN where a figure does not apply (e.g.
+/// drift from GPS loss in a flight that never loses GPS); written as null in JSON.
+struct Metrics {
+  double flight_s = 0.0;
+  double distance_m = 0.0;           ///< horizontal path length of the truth
+  double gps_loss_t_s = 0.0;         ///< NaN when GPS is never lost
+  double drift_pct_final = 0.0;      ///< 100 e2d(T) / d(T)
+  double drift_pct_from_gps_loss = 0.0;  ///< 100 e2d(T) / (d(T) - d(t_loss))
+  double e2d_final_m = 0.0;
+  double e2d_max_m = 0.0;
+  double e3d_final_m = 0.0;
+  double ate_m = 0.0;                ///< position RMSE, no alignment
+  double rpe_100m_m = 0.0;           ///< mean horizontal error growth per 100 m of path
+  double nees_pos_mean = 0.0;        ///< time average of the 3-dof position NEES
+  double nees_att_mean = 0.0;        ///< time average of the 3-dof attitude NEES
+  double nis_gps_mean = 0.0;         ///< mean NIS of the GPS position updates (dof 3)
+  int gps_fixes_accepted = 0;
+  int gps_fixes_rejected = 0;
+  double wall_s = 0.0;
+  double realtime_factor = 0.0;      ///< flight_s / wall_s
+};
+
+/// Per-sample errors for plots, at the estimate's timestamps.
+struct ErrorSample {
+  TimeNs t_ns = 0;
+  double d_m = 0.0;        ///< horizontal distance flown since the start
+  double e2d_m = 0.0;
+  double drift_pct = 0.0;  ///< NaN while d = 0
+  Eigen::Vector3d err_p_N = Eigen::Vector3d::Zero();      ///< estimate - truth, m
+  Eigen::Vector3d err_v_N = Eigen::Vector3d::Zero();      ///< m/s
+  Eigen::Vector3d err_theta_B = Eigen::Vector3d::Zero();  ///< δθ with R_true = Exp(δθ) R̂, rad
+  Eigen::Vector3d sigma_p_N = Eigen::Vector3d::Zero();
+  Eigen::Vector3d sigma_v_N = Eigen::Vector3d::Zero();
+  Eigen::Vector3d sigma_theta_B = Eigen::Vector3d::Zero();
+  double nees_pos = 0.0;
+  double nees_att = 0.0;
+};
+
+struct RunRecord {
+  std::string label;      ///< e.g. the scenario and mode, shown in reports
+  std::string scenario;
+  std::uint64_t seed = 0;
+  std::string resolved_config_yaml;  ///< the full configuration, as written
+  std::vector<TruthSample> truth;
+  std::vector<EstimateSample> estimate;
+  std::vector<UpdateReport> updates;
+  std::vector<ErrorSample> errors;
+  Metrics metrics;
+};
+
+}  // namespace vigil

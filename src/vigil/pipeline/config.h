@@ -1,0 +1,40 @@
+// The whole run configuration: simulator, estimator and run options. One YAML file maps onto it
+// (io/config_yaml.h loads it strictly); `vigil config --dump-defaults` prints it resolved.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "vigil/estimator/options.h"
+#include "vigil/sim/simulator.h"
+
+namespace vigil {
+
+struct RunOptions {
+  std::uint64_t seed = 1;              ///< simulator seed (the CLI's --seed overrides it)
+  double estimate_rate_hz = 20.0;      ///< rate of the written estimate trajectory; 0 = every IMU sample
+
+  template <class V>
+  void Visit(V& v) {
+    v("seed", seed, "simulator seed");
+    v("estimate_rate_hz", estimate_rate_hz, "output trajectory rate, Hz; 0 = every IMU sample");
+  }
+  void Validate(const std::string& where) const;
+};
+
+struct Config {
+  SimOptions sim;
+  EstimatorOptions estimator;
+  RunOptions run;
+
+  template <class V>
+  void Visit(V& v) {
+    v("sim", sim, "flight simulator");
+    v("estimator", estimator, "navigation filter");
+    v("run", run, "run and output options");
+  }
+  /// Validates every section; throws InputError naming the field ("estimator.initial.p_m").
+  void Validate() const;
+};
+
+}  // namespace vigil

@@ -1,0 +1,143 @@
+// Flight simulator (scenarios.md §1–2, math.md §8): truth trajectories from coordinated flight
+// (eq. 8.1) or a pose file, IMU synthesis with white noise and bias random walks (§8.1), GPS fixes
+// inside an availability window. Deterministic for a seed: the same options and seed give the
+// same samples bit for bit.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "vigil/core/so3.h"
+#include "vigil/sensors/types.h"
+
+namespace vigil {
+
+/// Shape of the flight. Defaults are the paper's scenarios (scenarios.md §1–2).
+struct TrajectoryOptions {
+  double speed_mps = 25.0;             ///< ground speed, no wind
+  double altitude_agl_m = 150.0;       ///< level flights; ground is the z_N = 0 plane
+  double alpha_deg = 2.0;              ///< constant angle of attack (pitch offset about y_B)
+  double duration_s = 0.0;             ///< 0: the scenario's own length (120 s, long: 400 s)
+  double descent_start_agl_m = 250.0;  ///< straight_descending (long variant: 600 m)
+  double descent_per_horizontal = 0.05;  ///< 10 m per 200 m
+  double zigzag_amplitude_m = 50.0;    ///< east offset between -A and +A
+  double zigzag_leg_north_m = 300.0;   ///< north distance of one leg
+  double max_bank_deg = 30.0;          ///< corners are smoothed so the bank stays below this
+  std::string file;                    ///< from_file: TUM ("t x y z qx qy qz qw") or EuRoC GT CSV
+  std::string file_format = "auto";    ///< from_file: auto | tum | euroc
+  double file_lift_m = 0.0;            ///< from_file: added height above the file's frame, m
+  double file_speed_scale = 1.0;       ///< from_file: time is divided by this factor
+  double file_smoothing_knot_s = 0.1;  ///< from_file: B-spline knot spacing, s
+
+  template <class V>
+  void Visit(V& v) {
+    v("speed_mps", speed_mps, "ground speed, m/s");
+    v("altitude_agl_m", altitude_agl_m, "altitude above the ground plane of level flights, m");
+    v("alpha_deg", alpha_deg, "angle of attack (pitch offset), deg");
+    v("duration_s", duration_s, "flight length, s; 0 = the scenario's own (120 s, long 400 s)");
+    v("descent_start_agl_m", descent_start_agl_m, "start altitude of straight_descending, m");
+    v("descent_per_horizontal", descent_per_horizontal, "sink per horizontal distance (0.05 = 10 m / 200 m)");
+    v("zigzag_amplitude_m", zigzag_amplitude_m, "zigzag east offset amplitude, m");
+    v("zigzag_leg_north_m", zigzag_leg_north_m, "zigzag north distance per leg, m");
+    v("max_bank_deg", max_bank_deg, "bank limit of smoothed corners, deg");
+    v("file", file, "from_file: trajectory file (TUM or EuRoC ground truth CSV)");
+    v("file_format", file_format, "from_file: auto | tum | euroc");
+    v("file_lift_m", file_lift_m, "from_file: height added to the file's trajectory, m");
+    v("file_speed_scale", file_speed_scale, "from_file: speed-up factor of the file's motion");
+    v("file_smoothing_knot_s", file_smoothing_knot_s, "from_file: B-spline knot spacing, s");
+  }
+  void Validate(const std::string& where) const;
+};
+
+struct ImuSimOptions {
+  double rate_hz = 200.0;
+  ImuNoise noise;  ///< truth noise (Table 2 read as per-sample σ at 200 Hz)
+  Eigen::Vector3d initial_beta_a = Eigen::Vector3d(0.5, -0.4, 0.4);     ///< m/s²
+  Eigen::Vector3d initial_beta_w = Eigen::Vector3d(0.04, -0.05, -0.05);  ///< rad/s
+
+  template <class V>
+  void Visit(V& v) {
+    v("rate_hz", rate_hz, "IMU rate, Hz");
+    v("noise", noise, "truth IMU noise densities");
+    v("initial_beta_a", initial_beta_a, "true initial accelerometer bias, m/s²");
+    v("initial_beta_w", initial_beta_w, "true initial gyro bias, rad/s");
+  }
+  void Validate(const std::string& where) const;
+};
+
+struct GpsSimOptions {
+  double rate_hz = 5.0;
+  double sigma_horizontal_m = 0.3;  ///< per axis
+  double sigma_vertical_m = 0.5;
+  double available_from_s = 0.0;    ///< fixes exist for available_from_s <= t < available_until_s
+  double available_until_s = 30.0;  ///< a negative value: available for the whole flight
+  bool report_velocity = false;
+  double sigma_velocity_mps = 0.1;  ///< per axis, when report_velocity
+
+  template <class V>
+  void Visit(V& v) {
+    v("rate_hz", rate_hz, "GPS fix rate, Hz");
+    v("sigma_horizontal_m", sigma_horizontal_m, "position noise per horizontal axis, m");
+    v("sigma_vertical_m", sigma_vertical_m, "vertical position noise, m");
+    v("available_from_s", available_from_s, "first time with fixes, s");
+    v("available_until_s", available_until_s, "fixes stop at this time, s; < 0: whole flight");
+    v("report_velocity", report_velocity, "fixes also carry velocity");
+    v("sigma_velocity_mps", sigma_velocity_mps, "velocity noise per axis, m/s");
+  }
+  void Validate(const std::string& where) const;
+};
+
+struct SimOptions {
+  std::string scenario = "straight_level";  ///< see ScenarioNames()
+  TrajectoryOptions trajectory;
+  ImuSimOptions imu;
+  GpsSimOptions gps;
+  Eigen::Vector3d g_N = Eigen::Vector3d(0.0, 0.0, 9.81);  ///< gravity of the simulated world
+
+  template <class V>
+  void Visit(V& v) {
+    v("scenario", scenario, "straight_level | straight_descending | zigzag_level | *_long | from_file");
+    v("trajectory", trajectory, "flight shape");
+    v("imu", imu, "simulated IMU");
+    v("gps", gps, "simulated GPS");
+    v("g_N", g_N, "gravity in the world frame, m/s²");
+  }
+  void Validate(const std::string& where) const;
+};
+
+/// The kinematic truth at one instant. R_NB from coordinated flight (8.1) or from the file.
+struct KinematicState {
+  Eigen::Vector3d p_N = Eigen::Vector3d::Zero();  ///< m
+  Eigen::Vector3d v_N = Eigen::Vector3d::Zero();  ///< m/s
+  Eigen::Vector3d a_N = Eigen::Vector3d::Zero();  ///< m/s²
+  Eigen::Matrix3d R_NB = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d w_B = Eigen::Vector3d::Zero();  ///< body angular rate, rad/s
+};
+
+/// A smooth truth trajectory on t in [0, duration_s()], differentiable twice in position and
+/// once in attitude, so that IMU synthesis is exact.
+class Trajectory {
+ public:
+  virtual ~Trajectory() = default;
+  virtual double duration_s() const = 0;
+  virtual KinematicState At(double t_s) const = 0;
+};
+
+/// Names accepted by SimOptions::scenario.
+std::vector<std::string> ScenarioNames();
+
+/// Builds the trajectory of a scenario. Throws InputError for an unknown name or a bad file.
+std::unique_ptr<Trajectory> MakeTrajectory(const SimOptions& options);
+
+/// Noise-free specific force and rate of a kinematic state: a_m = R_BN (a_N - g_N), ω_m = ω_B.
+ImuSample IdealImu(const KinematicState& x, const Eigen::Vector3d& g_N, TimeNs t_ns);
+
+/// Simulates the whole flight: truth at every IMU sample, IMU with noise and bias random walks,
+/// GPS fixes inside the availability window. The dataset's imu_noise is the truth noise.
+Dataset Simulate(const SimOptions& options, std::uint64_t seed);
+
+}  // namespace vigil
