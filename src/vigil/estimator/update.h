@@ -30,3 +30,22 @@ struct UpdateReport {
 };
 
 }  // namespace vigil
+
+namespace vigil {
+
+/// Result of the linear-algebra part of an update.
+struct UpdateSolution {
+  UpdateReport report;
+  Eigen::VectorXd dx;  ///< δx̂ = K r (empty when rejected)
+};
+
+/// EKF update on a full covariance (math.md §3.5): S = H P Hᵀ + R, NIS gate against `gate`
+/// (pass +infinity for none), K = P Hᵀ S⁻¹, δx̂ = K r and, when accepted,
+/// P ← (I - K H) P (I - K H)ᵀ + K R Kᵀ evaluated in its expanded form
+/// P - K H P - (K H P)ᵀ + K S Kᵀ (identical for any K, O(n² m)), symmetrised.
+/// The caller injects dx into the nominal state and applies the reset.
+UpdateSolution EkfUpdate(Eigen::Ref<Eigen::MatrixXd> P, const Eigen::MatrixXd& H,
+                         const Eigen::VectorXd& r, const Eigen::MatrixXd& R, double gate,
+                         TimeNs t_ns, MeasurementKind kind);
+
+}  // namespace vigil

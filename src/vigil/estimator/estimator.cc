@@ -1,0 +1,274 @@
+#include "vigil/estimator/estimator.h"
+
+#include <Eigen/Eigenvalues>
+#include <cmath>
+#include <limits>
+
+#include "vigil/core/chi2.h"
+#include "vigil/core/error.h"
+#include "vigil/core/so3.h"
+
+namespace vigil {
+
+using Eigen::Matrix3d;
+using Eigen::MatrixXd;
+using Eigen::Vector3d;
+using Eigen::VectorXd;
+using I = ErrorIndex;
+
+namespace {
+
+constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
+
+Matrix15d InitialCovariance(const InitialSigmas& s) {
+  Vector15d sigma;
+  sigma << Vector3d::Constant(s.p_m), Vector3d::Constant(s.theta_deg * kDegToRad),
+      Vector3d::Constant(s.v_mps), Vector3d::Constant(s.beta_a_mps2),
+      Vector3d::Constant(s.beta_w_rps);
+  return sigma.array().square().matrix().asDiagonal();
+}
+
+// Bounds on a believable GPS position covariance: tighter than 1 mm or looser than 10 km σ is a
+// broken receiver message, not a measurement.
+constexpr double kMinGpsVariance = 1e-6;  // m²
+constexpr double kMaxGpsVariance = 1e8;   // m²
+
+std::string CheckCovariance(const Matrix3d& R) {
+  if (!R.allFinite()) return "non-finite covariance";
+  if ((R - R.transpose()).norm() > 1e-9 * (1.0 + R.norm())) return "covariance not symmetric";
+  const Eigen::SelfAdjointEigenSolver<Matrix3d> eig(R);
+  const Vector3d ev = eig.eigenvalues();
+  if (ev.minCoeff() < kMinGpsVariance) return "covariance not positive definite or below 1 mm²";
+  if (ev.maxCoeff() > kMaxGpsVariance) return "covariance absurdly large";
+  return "";
+}
+
+}  // namespace
+
+Estimator::Estimator(const EstimatorOptions& options, const ImuNoise& imu_noise,
+                     const NominalState& x0)
+    : options_(options), imu_noise_(imu_noise), x_(x0), P_II_(InitialCovariance(options.initial)) {
+  options_.Validate("estimator");
+  imu_noise_.Validate("estimator.imu_noise");
+  P_IC_.resize(I::kCoreSize, 0);
+  P_CC_.resize(0, 0);
+}
+
+void Estimator::Step(const ImuStepInput& u) {
+  // math.md §3.3: noise at the pre-step state, transition over the step (see propagation.h).
+  const NominalState x_next = PropagateNominal(x_, u, options_.g_N);
+  const ErrorTransition phi = ComputeErrorTransition(x_, x_next, u, options_.g_N);
+  const Matrix15d Q_d = DiscreteProcessNoise(x_.v_B, imu_noise_, u.dt_s);
+  x_ = x_next;
+  PropagateCoreCovariance(phi, Q_d, P_II_);
+  if (!clones_.empty()) {
+    phi_acc_ = Compose(phi, phi_acc_);
+    phi_pending_ = true;
+  }
+}
+
+void Estimator::Propagate(const ImuSample& imu) {
+  if (last_imu_ && imu.t_ns > x_.t_ns) {
+    const Vector3d w_m = 0.5 * (last_imu_->w_B + imu.w_B);
+    const Vector3d a_m = 0.5 * (last_imu_->a_B + imu.a_B);
+    ImuStepInput u{w_m - x_.beta_w, a_m - x_.beta_a, ToSeconds(imu.t_ns - x_.t_ns)};
+    Step(u);
+    x_.t_ns = imu.t_ns;  // exact, whatever rounding the step's seconds had
+  }
+  last_imu_ = imu;
+}
+
+void Estimator::PropagateTo(TimeNs t_ns) {
+  if (!last_imu_ || t_ns <= x_.t_ns) return;
+  ImuStepInput u{last_imu_->w_B - x_.beta_w, last_imu_->a_B - x_.beta_a,
+                 ToSeconds(t_ns - x_.t_ns)};
+  Step(u);
+  x_.t_ns = t_ns;
+}
+
+void Estimator::FlushCrossTerms() {
+  if (!phi_pending_) return;
+  ApplyTransitionLeft(phi_acc_, P_IC_);
+  phi_acc_ = ErrorTransition::Identity();
+  phi_pending_ = false;
+}
+
+MatrixXd Estimator::Covariance() {
+  FlushCrossTerms();
+  const int n = I::Size(num_clones());
+  MatrixXd P(n, n);
+  P.topLeftCorner<I::kCoreSize, I::kCoreSize>() = P_II_;
+  if (n > I::kCoreSize) {
+    const int c = n - I::kCoreSize;
+    P.topRightCorner(I::kCoreSize, c) = P_IC_;
+    P.bottomLeftCorner(c, I::kCoreSize) = P_IC_.transpose();
+    P.bottomRightCorner(c, c) = P_CC_;
+  }
+  return P;
+}
+
+void Estimator::SetCovariance(const MatrixXd& P) {
+  const int c = static_cast<int>(P.rows()) - I::kCoreSize;
+  P_II_ = P.topLeftCorner<I::kCoreSize, I::kCoreSize>();
+  P_IC_ = P.topRightCorner(I::kCoreSize, c);
+  P_CC_ = P.bottomRightCorner(c, c);
+}
+
+void Estimator::AugmentClone() {
+  // math.md §6.4: P ← [P, P J_cᵀ; J_c P, J_c P J_cᵀ] with J_c selecting (δp, δθ).
+  FlushCrossTerms();
+  const int c = I::kCloneSize * num_clones();
+  // Rows of J_c P: the δp and δθ rows of the core, over core and clone columns.
+  Eigen::Matrix<double, I::kCloneSize, Eigen::Dynamic> JP(I::kCloneSize, I::kCoreSize + c);
+  JP.leftCols<I::kCoreSize>() << P_II_.middleRows<3>(I::kP), P_II_.middleRows<3>(I::kTheta);
+  if (c > 0) JP.rightCols(c) << P_IC_.middleRows(I::kP, 3), P_IC_.middleRows(I::kTheta, 3);
+  const Eigen::Matrix<double, 6, 6> JPJ =
+      (Eigen::Matrix<double, 6, 6>() << JP.block<3, 3>(0, I::kP), JP.block<3, 3>(0, I::kTheta),
+       JP.block<3, 3>(3, I::kP), JP.block<3, 3>(3, I::kTheta))
+          .finished();
+
+  MatrixXd P_IC(I::kCoreSize, c + I::kCloneSize);
+  P_IC.leftCols(c) = P_IC_;
+  P_IC.rightCols<I::kCloneSize>() = JP.leftCols<I::kCoreSize>().transpose();
+  MatrixXd P_CC(c + I::kCloneSize, c + I::kCloneSize);
+  P_CC.topLeftCorner(c, c) = P_CC_;
+  P_CC.topRightCorner(c, I::kCloneSize) = JP.rightCols(c).transpose();
+  P_CC.bottomLeftCorner(I::kCloneSize, c) = JP.rightCols(c);
+  P_CC.bottomRightCorner<I::kCloneSize, I::kCloneSize>() = 0.5 * (JPJ + JPJ.transpose());
+  P_IC_ = std::move(P_IC);
+  P_CC_ = std::move(P_CC);
+  clones_.push_back(PoseClone{x_.t_ns, x_.p_NB, x_.q_BN});
+}
+
+void Estimator::MarginalizeClone(int j) {
+  VIGIL_CHECK(j >= 0 && j < num_clones(), "MarginalizeClone: no such clone");
+  FlushCrossTerms();
+  const int c = I::kCloneSize * num_clones();
+  const int k = I::kCloneSize * j;
+  const int tail = c - k - I::kCloneSize;
+  MatrixXd P_IC(I::kCoreSize, c - I::kCloneSize);
+  P_IC << P_IC_.leftCols(k), P_IC_.rightCols(tail);
+  MatrixXd P_CC(c - I::kCloneSize, c - I::kCloneSize);
+  P_CC.topLeftCorner(k, k) = P_CC_.topLeftCorner(k, k);
+  P_CC.topRightCorner(k, tail) = P_CC_.topRightCorner(k, tail);
+  P_CC.bottomLeftCorner(tail, k) = P_CC_.bottomLeftCorner(tail, k);
+  P_CC.bottomRightCorner(tail, tail) = P_CC_.bottomRightCorner(tail, tail);
+  P_IC_ = std::move(P_IC);
+  P_CC_ = std::move(P_CC);
+  clones_.erase(clones_.begin() + j);
+}
+
+void Estimator::Inject(const VectorXd& dx) {
+  // math.md §3.5 injection, then the reset P ← G_r P G_rᵀ with G_r = I + ½[δθ]_× on every
+  // attitude block (core and clones); left perturbation, so the sign is +.
+  x_.p_NB += dx.segment<3>(I::kP);
+  x_.q_BN = (ExpQ(dx.segment<3>(I::kTheta)) * x_.q_BN).normalized();
+  x_.v_B += dx.segment<3>(I::kV);
+  x_.beta_a += dx.segment<3>(I::kBetaA);
+  x_.beta_w += dx.segment<3>(I::kBetaW);
+  for (int j = 0; j < num_clones(); ++j) {
+    const int o = I::Clone(j);
+    clones_[j].p_NB += dx.segment<3>(o + I::kCloneP);
+    clones_[j].q_BN = (ExpQ(dx.segment<3>(o + I::kCloneTheta)) * clones_[j].q_BN).normalized();
+  }
+}
+
+UpdateReport Estimator::Update(const MatrixXd& H, const VectorXd& r, const MatrixXd& R,
+                               double gate, MeasurementKind kind) {
+  MatrixXd P = Covariance();
+  UpdateSolution sol = EkfUpdate(P, H, r, R, gate, x_.t_ns, kind);
+  if (!sol.report.accepted) return sol.report;
+  Inject(sol.dx);
+  // Reset (math.md §3.5): G_r = blkdiag(..., I + ½[δθ]_×, ...).
+  auto reset_block = [&](int o) {
+    const Matrix3d G = Matrix3d::Identity() + 0.5 * Skew(sol.dx.segment<3>(o));
+    P.middleRows<3>(o) = G * P.middleRows<3>(o);
+    P.middleCols<3>(o) = P.middleCols<3>(o) * G.transpose();
+  };
+  reset_block(I::kTheta);
+  for (int j = 0; j < num_clones(); ++j) reset_block(I::Clone(j) + I::kCloneTheta);
+  SetCovariance(0.5 * (P + P.transpose()));
+  return sol.report;
+}
+
+std::vector<UpdateReport> Estimator::RejectFix(const GpsFix& fix,
+                                               const std::string& reason) const {
+  UpdateReport rep;
+  rep.t_ns = fix.t_ns;
+  rep.kind = MeasurementKind::kGpsPosition;
+  rep.dof = 3;
+  rep.nis = std::numeric_limits<double>::quiet_NaN();
+  rep.accepted = false;
+  rep.reason = reason;
+  return {rep};
+}
+
+std::vector<UpdateReport> Estimator::UpdateGps(const GpsFix& fix) {
+  if (fix.t_ns < x_.t_ns) return RejectFix(fix, "fix older than the filter state");
+  if (!fix.p_N.allFinite()) return RejectFix(fix, "non-finite position");
+  if (const std::string bad = CheckCovariance(fix.R_p); !bad.empty()) return RejectFix(fix, bad);
+  PropagateTo(fix.t_ns);
+
+  const double p_gate = options_.gps.gate_probability;
+  const int n = I::Size(num_clones());
+  std::vector<UpdateReport> reports;
+  {
+    // math.md (7.1): z = p + Rᵀ ℓ, H = [I | Rᵀ[ℓ]_× | 0].
+    const Matrix3d R_NB = x_.R_BN().transpose();
+    const Vector3d& l = options_.gps.lever_arm_B;
+    MatrixXd H = MatrixXd::Zero(3, n);
+    H.block<3, 3>(0, I::kP) = Matrix3d::Identity();
+    H.block<3, 3>(0, I::kTheta) = R_NB * Skew(l);
+    const VectorXd r = fix.p_N - (x_.p_NB + R_NB * l);
+    const double gate = p_gate >= 1.0 ? std::numeric_limits<double>::infinity()
+                                      : ChiSquareQuantile(p_gate, 3);
+    UpdateReport rep = Update(H, r, fix.R_p, gate, MeasurementKind::kGpsPosition);
+    rep.t_ns = fix.t_ns;
+    reports.push_back(std::move(rep));
+  }
+  if (options_.gps.use_velocity && fix.v_N) {
+    UpdateReport rep;
+    const std::string bad = fix.v_N->allFinite() ? CheckCovariance(fix.R_v) : "non-finite velocity";
+    if (!bad.empty()) {
+      rep = RejectFix(fix, bad).front();
+      rep.kind = MeasurementKind::kGpsVelocity;
+    } else {
+      // z_v = Rᵀ v_b, H = [0 | Rᵀ[v_b]_× | Rᵀ | 0].
+      const Matrix3d R_NB = x_.R_BN().transpose();
+      MatrixXd H = MatrixXd::Zero(3, n);
+      H.block<3, 3>(0, I::kTheta) = R_NB * Skew(x_.v_B);
+      H.block<3, 3>(0, I::kV) = R_NB;
+      const VectorXd r = *fix.v_N - R_NB * x_.v_B;
+      const double gate = p_gate >= 1.0 ? std::numeric_limits<double>::infinity()
+                                        : ChiSquareQuantile(p_gate, 3);
+      rep = Update(H, r, fix.R_v, gate, MeasurementKind::kGpsVelocity);
+      rep.t_ns = fix.t_ns;
+    }
+    reports.push_back(std::move(rep));
+  }
+  return reports;
+}
+
+EstimateSample Estimator::Snapshot() const {
+  EstimateSample s;
+  s.t_ns = x_.t_ns;
+  s.p_NB = x_.p_NB;
+  s.q_BN = x_.q_BN;
+  const Matrix3d R_NB = x_.R_BN().transpose();
+  s.v_N = R_NB * x_.v_B;
+  s.beta_a = x_.beta_a;
+  s.beta_w = x_.beta_w;
+  s.P_p = P_II_.block<3, 3>(I::kP, I::kP);
+  s.P_theta = P_II_.block<3, 3>(I::kTheta, I::kTheta);
+  // δv_N = Rᵀ[v_b]_× δθ + Rᵀ δv_b (math.md §3.4).
+  Eigen::Matrix<double, 3, 6> J;
+  J << R_NB * Skew(x_.v_B), R_NB;
+  const Eigen::Matrix<double, 6, 6> P_thv = P_II_.block<6, 6>(I::kTheta, I::kTheta);
+  s.P_v_N = J * P_thv * J.transpose();
+  s.sigma_beta_a = P_II_.block<3, 3>(I::kBetaA, I::kBetaA).diagonal().cwiseSqrt();
+  s.sigma_beta_w = P_II_.block<3, 3>(I::kBetaW, I::kBetaW).diagonal().cwiseSqrt();
+  s.has_covariance = true;
+  return s;
+}
+
+}  // namespace vigil

@@ -1,0 +1,83 @@
+// The ESKF that sequences propagation, updates, injection and reset (math.md §3, §6.4, §7.1).
+// It owns the nominal state, a sliding window of pose clones and the joint covariance
+//   P = [P_II P_IC; P_CI P_CC]   (I: the 15 core errors, C: 6 per clone).
+// P_II is propagated at every IMU sample; the cross terms P_IC are not: the step transitions are
+// accumulated into Φ_acc and applied once (P_IC ← Φ_acc P_IC) before anything reads or changes
+// the clone part, i.e. once per camera frame (math.md §6.4 "Propagation").
+#pragma once
+
+#include <deque>
+#include <optional>
+
+#include <Eigen/Core>
+
+#include "vigil/eval/run_record.h"
+#include "vigil/estimator/options.h"
+#include "vigil/estimator/propagation.h"
+#include "vigil/estimator/state.h"
+#include "vigil/estimator/update.h"
+#include "vigil/sensors/types.h"
+
+namespace vigil {
+
+class Estimator {
+ public:
+  /// Starts at x0 with P0 from options.initial. `imu_noise` is the filter's Q.
+  Estimator(const EstimatorOptions& options, const ImuNoise& imu_noise, const NominalState& x0);
+
+  /// Integrates from the current state time to imu.t_ns with the mean of the previous and this
+  /// sample (held constant over the step; the first sample only initialises the input).
+  /// Samples at or before the state time only replace the held input.
+  void Propagate(const ImuSample& imu);
+
+  /// Integrates to t_ns with the last held IMU input (for measurements between IMU samples).
+  void PropagateTo(TimeNs t_ns);
+
+  /// GPS position (and, if enabled and present, velocity) update with the χ² gate
+  /// (math.md 7.1). Invalid fixes (non-finite, non-positive-definite or absurd covariance, a
+  /// time before the state) are rejected with a reason and never fused.
+  std::vector<UpdateReport> UpdateGps(const GpsFix& fix);
+
+  /// Generic update on the full error state (core + clones): r = H δx + n, n ~ N(0, R).
+  /// Injects and resets when accepted.
+  UpdateReport Update(const Eigen::MatrixXd& H, const Eigen::VectorXd& r,
+                      const Eigen::MatrixXd& R, double gate, MeasurementKind kind);
+
+  /// Appends a clone of the current pose (math.md §6.4 augmentation).
+  void AugmentClone();
+  /// Removes clone j's rows and columns (marginalisation).
+  void MarginalizeClone(int j);
+
+  const NominalState& state() const { return x_; }
+  const std::deque<PoseClone>& clones() const { return clones_; }
+  int num_clones() const { return static_cast<int>(clones_.size()); }
+  const EstimatorOptions& options() const { return options_; }
+
+  /// Core covariance P_II (always current).
+  const Matrix15d& CoreCovariance() const { return P_II_; }
+  /// Full covariance with the cross terms brought up to date.
+  Eigen::MatrixXd Covariance();
+
+  /// Estimate with marginal covariances, for outputs and metrics.
+  EstimateSample Snapshot() const;
+
+ private:
+  void Step(const ImuStepInput& u);
+  void FlushCrossTerms();
+  void Inject(const Eigen::VectorXd& dx);
+  void SetCovariance(const Eigen::MatrixXd& P);
+  std::vector<UpdateReport> RejectFix(const GpsFix& fix, const std::string& reason) const;
+
+  EstimatorOptions options_;
+  ImuNoise imu_noise_;
+  NominalState x_;
+  std::deque<PoseClone> clones_;
+  Matrix15d P_II_;
+  Eigen::MatrixXd P_IC_;  ///< 15 × 6N cross terms, stale by phi_acc_ until flushed
+  Eigen::MatrixXd P_CC_;  ///< 6N × 6N clone covariance (unchanged by propagation)
+  ErrorTransition phi_acc_ = ErrorTransition::Identity();
+  bool phi_pending_ = false;
+  std::optional<ImuSample> last_imu_;
+};
+
+}  // namespace vigil

@@ -1,0 +1,406 @@
+// Numerical twins of every analytic Jacobian of the ESKF (style.md §5 (a), (b)): the error-state
+// transition against perturbed nominal propagation, the noise Jacobian G, the GPS Jacobians, and
+// the lazily propagated cross terms against a dense reference.
+#include <gtest/gtest.h>
+
+#include <Eigen/Eigenvalues>
+#include <cmath>
+
+#include "vigil/core/random.h"
+#include "vigil/core/so3.h"
+#include "vigil/estimator/estimator.h"
+#include "vigil/estimator/propagation.h"
+
+namespace vigil {
+namespace {
+
+using Eigen::Matrix3d;
+using Eigen::MatrixXd;
+using Eigen::Vector3d;
+using Eigen::VectorXd;
+using I = ErrorIndex;
+
+const Vector3d kGravityNed(0.0, 0.0, 9.81);
+
+NominalState TurningState() {
+  NominalState x;
+  x.p_NB = Vector3d(100.0, -20.0, -150.0);
+  x.q_BN = ExpQ(Vector3d(0.2, -0.1, 0.8));
+  x.v_B = Vector3d(25.0, 0.5, -0.8);
+  x.beta_a = Vector3d(0.3, -0.2, 0.1);
+  x.beta_w = Vector3d(0.01, -0.02, 0.015);
+  return x;
+}
+
+/// x ⊕ δx with the filter's conventions (math.md §3.1).
+NominalState Perturb(const NominalState& x, const Vector15d& dx) {
+  NominalState t = x;
+  t.p_NB += dx.segment<3>(I::kP);
+  t.q_BN = (ExpQ(dx.segment<3>(I::kTheta)) * x.q_BN).normalized();
+  t.v_B += dx.segment<3>(I::kV);
+  t.beta_a += dx.segment<3>(I::kBetaA);
+  t.beta_w += dx.segment<3>(I::kBetaW);
+  return t;
+}
+
+/// true ⊖ nominal.
+Vector15d Difference(const NominalState& t, const NominalState& x) {
+  Vector15d d;
+  d.segment<3>(I::kP) = t.p_NB - x.p_NB;
+  d.segment<3>(I::kTheta) = AttitudeError(t.q_BN, x.q_BN);
+  d.segment<3>(I::kV) = t.v_B - x.v_B;
+  d.segment<3>(I::kBetaA) = t.beta_a - x.beta_a;
+  d.segment<3>(I::kBetaW) = t.beta_w - x.beta_w;
+  return d;
+}
+
+ImuStepInput InputFor(const NominalState& x, const Vector3d& w_m, const Vector3d& a_m,
+                      double dt) {
+  return ImuStepInput{w_m - x.beta_w, a_m - x.beta_a, dt};
+}
+
+/// Central-difference Jacobian of one nominal step with respect to the error state.
+Matrix15d NumericStepJacobian(const NominalState& x, const Vector3d& w_m, const Vector3d& a_m,
+                              double dt) {
+  const double eps = 1e-6;
+  Matrix15d J;
+  const NominalState x1 = PropagateNominal(x, InputFor(x, w_m, a_m, dt), kGravityNed);
+  for (int i = 0; i < 15; ++i) {
+    Vector15d d = Vector15d::Zero();
+    d[i] = eps;
+    const NominalState tp = Perturb(x, d);
+    const NominalState tm = Perturb(x, -d);
+    J.col(i) = (Difference(PropagateNominal(tp, InputFor(tp, w_m, a_m, dt), kGravityNed), x1) -
+                Difference(PropagateNominal(tm, InputFor(tm, w_m, a_m, dt), kGravityNed), x1)) /
+               (2 * eps);
+  }
+  return J;
+}
+
+TEST(ErrorTransition, MatchesNumericJacobianOfTheNominalStepToThirdOrder) {
+  // Φ is a truncated series of the exact transition: its mismatch with the Jacobian of the
+  // nominal step must shrink as Δt³ (halving Δt divides it by 8), and be a small fraction of the
+  // step's own change Φ - I at the IMU rate.
+  const NominalState x = TurningState();
+  const Vector3d w_m(0.05, -0.1, 0.3);
+  const Vector3d a_m(0.4, 2.0, -9.5);
+  double previous = 0.0;
+  for (const double dt : {0.02, 0.01, 0.005}) {
+    const ImuStepInput u = InputFor(x, w_m, a_m, dt);
+    const Matrix15d F =
+        ComputeErrorTransition(x, PropagateNominal(x, u, kGravityNed), u, kGravityNed).ToDense();
+    const double mismatch = (NumericStepJacobian(x, w_m, a_m, dt) - F).norm();
+    EXPECT_LT(mismatch, 1e-3 * (F - Matrix15d::Identity()).norm()) << "dt " << dt;
+    if (previous > 0.0) {
+      EXPECT_GT(previous / mismatch, 6.0) << "dt " << dt;
+    }
+    previous = mismatch;
+  }
+}
+
+TEST(ErrorTransition, ComposedTransitionMatchesOneSecondOfPropagation) {
+  NominalState x = TurningState();
+  Rng rng(5);
+  const Vector15d dx0 = 1e-6 * rng.NormalVector<15>();
+  NominalState t = Perturb(x, dx0);
+  ErrorTransition phi_acc = ErrorTransition::Identity();
+  const double dt = 0.005;
+  for (int k = 0; k < 200; ++k) {
+    const double s = k * dt;
+    const Vector3d w_m(0.05 * std::sin(s), -0.1, 0.3 * std::cos(2 * s));
+    const Vector3d a_m(0.4, 2.0 * std::cos(s), -9.5);
+    const ImuStepInput u = InputFor(x, w_m, a_m, dt);
+    const NominalState x_next = PropagateNominal(x, u, kGravityNed);
+    phi_acc = Compose(ComputeErrorTransition(x, x_next, u, kGravityNed), phi_acc);
+    x = x_next;
+    t = PropagateNominal(t, InputFor(t, w_m, a_m, dt), kGravityNed);
+  }
+  const Vector15d predicted = phi_acc.ToDense() * dx0;
+  const Vector15d actual = Difference(t, x);
+  // Global error O(Δt²) plus the O(|δx|²) linearisation error.
+  EXPECT_LT((actual - predicted).norm(), 1e-4 * actual.norm());
+}
+
+TEST(ErrorTransition, SecondOrderBlocksEqualDenseSeries) {
+  const NominalState x = TurningState();
+  const ImuStepInput u{Vector3d(0.1, -0.2, 0.3), Vector3d(1.0, 2.0, -9.0), 0.01};
+  const Matrix15d A = ContinuousErrorDynamics(x, u, kGravityNed) * u.dt_s;
+  const Matrix15d expected = Matrix15d::Identity() + A + 0.5 * A * A;
+  EXPECT_LT((ComputeErrorTransition(x, x, u, kGravityNed).ToDense() - expected).norm(), 1e-13);
+}
+
+TEST(ErrorTransition, ComposeAndApplyLeftMatchDenseProducts) {
+  const NominalState x = TurningState();
+  const ErrorTransition a = ComputeErrorTransition(
+      x, x, ImuStepInput{Vector3d(0.1, -0.2, 0.3), Vector3d(1.0, 2.0, -9.0), 0.01}, kGravityNed);
+  const ErrorTransition b = ComputeErrorTransition(
+      x, x, ImuStepInput{Vector3d(-0.3, 0.2, 0.1), Vector3d(0.5, -1.0, -9.8), 0.02}, kGravityNed);
+  EXPECT_LT((Compose(b, a).ToDense() - b.ToDense() * a.ToDense()).norm(), 1e-12);
+  Rng rng(1);
+  MatrixXd M(15, 7);
+  for (int i = 0; i < M.size(); ++i) M.data()[i] = rng.Normal();
+  const MatrixXd expected = a.ToDense() * M;
+  ApplyTransitionLeft(a, M);
+  EXPECT_LT((M - expected).norm(), 1e-12);
+}
+
+TEST(ProcessNoise, NoiseJacobianMatchesPerturbedInputs) {
+  // δx₁ ≈ Φ δx₀ + G η Δt with η = [η_a, η_ω] entering as a_t = a_m - β - η_a, ω_t = ω_m - β - η_ω
+  // (math.md 2.1); checks the E1-corrected -[v_b]_× η_ω term.
+  const NominalState x = TurningState();
+  const Vector3d w_m(0.05, -0.1, 0.3);
+  const Vector3d a_m(0.4, 2.0, -9.5);
+  const double dt = 0.005;
+  const NominalState x1 = PropagateNominal(x, InputFor(x, w_m, a_m, dt), kGravityNed);
+  const Matrix3d Vx = Skew(x.v_B);
+  Rng rng(9);
+  for (int trial = 0; trial < 10; ++trial) {
+    const Vector3d eta_a = 1e-4 * rng.NormalVector<3>();
+    const Vector3d eta_w = 1e-5 * rng.NormalVector<3>();
+    const NominalState t1 = PropagateNominal(
+        x, ImuStepInput{w_m - x.beta_w - eta_w, a_m - x.beta_a - eta_a, dt}, kGravityNed);
+    const Vector15d d = Difference(t1, x1);
+    Vector15d expected = Vector15d::Zero();
+    expected.segment<3>(I::kTheta) = eta_w * dt;
+    expected.segment<3>(I::kV) = (-eta_a - Vx * eta_w) * dt;
+    // δp picks up only second-order terms (½Δt² Rᵀ(...)), so compare θ and v blocks.
+    EXPECT_LT((d.segment<6>(I::kTheta) - expected.segment<6>(I::kTheta)).norm(),
+              0.02 * expected.segment<6>(I::kTheta).norm());
+  }
+}
+
+TEST(ProcessNoise, ExplicitBlocksEqualGQiGt) {
+  const Vector3d v_B(25.0, 0.5, -0.8);
+  ImuNoise n;
+  const double dt = 0.005;
+  Eigen::Matrix<double, 15, 12> G = Eigen::Matrix<double, 15, 12>::Zero();
+  G.block<3, 3>(I::kTheta, 3) = Matrix3d::Identity();
+  G.block<3, 3>(I::kV, 0) = -Matrix3d::Identity();
+  G.block<3, 3>(I::kV, 3) = -Skew(v_B);
+  G.block<3, 3>(I::kBetaA, 6) = Matrix3d::Identity();
+  G.block<3, 3>(I::kBetaW, 9) = Matrix3d::Identity();
+  Eigen::Matrix<double, 12, 1> qi;
+  qi << Vector3d::Constant(n.accel_noise_density * n.accel_noise_density * dt),
+      Vector3d::Constant(n.gyro_noise_density * n.gyro_noise_density * dt),
+      Vector3d::Constant(n.accel_random_walk * n.accel_random_walk * dt),
+      Vector3d::Constant(n.gyro_random_walk * n.gyro_random_walk * dt);
+  const Matrix15d expected = G * qi.asDiagonal() * G.transpose();
+  EXPECT_LT((DiscreteProcessNoise(v_B, n, dt) - expected).norm(), 1e-15);
+}
+
+EstimatorOptions DefaultOptions() {
+  EstimatorOptions o;
+  o.gps.gate_probability = 1.0;  // no gate: the Jacobian tests use large residuals
+  return o;
+}
+
+TEST(GpsUpdate, PositionJacobianWithLeverArmMatchesNumeric) {
+  const NominalState x = TurningState();
+  const Vector3d l(0.3, -0.2, -0.1);
+  auto h = [&](const NominalState& s) { return Vector3d(s.p_NB + s.R_BN().transpose() * l); };
+  Eigen::Matrix<double, 3, 15> H_num;
+  const double eps = 1e-6;
+  for (int i = 0; i < 15; ++i) {
+    Vector15d d = Vector15d::Zero();
+    d[i] = eps;
+    H_num.col(i) = (h(Perturb(x, d)) - h(Perturb(x, -d))) / (2 * eps);
+  }
+  Eigen::Matrix<double, 3, 15> H = Eigen::Matrix<double, 3, 15>::Zero();
+  H.block<3, 3>(0, I::kP) = Matrix3d::Identity();
+  H.block<3, 3>(0, I::kTheta) = x.R_BN().transpose() * Skew(l);
+  EXPECT_LT((H - H_num).norm(), 1e-7);
+}
+
+TEST(GpsUpdate, VelocityJacobianMatchesNumeric) {
+  const NominalState x = TurningState();
+  auto h = [](const NominalState& s) { return Vector3d(s.R_BN().transpose() * s.v_B); };
+  Eigen::Matrix<double, 3, 15> H_num;
+  const double eps = 1e-6;
+  for (int i = 0; i < 15; ++i) {
+    Vector15d d = Vector15d::Zero();
+    d[i] = eps;
+    H_num.col(i) = (h(Perturb(x, d)) - h(Perturb(x, -d))) / (2 * eps);
+  }
+  Eigen::Matrix<double, 3, 15> H = Eigen::Matrix<double, 3, 15>::Zero();
+  H.block<3, 3>(0, I::kTheta) = x.R_BN().transpose() * Skew(x.v_B);
+  H.block<3, 3>(0, I::kV) = x.R_BN().transpose();
+  EXPECT_LT((H - H_num).norm(), 1e-6);
+}
+
+TEST(GpsUpdate, LeverArmFixIsFusedAtTheAntenna) {
+  EstimatorOptions o = DefaultOptions();
+  o.gps.lever_arm_B = Vector3d(1.0, 0.0, -0.5);
+  NominalState x0 = TurningState();
+  Estimator est(o, ImuNoise{}, x0);
+  GpsFix fix;
+  fix.t_ns = x0.t_ns;
+  fix.p_N = x0.p_NB + x0.R_BN().transpose() * o.gps.lever_arm_B;
+  fix.R_p = 0.01 * Matrix3d::Identity();
+  const auto reports = est.UpdateGps(fix);
+  ASSERT_EQ(reports.size(), 1u);
+  EXPECT_TRUE(reports[0].accepted);
+  EXPECT_LT(reports[0].innovation.norm(), 1e-12);
+  EXPECT_LT((est.state().p_NB - x0.p_NB).norm(), 1e-12);
+}
+
+TEST(GpsUpdate, InvalidFixesAreRejectedWithAReasonAndNeverFused) {
+  const NominalState x0 = TurningState();
+  Estimator est(DefaultOptions(), ImuNoise{}, x0);
+  const Matrix15d P0 = est.CoreCovariance();
+  auto expect_rejected = [&](GpsFix fix, const std::string& what) {
+    const auto reports = est.UpdateGps(fix);
+    ASSERT_EQ(reports.size(), 1u) << what;
+    EXPECT_FALSE(reports[0].accepted) << what;
+    EXPECT_FALSE(reports[0].reason.empty()) << what;
+    EXPECT_EQ(est.state().p_NB, x0.p_NB) << what;
+    EXPECT_EQ(est.CoreCovariance(), P0) << what;
+  };
+  GpsFix good;
+  good.t_ns = x0.t_ns;
+  good.p_N = x0.p_NB + Vector3d(1, 1, 1);
+  good.R_p = Matrix3d::Identity();
+  GpsFix nan_fix = good;
+  nan_fix.p_N.x() = std::nan("");
+  expect_rejected(nan_fix, "NaN position");
+  GpsFix zero_cov = good;
+  zero_cov.R_p.setZero();
+  expect_rejected(zero_cov, "zero covariance");
+  GpsFix nan_cov = good;
+  nan_cov.R_p(1, 1) = std::nan("");
+  expect_rejected(nan_cov, "NaN covariance");
+  GpsFix huge_cov = good;
+  huge_cov.R_p *= 1e12;
+  expect_rejected(huge_cov, "absurd covariance");
+  GpsFix negative = good;
+  negative.R_p(2, 2) = -1.0;
+  expect_rejected(negative, "negative variance");
+  GpsFix old = good;
+  old.t_ns = x0.t_ns - 1;
+  expect_rejected(old, "out of order");
+}
+
+TEST(GpsUpdate, GateRejectsOutliersAndReportsNis) {
+  EstimatorOptions o;
+  o.gps.gate_probability = 0.999;
+  const NominalState x0 = TurningState();
+  Estimator est(o, ImuNoise{}, x0);
+  GpsFix fix;
+  fix.t_ns = x0.t_ns;
+  fix.p_N = x0.p_NB + Vector3d(50.0, 0.0, 0.0);  // 50 m against σ ≈ 0.3 m
+  fix.R_p = 0.09 * Matrix3d::Identity();
+  const auto rep = est.UpdateGps(fix).front();
+  EXPECT_FALSE(rep.accepted);
+  EXPECT_EQ(rep.reason, "gate");
+  EXPECT_GT(rep.nis, rep.gate);
+  EXPECT_NEAR(rep.gate, 16.266, 1e-2);
+  EXPECT_EQ(est.state().p_NB, x0.p_NB);
+}
+
+TEST(Update, ExpandedJosephEqualsTextbookForm) {
+  Rng rng(2);
+  const int n = 27;
+  MatrixXd L(n, n);
+  for (int i = 0; i < L.size(); ++i) L.data()[i] = rng.Normal();
+  const MatrixXd P0 = L * L.transpose() + MatrixXd::Identity(n, n);
+  MatrixXd H(4, n);
+  for (int i = 0; i < H.size(); ++i) H.data()[i] = rng.Normal();
+  const MatrixXd R = 0.3 * MatrixXd::Identity(4, 4);
+  VectorXd r(4);
+  r << 0.1, -0.2, 0.3, 0.05;
+  MatrixXd P = P0;
+  const UpdateSolution sol = EkfUpdate(P, H, r, R, 1e9, 0, MeasurementKind::kCamera);
+  ASSERT_TRUE(sol.report.accepted);
+  const MatrixXd S = H * P0 * H.transpose() + R;
+  const MatrixXd K = P0 * H.transpose() * S.inverse();
+  const MatrixXd IKH = MatrixXd::Identity(n, n) - K * H;
+  const MatrixXd joseph = IKH * P0 * IKH.transpose() + K * R * K.transpose();
+  EXPECT_LT((P - joseph).norm(), 1e-9 * joseph.norm());
+  EXPECT_LT((sol.dx - K * r).norm(), 1e-12);
+  EXPECT_NEAR(sol.report.nis, r.dot(S.inverse() * r), 1e-12);
+}
+
+TEST(CloneWindow, LazyCrossTermsEqualDensePropagation) {
+  // Reference: propagate the full (15 + 6N) covariance densely with blkdiag(Φ, I) every step.
+  EstimatorOptions o;
+  NominalState x0 = TurningState();
+  Estimator est(o, ImuNoise{}, x0);
+  MatrixXd P_ref = est.Covariance();
+  NominalState x_ref = x0;
+  ImuSample last{0, Vector3d(0.05, -0.1, 0.3), Vector3d(0.4, 2.0, -9.5)};
+  est.Propagate(last);
+  const TimeNs dt_ns = 5'000'000;
+  for (int k = 1; k <= 60; ++k) {
+    ImuSample imu{k * dt_ns, Vector3d(0.05, -0.1 + 0.001 * k, 0.3), Vector3d(0.4, 2.0, -9.5)};
+    const ImuStepInput u{0.5 * (last.w_B + imu.w_B) - x_ref.beta_w,
+                         0.5 * (last.a_B + imu.a_B) - x_ref.beta_a, 0.005};
+    const int n = static_cast<int>(P_ref.rows());
+    MatrixXd F = MatrixXd::Identity(n, n);
+    const NominalState x_next = PropagateNominal(x_ref, u, o.g_N);
+    F.topLeftCorner<15, 15>() = ComputeErrorTransition(x_ref, x_next, u, o.g_N).ToDense();
+    MatrixXd Q = MatrixXd::Zero(n, n);
+    Q.topLeftCorner<15, 15>() = DiscreteProcessNoise(x_ref.v_B, ImuNoise{}, 0.005);
+    P_ref = F * P_ref * F.transpose() + Q;
+    x_ref = x_next;
+    est.Propagate(imu);
+    last = imu;
+    if (k % 10 == 0) {
+      est.AugmentClone();
+      MatrixXd J = MatrixXd::Zero(n + 6, n);
+      J.topRows(n).setIdentity();
+      J.block<3, 3>(n, I::kP).setIdentity();
+      J.block<3, 3>(n + 3, I::kTheta).setIdentity();
+      P_ref = J * P_ref * J.transpose();
+    }
+  }
+  const MatrixXd P = est.Covariance();
+  ASSERT_EQ(P.rows(), P_ref.rows());
+  EXPECT_LT((P - P_ref).norm(), 1e-10 * P_ref.norm());
+  EXPECT_EQ(est.num_clones(), 6);
+}
+
+TEST(CloneWindow, MarginalizeRemovesExactlyThatBlock) {
+  Estimator est(EstimatorOptions{}, ImuNoise{}, TurningState());
+  est.Propagate(ImuSample{0, Vector3d(0.1, 0, 0), Vector3d(0, 0, -9.81)});
+  for (int k = 1; k <= 3; ++k) {
+    for (int s = 0; s < 10; ++s) {
+      est.Propagate(ImuSample{(10 * (k - 1) + s + 1) * 5'000'000LL, Vector3d(0.1, 0, 0),
+                              Vector3d(0, 0, -9.81)});
+    }
+    est.AugmentClone();
+  }
+  const MatrixXd before = est.Covariance();
+  est.MarginalizeClone(1);
+  const MatrixXd after = est.Covariance();
+  ASSERT_EQ(after.rows(), before.rows() - 6);
+  std::vector<int> keep;
+  for (int i = 0; i < before.rows(); ++i) {
+    if (i < I::Clone(1) || i >= I::Clone(2)) keep.push_back(i);
+  }
+  for (std::size_t a = 0; a < keep.size(); ++a) {
+    for (std::size_t b = 0; b < keep.size(); ++b) {
+      EXPECT_EQ(after(a, b), before(keep[a], keep[b]));
+    }
+  }
+}
+
+TEST(Reset, CloneAttitudeInjectionKeepsClonesConsistent) {
+  // An update that observes clone 0's position moves the clone and the correlated core state.
+  Estimator est(EstimatorOptions{}, ImuNoise{}, TurningState());
+  est.AugmentClone();
+  const int n = I::Size(1);
+  MatrixXd H = MatrixXd::Zero(3, n);
+  H.block<3, 3>(0, I::Clone(0) + I::kCloneP).setIdentity();
+  const VectorXd r = Vector3d(0.05, -0.02, 0.01);
+  const UpdateReport rep =
+      est.Update(H, r, 1e-4 * MatrixXd::Identity(3, 3), 1e9, MeasurementKind::kCamera);
+  ASSERT_TRUE(rep.accepted);
+  // Clone and body start identical and fully correlated: both move by ≈ r.
+  EXPECT_LT((est.clones()[0].p_NB - (TurningState().p_NB + r)).norm(), 1e-3);
+  EXPECT_LT((est.state().p_NB - est.clones()[0].p_NB).norm(), 1e-9);
+  const MatrixXd P = est.Covariance();
+  EXPECT_LT((P - P.transpose()).norm(), 1e-15);
+  EXPECT_GT(Eigen::SelfAdjointEigenSolver<MatrixXd>(P).eigenvalues().minCoeff(), -1e-12);
+}
+
+}  // namespace
+}  // namespace vigil

@@ -1,0 +1,55 @@
+// Nominal state, pose clones and error-state indexing of the ESKF (math.md §3.1, §6.4).
+// Error state: [δp, δθ, δv_b, δβ_a, δβ_ω] (15) followed by one [δp_j, δθ_j] block (6) per pose
+// clone. δθ is the left perturbation of q_BN: R_t = Exp(δθ) R (a body-frame error).
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "vigil/core/time.h"
+
+namespace vigil {
+
+/// Named offsets into the error state and its covariance (style.md §2: no bare literals).
+struct ErrorIndex {
+  static constexpr int kP = 0;
+  static constexpr int kTheta = 3;
+  static constexpr int kV = 6;
+  static constexpr int kBetaA = 9;
+  static constexpr int kBetaW = 12;
+  static constexpr int kCoreSize = 15;
+  static constexpr int kCloneSize = 6;   ///< [δp_j, δθ_j]
+  static constexpr int kCloneP = 0;      ///< offset of δp_j inside a clone block
+  static constexpr int kCloneTheta = 3;  ///< offset of δθ_j inside a clone block
+
+  /// First index of clone j's block.
+  static constexpr int Clone(int j) { return kCoreSize + kCloneSize * j; }
+  /// Size of the error state with n clones.
+  static constexpr int Size(int n_clones) { return kCoreSize + kCloneSize * n_clones; }
+};
+
+using Matrix15d = Eigen::Matrix<double, ErrorIndex::kCoreSize, ErrorIndex::kCoreSize>;
+using Vector15d = Eigen::Matrix<double, ErrorIndex::kCoreSize, 1>;
+
+/// Nominal state (math.md §2.2): position p_NB in N, attitude q_BN, body-frame ground velocity
+/// v_B, accelerometer bias β_a, gyro bias β_ω.
+struct NominalState {
+  TimeNs t_ns = 0;
+  Eigen::Vector3d p_NB = Eigen::Vector3d::Zero();           ///< m
+  Eigen::Quaterniond q_BN = Eigen::Quaterniond::Identity();  ///< world -> body
+  Eigen::Vector3d v_B = Eigen::Vector3d::Zero();            ///< m/s, in B
+  Eigen::Vector3d beta_a = Eigen::Vector3d::Zero();         ///< m/s²
+  Eigen::Vector3d beta_w = Eigen::Vector3d::Zero();         ///< rad/s
+
+  Eigen::Matrix3d R_BN() const { return q_BN.toRotationMatrix(); }
+  Eigen::Vector3d v_N() const { return R_BN().transpose() * v_B; }
+};
+
+/// A stochastic clone of the body pose at a keyframe (math.md §6.4).
+struct PoseClone {
+  TimeNs t_ns = 0;
+  Eigen::Vector3d p_NB = Eigen::Vector3d::Zero();
+  Eigen::Quaterniond q_BN = Eigen::Quaterniond::Identity();
+};
+
+}  // namespace vigil
