@@ -1,1 +1,39 @@
-int main() { return 0; }
+// vigil: navigation through GPS loss and spoofing with an IMU and a downward camera.
+// Subcommands: simulate, run, eval, config, report, bench. Exit codes: 0 success, 1 runtime
+// failure, 2 usage, config or input error.
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <exception>
+
+#include "commands.h"
+#include "common.h"
+#include "vigil/core/error.h"
+
+int main(int argc, char** argv) {
+  using namespace vigil::cli;
+  CLI::App app{"vigil: visual-inertial navigation through GPS loss and spoofing"};
+  app.require_subcommand(1);
+  RegisterSimulate(app);
+  RegisterRun(app);
+  RegisterEval(app);
+  RegisterConfig(app);
+  RegisterReport(app);
+  RegisterBench(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return kExitInputError;
+  } catch (const vigil::InputError& e) {
+    std::fprintf(stderr, "vigil: error: %s\n", e.what());
+    return kExitInputError;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "vigil: failure: %s\n", e.what());
+    return kExitFailure;
+  }
+  return kExitOk;
+}

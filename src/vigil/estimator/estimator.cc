@@ -7,6 +7,7 @@
 #include "vigil/core/chi2.h"
 #include "vigil/core/error.h"
 #include "vigil/core/so3.h"
+#include "vigil/core/units.h"
 
 namespace vigil {
 
@@ -17,8 +18,6 @@ using Eigen::VectorXd;
 using I = ErrorIndex;
 
 namespace {
-
-constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
 
 Matrix15d InitialCovariance(const InitialSigmas& s) {
   Vector15d sigma;

@@ -57,13 +57,15 @@ class Estimator {
   const Matrix15d& CoreCovariance() const { return P_II_; }
   /// Full covariance with the cross terms brought up to date.
   Eigen::MatrixXd Covariance();
+  /// Applies the accumulated transition to P_IC now (P_IC ← Φ_acc P_IC). Called by everything
+  /// that reads or changes the clone part; public so that a caller can choose when to pay it.
+  void FlushCrossTerms();
 
   /// Estimate with marginal covariances, for outputs and metrics.
   EstimateSample Snapshot() const;
 
  private:
   void Step(const ImuStepInput& u);
-  void FlushCrossTerms();
   void Inject(const Eigen::VectorXd& dx);
   void SetCovariance(const Eigen::MatrixXd& P);
   std::vector<UpdateReport> RejectFix(const GpsFix& fix, const std::string& reason) const;

@@ -13,11 +13,18 @@ namespace vigil {
 struct RunOptions {
   std::uint64_t seed = 1;              ///< simulator seed (the CLI's --seed overrides it)
   double estimate_rate_hz = 20.0;      ///< rate of the written estimate trajectory; 0 = every IMU sample
+  bool init_biases_from_truth = false;  ///< start the bias estimates at the truth (else zero)
+  /// Draw the initial position, attitude and velocity error from P0 (seeded by `seed`) instead of
+  /// starting exactly at the truth: what a Monte Carlo consistency check needs.
+  bool perturb_initial_state = false;
 
   template <class V>
   void Visit(V& v) {
     v("seed", seed, "simulator seed");
     v("estimate_rate_hz", estimate_rate_hz, "output trajectory rate, Hz; 0 = every IMU sample");
+    v("init_biases_from_truth", init_biases_from_truth, "start bias estimates at the ground truth");
+    v("perturb_initial_state", perturb_initial_state,
+      "draw the initial p, θ, v error from P0 (Monte Carlo consistency runs)");
   }
   void Validate(const std::string& where) const;
 };

@@ -1,0 +1,40 @@
+// Monte Carlo over seeds (scenarios.md §3: a case is reported over seeds k = 1..20 as mean, median
+// and worst of the final drift_pct, with the Monte Carlo NEES against its χ² bounds).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "vigil/eval/metrics.h"
+#include "vigil/eval/run_record.h"
+#include "vigil/pipeline/config.h"
+#include "vigil/pipeline/run.h"
+
+namespace vigil {
+
+struct McCase {
+  std::string name;   ///< e.g. "straight_level / inertial"
+  std::string mode;   ///< the estimator mode shown in tables
+  Config config;
+  std::vector<PoseSample> file_poses;  ///< for from_file
+};
+
+struct McCaseResult {
+  std::string name;
+  std::string mode;
+  std::string scenario;
+  std::vector<RunRecord> runs;  ///< in seed order
+  DriftSummary drift_final;
+  DriftSummary drift_from_gps_loss;
+  McNees nees;
+  double mean_realtime_factor = 0.0;
+  double mean_e2d_final_m = 0.0;
+};
+
+/// Runs one case for every seed on `jobs` threads (results do not depend on `jobs`).
+/// progress receives the fraction of runs finished.
+McCaseResult RunMonteCarloCase(const McCase& mc_case, const std::vector<std::uint64_t>& seeds,
+                               int jobs, const ProgressFn& progress = {});
+
+}  // namespace vigil

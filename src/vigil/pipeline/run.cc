@@ -1,0 +1,158 @@
+#include "vigil/pipeline/run.h"
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include "vigil/core/error.h"
+#include "vigil/core/random.h"
+#include "vigil/core/so3.h"
+#include "vigil/core/units.h"
+#include "vigil/estimator/estimator.h"
+#include "vigil/eval/metrics.h"
+#include "vigil/sim/simulator.h"
+
+namespace vigil {
+namespace {
+
+void RequireRunnable(const Dataset& data) {
+  if (data.imu.size() < 2) {
+    throw InputError("dataset '" + data.name + "': needs at least two IMU samples, has " +
+                     std::to_string(data.imu.size()));
+  }
+  for (std::size_t k = 0; k < data.imu.size(); ++k) {
+    const ImuSample& s = data.imu[k];
+    if (!s.w_B.allFinite() || !s.a_B.allFinite()) {
+      throw InputError("dataset '" + data.name + "': IMU sample " + std::to_string(k) +
+                       " (t = " + std::to_string(s.t_ns) + " ns) is not finite");
+    }
+    if (k > 0 && s.t_ns <= data.imu[k - 1].t_ns) {
+      throw InputError("dataset '" + data.name + "': IMU timestamps not increasing at sample " +
+                       std::to_string(k) + " (t = " + std::to_string(s.t_ns) + " ns)");
+    }
+  }
+  if (data.truth.empty()) {
+    throw InputError("dataset '" + data.name +
+                     "': no ground truth to initialise the filter from");
+  }
+  if (data.truth.back().t_ns < data.imu.front().t_ns ||
+      data.truth.front().t_ns > data.imu.back().t_ns) {
+    throw InputError("dataset '" + data.name + "': ground truth and IMU do not overlap in time");
+  }
+}
+
+}  // namespace
+
+double GpsLossTime(const Dataset& data) {
+  if (data.gps.empty() || data.imu.empty()) return 0.0;
+  const TimeNs t0 = data.imu.front().t_ns;
+  const TimeNs t_end = data.imu.back().t_ns;
+  const TimeNs t_last = data.gps.back().t_ns;
+  // Fixes that last to within two typical intervals of the end: GPS was never lost.
+  const TimeNs interval =
+      data.gps.size() > 1 ? (t_last - data.gps.front().t_ns) / static_cast<TimeNs>(data.gps.size() - 1)
+                          : kNsPerSecond;
+  if (t_end - t_last <= 2 * interval) return std::numeric_limits<double>::quiet_NaN();
+  return ToSeconds(t_last - t0);
+}
+
+RunRecord RunFilter(const Dataset& data, const Config& config, const ProgressFn& progress) {
+  config.Validate();
+  RequireRunnable(data);
+  const auto wall_start = std::chrono::steady_clock::now();
+
+  // Start at the first IMU sample covered by the ground truth (math.md §8.1: known initial
+  // position and attitude; zero bias estimates unless configured otherwise).
+  std::size_t k0 = 0;
+  while (k0 < data.imu.size() && data.imu[k0].t_ns < data.truth.front().t_ns) ++k0;
+  const TruthSample truth0 = InterpolateTruth(data.truth, data.imu[k0].t_ns);
+  NominalState x0;
+  x0.t_ns = data.imu[k0].t_ns;
+  x0.p_NB = truth0.p_NB;
+  x0.q_BN = truth0.q_BN;
+  x0.v_B = truth0.q_BN.toRotationMatrix() * truth0.v_N;
+  const EstimatorOptions& eo = config.estimator;
+  if (config.run.init_biases_from_truth) {
+    x0.beta_a = truth0.beta_a;
+    x0.beta_w = truth0.beta_w;
+  }
+  if (config.run.perturb_initial_state) {
+    // A stream of its own, so that the sensors' noise does not change with this option.
+    Rng rng(config.run.seed ^ 0x9e3779b97f4a7c15ULL);
+    const InitialSigmas& s = eo.initial;
+    x0.p_NB += s.p_m * rng.NormalVector<3>();
+    x0.q_BN = (ExpQ(s.theta_deg * kDegToRad * rng.NormalVector<3>()) * x0.q_BN).normalized();
+    x0.v_B += s.v_mps * rng.NormalVector<3>();
+  }
+  const ImuNoise noise =
+      (eo.imu_noise_from_dataset && data.imu_noise) ? *data.imu_noise : eo.imu_noise;
+  Estimator est(eo, noise, x0);
+
+  RunRecord rec;
+  rec.scenario = data.name;
+  rec.label = data.name;
+  const TimeNs out_dt_ns = config.run.estimate_rate_hz > 0.0
+                               ? FromSeconds(1.0 / config.run.estimate_rate_hz)
+                               : TimeNs{0};
+  TimeNs next_out_ns = x0.t_ns;
+  std::size_t g = 0;
+  while (g < data.gps.size() && data.gps[g].t_ns < x0.t_ns) ++g;
+  const bool fuse_gps = eo.gps.enabled;
+  auto fuse_fixes_until = [&](TimeNs t, bool inclusive) {
+    while (g < data.gps.size() &&
+           (data.gps[g].t_ns < t || (inclusive && data.gps[g].t_ns == t))) {
+      if (fuse_gps) {
+        for (UpdateReport& r : est.UpdateGps(data.gps[g])) rec.updates.push_back(std::move(r));
+      }
+      ++g;
+    }
+  };
+
+  const std::size_t n = data.imu.size();
+  const std::size_t progress_every = std::max<std::size_t>(1, (n - k0) / 200);
+  for (std::size_t k = k0; k < n; ++k) {
+    const ImuSample& imu = data.imu[k];
+    fuse_fixes_until(imu.t_ns, /*inclusive=*/false);
+    est.Propagate(imu);
+    fuse_fixes_until(imu.t_ns, /*inclusive=*/true);
+    if (imu.t_ns >= next_out_ns || k + 1 == n) {
+      rec.estimate.push_back(est.Snapshot());
+      next_out_ns += out_dt_ns;
+      if (out_dt_ns == 0) next_out_ns = imu.t_ns + 1;
+    }
+    if (progress && (k - k0) % progress_every == 0) {
+      progress(static_cast<double>(k - k0) / static_cast<double>(n - k0));
+    }
+  }
+  if (progress) progress(1.0);
+
+  const double wall_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  // The truth kept with the record: at the estimate's timestamps (the full-rate truth of a long
+  // flight would dominate the outputs; metrics use the full-rate truth below).
+  rec.truth.reserve(rec.estimate.size());
+  for (const EstimateSample& e : rec.estimate) {
+    if (e.t_ns >= data.truth.front().t_ns && e.t_ns <= data.truth.back().t_ns) {
+      rec.truth.push_back(InterpolateTruth(data.truth, e.t_ns));
+    }
+  }
+  const double gps_loss_t_s = fuse_gps ? GpsLossTime(data) : 0.0;
+  rec.errors = ComputeErrors(data.truth, rec.estimate, eo.g_N);
+  rec.metrics = ComputeMetrics(data.truth, rec.estimate, rec.updates, eo.g_N, gps_loss_t_s);
+  rec.metrics.wall_s = wall_s;
+  rec.metrics.realtime_factor = wall_s > 0.0 ? rec.metrics.flight_s / wall_s : 0.0;
+  return rec;
+}
+
+RunRecord RunScenario(const Config& config, std::uint64_t seed,
+                      const std::vector<PoseSample>& file_poses, const ProgressFn& progress) {
+  Config seeded = config;
+  seeded.run.seed = seed;
+  seeded.Validate();
+  const Dataset data = Simulate(seeded.sim, seed, file_poses);
+  RunRecord rec = RunFilter(data, seeded, progress);
+  rec.seed = seed;
+  return rec;
+}
+
+}  // namespace vigil

@@ -1,0 +1,204 @@
+// The CLI contract: exit codes (0 success, 1 runtime failure, 2 usage/config/input error),
+// one clear message naming the file/line/field for bad input, and the outputs of `vigil run`.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+
+namespace vigil {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Result {
+  int exit_code;
+  std::string output;  // stdout and stderr
+};
+
+Result Vigil(const std::string& args) {
+  const std::string cmd = std::string(VIGIL_TOOL_PATH) + " " + args + " 2>&1";
+  FILE* pipe = popen(cmd.c_str(), "r");
+  EXPECT_NE(pipe, nullptr);
+  std::string out;
+  std::array<char, 4096> buf{};
+  while (std::fgets(buf.data(), buf.size(), pipe) != nullptr) out += buf.data();
+  const int status = pclose(pipe);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+fs::path TempDir(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / ("vigil_cli_test_" + name);
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+std::string WriteFile(const fs::path& path, const std::string& text) {
+  fs::create_directories(path.parent_path());
+  std::ofstream(path) << text;
+  return path.string();
+}
+
+bool Contains(const std::string& s, const std::string& part) {
+  return s.find(part) != std::string::npos;
+}
+
+TEST(Cli, HelpExitsZeroEverywhere) {
+  for (const char* sub : {"", "simulate", "run", "eval", "config", "report", "bench paper"}) {
+    const Result r = Vigil(std::string(sub) + " --help");
+    EXPECT_EQ(r.exit_code, 0) << sub << "\n" << r.output;
+    EXPECT_TRUE(Contains(r.output, "Usage")) << sub;
+  }
+}
+
+TEST(Cli, UsageErrorsExitTwo) {
+  EXPECT_EQ(Vigil("").exit_code, 2);
+  EXPECT_EQ(Vigil("frobnicate").exit_code, 2);
+  EXPECT_EQ(Vigil("run --scenario straight_level").exit_code, 2);  // --out missing
+  EXPECT_EQ(Vigil("run --out /tmp/x").exit_code, 2);  // neither --scenario nor --dataset
+}
+
+TEST(Cli, DumpDefaultsRoundTripsThroughConfig) {
+  const fs::path dir = TempDir("dump");
+  const Result dump = Vigil("config --dump-defaults");
+  ASSERT_EQ(dump.exit_code, 0) << dump.output;
+  EXPECT_TRUE(Contains(dump.output, "estimator:"));
+  EXPECT_TRUE(Contains(dump.output, "gyro_noise_density"));
+  const std::string file = WriteFile(dir / "defaults.yaml", dump.output);
+  const Result again = Vigil("config --config " + file);
+  ASSERT_EQ(again.exit_code, 0) << again.output;
+  EXPECT_EQ(again.output, dump.output);
+}
+
+TEST(Cli, UnknownConfigKeyNamesKeyAndLine) {
+  const fs::path dir = TempDir("unknown_key");
+  const std::string file =
+      WriteFile(dir / "bad.yaml", "estimator:\n  initial:\n    p_m: 0.2\n    q_m: 1\n");
+  const Result r = Vigil("config --config " + file);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_TRUE(Contains(r.output, "q_m")) << r.output;
+  EXPECT_TRUE(Contains(r.output, "bad.yaml:4")) << r.output;
+}
+
+TEST(Cli, MistypedAndNegativeValuesNameTheField) {
+  const Result typed = Vigil("config --set estimator.initial.p_m=abc");
+  EXPECT_EQ(typed.exit_code, 2);
+  EXPECT_TRUE(Contains(typed.output, "estimator.initial.p_m")) << typed.output;
+  const Result negative = Vigil("config --set sim.imu.noise.accel_noise_density=-1");
+  EXPECT_EQ(negative.exit_code, 2);
+  EXPECT_TRUE(Contains(negative.output, "accel_noise_density")) << negative.output;
+  const Result scenario = Vigil("run --scenario nowhere --out /tmp/vigil_cli_nowhere");
+  EXPECT_EQ(scenario.exit_code, 2);
+  EXPECT_TRUE(Contains(scenario.output, "nowhere")) << scenario.output;
+}
+
+TEST(Cli, MissingFileAndFolderExitTwo) {
+  const Result file = Vigil("config --config /nonexistent/vigil.yaml");
+  EXPECT_EQ(file.exit_code, 2);
+  EXPECT_TRUE(Contains(file.output, "/nonexistent/vigil.yaml")) << file.output;
+  const Result folder = Vigil("run --dataset /nonexistent/flight --out /tmp/vigil_cli_x");
+  EXPECT_EQ(folder.exit_code, 2);
+  EXPECT_TRUE(Contains(folder.output, "/nonexistent/flight")) << folder.output;
+  const Result traj = Vigil("run --scenario from_file --set sim.trajectory.file=/nonexistent.tum "
+                            "--out /tmp/vigil_cli_x");
+  EXPECT_EQ(traj.exit_code, 2);
+  EXPECT_TRUE(Contains(traj.output, "/nonexistent.tum")) << traj.output;
+}
+
+TEST(Cli, MalformedDatasetNamesFileAndLine) {
+  const fs::path dir = TempDir("bad_dataset");
+  const Result sim = Vigil("simulate --scenario straight_level --set sim.trajectory.duration_s=2 "
+                           "--out " + dir.string());
+  ASSERT_EQ(sim.exit_code, 0) << sim.output;
+  const fs::path imu = dir / "mav0" / "imu0" / "data.csv";
+  ASSERT_TRUE(fs::exists(imu));
+  // Truncate the 5th data row and check the message, then a NaN, then a duplicate timestamp.
+  std::ifstream in(imu);
+  std::vector<std::string> lines;
+  for (std::string l; std::getline(in, l);) lines.push_back(l);
+  in.close();
+  auto write_with = [&](std::size_t i, const std::string& replacement) {
+    std::ofstream out(imu);
+    for (std::size_t k = 0; k < lines.size(); ++k) out << (k == i ? replacement : lines[k]) << "\n";
+  };
+  const std::size_t row = 5;  // header is line 1
+  const std::string line_ref = "data.csv:" + std::to_string(row + 1);
+  write_with(row, lines[row].substr(0, lines[row].rfind(',')));
+  Result r = Vigil("run --dataset " + dir.string() + " --out " + (dir / "out").string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_TRUE(Contains(r.output, line_ref)) << r.output;
+  write_with(row, lines[row].substr(0, lines[row].rfind(',')) + ",nan");
+  r = Vigil("run --dataset " + dir.string() + " --out " + (dir / "out").string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_TRUE(Contains(r.output, line_ref)) << r.output;
+  write_with(row, lines[row - 1]);
+  r = Vigil("run --dataset " + dir.string() + " --out " + (dir / "out").string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_TRUE(Contains(r.output, line_ref)) << r.output;
+}
+
+TEST(Cli, RunWritesTheContractedOutputsAndEvalAgrees) {
+  const fs::path dir = TempDir("run");
+  const Result r = Vigil("run --scenario zigzag_level --seed 3 --set sim.trajectory.duration_s=40 "
+                         "--out " + (dir / "run").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  for (const char* f : {"trajectory.tum", "metrics.json", "resolved_config.yaml", "estimate.csv",
+                        "report.html"}) {
+    EXPECT_TRUE(fs::exists(dir / "run" / f)) << f;
+  }
+  EXPECT_TRUE(Contains(r.output, "report: "));
+  std::ifstream mj(dir / "run" / "metrics.json");
+  const nlohmann::json m = nlohmann::json::parse(mj);
+  for (const char* key : {"drift_pct_final", "drift_pct_from_gps_loss", "e2d_final_m",
+                          "e2d_max_m", "ate_m", "nees_pos_mean", "nees_att_mean", "flight_s",
+                          "wall_s", "realtime_factor"}) {
+    EXPECT_TRUE(m.contains(key)) << key;
+  }
+  EXPECT_NEAR(m["flight_s"].get<double>(), 40.0, 0.1);
+
+  // The resolved config reproduces the run.
+  const Result again = Vigil("run --scenario zigzag_level --config " +
+                             (dir / "run" / "resolved_config.yaml").string() + " --out " +
+                             (dir / "again").string());
+  ASSERT_EQ(again.exit_code, 0) << again.output;
+  std::ifstream mj2(dir / "again" / "metrics.json");
+  const nlohmann::json m2 = nlohmann::json::parse(mj2);
+  EXPECT_EQ(m2["e2d_final_m"], m["e2d_final_m"]);
+
+  // eval from the written files gives the same accuracy figures.
+  const Result ev = Vigil("eval --groundtruth " + (dir / "run" / "truth.csv").string() +
+                          " --estimate " + (dir / "run" / "estimate.csv").string() +
+                          " --gps-loss-s 30 --out " + (dir / "eval").string());
+  ASSERT_EQ(ev.exit_code, 0) << ev.output;
+  std::ifstream ej(dir / "eval" / "metrics.json");
+  const nlohmann::json e = nlohmann::json::parse(ej);
+  EXPECT_NEAR(e["e2d_final_m"].get<double>(), m["e2d_final_m"].get<double>(), 1e-6);
+  EXPECT_NEAR(e["ate_m"].get<double>(), m["ate_m"].get<double>(), 1e-3);
+}
+
+TEST(Cli, SimulatedDatasetReplaysLikeTheScenario) {
+  const fs::path dir = TempDir("replay");
+  const std::string common = "--seed 7 --set sim.trajectory.duration_s=35";
+  ASSERT_EQ(Vigil("simulate --scenario straight_descending " + common + " --out " +
+                  (dir / "data").string()).exit_code, 0);
+  const Result from_disk = Vigil("run --dataset " + (dir / "data").string() + " " + common +
+                                 " --set sim.scenario=straight_descending --out " +
+                                 (dir / "disk").string());
+  ASSERT_EQ(from_disk.exit_code, 0) << from_disk.output;
+  const Result direct = Vigil("run --scenario straight_descending " + common + " --out " +
+                              (dir / "direct").string());
+  ASSERT_EQ(direct.exit_code, 0) << direct.output;
+  std::ifstream a(dir / "disk" / "metrics.json"), b(dir / "direct" / "metrics.json");
+  const nlohmann::json ma = nlohmann::json::parse(a), mb = nlohmann::json::parse(b);
+  EXPECT_NEAR(ma["e2d_final_m"].get<double>(), mb["e2d_final_m"].get<double>(),
+              1e-6 * (1.0 + mb["e2d_final_m"].get<double>()));
+}
+
+}  // namespace
+}  // namespace vigil

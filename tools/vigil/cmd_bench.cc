@@ -1,0 +1,149 @@
+// vigil bench paper: the paper's flights over many seeds, every estimator mode side by side,
+// written as Markdown and JSON tables plus one summary report (a band over seeds) per case.
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "commands.h"
+#include "common.h"
+#include "vigil/eval/report.h"
+#include "vigil/io/config_yaml.h"
+#include "vigil/pipeline/monte_carlo.h"
+
+namespace vigil::cli {
+namespace {
+
+/// An estimator mode of the table: the config overrides that select it.
+struct ModeSpec {
+  std::string name;
+  std::vector<std::string> sets;
+};
+
+const std::vector<ModeSpec>& Modes() {
+  static const std::vector<ModeSpec> modes = {
+      {"inertial", {}},  // GPS for its window, then IMU only: the baseline vision must beat
+  };
+  return modes;
+}
+
+/// scenarios.md §4 aim column (mean final drift over 20 seeds), %; NaN where none is set.
+double AimDriftPct(const std::string& scenario) {
+  if (scenario.rfind("straight_level", 0) == 0) return 0.5;
+  if (scenario.rfind("straight_descending", 0) == 0) return 0.75;
+  if (scenario.rfind("zigzag_level", 0) == 0) return 1.25;
+  return std::nan("");
+}
+
+std::string Pct(double v) { return std::isfinite(v) ? fmt::format("{:.3f}", v) : "n/a"; }
+std::string Num(double v, const char* spec) {
+  return std::isfinite(v) ? fmt::format(fmt::runtime(spec), v) : "n/a";
+}
+
+nlohmann::json Finite(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
+
+}  // namespace
+
+void RegisterBench(CLI::App& app) {
+  struct Args {
+    ConfigArgs config;
+    int seeds = 20;
+    bool long_flights = false;
+    int jobs = 1;
+    std::string out = "results/bench";
+    std::vector<std::string> scenarios = {"straight_level", "straight_descending", "zigzag_level"};
+    std::vector<std::string> modes;
+  };
+  auto args = std::make_shared<Args>();
+  CLI::App* bench = app.add_subcommand("bench", "Monte Carlo benchmark tables");
+  bench->require_subcommand(1);
+  CLI::App* cmd = bench->add_subcommand("paper", "the paper's flights over seeds 1..N, every mode");
+  cmd->add_option("--seeds", args->seeds, "number of seeds (1..N)")->check(CLI::Range(1, 1000));
+  cmd->add_flag("--long", args->long_flights, "also the 10 km (*_long) variants");
+  cmd->add_option("--jobs", args->jobs, "parallel runs")->check(CLI::Range(1, 64));
+  cmd->add_option("--out", args->out, "output folder");
+  cmd->add_option("--scenarios", args->scenarios, "scenarios to run");
+  cmd->add_option("--modes", args->modes, "modes to run (default: all)");
+  AddConfigOptions(*cmd, args->config);
+  cmd->callback([args] {
+    std::vector<std::string> scenarios = args->scenarios;
+    if (args->long_flights) {
+      for (const std::string& s : args->scenarios) scenarios.push_back(s + "_long");
+    }
+    std::vector<ModeSpec> modes;
+    for (const ModeSpec& m : Modes()) {
+      if (args->modes.empty() ||
+          std::find(args->modes.begin(), args->modes.end(), m.name) != args->modes.end()) {
+        modes.push_back(m);
+      }
+    }
+    if (modes.empty()) throw InputError("--modes: no known mode selected");
+    std::vector<std::uint64_t> seeds;
+    for (int k = 1; k <= args->seeds; ++k) seeds.push_back(static_cast<std::uint64_t>(k));
+    std::filesystem::create_directories(args->out);
+
+    nlohmann::json json = nlohmann::json::array();
+    std::string md =
+        "| flight | mode | seeds | mean drift % | median % | worst % | paper % | aim % | "
+        "mean drift from GPS loss % | mean e2d final m | MC NEES pos | MC NEES att | "
+        "NEES 95 % bounds | real-time factor |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    for (const std::string& scenario : scenarios) {
+      for (const ModeSpec& mode : modes) {
+        std::vector<std::string> extra = mode.sets;
+        extra.push_back("sim.scenario=" + scenario);
+        McCase mc{scenario + " / " + mode.name, mode.name,
+                  LoadResolvedConfig(args->config, extra), {}};
+        mc.file_poses = LoadScenarioPoses(mc.config);
+        const McCaseResult r =
+            RunMonteCarloCase(mc, seeds, args->jobs, TerminalProgress(mc.name));
+        const double paper = PaperDriftPct(scenario);
+        md += fmt::format(
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | [{}, {}] | {} |\n",
+            scenario, mode.name, r.runs.size(), Pct(r.drift_final.mean),
+            Pct(r.drift_final.median), Pct(r.drift_final.worst), Pct(paper),
+            Pct(AimDriftPct(scenario)), Pct(r.drift_from_gps_loss.mean),
+            Num(r.mean_e2d_final_m, "{:.1f}"), Num(r.nees.grand_mean_pos, "{:.2f}"),
+            Num(r.nees.grand_mean_att, "{:.2f}"), Num(r.nees.lower, "{:.2f}"),
+            Num(r.nees.upper, "{:.2f}"), Num(r.mean_realtime_factor, "{:.0f}"));
+        json.push_back({{"scenario", scenario},
+                        {"mode", mode.name},
+                        {"seeds", r.runs.size()},
+                        {"drift_pct_mean", Finite(r.drift_final.mean)},
+                        {"drift_pct_median", Finite(r.drift_final.median)},
+                        {"drift_pct_worst", Finite(r.drift_final.worst)},
+                        {"drift_pct_from_gps_loss_mean", Finite(r.drift_from_gps_loss.mean)},
+                        {"e2d_final_m_mean", Finite(r.mean_e2d_final_m)},
+                        {"paper_drift_pct", Finite(paper)},
+                        {"aim_drift_pct", Finite(AimDriftPct(scenario))},
+                        {"mc_nees_pos_mean", Finite(r.nees.grand_mean_pos)},
+                        {"mc_nees_att_mean", Finite(r.nees.grand_mean_att)},
+                        {"mc_nees_fraction_pos_inside", Finite(r.nees.fraction_pos_inside)},
+                        {"mc_nees_fraction_att_inside", Finite(r.nees.fraction_att_inside)},
+                        {"mc_nees_lower", Finite(r.nees.lower)},
+                        {"mc_nees_upper", Finite(r.nees.upper)},
+                        {"realtime_factor_mean", Finite(r.mean_realtime_factor)}});
+        ReportOptions ro;
+        ro.title = fmt::format("vigil bench: {} over {} seeds", mc.name, r.runs.size());
+        ro.reference_drift_pct = paper;
+        ro.band = r.runs.size() > 1;
+        const std::string case_dir =
+            (std::filesystem::path(args->out) / (scenario + "_" + mode.name)).string();
+        std::filesystem::create_directories(case_dir);
+        WriteReport(r.runs, ro, case_dir + "/report.html");
+      }
+    }
+    const std::string md_path = (std::filesystem::path(args->out) / "paper.md").string();
+    const std::string json_path = (std::filesystem::path(args->out) / "paper.json").string();
+    std::ofstream(md_path) << md;
+    std::ofstream(json_path) << json.dump(2) << "\n";
+    std::printf("%s\ntables: %s, %s\nreports: %s/<flight>_<mode>/report.html\n", md.c_str(),
+                md_path.c_str(), json_path.c_str(), args->out.c_str());
+  });
+}
+
+}  // namespace vigil::cli

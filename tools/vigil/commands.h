@@ -1,0 +1,16 @@
+// One registration function per subcommand (git-style: vigil <command> ...). Each adds its
+// subcommand with a callback; callbacks throw InputError for bad input.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace vigil::cli {
+
+void RegisterSimulate(CLI::App& app);
+void RegisterRun(CLI::App& app);
+void RegisterEval(CLI::App& app);
+void RegisterConfig(CLI::App& app);
+void RegisterReport(CLI::App& app);
+void RegisterBench(CLI::App& app);
+
+}  // namespace vigil::cli

@@ -1,0 +1,68 @@
+#include "common.h"
+
+#include <fmt/format.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "vigil/io/config_yaml.h"
+#include "vigil/io/trajectory_io.h"
+
+namespace vigil::cli {
+
+void AddConfigOptions(CLI::App& cmd, ConfigArgs& args) {
+  cmd.add_option("--config", args.files, "YAML config file(s), applied in order over the defaults")
+      ->check(CLI::ExistingFile);
+  cmd.add_option("--set", args.sets, "override one key, e.g. --set estimator.initial.p_m=0.2");
+}
+
+Config LoadResolvedConfig(const ConfigArgs& args, const std::vector<std::string>& extra_sets) {
+  std::vector<std::string> sets = args.sets;
+  sets.insert(sets.end(), extra_sets.begin(), extra_sets.end());
+  return LoadConfig(args.files, sets);
+}
+
+std::vector<PoseSample> LoadScenarioPoses(const Config& config) {
+  if (config.sim.scenario != "from_file") return {};
+  return ReadPoseFile(config.sim.trajectory.file, config.sim.trajectory.file_format);
+}
+
+ProgressFn TerminalProgress(const std::string& what) {
+  if (!isatty(STDERR_FILENO)) return {};
+  return [what](double fraction) {
+    const int width = 30;
+    const int filled = static_cast<int>(std::lround(fraction * width));
+    std::fprintf(stderr, "\r%s [%s%s] %3d%%", what.c_str(), std::string(filled, '#').c_str(),
+                 std::string(width - filled, ' ').c_str(),
+                 static_cast<int>(std::lround(100 * fraction)));
+    if (fraction >= 1.0) std::fprintf(stderr, "\r%s\r", std::string(what.size() + 40, ' ').c_str());
+    std::fflush(stderr);
+  };
+}
+
+namespace {
+std::string Fmt(double v, const char* spec = "{:.3f}") {
+  return std::isfinite(v) ? fmt::format(fmt::runtime(spec), v) : std::string("n/a");
+}
+}  // namespace
+
+std::string MetricsTable(const Metrics& m) {
+  std::string s;
+  s += fmt::format("  {:<28}{:>12}\n", "flight", Fmt(m.flight_s, "{:.1f} s"));
+  s += fmt::format("  {:<28}{:>12}\n", "distance", Fmt(m.distance_m, "{:.0f} m"));
+  s += fmt::format("  {:<28}{:>12}\n", "drift (final)", Fmt(m.drift_pct_final, "{:.3f} %"));
+  s += fmt::format("  {:<28}{:>12}\n", "drift (from GPS loss)",
+                   Fmt(m.drift_pct_from_gps_loss, "{:.3f} %"));
+  s += fmt::format("  {:<28}{:>12}\n", "e2d final / max",
+                   Fmt(m.e2d_final_m, "{:.1f}") + " / " + Fmt(m.e2d_max_m, "{:.1f} m"));
+  s += fmt::format("  {:<28}{:>12}\n", "ATE", Fmt(m.ate_m, "{:.2f} m"));
+  s += fmt::format("  {:<28}{:>12}\n", "NEES pos / att (3 dof)",
+                   Fmt(m.nees_pos_mean, "{:.2f}") + " / " + Fmt(m.nees_att_mean, "{:.2f}"));
+  s += fmt::format("  {:<28}{:>12}\n", "GPS fixes used / rejected",
+                   fmt::format("{} / {}", m.gps_fixes_accepted, m.gps_fixes_rejected));
+  s += fmt::format("  {:<28}{:>12}\n", "real-time factor", Fmt(m.realtime_factor, "{:.0f}x"));
+  return s;
+}
+
+}  // namespace vigil::cli
