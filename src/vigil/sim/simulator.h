@@ -1,7 +1,8 @@
 // Flight simulator (scenarios.md §1–2, math.md §8): truth trajectories from coordinated flight
 // (eq. 8.1) or a pose file, IMU synthesis with white noise and bias random walks (§8.1), GPS fixes
 // inside an availability window. Deterministic for a seed: the same options and seed give the
-// same samples bit for bit.
+// same samples bit for bit. Pose files are read by the io module; the simulator takes the
+// loaded poses.
 #pragma once
 
 #include <cstdint>
@@ -22,14 +23,15 @@ struct TrajectoryOptions {
   double altitude_agl_m = 150.0;       ///< level flights; ground is the z_N = 0 plane
   double alpha_deg = 2.0;              ///< constant angle of attack (pitch offset about y_B)
   double duration_s = 0.0;             ///< 0: the scenario's own length (120 s, long: 400 s)
-  double descent_start_agl_m = 250.0;  ///< straight_descending (long variant: 600 m)
+  double descent_start_agl_m = 250.0;  ///< straight_descending
+  double descent_start_long_agl_m = 600.0;  ///< straight_descending_long
   double descent_per_horizontal = 0.05;  ///< 10 m per 200 m
   double zigzag_amplitude_m = 50.0;    ///< east offset between -A and +A
   double zigzag_leg_north_m = 300.0;   ///< north distance of one leg
   double max_bank_deg = 30.0;          ///< corners are smoothed so the bank stays below this
   std::string file;                    ///< from_file: TUM ("t x y z qx qy qz qw") or EuRoC GT CSV
   std::string file_format = "auto";    ///< from_file: auto | tum | euroc
-  double file_lift_m = 0.0;            ///< from_file: added height above the file's frame, m
+  double file_lift_m = 0.0;            ///< from_file: moved up (against g_N) by this, m
   double file_speed_scale = 1.0;       ///< from_file: time is divided by this factor
   double file_smoothing_knot_s = 0.1;  ///< from_file: B-spline knot spacing, s
 
@@ -40,6 +42,8 @@ struct TrajectoryOptions {
     v("alpha_deg", alpha_deg, "angle of attack (pitch offset), deg");
     v("duration_s", duration_s, "flight length, s; 0 = the scenario's own (120 s, long 400 s)");
     v("descent_start_agl_m", descent_start_agl_m, "start altitude of straight_descending, m");
+    v("descent_start_long_agl_m", descent_start_long_agl_m,
+      "start altitude of straight_descending_long, m");
     v("descent_per_horizontal", descent_per_horizontal, "sink per horizontal distance (0.05 = 10 m / 200 m)");
     v("zigzag_amplitude_m", zigzag_amplitude_m, "zigzag east offset amplitude, m");
     v("zigzag_leg_north_m", zigzag_leg_north_m, "zigzag north distance per leg, m");
@@ -130,14 +134,21 @@ class Trajectory {
 /// Names accepted by SimOptions::scenario.
 std::vector<std::string> ScenarioNames();
 
-/// Builds the trajectory of a scenario. Throws InputError for an unknown name or a bad file.
-std::unique_ptr<Trajectory> MakeTrajectory(const SimOptions& options);
+/// Builds the trajectory of a scenario. `file_poses` are the poses of trajectory.file, already
+/// loaded by the io module; only `from_file` uses them. Throws InputError for bad options or
+/// poses that cannot make a smooth trajectory (too few, time not increasing, too short).
+std::unique_ptr<Trajectory> MakeTrajectory(const SimOptions& options,
+                                           const std::vector<PoseSample>& file_poses = {});
 
 /// Noise-free specific force and rate of a kinematic state: a_m = R_BN (a_N - g_N), ω_m = ω_B.
 ImuSample IdealImu(const KinematicState& x, const Eigen::Vector3d& g_N, TimeNs t_ns);
 
 /// Simulates the whole flight: truth at every IMU sample, IMU with noise and bias random walks,
 /// GPS fixes inside the availability window. The dataset's imu_noise is the truth noise.
-Dataset Simulate(const SimOptions& options, std::uint64_t seed);
+/// IMU samples are at t = k·round(1e9/imu.rate_hz) ns for t in [0, T]; each GPS fix sits on the
+/// IMU sample nearest to its own tick j·round(1e9/gps.rate_hz) ns. IMU noise, bias walks and
+/// GPS noise use separate streams forked from `seed`, so GPS options never change the IMU data.
+Dataset Simulate(const SimOptions& options, std::uint64_t seed,
+                 const std::vector<PoseSample>& file_poses = {});
 
 }  // namespace vigil

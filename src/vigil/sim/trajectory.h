@@ -1,0 +1,39 @@
+// Building blocks of the simulator's truth trajectories (scenarios.md §2): coordinated-flight
+// attitude (math.md eq. 8.1 plus the angle-of-attack pitch), the straight and zig-zag flight
+// paths, and the smoothing B-spline through a pose file. MakeTrajectory (simulator.h) picks one
+// per scenario; these factories are exposed for tests and for the io module's file scenario.
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "vigil/sim/simulator.h"
+
+namespace vigil {
+
+/// R_NB of coordinated flight with zero sideslip, math.md (8.1): x_B along v_N, z_B opposite
+/// to the part of the specific force f_N = a_N - g_N normal to x_B; then the constant angle of
+/// attack as a nose-up pitch about y_B: R_NB = R_NW R_y(alpha).
+Eigen::Matrix3d CoordinatedFlightAttitude(const Eigen::Vector3d& v_N, const Eigen::Vector3d& a_N,
+                                          const Eigen::Vector3d& g_N, double alpha_rad);
+
+/// Constant-velocity flight from p0_N (straight_level, straight_descending).
+std::unique_ptr<Trajectory> MakeStraightTrajectory(const Eigen::Vector3d& p0_N,
+                                                   const Eigen::Vector3d& v_N, double alpha_rad,
+                                                   const Eigen::Vector3d& g_N, double duration_s);
+
+/// Level zig-zag at constant ground speed (zigzag_level), starting at p0_N heading east of
+/// north; geometry in trajectory.cc. Throws InputError when the corners cannot fit the legs.
+std::unique_ptr<Trajectory> MakeZigzagTrajectory(const TrajectoryOptions& options,
+                                                 const Eigen::Vector3d& p0_N,
+                                                 const Eigen::Vector3d& g_N, double duration_s);
+
+/// Smoothing B-spline through poses (from_file); see spline_trajectory.cc. Applies
+/// file_speed_scale, file_lift_m (against g_N), file_smoothing_knot_s and duration_s.
+std::unique_ptr<Trajectory> MakeSplineTrajectory(const TrajectoryOptions& options,
+                                                 const std::vector<PoseSample>& poses,
+                                                 const Eigen::Vector3d& g_N);
+
+}  // namespace vigil
