@@ -199,6 +199,7 @@ Dataset Simulate(const SimOptions& options, std::uint64_t seed,
 
   Eigen::Vector3d beta_a = imu.initial_beta_a;
   Eigen::Vector3d beta_w = imu.initial_beta_w;
+  Eigen::Quaterniond q_BN_previous = Eigen::Quaterniond::Identity();
   std::int64_t gps_tick = 0;
   std::int64_t gps_sample = 0;
   for (std::int64_t k = 0; k < samples; ++k) {
@@ -209,6 +210,8 @@ Dataset Simulate(const SimOptions& options, std::uint64_t seed,
     truth.t_ns = t_ns;
     truth.p_NB = x.p_N;
     truth.q_BN = Eigen::Quaterniond(x.R_NB.transpose()).normalized();
+    if (truth.q_BN.dot(q_BN_previous) < 0.0) truth.q_BN.coeffs() *= -1.0;  // sign-continuous
+    q_BN_previous = truth.q_BN;
     truth.v_N = x.v_N;
     truth.beta_a = beta_a;
     truth.beta_w = beta_w;

@@ -19,7 +19,7 @@ namespace vigil {
 
 /// Shape of the flight. Defaults are the paper's scenarios (scenarios.md §1–2).
 struct TrajectoryOptions {
-  double speed_mps = 25.0;             ///< ground speed, no wind
+  double speed_mps = 25.0;             ///< ground speed along the path (no wind)
   double altitude_agl_m = 150.0;       ///< level flights; ground is the z_N = 0 plane
   double alpha_deg = 2.0;              ///< constant angle of attack (pitch offset about y_B)
   double duration_s = 0.0;             ///< 0: the scenario's own length (120 s, long: 400 s)
@@ -37,7 +37,7 @@ struct TrajectoryOptions {
 
   template <class V>
   void Visit(V& v) {
-    v("speed_mps", speed_mps, "ground speed, m/s");
+    v("speed_mps", speed_mps, "ground speed along the flight path, m/s");
     v("altitude_agl_m", altitude_agl_m, "altitude above the ground plane of level flights, m");
     v("alpha_deg", alpha_deg, "angle of attack (pitch offset), deg");
     v("duration_s", duration_s, "flight length, s; 0 = the scenario's own (120 s, long 400 s)");
@@ -131,7 +131,11 @@ class Trajectory {
   virtual KinematicState At(double t_s) const = 0;
 };
 
-/// Names accepted by SimOptions::scenario.
+/// Names accepted by SimOptions::scenario. The flights start at p_N = (0, 0, -start altitude)
+/// heading north: straight_level; straight_descending (speed along the path, sink V sin γ,
+/// tan γ = descent_per_horizontal); zigzag_level (smoothed triangle wave whose corners peak at
+/// ±A, one leg per zigzag_leg_north_m, raised-cosine corners at max_bank_deg; see trajectory.cc);
+/// each also as *_long (400 s instead of 120 s); from_file (a spline through loaded poses).
 std::vector<std::string> ScenarioNames();
 
 /// Builds the trajectory of a scenario. `file_poses` are the poses of trajectory.file, already

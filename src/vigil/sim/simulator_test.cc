@@ -338,6 +338,22 @@ TEST(Simulate, SamplesImuAndTruthOnTheNanosecondGridIncludingTheEnd) {
   EXPECT_EQ(data.truth[0].beta_w, o.imu.initial_beta_w);
 }
 
+TEST(Simulate, TruthMatchesTheTrajectoryWithSignContinuousQuaternions) {
+  const SimOptions o = Scenario("zigzag_level");
+  const Dataset data = Simulate(o, 8);
+  const auto trajectory = MakeTrajectory(o);
+  for (std::size_t k = 0; k < data.truth.size(); ++k) {
+    const TruthSample& truth = data.truth[k];
+    const KinematicState x = trajectory->At(ToSeconds(truth.t_ns));
+    ASSERT_EQ(truth.p_NB, x.p_N);
+    ASSERT_EQ(truth.v_N, x.v_N);
+    ASSERT_LT((truth.q_BN.toRotationMatrix() - x.R_NB.transpose()).norm(), 1e-12);
+    if (k > 0) {
+      ASSERT_GT(truth.q_BN.dot(data.truth[k - 1].q_BN), 0.0) << k;
+    }
+  }
+}
+
 TEST(Simulate, ImuNoiseHasThePerSampleSigmaOfItsDensityAndBiasesAreAdded) {
   const SimOptions o = Scenario("zigzag_level");
   const Dataset data = Simulate(o, 11);

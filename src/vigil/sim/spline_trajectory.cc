@@ -95,13 +95,15 @@ class SplineTrajectory final : public Trajectory {
   double duration_s_;
 };
 
-[[noreturn]] void Fail(const std::string& what) { throw InputError("from_file: " + what); }
-
 }  // namespace
 
 std::unique_ptr<Trajectory> MakeSplineTrajectory(const TrajectoryOptions& options,
                                                  const std::vector<PoseSample>& poses,
                                                  const Eigen::Vector3d& g_N) {
+  const auto Fail = [&](const std::string& what) {
+    throw InputError("from_file" + (options.file.empty() ? "" : " '" + options.file + "'") +
+                     ": " + what);
+  };
   const int N = static_cast<int>(poses.size());
   if (N < kMinPoses) {
     std::ostringstream os;
