@@ -1,0 +1,296 @@
+#include "vigil/io/euroc.h"
+
+#include <fmt/format.h>
+#include <yaml-cpp/yaml.h>
+
+#include <charconv>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "vigil/core/error.h"
+#include "vigil/io/csv.h"
+#include "vigil/io/io_util.h"
+#include "vigil/io/trajectory_io.h"
+
+namespace vigil {
+namespace {
+
+namespace fs = std::filesystem;
+using io_detail::Num;
+
+constexpr int kGpsColumns = 7;
+constexpr int kGpsVelocityColumns = 13;
+
+std::vector<ImuSample> ReadImu(const std::string& path) {
+  const Table table = Table::Read(path, {Separator::kComma, 7});
+  std::vector<ImuSample> imu(table.rows());
+  std::vector<TimeNs> t_ns(table.rows());
+  for (std::size_t r = 0; r < table.rows(); ++r) {
+    ImuSample& s = imu[r];
+    s.t_ns = t_ns[r] = table.Int64(r, 0);
+    s.w_B = {table.Double(r, 1), table.Double(r, 2), table.Double(r, 3)};
+    s.a_B = {table.Double(r, 4), table.Double(r, 5), table.Double(r, 6)};
+  }
+  RequireStrictlyIncreasing(table, t_ns);
+  return imu;
+}
+
+double Sigma(const Table& table, std::size_t r, int c) {
+  const double sigma = table.Double(r, c);
+  if (sigma < 0.0) {
+    throw InputError(table.Where(r) + ": column " + std::to_string(c + 1) + ": sigma " +
+                     Num(sigma) + " is negative");
+  }
+  return sigma;
+}
+
+std::vector<GpsFix> ReadGps(const std::string& path) {
+  const Table table = Table::Read(path, {Separator::kComma, -1});
+  if (table.columns() != kGpsColumns && table.columns() != kGpsVelocityColumns) {
+    throw InputError(table.Where(0) + ": gps0/data.csv needs 7 columns (t, p_N, sigma) or 13 "
+                                      "(with v_N and sigma_v), found " +
+                     std::to_string(table.columns()));
+  }
+  std::vector<GpsFix> gps(table.rows());
+  std::vector<TimeNs> t_ns(table.rows());
+  for (std::size_t r = 0; r < table.rows(); ++r) {
+    GpsFix& f = gps[r];
+    f.t_ns = t_ns[r] = table.Int64(r, 0);
+    f.p_N = {table.Double(r, 1), table.Double(r, 2), table.Double(r, 3)};
+    const Eigen::Vector3d sigma_p(Sigma(table, r, 4), Sigma(table, r, 5), Sigma(table, r, 6));
+    f.R_p = sigma_p.cwiseAbs2().asDiagonal();
+    if (table.columns() == kGpsVelocityColumns) {
+      int empty = 0;
+      for (int c = kGpsColumns; c < kGpsVelocityColumns; ++c) empty += table.Text(r, c).empty();
+      if (empty == kGpsVelocityColumns - kGpsColumns) continue;  // this fix has no velocity
+      if (empty != 0) {
+        throw InputError(table.Where(r) +
+                         ": velocity columns 8-13 must be all present or all empty");
+      }
+      f.v_N = Eigen::Vector3d(table.Double(r, 7), table.Double(r, 8), table.Double(r, 9));
+      const Eigen::Vector3d sigma_v(Sigma(table, r, 10), Sigma(table, r, 11), Sigma(table, r, 12));
+      f.R_v = sigma_v.cwiseAbs2().asDiagonal();
+    }
+  }
+  RequireStrictlyIncreasing(table, t_ns);
+  return gps;
+}
+
+std::string ReadText(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path + ": cannot open file");
+  std::stringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+/// Loads a YAML file; blanks a leading OpenCV "%YAML:1.0" directive, which yaml-cpp rejects,
+/// keeping the line numbers.
+YAML::Node LoadYaml(const std::string& path) {
+  std::string text = ReadText(path);
+  if (text.rfind("%YAML:", 0) == 0) text.replace(0, text.find('\n'), "");
+  try {
+    return YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    throw InputError(path + ":" + std::to_string(e.mark.line + 1) + ": invalid YAML: " + e.msg);
+  }
+}
+
+double YamlNumber(const YAML::Node& node, const std::string& path, const std::string& key) {
+  double value = 0.0;
+  const std::string s = node.IsScalar() ? node.Scalar() : "";
+  const auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), value);
+  if (s.empty() || ec != std::errc() || ptr != s.data() + s.size() || !std::isfinite(value)) {
+    throw InputError(path + ":" + std::to_string(node.Mark().line + 1) + ": " + key +
+                     ": expected a finite number");
+  }
+  return value;
+}
+
+/// Noise densities from an EuRoC imu0/sensor.yaml; none when the file states none of them.
+std::optional<ImuNoise> ReadImuNoise(const std::string& path) {
+  const YAML::Node root = LoadYaml(path);
+  if (!root.IsMap()) throw InputError(path + ": expected a YAML mapping");
+  ImuNoise noise;
+  const std::pair<const char*, double*> keys[] = {
+      {"gyroscope_noise_density", &noise.gyro_noise_density},
+      {"gyroscope_random_walk", &noise.gyro_random_walk},
+      {"accelerometer_noise_density", &noise.accel_noise_density},
+      {"accelerometer_random_walk", &noise.accel_random_walk}};
+  int found = 0;
+  for (const auto& [key, field] : keys) found += static_cast<bool>(root[key]);
+  if (found == 0) return std::nullopt;
+  for (const auto& [key, field] : keys) {
+    const YAML::Node node = root[key];
+    if (!node) throw InputError(path + ": missing key '" + std::string(key) + "'");
+    *field = YamlNumber(node, path, key);
+    if (*field < 0.0) {
+      throw InputError(path + ":" + std::to_string(node.Mark().line + 1) + ": " + key +
+                       ": must be >= 0");
+    }
+  }
+  return noise;
+}
+
+/// name and g_N from vigil.yaml (strict: other keys are errors).
+void ReadVigilYaml(const std::string& path, Dataset& dataset) {
+  const YAML::Node root = LoadYaml(path);
+  if (root.IsNull()) return;
+  if (!root.IsMap()) throw InputError(path + ": expected a YAML mapping");
+  for (const auto& kv : root) {
+    const std::string key = kv.first.Scalar();
+    const std::string at = path + ":" + std::to_string(kv.first.Mark().line + 1);
+    if (key == "name") {
+      if (!kv.second.IsScalar()) throw InputError(at + ": name: expected a string");
+      dataset.name = kv.second.Scalar();
+    } else if (key == "g_N") {
+      if (!kv.second.IsSequence() || kv.second.size() != 3) {
+        throw InputError(at + ": g_N: expected a sequence of 3 numbers");
+      }
+      for (std::size_t i = 0; i < 3; ++i) {
+        dataset.g_N[static_cast<int>(i)] =
+            YamlNumber(kv.second[i], path, "g_N[" + std::to_string(i) + "]");
+      }
+    } else {
+      throw InputError(at + ": unknown key '" + key + "' (known keys: name, g_N)");
+    }
+  }
+}
+
+void RemoveIfPresent(const fs::path& p) {
+  std::error_code ec;
+  fs::remove(p, ec);
+  if (ec) throw InputError(p.string() + ": cannot remove stale file: " + ec.message());
+}
+
+bool IsDiagonal(const Eigen::Matrix3d& M) {
+  return (M - Eigen::Matrix3d(M.diagonal().asDiagonal())).cwiseAbs().maxCoeff() == 0.0;
+}
+
+}  // namespace
+
+Dataset ReadAslDataset(const std::string& dir) {
+  const fs::path given(dir);
+  std::error_code ec;
+  if (!fs::is_directory(given, ec)) throw InputError(dir + ": no such folder");
+  // The dataset folder holds mav0/; the caller may also name mav0/ itself.
+  fs::path folder = fs::absolute(given, ec).lexically_normal();
+  if (!folder.has_filename()) folder = folder.parent_path();  // a trailing '/'
+  fs::path mav0 = given / "mav0";
+  if (!fs::is_directory(mav0, ec)) {
+    mav0 = given;
+    folder = folder.parent_path();
+  }
+  const fs::path imu_csv = mav0 / "imu0" / "data.csv";
+  if (!fs::is_regular_file(imu_csv, ec)) {
+    throw InputError(imu_csv.string() + ": missing (is " + dir + " an ASL/EuRoC dataset folder?)");
+  }
+
+  Dataset dataset;
+  dataset.g_N = Eigen::Vector3d(0.0, 0.0, -9.81);  // EuRoC's world frame is z-up
+  dataset.name = folder.filename().string();
+  dataset.imu = ReadImu(imu_csv.string());
+  const fs::path sensor_yaml = mav0 / "imu0" / "sensor.yaml";
+  if (fs::is_regular_file(sensor_yaml, ec)) dataset.imu_noise = ReadImuNoise(sensor_yaml.string());
+  const fs::path gps_csv = mav0 / "gps0" / "data.csv";
+  if (fs::is_regular_file(gps_csv, ec)) dataset.gps = ReadGps(gps_csv.string());
+  const fs::path truth_csv = mav0 / "state_groundtruth_estimate0" / "data.csv";
+  if (fs::is_regular_file(truth_csv, ec)) dataset.truth = ReadEurocGroundTruth(truth_csv.string());
+  const fs::path vigil_yaml = mav0 / "vigil.yaml";
+  if (fs::is_regular_file(vigil_yaml, ec)) ReadVigilYaml(vigil_yaml.string(), dataset);
+  return dataset;
+}
+
+void WriteAslDataset(const Dataset& dataset, const std::string& dir) {
+  const fs::path mav0 = fs::path(dir) / "mav0";
+  for (const GpsFix& f : dataset.gps) {
+    if (!IsDiagonal(f.R_p) || (f.v_N && !IsDiagonal(f.R_v))) {
+      throw InputError(dir + ": GPS fix at t_ns " + std::to_string(f.t_ns) +
+                       " has a non-diagonal covariance; gps0/data.csv stores per-axis sigma only");
+    }
+  }
+  io_detail::CreateFolder((mav0 / "imu0").string());
+
+  {
+    io_detail::OutputFile file((mav0 / "imu0" / "data.csv").string());
+    auto& out = file.stream();
+    out << "#timestamp [ns],w_RS_S_x [rad s^-1],w_RS_S_y [rad s^-1],w_RS_S_z [rad s^-1],"
+           "a_RS_S_x [m s^-2],a_RS_S_y [m s^-2],a_RS_S_z [m s^-2]\n";
+    for (const ImuSample& s : dataset.imu) {
+      out << fmt::format("{},{},{},{},{},{},{}\n", s.t_ns, Num(s.w_B.x()), Num(s.w_B.y()),
+                         Num(s.w_B.z()), Num(s.a_B.x()), Num(s.a_B.y()), Num(s.a_B.z()));
+    }
+    file.Close();
+  }
+
+  const fs::path sensor_yaml = mav0 / "imu0" / "sensor.yaml";
+  if (dataset.imu_noise) {
+    const ImuNoise& n = *dataset.imu_noise;
+    io_detail::OutputFile file(sensor_yaml.string());
+    file.stream() << "%YAML:1.0\n"
+                  << "sensor_type: imu\n"
+                  << "gyroscope_noise_density: " << Num(n.gyro_noise_density)
+                  << "  # [ rad / s / sqrt(Hz) ]\n"
+                  << "gyroscope_random_walk: " << Num(n.gyro_random_walk)
+                  << "  # [ rad / s^2 / sqrt(Hz) ]\n"
+                  << "accelerometer_noise_density: " << Num(n.accel_noise_density)
+                  << "  # [ m / s^2 / sqrt(Hz) ]\n"
+                  << "accelerometer_random_walk: " << Num(n.accel_random_walk)
+                  << "  # [ m / s^3 / sqrt(Hz) ]\n";
+    file.Close();
+  } else {
+    RemoveIfPresent(sensor_yaml);
+  }
+
+  const fs::path gps_csv = mav0 / "gps0" / "data.csv";
+  if (!dataset.gps.empty()) {
+    bool any_velocity = false;
+    for (const GpsFix& f : dataset.gps) any_velocity = any_velocity || f.v_N.has_value();
+    io_detail::CreateFolder((mav0 / "gps0").string());
+    io_detail::OutputFile file(gps_csv.string());
+    auto& out = file.stream();
+    out << "#timestamp [ns],p_N_x [m],p_N_y [m],p_N_z [m],sigma_x [m],sigma_y [m],sigma_z [m]";
+    if (any_velocity) {
+      out << ",v_N_x [m s^-1],v_N_y [m s^-1],v_N_z [m s^-1],sigma_vx [m s^-1],"
+             "sigma_vy [m s^-1],sigma_vz [m s^-1]";
+    }
+    out << "\n";
+    for (const GpsFix& f : dataset.gps) {
+      const Eigen::Vector3d sigma_p = f.R_p.diagonal().cwiseSqrt();
+      out << fmt::format("{},{},{},{},{},{},{}", f.t_ns, Num(f.p_N.x()), Num(f.p_N.y()),
+                         Num(f.p_N.z()), Num(sigma_p.x()), Num(sigma_p.y()), Num(sigma_p.z()));
+      if (any_velocity && f.v_N) {
+        const Eigen::Vector3d sigma_v = f.R_v.diagonal().cwiseSqrt();
+        out << fmt::format(",{},{},{},{},{},{}", Num(f.v_N->x()), Num(f.v_N->y()),
+                           Num(f.v_N->z()), Num(sigma_v.x()), Num(sigma_v.y()), Num(sigma_v.z()));
+      } else if (any_velocity) {
+        out << ",,,,,,";
+      }
+      out << "\n";
+    }
+    file.Close();
+  } else {
+    RemoveIfPresent(gps_csv);
+  }
+
+  const fs::path truth_csv = mav0 / "state_groundtruth_estimate0" / "data.csv";
+  if (!dataset.truth.empty()) {
+    io_detail::CreateFolder((mav0 / "state_groundtruth_estimate0").string());
+    WriteEurocGroundTruth(truth_csv.string(), dataset.truth);
+  } else {
+    RemoveIfPresent(truth_csv);
+  }
+
+  io_detail::OutputFile file((mav0 / "vigil.yaml").string());
+  YAML::Emitter name;
+  name << YAML::DoubleQuoted << dataset.name;
+  file.stream() << "# vigil dataset facts not in the EuRoC layout\n"
+                << "name: " << name.c_str() << "\n"
+                << "g_N: [" << Num(dataset.g_N.x()) << ", " << Num(dataset.g_N.y()) << ", "
+                << Num(dataset.g_N.z()) << "]  # gravity in the world frame N, m/s²\n";
+  file.Close();
+}
+
+}  // namespace vigil

@@ -1,0 +1,31 @@
+// EuRoC/ASL dataset folders (mav0/<sensor>/data.csv) read into and written from a Dataset.
+// Read: imu0/data.csv (required), imu0/sensor.yaml (noise densities), gps0/data.csv (vigil's own
+// GPS format, below), state_groundtruth_estimate0/data.csv, and vigil.yaml (name and g_N; without
+// it, as in real EuRoC, g_N = [0, 0, -9.81] in the z-up world and the name is the folder's).
+//
+// gps0/data.csv (vigil-specific): 7 columns
+//   #timestamp [ns],p_N_x [m],p_N_y [m],p_N_z [m],sigma_x [m],sigma_y [m],sigma_z [m]
+// or 13, adding velocity: ...,v_N_x [m s^-1],v_N_y [m s^-1],v_N_z [m s^-1],
+//   sigma_vx [m s^-1],sigma_vy [m s^-1],sigma_vz [m s^-1]
+// where a fix without velocity leaves the six velocity fields empty. The covariances are
+// diagonal: R_p = diag(sigma²), R_v = diag(sigma_v²).
+#pragma once
+
+#include <string>
+
+#include "vigil/sensors/types.h"
+
+namespace vigil {
+
+/// Reads the folder holding mav0/, or mav0/ itself. Throws InputError naming file:line for a
+/// missing folder or imu0/data.csv, malformed or truncated rows, NaN/inf samples and timestamps
+/// that are not strictly increasing.
+Dataset ReadAslDataset(const std::string& dir);
+
+/// Writes dir/mav0/{imu0/data.csv, imu0/sensor.yaml (if imu_noise), gps0/data.csv (if fixes),
+/// state_groundtruth_estimate0/data.csv (if truth), vigil.yaml}; numbers in shortest round-trip
+/// form. Optional files of an earlier write that this dataset does not have are removed. Throws
+/// InputError when a fix's covariance is not diagonal (the format stores per-axis σ only).
+void WriteAslDataset(const Dataset& dataset, const std::string& dir);
+
+}  // namespace vigil
