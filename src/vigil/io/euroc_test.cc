@@ -1,0 +1,249 @@
+#include "vigil/io/euroc.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+
+#include "vigil/io/io_test_util.h"
+
+namespace vigil {
+namespace {
+
+namespace fs = std::filesystem;
+using io_test::Contains;
+using io_test::FreshDir;
+using io_test::MessageOf;
+using io_test::SharedData;
+using io_test::WriteFile;
+
+Dataset SmallDataset() {
+  Dataset d;
+  d.name = "synthetic \"small\"";
+  d.g_N = Eigen::Vector3d(0.0, 0.0, 9.80665);
+  for (int i = 0; i < 50; ++i) {
+    ImuSample s;
+    s.t_ns = 1'000'000'000LL + i * 5'000'000LL + (i % 3);
+    s.w_B = Eigen::Vector3d(std::sin(0.1 * i), 1e-7 * i, -0.3);
+    s.a_B = Eigen::Vector3d(0.1 * i, 1.0 / 3.0, -9.81 + std::cos(i));
+    d.imu.push_back(s);
+  }
+  for (int i = 0; i < 4; ++i) {
+    GpsFix f;
+    f.t_ns = 1'000'000'000LL + i * 200'000'000LL;
+    f.p_N = Eigen::Vector3d(25.0 * i + 0.123456789, -3.0, -150.0);
+    f.R_p = Eigen::Vector3d(0.09, 0.09, 0.25).asDiagonal();
+    if (i % 2 == 1) {
+      f.v_N = Eigen::Vector3d(25.0, 0.1 * i, -0.01);
+      f.R_v = Eigen::Vector3d(0.01, 0.02, 0.03).asDiagonal();
+    }
+    d.gps.push_back(f);
+  }
+  for (int i = 0; i < 10; ++i) {
+    TruthSample s;
+    s.t_ns = d.imu[static_cast<std::size_t>(i)].t_ns;
+    s.p_NB = Eigen::Vector3d(0.25 * i, 0.0, -150.0);
+    s.q_BN = Eigen::Quaterniond(Eigen::AngleAxisd(0.01 * i, Eigen::Vector3d::UnitZ()));
+    s.v_N = Eigen::Vector3d(25.0, 0.0, 0.0);
+    s.beta_a = Eigen::Vector3d(0.5, -0.4, 0.4);
+    s.beta_w = Eigen::Vector3d(0.04, -0.05, -0.05);
+    d.truth.push_back(s);
+  }
+  d.imu_noise = ImuNoise{};
+  d.imu_noise->accel_noise_density = 0.07071067811865475;
+  return d;
+}
+
+void ExpectMatrixNear(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
+  EXPECT_LE((a - b).cwiseAbs().maxCoeff(), 1e-15 * b.cwiseAbs().maxCoeff()) << a << "\n" << b;
+}
+
+TEST(AslDataset, WriteThenReadRoundTrips) {
+  const std::string dir = FreshDir("asl_roundtrip");
+  const Dataset d = SmallDataset();
+  WriteAslDataset(d, dir);
+  const Dataset back = ReadAslDataset(dir);
+  EXPECT_EQ(back.name, d.name);
+  EXPECT_EQ(back.g_N, d.g_N);
+  ASSERT_EQ(back.imu.size(), d.imu.size());
+  for (std::size_t i = 0; i < d.imu.size(); ++i) {
+    EXPECT_EQ(back.imu[i].t_ns, d.imu[i].t_ns);
+    EXPECT_EQ(back.imu[i].w_B, d.imu[i].w_B);
+    EXPECT_EQ(back.imu[i].a_B, d.imu[i].a_B);
+  }
+  ASSERT_EQ(back.gps.size(), d.gps.size());
+  for (std::size_t i = 0; i < d.gps.size(); ++i) {
+    EXPECT_EQ(back.gps[i].t_ns, d.gps[i].t_ns);
+    EXPECT_EQ(back.gps[i].p_N, d.gps[i].p_N);
+    ExpectMatrixNear(back.gps[i].R_p, d.gps[i].R_p);
+    ASSERT_EQ(back.gps[i].v_N.has_value(), d.gps[i].v_N.has_value());
+    if (d.gps[i].v_N) {
+      EXPECT_EQ(*back.gps[i].v_N, *d.gps[i].v_N);
+      ExpectMatrixNear(back.gps[i].R_v, d.gps[i].R_v);
+    }
+  }
+  ASSERT_EQ(back.truth.size(), d.truth.size());
+  for (std::size_t i = 0; i < d.truth.size(); ++i) {
+    EXPECT_EQ(back.truth[i].t_ns, d.truth[i].t_ns);
+    EXPECT_EQ(back.truth[i].p_NB, d.truth[i].p_NB);
+    EXPECT_LE(back.truth[i].q_BN.angularDistance(d.truth[i].q_BN), 1e-15);
+    EXPECT_EQ(back.truth[i].v_N, d.truth[i].v_N);
+    EXPECT_EQ(back.truth[i].beta_a, d.truth[i].beta_a);
+    EXPECT_EQ(back.truth[i].beta_w, d.truth[i].beta_w);
+  }
+  ASSERT_TRUE(back.imu_noise.has_value());
+  EXPECT_EQ(back.imu_noise->accel_noise_density, d.imu_noise->accel_noise_density);
+  EXPECT_EQ(back.imu_noise->gyro_noise_density, d.imu_noise->gyro_noise_density);
+  EXPECT_EQ(back.imu_noise->accel_random_walk, d.imu_noise->accel_random_walk);
+  EXPECT_EQ(back.imu_noise->gyro_random_walk, d.imu_noise->gyro_random_walk);
+}
+
+TEST(AslDataset, AcceptsTheMav0FolderItselfAndDropsStaleOptionalFiles) {
+  const std::string dir = FreshDir("asl_mav0");
+  WriteAslDataset(SmallDataset(), dir);
+  Dataset bare = SmallDataset();
+  bare.gps.clear();
+  bare.truth.clear();
+  bare.imu_noise.reset();
+  WriteAslDataset(bare, dir);  // over the full one
+  const Dataset back = ReadAslDataset(dir + "/mav0");
+  EXPECT_EQ(back.imu.size(), bare.imu.size());
+  EXPECT_TRUE(back.gps.empty());
+  EXPECT_TRUE(back.truth.empty());
+  EXPECT_FALSE(back.imu_noise.has_value());
+}
+
+TEST(AslDataset, WithoutVigilYamlUsesZUpGravityAndFolderName) {
+  const std::string dir = FreshDir("asl_plain") + "/V1_01_easy";
+  WriteAslDataset(SmallDataset(), dir);
+  fs::remove(dir + "/mav0/vigil.yaml");
+  const Dataset back = ReadAslDataset(dir + "/");
+  EXPECT_EQ(back.name, "V1_01_easy");
+  EXPECT_EQ(back.g_N, Eigen::Vector3d(0.0, 0.0, -9.81));
+  EXPECT_EQ(ReadAslDataset(dir + "/mav0").name, "V1_01_easy");
+}
+
+TEST(AslDataset, NonDiagonalGpsCovarianceIsNotWritten) {
+  Dataset d = SmallDataset();
+  d.gps[1].R_p(0, 1) = d.gps[1].R_p(1, 0) = 0.01;
+  const std::string dir = FreshDir("asl_nondiag");
+  EXPECT_TRUE(Contains(MessageOf([&] { WriteAslDataset(d, dir); }), "non-diagonal covariance"));
+}
+
+/// A dataset folder whose imu0/data.csv is `imu_text`.
+std::string FolderWithImu(const std::string& name, const std::string& imu_text) {
+  const std::string dir = FreshDir(name);
+  WriteFile(dir + "/mav0/imu0/data.csv", imu_text);
+  return dir;
+}
+
+const char* kImuHeader = "#timestamp [ns],w_x,w_y,w_z,a_x,a_y,a_z\n";
+
+TEST(AslDataset, MissingFolderIsNamed) {
+  const std::string dir = FreshDir("asl_missing") + "/nowhere";
+  EXPECT_TRUE(Contains(MessageOf([&] { ReadAslDataset(dir); }), dir + ": no such folder"));
+}
+
+TEST(AslDataset, MissingImuFileIsNamed) {
+  const std::string dir = FreshDir("asl_no_imu");
+  fs::create_directories(dir + "/mav0/cam0");
+  EXPECT_TRUE(Contains(MessageOf([&] { ReadAslDataset(dir); }),
+                       dir + "/mav0/imu0/data.csv: missing"));
+}
+
+TEST(AslDataset, TruncatedImuRowNamesFileAndLine) {
+  const std::string dir = FolderWithImu(
+      "asl_trunc", std::string(kImuHeader) + "1,0,0,0,0,0,9.8\n2,0,0,0,0,0\n");
+  EXPECT_TRUE(Contains(MessageOf([&] { ReadAslDataset(dir); }),
+                       dir + "/mav0/imu0/data.csv:3: expected 7 columns, found 6"));
+}
+
+TEST(AslDataset, MalformedNumberNamesFileLineAndColumn) {
+  const std::string dir = FolderWithImu(
+      "asl_malformed", std::string(kImuHeader) + "1,0,0,0,0,0,9.8\n2,0,0,0,0,0,9,8\n");
+  // "9,8" splits into an extra column: that is a column-count error on line 3.
+  EXPECT_TRUE(Contains(MessageOf([&] { ReadAslDataset(dir); }), "imu0/data.csv:3: expected 7"));
+  const std::string dir2 = FolderWithImu(
+      "asl_malformed2", std::string(kImuHeader) + "1,0,0,0,0,0,9.8\n2,0,0,1e,0,0,9.8\n");
+  EXPECT_TRUE(Contains(MessageOf([&] { ReadAslDataset(dir2); }),
+                       dir2 + "/mav0/imu0/data.csv:3: column 4: '1e' is not a number"));
+  const std::string dir3 = FolderWithImu(
+      "asl_malformed3", std::string(kImuHeader) + "1.5,0,0,0,0,0,9.8\n");
+  EXPECT_TRUE(Contains(MessageOf([&] { ReadAslDataset(dir3); }),
+                       dir3 + "/mav0/imu0/data.csv:2: column 1: '1.5' is not an integer"));
+}
+
+TEST(AslDataset, NanAndInfiniteSamplesAreRejected) {
+  const std::string nan = FolderWithImu(
+      "asl_nan", std::string(kImuHeader) + "1,0,0,0,0,0,9.8\n2,0,NaN,0,0,0,9.8\n");
+  EXPECT_TRUE(Contains(MessageOf([&] { ReadAslDataset(nan); }),
+                       nan + "/mav0/imu0/data.csv:3: column 3: non-finite value 'NaN'"));
+  const std::string inf = FolderWithImu(
+      "asl_inf", std::string(kImuHeader) + "1,0,0,0,0,0,9.8\n2,0,0,0,0,inf,9.8\n");
+  EXPECT_TRUE(Contains(MessageOf([&] { ReadAslDataset(inf); }),
+                       inf + "/mav0/imu0/data.csv:3: column 6: non-finite value 'inf'"));
+}
+
+TEST(AslDataset, NonMonotonicAndDuplicateTimestampsAreRejected) {
+  const std::string back = FolderWithImu(
+      "asl_back", std::string(kImuHeader) + "5,0,0,0,0,0,9.8\n6,0,0,0,0,0,9.8\n4,0,0,0,0,0,9.8\n");
+  EXPECT_TRUE(Contains(MessageOf([&] { ReadAslDataset(back); }),
+                       back + "/mav0/imu0/data.csv:4: timestamp 4 goes back"));
+  const std::string dup = FolderWithImu(
+      "asl_dup", std::string(kImuHeader) + "5,0,0,0,0,0,9.8\n5,0,0,0,0,0,9.8\n");
+  EXPECT_TRUE(Contains(MessageOf([&] { ReadAslDataset(dup); }),
+                       dup + "/mav0/imu0/data.csv:3: timestamp 5 duplicates"));
+}
+
+TEST(AslDataset, BadGpsRowsAreRejected) {
+  const std::string dir = FolderWithImu("asl_gps", std::string(kImuHeader) + "1,0,0,0,0,0,9.8\n");
+  const std::string gps = dir + "/mav0/gps0/data.csv";
+  WriteFile(gps, "#t,x,y,z,sx,sy,sz\n1,0,0,0,0.3,-0.3,0.5\n");
+  EXPECT_TRUE(Contains(MessageOf([&] { ReadAslDataset(dir); }), gps + ":2: column 6: sigma"));
+  WriteFile(gps, "1,0,0,0,0.3,0.3,0.5,25,0,0,0.1,,0.1\n");
+  EXPECT_TRUE(Contains(MessageOf([&] { ReadAslDataset(dir); }),
+                       gps + ":1: velocity columns 8-13 must be all present or all empty"));
+  WriteFile(gps, "1,0,0,0,0.3\n");
+  EXPECT_TRUE(Contains(MessageOf([&] { ReadAslDataset(dir); }), gps + ":1: gps0/data.csv needs 7"));
+}
+
+TEST(AslDataset, BadSensorAndVigilYamlAreRejected) {
+  const std::string dir = FolderWithImu("asl_yaml", std::string(kImuHeader) + "1,0,0,0,0,0,9.8\n");
+  const std::string sensor = dir + "/mav0/imu0/sensor.yaml";
+  WriteFile(sensor,
+            "%YAML:1.0\ngyroscope_noise_density: 1e-4\ngyroscope_random_walk: fast\n"
+            "accelerometer_noise_density: 2e-3\naccelerometer_random_walk: 3e-3\n");
+  EXPECT_TRUE(Contains(MessageOf([&] { ReadAslDataset(dir); }),
+                       sensor + ":3: gyroscope_random_walk: expected a finite number"));
+  WriteFile(sensor, "%YAML:1.0\ngyroscope_noise_density: 1e-4\n");
+  EXPECT_TRUE(Contains(MessageOf([&] { ReadAslDataset(dir); }),
+                       sensor + ": missing key 'gyroscope_random_walk'"));
+  fs::remove(sensor);
+  const std::string vigil = dir + "/mav0/vigil.yaml";
+  WriteFile(vigil, "name: x\ngravity: [0, 0, 9.81]\n");
+  EXPECT_TRUE(Contains(MessageOf([&] { ReadAslDataset(dir); }),
+                       vigil + ":2: unknown key 'gravity'"));
+  WriteFile(vigil, "g_N: [0, 9.81]\n");
+  EXPECT_TRUE(Contains(MessageOf([&] { ReadAslDataset(dir); }), vigil + ":1: g_N: expected"));
+}
+
+TEST(RealData, ReadsEurocV101MicroFolder) {
+  const std::string dir = SharedData("euroc_v101_micro");
+  if (!fs::exists(dir + "/mav0/imu0/data.csv")) GTEST_SKIP() << "shared data absent: " << dir;
+  const Dataset d = ReadAslDataset(dir);
+  EXPECT_EQ(d.name, "euroc_v101_micro");
+  EXPECT_GT(d.imu.size(), 20000u);
+  EXPECT_EQ(d.imu.front().t_ns, 1403715273262142976LL);
+  EXPECT_EQ(d.imu.front().a_B.x(), 9.0874956666666655);
+  EXPECT_FALSE(d.truth.empty());
+  EXPECT_TRUE(d.gps.empty());
+  EXPECT_EQ(d.g_N, Eigen::Vector3d(0.0, 0.0, -9.81));
+  ASSERT_TRUE(d.imu_noise.has_value());  // values of mav0/imu0/sensor.yaml
+  EXPECT_EQ(d.imu_noise->gyro_noise_density, 1.6968e-04);
+  EXPECT_EQ(d.imu_noise->gyro_random_walk, 1.9393e-05);
+  EXPECT_EQ(d.imu_noise->accel_noise_density, 2.0e-3);
+  EXPECT_EQ(d.imu_noise->accel_random_walk, 3.0e-3);
+}
+
+}  // namespace
+}  // namespace vigil
