@@ -12,7 +12,8 @@
 
 namespace vigil {
 
-/// Writes the run folder `dir` (created if needed). updates.csv keeps the first three components
+/// Writes the run folder `dir` (created if needed). Covariances are written as their upper
+/// triangle (they are symmetric); the reader mirrors it. updates.csv keeps the first three components
 /// of each innovation and the diagonal of S (a camera update can have dozens of dof); a reason's
 /// commas and line breaks become ';' and ' '. Empty sections are written as header-only files.
 void WriteRunFolder(const RunRecord& record, const std::string& dir);
