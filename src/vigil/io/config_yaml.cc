@@ -30,15 +30,22 @@ struct Source {
   }
 };
 
+/// The place a value is reported at: its own line, or its key's when the value is empty.
+struct Where {
+  const Source& src;
+  YAML::Mark mark;
+  std::string Text() const { return src.At(mark); }
+};
+
 /// Plain (unquoted) scalar text, or throws naming the key.
-std::string PlainScalar(const YAML::Node& node, const Source& src, const std::string& key,
+std::string PlainScalar(const YAML::Node& node, const Where& at, const std::string& key,
                         const char* expected) {
   if (!node.IsScalar() || node.Tag() == "!") {
     std::string got = node.IsNull()       ? "nothing"
                       : node.IsSequence() ? "a sequence"
                       : node.IsMap()      ? "a mapping"
                                           : "the quoted string '" + node.Scalar() + "'";
-    throw InputError(src.At(node.Mark()) + ": " + key + ": expected " + expected + ", got " + got);
+    throw InputError(at.Text() + ": " + key + ": expected " + expected + ", got " + got);
   }
   std::string s = node.Scalar();
   if (!s.empty() && s[0] == '+') s.erase(0, 1);  // YAML allows a leading '+'; from_chars does not
@@ -51,75 +58,76 @@ bool ParseWhole(const std::string& s, T& value) {
   return !s.empty() && ec == std::errc() && ptr == s.data() + s.size();
 }
 
-double ParseDouble(const YAML::Node& node, const Source& src, const std::string& key) {
-  const std::string s = PlainScalar(node, src, key, "a number");
+double ParseDouble(const YAML::Node& node, const Where& at, const std::string& key) {
+  const std::string s = PlainScalar(node, at, key, "a number");
   if (s == ".inf" || s == ".Inf" || s == ".INF") return std::numeric_limits<double>::infinity();
   if (s == "-.inf" || s == "-.Inf" || s == "-.INF") return -std::numeric_limits<double>::infinity();
   if (s == ".nan" || s == ".NaN" || s == ".NAN") return std::numeric_limits<double>::quiet_NaN();
   double value = 0.0;
   if (!ParseWhole(s, value)) {
-    throw InputError(src.At(node.Mark()) + ": " + key + ": expected a number, got '" +
+    throw InputError(at.Text() + ": " + key + ": expected a number, got '" +
                      node.Scalar() + "'");
   }
   return value;
 }
 
-void Read(const YAML::Node& node, const Source& src, const std::string& key, double& field) {
-  field = ParseDouble(node, src, key);
+void Read(const YAML::Node& node, const Where& at, const std::string& key, double& field) {
+  field = ParseDouble(node, at, key);
 }
 
-void Read(const YAML::Node& node, const Source& src, const std::string& key, int& field) {
-  const std::string s = PlainScalar(node, src, key, "an integer");
+void Read(const YAML::Node& node, const Where& at, const std::string& key, int& field) {
+  const std::string s = PlainScalar(node, at, key, "an integer");
   if (!ParseWhole(s, field)) {
-    throw InputError(src.At(node.Mark()) + ": " + key + ": expected an integer, got '" +
+    throw InputError(at.Text() + ": " + key + ": expected an integer, got '" +
                      node.Scalar() + "'");
   }
 }
 
-void Read(const YAML::Node& node, const Source& src, const std::string& key,
+void Read(const YAML::Node& node, const Where& at, const std::string& key,
           std::uint64_t& field) {
-  const std::string s = PlainScalar(node, src, key, "a non-negative integer");
+  const std::string s = PlainScalar(node, at, key, "a non-negative integer");
   if (!ParseWhole(s, field)) {
-    throw InputError(src.At(node.Mark()) + ": " + key + ": expected a non-negative integer, got '" +
+    throw InputError(at.Text() + ": " + key + ": expected a non-negative integer, got '" +
                      node.Scalar() + "'");
   }
 }
 
-void Read(const YAML::Node& node, const Source& src, const std::string& key, bool& field) {
-  const std::string s = PlainScalar(node, src, key, "true or false");
+void Read(const YAML::Node& node, const Where& at, const std::string& key, bool& field) {
+  const std::string s = PlainScalar(node, at, key, "true or false");
   if (s == "true" || s == "True" || s == "TRUE") {
     field = true;
   } else if (s == "false" || s == "False" || s == "FALSE") {
     field = false;
   } else {
-    throw InputError(src.At(node.Mark()) + ": " + key + ": expected true or false, got '" +
+    throw InputError(at.Text() + ": " + key + ": expected true or false, got '" +
                      node.Scalar() + "'");
   }
 }
 
-void Read(const YAML::Node& node, const Source& src, const std::string& key, std::string& field) {
+void Read(const YAML::Node& node, const Where& at, const std::string& key, std::string& field) {
   if (node.IsNull()) {
     field.clear();
   } else if (node.IsScalar()) {
     field = node.Scalar();
   } else {
-    throw InputError(src.At(node.Mark()) + ": " + key + ": expected a string, got " +
+    throw InputError(at.Text() + ": " + key + ": expected a string, got " +
                      (node.IsSequence() ? "a sequence" : "a mapping"));
   }
 }
 
-void Read(const YAML::Node& node, const Source& src, const std::string& key,
+void Read(const YAML::Node& node, const Where& at, const std::string& key,
           Eigen::Vector3d& field) {
   if (!node.IsSequence() || node.size() != 3) {
     const std::string got = node.IsSequence()
                                 ? "a sequence of " + std::to_string(node.size())
                                 : (node.IsScalar() ? "'" + node.Scalar() + "'" : "no sequence");
-    throw InputError(src.At(node.Mark()) + ": " + key +
+    throw InputError(at.Text() + ": " + key +
                      ": expected a sequence of 3 numbers like [0, 0, 9.81], got " + got);
   }
   Eigen::Vector3d value;
   for (int i = 0; i < 3; ++i) {
-    value[i] = ParseDouble(node[static_cast<std::size_t>(i)], src,
+    const YAML::Node element = node[static_cast<std::size_t>(i)];
+    value[i] = ParseDouble(element, Where{at.src, element.Mark()},
                            key + "[" + std::to_string(i) + "]");
   }
   field = value;
@@ -153,7 +161,7 @@ class Loader {
     for (Entry& e : entries_) {
       if (e.name != name) continue;
       e.used = true;
-      ReadField(e.value, Path(name), field);
+      ReadField(e.value, e.value.IsNull() ? e.key_mark : e.value.Mark(), Path(name), field);
       return;
     }
   }
@@ -190,11 +198,12 @@ class Loader {
   };
 
   template <class T>
-  void ReadField(const YAML::Node& node, const std::string& path, T& field) {
+  void ReadField(const YAML::Node& node, const YAML::Mark& mark, const std::string& path,
+                 T& field) {
     if constexpr (requires(T& t, Loader& l) { t.Visit(l); }) {
       Apply(node, src_, path, field);
     } else {
-      Read(node, src_, path, field);
+      Read(node, Where{src_, mark}, path, field);
     }
   }
 

@@ -168,6 +168,14 @@ TEST(ConfigYaml, MistypedValuesInSetAreRejected) {
                        "--set 'estimator.initial.p_m': expected key=value"));
 }
 
+TEST(ConfigYaml, EmptyValueIsReportedAtItsKeyLine) {
+  const std::string path = WriteFile(FreshDir("cfg_empty_value") + "/c.yaml",
+                                     "run:\n  seed:\n  estimate_rate_hz: 1\n");
+  const std::string msg = MessageOf([&] { LoadConfig({path}, {}); });
+  EXPECT_TRUE(Contains(msg, path + ":2: run.seed: expected a non-negative integer, got nothing"))
+      << msg;
+}
+
 TEST(ConfigYaml, QuotedNumberIsNotANumber) {
   const std::string path =
       WriteFile(FreshDir("cfg_quoted") + "/c.yaml", "run:\n  estimate_rate_hz: \"20\"\n");
