@@ -80,16 +80,6 @@ std::vector<std::string> ErrorColumns() {
 constexpr MeasurementKind kKinds[] = {MeasurementKind::kGpsPosition, MeasurementKind::kGpsVelocity,
                                       MeasurementKind::kCamera};
 
-/// File names of the kinds (the names update.h's ToString documents).
-const char* KindName(MeasurementKind kind) {
-  switch (kind) {
-    case MeasurementKind::kGpsPosition: return "gps_position";
-    case MeasurementKind::kGpsVelocity: return "gps_velocity";
-    case MeasurementKind::kCamera: return "camera";
-  }
-  VIGIL_CHECK(false, "unknown MeasurementKind");
-}
-
 // ---- writing helpers ------------------------------------------------------------------------
 
 std::string Vec(const Eigen::Vector3d& v) {
@@ -257,7 +247,7 @@ std::vector<UpdateReport> ReadUpdatesCsv(const std::string& path) {
     const std::string& kind = t.Text(r, 1);
     bool known = false;
     for (const MeasurementKind k : kKinds) {
-      if (kind == KindName(k)) {
+      if (kind == ToString(k)) {
         u.kind = k;
         known = true;
       }
@@ -428,7 +418,7 @@ void WriteRunFolder(const RunRecord& record, const std::string& dir) {
     auto& out = file.stream();
     out << io_detail::HeaderLine(UpdateColumns()) << "\n";
     for (const UpdateReport& u : record.updates) {
-      out << fmt::format("{},{},{},{},{},{},{}", u.t_ns, KindName(u.kind), u.dof, Num(u.nis),
+      out << fmt::format("{},{},{},{},{},{},{}", u.t_ns, ToString(u.kind), u.dof, Num(u.nis),
                          Num(u.gate), u.accepted ? 1 : 0, CsvSafe(u.reason));
       for (int i = 0; i < 3; ++i) out << "," << (i < u.innovation.size() ? Num(u.innovation[i]) : "");
       for (int i = 0; i < 3; ++i) {
