@@ -18,7 +18,8 @@ find_package(fmt REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 
-add_compile_options(-Wall -Wextra -Wpedantic)
+# -Wno-restrict: GCC 12 false positive on std::string concatenation (GCC bug 105329).
+add_compile_options(-Wall -Wextra -Wpedantic -Wno-restrict)
 
 # Where the shared third-party data lives (tests skip visibly when it is absent).
 set(VIGIL_SHARED_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH

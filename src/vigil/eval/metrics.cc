@@ -309,4 +309,22 @@ McNees MonteCarloNees(const std::vector<std::vector<ErrorSample>>& runs) {
   return mc;
 }
 
+TruthSample InterpolateTruth(const std::vector<TruthSample>& truth, TimeNs t_ns) {
+  VIGIL_CHECK(!truth.empty() && t_ns >= truth.front().t_ns && t_ns <= truth.back().t_ns,
+              "InterpolateTruth: time outside the truth's span");
+  const Bracket b = Locate(truth, t_ns);
+  TruthSample s = truth[b.i];
+  s.t_ns = t_ns;
+  if (b.frac > 0.0) {
+    const TruthSample& c = truth[b.i + 1];
+    const double f = b.frac;
+    s.p_NB = (1.0 - f) * s.p_NB + f * c.p_NB;
+    s.v_N = (1.0 - f) * s.v_N + f * c.v_N;
+    s.q_BN = s.q_BN.slerp(f, c.q_BN).normalized();
+    s.beta_a = (1.0 - f) * s.beta_a + f * c.beta_a;
+    s.beta_w = (1.0 - f) * s.beta_w + f * c.beta_w;
+  }
+  return s;
+}
+
 }  // namespace vigil

@@ -82,4 +82,8 @@ struct McNees {
 };
 McNees MonteCarloNees(const std::vector<std::vector<ErrorSample>>& runs);
 
+/// The truth at t_ns (inside the truth's span): linear in position, velocity and biases, slerp in
+/// attitude between the bracketing samples. The truth must be time-ordered.
+TruthSample InterpolateTruth(const std::vector<TruthSample>& truth, TimeNs t_ns);
+
 }  // namespace vigil
