@@ -103,9 +103,10 @@ LostResult TriangulateUnweighted(std::span<const LostView> views, const LostOpti
 double ReprojectionChi2(std::span<const LostView> views, const Eigen::Vector3d& p_N);
 
 /// Recursive information-form LOST for one feature (math.md (5.4), §5.3). AddView is O(1) for the
-/// frozen and estimate strategies; the stats strategy stores 13 + a few doubles per view and
-/// re-weights in Estimate() (O(n)). Every strategy keeps a small per-view record, so that
-/// Estimate() can test cheirality and χ² over all views.
+/// frozen and estimate strategies; the stats strategy re-weights in Estimate() (O(n)). Every
+/// strategy keeps a per-view record of ~25 doubles (M_k, J_k, r_k, e3ᵀT_k, unit LOS, σ_n, q_k), so
+/// that Estimate() can test cheirality and χ² over all views and the stats strategy can re-weight
+/// and downdate.
 class RecursiveLost {
  public:
   /// Validates the options (where = "lost"); the strategy is options.recursive_weights.
