@@ -73,6 +73,7 @@ struct RunRecord {
   std::string scenario;
   std::uint64_t seed = 0;
   std::string resolved_config_yaml;  ///< the full configuration, as written
+  Eigen::Vector3d g_N = Eigen::Vector3d(0.0, 0.0, 9.81);  ///< gravity in N (sets "horizontal"), m/s²
   std::vector<TruthSample> truth;
   std::vector<EstimateSample> estimate;
   std::vector<UpdateReport> updates;
