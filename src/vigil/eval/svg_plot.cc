@@ -301,13 +301,15 @@ class PanelRenderer {
     };
     for (double t : x_.ticks) {
       const double X = x_.pixel_lo + (t - x_.lo) / (x_.hi - x_.lo) * (x_.pixel_hi - x_.pixel_lo);
-      grid += "M" + Num(X) + "," + Num(y_.pixel_hi) + "V" + Num(y_.pixel_lo);
+      grid.append("M").append(Num(X)).append(",").append(Num(y_.pixel_hi));
+      grid.append("V").append(Num(y_.pixel_lo));
       labels += "<text x=\"" + Num(X) + "\" y=\"" + Num(y_.pixel_lo + 14) +
                 "\" text-anchor=\"middle\">" + tick_text(x_, t) + "</text>";
     }
     for (double t : y_.ticks) {
       const double Y = y_.pixel_lo + (t - y_.lo) / (y_.hi - y_.lo) * (y_.pixel_hi - y_.pixel_lo);
-      grid += "M" + Num(x_.pixel_lo) + "," + Num(Y) + "H" + Num(x_.pixel_hi);
+      grid.append("M").append(Num(x_.pixel_lo)).append(",").append(Num(Y));
+      grid.append("H").append(Num(x_.pixel_hi));
       labels += "<text x=\"" + Num(x_.pixel_lo - 5) + "\" y=\"" + Num(Y + 4) +
                 "\" text-anchor=\"end\">" + tick_text(y_, t) + "</text>";
     }
