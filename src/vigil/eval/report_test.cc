@@ -112,7 +112,8 @@ TEST(Report, HasOneSvgPerFigureWithUnitsOnTheAxes) {
        {"east (m)", "north (m)", "distance flown (m)", "e2d (m)", "drift (%)", "time (s)",
         "position error (m)", "velocity error (m/s)", "attitude error (deg)", "NEES (–)",
         "NIS (–)", "β_a (m/s²)", "β_ω (deg/s)"}) {
-    EXPECT_NE(html.find(">" + std::string(label) + "</text>"), std::string::npos) << label;
+    const std::string text = std::string(">").append(label).append("</text>");
+    EXPECT_NE(html.find(text), std::string::npos) << label;
   }
   EXPECT_NE(html.find("paper: 1 %"), std::string::npos);          // reference line legend
   EXPECT_NE(html.find("χ²(3) 95 % bounds"), std::string::npos);  // consistency bounds
