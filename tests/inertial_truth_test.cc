@@ -34,8 +34,11 @@ TEST_P(NoiseFreeIntegration, ReproducesTruthToBelowOneMetre) {
     ASSERT_EQ(est.state().t_ns, data.truth[k].t_ns);
     max_err = std::max(max_err, (est.state().p_NB - data.truth[k].p_NB).norm());
   }
-  const double distance = (data.truth.back().p_NB - data.truth.front().p_NB).head<2>().norm();
-  EXPECT_GT(distance, 2900.0);
+  double distance = 0.0;
+  for (std::size_t k = 1; k < data.truth.size(); ++k) {
+    distance += (data.truth[k].p_NB - data.truth[k - 1].p_NB).head<2>().norm();
+  }
+  EXPECT_NEAR(distance, 3000.0, 30.0);
   EXPECT_LT(max_err, 1.0) << GetParam() << ": max position error over the flight";
   RecordProperty("max_position_error_m", std::to_string(max_err));
 }

@@ -11,6 +11,7 @@
 
 #include "commands.h"
 #include "common.h"
+#include "vigil/core/error.h"
 #include "vigil/eval/report.h"
 #include "vigil/io/config_yaml.h"
 #include "vigil/pipeline/monte_carlo.h"

@@ -7,6 +7,7 @@
 
 #include "commands.h"
 #include "common.h"
+#include "vigil/core/error.h"
 #include "vigil/eval/metrics.h"
 #include "vigil/io/run_io.h"
 
@@ -14,11 +15,11 @@ namespace vigil::cli {
 
 void RegisterEval(CLI::App& app) {
   struct Args {
-    ConfigArgs config;
     std::string groundtruth;
     std::string estimate;
     std::string out;
     double gps_loss_s = std::numeric_limits<double>::quiet_NaN();
+    bool z_up = false;
   };
   auto args = std::make_shared<Args>();
   CLI::App* cmd = app.add_subcommand(
@@ -29,14 +30,14 @@ void RegisterEval(CLI::App& app) {
   cmd->add_option("--out", args->out, "folder for metrics.json and errors.csv");
   cmd->add_option("--gps-loss-s", args->gps_loss_s,
                   "time of GPS loss in seconds from the truth's start (for drift from loss)");
-  AddConfigOptions(*cmd, args->config);
+  cmd->add_flag("--z-up", args->z_up,
+                "world z axis points up (EuRoC); default: NED, z down. Sets 'horizontal'.");
   cmd->callback([args] {
-    const Config config = LoadResolvedConfig(args->config, {});
     RunRecord rec;
     rec.label = std::filesystem::path(args->estimate).filename().string();
     rec.truth = ReadTruthFile(args->groundtruth);
     rec.estimate = ReadEstimateFile(args->estimate);
-    const Eigen::Vector3d g_N = config.estimator.g_N;
+    const Eigen::Vector3d g_N(0.0, 0.0, args->z_up ? -9.81 : 9.81);
     rec.errors = ComputeErrors(rec.truth, rec.estimate, g_N);
     rec.metrics = ComputeMetrics(rec.truth, rec.estimate, {}, g_N, args->gps_loss_s);
     if (!args->out.empty()) {

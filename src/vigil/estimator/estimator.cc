@@ -56,8 +56,9 @@ Estimator::Estimator(const EstimatorOptions& options, const ImuNoise& imu_noise,
 void Estimator::Step(const ImuStepInput& u) {
   // math.md §3.3: noise at the pre-step state, transition over the step (see propagation.h).
   const NominalState x_next = PropagateNominal(x_, u, options_.g_N);
-  const ErrorTransition phi = ComputeErrorTransition(x_, x_next, u, options_.g_N);
-  const Matrix15d Q_d = DiscreteProcessNoise(x_.v_B, imu_noise_, u.dt_s);
+  const VelocityErrorFrame frame = options_.velocity_error_frame();
+  const ErrorTransition phi = ComputeErrorTransition(x_, x_next, u, options_.g_N, frame);
+  const Matrix15d Q_d = DiscreteProcessNoise(x_, imu_noise_, u.dt_s, frame);
   x_ = x_next;
   PropagateCoreCovariance(phi, Q_d, P_II_);
   if (!clones_.empty()) {
@@ -161,8 +162,13 @@ void Estimator::Inject(const VectorXd& dx) {
   // math.md §3.5 injection, then the reset P ← G_r P G_rᵀ with G_r = I + ½[δθ]_× on every
   // attitude block (core and clones); left perturbation, so the sign is +.
   x_.p_NB += dx.segment<3>(I::kP);
+  const Vector3d v_N = x_.v_N();
   x_.q_BN = (ExpQ(dx.segment<3>(I::kTheta)) * x_.q_BN).normalized();
-  x_.v_B += dx.segment<3>(I::kV);
+  if (options_.velocity_error_frame() == VelocityErrorFrame::kWorld) {
+    x_.v_B = x_.R_BN() * (v_N + dx.segment<3>(I::kV));
+  } else {
+    x_.v_B += dx.segment<3>(I::kV);
+  }
   x_.beta_a += dx.segment<3>(I::kBetaA);
   x_.beta_w += dx.segment<3>(I::kBetaW);
   for (int j = 0; j < num_clones(); ++j) {
@@ -232,11 +238,16 @@ std::vector<UpdateReport> Estimator::UpdateGps(const GpsFix& fix) {
       rep = RejectFix(fix, bad).front();
       rep.kind = MeasurementKind::kGpsVelocity;
     } else {
-      // z_v = Rᵀ v_b, H = [0 | Rᵀ[v_b]_× | Rᵀ | 0].
+      // z_v = Rᵀ v_b: H = [0 | 0 | I | 0] for the world velocity error, and
+      // H = [0 | Rᵀ[v_b]_× | Rᵀ | 0] for the body one (math.md §7.1).
       const Matrix3d R_NB = x_.R_BN().transpose();
       MatrixXd H = MatrixXd::Zero(3, n);
-      H.block<3, 3>(0, I::kTheta) = R_NB * Skew(x_.v_B);
-      H.block<3, 3>(0, I::kV) = R_NB;
+      if (options_.velocity_error_frame() == VelocityErrorFrame::kWorld) {
+        H.block<3, 3>(0, I::kV) = Matrix3d::Identity();
+      } else {
+        H.block<3, 3>(0, I::kTheta) = R_NB * Skew(x_.v_B);
+        H.block<3, 3>(0, I::kV) = R_NB;
+      }
       const VectorXd r = *fix.v_N - R_NB * x_.v_B;
       const double gate = p_gate >= 1.0 ? std::numeric_limits<double>::infinity()
                                         : ChiSquareQuantile(p_gate, 3);
@@ -259,11 +270,15 @@ EstimateSample Estimator::Snapshot() const {
   s.beta_w = x_.beta_w;
   s.P_p = P_II_.block<3, 3>(I::kP, I::kP);
   s.P_theta = P_II_.block<3, 3>(I::kTheta, I::kTheta);
-  // δv_N = Rᵀ[v_b]_× δθ + Rᵀ δv_b (math.md §3.4).
-  Eigen::Matrix<double, 3, 6> J;
-  J << R_NB * Skew(x_.v_B), R_NB;
-  const Eigen::Matrix<double, 6, 6> P_thv = P_II_.block<6, 6>(I::kTheta, I::kTheta);
-  s.P_v_N = J * P_thv * J.transpose();
+  if (options_.velocity_error_frame() == VelocityErrorFrame::kWorld) {
+    s.P_v_N = P_II_.block<3, 3>(I::kV, I::kV);
+  } else {
+    // δv_N = Rᵀ[v_b]_× δθ + Rᵀ δv_b (math.md §3.4).
+    Eigen::Matrix<double, 3, 6> J;
+    J << R_NB * Skew(x_.v_B), R_NB;
+    const Eigen::Matrix<double, 6, 6> P_thv = P_II_.block<6, 6>(I::kTheta, I::kTheta);
+    s.P_v_N = J * P_thv * J.transpose();
+  }
   s.sigma_beta_a = P_II_.block<3, 3>(I::kBetaA, I::kBetaA).diagonal().cwiseSqrt();
   s.sigma_beta_w = P_II_.block<3, 3>(I::kBetaW, I::kBetaW).diagonal().cwiseSqrt();
   s.has_covariance = true;

@@ -32,23 +32,34 @@ NominalState TurningState() {
   return x;
 }
 
-/// x ⊕ δx with the filter's conventions (math.md §3.1).
-NominalState Perturb(const NominalState& x, const Vector15d& dx) {
+constexpr VelocityErrorFrame kFrames[] = {VelocityErrorFrame::kWorld, VelocityErrorFrame::kBody};
+
+const char* Name(VelocityErrorFrame f) { return f == VelocityErrorFrame::kWorld ? "world" : "body"; }
+
+/// x ⊕ δx with the filter's conventions (math.md §3.1; velocity error per `frame`).
+NominalState Perturb(const NominalState& x, const Vector15d& dx,
+                     VelocityErrorFrame frame = VelocityErrorFrame::kBody) {
   NominalState t = x;
   t.p_NB += dx.segment<3>(I::kP);
   t.q_BN = (ExpQ(dx.segment<3>(I::kTheta)) * x.q_BN).normalized();
-  t.v_B += dx.segment<3>(I::kV);
+  if (frame == VelocityErrorFrame::kWorld) {
+    t.v_B = t.R_BN() * (x.v_N() + dx.segment<3>(I::kV));
+  } else {
+    t.v_B += dx.segment<3>(I::kV);
+  }
   t.beta_a += dx.segment<3>(I::kBetaA);
   t.beta_w += dx.segment<3>(I::kBetaW);
   return t;
 }
 
 /// true ⊖ nominal.
-Vector15d Difference(const NominalState& t, const NominalState& x) {
+Vector15d Difference(const NominalState& t, const NominalState& x,
+                     VelocityErrorFrame frame = VelocityErrorFrame::kBody) {
   Vector15d d;
   d.segment<3>(I::kP) = t.p_NB - x.p_NB;
   d.segment<3>(I::kTheta) = AttitudeError(t.q_BN, x.q_BN);
-  d.segment<3>(I::kV) = t.v_B - x.v_B;
+  d.segment<3>(I::kV) = frame == VelocityErrorFrame::kWorld ? Vector3d(t.v_N() - x.v_N())
+                                                             : Vector3d(t.v_B - x.v_B);
   d.segment<3>(I::kBetaA) = t.beta_a - x.beta_a;
   d.segment<3>(I::kBetaW) = t.beta_w - x.beta_w;
   return d;
@@ -61,18 +72,19 @@ ImuStepInput InputFor(const NominalState& x, const Vector3d& w_m, const Vector3d
 
 /// Central-difference Jacobian of one nominal step with respect to the error state.
 Matrix15d NumericStepJacobian(const NominalState& x, const Vector3d& w_m, const Vector3d& a_m,
-                              double dt) {
+                              double dt, VelocityErrorFrame frame) {
   const double eps = 1e-6;
   Matrix15d J;
   const NominalState x1 = PropagateNominal(x, InputFor(x, w_m, a_m, dt), kGravityNed);
   for (int i = 0; i < 15; ++i) {
     Vector15d d = Vector15d::Zero();
     d[i] = eps;
-    const NominalState tp = Perturb(x, d);
-    const NominalState tm = Perturb(x, -d);
-    J.col(i) = (Difference(PropagateNominal(tp, InputFor(tp, w_m, a_m, dt), kGravityNed), x1) -
-                Difference(PropagateNominal(tm, InputFor(tm, w_m, a_m, dt), kGravityNed), x1)) /
-               (2 * eps);
+    const NominalState tp = Perturb(x, d, frame);
+    const NominalState tm = Perturb(x, -d, frame);
+    J.col(i) =
+        (Difference(PropagateNominal(tp, InputFor(tp, w_m, a_m, dt), kGravityNed), x1, frame) -
+         Difference(PropagateNominal(tm, InputFor(tm, w_m, a_m, dt), kGravityNed), x1, frame)) /
+        (2 * eps);
   }
   return J;
 }
@@ -84,25 +96,30 @@ TEST(ErrorTransition, MatchesNumericJacobianOfTheNominalStepToThirdOrder) {
   const NominalState x = TurningState();
   const Vector3d w_m(0.05, -0.1, 0.3);
   const Vector3d a_m(0.4, 2.0, -9.5);
-  double previous = 0.0;
-  for (const double dt : {0.02, 0.01, 0.005}) {
-    const ImuStepInput u = InputFor(x, w_m, a_m, dt);
-    const Matrix15d F =
-        ComputeErrorTransition(x, PropagateNominal(x, u, kGravityNed), u, kGravityNed).ToDense();
-    const double mismatch = (NumericStepJacobian(x, w_m, a_m, dt) - F).norm();
-    EXPECT_LT(mismatch, 1e-3 * (F - Matrix15d::Identity()).norm()) << "dt " << dt;
-    if (previous > 0.0) {
-      EXPECT_GT(previous / mismatch, 6.0) << "dt " << dt;
+  for (const VelocityErrorFrame frame : kFrames) {
+    double previous = 0.0;
+    for (const double dt : {0.02, 0.01, 0.005}) {
+      const ImuStepInput u = InputFor(x, w_m, a_m, dt);
+      const Matrix15d F =
+          ComputeErrorTransition(x, PropagateNominal(x, u, kGravityNed), u, kGravityNed, frame)
+              .ToDense();
+      const double mismatch = (NumericStepJacobian(x, w_m, a_m, dt, frame) - F).norm();
+      EXPECT_LT(mismatch, 1e-3 * (F - Matrix15d::Identity()).norm())
+          << Name(frame) << " dt " << dt;
+      if (previous > 0.0) {
+        EXPECT_GT(previous / mismatch, 6.0) << Name(frame) << " dt " << dt;
+      }
+      previous = mismatch;
     }
-    previous = mismatch;
   }
 }
 
 TEST(ErrorTransition, ComposedTransitionMatchesOneSecondOfPropagation) {
+  for (const VelocityErrorFrame frame : kFrames) {
   NominalState x = TurningState();
   Rng rng(5);
   const Vector15d dx0 = 1e-6 * rng.NormalVector<15>();
-  NominalState t = Perturb(x, dx0);
+  NominalState t = Perturb(x, dx0, frame);
   ErrorTransition phi_acc = ErrorTransition::Identity();
   const double dt = 0.005;
   for (int k = 0; k < 200; ++k) {
@@ -111,30 +128,37 @@ TEST(ErrorTransition, ComposedTransitionMatchesOneSecondOfPropagation) {
     const Vector3d a_m(0.4, 2.0 * std::cos(s), -9.5);
     const ImuStepInput u = InputFor(x, w_m, a_m, dt);
     const NominalState x_next = PropagateNominal(x, u, kGravityNed);
-    phi_acc = Compose(ComputeErrorTransition(x, x_next, u, kGravityNed), phi_acc);
+    phi_acc = Compose(ComputeErrorTransition(x, x_next, u, kGravityNed, frame), phi_acc);
     x = x_next;
     t = PropagateNominal(t, InputFor(t, w_m, a_m, dt), kGravityNed);
   }
   const Vector15d predicted = phi_acc.ToDense() * dx0;
-  const Vector15d actual = Difference(t, x);
+  const Vector15d actual = Difference(t, x, frame);
   // Global error O(Δt²) plus the O(|δx|²) linearisation error.
-  EXPECT_LT((actual - predicted).norm(), 1e-4 * actual.norm());
+  EXPECT_LT((actual - predicted).norm(), 1e-4 * actual.norm()) << Name(frame);
+  }
 }
 
 TEST(ErrorTransition, SecondOrderBlocksEqualDenseSeries) {
   const NominalState x = TurningState();
   const ImuStepInput u{Vector3d(0.1, -0.2, 0.3), Vector3d(1.0, 2.0, -9.0), 0.01};
-  const Matrix15d A = ContinuousErrorDynamics(x, u, kGravityNed) * u.dt_s;
-  const Matrix15d expected = Matrix15d::Identity() + A + 0.5 * A * A;
-  EXPECT_LT((ComputeErrorTransition(x, x, u, kGravityNed).ToDense() - expected).norm(), 1e-13);
+  for (const VelocityErrorFrame frame : kFrames) {
+    const Matrix15d A = ContinuousErrorDynamics(x, u, kGravityNed, frame) * u.dt_s;
+    const Matrix15d expected = Matrix15d::Identity() + A + 0.5 * A * A;
+    EXPECT_LT((ComputeErrorTransition(x, x, u, kGravityNed, frame).ToDense() - expected).norm(),
+              1e-13)
+        << Name(frame);
+  }
 }
 
 TEST(ErrorTransition, ComposeAndApplyLeftMatchDenseProducts) {
   const NominalState x = TurningState();
   const ErrorTransition a = ComputeErrorTransition(
-      x, x, ImuStepInput{Vector3d(0.1, -0.2, 0.3), Vector3d(1.0, 2.0, -9.0), 0.01}, kGravityNed);
+      x, x, ImuStepInput{Vector3d(0.1, -0.2, 0.3), Vector3d(1.0, 2.0, -9.0), 0.01}, kGravityNed,
+      VelocityErrorFrame::kBody);
   const ErrorTransition b = ComputeErrorTransition(
-      x, x, ImuStepInput{Vector3d(-0.3, 0.2, 0.1), Vector3d(0.5, -1.0, -9.8), 0.02}, kGravityNed);
+      x, x, ImuStepInput{Vector3d(-0.3, 0.2, 0.1), Vector3d(0.5, -1.0, -9.8), 0.02}, kGravityNed,
+      VelocityErrorFrame::kBody);
   EXPECT_LT((Compose(b, a).ToDense() - b.ToDense() * a.ToDense()).norm(), 1e-12);
   Rng rng(1);
   MatrixXd M(15, 7);
@@ -169,6 +193,36 @@ TEST(ProcessNoise, NoiseJacobianMatchesPerturbedInputs) {
   }
 }
 
+TEST(ProcessNoise, WorldVelocityNoiseJacobianMatchesPerturbedInputs) {
+  // World velocity error: δv_N ≈ -Rᵀ η_a Δt (no gyro-noise term), δθ ≈ η_ω Δt.
+  const NominalState x = TurningState();
+  const Vector3d w_m(0.05, -0.1, 0.3);
+  const Vector3d a_m(0.4, 2.0, -9.5);
+  const double dt = 0.005;
+  const VelocityErrorFrame world = VelocityErrorFrame::kWorld;
+  const NominalState x1 = PropagateNominal(x, InputFor(x, w_m, a_m, dt), kGravityNed);
+  Rng rng(19);
+  for (int trial = 0; trial < 10; ++trial) {
+    const Vector3d eta_a = 1e-4 * rng.NormalVector<3>();
+    const Vector3d eta_w = 1e-5 * rng.NormalVector<3>();
+    const NominalState t1 = PropagateNominal(
+        x, ImuStepInput{w_m - x.beta_w - eta_w, a_m - x.beta_a - eta_a, dt}, kGravityNed);
+    const Vector15d d = Difference(t1, x1, world);
+    Vector15d expected = Vector15d::Zero();
+    expected.segment<3>(I::kTheta) = eta_w * dt;
+    expected.segment<3>(I::kV) = -x.R_BN().transpose() * eta_a * dt;
+    EXPECT_LT((d.segment<6>(I::kTheta) - expected.segment<6>(I::kTheta)).norm(),
+              0.02 * expected.segment<6>(I::kTheta).norm());
+  }
+  ImuNoise n;
+  const Matrix15d Q = DiscreteProcessNoise(x, n, dt, world);
+  EXPECT_LT((Q.block<3, 3>(I::kV, I::kV) -
+             n.accel_noise_density * n.accel_noise_density * dt * Matrix3d::Identity())
+                .norm(),
+            1e-18);
+  EXPECT_EQ((Q.block<3, 3>(I::kTheta, I::kV)), Matrix3d::Zero());
+}
+
 TEST(ProcessNoise, ExplicitBlocksEqualGQiGt) {
   const Vector3d v_B(25.0, 0.5, -0.8);
   ImuNoise n;
@@ -185,7 +239,9 @@ TEST(ProcessNoise, ExplicitBlocksEqualGQiGt) {
       Vector3d::Constant(n.accel_random_walk * n.accel_random_walk * dt),
       Vector3d::Constant(n.gyro_random_walk * n.gyro_random_walk * dt);
   const Matrix15d expected = G * qi.asDiagonal() * G.transpose();
-  EXPECT_LT((DiscreteProcessNoise(v_B, n, dt) - expected).norm(), 1e-15);
+  NominalState x;
+  x.v_B = v_B;
+  EXPECT_LT((DiscreteProcessNoise(x, n, dt, VelocityErrorFrame::kBody) - expected).norm(), 1e-15);
 }
 
 EstimatorOptions DefaultOptions() {
@@ -336,9 +392,11 @@ TEST(CloneWindow, LazyCrossTermsEqualDensePropagation) {
     const int n = static_cast<int>(P_ref.rows());
     MatrixXd F = MatrixXd::Identity(n, n);
     const NominalState x_next = PropagateNominal(x_ref, u, o.g_N);
-    F.topLeftCorner<15, 15>() = ComputeErrorTransition(x_ref, x_next, u, o.g_N).ToDense();
+    F.topLeftCorner<15, 15>() =
+        ComputeErrorTransition(x_ref, x_next, u, o.g_N, o.velocity_error_frame()).ToDense();
     MatrixXd Q = MatrixXd::Zero(n, n);
-    Q.topLeftCorner<15, 15>() = DiscreteProcessNoise(x_ref.v_B, ImuNoise{}, 0.005);
+    Q.topLeftCorner<15, 15>() =
+        DiscreteProcessNoise(x_ref, ImuNoise{}, 0.005, o.velocity_error_frame());
     P_ref = F * P_ref * F.transpose() + Q;
     x_ref = x_next;
     est.Propagate(imu);

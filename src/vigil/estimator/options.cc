@@ -27,6 +27,10 @@ void EstimatorOptions::Validate(const std::string& where) const {
   initial.Validate(where + ".initial");
   gps.Validate(where + ".gps");
   RequireInRange(max_clones, 0, 200, where, "max_clones");
+  if (velocity_error != "world" && velocity_error != "body") {
+    throw InputError(where + ".velocity_error: must be 'world' or 'body', got '" +
+                     velocity_error + "'");
+  }
 }
 
 }  // namespace vigil

@@ -5,6 +5,7 @@
 #include <Eigen/Core>
 #include <string>
 
+#include "vigil/estimator/state.h"
 #include "vigil/sensors/types.h"
 
 namespace vigil {
@@ -44,21 +45,29 @@ struct GpsUpdateOptions {
 };
 
 struct EstimatorOptions {
-  Eigen::Vector3d g_N = Eigen::Vector3d(0.0, 0.0, 9.81);  ///< gravity in N, m/s² (config, not NED-only)
+  /// Gravity in N, m/s². Not a config key: the world frame belongs to the data, so the runner
+  /// sets it from the dataset (NED in the simulator, z-up in EuRoC); library users set it here.
+  Eigen::Vector3d g_N = Eigen::Vector3d(0.0, 0.0, 9.81);
   ImuNoise imu_noise;    ///< filter Q (matched to the simulator by default)
   bool imu_noise_from_dataset = true;  ///< use the dataset's noise model when it states one
   InitialSigmas initial;
   GpsUpdateOptions gps;
   int max_clones = 20;   ///< sliding-window size N of pose clones (math.md §6.4)
+  std::string velocity_error = "world";  ///< "world" (δv_N) | "body" (δv_b, math.md §3.1); state.h
+
+  VelocityErrorFrame velocity_error_frame() const {
+    return velocity_error == "body" ? VelocityErrorFrame::kBody : VelocityErrorFrame::kWorld;
+  }
 
   template <class V>
   void Visit(V& v) {
-    v("g_N", g_N, "gravity in the world frame, m/s²");
     v("imu_noise", imu_noise, "filter IMU noise densities");
     v("imu_noise_from_dataset", imu_noise_from_dataset, "prefer the dataset's IMU noise model");
     v("initial", initial, "initial covariance P0");
     v("gps", gps, "GPS update");
     v("max_clones", max_clones, "sliding-window size (pose clones)");
+    v("velocity_error", velocity_error,
+      "velocity error of the covariance: world (δv_N, default) | body (δv_b, math.md §3.1)");
   }
   void Validate(const std::string& where) const;
 };

@@ -43,15 +43,21 @@ Matrix15d ErrorTransition::ToDense() const {
 }
 
 Matrix15d ContinuousErrorDynamics(const NominalState& x, const ImuStepInput& u,
-                                  const Vector3d& g_N) {
-  // math.md (3.5)
+                                  const Vector3d& g_N, VelocityErrorFrame frame) {
   const Matrix3d R = x.R_BN();
   const Matrix3d Id = Matrix3d::Identity();
   Matrix15d A = Matrix15d::Zero();
-  A.block<3, 3>(I::kP, I::kTheta) = R.transpose() * Skew(x.v_B);
-  A.block<3, 3>(I::kP, I::kV) = R.transpose();
   A.block<3, 3>(I::kTheta, I::kTheta) = -Skew(u.w_hat);
   A.block<3, 3>(I::kTheta, I::kBetaW) = Id;
+  if (frame == VelocityErrorFrame::kWorld) {
+    A.block<3, 3>(I::kP, I::kV) = Id;
+    A.block<3, 3>(I::kV, I::kTheta) = R.transpose() * Skew(u.a_hat);
+    A.block<3, 3>(I::kV, I::kBetaA) = -R.transpose();
+    return A;
+  }
+  // math.md (3.5)
+  A.block<3, 3>(I::kP, I::kTheta) = R.transpose() * Skew(x.v_B);
+  A.block<3, 3>(I::kP, I::kV) = R.transpose();
   A.block<3, 3>(I::kV, I::kTheta) = -Skew(R * g_N);
   A.block<3, 3>(I::kV, I::kV) = -Skew(u.w_hat);
   A.block<3, 3>(I::kV, I::kBetaA) = -Id;
@@ -59,36 +65,60 @@ Matrix15d ContinuousErrorDynamics(const NominalState& x, const ImuStepInput& u,
   return A;
 }
 
-ErrorTransition ComputeErrorTransition(const NominalState& x0, const NominalState& x1,
-                                       const ImuStepInput& u, const Vector3d& g_N) {
-  // Blocks of A (math.md 3.5), averaged over the step ends; Φ = I + ĀΔt + ½(ĀΔt)² written out
-  // block by block, using the sparsity of A (rows δβ are zero, so A² has the pattern of A plus
-  // the p_ba block). A_th_bw = I and A_v_ba = -I.
-  const double dt = u.dt_s;
+namespace {
+
+/// The nine non-trivial blocks of A (rows δp, δθ, δv); A_θ,βω = I always.
+struct ABlocks {
+  Matrix3d p_theta, p_v, p_ba, th_th, v_theta, v_v, v_ba, v_bw;
+};
+
+/// Φ = I + AΔt + ½(AΔt)² for A in the pattern of ErrorTransition with A_θ,βω = I and zero rows
+/// δβ (so A² has the same pattern), written block by block.
+ErrorTransition SecondOrderTransition(const ABlocks& A, double dt) {
   const double h = 0.5 * dt * dt;
+  const Matrix3d Id = Matrix3d::Identity();
+  ErrorTransition F;
+  F.p_theta = A.p_theta * dt + h * (A.p_theta * A.th_th + A.p_v * A.v_theta);
+  F.p_v = A.p_v * dt + h * (A.p_v * A.v_v);
+  F.p_ba = A.p_ba * dt + h * (A.p_v * A.v_ba);
+  F.p_bw = h * (A.p_theta + A.p_v * A.v_bw);
+  F.theta_theta = Id + A.th_th * dt + h * (A.th_th * A.th_th);
+  F.theta_bw = Id * dt + h * A.th_th;
+  F.v_theta = A.v_theta * dt + h * (A.v_theta * A.th_th + A.v_v * A.v_theta);
+  F.v_v = Id + A.v_v * dt + h * (A.v_v * A.v_v);
+  F.v_ba = A.v_ba * dt + h * (A.v_v * A.v_ba);
+  F.v_bw = A.v_bw * dt + h * (A.v_theta + A.v_v * A.v_bw);
+  return F;
+}
+
+}  // namespace
+
+ErrorTransition ComputeErrorTransition(const NominalState& x0, const NominalState& x1,
+                                       const ImuStepInput& u, const Vector3d& g_N,
+                                       VelocityErrorFrame frame) {
+  // Blocks of A averaged over the step ends (see the header); A_p_ba = 0 in both forms.
   const Matrix3d R0 = x0.R_BN();
   const Matrix3d R1 = x1.R_BN();
-  const Matrix3d Id = Matrix3d::Identity();
-  const Matrix3d A_p_theta =
-      0.5 * (R0.transpose() * Skew(x0.v_B) + R1.transpose() * Skew(x1.v_B));
-  const Matrix3d A_p_v = 0.5 * (R0 + R1).transpose();
-  const Matrix3d A_th_th = -Skew(u.w_hat);
-  const Matrix3d A_v_theta = -Skew(0.5 * (R0 + R1) * g_N);
-  const Matrix3d A_v_v = A_th_th;
-  const Matrix3d A_v_bw = -Skew(0.5 * (x0.v_B + x1.v_B));
-
-  ErrorTransition F;
-  F.p_theta = A_p_theta * dt + h * (A_p_theta * A_th_th + A_p_v * A_v_theta);
-  F.p_v = A_p_v * dt + h * (A_p_v * A_v_v);
-  F.p_ba = h * (-A_p_v);
-  F.p_bw = h * (A_p_theta + A_p_v * A_v_bw);
-  F.theta_theta = Id + A_th_th * dt + h * (A_th_th * A_th_th);
-  F.theta_bw = Id * dt + h * A_th_th;
-  F.v_theta = A_v_theta * dt + h * (A_v_theta * A_th_th + A_v_v * A_v_theta);
-  F.v_v = Id + A_v_v * dt + h * (A_v_v * A_v_v);
-  F.v_ba = -Id * dt + h * (-A_v_v);
-  F.v_bw = A_v_bw * dt + h * (A_v_theta + A_v_v * A_v_bw);
-  return F;
+  const Matrix3d R_mean_T = 0.5 * (R0 + R1).transpose();
+  ABlocks A;
+  A.p_ba.setZero();
+  A.th_th = -Skew(u.w_hat);
+  if (frame == VelocityErrorFrame::kWorld) {
+    A.p_theta.setZero();
+    A.p_v.setIdentity();
+    A.v_theta = 0.5 * (R0.transpose() + R1.transpose()) * Skew(u.a_hat);
+    A.v_v.setZero();
+    A.v_ba = -R_mean_T;
+    A.v_bw.setZero();
+  } else {
+    A.p_theta = 0.5 * (R0.transpose() * Skew(x0.v_B) + R1.transpose() * Skew(x1.v_B));
+    A.p_v = R_mean_T;
+    A.v_theta = -Skew(0.5 * (R0 + R1) * g_N);
+    A.v_v = A.th_th;
+    A.v_ba = -Matrix3d::Identity();
+    A.v_bw = -Skew(0.5 * (x0.v_B + x1.v_B));
+  }
+  return SecondOrderTransition(A, u.dt_s);
 }
 
 ErrorTransition Compose(const ErrorTransition& b, const ErrorTransition& a) {
@@ -140,19 +170,24 @@ void PropagateCoreCovariance(const ErrorTransition& phi, const Matrix15d& Q_d, M
   P = 0.5 * (PT + PT.transpose()) + Q_d;
 }
 
-Matrix15d DiscreteProcessNoise(const Vector3d& v_B, const ImuNoise& noise, double dt_s) {
-  // math.md §3.3, explicit blocks of G Q_i Gᵀ with the E1 correction.
+Matrix15d DiscreteProcessNoise(const NominalState& x, const ImuNoise& noise, double dt_s,
+                               VelocityErrorFrame frame) {
+  // math.md §3.3: Q_d = G Q_i Gᵀ. Body form: explicit blocks with the E1 correction.
   const double qa = noise.accel_noise_density * noise.accel_noise_density * dt_s;
   const double qw = noise.gyro_noise_density * noise.gyro_noise_density * dt_s;
   const double qba = noise.accel_random_walk * noise.accel_random_walk * dt_s;
   const double qbw = noise.gyro_random_walk * noise.gyro_random_walk * dt_s;
   const Matrix3d Id = Matrix3d::Identity();
-  const Matrix3d V = Skew(v_B);
   Matrix15d Q = Matrix15d::Zero();
   Q.block<3, 3>(I::kTheta, I::kTheta) = qw * Id;
-  Q.block<3, 3>(I::kV, I::kV) = qa * Id - qw * V * V;
-  Q.block<3, 3>(I::kTheta, I::kV) = qw * V;
-  Q.block<3, 3>(I::kV, I::kTheta) = qw * V.transpose();
+  if (frame == VelocityErrorFrame::kWorld) {
+    Q.block<3, 3>(I::kV, I::kV) = qa * Id;
+  } else {
+    const Matrix3d V = Skew(x.v_B);
+    Q.block<3, 3>(I::kV, I::kV) = qa * Id - qw * V * V;
+    Q.block<3, 3>(I::kTheta, I::kV) = qw * V;
+    Q.block<3, 3>(I::kV, I::kTheta) = qw * V.transpose();
+  }
   Q.block<3, 3>(I::kBetaA, I::kBetaA) = qba * Id;
   Q.block<3, 3>(I::kBetaW, I::kBetaW) = qbw * Id;
   return Q;

@@ -1,6 +1,8 @@
 // IMU propagation of the ESKF: the discrete nominal step (math.md 2.3), the error-state
-// transition Φ = I + AΔt + ½(AΔt)² of the corrected error dynamics (3.4)-(3.5), and the discrete
-// process noise Q_d = G Q_i Gᵀ (3.6) with the E1 correction (-[v_b]_× η_ω in δv̇_b).
+// transition Φ = I + AΔt + ½(AΔt)² and the discrete process noise Q_d = G Q_i Gᵀ (3.6), for the
+// body velocity error of math.md (3.4)-(3.5) with the E1 correction (-[v_b]_× η_ω in δv̇_b) or
+// for the world velocity error (state.h), whose dynamics are
+//   δṗ = δv_N,  δθ̇ = -[ω]_× δθ + δβ_ω + η_ω,  δv̇_N = Rᵀ[â]_× δθ - Rᵀ δβ_a - Rᵀ η_a.
 // Φ is kept in its block-sparse form: the bias rows are identity and the δp column is [I 0 0 0 0]ᵀ,
 // so products with Φ cost a fraction of dense 15×15 products and compose exactly.
 #pragma once
@@ -49,7 +51,8 @@ struct ErrorTransition {
 /// makes Φ agree with the exact transition to O(Δt³) per step instead of O(Δt²), at the cost of
 /// a few 3×3 products (A varies along the step through R and v_b).
 ErrorTransition ComputeErrorTransition(const NominalState& x0, const NominalState& x1,
-                                       const ImuStepInput& u, const Eigen::Vector3d& g_N);
+                                       const ImuStepInput& u, const Eigen::Vector3d& g_N,
+                                       VelocityErrorFrame frame);
 
 /// Φ₂ Φ₁ (apply Φ₁ first); the block structure is closed under products.
 ErrorTransition Compose(const ErrorTransition& second, const ErrorTransition& first);
@@ -60,11 +63,14 @@ void ApplyTransitionLeft(const ErrorTransition& phi, Eigen::Ref<Eigen::MatrixXd>
 /// P ← Φ P Φᵀ + Q_d on the 15×15 core covariance, symmetrised.
 void PropagateCoreCovariance(const ErrorTransition& phi, const Matrix15d& Q_d, Matrix15d& P);
 
-/// Q_d = G Q_i Gᵀ (math.md 3.6) with the explicit blocks of §3.3 (E1-corrected), at v_B.
-Matrix15d DiscreteProcessNoise(const Eigen::Vector3d& v_B, const ImuNoise& noise, double dt_s);
+/// Q_d = G Q_i Gᵀ (math.md 3.6) at the pre-step state: for kBody the explicit blocks of §3.3
+/// (E1-corrected, they depend on v_B); for kWorld Q_vv = N_a²Δt I (Rᵀ R = I) and Q_θv = 0.
+Matrix15d DiscreteProcessNoise(const NominalState& x, const ImuNoise& noise, double dt_s,
+                               VelocityErrorFrame frame);
 
-/// Continuous-time A of math.md (3.5), dense, for tests.
+/// Continuous-time A (math.md (3.5) for kBody; the header's equations for kWorld), dense, for
+/// tests.
 Matrix15d ContinuousErrorDynamics(const NominalState& x, const ImuStepInput& u,
-                                  const Eigen::Vector3d& g_N);
+                                  const Eigen::Vector3d& g_N, VelocityErrorFrame frame);
 
 }  // namespace vigil

@@ -10,6 +10,14 @@
 
 namespace vigil {
 
+/// Which velocity error the covariance carries at ErrorIndex::kV. math.md §3.1 defines the body
+/// error v_b,t = v_b + δv_b; kWorld uses δv_N with v_N,t = v_N + δv_N instead (the nominal state
+/// keeps v_b either way; math.md §3.4 gives the linear map between the two). In the body form the
+/// yaw direction of the error state depends on v̂_b, so every velocity correction moves it and a
+/// GPS-aided filter gains spurious yaw information on straight legs (docs/estimator.md measures
+/// it); the world form does not, and is the default.
+enum class VelocityErrorFrame { kWorld, kBody };
+
 /// Named offsets into the error state and its covariance (style.md §2: no bare literals).
 struct ErrorIndex {
   static constexpr int kP = 0;

@@ -148,9 +148,9 @@ TEST(ConfigYaml, FractionalIntegerIsRejected) {
 
 TEST(ConfigYaml, TwoElementVectorIsRejected) {
   const std::string path =
-      WriteFile(FreshDir("cfg_bad_vec") + "/c.yaml", "\nestimator:\n  g_N: [0, 9.81]\n");
+      WriteFile(FreshDir("cfg_bad_vec") + "/c.yaml", "\nsim:\n  g_N: [0, 9.81]\n");
   const std::string msg = MessageOf([&] { LoadConfig({path}, {}); });
-  EXPECT_TRUE(Contains(msg, path + ":3: estimator.g_N: expected a sequence of 3 numbers")) << msg;
+  EXPECT_TRUE(Contains(msg, path + ":3: sim.g_N: expected a sequence of 3 numbers")) << msg;
   EXPECT_TRUE(Contains(msg, "a sequence of 2")) << msg;
 }
 

@@ -348,7 +348,7 @@ nlohmann::json MetricsToJson(const Metrics& metrics) {
 Metrics MetricsFromJson(const nlohmann::json& json, const std::string& where) {
   if (!json.is_object()) throw InputError(where + ": expected a JSON object");
   Metrics m;
-  std::vector<std::string> known = {"label", "scenario", "seed"};
+  std::vector<std::string> known = {"label", "scenario", "seed", "g_N"};
   ForEachMetric(m, [&](const char* name, auto& field) {
     known.emplace_back(name);
     const nlohmann::json& v = Member(json, name, where);
@@ -444,6 +444,7 @@ void WriteRunFolder(const RunRecord& record, const std::string& dir) {
   metrics["label"] = record.label;
   metrics["scenario"] = record.scenario;
   metrics["seed"] = record.seed;
+  metrics["g_N"] = {record.g_N.x(), record.g_N.y(), record.g_N.z()};
   WriteText((root / "metrics.json").string(), metrics.dump(2) + "\n");
   WriteText((root / "resolved_config.yaml").string(), record.resolved_config_yaml);
 }
@@ -473,6 +474,12 @@ RunRecord ReadRunFolder(const std::string& dir) {
   record.label = label.get<std::string>();
   record.scenario = scenario.get<std::string>();
   record.seed = seed.get<std::uint64_t>();
+  const nlohmann::json& g = Member(j, "g_N", metrics_path);
+  if (!g.is_array() || g.size() != 3 || !g[0].is_number() || !g[1].is_number() ||
+      !g[2].is_number()) {
+    throw InputError(metrics_path + ": g_N: expected an array of 3 numbers, got " + g.dump());
+  }
+  record.g_N = Eigen::Vector3d(g[0].get<double>(), g[1].get<double>(), g[2].get<double>());
 
   record.resolved_config_yaml = ReadText((root / "resolved_config.yaml").string());
   record.estimate = ReadEstimateCsv((root / "estimate.csv").string());

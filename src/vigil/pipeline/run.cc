@@ -59,6 +59,9 @@ double GpsLossTime(const Dataset& data) {
 RunRecord RunFilter(const Dataset& data, const Config& config, const ProgressFn& progress) {
   config.Validate();
   RequireRunnable(data);
+  if (!data.g_N.allFinite() || data.g_N.norm() < 1.0 || data.g_N.norm() > 20.0) {
+    throw InputError("dataset '" + data.name + "': gravity g_N must have a magnitude of 1-20 m/s²");
+  }
   const auto wall_start = std::chrono::steady_clock::now();
 
   // Start at the first IMU sample covered by the ground truth (math.md §8.1: known initial
@@ -71,7 +74,8 @@ RunRecord RunFilter(const Dataset& data, const Config& config, const ProgressFn&
   x0.p_NB = truth0.p_NB;
   x0.q_BN = truth0.q_BN;
   x0.v_B = truth0.q_BN.toRotationMatrix() * truth0.v_N;
-  const EstimatorOptions& eo = config.estimator;
+  EstimatorOptions eo = config.estimator;
+  eo.g_N = data.g_N;  // the world frame is the data's
   if (config.run.init_biases_from_truth) {
     x0.beta_a = truth0.beta_a;
     x0.beta_w = truth0.beta_w;
@@ -91,6 +95,7 @@ RunRecord RunFilter(const Dataset& data, const Config& config, const ProgressFn&
   RunRecord rec;
   rec.scenario = data.name;
   rec.label = data.name;
+  rec.g_N = data.g_N;
   const TimeNs out_dt_ns = config.run.estimate_rate_hz > 0.0
                                ? FromSeconds(1.0 / config.run.estimate_rate_hz)
                                : TimeNs{0};
