@@ -1,10 +1,12 @@
 # Library targets are dependency boundaries; folders are for readers.
 #   vigil_core : core, sensors, estimator, sim, eval, pipeline  (Eigen only)
 #   vigil_io   : datasets, trajectory files, YAML config, JSON/CSV outputs (yaml-cpp, fmt, json)
+#   vigil_vision: image renderer and KLT front end (OpenCV; the only modules that use it)
 # Each module folder keeps foo.h, foo.cc and foo_test.cc side by side.
 
-set(VIGIL_CORE_MODULES core sensors estimator triangulation sim eval pipeline)
+set(VIGIL_CORE_MODULES core sensors estimator triangulation integrity sim eval pipeline)
 set(VIGIL_IO_MODULES io)
+set(VIGIL_VISION_MODULES render frontend)
 
 function(vigil_collect out_srcs out_tests)
   set(srcs)
@@ -34,7 +36,22 @@ list(REMOVE_ITEM io_tests)
 add_library(vigil_io STATIC ${io_srcs})
 target_link_libraries(vigil_io PUBLIC vigil_core yaml-cpp fmt::fmt nlohmann_json::nlohmann_json)
 
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs video calib3d)
+vigil_collect(vision_srcs vision_tests ${VIGIL_VISION_MODULES})
+if(vision_srcs)
+  add_library(vigil_vision STATIC ${vision_srcs})
+  target_link_libraries(vigil_vision PUBLIC vigil_io ${OpenCV_LIBS})
+  target_include_directories(vigil_vision SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
+endif()
+
 if(VIGIL_BUILD_TESTS)
+  if(vision_tests)
+    add_executable(vigil_vision_tests ${vision_tests})
+    target_link_libraries(vigil_vision_tests PRIVATE vigil_vision GTest::gtest_main)
+    target_compile_definitions(vigil_vision_tests PRIVATE
+        VIGIL_SHARED_DATA_DIR="${VIGIL_SHARED_DATA_DIR}")
+    gtest_discover_tests(vigil_vision_tests DISCOVERY_TIMEOUT 60)
+  endif()
   add_executable(vigil_core_tests ${core_tests})
   target_link_libraries(vigil_core_tests PRIVATE vigil_core GTest::gtest_main)
   gtest_discover_tests(vigil_core_tests DISCOVERY_TIMEOUT 60)

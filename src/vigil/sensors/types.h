@@ -5,11 +5,13 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "vigil/core/time.h"
+#include "vigil/sensors/camera.h"
 
 namespace vigil {
 
@@ -65,6 +67,19 @@ struct ImuNoise {
   void Validate(const std::string& where) const;
 };
 
+/// One tracked feature in one camera frame.
+struct FeatureObservation {
+  std::uint64_t id = 0;                           ///< track id, unique over the run
+  Eigen::Vector2d uv = Eigen::Vector2d::Zero();   ///< measured pixel (distorted, as on the sensor)
+  Eigen::Vector2d xn = Eigen::Vector2d::Zero();   ///< undistorted normalised coordinates (x/z, y/z)
+};
+
+/// The features seen in one image (a front end's output, or simulated observations).
+struct CameraFrame {
+  TimeNs t_ns = 0;
+  std::vector<FeatureObservation> features;
+};
+
 /// Everything a run consumes, whether simulated or read from disk. Samples are time-ordered.
 struct Dataset {
   std::string name;
@@ -73,6 +88,9 @@ struct Dataset {
   std::vector<TruthSample> truth;  ///< may be empty for data without ground truth
   Eigen::Vector3d g_N = Eigen::Vector3d(0.0, 0.0, 9.81);  ///< gravity in N, m/s²
   std::optional<ImuNoise> imu_noise;  ///< the sensor's noise model, when the data states it
+  std::vector<CameraFrame> frames;     ///< camera observations, time-ordered (may be empty)
+  std::optional<CameraOptions> camera; ///< calibration of the camera the frames come from
+  double pixel_sigma_px = 0.7;         ///< measurement noise of the frames' pixels, per axis
 };
 
 }  // namespace vigil
