@@ -27,6 +27,8 @@ class Rng {
   }
   /// A child stream whose seed derives from this one: independent sub-streams per sensor.
   Rng Fork() { return Rng(engine_()); }
+  /// A seed for a component that builds its own streams (same sequence as Fork()).
+  std::uint64_t NextSeed() { return engine_(); }
 
  private:
   std::mt19937_64 engine_;

@@ -27,10 +27,31 @@ void EstimatorOptions::Validate(const std::string& where) const {
   initial.Validate(where + ".initial");
   gps.Validate(where + ".gps");
   RequireInRange(max_clones, 0, 200, where, "max_clones");
+  visual.Validate(where + ".visual");
+  if (visual.mode == "msckf" && max_clones < visual.min_clones_per_feature) {
+    throw InputError(where + ".max_clones: the MSCKF needs at least visual.min_clones_per_feature (" +
+                     std::to_string(visual.min_clones_per_feature) + ") clones");
+  }
   if (velocity_error != "world" && velocity_error != "body") {
     throw InputError(where + ".velocity_error: must be 'world' or 'body', got '" +
                      velocity_error + "'");
   }
+}
+
+}  // namespace vigil
+
+namespace vigil {
+
+void VisualOptions::Validate(const std::string& where) const {
+  if (mode != "none" && mode != "msckf" && mode != "paper") {
+    throw InputError(where + ".mode: must be none, msckf or paper, got '" + mode + "'");
+  }
+  RequirePositive(keyframe_distance_m, where, "keyframe_distance_m");
+  RequireInRange(min_clones_per_feature, 2, 1000, where, "min_clones_per_feature");
+  RequireInRange(gate_probability, 0.5, 1.0, where, "gate_probability");
+  RequireInRange(max_features_per_update, 1, 100000, where, "max_features_per_update");
+  RequireInRange(paper_min_views, 2, 100000, where, "paper_min_views");
+  lost.Validate(where + ".lost");
 }
 
 }  // namespace vigil

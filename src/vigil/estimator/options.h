@@ -6,6 +6,7 @@
 #include <string>
 
 #include "vigil/estimator/state.h"
+#include "vigil/estimator/visual_options.h"
 #include "vigil/sensors/types.h"
 
 namespace vigil {
@@ -53,6 +54,7 @@ struct EstimatorOptions {
   InitialSigmas initial;
   GpsUpdateOptions gps;
   int max_clones = 20;   ///< sliding-window size N of pose clones (math.md §6.4)
+  VisualOptions visual;
   std::string velocity_error = "world";  ///< "world" (δv_N) | "body" (δv_b, math.md §3.1); state.h
 
   VelocityErrorFrame velocity_error_frame() const {
@@ -66,6 +68,7 @@ struct EstimatorOptions {
     v("initial", initial, "initial covariance P0");
     v("gps", gps, "GPS update");
     v("max_clones", max_clones, "sliding-window size (pose clones)");
+    v("visual", visual, "visual update");
     v("velocity_error", velocity_error,
       "velocity error of the covariance: world (δv_N, default) | body (δv_b, math.md §3.1)");
   }

@@ -9,6 +9,7 @@
 #include "vigil/core/so3.h"
 #include "vigil/core/units.h"
 #include "vigil/estimator/estimator.h"
+#include "vigil/estimator/msckf.h"
 #include "vigil/eval/metrics.h"
 #include "vigil/sim/simulator.h"
 
@@ -113,13 +114,39 @@ RunRecord RunFilter(const Dataset& data, const Config& config, const ProgressFn&
     }
   };
 
+  // Visual update, when configured and the data has frames and a calibration.
+  std::optional<MsckfUpdater> msckf;
+  const bool use_camera = eo.visual.mode != "none" && !data.frames.empty();
+  if (use_camera) {
+    if (!data.camera) {
+      throw InputError("dataset '" + data.name + "': camera frames without a calibration");
+    }
+    const Camera camera(*data.camera);
+    if (eo.visual.mode == "msckf") msckf.emplace(eo.visual, camera, data.pixel_sigma_px);
+  }
+  std::size_t f = 0;
+  while (f < data.frames.size() && data.frames[f].t_ns < x0.t_ns) ++f;
+  auto process_frames_until = [&](TimeNs t) {
+    while (use_camera && f < data.frames.size() && data.frames[f].t_ns <= t) {
+      est.PropagateTo(data.frames[f].t_ns);
+      if (msckf) {
+        for (UpdateReport& r : msckf->ProcessFrame(est, data.frames[f])) {
+          rec.updates.push_back(std::move(r));
+        }
+      }
+      ++f;
+    }
+  };
+
   const std::size_t n = data.imu.size();
   const std::size_t progress_every = std::max<std::size_t>(1, (n - k0) / 200);
   for (std::size_t k = k0; k < n; ++k) {
     const ImuSample& imu = data.imu[k];
     fuse_fixes_until(imu.t_ns, /*inclusive=*/false);
+    process_frames_until(imu.t_ns - 1);
     est.Propagate(imu);
     fuse_fixes_until(imu.t_ns, /*inclusive=*/true);
+    process_frames_until(imu.t_ns);
     if (imu.t_ns >= next_out_ns || k + 1 == n) {
       rec.estimate.push_back(est.Snapshot());
       next_out_ns += out_dt_ns;

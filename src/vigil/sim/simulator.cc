@@ -81,6 +81,7 @@ void SimOptions::Validate(const std::string& where) const {
   trajectory.Validate(Field(where, "trajectory"));
   imu.Validate(Field(where, "imu"));
   gps.Validate(Field(where, "gps"));
+  camera_sim.Validate(Field(where, "camera_sim"));
   RequireFinite(g_N, where, "g_N");
   if (g_N.norm() <= 0.0) throw InputError(Field(where, "g_N") + ": must not be zero");
   if (scenario != "from_file" && (g_N.x() != 0.0 || g_N.y() != 0.0 || g_N.z() <= 0.0)) {
@@ -244,6 +245,20 @@ Dataset Simulate(const SimOptions& options, std::uint64_t seed,
 
     beta_a += step_beta_a * bias_rng.NormalVector<3>();
     beta_w += step_beta_w * bias_rng.NormalVector<3>();
+  }
+
+  if (options.camera_sim.enabled) {
+    // Frames on every n-th IMU sample (scenarios.md §1: synchronous with every 10th at 20 Hz).
+    const double ratio = imu.rate_hz / options.camera_sim.rate_hz;
+    const int every = static_cast<int>(std::lround(ratio));
+    if (every < 1 || std::abs(ratio - every) > 1e-9 * ratio) {
+      throw InputError("sim.camera_sim.rate_hz: must divide imu.rate_hz = " +
+                       std::to_string(imu.rate_hz) + ", got " +
+                       std::to_string(options.camera_sim.rate_hz));
+    }
+    data.frames = SimulateCameraFrames(data.truth, every, options.camera_sim, root.NextSeed());
+    data.camera = options.camera_sim.camera;
+    data.pixel_sigma_px = options.camera_sim.pixel_sigma_px;
   }
   return data;
 }

@@ -13,6 +13,7 @@
 #include <Eigen/Core>
 
 #include "vigil/core/so3.h"
+#include "vigil/sim/landmarks.h"
 #include "vigil/sensors/types.h"
 
 namespace vigil {
@@ -100,6 +101,7 @@ struct SimOptions {
   TrajectoryOptions trajectory;
   ImuSimOptions imu;
   GpsSimOptions gps;
+  CameraSimOptions camera_sim;  ///< camera observations of ground landmarks
   Eigen::Vector3d g_N = Eigen::Vector3d(0.0, 0.0, 9.81);  ///< gravity of the simulated world
 
   template <class V>
@@ -108,6 +110,7 @@ struct SimOptions {
     v("trajectory", trajectory, "flight shape");
     v("imu", imu, "simulated IMU");
     v("gps", gps, "simulated GPS");
+    v("camera_sim", camera_sim, "simulated camera observations of ground landmarks");
     v("g_N", g_N, "gravity in the world frame, m/s²");
   }
   void Validate(const std::string& where) const;

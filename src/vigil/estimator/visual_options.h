@@ -1,0 +1,35 @@
+// Options of the visual update (math.md §6): the MSCKF (default, §6.3–6.4) or the paper's
+// per-frame update with triangulated landmarks treated as known (§6.2 option A).
+#pragma once
+
+#include <string>
+
+#include "vigil/triangulation/lost.h"
+
+namespace vigil {
+
+struct VisualOptions {
+  std::string mode = "msckf";  ///< none | msckf | paper
+  /// A pose clone is taken when the body has moved this far since the last one (math.md §6.3:
+  /// keyframes by distance, so that the window of clones spans 100–200 m of baseline).
+  double keyframe_distance_m = 7.5;
+  int min_clones_per_feature = 3;  ///< MSCKF: clones a track needs before it is used
+  double gate_probability = 0.95;  ///< χ² quantile of the per-feature gate (dof 2M - 3)
+  int max_features_per_update = 80;  ///< MSCKF: most features stacked into one update
+  int paper_min_views = 5;         ///< paper: views before a landmark is used
+  LostOptions lost;
+
+  template <class V>
+  void Visit(V& v) {
+    v("mode", mode, "none | msckf | paper");
+    v("keyframe_distance_m", keyframe_distance_m, "distance between pose clones, m");
+    v("min_clones_per_feature", min_clones_per_feature, "MSCKF: clones a track needs (>= 2)");
+    v("gate_probability", gate_probability, "χ² quantile of the per-feature gate");
+    v("max_features_per_update", max_features_per_update, "MSCKF: features per update");
+    v("paper_min_views", paper_min_views, "paper mode: views before a landmark is used");
+    v("lost", lost, "LOST triangulation");
+  }
+  void Validate(const std::string& where) const;
+};
+
+}  // namespace vigil

@@ -1,0 +1,203 @@
+#include "vigil/sim/landmarks.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <unordered_set>
+
+#include "vigil/core/error.h"
+#include "vigil/core/random.h"
+#include "vigil/core/units.h"
+#include "vigil/core/validate.h"
+
+namespace vigil {
+namespace {
+
+constexpr double kCellM = 50.0;  // landmark grid cell; a cell's landmarks derive from its index
+constexpr int kMaxPerCell = 1 << 12;
+
+std::uint64_t Mix(std::uint64_t x) {
+  // splitmix64 finaliser: decorrelates neighbouring cell indices into independent seeds.
+  x += 0x9e3779b97f4a7c15ULL;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
+  return x ^ (x >> 31);
+}
+
+// Cell (i, j) → 42-bit key (21 bits each, ±1M cells of 50 m: ±52 000 km); a landmark id is the
+// key shifted by 12 bits plus its index in the cell, so ids are unique and decode to their cell.
+constexpr std::int64_t kCellOffset = 1LL << 20;
+std::uint64_t CellKey(std::int64_t i, std::int64_t j) {
+  VIGIL_CHECK(std::abs(i) < kCellOffset && std::abs(j) < kCellOffset,
+              "landmark cell outside ±52 000 km");
+  return (static_cast<std::uint64_t>(i + kCellOffset) << 21) |
+         static_cast<std::uint64_t>(j + kCellOffset);
+}
+
+struct Landmark {
+  std::uint64_t id;
+  Eigen::Vector3d p_NF;
+};
+
+class LandmarkField {
+ public:
+  LandmarkField(const CameraSimOptions& o, std::uint64_t seed) : o_(o), seed_(seed) {}
+
+  const std::vector<Landmark>& Cell(std::int64_t i, std::int64_t j) {
+    const std::uint64_t key = CellKey(i, j);
+    auto it = cells_.find(key);
+    if (it != cells_.end()) return it->second;
+    Rng rng(Mix(seed_ ^ Mix(key)));
+    // Count: Poisson by inversion around the mean density × area (capped for safety).
+    const double mean = o_.landmark_density_per_m2 * kCellM * kCellM;
+    int n = 0;
+    double p = std::exp(-mean), cdf = p;
+    const double u = rng.Uniform(0.0, 1.0);
+    while (u > cdf && n < kMaxPerCell - 1) {
+      ++n;
+      p *= mean / n;
+      cdf += p;
+    }
+    std::vector<Landmark> v;
+    v.reserve(n);
+    for (int k = 0; k < n; ++k) {
+      const double x = (static_cast<double>(i) + rng.Uniform(0.0, 1.0)) * kCellM;
+      const double y = (static_cast<double>(j) + rng.Uniform(0.0, 1.0)) * kCellM;
+      const double h = TerrainHeight(o_, seed_, x, y);
+      v.push_back({(key << 12) + static_cast<std::uint64_t>(k), {x, y, -h}});
+    }
+    return cells_.emplace(key, std::move(v)).first->second;
+  }
+
+ private:
+  const CameraSimOptions& o_;
+  std::uint64_t seed_;
+  std::map<std::uint64_t, std::vector<Landmark>> cells_;
+};
+
+}  // namespace
+
+void CameraSimOptions::Validate(const std::string& where) const {
+  RequirePositive(rate_hz, where, "rate_hz");
+  camera.Validate(where + ".camera");
+  RequireNonNegative(pixel_sigma_px, where, "pixel_sigma_px");
+  RequireInRange(landmark_density_per_m2, 1e-6, 1.0, where, "landmark_density_per_m2");
+  RequireInRange(terrain_relief_m, 0.0, 1000.0, where, "terrain_relief_m");
+  RequirePositive(terrain_wavelength_m, where, "terrain_wavelength_m");
+  RequireInRange(max_tracks, 1, 100000, where, "max_tracks");
+}
+
+double TerrainHeight(const CameraSimOptions& o, std::uint64_t seed, double x, double y) {
+  if (o.terrain_relief_m <= 0.0) return 0.0;
+  // Sum of a few plane waves with seeded directions and phases: smooth, bounded by the relief.
+  Rng rng(Mix(seed ^ 0x7e11a1ULL));
+  double h = 0.0, norm = 0.0;
+  for (int k = 0; k < 4; ++k) {
+    const double scale = std::pow(0.5, k);
+    const double dir = rng.Uniform(0.0, 2.0 * kPi);
+    const double phase = rng.Uniform(0.0, 2.0 * kPi);
+    const double kw = 2.0 * kPi / (o.terrain_wavelength_m * scale);
+    h += scale * std::sin(kw * (std::cos(dir) * x + std::sin(dir) * y) + phase);
+    norm += scale;
+  }
+  return o.terrain_relief_m * h / norm;
+}
+
+Eigen::Vector3d SimulatedLandmark(const CameraSimOptions& options, std::uint64_t seed,
+                                  std::uint64_t id) {
+  const std::uint64_t key = id >> 12;
+  const std::int64_t i = static_cast<std::int64_t>(key >> 21) - kCellOffset;
+  const std::int64_t j = static_cast<std::int64_t>(key & ((1ULL << 21) - 1)) - kCellOffset;
+  LandmarkField field(options, seed);
+  for (const Landmark& l : field.Cell(i, j)) {
+    if (l.id == id) return l.p_NF;
+  }
+  throw InputError("no simulated landmark with id " + std::to_string(id));
+}
+
+std::vector<CameraFrame> SimulateCameraFrames(const std::vector<TruthSample>& truth,
+                                              int every_n_samples,
+                                              const CameraSimOptions& options,
+                                              std::uint64_t seed) {
+  options.Validate("sim.camera_sim");
+  VIGIL_CHECK(every_n_samples > 0, "SimulateCameraFrames: every_n_samples must be positive");
+  const Camera camera(options.camera);
+  LandmarkField field(options, seed);
+  Rng noise(Mix(seed ^ 0x9a1e5ULL));
+  const double sigma = options.pixel_sigma_px;
+  const CameraOptions& co = options.camera;
+  const Eigen::Vector2d corners[4] = {{-0.5, -0.5},
+                                      {co.width - 0.5, -0.5},
+                                      {-0.5, co.height - 0.5},
+                                      {co.width - 0.5, co.height - 0.5}};
+
+  std::vector<CameraFrame> frames;
+  std::unordered_set<std::uint64_t> tracked;
+  for (std::size_t k = 0; k < truth.size(); k += static_cast<std::size_t>(every_n_samples)) {
+    const TruthSample& t = truth[k];
+    const Eigen::Matrix3d R_BN = t.q_BN.toRotationMatrix();
+    const Eigen::Matrix3d R_CN = camera.R_CB() * R_BN;
+    const Eigen::Vector3d r_N = CameraCentre(camera, R_BN, t.p_NB);
+
+    // Ground footprint: the image corners' rays on the plane z_N = 0, padded for the relief;
+    // rays that miss the ground (camera looking above the horizon) bound it by 10× the height.
+    const double height = std::max(1.0, -r_N.z());
+    double x_lo = r_N.x(), x_hi = r_N.x(), y_lo = r_N.y(), y_hi = r_N.y();
+    for (const Eigen::Vector2d& c : corners) {
+      const Eigen::Vector3d ray_N = R_CN.transpose() * camera.Unproject(c);
+      double s = ray_N.z() > 1e-6 ? height / ray_N.z() : 10.0 * height;
+      s = std::min(s, 10.0 * height / std::max(1e-6, ray_N.head<2>().norm()));
+      const Eigen::Vector2d g = r_N.head<2>() + s * ray_N.head<2>();
+      x_lo = std::min(x_lo, g.x());
+      x_hi = std::max(x_hi, g.x());
+      y_lo = std::min(y_lo, g.y());
+      y_hi = std::max(y_hi, g.y());
+    }
+    const double pad = 2.0 * options.terrain_relief_m + 5.0;
+    const auto i0 = static_cast<std::int64_t>(std::floor((x_lo - pad) / kCellM));
+    const auto i1 = static_cast<std::int64_t>(std::floor((x_hi + pad) / kCellM));
+    const auto j0 = static_cast<std::int64_t>(std::floor((y_lo - pad) / kCellM));
+    const auto j1 = static_cast<std::int64_t>(std::floor((y_hi + pad) / kCellM));
+
+    struct Seen {
+      std::uint64_t id;
+      Eigen::Vector2d uv;
+    };
+    std::vector<Seen> visible;
+    for (std::int64_t i = i0; i <= i1; ++i) {
+      for (std::int64_t j = j0; j <= j1; ++j) {
+        for (const Landmark& l : field.Cell(i, j)) {
+          const Eigen::Vector3d p_C = CameraFramePoint(camera, R_BN, t.p_NB, l.p_NF);
+          const auto uv = camera.Project(p_C);
+          if (uv && camera.InImage(*uv)) visible.push_back({l.id, *uv});
+        }
+      }
+    }
+    // Existing tracks first, then new ones in id order, up to the cap.
+    std::stable_sort(visible.begin(), visible.end(), [&](const Seen& a, const Seen& b) {
+      const bool ta = tracked.count(a.id) > 0, tb = tracked.count(b.id) > 0;
+      if (ta != tb) return ta;
+      return a.id < b.id;
+    });
+    if (static_cast<int>(visible.size()) > options.max_tracks) visible.resize(options.max_tracks);
+
+    CameraFrame frame;
+    frame.t_ns = t.t_ns;
+    std::unordered_set<std::uint64_t> now;
+    for (const Seen& s : visible) {
+      FeatureObservation f;
+      f.id = s.id;
+      f.uv = s.uv + sigma * noise.NormalVector<2>();
+      f.xn = camera.Unproject(f.uv).head<2>();
+      frame.features.push_back(f);
+      now.insert(s.id);
+    }
+    std::sort(frame.features.begin(), frame.features.end(),
+              [](const FeatureObservation& a, const FeatureObservation& b) { return a.id < b.id; });
+    tracked = std::move(now);
+    frames.push_back(std::move(frame));
+  }
+  return frames;
+}
+
+}  // namespace vigil
