@@ -50,13 +50,13 @@ UpdateSolution EkfUpdate(Eigen::Ref<Eigen::MatrixXd> P, const Eigen::MatrixXd& H
     rep.reason = "gate";
     return out;
   }
-  // K = P Hᵀ S⁻¹  ⇔  S Kᵀ = H P.
-  const Eigen::MatrixXd K = llt.solve(PHt.transpose()).transpose();  // n × m
-  out.dx = K * r;
-  const Eigen::MatrixXd KHP = K * PHt.transpose();  // n × n
-  P -= KHP + KHP.transpose();
-  P += K * S * K.transpose();
-  P = 0.5 * (P + P.transpose()).eval();
+  // K = P Hᵀ S⁻¹ and P ← (I - K H) P (I - K H)ᵀ + K R Kᵀ. For this K the Joseph form equals
+  // P - K S Kᵀ = P - W Wᵀ with W = P Hᵀ L⁻ᵀ (S = L Lᵀ); computed that way it costs a third of
+  // the expanded form and is symmetric by construction.
+  const Eigen::MatrixXd W = llt.matrixL().solve(PHt.transpose()).transpose();  // n × m
+  out.dx = W * llt.matrixL().solve(r);
+  P.selfadjointView<Eigen::Lower>().rankUpdate(W, -1.0);
+  P.triangularView<Eigen::StrictlyUpper>() = P.transpose();
   rep.accepted = true;
   return out;
 }

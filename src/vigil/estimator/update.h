@@ -40,9 +40,9 @@ struct UpdateSolution {
 };
 
 /// EKF update on a full covariance (math.md §3.5): S = H P Hᵀ + R, NIS gate against `gate`
-/// (pass +infinity for none), K = P Hᵀ S⁻¹, δx̂ = K r and, when accepted,
-/// P ← (I - K H) P (I - K H)ᵀ + K R Kᵀ evaluated in its expanded form
-/// P - K H P - (K H P)ᵀ + K S Kᵀ (identical for any K, O(n² m)), symmetrised.
+/// (pass +infinity for none), K = P Hᵀ S⁻¹, δx̂ = K r and, when accepted, the Joseph-form
+/// covariance P ← (I - K H) P (I - K H)ᵀ + K R Kᵀ, which for this K equals P - K S Kᵀ and is
+/// evaluated as P - W Wᵀ, W = P Hᵀ L⁻ᵀ with S = L Lᵀ (symmetric by construction, O(n² m)).
 /// The caller injects dx into the nominal state and applies the reset.
 UpdateSolution EkfUpdate(Eigen::Ref<Eigen::MatrixXd> P, const Eigen::MatrixXd& H,
                          const Eigen::VectorXd& r, const Eigen::MatrixXd& R, double gate,
