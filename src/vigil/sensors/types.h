@@ -85,6 +85,9 @@ struct Dataset {
   std::string name;
   std::vector<ImuSample> imu;
   std::vector<GpsFix> gps;
+  /// Evaluation label, parallel to gps: true for a fix produced inside a simulated attack window
+  /// (sim/gps_faults.h). Empty when the data carries no labels (real data); never used to navigate.
+  std::vector<bool> gps_attacked;
   std::vector<TruthSample> truth;  ///< may be empty for data without ground truth
   Eigen::Vector3d g_N = Eigen::Vector3d(0.0, 0.0, 9.81);  ///< gravity in N, m/s²
   std::optional<ImuNoise> imu_noise;  ///< the sensor's noise model, when the data states it

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <limits>
 #include <sstream>
+#include <utility>
 
 #include "vigil/core/error.h"
 #include "vigil/core/random.h"
@@ -24,6 +25,14 @@ const std::string kLongSuffix = "_long";
 
 std::string Field(const std::string& where, const char* field) {
   return where.empty() ? std::string(field) : where + "." + field;
+}
+
+// SplitMix64 finaliser: a seed for the fault stream that is unrelated to the sensor streams.
+std::uint64_t MixSeed(std::uint64_t x) {
+  x += 0x9E3779B97F4A7C15ULL;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBULL;
+  return x ^ (x >> 31);
 }
 
 bool EndsWith(const std::string& s, const std::string& suffix) {
@@ -68,6 +77,8 @@ void GpsSimOptions::Validate(const std::string& where) const {
   RequireNonNegative(available_from_s, where, "available_from_s");
   RequireFinite(available_until_s, where, "available_until_s");
   RequireNonNegative(sigma_velocity_mps, where, "sigma_velocity_mps");
+  attack.Validate(Field(where, "attack"));
+  outage.Validate(Field(where, "outage"));
 }
 
 void SimOptions::Validate(const std::string& where) const {
@@ -245,6 +256,12 @@ Dataset Simulate(const SimOptions& options, std::uint64_t seed,
     beta_a += step_beta_a * bias_rng.NormalVector<3>();
     beta_w += step_beta_w * bias_rng.NormalVector<3>();
   }
+
+  // scenarios.md §5: faults act on the finished genuine stream, with their own random stream.
+  GpsFaultResult faulted =
+      ApplyGpsFaults(data.gps, data.truth, gps.attack, gps.outage, options.g_N, MixSeed(seed));
+  data.gps = std::move(faulted.gps);
+  data.gps_attacked = std::move(faulted.attacked);
   return data;
 }
 

@@ -14,6 +14,7 @@
 
 #include "vigil/core/so3.h"
 #include "vigil/sensors/types.h"
+#include "vigil/sim/gps_faults.h"
 
 namespace vigil {
 
@@ -81,6 +82,8 @@ struct GpsSimOptions {
   double available_until_s = 30.0;  ///< a negative value: available for the whole flight
   bool report_velocity = false;
   double sigma_velocity_mps = 0.1;  ///< per axis, when report_velocity
+  GpsAttackOptions attack;  ///< spoofing / jamming (scenarios.md §5); type "none" by default
+  GpsOutageOptions outage;  ///< dropout window; none by default
 
   template <class V>
   void Visit(V& v) {
@@ -91,6 +94,8 @@ struct GpsSimOptions {
     v("available_until_s", available_until_s, "fixes stop at this time, s; < 0: whole flight");
     v("report_velocity", report_velocity, "fixes also carry velocity");
     v("sigma_velocity_mps", sigma_velocity_mps, "velocity noise per axis, m/s");
+    v("attack", attack, "GPS attack applied to the genuine fixes (scenarios.md §5)");
+    v("outage", outage, "GPS dropout window, combinable with the attack");
   }
   void Validate(const std::string& where) const;
 };
@@ -152,6 +157,9 @@ ImuSample IdealImu(const KinematicState& x, const Eigen::Vector3d& g_N, TimeNs t
 /// IMU samples are at t = k·round(1e9/imu.rate_hz) ns for t in [0, T]; each GPS fix sits on the
 /// IMU sample nearest to its own tick j·round(1e9/gps.rate_hz) ns. IMU noise, bias walks and
 /// GPS noise use separate streams forked from `seed`, so GPS options never change the IMU data.
+/// The attack and outage (gps.attack, gps.outage) are then applied by ApplyGpsFaults with a seed
+/// derived from `seed`, so they never change the genuine IMU and GPS noise; the dataset's
+/// gps_attacked labels the attacked fixes.
 Dataset Simulate(const SimOptions& options, std::uint64_t seed,
                  const std::vector<PoseSample>& file_poses = {});
 

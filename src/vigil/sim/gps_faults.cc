@@ -1,0 +1,181 @@
+// The fault models of scenarios.md §5 applied to a genuine fix stream (see gps_faults.h).
+#include "vigil/sim/gps_faults.h"
+
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <optional>
+#include <sstream>
+
+#include "vigil/core/error.h"
+#include "vigil/core/random.h"
+#include "vigil/core/validate.h"
+
+namespace vigil {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+std::string Field(const std::string& where, const char* field) {
+  return where.empty() ? std::string(field) : where + "." + field;
+}
+
+// Truth position at t_ns, linearly interpolated between the bracketing samples.
+std::optional<Eigen::Vector3d> TruthPositionAt(const std::vector<TruthSample>& truth, TimeNs t_ns) {
+  if (truth.empty() || t_ns < truth.front().t_ns || t_ns > truth.back().t_ns) return std::nullopt;
+  const auto after = std::lower_bound(truth.begin(), truth.end(), t_ns,
+                                      [](const TruthSample& s, TimeNs t) { return s.t_ns < t; });
+  if (after->t_ns == t_ns) return after->p_NB;
+  const TruthSample& b = *after;
+  const TruthSample& a = *(after - 1);
+  const double w = static_cast<double>(t_ns - a.t_ns) / static_cast<double>(b.t_ns - a.t_ns);
+  return ((1.0 - w) * a.p_NB + w * b.p_NB).eval();
+}
+
+// A sample of N(0, R) drawn from `rng`.
+Eigen::Vector3d DrawNoise(const Eigen::Matrix3d& R, Rng& rng) {
+  const Eigen::LLT<Eigen::Matrix3d> llt(R);
+  VIGIL_CHECK(llt.info() == Eigen::Success, "a simulated fix covariance must be positive definite");
+  return llt.matrixL() * rng.NormalVector<3>();
+}
+
+}  // namespace
+
+std::vector<std::string> GpsAttackTypes() {
+  return {"none", "jump", "ramp", "freeze", "meaconing", "tracking", "jamming"};
+}
+
+void GpsAttackOptions::Validate(const std::string& where) const {
+  const std::vector<std::string> types = GpsAttackTypes();
+  if (std::find(types.begin(), types.end(), type) == types.end()) {
+    std::ostringstream os;
+    os << Field(where, "type") << ": unknown attack type '" << type << "'; valid types:";
+    for (const std::string& t : types) os << ' ' << t;
+    throw InputError(os.str());
+  }
+  RequireNonNegative(start_s, where, "start_s");
+  RequireNonNegative(duration_s, where, "duration_s");
+  RequireNonNegative(magnitude_m, where, "magnitude_m");
+  RequireNonNegative(rate_mps, where, "rate_mps");
+  RequireFinite(direction_deg, where, "direction_deg");
+  RequirePositive(delay_s, where, "delay_s");
+  RequireNonNegative(capture_s, where, "capture_s");
+  RequirePositive(jamming_growth_s, where, "jamming_growth_s");
+  if (!std::isfinite(jamming_noise_factor) || jamming_noise_factor < 1.0) {
+    std::ostringstream os;
+    os << Field(where, "jamming_noise_factor") << ": must be finite and >= 1, got "
+       << jamming_noise_factor;
+    throw InputError(os.str());
+  }
+}
+
+void GpsOutageOptions::Validate(const std::string& where) const {
+  RequireNonNegative(start_s, where, "start_s");
+  RequireNonNegative(end_s, where, "end_s");
+  if (end_s < start_s) {
+    std::ostringstream os;
+    os << Field(where, "end_s") << ": must not be before start_s = " << start_s << ", got "
+       << end_s;
+    throw InputError(os.str());
+  }
+}
+
+Eigen::Vector3d HorizontalDirection(double azimuth_deg, const Eigen::Vector3d& g_N) {
+  VIGIL_CHECK(g_N.norm() > 0.0, "gravity must not be zero");
+  const Eigen::Vector3d down = g_N.normalized();
+  Eigen::Vector3d north = Eigen::Vector3d::UnitX() - down.x() * down;
+  if (north.norm() < 1e-9) north = Eigen::Vector3d::UnitY() - down.y() * down;
+  north.normalize();
+  const Eigen::Vector3d east = down.cross(north);
+  const double a = azimuth_deg * kPi / 180.0;
+  return std::cos(a) * north + std::sin(a) * east;
+}
+
+GpsFaultResult ApplyGpsFaults(const std::vector<GpsFix>& genuine,
+                              const std::vector<TruthSample>& truth,
+                              const GpsAttackOptions& attack, const GpsOutageOptions& outage,
+                              const Eigen::Vector3d& g_N, std::uint64_t seed) {
+  attack.Validate("attack");
+  outage.Validate("outage");
+  Rng root(seed);
+  Rng direction_rng = root.Fork();
+  Rng noise_rng = root.Fork();
+
+  const double azimuth_deg =
+      attack.random_direction ? direction_rng.Uniform(0.0, 360.0) : attack.direction_deg;
+  const Eigen::Vector3d u = HorizontalDirection(azimuth_deg, g_N);
+  const bool directional =
+      attack.type == "jump" || attack.type == "ramp" || attack.type == "tracking";
+
+  const TimeNs t0_ns = FromSeconds(attack.start_s);
+  const TimeNs t1_ns = attack.duration_s > 0.0 ? FromSeconds(attack.start_s + attack.duration_s)
+                                               : std::numeric_limits<TimeNs>::max();
+  const TimeNs delay_ns = FromSeconds(attack.delay_s);
+  const TimeNs outage_from_ns = FromSeconds(outage.start_s);
+  const TimeNs outage_until_ns = FromSeconds(outage.end_s);
+
+  GpsFaultResult out;
+  out.offset_direction_N = directional ? u : Eigen::Vector3d::Zero();
+  out.gps.reserve(genuine.size());
+  out.attacked.reserve(genuine.size());
+  std::optional<Eigen::Vector3d> frozen_p_N;
+  for (std::size_t j = 0; j < genuine.size(); ++j) {
+    const GpsFix& g = genuine[j];
+    const bool in_attack = attack.type != "none" && g.t_ns >= t0_ns && g.t_ns < t1_ns;
+    const bool in_outage = g.t_ns >= outage_from_ns && g.t_ns < outage_until_ns;
+    const double since_s = ToSeconds(g.t_ns - t0_ns);  // t - t0, meaningful inside the attack
+    GpsFix fix = g;
+    bool reported = true;
+    if (in_attack) {
+      if (attack.type == "jump") {
+        fix.p_N = g.p_N + attack.magnitude_m * u;
+      } else if (attack.type == "ramp") {
+        fix.p_N = g.p_N + attack.rate_mps * since_s * u;
+      } else if (attack.type == "freeze") {
+        if (!frozen_p_N) frozen_p_N = g.p_N;
+        fix.p_N = *frozen_p_N;
+      } else if (attack.type == "meaconing") {
+        // Replay: the latest genuine fix recorded at or before t - delay.
+        const TimeNs replay_ns = g.t_ns - delay_ns;
+        const auto after = std::upper_bound(
+            genuine.begin(), genuine.end(), replay_ns,
+            [](TimeNs t, const GpsFix& f) { return t < f.t_ns; });
+        if (after == genuine.begin()) {
+          reported = false;
+        } else {
+          fix = *(after - 1);
+          fix.t_ns = g.t_ns;
+        }
+      } else if (attack.type == "tracking") {
+        const std::optional<Eigen::Vector3d> p_true = TruthPositionAt(truth, g.t_ns);
+        if (!p_true) {
+          throw InputError("attack.type: tracking needs the truth at every fix time (fix at " +
+                           std::to_string(g.t_ns) + " ns is outside the truth)");
+        }
+        fix.p_N = *p_true + DrawNoise(g.R_p, noise_rng);
+        const double drag_s = since_s - attack.capture_s;
+        if (drag_s > 0.0) fix.p_N += attack.rate_mps * drag_s * u;
+      } else if (attack.type == "jamming") {
+        if (since_s >= attack.jamming_growth_s) {
+          reported = false;
+        } else {
+          const double s =
+              1.0 + (attack.jamming_noise_factor - 1.0) * since_s / attack.jamming_growth_s;
+          fix.p_N = g.p_N + std::sqrt(s * s - 1.0) * DrawNoise(g.R_p, noise_rng);
+          fix.R_p = s * s * g.R_p;
+          if (fix.v_N) {
+            fix.v_N = *g.v_N + std::sqrt(s * s - 1.0) * DrawNoise(g.R_v, noise_rng);
+            fix.R_v = s * s * g.R_v;
+          }
+        }
+      }
+    }
+    if (!reported || in_outage) continue;
+    out.gps.push_back(fix);
+    out.attacked.push_back(in_attack);
+  }
+  return out;
+}
+
+}  // namespace vigil
