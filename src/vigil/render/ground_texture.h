@@ -1,0 +1,101 @@
+// Ground texture for the image renderer: a grey image laid on the ground of the world frame N,
+// north up, mirror-tiled so that it covers any flight area, sampled in metres with bilinear
+// interpolation on a box-filtered pyramid (trilinear between levels) so that a pixel footprint
+// larger than a texel does not alias. Sources: the real orthophotos of the shared data (Pix4D,
+// USGS) or a procedural texture generated from a seed.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+namespace vigil {
+
+struct GroundTextureOptions {
+  std::string texture = "auto";  ///< auto | pix4d | usgs | procedural
+  std::string texture_dir = "../shared/data/textures";
+  std::uint64_t procedural_seed = 1;
+  double procedural_m_per_px = 0.25;  ///< texel size of the procedural texture, m
+  int procedural_size_px = 1024;      ///< side of the (square) procedural tile, px
+
+  template <class V>
+  void Visit(V& v) {
+    v("texture", texture,
+      "auto (pix4d when present, else procedural) | pix4d | usgs | procedural");
+    v("texture_dir", texture_dir, "folder with the orthophoto files of the shared data");
+    v("procedural_seed", procedural_seed, "seed of the procedural texture");
+    v("procedural_m_per_px", procedural_m_per_px, "texel size of the procedural texture, m");
+    v("procedural_size_px", procedural_size_px, "side of the procedural tile, px (multiple of 16)");
+  }
+  void Validate(const std::string& where) const;
+};
+
+/// File names of the real textures inside texture_dir, and their texel sizes (shared data README).
+inline constexpr const char* kPix4dTextureFile = "pix4d_orthophoto_0p35m.tif";
+inline constexpr double kPix4dMetresPerPixel = 0.35;
+inline constexpr const char* kUsgsTextureFile = "usgs_hro_colorado_0p15m.tif";
+inline constexpr double kUsgsMetresPerPixel = 0.15;
+
+/// A mirror-tiled grey texture on the ground plane. Texel (column i, row j) of the source has its
+/// centre at y_N = (i - (W-1)/2)·m, x_N = -(j - (H-1)/2)·m (m = metres per texel): the tile is
+/// centred on the origin, columns run east and rows south. Intensities are grey levels 0–255.
+class GroundTexture {
+ public:
+  /// `grey` is a one-channel image (8-bit or float); it is cropped to a multiple of 16 px on each
+  /// side (so that every pyramid level halves exactly and stays mirror-consistent).
+  GroundTexture(const cv::Mat& grey, double m_per_px, std::string source);
+
+  /// Intensity at the ground point (x_N, y_N), m, of the texture box-filtered to `footprint_m`
+  /// (the side of the ground area a pixel sees; <= the texel size means no filtering).
+  float Sample(double x_N, double y_N, double footprint_m = 0.0) const;
+
+  /// Same with the footprint given squared (m²): saves a square root per pixel.
+  float SampleFootprintSq(double x_N, double y_N, double footprint_sq_m2) const;
+
+  /// Bilinear sample of the full-resolution texture, no filtering.
+  float texel(double x_N, double y_N) const { return Sample(x_N, y_N, 0.0); }
+
+  double m_per_px() const { return m_per_px_; }
+  int width() const { return levels_.front().texels.cols; }
+  int height() const { return levels_.front().texels.rows; }
+  int levels() const { return static_cast<int>(levels_.size()); }
+  /// "pix4d: <path>", "usgs: <path>", "procedural: seed <s>" or the caller's description.
+  const std::string& source() const { return source_; }
+
+ private:
+  float SampleLevel(int level, float u, float v) const;
+
+  struct Level {
+    cv::Mat texels;  ///< CV_32F, texels of m_per_px·2^k at level k
+    float period_u = 0.0f, period_v = 0.0f;          ///< mirror periods, texels (2·cols, 2·rows)
+    float inv_period_u = 0.0f, inv_period_v = 0.0f;
+    float scale = 1.0f;  ///< 2^-k: level-0 texels per level-k texel, inverted
+  };
+  std::vector<Level> levels_;
+  double m_per_px_ = 1.0;
+  double inv_m_per_px_sq_ = 1.0;
+  std::string source_;
+};
+
+/// Loads the texture the options choose. texture = "auto" uses the Pix4D orthophoto when its file
+/// exists and the procedural texture otherwise; "pix4d" / "usgs" throw InputError naming the file
+/// when it is missing or unreadable. Validates the options (where = "texture").
+std::shared_ptr<const GroundTexture> LoadGroundTexture(const GroundTextureOptions& options);
+
+/// Reads an orthophoto (8-bit grey, BGR or BGRA): a 4-channel image is cropped to the largest
+/// rectangle whose alpha is non-zero everywhere (the no-data border has alpha = 0), then converted
+/// to grey. Throws InputError naming the path when the file is missing or unreadable.
+cv::Mat ReadOrthophotoGrey(const std::string& path);
+
+/// Largest axis-aligned rectangle of non-zero pixels of an 8-bit one-channel mask.
+cv::Rect LargestValidRectangle(const cv::Mat& mask);
+
+/// Procedural ground texture (CV_32F, grey levels, size×size): multi-octave value noise for
+/// fields and soil plus random rotated rectangles (fields, buildings, yards) and a few roads,
+/// which give corners for feature tracking. Deterministic for a seed.
+cv::Mat ProceduralTexture(int size_px, double m_per_px, std::uint64_t seed);
+
+}  // namespace vigil

@@ -1,0 +1,49 @@
+// Test helpers of the render module: scratch folders, the message of an InputError, paths into
+// the shared real data (tests skip visibly when it is absent) and small synthetic textures.
+#pragma once
+
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <string>
+
+#include <opencv2/core.hpp>
+
+#include "vigil/core/error.h"
+
+namespace vigil::render_test {
+
+/// An empty scratch folder unique to `name` under the system temp folder.
+inline std::string FreshDir(const std::string& name) {
+  const auto dir = std::filesystem::temp_directory_path() / ("vigil_render_test_" + name);
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir.string();
+}
+
+inline void WriteFile(const std::string& path, const std::string& text) {
+  std::filesystem::create_directories(std::filesystem::path(path).parent_path());
+  std::ofstream(path) << text;
+}
+
+/// The InputError message of f(), or "" when it does not throw one.
+inline std::string MessageOf(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+inline bool Contains(const std::string& text, const std::string& part) {
+  return text.find(part) != std::string::npos;
+}
+
+inline std::string SharedData(const std::string& relative) {
+  return std::string(VIGIL_SHARED_DATA_DIR) + "/" + relative;
+}
+
+inline bool Exists(const std::string& path) { return std::filesystem::exists(path); }
+
+}  // namespace vigil::render_test

@@ -1,0 +1,114 @@
+// Synthetic camera images of a textured world by exact ray casting: every pixel's ray (unprojected
+// through the camera model once, kept in the camera frame) is rotated into N, R_NC = R_CNᵀ
+// (math.md §1.3), and intersected with the ground and buildings of a World; the surface is shaded
+// with patterns box-filtered to the pixel's footprint (from ray differentials). On top, a sensor
+// model: exposure gain varying over time, Gaussian pixel noise (seeded per frame), and motion
+// blur as the average of sub-renders along the motion during the exposure.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "vigil/core/time.h"
+#include "vigil/render/ground_texture.h"
+#include "vigil/render/world.h"
+#include "vigil/sensors/camera.h"
+
+namespace vigil {
+
+struct RenderOptions {
+  GroundTextureOptions texture;
+  std::string world = "ground";    ///< ground | city
+  TerrainOptions terrain;
+  CityOptions city;
+  double sky_intensity = 235.0;    ///< grey level of rays that meet nothing
+  double max_range_m = 20000.0;    ///< rays are cast this far, m
+  double sensor_noise_sigma = 0.0;  ///< Gaussian pixel noise, grey levels
+  double exposure_gain_min = 1.0;  ///< the gain swings between min and max ...
+  double exposure_gain_max = 1.0;
+  double exposure_period_s = 20.0;  ///< ... as g(t) = min + (max - min)(1 - cos(2π t / period)) / 2
+  bool motion_blur = false;
+  double exposure_time_s = 0.005;  ///< exposure centred on the frame time, s
+  int motion_blur_samples = 5;     ///< sub-renders averaged over the exposure
+  std::uint64_t seed = 1;          ///< pixel noise seed (each frame's stream derives from it and t)
+
+  template <class V>
+  void Visit(V& v) {
+    v("texture", texture, "ground texture");
+    v("world", world, "ground (textured ground, optional relief) | city (plus box buildings)");
+    v("terrain", terrain, "ground relief");
+    v("city", city, "procedural city of the city world");
+    v("sky_intensity", sky_intensity, "grey level where a ray meets nothing");
+    v("max_range_m", max_range_m, "longest ray cast, m");
+    v("sensor_noise_sigma", sensor_noise_sigma, "Gaussian pixel noise σ, grey levels");
+    v("exposure_gain_min", exposure_gain_min, "smallest exposure gain");
+    v("exposure_gain_max", exposure_gain_max, "largest exposure gain");
+    v("exposure_period_s", exposure_period_s, "period of the gain's swing, s");
+    v("motion_blur", motion_blur, "average sub-renders along the motion during the exposure");
+    v("exposure_time_s", exposure_time_s, "exposure time (centred on the frame time), s");
+    v("motion_blur_samples", motion_blur_samples, "sub-renders per motion-blurred frame");
+    v("seed", seed, "pixel noise seed");
+  }
+  void Validate(const std::string& where) const;
+};
+
+/// A body pose: attitude R_BN (world -> body) and position p_NB.
+struct BodyPose {
+  Eigen::Matrix3d R_BN = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d p_NB = Eigen::Vector3d::Zero();
+};
+
+class GroundRenderer {
+ public:
+  /// Validates `options` (where = "render") and loads the texture they choose (InputError for a
+  /// missing file, see LoadGroundTexture).
+  GroundRenderer(const RenderOptions& options, const Camera& camera);
+  /// Same with a given texture (options.texture is then ignored).
+  GroundRenderer(const RenderOptions& options, const Camera& camera,
+                 std::shared_ptr<const GroundTexture> texture);
+
+  /// The ideal image (no gain, noise or blur) seen from the body pose: 8-bit grey,
+  /// camera width × height.
+  cv::Mat Render(const Eigen::Matrix3d& R_BN, const Eigen::Vector3d& p_NB) const;
+
+  /// The sensor's image at t_ns: the average of ideal renders at the poses sampled over the
+  /// exposure (one pose: no blur), times the exposure gain at t_ns, plus pixel noise seeded by
+  /// (seed, t_ns); rounded and saturated to 8 bits.
+  cv::Mat RenderSensor(TimeNs t_ns, const std::vector<BodyPose>& exposure_poses) const;
+
+  /// Time offsets from the frame time of the poses RenderSensor expects: {0} without motion
+  /// blur, else motion_blur_samples offsets evenly over [-T/2, T/2] (T = exposure time).
+  std::vector<TimeNs> ExposureOffsets() const;
+
+  /// Exposure gain at t_ns.
+  double Gain(TimeNs t_ns) const;
+
+  /// Where the ray of pixel uv (distorted pixel coordinates) meets the world; nullopt for sky or
+  /// when the pixel cannot be undistorted.
+  std::optional<RayHit> RayCast(const Eigen::Matrix3d& R_BN, const Eigen::Vector3d& p_NB,
+                                const Eigen::Vector2d& uv) const;
+
+  const Camera& camera() const { return camera_; }
+  const World& world() const { return world_; }
+  const GroundTexture& texture() const { return *texture_; }
+  const RenderOptions& options() const { return options_; }
+
+ private:
+  /// Adds the ideal image of one pose, times `weight`, to `accumulator` (CV_32F).
+  void Accumulate(const BodyPose& pose, float weight, cv::Mat& accumulator) const;
+
+  RenderOptions options_;
+  Camera camera_;
+  std::shared_ptr<const GroundTexture> texture_;
+  World world_;
+  /// Per pixel, row-major: the camera-frame ray [x̄, ȳ, 1]; NaN where undistortion failed.
+  std::vector<Eigen::Vector3d> rays_C_;
+};
+
+}  // namespace vigil

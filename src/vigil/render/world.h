@@ -1,0 +1,121 @@
+// Geometry of the rendered worlds and exact ray casting against it: the ground z_N = -h(x_N, y_N)
+// of the NED world frame (h = 0, or a smooth relief of value noise within ±relief_m), and an
+// optional procedural city of box buildings on a grid of blocks separated by streets, all derived
+// from seeds by hashing (infinite, stateless, independent of the flight's heading). Surfaces are
+// shaded from the ground texture (roofs), window patterns (walls) and asphalt (streets), each
+// box-filtered to the pixel footprint.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <optional>
+#include <string>
+
+#include "vigil/render/ground_texture.h"
+#include "vigil/render/noise.h"
+
+namespace vigil {
+
+struct TerrainOptions {
+  double relief_m = 0.0;         ///< ground heights within ±relief_m; 0 = the flat plane z_N = 0
+  double wavelength_m = 300.0;   ///< lattice spacing of the coarsest relief octave, m
+  int octaves = 3;               ///< relief octaves (each half the spacing, half the amplitude)
+  std::uint64_t seed = 2;
+
+  template <class V>
+  void Visit(V& v) {
+    v("relief_m", relief_m, "ground height amplitude (heights within ±relief_m), m; 0 = flat");
+    v("wavelength_m", wavelength_m, "coarsest relief wavelength (lattice spacing), m");
+    v("octaves", octaves, "number of relief octaves");
+    v("seed", seed, "relief seed");
+  }
+  void Validate(const std::string& where) const;
+};
+
+/// A grid of square blocks: streets run north–south at y_N = k·block_m and east–west at
+/// x_N = k·block_m, each with its own width; blocks are cut into lots of lot_m × lot_m, each lot
+/// holding at most one box building set back from the lot edges and the streets.
+struct CityOptions {
+  double block_m = 100.0;          ///< street pitch (centre to centre), m; a multiple of lot_m
+  double lot_m = 25.0;             ///< lot size, m
+  double street_min_m = 10.0;      ///< street widths are uniform in [min, max], m
+  double street_max_m = 20.0;
+  double height_min_m = 5.0;       ///< building heights are uniform in [min, max], m
+  double height_max_m = 40.0;
+  double setback_max_m = 3.0;      ///< building walls are set back by [0.5, max] m from the lot edge
+  double empty_lot_fraction = 0.15;  ///< share of lots without a building (yards, parks)
+  std::uint64_t seed = 3;
+
+  template <class V>
+  void Visit(V& v) {
+    v("block_m", block_m, "street pitch, m (a multiple of lot_m)");
+    v("lot_m", lot_m, "lot size, m");
+    v("street_min_m", street_min_m, "narrowest street, m");
+    v("street_max_m", street_max_m, "widest street, m");
+    v("height_min_m", height_min_m, "lowest building, m");
+    v("height_max_m", height_max_m, "tallest building, m");
+    v("setback_max_m", setback_max_m, "largest setback of a wall from its lot edge, m");
+    v("empty_lot_fraction", empty_lot_fraction, "share of lots left without a building");
+    v("seed", seed, "city seed");
+  }
+  void Validate(const std::string& where) const;
+};
+
+/// An axis-aligned box building in N: footprint [x0, x1] × [y0, y1] (m), roof at z_N = z_roof,
+/// walls reaching down below the ground.
+struct Building {
+  double x0 = 0.0, x1 = 0.0, y0 = 0.0, y1 = 0.0;
+  double z_roof = 0.0;  ///< NED: negative above the datum, m
+  double height_m = 0.0;  ///< above the ground at the footprint centre, m
+  float tone = 1.0f;      ///< brightness factor of its walls and roof
+  Eigen::Vector2d roof_texture_offset = Eigen::Vector2d::Zero();  ///< m, where its roof samples the texture
+};
+
+enum class Surface { kGround, kStreet, kRoof, kWall };
+
+/// Where a ray meets the world. The ray is p(t) = c_N + t·d_N (d_N need not be unit).
+struct RayHit {
+  double t = 0.0;        ///< ray parameter
+  Eigen::Vector3d p_N = Eigen::Vector3d::Zero();  ///< hit point, m
+  Eigen::Vector3d n_N = -Eigen::Vector3d::UnitZ();  ///< unit surface normal, towards the camera side
+  Surface surface = Surface::kGround;
+  std::optional<Building> building;  ///< for roofs and walls
+};
+
+class World {
+ public:
+  /// kind = "ground" | "city". Options must be valid (the renderer validates them).
+  World(const std::string& kind, const TerrainOptions& terrain, const CityOptions& city);
+
+  /// Height of the ground above the datum at (x_N, y_N), m (ground at z_N = -h).
+  double GroundHeight(double x_N, double y_N) const;
+  bool flat() const { return relief_m_ == 0.0; }
+  bool has_city() const { return city_enabled_; }
+
+  /// The building of lot (i, j) (lot = [i·lot_m, (i+1)·lot_m) × [j·lot_m, (j+1)·lot_m)), if any.
+  std::optional<Building> LotBuilding(std::int64_t i, std::int64_t j) const;
+  /// Whether a ground point lies on a street of the city (false without a city).
+  bool OnStreet(double x_N, double y_N) const;
+
+  /// First intersection of c_N + t·d_N, t > 0, with the ground or a building, up to t_max;
+  /// nullopt when the ray misses (sky).
+  std::optional<RayHit> Intersect(const Eigen::Vector3d& c_N, const Eigen::Vector3d& d_N,
+                                  double t_max) const;
+
+  /// Grey level of a hit, with every pattern box-filtered to `footprint_m` (the side of the
+  /// surface patch one pixel covers, m).
+  float Shade(const RayHit& hit, const GroundTexture& texture, double footprint_m) const;
+
+ private:
+  std::optional<double> IntersectGround(const Eigen::Vector3d& c_N, const Eigen::Vector3d& d_N,
+                                        double t_max) const;
+  double StreetWidth(int axis, std::int64_t k) const;
+
+  double relief_m_ = 0.0;
+  ValueNoise2 relief_;
+  double relief_slope_bound_ = 0.0;
+  bool city_enabled_ = false;
+  CityOptions city_;
+};
+
+}  // namespace vigil
