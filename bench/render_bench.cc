@@ -4,6 +4,8 @@
 // variant, one core. A 120 s flight at 20 Hz is 2400 frames.
 #include <benchmark/benchmark.h>
 
+#include <Eigen/Geometry>
+
 #include <cmath>
 #include <filesystem>
 

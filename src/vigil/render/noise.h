@@ -17,13 +17,13 @@ inline std::uint64_t Mix64(std::uint64_t x) {
   return x ^ (x >> 31);
 }
 
-/// Hash of (seed, a, b, c) for signed lattice coordinates.
+/// Hash of (seed, a, b, c) for signed lattice coordinates: the coordinates are spread by odd
+/// multipliers before one finalising mix (two mixes in all; the renderer calls it per pixel).
 inline std::uint64_t HashLattice(std::uint64_t seed, std::int64_t a, std::int64_t b,
                                  std::int64_t c = 0) {
-  std::uint64_t h = Mix64(seed);
-  h = Mix64(h ^ static_cast<std::uint64_t>(a));
-  h = Mix64(h ^ static_cast<std::uint64_t>(b));
-  return Mix64(h ^ static_cast<std::uint64_t>(c));
+  return Mix64(Mix64(seed) ^ (static_cast<std::uint64_t>(a) * 0x9e3779b97f4a7c15ULL) ^
+               (static_cast<std::uint64_t>(b) * 0xc2b2ae3d27d4eb4fULL) ^
+               (static_cast<std::uint64_t>(c) * 0x165667b19e3779f9ULL));
 }
 
 /// Uniform in [0, 1) from a hash.

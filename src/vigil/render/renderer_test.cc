@@ -457,7 +457,7 @@ TEST(TerrainWorld, RayCastLandsOnTheReliefWithNothingInFront) {
                                    Eigen::Vector2d(320, 240), Eigen::Vector2d(50, 430)}) {
     const std::optional<RayHit> hit = renderer.RayCast(R_BN, p, uv);
     ASSERT_TRUE(hit.has_value());
-    EXPECT_NEAR(hit->p_N.z(), -world.GroundHeight(hit->p_N.x(), hit->p_N.y()), 1e-4);
+    EXPECT_NEAR(hit->p_N.z(), -world.GroundHeight(hit->p_N.x(), hit->p_N.y()), 1e-3);
     for (int s = 1; s < 200; ++s) {  // every point of the ray before the hit is above ground
       const Eigen::Vector3d q = c + (s / 200.0) * (hit->p_N - c);
       ASSERT_LT(q.z(), -world.GroundHeight(q.x(), q.y())) << uv.transpose() << " step " << s;

@@ -12,7 +12,8 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr int kMaxMarchSteps = 256;
-constexpr double kGroundTolerance_m = 1e-5;  // vertical distance at which the relief march stops
+// Vertical distance at which the relief march stops (1 mm: below 0.003 px at 150 m, f = 400 px).
+constexpr double kGroundTolerance_m = 1e-3;
 constexpr int kMaxLotSteps = 8192;
 constexpr double kMinFootprintSide_m = 3.0;  // narrower lots stay empty
 
@@ -268,16 +269,9 @@ std::optional<RayHit> World::Intersect(const Eigen::Vector3d& c, const Eigen::Ve
   RayHit hit;
   hit.t = *t_ground;
   hit.p_N = c + hit.t * d;
-  if (relief_m_ == 0.0) {
-    hit.p_N.z() = 0.0;
-  } else {
-    constexpr double kStep_m = 0.05;
-    const double hx = (GroundHeight(hit.p_N.x() + kStep_m, hit.p_N.y()) -
-                       GroundHeight(hit.p_N.x() - kStep_m, hit.p_N.y())) / (2.0 * kStep_m);
-    const double hy = (GroundHeight(hit.p_N.x(), hit.p_N.y() + kStep_m) -
-                       GroundHeight(hit.p_N.x(), hit.p_N.y() - kStep_m)) / (2.0 * kStep_m);
-    hit.n_N = -Eigen::Vector3d(hx, hy, 1.0).normalized();  // up, ground z = -h
-  }
+  // The normal of the relief is taken as up: it only sizes the texture footprint, and the relief's
+  // slopes (a few degrees for ±10 m over 300 m) change that by a few per cent.
+  if (relief_m_ == 0.0) hit.p_N.z() = 0.0;
   hit.surface = OnStreet(hit.p_N.x(), hit.p_N.y()) ? Surface::kStreet : Surface::kGround;
   return hit;
 }

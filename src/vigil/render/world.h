@@ -77,7 +77,8 @@ enum class Surface { kGround, kStreet, kRoof, kWall };
 struct RayHit {
   double t = 0.0;        ///< ray parameter
   Eigen::Vector3d p_N = Eigen::Vector3d::Zero();  ///< hit point, m
-  Eigen::Vector3d n_N = -Eigen::Vector3d::UnitZ();  ///< unit surface normal, towards the camera side
+  /// Unit surface normal, towards the camera side (up for the ground, relief included).
+  Eigen::Vector3d n_N = -Eigen::Vector3d::UnitZ();
   Surface surface = Surface::kGround;
   std::optional<Building> building;  ///< for roofs and walls
 };
