@@ -89,6 +89,8 @@ void FrontEndOptions::Validate(const std::string& where) const {
   RequireIntInRange(ransac_min_points, geometric_model == "fundamental" ? 8 : 5, 100000, where,
                     "ransac_min_points");
   RequireNonNegative(min_parallax_px, where, "min_parallax_px");
+  RequireInRange(planar_inlier_ratio, 0.0, 1.0, where, "planar_inlier_ratio");
+  RequirePositive(planar_inlier_ratio, where, "planar_inlier_ratio");
   RequireInRange(corrupt_fraction, 0.0, 1.0, where, "corrupt_fraction");
   RequireNonNegative(corrupt_min_px, where, "corrupt_min_px");
   RequireNonNegative(corrupt_max_px, where, "corrupt_max_px");
@@ -316,10 +318,12 @@ void KltFrontEnd::TrackIntoCurrent(const std::optional<Eigen::Matrix3d>& R_C1C0)
   const std::vector<std::size_t> idx = alive();
   report_.geometry_tested = static_cast<int>(idx.size());
   report_.geometry_inliers = static_cast<int>(idx.size());
+  bool unverified = false;
   if (options_.geometric_model == "none") {
     report_.geometry = GeometryCheck::kNone;
   } else if (static_cast<int>(idx.size()) < options_.ransac_min_points) {
     report_.geometry = GeometryCheck::kTooFewPoints;
+    unverified = true;
   } else {
     std::vector<double> parallax(idx.size());
     std::vector<cv::Point2d> x0(idx.size()), x1(idx.size());
@@ -334,44 +338,67 @@ void KltFrontEnd::TrackIntoCurrent(const std::optional<Eigen::Matrix3d>& R_C1C0)
     const double f = 0.5 * (camera_.fx() + camera_.fy());
     const double thr_n = options_.ransac_threshold_px / f;  // px -> normalised units
     const int method = OpenCvMethod(options_.ransac_method);
+    auto count = [](const std::vector<unsigned char>& mask) {
+      return static_cast<int>(std::count_if(mask.begin(), mask.end(),
+                                            [](unsigned char m) { return m != 0; }));
+    };
+    auto homography = [&](std::vector<unsigned char>& mask) {
+      const cv::Mat H = cv::findHomography(x0, x1, method, thr_n, mask,
+                                           options_.ransac_max_iterations,
+                                           options_.ransac_confidence);
+      return !H.empty() && mask.size() == idx.size();
+    };
     std::vector<unsigned char> inlier;
-    cv::Mat model;
+    bool ok = false;
     if (report_.median_parallax_px < options_.min_parallax_px) {
       report_.geometry = GeometryCheck::kHomography;
-      model = cv::findHomography(x0, x1, method, thr_n, inlier, options_.ransac_max_iterations,
-                                 options_.ransac_confidence);
-    } else if (options_.geometric_model == "essential") {
-      report_.geometry = GeometryCheck::kEssential;
-      model = cv::findEssentialMat(x0, x1, cv::Mat::eye(3, 3, CV_64F), method,
-                                   options_.ransac_confidence, thr_n,
-                                   options_.ransac_max_iterations, inlier);
+      ok = homography(inlier);
     } else {
-      // Ideal (undistorted) pixels, so that the threshold is in pixels as OpenCV expects.
-      report_.geometry = GeometryCheck::kFundamental;
-      const CameraOptions& c = camera_.options();
-      std::vector<cv::Point2d> u0(idx.size()), u1(idx.size());
-      for (std::size_t j = 0; j < idx.size(); ++j) {
-        u0[j] = cv::Point2d(c.fx * x0[j].x + c.cx, c.fy * x0[j].y + c.cy);
-        u1[j] = cv::Point2d(c.fx * x1[j].x + c.cx, c.fy * x1[j].y + c.cy);
+      cv::Mat model;
+      if (options_.geometric_model == "essential") {
+        report_.geometry = GeometryCheck::kEssential;
+        model = cv::findEssentialMat(x0, x1, cv::Mat::eye(3, 3, CV_64F), method,
+                                     options_.ransac_confidence, thr_n,
+                                     options_.ransac_max_iterations, inlier);
+      } else {
+        // Ideal (undistorted) pixels, so that the threshold is in pixels as OpenCV expects.
+        report_.geometry = GeometryCheck::kFundamental;
+        const CameraOptions& c = camera_.options();
+        std::vector<cv::Point2d> u0(idx.size()), u1(idx.size());
+        for (std::size_t j = 0; j < idx.size(); ++j) {
+          u0[j] = cv::Point2d(c.fx * x0[j].x + c.cx, c.fy * x0[j].y + c.cy);
+          u1[j] = cv::Point2d(c.fx * x1[j].x + c.cx, c.fy * x1[j].y + c.cy);
+        }
+        model = cv::findFundamentalMat(u0, u1, method, options_.ransac_threshold_px,
+                                       options_.ransac_confidence,
+                                       options_.ransac_max_iterations, inlier);
       }
-      model = cv::findFundamentalMat(u0, u1, method, options_.ransac_threshold_px,
-                                     options_.ransac_confidence, options_.ransac_max_iterations,
-                                     inlier);
-    }
-    if (model.empty() || inlier.size() != idx.size()) {
-      // No model (degenerate configuration): nothing can be judged, nothing is rejected.
-      report_.geometry = GeometryCheck::kFailed;
-    } else {
-      int inliers = 0;
-      for (std::size_t j = 0; j < idx.size(); ++j) {
-        if (inlier[j]) {
-          ++inliers;
-        } else {
-          end[idx[j]] = TrackEnd::kRansac;
+      ok = !model.empty() && inlier.size() == idx.size();
+      if (ok && options_.select_planar_model) {
+        std::vector<unsigned char> planar;
+        if (homography(planar) &&
+            count(planar) >= options_.planar_inlier_ratio * count(inlier)) {
+          report_.geometry = GeometryCheck::kPlanar;
+          inlier = std::move(planar);
         }
       }
-      report_.geometry_inliers = inliers;
     }
+    if (!ok) {
+      report_.geometry = GeometryCheck::kFailed;  // degenerate points: no model
+      unverified = true;
+    } else if (count(inlier) < options_.ransac_min_points) {
+      report_.geometry = GeometryCheck::kTooFewPoints;
+      unverified = true;
+    } else {
+      for (std::size_t j = 0; j < idx.size(); ++j) {
+        if (!inlier[j]) end[idx[j]] = TrackEnd::kRansac;
+      }
+      report_.geometry_inliers = count(inlier);
+    }
+  }
+  if (unverified && options_.drop_unverified) {
+    for (std::size_t i : idx) end[i] = TrackEnd::kRansac;
+    report_.geometry_inliers = 0;
   }
 
   std::vector<Track> kept;
@@ -421,17 +448,29 @@ void KltFrontEnd::Detect(const cv::Mat& grey_image) {
                radius, cv::Scalar(0), cv::FILLED);
   }
 
-  // Emptiest cells first, so that a limited budget goes where features are missing.
+  // Per-cell quotas by water-filling: a common level rises one feature at a time, emptiest cells
+  // first, until the budget is spent, so that a budget smaller than cells × per_cell is shared
+  // evenly. A cell whose texture yields fewer corners leaves its share unused in this frame.
   std::vector<int> order(static_cast<std::size_t>(cells));
   std::iota(order.begin(), order.end(), 0);
   std::stable_sort(order.begin(), order.end(), [&](int a, int c) {
     return count[static_cast<std::size_t>(a)] < count[static_cast<std::size_t>(c)];
   });
+  std::vector<int> quota(static_cast<std::size_t>(cells), 0);
   int budget = options_.max_features - static_cast<int>(tracks_.size());
+  for (int level = 1; level <= per_cell && budget > 0; ++level) {
+    for (int cell : order) {
+      if (budget <= 0) break;
+      const auto c = static_cast<std::size_t>(cell);
+      if (count[c] + quota[c] < level) {
+        ++quota[c];
+        --budget;
+      }
+    }
+  }
   std::vector<cv::Point2f> corners;
   for (int cell : order) {
-    if (budget <= 0) break;
-    const int need = std::min(per_cell - count[static_cast<std::size_t>(cell)], budget);
+    const int need = quota[static_cast<std::size_t>(cell)];
     if (need <= 0) continue;
     const int cx = cell % cols;
     const int cy = cell / cols;
@@ -454,7 +493,6 @@ void KltFrontEnd::Detect(const cv::Mat& grey_image) {
                  radius, cv::Scalar(0), cv::FILLED);
       ++report_.detected;
       ++stats_.tracks_started;
-      --budget;
     }
   }
 }

@@ -31,7 +31,9 @@ struct FrontEndOptions {
   double min_distance_px = 20.0;   ///< minimum distance between features (new and existing), px
   double quality_level = 0.01;     ///< corner quality relative to the best corner of its cell
   int block_size_px = 5;           ///< Shi-Tomasi averaging block, px
-  double border_px = 4.0;          ///< no detection and no track closer than this to the edge, px
+  /// No detection and no track closer than this to the image edge, px. Below about half the LK
+  /// window the window reaches past the image and the tracks bias (up to ~1 px at 4 px).
+  double border_px = 12.0;
   double min_image_std = 1.0;      ///< frames whose grey-level σ is below this are textureless
 
   // Tracking (cv::calcOpticalFlowPyrLK).
@@ -48,11 +50,22 @@ struct FrontEndOptions {
   double ransac_threshold_px = 1.0;           ///< inlier distance, px (converted to normalised units)
   double ransac_confidence = 0.999;           ///< RANSAC success probability, (0, 1)
   int ransac_max_iterations = 1000;           ///< RANSAC iteration cap
-  int ransac_min_points = 8;                  ///< fewer tracked points: no geometric check
+  /// The geometric check needs this many points, and its model this many inliers, to vouch for
+  /// a frame's tracks (3 × the 5-point minimal sample: with fewer, random tracks fit by chance).
+  int ransac_min_points = 15;
+  /// Tracks of a frame the check cannot vouch for (too few points, too little support, no model)
+  /// end with reason kRansac; false keeps them unchecked.
+  bool drop_unverified = true;
   /// Below this median parallax (flow after removing the rotation prior, if any), the essential /
   /// fundamental matrix is degenerate; a homography (exact for zero translation, pure rotation and
   /// a planar scene) is fitted instead with the same threshold, px.
   double min_parallax_px = 0.5;
+  /// Planar scenes (flat ground seen from altitude) leave the essential matrix ambiguous: a second
+  /// E, with its epipole at the image of the plane normal, fits every ground point too, and RANSAC
+  /// may pick it, which hides outliers along its radial epipolar lines. So a homography is fitted
+  /// as well and preferred when its inliers reach planar_inlier_ratio × those of E / F.
+  bool select_planar_model = true;
+  double planar_inlier_ratio = 0.9;  ///< (0, 1]
 
   // Test hook ("10 % corrupted tracks" experiment). Off in normal use (fraction 0).
   double corrupt_fraction = 0.0;      ///< fraction of tracked points displaced per frame, [0, 1]
@@ -84,9 +97,16 @@ struct FrontEndOptions {
     v("ransac_threshold_px", ransac_threshold_px, "RANSAC inlier threshold, px");
     v("ransac_confidence", ransac_confidence, "RANSAC confidence, (0, 1)");
     v("ransac_max_iterations", ransac_max_iterations, "RANSAC iteration cap");
-    v("ransac_min_points", ransac_min_points, "minimum tracked points for a geometric check");
+    v("ransac_min_points", ransac_min_points,
+      "points and model inliers the geometric check needs to vouch for a frame's tracks");
+    v("drop_unverified", drop_unverified,
+      "end the tracks of a frame the geometric check cannot vouch for");
     v("min_parallax_px", min_parallax_px,
       "median parallax below which a homography replaces the essential/fundamental matrix, px");
+    v("select_planar_model", select_planar_model,
+      "also fit a homography and prefer it when it explains nearly as many points as E/F");
+    v("planar_inlier_ratio", planar_inlier_ratio,
+      "homography preferred when its inliers >= this x the E/F inliers, (0, 1]");
     v("corrupt_fraction", corrupt_fraction, "test hook: fraction of tracks displaced per frame");
     v("corrupt_min_px", corrupt_min_px, "test hook: smallest displacement, px");
     v("corrupt_max_px", corrupt_max_px, "test hook: largest displacement, px");
@@ -102,7 +122,8 @@ enum class TrackEnd : int {
   kLost = 0,             ///< LK failed (status 0) or the frame was textureless
   kForwardBackward = 1,  ///< round-trip error above fb_threshold_px, or the backward LK failed
   kBorder = 2,           ///< tracked position within border_px of the image edge
-  kRansac = 3,           ///< outlier of the essential / fundamental / homography model
+  kRansac = 3,           ///< outlier of the essential / fundamental / homography model, or
+                         ///< unverifiable (drop_unverified)
 };
 inline constexpr int kNumTrackEnds = 4;
 const char* TrackEndName(TrackEnd reason);
@@ -110,11 +131,13 @@ const char* TrackEndName(TrackEnd reason);
 /// Which geometric check a frame went through.
 enum class GeometryCheck {
   kNone,          ///< geometric_model = none
-  kTooFewPoints,  ///< fewer than ransac_min_points survivors: nothing rejected
+  kTooFewPoints,  ///< fewer than ransac_min_points survivors, or fewer inliers
+
   kEssential,
   kFundamental,
   kHomography,    ///< median parallax below min_parallax_px
-  kFailed,        ///< the estimator found no model (degenerate points): nothing rejected
+  kPlanar,        ///< homography preferred over E / F (select_planar_model)
+  kFailed,        ///< the estimator found no model (degenerate points)
 };
 
 /// Counters over the whole run.
