@@ -3,4 +3,8 @@ foreach(src IN LISTS bench_srcs)
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE vigil_core benchmark::benchmark)
+  # Image benchmarks (front end, renderer) need the OpenCV library.
+  if(name MATCHES "^(frontend|render)_")
+    target_link_libraries(${name} PRIVATE vigil_vision)
+  endif()
 endforeach()

@@ -38,7 +38,7 @@ struct FrontEndOptions {
 
   // Tracking (cv::calcOpticalFlowPyrLK).
   int pyramid_levels = 3;      ///< maxLevel: 0 = no pyramid
-  int window_size_px = 21;     ///< square LK window side, px (odd)
+  int window_size_px = 15;     ///< square LK window side, px (odd)
   int max_iterations = 30;     ///< LK iterations per level
   double epsilon_px = 0.01;    ///< LK stops when the update is below this, px
   double min_eigen = 1e-4;     ///< LK minEigThreshold (normalised by the window area)
