@@ -1,7 +1,8 @@
 // KLT front end: Shi-Tomasi corners detected per grid cell, pyramidal Lucas-Kanade tracking with an
 // optional gyro rotation prior, a forward-backward check, geometric outlier rejection (RANSAC on the
-// essential matrix of undistorted normalised points, or a homography when the parallax is too small)
-// and undistortion through the camera model. Output: vigil::CameraFrame (sensors/types.h), the
+// essential matrix of undistorted normalised points; a homography instead when the parallax is too
+// small or the scene is planar, as flat ground seen from altitude is) and undistortion through the
+// camera model. Output: vigil::CameraFrame (sensors/types.h), the
 // observation type the filter consumes; OpenCV stays inside this module and the renderer.
 #pragma once
 
