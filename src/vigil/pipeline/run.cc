@@ -57,7 +57,8 @@ double GpsLossTime(const Dataset& data) {
   return ToSeconds(t_last - t0);
 }
 
-RunRecord RunFilter(const Dataset& data, const Config& config, const ProgressFn& progress) {
+RunRecord RunFilter(const Dataset& data, const Config& config, const ProgressFn& progress,
+                    GpsGatekeeper* gatekeeper) {
   config.Validate();
   RequireRunnable(data);
   if (!data.g_N.allFinite() || data.g_N.norm() < 1.0 || data.g_N.norm() > 20.0) {
@@ -108,7 +109,14 @@ RunRecord RunFilter(const Dataset& data, const Config& config, const ProgressFn&
     while (g < data.gps.size() &&
            (data.gps[g].t_ns < t || (inclusive && data.gps[g].t_ns == t))) {
       if (fuse_gps) {
-        for (UpdateReport& r : est.UpdateGps(data.gps[g])) rec.updates.push_back(std::move(r));
+        bool fuse = true;
+        if (gatekeeper) {
+          est.PropagateTo(data.gps[g].t_ns);
+          fuse = gatekeeper->ShouldFuse(data.gps[g], est);
+        }
+        if (fuse) {
+          for (UpdateReport& r : est.UpdateGps(data.gps[g])) rec.updates.push_back(std::move(r));
+        }
       }
       ++g;
     }
@@ -129,6 +137,7 @@ RunRecord RunFilter(const Dataset& data, const Config& config, const ProgressFn&
   auto process_frames_until = [&](TimeNs t) {
     while (use_camera && f < data.frames.size() && data.frames[f].t_ns <= t) {
       est.PropagateTo(data.frames[f].t_ns);
+      if (gatekeeper) gatekeeper->OnFrame(data.frames[f]);
       if (msckf) {
         for (UpdateReport& r : msckf->ProcessFrame(est, data.frames[f])) {
           rec.updates.push_back(std::move(r));
@@ -144,6 +153,7 @@ RunRecord RunFilter(const Dataset& data, const Config& config, const ProgressFn&
     const ImuSample& imu = data.imu[k];
     fuse_fixes_until(imu.t_ns, /*inclusive=*/false);
     process_frames_until(imu.t_ns - 1);
+    if (gatekeeper) gatekeeper->OnImu(imu);
     est.Propagate(imu);
     fuse_fixes_until(imu.t_ns, /*inclusive=*/true);
     process_frames_until(imu.t_ns);
@@ -171,18 +181,20 @@ RunRecord RunFilter(const Dataset& data, const Config& config, const ProgressFn&
   const double gps_loss_t_s = fuse_gps ? GpsLossTime(data) : 0.0;
   rec.errors = ComputeErrors(data.truth, rec.estimate, eo.g_N);
   rec.metrics = ComputeMetrics(data.truth, rec.estimate, rec.updates, eo.g_N, gps_loss_t_s);
+  if (gatekeeper) gatekeeper->Finish(rec);
   rec.metrics.wall_s = wall_s;
   rec.metrics.realtime_factor = wall_s > 0.0 ? rec.metrics.flight_s / wall_s : 0.0;
   return rec;
 }
 
 RunRecord RunScenario(const Config& config, std::uint64_t seed,
-                      const std::vector<PoseSample>& file_poses, const ProgressFn& progress) {
+                      const std::vector<PoseSample>& file_poses, const ProgressFn& progress,
+                      GpsGatekeeper* gatekeeper) {
   Config seeded = config;
   seeded.run.seed = seed;
   seeded.Validate();
   const Dataset data = Simulate(seeded.sim, seed, file_poses);
-  RunRecord rec = RunFilter(data, seeded, progress);
+  RunRecord rec = RunFilter(data, seeded, progress, gatekeeper);
   rec.seed = seed;
   return rec;
 }

@@ -5,6 +5,7 @@
 
 #include <functional>
 
+#include "vigil/estimator/estimator.h"
 #include "vigil/eval/run_record.h"
 #include "vigil/pipeline/config.h"
 #include "vigil/sensors/types.h"
@@ -14,15 +15,31 @@ namespace vigil {
 /// Called with the fraction of the flight processed, at most a few hundred times per run.
 using ProgressFn = std::function<void(double fraction)>;
 
+/// Decides, fix by fix, whether the navigation filter may fuse GPS (the integrity monitor of
+/// math.md §7.2, or a baseline gate). It sees every sensor sample in time order, before the
+/// navigation filter does, so that it can run filters of its own (e.g. a VIO-only monitor).
+class GpsGatekeeper {
+ public:
+  virtual ~GpsGatekeeper() = default;
+  virtual void OnImu(const ImuSample& imu) { (void)imu; }
+  virtual void OnFrame(const CameraFrame& frame) { (void)frame; }
+  /// Called for each fix before the navigation filter `nav` (propagated to the fix time) would
+  /// fuse it; returns whether to fuse.
+  virtual bool ShouldFuse(const GpsFix& fix, Estimator& nav) = 0;
+  /// Called once at the end; adds the gatekeeper's records and figures to the run's record.
+  virtual void Finish(RunRecord& record) { (void)record; }
+};
+
 /// Runs the filter configured by config.estimator over `data`. Throws InputError when the
 /// dataset cannot be run (fewer than two IMU samples, no ground truth to start from, IMU
 /// timestamps not increasing, non-finite samples).
-RunRecord RunFilter(const Dataset& data, const Config& config, const ProgressFn& progress = {});
+RunRecord RunFilter(const Dataset& data, const Config& config, const ProgressFn& progress = {},
+                    GpsGatekeeper* gatekeeper = nullptr);
 
 /// Simulates config.sim with `seed` (poses for from_file) and runs the filter on it.
 RunRecord RunScenario(const Config& config, std::uint64_t seed,
                       const std::vector<PoseSample>& file_poses = {},
-                      const ProgressFn& progress = {});
+                      const ProgressFn& progress = {}, GpsGatekeeper* gatekeeper = nullptr);
 
 /// Time of the last GPS fix, in seconds from the first IMU sample, when GPS stops before the
 /// end of the flight; NaN when fixes last to the end; 0 when there are none.
