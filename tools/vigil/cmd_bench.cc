@@ -27,7 +27,10 @@ struct ModeSpec {
 
 const std::vector<ModeSpec>& Modes() {
   static const std::vector<ModeSpec> modes = {
-      {"inertial", {}},  // GPS for its window, then IMU only: the baseline vision must beat
+      {"msckf", {"estimator.visual.mode=msckf"}},  // the default filter (math.md §6.3-6.4)
+      {"paper", {"estimator.visual.mode=paper"}},  // the paper's update (math.md §6.2 A)
+      // GPS for its window, then IMU only: the baseline vision must beat.
+      {"inertial", {"estimator.visual.mode=none", "sim.camera_sim.enabled=false"}},
   };
   return modes;
 }
@@ -91,8 +94,9 @@ void RegisterBench(CLI::App& app) {
     std::string md =
         "| flight | mode | seeds | mean drift % | median % | worst % | paper % | aim % | "
         "mean drift from GPS loss % | mean e2d final m | MC NEES pos | MC NEES att | "
-        "NEES 95 % bounds | real-time factor |\n"
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+        "NEES 95 % bounds | NEES pos / att after GPS loss | real-time factor | "
+        "ms per frame (mean / p99) |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     for (const std::string& scenario : scenarios) {
       for (const ModeSpec& mode : modes) {
         std::vector<std::string> extra = mode.sets;
@@ -104,13 +108,16 @@ void RegisterBench(CLI::App& app) {
             RunMonteCarloCase(mc, seeds, args->jobs, TerminalProgress(mc.name));
         const double paper = PaperDriftPct(scenario);
         md += fmt::format(
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | [{}, {}] | {} |\n",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | [{}, {}] | {} / {} | {} "
+            "| {} / {} |\n",
             scenario, mode.name, r.runs.size(), Pct(r.drift_final.mean),
             Pct(r.drift_final.median), Pct(r.drift_final.worst), Pct(paper),
             Pct(AimDriftPct(scenario)), Pct(r.drift_from_gps_loss.mean),
             Num(r.mean_e2d_final_m, "{:.1f}"), Num(r.nees.grand_mean_pos, "{:.2f}"),
             Num(r.nees.grand_mean_att, "{:.2f}"), Num(r.nees.lower, "{:.2f}"),
-            Num(r.nees.upper, "{:.2f}"), Num(r.mean_realtime_factor, "{:.0f}"));
+            Num(r.nees.upper, "{:.2f}"), Num(r.mean_nees_pos_after_loss, "{:.2f}"),
+            Num(r.mean_nees_att_after_loss, "{:.2f}"), Num(r.mean_realtime_factor, "{:.0f}"),
+            Num(r.mean_frame_ms, "{:.2f}"), Num(r.mean_frame_ms_p99, "{:.2f}"));
         json.push_back({{"scenario", scenario},
                         {"mode", mode.name},
                         {"seeds", r.runs.size()},
@@ -127,6 +134,10 @@ void RegisterBench(CLI::App& app) {
                         {"mc_nees_fraction_att_inside", Finite(r.nees.fraction_att_inside)},
                         {"mc_nees_lower", Finite(r.nees.lower)},
                         {"mc_nees_upper", Finite(r.nees.upper)},
+                        {"nees_pos_after_gps_loss_mean", Finite(r.mean_nees_pos_after_loss)},
+                        {"nees_att_after_gps_loss_mean", Finite(r.mean_nees_att_after_loss)},
+                        {"frame_ms_mean", Finite(r.mean_frame_ms)},
+                        {"frame_ms_p99_mean", Finite(r.mean_frame_ms_p99)},
                         {"realtime_factor_mean", Finite(r.mean_realtime_factor)}});
         ReportOptions ro;
         ro.title = fmt::format("vigil bench: {} over {} seeds", mc.name, r.runs.size());

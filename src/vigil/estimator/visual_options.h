@@ -16,7 +16,10 @@ struct VisualOptions {
   int min_clones_per_feature = 3;  ///< MSCKF: clones a track needs before it is used
   double gate_probability = 0.95;  ///< χ² quantile of the per-feature gate (dof 2M - 3)
   int max_features_per_update = 80;  ///< MSCKF: most features stacked into one update
-  int paper_min_views = 5;         ///< paper: views before a landmark is used
+  /// paper: views before a landmark is used. 40 frames (2 s, ~50 m of baseline): with 5 or 20,
+  /// landmarks triangulated from poses whose attitude still drifts with the unknown gyro bias
+  /// made the filter overconfident within a second and its gate then refused every GPS fix.
+  int paper_min_views = 40;
   LostOptions lost;
 
   template <class V>

@@ -50,6 +50,14 @@ struct Metrics {
   int gps_fixes_rejected = 0;
   double wall_s = 0.0;
   double realtime_factor = 0.0;      ///< flight_s / wall_s
+  double nees_pos_mean_after_gps_loss = 0.0;  ///< NEES means over t > gps_loss_t_s (NaN if none)
+  double nees_att_mean_after_gps_loss = 0.0;
+  int camera_frames = 0;             ///< frames the visual update processed
+  double frame_ms_mean = 0.0;        ///< visual update wall time per frame (NaN without camera)
+  double frame_ms_p99 = 0.0;
+  double triangulation_ms_per_frame = 0.0;  ///< LOST + Jacobians + projection, mean per frame
+  double update_ms_per_frame = 0.0;         ///< stacked EKF update, mean per frame
+  int visual_features_used = 0;
 };
 
 /// Per-sample errors for plots, at the estimate's timestamps.

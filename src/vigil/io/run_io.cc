@@ -320,6 +320,14 @@ void ForEachMetric(M& m, F&& f) {
   f("gps_fixes_rejected", m.gps_fixes_rejected);
   f("wall_s", m.wall_s);
   f("realtime_factor", m.realtime_factor);
+  f("nees_pos_mean_after_gps_loss", m.nees_pos_mean_after_gps_loss);
+  f("nees_att_mean_after_gps_loss", m.nees_att_mean_after_gps_loss);
+  f("camera_frames", m.camera_frames);
+  f("frame_ms_mean", m.frame_ms_mean);
+  f("frame_ms_p99", m.frame_ms_p99);
+  f("triangulation_ms_per_frame", m.triangulation_ms_per_frame);
+  f("update_ms_per_frame", m.update_ms_per_frame);
+  f("visual_features_used", m.visual_features_used);
 }
 
 const nlohmann::json& Member(const nlohmann::json& j, const char* key, const std::string& where) {

@@ -59,6 +59,15 @@ McCaseResult RunMonteCarloCase(const McCase& mc_case, const std::vector<std::uin
   out.nees = MonteCarloNees(errors);
   out.mean_realtime_factor = out.runs.empty() ? 0.0 : rtf / out.runs.size();
   out.mean_e2d_final_m = out.runs.empty() ? 0.0 : e2d / out.runs.size();
+  auto mean_of = [&](auto field) {
+    double s = 0.0;
+    for (const RunRecord& r : out.runs) s += r.metrics.*field;
+    return out.runs.empty() ? 0.0 : s / static_cast<double>(out.runs.size());
+  };
+  out.mean_nees_pos_after_loss = mean_of(&Metrics::nees_pos_mean_after_gps_loss);
+  out.mean_nees_att_after_loss = mean_of(&Metrics::nees_att_mean_after_gps_loss);
+  out.mean_frame_ms = mean_of(&Metrics::frame_ms_mean);
+  out.mean_frame_ms_p99 = mean_of(&Metrics::frame_ms_p99);
   return out;
 }
 

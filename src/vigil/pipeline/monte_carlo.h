@@ -30,6 +30,10 @@ struct McCaseResult {
   McNees nees;
   double mean_realtime_factor = 0.0;
   double mean_e2d_final_m = 0.0;
+  double mean_nees_pos_after_loss = 0.0;  ///< mean over runs of the time-averaged NEES after loss
+  double mean_nees_att_after_loss = 0.0;
+  double mean_frame_ms = 0.0;             ///< visual update, mean over runs
+  double mean_frame_ms_p99 = 0.0;
 };
 
 /// Runs one case for every seed on `jobs` threads (results do not depend on `jobs`).

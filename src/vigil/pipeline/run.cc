@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <algorithm>
 #include <limits>
 
 #include "vigil/core/error.h"
@@ -10,6 +11,7 @@
 #include "vigil/core/units.h"
 #include "vigil/estimator/estimator.h"
 #include "vigil/estimator/msckf.h"
+#include "vigil/estimator/paper_update.h"
 #include "vigil/eval/metrics.h"
 #include "vigil/sim/simulator.h"
 
@@ -124,6 +126,7 @@ RunRecord RunFilter(const Dataset& data, const Config& config, const ProgressFn&
 
   // Visual update, when configured and the data has frames and a calibration.
   std::optional<MsckfUpdater> msckf;
+  std::optional<PaperUpdater> paper;
   const bool use_camera = eo.visual.mode != "none" && !data.frames.empty();
   if (use_camera) {
     if (!data.camera) {
@@ -131,6 +134,7 @@ RunRecord RunFilter(const Dataset& data, const Config& config, const ProgressFn&
     }
     const Camera camera(*data.camera);
     if (eo.visual.mode == "msckf") msckf.emplace(eo.visual, camera, data.pixel_sigma_px);
+    if (eo.visual.mode == "paper") paper.emplace(eo.visual, camera, data.pixel_sigma_px);
   }
   std::size_t f = 0;
   while (f < data.frames.size() && data.frames[f].t_ns < x0.t_ns) ++f;
@@ -138,11 +142,10 @@ RunRecord RunFilter(const Dataset& data, const Config& config, const ProgressFn&
     while (use_camera && f < data.frames.size() && data.frames[f].t_ns <= t) {
       est.PropagateTo(data.frames[f].t_ns);
       if (gatekeeper) gatekeeper->OnFrame(data.frames[f]);
-      if (msckf) {
-        for (UpdateReport& r : msckf->ProcessFrame(est, data.frames[f])) {
-          rec.updates.push_back(std::move(r));
-        }
-      }
+      std::vector<UpdateReport> reports;
+      if (msckf) reports = msckf->ProcessFrame(est, data.frames[f]);
+      if (paper) reports = paper->ProcessFrame(est, data.frames[f]);
+      for (UpdateReport& r : reports) rec.updates.push_back(std::move(r));
       ++f;
     }
   };
@@ -182,6 +185,39 @@ RunRecord RunFilter(const Dataset& data, const Config& config, const ProgressFn&
   rec.errors = ComputeErrors(data.truth, rec.estimate, eo.g_N);
   rec.metrics = ComputeMetrics(data.truth, rec.estimate, rec.updates, eo.g_N, gps_loss_t_s);
   if (gatekeeper) gatekeeper->Finish(rec);
+  // NEES after GPS loss: the consistency that matters for navigation through the outage.
+  {
+    const double t_loss = rec.metrics.gps_loss_t_s;
+    double sp = 0.0, sa = 0.0;
+    int np = 0, na = 0;
+    for (const ErrorSample& e : rec.errors) {
+      if (!(std::isfinite(t_loss) && ToSeconds(e.t_ns - x0.t_ns) > t_loss)) continue;
+      if (std::isfinite(e.nees_pos)) sp += e.nees_pos, ++np;
+      if (std::isfinite(e.nees_att)) sa += e.nees_att, ++na;
+    }
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    rec.metrics.nees_pos_mean_after_gps_loss = np > 0 ? sp / np : nan;
+    rec.metrics.nees_att_mean_after_gps_loss = na > 0 ? sa / na : nan;
+  }
+  {
+    const VisualStats* vs = msckf ? &msckf->stats() : paper ? &paper->stats() : nullptr;
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    Metrics& m = rec.metrics;
+    m.camera_frames = vs ? vs->frames : 0;
+    m.frame_ms_mean = m.frame_ms_p99 = m.triangulation_ms_per_frame = m.update_ms_per_frame = nan;
+    if (vs && vs->frames > 0) {
+      std::vector<double> ms = vs->frame_ms;
+      double sum = 0.0;
+      for (double v : ms) sum += v;
+      m.frame_ms_mean = sum / static_cast<double>(ms.size());
+      const std::size_t k = std::min(ms.size() - 1, static_cast<std::size_t>(0.99 * ms.size()));
+      std::nth_element(ms.begin(), ms.begin() + static_cast<std::ptrdiff_t>(k), ms.end());
+      m.frame_ms_p99 = ms[k];
+      m.triangulation_ms_per_frame = vs->triangulation_ms_total / vs->frames;
+      m.update_ms_per_frame = vs->update_ms_total / vs->frames;
+      m.visual_features_used = vs->features_used;
+    }
+  }
   rec.metrics.wall_s = wall_s;
   rec.metrics.realtime_factor = wall_s > 0.0 ? rec.metrics.flight_s / wall_s : 0.0;
   return rec;

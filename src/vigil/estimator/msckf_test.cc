@@ -1,0 +1,189 @@
+// MSCKF: the nullspace-projected feature Jacobian against numerical differentiation, and the
+// degenerate inputs of the issue — none crashes, none corrupts the state.
+#include "vigil/estimator/msckf.h"
+
+#include <gtest/gtest.h>
+
+#include "vigil/core/random.h"
+#include "vigil/core/so3.h"
+
+namespace vigil {
+namespace {
+
+using Eigen::MatrixXd;
+using Eigen::Vector2d;
+using Eigen::Vector3d;
+using Eigen::VectorXd;
+using I = ErrorIndex;
+
+/// An estimator with `n` clones along a straight nadir flight at 150 m, 25 m/s, every 0.3 s.
+Estimator FlightWithClones(int n, const EstimatorOptions& o = {}) {
+  NominalState x0;
+  x0.p_NB = Vector3d(0, 0, -150);
+  x0.v_B = Vector3d(25, 0, 0);
+  Estimator est(o, ImuNoise{}, x0);
+  TimeNs t = 0;
+  const ImuSample level{0, Vector3d::Zero(), Vector3d(0, 0, -9.81)};
+  ImuSample imu = level;
+  est.Propagate(imu);
+  for (int j = 0; j < n; ++j) {
+    for (int s = 0; s < 60; ++s) {
+      imu.t_ns = (t += 5'000'000);
+      est.Propagate(imu);
+    }
+    est.AugmentClone();
+  }
+  return est;
+}
+
+std::vector<Vector2d> Observe(const Estimator& est, const Camera& cam, const std::vector<int>& idx,
+                              const Vector3d& p_NF) {
+  std::vector<Vector2d> xn;
+  for (int j : idx) {
+    const PoseClone& c = est.clones()[j];
+    const Vector3d p_C = CameraFramePoint(cam, c.q_BN.toRotationMatrix(), c.p_NB, p_NF);
+    xn.emplace_back(p_C.x() / p_C.z(), p_C.y() / p_C.z());
+  }
+  return xn;
+}
+
+TEST(Msckf, ProjectedJacobianMatchesNumericDifferentiation) {
+  // Numeric H_x (clone errors) and H_f (feature) by central differences of the normalised
+  // residual; the nullspace projection is basis dependent, so compare the basis-free Gram matrix
+  // H_oᵀ H_o with H_xᵀ Π H_x, Π = I - H_f (H_fᵀ H_f)⁻¹ H_fᵀ.
+  const Camera cam{CameraOptions{}};
+  const Estimator est = FlightWithClones(6);
+  const Vector3d p_NF(40.0, 12.0, 3.0);
+  const std::vector<int> idx = {0, 1, 2, 3, 4, 5};
+  std::vector<Vector2d> xn = Observe(est, cam, idx, p_NF);
+  Rng rng(4);
+  for (Vector2d& z : xn) z += 1e-3 * rng.NormalVector<2>();  // a non-zero residual
+  const ProjectedFeature pf = ProjectFeature(est, cam, idx, xn, p_NF, 1e-3);
+  const int M = static_cast<int>(idx.size());
+  const int n = I::Size(est.num_clones());
+  auto residual = [&](int which, const Vector3d& dp, const Vector3d& dtheta, const Vector3d& df) {
+    VectorXd r(2 * M);
+    for (int i = 0; i < M; ++i) {
+      const PoseClone& c = est.clones()[idx[i]];
+      Eigen::Matrix3d R = c.q_BN.toRotationMatrix();
+      Vector3d p = c.p_NB;
+      if (idx[i] == which) {
+        R = Exp(dtheta) * R;
+        p += dp;
+      }
+      const Vector3d p_C = CameraFramePoint(cam, R, p, p_NF + df);
+      r.segment<2>(2 * i) = xn[i] - Vector2d(p_C.x() / p_C.z(), p_C.y() / p_C.z());
+    }
+    return r;
+  };
+  const double eps = 1e-6;
+  MatrixXd H_x = MatrixXd::Zero(2 * M, n);
+  MatrixXd H_f(2 * M, 3);
+  const Vector3d z = Vector3d::Zero();
+  for (int k = 0; k < 3; ++k) {
+    const Vector3d e = eps * Vector3d::Unit(k);
+    H_f.col(k) = (residual(-1, z, z, e) - residual(-1, z, z, -e)) / (-2 * eps);
+    for (int i = 0; i < M; ++i) {
+      const int o = I::Clone(idx[i]);
+      H_x.col(o + I::kCloneP + k) = (residual(idx[i], e, z, z) - residual(idx[i], -e, z, z)) / (-2 * eps);
+      H_x.col(o + I::kCloneTheta + k) =
+          (residual(idx[i], z, e, z) - residual(idx[i], z, -e, z)) / (-2 * eps);
+    }
+  }
+  // r ≈ -(H δx) convention: the filter's H maps errors to the predicted measurement, and the
+  // residual is z - h, hence the minus signs above.
+  const MatrixXd Pi = MatrixXd::Identity(2 * M, 2 * M) -
+                      H_f * (H_f.transpose() * H_f).inverse() * H_f.transpose();
+  const MatrixXd gram_num = H_x.transpose() * Pi * H_x;
+  const MatrixXd gram = pf.H_o.transpose() * pf.H_o;
+  EXPECT_LT((gram - gram_num).norm(), 1e-5 * gram_num.norm());
+  // The residual, too: ‖r_o‖ = ‖Π r‖.
+  EXPECT_NEAR(pf.r_o.norm(), (Pi * residual(-1, z, z, z)).norm(), 1e-8 * pf.r_o.norm());
+}
+
+TEST(Msckf, ProjectionRemovesTheFeatureError) {
+  // Moving the feature changes r but not r_o to first order: H_o is orthogonal to H_f.
+  const Camera cam{CameraOptions{}};
+  Estimator est = FlightWithClones(5);
+  const Vector3d p_NF(30.0, -20.0, 0.0);
+  const std::vector<int> idx = {0, 1, 2, 3, 4};
+  const std::vector<Vector2d> xn = Observe(est, cam, idx, p_NF);
+  const Vector3d dp(0.05, -0.03, 0.08);
+  const ProjectedFeature p = ProjectFeature(est, cam, idx, xn, p_NF + dp, 1e-3);
+  EXPECT_LT(p.r_o.norm(), 1e-6);
+}
+
+struct MsckfHarness {
+  Camera cam{CameraOptions{}};
+  EstimatorOptions options;
+  VisualOptions visual;
+  MsckfHarness() { options.max_clones = 8; }
+};
+
+TEST(Msckf, DegenerateInputsNeitherCrashNorCorruptTheState) {
+  MsckfHarness h;
+  Estimator est = FlightWithClones(0, h.options);
+  MsckfUpdater updater(h.visual, h.cam, 0.7);
+  const Matrix15d P0 = est.CoreCovariance();
+  const NominalState x0 = est.state();
+  // An empty frame, a feature seen once, a point "behind the camera" (its ray points up), a
+  // stationary camera (zero parallax), NaN measurements: nothing may be fused.
+  CameraFrame empty;
+  empty.t_ns = est.state().t_ns;
+  EXPECT_TRUE(updater.ProcessFrame(est, empty).empty());
+  CameraFrame once = empty;
+  once.features.push_back({1, Vector2d(320, 240), Vector2d(0.0, 0.0)});
+  updater.ProcessFrame(est, once);
+  CameraFrame nan = empty;
+  nan.features.push_back({2, Vector2d(320, 240), Vector2d(std::nan(""), 0.0)});
+  updater.ProcessFrame(est, nan);
+  // Zero parallax: a camera that does not move takes no further keyframe, so its tracks never
+  // gather the clones a feature needs.
+  for (int k = 0; k < 5; ++k) {
+    CameraFrame still = empty;
+    still.features.push_back({3, Vector2d(330, 250), Vector2d(0.025, 0.025)});
+    still.features.push_back({4, Vector2d(300, 200), Vector2d(-0.05, -0.1)});
+    updater.ProcessFrame(est, still);
+  }
+  CameraFrame gone = empty;  // all tracks end
+  updater.ProcessFrame(est, gone);
+  EXPECT_EQ(updater.stats().features_used, 0);
+  EXPECT_EQ(est.num_clones(), 1);
+  EXPECT_LT((est.state().p_NB - x0.p_NB).norm(), 1e-12);
+  EXPECT_TRUE(est.CoreCovariance().allFinite());
+  EXPECT_LE((est.CoreCovariance() - P0).norm(), 1e-9 * P0.norm());
+}
+
+TEST(Msckf, FrameWhoseTracksAreAllWrongIsGatedOut) {
+  MsckfHarness h;
+  Estimator est = FlightWithClones(0, h.options);
+  MsckfUpdater updater(h.visual, h.cam, 0.7);
+  Rng rng(12);
+  TimeNs t = est.state().t_ns;
+  ImuSample imu{t, Vector3d::Zero(), Vector3d(0, 0, -9.81)};
+  // Tracks of random pixels, unrelated to any ground point, over several keyframes.
+  for (int frame = 0; frame < 60; ++frame) {
+    for (int s = 0; s < 10; ++s) {
+      imu.t_ns = (t += 5'000'000);
+      est.Propagate(imu);
+    }
+    CameraFrame f;
+    f.t_ns = t;
+    const int alive = frame < 50 ? 20 : 0;  // then every track ends
+    for (int i = 0; i < alive; ++i) {
+      const Vector2d xn = 0.5 * Vector2d(rng.Uniform(-1, 1), rng.Uniform(-1, 1));
+      f.features.push_back({static_cast<std::uint64_t>(i), 400 * xn + Vector2d(320, 240), xn});
+    }
+    updater.ProcessFrame(est, f);
+  }
+  EXPECT_EQ(updater.stats().features_used, 0);
+  EXPECT_GT(updater.stats().features_rejected_triangulation +
+                updater.stats().features_rejected_gate,
+            0);
+  EXPECT_TRUE(est.Covariance().allFinite());
+  // Straight, level, unaided flight from the origin at 25 m/s: the state only propagated.
+  EXPECT_NEAR(est.state().p_NB.x(), 25.0 * ToSeconds(t), 1e-6);
+}
+
+}  // namespace
+}  // namespace vigil
