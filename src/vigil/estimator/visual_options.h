@@ -11,8 +11,10 @@ namespace vigil {
 struct VisualOptions {
   std::string mode = "msckf";  ///< none | msckf | paper
   /// A pose clone is taken when the body has moved this far since the last one (math.md §6.3:
-  /// keyframes by distance, so that the window of clones spans 100–200 m of baseline).
-  double keyframe_distance_m = 7.5;
+  /// keyframes by distance, so that the window of clones spans 100–200 m of baseline). With the
+  /// default 15-clone window: 150 m. Measured (3 seeds, docs/benchmarks.md): 7.5 m × 20 clones
+  /// drifts 0.28 % straight at half the speed; 12.5 m × 12 drifts 0.37 %.
+  double keyframe_distance_m = 10.0;
   int min_clones_per_feature = 3;  ///< MSCKF: clones a track needs before it is used
   double gate_probability = 0.95;  ///< χ² quantile of the per-feature gate (dof 2M - 3)
   int max_features_per_update = 80;  ///< MSCKF: most features stacked into one update
@@ -20,7 +22,13 @@ struct VisualOptions {
   /// landmarks triangulated from poses whose attitude still drifts with the unknown gyro bias
   /// made the filter overconfident within a second and its gate then refused every GPS fix.
   int paper_min_views = 40;
-  LostOptions lost;
+  /// LOST options; recursive_weights (paper mode only) defaults to the O(1) frozen weights,
+  /// which gave the same drift as "stats" at 1/17 of the cost on straight_level.
+  LostOptions lost = [] {
+    LostOptions o;
+    o.recursive_weights = "frozen";
+    return o;
+  }();
 
   template <class V>
   void Visit(V& v) {
