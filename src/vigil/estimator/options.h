@@ -53,7 +53,7 @@ struct EstimatorOptions {
   bool imu_noise_from_dataset = true;  ///< use the dataset's noise model when it states one
   InitialSigmas initial;
   GpsUpdateOptions gps;
-  int max_clones = 15;   ///< sliding-window size N of pose clones (math.md §6.4)
+  int max_clones = 12;   ///< sliding-window size N of pose clones (math.md §6.4)
   VisualOptions visual;
   std::string velocity_error = "world";  ///< "world" (δv_N) | "body" (δv_b, math.md §3.1); state.h
 

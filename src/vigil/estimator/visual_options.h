@@ -12,9 +12,10 @@ struct VisualOptions {
   std::string mode = "msckf";  ///< none | msckf | paper
   /// A pose clone is taken when the body has moved this far since the last one (math.md §6.3:
   /// keyframes by distance, so that the window of clones spans 100–200 m of baseline). With the
-  /// default 15-clone window: 150 m. Measured (3 seeds, docs/benchmarks.md): 7.5 m × 20 clones
-  /// drifts 0.28 % straight at half the speed; 12.5 m × 12 drifts 0.37 %.
-  double keyframe_distance_m = 10.0;
+  /// default 12-clone window: 150 m. Measured (docs/benchmarks.md): 7.5 m × 20 clones drifts a
+  /// little less but runs at a third of the speed, and neither it nor 10 m × 15 kept the zig-zag
+  /// attitude NEES after GPS loss inside its 95 % bounds over 10 seeds; 12.5 m × 12 did.
+  double keyframe_distance_m = 12.5;
   int min_clones_per_feature = 3;  ///< MSCKF: clones a track needs before it is used
   double gate_probability = 0.95;  ///< χ² quantile of the per-feature gate (dof 2M - 3)
   int max_features_per_update = 80;  ///< MSCKF: most features stacked into one update
