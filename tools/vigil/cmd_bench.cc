@@ -90,6 +90,8 @@ void RegisterBench(CLI::App& app) {
     for (int k = 1; k <= args->seeds; ++k) seeds.push_back(static_cast<std::uint64_t>(k));
     std::filesystem::create_directories(args->out);
 
+    const std::string md_path = (std::filesystem::path(args->out) / "paper.md").string();
+    const std::string json_path = (std::filesystem::path(args->out) / "paper.json").string();
     nlohmann::json json = nlohmann::json::array();
     std::string md =
         "| flight | mode | seeds | mean drift % | median % | worst % | paper % | aim % | "
@@ -147,12 +149,11 @@ void RegisterBench(CLI::App& app) {
             (std::filesystem::path(args->out) / (scenario + "_" + mode.name)).string();
         std::filesystem::create_directories(case_dir);
         WriteReport(r.runs, ro, case_dir + "/report.html");
+        // Written after every case, so that a long benchmark leaves its finished rows behind.
+        std::ofstream(md_path) << md;
+        std::ofstream(json_path) << json.dump(2) << "\n";
       }
     }
-    const std::string md_path = (std::filesystem::path(args->out) / "paper.md").string();
-    const std::string json_path = (std::filesystem::path(args->out) / "paper.json").string();
-    std::ofstream(md_path) << md;
-    std::ofstream(json_path) << json.dump(2) << "\n";
     std::printf("%s\ntables: %s, %s\nreports: %s/<flight>_<mode>/report.html\n", md.c_str(),
                 md_path.c_str(), json_path.c_str(), args->out.c_str());
   });
