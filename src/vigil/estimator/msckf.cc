@@ -151,6 +151,7 @@ std::vector<UpdateReport> MsckfUpdater::ProcessFrame(Estimator& est, const Camer
     const LostResult tri = TriangulateLost(views, options_.lost);
     if (!tri.ok()) {
       ++stats_.features_rejected_triangulation;
+      ++stats_.triangulation_rejections[ToString(tri.status)];
       continue;
     }
     ProjectedFeature pf = ProjectFeature(est, camera_, idx, xn, tri.p_N, sigma_n_);

@@ -5,6 +5,8 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
+#include <string>
 #include <unordered_map>
 #include <vector>
 
@@ -23,6 +25,7 @@ struct VisualStats {
   int keyframes = 0;
   int features_used = 0;
   int features_rejected_triangulation = 0;
+  std::map<std::string, int> triangulation_rejections;  ///< by LostStatus name
   int features_rejected_gate = 0;
   int features_too_short = 0;
   int updates = 0;

@@ -23,11 +23,16 @@ struct VisualOptions {
   /// landmarks triangulated from poses whose attitude still drifts with the unknown gyro bias
   /// made the filter overconfident within a second and its gate then refused every GPS fix.
   int paper_min_views = 40;
-  /// LOST options; recursive_weights (paper mode only) defaults to the O(1) frozen weights,
-  /// which gave the same drift as "stats" at 1/17 of the cost on straight_level.
+  /// LOST options. recursive_weights (paper mode only) defaults to the O(1) frozen weights,
+  /// which gave the same drift as "stats" at 1/17 of the cost on straight_level. LOST's own
+  /// reprojection test is off: it takes the clone poses as exact, and while the attitude still
+  /// carried the initial gyro-bias error it rejected every feature in 4 of 20 straight_level
+  /// seeds, locking the filter out of vision for the whole flight; the MSCKF's χ²(2M − 3) gate
+  /// (and the paper mode's χ²₂ gate) test the same residual with the state covariance included.
   LostOptions lost = [] {
     LostOptions o;
     o.recursive_weights = "frozen";
+    o.reprojection_probability = 1.0;
     return o;
   }();
 
