@@ -12,5 +12,7 @@ void RegisterEval(CLI::App& app);
 void RegisterConfig(CLI::App& app);
 void RegisterReport(CLI::App& app);
 void RegisterBench(CLI::App& app);
+/// `bench integrity`, added under the `bench` subcommand (call after RegisterBench).
+void RegisterBenchIntegrity(CLI::App& app);
 
 }  // namespace vigil::cli

@@ -61,6 +61,15 @@ std::string MetricsTable(const Metrics& m) {
                    Fmt(m.nees_pos_mean, "{:.2f}") + " / " + Fmt(m.nees_att_mean, "{:.2f}"));
   s += fmt::format("  {:<28}{:>12}\n", "GPS fixes used / rejected",
                    fmt::format("{} / {}", m.gps_fixes_accepted, m.gps_fixes_rejected));
+  if (std::isfinite(m.e2d_max_during_attack_m)) {
+    s += fmt::format("  {:<28}{:>12}\n", "GPS attack detected / delay",
+                     std::string(m.gps_attack_detected ? "yes" : "no") + " / " +
+                         Fmt(m.gps_detect_delay_s, "{:.1f} s"));
+    s += fmt::format("  {:<28}{:>12}\n", "e2d max during attack",
+                     Fmt(m.e2d_max_during_attack_m, "{:.1f} m"));
+  }
+  s += fmt::format("  {:<28}{:>12}\n", "GPS integrity false alarms",
+                   fmt::format("{}", m.gps_false_alarms));
   s += fmt::format("  {:<28}{:>12}\n", "real-time factor", Fmt(m.realtime_factor, "{:.0f}x"));
   return s;
 }

@@ -19,6 +19,7 @@ int main(int argc, char** argv) {
   RegisterConfig(app);
   RegisterReport(app);
   RegisterBench(app);
+  RegisterBenchIntegrity(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

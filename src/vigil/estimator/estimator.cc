@@ -3,6 +3,7 @@
 #include <Eigen/Eigenvalues>
 #include <cmath>
 #include <limits>
+#include <vector>
 
 #include "vigil/core/chi2.h"
 #include "vigil/core/error.h"
@@ -156,6 +157,34 @@ void Estimator::MarginalizeClone(int j) {
   P_IC_ = std::move(P_IC);
   P_CC_ = std::move(P_CC);
   clones_.erase(clones_.begin() + j);
+}
+
+void Estimator::MoveCloneToBack(int j) {
+  VIGIL_CHECK(j >= 0 && j < num_clones(), "MoveCloneToBack: no such clone");
+  if (j + 1 == num_clones()) return;
+  FlushCrossTerms();
+  // Permutation of the clone blocks: j goes last, the others keep their order.
+  const int n = num_clones();
+  std::vector<int> order;
+  for (int i = 0; i < n; ++i) {
+    if (i != j) order.push_back(i);
+  }
+  order.push_back(j);
+  const int c = I::kCloneSize * n;
+  MatrixXd P_IC(I::kCoreSize, c);
+  MatrixXd P_CC(c, c);
+  constexpr int b = I::kCloneSize;
+  for (int a = 0; a < n; ++a) {
+    P_IC.middleCols<b>(b * a) = P_IC_.middleCols<b>(b * order[a]);
+    for (int e = 0; e < n; ++e) {
+      P_CC.block<b, b>(b * a, b * e) = P_CC_.block<b, b>(b * order[a], b * order[e]);
+    }
+  }
+  P_IC_ = std::move(P_IC);
+  P_CC_ = std::move(P_CC);
+  const PoseClone moved = clones_[j];
+  clones_.erase(clones_.begin() + j);
+  clones_.push_back(moved);
 }
 
 void Estimator::Inject(const VectorXd& dx) {

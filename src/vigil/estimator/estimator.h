@@ -47,6 +47,11 @@ class Estimator {
   void AugmentClone();
   /// Removes clone j's rows and columns (marginalisation).
   void MarginalizeClone(int j);
+  /// Moves clone j, with its rows and columns, to the back of the window; estimate and
+  /// covariance are otherwise unchanged. Lets a caller keep a clone of its own behind the sliding
+  /// window (e.g. the integrity monitor's T2 position clone, pipeline/integrity_gate.h), where
+  /// MsckfUpdater, which marginalises from the front, never takes it.
+  void MoveCloneToBack(int j);
 
   const NominalState& state() const { return x_; }
   const std::deque<PoseClone>& clones() const { return clones_; }

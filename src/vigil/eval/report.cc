@@ -719,6 +719,14 @@ std::vector<MetricField> Fields(const Metrics& m) {
        true},
       {"wall_s", "s", "wall time of the run", m.wall_s, false},
       {"realtime_factor", "×", "flight time / wall time", m.realtime_factor, false},
+      {"gps_attack_detected", "0/1", "an integrity alarm at an attacked fix",
+       double(m.gps_attack_detected), true},
+      {"gps_detect_delay_s", "s", "first alarm − attack start (n/a: none)", m.gps_detect_delay_s,
+       false},
+      {"e2d_max_during_attack_m", "m", "largest horizontal error during the attack",
+       m.e2d_max_during_attack_m, false},
+      {"gps_false_alarms", "count", "integrity alarms at fixes outside any attack",
+       double(m.gps_false_alarms), true},
   };
 }
 

@@ -5,11 +5,13 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <limits>
 #include <string>
 #include <vector>
 
 #include "vigil/core/time.h"
 #include "vigil/estimator/update.h"
+#include "vigil/integrity/monitor.h"
 #include "vigil/sensors/types.h"
 
 namespace vigil {
@@ -50,6 +52,11 @@ struct Metrics {
   int gps_fixes_rejected = 0;
   double wall_s = 0.0;
   double realtime_factor = 0.0;      ///< flight_s / wall_s
+  // GPS integrity (pipeline/integrity_gate.h ComputeIntegrityMetrics), from the attack labels.
+  int gps_attack_detected = 0;       ///< 1: an alarm was raised at an attacked fix
+  double gps_detect_delay_s = std::numeric_limits<double>::quiet_NaN();  ///< first alarm - start
+  double e2d_max_during_attack_m = std::numeric_limits<double>::quiet_NaN();  ///< output error, m
+  int gps_false_alarms = 0;          ///< alarms at fixes outside any attack
 };
 
 /// Per-sample errors for plots, at the estimate's timestamps.
@@ -78,6 +85,7 @@ struct RunRecord {
   std::vector<EstimateSample> estimate;
   std::vector<UpdateReport> updates;
   std::vector<ErrorSample> errors;
+  std::vector<IntegrityRecord> integrity;  ///< one per GPS fix the integrity gate saw
   Metrics metrics;
 };
 

@@ -300,6 +300,46 @@ std::vector<ErrorSample> ReadErrorsCsv(const std::string& path) {
   return out;
 }
 
+std::vector<IntegrityRecord> ReadIntegrityCsv(const std::string& path) {
+  const std::optional<Table> table = ReadOwnTable(path, IntegrityRecord::ColumnNames());
+  if (!table) return {};
+  const Table& t = *table;
+  std::vector<IntegrityRecord> out(t.rows());
+  for (std::size_t r = 0; r < t.rows(); ++r) {
+    IntegrityRecord& x = out[r];
+    x.t_ns = t.Int64(r, 0);
+    x.t1 = io_detail::DoubleOrNonFinite(t, r, 1);
+    x.t1_gate = io_detail::DoubleOrNonFinite(t, r, 2);
+    x.t1_threshold = io_detail::DoubleOrNonFinite(t, r, 3);
+    x.t2 = io_detail::DoubleOrNonFinite(t, r, 4);
+    x.t2_threshold = io_detail::DoubleOrNonFinite(t, r, 5);
+    x.t3 = io_detail::DoubleOrNonFinite(t, r, 6);
+    x.t3_threshold = io_detail::DoubleOrNonFinite(t, r, 7);
+    const std::string& state = t.Text(r, 8);
+    bool known = false;
+    for (const IntegrityState s :
+         {IntegrityState::kTrusted, IntegrityState::kSuspect, IntegrityState::kRejected}) {
+      if (state == ToString(s)) {
+        x.state = s;
+        known = true;
+      }
+    }
+    if (!known) throw InputError(t.Where(r) + ": column 9: unknown state '" + state + "'");
+    const auto flag = [&](int column) {
+      const std::string& v = t.Text(r, column);
+      if (v != "0" && v != "1") {
+        throw InputError(t.Where(r) + ": column " + std::to_string(column + 1) +
+                         ": expected 0 or 1, got '" + v + "'");
+      }
+      return v == "1";
+    };
+    x.fuse = flag(9);
+    x.reset_to_gps = flag(10);
+    x.reason = t.Text(r, 11);
+  }
+  return out;
+}
+
 /// Calls f(name, field) for every Metrics field, in declaration order.
 template <class M, class F>
 void ForEachMetric(M& m, F&& f) {
@@ -320,6 +360,10 @@ void ForEachMetric(M& m, F&& f) {
   f("gps_fixes_rejected", m.gps_fixes_rejected);
   f("wall_s", m.wall_s);
   f("realtime_factor", m.realtime_factor);
+  f("gps_attack_detected", m.gps_attack_detected);
+  f("gps_detect_delay_s", m.gps_detect_delay_s);
+  f("e2d_max_during_attack_m", m.e2d_max_during_attack_m);
+  f("gps_false_alarms", m.gps_false_alarms);
 }
 
 const nlohmann::json& Member(const nlohmann::json& j, const char* key, const std::string& where) {
@@ -440,6 +484,18 @@ void WriteRunFolder(const RunRecord& record, const std::string& dir) {
     }
     file.Close();
   }
+  {
+    io_detail::OutputFile file((root / "integrity.csv").string());
+    auto& out = file.stream();
+    out << io_detail::HeaderLine(IntegrityRecord::ColumnNames()) << "\n";
+    for (const IntegrityRecord& r : record.integrity) {
+      out << fmt::format("{},{},{},{},{},{},{},{},{},{},{},{}\n", r.t_ns, Num(r.t1), Num(r.t1_gate),
+                         Num(r.t1_threshold), Num(r.t2), Num(r.t2_threshold), Num(r.t3),
+                         Num(r.t3_threshold), ToString(r.state), r.fuse ? 1 : 0,
+                         r.reset_to_gps ? 1 : 0, CsvSafe(r.reason));
+    }
+    file.Close();
+  }
   nlohmann::json metrics = MetricsToJson(record.metrics);
   metrics["label"] = record.label;
   metrics["scenario"] = record.scenario;
@@ -491,6 +547,8 @@ RunRecord ReadRunFolder(const std::string& dir) {
   if (fs::exists(updates, ec)) record.updates = ReadUpdatesCsv(updates.string());
   const fs::path errors = root / "errors.csv";
   if (fs::exists(errors, ec)) record.errors = ReadErrorsCsv(errors.string());
+  const fs::path integrity = root / "integrity.csv";
+  if (fs::exists(integrity, ec)) record.integrity = ReadIntegrityCsv(integrity.string());
   return record;
 }
 

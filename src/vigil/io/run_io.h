@@ -1,7 +1,7 @@
 // Run folders: the files one run leaves behind (eval/run_record.h), written and read back
 // strictly. trajectory.tum (estimate poses, for standard tools), estimate.csv (state and marginal
-// covariances), truth.csv, updates.csv (one row per UpdateReport), errors.csv, metrics.json
-// (NaN as null) and resolved_config.yaml. CSV headers carry frames and units (style.md §4).
+// covariances), truth.csv, updates.csv (one row per UpdateReport), errors.csv, integrity.csv
+// (one row per IntegrityRecord), metrics.json (NaN as null) and resolved_config.yaml. CSV headers carry frames and units (style.md §4).
 #pragma once
 
 #include <nlohmann/json.hpp>
@@ -19,7 +19,8 @@ namespace vigil {
 void WriteRunFolder(const RunRecord& record, const std::string& dir);
 
 /// Reads a run folder written by WriteRunFolder. estimate.csv, metrics.json and
-/// resolved_config.yaml are required; truth.csv, updates.csv and errors.csv are optional.
+/// resolved_config.yaml are required; truth.csv, updates.csv, errors.csv and integrity.csv are
+/// optional.
 RunRecord ReadRunFolder(const std::string& dir);
 
 /// Every Metrics field by name; NaN and infinities become null.

@@ -12,6 +12,7 @@ void Config::Validate() const {
   sim.Validate("sim");
   estimator.Validate("estimator");
   run.Validate("run");
+  integrity.Validate("integrity");
 }
 
 }  // namespace vigil

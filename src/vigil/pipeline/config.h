@@ -6,6 +6,7 @@
 #include <string>
 
 #include "vigil/estimator/options.h"
+#include "vigil/pipeline/integrity_options.h"
 #include "vigil/sim/simulator.h"
 
 namespace vigil {
@@ -33,12 +34,14 @@ struct Config {
   SimOptions sim;
   EstimatorOptions estimator;
   RunOptions run;
+  IntegrityRunOptions integrity;  ///< GPS gatekeeper of the run (pipeline/integrity_gate.h)
 
   template <class V>
   void Visit(V& v) {
     v("sim", sim, "flight simulator");
     v("estimator", estimator, "navigation filter");
     v("run", run, "run and output options");
+    v("integrity", integrity, "GPS integrity: spoofing monitor, baseline gate or none");
   }
   /// Validates every section; throws InputError naming the field ("estimator.initial.p_m").
   void Validate() const;

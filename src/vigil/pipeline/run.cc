@@ -11,6 +11,7 @@
 #include "vigil/estimator/estimator.h"
 #include "vigil/estimator/msckf.h"
 #include "vigil/eval/metrics.h"
+#include "vigil/pipeline/integrity_gate.h"
 #include "vigil/sim/simulator.h"
 
 namespace vigil {
@@ -59,6 +60,12 @@ double GpsLossTime(const Dataset& data) {
 
 RunRecord RunFilter(const Dataset& data, const Config& config, const ProgressFn& progress,
                     GpsGatekeeper* gatekeeper) {
+  if (!gatekeeper) {  // the configured integrity gate (config.integrity), unless one is given
+    config.Validate();
+    Config gated = config;
+    const std::unique_ptr<GpsGatekeeper> gate = MakeIntegrityGate(data, &gated);
+    return RunFilter(data, gated, progress, gate.get());
+  }
   config.Validate();
   RequireRunnable(data);
   if (!data.g_N.allFinite() || data.g_N.norm() < 1.0 || data.g_N.norm() > 20.0) {

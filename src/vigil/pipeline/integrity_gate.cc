@@ -1,0 +1,375 @@
+// GPS gatekeepers around IntegrityMonitor and BaselineGate (see integrity_gate.h).
+#include "vigil/pipeline/integrity_gate.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+
+#include <Eigen/Cholesky>
+
+#include "vigil/core/error.h"
+#include "vigil/core/so3.h"
+#include "vigil/core/validate.h"
+#include "vigil/eval/metrics.h"
+#include "vigil/integrity/spoof_tests.h"
+
+namespace vigil {
+
+using Eigen::Matrix3d;
+using Eigen::MatrixXd;
+using Eigen::Vector3d;
+using I = ErrorIndex;
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+using Matrix36d = Eigen::Matrix<double, 3, 6>;
+using Matrix6d = Eigen::Matrix<double, 6, 6>;
+
+bool StartsWith(const std::string& s, const char* prefix) { return s.rfind(prefix, 0) == 0; }
+
+bool IsInvalid(const IntegrityRecord& r) { return StartsWith(r.reason, "invalid fix"); }
+
+/// ∂(antenna position)/∂[δp, δθ] of math.md (7.1): [I | Rᵀ[ℓ]_×].
+Matrix36d AntennaJacobian(const Eigen::Quaterniond& q_BN, const Vector3d& lever_arm_B) {
+  Matrix36d J;
+  J << Matrix3d::Identity(), q_BN.toRotationMatrix().transpose() * Skew(lever_arm_B);
+  return J;
+}
+
+Vector3d AntennaPosition(const Vector3d& p_NB, const Eigen::Quaterniond& q_BN,
+                         const Vector3d& lever_arm_B) {
+  return p_NB + q_BN.toRotationMatrix().transpose() * lever_arm_B;
+}
+
+/// The [δp, δθ] × [δp, δθ] block of P between the blocks starting at rows a_p, a_th and columns
+/// b_p, b_th.
+Matrix6d PoseBlock(const MatrixXd& P, int a_p, int a_th, int b_p, int b_th) {
+  Matrix6d B;
+  B << P.block<3, 3>(a_p, b_p), P.block<3, 3>(a_p, b_th), P.block<3, 3>(a_th, b_p),
+      P.block<3, 3>(a_th, b_th);
+  return B;
+}
+
+}  // namespace
+
+void IntegrityRunOptions::Validate(const std::string& where) const {
+  if (mode != "auto" && mode != "monitor" && mode != "baseline" && mode != "none") {
+    throw InputError(where + ".mode: must be auto, monitor, baseline or none, got '" + mode + "'");
+  }
+  RequireNonNegative(reseed_period_s, where, "reseed_period_s");
+  RequireNonNegative(ramp_after_gap_s, where, "ramp_after_gap_s");
+  RequireInRange(ramp_initial_factor, 1.0, 1e6, where, "ramp_initial_factor");
+  RequireInRange(ramp_fixes, 0, 1e6, where, "ramp_fixes");
+  RequireInRange(jamming_sigma_factor, 1.0, 1e6, where, "jamming_sigma_factor");
+  tests.Validate(where);
+}
+
+std::string ResolveIntegrityMode(const IntegrityRunOptions& options, const EstimatorOptions& eo,
+                                 const Dataset& data) {
+  if (options.mode != "auto") return options.mode;
+  const bool visual = eo.visual.mode != "none" && !data.frames.empty() && data.camera.has_value();
+  return visual ? "monitor" : "none";
+}
+
+std::unique_ptr<GpsGatekeeper> MakeIntegrityGate(const Dataset& data, Config* config) {
+  config->integrity.Validate("integrity");
+  const std::string mode = ResolveIntegrityMode(config->integrity, config->estimator, data);
+  // The baseline decides alone: the navigation filter's own χ² gate would hide its behaviour.
+  if (mode == "baseline") config->estimator.gps.gate_probability = 1.0;
+  return std::make_unique<IntegrityGate>(config->integrity, mode, data);
+}
+
+bool IsAlarm(const IntegrityRecord& record, const IntegrityRecord* previous) {
+  if (StartsWith(record.reason, "spoofing declared")) return true;
+  if (record.reason.find("jamming declared") != std::string::npos) return true;
+  return record.reason == "gate" && (previous == nullptr || previous->fuse);
+}
+
+void ComputeIntegrityMetrics(const std::vector<IntegrityRecord>& records,
+                             const std::vector<GpsFix>& gps, const std::vector<bool>& attacked,
+                             const std::vector<ErrorSample>& errors, Metrics& metrics) {
+  metrics.gps_attack_detected = 0;
+  metrics.gps_detect_delay_s = kNaN;
+  metrics.e2d_max_during_attack_m = kNaN;
+  metrics.gps_false_alarms = 0;
+  std::map<TimeNs, bool> label;  // first fix of a timestamp wins (duplicates are rejected)
+  std::optional<TimeNs> start, end;
+  for (std::size_t i = 0; i < gps.size() && i < attacked.size(); ++i) {
+    label.emplace(gps[i].t_ns, attacked[i]);
+    if (!attacked[i]) continue;
+    start = start ? std::min(*start, gps[i].t_ns) : gps[i].t_ns;
+    end = end ? std::max(*end, gps[i].t_ns) : gps[i].t_ns;
+  }
+  if (start && gps.size() > 1) {
+    *end += (gps.back().t_ns - gps.front().t_ns) / static_cast<TimeNs>(gps.size() - 1);
+  }
+  const IntegrityRecord* previous = nullptr;
+  for (const IntegrityRecord& r : records) {
+    if (IsInvalid(r)) continue;
+    if (IsAlarm(r, previous)) {
+      const auto it = label.find(r.t_ns);
+      const bool under_attack = it != label.end() && it->second;
+      if (under_attack) {
+        if (!metrics.gps_attack_detected) metrics.gps_detect_delay_s = ToSeconds(r.t_ns - *start);
+        metrics.gps_attack_detected = 1;
+      } else {
+        ++metrics.gps_false_alarms;
+      }
+    }
+    previous = &r;
+  }
+  if (start) {
+    double e2d = kNaN;
+    for (const ErrorSample& e : errors) {
+      if (e.t_ns < *start || e.t_ns > *end) continue;
+      e2d = std::isnan(e2d) ? e.e2d_m : std::max(e2d, e.e2d_m);
+    }
+    metrics.e2d_max_during_attack_m = e2d;
+  }
+}
+
+IntegrityGate::IntegrityGate(const IntegrityRunOptions& options, const std::string& mode,
+                             const Dataset& data)
+    : options_(options), mode_(mode), data_(data), ramp_index_(options.ramp_fixes) {
+  options_.Validate("integrity");
+  if (mode_ != "monitor" && mode_ != "baseline" && mode_ != "none") {
+    throw InputError("integrity.mode: the gate needs monitor, baseline or none, got '" + mode_ +
+                     "'");
+  }
+}
+
+void IntegrityGate::Initialize() {
+  // Deferred to the first fix, after the runner has checked the data (gravity, calibration).
+  initialized_ = true;
+  const IntegrityOptions& t = options_.tests;
+  E_ = TestedSubspace(data_.g_N, t.horizontal_only);
+  if (mode_ == "monitor") {
+    monitor_.emplace(t, data_.g_N);
+    if (!data_.frames.empty() && data_.camera) camera_.emplace(*data_.camera);
+  } else if (mode_ == "baseline") {
+    baseline_.emplace(t.baseline, data_.g_N, t.horizontal_only,
+                      FixLimits{t.min_sigma_m, t.max_sigma_m});
+  }
+}
+
+void IntegrityGate::Seed(const Estimator& nav, TimeNs t_ns) {
+  // math.md §7.2 architecture: the monitor restarts from the navigation filter, state and full
+  // covariance (clones included). Its MSCKF restarts with no tracks; the copied clones, which no
+  // track references, leave the window as new keyframes come.
+  vio_.emplace(nav);
+  msckf_.reset();
+  if (camera_ && nav.options().visual.mode == "msckf") {
+    msckf_.emplace(nav.options().visual, *camera_, data_.pixel_sigma_px);
+  }
+  clone_t_ns_.reset();
+  last_seed_ns_ = t_ns;
+  passed_since_seed_ = true;
+  seed_times_.push_back(t_ns);
+}
+
+void IntegrityGate::TakeClone(TimeNs t_ns) {
+  // The T2 window start: a clone of the monitor's pose (math.md §7.2 "3 extra states"; the
+  // Estimator clones [δp, δθ], which also carries a lever arm), kept last in the window.
+  if (clone_t_ns_) vio_->MarginalizeClone(vio_->num_clones() - 1);
+  vio_->AugmentClone();
+  clone_t_ns_ = t_ns;
+}
+
+std::optional<IncrementWindow> IntegrityGate::Window(TimeNs t_ns) {
+  if (!clone_t_ns_ || !monitor_->WindowComplete(*clone_t_ns_, t_ns)) return std::nullopt;
+  const int j = vio_->num_clones() - 1;
+  const PoseClone& c = vio_->clones()[j];
+  VIGIL_CHECK(c.t_ns == *clone_t_ns_, "IntegrityGate: the T2 clone is not the last clone");
+  const MatrixXd P = vio_->Covariance();
+  const Vector3d& l = vio_->options().gps.lever_arm_B;
+  const int o = I::Clone(j);
+  const Matrix36d J_k = AntennaJacobian(vio_->state().q_BN, l);
+  const Matrix36d J_km = AntennaJacobian(c.q_BN, l);
+  IncrementWindow w;
+  w.t_km_ns = c.t_ns;
+  w.p_km_N = AntennaPosition(c.p_NB, c.q_BN, l);
+  const Matrix6d P_cc = PoseBlock(P, o + I::kCloneP, o + I::kCloneTheta, o + I::kCloneP,
+                                  o + I::kCloneTheta);
+  const Matrix6d P_kc = PoseBlock(P, I::kP, I::kTheta, o + I::kCloneP, o + I::kCloneTheta);
+  w.P_km_km = J_km * P_cc * J_km.transpose();
+  w.P_k_km = J_k * P_kc * J_km.transpose();
+  return w;
+}
+
+Innovation IntegrityGate::AidedInnovation(const GpsFix& fix, const Estimator& nav) const {
+  // math.md (7.1) at the fix time, before fusion: ν = z - (p + Rᵀℓ), S = H P Hᵀ + R_g.
+  const NominalState& x = nav.state();
+  const Vector3d& l = nav.options().gps.lever_arm_B;
+  const Matrix36d H = AntennaJacobian(x.q_BN, l);
+  const Matrix15d& P = nav.CoreCovariance();
+  const MatrixXd P_full = P;
+  Innovation in;
+  in.nu = fix.p_N - AntennaPosition(x.p_NB, x.q_BN, l);
+  in.S = H * PoseBlock(P_full, I::kP, I::kTheta, I::kP, I::kTheta) * H.transpose() + fix.R_p;
+  return in;
+}
+
+void IntegrityGate::RecordRejected(const GpsFix& fix, const Innovation& aided,
+                                   const std::string& reason) {
+  UpdateReport rep;
+  rep.t_ns = fix.t_ns;
+  rep.kind = MeasurementKind::kGpsPosition;
+  rep.innovation = aided.nu;
+  rep.S = aided.S;
+  rep.dof = 3;
+  rep.nis = kNaN;
+  if (aided.nu.allFinite() && aided.S.allFinite()) {
+    const Eigen::LDLT<Matrix3d> ldlt(aided.S);
+    if (ldlt.info() == Eigen::Success && ldlt.isPositive()) rep.nis = aided.nu.dot(ldlt.solve(aided.nu));
+  }
+  rep.gate = kNaN;
+  rep.accepted = false;
+  rep.reason = "integrity: " + reason;
+  reports_.push_back(std::move(rep));
+}
+
+void IntegrityGate::CheckJamming(const GpsFix& fix, IntegrityRecord& r) {
+  // Stated horizontal σ (RMS over the tested axes) against that of the recent trusted fixes.
+  const MatrixXd R_E = E_ * fix.R_p * E_.transpose();
+  const double sigma = std::sqrt(R_E.trace() / static_cast<double>(R_E.rows()));
+  if (!sigma_ref_m_) {
+    sigma_ref_m_ = sigma;
+    return;
+  }
+  const double ratio = sigma / *sigma_ref_m_;
+  if (ratio > options_.jamming_sigma_factor) {
+    const std::string note = "stated sigma " + std::to_string(ratio).substr(0, 5) +
+                             " x the recent";
+    r.reason = (jammed_ ? r.reason + "; jamming: " + note : "jamming declared (" + note + "); " + r.reason);
+    jammed_ = true;
+    return;
+  }
+  if (ratio <= 1.5) {
+    jammed_ = false;
+    if (r.fuse) *sigma_ref_m_ = 0.95 * *sigma_ref_m_ + 0.05 * sigma;
+  }
+}
+
+void IntegrityGate::RestoreIfDragged(Estimator& nav, IntegrityRecord& r) {
+  // Has the navigation filter been pulled away from the monitor by fixes fused before the alarm?
+  // A drag-off moves the velocity first: d = [E(p̂_nav - p̂^V); E(v̂_nav - v̂^V)] with S the sum of
+  // both filters' marginal p and v covariances (taken as independent and without the p–v cross
+  // terms), against χ²_2m at the T1 gate's α. A clean alarm (nothing spoofed was fused) keeps the
+  // navigation filter, whose GPS-aided velocity and attitude are better than the monitor's.
+  const EstimateSample a = nav.Snapshot();
+  const EstimateSample b = vio_->Snapshot();
+  const int m = static_cast<int>(E_.rows());
+  Eigen::VectorXd d(2 * m);
+  d << E_ * (a.p_NB - b.p_NB), E_ * (a.v_N - b.v_N);
+  MatrixXd S = MatrixXd::Zero(2 * m, 2 * m);
+  S.topLeftCorner(m, m) = E_ * (a.P_p + b.P_p) * E_.transpose();
+  S.bottomRightCorner(m, m) = E_ * (a.P_v_N + b.P_v_N) * E_.transpose();
+  const Eigen::LDLT<MatrixXd> ldlt(S);
+  if (ldlt.info() != Eigen::Success || !ldlt.isPositive()) return;
+  const double T = d.dot(ldlt.solve(d));
+  if (!(T > ChiSquareThreshold(options_.tests.t1_gate_alpha, 2 * m))) return;
+  // The navigation MSCKF's tracks find the clones by time: clones the monitor took at other
+  // keyframes are skipped, and the T2 clone leaves the navigation window as it ages.
+  nav = *vio_;
+  restore_times_.push_back(r.t_ns);
+  r.reason += "; navigation restored from the monitor (drag NIS " + std::to_string(T).substr(0, 6) +
+              ")";
+}
+
+void IntegrityGate::OnImu(const ImuSample& imu) {
+  if (vio_) vio_->Propagate(imu);
+}
+
+void IntegrityGate::OnFrame(const CameraFrame& frame) {
+  if (!vio_ || !msckf_) return;
+  vio_->PropagateTo(frame.t_ns);
+  const int n_before = vio_->num_clones();
+  const int keyframes_before = msckf_->stats().keyframes;
+  msckf_->ProcessFrame(*vio_, frame);
+  if (!clone_t_ns_) return;
+  // ProcessFrame appends at most one keyframe clone and marginalises from the front: the T2
+  // clone, last before, now sits at n_before - 1 - dropped.
+  const int appended = msckf_->stats().keyframes - keyframes_before;
+  const int dropped = n_before + appended - vio_->num_clones();
+  const int j = n_before - 1 - dropped;
+  if (j < 0 || vio_->clones()[j].t_ns != *clone_t_ns_) {
+    clone_t_ns_.reset();  // the window took it (max_clones < 2): no T2 until the next clone
+    return;
+  }
+  vio_->MoveCloneToBack(j);
+}
+
+bool IntegrityGate::ShouldFuse(const GpsFix& fix, Estimator& nav) {
+  if (mode_ == "none") return true;
+  if (!initialized_) Initialize();
+  const Innovation aided = AidedInnovation(fix, nav);
+  IntegrityRecord r;
+  if (mode_ == "baseline") {
+    r = baseline_->Check(fix, aided);
+  } else {
+    if (!vio_) Seed(nav, fix.t_ns);
+    vio_->PropagateTo(fix.t_ns);
+    MonitorInputs in;
+    const NominalState& x = vio_->state();
+    const Vector3d& l = vio_->options().gps.lever_arm_B;
+    const Matrix36d J = AntennaJacobian(x.q_BN, l);
+    const MatrixXd P_core = vio_->CoreCovariance();
+    in.p_N = AntennaPosition(x.p_NB, x.q_BN, l);
+    in.P_pp = J * PoseBlock(P_core, I::kP, I::kTheta, I::kP, I::kTheta) * J.transpose();
+    in.window = Window(fix.t_ns);
+    const bool window_due = in.window.has_value();
+    r = monitor_->Check(fix, in, aided);
+    if (!IsInvalid(r)) {
+      CheckJamming(fix, r);
+      if (!r.fuse || r.state != IntegrityState::kTrusted) passed_since_seed_ = false;
+      if (window_due || !clone_t_ns_) {
+        const bool reseed = options_.reseed_period_s > 0.0 && passed_since_seed_ && r.fuse &&
+                            ToSeconds(fix.t_ns - *last_seed_ns_) >= options_.reseed_period_s;
+        if (reseed) Seed(nav, fix.t_ns);
+        TakeClone(fix.t_ns);
+      }
+      if (options_.restore_on_alarm && StartsWith(r.reason, "spoofing declared")) {
+        RestoreIfDragged(nav, r);
+      }
+    }
+  }
+  records_.push_back(r);
+  if (!r.fuse) {
+    RecordRejected(fix, aided, r.reason);
+    return false;
+  }
+  // math.md §7.1 re-acquisition: after a gap, R_g starts inflated and decays over a few fixes.
+  if (mode_ == "monitor" && last_fused_ns_ &&
+      ToSeconds(fix.t_ns - *last_fused_ns_) >= options_.ramp_after_gap_s) {
+    ramp_index_ = 0;
+  }
+  last_fused_ns_ = fix.t_ns;
+  if (ramp_index_ >= options_.ramp_fixes) return true;
+  const double factor = std::pow(options_.ramp_initial_factor,
+                                 1.0 - static_cast<double>(ramp_index_) / options_.ramp_fixes);
+  ++ramp_index_;
+  GpsFix ramped = fix;
+  ramped.R_p *= factor;
+  ramped.R_v *= factor;
+  for (UpdateReport& rep : nav.UpdateGps(ramped)) reports_.push_back(std::move(rep));
+  records_.back().reason += "; fused with R_g x " + std::to_string(factor).substr(0, 6);
+  return false;
+}
+
+void IntegrityGate::Finish(RunRecord& record) {
+  record.integrity = records_;
+  if (!reports_.empty()) {
+    // By time; at equal times the runner's reports first (stable).
+    record.updates.insert(record.updates.end(), reports_.begin(), reports_.end());
+    std::stable_sort(record.updates.begin(), record.updates.end(),
+                     [](const UpdateReport& a, const UpdateReport& b) { return a.t_ns < b.t_ns; });
+    // The counts and NIS of the GPS reports changed; the rest is recomputed identically.
+    record.metrics = ComputeMetrics(data_.truth, record.estimate, record.updates, data_.g_N,
+                                    record.metrics.gps_loss_t_s);
+  }
+  ComputeIntegrityMetrics(records_, data_.gps, data_.gps_attacked, record.errors, record.metrics);
+}
+
+}  // namespace vigil

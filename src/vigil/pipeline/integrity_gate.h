@@ -1,0 +1,114 @@
+// The GPS gatekeepers of a run (math.md §7.2 architecture): IntegrityGate in mode "monitor" runs a
+// VIO-only monitor filter beside the navigation filter (its own MSCKF over the same frames, never
+// fed GPS, re-seeded from the navigation filter every W s while the tests pass) and asks
+// IntegrityMonitor (T1, T2 with a position clone, T3 on the navigation filter's innovation)
+// whether to fuse each fix, fusing re-admitted fixes with R_g ramped down (math.md §7.1). Mode
+// "baseline" is the 5σ gate with reset to GPS; mode "none" fuses everything. All modes record the
+// integrity metrics of the run (detection, delay, error during the attack, false alarms).
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "vigil/estimator/estimator.h"
+#include "vigil/estimator/msckf.h"
+#include "vigil/eval/run_record.h"
+#include "vigil/integrity/monitor.h"
+#include "vigil/pipeline/config.h"
+#include "vigil/pipeline/run.h"
+#include "vigil/sensors/types.h"
+
+namespace vigil {
+
+/// The mode `options.mode` resolves to for a run on `data` with estimator options `eo`:
+/// "auto" becomes "monitor" when eo.visual.mode is not "none" and the data has camera frames with
+/// a calibration, else "none"; the other modes are returned unchanged.
+std::string ResolveIntegrityMode(const IntegrityRunOptions& options, const EstimatorOptions& eo,
+                                 const Dataset& data);
+
+/// The gatekeeper of config.integrity for `data` (never null: mode "none" gives a gate that fuses
+/// every fix and only computes the integrity metrics). In mode "baseline" it also switches the
+/// navigation filter's own χ² gate off (config->estimator.gps.gate_probability = 1): the
+/// baseline decides alone. `data` must outlive the gate.
+std::unique_ptr<GpsGatekeeper> MakeIntegrityGate(const Dataset& data, Config* config);
+
+/// A declaration: the fix where the gate raised an alarm. Monitor: "spoofing declared" or
+/// "jamming declared" records. Baseline: the first gated fix after a fused one (the start of a
+/// rejection streak).
+bool IsAlarm(const IntegrityRecord& record, const IntegrityRecord* previous);
+
+/// Integrity figures of a run into `metrics`, from the records, the fix stream with its
+/// evaluation labels (`attacked` parallel to `gps`; empty: no labels) and the error samples.
+/// The attack spans the first to the last attacked fix (plus one fix interval):
+///   gps_attack_detected      1 when an alarm was raised at an attacked fix, else 0;
+///   gps_detect_delay_s       first such alarm time - attack start, NaN if none or no attack;
+///   e2d_max_during_attack_m  largest horizontal error of the output inside the attack, NaN
+///                            without an attack;
+///   gps_false_alarms         alarms at fixes not attacked.
+void ComputeIntegrityMetrics(const std::vector<IntegrityRecord>& records,
+                             const std::vector<GpsFix>& gps, const std::vector<bool>& attacked,
+                             const std::vector<ErrorSample>& errors, Metrics& metrics);
+
+/// See the header comment. Usage: RunFilter(data, config, progress, &gate); RunFilter builds one
+/// from config.integrity itself when it is given none (MakeIntegrityGate).
+class IntegrityGate : public GpsGatekeeper {
+ public:
+  /// mode: "monitor", "baseline" or "none" (resolved). Throws InputError for invalid options;
+  /// the tests are built at the first fix (after the runner has checked the data).
+  IntegrityGate(const IntegrityRunOptions& options, const std::string& mode, const Dataset& data);
+
+  void OnImu(const ImuSample& imu) override;
+  void OnFrame(const CameraFrame& frame) override;
+  /// Monitor: tests the fix; re-admitted fixes after a gap are fused here with ramped R_g (then
+  /// false is returned and the report kept for Finish); rejected fixes leave a rejected report.
+  bool ShouldFuse(const GpsFix& fix, Estimator& nav) override;
+  /// Adds the records, merges the gate's update reports by time, recomputes the metrics from the
+  /// data's full-rate truth and adds the integrity metrics.
+  void Finish(RunRecord& record) override;
+
+  const std::vector<IntegrityRecord>& records() const { return records_; }
+  const std::string& mode() const { return mode_; }
+  /// Times at which the monitor filter was (re-)seeded from the navigation filter.
+  const std::vector<TimeNs>& seed_times() const { return seed_times_; }
+  /// Times at which the navigation filter was restored from the monitor (restore_on_alarm).
+  const std::vector<TimeNs>& restore_times() const { return restore_times_; }
+
+ private:
+  void Initialize();
+  void Seed(const Estimator& nav, TimeNs t_ns);
+  void TakeClone(TimeNs t_ns);
+  std::optional<IncrementWindow> Window(TimeNs t_ns);
+  Innovation AidedInnovation(const GpsFix& fix, const Estimator& nav) const;
+  void RecordRejected(const GpsFix& fix, const Innovation& aided, const std::string& reason);
+  void CheckJamming(const GpsFix& fix, IntegrityRecord& r);
+  void RestoreIfDragged(Estimator& nav, IntegrityRecord& r);
+
+  IntegrityRunOptions options_;
+  std::string mode_;
+  const Dataset& data_;
+  bool initialized_ = false;
+  std::optional<IntegrityMonitor> monitor_;
+  std::optional<BaselineGate> baseline_;
+  Eigen::MatrixXd E_;  ///< tested subspace (horizontal)
+
+  std::optional<Estimator> vio_;         ///< the VIO-only monitor filter
+  std::optional<MsckfUpdater> msckf_;    ///< its visual update
+  std::optional<Camera> camera_;
+  std::optional<TimeNs> clone_t_ns_;     ///< time of the T2 position clone (the last clone)
+  std::optional<TimeNs> last_seed_ns_;
+  bool passed_since_seed_ = true;
+  std::vector<TimeNs> seed_times_;
+  std::vector<TimeNs> restore_times_;
+
+  std::optional<TimeNs> last_fused_ns_;
+  int ramp_index_ = 0;                   ///< fixes fused since the ramp started
+  std::optional<double> sigma_ref_m_;    ///< stated horizontal σ of recent trusted fixes
+  bool jammed_ = false;
+
+  std::vector<IntegrityRecord> records_;
+  std::vector<UpdateReport> reports_;    ///< fused here or rejected, merged in Finish
+};
+
+}  // namespace vigil

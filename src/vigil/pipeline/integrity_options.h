@@ -1,0 +1,59 @@
+// The `integrity` section of the run configuration: which GPS gatekeeper a run uses (the monitor
+// of math.md §7.2, the 5σ baseline, or none), the monitor's test options (integrity/monitor.h,
+// flattened into this section), the re-seeding period of the VIO-only monitor filter and the
+// ramp of R_g on re-admission (math.md §7.1). pipeline/integrity_gate.h implements them.
+#pragma once
+
+#include <string>
+
+#include "vigil/integrity/monitor.h"
+
+namespace vigil {
+
+struct IntegrityRunOptions {
+  /// auto: monitor when the estimator has a visual update and the data has camera frames (a VIO
+  /// monitor worth trusting), else none; monitor | baseline | none force the choice.
+  std::string mode = "auto";
+  /// W of math.md §7.2: the monitor filter is re-seeded from the navigation filter (state and
+  /// covariance copied) when this long has passed since the last seed and every fix since was
+  /// fused as trusted. Re-seeding happens at a T2 window boundary, so W is rounded up to whole
+  /// windows. 0: never re-seed.
+  double reseed_period_s = 30.0;
+  /// A fix fused after this long without a fused fix (an outage, or a rejection period ending in
+  /// re-admission) starts the R_g ramp below.
+  double ramp_after_gap_s = 2.0;
+  /// The first re-admitted fix is fused with R_g × ramp_initial_factor; the factor decays
+  /// geometrically to 1 over ramp_fixes fixes: f_i = F^(1 - i/N), i = 0..N-1.
+  double ramp_initial_factor = 100.0;
+  int ramp_fixes = 10;
+  /// A stated horizontal σ above this multiple of the σ of the last trusted fixes declares jamming
+  /// (the fix is still tested and may be fused: a jammed receiver that states its noise honestly
+  /// is still usable until it stops).
+  double jamming_sigma_factor = 3.0;
+  /// On a spoofing declaration, when the navigation filter's position has been pulled away from
+  /// the monitor's (their difference fails the T1 fusion gate), the navigation filter is restored
+  /// from the monitor (state, covariance and clones), which never saw the fixes fused before the
+  /// alarm: what the spoofer injected is undone, up to what a re-seed inside the attack let in.
+  bool restore_on_alarm = true;
+  IntegrityOptions tests;  ///< T1/T2/T3, decision logic and the baseline gate (flattened)
+
+  template <class V>
+  void Visit(V& v) {
+    v("mode", mode, "auto | monitor | baseline | none (auto: monitor with a visual update)");
+    v("reseed_period_s", reseed_period_s,
+      "re-seed the VIO monitor from the navigation filter after this long of passes, s; 0: never");
+    v("ramp_after_gap_s", ramp_after_gap_s,
+      "a fix fused after this long without one starts the R_g ramp, s");
+    v("ramp_initial_factor", ramp_initial_factor, "R_g multiplier of the first re-admitted fix");
+    v("ramp_fixes", ramp_fixes, "fixes over which the R_g multiplier decays to 1");
+    v("jamming_sigma_factor", jamming_sigma_factor,
+      "stated σ above this multiple of the recent trusted σ declares jamming");
+    v("restore_on_alarm", restore_on_alarm,
+      "restore the navigation filter from the monitor when spoofing is declared");
+    tests.Visit(v);
+  }
+  /// Throws InputError naming "<where>.<field>".
+  void Validate(const std::string& where) const;
+};
+
+}  // namespace vigil
