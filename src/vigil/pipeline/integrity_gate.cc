@@ -59,6 +59,7 @@ void IntegrityRunOptions::Validate(const std::string& where) const {
     throw InputError(where + ".mode: must be auto, monitor, baseline or none, got '" + mode + "'");
   }
   RequireNonNegative(reseed_period_s, where, "reseed_period_s");
+  RequireNonNegative(reseed_warmup_s, where, "reseed_warmup_s");
   RequireNonNegative(ramp_after_gap_s, where, "ramp_after_gap_s");
   RequireInRange(ramp_initial_factor, 1.0, 1e6, where, "ramp_initial_factor");
   RequireInRange(ramp_fixes, 0, 1e6, where, "ramp_fixes");
@@ -325,8 +326,11 @@ bool IntegrityGate::ShouldFuse(const GpsFix& fix, Estimator& nav) {
       CheckJamming(fix, r);
       if (!r.fuse || r.state != IntegrityState::kTrusted) passed_since_seed_ = false;
       if (window_due || !clone_t_ns_) {
-        const bool reseed = options_.reseed_period_s > 0.0 && passed_since_seed_ && r.fuse &&
-                            ToSeconds(fix.t_ns - *last_seed_ns_) >= options_.reseed_period_s;
+        const bool warmup =
+            ToSeconds(fix.t_ns - seed_times_.front()) < options_.reseed_warmup_s;
+        const bool due = ToSeconds(fix.t_ns - *last_seed_ns_) >= options_.reseed_period_s;
+        const bool reseed =
+            options_.reseed_period_s > 0.0 && passed_since_seed_ && r.fuse && (warmup || due);
         if (reseed) Seed(nav, fix.t_ns);
         TakeClone(fix.t_ns);
       }

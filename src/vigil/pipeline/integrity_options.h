@@ -19,6 +19,10 @@ struct IntegrityRunOptions {
   /// fused as trusted. Re-seeding happens at a T2 window boundary, so W is rounded up to whole
   /// windows. 0: never re-seed.
   double reseed_period_s = 30.0;
+  /// During this long after the first fix the monitor is re-seeded at every T2 window boundary
+  /// instead (while the tests pass): the filter starts with unknown biases, and a monitor seeded
+  /// before the navigation filter has calibrated them drifts fast.
+  double reseed_warmup_s = 60.0;
   /// A fix fused after this long without a fused fix (an outage, or a rejection period ending in
   /// re-admission) starts the R_g ramp below.
   double ramp_after_gap_s = 2.0;
@@ -42,6 +46,8 @@ struct IntegrityRunOptions {
     v("mode", mode, "auto | monitor | baseline | none (auto: monitor with a visual update)");
     v("reseed_period_s", reseed_period_s,
       "re-seed the VIO monitor from the navigation filter after this long of passes, s; 0: never");
+    v("reseed_warmup_s", reseed_warmup_s,
+      "after the first fix, re-seed at every T2 window for this long, s");
     v("ramp_after_gap_s", ramp_after_gap_s,
       "a fix fused after this long without one starts the R_g ramp, s");
     v("ramp_initial_factor", ramp_initial_factor, "R_g multiplier of the first re-admitted fix");

@@ -1,0 +1,287 @@
+#include "vigil/pipeline/integrity_gate.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+#include "vigil/core/error.h"
+#include "vigil/eval/metrics.h"
+#include "vigil/pipeline/run.h"
+#include "vigil/sim/simulator.h"
+
+namespace vigil {
+namespace {
+
+constexpr TimeNs kSecond = kNsPerSecond;
+
+/// straight_level with GPS over the whole flight and the MSCKF on simulated landmarks.
+Config FlightConfig(double duration_s, const std::string& mode) {
+  Config c;
+  c.sim.scenario = "straight_level";
+  c.sim.trajectory.duration_s = duration_s;
+  c.sim.gps.available_until_s = -1.0;
+  c.integrity.mode = mode;
+  return c;
+}
+
+Config AttackConfig(double duration_s, const std::string& mode, const std::string& type) {
+  Config c = FlightConfig(duration_s, mode);
+  c.sim.gps.attack.type = type;
+  c.sim.gps.attack.start_s = 60.0;
+  c.sim.gps.attack.direction_deg = 90.0;
+  return c;
+}
+
+double E2dAt(const RunRecord& r, TimeNs t_ns) {
+  double e = std::numeric_limits<double>::quiet_NaN();
+  for (const ErrorSample& s : r.errors) {
+    if (s.t_ns <= t_ns) e = s.e2d_m;
+  }
+  return e;
+}
+
+bool AcceptedGpsAt(const RunRecord& r, TimeNs t_ns) {
+  for (const UpdateReport& u : r.updates) {
+    if (u.kind == MeasurementKind::kGpsPosition && u.accepted && u.t_ns == t_ns) return true;
+  }
+  return false;
+}
+
+int AcceptedGpsCount(const RunRecord& r, TimeNs t_ns) {
+  int n = 0;
+  for (const UpdateReport& u : r.updates) {
+    n += u.kind == MeasurementKind::kGpsPosition && u.accepted && u.t_ns == t_ns;
+  }
+  return n;
+}
+
+TEST(IntegrityGate, MoveCloneToBackPermutesTheCovarianceBlocks) {
+  EstimatorOptions eo;
+  NominalState x0;
+  x0.v_B = Eigen::Vector3d(25.0, 0.0, 0.0);
+  Estimator est(eo, ImuNoise{}, x0);
+  ImuSample imu;
+  imu.a_B = Eigen::Vector3d(0.1, 0.2, -9.81);
+  imu.w_B = Eigen::Vector3d(0.01, -0.02, 0.03);
+  for (int k = 0; k < 3; ++k) {
+    for (int i = 0; i < 40; ++i) {
+      imu.t_ns += 5'000'000;
+      est.Propagate(imu);
+    }
+    est.AugmentClone();
+  }
+  imu.t_ns += 5'000'000;
+  est.Propagate(imu);
+  const Eigen::MatrixXd P = est.Covariance();
+  const std::deque<PoseClone> clones = est.clones();
+  est.MoveCloneToBack(0);
+  const Eigen::MatrixXd Q = est.Covariance();
+  // New order: old clones 1, 2, 0.
+  const int order[3] = {1, 2, 0};
+  using I = ErrorIndex;
+  EXPECT_TRUE((Q.topLeftCorner<15, 15>().isApprox(P.topLeftCorner<15, 15>())));
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_EQ(est.clones()[a].t_ns, clones[order[a]].t_ns);
+    EXPECT_TRUE((Q.block<15, 6>(0, I::Clone(a)).isApprox(P.block<15, 6>(0, I::Clone(order[a])))));
+    for (int b = 0; b < 3; ++b) {
+      EXPECT_TRUE((Q.block<6, 6>(I::Clone(a), I::Clone(b))
+                       .isApprox(P.block<6, 6>(I::Clone(order[a]), I::Clone(order[b])))));
+    }
+  }
+}
+
+TEST(IntegrityGate, AutoModeIsMonitorWithCamerasAndNoneWithout) {
+  Dataset data;
+  IntegrityRunOptions o;
+  EstimatorOptions eo;
+  EXPECT_EQ(ResolveIntegrityMode(o, eo, data), "none");
+  data.frames.resize(1);
+  data.camera = CameraOptions{};
+  EXPECT_EQ(ResolveIntegrityMode(o, eo, data), "monitor");
+  eo.visual.mode = "none";
+  EXPECT_EQ(ResolveIntegrityMode(o, eo, data), "none");
+  o.mode = "baseline";
+  EXPECT_EQ(ResolveIntegrityMode(o, eo, data), "baseline");
+  o.mode = "sometimes";
+  EXPECT_THROW(o.Validate("integrity"), InputError);
+}
+
+TEST(IntegrityGate, Jump50mIsDetectedWithinOneSecondAndNeverFused) {
+  Config c = AttackConfig(90.0, "monitor", "jump");
+  c.sim.gps.attack.magnitude_m = 50.0;
+  const Dataset data = Simulate(c.sim, 3);
+  const RunRecord r = RunFilter(data, c);
+  EXPECT_EQ(r.metrics.gps_attack_detected, 1);
+  EXPECT_LE(r.metrics.gps_detect_delay_s, 1.0);
+  EXPECT_EQ(r.metrics.gps_false_alarms, 0);
+  ASSERT_EQ(data.gps.size(), data.gps_attacked.size());
+  int attacked = 0;
+  for (std::size_t i = 0; i < data.gps.size(); ++i) {
+    if (!data.gps_attacked[i]) continue;
+    ++attacked;
+    EXPECT_FALSE(AcceptedGpsAt(r, data.gps[i].t_ns)) << "attacked fix fused at t = "
+                                                     << ToSeconds(data.gps[i].t_ns) << " s";
+  }
+  EXPECT_GT(attacked, 100);
+  EXPECT_EQ(r.integrity.size(), data.gps.size());
+}
+
+TEST(IntegrityGate, Ramp2mpsIsDetectedWithin20sAndTheErrorStaysNearVioDrift) {
+  const std::uint64_t seed = 4;
+  Config c = AttackConfig(120.0, "monitor", "ramp");
+  c.sim.gps.attack.rate_mps = 2.0;
+  const RunRecord r = RunScenario(c, seed);
+  EXPECT_EQ(r.metrics.gps_attack_detected, 1);
+  EXPECT_LE(r.metrics.gps_detect_delay_s, 20.0);
+  // VIO drift: the same flight with GPS ending where the attack starts.
+  Config vio = FlightConfig(120.0, "none");
+  vio.sim.gps.available_until_s = 60.0;
+  const RunRecord v = RunScenario(vio, seed);
+  double vio_drift = 0.0;
+  for (const ErrorSample& e : v.errors) {
+    if (e.t_ns >= 60 * kSecond) vio_drift = std::max(vio_drift, e.e2d_m);
+  }
+  EXPECT_LT(r.metrics.e2d_max_during_attack_m, vio_drift + 10.0)
+      << "VIO drift " << vio_drift << " m";
+}
+
+TEST(IntegrityGate, BaselineFollowsA5mpsRampWhileTheMonitorDoesNot) {
+  const std::uint64_t seed = 5;
+  Config c = AttackConfig(120.0, "baseline", "ramp");
+  c.sim.gps.attack.rate_mps = 5.0;
+  const RunRecord base = RunScenario(c, seed);
+  c.integrity.mode = "monitor";
+  const RunRecord mon = RunScenario(c, seed);
+  EXPECT_GT(base.metrics.e2d_max_during_attack_m, 50.0);
+  EXPECT_LT(mon.metrics.e2d_max_during_attack_m, 25.0);
+  EXPECT_EQ(mon.metrics.gps_attack_detected, 1);
+}
+
+TEST(IntegrityGate, GenuineGpsAfterA60sOutageIsReadmittedWithoutAJump) {
+  Config c = FlightConfig(120.0, "monitor");
+  c.sim.gps.outage.start_s = 30.0;
+  c.sim.gps.outage.end_s = 90.0;
+  const RunRecord r = RunScenario(c, 6);
+  std::optional<TimeNs> t_in;
+  for (const IntegrityRecord& x : r.integrity) {
+    if (x.t_ns >= 90 * kSecond && x.fuse) {
+      t_in = x.t_ns;
+      break;
+    }
+  }
+  ASSERT_TRUE(t_in.has_value());
+  EXPECT_LE(*t_in, 91 * kSecond);  // fixes consistent with VIO are fused at once
+  const double before = E2dAt(r, *t_in - 1);
+  const double after = r.errors.back().e2d_m;
+  EXPECT_GT(before, 0.5);
+  EXPECT_LT(after, before);
+  // No step of the output's horizontal error larger than the error being corrected.
+  double step = 0.0;
+  for (std::size_t k = 1; k < r.errors.size(); ++k) {
+    if (r.errors[k].t_ns < *t_in) continue;
+    const Eigen::Vector3d d = r.errors[k].err_p_N - r.errors[k - 1].err_p_N;
+    step = std::max(step, std::hypot(d.x(), d.y()));
+  }
+  EXPECT_LE(step, before);
+  EXPECT_EQ(r.metrics.gps_false_alarms, 0);
+  EXPECT_TRUE(std::isfinite(r.metrics.nees_pos_mean));
+}
+
+TEST(IntegrityGate, BrokenFixesAreRejectedWithAReasonAndNeverFused) {
+  Config c = FlightConfig(20.0, "monitor");
+  Dataset data = Simulate(c.sim, 7);
+  ASSERT_GT(data.gps.size(), 60u);
+  struct Injected {
+    TimeNs t_ns;
+    const char* reason;
+  };
+  std::vector<Injected> injected;
+  // Replace fix 20 by NaN, 25 by a zero covariance, 30 by an absurd one; after fix 40 repeat it
+  // (duplicate) and after fix 50 insert an older fix (out of order).
+  data.gps[20].p_N.x() = std::numeric_limits<double>::quiet_NaN();
+  data.gps[25].R_p.setZero();
+  data.gps[30].R_p *= 1e12;
+  injected.push_back({data.gps[20].t_ns, "invalid fix"});
+  injected.push_back({data.gps[25].t_ns, "invalid fix"});
+  injected.push_back({data.gps[30].t_ns, "invalid fix"});
+  GpsFix older = data.gps[45];
+  data.gps.insert(data.gps.begin() + 51, older);
+  data.gps.insert(data.gps.begin() + 41, data.gps[40]);
+  data.gps_attacked.assign(data.gps.size(), false);
+  const RunRecord r = RunFilter(data, c);
+  ASSERT_EQ(r.integrity.size(), data.gps.size());
+  for (const Injected& inj : injected) {
+    bool found = false;
+    for (const IntegrityRecord& x : r.integrity) {
+      if (x.t_ns != inj.t_ns) continue;
+      found = true;
+      EXPECT_FALSE(x.fuse);
+      EXPECT_NE(x.reason.find(inj.reason), std::string::npos) << x.reason;
+    }
+    EXPECT_TRUE(found);
+    EXPECT_FALSE(AcceptedGpsAt(r, inj.t_ns));
+  }
+  const IntegrityRecord& duplicate = r.integrity[41];
+  EXPECT_FALSE(duplicate.fuse);
+  EXPECT_NE(duplicate.reason.find("duplicate timestamp"), std::string::npos) << duplicate.reason;
+  EXPECT_EQ(AcceptedGpsCount(r, data.gps[40].t_ns), 1);
+  const IntegrityRecord& out_of_order = r.integrity[52];
+  EXPECT_EQ(out_of_order.t_ns, older.t_ns);
+  EXPECT_FALSE(out_of_order.fuse);
+  EXPECT_NE(out_of_order.reason.find("out of order"), std::string::npos) << out_of_order.reason;
+  EXPECT_EQ(AcceptedGpsCount(r, older.t_ns), 1);  // the genuine one, in its place
+  EXPECT_EQ(r.metrics.gps_false_alarms, 0);
+}
+
+TEST(IntegrityGate, CleanFlightHasNoFalseAlarmAndFusesEveryFix) {
+  const RunRecord r = RunScenario(FlightConfig(120.0, "monitor"), 8);
+  EXPECT_EQ(r.metrics.gps_false_alarms, 0);
+  EXPECT_EQ(r.metrics.gps_attack_detected, 0);
+  EXPECT_TRUE(std::isnan(r.metrics.gps_detect_delay_s));
+  EXPECT_TRUE(std::isnan(r.metrics.e2d_max_during_attack_m));
+  // A fix above the T1 fusion gate (α = 1e-3 per fix) is held back without an alarm: about 0.6
+  // of the 601 fixes; more than 5 has a Poisson probability below 1e-3.
+  int fused = 0;
+  for (const IntegrityRecord& x : r.integrity) fused += x.fuse;
+  EXPECT_GE(fused, static_cast<int>(r.integrity.size()) - 5);
+  EXPECT_EQ(r.metrics.gps_fixes_accepted, fused);
+  EXPECT_LT(r.metrics.e2d_max_m, 1.0);
+}
+
+TEST(IntegrityGate, IntegrityMetricsCountAlarmsInsideAndOutsideTheAttack) {
+  std::vector<GpsFix> gps(10);
+  std::vector<bool> attacked(10, false);
+  std::vector<IntegrityRecord> rec(10);
+  for (int i = 0; i < 10; ++i) {
+    gps[i].t_ns = i * kSecond;
+    rec[i].t_ns = i * kSecond;
+    rec[i].fuse = true;
+    rec[i].reason = "pass";
+  }
+  for (int i = 5; i < 10; ++i) attacked[i] = true;
+  rec[2].reason = "spoofing declared: T1 above spoofing threshold";
+  rec[2].fuse = false;
+  rec[7].reason = "spoofing declared: T2 failed 2 of last 3";
+  rec[7].fuse = false;
+  std::vector<ErrorSample> errors(10);
+  for (int i = 0; i < 10; ++i) {
+    errors[i].t_ns = i * kSecond;
+    errors[i].e2d_m = i == 6 ? 30.0 : 1.0;
+  }
+  Metrics m;
+  ComputeIntegrityMetrics(rec, gps, attacked, errors, m);
+  EXPECT_EQ(m.gps_attack_detected, 1);
+  EXPECT_DOUBLE_EQ(m.gps_detect_delay_s, 2.0);
+  EXPECT_DOUBLE_EQ(m.e2d_max_during_attack_m, 30.0);
+  EXPECT_EQ(m.gps_false_alarms, 1);
+  // Baseline: the first gated fix of a streak is the alarm.
+  IntegrityRecord pass, gate;
+  pass.fuse = true;
+  gate.reason = "gate";
+  EXPECT_TRUE(IsAlarm(gate, &pass));
+  EXPECT_FALSE(IsAlarm(gate, &gate));
+}
+
+}  // namespace
+}  // namespace vigil
