@@ -621,6 +621,98 @@ Figure ConsistencyFigure(const std::vector<RunView>& views, const ReportOptions&
   return f;
 }
 
+/// GPS integrity timeline (math.md §7.2): T1, T2 and T3 per fix against their thresholds, with
+/// the fixes held back (suspect) and rejected marked on each panel, and the attack span.
+Figure IntegrityFigure(const std::vector<RunView>& views, const ReportOptions& o) {
+  Figure f;
+  f.id = "integ";
+  f.title = "GPS integrity: test statistics against thresholds, decisions per fix";
+  f.columns = 3;
+  Panel t1, t2, t3;
+  t1.title = "T1 snapshot NIS vs. VIO monitor";
+  t2.title = "T2 increment NIS (one per window)";
+  t3.title = "T3 CUSUM of aided innovations";
+  t1.x_label = t2.x_label = t3.x_label = "time (s)";
+  t1.y_label = t2.y_label = "χ² statistic (–)";
+  t3.y_label = "CUSUM (–)";
+  t1.log_y = t2.log_y = true;
+  t1.empty_note = t2.empty_note = t3.empty_note = "not evaluated";
+  const std::size_t cap = std::max<std::size_t>(50, static_cast<std::size_t>(o.max_points_per_series));
+  const IntegrityRecord* thresholds = nullptr;
+  for (std::size_t k = 0; k < views.size(); ++k) {
+    const RunView& v = views[k];
+    if (v.run->integrity.empty()) continue;
+    if (!thresholds) thresholds = &v.run->integrity.front();
+    const std::string suffix = views.size() == 1 ? "" : ": " + v.name;
+    Series s1, s2, s3, held1, rej1, rej3;
+    s1.name = "T1" + suffix;
+    s2.name = "T2" + suffix;
+    s3.name = "T3" + suffix;
+    s1.style = s2.style = s3.style = v.style;
+    s1.style.marker = s3.style.marker = Marker::kNone;
+    s2.draw_line = false;
+    held1.draw_line = rej1.draw_line = rej3.draw_line = false;
+    held1.name = "held back (suspect)" + suffix;
+    rej1.name = "rejected" + suffix;
+    held1.style.color = "#E69F00";
+    held1.style.marker = Marker::kTriangle;
+    rej1.style.color = rej3.style.color = "#D00000";
+    rej1.style.marker = rej3.style.marker = Marker::kCross;
+    for (const IntegrityRecord& r : v.run->integrity) {
+      const double t = v.Seconds(r.t_ns);
+      s1.x.push_back(t);
+      s1.y.push_back(r.t1);
+      if (std::isfinite(r.t2)) {
+        s2.x.push_back(t);
+        s2.y.push_back(r.t2);
+      }
+      s3.x.push_back(t);
+      s3.y.push_back(r.t3);
+      if (r.fuse) continue;
+      Series& m = r.state == IntegrityState::kRejected ? rej1 : held1;
+      // Invalid fixes have no statistic: drawn at the gate so that they still show.
+      m.x.push_back(t);
+      m.y.push_back(std::isfinite(r.t1) ? r.t1 : r.t1_gate);
+      if (r.state == IntegrityState::kRejected && std::isfinite(r.t3)) {
+        rej3.x.push_back(t);
+        rej3.y.push_back(r.t3);
+      }
+    }
+    svg::Decimate(s1, cap);
+    svg::Decimate(s3, cap);
+    for (Series* m : {&held1, &rej1, &rej3, &s2}) {
+      if (m->x.size() > cap / 4) svg::Decimate(*m, cap / 4);
+    }
+    if (!s1.x.empty()) t1.series.push_back(std::move(s1));
+    if (!held1.x.empty()) t1.series.push_back(std::move(held1));
+    if (!rej1.x.empty()) t1.series.push_back(std::move(rej1));
+    if (!s2.x.empty()) t2.series.push_back(std::move(s2));
+    if (!s3.x.empty()) t3.series.push_back(std::move(s3));
+    if (!rej3.x.empty()) t3.series.push_back(std::move(rej3));
+  }
+  if (thresholds) {
+    const auto line = [](Panel& p, const std::string& name, double value, const std::string& dash) {
+      if (!std::isfinite(value)) return;
+      RefLine l;
+      l.name = name;
+      l.value = value;
+      l.style = BoundStyle();
+      l.style.dash = dash;
+      p.lines.push_back(l);
+    };
+    line(t1, "T1 fusion gate", thresholds->t1_gate, "3 3");
+    if (thresholds->t1_threshold != thresholds->t1_gate) {
+      line(t1, "T1 spoofing threshold", thresholds->t1_threshold, "");
+    }
+    line(t2, "T2 threshold", thresholds->t2_threshold, "");
+    line(t3, "T3 threshold h", thresholds->t3_threshold, "");
+  }
+  f.panels.push_back(std::move(t1));
+  f.panels.push_back(std::move(t2));
+  f.panels.push_back(std::move(t3));
+  return f;
+}
+
 /// Bias estimates (with ±3σ) against the truth, one panel per body axis.
 Figure BiasFigure(const std::vector<RunView>& views, const ReportOptions& o, bool gyro) {
   Figure f;
@@ -863,6 +955,10 @@ std::string BuildReportHtml(const std::vector<RunRecord>& runs, const ReportOpti
   figure(ConsistencyFigure(views, options));
   figure(BiasFigure(views, options, false));
   figure(BiasFigure(views, options, true));
+  const bool integrity = std::any_of(views.begin(), views.end(), [](const RunView& v) {
+    return !v.run->integrity.empty();
+  });
+  if (integrity) figure(IntegrityFigure(views, options));
 
   h += "<h2>Configuration</h2>\n";
   for (const RunView& v : views) {
