@@ -14,6 +14,7 @@ void BM_KnownLandmarkRun(benchmark::State& state, const char* scenario, const ch
   Config config;
   config.sim.scenario = scenario;
   config.estimator.visual.mode = mode;
+  config.integrity.mode = "none";  // the navigation filter alone (the monitor doubles the work)
   const Dataset data = Simulate(config.sim, 1);
   RunRecord last;
   for (auto _ : state) {

@@ -18,6 +18,9 @@ McCaseResult GpsWholeFlight(const std::string& scenario) {
   mc.config.sim.scenario = scenario;
   mc.config.sim.gps.available_until_s = -1.0;  // GPS for the whole flight
   mc.config.run.perturb_initial_state = true;  // initial errors drawn from P0
+  // The GPS-aided ESKF alone: no camera (the visual mode has its own test).
+  mc.config.sim.camera_sim.enabled = false;
+  mc.config.estimator.visual.mode = "none";
   std::vector<std::uint64_t> seeds;
   for (int k = 1; k <= kSeeds; ++k) seeds.push_back(static_cast<std::uint64_t>(k));
   return RunMonteCarloCase(mc, seeds, 2);
