@@ -1,12 +1,14 @@
 # Library targets are dependency boundaries; folders are for readers.
 #   vigil_core : core, sensors, estimator, sim, eval, pipeline  (Eigen only)
 #   vigil_io   : datasets, trajectory files, YAML config, JSON/CSV outputs (yaml-cpp, fmt, json)
-#   vigil_vision: image renderer and KLT front end (OpenCV; the only modules that use it)
+#   vigil_vision: image renderer, KLT front end and the image pipeline (OpenCV; the only modules
+#                 that use it). Their options files (*_options.cc, OpenCV-free) go into vigil_core,
+#                 so that the run configuration (pipeline/config.h) can hold and validate them.
 # Each module folder keeps foo.h, foo.cc and foo_test.cc side by side.
 
 set(VIGIL_CORE_MODULES core sensors estimator triangulation integrity sim eval pipeline)
 set(VIGIL_IO_MODULES io)
-set(VIGIL_VISION_MODULES render frontend)
+set(VIGIL_VISION_MODULES render frontend imaging)
 
 function(vigil_collect out_srcs out_tests)
   set(srcs)
@@ -26,6 +28,11 @@ function(vigil_collect out_srcs out_tests)
 endfunction()
 
 vigil_collect(core_srcs core_tests ${VIGIL_CORE_MODULES})
+vigil_collect(vision_srcs vision_tests ${VIGIL_VISION_MODULES})
+set(vision_options_srcs ${vision_srcs})
+list(FILTER vision_options_srcs INCLUDE REGEX "_options\\.cc$")
+list(FILTER vision_srcs EXCLUDE REGEX "_options\\.cc$")
+list(APPEND core_srcs ${vision_options_srcs})
 add_library(vigil_core STATIC ${core_srcs})
 target_include_directories(vigil_core PUBLIC ${CMAKE_SOURCE_DIR}/src)
 target_link_libraries(vigil_core PUBLIC Eigen3::Eigen)
@@ -37,7 +44,6 @@ add_library(vigil_io STATIC ${io_srcs})
 target_link_libraries(vigil_io PUBLIC vigil_core yaml-cpp fmt::fmt nlohmann_json::nlohmann_json)
 
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs video calib3d)
-vigil_collect(vision_srcs vision_tests ${VIGIL_VISION_MODULES})
 if(vision_srcs)
   add_library(vigil_vision STATIC ${vision_srcs})
   target_link_libraries(vigil_vision PUBLIC vigil_io ${OpenCV_LIBS})

@@ -39,19 +39,6 @@ inline float FastLog2(float x) {
 
 }  // namespace
 
-void GroundTextureOptions::Validate(const std::string& where) const {
-  if (texture != "auto" && texture != "pix4d" && texture != "usgs" && texture != "procedural") {
-    throw InputError(where + ".texture: unknown texture '" + texture +
-                     "' (auto | pix4d | usgs | procedural)");
-  }
-  RequirePositive(procedural_m_per_px, where, "procedural_m_per_px");
-  RequireInRange(procedural_size_px, 16, 8192, where, "procedural_size_px");
-  if (procedural_size_px % kPyramidMultiple != 0) {
-    throw InputError(where + ".procedural_size_px: must be a multiple of 16, got " +
-                     std::to_string(procedural_size_px));
-  }
-}
-
 GroundTexture::GroundTexture(const cv::Mat& grey, double m_per_px, std::string source)
     : m_per_px_(m_per_px), source_(std::move(source)) {
   VIGIL_CHECK(grey.channels() == 1, "GroundTexture needs a one-channel image");

@@ -12,26 +12,9 @@
 
 #include <opencv2/core.hpp>
 
+#include "vigil/render/render_options.h"
+
 namespace vigil {
-
-struct GroundTextureOptions {
-  std::string texture = "auto";  ///< auto | pix4d | usgs | procedural
-  std::string texture_dir = "../shared/data/textures";
-  std::uint64_t procedural_seed = 1;
-  double procedural_m_per_px = 0.25;  ///< texel size of the procedural texture, m
-  int procedural_size_px = 1024;      ///< side of the (square) procedural tile, px
-
-  template <class V>
-  void Visit(V& v) {
-    v("texture", texture,
-      "auto (pix4d when present, else procedural) | pix4d | usgs | procedural");
-    v("texture_dir", texture_dir, "folder with the orthophoto files of the shared data");
-    v("procedural_seed", procedural_seed, "seed of the procedural texture");
-    v("procedural_m_per_px", procedural_m_per_px, "texel size of the procedural texture, m");
-    v("procedural_size_px", procedural_size_px, "side of the procedural tile, px (multiple of 16)");
-  }
-  void Validate(const std::string& where) const;
-};
 
 /// File names of the real textures inside texture_dir, and their texel sizes (shared data README).
 inline constexpr const char* kPix4dTextureFile = "pix4d_orthophoto_0p35m.tif";

@@ -25,23 +25,6 @@ inline double Footprint(double t, const Eigen::Vector3d& d, const Eigen::Vector3
 
 }  // namespace
 
-void RenderOptions::Validate(const std::string& where) const {
-  texture.Validate(where + ".texture");
-  if (world != "ground" && world != "city") {
-    throw InputError(where + ".world: unknown world '" + world + "' (ground | city)");
-  }
-  terrain.Validate(where + ".terrain");
-  city.Validate(where + ".city");
-  RequireInRange(sky_intensity, 0.0, 255.0, where, "sky_intensity");
-  RequirePositive(max_range_m, where, "max_range_m");
-  RequireNonNegative(sensor_noise_sigma, where, "sensor_noise_sigma");
-  RequirePositive(exposure_gain_min, where, "exposure_gain_min");
-  RequireInRange(exposure_gain_max, exposure_gain_min, 1e3, where, "exposure_gain_max");
-  RequirePositive(exposure_period_s, where, "exposure_period_s");
-  RequireInRange(exposure_time_s, 0.0, 1.0, where, "exposure_time_s");
-  RequireInRange(motion_blur_samples, 1, 64, where, "motion_blur_samples");
-}
-
 GroundRenderer::GroundRenderer(const RenderOptions& options, const Camera& camera)
     : GroundRenderer(options, camera, [&] {
         options.Validate("render");

@@ -17,46 +17,11 @@
 
 #include "vigil/core/time.h"
 #include "vigil/render/ground_texture.h"
+#include "vigil/render/render_options.h"
 #include "vigil/render/world.h"
 #include "vigil/sensors/camera.h"
 
 namespace vigil {
-
-struct RenderOptions {
-  GroundTextureOptions texture;
-  std::string world = "ground";    ///< ground | city
-  TerrainOptions terrain;
-  CityOptions city;
-  double sky_intensity = 235.0;    ///< grey level of rays that meet nothing
-  double max_range_m = 20000.0;    ///< rays are cast this far, m
-  double sensor_noise_sigma = 0.0;  ///< Gaussian pixel noise, grey levels
-  double exposure_gain_min = 1.0;  ///< the gain swings between min and max ...
-  double exposure_gain_max = 1.0;
-  double exposure_period_s = 20.0;  ///< ... as g(t) = min + (max - min)(1 - cos(2π t / period)) / 2
-  bool motion_blur = false;
-  double exposure_time_s = 0.005;  ///< exposure centred on the frame time, s
-  int motion_blur_samples = 5;     ///< sub-renders averaged over the exposure
-  std::uint64_t seed = 1;          ///< pixel noise seed (each frame's stream derives from it and t)
-
-  template <class V>
-  void Visit(V& v) {
-    v("texture", texture, "ground texture");
-    v("world", world, "ground (textured ground, optional relief) | city (plus box buildings)");
-    v("terrain", terrain, "ground relief");
-    v("city", city, "procedural city of the city world");
-    v("sky_intensity", sky_intensity, "grey level where a ray meets nothing");
-    v("max_range_m", max_range_m, "longest ray cast, m");
-    v("sensor_noise_sigma", sensor_noise_sigma, "Gaussian pixel noise σ, grey levels");
-    v("exposure_gain_min", exposure_gain_min, "smallest exposure gain");
-    v("exposure_gain_max", exposure_gain_max, "largest exposure gain");
-    v("exposure_period_s", exposure_period_s, "period of the gain's swing, s");
-    v("motion_blur", motion_blur, "average sub-renders along the motion during the exposure");
-    v("exposure_time_s", exposure_time_s, "exposure time (centred on the frame time), s");
-    v("motion_blur_samples", motion_blur_samples, "sub-renders per motion-blurred frame");
-    v("seed", seed, "pixel noise seed");
-  }
-  void Validate(const std::string& where) const;
-};
 
 /// A body pose: attitude R_BN (world -> body) and position p_NB.
 struct BodyPose {

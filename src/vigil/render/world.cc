@@ -105,28 +105,6 @@ std::optional<RayHit> IntersectBuilding(const Building& b, const Eigen::Vector3d
 
 }  // namespace
 
-void TerrainOptions::Validate(const std::string& where) const {
-  RequireInRange(relief_m, 0.0, 1000.0, where, "relief_m");
-  RequirePositive(wavelength_m, where, "wavelength_m");
-  RequireInRange(octaves, 1, 12, where, "octaves");
-}
-
-void CityOptions::Validate(const std::string& where) const {
-  RequirePositive(lot_m, where, "lot_m");
-  RequirePositive(block_m, where, "block_m");
-  const double lots = block_m / lot_m;
-  if (std::abs(lots - std::round(lots)) > 1e-9 * lots || std::round(lots) < 1.0) {
-    throw InputError(where + ".block_m: must be a whole multiple of lot_m (" +
-                     std::to_string(lot_m) + "), got " + std::to_string(block_m));
-  }
-  RequirePositive(street_min_m, where, "street_min_m");
-  RequireInRange(street_max_m, street_min_m, lot_m, where, "street_max_m");
-  RequirePositive(height_min_m, where, "height_min_m");
-  RequireInRange(height_max_m, height_min_m, 1000.0, where, "height_max_m");
-  RequireInRange(setback_max_m, 0.5, 0.5 * lot_m, where, "setback_max_m");
-  RequireInRange(empty_lot_fraction, 0.0, 1.0, where, "empty_lot_fraction");
-}
-
 World::World(const std::string& kind, const TerrainOptions& terrain, const CityOptions& city)
     : relief_m_(terrain.relief_m),
       relief_(terrain.seed, terrain.wavelength_m, terrain.octaves, 0.5),

@@ -13,53 +13,9 @@
 
 #include "vigil/render/ground_texture.h"
 #include "vigil/render/noise.h"
+#include "vigil/render/render_options.h"
 
 namespace vigil {
-
-struct TerrainOptions {
-  double relief_m = 0.0;         ///< ground heights within ±relief_m; 0 = the flat plane z_N = 0
-  double wavelength_m = 300.0;   ///< lattice spacing of the coarsest relief octave, m
-  int octaves = 3;               ///< relief octaves (each half the spacing, half the amplitude)
-  std::uint64_t seed = 2;
-
-  template <class V>
-  void Visit(V& v) {
-    v("relief_m", relief_m, "ground height amplitude (heights within ±relief_m), m; 0 = flat");
-    v("wavelength_m", wavelength_m, "coarsest relief wavelength (lattice spacing), m");
-    v("octaves", octaves, "number of relief octaves");
-    v("seed", seed, "relief seed");
-  }
-  void Validate(const std::string& where) const;
-};
-
-/// A grid of square blocks: streets run north–south at y_N = k·block_m and east–west at
-/// x_N = k·block_m, each with its own width; blocks are cut into lots of lot_m × lot_m, each lot
-/// holding at most one box building set back from the lot edges and the streets.
-struct CityOptions {
-  double block_m = 100.0;          ///< street pitch (centre to centre), m; a multiple of lot_m
-  double lot_m = 25.0;             ///< lot size, m
-  double street_min_m = 10.0;      ///< street widths are uniform in [min, max], m
-  double street_max_m = 20.0;
-  double height_min_m = 5.0;       ///< building heights are uniform in [min, max], m
-  double height_max_m = 40.0;
-  double setback_max_m = 3.0;      ///< building walls are set back by [0.5, max] m from the lot edge
-  double empty_lot_fraction = 0.15;  ///< share of lots without a building (yards, parks)
-  std::uint64_t seed = 3;
-
-  template <class V>
-  void Visit(V& v) {
-    v("block_m", block_m, "street pitch, m (a multiple of lot_m)");
-    v("lot_m", lot_m, "lot size, m");
-    v("street_min_m", street_min_m, "narrowest street, m");
-    v("street_max_m", street_max_m, "widest street, m");
-    v("height_min_m", height_min_m, "lowest building, m");
-    v("height_max_m", height_max_m, "tallest building, m");
-    v("setback_max_m", setback_max_m, "largest setback of a wall from its lot edge, m");
-    v("empty_lot_fraction", empty_lot_fraction, "share of lots left without a building");
-    v("seed", seed, "city seed");
-  }
-  void Validate(const std::string& where) const;
-};
 
 /// An axis-aligned box building in N: footprint [x0, x1] × [y0, y1] (m), roof at z_N = z_roof,
 /// walls reaching down below the ground.
