@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "vigil/core/error.h"
+#include "vigil/io/camera_yaml.h"
 #include "vigil/io/csv.h"
 #include "vigil/io/io_util.h"
 #include "vigil/io/trajectory_io.h"
@@ -22,6 +23,8 @@ using io_detail::Num;
 
 constexpr int kGpsColumns = 7;
 constexpr int kGpsVelocityColumns = 13;
+constexpr int kFeatureColumns = 4;            // t, id, u, v: xn recomputed through the camera
+constexpr int kFeatureNormalisedColumns = 6;  // ..., x_n, y_n as written
 
 std::vector<ImuSample> ReadImu(const std::string& path) {
   const Table table = Table::Read(path, {Separator::kComma, 7});
@@ -76,6 +79,65 @@ std::vector<GpsFix> ReadGps(const std::string& path) {
   }
   RequireStrictlyIncreasing(table, t_ns);
   return gps;
+}
+
+/// cam0/features.csv: one row per observation, frames in time order; a row "t,,,[,,]" is a frame
+/// without features. Observations of one frame must have distinct ids.
+std::vector<CameraFrame> ReadFeatures(const std::string& path, const Camera& camera) {
+  const Table table = Table::Read(path, {Separator::kComma, -1});
+  if (table.rows() > 0 && table.columns() != kFeatureColumns &&
+      table.columns() != kFeatureNormalisedColumns) {
+    throw InputError(table.Where(0) + ": features.csv needs 4 columns (t, id, u, v) or 6 (with "
+                                      "x_n, y_n), found " + std::to_string(table.columns()));
+  }
+  std::vector<CameraFrame> frames;
+  for (std::size_t r = 0; r < table.rows(); ++r) {
+    const TimeNs t_ns = table.Int64(r, 0);
+    if (frames.empty() || frames.back().t_ns != t_ns) {
+      if (!frames.empty() && t_ns < frames.back().t_ns) {
+        throw InputError(table.Where(r) + ": timestamp " + std::to_string(t_ns) +
+                         " goes back in time (rows must be grouped by frame in time order)");
+      }
+      frames.push_back(CameraFrame{t_ns, {}});
+    }
+    int empty = 0;
+    for (int c = 1; c < table.columns(); ++c) empty += table.Text(r, c).empty();
+    if (empty == table.columns() - 1) {
+      if (!frames.back().features.empty()) {
+        throw InputError(table.Where(r) + ": an empty-frame row in a frame with features");
+      }
+      continue;
+    }
+    if (empty != 0) {
+      throw InputError(table.Where(r) + ": columns 2-" + std::to_string(table.columns()) +
+                       " must be all present (or all empty: a frame without features)");
+    }
+    const std::int64_t id = table.Int64(r, 1);
+    if (id < 0) {
+      throw InputError(table.Where(r) + ": column 2: id " + std::to_string(id) + " is negative");
+    }
+    FeatureObservation obs;
+    obs.id = static_cast<std::uint64_t>(id);
+    obs.uv = {table.Double(r, 2), table.Double(r, 3)};
+    if (table.columns() == kFeatureNormalisedColumns) {
+      obs.xn = {table.Double(r, 4), table.Double(r, 5)};
+    } else {
+      bool converged = false;
+      obs.xn = camera.Unproject(obs.uv, &converged).head<2>();
+      if (!converged) {
+        throw InputError(table.Where(r) + ": pixel (" + Num(obs.uv.x()) + ", " + Num(obs.uv.y()) +
+                         ") cannot be undistorted through the calibration");
+      }
+    }
+    for (const FeatureObservation& other : frames.back().features) {
+      if (other.id == obs.id) {
+        throw InputError(table.Where(r) + ": id " + std::to_string(id) +
+                         " appears twice in the frame at " + std::to_string(t_ns) + " ns");
+      }
+    }
+    frames.back().features.push_back(obs);
+  }
+  return frames;
 }
 
 std::string ReadText(const std::string& path) {
@@ -153,8 +215,12 @@ void ReadVigilYaml(const std::string& path, Dataset& dataset) {
         dataset.g_N[static_cast<int>(i)] =
             YamlNumber(kv.second[i], path, "g_N[" + std::to_string(i) + "]");
       }
+    } else if (key == "pixel_sigma_px") {
+      dataset.pixel_sigma_px = YamlNumber(kv.second, path, key);
+      if (dataset.pixel_sigma_px <= 0.0) throw InputError(at + ": pixel_sigma_px: must be > 0");
     } else {
-      throw InputError(at + ": unknown key '" + key + "' (known keys: name, g_N)");
+      throw InputError(at + ": unknown key '" + key +
+                       "' (known keys: name, g_N, pixel_sigma_px)");
     }
   }
 }
@@ -200,6 +266,16 @@ Dataset ReadAslDataset(const std::string& dir) {
   if (fs::is_regular_file(truth_csv, ec)) dataset.truth = ReadEurocGroundTruth(truth_csv.string());
   const fs::path vigil_yaml = mav0 / "vigil.yaml";
   if (fs::is_regular_file(vigil_yaml, ec)) ReadVigilYaml(vigil_yaml.string(), dataset);
+  const fs::path cam_yaml = mav0 / "cam0" / "sensor.yaml";
+  const fs::path features_csv = mav0 / "cam0" / "features.csv";
+  if (fs::is_regular_file(cam_yaml, ec)) dataset.camera = ReadEurocCameraYaml(cam_yaml.string());
+  if (fs::is_regular_file(features_csv, ec)) {
+    if (!dataset.camera) {
+      throw InputError(features_csv.string() + ": features without a calibration (" +
+                       cam_yaml.string() + " is missing)");
+    }
+    dataset.frames = ReadFeatures(features_csv.string(), Camera(*dataset.camera));
+  }
   return dataset;
 }
 
@@ -283,13 +359,48 @@ void WriteAslDataset(const Dataset& dataset, const std::string& dir) {
     RemoveIfPresent(truth_csv);
   }
 
+  const fs::path cam_yaml = mav0 / "cam0" / "sensor.yaml";
+  const fs::path features_csv = mav0 / "cam0" / "features.csv";
+  if (dataset.camera) {
+    io_detail::CreateFolder((mav0 / "cam0").string());
+    // The nominal rate from the frame span (the reader does not use it).
+    double rate_hz = 20.0;
+    if (dataset.frames.size() > 1) {
+      rate_hz = static_cast<double>(dataset.frames.size() - 1) /
+                ToSeconds(dataset.frames.back().t_ns - dataset.frames.front().t_ns);
+    }
+    WriteEurocCameraYaml(cam_yaml.string(), *dataset.camera, rate_hz);
+  } else {
+    RemoveIfPresent(cam_yaml);
+  }
+  if (!dataset.frames.empty()) {
+    if (!dataset.camera) {
+      throw InputError(dir + ": camera frames without a calibration cannot be written");
+    }
+    io_detail::OutputFile file(features_csv.string());
+    auto& out = file.stream();
+    out << "#timestamp [ns],id,u [px],v [px],x_n,y_n\n";
+    for (const CameraFrame& frame : dataset.frames) {
+      if (frame.features.empty()) out << frame.t_ns << ",,,,,\n";
+      for (const FeatureObservation& o : frame.features) {
+        out << fmt::format("{},{},{},{},{},{}\n", frame.t_ns, o.id, Num(o.uv.x()), Num(o.uv.y()),
+                           Num(o.xn.x()), Num(o.xn.y()));
+      }
+    }
+    file.Close();
+  } else {
+    RemoveIfPresent(features_csv);
+  }
+
   io_detail::OutputFile file((mav0 / "vigil.yaml").string());
   YAML::Emitter name;
   name << YAML::DoubleQuoted << dataset.name;
   file.stream() << "# vigil dataset facts not in the EuRoC layout\n"
                 << "name: " << name.c_str() << "\n"
                 << "g_N: [" << Num(dataset.g_N.x()) << ", " << Num(dataset.g_N.y()) << ", "
-                << Num(dataset.g_N.z()) << "]  # gravity in the world frame N, m/s²\n";
+                << Num(dataset.g_N.z()) << "]  # gravity in the world frame N, m/s²\n"
+                << "pixel_sigma_px: " << Num(dataset.pixel_sigma_px)
+                << "  # pixel noise of cam0/features.csv per axis, px\n";
   file.Close();
 }
 

@@ -9,6 +9,17 @@
 //   sigma_vx [m s^-1],sigma_vy [m s^-1],sigma_vz [m s^-1]
 // where a fix without velocity leaves the six velocity fields empty. The covariances are
 // diagonal: R_p = diag(sigma²), R_v = diag(sigma_v²).
+//
+// Camera: cam0/sensor.yaml (Kalibr calibration, io/camera_yaml.h) sets Dataset.camera. Tracked
+// features (vigil-specific) are in cam0/features.csv, one row per observation, grouped by frame
+// in time order:
+//   #timestamp [ns],id,u [px],v [px],x_n,y_n
+// u, v are the measured (distorted) pixel, x_n, y_n its undistorted normalised coordinates. The
+// writer writes all 6 columns (exact round trip); a 4-column file (t, id, u, v) is accepted and
+// x_n, y_n are then recomputed through the calibration. A row "t,,,,," is a frame without
+// features. The frames' pixel noise σ is pixel_sigma_px in vigil.yaml. A real EuRoC folder
+// (cam0/data.csv + data/*.png, no features.csv) gets its camera and no frames: the image
+// pipeline (imaging/image_pipeline.h) makes them from the images.
 #pragma once
 
 #include <string>
@@ -18,13 +29,14 @@
 namespace vigil {
 
 /// Reads the folder holding mav0/, or mav0/ itself. Throws InputError naming file:line for a
-/// missing folder or imu0/data.csv, malformed or truncated rows, NaN/inf samples and timestamps
-/// that are not strictly increasing.
+/// missing folder or imu0/data.csv, malformed or truncated rows, NaN/inf samples, timestamps
+/// that are not strictly increasing, features.csv without cam0/sensor.yaml, a frame listing an
+/// id twice, or a pixel the calibration cannot undistort.
 Dataset ReadAslDataset(const std::string& dir);
 
 /// Writes dir/mav0/{imu0/data.csv, imu0/sensor.yaml (if imu_noise), gps0/data.csv (if fixes),
-/// state_groundtruth_estimate0/data.csv (if truth), vigil.yaml}; numbers in shortest round-trip
-/// form. Optional files of an earlier write that this dataset does not have are removed. Throws
+/// state_groundtruth_estimate0/data.csv (if truth), cam0/sensor.yaml (if camera),
+/// cam0/features.csv (if frames), vigil.yaml}; numbers in shortest round-trip form. Optional files of an earlier write that this dataset does not have are removed. Throws
 /// InputError when a fix's covariance is not diagonal (the format stores per-axis σ only).
 void WriteAslDataset(const Dataset& dataset, const std::string& dir);
 

@@ -6,6 +6,7 @@
 #include <filesystem>
 
 #include "vigil/io/io_test_util.h"
+#include "vigil/io/io_util.h"
 
 namespace vigil {
 namespace {
@@ -227,6 +228,100 @@ TEST(AslDataset, BadSensorAndVigilYamlAreRejected) {
   EXPECT_TRUE(Contains(MessageOf([&] { ReadAslDataset(dir); }), vigil + ":1: g_N: expected"));
 }
 
+Dataset WithCamera(Dataset d) {
+  CameraOptions camera;
+  camera.distortion = "radtan";
+  camera.k1 = -0.2;
+  camera.k2 = 0.05;
+  camera.p1 = 1e-4;
+  d.camera = camera;
+  d.pixel_sigma_px = 0.85;
+  const Camera cam(camera);
+  for (int f = 0; f < 3; ++f) {
+    CameraFrame frame;
+    frame.t_ns = d.imu[static_cast<std::size_t>(10 * f)].t_ns;
+    if (f != 1) {  // the middle frame has no features
+      for (std::uint64_t id = 0; id < 4; ++id) {
+        FeatureObservation o;
+        o.id = 100 * static_cast<std::uint64_t>(f) + id;
+        o.xn = Eigen::Vector2d(0.1 * static_cast<double>(id) - 0.2, 1.0 / 3.0 - 0.05 * f);
+        o.uv = cam.Project(Eigen::Vector3d(o.xn.x(), o.xn.y(), 1.0)).value();
+        frame.features.push_back(o);
+      }
+    }
+    d.frames.push_back(frame);
+  }
+  return d;
+}
+
+TEST(AslDataset, CameraCalibrationFeaturesAndPixelSigmaRoundTrip) {
+  const std::string dir = FreshDir("camera_round_trip");
+  const Dataset d = WithCamera(SmallDataset());
+  WriteAslDataset(d, dir);
+  EXPECT_TRUE(fs::exists(dir + "/mav0/cam0/sensor.yaml"));
+  EXPECT_TRUE(fs::exists(dir + "/mav0/cam0/features.csv"));
+  const Dataset r = ReadAslDataset(dir);
+  ASSERT_TRUE(r.camera.has_value());
+  EXPECT_EQ(r.camera->distortion, "radial-tangential");
+  EXPECT_EQ(r.camera->k1, -0.2);
+  EXPECT_EQ(r.camera->fx, d.camera->fx);
+  EXPECT_EQ(r.pixel_sigma_px, 0.85);
+  ASSERT_EQ(r.frames.size(), d.frames.size());
+  for (std::size_t f = 0; f < d.frames.size(); ++f) {
+    EXPECT_EQ(r.frames[f].t_ns, d.frames[f].t_ns);
+    ASSERT_EQ(r.frames[f].features.size(), d.frames[f].features.size()) << f;
+    for (std::size_t i = 0; i < d.frames[f].features.size(); ++i) {
+      const FeatureObservation &a = r.frames[f].features[i], &b = d.frames[f].features[i];
+      EXPECT_EQ(a.id, b.id);
+      EXPECT_EQ(a.uv, b.uv);  // bit for bit: shortest round-trip numbers
+      EXPECT_EQ(a.xn, b.xn);
+    }
+  }
+  // Without frames and camera, a rewrite drops the stale camera files.
+  WriteAslDataset(SmallDataset(), dir);
+  EXPECT_FALSE(fs::exists(dir + "/mav0/cam0/sensor.yaml"));
+  EXPECT_FALSE(fs::exists(dir + "/mav0/cam0/features.csv"));
+  const Dataset plain = ReadAslDataset(dir);
+  EXPECT_FALSE(plain.camera.has_value());
+  EXPECT_TRUE(plain.frames.empty());
+}
+
+TEST(AslDataset, FourColumnFeaturesAreUndistortedThroughTheCalibration) {
+  const std::string dir = FreshDir("camera_four_columns");
+  const Dataset d = WithCamera(SmallDataset());
+  WriteAslDataset(d, dir);
+  const FeatureObservation& o = d.frames[0].features[1];
+  WriteFile(dir + "/mav0/cam0/features.csv",
+            "#timestamp [ns],id,u [px],v [px]\n" + std::to_string(d.frames[0].t_ns) + "," +
+                std::to_string(o.id) + "," + io_detail::Num(o.uv.x()) + "," +
+                io_detail::Num(o.uv.y()) + "\n");
+  const Dataset r = ReadAslDataset(dir);
+  ASSERT_EQ(r.frames.size(), 1u);
+  ASSERT_EQ(r.frames[0].features.size(), 1u);
+  EXPECT_LT((r.frames[0].features[0].xn - o.xn).norm(), 1e-12);
+}
+
+TEST(AslDataset, BadFeatureFilesNameFileAndLine) {
+  const std::string dir = FreshDir("camera_bad_features");
+  const Dataset d = WithCamera(SmallDataset());
+  WriteAslDataset(d, dir);
+  const std::string csv = dir + "/mav0/cam0/features.csv";
+  const std::string head = "#timestamp [ns],id,u [px],v [px],x_n,y_n\n";
+  WriteFile(csv, head + "10,1,100,100,0,0\n10,1,101,100,0,0\n");
+  EXPECT_TRUE(Contains(MessageOf([&] { ReadAslDataset(dir); }), csv + ":3"));
+  WriteFile(csv, head + "20,1,100,100,0,0\n10,2,100,100,0,0\n");
+  EXPECT_TRUE(Contains(MessageOf([&] { ReadAslDataset(dir); }), csv + ":3"));
+  WriteFile(csv, head + "20,1,100,,0,0\n");
+  EXPECT_TRUE(Contains(MessageOf([&] { ReadAslDataset(dir); }), csv + ":2"));
+  WriteFile(csv, head + "20,-1,100,100,0,0\n");
+  EXPECT_TRUE(Contains(MessageOf([&] { ReadAslDataset(dir); }), csv + ":2"));
+  WriteFile(csv, "#t,id,u\n20,1,100\n");
+  EXPECT_TRUE(Contains(MessageOf([&] { ReadAslDataset(dir); }), "needs 4 columns"));
+  fs::remove(dir + "/mav0/cam0/sensor.yaml");
+  WriteFile(csv, head + "20,1,100,100,0,0\n");
+  EXPECT_TRUE(Contains(MessageOf([&] { ReadAslDataset(dir); }), "without a calibration"));
+}
+
 TEST(RealData, ReadsEurocV101MicroFolder) {
   const std::string dir = SharedData("euroc_v101_micro");
   if (!fs::exists(dir + "/mav0/imu0/data.csv")) GTEST_SKIP() << "shared data absent: " << dir;
@@ -243,6 +338,14 @@ TEST(RealData, ReadsEurocV101MicroFolder) {
   EXPECT_EQ(d.imu_noise->gyro_random_walk, 1.9393e-05);
   EXPECT_EQ(d.imu_noise->accel_noise_density, 2.0e-3);
   EXPECT_EQ(d.imu_noise->accel_random_walk, 3.0e-3);
+  // The camera folder has images but no features: the calibration is read, frames stay empty
+  // for the image pipeline.
+  ASSERT_TRUE(d.camera.has_value());
+  EXPECT_EQ(d.camera->width, 752);
+  EXPECT_EQ(d.camera->height, 480);
+  EXPECT_EQ(d.camera->fx, 458.654);
+  EXPECT_EQ(d.camera->distortion, "radial-tangential");
+  EXPECT_TRUE(d.frames.empty());
 }
 
 }  // namespace

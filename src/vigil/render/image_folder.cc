@@ -7,7 +7,6 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "vigil/core/error.h"
-#include "vigil/core/so3.h"
 #include "vigil/io/camera_yaml.h"
 #include "vigil/io/csv.h"
 
@@ -15,63 +14,11 @@ namespace vigil {
 namespace fs = std::filesystem;
 namespace {
 
-std::string List(const std::vector<double>& values) {
-  std::string out = "[";
-  for (std::size_t i = 0; i < values.size(); ++i) {
-    out += (i ? ", " : "") + fmt::format("{}", values[i]);  // shortest round-trip form
-  }
-  return out + "]";
-}
-
 std::string SizeText(int width, int height) {
   return std::to_string(width) + "x" + std::to_string(height);
 }
 
 }  // namespace
-
-void WriteEurocCameraYaml(const std::string& path, const CameraOptions& camera, double rate_hz) {
-  camera.Validate("camera");
-  const DistortionModel model = *ParseDistortionModel(camera.distortion);
-  std::string name = "none";
-  std::vector<double> coefficients = {0.0, 0.0, 0.0, 0.0};
-  if (model == DistortionModel::kRadialTangential) {
-    if (camera.k3 != 0.0) {
-      throw InputError(path + ": camera.k3 = " + fmt::format("{}", camera.k3) +
-                       ": the Kalibr radial-tangential model has no r⁶ coefficient (k3 must be 0)");
-    }
-    name = "radial-tangential";
-    coefficients = {camera.k1, camera.k2, camera.p1, camera.p2};
-  } else if (model == DistortionModel::kEquidistant) {
-    name = "equidistant";
-    coefficients = {camera.k1, camera.k2, camera.k3, camera.k4};
-  }
-  // T_BS maps sensor (camera) coordinates to body coordinates: R_BS = R_CBᵀ, t_BS = p_BC.
-  const Eigen::Matrix3d R_BS = Exp(camera.phi_CB).transpose();
-  std::vector<double> T;
-  for (int r = 0; r < 4; ++r) {
-    for (int c = 0; c < 4; ++c) {
-      if (r == 3) {
-        T.push_back(c == 3 ? 1.0 : 0.0);
-      } else {
-        T.push_back(c < 3 ? R_BS(r, c) : camera.p_BC[r]);
-      }
-    }
-  }
-  std::ofstream out(path);
-  if (!out) throw InputError(path + ": cannot write the camera calibration file");
-  out << "%YAML:1.0\n"
-      << "sensor_type: camera\n"
-      << "comment: vigil rendered camera\n"
-      << "T_BS:\n  cols: 4\n  rows: 4\n  data: " << List(T) << "\n"
-      << "rate_hz: " << fmt::format("{}", rate_hz) << "\n"
-      << "resolution: [" << camera.width << ", " << camera.height << "]\n"
-      << "camera_model: pinhole\n"
-      << "intrinsics: " << List({camera.fx, camera.fy, camera.cx, camera.cy}) << "\n"
-      << "distortion_model: " << name << "\n"
-      << "distortion_coefficients: " << List(coefficients) << "\n";
-  out.flush();
-  if (!out) throw InputError(path + ": write error");
-}
 
 ImageFolderWriter::ImageFolderWriter(const std::string& cam_dir, const CameraOptions& camera,
                                      double rate_hz)

@@ -1,8 +1,8 @@
 // EuRoC / ASL camera folders (mav0/cam0/): data/<t_ns>.png images, data.csv
 // ("#timestamp [ns],filename") and sensor.yaml (Kalibr calibration: T_BS, resolution, pinhole
-// intrinsics, distortion). A writer for rendered frames, whose sensor.yaml reads back through
-// ReadEurocCameraYaml (io/camera_yaml.h), and a strict reader that lists the frames and loads
-// one image at a time.
+// intrinsics, distortion). A writer for rendered frames, whose sensor.yaml (WriteEurocCameraYaml,
+// io/camera_yaml.h) reads back through ReadEurocCameraYaml, and a strict reader that lists the
+// frames and loads one image at a time.
 #pragma once
 
 #include <cstddef>
@@ -14,16 +14,10 @@
 #include <opencv2/core.hpp>
 
 #include "vigil/core/time.h"
+#include "vigil/io/camera_yaml.h"
 #include "vigil/sensors/camera.h"
 
 namespace vigil {
-
-/// Writes a Kalibr/EuRoC camera sensor.yaml: T_BS = [R_CBᵀ, p_BC; 0 0 0 1], rate_hz, resolution,
-/// camera_model pinhole, intrinsics [fx, fy, cx, cy], distortion_model and its 4 coefficients
-/// (radtan: k1 k2 p1 p2; equidistant: k1..k4; none: no coefficients). Numbers keep 17 significant
-/// digits. Throws InputError for a radtan k3 != 0 (the format has no slot for it) or when the file
-/// cannot be written.
-void WriteEurocCameraYaml(const std::string& path, const CameraOptions& camera, double rate_hz);
 
 /// Writes frames into a camera folder (e.g. <root>/mav0/cam0): creates data/, writes sensor.yaml
 /// at construction and appends one data.csv row per Write.
