@@ -45,6 +45,7 @@ void TrajectoryOptions::Validate(const std::string& where) const {
   RequirePositive(speed_mps, where, "speed_mps");
   RequirePositive(altitude_agl_m, where, "altitude_agl_m");
   RequireInRange(alpha_deg, -45.0, 45.0, where, "alpha_deg");
+  RequireInRange(heading_deg, -360.0, 360.0, where, "heading_deg");
   RequireNonNegative(duration_s, where, "duration_s");
   RequirePositive(descent_start_agl_m, where, "descent_start_agl_m");
   RequirePositive(descent_start_long_agl_m, where, "descent_start_long_agl_m");
@@ -127,10 +128,17 @@ std::unique_ptr<Trajectory> MakeTrajectory(const SimOptions& options,
       o.duration_s > 0.0 ? o.duration_s : (long_variant ? kLongDuration_s : kShortDuration_s);
   const double alpha_rad = o.alpha_deg * kPi / 180.0;
   const double V = o.speed_mps;
+  // Unit horizontal course of the straight flights (north = x_N, east = y_N).
+  const double psi = o.heading_deg * kPi / 180.0;
+  const Eigen::Vector3d course_N(std::cos(psi), std::sin(psi), 0.0);
+  if (o.heading_deg != 0.0 && shape != "straight_level" && shape != "straight_descending") {
+    throw InputError("sim.trajectory.heading_deg: only the straight scenarios take a heading; " +
+                     options.scenario + " flies north (heading_deg must be 0)");
+  }
 
   if (shape == "straight_level") {
     return MakeStraightTrajectory(Eigen::Vector3d(0.0, 0.0, -o.altitude_agl_m),
-                                  Eigen::Vector3d(V, 0.0, 0.0), alpha_rad, options.g_N,
+                                  V * course_N, alpha_rad, options.g_N,
                                   duration_s);
   }
   if (shape == "straight_descending") {
@@ -147,7 +155,8 @@ std::unique_ptr<Trajectory> MakeTrajectory(const SimOptions& options,
       throw InputError(os.str());
     }
     return MakeStraightTrajectory(Eigen::Vector3d(0.0, 0.0, -start_agl_m),
-                                  V * Eigen::Vector3d(std::cos(gamma), 0.0, std::sin(gamma)),
+                                  V * (std::cos(gamma) * course_N +
+                                       std::sin(gamma) * Eigen::Vector3d::UnitZ()),
                                   alpha_rad, options.g_N, duration_s);
   }
   VIGIL_CHECK(shape == "zigzag_level", "scenario list and dispatch disagree");

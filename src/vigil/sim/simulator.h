@@ -24,6 +24,7 @@ struct TrajectoryOptions {
   double speed_mps = 25.0;             ///< ground speed along the path (no wind)
   double altitude_agl_m = 150.0;       ///< level flights; ground is the z_N = 0 plane
   double alpha_deg = 2.0;              ///< constant angle of attack (pitch offset about y_B)
+  double heading_deg = 0.0;            ///< straight flights: course from north towards east
   double duration_s = 0.0;             ///< 0: the scenario's own length (120 s, long: 400 s)
   double descent_start_agl_m = 250.0;  ///< straight_descending
   double descent_start_long_agl_m = 600.0;  ///< straight_descending_long
@@ -42,6 +43,8 @@ struct TrajectoryOptions {
     v("speed_mps", speed_mps, "ground speed along the flight path, m/s");
     v("altitude_agl_m", altitude_agl_m, "altitude above the ground plane of level flights, m");
     v("alpha_deg", alpha_deg, "angle of attack (pitch offset), deg");
+    v("heading_deg", heading_deg,
+      "straight flights: course over ground from north towards east, deg (315 = north-west)");
     v("duration_s", duration_s, "flight length, s; 0 = the scenario's own (120 s, long 400 s)");
     v("descent_start_agl_m", descent_start_agl_m, "start altitude of straight_descending, m");
     v("descent_start_long_agl_m", descent_start_long_agl_m,
@@ -140,7 +143,7 @@ class Trajectory {
 };
 
 /// Names accepted by SimOptions::scenario. The flights start at p_N = (0, 0, -start altitude)
-/// heading north: straight_level; straight_descending (speed along the path, sink V sin γ,
+/// heading north (the straight ones at trajectory.heading_deg): straight_level; straight_descending (speed along the path, sink V sin γ,
 /// tan γ = descent_per_horizontal); zigzag_level (smoothed triangle wave whose corners peak at
 /// ±A, one leg per zigzag_leg_north_m, raised-cosine corners at max_bank_deg; see trajectory.cc);
 /// each also as *_long (400 s instead of 120 s); from_file (a spline through loaded poses).

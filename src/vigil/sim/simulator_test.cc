@@ -64,6 +64,35 @@ TEST(SimTrajectory, StraightLevelFliesNorthAtSpeedAndAltitudeWithLevelFlightImu)
   }
 }
 
+TEST(SimTrajectory, HeadingTurnsTheStraightFlightsAboutTheVerticalAndLeavesTheImuUnchanged) {
+  for (const std::string name : {"straight_level", "straight_descending"}) {
+    SimOptions north = Scenario(name);
+    SimOptions north_west = north;
+    north_west.trajectory.heading_deg = 315.0;
+    const auto a = MakeTrajectory(north);
+    const auto b = MakeTrajectory(north_west);
+    // R_z(ψ) maps the northbound flight onto the one at heading ψ (NED: z down, ψ towards east).
+    const Eigen::Matrix3d R_z =
+        Eigen::AngleAxisd(315.0 * kDeg, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    for (double t = 0.0; t <= 120.0; t += 10.0) {
+      const KinematicState xa = a->At(t), xb = b->At(t);
+      EXPECT_NEAR((xb.p_N - R_z * xa.p_N).norm(), 0.0, 1e-9) << name << " " << t;
+      EXPECT_NEAR((xb.v_N - R_z * xa.v_N).norm(), 0.0, 1e-12) << name << " " << t;
+      EXPECT_NEAR((xb.R_NB - R_z * xa.R_NB).norm(), 0.0, 1e-12) << name << " " << t;
+      // Heading north-west: equal north and (negative) east speeds.
+      EXPECT_NEAR(xb.v_N.x(), -xb.v_N.y(), 1e-12);
+      EXPECT_GT(xb.v_N.x(), 0.0);
+      const ImuSample ma = IdealImu(xa, north.g_N, 0), mb = IdealImu(xb, north.g_N, 0);
+      EXPECT_NEAR((ma.a_B - mb.a_B).norm(), 0.0, 1e-12);
+      EXPECT_NEAR((ma.w_B - mb.w_B).norm(), 0.0, 1e-12);
+    }
+  }
+  SimOptions zigzag = Scenario("zigzag_level");
+  zigzag.trajectory.heading_deg = 10.0;
+  EXPECT_NE(InputErrorOf([&] { MakeTrajectory(zigzag); }).find("sim.trajectory.heading_deg"),
+            std::string::npos);
+}
+
 TEST(SimTrajectory, EveryScenarioStartsAtTheOriginAtItsAltitudeAndKeepsGroundSpeed) {
   for (const std::string& name : FlightScenarios()) {
     SimOptions o = Scenario(name);
