@@ -6,12 +6,14 @@ namespace vigil {
 
 void RunOptions::Validate(const std::string& where) const {
   RequireNonNegative(estimate_rate_hz, where, "estimate_rate_hz");
+  RequireNonNegative(duration_s, where, "duration_s");
 }
 
 void Config::Validate() const {
   sim.Validate("sim");
   estimator.Validate("estimator");
   run.Validate("run");
+  images.Validate("images");
 }
 
 }  // namespace vigil

@@ -1,11 +1,13 @@
-// The whole run configuration: simulator, estimator and run options. One YAML file maps onto it
-// (io/config_yaml.h loads it strictly); `vigil config --dump-defaults` prints it resolved.
+// The whole run configuration: simulator, estimator, run options and the image pipeline. One YAML
+// file maps onto it (io/config_yaml.h loads it strictly); `vigil config --dump-defaults` prints
+// it resolved.
 #pragma once
 
 #include <cstdint>
 #include <string>
 
 #include "vigil/estimator/options.h"
+#include "vigil/imaging/image_pipeline_options.h"
 #include "vigil/sim/simulator.h"
 
 namespace vigil {
@@ -17,6 +19,11 @@ struct RunOptions {
   /// Draw the initial position, attitude and velocity error from P0 (seeded by `seed`) instead of
   /// starting exactly at the truth: what a Monte Carlo consistency check needs.
   bool perturb_initial_state = false;
+  /// Stop the run this long after its start (the first IMU sample covered by the truth), s;
+  /// 0 = run to the end of the IMU data.
+  double duration_s = 0.0;
+  /// Stop the run at the last camera frame (real datasets whose IMU outlasts the images).
+  bool end_at_last_frame = false;
 
   template <class V>
   void Visit(V& v) {
@@ -25,6 +32,8 @@ struct RunOptions {
     v("init_biases_from_truth", init_biases_from_truth, "start bias estimates at the ground truth");
     v("perturb_initial_state", perturb_initial_state,
       "draw the initial p, θ, v error from P0 (Monte Carlo consistency runs)");
+    v("duration_s", duration_s, "stop this long after the start, s; 0 = the whole IMU data");
+    v("end_at_last_frame", end_at_last_frame, "stop at the last camera frame");
   }
   void Validate(const std::string& where) const;
 };
@@ -33,12 +42,16 @@ struct Config {
   SimOptions sim;
   EstimatorOptions estimator;
   RunOptions run;
+  /// Camera frames from images (rendered or read) through the KLT front end; applied by the
+  /// vision library (imaging/image_pipeline.h) before RunFilter, which never reads it.
+  ImagePipelineOptions images;
 
   template <class V>
   void Visit(V& v) {
     v("sim", sim, "flight simulator");
     v("estimator", estimator, "navigation filter");
     v("run", run, "run and output options");
+    v("images", images, "image pipeline: rendered or recorded images through the KLT front end");
   }
   /// Validates every section; throws InputError naming the field ("estimator.initial.p_m").
   void Validate() const;

@@ -1,5 +1,6 @@
 #include "vigil/pipeline/run.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -147,7 +148,16 @@ RunRecord RunFilter(const Dataset& data, const Config& config, const ProgressFn&
     }
   };
 
-  const std::size_t n = data.imu.size();
+  // The last IMU sample of the run: run.duration_s after the start and/or the last frame.
+  std::size_t n = data.imu.size();
+  TimeNs t_stop_ns = data.imu.back().t_ns;
+  if (config.run.duration_s > 0.0) {
+    t_stop_ns = std::min(t_stop_ns, x0.t_ns + FromSeconds(config.run.duration_s));
+  }
+  if (config.run.end_at_last_frame && !data.frames.empty()) {
+    t_stop_ns = std::min(t_stop_ns, data.frames.back().t_ns);
+  }
+  while (n > k0 + 1 && data.imu[n - 1].t_ns > t_stop_ns) --n;
   const std::size_t progress_every = std::max<std::size_t>(1, (n - k0) / 200);
   for (std::size_t k = k0; k < n; ++k) {
     const ImuSample& imu = data.imu[k];
@@ -179,8 +189,21 @@ RunRecord RunFilter(const Dataset& data, const Config& config, const ProgressFn&
     }
   }
   const double gps_loss_t_s = fuse_gps ? GpsLossTime(data) : 0.0;
-  rec.errors = ComputeErrors(data.truth, rec.estimate, eo.g_N);
-  rec.metrics = ComputeMetrics(data.truth, rec.estimate, rec.updates, eo.g_N, gps_loss_t_s);
+  // A run stopped before the end of the data (run.duration_s, run.end_at_last_frame) is
+  // measured on the truth up to its last sample: flight time and distance are the run's.
+  std::vector<TruthSample> clipped_truth;
+  const TimeNs t_end_ns = data.imu[n - 1].t_ns;
+  if (n < data.imu.size() && t_end_ns > data.truth.front().t_ns &&
+      t_end_ns < data.truth.back().t_ns) {
+    for (const TruthSample& s : data.truth) {
+      if (s.t_ns >= t_end_ns) break;
+      clipped_truth.push_back(s);
+    }
+    clipped_truth.push_back(InterpolateTruth(data.truth, t_end_ns));
+  }
+  const std::vector<TruthSample>& truth = clipped_truth.empty() ? data.truth : clipped_truth;
+  rec.errors = ComputeErrors(truth, rec.estimate, eo.g_N);
+  rec.metrics = ComputeMetrics(truth, rec.estimate, rec.updates, eo.g_N, gps_loss_t_s);
   if (gatekeeper) gatekeeper->Finish(rec);
   rec.metrics.wall_s = wall_s;
   rec.metrics.realtime_factor = wall_s > 0.0 ? rec.metrics.flight_s / wall_s : 0.0;
