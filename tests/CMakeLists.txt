@@ -2,7 +2,7 @@
 file(GLOB e2e_srcs CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc")
 if(e2e_srcs)
   add_executable(vigil_e2e_tests ${e2e_srcs})
-  target_link_libraries(vigil_e2e_tests PRIVATE vigil_io GTest::gtest_main)
+  target_link_libraries(vigil_e2e_tests PRIVATE vigil_vision GTest::gtest_main)
   target_compile_definitions(vigil_e2e_tests PRIVATE
       VIGIL_SHARED_DATA_DIR="${VIGIL_SHARED_DATA_DIR}"
       VIGIL_TOOL_PATH="$<TARGET_FILE:vigil>"

@@ -1,13 +1,17 @@
-// vigil run: runs the navigation filter on a simulated scenario or a dataset folder and writes
-// trajectory.tum, estimate/truth/updates/errors CSVs, metrics.json, resolved_config.yaml and
-// report.html into --out.
+// vigil run: runs the navigation filter on a simulated scenario (or a scenario preset such as
+// city_images) or a dataset folder and writes trajectory.tum, estimate/truth/updates/errors CSVs,
+// metrics.json, resolved_config.yaml and report.html into --out; with images.source = render |
+// folder the camera frames come from the image pipeline, and images.json holds its figures
+// (front-end time, track lengths, the pipeline's real-time factor).
 #include <cstdio>
 #include <filesystem>
 
 #include "commands.h"
 #include "common.h"
+#include "image_output.h"
 #include "vigil/eval/report.h"
 #include "vigil/io/config_yaml.h"
+#include "vigil/imaging/image_pipeline.h"
 #include "vigil/io/euroc.h"
 #include "vigil/io/run_io.h"
 
@@ -36,18 +40,28 @@ void RegisterRun(CLI::App& app) {
     if (args->scenario.empty() && args->dataset.empty()) {
       throw CLI::RequiredError("--scenario or --dataset");
     }
-    std::vector<std::string> extra;
-    if (!args->scenario.empty()) extra.push_back("sim.scenario=" + args->scenario);
-    if (args->seed) extra.push_back("run.seed=" + std::to_string(*args->seed));
-    const Config config = LoadResolvedConfig(args->config, extra);
+    const ScenarioPreset* preset = nullptr;
+    const Config config = LoadScenarioConfig(args->config, args->scenario, args->seed, &preset);
     RunRecord rec;
+    std::optional<ImageRun> image_run;
     if (!args->dataset.empty()) {
-      const Dataset data = ReadAslDataset(args->dataset);
-      rec = RunFilter(data, config, TerminalProgress("run " + data.name));
+      Dataset data = ReadAslDataset(args->dataset);
+      const std::string name = data.name;
+      if (config.images.source != "none") {
+        image_run = RunDatasetWithImages(std::move(data), config, args->dataset,
+                                         TerminalProgress("run " + name));
+      } else {
+        rec = RunFilter(data, config, TerminalProgress("run " + name));
+      }
+    } else if (config.images.source != "none") {
+      image_run = RunScenarioWithImages(config, config.run.seed, LoadScenarioPoses(config),
+                                        TerminalProgress("run " + args->scenario));
     } else {
       rec = RunScenario(config, config.run.seed, LoadScenarioPoses(config),
                         TerminalProgress("run " + config.sim.scenario));
     }
+    if (image_run) rec = std::move(image_run->record);
+    if (preset) rec.scenario = rec.label = preset->name;
     if (!args->label.empty()) rec.label = args->label;
     rec.resolved_config_yaml = DumpConfig(config);
     WriteRunFolder(rec, args->out);
@@ -58,6 +72,11 @@ void RegisterRun(CLI::App& app) {
     WriteReport({rec}, ro, report);
     std::printf("%s (seed %llu)\n%s", rec.label.c_str(),
                 static_cast<unsigned long long>(rec.seed), MetricsTable(rec.metrics).c_str());
+    if (image_run) {
+      const std::string json = (std::filesystem::path(args->out) / "images.json").string();
+      WriteImageRunJson(*image_run, json);
+      std::printf("%s", ImageRunTable(*image_run).c_str());
+    }
     std::printf("report: %s\n", report.c_str());
   });
 }

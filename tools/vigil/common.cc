@@ -23,6 +23,22 @@ Config LoadResolvedConfig(const ConfigArgs& args, const std::vector<std::string>
   return LoadConfig(args.files, sets);
 }
 
+Config LoadScenarioConfig(const ConfigArgs& args, const std::string& scenario,
+                          const std::optional<std::uint64_t>& seed, const ScenarioPreset** preset) {
+  const ScenarioPreset* found = scenario.empty() ? nullptr : FindScenarioPreset(scenario);
+  if (preset) *preset = found;
+  ConfigArgs with_preset = args;
+  std::vector<std::string> extra;
+  if (found) {
+    with_preset.sets.insert(with_preset.sets.begin(), found->sets.begin(), found->sets.end());
+    extra.push_back("sim.scenario=" + found->base_scenario);
+  } else if (!scenario.empty()) {
+    extra.push_back("sim.scenario=" + scenario);
+  }
+  if (seed) extra.push_back("run.seed=" + std::to_string(*seed));
+  return LoadResolvedConfig(with_preset, extra);
+}
+
 std::vector<PoseSample> LoadScenarioPoses(const Config& config) {
   if (config.sim.scenario != "from_file") return {};
   return ReadPoseFile(config.sim.trajectory.file, config.sim.trajectory.file_format);

@@ -11,6 +11,7 @@
 #include "vigil/eval/run_record.h"
 #include "vigil/pipeline/config.h"
 #include "vigil/pipeline/run.h"
+#include "vigil/pipeline/scenario_presets.h"
 
 namespace vigil::cli {
 
@@ -31,6 +32,14 @@ void AddConfigOptions(CLI::App& cmd, ConfigArgs& args);
 /// Defaults, then each --config file, then each --set, then `extra_sets` (flags such as
 /// --scenario and --seed, which win), validated.
 Config LoadResolvedConfig(const ConfigArgs& args, const std::vector<std::string>& extra_sets);
+
+/// The configuration of a run or simulation of `scenario` (may be empty: the config's own):
+/// a scenario preset (pipeline/scenario_presets.h) contributes its assignments after the
+/// --config files and before the --set ones, and its base scenario becomes sim.scenario; then
+/// `seed` (run.seed) when given. `preset` is set to the preset used, or nullptr.
+Config LoadScenarioConfig(const ConfigArgs& args, const std::string& scenario,
+                          const std::optional<std::uint64_t>& seed,
+                          const ScenarioPreset** preset = nullptr);
 
 /// Poses of the from_file scenario (empty for the others).
 std::vector<PoseSample> LoadScenarioPoses(const Config& config);
