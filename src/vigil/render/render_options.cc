@@ -56,6 +56,7 @@ void RenderOptions::Validate(const std::string& where) const {
   city.Validate(where + ".city");
   RequireInRange(sky_intensity, 0.0, 255.0, where, "sky_intensity");
   RequirePositive(max_range_m, where, "max_range_m");
+  RequireInRange(footprint_scale, 0.25, 16.0, where, "footprint_scale");
   RequireNonNegative(sensor_noise_sigma, where, "sensor_noise_sigma");
   RequirePositive(exposure_gain_min, where, "exposure_gain_min");
   RequireInRange(exposure_gain_max, exposure_gain_min, 1e3, where, "exposure_gain_max");

@@ -79,6 +79,11 @@ struct RenderOptions {
   CityOptions city;
   double sky_intensity = 235.0;    ///< grey level of rays that meet nothing
   double max_range_m = 20000.0;    ///< rays are cast this far, m
+  /// Width of the anti-aliasing filter in pixel footprints: the surface patterns are box-filtered
+  /// to footprint_scale × the patch one pixel covers. 1 (a one-pixel box) leaves texture detail
+  /// near the pixel pitch aliased, which locks KLT tracks towards whole-pixel shifts (a drift of
+  /// ~0.005 px per frame at 3.3 px/frame over the Pix4D texture); 2 suppresses it.
+  double footprint_scale = 1.0;
   double sensor_noise_sigma = 0.0;  ///< Gaussian pixel noise, grey levels
   double exposure_gain_min = 1.0;  ///< the gain swings between min and max ...
   double exposure_gain_max = 1.0;
@@ -96,6 +101,8 @@ struct RenderOptions {
     v("city", city, "procedural city of the city world");
     v("sky_intensity", sky_intensity, "grey level where a ray meets nothing");
     v("max_range_m", max_range_m, "longest ray cast, m");
+    v("footprint_scale", footprint_scale,
+      "anti-aliasing filter width in pixel footprints (1 = one-pixel box)");
     v("sensor_noise_sigma", sensor_noise_sigma, "Gaussian pixel noise σ, grey levels");
     v("exposure_gain_min", exposure_gain_min, "smallest exposure gain");
     v("exposure_gain_max", exposure_gain_max, "largest exposure gain");

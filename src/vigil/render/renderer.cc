@@ -94,6 +94,7 @@ void GroundRenderer::Accumulate(const BodyPose& pose, float weight, cv::Mat& acc
   const float sky = static_cast<float>(options_.sky_intensity);
   const double max_range = options_.max_range_m;
   const double max_range_sq = max_range * max_range;
+  const double footprint_scale_sq = options_.footprint_scale * options_.footprint_scale;
 
   // Rays of three consecutive rows in N: the differentials between neighbours give each pixel's
   // footprint without storing them.
@@ -138,7 +139,7 @@ void GroundRenderer::Accumulate(const BodyPose& pose, float weight, cv::Mat& acc
         const double dv_y = dd_v.y() - d.y() * sv;
         const double fp_sq =
             t * t * std::max(du_x * du_x + du_y * du_y, dv_x * dv_x + dv_y * dv_y);
-        out[u] += weight * texture_->SampleFootprintSq(x, y, fp_sq);
+        out[u] += weight * texture_->SampleFootprintSq(x, y, footprint_scale_sq * fp_sq);
         continue;
       }
       const std::optional<RayHit> hit = world_.Intersect(c, d, max_range / d.norm());
@@ -147,7 +148,8 @@ void GroundRenderer::Accumulate(const BodyPose& pose, float weight, cv::Mat& acc
         continue;
       }
       const double fp = Footprint(hit->t, d, hit->n_N, dd_u, dd_v);
-      out[u] += weight * world_.Shade(*hit, *texture_, std::isfinite(fp) ? fp : 1e6);
+      out[u] += weight * world_.Shade(*hit, *texture_,
+                                      std::isfinite(fp) ? options_.footprint_scale * fp : 1e6);
     }
     std::swap(prev, cur);
     std::swap(cur, next);
