@@ -11,6 +11,13 @@
 
 namespace vigil {
 
+/// The renderer defaults of the image pipeline: RenderOptions with footprint_scale = 1.5.
+inline RenderOptions AntiAliasedRenderOptions() {
+  RenderOptions r;
+  r.footprint_scale = 1.5;
+  return r;
+}
+
 struct ImagePipelineOptions {
   /// none: the dataset's own frames (simulated landmarks or features.csv) are used as they are;
   /// render: images rendered from the dataset's truth at sim.camera_sim.rate_hz with the
@@ -18,7 +25,11 @@ struct ImagePipelineOptions {
   /// folder: images read from an EuRoC cam0 folder with its own sensor.yaml.
   std::string source = "none";
   std::string folder;  ///< source = folder: the cam0 folder; empty = <dataset>/mav0/cam0
-  RenderOptions render;
+  /// The renderer's options, with a 1.5-pixel anti-aliasing filter (RenderOptions::footprint_scale)
+  /// instead of 1: with the one-pixel box the Pix4D texture aliases and KLT tracks drift by
+  /// 0.44 px over 80 frames (pixel locking, always against the motion); at 1.5 the drift is
+  /// 0.02 px and the track error 0.09 px rms per axis.
+  RenderOptions render = AntiAliasedRenderOptions();
   FrontEndOptions frontend;
   /// Feed the KLT the camera rotation between frames integrated from the dataset's gyro,
   /// R_C1C0 = R_CB Exp(-∫ω dt) R_CBᵀ, with the raw (bias-uncorrected) rates: no truth is used.
