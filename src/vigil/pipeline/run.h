@@ -30,9 +30,12 @@ class GpsGatekeeper {
   virtual void Finish(RunRecord& record) { (void)record; }
 };
 
-/// Runs the filter configured by config.estimator over `data`. Throws InputError when the
-/// dataset cannot be run (fewer than two IMU samples, no ground truth to start from, IMU
-/// timestamps not increasing, non-finite samples).
+/// Runs the filter configured by config.estimator over `data`, up to run.duration_s after the
+/// start and/or the last camera frame (run.end_at_last_frame); the metrics then use the truth up
+/// to the run's end. config.images is not read here: the image pipeline (vigil_vision,
+/// imaging/image_pipeline.h) fills data.frames before. Throws InputError when the dataset cannot
+/// be run (fewer than two IMU samples, no ground truth to start from, IMU timestamps not
+/// increasing, non-finite samples).
 RunRecord RunFilter(const Dataset& data, const Config& config, const ProgressFn& progress = {},
                     GpsGatekeeper* gatekeeper = nullptr);
 
