@@ -16,6 +16,7 @@
 #include "vigil/frontend/track_stats.h"
 #include "vigil/imaging/image_pipeline.h"
 #include "vigil/io/euroc.h"
+#include "vigil/sim/simulator.h"
 
 namespace vigil {
 namespace {
@@ -74,6 +75,24 @@ TEST(ImageRuns, StraightLevelOnRenderedImagesDriftsLessThanOnePercent) {
     visual += u.kind == MeasurementKind::kCamera && u.accepted;
   }
   EXPECT_GT(visual, 10);
+}
+
+TEST(RunStop, DurationAndLastFrameStopTheRunAndItsMetrics) {
+  Config config;
+  config.sim.trajectory.duration_s = 30.0;
+  config.run.duration_s = 10.0;
+  RunRecord rec = RunScenario(config, 1);
+  EXPECT_NEAR(rec.metrics.flight_s, 10.0, 1e-9);
+  EXPECT_NEAR(rec.metrics.distance_m, 250.0, 1e-6);
+  EXPECT_EQ(rec.estimate.back().t_ns, FromSeconds(10.0));
+  // The simulated frames stop at 20 s: the run stops with them.
+  config.run.duration_s = 0.0;
+  config.run.end_at_last_frame = true;
+  Dataset data = Simulate(config.sim, 1);
+  while (data.frames.back().t_ns > FromSeconds(20.0)) data.frames.pop_back();
+  rec = RunFilter(data, config);
+  EXPECT_NEAR(rec.metrics.flight_s, 20.0, 1e-9);
+  EXPECT_EQ(rec.estimate.back().t_ns, FromSeconds(20.0));
 }
 
 // The real EuRoC V1_01 snippet: its 752x480 images with their calibration, its IMU, started
