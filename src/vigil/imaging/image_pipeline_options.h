@@ -11,10 +11,10 @@
 
 namespace vigil {
 
-/// The renderer defaults of the image pipeline: RenderOptions with footprint_scale = 1.5.
+/// The renderer defaults of the image pipeline: RenderOptions with footprint_scale = 2.
 inline RenderOptions AntiAliasedRenderOptions() {
   RenderOptions r;
-  r.footprint_scale = 1.5;
+  r.footprint_scale = 2.0;
   return r;
 }
 
@@ -25,10 +25,10 @@ struct ImagePipelineOptions {
   /// folder: images read from an EuRoC cam0 folder with its own sensor.yaml.
   std::string source = "none";
   std::string folder;  ///< source = folder: the cam0 folder; empty = <dataset>/mav0/cam0
-  /// The renderer's options, with a 1.5-pixel anti-aliasing filter (RenderOptions::footprint_scale)
+  /// The renderer's options, with a 2-pixel anti-aliasing filter (RenderOptions::footprint_scale)
   /// instead of 1: with the one-pixel box the Pix4D texture aliases and KLT tracks drift by
-  /// 0.44 px over 80 frames (pixel locking, always against the motion); at 1.5 the drift is
-  /// 0.02 px and the track error 0.09 px rms per axis.
+  /// 0.44 px over 80 frames at 25 m/s (pixel locking, always against the motion); with 2 the
+  /// drift is 0.04 px and the track error 0.07 px rms per axis after 80 frames (0.09 with 1.5).
   RenderOptions render = AntiAliasedRenderOptions();
   FrontEndOptions frontend;
   /// Feed the KLT the camera rotation between frames integrated from the dataset's gyro,
