@@ -51,6 +51,7 @@ void VisualOptions::Validate(const std::string& where) const {
   RequireInRange(gate_probability, 0.5, 1.0, where, "gate_probability");
   RequireInRange(max_features_per_update, 1, 100000, where, "max_features_per_update");
   RequireInRange(paper_min_views, 2, 100000, where, "paper_min_views");
+  RequireInRange(paper_reprojection_probability, 0.5, 1.0, where, "paper_reprojection_probability");
   lost.Validate(where + ".lost");
 }
 

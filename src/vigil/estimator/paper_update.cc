@@ -103,7 +103,9 @@ std::vector<UpdateReport> PaperUpdater::ProcessFrame(Estimator& est, const Camer
                            CameraAttitude(camera_, R_BN_post), Vector2d::Zero(), sigma_n_};
   for (const FeatureObservation& f : frame.features) {
     if (!f.xn.allFinite()) continue;
-    auto it = landmarks_.try_emplace(f.id, options_.lost).first;
+    LostOptions lo = options_.lost;
+    lo.reprojection_probability = options_.paper_reprojection_probability;
+    auto it = landmarks_.try_emplace(f.id, lo).first;
     LostView v = pose_view;
     v.x_bar = f.xn;
     it->second.lost.AddView(v);

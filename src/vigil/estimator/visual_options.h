@@ -23,6 +23,9 @@ struct VisualOptions {
   /// landmarks triangulated from poses whose attitude still drifts with the unknown gyro bias
   /// made the filter overconfident within a second and its gate then refused every GPS fix.
   int paper_min_views = 40;
+  /// paper: LOST's reprojection test on each landmark (it has no other outlier check on the
+  /// landmark itself; without it the paper update diverged on every seed).
+  double paper_reprojection_probability = 0.999;
   /// LOST options. recursive_weights (paper mode only) defaults to the O(1) frozen weights,
   /// which gave the same drift as "stats" at 1/17 of the cost on straight_level. LOST's own
   /// reprojection test is off: it takes the clone poses as exact, and while the attitude still
@@ -44,6 +47,8 @@ struct VisualOptions {
     v("gate_probability", gate_probability, "χ² quantile of the per-feature gate");
     v("max_features_per_update", max_features_per_update, "MSCKF: features per update");
     v("paper_min_views", paper_min_views, "paper mode: views before a landmark is used");
+    v("paper_reprojection_probability", paper_reprojection_probability,
+      "paper mode: χ² quantile of LOST's reprojection test on landmarks; 1 = off");
     v("lost", lost, "LOST triangulation");
   }
   void Validate(const std::string& where) const;

@@ -6,6 +6,7 @@ namespace vigil {
 
 void RunOptions::Validate(const std::string& where) const {
   RequireNonNegative(estimate_rate_hz, where, "estimate_rate_hz");
+  RequireNonNegative(duration_s, where, "duration_s");
 }
 
 void Config::Validate() const {
@@ -13,6 +14,7 @@ void Config::Validate() const {
   estimator.Validate("estimator");
   run.Validate("run");
   integrity.Validate("integrity");
+  images.Validate("images");
 }
 
 }  // namespace vigil

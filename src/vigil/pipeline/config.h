@@ -1,5 +1,6 @@
-// The whole run configuration: simulator, estimator and run options. One YAML file maps onto it
-// (io/config_yaml.h loads it strictly); `vigil config --dump-defaults` prints it resolved.
+// The whole run configuration: simulator, estimator, run options and the image pipeline. One YAML
+// file maps onto it (io/config_yaml.h loads it strictly); `vigil config --dump-defaults` prints
+// it resolved.
 #pragma once
 
 #include <cstdint>
@@ -7,6 +8,7 @@
 
 #include "vigil/estimator/options.h"
 #include "vigil/pipeline/integrity_options.h"
+#include "vigil/imaging/image_pipeline_options.h"
 #include "vigil/sim/simulator.h"
 
 namespace vigil {
@@ -18,6 +20,11 @@ struct RunOptions {
   /// Draw the initial position, attitude and velocity error from P0 (seeded by `seed`) instead of
   /// starting exactly at the truth: what a Monte Carlo consistency check needs.
   bool perturb_initial_state = false;
+  /// Stop the run this long after its start (the first IMU sample covered by the truth), s;
+  /// 0 = run to the end of the IMU data.
+  double duration_s = 0.0;
+  /// Stop the run at the last camera frame (real datasets whose IMU outlasts the images).
+  bool end_at_last_frame = false;
 
   template <class V>
   void Visit(V& v) {
@@ -26,6 +33,8 @@ struct RunOptions {
     v("init_biases_from_truth", init_biases_from_truth, "start bias estimates at the ground truth");
     v("perturb_initial_state", perturb_initial_state,
       "draw the initial p, θ, v error from P0 (Monte Carlo consistency runs)");
+    v("duration_s", duration_s, "stop this long after the start, s; 0 = the whole IMU data");
+    v("end_at_last_frame", end_at_last_frame, "stop at the last camera frame");
   }
   void Validate(const std::string& where) const;
 };
@@ -35,6 +44,9 @@ struct Config {
   EstimatorOptions estimator;
   RunOptions run;
   IntegrityRunOptions integrity;  ///< GPS gatekeeper of the run (pipeline/integrity_gate.h)
+  /// Camera frames from images (rendered or read) through the KLT front end; applied by the
+  /// vision library (imaging/image_pipeline.h) before RunFilter, which never reads it.
+  ImagePipelineOptions images;
 
   template <class V>
   void Visit(V& v) {
@@ -42,6 +54,7 @@ struct Config {
     v("estimator", estimator, "navigation filter");
     v("run", run, "run and output options");
     v("integrity", integrity, "GPS integrity: spoofing monitor, baseline gate or none");
+    v("images", images, "image pipeline: rendered or recorded images through the KLT front end");
   }
   /// Validates every section; throws InputError naming the field ("estimator.initial.p_m").
   void Validate() const;
