@@ -27,6 +27,7 @@ TEST(ScenarioPresets, CityImagesIsTheTenSecondNorthWestImageRunWithoutGpsOrBiase
   EXPECT_EQ(c.sim.gps.available_until_s, 0.0);
   EXPECT_EQ(c.images.source, "render");
   EXPECT_EQ(c.images.render.world, "city");
+  EXPECT_FALSE(c.images.frontend.select_planar_model);  // the city is not a plane
   EXPECT_FALSE(c.run.perturb_initial_state);
 }
 

@@ -13,7 +13,11 @@ std::vector<std::string> CitySets(double duration_s, double gps_until_s) {
           "sim.imu.initial_beta_w=[0, 0, 0]",
           "sim.gps.available_until_s=" + std::to_string(gps_until_s),
           "images.source=render",
-          "images.render.world=city"};
+          "images.render.world=city",
+          // Buildings of 5-40 m seen from 150 m are far from one plane: the front end's
+          // preference for a homography (meant for flat ground) would reject every track on
+          // a roof as an outlier (two thirds of the tracks; drift 1.15 % instead of 0.36 %).
+          "images.frontend.select_planar_model=false"};
 }
 
 }  // namespace
