@@ -1,6 +1,8 @@
 // The CLI contract: exit codes (0 success, 1 runtime failure, 2 usage/config/input error),
 // one clear message naming the file/line/field for bad input, and the outputs of `vigil run`.
 #include <gtest/gtest.h>
+
+#include "tool_runner.h"
 #include <sys/wait.h>
 
 #include <array>
@@ -16,38 +18,12 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct Result {
-  int exit_code;
-  std::string output;  // stdout and stderr
-};
+using testing_tool::Contains;
+using testing_tool::Result;
+using testing_tool::Vigil;
+using testing_tool::WriteFile;
 
-Result Vigil(const std::string& args) {
-  const std::string cmd = std::string(VIGIL_TOOL_PATH) + " " + args + " 2>&1";
-  FILE* pipe = popen(cmd.c_str(), "r");
-  EXPECT_NE(pipe, nullptr);
-  std::string out;
-  std::array<char, 4096> buf{};
-  while (std::fgets(buf.data(), buf.size(), pipe) != nullptr) out += buf.data();
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
-
-fs::path TempDir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("vigil_cli_test_" + name);
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
-
-std::string WriteFile(const fs::path& path, const std::string& text) {
-  fs::create_directories(path.parent_path());
-  std::ofstream(path) << text;
-  return path.string();
-}
-
-bool Contains(const std::string& s, const std::string& part) {
-  return s.find(part) != std::string::npos;
-}
+fs::path TempDir(const std::string& name) { return testing_tool::TempDir("vigil_cli_test_", name); }
 
 TEST(Cli, HelpExitsZeroEverywhere) {
   for (const char* sub : {"", "simulate", "run", "eval", "config", "report", "bench paper"}) {

@@ -2,6 +2,8 @@
 // the real EuRoC snippet on its own pixels, and the CLI on bad image input (clear error naming
 // the file, exit code 2) or degraded images (graceful recovery).
 #include <gtest/gtest.h>
+
+#include "tool_runner.h"
 #include <sys/wait.h>
 
 #include <array>
@@ -23,32 +25,11 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct Result {
-  int exit_code;
-  std::string output;  // stdout and stderr
-};
+using testing_tool::Contains;
+using testing_tool::Result;
+using testing_tool::Vigil;
 
-Result Vigil(const std::string& args) {
-  const std::string cmd = std::string(VIGIL_TOOL_PATH) + " " + args + " 2>&1";
-  FILE* pipe = popen(cmd.c_str(), "r");
-  EXPECT_NE(pipe, nullptr);
-  std::string out;
-  std::array<char, 4096> buf{};
-  while (std::fgets(buf.data(), buf.size(), pipe) != nullptr) out += buf.data();
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
-
-fs::path TempDir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("vigil_image_runs_test_" + name);
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
-
-bool Contains(const std::string& s, const std::string& part) {
-  return s.find(part) != std::string::npos;
-}
+fs::path TempDir(const std::string& name) { return testing_tool::TempDir("vigil_image_runs_test_", name); }
 
 const std::string kTextures = std::string(VIGIL_SHARED_DATA_DIR) + "/textures";
 
