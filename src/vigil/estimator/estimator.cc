@@ -115,6 +115,28 @@ void Estimator::SetCovariance(const MatrixXd& P) {
   P_CC_ = P.bottomRightCorner(c, c);
 }
 
+void Estimator::InflatePositionVelocity(double factor) {
+  if (!std::isfinite(factor) || factor < 1.0) {
+    throw InputError("InflatePositionVelocity: factor must be finite and >= 1, got " +
+                     std::to_string(factor));
+  }
+  if (factor == 1.0) return;
+  // Added, not scaled: a common translation of the current pose and every clone, with
+  // covariance (factor - 1) P_pp, and a velocity error with covariance (factor - 1) P_vv. The
+  // correlations with attitude and biases are left as they are, so that a large position
+  // correction afterwards does not leak into them.
+  MatrixXd P = Covariance();
+  const Eigen::Matrix3d Q_p = (factor - 1.0) * P_II_.block<3, 3>(I::kP, I::kP);
+  const Eigen::Matrix3d Q_v = (factor - 1.0) * P_II_.block<3, 3>(I::kV, I::kV);
+  std::vector<int> rows = {I::kP};
+  for (int j = 0; j < num_clones(); ++j) rows.push_back(I::Clone(j) + I::kCloneP);
+  for (const int a : rows) {
+    for (const int b : rows) P.block<3, 3>(a, b) += Q_p;
+  }
+  P.block<3, 3>(I::kV, I::kV) += Q_v;
+  SetCovariance(0.5 * (P + P.transpose()));
+}
+
 void Estimator::AugmentClone() {
   // math.md §6.4: P ← [P, P J_cᵀ; J_c P, J_c P J_cᵀ] with J_c selecting (δp, δθ).
   FlushCrossTerms();

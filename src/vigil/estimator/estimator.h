@@ -53,6 +53,14 @@ class Estimator {
   /// MsckfUpdater, which marginalises from the front, never takes it.
   void MoveCloneToBack(int j);
 
+  /// Raises the position and velocity variances to `factor` (>= 1, finite) times their values:
+  /// adds (factor - 1) P_pp as a translation common to the current pose and every clone (the
+  /// unobservable offset of a whole VIO trajectory) and (factor - 1) P_vv to the velocity, leaving
+  /// their correlations with attitude and biases unchanged. For a caller that knows from Monte
+  /// Carlo that the covariance has become too small, e.g. after a long stretch without GPS
+  /// (pipeline/integrity_gate.h). Throws InputError for a factor < 1 or not finite.
+  void InflatePositionVelocity(double factor);
+
   const NominalState& state() const { return x_; }
   const std::deque<PoseClone>& clones() const { return clones_; }
   int num_clones() const { return static_cast<int>(clones_.size()); }

@@ -5,7 +5,9 @@
 
 #include <Eigen/Eigenvalues>
 #include <cmath>
+#include <limits>
 
+#include "vigil/core/error.h"
 #include "vigil/core/random.h"
 #include "vigil/core/so3.h"
 #include "vigil/estimator/estimator.h"
@@ -439,6 +441,50 @@ TEST(CloneWindow, MarginalizeRemovesExactlyThatBlock) {
       EXPECT_EQ(after(a, b), before(keep[a], keep[b]));
     }
   }
+}
+
+TEST(CloneWindow, InflationAddsACommonTranslationAndVelocityNoise) {
+  Estimator est(EstimatorOptions{}, ImuNoise{}, TurningState());
+  est.Propagate(ImuSample{0, Vector3d(0.1, 0, 0), Vector3d(0, 0, -9.81)});
+  for (int k = 1; k <= 3; ++k) {
+    for (int s = 0; s < 10; ++s) {
+      est.Propagate(ImuSample{(10 * (k - 1) + s + 1) * 5'000'000LL, Vector3d(0.1, 0, 0),
+                              Vector3d(0, 0, -9.81)});
+    }
+    est.AugmentClone();
+  }
+  const MatrixXd before = est.Covariance();
+  constexpr double kFactor = 9.0;
+  est.InflatePositionVelocity(kFactor);
+  const MatrixXd after = est.Covariance();
+  const Eigen::Matrix3d Q_p = (kFactor - 1.0) * before.block<3, 3>(I::kP, I::kP);
+  // Position and velocity variances are kFactor times larger.
+  EXPECT_LT((after.block<3, 3>(I::kP, I::kP) - kFactor * before.block<3, 3>(I::kP, I::kP)).norm(),
+            1e-12 * after.norm());
+  EXPECT_LT((after.block<3, 3>(I::kV, I::kV) - kFactor * before.block<3, 3>(I::kV, I::kV)).norm(),
+            1e-12 * after.norm());
+  // The translation is common to the pose and every clone: their relative covariance is kept.
+  for (int j = 0; j < est.num_clones(); ++j) {
+    const int c = I::Clone(j) + I::kCloneP;
+    EXPECT_LT((after.block<3, 3>(c, c) - before.block<3, 3>(c, c) - Q_p).norm(), 1e-12 * after.norm());
+    EXPECT_LT((after.block<3, 3>(I::kP, c) - before.block<3, 3>(I::kP, c) - Q_p).norm(),
+              1e-12 * after.norm());
+  }
+  // Attitude and biases, and their correlations with position and velocity, are unchanged.
+  for (const int a : {I::kTheta, I::kBetaA, I::kBetaW}) {
+    for (const int b : {I::kP, I::kTheta, I::kV, I::kBetaA, I::kBetaW}) {
+      EXPECT_EQ((after.block<3, 3>(a, b) - before.block<3, 3>(a, b)).norm(), 0.0);
+    }
+  }
+  // A positive semi-definite addition: no eigenvalue decreases (the clone window of this test is
+  // singular to round-off, the core and its first clone being equal).
+  const auto min_eig = [](const MatrixXd& P) {
+    return Eigen::SelfAdjointEigenSolver<MatrixXd>(P).eigenvalues().minCoeff();
+  };
+  EXPECT_GE(min_eig(after), min_eig(before) - 1e-12 * before.norm());
+  EXPECT_THROW(est.InflatePositionVelocity(0.5), InputError);
+  EXPECT_THROW(est.InflatePositionVelocity(std::numeric_limits<double>::quiet_NaN()), InputError);
+  EXPECT_THROW(est.InflatePositionVelocity(std::numeric_limits<double>::infinity()), InputError);
 }
 
 TEST(Reset, CloneAttitudeInjectionKeepsClonesConsistent) {

@@ -64,6 +64,8 @@ void IntegrityRunOptions::Validate(const std::string& where) const {
   RequireInRange(ramp_initial_factor, 1.0, 1e6, where, "ramp_initial_factor");
   RequireInRange(ramp_fixes, 0, 1e6, where, "ramp_fixes");
   RequireInRange(jamming_sigma_factor, 1.0, 1e6, where, "jamming_sigma_factor");
+  RequireNonNegative(vio_inflation_time_s, where, "vio_inflation_time_s");
+  RequireNonNegative(t3_settle_s, where, "t3_settle_s");
   tests.Validate(where);
 }
 
@@ -261,12 +263,13 @@ void IntegrityGate::RestoreIfDragged(Estimator& nav, IntegrityRecord& r) {
   // navigation filter, whose GPS-aided velocity and attitude are better than the monitor's.
   const EstimateSample a = nav.Snapshot();
   const EstimateSample b = vio_->Snapshot();
+  const double lambda = options_.VioInflation(ToSeconds(r.t_ns - *last_seed_ns_));
   const int m = static_cast<int>(E_.rows());
   Eigen::VectorXd d(2 * m);
   d << E_ * (a.p_NB - b.p_NB), E_ * (a.v_N - b.v_N);
   MatrixXd S = MatrixXd::Zero(2 * m, 2 * m);
-  S.topLeftCorner(m, m) = E_ * (a.P_p + b.P_p) * E_.transpose();
-  S.bottomRightCorner(m, m) = E_ * (a.P_v_N + b.P_v_N) * E_.transpose();
+  S.topLeftCorner(m, m) = E_ * (a.P_p + lambda * b.P_p) * E_.transpose();
+  S.bottomRightCorner(m, m) = E_ * (a.P_v_N + lambda * b.P_v_N) * E_.transpose();
   const Eigen::LDLT<MatrixXd> ldlt(S);
   if (ldlt.info() != Eigen::Success || !ldlt.isPositive()) return;
   const double T = d.dot(ldlt.solve(d));
@@ -320,8 +323,18 @@ bool IntegrityGate::ShouldFuse(const GpsFix& fix, Estimator& nav) {
     in.p_N = AntennaPosition(x.p_NB, x.q_BN, l);
     in.P_pp = J * PoseBlock(P_core, I::kP, I::kTheta, I::kP, I::kTheta) * J.transpose();
     in.window = Window(fix.t_ns);
+    // The monitor has run on vision alone since its seed: its covariance, too small over long
+    // stretches, is inflated by the calibrated λ(τ) (integrity_options.h).
+    const double lambda = options_.VioInflation(ToSeconds(fix.t_ns - *last_seed_ns_));
+    in.P_pp *= lambda;
+    if (in.window) {
+      in.window->P_km_km *= lambda;
+      in.window->P_k_km *= lambda;
+    }
     const bool window_due = in.window.has_value();
-    r = monitor_->Check(fix, in, aided);
+    const bool settling =
+        refused_ns_ && ToSeconds(fix.t_ns - *refused_ns_) < options_.t3_settle_s;
+    r = monitor_->Check(fix, in, settling ? std::nullopt : std::optional<Innovation>(aided));
     if (!IsInvalid(r)) {
       CheckJamming(fix, r);
       if (!r.fuse || r.state != IntegrityState::kTrusted) passed_since_seed_ = false;
@@ -329,8 +342,14 @@ bool IntegrityGate::ShouldFuse(const GpsFix& fix, Estimator& nav) {
         const bool warmup =
             ToSeconds(fix.t_ns - seed_times_.front()) < options_.reseed_warmup_s;
         const bool due = ToSeconds(fix.t_ns - *last_seed_ns_) >= options_.reseed_period_s;
-        const bool reseed =
-            options_.reseed_period_s > 0.0 && passed_since_seed_ && r.fuse && (warmup || due);
+        // Not while the navigation filter is still converging onto re-admitted GPS (a fix after
+        // a gap starts the R_g ramp below): the monitor would inherit its drift as if it were
+        // known, with λ restarted at 1.
+        const bool converging =
+            ramp_index_ < options_.ramp_fixes ||
+            (last_fused_ns_ && ToSeconds(fix.t_ns - *last_fused_ns_) >= options_.ramp_after_gap_s);
+        const bool reseed = options_.reseed_period_s > 0.0 && passed_since_seed_ && r.fuse &&
+                            !converging && (warmup || due);
         if (reseed) Seed(nav, fix.t_ns);
         TakeClone(fix.t_ns);
       }
@@ -348,6 +367,10 @@ bool IntegrityGate::ShouldFuse(const GpsFix& fix, Estimator& nav) {
   if (mode_ == "monitor" && last_fused_ns_ &&
       ToSeconds(fix.t_ns - *last_fused_ns_) >= options_.ramp_after_gap_s) {
     ramp_index_ = 0;
+    refused_ns_ = fix.t_ns;
+    // The navigation filter has been on vision alone since its last fused fix: the same
+    // inflation as the monitor's, so that its covariance covers the drift the fix corrects.
+    nav.InflatePositionVelocity(options_.VioInflation(ToSeconds(fix.t_ns - *last_fused_ns_)));
   }
   last_fused_ns_ = fix.t_ns;
   if (ramp_index_ >= options_.ramp_fixes) return true;

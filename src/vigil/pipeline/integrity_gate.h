@@ -103,6 +103,7 @@ class IntegrityGate : public GpsGatekeeper {
   std::vector<TimeNs> restore_times_;
 
   std::optional<TimeNs> last_fused_ns_;
+  std::optional<TimeNs> refused_ns_;     ///< first fix fused after the last gap (T3 settling)
   int ramp_index_ = 0;                   ///< fixes fused since the ramp started
   std::optional<double> sigma_ref_m_;    ///< stated horizontal σ of recent trusted fixes
   bool jammed_ = false;

@@ -158,34 +158,80 @@ TEST(IntegrityGate, BaselineFollowsA5mpsRampWhileTheMonitorDoesNot) {
   EXPECT_EQ(mon.metrics.gps_attack_detected, 1);
 }
 
+/// What re-acquisition after a denial [30 s, end_s] looks like in a run.
+struct Reacquisition {
+  std::optional<TimeNs> t_in;  ///< first fix fused after the denial
+  double before = 0.0;         ///< horizontal error just before it, m
+  double step = 0.0;           ///< largest change of the horizontal error from then on, m
+  int fused = 0, tested = 0;   ///< fixes after the denial: fused / valid
+};
+
+Reacquisition ReacquisitionAfter(const RunRecord& r, double end_s) {
+  Reacquisition q;
+  for (const IntegrityRecord& x : r.integrity) {
+    if (x.t_ns < FromSeconds(end_s)) continue;
+    ++q.tested;
+    q.fused += x.fuse;
+    if (x.fuse && !q.t_in) q.t_in = x.t_ns;
+  }
+  if (!q.t_in) return q;
+  q.before = E2dAt(r, *q.t_in - 1);
+  for (std::size_t k = 1; k < r.errors.size(); ++k) {
+    if (r.errors[k].t_ns < *q.t_in) continue;
+    const Eigen::Vector3d d = r.errors[k].err_p_N - r.errors[k - 1].err_p_N;
+    q.step = std::max(q.step, std::hypot(d.x(), d.y()));
+  }
+  return q;
+}
+
 TEST(IntegrityGate, GenuineGpsAfterA60sOutageIsReadmittedWithoutAJump) {
   Config c = FlightConfig(120.0, "monitor");
   c.sim.gps.outage.start_s = 30.0;
   c.sim.gps.outage.end_s = 90.0;
   const RunRecord r = RunScenario(c, 6);
-  std::optional<TimeNs> t_in;
-  for (const IntegrityRecord& x : r.integrity) {
-    if (x.t_ns >= 90 * kSecond && x.fuse) {
-      t_in = x.t_ns;
-      break;
-    }
-  }
-  ASSERT_TRUE(t_in.has_value());
-  EXPECT_LE(*t_in, 91 * kSecond);  // fixes consistent with VIO are fused at once
-  const double before = E2dAt(r, *t_in - 1);
+  const Reacquisition q = ReacquisitionAfter(r, 90.0);
+  ASSERT_TRUE(q.t_in.has_value());
+  EXPECT_LE(*q.t_in, 91 * kSecond);  // fixes consistent with VIO are fused at once
   const double after = r.errors.back().e2d_m;
-  EXPECT_GT(before, 0.5);
-  EXPECT_LT(after, before);
+  EXPECT_GT(q.before, 0.5);
+  EXPECT_LT(after, q.before);
   // No step of the output's horizontal error larger than the error being corrected.
-  double step = 0.0;
-  for (std::size_t k = 1; k < r.errors.size(); ++k) {
-    if (r.errors[k].t_ns < *t_in) continue;
-    const Eigen::Vector3d d = r.errors[k].err_p_N - r.errors[k - 1].err_p_N;
-    step = std::max(step, std::hypot(d.x(), d.y()));
-  }
-  EXPECT_LE(step, before);
+  EXPECT_LE(q.step, q.before);
   EXPECT_EQ(r.metrics.gps_false_alarms, 0);
   EXPECT_TRUE(std::isfinite(r.metrics.nees_pos_mean));
+}
+
+TEST(IntegrityGate, GenuineGpsAfterA600sDenialIsReadmittedAndCorrectsTheDrift) {
+  // After 600 s on vision alone the straight flight has drifted by hundreds of metres, several
+  // times the VIO covariance: without the calibrated inflation (vio_inflation_time_s) T1 and T2
+  // refused the genuine fixes for the rest of the flight.
+  Config c = FlightConfig(700.0, "monitor");
+  c.sim.gps.outage.start_s = 30.0;
+  c.sim.gps.outage.end_s = 630.0;
+  const RunRecord r = RunScenario(c, 1);
+  const Reacquisition q = ReacquisitionAfter(r, 630.0);
+  ASSERT_TRUE(q.t_in.has_value());
+  EXPECT_LE(*q.t_in, 631 * kSecond);
+  EXPECT_GT(q.before, 100.0);
+  EXPECT_LT(r.errors.back().e2d_m, 5.0);
+  EXPECT_LE(q.step, q.before);
+  EXPECT_GE(q.fused, q.tested * 95 / 100);
+  EXPECT_EQ(r.metrics.gps_false_alarms, 0);
+}
+
+TEST(IntegrityGate, VioInflationIsOneAtTheSeedAndGrowsQuadratically) {
+  IntegrityRunOptions o;
+  o.vio_inflation_time_s = 80.0;
+  EXPECT_DOUBLE_EQ(o.VioInflation(0.0), 1.0);
+  EXPECT_DOUBLE_EQ(o.VioInflation(80.0), 2.0);
+  EXPECT_DOUBLE_EQ(o.VioInflation(160.0), 5.0);
+  o.vio_inflation_time_s = 0.0;
+  EXPECT_DOUBLE_EQ(o.VioInflation(600.0), 1.0);
+  o.vio_inflation_time_s = -1.0;
+  EXPECT_THROW(o.Validate("integrity"), InputError);
+  o.vio_inflation_time_s = 80.0;
+  o.t3_settle_s = -1.0;
+  EXPECT_THROW(o.Validate("integrity"), InputError);
 }
 
 TEST(IntegrityGate, BrokenFixesAreRejectedWithAReasonAndNeverFused) {

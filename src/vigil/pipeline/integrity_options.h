@@ -39,7 +39,27 @@ struct IntegrityRunOptions {
   /// from the monitor (state, covariance and clones), which never saw the fixes fused before the
   /// alarm: what the spoofer injected is undone, up to what a re-seed inside the attack let in.
   bool restore_on_alarm = true;
+  /// The VIO covariance grows too slowly over long stretches without GPS (straight flight: the
+  /// scale drifts; docs/benchmarks.md, re-acquisition). Monte Carlo NEES per dof of the VIO-only
+  /// horizontal position after τ s without GPS is modelled as λ(τ) = 1 + (τ/τ₀)², τ₀ this
+  /// option (calibrated on straight_level, 20 seeds). The monitor's P^V is multiplied by λ(τ),
+  /// τ the time since it was seeded, in T1 and T2; when GPS is fused again after a gap, the
+  /// navigation filter's position and velocity covariance is inflated by λ(gap) first.
+  /// 0: no inflation.
+  double vio_inflation_time_s = 80.0;
+  /// After GPS is fused again following a gap (re-acquisition or re-admission), T3 is held for
+  /// this long: the navigation filter's innovations are not white while it converges onto GPS
+  /// (its velocity error is still being corrected) and the CUSUM would read that as a drag-off.
+  /// T1 and T2 still test every fix.
+  double t3_settle_s = 30.0;
   IntegrityOptions tests;  ///< T1/T2/T3, decision logic and the baseline gate (flattened)
+
+  /// λ(τ) above for τ s without GPS (1 when vio_inflation_time_s is 0).
+  double VioInflation(double tau_s) const {
+    if (vio_inflation_time_s <= 0.0 || tau_s <= 0.0) return 1.0;
+    const double r = tau_s / vio_inflation_time_s;
+    return 1.0 + r * r;
+  }
 
   template <class V>
   void Visit(V& v) {
@@ -54,6 +74,9 @@ struct IntegrityRunOptions {
     v("ramp_fixes", ramp_fixes, "fixes over which the R_g multiplier decays to 1");
     v("jamming_sigma_factor", jamming_sigma_factor,
       "stated σ above this multiple of the recent trusted σ declares jamming");
+    v("vio_inflation_time_s", vio_inflation_time_s,
+      "τ₀ of the VIO covariance inflation 1 + (τ/τ₀)² after τ s without GPS, s; 0: off");
+    v("t3_settle_s", t3_settle_s, "T3 held for this long after GPS is fused again after a gap, s");
     v("restore_on_alarm", restore_on_alarm,
       "restore the navigation filter from the monitor when spoofing is declared");
     tests.Visit(v);
