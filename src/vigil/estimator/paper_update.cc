@@ -54,6 +54,7 @@ std::vector<UpdateReport> PaperUpdater::ProcessFrame(Estimator& est, const Camer
     const LostResult tri = it->second.lost.Estimate();
     if (!tri.ok()) {
       ++stats_.features_rejected_triangulation;
+      ++stats_.triangulation_rejections[ToString(tri.status)];
       continue;
     }
     CameraPointJacobians J;

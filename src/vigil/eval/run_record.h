@@ -60,6 +60,8 @@ struct Metrics {
   double triangulation_ms_per_frame = 0.0;  ///< LOST + Jacobians + projection, mean per frame
   double update_ms_per_frame = 0.0;         ///< stacked EKF update, mean per frame
   int visual_features_used = 0;
+  int visual_features_rejected_triangulation = 0;  ///< LOST refused the feature (any status)
+  int visual_features_rejected_gate = 0;           ///< the per-feature χ² gate refused it
   // GPS integrity (pipeline/integrity_gate.h ComputeIntegrityMetrics), from the attack labels.
   int gps_attack_detected = 0;       ///< 1: an alarm was raised at an attacked fix
   double gps_detect_delay_s = std::numeric_limits<double>::quiet_NaN();  ///< first alarm - start

@@ -368,6 +368,8 @@ void ForEachMetric(M& m, F&& f) {
   f("triangulation_ms_per_frame", m.triangulation_ms_per_frame);
   f("update_ms_per_frame", m.update_ms_per_frame);
   f("visual_features_used", m.visual_features_used);
+  f("visual_features_rejected_triangulation", m.visual_features_rejected_triangulation);
+  f("visual_features_rejected_gate", m.visual_features_rejected_gate);
   f("gps_attack_detected", m.gps_attack_detected);
   f("gps_detect_delay_s", m.gps_detect_delay_s);
   f("e2d_max_during_attack_m", m.e2d_max_during_attack_m);

@@ -246,6 +246,8 @@ RunRecord RunFilter(const Dataset& data, const Config& config, const ProgressFn&
       m.triangulation_ms_per_frame = vs->triangulation_ms_total / vs->frames;
       m.update_ms_per_frame = vs->update_ms_total / vs->frames;
       m.visual_features_used = vs->features_used;
+      m.visual_features_rejected_triangulation = vs->features_rejected_triangulation;
+      m.visual_features_rejected_gate = vs->features_rejected_gate;
     }
   }
   rec.metrics.wall_s = wall_s;
