@@ -202,16 +202,25 @@ void RegisterBenchIntegrity(CLI::App& app) {
       for (int k = 1; k <= args->clean_flights; ++k) clean_seeds.push_back(1000 + k);
       std::vector<std::string> sets = {"sim.scenario=" + args->scenario + "_long",
                                        "sim.gps.available_until_s=-1"};
-      const McCaseResult r = run_case("clean", sets, "monitor", clean_seeds);
-      const McCaseResult b = run_case("clean", sets, "baseline", clean_seeds);
+      // In batches, keeping only the counts: a run record holds the full-rate truth and estimate
+      // (~100 MB for a 400 s flight with both filters), and 10 flight hours are 90 flights.
       double hours = 0.0;
-      int alarms = 0, alarms_b = 0, fixes = 0;
-      for (const RunRecord& run : r.runs) {
-        hours += run.metrics.flight_s / 3600.0;
-        alarms += run.metrics.gps_false_alarms;
-        fixes += static_cast<int>(run.integrity.size());
+      int flights = 0, alarms = 0, alarms_b = 0, fixes = 0;
+      const std::size_t batch = static_cast<std::size_t>(std::max(4, 2 * args->jobs));
+      for (std::size_t i = 0; i < clean_seeds.size(); i += batch) {
+        const std::vector<std::uint64_t> part(
+            clean_seeds.begin() + static_cast<std::ptrdiff_t>(i),
+            clean_seeds.begin() + static_cast<std::ptrdiff_t>(std::min(clean_seeds.size(), i + batch)));
+        const McCaseResult r = run_case("clean", sets, "monitor", part);
+        for (const RunRecord& run : r.runs) {
+          ++flights;
+          hours += run.metrics.flight_s / 3600.0;
+          alarms += run.metrics.gps_false_alarms;
+          fixes += static_cast<int>(run.integrity.size());
+        }
+        const McCaseResult b = run_case("clean", sets, "baseline", part);
+        for (const RunRecord& run : b.runs) alarms_b += run.metrics.gps_false_alarms;
       }
-      for (const RunRecord& run : b.runs) alarms_b += run.metrics.gps_false_alarms;
       const Config cfg = LoadResolvedConfig(args->config, sets);
       const IntegrityMonitor monitor(cfg.integrity.tests, cfg.sim.g_N);
       const DesignFalseAlarmRates d = monitor.design_rates();
@@ -221,10 +230,10 @@ void RegisterBenchIntegrity(CLI::App& app) {
           "tested.\n\n| gate | alarms | per hour | designed per hour |\n|---|---|---|---|\n"
           "| monitor | {} | {} | {} (T1 {:.1e}/fix, T2 {:.1e}/window of {:g} s, T3 {:.1e}/fix) |\n"
           "| baseline | {} | {} | – |\n\n",
-          r.runs.size(), args->scenario, hours, fixes, alarms, F(alarms / hours, "{:.3f}"),
+          flights, args->scenario, hours, fixes, alarms, F(alarms / hours, "{:.3f}"),
           F(design_per_hour, "{:.3f}"), d.t1_per_fix, d.t2_per_evaluation, d.window_s,
           d.t3_per_aided_fix, alarms_b, F(alarms_b / hours, "{:.3f}"));
-      json["clean"] = {{"flights", r.runs.size()},       {"flight_hours", hours},
+      json["clean"] = {{"flights", flights},       {"flight_hours", hours},
                        {"fixes", fixes},                 {"monitor_false_alarms", alarms},
                        {"baseline_false_alarms", alarms_b},
                        {"designed_per_hour", J(design_per_hour)}};
