@@ -418,7 +418,8 @@ TEST(CloneWindow, LazyCrossTermsEqualDensePropagation) {
   EXPECT_EQ(est.num_clones(), 6);
 }
 
-TEST(CloneWindow, MarginalizeRemovesExactlyThatBlock) {
+/// A turning estimator propagated 150 ms with a clone every 50 ms (three clones).
+Estimator EstimatorWithThreeClones() {
   Estimator est(EstimatorOptions{}, ImuNoise{}, TurningState());
   est.Propagate(ImuSample{0, Vector3d(0.1, 0, 0), Vector3d(0, 0, -9.81)});
   for (int k = 1; k <= 3; ++k) {
@@ -428,6 +429,11 @@ TEST(CloneWindow, MarginalizeRemovesExactlyThatBlock) {
     }
     est.AugmentClone();
   }
+  return est;
+}
+
+TEST(CloneWindow, MarginalizeRemovesExactlyThatBlock) {
+  Estimator est = EstimatorWithThreeClones();
   const MatrixXd before = est.Covariance();
   est.MarginalizeClone(1);
   const MatrixXd after = est.Covariance();
@@ -444,15 +450,7 @@ TEST(CloneWindow, MarginalizeRemovesExactlyThatBlock) {
 }
 
 TEST(CloneWindow, InflationAddsACommonTranslationAndVelocityNoise) {
-  Estimator est(EstimatorOptions{}, ImuNoise{}, TurningState());
-  est.Propagate(ImuSample{0, Vector3d(0.1, 0, 0), Vector3d(0, 0, -9.81)});
-  for (int k = 1; k <= 3; ++k) {
-    for (int s = 0; s < 10; ++s) {
-      est.Propagate(ImuSample{(10 * (k - 1) + s + 1) * 5'000'000LL, Vector3d(0.1, 0, 0),
-                              Vector3d(0, 0, -9.81)});
-    }
-    est.AugmentClone();
-  }
+  Estimator est = EstimatorWithThreeClones();
   const MatrixXd before = est.Covariance();
   constexpr double kFactor = 9.0;
   est.InflatePositionVelocity(kFactor);
