@@ -36,14 +36,17 @@ struct BaselineGateOptions {
 /// their α, T3's κ and h from ARL₀ and the design shift (Siegmund).
 struct IntegrityOptions {
   bool horizontal_only = true;     ///< test the 2 components perpendicular to g_N (m = 2), else 3
-  double t1_alpha = 1e-5;          ///< T1 false-alarm probability per fix for declaring spoofing
+  // Designed together for about one false alarm per 100 flight hours at 5 Hz (0.0096 / h: T1
+  // 0.0036, T2 0.001, T3 0.005), so that 10 clean flight hours expect 0.1 alarms. With T1 at
+  // 1e-5 and T3 at 10 h the design was 0.28 / h, and 10 clean hours measured 3 alarms.
+  double t1_alpha = 2e-7;          ///< T1 false-alarm probability per fix for declaring spoofing
   double t1_gate_alpha = 1e-3;     ///< T1 per-fix gate: above it the fix is not fused (suspect)
   double t2_alpha = 1e-3;          ///< T2 false-alarm probability per evaluation (one window)
   int t2_votes = 2;                ///< spoofing when t2_votes of the last t2_of evaluations fail
   int t2_of = 3;
   double window_s = 10.0;          ///< T2 window τ (math.md: 5-20 s)
   double gps_correlation_time_s = 0.0;  ///< 0: white GPS noise, R_Δ = 2 R_g; else Gauss–Markov τ_c
-  double cusum_arl0_samples = 180000.0;  ///< T3 in-control ARL in aided fixes (10 h at 5 Hz)
+  double cusum_arl0_samples = 3.6e6;  ///< T3 in-control ARL in aided fixes (200 h at 5 Hz)
   double cusum_shift_sigma = 1.0;  ///< T3 design shift δ of the whitened innovation, σ
   int readmit_passes = 10;         ///< K consecutive passes of T1 and T2 before re-admission
   bool readmit_requires_t2 = true;  ///< the K passes must include at least one evaluated T2 pass

@@ -93,7 +93,7 @@ TEST(IntegrityMonitor, ThresholdsFollowFromTheFalseAlarmRates) {
   IntegrityOptions o;
   const IntegrityMonitor horizontal(o, kGravityNed);
   EXPECT_EQ(horizontal.dof(), 2);
-  EXPECT_EQ(horizontal.t1_threshold(), ChiSquareQuantile(1.0 - 1e-5, 2));
+  EXPECT_NEAR(horizontal.t1_threshold(), ChiSquareQuantile(1.0 - 2e-7, 2), 1e-6);
   EXPECT_EQ(horizontal.t1_gate(), ChiSquareQuantile(1.0 - 1e-3, 2));
   EXPECT_EQ(horizontal.t2_threshold(), ChiSquareQuantile(1.0 - 1e-3, 2));
   // Each of the 4 one-sided CUSUMs carries ARL₀ · 4 so that their union has ARL₀.
@@ -108,11 +108,12 @@ TEST(IntegrityMonitor, ThresholdsFollowFromTheFalseAlarmRates) {
 
   // Design rates: T2 2-of-3 at α: 3α²(1-α) + α³ per evaluation.
   const DesignFalseAlarmRates d = horizontal.design_rates();
-  EXPECT_EQ(d.t1_per_fix, 1e-5);
+  EXPECT_EQ(d.t1_per_fix, 2e-7);
   EXPECT_NEAR(d.t2_per_evaluation, 3e-6 * (1.0 - 1e-3) + 1e-9, 1e-18);
-  EXPECT_EQ(d.t3_per_aided_fix, 1.0 / 180000.0);
-  // At 5 Hz: 18 000 fixes/h · (1e-5 + 1/180 000) + 360 evaluations/h · ~3e-6.
-  EXPECT_NEAR(d.PerHour(5.0), 0.18 + 0.1 + 360.0 * d.t2_per_evaluation, 1e-12);
+  EXPECT_EQ(d.t3_per_aided_fix, 1.0 / 3.6e6);
+  // At 5 Hz: 18 000 fixes/h · (2e-7 + 1/3.6e6) + 360 evaluations/h · ~3e-6: ~1 per 100 h.
+  EXPECT_NEAR(d.PerHour(5.0), 0.0036 + 0.005 + 360.0 * d.t2_per_evaluation, 1e-12);
+  EXPECT_LT(d.PerHour(5.0), 0.01);
 }
 
 TEST(IntegrityMonitor, BadFixesAreRejectedWithAReasonAndNeverFused) {
@@ -437,9 +438,9 @@ TEST(IntegrityMonitor, CombinedCusumInControlRunLengthMatchesTheDesign) {
 
 TEST(IntegrityMonitor, CleanFlightRaisesNoSpoofingAlarmAtTheDesignRate) {
   // One hour at 5 Hz with a consistent VIO monitor and white aided innovations: the design rate
-  // is d.PerHour(5) ≈ 0.28 expected declarations. The rates are ensemble rates: within one flight
-  // T1 is strongly time-correlated through the VIO random walk (math.md §7.2), so the count is
-  // over-dispersed and only Markov's bound applies: P(≥ 3) ≤ 0.28 / 3 < 0.1. Fixed seed.
+  // is d.PerHour(5) ≈ 0.0097 expected declarations. The rates are ensemble rates: within one
+  // flight T1 is strongly time-correlated through the VIO random walk (math.md §7.2), so the count
+  // is over-dispersed and only Markov's bound applies: P(≥ 1) ≤ 0.0097. Fixed seed.
   IntegrityOptions o;
   IntegrityMonitor monitor(o, kGravityNed);
   SyntheticFlight flight(1001, 5.0, 0.4);
@@ -457,8 +458,8 @@ TEST(IntegrityMonitor, CleanFlightRaisesNoSpoofingAlarmAtTheDesignRate) {
   }
   RecordProperty("declarations", declarations);
   RecordProperty("fused", fused);
-  EXPECT_NEAR(monitor.design_rates().PerHour(5.0), 0.28, 0.01);
-  EXPECT_LE(declarations, 2);
+  EXPECT_NEAR(monitor.design_rates().PerHour(5.0), 0.0097, 0.0005);
+  EXPECT_EQ(declarations, 0);
   // Only the T1 gate (α = 1e-3) and the windows after a failed T2 withhold clean fixes.
   EXPECT_GT(fused, 0.99 * fixes);
 }

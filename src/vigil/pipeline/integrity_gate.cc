@@ -308,12 +308,28 @@ void IntegrityGate::OnFrame(const CameraFrame& frame) {
 bool IntegrityGate::ShouldFuse(const GpsFix& fix, Estimator& nav) {
   if (mode_ == "none") return true;
   if (!initialized_) Initialize();
+  // A fix after a gap (an outage, or a rejection period): the navigation filter has been on
+  // vision alone since its last fused fix, and its covariance gets the monitor's calibrated
+  // inflation λ(gap) before it is compared with the fix (raised, not compounded, at each fix of
+  // the gap), so that it covers the drift the fix would correct.
+  const bool after_gap = mode_ == "monitor" && last_fused_ns_ &&
+                         ToSeconds(fix.t_ns - *last_fused_ns_) >= options_.ramp_after_gap_s;
+  if (after_gap) {
+    const double target = options_.VioInflation(ToSeconds(fix.t_ns - *last_fused_ns_));
+    if (target > nav_inflation_) {
+      nav.InflatePositionVelocity(target / nav_inflation_);
+      nav_inflation_ = target;
+    }
+  }
   const Innovation aided = AidedInnovation(fix, nav);
   IntegrityRecord r;
   if (mode_ == "baseline") {
     r = baseline_->Check(fix, aided);
   } else {
-    if (!vio_) Seed(nav, fix.t_ns);
+    if (!vio_) {
+      Seed(nav, fix.t_ns);
+      t3_settle_from_ns_ = fix.t_ns;  // the filter is still converging from its initial errors
+    }
     vio_->PropagateTo(fix.t_ns);
     MonitorInputs in;
     const NominalState& x = vio_->state();
@@ -332,8 +348,8 @@ bool IntegrityGate::ShouldFuse(const GpsFix& fix, Estimator& nav) {
       in.window->P_k_km *= lambda;
     }
     const bool window_due = in.window.has_value();
-    const bool settling =
-        refused_ns_ && ToSeconds(fix.t_ns - *refused_ns_) < options_.t3_settle_s;
+    const bool settling = after_gap || (t3_settle_from_ns_ && ToSeconds(fix.t_ns - *t3_settle_from_ns_) <
+                                                                options_.t3_settle_s);
     r = monitor_->Check(fix, in, settling ? std::nullopt : std::optional<Innovation>(aided));
     if (!IsInvalid(r)) {
       CheckJamming(fix, r);
@@ -367,12 +383,10 @@ bool IntegrityGate::ShouldFuse(const GpsFix& fix, Estimator& nav) {
   if (mode_ == "monitor" && last_fused_ns_ &&
       ToSeconds(fix.t_ns - *last_fused_ns_) >= options_.ramp_after_gap_s) {
     ramp_index_ = 0;
-    refused_ns_ = fix.t_ns;
-    // The navigation filter has been on vision alone since its last fused fix: the same
-    // inflation as the monitor's, so that its covariance covers the drift the fix corrects.
-    nav.InflatePositionVelocity(options_.VioInflation(ToSeconds(fix.t_ns - *last_fused_ns_)));
+    t3_settle_from_ns_ = fix.t_ns;
   }
   last_fused_ns_ = fix.t_ns;
+  nav_inflation_ = 1.0;
   if (ramp_index_ >= options_.ramp_fixes) return true;
   const double factor = std::pow(options_.ramp_initial_factor,
                                  1.0 - static_cast<double>(ramp_index_) / options_.ramp_fixes);

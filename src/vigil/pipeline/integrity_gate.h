@@ -103,7 +103,8 @@ class IntegrityGate : public GpsGatekeeper {
   std::vector<TimeNs> restore_times_;
 
   std::optional<TimeNs> last_fused_ns_;
-  std::optional<TimeNs> refused_ns_;     ///< first fix fused after the last gap (T3 settling)
+  double nav_inflation_ = 1.0;            ///< λ applied to the navigation filter in this gap
+  std::optional<TimeNs> t3_settle_from_ns_;  ///< first fix, or first fused after a gap: T3 held
   int ramp_index_ = 0;                   ///< fixes fused since the ramp started
   std::optional<double> sigma_ref_m_;    ///< stated horizontal σ of recent trusted fixes
   bool jammed_ = false;

@@ -47,10 +47,10 @@ struct IntegrityRunOptions {
   /// navigation filter's position and velocity covariance is inflated by λ(gap) first.
   /// 0: no inflation.
   double vio_inflation_time_s = 80.0;
-  /// After GPS is fused again following a gap (re-acquisition or re-admission), T3 is held for
-  /// this long: the navigation filter's innovations are not white while it converges onto GPS
-  /// (its velocity error is still being corrected) and the CUSUM would read that as a drag-off.
-  /// T1 and T2 still test every fix.
+  /// After the first fix, and after GPS is fused again following a gap (re-acquisition or
+  /// re-admission), T3 is held for this long: the navigation filter's innovations are not white
+  /// while it converges onto GPS (its initial or accumulated errors are still being corrected)
+  /// and the CUSUM would read that as a drag-off. T1 and T2 still test every fix.
   double t3_settle_s = 30.0;
   IntegrityOptions tests;  ///< T1/T2/T3, decision logic and the baseline gate (flattened)
 
@@ -76,7 +76,8 @@ struct IntegrityRunOptions {
       "stated σ above this multiple of the recent trusted σ declares jamming");
     v("vio_inflation_time_s", vio_inflation_time_s,
       "τ₀ of the VIO covariance inflation 1 + (τ/τ₀)² after τ s without GPS, s; 0: off");
-    v("t3_settle_s", t3_settle_s, "T3 held for this long after GPS is fused again after a gap, s");
+    v("t3_settle_s", t3_settle_s,
+      "T3 held for this long after the first fix and after GPS is fused again after a gap, s");
     v("restore_on_alarm", restore_on_alarm,
       "restore the navigation filter from the monitor when spoofing is declared");
     tests.Visit(v);
