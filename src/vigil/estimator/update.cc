@@ -1,6 +1,7 @@
 #include "vigil/estimator/update.h"
 
 #include <Eigen/Cholesky>
+#include <algorithm>
 #include <limits>
 
 #include "vigil/core/error.h"
@@ -29,14 +30,15 @@ UpdateSolution EkfUpdate(Eigen::Ref<Eigen::MatrixXd> P, const Eigen::MatrixXd& H
   UpdateReport& rep = out.report;
   rep.t_ns = t_ns;
   rep.kind = kind;
-  rep.innovation = r;
+  const int kept = std::min<int>(static_cast<int>(r.size()), UpdateReport::kKeptRows);
+  rep.innovation = r.head(kept);
   rep.dof = static_cast<int>(r.size());
   rep.gate = gate;
 
   const Eigen::MatrixXd PHt = P * H.transpose();  // n × m
   Eigen::MatrixXd S = H * PHt + R;
   S = 0.5 * (S + S.transpose());
-  rep.S = S;
+  rep.S = S.topLeftCorner(kept, kept);
   const Eigen::LLT<Eigen::MatrixXd> llt(S);
   if (llt.info() != Eigen::Success || !r.allFinite() || !S.allFinite()) {
     rep.nis = std::numeric_limits<double>::quiet_NaN();

@@ -18,10 +18,15 @@ const char* ToString(MeasurementKind kind);
 /// What one update did. `accepted` is false when the gate rejected the measurement (then the
 /// state is unchanged) or when the input itself was unusable (`reason` says why).
 struct UpdateReport {
+  /// Updates with more rows keep only the first kKeptRows of innovation and S (nis and dof
+  /// describe the whole update): a stacked MSCKF update has hundreds of rows, and its full S in
+  /// every report made a 400 s run record weigh a gigabyte.
+  static constexpr int kKeptRows = 6;
+
   TimeNs t_ns = 0;
   MeasurementKind kind = MeasurementKind::kGpsPosition;
-  Eigen::VectorXd innovation;  ///< r = z - h(x̂)
-  Eigen::MatrixXd S;           ///< innovation covariance H P Hᵀ + R
+  Eigen::VectorXd innovation;  ///< r = z - h(x̂) (its first kKeptRows entries)
+  Eigen::MatrixXd S;           ///< innovation covariance H P Hᵀ + R (its leading block)
   double nis = 0.0;            ///< rᵀ S⁻¹ r
   int dof = 0;
   double gate = 0.0;           ///< χ² threshold applied (infinity: no gate)
