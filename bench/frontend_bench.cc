@@ -87,10 +87,10 @@ void BM_FrontEndPerFrame(benchmark::State& state) {
 // iterations (0 = default), LK epsilon in 1e-3 px (0 = default).
 BENCHMARK(BM_FrontEndPerFrame)
     ->ArgNames({"prior", "window", "levels", "iter", "eps_mpx"})
-    ->Args({0, 0, -1, 0, 0})   // defaults (window 15, 3 levels)
+    ->Args({0, 0, -1, 0, 0})   // defaults (window 15, 2 levels)
     ->Args({1, 0, -1, 0, 0})   // defaults with the gyro rotation prior
     ->Args({0, 21, -1, 0, 0})  // OpenCV's default window
-    ->Args({0, 0, 2, 0, 0})    // one pyramid level fewer
+    ->Args({0, 0, 3, 0, 0})    // one pyramid level more (the default until 2026-12)
     ->Args({0, 0, -1, 10, 0})  // fewer LK iterations
     ->Args({0, 0, -1, 0, 50})  // looser LK convergence
     // The development machine is shared: with --benchmark_repetitions the minimum over the

@@ -24,7 +24,11 @@ struct FrontEndOptions {
   double min_image_std = 1.0;      ///< frames whose grey-level σ is below this are textureless
 
   // Tracking (cv::calcOpticalFlowPyrLK).
-  int pyramid_levels = 3;      ///< maxLevel: 0 = no pyramid
+  /// maxLevel: 0 = no pyramid. 2 handles ~28 px of motion past the rotation prior (the flights
+  /// move 3.3 px per frame). 3 cost 3.5 ms per frame on one quiet core against 2.3 ms with 2
+  /// (frontend_bench), with the same image-run drift (seed 1: 0.42 / 0.38 % straight_level,
+  /// 0.144 / 0.161 % zig-zag).
+  int pyramid_levels = 2;
   int window_size_px = 15;     ///< square LK window side, px (odd)
   int max_iterations = 30;     ///< LK iterations per level
   double epsilon_px = 0.01;    ///< LK stops when the update is below this, px
