@@ -23,12 +23,6 @@ void RequireProbability(double alpha, const std::string& where, const char* fiel
   RequireInRange(alpha, 0.0, 0.5, where, field);
 }
 
-double Binomial(int n, int k) {
-  double c = 1.0;
-  for (int i = 1; i <= k; ++i) c = c * (n - k + i) / i;
-  return c;
-}
-
 std::string Join(const std::vector<std::string>& tokens) {
   std::string out;
   for (const std::string& t : tokens) out += (out.empty() ? "" : "; ") + t;
@@ -122,11 +116,11 @@ void IntegrityMonitor::ResetCusum() {
 DesignFalseAlarmRates IntegrityMonitor::design_rates() const {
   DesignFalseAlarmRates d;
   d.t1_per_fix = options_.t1_alpha;
-  const double a = options_.t2_alpha;
-  const int n = options_.t2_of;
-  for (int i = options_.t2_votes; i <= n; ++i) {
-    d.t2_per_evaluation += Binomial(n, i) * std::pow(a, i) * std::pow(1.0 - a, n - i);
-  }
+  // A T2 declaration needs the current evaluation to fail, so α bounds its rate whatever the
+  // correlation between windows. The binomial rate of independent windows (3α² for 2 of 3) is
+  // not a bound: a monitor seeded with a velocity error fails consecutive windows together, and
+  // 10 clean flight hours designed that way (α = 1e-3) raised an alarm the binomial put at 1e-3.
+  d.t2_per_evaluation = options_.t2_votes >= 1 ? options_.t2_alpha : 0.0;
   d.t3_per_aided_fix = 1.0 / options_.cusum_arl0_samples;
   d.window_s = options_.window_s;
   return d;

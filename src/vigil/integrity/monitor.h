@@ -36,12 +36,12 @@ struct BaselineGateOptions {
 /// their α, T3's κ and h from ARL₀ and the design shift (Siegmund).
 struct IntegrityOptions {
   bool horizontal_only = true;     ///< test the 2 components perpendicular to g_N (m = 2), else 3
-  // Designed together for about one false alarm per 100 flight hours at 5 Hz (0.0096 / h: T1
-  // 0.0036, T2 0.001, T3 0.005), so that 10 clean flight hours expect 0.1 alarms. With T1 at
-  // 1e-5 and T3 at 10 h the design was 0.28 / h, and 10 clean hours measured 3 alarms.
+  // Designed together for about one false alarm per 80 flight hours at 5 Hz (0.0122 / h: T1
+  // 0.0036, T2 0.0036, T3 0.005), so that 10 clean flight hours expect 0.12 alarms. With T1 at
+  // 1e-5, T2 at 1e-3 and T3 at 10 h the design was 0.28 / h, and 10 clean hours measured 3.
   double t1_alpha = 2e-7;          ///< T1 false-alarm probability per fix for declaring spoofing
   double t1_gate_alpha = 1e-3;     ///< T1 per-fix gate: above it the fix is not fused (suspect)
-  double t2_alpha = 1e-3;          ///< T2 false-alarm probability per evaluation (one window)
+  double t2_alpha = 1e-5;          ///< T2 false-alarm probability per evaluation (one window)
   int t2_votes = 2;                ///< spoofing when t2_votes of the last t2_of evaluations fail
   int t2_of = 3;
   double window_s = 10.0;          ///< T2 window τ (math.md: 5-20 s)
@@ -127,7 +127,7 @@ struct IntegrityRecord {
 /// Design false-alarm rates under H0 (consistent P^V, white GPS noise, independent evaluations).
 struct DesignFalseAlarmRates {
   double t1_per_fix = 0.0;         ///< = t1_alpha
-  double t2_per_evaluation = 0.0;  ///< P(at least t2_votes of t2_of evaluations fail)
+  double t2_per_evaluation = 0.0;  ///< = t2_alpha: a T2 declaration needs the current window to fail
   double t3_per_aided_fix = 0.0;   ///< = 1 / cusum_arl0_samples
   double window_s = 0.0;           ///< one T2 evaluation per window (non-overlapping windows)
 

@@ -95,7 +95,7 @@ TEST(IntegrityMonitor, ThresholdsFollowFromTheFalseAlarmRates) {
   EXPECT_EQ(horizontal.dof(), 2);
   EXPECT_NEAR(horizontal.t1_threshold(), ChiSquareQuantile(1.0 - 2e-7, 2), 1e-6);
   EXPECT_EQ(horizontal.t1_gate(), ChiSquareQuantile(1.0 - 1e-3, 2));
-  EXPECT_EQ(horizontal.t2_threshold(), ChiSquareQuantile(1.0 - 1e-3, 2));
+  EXPECT_NEAR(horizontal.t2_threshold(), ChiSquareQuantile(1.0 - 1e-5, 2), 1e-6);
   // Each of the 4 one-sided CUSUMs carries ARL₀ · 4 so that their union has ARL₀.
   const CusumDesign per_chart = DesignCusum(4.0 * o.cusum_arl0_samples, o.cusum_shift_sigma);
   EXPECT_EQ(horizontal.cusum().h, per_chart.h);
@@ -106,14 +106,13 @@ TEST(IntegrityMonitor, ThresholdsFollowFromTheFalseAlarmRates) {
   EXPECT_EQ(full.dof(), 3);
   EXPECT_EQ(full.t2_threshold(), ChiSquareQuantile(1.0 - 1e-2, 3));
 
-  // Design rates: T2 2-of-3 at α: 3α²(1-α) + α³ per evaluation.
+  // Design rates: a T2 declaration needs the current window to fail: α per evaluation.
   const DesignFalseAlarmRates d = horizontal.design_rates();
   EXPECT_EQ(d.t1_per_fix, 2e-7);
-  EXPECT_NEAR(d.t2_per_evaluation, 3e-6 * (1.0 - 1e-3) + 1e-9, 1e-18);
+  EXPECT_EQ(d.t2_per_evaluation, 1e-5);
   EXPECT_EQ(d.t3_per_aided_fix, 1.0 / 3.6e6);
-  // At 5 Hz: 18 000 fixes/h · (2e-7 + 1/3.6e6) + 360 evaluations/h · ~3e-6: ~1 per 100 h.
-  EXPECT_NEAR(d.PerHour(5.0), 0.0036 + 0.005 + 360.0 * d.t2_per_evaluation, 1e-12);
-  EXPECT_LT(d.PerHour(5.0), 0.01);
+  // At 5 Hz: 18 000 fixes/h · (2e-7 + 1/3.6e6) + 360 evaluations/h · 1e-5: ~1 per 80 h.
+  EXPECT_NEAR(d.PerHour(5.0), 0.0036 + 0.005 + 0.0036, 1e-12);
 }
 
 TEST(IntegrityMonitor, BadFixesAreRejectedWithAReasonAndNeverFused) {
@@ -269,10 +268,10 @@ TEST(IntegrityMonitor, T2DetectsARampWithinTheExpectedWindowBeforeT1) {
   IntegrityOptions o;
   IntegrityMonitor monitor(o, kGravityNed);
   SyntheticFlight flight(707, 15.0, 0.4);
-  const double rate = 2.0, start_s = 41.3;
+  const double rate = 2.5, start_s = 41.3;
   const Eigen::Vector3d u = Eigen::Vector3d(1.0, 1.0, 0.0).normalized();
-  // A full window inside the ramp carries a 20 m increment: per-window P_D = 0.9994 (λ = 47), so
-  // two full windows both fail with probability P_D² > 0.998.
+  // A full window inside the ramp carries a 25 m increment: per-window P_D > 0.999 (λ = 74, at
+  // the α = 1e-5 threshold), so two full windows both fail with probability P_D² > 0.998.
   const double sigma_delta2 = 0.4 * 10.0 + 2.0 * 2.25;
   const double lambda = std::pow(rate * 10.0, 2) / sigma_delta2;
   ASSERT_GT(NoncentralChiSquareSf(monitor.t2_threshold(), 2, lambda), 0.999);
@@ -438,9 +437,9 @@ TEST(IntegrityMonitor, CombinedCusumInControlRunLengthMatchesTheDesign) {
 
 TEST(IntegrityMonitor, CleanFlightRaisesNoSpoofingAlarmAtTheDesignRate) {
   // One hour at 5 Hz with a consistent VIO monitor and white aided innovations: the design rate
-  // is d.PerHour(5) ≈ 0.0097 expected declarations. The rates are ensemble rates: within one
+  // is d.PerHour(5) ≈ 0.0122 expected declarations. The rates are ensemble rates: within one
   // flight T1 is strongly time-correlated through the VIO random walk (math.md §7.2), so the count
-  // is over-dispersed and only Markov's bound applies: P(≥ 1) ≤ 0.0097. Fixed seed.
+  // is over-dispersed and only Markov's bound applies: P(≥ 1) ≤ 0.0122. Fixed seed.
   IntegrityOptions o;
   IntegrityMonitor monitor(o, kGravityNed);
   SyntheticFlight flight(1001, 5.0, 0.4);
@@ -458,7 +457,7 @@ TEST(IntegrityMonitor, CleanFlightRaisesNoSpoofingAlarmAtTheDesignRate) {
   }
   RecordProperty("declarations", declarations);
   RecordProperty("fused", fused);
-  EXPECT_NEAR(monitor.design_rates().PerHour(5.0), 0.0097, 0.0005);
+  EXPECT_NEAR(monitor.design_rates().PerHour(5.0), 0.0122, 0.0005);
   EXPECT_EQ(declarations, 0);
   // Only the T1 gate (α = 1e-3) and the windows after a failed T2 withhold clean fixes.
   EXPECT_GT(fused, 0.99 * fixes);
