@@ -19,6 +19,7 @@ TEST(PaperLandmarks, RecursiveLostFromTruePosesFindsTheSimulatedLandmarks) {
   const Dataset data = Simulate(o, 1);
   ASSERT_TRUE(data.camera.has_value());
   const Camera camera(*data.camera);
+  // The frames again, with a seed of our own, so that SimulatedLandmark finds their landmarks.
   const int every = static_cast<int>(o.imu.rate_hz / o.camera_sim.rate_hz);
   const std::vector<CameraFrame> frames =
       SimulateCameraFrames(data.truth, every, o.camera_sim, kSeed);
