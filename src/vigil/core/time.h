@@ -3,6 +3,7 @@
 // reproducible bit for bit. Conversions to seconds happen only where arithmetic needs them.
 #pragma once
 
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 
@@ -17,5 +18,11 @@ constexpr double ToSeconds(TimeNs t_ns) { return static_cast<double>(t_ns) * 1e-
 
 /// Nearest integer nanosecond of a time in seconds.
 inline TimeNs FromSeconds(double t_s) { return static_cast<TimeNs>(std::llround(t_s * 1e9)); }
+
+/// Wall-clock milliseconds since t0 (for the timing statistics of the updaters; never used to
+/// navigate).
+inline double MsSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
 
 }  // namespace vigil

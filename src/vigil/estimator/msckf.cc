@@ -7,6 +7,7 @@
 
 #include "vigil/core/chi2.h"
 #include "vigil/core/error.h"
+#include "vigil/core/time.h"
 #include "vigil/triangulation/lost.h"
 
 namespace vigil {
@@ -18,10 +19,6 @@ using Eigen::VectorXd;
 using I = ErrorIndex;
 
 namespace {
-
-double MsSince(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
 
 int CloneIndex(const std::deque<PoseClone>& clones, TimeNs t_ns) {
   for (int j = 0; j < static_cast<int>(clones.size()); ++j) {

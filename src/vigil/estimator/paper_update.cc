@@ -5,6 +5,7 @@
 
 #include "vigil/core/chi2.h"
 #include "vigil/core/error.h"
+#include "vigil/core/time.h"
 
 namespace vigil {
 
@@ -13,12 +14,6 @@ using Eigen::Vector2d;
 using Eigen::Vector3d;
 using Eigen::VectorXd;
 using I = ErrorIndex;
-
-namespace {
-double MsSince(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
-}  // namespace
 
 PaperUpdater::PaperUpdater(const VisualOptions& options, const Camera& camera,
                            double pixel_sigma_px)
