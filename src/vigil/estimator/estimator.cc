@@ -1,6 +1,7 @@
 #include "vigil/estimator/estimator.h"
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/LU>
 #include <cmath>
 #include <limits>
 #include <vector>
@@ -62,7 +63,7 @@ void Estimator::Step(const ImuStepInput& u) {
   const Matrix15d Q_d = DiscreteProcessNoise(x_, imu_noise_, u.dt_s, frame);
   x_ = x_next;
   PropagateCoreCovariance(phi, Q_d, P_II_);
-  if (!clones_.empty()) {
+  if (P_IC_.cols() > 0) {
     phi_acc_ = Compose(phi, phi_acc_);
     phi_pending_ = true;
   }
@@ -96,7 +97,7 @@ void Estimator::FlushCrossTerms() {
 
 MatrixXd Estimator::Covariance() {
   FlushCrossTerms();
-  const int n = I::Size(num_clones());
+  const int n = ErrorSize();
   MatrixXd P(n, n);
   P.topLeftCorner<I::kCoreSize, I::kCoreSize>() = P_II_;
   if (n > I::kCoreSize) {
@@ -130,6 +131,7 @@ void Estimator::InflatePositionVelocity(double factor) {
   const Eigen::Matrix3d Q_v = (factor - 1.0) * P_II_.block<3, 3>(I::kV, I::kV);
   std::vector<int> rows = {I::kP};
   for (int j = 0; j < num_clones(); ++j) rows.push_back(I::Clone(j) + I::kCloneP);
+  for (int k = 0; k < num_landmarks(); ++k) rows.push_back(LandmarkIndex(k));
   for (const int a : rows) {
     for (const int b : rows) P.block<3, 3>(a, b) += Q_p;
   }
@@ -140,7 +142,7 @@ void Estimator::InflatePositionVelocity(double factor) {
 void Estimator::AugmentClone() {
   // math.md §6.4: P ← [P, P J_cᵀ; J_c P, J_c P J_cᵀ] with J_c selecting (δp, δθ).
   FlushCrossTerms();
-  const int c = I::kCloneSize * num_clones();
+  const int c = static_cast<int>(P_IC_.cols());
   // Rows of J_c P: the δp and δθ rows of the core, over core and clone columns.
   Eigen::Matrix<double, I::kCloneSize, Eigen::Dynamic> JP(I::kCloneSize, I::kCoreSize + c);
   JP.leftCols<I::kCoreSize>() << P_II_.middleRows<3>(I::kP), P_II_.middleRows<3>(I::kTheta);
@@ -160,24 +162,89 @@ void Estimator::AugmentClone() {
   P_CC.bottomRightCorner<I::kCloneSize, I::kCloneSize>() = 0.5 * (JPJ + JPJ.transpose());
   P_IC_ = std::move(P_IC);
   P_CC_ = std::move(P_CC);
+  if (!landmarks_.empty()) {
+    // Appended after the landmarks: move the new block in front of them.
+    const int n_c = I::kCloneSize * num_clones();
+    std::vector<int> keep;
+    for (int i = 0; i < n_c; ++i) keep.push_back(i);
+    for (int i = 0; i < I::kCloneSize; ++i) keep.push_back(c + i);
+    for (int i = n_c; i < c; ++i) keep.push_back(i);
+    SelectAugmented(keep);
+  }
   clones_.push_back(PoseClone{x_.t_ns, x_.p_NB, x_.q_BN});
+}
+
+void Estimator::SelectAugmented(const std::vector<int>& keep) {
+  const int m = static_cast<int>(keep.size());
+  MatrixXd P_IC(I::kCoreSize, m);
+  MatrixXd P_CC(m, m);
+  for (int a = 0; a < m; ++a) {
+    P_IC.col(a) = P_IC_.col(keep[a]);
+    for (int b = 0; b < m; ++b) P_CC(a, b) = P_CC_(keep[a], keep[b]);
+  }
+  P_IC_ = std::move(P_IC);
+  P_CC_ = std::move(P_CC);
+}
+
+void Estimator::AugmentLandmark(std::uint64_t id, const Vector3d& p_N, const MatrixXd& H_x,
+                                const Matrix3d& H_f, const Vector3d& r, const Matrix3d& R) {
+  const int n = ErrorSize();
+  if (H_x.rows() != 3 || H_x.cols() != n) {
+    throw InputError("AugmentLandmark: H_x must be 3 x " + std::to_string(n) + ", got " +
+                     std::to_string(H_x.rows()) + " x " + std::to_string(H_x.cols()));
+  }
+  if (FindLandmark(id) >= 0) {
+    throw InputError("AugmentLandmark: landmark " + std::to_string(id) + " is already in the state");
+  }
+  const Eigen::FullPivLU<Matrix3d> lu(H_f);
+  if (!p_N.allFinite() || !H_x.allFinite() || !H_f.allFinite() || !r.allFinite() ||
+      !R.allFinite() || !lu.isInvertible()) {
+    throw InputError("AugmentLandmark: landmark " + std::to_string(id) +
+                     ": non-finite input or singular H_f");
+  }
+  const MatrixXd P = Covariance();
+  const Matrix3d H_f_inv = lu.inverse();
+  const MatrixXd HP = H_x * P;                       // 3 × n
+  const MatrixXd P_fx = -H_f_inv * HP;               // 3 × n
+  Matrix3d P_ff = H_f_inv * (HP * H_x.transpose() + R) * H_f_inv.transpose();
+  P_ff = 0.5 * (P_ff + P_ff.transpose()).eval();
+  MatrixXd P_new(n + 3, n + 3);
+  P_new.topLeftCorner(n, n) = P;
+  P_new.topRightCorner(n, 3) = P_fx.transpose();
+  P_new.bottomLeftCorner(3, n) = P_fx;
+  P_new.bottomRightCorner<3, 3>() = P_ff;
+  SetCovariance(P_new);
+  landmarks_.push_back(StateLandmark{id, p_N + H_f_inv * r});
+}
+
+void Estimator::MarginalizeLandmark(int k) {
+  VIGIL_CHECK(k >= 0 && k < num_landmarks(), "MarginalizeLandmark: no such landmark");
+  FlushCrossTerms();
+  const int first = LandmarkIndex(k) - I::kCoreSize;
+  std::vector<int> keep;
+  for (int i = 0; i < static_cast<int>(P_IC_.cols()); ++i) {
+    if (i < first || i >= first + I::kLandmarkSize) keep.push_back(i);
+  }
+  SelectAugmented(keep);
+  landmarks_.erase(landmarks_.begin() + k);
+}
+
+int Estimator::FindLandmark(std::uint64_t id) const {
+  for (int k = 0; k < num_landmarks(); ++k) {
+    if (landmarks_[k].id == id) return k;
+  }
+  return -1;
 }
 
 void Estimator::MarginalizeClone(int j) {
   VIGIL_CHECK(j >= 0 && j < num_clones(), "MarginalizeClone: no such clone");
   FlushCrossTerms();
-  const int c = I::kCloneSize * num_clones();
-  const int k = I::kCloneSize * j;
-  const int tail = c - k - I::kCloneSize;
-  MatrixXd P_IC(I::kCoreSize, c - I::kCloneSize);
-  P_IC << P_IC_.leftCols(k), P_IC_.rightCols(tail);
-  MatrixXd P_CC(c - I::kCloneSize, c - I::kCloneSize);
-  P_CC.topLeftCorner(k, k) = P_CC_.topLeftCorner(k, k);
-  P_CC.topRightCorner(k, tail) = P_CC_.topRightCorner(k, tail);
-  P_CC.bottomLeftCorner(tail, k) = P_CC_.bottomLeftCorner(tail, k);
-  P_CC.bottomRightCorner(tail, tail) = P_CC_.bottomRightCorner(tail, tail);
-  P_IC_ = std::move(P_IC);
-  P_CC_ = std::move(P_CC);
+  const int first = I::kCloneSize * j;
+  std::vector<int> keep;
+  for (int i = 0; i < static_cast<int>(P_IC_.cols()); ++i) {
+    if (i < first || i >= first + I::kCloneSize) keep.push_back(i);
+  }
+  SelectAugmented(keep);
   clones_.erase(clones_.begin() + j);
 }
 
@@ -185,25 +252,18 @@ void Estimator::MoveCloneToBack(int j) {
   VIGIL_CHECK(j >= 0 && j < num_clones(), "MoveCloneToBack: no such clone");
   if (j + 1 == num_clones()) return;
   FlushCrossTerms();
-  // Permutation of the clone blocks: j goes last, the others keep their order.
+  // Permutation of the clone blocks: j goes last of the clones, the others and the landmarks
+  // keep their order.
   const int n = num_clones();
-  std::vector<int> order;
-  for (int i = 0; i < n; ++i) {
-    if (i != j) order.push_back(i);
-  }
-  order.push_back(j);
-  const int c = I::kCloneSize * n;
-  MatrixXd P_IC(I::kCoreSize, c);
-  MatrixXd P_CC(c, c);
   constexpr int b = I::kCloneSize;
-  for (int a = 0; a < n; ++a) {
-    P_IC.middleCols<b>(b * a) = P_IC_.middleCols<b>(b * order[a]);
-    for (int e = 0; e < n; ++e) {
-      P_CC.block<b, b>(b * a, b * e) = P_CC_.block<b, b>(b * order[a], b * order[e]);
-    }
+  std::vector<int> keep;
+  for (int i = 0; i < n; ++i) {
+    if (i == j) continue;
+    for (int e = 0; e < b; ++e) keep.push_back(b * i + e);
   }
-  P_IC_ = std::move(P_IC);
-  P_CC_ = std::move(P_CC);
+  for (int e = 0; e < b; ++e) keep.push_back(b * j + e);
+  for (int i = b * n; i < static_cast<int>(P_IC_.cols()); ++i) keep.push_back(i);
+  SelectAugmented(keep);
   const PoseClone moved = clones_[j];
   clones_.erase(clones_.begin() + j);
   clones_.push_back(moved);
@@ -227,6 +287,7 @@ void Estimator::Inject(const VectorXd& dx) {
     clones_[j].p_NB += dx.segment<3>(o + I::kCloneP);
     clones_[j].q_BN = (ExpQ(dx.segment<3>(o + I::kCloneTheta)) * clones_[j].q_BN).normalized();
   }
+  for (int k = 0; k < num_landmarks(); ++k) landmarks_[k].p_N += dx.segment<3>(LandmarkIndex(k));
 }
 
 UpdateReport Estimator::Update(const MatrixXd& H, const VectorXd& r, const MatrixXd& R,
@@ -266,7 +327,7 @@ std::vector<UpdateReport> Estimator::UpdateGps(const GpsFix& fix) {
   PropagateTo(fix.t_ns);
 
   const double p_gate = options_.gps.gate_probability;
-  const int n = I::Size(num_clones());
+  const int n = ErrorSize();
   std::vector<UpdateReport> reports;
   {
     // math.md (7.1): z = p + Rᵀ ℓ, H = [I | Rᵀ[ℓ]_× | 0].

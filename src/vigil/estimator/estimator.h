@@ -1,13 +1,17 @@
 // The ESKF that sequences propagation, updates, injection and reset (math.md §3, §6.4, §7.1).
-// It owns the nominal state, a sliding window of pose clones and the joint covariance
-//   P = [P_II P_IC; P_CI P_CC]   (I: the 15 core errors, C: 6 per clone).
+// It owns the nominal state, a sliding window of pose clones, the SLAM landmarks kept in the
+// state, and the joint covariance
+//   P = [P_II P_IC; P_CI P_CC]   (I: the 15 core errors, C: 6 per clone, then 3 per landmark).
 // P_II is propagated at every IMU sample; the cross terms P_IC are not: the step transitions are
 // accumulated into Φ_acc and applied once (P_IC ← Φ_acc P_IC) before anything reads or changes
-// the clone part, i.e. once per camera frame (math.md §6.4 "Propagation").
+// the clone part, i.e. once per camera frame (math.md §6.4 "Propagation"). Landmarks, like
+// clones, are constant under propagation.
 #pragma once
 
 #include <deque>
+#include <cstdint>
 #include <optional>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -38,12 +42,14 @@ class Estimator {
   /// time before the state) are rejected with a reason and never fused.
   std::vector<UpdateReport> UpdateGps(const GpsFix& fix);
 
-  /// Generic update on the full error state (core + clones): r = H δx + n, n ~ N(0, R).
+  /// Generic update on the full error state (core, clones, landmarks): r = H δx + n,
+  /// n ~ N(0, R).
   /// Injects and resets when accepted.
   UpdateReport Update(const Eigen::MatrixXd& H, const Eigen::VectorXd& r,
                       const Eigen::MatrixXd& R, double gate, MeasurementKind kind);
 
-  /// Appends a clone of the current pose (math.md §6.4 augmentation).
+  /// Appends a clone of the current pose (math.md §6.4 augmentation), after the other clones
+  /// and before the landmarks.
   void AugmentClone();
   /// Removes clone j's rows and columns (marginalisation).
   void MarginalizeClone(int j);
@@ -61,9 +67,28 @@ class Estimator {
   /// (pipeline/integrity_gate.h). Throws InputError for a factor < 1 or not finite.
   void InflatePositionVelocity(double factor);
 
+  /// Adds landmark `id` at p_N, from a measurement r = H_x δx + H_f δf + n, n ~ N(0, R), with
+  /// H_x over the current error state and H_f (3 × 3) invertible: δf = H_f⁻¹(r − H_x δx − n),
+  /// so P_ff = H_f⁻¹(H_x P H_xᵀ + R)H_f⁻ᵀ and P_fx = −H_f⁻¹H_x P (the delayed initialisation of
+  /// a feature triangulated from clones; it adds no information about δx). The estimate is
+  /// p_N + H_f⁻¹ r. Throws InputError for a singular H_f, a repeated id or wrong sizes.
+  void AugmentLandmark(std::uint64_t id, const Eigen::Vector3d& p_N, const Eigen::MatrixXd& H_x,
+                       const Eigen::Matrix3d& H_f, const Eigen::Vector3d& r,
+                       const Eigen::Matrix3d& R);
+  /// Removes landmark k's rows and columns (marginalisation).
+  void MarginalizeLandmark(int k);
+  /// Index of landmark `id` in landmarks(), or -1.
+  int FindLandmark(std::uint64_t id) const;
+
   const NominalState& state() const { return x_; }
   const std::deque<PoseClone>& clones() const { return clones_; }
   int num_clones() const { return static_cast<int>(clones_.size()); }
+  const std::vector<StateLandmark>& landmarks() const { return landmarks_; }
+  int num_landmarks() const { return static_cast<int>(landmarks_.size()); }
+  /// Dimension of the error state: 15 + 6 clones + 3 landmarks.
+  int ErrorSize() const { return ErrorIndex::Size(num_clones(), num_landmarks()); }
+  /// First error-state index of landmark k.
+  int LandmarkIndex(int k) const { return ErrorIndex::Landmark(num_clones(), k); }
   const EstimatorOptions& options() const { return options_; }
 
   /// Core covariance P_II (always current).
@@ -81,15 +106,19 @@ class Estimator {
   void Step(const ImuStepInput& u);
   void Inject(const Eigen::VectorXd& dx);
   void SetCovariance(const Eigen::MatrixXd& P);
+  /// Keeps the columns `keep` (indices into the C part) of P_IC and the rows and columns `keep`
+  /// of P_CC, in that order: removes or permutes clone and landmark blocks.
+  void SelectAugmented(const std::vector<int>& keep);
   std::vector<UpdateReport> RejectFix(const GpsFix& fix, const std::string& reason) const;
 
   EstimatorOptions options_;
   ImuNoise imu_noise_;
   NominalState x_;
   std::deque<PoseClone> clones_;
+  std::vector<StateLandmark> landmarks_;
   Matrix15d P_II_;
-  Eigen::MatrixXd P_IC_;  ///< 15 × 6N cross terms, stale by phi_acc_ until flushed
-  Eigen::MatrixXd P_CC_;  ///< 6N × 6N clone covariance (unchanged by propagation)
+  Eigen::MatrixXd P_IC_;  ///< 15 × (6N + 3L) cross terms, stale by phi_acc_ until flushed
+  Eigen::MatrixXd P_CC_;  ///< clones and landmarks (unchanged by propagation)
   ErrorTransition phi_acc_ = ErrorTransition::Identity();
   bool phi_pending_ = false;
   std::optional<ImuSample> last_imu_;

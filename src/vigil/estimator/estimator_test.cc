@@ -485,6 +485,134 @@ TEST(CloneWindow, InflationAddsACommonTranslationAndVelocityNoise) {
   EXPECT_THROW(est.InflatePositionVelocity(std::numeric_limits<double>::infinity()), InputError);
 }
 
+TEST(Landmarks, AugmentationEqualsAnUninformedLandmarkUpdatedByItsMeasurement) {
+  // Reference: the joint Gaussian of [δx; δf] with an uninformative prior on δf (σ 1e4 m),
+  // updated by r = H_x δx + H_f δf + n. It must leave P_xx unchanged (the measurement only
+  // locates the landmark) and give the P_ff, P_fx and estimate of the closed form.
+  Estimator est = EstimatorWithThreeClones();
+  const int n = est.ErrorSize();
+  Rng rng(21);
+  MatrixXd H_x(3, n);
+  for (int i = 0; i < H_x.size(); ++i) H_x(i) = 0.01 * rng.Normal();
+  Matrix3d H_f;
+  H_f << 2.0, 0.3, -0.1, 0.0, 1.5, 0.4, 0.0, 0.0, 1.2;
+  const Vector3d r(0.02, -0.01, 0.03);
+  const Matrix3d R = 1e-6 * Matrix3d::Identity();
+  const Vector3d p_f(40.0, 10.0, 0.0);
+  const MatrixXd P = est.Covariance();
+  est.AugmentLandmark(7, p_f, H_x, H_f, r, R);
+
+  constexpr double kPriorVar = 1e8;
+  MatrixXd P_joint = MatrixXd::Zero(n + 3, n + 3);
+  P_joint.topLeftCorner(n, n) = P;
+  P_joint.bottomRightCorner<3, 3>() = kPriorVar * Matrix3d::Identity();
+  MatrixXd H(3, n + 3);
+  H << H_x, H_f;
+  const MatrixXd S = H * P_joint * H.transpose() + R;
+  const MatrixXd K = P_joint * H.transpose() * S.inverse();
+  const MatrixXd P_post = P_joint - K * S * K.transpose();
+  const VectorXd dx = K * r;
+
+  ASSERT_EQ(est.num_landmarks(), 1);
+  ASSERT_EQ(est.ErrorSize(), n + 3);
+  EXPECT_EQ(est.LandmarkIndex(0), n);
+  EXPECT_EQ(est.FindLandmark(7), 0);
+  EXPECT_EQ(est.FindLandmark(8), -1);
+  const MatrixXd P_aug = est.Covariance();
+  EXPECT_LT((P_aug.topLeftCorner(n, n) - P).norm(), 1e-15 * P.norm());
+  EXPECT_LT((P_aug - P_post).norm(), 1e-5 * P_aug.norm());
+  EXPECT_LT((est.landmarks()[0].p_N - (p_f + dx.tail<3>())).norm(), 1e-6);
+  EXPECT_THROW(est.AugmentLandmark(7, p_f, MatrixXd::Zero(3, n + 3), H_f, r, R), InputError);
+  EXPECT_THROW(est.AugmentLandmark(9, p_f, H_x, H_f, r, R), InputError);  // wrong width
+  EXPECT_THROW(est.AugmentLandmark(9, p_f, MatrixXd::Zero(3, n + 3), Matrix3d::Zero(), r, R),
+               InputError);  // singular H_f
+}
+
+/// EstimatorWithThreeClones() plus one landmark correlated with the pose and the clones.
+Estimator EstimatorWithClonesAndALandmark() {
+  Estimator est = EstimatorWithThreeClones();
+  MatrixXd H_x = MatrixXd::Zero(3, est.ErrorSize());
+  H_x.block<3, 3>(0, I::kP) = -Matrix3d::Identity();
+  H_x.block<3, 3>(0, I::Clone(1) + I::kCloneTheta) = 0.3 * Matrix3d::Identity();
+  est.AugmentLandmark(3, Vector3d(30, -5, 0), H_x, Matrix3d::Identity(), Vector3d::Zero(),
+                      0.01 * Matrix3d::Identity());
+  return est;
+}
+
+TEST(Landmarks, CloneOperationsKeepTheLandmarkBlockLast) {
+  // A clone taken, moved or marginalised with a landmark in the state: the landmark's rows and
+  // columns move with it, unchanged, and the clone blocks behave as without a landmark.
+  Estimator est = EstimatorWithClonesAndALandmark();
+  Estimator ref = EstimatorWithThreeClones();  // the same without the landmark
+  auto expect_clone_part_equal = [&] {
+    const MatrixXd P = est.Covariance();
+    const MatrixXd Q = ref.Covariance();
+    const int n = static_cast<int>(Q.rows());
+    EXPECT_LT((P.topLeftCorner(n, n) - Q).norm(), 1e-15 * Q.norm());
+    EXPECT_EQ(est.LandmarkIndex(0), n);
+  };
+  const MatrixXd before = est.Covariance();
+  const int l0 = est.LandmarkIndex(0);
+  const Matrix3d P_ff = before.block<3, 3>(l0, l0);
+  const Eigen::Matrix<double, 3, 3> P_fp = before.block<3, 3>(l0, I::kP);
+  for (Estimator* e : {&est, &ref}) {
+    for (int s = 0; s < 10; ++s) {
+      e->Propagate(ImuSample{(31 + s) * 5'000'000LL, Vector3d(0.1, 0, 0), Vector3d(0, 0, -9.81)});
+    }
+    e->AugmentClone();
+  }
+  expect_clone_part_equal();
+  const MatrixXd after = est.Covariance();
+  const int l1 = est.LandmarkIndex(0);
+  EXPECT_EQ(l1, l0 + I::kCloneSize);
+  EXPECT_EQ((after.block<3, 3>(l1, l1) - P_ff).norm(), 0.0);  // landmarks do not propagate
+  // The new clone copies the pose's correlation with the landmark at the clone time.
+  const int c = I::Clone(3) + I::kCloneP;
+  EXPECT_LT((after.block<3, 3>(l1, c) - after.block<3, 3>(l1, I::kP)).norm(), 1e-15);
+  EXPECT_GT(P_fp.norm(), 0.0);
+  est.MoveCloneToBack(0);
+  ref.MoveCloneToBack(0);
+  expect_clone_part_equal();
+  est.MarginalizeClone(1);
+  ref.MarginalizeClone(1);
+  expect_clone_part_equal();
+  EXPECT_EQ((est.Covariance().block<3, 3>(est.LandmarkIndex(0), est.LandmarkIndex(0)) - P_ff)
+                .norm(),
+            0.0);
+}
+
+TEST(Landmarks, MarginalizeInjectAndInflate) {
+  Estimator est = EstimatorWithClonesAndALandmark();
+  // Removing the landmark leaves exactly the covariance without it.
+  {
+    Estimator copy = est;
+    const MatrixXd before = copy.Covariance();
+    const int n = copy.LandmarkIndex(0);
+    copy.MarginalizeLandmark(0);
+    EXPECT_EQ(copy.num_landmarks(), 0);
+    EXPECT_EQ((copy.Covariance() - before.topLeftCorner(n, n)).norm(), 0.0);
+  }
+  // An update observing the landmark moves it, and the correlated pose.
+  const int l = est.LandmarkIndex(0);
+  MatrixXd H = MatrixXd::Zero(3, est.ErrorSize());
+  H.block<3, 3>(0, l).setIdentity();
+  const Vector3d p_before = est.landmarks()[0].p_N;
+  const Vector3d body_before = est.state().p_NB;
+  const Vector3d r(0.5, -0.2, 0.1);
+  ASSERT_TRUE(est.Update(H, r, 1e-6 * MatrixXd::Identity(3, 3), 1e9, MeasurementKind::kCamera)
+                  .accepted);
+  EXPECT_LT((est.landmarks()[0].p_N - (p_before + r)).norm(), 1e-3);
+  EXPECT_GT((est.state().p_NB - body_before).norm(), 1e-3);
+  // Inflation translates the landmark with the trajectory.
+  const MatrixXd before = est.Covariance();
+  est.InflatePositionVelocity(4.0);
+  const MatrixXd after = est.Covariance();
+  const Matrix3d Q_p = 3.0 * before.block<3, 3>(I::kP, I::kP);
+  EXPECT_LT((after.block<3, 3>(l, l) - before.block<3, 3>(l, l) - Q_p).norm(), 1e-12 * after.norm());
+  EXPECT_LT((after.block<3, 3>(l, I::kP) - before.block<3, 3>(l, I::kP) - Q_p).norm(),
+            1e-12 * after.norm());
+}
+
 TEST(Reset, CloneAttitudeInjectionKeepsClonesConsistent) {
   // An update that observes clone 0's position moves the clone and the correlated core state.
   Estimator est(EstimatorOptions{}, ImuNoise{}, TurningState());

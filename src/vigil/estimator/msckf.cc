@@ -1,7 +1,9 @@
 #include "vigil/estimator/msckf.h"
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/QR>
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <limits>
 
@@ -34,7 +36,7 @@ ProjectedFeature ProjectFeature(const Estimator& est, const Camera& camera,
                                 const std::vector<Vector2d>& xn, const Vector3d& p_NF,
                                 double sigma_n) {
   const int M = static_cast<int>(clone_indices.size());
-  const int n = I::Size(est.num_clones());
+  const int n = est.ErrorSize();
   MatrixXd H_x = MatrixXd::Zero(2 * M, n);
   MatrixXd H_f(2 * M, 3);
   VectorXd r(2 * M);
@@ -57,8 +59,13 @@ ProjectedFeature ProjectFeature(const Estimator& est, const Camera& camera,
   const MatrixXd Qt = qr.householderQ().transpose();
   ProjectedFeature out;
   out.dof = 2 * M - 3;
-  out.H_o = (Qt * H_x).bottomRows(out.dof);
-  out.r_o = (Qt * r).tail(out.dof);
+  const MatrixXd QtH = Qt * H_x;
+  const VectorXd Qtr = Qt * r;
+  out.H_o = QtH.bottomRows(out.dof);
+  out.r_o = Qtr.tail(out.dof);
+  out.H_xf = QtH.topRows<3>();
+  out.r_f = Qtr.head<3>();
+  out.R_f = qr.matrixQR().topRows<3>().triangularView<Eigen::Upper>();
   (void)sigma_n;
   return out;
 }
@@ -70,6 +77,98 @@ MsckfUpdater::MsckfUpdater(const VisualOptions& options, const Camera& camera,
   if (!(pixel_sigma_px > 0.0)) {
     throw InputError("pixel sigma must be > 0, got " + std::to_string(pixel_sigma_px));
   }
+}
+
+LandmarkObservation ObserveLandmark(const Estimator& est, const Camera& camera, int k,
+                                    const Vector2d& xn) {
+  CameraPointJacobians J;
+  const Vector3d p_C = CameraFramePoint(camera, est.state().R_BN(), est.state().p_NB,
+                                        est.landmarks()[k].p_N, &J);
+  const double iz = 1.0 / p_C.z();
+  Eigen::Matrix<double, 2, 3> J_pi;
+  J_pi << iz, 0.0, -p_C.x() * iz * iz, 0.0, iz, -p_C.y() * iz * iz;
+  LandmarkObservation obs;
+  obs.k = k;
+  obs.depth_m = p_C.z();
+  obs.r = xn - Vector2d(p_C.x() * iz, p_C.y() * iz);
+  obs.H_pose << J_pi * J.J_pCF_dp, J_pi * J.J_pCF_dtheta;
+  obs.H_f = J_pi * J.J_pCF_pNF;
+  return obs;
+}
+
+bool MsckfUpdater::WellLocated(const Estimator& est, const ProjectedFeature& pf,
+                               const MatrixXd& P, const Vector3d& p_NF) const {
+  // The landmark's covariance after Estimator::AugmentLandmark: R_f⁻¹(H_xf P H_xfᵀ + σ² I)R_f⁻ᵀ.
+  const double depth =
+      CameraFramePoint(camera_, est.state().R_BN(), est.state().p_NB, p_NF).z();
+  if (!(depth > 0.0)) return false;
+  Eigen::Matrix3d C = pf.H_xf * P * pf.H_xf.transpose();
+  C.diagonal().array() += sigma_n_ * sigma_n_;
+  const Eigen::Matrix3d R_inv = pf.R_f.triangularView<Eigen::Upper>().solve(
+      Eigen::Matrix3d::Identity());
+  const Eigen::Matrix3d P_ff = R_inv * C * R_inv.transpose();
+  const double sigma_max =
+      std::sqrt(Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(P_ff).eigenvalues().maxCoeff());
+  return sigma_max < options_.slam_max_relative_sigma * depth;
+}
+
+void MsckfUpdater::MarginalizeLostLandmarks(Estimator& est, const CameraFrame& frame) {
+  std::unordered_map<std::uint64_t, const FeatureObservation*> seen;
+  for (const FeatureObservation& f : frame.features) {
+    if (f.xn.allFinite()) seen[f.id] = &f;
+  }
+  const Eigen::Matrix3d R_BN = est.state().R_BN();
+  for (int k = est.num_landmarks() - 1; k >= 0; --k) {
+    const StateLandmark& l = est.landmarks()[k];
+    const auto it = tracks_.find(l.id);
+    const bool in_frame = seen.count(l.id) > 0;
+    const bool in_front =
+        CameraFramePoint(camera_, R_BN, est.state().p_NB, l.p_N).z() > 0.0;
+    const bool missed = it != tracks_.end() && it->second.slam_misses >= options_.slam_max_misses;
+    if (in_frame && in_front && !missed) continue;
+    est.MarginalizeLandmark(k);
+    ++stats_.slam_marginalized;
+    if (it != tracks_.end()) {
+      it->second.obs.clear();
+      it->second.slam_misses = 0;
+      if (!in_frame) tracks_.erase(it);
+    }
+  }
+}
+
+std::vector<LandmarkObservation> MsckfUpdater::SlamObservations(const Estimator& est,
+                                                                const CameraFrame& frame,
+                                                                const MatrixXd& P) {
+  std::vector<LandmarkObservation> out;
+  if (est.num_landmarks() == 0) return out;
+  const double sigma2 = sigma_n_ * sigma_n_;
+  const double gate = ChiSquareQuantile(options_.gate_probability, 2);
+  for (const FeatureObservation& f : frame.features) {
+    if (!f.xn.allFinite()) continue;
+    const int k = est.FindLandmark(f.id);
+    if (k < 0) continue;
+    const LandmarkObservation obs = ObserveLandmark(est, camera_, k, f.xn);
+    // Gate: S = H P Hᵀ + σ² I over the pose and landmark blocks.
+    const std::array<int, 3> at = {I::kP, I::kTheta, est.LandmarkIndex(k)};
+    Eigen::Matrix<double, 9, 9> P_s;
+    for (int a = 0; a < 3; ++a) {
+      for (int b = 0; b < 3; ++b) P_s.block<3, 3>(3 * a, 3 * b) = P.block<3, 3>(at[a], at[b]);
+    }
+    Eigen::Matrix<double, 2, 9> H_s;
+    H_s << obs.H_pose, obs.H_f;
+    Eigen::Matrix2d S = H_s * P_s * H_s.transpose();
+    S.diagonal().array() += sigma2;
+    const double nis = obs.r.dot(S.ldlt().solve(obs.r));
+    Track& track = tracks_[f.id];
+    if (!(obs.depth_m > 0.0) || !(nis < gate)) {
+      ++stats_.slam_rejected_gate;
+      ++track.slam_misses;
+      continue;
+    }
+    track.slam_misses = 0;
+    out.push_back(obs);
+  }
+  return out;
 }
 
 void MsckfUpdater::DropClone(Estimator& est, int j) {
@@ -86,7 +185,9 @@ std::vector<UpdateReport> MsckfUpdater::ProcessFrame(Estimator& est, const Camer
   std::vector<UpdateReport> reports;
   for (const FeatureObservation& f : frame.features) {
     if (!f.xn.allFinite()) continue;
-    tracks_[f.id].last_seen_ns = frame.t_ns;
+    Track& track = tracks_[f.id];
+    if (track.first_seen_ns < 0) track.first_seen_ns = frame.t_ns;
+    track.last_seen_ns = frame.t_ns;
   }
   const bool keyframe = est.num_clones() == 0 ||
                         (est.state().p_NB - last_clone_p_).norm() >= options_.keyframe_distance_m;
@@ -97,11 +198,15 @@ std::vector<UpdateReport> MsckfUpdater::ProcessFrame(Estimator& est, const Camer
     return reports;
   }
   ++stats_.keyframes;
+  MarginalizeLostLandmarks(est, frame);
   est.AugmentClone();
   last_clone_p_ = est.state().p_NB;
   const TimeNs t_clone = est.clones().back().t_ns;
   for (const FeatureObservation& f : frame.features) {
-    if (f.xn.allFinite()) tracks_[f.id].obs.emplace_back(t_clone, f.xn);
+    // A landmark's observations go to the landmark update below, not into its track.
+    if (f.xn.allFinite() && est.FindLandmark(f.id) < 0) {
+      tracks_[f.id].obs.emplace_back(t_clone, f.xn);
+    }
   }
 
   // Features to use now: tracks that ended, and tracks seen by the clone that is about to leave.
@@ -119,6 +224,13 @@ std::vector<UpdateReport> MsckfUpdater::ProcessFrame(Estimator& est, const Camer
   const auto t_tri = std::chrono::steady_clock::now();
   const MatrixXd P = est.Covariance();
   std::vector<ProjectedFeature> accepted;
+  std::vector<Vector3d> triangulated;                          // p_NF of each accepted feature
+  struct Promotion {
+    std::uint64_t id;
+    std::size_t accepted;  // index in `accepted`
+    TimeNs first_seen_ns;
+  };
+  std::vector<Promotion> promote;
   int rows = 0;
   const double sigma2 = sigma_n_ * sigma_n_;
   for (const std::uint64_t id : candidates) {
@@ -160,22 +272,60 @@ std::vector<UpdateReport> MsckfUpdater::ProcessFrame(Estimator& est, const Camer
       ++stats_.features_rejected_gate;
       continue;
     }
+    // Still tracked while the window cuts it: a candidate to stay in the state, if it is well
+    // located (a chance-consistent wrong track triangulates far or vaguely, and once in the
+    // state it would be updated again at every keyframe).
+    if (!ended && options_.max_slam_features > 0) {
+      if (WellLocated(est, pf, P, tri.p_N)) {
+        promote.push_back({id, accepted.size(), track.first_seen_ns});
+      } else {
+        ++stats_.slam_rejected_init;
+      }
+    }
     rows += pf.dof;
     accepted.push_back(std::move(pf));
+    triangulated.push_back(tri.p_N);
   }
+  // The youngest tracks first: a track the window cuts for the first time entered the image one
+  // window ago and has the most of its life ahead; one cut before is about to leave.
+  std::stable_sort(promote.begin(), promote.end(), [](const Promotion& a, const Promotion& b) {
+    return a.first_seen_ns > b.first_seen_ns;
+  });
+  const int room = std::max(0, options_.max_slam_features - est.num_landmarks());
+  if (static_cast<int>(promote.size()) > room) promote.resize(room);
+  const std::vector<LandmarkObservation> slam = SlamObservations(est, frame, P);
+  rows += 2 * static_cast<int>(slam.size());
   stats_.triangulation_ms_total += MsSince(t_tri);
 
-  if (!accepted.empty()) {
+  if (rows > 0) {
     const auto t_upd = std::chrono::steady_clock::now();
-    const int n = I::Size(est.num_clones());
-    MatrixXd H(rows, n);
+    // New landmarks first, from the rows the nullspace projection drops (no information about
+    // the state); the stacked update then corrects them through their cross-covariance.
+    for (const Promotion& pr : promote) {
+      const ProjectedFeature& pf = accepted[pr.accepted];
+      MatrixXd H_xf = MatrixXd::Zero(3, est.ErrorSize());
+      H_xf.leftCols(pf.H_xf.cols()) = pf.H_xf;
+      est.AugmentLandmark(pr.id, triangulated[pr.accepted], H_xf, pf.R_f, pf.r_f,
+                          sigma2 * Eigen::Matrix3d::Identity());
+      ++stats_.slam_initialized;
+    }
+    const int n = est.ErrorSize();
+    MatrixXd H = MatrixXd::Zero(rows, n);
     VectorXd r(rows);
     int row = 0;
     for (const ProjectedFeature& pf : accepted) {
-      H.middleRows(row, pf.dof) = pf.H_o;
+      H.block(row, 0, pf.dof, pf.H_o.cols()) = pf.H_o;
       r.segment(row, pf.dof) = pf.r_o;
       row += pf.dof;
     }
+    for (const LandmarkObservation& s : slam) {
+      H.block<2, 3>(row, I::kP) = s.H_pose.leftCols<3>();
+      H.block<2, 3>(row, I::kTheta) = s.H_pose.rightCols<3>();
+      H.block<2, 3>(row, est.LandmarkIndex(s.k)) = s.H_f;
+      r.segment<2>(row) = s.r;
+      row += 2;
+    }
+
     // QR compression when there are more rows than states (math.md §6.4); R stays σ² I.
     if (rows > n) {
       Eigen::HouseholderQR<MatrixXd> qr(H);
@@ -189,6 +339,7 @@ std::vector<UpdateReport> MsckfUpdater::ProcessFrame(Estimator& est, const Camer
                                  std::numeric_limits<double>::infinity(),
                                  MeasurementKind::kCamera));
     stats_.features_used += static_cast<int>(accepted.size());
+    stats_.slam_updates += static_cast<int>(slam.size());
     ++stats_.updates;
     stats_.update_ms_total += MsSince(t_upd);
   }

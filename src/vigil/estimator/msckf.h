@@ -1,7 +1,9 @@
 // The MSCKF visual update (math.md §6.3–6.4): pose clones at keyframes chosen by distance flown,
 // a sliding window, LOST triangulation from the current clone estimates, left-nullspace
 // projection of the feature Jacobian, a χ² gate per feature with dof 2M − 3, a stacked and
-// QR-compressed update, marginalisation of the oldest clone.
+// QR-compressed update, marginalisation of the oldest clone. Optionally (visual.max_slam_features
+// > 0) a track still alive when the window would cut it becomes a landmark in the state ("SLAM
+// feature"), updated at every keyframe from the current pose until its track ends.
 #pragma once
 
 #include <cstdint>
@@ -29,15 +31,25 @@ struct VisualStats {
   int features_rejected_gate = 0;
   int features_too_short = 0;
   int updates = 0;
+  int slam_initialized = 0;      ///< tracks that became state landmarks
+  int slam_updates = 0;          ///< landmark observations fused (one per landmark and keyframe)
+  int slam_rejected_gate = 0;    ///< landmark observations refused by the χ²₂ gate
+  int slam_marginalized = 0;     ///< landmarks removed from the state
+  int slam_rejected_init = 0;    ///< tracks not kept: triangulated behind or too vaguely
   std::vector<double> frame_ms;          ///< wall time of ProcessFrame, per frame
   double triangulation_ms_total = 0.0;   ///< LOST + Jacobians + nullspace projection
   double update_ms_total = 0.0;          ///< stacked EKF update
 };
 
-/// One feature's linearised, nullspace-projected measurement (math.md §6.4).
+/// One feature's linearised, nullspace-projected measurement (math.md §6.4), and the three rows
+/// the projection drops, which carry the feature: r_f = H_xf δx + R_f δf + n_f with R_f upper
+/// triangular (what a landmark initialisation needs, Estimator::AugmentLandmark).
 struct ProjectedFeature {
   Eigen::VectorXd r_o;  ///< 2M − 3 residual
-  Eigen::MatrixXd H_o;  ///< (2M − 3) × (15 + 6N)
+  Eigen::MatrixXd H_o;  ///< (2M − 3) × n, n the error-state size at projection
+  Eigen::Vector3d r_f = Eigen::Vector3d::Zero();
+  Eigen::MatrixXd H_xf;  ///< 3 × n
+  Eigen::Matrix3d R_f = Eigen::Matrix3d::Zero();
   double nis = 0.0;
   int dof = 0;
 };
@@ -48,6 +60,21 @@ ProjectedFeature ProjectFeature(const Estimator& est, const Camera& camera,
                                 const std::vector<int>& clone_indices,
                                 const std::vector<Eigen::Vector2d>& xn,
                                 const Eigen::Vector3d& p_NF, double sigma_n);
+
+/// One observation of state landmark k from the current pose: r = xn − π(p_C) ≈ H_pose [δp; δθ]
+/// + H_f δf + n (math.md 4.4 at the current pose, with f = 1).
+struct LandmarkObservation {
+  Eigen::Vector2d r = Eigen::Vector2d::Zero();
+  Eigen::Matrix<double, 2, 6> H_pose = Eigen::Matrix<double, 2, 6>::Zero();  ///< over [δp, δθ]
+  Eigen::Matrix<double, 2, 3> H_f = Eigen::Matrix<double, 2, 3>::Zero();
+  double depth_m = 0.0;  ///< z of the landmark in the camera frame
+  int k = 0;
+};
+
+/// Linearises the observation xn (normalised) of landmark k at the estimator's current pose.
+/// Exposed for tests.
+LandmarkObservation ObserveLandmark(const Estimator& est, const Camera& camera, int k,
+                                    const Eigen::Vector2d& xn);
 
 class MsckfUpdater {
  public:
@@ -64,10 +91,21 @@ class MsckfUpdater {
  private:
   struct Track {
     std::vector<std::pair<TimeNs, Eigen::Vector2d>> obs;  ///< (clone time, xn) per keyframe
+    TimeNs first_seen_ns = -1;  ///< -1 until the first frame
     TimeNs last_seen_ns = 0;
+    int slam_misses = 0;  ///< consecutive gate refusals while a landmark
   };
 
   void DropClone(Estimator& est, int j);
+  /// Whether a feature triangulated at p_NF would enter the state in front of the camera with
+  /// its largest σ below visual.slam_max_relative_sigma × depth.
+  bool WellLocated(const Estimator& est, const ProjectedFeature& pf, const Eigen::MatrixXd& P,
+                   const Eigen::Vector3d& p_NF) const;
+  /// Landmarks whose track is not in this frame (or lost behind the camera) leave the state.
+  void MarginalizeLostLandmarks(Estimator& est, const CameraFrame& frame);
+  /// Gated landmark observations of this keyframe.
+  std::vector<LandmarkObservation> SlamObservations(const Estimator& est, const CameraFrame& frame,
+                                         const Eigen::MatrixXd& P);
 
   VisualOptions options_;
   Camera camera_;

@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "vigil/core/random.h"
 #include "vigil/core/so3.h"
 
@@ -183,6 +185,145 @@ TEST(Msckf, FrameWhoseTracksAreAllWrongIsGatedOut) {
   EXPECT_TRUE(est.Covariance().allFinite());
   // Straight, level, unaided flight from the origin at 25 m/s: the state only propagated.
   EXPECT_NEAR(est.state().p_NB.x(), 25.0 * ToSeconds(t), 1e-6);
+}
+
+TEST(Msckf, LandmarkObservationJacobianMatchesNumericDifferentiation) {
+  const Camera cam{CameraOptions{}};
+  Estimator est = FlightWithClones(2);
+  MatrixXd H_x = MatrixXd::Zero(3, est.ErrorSize());
+  H_x.block<3, 3>(0, I::kP) = -Eigen::Matrix3d::Identity();
+  const Vector3d p_NF(60.0, -25.0, 2.0);
+  est.AugmentLandmark(5, p_NF, H_x, Eigen::Matrix3d::Identity(), Vector3d::Zero(),
+                      Eigen::Matrix3d::Identity());
+  const Vector2d xn(0.07, -0.11);
+  const LandmarkObservation obs = ObserveLandmark(est, cam, 0, xn);
+  const NominalState& x = est.state();
+  auto residual = [&](const Vector3d& dp, const Vector3d& dtheta, const Vector3d& df) {
+    const Vector3d p_C = CameraFramePoint(cam, Exp(dtheta) * x.R_BN(), x.p_NB + dp,
+                                          est.landmarks()[0].p_N + df);
+    return Vector2d(xn - Vector2d(p_C.x() / p_C.z(), p_C.y() / p_C.z()));
+  };
+  const double eps = 1e-6;
+  const Vector3d z = Vector3d::Zero();
+  Eigen::Matrix<double, 2, 6> H_pose;
+  Eigen::Matrix<double, 2, 3> H_f;
+  for (int k = 0; k < 3; ++k) {
+    const Vector3d e = eps * Vector3d::Unit(k);
+    H_pose.col(k) = (residual(e, z, z) - residual(-e, z, z)) / (-2 * eps);
+    H_pose.col(3 + k) = (residual(z, e, z) - residual(z, -e, z)) / (-2 * eps);
+    H_f.col(k) = (residual(z, z, e) - residual(z, z, -e)) / (-2 * eps);
+  }
+  EXPECT_LT((obs.H_pose - H_pose).norm(), 1e-6 * H_pose.norm());
+  EXPECT_LT((obs.H_f - H_f).norm(), 1e-6 * H_f.norm());
+  EXPECT_LT((obs.r - residual(z, z, z)).norm(), 1e-15);
+  EXPECT_GT(obs.depth_m, 100.0);
+}
+
+/// Noise-free features of a ground grid seen from a straight level flight at 150 m, 25 m/s,
+/// 20 frames per second, flown `seconds` long by the estimator on exact IMU data.
+struct PerfectFlight {
+  Camera cam{CameraOptions{}};
+  EstimatorOptions options;
+  VisualOptions visual;
+  std::vector<Vector3d> ground;
+  PerfectFlight() {
+    options.max_clones = 8;
+    for (int i = -20; i < 400; ++i) {
+      for (int j = -8; j <= 8; ++j) ground.emplace_back(10.0 * i + 3.0, 10.0 * j + 1.0, 0.0);
+    }
+  }
+  CameraFrame Frame(TimeNs t, const Vector3d& p_NB) const {
+    CameraFrame f;
+    f.t_ns = t;
+    for (std::size_t i = 0; i < ground.size(); ++i) {
+      const Vector3d p_C = CameraFramePoint(cam, Eigen::Matrix3d::Identity(), p_NB, ground[i]);
+      const Vector2d xn(p_C.x() / p_C.z(), p_C.y() / p_C.z());
+      const Vector2d uv(400 * xn.x() + 319.5, 400 * xn.y() + 239.5);
+      if (uv.x() < 0 || uv.x() > 639 || uv.y() < 0 || uv.y() > 479) continue;
+      f.features.push_back({i, uv, xn});
+    }
+    return f;
+  }
+};
+
+TEST(Msckf, SlamFeaturesAreInitialisedUpdatedAndMarginalisedOnAPerfectFlight) {
+  PerfectFlight h;
+  h.visual.max_slam_features = 10;
+  NominalState x0;
+  x0.p_NB = Vector3d(0, 0, -150);
+  x0.v_B = Vector3d(25, 0, 0);
+  Estimator est(h.options, ImuNoise{}, x0);
+  MsckfUpdater updater(h.visual, h.cam, 0.7);
+  ImuSample imu{0, Vector3d::Zero(), Vector3d(0, 0, -9.81)};
+  est.Propagate(imu);
+  TimeNs t = 0;
+  int most_landmarks = 0;
+  for (int frame = 0; frame < 20 * 40; ++frame) {
+    for (int s = 0; s < 10; ++s) {
+      imu.t_ns = (t += 5'000'000);
+      est.Propagate(imu);
+    }
+    updater.ProcessFrame(est, h.Frame(t, Vector3d(25.0 * ToSeconds(t), 0, -150)));
+    most_landmarks = std::max(most_landmarks, est.num_landmarks());
+    for (const StateLandmark& l : est.landmarks()) {
+      ASSERT_LT((l.p_N - h.ground[l.id]).norm(), 1e-3) << "landmark " << l.id;
+    }
+  }
+  const VisualStats& st = updater.stats();
+  EXPECT_GT(st.slam_initialized, 10);
+  EXPECT_GT(st.slam_updates, 5 * st.slam_initialized);  // each kept for several keyframes
+  EXPECT_GT(st.slam_marginalized, 0);
+  EXPECT_EQ(st.slam_rejected_gate, 0);
+  EXPECT_EQ(most_landmarks, 10);
+  EXPECT_EQ(est.ErrorSize(), I::Size(est.num_clones(), est.num_landmarks()));
+  // Exact data: the estimate stays on the truth, the covariance finite and symmetric.
+  EXPECT_LT((est.state().p_NB - Vector3d(25.0 * ToSeconds(t), 0, -150)).norm(), 1e-3);
+  const MatrixXd P = est.Covariance();
+  EXPECT_TRUE(P.allFinite());
+  EXPECT_LT((P - P.transpose()).norm(), 1e-12 * P.norm());
+}
+
+TEST(Msckf, SlamLandmarkWhoseTrackGoesWrongLeavesTheState) {
+  // The same flight, then every track's pixels jump to random places: each landmark's next
+  // observations are refused by its gate, it leaves the state, and no wrong pixel reaches a
+  // landmark. (A wrong MSCKF track can still pass its 95 % gate by chance; that is the MSCKF's
+  // own behaviour, bounded here by the 10 cm the state may move in the 5 s after the jump.)
+  PerfectFlight h;
+  h.visual.max_slam_features = 10;
+  NominalState x0;
+  x0.p_NB = Vector3d(0, 0, -150);
+  x0.v_B = Vector3d(25, 0, 0);
+  Estimator est(h.options, ImuNoise{}, x0);
+  MsckfUpdater updater(h.visual, h.cam, 0.7);
+  ImuSample imu{0, Vector3d::Zero(), Vector3d(0, 0, -9.81)};
+  est.Propagate(imu);
+  TimeNs t = 0;
+  Rng rng(3);
+  constexpr int kJump = 20 * 15;
+  int landmarks_at_jump = 0;
+  int slam_updates_at_jump = 0;
+  for (int frame = 0; frame < 20 * 20; ++frame) {
+    for (int s = 0; s < 10; ++s) {
+      imu.t_ns = (t += 5'000'000);
+      est.Propagate(imu);
+    }
+    CameraFrame f = h.Frame(t, Vector3d(25.0 * ToSeconds(t), 0, -150));
+    if (frame == kJump) {
+      landmarks_at_jump = est.num_landmarks();
+      slam_updates_at_jump = updater.stats().slam_updates;
+    }
+    if (frame >= kJump) {
+      for (FeatureObservation& o : f.features) {
+        o.xn = 0.5 * Vector2d(rng.Uniform(-1, 1), rng.Uniform(-1, 1));
+      }
+    }
+    updater.ProcessFrame(est, f);
+  }
+  ASSERT_GT(landmarks_at_jump, 0);
+  EXPECT_EQ(est.num_landmarks(), 0);
+  EXPECT_GE(updater.stats().slam_rejected_gate, landmarks_at_jump);
+  EXPECT_EQ(updater.stats().slam_updates, slam_updates_at_jump);
+  EXPECT_LT((est.state().p_NB - Vector3d(25.0 * ToSeconds(t), 0, -150)).norm(), 0.1);
 }
 
 }  // namespace

@@ -50,6 +50,9 @@ void VisualOptions::Validate(const std::string& where) const {
   RequireInRange(min_clones_per_feature, 2, 1000, where, "min_clones_per_feature");
   RequireInRange(gate_probability, 0.5, 1.0, where, "gate_probability");
   RequireInRange(max_features_per_update, 1, 100000, where, "max_features_per_update");
+  RequireInRange(max_slam_features, 0, 1000, where, "max_slam_features");
+  RequireInRange(slam_max_misses, 1, 1000, where, "slam_max_misses");
+  RequireInRange(slam_max_relative_sigma, 1e-6, 10.0, where, "slam_max_relative_sigma");
   RequireInRange(paper_min_views, 2, 100000, where, "paper_min_views");
   RequireInRange(paper_reprojection_probability, 0.5, 1.0, where, "paper_reprojection_probability");
   lost.Validate(where + ".lost");

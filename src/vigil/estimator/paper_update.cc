@@ -28,7 +28,7 @@ std::vector<UpdateReport> PaperUpdater::ProcessFrame(Estimator& est, const Camer
   const auto t_frame = std::chrono::steady_clock::now();
   ++stats_.frames;
   std::vector<UpdateReport> reports;
-  const int n = I::Size(est.num_clones());
+  const int n = est.ErrorSize();
   const double sigma2 = sigma_n_ * sigma_n_;
   const double gate = ChiSquareQuantile(options_.gate_probability, 2);
   const MatrixXd P = est.Covariance();

@@ -1,7 +1,9 @@
 // Nominal state, pose clones and error-state indexing of the ESKF (math.md §3.1, §6.4).
 // Error state: [δp, δθ, δv_b, δβ_a, δβ_ω] (15) followed by one [δp_j, δθ_j] block (6) per pose
-// clone. δθ is the left perturbation of q_BN: R_t = Exp(δθ) R (a body-frame error).
+// clone, then one δp_f block (3) per SLAM landmark (math.md §6.2 option B kept in the state). δθ is the left perturbation of q_BN: R_t = Exp(δθ) R (a body-frame error).
 #pragma once
+
+#include <cstdint>
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -32,8 +34,18 @@ struct ErrorIndex {
 
   /// First index of clone j's block.
   static constexpr int Clone(int j) { return kCoreSize + kCloneSize * j; }
-  /// Size of the error state with n clones.
+  static constexpr int kLandmarkSize = 3;  ///< δp_f of a SLAM landmark, in N
+
+  /// Size of the error state with n clones (and no landmarks): also the first landmark index.
   static constexpr int Size(int n_clones) { return kCoreSize + kCloneSize * n_clones; }
+  /// First index of landmark k's block, with n clones.
+  static constexpr int Landmark(int n_clones, int k) {
+    return Size(n_clones) + kLandmarkSize * k;
+  }
+  /// Size of the error state with n clones and m landmarks.
+  static constexpr int Size(int n_clones, int n_landmarks) {
+    return Size(n_clones) + kLandmarkSize * n_landmarks;
+  }
 };
 
 using Matrix15d = Eigen::Matrix<double, ErrorIndex::kCoreSize, ErrorIndex::kCoreSize>;
@@ -58,6 +70,12 @@ struct PoseClone {
   TimeNs t_ns = 0;
   Eigen::Vector3d p_NB = Eigen::Vector3d::Zero();
   Eigen::Quaterniond q_BN = Eigen::Quaterniond::Identity();
+};
+
+/// A ground point kept in the state (a "SLAM feature"): a track that outlived the clone window.
+struct StateLandmark {
+  std::uint64_t id = 0;                          ///< the feature track's id
+  Eigen::Vector3d p_N = Eigen::Vector3d::Zero();  ///< m, in N
 };
 
 }  // namespace vigil

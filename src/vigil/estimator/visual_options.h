@@ -19,6 +19,15 @@ struct VisualOptions {
   int min_clones_per_feature = 3;  ///< MSCKF: clones a track needs before it is used
   double gate_probability = 0.95;  ///< χ² quantile of the per-feature gate (dof 2M - 3)
   int max_features_per_update = 80;  ///< MSCKF: most features stacked into one update
+  /// MSCKF: most tracks kept in the state as landmarks when they outlive the clone window
+  /// (0 = none, pure MSCKF).
+  int max_slam_features = 0;
+  /// MSCKF: a landmark whose observation the gate refuses at this many keyframes in a row
+  /// leaves the state.
+  int slam_max_misses = 2;
+  /// MSCKF: a track enters the state only if its largest position σ there is below this
+  /// fraction of its depth (a well-triangulated ground point at 150 m has ~1 %).
+  double slam_max_relative_sigma = 0.1;
   /// paper: views before a landmark is used. 40 frames (2 s, ~50 m of baseline): with 5 or 20,
   /// landmarks triangulated from poses whose attitude still drifts with the unknown gyro bias
   /// made the filter overconfident within a second and its gate then refused every GPS fix.
@@ -46,6 +55,12 @@ struct VisualOptions {
     v("min_clones_per_feature", min_clones_per_feature, "MSCKF: clones a track needs (>= 2)");
     v("gate_probability", gate_probability, "χ² quantile of the per-feature gate");
     v("max_features_per_update", max_features_per_update, "MSCKF: features per update");
+    v("max_slam_features", max_slam_features,
+      "MSCKF: tracks kept in the state as landmarks once they outlive the window; 0 = none");
+    v("slam_max_misses", slam_max_misses,
+      "MSCKF: consecutive gate refusals before a landmark leaves the state");
+    v("slam_max_relative_sigma", slam_max_relative_sigma,
+      "MSCKF: largest landmark sigma / depth for a track to enter the state");
     v("paper_min_views", paper_min_views, "paper mode: views before a landmark is used");
     v("paper_reprojection_probability", paper_reprojection_probability,
       "paper mode: χ² quantile of LOST's reprojection test on landmarks; 1 = off");
