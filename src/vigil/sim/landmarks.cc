@@ -1,6 +1,7 @@
 #include "vigil/sim/landmarks.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <map>
 #include <unordered_set>
@@ -22,6 +23,57 @@ std::uint64_t Mix(std::uint64_t x) {
   x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
   x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
   return x ^ (x >> 31);
+}
+
+/// A landmark in the image: its id and true pixel.
+struct Seen {
+  std::uint64_t id;
+  Eigen::Vector2d uv;
+};
+
+/// The features a frame reports: every visible tracked one (at most `cap`), then new ones into
+/// the cells of an 8 × 6 image grid with the fewest features, in a seeded pseudo-random order
+/// inside a cell. Returned in id order of selection (tracked first).
+std::vector<Seen> SelectTracks(const std::vector<Seen>& visible,
+                               const std::unordered_set<std::uint64_t>& tracked, int cap,
+                               int width, int height, std::uint64_t seed) {
+  constexpr int kCols = 8;
+  constexpr int kRows = 6;
+  auto cell = [&](const Eigen::Vector2d& uv) {
+    const int c = std::clamp(static_cast<int>((uv.x() + 0.5) * kCols / width), 0, kCols - 1);
+    const int r = std::clamp(static_cast<int>((uv.y() + 0.5) * kRows / height), 0, kRows - 1);
+    return r * kCols + c;
+  };
+  std::vector<Seen> out;
+  std::array<int, kCols * kRows> count{};
+  std::array<std::vector<std::pair<std::uint64_t, Seen>>, kCols * kRows> fresh;
+  for (const Seen& s : visible) {
+    if (tracked.count(s.id) > 0) {
+      out.push_back(s);
+      ++count[cell(s.uv)];
+    } else {
+      fresh[cell(s.uv)].emplace_back(Mix(seed ^ Mix(s.id)), s);
+    }
+  }
+  std::sort(out.begin(), out.end(), [](const Seen& a, const Seen& b) { return a.id < b.id; });
+  if (static_cast<int>(out.size()) >= cap) {
+    out.resize(cap);
+    return out;
+  }
+  std::array<std::size_t, kCols * kRows> next{};
+  for (auto& f : fresh) {
+    std::sort(f.begin(), f.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  }
+  while (static_cast<int>(out.size()) < cap) {
+    int best = -1;
+    for (int b = 0; b < kCols * kRows; ++b) {
+      if (next[b] < fresh[b].size() && (best < 0 || count[b] < count[best])) best = b;
+    }
+    if (best < 0) break;
+    out.push_back(fresh[best][next[best]++].second);
+    ++count[best];
+  }
+  return out;
 }
 
 // Cell (i, j) → 42-bit key (21 bits each, ±1M cells of 50 m: ±52 000 km); a landmark id is the
@@ -159,10 +211,6 @@ std::vector<CameraFrame> SimulateCameraFrames(const std::vector<TruthSample>& tr
     const auto j0 = static_cast<std::int64_t>(std::floor((y_lo - pad) / kCellM));
     const auto j1 = static_cast<std::int64_t>(std::floor((y_hi + pad) / kCellM));
 
-    struct Seen {
-      std::uint64_t id;
-      Eigen::Vector2d uv;
-    };
     std::vector<Seen> visible;
     for (std::int64_t i = i0; i <= i1; ++i) {
       for (std::int64_t j = j0; j <= j1; ++j) {
@@ -173,13 +221,11 @@ std::vector<CameraFrame> SimulateCameraFrames(const std::vector<TruthSample>& tr
         }
       }
     }
-    // Existing tracks first, then new ones in id order, up to the cap.
-    std::stable_sort(visible.begin(), visible.end(), [&](const Seen& a, const Seen& b) {
-      const bool ta = tracked.count(a.id) > 0, tb = tracked.count(b.id) > 0;
-      if (ta != tb) return ta;
-      return a.id < b.id;
-    });
-    if (static_cast<int>(visible.size()) > options.max_tracks) visible.resize(options.max_tracks);
+    // Existing tracks first; new ones, up to the cap, where the image has the fewest tracks, as
+    // a detector with a spatial grid does (ids follow the ground cells, so taking new tracks in
+    // id order would start them all at one edge of the footprint: at the trailing edge when
+    // flying north, where they die within seconds).
+    visible = SelectTracks(visible, tracked, options.max_tracks, co.width, co.height, seed);
 
     CameraFrame frame;
     frame.t_ns = t.t_ns;
