@@ -20,8 +20,10 @@ struct VisualOptions {
   double gate_probability = 0.95;  ///< χ² quantile of the per-feature gate (dof 2M - 3)
   int max_features_per_update = 80;  ///< MSCKF: most features stacked into one update
   /// MSCKF: most tracks kept in the state as landmarks when they outlive the clone window
-  /// (0 = none, pure MSCKF).
-  int max_slam_features = 0;
+  /// (0 = none, pure MSCKF). Measured, 20 seeds (docs/benchmarks.md): 20 landmarks halve the
+  /// straight 3 km drift (0.365 → 0.186 %) and cut the 10 km descent from 600 m from 7.1 % to
+  /// 0.31 % with its NEES back inside the bounds, at about twice the update cost.
+  int max_slam_features = 20;
   /// MSCKF: a landmark whose observation the gate refuses at this many keyframes in a row
   /// leaves the state.
   int slam_max_misses = 2;

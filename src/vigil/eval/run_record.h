@@ -62,6 +62,10 @@ struct Metrics {
   int visual_features_used = 0;
   int visual_features_rejected_triangulation = 0;  ///< LOST refused the feature (any status)
   int visual_features_rejected_gate = 0;           ///< the per-feature χ² gate refused it
+  int visual_slam_initialized = 0;     ///< tracks that became state landmarks (MSCKF)
+  int visual_slam_updates = 0;         ///< landmark observations fused
+  int visual_slam_rejected_gate = 0;   ///< landmark observations refused by their gate
+  int visual_slam_rejected_init = 0;   ///< tracks not kept: behind the camera or too vague
   // GPS integrity (pipeline/integrity_gate.h ComputeIntegrityMetrics), from the attack labels.
   int gps_attack_detected = 0;       ///< 1: an alarm was raised at an attacked fix
   double gps_detect_delay_s = std::numeric_limits<double>::quiet_NaN();  ///< first alarm - start

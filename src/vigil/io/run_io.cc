@@ -370,6 +370,10 @@ void ForEachMetric(M& m, F&& f) {
   f("visual_features_used", m.visual_features_used);
   f("visual_features_rejected_triangulation", m.visual_features_rejected_triangulation);
   f("visual_features_rejected_gate", m.visual_features_rejected_gate);
+  f("visual_slam_initialized", m.visual_slam_initialized);
+  f("visual_slam_updates", m.visual_slam_updates);
+  f("visual_slam_rejected_gate", m.visual_slam_rejected_gate);
+  f("visual_slam_rejected_init", m.visual_slam_rejected_init);
   f("gps_attack_detected", m.gps_attack_detected);
   f("gps_detect_delay_s", m.gps_detect_delay_s);
   f("e2d_max_during_attack_m", m.e2d_max_during_attack_m);

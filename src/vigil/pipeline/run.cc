@@ -248,6 +248,10 @@ RunRecord RunFilter(const Dataset& data, const Config& config, const ProgressFn&
       m.visual_features_used = vs->features_used;
       m.visual_features_rejected_triangulation = vs->features_rejected_triangulation;
       m.visual_features_rejected_gate = vs->features_rejected_gate;
+      m.visual_slam_initialized = vs->slam_initialized;
+      m.visual_slam_updates = vs->slam_updates;
+      m.visual_slam_rejected_gate = vs->slam_rejected_gate;
+      m.visual_slam_rejected_init = vs->slam_rejected_init;
     }
   }
   rec.metrics.wall_s = wall_s;
