@@ -6,6 +6,7 @@
 #include <array>
 #include <chrono>
 #include <limits>
+#include <unordered_set>
 
 #include "vigil/core/chi2.h"
 #include "vigil/core/error.h"
@@ -113,9 +114,9 @@ bool MsckfUpdater::WellLocated(const Estimator& est, const ProjectedFeature& pf,
 }
 
 void MsckfUpdater::MarginalizeLostLandmarks(Estimator& est, const CameraFrame& frame) {
-  std::unordered_map<std::uint64_t, const FeatureObservation*> seen;
+  std::unordered_set<std::uint64_t> seen;
   for (const FeatureObservation& f : frame.features) {
-    if (f.xn.allFinite()) seen[f.id] = &f;
+    if (f.xn.allFinite()) seen.insert(f.id);
   }
   const Eigen::Matrix3d R_BN = est.state().R_BN();
   for (int k = est.num_landmarks() - 1; k >= 0; --k) {

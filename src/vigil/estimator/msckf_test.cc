@@ -219,24 +219,51 @@ TEST(Msckf, LandmarkObservationJacobianMatchesNumericDifferentiation) {
   EXPECT_GT(obs.depth_m, 100.0);
 }
 
-/// Noise-free features of a ground grid seen from a straight level flight at 150 m, 25 m/s,
-/// 20 frames per second, flown `seconds` long by the estimator on exact IMU data.
+/// A straight level flight at 150 m, 25 m/s, flown by an estimator (8 clones) on exact IMU
+/// data, with noise-free features of a 10 m ground grid at 20 frames per second.
 struct PerfectFlight {
   Camera cam{CameraOptions{}};
-  EstimatorOptions options;
-  VisualOptions visual;
   std::vector<Vector3d> ground;
-  PerfectFlight() {
-    options.max_clones = 8;
+  Estimator est;
+  MsckfUpdater updater;
+  ImuSample imu{0, Vector3d::Zero(), Vector3d(0, 0, -9.81)};
+  TimeNs t = 0;
+
+  explicit PerfectFlight(int max_slam_features)
+      : est(Options(), ImuNoise{}, Start()), updater(Visual(max_slam_features), cam, 0.7) {
     for (int i = -20; i < 400; ++i) {
       for (int j = -8; j <= 8; ++j) ground.emplace_back(10.0 * i + 3.0, 10.0 * j + 1.0, 0.0);
     }
+    est.Propagate(imu);
   }
-  CameraFrame Frame(TimeNs t, const Vector3d& p_NB) const {
+  static EstimatorOptions Options() {
+    EstimatorOptions o;
+    o.max_clones = 8;
+    return o;
+  }
+  static VisualOptions Visual(int max_slam_features) {
+    VisualOptions v;
+    v.max_slam_features = max_slam_features;
+    return v;
+  }
+  static NominalState Start() {
+    NominalState x0;
+    x0.p_NB = Vector3d(0, 0, -150);
+    x0.v_B = Vector3d(25, 0, 0);
+    return x0;
+  }
+  Vector3d TruePosition() const { return Vector3d(25.0 * ToSeconds(t), 0, -150); }
+  /// Propagates 50 ms and returns the true frame there.
+  CameraFrame Next() {
+    for (int s = 0; s < 10; ++s) {
+      imu.t_ns = (t += 5'000'000);
+      est.Propagate(imu);
+    }
     CameraFrame f;
     f.t_ns = t;
     for (std::size_t i = 0; i < ground.size(); ++i) {
-      const Vector3d p_C = CameraFramePoint(cam, Eigen::Matrix3d::Identity(), p_NB, ground[i]);
+      const Vector3d p_C =
+          CameraFramePoint(cam, Eigen::Matrix3d::Identity(), TruePosition(), ground[i]);
       const Vector2d xn(p_C.x() / p_C.z(), p_C.y() / p_C.z());
       const Vector2d uv(400 * xn.x() + 319.5, 400 * xn.y() + 239.5);
       if (uv.x() < 0 || uv.x() > 639 || uv.y() < 0 || uv.y() > 479) continue;
@@ -247,38 +274,25 @@ struct PerfectFlight {
 };
 
 TEST(Msckf, SlamFeaturesAreInitialisedUpdatedAndMarginalisedOnAPerfectFlight) {
-  PerfectFlight h;
-  h.visual.max_slam_features = 10;
-  NominalState x0;
-  x0.p_NB = Vector3d(0, 0, -150);
-  x0.v_B = Vector3d(25, 0, 0);
-  Estimator est(h.options, ImuNoise{}, x0);
-  MsckfUpdater updater(h.visual, h.cam, 0.7);
-  ImuSample imu{0, Vector3d::Zero(), Vector3d(0, 0, -9.81)};
-  est.Propagate(imu);
-  TimeNs t = 0;
+  PerfectFlight h(10);
   int most_landmarks = 0;
   for (int frame = 0; frame < 20 * 40; ++frame) {
-    for (int s = 0; s < 10; ++s) {
-      imu.t_ns = (t += 5'000'000);
-      est.Propagate(imu);
-    }
-    updater.ProcessFrame(est, h.Frame(t, Vector3d(25.0 * ToSeconds(t), 0, -150)));
-    most_landmarks = std::max(most_landmarks, est.num_landmarks());
-    for (const StateLandmark& l : est.landmarks()) {
+    h.updater.ProcessFrame(h.est, h.Next());
+    most_landmarks = std::max(most_landmarks, h.est.num_landmarks());
+    for (const StateLandmark& l : h.est.landmarks()) {
       ASSERT_LT((l.p_N - h.ground[l.id]).norm(), 1e-3) << "landmark " << l.id;
     }
   }
-  const VisualStats& st = updater.stats();
+  const VisualStats& st = h.updater.stats();
   EXPECT_GT(st.slam_initialized, 10);
   EXPECT_GT(st.slam_updates, 5 * st.slam_initialized);  // each kept for several keyframes
   EXPECT_GT(st.slam_marginalized, 0);
   EXPECT_EQ(st.slam_rejected_gate, 0);
   EXPECT_EQ(most_landmarks, 10);
-  EXPECT_EQ(est.ErrorSize(), I::Size(est.num_clones(), est.num_landmarks()));
+  EXPECT_EQ(h.est.ErrorSize(), I::Size(h.est.num_clones(), h.est.num_landmarks()));
   // Exact data: the estimate stays on the truth, the covariance finite and symmetric.
-  EXPECT_LT((est.state().p_NB - Vector3d(25.0 * ToSeconds(t), 0, -150)).norm(), 1e-3);
-  const MatrixXd P = est.Covariance();
+  EXPECT_LT((h.est.state().p_NB - h.TruePosition()).norm(), 1e-3);
+  const MatrixXd P = h.est.Covariance();
   EXPECT_TRUE(P.allFinite());
   EXPECT_LT((P - P.transpose()).norm(), 1e-12 * P.norm());
 }
@@ -288,42 +302,29 @@ TEST(Msckf, SlamLandmarkWhoseTrackGoesWrongLeavesTheState) {
   // observations are refused by its gate, it leaves the state, and no wrong pixel reaches a
   // landmark. (A wrong MSCKF track can still pass its 95 % gate by chance; that is the MSCKF's
   // own behaviour, bounded here by the 10 cm the state may move in the 5 s after the jump.)
-  PerfectFlight h;
-  h.visual.max_slam_features = 10;
-  NominalState x0;
-  x0.p_NB = Vector3d(0, 0, -150);
-  x0.v_B = Vector3d(25, 0, 0);
-  Estimator est(h.options, ImuNoise{}, x0);
-  MsckfUpdater updater(h.visual, h.cam, 0.7);
-  ImuSample imu{0, Vector3d::Zero(), Vector3d(0, 0, -9.81)};
-  est.Propagate(imu);
-  TimeNs t = 0;
+  PerfectFlight h(10);
   Rng rng(3);
   constexpr int kJump = 20 * 15;
   int landmarks_at_jump = 0;
   int slam_updates_at_jump = 0;
   for (int frame = 0; frame < 20 * 20; ++frame) {
-    for (int s = 0; s < 10; ++s) {
-      imu.t_ns = (t += 5'000'000);
-      est.Propagate(imu);
-    }
-    CameraFrame f = h.Frame(t, Vector3d(25.0 * ToSeconds(t), 0, -150));
+    CameraFrame f = h.Next();
     if (frame == kJump) {
-      landmarks_at_jump = est.num_landmarks();
-      slam_updates_at_jump = updater.stats().slam_updates;
+      landmarks_at_jump = h.est.num_landmarks();
+      slam_updates_at_jump = h.updater.stats().slam_updates;
     }
     if (frame >= kJump) {
       for (FeatureObservation& o : f.features) {
         o.xn = 0.5 * Vector2d(rng.Uniform(-1, 1), rng.Uniform(-1, 1));
       }
     }
-    updater.ProcessFrame(est, f);
+    h.updater.ProcessFrame(h.est, f);
   }
   ASSERT_GT(landmarks_at_jump, 0);
-  EXPECT_EQ(est.num_landmarks(), 0);
-  EXPECT_GE(updater.stats().slam_rejected_gate, landmarks_at_jump);
-  EXPECT_EQ(updater.stats().slam_updates, slam_updates_at_jump);
-  EXPECT_LT((est.state().p_NB - Vector3d(25.0 * ToSeconds(t), 0, -150)).norm(), 0.1);
+  EXPECT_EQ(h.est.num_landmarks(), 0);
+  EXPECT_GE(h.updater.stats().slam_rejected_gate, landmarks_at_jump);
+  EXPECT_EQ(h.updater.stats().slam_updates, slam_updates_at_jump);
+  EXPECT_LT((h.est.state().p_NB - h.TruePosition()).norm(), 0.1);
 }
 
 }  // namespace
