@@ -175,15 +175,8 @@ void Estimator::AugmentClone() {
 }
 
 void Estimator::SelectAugmented(const std::vector<int>& keep) {
-  const int m = static_cast<int>(keep.size());
-  MatrixXd P_IC(I::kCoreSize, m);
-  MatrixXd P_CC(m, m);
-  for (int a = 0; a < m; ++a) {
-    P_IC.col(a) = P_IC_.col(keep[a]);
-    for (int b = 0; b < m; ++b) P_CC(a, b) = P_CC_(keep[a], keep[b]);
-  }
-  P_IC_ = std::move(P_IC);
-  P_CC_ = std::move(P_CC);
+  P_IC_ = P_IC_(Eigen::all, keep).eval();
+  P_CC_ = P_CC_(keep, keep).eval();
 }
 
 void Estimator::AugmentLandmark(std::uint64_t id, const Vector3d& p_N, const MatrixXd& H_x,
