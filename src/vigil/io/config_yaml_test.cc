@@ -190,6 +190,16 @@ TEST(ConfigYaml, NegativeNoiseIsRejectedByValidate) {
   EXPECT_TRUE(Contains(msg, ">= 0")) << msg;
 }
 
+TEST(ConfigYaml, BadSlamLandmarkOptionsAreRejectedByValidate) {
+  for (const char* set : {"estimator.visual.max_slam_features=-1",
+                          "estimator.visual.slam_max_misses=0",
+                          "estimator.visual.slam_max_relative_sigma=0"}) {
+    const std::string msg = MessageOf([&] { LoadConfig({}, {set}); });
+    const std::string key = std::string(set).substr(0, std::string(set).find('='));
+    EXPECT_TRUE(Contains(msg, key)) << msg;
+  }
+}
+
 TEST(ConfigYaml, MissingFileIsNamed) {
   const std::string path = FreshDir("cfg_missing") + "/absent.yaml";
   const std::string msg = MessageOf([&] { LoadConfig({path}, {}); });
