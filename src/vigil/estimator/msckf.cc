@@ -276,7 +276,7 @@ std::vector<UpdateReport> MsckfUpdater::ProcessFrame(Estimator& est, const Camer
     // Still tracked while the window cuts it: a candidate to stay in the state, if it is well
     // located (a chance-consistent wrong track triangulates far or vaguely, and once in the
     // state it would be updated again at every keyframe).
-    if (!ended && options_.max_slam_features > 0) {
+    if (!ended && est.num_landmarks() < options_.max_slam_features) {
       if (WellLocated(est, pf, P, tri.p_N)) {
         promote.push_back({id, accepted.size(), track.first_seen_ns});
       } else {
