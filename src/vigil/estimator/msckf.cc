@@ -30,6 +30,21 @@ int CloneIndex(const std::deque<PoseClone>& clones, TimeNs t_ns) {
   return -1;
 }
 
+/// A camera-frame point's normalised projection (x/z, y/z) and its Jacobian (math.md 4.2 with
+/// f = 1), shared by the clone rows and the landmark rows.
+struct NormalisedProjection {
+  Vector2d xn;
+  Eigen::Matrix<double, 2, 3> J;
+};
+
+NormalisedProjection Normalise(const Vector3d& p_C) {
+  const double iz = 1.0 / p_C.z();
+  NormalisedProjection out;
+  out.xn = Vector2d(p_C.x() * iz, p_C.y() * iz);
+  out.J << iz, 0.0, -p_C.x() * iz * iz, 0.0, iz, -p_C.y() * iz * iz;
+  return out;
+}
+
 }  // namespace
 
 ProjectedFeature ProjectFeature(const Estimator& est, const Camera& camera,
@@ -46,10 +61,9 @@ ProjectedFeature ProjectFeature(const Estimator& est, const Camera& camera,
     CameraPointJacobians J;
     const Vector3d p_C = CameraFramePoint(camera, c.q_BN.toRotationMatrix(), c.p_NB, p_NF, &J);
     // Normalised projection (x/z, y/z) and its Jacobian (math.md 4.2 with f = 1).
-    const double iz = 1.0 / p_C.z();
-    Eigen::Matrix<double, 2, 3> J_pi;
-    J_pi << iz, 0.0, -p_C.x() * iz * iz, 0.0, iz, -p_C.y() * iz * iz;
-    r.segment<2>(2 * i) = xn[i] - Vector2d(p_C.x() * iz, p_C.y() * iz);
+    const NormalisedProjection pi = Normalise(p_C);
+    const Eigen::Matrix<double, 2, 3>& J_pi = pi.J;
+    r.segment<2>(2 * i) = xn[i] - pi.xn;
     const int o = I::Clone(clone_indices[i]);
     H_x.block<2, 3>(2 * i, o + I::kCloneP) = J_pi * J.J_pCF_dp;        // math.md (4.4)
     H_x.block<2, 3>(2 * i, o + I::kCloneTheta) = J_pi * J.J_pCF_dtheta;
@@ -85,15 +99,13 @@ LandmarkObservation ObserveLandmark(const Estimator& est, const Camera& camera, 
   CameraPointJacobians J;
   const Vector3d p_C = CameraFramePoint(camera, est.state().R_BN(), est.state().p_NB,
                                         est.landmarks()[k].p_N, &J);
-  const double iz = 1.0 / p_C.z();
-  Eigen::Matrix<double, 2, 3> J_pi;
-  J_pi << iz, 0.0, -p_C.x() * iz * iz, 0.0, iz, -p_C.y() * iz * iz;
+  const NormalisedProjection pi = Normalise(p_C);
   LandmarkObservation obs;
   obs.k = k;
   obs.depth_m = p_C.z();
-  obs.r = xn - Vector2d(p_C.x() * iz, p_C.y() * iz);
-  obs.H_pose << J_pi * J.J_pCF_dp, J_pi * J.J_pCF_dtheta;
-  obs.H_f = J_pi * J.J_pCF_pNF;
+  obs.r = xn - pi.xn;
+  obs.H_pose << pi.J * J.J_pCF_dp, pi.J * J.J_pCF_dtheta;
+  obs.H_f = pi.J * J.J_pCF_pNF;
   return obs;
 }
 

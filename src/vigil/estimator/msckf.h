@@ -1,9 +1,10 @@
 // The MSCKF visual update (math.md §6.3–6.4): pose clones at keyframes chosen by distance flown,
 // a sliding window, LOST triangulation from the current clone estimates, left-nullspace
 // projection of the feature Jacobian, a χ² gate per feature with dof 2M − 3, a stacked and
-// QR-compressed update, marginalisation of the oldest clone. Optionally (visual.max_slam_features
-// > 0) a track still alive when the window would cut it becomes a landmark in the state ("SLAM
-// feature"), updated at every keyframe from the current pose until its track ends.
+// QR-compressed update, marginalisation of the oldest clone. A track still alive when the window
+// would cut it becomes a landmark in the state ("SLAM feature", up to visual.max_slam_features,
+// 20 by default; 0 is the pure MSCKF), updated at every keyframe from the current pose until its
+// track ends.
 #pragma once
 
 #include <cstdint>

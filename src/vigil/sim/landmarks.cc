@@ -33,7 +33,7 @@ struct Seen {
 
 /// The features a frame reports: every visible tracked one (at most `cap`), then new ones into
 /// the cells of an 8 × 6 image grid with the fewest features, in a seeded pseudo-random order
-/// inside a cell. Returned in id order of selection (tracked first).
+/// inside a cell. Returned as the tracked ones in id order, then the new ones in the order chosen.
 std::vector<Seen> SelectTracks(const std::vector<Seen>& visible,
                                const std::unordered_set<std::uint64_t>& tracked, int cap,
                                int width, int height, std::uint64_t seed) {
