@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/QR>
 #include <cmath>
 #include <limits>
 
@@ -375,6 +376,51 @@ TEST(Update, ExpandedJosephEqualsTextbookForm) {
   EXPECT_LT((P - joseph).norm(), 1e-9 * joseph.norm());
   EXPECT_LT((sol.dx - K * r).norm(), 1e-12);
   EXPECT_NEAR(sol.report.nis, r.dot(S.inverse() * r), 1e-12);
+}
+
+TEST(Update, IsCovarianceRejectsAsymmetricIndefiniteAndNonFinite) {
+  Matrix3d P = Matrix3d::Identity();
+  EXPECT_TRUE(IsCovariance(P));
+  P(0, 1) = 1e-3;
+  EXPECT_FALSE(IsCovariance(P));  // not symmetric
+  P(1, 0) = 1e-3;
+  EXPECT_TRUE(IsCovariance(P));
+  P(0, 1) = P(1, 0) = 2.0;  // eigenvalues 3 and -1
+  EXPECT_FALSE(IsCovariance(P));
+  P = Matrix3d::Identity();
+  P(2, 2) = std::nan("");
+  EXPECT_FALSE(IsCovariance(P));
+  EXPECT_FALSE(IsCovariance(MatrixXd::Identity(3, 2)));
+}
+
+TEST(Update, JosephKeepsAnIllConditionedCovariancePositiveSemiDefinite) {
+  // Eigenvalues from 1e4 to 1e-10 (metres² against radians² of a converged bias) and a precise
+  // measurement of a near-null direction: the regime where P - K S Kᵀ loses definiteness to
+  // rounding. The Joseph result must stay a covariance and match the exact posterior.
+  Rng rng(101);
+  const int n = 21;
+  MatrixXd Q(n, n);
+  for (int i = 0; i < Q.size(); ++i) Q.data()[i] = rng.Normal();
+  const Eigen::HouseholderQR<MatrixXd> qr(Q);
+  const MatrixXd U = qr.householderQ();
+  VectorXd lambda(n);
+  for (int i = 0; i < n; ++i) lambda(i) = std::pow(10.0, 4.0 - 14.0 * i / (n - 1));
+  const MatrixXd P0 = U * lambda.asDiagonal() * U.transpose();
+  MatrixXd H(3, n);
+  for (int i = 0; i < H.size(); ++i) H.data()[i] = rng.Normal();
+  H.row(0) = 1e3 * U.col(n - 1).transpose();
+  const MatrixXd R = 1e-12 * MatrixXd::Identity(3, 3);
+  MatrixXd P = 0.5 * (P0 + P0.transpose());
+  const UpdateSolution sol = EkfUpdate(P, H, VectorXd::Zero(3), R, 1e9, 0,
+                                       MeasurementKind::kCamera);
+  ASSERT_TRUE(sol.report.accepted);
+  EXPECT_TRUE(IsCovariance(P));
+  // Definite to 1e-13 of the largest variance (rounding is ~1e-16 of it), and the measured
+  // near-null direction is now known to about its measurement precision.
+  EXPECT_TRUE(IsCovariance(P, 1e-13));
+  const VectorXd u = U.col(n - 1);
+  EXPECT_LT(u.dot(P * u), 1e-2 * lambda(n - 1));
+  EXPECT_LT((sol.dx).norm(), 1e-12);
 }
 
 TEST(CloneWindow, LazyCrossTermsEqualDensePropagation) {
