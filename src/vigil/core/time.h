@@ -6,6 +6,9 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <string>
+
+#include "vigil/core/error.h"
 
 namespace vigil {
 
@@ -16,8 +19,20 @@ constexpr TimeNs kNsPerSecond = 1'000'000'000;
 /// Seconds as a double (exact for |t| < 104 days).
 constexpr double ToSeconds(TimeNs t_ns) { return static_cast<double>(t_ns) * 1e-9; }
 
-/// Nearest integer nanosecond of a time in seconds.
-inline TimeNs FromSeconds(double t_s) { return static_cast<TimeNs>(std::llround(t_s * 1e9)); }
+/// Largest |time| FromSeconds accepts: ~292 years fit in int64 nanoseconds; 10⁹ s (31 years)
+/// leaves a margin for sums of times and is far beyond any flight.
+constexpr double kMaxSeconds = 1e9;
+
+/// Nearest integer nanosecond of a time in seconds. Throws InputError for NaN, infinity or
+/// |t_s| > kMaxSeconds (the conversion to int64 would be undefined): times come from config
+/// files and datasets.
+inline TimeNs FromSeconds(double t_s) {
+  if (!(std::abs(t_s) <= kMaxSeconds)) {
+    throw InputError("time " + std::to_string(t_s) + " s is not finite or exceeds " +
+                     std::to_string(kMaxSeconds) + " s");
+  }
+  return static_cast<TimeNs>(std::llround(t_s * 1e9));
+}
 
 /// Wall-clock milliseconds since t0 (for the timing statistics of the updaters; never used to
 /// navigate).

@@ -310,8 +310,14 @@ McNees MonteCarloNees(const std::vector<std::vector<ErrorSample>>& runs) {
 }
 
 TruthSample InterpolateTruth(const std::vector<TruthSample>& truth, TimeNs t_ns) {
-  VIGIL_CHECK(!truth.empty() && t_ns >= truth.front().t_ns && t_ns <= truth.back().t_ns,
-              "InterpolateTruth: time outside the truth's span");
+  // The truth comes from the user's files (a ground-truth CSV shorter than the sensor logs):
+  // outside its span is bad input, not a broken invariant.
+  if (truth.empty()) throw InputError("ground truth is empty");
+  if (t_ns < truth.front().t_ns || t_ns > truth.back().t_ns) {
+    throw InputError("ground truth covers " + std::to_string(truth.front().t_ns) + ".." +
+                     std::to_string(truth.back().t_ns) + " ns; time " + std::to_string(t_ns) +
+                     " ns is outside it");
+  }
   const Bracket b = Locate(truth, t_ns);
   TruthSample s = truth[b.i];
   s.t_ns = t_ns;

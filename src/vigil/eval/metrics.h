@@ -82,8 +82,8 @@ struct McNees {
 };
 McNees MonteCarloNees(const std::vector<std::vector<ErrorSample>>& runs);
 
-/// The truth at t_ns (inside the truth's span): linear in position, velocity and biases, slerp in
-/// attitude between the bracketing samples. The truth must be time-ordered.
+/// The truth at t_ns: linear in position, velocity and biases, slerp in attitude between the
+/// bracketing samples. The truth must be time-ordered; InputError outside its span.
 TruthSample InterpolateTruth(const std::vector<TruthSample>& truth, TimeNs t_ns);
 
 }  // namespace vigil

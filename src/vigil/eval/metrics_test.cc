@@ -142,6 +142,10 @@ TEST(Metrics, TruthIsInterpolatedAtOffGridTimes) {
     EXPECT_LT(e.err_theta_B.norm(), 1e-9);  // a constant-rate rotation is exactly a slerp
   }
   EXPECT_NEAR(errors[1].d_m, 3.7 * std::sqrt(13.0), 1e-9);
+  // Asked directly outside the user's truth span (or of an empty truth): InputError, no abort.
+  EXPECT_THROW(InterpolateTruth(truth, FromSeconds(10.5)), InputError);
+  EXPECT_THROW(InterpolateTruth(truth, FromSeconds(-0.5)), InputError);
+  EXPECT_THROW(InterpolateTruth({}, 0), InputError);
 }
 
 TEST(Metrics, NeesEqualsHandComputedValue) {

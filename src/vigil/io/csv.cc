@@ -72,6 +72,14 @@ std::string Table::Where(std::size_t row) const {
 }
 
 const std::string& Table::Text(std::size_t row, int column) const {
+  if (row >= rows_.size()) {
+    throw InputError(path_ + ": row " + std::to_string(row + 1) + " requested, the table has " +
+                     std::to_string(rows_.size()));
+  }
+  if (column < 0 || column >= columns_) {
+    throw InputError(Where(row) + ": column " + std::to_string(column + 1) +
+                     " requested, the table has " + std::to_string(columns_));
+  }
   return rows_[row][static_cast<std::size_t>(column)];
 }
 

@@ -33,6 +33,7 @@ class Table {
   double Double(std::size_t row, int column) const;
   /// An exact 64-bit integer (nanosecond timestamps do not survive a double).
   std::int64_t Int64(std::size_t row, int column) const;
+  /// The field as text; throws InputError for a row or column outside the table.
   const std::string& Text(std::size_t row, int column) const;
 
   /// "<path>:<line>" for messages about a row.
