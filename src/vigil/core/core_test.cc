@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include "vigil/core/chi2.h"
+#include "vigil/core/error.h"
 #include "vigil/core/random.h"
 #include "vigil/core/so3.h"
 #include "vigil/core/time.h"
@@ -13,6 +14,17 @@ TEST(Time, SecondsRoundTripIsExactForSampleGrid) {
     const TimeNs t = static_cast<TimeNs>(k) * 5'000'000;  // 200 Hz grid
     EXPECT_EQ(FromSeconds(ToSeconds(t)), t);
   }
+}
+
+TEST(Time, FromSecondsRefusesNonFiniteAndHugeTimes) {
+  // A config's duration_s of 1e300 made the int64 conversion undefined behaviour.
+  EXPECT_THROW(FromSeconds(std::nan("")), InputError);
+  EXPECT_THROW(FromSeconds(1e300), InputError);
+  EXPECT_THROW(FromSeconds(-1e300), InputError);
+  EXPECT_THROW(FromSeconds(HUGE_VAL), InputError);
+  EXPECT_THROW(FromSeconds(kMaxSeconds * 1.001), InputError);
+  EXPECT_EQ(FromSeconds(kMaxSeconds), static_cast<TimeNs>(kMaxSeconds) * kNsPerSecond);
+  EXPECT_EQ(FromSeconds(-2.5), -2'500'000'000);
 }
 
 TEST(So3, ExpLogRoundTrip) {
@@ -82,6 +94,19 @@ TEST(ChiSquare, QuantilesMatchPublishedTables) {
   EXPECT_NEAR(ChiSquareQuantile(0.95, 1), 3.841, 0.001);
   EXPECT_NEAR(ChiSquareQuantile(0.05, 10), 3.940, 0.001);
   EXPECT_NEAR(ChiSquareCdf(ChiSquareQuantile(0.3, 7.5), 7.5), 0.3, 1e-12);
+  // Far tails and large dof (the Monte Carlo bounds use dof × runs): inverse and CDF agree.
+  for (const double dof : {1.0, 2.0, 3.0, 60.0, 3000.0}) {
+    for (const double p : {1e-7, 0.025, 0.5, 0.975, 1.0 - 1e-7}) {
+      const double x = ChiSquareQuantile(p, dof);
+      EXPECT_NEAR(ChiSquareCdf(x, dof), p, 1e-10 * std::max(1.0, p / (1.0 - p))) << dof << " " << p;
+      EXPECT_EQ(ChiSquareQuantile(p, dof), x);  // the memoised answer is the same value
+    }
+  }
+  // Wilson–Hilferty is within 0.1 % at dof 3000: an independent check of the large-dof branch.
+  const double z975 = 1.959963984540054;
+  const double k = 3000.0;
+  const double wh = k * std::pow(1.0 - 2.0 / (9.0 * k) + z975 * std::sqrt(2.0 / (9.0 * k)), 3);
+  EXPECT_NEAR(ChiSquareQuantile(0.975, k), wh, 1e-3 * wh);
 }
 
 TEST(ChiSquare, MonteCarloBoundsShrinkWithRuns) {
