@@ -11,6 +11,24 @@ endif()
 
 option(VIGIL_BUILD_TESTS "Build the unit and scenario tests" ON)
 option(VIGIL_BUILD_BENCH "Build the Google Benchmark programs" ON)
+option(VIGIL_WITH_VISION
+       "Build the OpenCV modules (renderer, KLT front end, image pipeline), the CLI and its tests"
+       ON)
+option(VIGIL_BUILD_FUZZ "Build the libFuzzer targets of the readers (clang only; scripts/fuzz.sh)"
+       OFF)
+option(VIGIL_SANITIZE "Instrument everything with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(VIGIL_CHECK_COVARIANCE
+       "Check P symmetric PSD after every EKF update also when NDEBUG is set (always on in Debug)"
+       OFF)
+
+if(VIGIL_SANITIZE)
+  # Global on purpose: every translation unit (library, tests, tools) must be instrumented, or
+  # ASan misses accesses and container-overflow reports turn into false positives. Any report is
+  # fatal (-fno-sanitize-recover), so a sanitized test binary fails on the first one.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
@@ -18,8 +36,31 @@ find_package(fmt REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 
-# -Wno-restrict: GCC 12 false positive on std::string concatenation (GCC bug 105329).
-add_compile_options(-Wall -Wextra -Wpedantic -Wno-restrict)
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+
+# Warnings of vigil's own targets (not global: a project that adds vigil as a subdirectory keeps
+# its own flags). -Wno-restrict: GCC 12 false positive on std::string concatenation (GCC bug
+# 105329).
+function(vigil_target_options target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic
+                         $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict>)
+endfunction()
+
+if(VIGIL_WITH_VISION)
+  find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs video calib3d)
+endif()
+
+if(VIGIL_BUILD_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "VIGIL_BUILD_FUZZ needs clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++")
+  endif()
+  # Coverage instrumentation and sanitizers for every translation unit; the fuzz executables
+  # add libFuzzer's main (fuzz/CMakeLists.txt).
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all
+                      -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 # Where the shared third-party data lives (tests skip visibly when it is absent).
 set(VIGIL_SHARED_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH
@@ -32,7 +73,9 @@ if(VIGIL_BUILD_TESTS)
 endif()
 
 add_subdirectory(src/vigil)
-add_subdirectory(tools/vigil)
+if(VIGIL_WITH_VISION)
+  add_subdirectory(tools/vigil)
+endif()
 if(VIGIL_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
@@ -40,3 +83,19 @@ if(VIGIL_BUILD_BENCH)
   find_package(benchmark REQUIRED)
   add_subdirectory(bench)
 endif()
+if(VIGIL_BUILD_FUZZ)
+  add_subdirectory(fuzz)
+endif()
+
+# Package: `find_package(vigil)` gives vigil::core, vigil::io and (when built) vigil::vision.
+set(VIGIL_PACKAGE_WITH_VISION ${VIGIL_WITH_VISION})
+install(EXPORT vigilTargets NAMESPACE vigil:: FILE vigilTargets.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/vigil)
+configure_package_config_file(cmake/vigilConfig.cmake.in
+    ${CMAKE_CURRENT_BINARY_DIR}/vigilConfig.cmake
+    INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/vigil)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/vigilConfigVersion.cmake
+    COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/vigilConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/vigilConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/vigil)

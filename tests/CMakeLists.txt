@@ -1,15 +1,27 @@
 # End-to-end tests: scenarios driven through the simulator and the estimator, and the CLI.
-file(GLOB e2e_srcs CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc")
-if(e2e_srcs)
-  add_executable(vigil_e2e_tests ${e2e_srcs})
-  target_link_libraries(vigil_e2e_tests PRIVATE vigil_vision GTest::gtest_main)
+set(vigil_e2e_tests
+    cli_test.cc gps_consistency_test.cc image_runs_test.cc inertial_truth_test.cc
+    report_render_test.cc visual_flight_test.cc)
+if(VIGIL_WITH_VISION)
+  add_executable(vigil_e2e_tests ${vigil_e2e_tests})
+  target_link_libraries(vigil_e2e_tests PRIVATE vigil::vision GTest::gtest_main)
   target_compile_definitions(vigil_e2e_tests PRIVATE
       VIGIL_SHARED_DATA_DIR="${VIGIL_SHARED_DATA_DIR}"
       VIGIL_TOOL_PATH="$<TARGET_FILE:vigil>"
-      VIGIL_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-  # The report render test decodes Chromium's screenshot (OpenCV is a test-only dependency here).
-  find_package(OpenCV REQUIRED COMPONENTS core imgcodecs)
-  target_link_libraries(vigil_e2e_tests PRIVATE opencv_imgcodecs opencv_core)
+      VIGIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  vigil_target_options(vigil_e2e_tests)
   add_dependencies(vigil_e2e_tests vigil)
   gtest_discover_tests(vigil_e2e_tests DISCOVERY_TIMEOUT 60)
 endif()
+
+# The installed package works for an outside project: install this build into a scratch prefix,
+# configure tests/consumer against it with find_package(vigil), build it and run it.
+add_test(NAME package_consumer
+         COMMAND ${CMAKE_COMMAND}
+                 -DVIGIL_BUILD_DIR=${PROJECT_BINARY_DIR}
+                 -DVIGIL_CONSUMER_SOURCE=${CMAKE_CURRENT_SOURCE_DIR}/consumer
+                 -DVIGIL_SCRATCH=${CMAKE_CURRENT_BINARY_DIR}/package_consumer
+                 -DVIGIL_GENERATOR=${CMAKE_GENERATOR}
+                 -DVIGIL_CXX_COMPILER=${CMAKE_CXX_COMPILER}
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer.cmake)
+set_tests_properties(package_consumer PROPERTIES TIMEOUT 600)

@@ -1,70 +1,127 @@
 # Library targets are dependency boundaries; folders are for readers.
-#   vigil_core : core, sensors, estimator, sim, eval, pipeline  (Eigen only)
-#   vigil_io   : datasets, trajectory files, YAML config, JSON/CSV outputs (yaml-cpp, fmt, json)
-#   vigil_vision: image renderer, KLT front end and the image pipeline (OpenCV; the only modules
-#                 that use it). Their options files (*_options.cc, OpenCV-free) go into vigil_core,
-#                 so that the run configuration (pipeline/config.h) can hold and validate them.
-# Each module folder keeps foo.h, foo.cc and foo_test.cc side by side.
+#   vigil_core   (vigil::core)  : core, sensors, estimator, triangulation, integrity, sim, eval,
+#                                 pipeline (Eigen only; no OpenCV, no yaml)
+#   vigil_io     (vigil::io)    : datasets, trajectory files, YAML config, JSON/CSV outputs
+#                                 (yaml-cpp, fmt, json)
+#   vigil_vision (vigil::vision): image renderer, KLT front end and the image pipeline (OpenCV; the
+#                                 only modules that use it; VIGIL_WITH_VISION). Their options files
+#                                 (*_options.cc, OpenCV-free) go into vigil_core, so that the run
+#                                 configuration (pipeline/config.h) can hold and validate them.
+# Each module folder keeps foo.h, foo.cc and foo_test.cc side by side. Sources are listed, one
+# list per module (no globs): a new file is added to its module's list.
 
-set(VIGIL_CORE_MODULES core sensors estimator triangulation integrity sim eval pipeline)
-set(VIGIL_IO_MODULES io)
-set(VIGIL_VISION_MODULES render frontend imaging)
+# ---- core modules ---------------------------------------------------------------------------
+set(vigil_core_srcs
+    core/chi2.cc core/error.cc core/so3.cc core/validate.cc)
+set(vigil_sensors_srcs
+    sensors/camera.cc sensors/types.cc)
+set(vigil_estimator_srcs
+    estimator/estimator.cc estimator/msckf.cc estimator/options.cc estimator/paper_update.cc
+    estimator/propagation.cc estimator/update.cc)
+set(vigil_triangulation_srcs
+    triangulation/lost.cc)
+set(vigil_integrity_srcs
+    integrity/monitor.cc integrity/spoof_tests.cc)
+set(vigil_sim_srcs
+    sim/gps_faults.cc sim/landmarks.cc sim/simulator.cc sim/spline_trajectory.cc
+    sim/trajectory.cc)
+set(vigil_eval_srcs
+    eval/metrics.cc eval/report.cc eval/svg_plot.cc)
+set(vigil_pipeline_srcs
+    pipeline/config.cc pipeline/integrity_gate.cc pipeline/monte_carlo.cc pipeline/run.cc
+    pipeline/scenario_presets.cc)
+# OpenCV-free options of the vision modules (see above).
+set(vigil_vision_options_srcs
+    render/render_options.cc frontend/frontend_options.cc imaging/image_pipeline_options.cc)
 
-function(vigil_collect out_srcs out_tests)
-  set(srcs)
-  set(tests)
-  foreach(m IN LISTS ARGN)
-    file(GLOB m_srcs CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/${m}/*.cc")
-    foreach(f IN LISTS m_srcs)
-      if(f MATCHES "_test\\.cc$")
-        list(APPEND tests ${f})
-      else()
-        list(APPEND srcs ${f})
-      endif()
-    endforeach()
-  endforeach()
-  set(${out_srcs} ${srcs} PARENT_SCOPE)
-  set(${out_tests} ${tests} PARENT_SCOPE)
-endfunction()
+set(vigil_core_tests
+    core/core_test.cc sensors/camera_test.cc estimator/estimator_test.cc
+    estimator/msckf_test.cc estimator/paper_update_test.cc triangulation/lost_test.cc
+    integrity/monitor_test.cc integrity/spoof_tests_test.cc sim/gps_faults_test.cc
+    sim/simulator_test.cc sim/spline_trajectory_test.cc eval/metrics_test.cc
+    eval/report_test.cc pipeline/integrity_gate_test.cc)
 
-vigil_collect(core_srcs core_tests ${VIGIL_CORE_MODULES})
-vigil_collect(vision_srcs vision_tests ${VIGIL_VISION_MODULES})
-set(vision_options_srcs ${vision_srcs})
-list(FILTER vision_options_srcs INCLUDE REGEX "_options\\.cc$")
-list(FILTER vision_srcs EXCLUDE REGEX "_options\\.cc$")
-list(APPEND core_srcs ${vision_options_srcs})
-add_library(vigil_core STATIC ${core_srcs})
-target_include_directories(vigil_core PUBLIC ${CMAKE_SOURCE_DIR}/src)
-target_link_libraries(vigil_core PUBLIC Eigen3::Eigen)
+# ---- io ---------------------------------------------------------------------------------------
+set(vigil_io_srcs
+    io/camera_yaml.cc io/config_yaml.cc io/csv.cc io/euroc.cc io/io_util.cc io/run_io.cc
+    io/trajectory_io.cc)
+set(vigil_io_tests
+    io/camera_yaml_test.cc io/config_yaml_test.cc io/csv_test.cc io/euroc_test.cc
+    io/run_io_integrity_test.cc io/run_io_test.cc io/scenario_preset_test.cc
+    io/sim_from_file_test.cc io/trajectory_io_test.cc)
 
-vigil_collect(io_srcs io_tests ${VIGIL_IO_MODULES})
-list(REMOVE_ITEM io_srcs)
-list(REMOVE_ITEM io_tests)
-add_library(vigil_io STATIC ${io_srcs})
-target_link_libraries(vigil_io PUBLIC vigil_core yaml-cpp fmt::fmt nlohmann_json::nlohmann_json)
+# ---- vision -----------------------------------------------------------------------------------
+set(vigil_render_srcs
+    render/flight.cc render/ground_texture.cc render/image_folder.cc render/renderer.cc
+    render/world.cc)
+set(vigil_frontend_srcs
+    frontend/klt_tracker.cc frontend/track_stats.cc)
+set(vigil_imaging_srcs
+    imaging/image_pipeline.cc)
+set(vigil_vision_tests
+    render/flight_test.cc render/ground_texture_test.cc render/image_folder_test.cc
+    render/renderer_test.cc frontend/klt_tracker_euroc_test.cc frontend/klt_tracker_test.cc
+    frontend/track_stats_test.cc imaging/image_pipeline_test.cc)
 
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs video calib3d)
-if(vision_srcs)
-  add_library(vigil_vision STATIC ${vision_srcs})
-  target_link_libraries(vigil_vision PUBLIC vigil_io ${OpenCV_LIBS})
-  target_include_directories(vigil_vision SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
+# ---- targets ----------------------------------------------------------------------------------
+find_package(Boost 1.74 REQUIRED)  # header-only Boost.Math (χ² quantiles), private to the core
+
+add_library(vigil_core STATIC
+    ${vigil_core_srcs} ${vigil_sensors_srcs} ${vigil_estimator_srcs} ${vigil_triangulation_srcs}
+    ${vigil_integrity_srcs} ${vigil_sim_srcs} ${vigil_eval_srcs} ${vigil_pipeline_srcs}
+    ${vigil_vision_options_srcs})
+target_include_directories(vigil_core PUBLIC
+    $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(vigil_core PUBLIC Eigen3::Eigen PRIVATE $<BUILD_INTERFACE:Boost::headers>)
+if(VIGIL_CHECK_COVARIANCE)
+  target_compile_definitions(vigil_core PRIVATE VIGIL_CHECK_COVARIANCE)
 endif()
 
+add_library(vigil_io STATIC ${vigil_io_srcs})
+target_link_libraries(vigil_io PUBLIC vigil_core yaml-cpp fmt::fmt nlohmann_json::nlohmann_json)
+
+set(vigil_libraries vigil_core vigil_io)
+if(VIGIL_WITH_VISION)
+  add_library(vigil_vision STATIC ${vigil_render_srcs} ${vigil_frontend_srcs} ${vigil_imaging_srcs})
+  target_link_libraries(vigil_vision PUBLIC vigil_io ${OpenCV_LIBS})
+  target_include_directories(vigil_vision SYSTEM PUBLIC $<BUILD_INTERFACE:${OpenCV_INCLUDE_DIRS}>)
+  list(APPEND vigil_libraries vigil_vision)
+endif()
+
+foreach(lib IN LISTS vigil_libraries)
+  string(REPLACE "vigil_" "" short ${lib})
+  set_target_properties(${lib} PROPERTIES EXPORT_NAME ${short})
+  add_library(vigil::${short} ALIAS ${lib})
+  vigil_target_options(${lib})
+endforeach()
+
+install(TARGETS ${vigil_libraries} EXPORT vigilTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+# Headers keep their vigil/<module>/ paths; test-only headers are not installed.
+install(DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/vigil
+        FILES_MATCHING PATTERN "*.h"
+        PATTERN "*_test_util.h" EXCLUDE PATTERN "test_scene.h" EXCLUDE)
+
+# ---- unit tests -------------------------------------------------------------------------------
 if(VIGIL_BUILD_TESTS)
-  if(vision_tests)
-    add_executable(vigil_vision_tests ${vision_tests})
-    target_link_libraries(vigil_vision_tests PRIVATE vigil_vision GTest::gtest_main)
-    target_compile_definitions(vigil_vision_tests PRIVATE
-        VIGIL_SHARED_DATA_DIR="${VIGIL_SHARED_DATA_DIR}")
-    gtest_discover_tests(vigil_vision_tests DISCOVERY_TIMEOUT 60)
-  endif()
-  add_executable(vigil_core_tests ${core_tests})
+  add_executable(vigil_core_tests ${vigil_core_tests})
   target_link_libraries(vigil_core_tests PRIVATE vigil_core GTest::gtest_main)
+  vigil_target_options(vigil_core_tests)
   gtest_discover_tests(vigil_core_tests DISCOVERY_TIMEOUT 60)
 
-  add_executable(vigil_io_tests ${io_tests})
+  add_executable(vigil_io_tests ${vigil_io_tests})
   target_link_libraries(vigil_io_tests PRIVATE vigil_io GTest::gtest_main)
   target_compile_definitions(vigil_io_tests PRIVATE
       VIGIL_SHARED_DATA_DIR="${VIGIL_SHARED_DATA_DIR}")
+  vigil_target_options(vigil_io_tests)
   gtest_discover_tests(vigil_io_tests DISCOVERY_TIMEOUT 60)
+
+  if(VIGIL_WITH_VISION)
+    add_executable(vigil_vision_tests ${vigil_vision_tests})
+    target_link_libraries(vigil_vision_tests PRIVATE vigil_vision GTest::gtest_main)
+    target_compile_definitions(vigil_vision_tests PRIVATE
+        VIGIL_SHARED_DATA_DIR="${VIGIL_SHARED_DATA_DIR}")
+    vigil_target_options(vigil_vision_tests)
+    gtest_discover_tests(vigil_vision_tests DISCOVERY_TIMEOUT 60)
+  endif()
 endif()

@@ -1,3 +1,7 @@
-file(GLOB vigil_tool_srcs CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cc")
+set(vigil_tool_srcs
+    main.cc common.cc image_output.cc cmd_bench.cc cmd_bench_integrity.cc cmd_config.cc
+    cmd_eval.cc cmd_report.cc cmd_run.cc cmd_simulate.cc)
 add_executable(vigil ${vigil_tool_srcs})
-target_link_libraries(vigil PRIVATE vigil_vision CLI11::CLI11)
+target_link_libraries(vigil PRIVATE vigil::vision CLI11::CLI11)
+vigil_target_options(vigil)
+install(TARGETS vigil RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -51,6 +51,15 @@ TEST(Table, NonNumberAndNonFiniteAreRejectedWithColumn) {
   EXPECT_NE(MessageOf([&] { t.Double(1, 1); }).find("non-finite"), std::string::npos);
 }
 
+TEST(Table, FieldOutsideTheTableIsInputErrorNotUndefined) {
+  const std::string path = WriteTemp("short.csv", "1,2\n3,4\n");
+  const Table t = Table::Read(path);
+  EXPECT_EQ(t.Text(1, 1), "4");
+  EXPECT_NE(MessageOf([&] { t.Text(0, 2); }).find("short.csv:1: column 3"), std::string::npos);
+  EXPECT_NE(MessageOf([&] { t.Double(0, -1); }).find("column 0"), std::string::npos);
+  EXPECT_NE(MessageOf([&] { t.Int64(2, 0); }).find("row 3"), std::string::npos);
+}
+
 TEST(Table, MissingFileIsInputError) {
   EXPECT_NE(MessageOf([] { Table::Read("/nonexistent/vigil.csv"); }).find("cannot open"),
             std::string::npos);

@@ -1,0 +1,14 @@
+# libFuzzer targets of every reader (scripts/fuzz.sh). Built only with VIGIL_BUILD_FUZZ=ON and
+# clang, in a build folder of their own: the whole tree is then compiled with
+# -fsanitize=fuzzer-no-link,address,undefined (top-level CMakeLists.txt).
+set(vigil_fuzz_io_targets csv_fuzz tum_fuzz euroc_fuzz config_fuzz camera_yaml_fuzz)
+set(vigil_fuzz_vision_targets image_fuzz)
+foreach(name IN LISTS vigil_fuzz_io_targets vigil_fuzz_vision_targets)
+  add_executable(${name} ${name}.cc)
+  target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+  if(name IN_LIST vigil_fuzz_vision_targets)
+    target_link_libraries(${name} PRIVATE vigil::vision)
+  else()
+    target_link_libraries(${name} PRIVATE vigil::io)
+  endif()
+endforeach()
