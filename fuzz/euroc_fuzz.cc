@@ -5,9 +5,8 @@
 
 namespace {
 constexpr const char* kFiles[] = {
-    "imu0/data.csv",  "imu0/sensor.yaml",    "gps0/data.csv",
-    "state_groundtruth_estimate0/data.csv", "vigil.yaml", "cam0/sensor.yaml",
-    "cam0/features.csv"};
+    "imu0/data.csv", "imu0/sensor.yaml", "gps0/data.csv",    "state_groundtruth_estimate0/data.csv",
+    "vigil.yaml",    "cam0/sensor.yaml", "cam0/features.csv"};
 constexpr std::size_t kNumFiles = sizeof(kFiles) / sizeof(kFiles[0]);
 }  // namespace
 

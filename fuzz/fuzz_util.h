@@ -4,14 +4,13 @@
 // as it does aborts, sanitizer reports, hangs and out-of-memory.
 #pragma once
 
-#include <unistd.h>
-
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <string>
 #include <string_view>
+#include <unistd.h>
 #include <vector>
 
 #include "vigil/core/error.h"

@@ -9,7 +9,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   using namespace vigil;
   const auto dir = fuzz::FreshDir("image") / "cam0";
   fuzz::WriteFile(dir / "data.csv", "#timestamp [ns],filename\n1000,a.png\n");
-  fuzz::WriteFile(dir / "data" / "a.png", std::string_view(reinterpret_cast<const char*>(data), size));
+  fuzz::WriteFile(dir / "data" / "a.png",
+                  std::string_view(reinterpret_cast<const char*>(data), size));
   fuzz::ExpectInputErrorOnly([&] {
     const ImageFolder folder(dir.string());
     folder.Load(0);

@@ -34,9 +34,9 @@ bool IsCovariance(const Eigen::MatrixXd& P, double rel_tol) {
 UpdateSolution EkfUpdate(Eigen::Ref<Eigen::MatrixXd> P, const Eigen::MatrixXd& H,
                          const Eigen::VectorXd& r, const Eigen::MatrixXd& R, double gate,
                          TimeNs t_ns, MeasurementKind kind) {
-  VIGIL_CHECK(H.cols() == P.rows() && H.rows() == r.size() && R.rows() == r.size() &&
-                  R.cols() == r.size(),
-              "EkfUpdate: inconsistent dimensions");
+  VIGIL_CHECK(
+      H.cols() == P.rows() && H.rows() == r.size() && R.rows() == r.size() && R.cols() == r.size(),
+      "EkfUpdate: inconsistent dimensions");
   UpdateSolution out;
   UpdateReport& rep = out.report;
   rep.t_ns = t_ns;

@@ -29,9 +29,9 @@ struct UpdateReport {
   Eigen::MatrixXd S;           ///< innovation covariance H P Hᵀ + R (its leading block)
   double nis = 0.0;            ///< rᵀ S⁻¹ r
   int dof = 0;
-  double gate = 0.0;           ///< χ² threshold applied (infinity: no gate)
+  double gate = 0.0;  ///< χ² threshold applied (infinity: no gate)
   bool accepted = false;
-  std::string reason;          ///< empty when accepted; else "gate", "non-finite input", ...
+  std::string reason;  ///< empty when accepted; else "gate", "non-finite input", ...
 };
 
 }  // namespace vigil
