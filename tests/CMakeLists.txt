@@ -1,6 +1,6 @@
 # End-to-end tests: scenarios driven through the simulator and the estimator, and the CLI.
 set(vigil_e2e_tests
-    cli_test.cc gps_consistency_test.cc image_runs_test.cc inertial_truth_test.cc
+    cli_test.cc golden_test.cc gps_consistency_test.cc image_runs_test.cc inertial_truth_test.cc
     report_render_test.cc visual_flight_test.cc)
 if(VIGIL_WITH_VISION)
   add_executable(vigil_e2e_tests ${vigil_e2e_tests})

@@ -1,10 +1,12 @@
 // Statistical test of the GPS-aided ESKF on the simulator (style.md §5 (c)): with GPS for the
-// whole flight, the 20-seed Monte Carlo position and attitude NEES stay inside the 95 % χ²
-// bounds, and the bias estimates converge to the truth within 3σ.
+// whole flight, the time-averaged position and attitude NEES of evaluation seeds 101..120 pass
+// the Monte Carlo test of tests/nees_test_util.h (bounds for the average's actual variance,
+// docs/statistics.md), and the bias estimates converge to the truth within 3σ.
 #include <gtest/gtest.h>
 
 #include <cmath>
 
+#include "nees_test_util.h"
 #include "vigil/pipeline/monte_carlo.h"
 
 namespace vigil {
@@ -21,27 +23,30 @@ McCaseResult GpsWholeFlight(const std::string& scenario) {
   // The GPS-aided ESKF alone: no camera (the visual mode has its own test).
   mc.config.sim.camera_sim.enabled = false;
   mc.config.estimator.visual.mode = "none";
-  std::vector<std::uint64_t> seeds;
-  for (int k = 1; k <= kSeeds; ++k) seeds.push_back(static_cast<std::uint64_t>(k));
-  return RunMonteCarloCase(mc, seeds, 2);
+  return RunMonteCarloCase(mc, test::Seeds(101, kSeeds), 2);
 }
 
-// The average over the run of the per-epoch Monte Carlo means is checked against the bounds of a
-// mean of 20 χ²(3) draws (conservative for a time average of correlated epochs), and the share of
-// epochs inside the per-epoch bounds must be near the 95 % a consistent filter gives.
-void ExpectInside(const McNees& n, bool attitude) {
-  const double mean = attitude ? n.grand_mean_att : n.grand_mean_pos;
-  const double inside = attitude ? n.fraction_att_inside : n.fraction_pos_inside;
-  EXPECT_GT(mean, n.lower) << (attitude ? "attitude" : "position");
-  EXPECT_LT(mean, n.upper) << (attitude ? "attitude" : "position");
-  EXPECT_GT(inside, 0.85) << (attitude ? "attitude" : "position");
+// Each seed's time average of the NEES over the flight, tested across seeds. The per-epoch
+// share inside the per-epoch 95 % bounds is recorded, not asserted: the epochs of a run are
+// strongly correlated, so that share has no usable distribution (docs/statistics.md).
+void ExpectInside(const McCaseResult& r, bool attitude) {
+  std::vector<double> per_run;
+  for (const RunRecord& run : r.runs) {
+    per_run.push_back(attitude ? run.metrics.nees_att_mean : run.metrics.nees_pos_mean);
+  }
+  const test::TimeAverageNeesTest t = test::TestTimeAverageNees(per_run, 3.0);
+  EXPECT_TRUE(t.pass()) << (attitude ? "attitude" : "position") << " NEES: " << t.Describe();
+  ::testing::Test::RecordProperty(attitude ? "nees_att" : "nees_pos", t.Describe());
+  ::testing::Test::RecordProperty(
+      attitude ? "epochs_att_inside" : "epochs_pos_inside",
+      std::to_string(attitude ? r.nees.fraction_att_inside : r.nees.fraction_pos_inside));
 }
 
 class GpsAidedConsistency : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(GpsAidedConsistency, MonteCarloPositionNeesInsideBounds) {
   const McCaseResult r = GpsWholeFlight(GetParam());
-  ExpectInside(r.nees, /*attitude=*/false);
+  ExpectInside(r, /*attitude=*/false);
   RecordProperty("mc_nees_pos", std::to_string(r.nees.grand_mean_pos));
   RecordProperty("mc_nees_att", std::to_string(r.nees.grand_mean_att));
 }
@@ -56,7 +61,7 @@ INSTANTIATE_TEST_SUITE_P(PaperFlights, GpsAidedConsistency,
 // by `vigil bench`, not asserted.
 TEST(GpsAidedConsistency, ZigzagAttitudeNeesInsideBoundsAndBiasesConvergeWithin3Sigma) {
   const McCaseResult r = GpsWholeFlight("zigzag_level");
-  ExpectInside(r.nees, /*attitude=*/true);
+  ExpectInside(r, /*attitude=*/true);
   // 20 seeds × 6 axes; a consistent filter exceeds 3σ with probability 0.27 % per axis, so more
   // than 2 of 120 would be a failure (P < 0.5 %).
   int outside = 0;

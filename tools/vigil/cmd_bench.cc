@@ -1,6 +1,7 @@
 // vigil bench paper: the paper's flights over many seeds, every estimator mode side by side,
 // written as Markdown and JSON tables plus one summary report (a band over seeds) per case.
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <algorithm>
 #include <cmath>
@@ -50,12 +51,36 @@ std::string Num(double v, const char* spec) {
 
 nlohmann::json Finite(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
 
+/// The seeds whose final drift has no finite value: the filter diverged (NaN/inf state) or the
+/// run ended without a figure. They are counted and named in every table, never dropped silently.
+std::vector<std::uint64_t> DivergedSeeds(const McCaseResult& r,
+                                         const std::vector<std::uint64_t>& seeds) {
+  std::vector<std::uint64_t> out;
+  for (std::size_t i = 0; i < r.runs.size() && i < seeds.size(); ++i) {
+    if (!std::isfinite(r.runs[i].metrics.drift_pct_final)) out.push_back(seeds[i]);
+  }
+  return out;
+}
+
+/// Mean over the finite seeds, with how many that is when some diverged ("1.23 (18 of 20)").
+std::string MeanCell(const DriftSummary& s) {
+  if (s.non_finite == 0) return Pct(s.mean);
+  return fmt::format("{} ({} of {})", Pct(s.mean), s.runs - s.non_finite, s.runs);
+}
+
+/// The worst seed; a diverged seed is worse than any figure, so the cell says so.
+std::string WorstCell(const DriftSummary& s) {
+  if (s.non_finite == 0) return Pct(s.worst);
+  return fmt::format("diverged (finite worst {})", Pct(s.worst));
+}
+
 }  // namespace
 
 void RegisterBench(CLI::App& app) {
   struct Args {
     ConfigArgs config;
     int seeds = 20;
+    int seed_start = 101;  // evaluation seeds: defaults are tuned on 1..100 (docs/benchmarks.md)
     bool long_flights = false;
     int jobs = 1;
     std::string out = "results/bench";
@@ -65,8 +90,12 @@ void RegisterBench(CLI::App& app) {
   auto args = std::make_shared<Args>();
   CLI::App* bench = app.add_subcommand("bench", "Monte Carlo benchmark tables");
   bench->require_subcommand(1);
-  CLI::App* cmd = bench->add_subcommand("paper", "the paper's flights over seeds 1..N, every mode");
-  cmd->add_option("--seeds", args->seeds, "number of seeds (1..N)")->check(CLI::Range(1, 1000));
+  CLI::App* cmd =
+      bench->add_subcommand("paper", "the paper's flights over seeds S..S+N-1, every mode");
+  cmd->add_option("--seeds", args->seeds, "number of seeds N")->check(CLI::Range(1, 1000));
+  cmd->add_option("--seed-start", args->seed_start,
+                  "first seed S (tuning seeds are 1..100, evaluation seeds 101 and above)")
+      ->check(CLI::Range(1, 1'000'000'000));
   cmd->add_flag("--long", args->long_flights, "also the 10 km (*_long) variants");
   cmd->add_option("--jobs", args->jobs, "parallel runs")->check(CLI::Range(1, 64));
   cmd->add_option("--out", args->out, "output folder");
@@ -87,18 +116,20 @@ void RegisterBench(CLI::App& app) {
     }
     if (modes.empty()) throw InputError("--modes: no known mode selected");
     std::vector<std::uint64_t> seeds;
-    for (int k = 1; k <= args->seeds; ++k) seeds.push_back(static_cast<std::uint64_t>(k));
+    for (int k = 0; k < args->seeds; ++k) {
+      seeds.push_back(static_cast<std::uint64_t>(args->seed_start) + static_cast<std::uint64_t>(k));
+    }
     std::filesystem::create_directories(args->out);
 
     const std::string md_path = (std::filesystem::path(args->out) / "paper.md").string();
     const std::string json_path = (std::filesystem::path(args->out) / "paper.json").string();
     nlohmann::json json = nlohmann::json::array();
     std::string md =
-        "| flight | mode | seeds | mean drift % | median % | worst % | paper % | aim % | "
+        "| flight | mode | seeds | diverged | mean drift % | median % | worst % | paper % | aim % | "
         "mean drift from GPS loss % | mean e2d final m | MC NEES pos | MC NEES att | "
         "NEES 95 % bounds | NEES pos / att after GPS loss | real-time factor | "
         "ms per frame (mean / p99) |\n"
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     for (const std::string& scenario : scenarios) {
       for (const ModeSpec& mode : modes) {
         std::vector<std::string> extra = mode.sets;
@@ -109,11 +140,17 @@ void RegisterBench(CLI::App& app) {
         const McCaseResult r =
             RunMonteCarloCase(mc, seeds, args->jobs, TerminalProgress(mc.name));
         const double paper = PaperDriftPct(scenario);
+        const std::vector<std::uint64_t> diverged = DivergedSeeds(r, seeds);
+        const std::string seed_range =
+            fmt::format("{} ({}..{})", r.runs.size(), seeds.front(), seeds.back());
         md += fmt::format(
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | [{}, {}] | {} / {} | {} "
-            "| {} / {} |\n",
-            scenario, mode.name, r.runs.size(), Pct(r.drift_final.mean),
-            Pct(r.drift_final.median), Pct(r.drift_final.worst), Pct(paper),
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | [{}, {}] | {} / {} "
+            "| {} | {} / {} |\n",
+            scenario, mode.name, seed_range,
+            diverged.empty() ? std::string("0") : fmt::format("{} ({})", diverged.size(),
+                                                              fmt::join(diverged, ", ")),
+            MeanCell(r.drift_final), Pct(r.drift_final.median), WorstCell(r.drift_final),
+            Pct(paper),
             Pct(AimDriftPct(scenario)), Pct(r.drift_from_gps_loss.mean),
             Num(r.mean_e2d_final_m, "{:.1f}"), Num(r.nees.grand_mean_pos, "{:.2f}"),
             Num(r.nees.grand_mean_att, "{:.2f}"), Num(r.nees.lower, "{:.2f}"),
@@ -123,9 +160,18 @@ void RegisterBench(CLI::App& app) {
         json.push_back({{"scenario", scenario},
                         {"mode", mode.name},
                         {"seeds", r.runs.size()},
+                        {"seed_first", seeds.front()},
+                        {"seed_last", seeds.back()},
+                        // Seeds without a finite final drift (diverged or failed). mean, median
+                        // and the *_finite worst are over the other seeds; drift_pct_worst is
+                        // null whenever one diverged (a diverged seed is the worst).
+                        {"seeds_diverged", diverged.size()},
+                        {"diverged_seeds", diverged},
                         {"drift_pct_mean", Finite(r.drift_final.mean)},
                         {"drift_pct_median", Finite(r.drift_final.median)},
-                        {"drift_pct_worst", Finite(r.drift_final.worst)},
+                        {"drift_pct_worst",
+                         diverged.empty() ? Finite(r.drift_final.worst) : nlohmann::json()},
+                        {"drift_pct_worst_finite", Finite(r.drift_final.worst)},
                         {"drift_pct_from_gps_loss_mean", Finite(r.drift_from_gps_loss.mean)},
                         {"e2d_final_m_mean", Finite(r.mean_e2d_final_m)},
                         {"paper_drift_pct", Finite(paper)},
@@ -142,7 +188,8 @@ void RegisterBench(CLI::App& app) {
                         {"frame_ms_p99_mean", Finite(r.mean_frame_ms_p99)},
                         {"realtime_factor_mean", Finite(r.mean_realtime_factor)}});
         ReportOptions ro;
-        ro.title = fmt::format("vigil bench: {} over {} seeds", mc.name, r.runs.size());
+        ro.title = fmt::format("vigil bench: {} over seeds {}..{}", mc.name, seeds.front(),
+                               seeds.back());
         ro.reference_drift_pct = paper;
         ro.band = r.runs.size() > 1;
         const std::string case_dir =
