@@ -14,4 +14,9 @@ void RequireInRange(double value, double lo, double hi, const std::string& where
                     const char* field);
 void RequireFinite(const Eigen::Vector3d& value, const std::string& where, const char* field);
 
+/// "<where>.<field>", or just the field at the top level: the dotted key of a config value.
+inline std::string FieldName(const std::string& where, const char* field) {
+  return where.empty() ? std::string(field) : where + "." + field;
+}
+
 }  // namespace vigil

@@ -9,6 +9,7 @@
 #include <limits>
 
 #include "vigil/core/error.h"
+#include "vigil/core/numerical_jacobian.h"
 #include "vigil/core/random.h"
 #include "vigil/core/so3.h"
 #include "vigil/estimator/estimator.h"
@@ -247,6 +248,10 @@ TEST(ProcessNoise, ExplicitBlocksEqualGQiGt) {
   EXPECT_LT((DiscreteProcessNoise(x, n, dt, VelocityErrorFrame::kBody) - expected).norm(), 1e-15);
 }
 
+NominalState PerturbDynamic(const NominalState& x, const VectorXd& dx) {
+  return Perturb(x, Vector15d(dx));
+}
+
 EstimatorOptions DefaultOptions() {
   EstimatorOptions o;
   o.gps.gate_probability = 1.0;  // no gate: the Jacobian tests use large residuals
@@ -257,13 +262,7 @@ TEST(GpsUpdate, PositionJacobianWithLeverArmMatchesNumeric) {
   const NominalState x = TurningState();
   const Vector3d l(0.3, -0.2, -0.1);
   auto h = [&](const NominalState& s) { return Vector3d(s.p_NB + s.R_BN().transpose() * l); };
-  Eigen::Matrix<double, 3, 15> H_num;
-  const double eps = 1e-6;
-  for (int i = 0; i < 15; ++i) {
-    Vector15d d = Vector15d::Zero();
-    d[i] = eps;
-    H_num.col(i) = (h(Perturb(x, d)) - h(Perturb(x, -d))) / (2 * eps);
-  }
+  const MatrixXd H_num = NumericalJacobian(h, x, PerturbDynamic, 15);
   Eigen::Matrix<double, 3, 15> H = Eigen::Matrix<double, 3, 15>::Zero();
   H.block<3, 3>(0, I::kP) = Matrix3d::Identity();
   H.block<3, 3>(0, I::kTheta) = x.R_BN().transpose() * Skew(l);
@@ -273,13 +272,7 @@ TEST(GpsUpdate, PositionJacobianWithLeverArmMatchesNumeric) {
 TEST(GpsUpdate, VelocityJacobianMatchesNumeric) {
   const NominalState x = TurningState();
   auto h = [](const NominalState& s) { return Vector3d(s.R_BN().transpose() * s.v_B); };
-  Eigen::Matrix<double, 3, 15> H_num;
-  const double eps = 1e-6;
-  for (int i = 0; i < 15; ++i) {
-    Vector15d d = Vector15d::Zero();
-    d[i] = eps;
-    H_num.col(i) = (h(Perturb(x, d)) - h(Perturb(x, -d))) / (2 * eps);
-  }
+  const MatrixXd H_num = NumericalJacobian(h, x, PerturbDynamic, 15);
   Eigen::Matrix<double, 3, 15> H = Eigen::Matrix<double, 3, 15>::Zero();
   H.block<3, 3>(0, I::kTheta) = x.R_BN().transpose() * Skew(x.v_B);
   H.block<3, 3>(0, I::kV) = x.R_BN().transpose();

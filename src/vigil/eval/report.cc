@@ -1,3 +1,4 @@
+#include "vigil/core/stats.h"
 #include "vigil/eval/report.h"
 
 #include <algorithm>
@@ -157,13 +158,6 @@ double InterpolateAt(const std::vector<double>& xs, const std::vector<double>& y
   if (!(span > 0.0)) return ys[i];
   const double f = (x - xs[i]) / span;
   return (1.0 - f) * ys[i] + f * ys[j];
-}
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return kNaN;
-  std::sort(v.begin(), v.end());
-  const std::size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
 /// Path length at the GPS loss (the first error sample at or after it), NaN when not lost.

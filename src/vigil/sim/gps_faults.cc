@@ -1,4 +1,5 @@
 // The fault models of scenarios.md §5 applied to a genuine fix stream (see gps_faults.h).
+#include "vigil/core/units.h"
 #include "vigil/sim/gps_faults.h"
 
 #include <Eigen/Cholesky>
@@ -14,12 +15,6 @@
 
 namespace vigil {
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
-
-std::string Field(const std::string& where, const char* field) {
-  return where.empty() ? std::string(field) : where + "." + field;
-}
 
 // Truth position at t_ns, linearly interpolated between the bracketing samples.
 std::optional<Eigen::Vector3d> TruthPositionAt(const std::vector<TruthSample>& truth, TimeNs t_ns) {
@@ -50,7 +45,7 @@ void GpsAttackOptions::Validate(const std::string& where) const {
   const std::vector<std::string> types = GpsAttackTypes();
   if (std::find(types.begin(), types.end(), type) == types.end()) {
     std::ostringstream os;
-    os << Field(where, "type") << ": unknown attack type '" << type << "'; valid types:";
+    os << FieldName(where, "type") << ": unknown attack type '" << type << "'; valid types:";
     for (const std::string& t : types) os << ' ' << t;
     throw InputError(os.str());
   }
@@ -64,7 +59,7 @@ void GpsAttackOptions::Validate(const std::string& where) const {
   RequirePositive(jamming_growth_s, where, "jamming_growth_s");
   if (!std::isfinite(jamming_noise_factor) || jamming_noise_factor < 1.0) {
     std::ostringstream os;
-    os << Field(where, "jamming_noise_factor") << ": must be finite and >= 1, got "
+    os << FieldName(where, "jamming_noise_factor") << ": must be finite and >= 1, got "
        << jamming_noise_factor;
     throw InputError(os.str());
   }
@@ -75,7 +70,7 @@ void GpsOutageOptions::Validate(const std::string& where) const {
   RequireNonNegative(end_s, where, "end_s");
   if (end_s < start_s) {
     std::ostringstream os;
-    os << Field(where, "end_s") << ": must not be before start_s = " << start_s << ", got "
+    os << FieldName(where, "end_s") << ": must not be before start_s = " << start_s << ", got "
        << end_s;
     throw InputError(os.str());
   }

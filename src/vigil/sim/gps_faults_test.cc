@@ -1,3 +1,4 @@
+#include "vigil/core/units.h"
 #include "vigil/sim/gps_faults.h"
 
 #include <gtest/gtest.h>
@@ -11,8 +12,6 @@
 
 namespace vigil {
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
 
 // GPS over the whole straight flight (60 s), 5 Hz unless changed.
 SimOptions FullGps() {

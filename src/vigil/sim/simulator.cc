@@ -1,6 +1,7 @@
 // Scenario dispatch, option validation, and the sensor synthesis of math.md §8.1: the ideal IMU
 // (2.1), white noise σ_d = N/√Δt per sample, bias random walks N_β√Δt per step, GPS fixes with
 // horizontal/vertical noise split along g_N.
+#include "vigil/core/units.h"
 #include "vigil/sim/simulator.h"
 
 #include <algorithm>
@@ -17,15 +18,10 @@
 namespace vigil {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kShortDuration_s = 120.0;  // 3 km at 25 m/s (scenarios.md §2)
 constexpr double kLongDuration_s = 400.0;   // 10 km at 25 m/s
 constexpr double kMaxImuRate_hz = 1e6;
 const std::string kLongSuffix = "_long";
-
-std::string Field(const std::string& where, const char* field) {
-  return where.empty() ? std::string(field) : where + "." + field;
-}
 
 // SplitMix64 finaliser: a seed for the fault stream that is unrelated to the sensor streams.
 std::uint64_t MixSeed(std::uint64_t x) {
@@ -55,7 +51,7 @@ void TrajectoryOptions::Validate(const std::string& where) const {
   RequirePositive(max_bank_deg, where, "max_bank_deg");
   RequireInRange(max_bank_deg, 0.0, 85.0, where, "max_bank_deg");
   if (file_format != "auto" && file_format != "tum" && file_format != "euroc") {
-    throw InputError(Field(where, "file_format") + ": must be auto, tum or euroc, got '" +
+    throw InputError(FieldName(where, "file_format") + ": must be auto, tum or euroc, got '" +
                      file_format + "'");
   }
   RequireFinite(file_lift_m, where, "file_lift_m");
@@ -66,7 +62,7 @@ void TrajectoryOptions::Validate(const std::string& where) const {
 void ImuSimOptions::Validate(const std::string& where) const {
   RequirePositive(rate_hz, where, "rate_hz");
   RequireInRange(rate_hz, 0.0, kMaxImuRate_hz, where, "rate_hz");
-  noise.Validate(Field(where, "noise"));
+  noise.Validate(FieldName(where, "noise"));
   RequireFinite(initial_beta_a, where, "initial_beta_a");
   RequireFinite(initial_beta_w, where, "initial_beta_w");
 }
@@ -78,31 +74,31 @@ void GpsSimOptions::Validate(const std::string& where) const {
   RequireNonNegative(available_from_s, where, "available_from_s");
   RequireFinite(available_until_s, where, "available_until_s");
   RequireNonNegative(sigma_velocity_mps, where, "sigma_velocity_mps");
-  attack.Validate(Field(where, "attack"));
-  outage.Validate(Field(where, "outage"));
+  attack.Validate(FieldName(where, "attack"));
+  outage.Validate(FieldName(where, "outage"));
 }
 
 void SimOptions::Validate(const std::string& where) const {
   const std::vector<std::string> names = ScenarioNames();
   if (std::find(names.begin(), names.end(), scenario) == names.end()) {
     std::ostringstream os;
-    os << Field(where, "scenario") << ": unknown scenario '" << scenario << "'; valid names:";
+    os << FieldName(where, "scenario") << ": unknown scenario '" << scenario << "'; valid names:";
     for (const std::string& name : names) os << ' ' << name;
     throw InputError(os.str());
   }
-  trajectory.Validate(Field(where, "trajectory"));
-  imu.Validate(Field(where, "imu"));
-  gps.Validate(Field(where, "gps"));
-  camera_sim.Validate(Field(where, "camera_sim"));
+  trajectory.Validate(FieldName(where, "trajectory"));
+  imu.Validate(FieldName(where, "imu"));
+  gps.Validate(FieldName(where, "gps"));
+  camera_sim.Validate(FieldName(where, "camera_sim"));
   RequireFinite(g_N, where, "g_N");
-  if (g_N.norm() <= 0.0) throw InputError(Field(where, "g_N") + ": must not be zero");
+  if (g_N.norm() <= 0.0) throw InputError(FieldName(where, "g_N") + ": must not be zero");
   if (scenario != "from_file" && (g_N.x() != 0.0 || g_N.y() != 0.0 || g_N.z() <= 0.0)) {
-    throw InputError(Field(where, "g_N") +
+    throw InputError(FieldName(where, "g_N") +
                      ": the coordinated-flight scenarios fly in NED and need g_N = [0, 0, g > 0]");
   }
   if (gps.rate_hz > imu.rate_hz) {
     std::ostringstream os;
-    os << Field(where, "gps.rate_hz") << ": must not exceed imu.rate_hz = " << imu.rate_hz
+    os << FieldName(where, "gps.rate_hz") << ": must not exceed imu.rate_hz = " << imu.rate_hz
        << " (fixes sit on IMU sample times), got " << gps.rate_hz;
     throw InputError(os.str());
   }

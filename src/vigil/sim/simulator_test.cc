@@ -1,3 +1,4 @@
+#include "vigil/core/units.h"
 #include "vigil/sim/simulator.h"
 
 #include <gtest/gtest.h>
@@ -14,7 +15,6 @@
 namespace vigil {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kDeg = kPi / 180.0;
 
 SimOptions Scenario(const std::string& name) {

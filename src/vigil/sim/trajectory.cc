@@ -12,12 +12,12 @@
 
 #include "vigil/core/error.h"
 #include "vigil/core/so3.h"
+#include "vigil/core/units.h"
 #include "vigil/sim/trajectory.h"
 
 namespace vigil {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kRateStep_s = 1e-4;  // h of the central difference for ω_B
 
 Eigen::Matrix3d PitchY(double alpha_rad) {

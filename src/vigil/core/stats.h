@@ -1,0 +1,22 @@
+// Small order statistics shared by the report, the benchmarks and the front end's summaries.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <vector>
+
+namespace vigil {
+
+/// Median (mean of the two middle values for an even count); NaN for an empty set. Non-finite
+/// values are the caller's to filter out (NaN has no order).
+inline double Median(std::vector<double> v) {
+  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
+  const std::size_t n = v.size();
+  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(n / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  if (n % 2 == 1) return *mid;
+  return 0.5 * (*std::max_element(v.begin(), mid) + *mid);
+}
+
+}  // namespace vigil
