@@ -16,7 +16,8 @@ option(VIGIL_WITH_VISION
        ON)
 option(VIGIL_BUILD_FUZZ "Build the libFuzzer targets of the readers (clang only; scripts/fuzz.sh)"
        OFF)
-option(VIGIL_SANITIZE "Instrument everything with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(VIGIL_SANITIZE "Instrument everything with AddressSanitizer + UndefinedBehaviorSanitizer"
+       OFF)
 option(VIGIL_CHECK_COVARIANCE
        "Check P symmetric PSD after every EKF update also when NDEBUG is set (always on in Debug)"
        OFF)
@@ -55,11 +56,13 @@ if(VIGIL_BUILD_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
     message(FATAL_ERROR "VIGIL_BUILD_FUZZ needs clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++")
   endif()
-  # Coverage instrumentation and sanitizers for every translation unit; the fuzz executables
-  # add libFuzzer's main (fuzz/CMakeLists.txt).
-  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all
-                      -fno-omit-frame-pointer -g)
-  add_link_options(-fsanitize=address,undefined)
+  if(NOT VIGIL_SANITIZE)
+    message(FATAL_ERROR "VIGIL_BUILD_FUZZ needs VIGIL_SANITIZE=ON (ASan/UBSan find the crashes)")
+  endif()
+  # Coverage instrumentation for every translation unit; the fuzz executables add libFuzzer's
+  # main (fuzz/CMakeLists.txt). The sanitized unit tests run fine with it (scripts/sanitize.sh
+  # and scripts/fuzz.sh share one build folder, so the libraries are compiled once).
+  add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
 
 # Where the shared third-party data lives (tests skip visibly when it is absent).
