@@ -1,5 +1,5 @@
 # Google Benchmark programs; the image ones (render_*, frontend_*) need the vision library.
-set(vigil_core_benches filter_bench propagation_bench)
+set(vigil_core_benches filter_bench propagation_bench update_bench)
 set(vigil_vision_benches frontend_bench render_bench)
 set(benches ${vigil_core_benches})
 if(VIGIL_WITH_VISION)
