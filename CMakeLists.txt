@@ -56,14 +56,18 @@ if(VIGIL_BUILD_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
     message(FATAL_ERROR "VIGIL_BUILD_FUZZ needs clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++")
   endif()
-  if(NOT VIGIL_SANITIZE)
-    message(FATAL_ERROR "VIGIL_BUILD_FUZZ needs VIGIL_SANITIZE=ON (ASan/UBSan find the crashes)")
-  endif()
-  # Coverage instrumentation for every translation unit; the fuzz executables add libFuzzer's
-  # main (fuzz/CMakeLists.txt). The sanitized unit tests run fine with it (scripts/sanitize.sh
-  # and scripts/fuzz.sh share one build folder, so the libraries are compiled once).
-  add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
+# Coverage instrumentation and sanitizers for the code the fuzz targets exercise: the readers
+# (vigil_io, vigil_vision) and the targets themselves (fuzz/CMakeLists.txt). The core is left
+# uninstrumented in the fuzz build to keep it small; scripts/sanitize.sh covers it with ASan.
+function(vigil_fuzz_instrument target)
+  if(VIGIL_BUILD_FUZZ AND NOT VIGIL_SANITIZE)
+    target_compile_options(${target} PRIVATE -fsanitize=fuzzer-no-link,address,undefined
+                           -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  elseif(VIGIL_BUILD_FUZZ)
+    target_compile_options(${target} PRIVATE -fsanitize=fuzzer-no-link)
+  endif()
+endfunction()
 
 # Where the shared third-party data lives (tests skip visibly when it is absent).
 set(VIGIL_SHARED_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH

@@ -1,22 +1,29 @@
 #!/usr/bin/env bash
-# Builds the libFuzzer targets of every reader with clang (ASan + UBSan, in the sanitized build
-# folder it shares with scripts/sanitize.sh, not part of CI's build) and runs each for SECONDS of
+# Builds the libFuzzer targets of every reader with clang (ASan + UBSan, own build folder, not
+# part of CI's build) and runs each for SECONDS of
 # wall time from its seed corpus in fuzz/corpus/<target>. Exits non-zero when a target crashes (abort, sanitizer report, uncaught
 # exception other than InputError, hang over 10 s, > 2 GB memory); the reproducer is left in
-# build-sanitize/artifacts/. Prints, per target, CPU time, executions and crashes.
-#   usage: scripts/fuzz.sh SECONDS [target ...]    (env: VIGIL_SANITIZE_DIR, JOBS, CXX)
+# build-fuzz/artifacts/. Prints, per target, CPU time, executions and crashes.
+#   usage: scripts/fuzz.sh SECONDS [target ...]    (env: VIGIL_FUZZ_DIR, JOBS, CXX)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds=${1:?usage: scripts/fuzz.sh SECONDS [target ...]}
 shift
-source scripts/sanitized-build.sh
-build_dir=$sanitized_build_dir
+build_dir=${VIGIL_FUZZ_DIR:-build-fuzz}
 jobs=${JOBS:-$(nproc)}
+cxx=${CXX:-clang++}
+command -v "$cxx" > /dev/null || { echo "fuzz: $cxx not found (apt-get install clang)"; exit 1; }
 all_targets=(csv_fuzz tum_fuzz euroc_fuzz config_fuzz camera_yaml_fuzz image_fuzz)
 targets=("$@")
 if ((${#targets[@]} == 0)); then targets=("${all_targets[@]}"); fi
-configure_sanitized_build
-if [[ $sanitized_build_fuzz != ON ]]; then echo "fuzz: needs clang++ (apt-get install clang)"; exit 1; fi
+launcher=()
+if command -v ccache > /dev/null; then launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache); fi
+# The readers (vigil_io, vigil_vision) and the targets get coverage + ASan + UBSan; the core is
+# compiled plainly (scripts/sanitize.sh covers it). -O1 -g without NDEBUG keeps assertions.
+cmake -S . -B "$build_dir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER="$cxx" \
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g" -DVIGIL_BUILD_FUZZ=ON -DVIGIL_BUILD_TESTS=OFF \
+  -DVIGIL_BUILD_BENCH=OFF "${launcher[@]}" \
+  > "$build_dir.configure.log" 2>&1 || { cat "$build_dir.configure.log"; exit 1; }
 cmake --build "$build_dir" -j "$jobs" --target "${targets[@]}"
 mkdir -p "$build_dir/artifacts"
 status=0

@@ -1,16 +1,21 @@
 #!/usr/bin/env bash
-# Builds vigil with AddressSanitizer + UndefinedBehaviorSanitizer (its own build folder, shared
-# with scripts/fuzz.sh: scripts/sanitized-build.sh) and runs
+# Builds vigil with AddressSanitizer + UndefinedBehaviorSanitizer (its own build folder) and runs
 # the unit tests (vigil_core_tests, vigil_io_tests, vigil_vision_tests). Every sanitizer report is
 # fatal, so the script exits 0 only when all tests pass with 0 reports. Assertions (Eigen's, the
 # C++ library's) and the covariance check after every EKF update are on in this build.
-#   usage: scripts/sanitize.sh [gtest filter]    (env: VIGIL_SANITIZE_DIR, CXX, JOBS)
+#   usage: scripts/sanitize.sh [gtest filter]    (env: VIGIL_SANITIZE_DIR, JOBS, CXX)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-source scripts/sanitized-build.sh
-configure_sanitized_build
-build_dir=$sanitized_build_dir
+build_dir=${VIGIL_SANITIZE_DIR:-build-sanitize}
 jobs=${JOBS:-$(nproc)}
+launcher=()
+if command -v ccache > /dev/null; then launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache); fi
+# -O1 -g without NDEBUG: fast enough for the statistical tests, with Eigen's and libstdc++'s
+# assertions, the covariance check after every EKF update and readable stack traces.
+cmake -S . -B "$build_dir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g -D_GLIBCXX_ASSERTIONS" \
+  -DVIGIL_SANITIZE=ON -DVIGIL_CHECK_COVARIANCE=ON -DVIGIL_BUILD_BENCH=OFF "${launcher[@]}" \
+  > "$build_dir.configure.log" 2>&1 || { cat "$build_dir.configure.log"; exit 1; }
 targets=(vigil_core_tests vigil_io_tests)
 if grep -q '^vigil_vision_tests' <(ninja -C "$build_dir" -t targets all 2> /dev/null | cut -d: -f1); then
   targets+=(vigil_vision_tests)

@@ -93,6 +93,9 @@ foreach(lib IN LISTS vigil_libraries)
   set_target_properties(${lib} PROPERTIES EXPORT_NAME ${short})
   add_library(vigil::${short} ALIAS ${lib})
   vigil_target_options(${lib})
+  if(NOT lib STREQUAL "vigil_core")
+    vigil_fuzz_instrument(${lib})
+  endif()
 endforeach()
 
 install(TARGETS ${vigil_libraries} EXPORT vigilTargets

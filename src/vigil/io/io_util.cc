@@ -44,7 +44,7 @@ TimeNs ParseSecondsToNs(const std::string& text, const std::string& where, int c
     if (text.empty() || ec != std::errc() || ptr != text.data() + text.size()) {
       return fail("is not a time in seconds");
     }
-    if (!std::isfinite(t_s) || std::abs(t_s) > 9.2e9) return fail("is not a finite time");
+    if (!(std::abs(t_s) <= kMaxSeconds)) return fail("is not a finite time within ±1e9 s");
     return FromSeconds(t_s);
   }
   std::int64_t seconds = 0;
