@@ -1,5 +1,5 @@
-// Cost of the covariance update (docs/benchmarks.md, "Numerics"): EkfUpdate, which evaluates the
-// Joseph form as written, against the former P - W Wᵀ (W = P Hᵀ L⁻ᵀ), on a covariance of the
+// Cost of the covariance update (docs/benchmarks.md, "Numerics"): EkfUpdate (the Joseph form in
+// its any-gain expansion) against the former P - W Wᵀ (W = P Hᵀ L⁻ᵀ), on a covariance of the
 // default MSCKF's size (15 + 6 · 12 clones = 87) and m rows (a GPS fix: 3; a keyframe's stacked,
 // QR-compressed visual update: up to 87).
 #include <benchmark/benchmark.h>
@@ -32,7 +32,7 @@ Problem MakeProblem(int m) {
   return p;
 }
 
-void BM_JosephAsWritten(benchmark::State& state) {
+void BM_JosephExpanded(benchmark::State& state) {
   const Problem p = MakeProblem(static_cast<int>(state.range(0)));
   Eigen::MatrixXd P = p.P;
   for (auto _ : state) {
@@ -42,7 +42,7 @@ void BM_JosephAsWritten(benchmark::State& state) {
     benchmark::DoNotOptimize(P.data());
   }
 }
-BENCHMARK(BM_JosephAsWritten)->Arg(3)->Arg(30)->Arg(87);
+BENCHMARK(BM_JosephExpanded)->Arg(3)->Arg(30)->Arg(87);
 
 // The former evaluation (update.cc before the change), kept here as the reference of the cost.
 void BM_FormerPMinusWWt(benchmark::State& state) {

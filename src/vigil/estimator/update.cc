@@ -63,22 +63,26 @@ UpdateSolution EkfUpdate(Eigen::Ref<Eigen::MatrixXd> P, const Eigen::MatrixXd& H
     rep.reason = "gate";
     return out;
   }
-  // K = P Hᵀ S⁻¹ and the Joseph form P ← (I - K H) P (I - K H)ᵀ + K R Kᵀ, evaluated as written
-  // (not as P - K S Kᵀ, which equals it only for the exact optimal gain): a sum of a congruence
-  // and a Gram matrix, it stays positive semi-definite to rounding even when K carries the
-  // rounding of S⁻¹. Expanded with A = I - K H and never forming the n × n A:
-  //   A P = P - K (H P),  A P Aᵀ = A P - (A P Hᵀ) Kᵀ,   each an n × n × m product,
-  // so the cost is O(n² m + n m²), about four times P - W Wᵀ (docs/benchmarks.md, "Joseph").
+  // K = P Hᵀ S⁻¹ and the Joseph form P ← (I - K H) P (I - K H)ᵀ + K R Kᵀ, evaluated in its
+  // expansion, which is the same matrix for ANY gain K:
+  //   P ← P - K (H P) - (P Hᵀ - K S) Kᵀ          (S = H P Hᵀ + R).
+  // P - K S Kᵀ (= P - W Wᵀ, the former evaluation) drops the term (P Hᵀ - K S) Kᵀ, which is zero
+  // only for the exact optimal gain; keeping it makes the error of the computed K enter P to
+  // second order only, which is the Joseph form's point. Only the lower triangle is computed, as
+  // one product [K, N] [P Hᵀ, K]ᵀ with N = P Hᵀ - K S (n² m / 2 ... n² m flops), then mirrored:
+  // symmetric by construction, about 1.5× the former cost (docs/benchmarks.md, "Numerics").
   const Eigen::MatrixXd K = llt.solve(PHt.transpose()).transpose();  // n × m
   out.dx = K * r;
-  Eigen::MatrixXd AP = P;
-  AP.noalias() -= K * PHt.transpose();
-  const Eigen::MatrixXd APHt = AP * H.transpose();  // n × m
-  Eigen::MatrixXd P_new = AP;
-  P_new.noalias() -= APHt * K.transpose();
-  const Eigen::MatrixXd KR = K * R;
-  P_new.noalias() += KR * K.transpose();
-  P = 0.5 * (P_new + P_new.transpose());
+  const Eigen::Index n = P.rows();
+  const Eigen::Index m = r.size();
+  Eigen::MatrixXd left(n, 2 * m), right(n, 2 * m);
+  left.leftCols(m) = K;
+  left.rightCols(m) = PHt;
+  left.rightCols(m).noalias() -= K * S;  // N = P Hᵀ - K S
+  right.leftCols(m) = PHt;
+  right.rightCols(m) = K;
+  P.triangularView<Eigen::Lower>() -= left * right.transpose();
+  P.triangularView<Eigen::StrictlyUpper>() = P.transpose();
 #if !defined(NDEBUG) || defined(VIGIL_CHECK_COVARIANCE)
   VIGIL_CHECK(IsCovariance(P), "EkfUpdate: covariance not symmetric positive semi-definite");
 #endif
