@@ -84,7 +84,14 @@ cv::Mat ImageFolder::Load(std::size_t i) const {
   VIGIL_CHECK(i < frames_.size(), "ImageFolder::Load: frame index out of range");
   const std::string& path = frames_[i].path;
   if (!fs::is_regular_file(path)) throw InputError(path + ": image file not found");
-  cv::Mat image = cv::imread(path, cv::IMREAD_GRAYSCALE);
+  cv::Mat image;
+  try {
+    image = cv::imread(path, cv::IMREAD_GRAYSCALE);
+  } catch (const cv::Exception& e) {
+    // OpenCV asserts on some corrupt headers (e.g. a BMP declaring a width beyond its limit)
+    // instead of returning an empty image; found by fuzz/image_fuzz.cc.
+    throw InputError(path + ": cannot decode the image (" + e.err + ")");
+  }
   if (image.empty()) throw InputError(path + ": cannot read the image");
   if (camera_ && (image.cols != camera_->width || image.rows != camera_->height)) {
     throw InputError(path + ": image is " + SizeText(image.cols, image.rows) +

@@ -163,6 +163,13 @@ TEST(ImageFolder, ReaderErrorsNameTheFileAndLine) {
   // An unreadable image (not a png) and one whose size differs from sensor.yaml's resolution.
   WriteFile(dir + "/data/400.png", "not an image");
   EXPECT_TRUE(Contains(MessageOf([&] { folder.Load(2); }), dir + "/data/400.png"));
+  // A BMP header declaring a width beyond OpenCV's limit: imread throws cv::Exception (found by
+  // fuzz/image_fuzz.cc), which must reach the user as InputError naming the file.
+  const unsigned char bmp[] = {'B', 'M', 70, 0, 0, 0, 0, 0, 0, 0, 54, 0, 0, 0, 40, 0, 0, 0,
+                               2, 0, 64, 0, 2, 0, 0, 0, 1, 0, 24, 0, 0, 0, 0, 0, 16, 0, 0, 0};
+  WriteFile(dir + "/data/400.png", std::string(reinterpret_cast<const char*>(bmp), sizeof(bmp)) +
+                                       std::string(32, '\0'));
+  EXPECT_TRUE(Contains(MessageOf([&] { folder.Load(2); }), dir + "/data/400.png"));
   cv::imwrite(dir + "/data/200.png", cv::Mat::zeros(48, 65, CV_8U));
   const std::string size_message = MessageOf([&] { folder.Load(1); });
   EXPECT_TRUE(Contains(size_message, dir + "/data/200.png")) << size_message;
