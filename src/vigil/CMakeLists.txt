@@ -1,12 +1,12 @@
 # Library targets are dependency boundaries; folders are for readers.
-#   vigil_core : core, sensors, estimator, sim, eval, pipeline  (Eigen only)
+#   vigil_core : core, sensors, geodesy, estimator, sim, eval, pipeline  (Eigen, GeographicLib)
 #   vigil_io   : datasets, trajectory files, YAML config, JSON/CSV outputs (yaml-cpp, fmt, json)
 #   vigil_vision: image renderer, KLT front end and the image pipeline (OpenCV; the only modules
 #                 that use it). Their options files (*_options.cc, OpenCV-free) go into vigil_core,
 #                 so that the run configuration (pipeline/config.h) can hold and validate them.
 # Each module folder keeps foo.h, foo.cc and foo_test.cc side by side.
 
-set(VIGIL_CORE_MODULES core sensors estimator triangulation integrity sim eval pipeline)
+set(VIGIL_CORE_MODULES core sensors geodesy estimator triangulation integrity sim eval pipeline)
 set(VIGIL_IO_MODULES io)
 set(VIGIL_VISION_MODULES render frontend imaging)
 
@@ -36,6 +36,11 @@ list(APPEND core_srcs ${vision_options_srcs})
 add_library(vigil_core STATIC ${core_srcs})
 target_include_directories(vigil_core PUBLIC ${CMAKE_SOURCE_DIR}/src)
 target_link_libraries(vigil_core PUBLIC Eigen3::Eigen)
+# GeographicLib (Debian libgeographiclib-dev) ships a find module, not a config package.
+list(APPEND CMAKE_MODULE_PATH /usr/share/cmake/geographiclib)
+find_package(GeographicLib REQUIRED)
+target_include_directories(vigil_core SYSTEM PUBLIC ${GeographicLib_INCLUDE_DIRS})
+target_link_libraries(vigil_core PUBLIC ${GeographicLib_LIBRARIES})
 
 vigil_collect(io_srcs io_tests ${VIGIL_IO_MODULES})
 list(REMOVE_ITEM io_srcs)

@@ -22,6 +22,20 @@ struct ImuSample {
   Eigen::Vector3d a_B = Eigen::Vector3d::Zero();  ///< measured specific force a_m, m/s²
 };
 
+/// A point on or above the WGS-84 ellipsoid (geodesy/geodetic.h converts it to and from N).
+struct GeodeticPoint {
+  double lat_deg = 0.0;  ///< latitude, deg, positive north
+  double lon_deg = 0.0;  ///< longitude, deg, positive east
+  double h_m = 0.0;      ///< height above the WGS-84 ellipsoid, m
+
+  template <class V>
+  void Visit(V& v) {
+    v("lat_deg", lat_deg, "latitude, deg (WGS-84), positive north");
+    v("lon_deg", lon_deg, "longitude, deg (WGS-84), positive east");
+    v("h_m", h_m, "height above the WGS-84 ellipsoid, m");
+  }
+};
+
 /// One GPS fix: antenna position in N with its covariance, optionally velocity.
 struct GpsFix {
   TimeNs t_ns = 0;
@@ -94,6 +108,18 @@ struct Dataset {
   std::vector<CameraFrame> frames;     ///< camera observations, time-ordered (may be empty)
   std::optional<CameraOptions> camera; ///< calibration of the camera the frames come from
   double pixel_sigma_px = 0.7;         ///< measurement noise of the frames' pixels, per axis
+  /// Geodetic origin of N when N is a local NED tangent frame (geodesy/geodetic.h LocalFrame):
+  /// the first geodetic fix of a recorded log, or the simulator's sim.origin. Lets the fixes be
+  /// written and the estimate be output as latitude, longitude and height.
+  std::optional<GeodeticPoint> geo_origin;
+  /// A navigation solution recorded with the data (e.g. the aircraft's own EKF), in N, for
+  /// comparison only: never used to navigate, and not ground truth.
+  std::vector<TruthSample> onboard;
+  /// IMU samples the reader dropped because they repeat the previous one exactly (a logger that
+  /// recorded a stale sample twice): their timestamps, so that a run can report them.
+  std::vector<TimeNs> imu_repeats_dropped;
+  /// What the reader left out of the data and why (e.g. sensor folders it does not use yet).
+  std::vector<std::string> notes;
 };
 
 }  // namespace vigil
