@@ -45,7 +45,7 @@ void RegisterRun(CLI::App& app) {
     RunRecord rec;
     std::optional<ImageRun> image_run;
     if (!args->dataset.empty()) {
-      Dataset data = ReadAslDataset(args->dataset);
+      Dataset data = ReadAslDataset(args->dataset, config.dataset);
       const std::string name = data.name;
       if (config.images.source != "none") {
         image_run = RunDatasetWithImages(std::move(data), config, args->dataset,

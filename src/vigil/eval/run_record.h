@@ -11,6 +11,7 @@
 
 #include "vigil/core/time.h"
 #include "vigil/estimator/update.h"
+#include "vigil/eval/outage_metrics.h"
 #include "vigil/integrity/monitor.h"
 #include "vigil/sensors/types.h"
 
@@ -101,6 +102,13 @@ struct RunRecord {
   std::vector<ErrorSample> errors;
   std::vector<IntegrityRecord> integrity;  ///< one per GPS fix the integrity gate saw
   Metrics metrics;
+  /// GPS outages asked for with run.gps_outages (eval/outage_metrics.h); empty without.
+  OutageMetrics outage;
+  /// Against the dataset's recorded onboard solution, GPS-aided samples only (samples = 0: none).
+  OnboardComparison onboard;
+  /// Geodetic origin of N, when N is a local NED frame with one (geodetic output is possible).
+  std::optional<GeodeticPoint> geo_origin;
+  int imu_repeats_dropped = 0;  ///< repeated IMU samples the dataset reader dropped
 };
 
 }  // namespace vigil

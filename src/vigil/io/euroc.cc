@@ -3,15 +3,18 @@
 #include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <sstream>
 
 #include "vigil/core/error.h"
 #include "vigil/io/camera_yaml.h"
 #include "vigil/io/csv.h"
+#include "vigil/io/geodetic_gps_csv.h"
 #include "vigil/io/io_util.h"
 #include "vigil/io/trajectory_io.h"
 
@@ -26,17 +29,37 @@ constexpr int kGpsVelocityColumns = 13;
 constexpr int kFeatureColumns = 4;            // t, id, u, v: xn recomputed through the camera
 constexpr int kFeatureNormalisedColumns = 6;  // ..., x_n, y_n as written
 
-std::vector<ImuSample> ReadImu(const std::string& path) {
+/// imu0/data.csv. A sample whose six values equal the previous sample's exactly (a logger that
+/// recorded a stale sample again, with the same or a later stamp) is dropped and its stamp
+/// appended to `repeats`: fusing it would count one measurement twice. A repeated stamp with
+/// different values is an error.
+std::vector<ImuSample> ReadImu(const std::string& path, std::vector<TimeNs>* repeats) {
   const Table table = Table::Read(path, {Separator::kComma, 7});
-  std::vector<ImuSample> imu(table.rows());
-  std::vector<TimeNs> t_ns(table.rows());
+  std::vector<ImuSample> imu;
+  imu.reserve(table.rows());
+  std::vector<std::size_t> rows;  // the table row of each kept sample, for messages
+  rows.reserve(table.rows());
   for (std::size_t r = 0; r < table.rows(); ++r) {
-    ImuSample& s = imu[r];
-    s.t_ns = t_ns[r] = table.Int64(r, 0);
+    ImuSample s;
+    s.t_ns = table.Int64(r, 0);
     s.w_B = {table.Double(r, 1), table.Double(r, 2), table.Double(r, 3)};
     s.a_B = {table.Double(r, 4), table.Double(r, 5), table.Double(r, 6)};
+    if (!imu.empty() && s.t_ns >= imu.back().t_ns && s.w_B == imu.back().w_B &&
+        s.a_B == imu.back().a_B) {
+      repeats->push_back(s.t_ns);
+      continue;
+    }
+    imu.push_back(s);
+    rows.push_back(r);
   }
-  RequireStrictlyIncreasing(table, t_ns);
+  for (std::size_t k = 1; k < imu.size(); ++k) {
+    if (imu[k].t_ns <= imu[k - 1].t_ns) {
+      throw InputError(table.Where(rows[k]) + ": timestamp " + std::to_string(imu[k].t_ns) +
+                       (imu[k].t_ns == imu[k - 1].t_ns ? " duplicates" : " goes back from") +
+                       " the previous row's (line " + std::to_string(table.line(rows[k - 1])) +
+                       ")");
+    }
+  }
   return imu;
 }
 
@@ -196,10 +219,18 @@ std::optional<ImuNoise> ReadImuNoise(const std::string& path) {
   return noise;
 }
 
-/// name and g_N from vigil.yaml (strict: other keys are errors).
-void ReadVigilYaml(const std::string& path, Dataset& dataset) {
+/// What vigil.yaml states beyond the Dataset fields it sets directly.
+struct VigilYamlFacts {
+  bool found = false;
+  bool g_N = false;  ///< it states g_N
+};
+
+/// name, g_N, pixel_sigma_px and origin from vigil.yaml (strict: other keys are errors).
+VigilYamlFacts ReadVigilYaml(const std::string& path, Dataset& dataset) {
+  VigilYamlFacts facts;
+  facts.found = true;
   const YAML::Node root = LoadYaml(path);
-  if (root.IsNull()) return;
+  if (root.IsNull()) return facts;
   if (!root.IsMap()) throw InputError(path + ": expected a YAML mapping");
   for (const auto& kv : root) {
     const std::string key = kv.first.Scalar();
@@ -215,14 +246,59 @@ void ReadVigilYaml(const std::string& path, Dataset& dataset) {
         dataset.g_N[static_cast<int>(i)] =
             YamlNumber(kv.second[i], path, "g_N[" + std::to_string(i) + "]");
       }
+      facts.g_N = true;
+    } else if (key == "origin") {
+      if (!kv.second.IsSequence() || kv.second.size() != 3) {
+        throw InputError(at + ": origin: expected [latitude deg, longitude deg, height m]");
+      }
+      const GeodeticPoint o{YamlNumber(kv.second[0], path, "origin[0] (latitude)"),
+                            YamlNumber(kv.second[1], path, "origin[1] (longitude)"),
+                            YamlNumber(kv.second[2], path, "origin[2] (height)")};
+      const std::string why = ValidateGeodeticPoint(o);
+      if (!why.empty()) throw InputError(at + ": origin: " + why);
+      dataset.geo_origin = o;
     } else if (key == "pixel_sigma_px") {
       dataset.pixel_sigma_px = YamlNumber(kv.second, path, key);
       if (dataset.pixel_sigma_px <= 0.0) throw InputError(at + ": pixel_sigma_px: must be > 0");
     } else {
       throw InputError(at + ": unknown key '" + key +
-                       "' (known keys: name, g_N, pixel_sigma_px)");
+                       "' (known keys: name, g_N, pixel_sigma_px, origin)");
     }
   }
+  return facts;
+}
+
+Eigen::Quaterniond QuaternionBnFromEuler(double roll, double pitch, double yaw) {
+  // R_NB = Rz(yaw) Ry(pitch) Rx(roll) (aerospace 3-2-1); q_BN is its inverse.
+  const Eigen::Quaterniond q_NB = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
+                                  Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()) *
+                                  Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX());
+  return q_NB.conjugate().normalized();
+}
+
+/// onboard_ekf0/data.csv: a recorded navigation solution, geodetic, with NED velocity, 3-2-1
+/// Euler angles (rad) and biases, rotated into N for comparison.
+std::vector<TruthSample> ReadOnboardSolution(const std::string& path, const LocalFrame& frame) {
+  const Table table = Table::Read(path, {Separator::kComma, 16});
+  std::vector<TruthSample> out(table.rows());
+  std::vector<TimeNs> t_ns(table.rows());
+  for (std::size_t r = 0; r < table.rows(); ++r) {
+    TruthSample& s = out[r];
+    s.t_ns = t_ns[r] = table.Int64(r, 0);
+    const GeodeticPoint p{table.Double(r, 1), table.Double(r, 2), table.Double(r, 3)};
+    const std::string why = ValidateGeodeticPoint(p);
+    if (!why.empty()) throw InputError(table.Where(r) + ": " + why);
+    const Eigen::Matrix3d R_NL = frame.R_NL(p);
+    s.p_NB = frame.ToNed(p);
+    s.v_N = R_NL * Eigen::Vector3d(table.Double(r, 4), table.Double(r, 5), table.Double(r, 6));
+    const Eigen::Quaterniond q_BL =
+        QuaternionBnFromEuler(table.Double(r, 7), table.Double(r, 8), table.Double(r, 9));
+    s.q_BN = (q_BL * Eigen::Quaterniond(R_NL.transpose())).normalized();
+    s.beta_w = {table.Double(r, 10), table.Double(r, 11), table.Double(r, 12)};
+    s.beta_a = {table.Double(r, 13), table.Double(r, 14), table.Double(r, 15)};
+  }
+  RequireStrictlyIncreasing(table, t_ns);
+  return out;
 }
 
 void RemoveIfPresent(const fs::path& p) {
@@ -237,7 +313,10 @@ bool IsDiagonal(const Eigen::Matrix3d& M) {
 
 }  // namespace
 
-Dataset ReadAslDataset(const std::string& dir) {
+Dataset ReadAslDataset(const std::string& dir) { return ReadAslDataset(dir, DatasetOptions{}); }
+
+Dataset ReadAslDataset(const std::string& dir, const DatasetOptions& options) {
+  options.Validate("dataset");
   const fs::path given(dir);
   std::error_code ec;
   if (!fs::is_directory(given, ec)) throw InputError(dir + ": no such folder");
@@ -257,15 +336,67 @@ Dataset ReadAslDataset(const std::string& dir) {
   Dataset dataset;
   dataset.g_N = Eigen::Vector3d(0.0, 0.0, -9.81);  // EuRoC's world frame is z-up
   dataset.name = folder.filename().string();
-  dataset.imu = ReadImu(imu_csv.string());
+  const fs::path vigil_yaml = mav0 / "vigil.yaml";
+  VigilYamlFacts facts;
+  if (fs::is_regular_file(vigil_yaml, ec)) facts = ReadVigilYaml(vigil_yaml.string(), dataset);
+  dataset.imu = ReadImu(imu_csv.string(), &dataset.imu_repeats_dropped);
+  if (!dataset.imu_repeats_dropped.empty()) {
+    dataset.notes.push_back(imu_csv.string() + ": dropped " +
+                            std::to_string(dataset.imu_repeats_dropped.size()) +
+                            " sample(s) repeating the previous one exactly");
+  }
   const fs::path sensor_yaml = mav0 / "imu0" / "sensor.yaml";
   if (fs::is_regular_file(sensor_yaml, ec)) dataset.imu_noise = ReadImuNoise(sensor_yaml.string());
+  if (!dataset.imu_noise && !facts.found) {
+    // A recorded log that states no noise (no sensor.yaml, not written by vigil).
+    dataset.imu_noise = options.imu_noise;
+    dataset.notes.push_back(sensor_yaml.string() +
+                            ": missing; IMU noise from dataset.imu_noise (MEMS defaults)");
+  }
   const fs::path gps_csv = mav0 / "gps0" / "data.csv";
-  if (fs::is_regular_file(gps_csv, ec)) dataset.gps = ReadGps(gps_csv.string());
+  if (fs::is_regular_file(gps_csv, ec)) {
+    if (IsGeodeticGpsCsv(gps_csv.string())) {
+      GeodeticGpsLog log = ReadGeodeticGpsCsv(gps_csv.string(), options.gps);
+      // N is the NED tangent frame at the stated origin, else at the first fix.
+      if (!dataset.geo_origin) dataset.geo_origin = log.fixes.front().position;
+      const LocalFrame frame(*dataset.geo_origin);
+      dataset.gps.reserve(log.fixes.size());
+      for (const GeodeticFix& f : log.fixes) dataset.gps.push_back(frame.ToLocal(f));
+      dataset.gps_attacked = std::move(log.attacked);
+      if (!facts.g_N) {
+        dataset.g_N = Eigen::Vector3d(0.0, 0.0, NormalGravityMagnitude(*dataset.geo_origin));
+      }
+      if (!log.has_accuracy) {
+        dataset.notes.push_back(gps_csv.string() +
+                                ": no accuracy columns; sigma from dataset.gps (defaults)");
+      }
+    } else {
+      dataset.gps = ReadGps(gps_csv.string());
+    }
+  }
+  const fs::path onboard_csv = mav0 / "onboard_ekf0" / "data.csv";
+  if (fs::is_regular_file(onboard_csv, ec)) {
+    if (!dataset.geo_origin) {
+      throw InputError(onboard_csv.string() + ": a geodetic solution needs a geodetic origin "
+                       "(a geodetic gps0/data.csv or origin in vigil.yaml)");
+    }
+    dataset.onboard = ReadOnboardSolution(onboard_csv.string(), LocalFrame(*dataset.geo_origin));
+  }
   const fs::path truth_csv = mav0 / "state_groundtruth_estimate0" / "data.csv";
   if (fs::is_regular_file(truth_csv, ec)) dataset.truth = ReadEurocGroundTruth(truth_csv.string());
-  const fs::path vigil_yaml = mav0 / "vigil.yaml";
-  if (fs::is_regular_file(vigil_yaml, ec)) ReadVigilYaml(vigil_yaml.string(), dataset);
+  // Sensor folders this reader does not use (yet): say so instead of ignoring them silently.
+  static const std::set<std::string> kUsed = {"imu0", "gps0", "cam0", "onboard_ekf0",
+                                              "state_groundtruth_estimate0"};
+  std::vector<std::string> unused;
+  for (const fs::directory_entry& e : fs::directory_iterator(mav0, ec)) {
+    if (e.is_directory() && !kUsed.count(e.path().filename().string())) {
+      unused.push_back(e.path().filename().string());
+    }
+  }
+  std::sort(unused.begin(), unused.end());
+  for (const std::string& u : unused) {
+    dataset.notes.push_back((mav0 / u).string() + ": not used (no update for this sensor yet)");
+  }
   const fs::path cam_yaml = mav0 / "cam0" / "sensor.yaml";
   const fs::path features_csv = mav0 / "cam0" / "features.csv";
   if (fs::is_regular_file(cam_yaml, ec)) dataset.camera = ReadEurocCameraYaml(cam_yaml.string());
@@ -282,6 +413,7 @@ Dataset ReadAslDataset(const std::string& dir) {
 void WriteAslDataset(const Dataset& dataset, const std::string& dir) {
   const fs::path mav0 = fs::path(dir) / "mav0";
   for (const GpsFix& f : dataset.gps) {
+    if (dataset.geo_origin) break;  // geodetic file: WriteGeodeticGpsCsv checks the covariances
     if (!IsDiagonal(f.R_p) || (f.v_N && !IsDiagonal(f.R_v))) {
       throw InputError(dir + ": GPS fix at t_ns " + std::to_string(f.t_ns) +
                        " has a non-diagonal covariance; gps0/data.csv stores per-axis sigma only");
@@ -321,7 +453,15 @@ void WriteAslDataset(const Dataset& dataset, const std::string& dir) {
   }
 
   const fs::path gps_csv = mav0 / "gps0" / "data.csv";
-  if (!dataset.gps.empty()) {
+  if (!dataset.gps.empty() && dataset.geo_origin) {
+    // N is a NED tangent frame with a geodetic origin: the fixes as a receiver gives them.
+    const LocalFrame frame(*dataset.geo_origin);
+    std::vector<GeodeticFix> fixes;
+    fixes.reserve(dataset.gps.size());
+    for (const GpsFix& f : dataset.gps) fixes.push_back(frame.ToGeodetic(f));
+    io_detail::CreateFolder((mav0 / "gps0").string());
+    WriteGeodeticGpsCsv(gps_csv.string(), fixes, dataset.gps_attacked);
+  } else if (!dataset.gps.empty()) {
     bool any_velocity = false;
     for (const GpsFix& f : dataset.gps) any_velocity = any_velocity || f.v_N.has_value();
     io_detail::CreateFolder((mav0 / "gps0").string());
@@ -401,6 +541,12 @@ void WriteAslDataset(const Dataset& dataset, const std::string& dir) {
                 << Num(dataset.g_N.z()) << "]  # gravity in the world frame N, m/s²\n"
                 << "pixel_sigma_px: " << Num(dataset.pixel_sigma_px)
                 << "  # pixel noise of cam0/features.csv per axis, px\n";
+  if (dataset.geo_origin) {
+    const GeodeticPoint& o = *dataset.geo_origin;
+    file.stream() << "origin: [" << Num(o.lat_deg) << ", " << Num(o.lon_deg) << ", "
+                  << Num(o.h_m) << "]  # geodetic origin of N (NED): lat deg, lon deg, "
+                  << "WGS-84 height m\n";
+  }
   file.Close();
 }
 

@@ -3,12 +3,23 @@
 // GPS format, below), state_groundtruth_estimate0/data.csv, and vigil.yaml (name and g_N; without
 // it, as in real EuRoC, g_N = [0, 0, -9.81] in the z-up world and the name is the folder's).
 //
-// gps0/data.csv (vigil-specific): 7 columns
+// gps0/data.csv is either a geodetic GPS file (io/geodetic_gps_csv.h: latitude, longitude,
+// altitude, optional NED velocity and accuracy, as in recorded logs), converted into N, the local
+// NED tangent frame at vigil.yaml's `origin` or else at the first fix (Dataset.geo_origin; g_N is
+// then WGS-84 normal gravity there, pointing down, unless vigil.yaml states g_N), or vigil's
+// older local file (header without "latitude") with 7 columns
 //   #timestamp [ns],p_N_x [m],p_N_y [m],p_N_z [m],sigma_x [m],sigma_y [m],sigma_z [m]
 // or 13, adding velocity: ...,v_N_x [m s^-1],v_N_y [m s^-1],v_N_z [m s^-1],
 //   sigma_vx [m s^-1],sigma_vy [m s^-1],sigma_vz [m s^-1]
 // where a fix without velocity leaves the six velocity fields empty. The covariances are
 // diagonal: R_p = diag(sigma²), R_v = diag(sigma_v²).
+//
+// onboard_ekf0/data.csv, when present: a recorded solution (the aircraft's own EKF; geodetic
+// position, NED velocity, roll/pitch/yaw in rad, gyro and accelerometer biases) read into
+// Dataset.onboard in N, for comparison only. Other sensor folders are listed in Dataset.notes as
+// unused. imu0: a sample repeating the previous one exactly (all six values) is dropped and its
+// stamp kept in Dataset.imu_repeats_dropped. A recorded log with neither imu0/sensor.yaml nor
+// vigil.yaml gets DatasetOptions::imu_noise (MEMS defaults) as its IMU noise.
 //
 // Camera: cam0/sensor.yaml (Kalibr calibration, io/camera_yaml.h) sets Dataset.camera. Tracked
 // features (vigil-specific) are in cam0/features.csv, one row per observation, grouped by frame
@@ -24,6 +35,7 @@
 
 #include <string>
 
+#include "vigil/sensors/dataset_options.h"
 #include "vigil/sensors/types.h"
 
 namespace vigil {
@@ -32,10 +44,13 @@ namespace vigil {
 /// missing folder or imu0/data.csv, malformed or truncated rows, NaN/inf samples, timestamps
 /// that are not strictly increasing, features.csv without cam0/sensor.yaml, a frame listing an
 /// id twice, or a pixel the calibration cannot undistort.
-Dataset ReadAslDataset(const std::string& dir);
+/// `options` supplies what a recorded log does not state (GPS accuracy, IMU noise).
+Dataset ReadAslDataset(const std::string& dir, const DatasetOptions& options);
+Dataset ReadAslDataset(const std::string& dir);  ///< with DatasetOptions{}
 
 /// Writes dir/mav0/{imu0/data.csv, imu0/sensor.yaml (if imu_noise), gps0/data.csv (if fixes),
-/// state_groundtruth_estimate0/data.csv (if truth), cam0/sensor.yaml (if camera),
+/// (geodetic, io/geodetic_gps_csv.h, when geo_origin is set, with the attack labels; else the
+/// local file) state_groundtruth_estimate0/data.csv (if truth), cam0/sensor.yaml (if camera),
 /// cam0/features.csv (if frames), vigil.yaml}; numbers in shortest round-trip form. Optional files of an earlier write that this dataset does not have are removed. Throws
 /// InputError when a fix's covariance is not diagonal (the format stores per-axis σ only).
 void WriteAslDataset(const Dataset& dataset, const std::string& dir);

@@ -7,6 +7,8 @@
 
 #include "vigil/io/io_test_util.h"
 #include "vigil/io/io_util.h"
+#include "vigil/io/geodetic_gps_csv.h"
+#include "vigil/sim/simulator.h"
 
 namespace vigil {
 namespace {
@@ -190,10 +192,26 @@ TEST(AslDataset, NonMonotonicAndDuplicateTimestampsAreRejected) {
       "asl_back", std::string(kImuHeader) + "5,0,0,0,0,0,9.8\n6,0,0,0,0,0,9.8\n4,0,0,0,0,0,9.8\n");
   EXPECT_TRUE(Contains(MessageOf([&] { ReadAslDataset(back); }),
                        back + "/mav0/imu0/data.csv:4: timestamp 4 goes back"));
+  // A repeated stamp with other values is an error; an exact repeat is dropped (next test).
   const std::string dup = FolderWithImu(
-      "asl_dup", std::string(kImuHeader) + "5,0,0,0,0,0,9.8\n5,0,0,0,0,0,9.8\n");
+      "asl_dup", std::string(kImuHeader) + "5,0,0,0,0,0,9.8\n5,0,0,0,0,0,9.7\n");
   EXPECT_TRUE(Contains(MessageOf([&] { ReadAslDataset(dup); }),
                        dup + "/mav0/imu0/data.csv:3: timestamp 5 duplicates"));
+}
+
+// A logger that records a stale sample again (same six values, same or later stamp): the
+// sample is dropped, not fused twice, and reported.
+TEST(AslDataset, RepeatedImuSamplesAreDroppedAndReported) {
+  const std::string dir = FolderWithImu(
+      "asl_repeat", std::string(kImuHeader) + "5,0,0,0.1,0,0,9.8\n5,0,0,0.1,0,0,9.8\n"
+                                              "7,0,0,0.1,0,0,9.8\n9,0,0,0.2,0,0,9.8\n");
+  const Dataset d = ReadAslDataset(dir);
+  ASSERT_EQ(d.imu.size(), 2u);
+  EXPECT_EQ(d.imu[0].t_ns, 5);
+  EXPECT_EQ(d.imu[1].t_ns, 9);
+  EXPECT_EQ(d.imu_repeats_dropped, (std::vector<TimeNs>{5, 7}));
+  ASSERT_FALSE(d.notes.empty());
+  EXPECT_TRUE(Contains(d.notes.front(), "dropped 2 sample(s)")) << d.notes.front();
 }
 
 TEST(AslDataset, BadGpsRowsAreRejected) {
@@ -346,6 +364,95 @@ TEST(RealData, ReadsEurocV101MicroFolder) {
   EXPECT_EQ(d.camera->fx, 458.654);
   EXPECT_EQ(d.camera->distortion, "radial-tangential");
   EXPECT_TRUE(d.frames.empty());
+}
+
+
+// A simulated NED flight is written with geodetic GPS around sim.origin and read back into the
+// same N (vigil.yaml keeps the origin): positions to round-off, covariances to the rotation the
+// file's per-fix NED accuracy implies, attack labels kept.
+TEST(AslDataset, SimulatedGpsIsWrittenGeodeticallyAndReadBackIntoN) {
+  SimOptions sim;
+  sim.trajectory.duration_s = 20.0;
+  sim.gps.available_until_s = -1.0;
+  sim.gps.report_velocity = true;
+  sim.gps.attack.type = "jump";
+  sim.gps.attack.start_s = 10.0;
+  Dataset d = Simulate(sim, 101);
+  ASSERT_TRUE(d.geo_origin.has_value());
+  ASSERT_FALSE(d.gps_attacked.empty());
+  const std::string dir = FreshDir("asl_geodetic");
+  WriteAslDataset(d, dir);
+  const std::string gps_csv = dir + "/mav0/gps0/data.csv";
+  ASSERT_TRUE(IsGeodeticGpsCsv(gps_csv));
+  const GeodeticGpsLog log = ReadGeodeticGpsCsv(gps_csv);
+  EXPECT_NEAR(log.fixes.front().position.lat_deg, sim.origin.lat_deg, 1e-4);  // starts near it
+  const Dataset back = ReadAslDataset(dir);
+  ASSERT_TRUE(back.geo_origin.has_value());
+  EXPECT_EQ(back.geo_origin->lat_deg, sim.origin.lat_deg);
+  EXPECT_EQ(back.geo_origin->lon_deg, sim.origin.lon_deg);
+  EXPECT_EQ(back.geo_origin->h_m, sim.origin.h_m);
+  EXPECT_EQ(back.g_N, d.g_N);  // stated in vigil.yaml
+  ASSERT_EQ(back.gps.size(), d.gps.size());
+  EXPECT_EQ(back.gps_attacked, d.gps_attacked);
+  for (std::size_t i = 0; i < d.gps.size(); ++i) {
+    EXPECT_EQ(back.gps[i].t_ns, d.gps[i].t_ns);
+    EXPECT_LT((back.gps[i].p_N - d.gps[i].p_N).norm(), 1e-6) << i;
+    // The file states the accuracy in the NED axes at the fix, turned from N's by the angle
+    // |p|/R subtended at the Earth's centre; the simulator's diagonal R_p is in N's axes.
+    const double angle = d.gps[i].p_N.norm() / 6.36e6;
+    EXPECT_LT((back.gps[i].R_p - d.gps[i].R_p).norm(), 2.0 * angle * d.gps[i].R_p.norm() + 1e-12)
+        << i;
+    ASSERT_TRUE(back.gps[i].v_N.has_value());
+    EXPECT_LT((*back.gps[i].v_N - *d.gps[i].v_N).norm(), 1e-9) << i;
+  }
+  EXPECT_TRUE(back.notes.empty()) << back.notes.front();
+}
+
+TEST(AslDataset, BadGeodeticOriginInVigilYamlIsNamed) {
+  const std::string dir = FolderWithImu("asl_bad_origin", std::string(kImuHeader) + "1,0,0,0,0,0,9.8\n");
+  WriteFile(dir + "/mav0/vigil.yaml", "name: x\norigin: [45, 200, 0]\n");
+  const std::string e = MessageOf([&] { ReadAslDataset(dir); });
+  EXPECT_TRUE(Contains(e, "vigil.yaml:2: origin: longitude 200")) << e;
+}
+
+// The real fixed-wing log (../shared/data, not in the repository).
+TEST(AslDataset, ReadsTheUmnThorFlightLog) {
+  const std::string dir = SharedData("flight_logs/umn_thor_flight75");
+  if (!fs::exists(dir + "/mav0/imu0/data.csv")) GTEST_SKIP() << dir << " is absent";
+  const Dataset d = ReadAslDataset(dir);
+  EXPECT_EQ(d.name, "umn_thor_flight75");
+  EXPECT_EQ(d.imu.size(), 34810u);  // 34 811 rows, one repeating its predecessor exactly
+  ASSERT_EQ(d.imu_repeats_dropped.size(), 1u);
+  EXPECT_EQ(d.imu_repeats_dropped[0], 693241027832);
+  ASSERT_EQ(d.gps.size(), 674u);
+  ASSERT_TRUE(d.geo_origin.has_value());
+  EXPECT_DOUBLE_EQ(d.geo_origin->lat_deg, 45.3288346);  // the first fix
+  EXPECT_DOUBLE_EQ(d.geo_origin->lon_deg, -93.2309515);
+  EXPECT_LT(d.gps.front().p_N.norm(), 1e-9);
+  EXPECT_NEAR(d.gps.front().R_p(0, 0), 4.0, 1e-12);  // dataset.gps.sigma_h_m default
+  ASSERT_TRUE(d.gps.front().v_N.has_value());
+  EXPECT_TRUE(d.truth.empty());
+  EXPECT_NEAR(d.g_N.z(), 9.806, 0.002);  // WGS-84 normal gravity at 45.3° N, 250 m
+  EXPECT_EQ(d.g_N.x(), 0.0);
+  ASSERT_TRUE(d.imu_noise.has_value());
+  EXPECT_EQ(d.imu_noise->accel_noise_density, MemsImuNoise().accel_noise_density);
+  // The aircraft's own EKF, in the same N: it starts on the field, metres from the first fix.
+  ASSERT_EQ(d.onboard.size(), 33573u);
+  EXPECT_LT(d.onboard.front().p_NB.head<2>().norm(), 10.0);
+  // Heading east at rest (yaw 90°): body x points along N's y axis.
+  const Eigen::Vector3d x_B_in_N = d.onboard.front().q_BN.conjugate() * Eigen::Vector3d::UnitX();
+  EXPECT_NEAR(x_B_in_N.y(), std::cos(0.1396), 0.01);
+  // The horizontal extent of the flight is a few hundred metres around the field.
+  double max_h = 0.0;
+  for (const GpsFix& f : d.gps) max_h = std::max(max_h, f.p_N.head<2>().norm());
+  EXPECT_GT(max_h, 200.0);
+  EXPECT_LT(max_h, 3000.0);
+  std::string notes;
+  for (const std::string& n : d.notes) notes += n + "\n";
+  for (const char* folder : {"airspeed0: not used", "baro0: not used", "mag0: not used",
+                             "sensor.yaml: missing", "no accuracy columns", "dropped 1 sample"}) {
+    EXPECT_TRUE(Contains(notes, folder)) << folder << " not in\n" << notes;
+  }
 }
 
 }  // namespace

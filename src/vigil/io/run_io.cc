@@ -13,6 +13,7 @@
 #include "vigil/core/error.h"
 #include "vigil/io/csv.h"
 #include "vigil/io/io_util.h"
+#include "vigil/io/run_extras_json.h"
 #include "vigil/io/trajectory_io.h"
 
 namespace vigil {
@@ -407,6 +408,7 @@ Metrics MetricsFromJson(const nlohmann::json& json, const std::string& where) {
   if (!json.is_object()) throw InputError(where + ": expected a JSON object");
   Metrics m;
   std::vector<std::string> known = {"label", "scenario", "seed", "g_N"};
+  for (const std::string& key : RunExtrasJsonKeys()) known.push_back(key);  // read by the caller
   ForEachMetric(m, [&](const char* name, auto& field) {
     known.emplace_back(name);
     const nlohmann::json& v = Member(json, name, where);
@@ -515,6 +517,7 @@ void WriteRunFolder(const RunRecord& record, const std::string& dir) {
   metrics["scenario"] = record.scenario;
   metrics["seed"] = record.seed;
   metrics["g_N"] = {record.g_N.x(), record.g_N.y(), record.g_N.z()};
+  AddRunExtrasToJson(record, metrics);
   WriteText((root / "metrics.json").string(), metrics.dump(2) + "\n");
   WriteText((root / "resolved_config.yaml").string(), record.resolved_config_yaml);
 }
@@ -533,6 +536,7 @@ RunRecord ReadRunFolder(const std::string& dir) {
     throw InputError(metrics_path + ": invalid JSON: " + e.what());
   }
   record.metrics = MetricsFromJson(j, metrics_path);
+  ReadRunExtrasFromJson(j, metrics_path, record);
   const nlohmann::json& label = Member(j, "label", metrics_path);
   const nlohmann::json& scenario = Member(j, "scenario", metrics_path);
   const nlohmann::json& seed = Member(j, "seed", metrics_path);

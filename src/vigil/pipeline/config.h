@@ -9,6 +9,7 @@
 #include "vigil/estimator/options.h"
 #include "vigil/pipeline/integrity_options.h"
 #include "vigil/imaging/image_pipeline_options.h"
+#include "vigil/sensors/dataset_options.h"
 #include "vigil/sim/simulator.h"
 
 namespace vigil {
@@ -25,6 +26,9 @@ struct RunOptions {
   double duration_s = 0.0;
   /// Stop the run at the last camera frame (real datasets whose IMU outlasts the images).
   bool end_at_last_frame = false;
+  /// GPS outages, "START_S:LENGTH_S[,START_S:LENGTH_S...]" in seconds from the first IMU sample:
+  /// fixes inside are not fused but kept to measure the error against (eval/outage_metrics.h).
+  std::string gps_outages;
 
   template <class V>
   void Visit(V& v) {
@@ -35,6 +39,9 @@ struct RunOptions {
       "draw the initial p, θ, v error from P0 (Monte Carlo consistency runs)");
     v("duration_s", duration_s, "stop this long after the start, s; 0 = the whole IMU data");
     v("end_at_last_frame", end_at_last_frame, "stop at the last camera frame");
+    v("gps_outages", gps_outages,
+      "GPS outages START_S:LENGTH_S[,...] from the first IMU sample: masked fixes are not fused, "
+      "only compared with");
   }
   void Validate(const std::string& where) const;
 };
@@ -47,6 +54,8 @@ struct Config {
   /// Camera frames from images (rendered or read) through the KLT front end; applied by the
   /// vision library (imaging/image_pipeline.h) before RunFilter, which never reads it.
   ImagePipelineOptions images;
+  /// What a recorded dataset does not state (GPS accuracy, IMU noise); read by the dataset reader.
+  DatasetOptions dataset;
 
   template <class V>
   void Visit(V& v) {
@@ -55,6 +64,7 @@ struct Config {
     v("run", run, "run and output options");
     v("integrity", integrity, "GPS integrity: spoofing monitor, baseline gate or none");
     v("images", images, "image pipeline: rendered or recorded images through the KLT front end");
+    v("dataset", dataset, "recorded datasets: assumed GPS accuracy and IMU noise when not stated");
   }
   /// Validates every section; throws InputError naming the field ("estimator.initial.p_m").
   void Validate() const;

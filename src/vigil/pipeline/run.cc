@@ -14,6 +14,7 @@
 #include "vigil/estimator/msckf.h"
 #include "vigil/estimator/paper_update.h"
 #include "vigil/eval/metrics.h"
+#include "vigil/eval/outage_metrics.h"
 #include "vigil/pipeline/integrity_gate.h"
 #include "vigil/sim/simulator.h"
 
@@ -44,6 +45,21 @@ void RequireRunnable(const Dataset& data) {
       data.truth.front().t_ns > data.imu.back().t_ns) {
     throw InputError("dataset '" + data.name + "': ground truth and IMU do not overlap in time");
   }
+}
+
+/// Outage metrics against the masked fixes, and the comparison with the dataset's onboard
+/// solution over the samples outside the outage windows (GPS-aided).
+void EvaluateOutagesAndOnboard(const Dataset& data, const GpsOutageMask& mask,
+                               OutageEvaluator& outage_eval, RunRecord& rec) {
+  OnboardComparator onboard(data.onboard, data.g_N);
+  for (const EstimateSample& e : rec.estimate) {
+    outage_eval.AddEstimate(e.t_ns, e.p_NB);
+    if (mask.OutageAt(e.t_ns) < 0) onboard.AddEstimate(e.t_ns, e.p_NB);
+  }
+  if (!mask.empty()) rec.outage = outage_eval.Result();
+  rec.onboard = onboard.Result();
+  rec.geo_origin = data.geo_origin;
+  rec.imu_repeats_dropped = static_cast<int>(data.imu_repeats_dropped.size());
 }
 
 }  // namespace
@@ -115,10 +131,17 @@ RunRecord RunFilter(const Dataset& data, const Config& config, const ProgressFn&
   std::size_t g = 0;
   while (g < data.gps.size() && data.gps[g].t_ns < x0.t_ns) ++g;
   const bool fuse_gps = eo.gps.enabled;
+  // Outages asked for (run.gps_outages): fixes inside a window reach neither the gate nor the
+  // filter; they are the reference the outage metrics are measured against.
+  const GpsOutageMask outage_mask(ParseGpsOutages(config.run.gps_outages, "run.gps_outages"),
+                                  data.imu.front().t_ns);
+  OutageEvaluator outage_eval(outage_mask, data.g_N);
   auto fuse_fixes_until = [&](TimeNs t, bool inclusive) {
     while (g < data.gps.size() &&
            (data.gps[g].t_ns < t || (inclusive && data.gps[g].t_ns == t))) {
-      if (fuse_gps) {
+      if (const int o = outage_mask.OutageAt(data.gps[g].t_ns); o >= 0) {
+        outage_eval.AddMaskedFix(o, data.gps[g]);
+      } else if (fuse_gps) {
         bool fuse = true;
         if (gatekeeper) {
           est.PropagateTo(data.gps[g].t_ns);
@@ -254,6 +277,7 @@ RunRecord RunFilter(const Dataset& data, const Config& config, const ProgressFn&
       m.visual_slam_rejected_init = vs->slam_rejected_init;
     }
   }
+  EvaluateOutagesAndOnboard(data, outage_mask, outage_eval, rec);
   rec.metrics.wall_s = wall_s;
   rec.metrics.realtime_factor = wall_s > 0.0 ? rec.metrics.flight_s / wall_s : 0.0;
   return rec;

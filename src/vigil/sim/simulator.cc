@@ -12,6 +12,7 @@
 #include "vigil/core/error.h"
 #include "vigil/core/random.h"
 #include "vigil/core/validate.h"
+#include "vigil/geodesy/geodetic.h"
 #include "vigil/sim/trajectory.h"
 
 namespace vigil {
@@ -95,6 +96,9 @@ void SimOptions::Validate(const std::string& where) const {
   gps.Validate(Field(where, "gps"));
   camera_sim.Validate(Field(where, "camera_sim"));
   RequireFinite(g_N, where, "g_N");
+  if (const std::string why = ValidateGeodeticPoint(origin); !why.empty()) {
+    throw InputError(Field(where, "origin") + ": " + why);
+  }
   if (g_N.norm() <= 0.0) throw InputError(Field(where, "g_N") + ": must not be zero");
   if (scenario != "from_file" && (g_N.x() != 0.0 || g_N.y() != 0.0 || g_N.z() <= 0.0)) {
     throw InputError(Field(where, "g_N") +
@@ -214,6 +218,9 @@ Dataset Simulate(const SimOptions& options, std::uint64_t seed,
   Dataset data;
   data.name = options.scenario;
   data.g_N = options.g_N;
+  if (options.g_N.x() == 0.0 && options.g_N.y() == 0.0 && options.g_N.z() > 0.0) {
+    data.geo_origin = options.origin;
+  }
   data.imu_noise = imu.noise;
   data.imu.reserve(samples);
   data.truth.reserve(samples);

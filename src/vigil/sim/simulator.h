@@ -111,6 +111,9 @@ struct SimOptions {
   GpsSimOptions gps;
   CameraSimOptions camera_sim;  ///< camera observations of ground landmarks
   Eigen::Vector3d g_N = Eigen::Vector3d(0.0, 0.0, 9.81);  ///< gravity of the simulated world
+  /// Geodetic origin of the simulated NED world (p_N = 0): the GPS fixes written by `vigil
+  /// simulate` are geodetic around it. Default: an airfield-like spot near Zurich.
+  GeodeticPoint origin{47.397742, 8.545594, 488.0};
 
   template <class V>
   void Visit(V& v) {
@@ -120,6 +123,7 @@ struct SimOptions {
     v("gps", gps, "simulated GPS");
     v("camera_sim", camera_sim, "simulated camera observations of ground landmarks");
     v("g_N", g_N, "gravity in the world frame, m/s²");
+    v("origin", origin, "geodetic origin of the NED world (written GPS fixes are geodetic)");
   }
   void Validate(const std::string& where) const;
 };
@@ -165,7 +169,8 @@ ImuSample IdealImu(const KinematicState& x, const Eigen::Vector3d& g_N, TimeNs t
 /// GPS noise use separate streams forked from `seed`, so GPS options never change the IMU data.
 /// The attack and outage (gps.attack, gps.outage) are then applied by ApplyGpsFaults with a seed
 /// derived from `seed`, so they never change the genuine IMU and GPS noise; the dataset's
-/// gps_attacked labels the attacked fixes.
+/// gps_attacked labels the attacked fixes. When g_N points down the z axis (an NED world) the
+/// dataset's geo_origin is options.origin, so that its fixes can be written geodetically.
 Dataset Simulate(const SimOptions& options, std::uint64_t seed,
                  const std::vector<PoseSample>& file_poses = {});
 
