@@ -13,6 +13,7 @@
 #include "vigil/io/config_yaml.h"
 #include "vigil/imaging/image_pipeline.h"
 #include "vigil/io/euroc.h"
+#include "vigil/io/geodetic_gps_csv.h"
 #include "vigil/io/run_io.h"
 
 namespace vigil::cli {
@@ -46,6 +47,7 @@ void RegisterRun(CLI::App& app) {
     std::optional<ImageRun> image_run;
     if (!args->dataset.empty()) {
       Dataset data = ReadAslDataset(args->dataset, config.dataset);
+      for (const std::string& note : data.notes) std::fprintf(stderr, "note: %s\n", note.c_str());
       const std::string name = data.name;
       if (config.images.source != "none") {
         image_run = RunDatasetWithImages(std::move(data), config, args->dataset,
@@ -65,6 +67,11 @@ void RegisterRun(CLI::App& app) {
     if (!args->label.empty()) rec.label = args->label;
     rec.resolved_config_yaml = DumpConfig(config);
     WriteRunFolder(rec, args->out);
+    if (rec.geo_origin) {  // N has a geodetic origin: the estimate geodetically too
+      WriteGeodeticEstimateCsv(
+          (std::filesystem::path(args->out) / "trajectory_geodetic.csv").string(), rec.estimate,
+          LocalFrame(*rec.geo_origin));
+    }
     ReportOptions ro;
     ro.title = "vigil run: " + rec.label;
     ro.reference_drift_pct = PaperDriftPct(rec.scenario);

@@ -109,6 +109,7 @@ struct RunRecord {
   /// Geodetic origin of N, when N is a local NED frame with one (geodetic output is possible).
   std::optional<GeodeticPoint> geo_origin;
   int imu_repeats_dropped = 0;  ///< repeated IMU samples the dataset reader dropped
+  std::string init_source;      ///< how the filter started: "truth", "gps" ("" = not recorded)
 };
 
 }  // namespace vigil

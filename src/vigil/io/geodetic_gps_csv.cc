@@ -219,4 +219,21 @@ void WriteGeodeticGpsCsv(const std::string& path, const std::vector<GeodeticFix>
   file.Close();
 }
 
+void WriteGeodeticEstimateCsv(const std::string& path, const std::vector<EstimateSample>& estimate,
+                              const LocalFrame& frame) {
+  io_detail::OutputFile file(path);
+  auto& out = file.stream();
+  out << "#timestamp [ns],latitude [deg],longitude [deg],altitude [m],v_N [m s^-1],v_E [m s^-1],"
+         "v_D [m s^-1],sigma_N [m],sigma_E [m],sigma_D [m]\n";
+  for (const EstimateSample& e : estimate) {
+    const GeodeticEstimate g = frame.ToGeodetic(e);
+    const Eigen::Vector3d sigma = g.P_p_NED.diagonal().cwiseMax(0.0).cwiseSqrt();
+    out << fmt::format("{},{},{},{},{},{},{},{},{},{}\n", g.t_ns, Num(g.position.lat_deg),
+                       Num(g.position.lon_deg), Num(g.position.h_m), Num(g.v_NED.x()),
+                       Num(g.v_NED.y()), Num(g.v_NED.z()), Num(sigma.x()), Num(sigma.y()),
+                       Num(sigma.z()));
+  }
+  file.Close();
+}
+
 }  // namespace vigil

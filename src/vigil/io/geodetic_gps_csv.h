@@ -46,4 +46,11 @@ GeodeticGpsLog ReadGeodeticGpsCsv(const std::string& path, const GpsAccuracyDefa
 void WriteGeodeticGpsCsv(const std::string& path, const std::vector<GeodeticFix>& fixes,
                          const std::vector<bool>& attacked = {});
 
+/// The estimate beside the local trajectory, geodetically (LocalFrame::ToGeodetic): one row per
+/// sample, "#timestamp [ns],latitude [deg],longitude [deg],altitude [m],v_N [m s^-1],
+/// v_E [m s^-1],v_D [m s^-1],sigma_N [m],sigma_E [m],sigma_D [m]" (altitude WGS-84 ellipsoidal;
+/// velocity and σ in the NED axes at the point).
+void WriteGeodeticEstimateCsv(const std::string& path, const std::vector<EstimateSample>& estimate,
+                              const LocalFrame& frame);
+
 }  // namespace vigil

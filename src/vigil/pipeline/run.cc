@@ -15,6 +15,7 @@
 #include "vigil/estimator/paper_update.h"
 #include "vigil/eval/metrics.h"
 #include "vigil/eval/outage_metrics.h"
+#include "vigil/pipeline/gps_cold_start.h"
 #include "vigil/pipeline/integrity_gate.h"
 #include "vigil/sim/simulator.h"
 
@@ -38,8 +39,9 @@ void RequireRunnable(const Dataset& data) {
     }
   }
   if (data.truth.empty()) {
+    if (!data.gps.empty()) return;  // cold start from GPS (pipeline/gps_cold_start.h)
     throw InputError("dataset '" + data.name +
-                     "': no ground truth to initialise the filter from");
+                     "': neither ground truth nor GPS fixes to initialise the filter from");
   }
   if (data.truth.back().t_ns < data.imu.front().t_ns ||
       data.truth.front().t_ns > data.imu.back().t_ns) {
@@ -92,23 +94,38 @@ RunRecord RunFilter(const Dataset& data, const Config& config, const ProgressFn&
   }
   const auto wall_start = std::chrono::steady_clock::now();
 
-  // Start at the first IMU sample covered by the ground truth (math.md §8.1: known initial
-  // position and attitude; zero bias estimates unless configured otherwise).
-  std::size_t k0 = 0;
-  while (k0 < data.imu.size() && data.imu[k0].t_ns < data.truth.front().t_ns) ++k0;
-  const TruthSample truth0 = InterpolateTruth(data.truth, data.imu[k0].t_ns);
-  NominalState x0;
-  x0.t_ns = data.imu[k0].t_ns;
-  x0.p_NB = truth0.p_NB;
-  x0.q_BN = truth0.q_BN;
-  x0.v_B = truth0.q_BN.toRotationMatrix() * truth0.v_N;
+  // Outages asked for (run.gps_outages): fixes inside a window reach neither the gate nor the
+  // filter; they are the reference the outage metrics are measured against.
+  const GpsOutageMask outage_mask(ParseGpsOutages(config.run.gps_outages, "run.gps_outages"),
+                                  data.imu.front().t_ns);
   EstimatorOptions eo = config.estimator;
   eo.g_N = data.g_N;  // the world frame is the data's
-  if (config.run.init_biases_from_truth) {
+  NominalState x0;
+  std::size_t k0 = 0;
+  const bool cold_start = data.truth.empty();
+  if (cold_start) {
+    // No truth (a recorded log): start from GPS and the IMU.
+    const GpsColdStart cs = ColdStartFromGps(data, outage_mask, eo.initial);
+    k0 = cs.imu_index;
+    x0 = cs.x0;
+    eo.initial = cs.sigmas;
+  }
+  // Else start at the first IMU sample covered by the ground truth (math.md §8.1: known initial
+  // position and attitude; zero bias estimates unless configured otherwise).
+  while (!cold_start && k0 < data.imu.size() && data.imu[k0].t_ns < data.truth.front().t_ns) ++k0;
+  const TruthSample truth0 =
+      cold_start ? TruthSample{} : InterpolateTruth(data.truth, data.imu[k0].t_ns);
+  if (!cold_start) {
+    x0.t_ns = data.imu[k0].t_ns;
+    x0.p_NB = truth0.p_NB;
+    x0.q_BN = truth0.q_BN;
+    x0.v_B = truth0.q_BN.toRotationMatrix() * truth0.v_N;
+  }
+  if (config.run.init_biases_from_truth && !cold_start) {
     x0.beta_a = truth0.beta_a;
     x0.beta_w = truth0.beta_w;
   }
-  if (config.run.perturb_initial_state) {
+  if (config.run.perturb_initial_state && !cold_start) {
     // A stream of its own, so that the sensors' noise does not change with this option.
     Rng rng(config.run.seed ^ 0x9e3779b97f4a7c15ULL);
     const InitialSigmas& s = eo.initial;
@@ -131,10 +148,6 @@ RunRecord RunFilter(const Dataset& data, const Config& config, const ProgressFn&
   std::size_t g = 0;
   while (g < data.gps.size() && data.gps[g].t_ns < x0.t_ns) ++g;
   const bool fuse_gps = eo.gps.enabled;
-  // Outages asked for (run.gps_outages): fixes inside a window reach neither the gate nor the
-  // filter; they are the reference the outage metrics are measured against.
-  const GpsOutageMask outage_mask(ParseGpsOutages(config.run.gps_outages, "run.gps_outages"),
-                                  data.imu.front().t_ns);
   OutageEvaluator outage_eval(outage_mask, data.g_N);
   auto fuse_fixes_until = [&](TimeNs t, bool inclusive) {
     while (g < data.gps.size() &&
@@ -217,7 +230,7 @@ RunRecord RunFilter(const Dataset& data, const Config& config, const ProgressFn&
   // flight would dominate the outputs; metrics use the full-rate truth below).
   rec.truth.reserve(rec.estimate.size());
   for (const EstimateSample& e : rec.estimate) {
-    if (e.t_ns >= data.truth.front().t_ns && e.t_ns <= data.truth.back().t_ns) {
+    if (!data.truth.empty() && e.t_ns >= data.truth.front().t_ns && e.t_ns <= data.truth.back().t_ns) {
       rec.truth.push_back(InterpolateTruth(data.truth, e.t_ns));
     }
   }
@@ -226,7 +239,7 @@ RunRecord RunFilter(const Dataset& data, const Config& config, const ProgressFn&
   // measured on the truth up to its last sample: flight time and distance are the run's.
   std::vector<TruthSample> clipped_truth;
   const TimeNs t_end_ns = data.imu[n - 1].t_ns;
-  if (n < data.imu.size() && t_end_ns > data.truth.front().t_ns &&
+  if (n < data.imu.size() && !data.truth.empty() && t_end_ns > data.truth.front().t_ns &&
       t_end_ns < data.truth.back().t_ns) {
     for (const TruthSample& s : data.truth) {
       if (s.t_ns >= t_end_ns) break;
@@ -278,6 +291,7 @@ RunRecord RunFilter(const Dataset& data, const Config& config, const ProgressFn&
     }
   }
   EvaluateOutagesAndOnboard(data, outage_mask, outage_eval, rec);
+  rec.init_source = cold_start ? "gps" : "truth";
   rec.metrics.wall_s = wall_s;
   rec.metrics.realtime_factor = wall_s > 0.0 ? rec.metrics.flight_s / wall_s : 0.0;
   return rec;
