@@ -1,6 +1,6 @@
 # Library targets are dependency boundaries; folders are for readers.
-#   vigil_core   (vigil::core)  : core, sensors, estimator, triangulation, integrity, sim, eval,
-#                                 pipeline (Eigen only; no OpenCV, no yaml)
+#   vigil_core   (vigil::core)  : core, sensors, geodesy, estimator, triangulation, integrity,
+#                                 sim, eval, pipeline (Eigen, GeographicLib; no OpenCV, no yaml)
 #   vigil_io     (vigil::io)    : datasets, trajectory files, YAML config, JSON/CSV outputs
 #                                 (yaml-cpp, fmt, json)
 #   vigil_vision (vigil::vision): image renderer, KLT front end and the image pipeline (OpenCV; the
@@ -14,7 +14,9 @@
 set(vigil_core_srcs
     core/chi2.cc core/error.cc core/so3.cc core/validate.cc)
 set(vigil_sensors_srcs
-    sensors/camera.cc sensors/types.cc)
+    sensors/camera.cc sensors/dataset_options.cc sensors/types.cc)
+set(vigil_geodesy_srcs
+    geodesy/geodetic.cc)
 set(vigil_estimator_srcs
     estimator/estimator.cc estimator/msckf.cc estimator/options.cc estimator/paper_update.cc
     estimator/propagation.cc estimator/update.cc)
@@ -26,27 +28,30 @@ set(vigil_sim_srcs
     sim/gps_faults.cc sim/landmarks.cc sim/simulator.cc sim/spline_trajectory.cc
     sim/trajectory.cc)
 set(vigil_eval_srcs
-    eval/metrics.cc eval/report.cc eval/svg_plot.cc)
+    eval/metrics.cc eval/outage_metrics.cc eval/report.cc eval/svg_plot.cc)
 set(vigil_pipeline_srcs
-    pipeline/config.cc pipeline/integrity_gate.cc pipeline/monte_carlo.cc pipeline/run.cc
-    pipeline/scenario_presets.cc)
+    pipeline/config.cc pipeline/gps_cold_start.cc pipeline/integrity_gate.cc
+    pipeline/monte_carlo.cc pipeline/run.cc pipeline/scenario_presets.cc)
 # OpenCV-free options of the vision modules (see above).
 set(vigil_vision_options_srcs
     render/render_options.cc frontend/frontend_options.cc imaging/image_pipeline_options.cc)
 
 set(vigil_core_tests
-    core/core_test.cc sensors/camera_test.cc estimator/estimator_test.cc
+    core/core_test.cc sensors/camera_test.cc geodesy/geodetic_test.cc
+    estimator/estimator_test.cc
     estimator/msckf_test.cc estimator/paper_update_test.cc triangulation/lost_test.cc
     integrity/monitor_test.cc integrity/spoof_tests_test.cc sim/gps_faults_test.cc
     sim/simulator_test.cc sim/spline_trajectory_test.cc eval/metrics_test.cc
+    eval/outage_metrics_test.cc
     eval/report_test.cc pipeline/integrity_gate_test.cc)
 
 # ---- io ---------------------------------------------------------------------------------------
 set(vigil_io_srcs
-    io/camera_yaml.cc io/config_yaml.cc io/csv.cc io/euroc.cc io/io_util.cc io/run_io.cc
-    io/trajectory_io.cc)
+    io/camera_yaml.cc io/config_yaml.cc io/csv.cc io/euroc.cc io/geodetic_gps_csv.cc
+    io/io_util.cc io/run_extras_json.cc io/run_io.cc io/trajectory_io.cc)
 set(vigil_io_tests
     io/camera_yaml_test.cc io/config_yaml_test.cc io/csv_test.cc io/euroc_test.cc
+    io/geodetic_gps_csv_test.cc
     io/run_io_integrity_test.cc io/run_io_test.cc io/scenario_preset_test.cc
     io/sim_from_file_test.cc io/trajectory_io_test.cc)
 
@@ -67,12 +72,18 @@ set(vigil_vision_tests
 find_package(Boost 1.74 REQUIRED)  # header-only Boost.Math (χ² quantiles), private to the core
 
 add_library(vigil_core STATIC
-    ${vigil_core_srcs} ${vigil_sensors_srcs} ${vigil_estimator_srcs} ${vigil_triangulation_srcs}
-    ${vigil_integrity_srcs} ${vigil_sim_srcs} ${vigil_eval_srcs} ${vigil_pipeline_srcs}
+    ${vigil_core_srcs} ${vigil_sensors_srcs} ${vigil_geodesy_srcs} ${vigil_estimator_srcs}
+    ${vigil_triangulation_srcs} ${vigil_integrity_srcs} ${vigil_sim_srcs} ${vigil_eval_srcs} ${vigil_pipeline_srcs}
     ${vigil_vision_options_srcs})
 target_include_directories(vigil_core PUBLIC
     $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(vigil_core PUBLIC Eigen3::Eigen PRIVATE $<BUILD_INTERFACE:Boost::headers>)
+# GeographicLib (Debian libgeographiclib-dev) ships a find module, not a config package; only
+# geodesy/*.cc include it.
+list(APPEND CMAKE_MODULE_PATH /usr/share/cmake/geographiclib)
+find_package(GeographicLib REQUIRED)
+target_include_directories(vigil_core SYSTEM PRIVATE ${GeographicLib_INCLUDE_DIRS})
+target_link_libraries(vigil_core PRIVATE ${GeographicLib_LIBRARIES})
 if(VIGIL_CHECK_COVARIANCE)
   target_compile_definitions(vigil_core PRIVATE VIGIL_CHECK_COVARIANCE)
 endif()
