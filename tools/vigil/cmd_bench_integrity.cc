@@ -65,6 +65,55 @@ std::vector<AttackSpec> RampFloor() {
   return a;
 }
 
+/// A flight shape for the false-alarm measurement (issue 17): a name and the settings that make
+/// it, with GPS over the whole flight. File shapes need the trajectory files of --drone-file and
+/// --glider-file (the glider's a TUM file converted by scripts/igc_to_tum.py).
+struct Shape {
+  std::string name;
+  std::vector<std::string> sets;
+};
+
+std::vector<Shape> Shapes(const std::string& drone, const std::string& glider_thermal,
+                          const std::string& glider_glide) {
+  const std::string gps = "sim.gps.available_until_s=-1";
+  const auto drone_shape = [&](const std::string& name, double scale) {
+    return Shape{name,
+                 {"sim.scenario=from_file", "sim.trajectory.file=" + drone,
+                  "sim.trajectory.file_lift_m=150",
+                  fmt::format("sim.trajectory.file_speed_scale={}", scale), gps}};
+  };
+  // Lifts keep the converted segments (z = 0 at their first record) 150 m or more above the
+  // ground: the thermal climbs 350 m, the glide sinks 480 m (docs/trajectories.md).
+  const auto glider_shape = [&](const std::string& name, const std::string& file, double lift) {
+    return Shape{name,
+                 {"sim.scenario=from_file", "sim.trajectory.file=" + file,
+                  fmt::format("sim.trajectory.file_lift_m={}", lift),
+                  "sim.trajectory.file_smoothing_knot_s=1", gps}};
+  };
+  return {{"straight_level_long", {"sim.scenario=straight_level_long", gps}},
+          {"zigzag_level_long", {"sim.scenario=zigzag_level_long", gps}},
+          {"straight_descending_long", {"sim.scenario=straight_descending_long", gps}},
+          drone_shape("drone_lift150", 1.0),
+          drone_shape("drone_lift150_x2", 2.0),
+          drone_shape("drone_lift150_slow", 0.5),
+          glider_shape("glider_thermal", glider_thermal, 200.0),
+          glider_shape("glider_glide", glider_glide, 650.0)};
+}
+
+std::vector<std::string> Split(const std::string& list) {
+  std::vector<std::string> out;
+  std::string item;
+  for (char c : list + ",") {
+    if (c == ',') {
+      if (!item.empty()) out.push_back(item);
+      item.clear();
+    } else {
+      item += c;
+    }
+  }
+  return out;
+}
+
 std::string F(double v, const char* spec = "{:.1f}") {
   return std::isfinite(v) ? fmt::format(fmt::runtime(spec), v) : std::string("n/a");
 }
@@ -159,7 +208,13 @@ void RegisterBenchIntegrity(CLI::App& app) {
   struct Args {
     ConfigArgs config;
     int seeds = 5;
+    int seed_start = 1;
     int clean_flights = 10;
+    std::string parts = "clean,attacks,floor,reacq";
+    std::string shapes;
+    double shape_hours = 2.0;
+    std::string drone_file = "../shared/data/trajectories/uzhfpv_outdoor_forward_1.txt";
+    std::string glider_thermal_file, glider_glide_file;
     int jobs = 1;
     std::string scenario = "straight_level";
     std::string out = "results/bench_integrity";
@@ -169,7 +224,24 @@ void RegisterBenchIntegrity(CLI::App& app) {
   CLI::App* bench = app.get_subcommand("bench");
   CLI::App* cmd = bench->add_subcommand(
       "integrity", "GPS spoofing/jamming detection and re-acquisition, monitor vs. baseline");
-  cmd->add_option("--seeds", args->seeds, "seeds per attack case (1..N)")->check(CLI::Range(1, 1000));
+  cmd->add_option("--seeds", args->seeds, "seeds per attack case")->check(CLI::Range(1, 1000));
+  cmd->add_option("--seed-start", args->seed_start,
+                  "first seed (attack cases S..S+seeds-1, clean flights S+1000..; tune on 1-100, "
+                  "report from 101)")
+      ->check(CLI::Range(1, 1000000));
+  cmd->add_option("--parts", args->parts,
+                  "comma-separated parts to run: clean, attacks, floor, reacq, shapes");
+  cmd->add_option("--shapes", args->shapes,
+                  "shapes part: comma-separated flight shapes (straight_level_long, "
+                  "zigzag_level_long, straight_descending_long, drone_lift150, drone_lift150_x2, "
+                  "drone_lift150_slow, glider_thermal, glider_glide); default all");
+  cmd->add_option("--shape-hours", args->shape_hours, "shapes part: clean flight hours per shape")
+      ->check(CLI::Range(0.001, 1000.0));
+  cmd->add_option("--drone-file", args->drone_file, "TUM file of the drone shapes");
+  cmd->add_option("--glider-thermal-file", args->glider_thermal_file,
+                  "TUM file of glider_thermal (scripts/igc_to_tum.py)");
+  cmd->add_option("--glider-glide-file", args->glider_glide_file,
+                  "TUM file of glider_glide (scripts/igc_to_tum.py)");
   cmd->add_option("--clean-flights", args->clean_flights,
                   "clean 400 s flights (*_long) for the false-alarm rate")
       ->check(CLI::Range(1, 10000));
@@ -181,7 +253,13 @@ void RegisterBenchIntegrity(CLI::App& app) {
   cmd->callback([args] {
     std::filesystem::create_directories(args->out);
     std::vector<std::uint64_t> seeds;
-    for (int k = 1; k <= args->seeds; ++k) seeds.push_back(static_cast<std::uint64_t>(k));
+    for (int k = 0; k < args->seeds; ++k) {
+      seeds.push_back(static_cast<std::uint64_t>(args->seed_start + k));
+    }
+    const std::vector<std::string> parts = Split(args->parts);
+    const auto part = [&](const char* name) {
+      return std::find(parts.begin(), parts.end(), name) != parts.end();
+    };
     // GPS for the whole flight, the attack at 60 s (config/attacks/*.yaml).
     const std::vector<std::string> base = {"sim.scenario=" + args->scenario,
                                            "sim.gps.available_until_s=-1",
@@ -196,10 +274,77 @@ void RegisterBenchIntegrity(CLI::App& app) {
     nlohmann::json json = nlohmann::json::object();
     std::string md = "# GPS integrity benchmark\n\n";
 
+    md += fmt::format("Seeds from {}.\n\n", args->seed_start);
+    json["seed_start"] = args->seed_start;
+
+    // ---- flight shapes: false alarms per flight hour -------------------------------------
+    if (part("shapes")) {
+      std::vector<Shape> all = Shapes(args->drone_file, args->glider_thermal_file,
+                                      args->glider_glide_file);
+      if (!args->shapes.empty()) {
+        std::vector<Shape> chosen;
+        for (const std::string& name : Split(args->shapes)) {
+          const auto it = std::find_if(all.begin(), all.end(),
+                                       [&](const Shape& s) { return s.name == name; });
+          if (it == all.end()) throw InputError("--shapes: unknown shape '" + name + "'");
+          chosen.push_back(*it);
+        }
+        all = chosen;
+      }
+      md += "## False alarms per flight hour, by flight shape (genuine GPS throughout)\n\n"
+            "| shape | flights | flight hours | false alarms | per hour | monitor degraded "
+            "s/h | GPS refused s/h | restores | drift max % (monitor / none) |\n"
+            "|---|---|---|---|---|---|---|---|---|\n";
+      nlohmann::json rows = nlohmann::json::array();
+      double total_h = 0.0;
+      int total_alarms = 0;
+      for (const Shape& shape : all) {
+        for (const std::string& set : shape.sets) {
+          if (set.rfind("sim.trajectory.file=", 0) == 0 && set.size() == 20) {
+            throw InputError("--shapes: shape '" + shape.name + "' needs its trajectory file");
+          }
+        }
+        double hours = 0.0, degraded_s = 0.0, refused_s = 0.0, drift_m = 0.0, drift_n = 0.0;
+        int flights = 0, alarms = 0, restores = 0;
+        std::uint64_t seed = static_cast<std::uint64_t>(args->seed_start);
+        while (hours < args->shape_hours) {
+          const McCaseResult r = run_case(shape.name, shape.sets, "auto", {seed});
+          const McCaseResult n = run_case(shape.name, shape.sets, "none", {seed});
+          ++seed;
+          for (const RunRecord& run : r.runs) {
+            ++flights;
+            hours += run.metrics.flight_s / 3600.0;
+            alarms += run.metrics.gps_false_alarms;
+            degraded_s += run.metrics.monitor_degraded_s;
+            refused_s += run.metrics.gps_refused_s;
+            restores += run.metrics.integrity_restores;
+            drift_m = std::max(drift_m, run.metrics.drift_pct_final);
+          }
+          for (const RunRecord& run : n.runs) drift_n = std::max(drift_n, run.metrics.drift_pct_final);
+          if (r.runs.empty()) break;
+        }
+        total_h += hours;
+        total_alarms += alarms;
+        md += fmt::format("| {} | {} | {:.2f} | {} | {} | {:.1f} | {:.1f} | {} | {:.3f} / {:.3f} |\n",
+                          shape.name, flights, hours, alarms, F(alarms / hours, "{:.2f}"),
+                          degraded_s / hours, refused_s / hours, restores, drift_m, drift_n);
+        rows.push_back({{"shape", shape.name}, {"flights", flights}, {"flight_hours", hours},
+                        {"false_alarms", alarms}, {"monitor_degraded_s", degraded_s},
+                        {"gps_refused_s", refused_s}, {"integrity_restores", restores},
+                        {"drift_pct_final_max", J(drift_m)},
+                        {"drift_pct_final_max_none", J(drift_n)}});
+      }
+      md += fmt::format("| **all** | | {:.2f} | {} | {} | | | | |\n\n", total_h, total_alarms,
+                        F(total_alarms / total_h, "{:.2f}"));
+      json["shapes"] = rows;
+    }
+
     // ---- clean flights: false alarms ------------------------------------------------------
-    {
+    if (part("clean")) {
       std::vector<std::uint64_t> clean_seeds;
-      for (int k = 1; k <= args->clean_flights; ++k) clean_seeds.push_back(1000 + k);
+      for (int k = 1; k <= args->clean_flights; ++k) {
+        clean_seeds.push_back(static_cast<std::uint64_t>(args->seed_start + 999 + k));
+      }
       std::vector<std::string> sets = {"sim.scenario=" + args->scenario + "_long",
                                        "sim.gps.available_until_s=-1"};
       // In batches, keeping only the counts: a run record holds the full-rate truth and estimate
@@ -272,16 +417,21 @@ void RegisterBenchIntegrity(CLI::App& app) {
       md += "\n";
       json[key] = rows;
     };
-    attack_table(Attacks(), "Attacks (monitor vs. baseline)", "attacks");
-    attack_table(RampFloor(), "Slow ramps: the floor against VIO drift", "ramp_floor");
+    if (part("attacks")) attack_table(Attacks(), "Attacks (monitor vs. baseline)", "attacks");
+    if (part("floor")) {
+      attack_table(RampFloor(), "Slow ramps: the floor against VIO drift", "ramp_floor");
+    }
 
     // ---- re-acquisition --------------------------------------------------------------------
-    md += "## Re-acquisition after denial\n\nGPS from 0 to 30 s, denied, then genuine fixes "
-          "return; medians (worst) over seeds.\n\n| denial | gate | re-admitted at s | e2d before "
-          "m | e2d 10 s after m | e2d final m | largest output step m |\n|---|---|---|---|---|---|"
-          "---|\n";
+    if (part("reacq")) {
+      md += "## Re-acquisition after denial\n\nGPS from 0 to 30 s, denied, then genuine fixes "
+            "return; medians (worst) over seeds.\n\n| denial | gate | re-admitted at s | e2d "
+            "before m | e2d 10 s after m | e2d final m | largest output step m |\n|---|---|---|"
+            "---|---|---|---|\n";
+    }
     nlohmann::json reacq = nlohmann::json::array();
     for (const double denial : {60.0, 600.0}) {
+      if (!part("reacq")) break;
       if (denial > 100.0 && args->skip_600s) continue;
       const double end_s = 30.0 + denial;
       const std::vector<std::string> sets = {

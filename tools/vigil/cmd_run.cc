@@ -77,6 +77,7 @@ void RegisterRun(CLI::App& app) {
       WriteImageRunJson(*image_run, json);
       std::printf("%s", ImageRunTable(*image_run).c_str());
     }
+    for (const std::string& w : rec.warnings) std::fprintf(stderr, "vigil: warning: %s\n", w.c_str());
     std::printf("report: %s\n", report.c_str());
   });
 }

@@ -41,7 +41,15 @@ Config LoadScenarioConfig(const ConfigArgs& args, const std::string& scenario,
 
 std::vector<PoseSample> LoadScenarioPoses(const Config& config) {
   if (config.sim.scenario != "from_file") return {};
-  return ReadPoseFile(config.sim.trajectory.file, config.sim.trajectory.file_format);
+  if (config.sim.trajectory.file.empty()) {
+    throw InputError("sim.trajectory.file: the from_file scenario needs a trajectory file "
+                     "(TUM or EuRoC ground-truth CSV)");
+  }
+  try {
+    return ReadPoseFile(config.sim.trajectory.file, config.sim.trajectory.file_format);
+  } catch (const InputError& e) {
+    throw InputError(std::string("sim.trajectory.file: ") + e.what());
+  }
 }
 
 ProgressFn TerminalProgress(const std::string& what) {

@@ -819,6 +819,13 @@ std::vector<MetricField> Fields(const Metrics& m) {
        m.e2d_max_during_attack_m, false},
       {"gps_false_alarms", "count", "integrity alarms at fixes outside any attack",
        double(m.gps_false_alarms), true},
+      {"monitor_degraded_s", "s", "time the integrity monitor was unhealthy", m.monitor_degraded_s,
+       false},
+      {"gps_refused_s", "s", "time GPS fixes were not fused", m.gps_refused_s, false},
+      {"integrity_restores", "count", "navigation restored from the monitor",
+       double(m.integrity_restores), true},
+      {"gps_readmissions", "count", "GPS re-admitted after a declaration",
+       double(m.gps_readmissions), true},
   };
 }
 

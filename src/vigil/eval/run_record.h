@@ -71,6 +71,10 @@ struct Metrics {
   double gps_detect_delay_s = std::numeric_limits<double>::quiet_NaN();  ///< first alarm - start
   double e2d_max_during_attack_m = std::numeric_limits<double>::quiet_NaN();  ///< output error, m
   int gps_false_alarms = 0;          ///< alarms at fixes outside any attack
+  double monitor_degraded_s = 0.0;   ///< time the integrity monitor spent unhealthy, s
+  double gps_refused_s = 0.0;        ///< time GPS (genuine or spoofed) was not fused, s
+  int integrity_restores = 0;        ///< navigation restored from the monitor
+  int gps_readmissions = 0;          ///< GPS re-admitted after a declaration
 };
 
 /// Per-sample errors for plots, at the estimate's timestamps.
@@ -101,6 +105,7 @@ struct RunRecord {
   std::vector<ErrorSample> errors;
   std::vector<IntegrityRecord> integrity;  ///< one per GPS fix the integrity gate saw
   Metrics metrics;
+  std::vector<std::string> warnings;  ///< the data's warnings (Dataset::warnings), written as-is
 };
 
 }  // namespace vigil

@@ -82,10 +82,39 @@ const char* ToString(IntegrityState state) {
   return "unknown";
 }
 
+namespace {
+constexpr std::pair<IntegrityEvent, const char*> kEventNames[] = {
+    {IntegrityEvent::kPass, "pass"},
+    {IntegrityEvent::kInvalid, "invalid"},
+    {IntegrityEvent::kNotTested, "not_tested"},
+    {IntegrityEvent::kSuspect, "suspect"},
+    {IntegrityEvent::kSpoofing, "spoofing"},
+    {IntegrityEvent::kRejected, "rejected"},
+    {IntegrityEvent::kReadmitted, "readmitted"},
+    {IntegrityEvent::kGate, "gate"},
+    {IntegrityEvent::kReset, "reset"},
+    {IntegrityEvent::kMonitorDegraded, "monitor_degraded"},
+};
+}  // namespace
+
+const char* ToString(IntegrityEvent event) {
+  for (const auto& [e, name] : kEventNames) {
+    if (e == event) return name;
+  }
+  return "unknown";
+}
+
+std::optional<IntegrityEvent> ParseIntegrityEvent(const std::string& name) {
+  for (const auto& [e, n] : kEventNames) {
+    if (name == n) return e;
+  }
+  return std::nullopt;
+}
+
 std::vector<std::string> IntegrityRecord::ColumnNames() {
   return {"t_ns",         "t1", "t1_gate",      "t1_threshold", "t2",           "t2_threshold",
           "t3",           "t3_threshold",       "state",        "fuse",         "reset_to_gps",
-          "reason"};
+          "reason",       "event",              "jamming"};
 }
 
 double DesignFalseAlarmRates::PerHour(double fix_rate_hz) const {
@@ -105,6 +134,14 @@ IntegrityMonitor::IntegrityMonitor(const IntegrityOptions& options, const Eigen:
   t2_threshold_ = ChiSquareThreshold(options_.t2_alpha, m);
   cusum_ = DesignCusum(options_.cusum_arl0_samples * 2.0 * m, options_.cusum_shift_sigma);
   window_ns_ = FromSeconds(options_.window_s);
+  ResetCusum();
+}
+
+void IntegrityMonitor::Reset() {
+  state_ = IntegrityState::kTrusted;
+  t2_failed_.clear();
+  passes_ = 0;
+  t2_passed_in_streak_ = false;
   ResetCusum();
 }
 
@@ -141,6 +178,7 @@ IntegrityRecord IntegrityMonitor::Check(const GpsFix& fix, const MonitorInputs& 
   const FixLimits limits{options_.min_sigma_m, options_.max_sigma_m};
   if (const std::optional<std::string> problem = FixProblem(fix, last_t_ns_, limits)) {
     r.reason = "invalid fix: " + *problem;
+    r.event = IntegrityEvent::kInvalid;
     return r;
   }
   last_t_ns_ = fix.t_ns;
@@ -177,6 +215,7 @@ IntegrityRecord IntegrityMonitor::Check(const GpsFix& fix, const MonitorInputs& 
   const std::optional<Nis> t1 = SnapshotNis(fix.p_N, fix.R_p, vio.p_N, vio.P_pp, E_);
   if (!t1) {
     r.reason = "not tested: monitor estimate unusable";
+    r.event = IntegrityEvent::kNotTested;
     passes_ = 0;
     t2_passed_in_streak_ = false;
     return r;
@@ -235,9 +274,11 @@ IntegrityRecord IntegrityMonitor::Check(const GpsFix& fix, const MonitorInputs& 
       t2_passed_in_streak_ = false;
       ResetCusum();
       r.reason = "spoofing declared: " + Join(why);
+      r.event = IntegrityEvent::kSpoofing;
     } else if (!pass) {
       state_ = IntegrityState::kSuspect;
       r.reason = "suspect: " + Join(why);
+      r.event = IntegrityEvent::kSuspect;
     } else {
       state_ = IntegrityState::kTrusted;
       r.fuse = true;
@@ -247,6 +288,7 @@ IntegrityRecord IntegrityMonitor::Check(const GpsFix& fix, const MonitorInputs& 
     passes_ = 0;
     t2_passed_in_streak_ = false;
     r.reason = "rejected: " + Join(why);
+    r.event = IntegrityEvent::kRejected;
   } else {
     ++passes_;
     if (t2 && !t2_failed_.back()) t2_passed_in_streak_ = true;
@@ -255,11 +297,13 @@ IntegrityRecord IntegrityMonitor::Check(const GpsFix& fix, const MonitorInputs& 
       state_ = IntegrityState::kTrusted;
       r.fuse = true;
       r.reason = "re-admitted after " + std::to_string(passes_) + " consecutive passes";
+      r.event = IntegrityEvent::kReadmitted;
       passes_ = 0;
       t2_passed_in_streak_ = false;
       t2_failed_.clear();
       ResetCusum();
     } else {
+      r.event = IntegrityEvent::kRejected;
       r.reason = "rejected: pass " + std::to_string(passes_) + " of " +
                  std::to_string(options_.readmit_passes);
       if (!t2_ok) r.reason += " (waiting for a T2 pass)";
@@ -286,12 +330,14 @@ IntegrityRecord BaselineGate::Check(const GpsFix& fix, const Innovation& aided) 
   r.state = IntegrityState::kSuspect;
   if (const std::optional<std::string> problem = FixProblem(fix, last_t_ns_, limits_)) {
     r.reason = "invalid fix: " + *problem;
+    r.event = IntegrityEvent::kInvalid;
     return r;
   }
   last_t_ns_ = fix.t_ns;
   const std::optional<Nis> nis = ProjectedNis(aided.nu, aided.S, E_);
   if (!nis) {
     r.reason = "not tested: aided innovation unusable";
+    r.event = IntegrityEvent::kNotTested;
     return r;
   }
   r.t1 = nis->T;
@@ -309,9 +355,11 @@ IntegrityRecord BaselineGate::Check(const GpsFix& fix, const Innovation& aided) 
     r.fuse = true;
     r.reset_to_gps = true;
     r.reason = "reset to GPS after rejections";
+    r.event = IntegrityEvent::kReset;
     return r;
   }
   r.reason = "gate";
+  r.event = IntegrityEvent::kGate;
   return r;
 }
 

@@ -82,6 +82,27 @@ enum class IntegrityState { kTrusted, kSuspect, kRejected };
 /// Stable lower-case name: "trusted", "suspect", "rejected".
 const char* ToString(IntegrityState state);
 
+/// What one record decided, so that alarms and re-admissions are counted without parsing the
+/// reason text (issue 15). Jamming is a separate flag: it is declared on top of any event.
+enum class IntegrityEvent {
+  kPass,             ///< tested and fused as trusted
+  kInvalid,          ///< invalid fix (FixProblem): never fused, changes nothing else
+  kNotTested,        ///< the monitor's estimate was unusable
+  kSuspect,          ///< a test failed below its declaration level: not fused
+  kSpoofing,         ///< spoofing declared at this fix: an alarm
+  kRejected,         ///< after a declaration, not yet re-admitted
+  kReadmitted,       ///< re-admitted at this fix
+  kGate,             ///< baseline: refused by the per-fix gate
+  kReset,            ///< baseline: fused as a reset to GPS after rejections
+  kMonitorDegraded,  ///< the monitor is not healthy: the per-fix gate alone decided the fix
+};
+
+/// Stable lower-case name: "pass", "invalid", "not_tested", "suspect", "spoofing", "rejected",
+/// "readmitted", "gate", "reset", "monitor_degraded".
+const char* ToString(IntegrityEvent event);
+/// The inverse of ToString; nullopt for an unknown name.
+std::optional<IntegrityEvent> ParseIntegrityEvent(const std::string& name);
+
 /// The T2 window start, from the monitor filter's clone of its position at the fix time t_{k-m}.
 struct IncrementWindow {
   TimeNs t_km_ns = 0;                                      ///< a fix time already Check()ed
@@ -118,9 +139,12 @@ struct IntegrityRecord {
   bool fuse = false;          ///< the navigation filter may fuse this fix
   bool reset_to_gps = false;  ///< baseline only: fuse as a reset of the position to GPS
   std::string reason;         ///< why (no commas: safe in a CSV cell)
+  IntegrityEvent event = IntegrityEvent::kPass;  ///< what was decided (counted by metrics)
+  bool jamming = false;       ///< jamming declared at this fix (an alarm, whatever the event)
 
   /// CSV columns, one per field above, in this order: t_ns, t1, t1_gate, t1_threshold, t2,
-  /// t2_threshold, t3, t3_threshold, state (ToString), fuse (0/1), reset_to_gps (0/1), reason.
+  /// t2_threshold, t3, t3_threshold, state (ToString), fuse (0/1), reset_to_gps (0/1), reason,
+  /// event (ToString), jamming (0/1).
   static std::vector<std::string> ColumnNames();
 };
 
@@ -163,6 +187,11 @@ class IntegrityMonitor {
 
   /// True when a window cloned at the fix time t_km_ns is complete at t_ns (t - t_km >= τ).
   bool WindowComplete(TimeNs t_km_ns, TimeNs t_ns) const { return t_ns - t_km_ns >= window_ns_; }
+
+  /// Back to trusted with fresh T2 votes, CUSUMs and pass counts (the fix history is kept): the
+  /// gate calls it when the monitor filter is re-seeded after being found unhealthy, so that
+  /// verdicts of the diverged filter do not outlive it.
+  void Reset();
 
   IntegrityState state() const { return state_; }
   int dof() const { return static_cast<int>(E_.rows()); }

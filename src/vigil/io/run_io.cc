@@ -336,6 +336,10 @@ std::vector<IntegrityRecord> ReadIntegrityCsv(const std::string& path) {
     x.fuse = flag(9);
     x.reset_to_gps = flag(10);
     x.reason = t.Text(r, 11);
+    const std::optional<IntegrityEvent> event = ParseIntegrityEvent(t.Text(r, 12));
+    if (!event) throw InputError(t.Where(r) + ": column 13: unknown event '" + t.Text(r, 12) + "'");
+    x.event = *event;
+    x.jamming = flag(13);
   }
   return out;
 }
@@ -378,6 +382,10 @@ void ForEachMetric(M& m, F&& f) {
   f("gps_detect_delay_s", m.gps_detect_delay_s);
   f("e2d_max_during_attack_m", m.e2d_max_during_attack_m);
   f("gps_false_alarms", m.gps_false_alarms);
+  f("monitor_degraded_s", m.monitor_degraded_s);
+  f("gps_refused_s", m.gps_refused_s);
+  f("integrity_restores", m.integrity_restores);
+  f("gps_readmissions", m.gps_readmissions);
 }
 
 const nlohmann::json& Member(const nlohmann::json& j, const char* key, const std::string& where) {
@@ -498,15 +506,21 @@ void WriteRunFolder(const RunRecord& record, const std::string& dir) {
     }
     file.Close();
   }
+  if (!record.warnings.empty()) {
+    io_detail::OutputFile file((root / "warnings.txt").string());
+    for (const std::string& w : record.warnings) file.stream() << w << "\n";
+    file.Close();
+  }
   {
     io_detail::OutputFile file((root / "integrity.csv").string());
     auto& out = file.stream();
     out << io_detail::HeaderLine(IntegrityRecord::ColumnNames()) << "\n";
     for (const IntegrityRecord& r : record.integrity) {
-      out << fmt::format("{},{},{},{},{},{},{},{},{},{},{},{}\n", r.t_ns, Num(r.t1), Num(r.t1_gate),
-                         Num(r.t1_threshold), Num(r.t2), Num(r.t2_threshold), Num(r.t3),
-                         Num(r.t3_threshold), ToString(r.state), r.fuse ? 1 : 0,
-                         r.reset_to_gps ? 1 : 0, CsvSafe(r.reason));
+      out << fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", r.t_ns, Num(r.t1),
+                         Num(r.t1_gate), Num(r.t1_threshold), Num(r.t2), Num(r.t2_threshold),
+                         Num(r.t3), Num(r.t3_threshold), ToString(r.state), r.fuse ? 1 : 0,
+                         r.reset_to_gps ? 1 : 0, CsvSafe(r.reason), ToString(r.event),
+                         r.jamming ? 1 : 0);
     }
     file.Close();
   }

@@ -11,7 +11,13 @@ namespace vigil {
 using io_detail::Num;
 
 std::vector<PoseSample> ReadTum(const std::string& path) {
-  const Table table = Table::Read(path, {Separator::kWhitespace, 8});
+  // TUM is "t x y z qx qy qz qw"; writers such as OpenVINS append columns (covariances,
+  // counters): the first eight are read and the rest ignored.
+  const Table table = Table::Read(path, {Separator::kWhitespace, -1});
+  if (table.rows() > 0 && table.columns() < 8) {
+    throw InputError(table.Where(0) + ": a TUM pose needs 8 columns (t x y z qx qy qz qw), found " +
+                     std::to_string(table.columns()));
+  }
   std::vector<PoseSample> poses(table.rows());
   std::vector<TimeNs> t_ns(table.rows());
   for (std::size_t r = 0; r < table.rows(); ++r) {

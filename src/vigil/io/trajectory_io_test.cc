@@ -66,6 +66,17 @@ TEST(Tum, TruncatedRowNamesFileAndLine) {
   EXPECT_TRUE(Contains(msg, path + ":2: expected 8 columns, found 7")) << msg;
 }
 
+TEST(Tum, ExtraColumnsAreIgnoredAndTooFewNamed) {
+  // OpenVINS-style files append columns after the eight of TUM.
+  const std::string path = WriteFile(FreshDir("tum_extra") + "/t.tum",
+                                     "0 1 2 3 0 0 0 1 9 9 9\n1 4 5 6 0 0 0 1 9 9 9\n");
+  const std::vector<PoseSample> poses = ReadTum(path);
+  ASSERT_EQ(poses.size(), 2u);
+  EXPECT_EQ(poses[1].p_NB, Eigen::Vector3d(4, 5, 6));
+  const std::string few = WriteFile(FreshDir("tum_few") + "/t.tum", "0 1 2 3 0 0 1\n");
+  EXPECT_TRUE(Contains(MessageOf([&] { ReadTum(few); }), few + ":1: a TUM pose needs 8 columns"));
+}
+
 TEST(Tum, MalformedNumberNamesFileLineAndColumn) {
   const std::string path =
       WriteFile(FreshDir("tum_malformed") + "/t.tum", "0 0 0 0 0 0 0 1\n1 0 0x 0 0 0 0 1\n");

@@ -27,9 +27,7 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 using Matrix36d = Eigen::Matrix<double, 3, 6>;
 using Matrix6d = Eigen::Matrix<double, 6, 6>;
 
-bool StartsWith(const std::string& s, const char* prefix) { return s.rfind(prefix, 0) == 0; }
-
-bool IsInvalid(const IntegrityRecord& r) { return StartsWith(r.reason, "invalid fix"); }
+bool IsInvalid(const IntegrityRecord& r) { return r.event == IntegrityEvent::kInvalid; }
 
 /// ∂(antenna position)/∂[δp, δθ] of math.md (7.1): [I | Rᵀ[ℓ]_×].
 Matrix36d AntennaJacobian(const Eigen::Quaterniond& q_BN, const Vector3d& lever_arm_B) {
@@ -66,7 +64,24 @@ void IntegrityRunOptions::Validate(const std::string& where) const {
   RequireInRange(jamming_sigma_factor, 1.0, 1e6, where, "jamming_sigma_factor");
   RequireNonNegative(vio_inflation_time_s, where, "vio_inflation_time_s");
   RequireNonNegative(t3_settle_s, where, "t3_settle_s");
+  RequirePositive(health_window_s, where, "health_window_s");
+  RequirePositive(health_alpha, where, "health_alpha");
+  RequireInRange(health_alpha, 0.0, 0.5, where, "health_alpha");
+  RequirePositive(health_max_blind_s, where, "health_max_blind_s");
+  RequirePositive(readmit_window_s, where, "readmit_window_s");
   tests.Validate(where);
+}
+
+const char* ToString(MonitorHealth health) {
+  switch (health) {
+    case MonitorHealth::kUnproven:
+      return "unproven";
+    case MonitorHealth::kHealthy:
+      return "healthy";
+    case MonitorHealth::kDegraded:
+      return "degraded";
+  }
+  return "unknown";
 }
 
 std::string ResolveIntegrityMode(const IntegrityRunOptions& options, const EstimatorOptions& eo,
@@ -85,9 +100,8 @@ std::unique_ptr<GpsGatekeeper> MakeIntegrityGate(const Dataset& data, Config* co
 }
 
 bool IsAlarm(const IntegrityRecord& record, const IntegrityRecord* previous) {
-  if (StartsWith(record.reason, "spoofing declared")) return true;
-  if (record.reason.find("jamming declared") != std::string::npos) return true;
-  return record.reason == "gate" && (previous == nullptr || previous->fuse);
+  if (record.event == IntegrityEvent::kSpoofing || record.jamming) return true;
+  return record.event == IntegrityEvent::kGate && (previous == nullptr || previous->fuse);
 }
 
 void ComputeIntegrityMetrics(const std::vector<IntegrityRecord>& records,
@@ -97,6 +111,18 @@ void ComputeIntegrityMetrics(const std::vector<IntegrityRecord>& records,
   metrics.gps_detect_delay_s = kNaN;
   metrics.e2d_max_during_attack_m = kNaN;
   metrics.gps_false_alarms = 0;
+  metrics.gps_refused_s = 0.0;
+  metrics.gps_readmissions = 0;
+  {
+    // A refused fix stands for the interval since the previous valid fix.
+    std::optional<TimeNs> previous_t;
+    for (const IntegrityRecord& r : records) {
+      if (IsInvalid(r)) continue;
+      if (!r.fuse && previous_t) metrics.gps_refused_s += ToSeconds(r.t_ns - *previous_t);
+      if (r.event == IntegrityEvent::kReadmitted) ++metrics.gps_readmissions;
+      previous_t = r.t_ns;
+    }
+  }
   std::map<TimeNs, bool> label;  // first fix of a timestamp wins (duplicates are rejected)
   std::optional<TimeNs> start, end;
   for (std::size_t i = 0; i < gps.size() && i < attacked.size(); ++i) {
@@ -166,10 +192,58 @@ void IntegrityGate::Seed(const Estimator& nav, TimeNs t_ns) {
   if (camera_ && nav.options().visual.mode == "msckf") {
     msckf_.emplace(nav.options().visual, *camera_, data_.pixel_sigma_px);
   }
+  visual_fused_ = 0;
   clone_t_ns_.reset();
   last_seed_ns_ = t_ns;
+  last_visual_ns_ = t_ns;  // a fresh filter gets the blind time to find features
   passed_since_seed_ = true;
   seed_times_.push_back(t_ns);
+}
+
+void IntegrityGate::Degrade(const Estimator& nav, TimeNs t_ns, const std::string& why) {
+  health_ = MonitorHealth::kDegraded;
+  health_note_ = why;
+  degraded_times_.push_back(t_ns);
+  Seed(nav, t_ns);
+  monitor_->Reset();
+  health_start_ns_ = t_ns;
+  health_sum_ = 0.0;
+  health_n_ = 0;
+}
+
+void IntegrityGate::UpdateHealth(const Estimator& nav, const IntegrityRecord& r,
+                                 bool gps_trusted, bool nav_consistent) {
+  // Visual liveness first: a monitor that fuses no feature is inertial-only and its verdicts
+  // follow its IMU drift.
+  if (msckf_ && last_visual_ns_ &&
+      ToSeconds(r.t_ns - *last_visual_ns_) > options_.health_max_blind_s) {
+    Degrade(nav, r.t_ns,
+            "no visual update for " + std::to_string(ToSeconds(r.t_ns - *last_visual_ns_))
+                                          .substr(0, 5) + " s");
+    return;
+  }
+  // GPS consistency while GPS is trusted and agrees with the navigation filter: Σ T1 ~ χ²_{mn}.
+  if (gps_trusted && nav_consistent && std::isfinite(r.t1)) {
+    health_sum_ += r.t1;
+    ++health_n_;
+  }
+  if (!health_start_ns_) health_start_ns_ = r.t_ns;
+  if (ToSeconds(r.t_ns - *health_start_ns_) < options_.health_window_s) return;
+  if (health_n_ > 0) {
+    const double threshold = ChiSquareThreshold(options_.health_alpha, monitor_->dof() * health_n_);
+    if (health_sum_ > threshold) {
+      Degrade(nav, r.t_ns,
+              "monitor inconsistent with GPS: sum T1 " + std::to_string(health_sum_).substr(0, 7) +
+                  " > " + std::to_string(threshold).substr(0, 6) + " over " +
+                  std::to_string(health_n_) + " fixes");
+      return;
+    }
+    health_ = MonitorHealth::kHealthy;
+    health_note_.clear();
+  }
+  health_start_ns_ = r.t_ns;
+  health_sum_ = 0.0;
+  health_n_ = 0;
 }
 
 void IntegrityGate::TakeClone(TimeNs t_ns) {
@@ -245,6 +319,7 @@ void IntegrityGate::CheckJamming(const GpsFix& fix, IntegrityRecord& r) {
   if (ratio > options_.jamming_sigma_factor) {
     const std::string note = "stated sigma " + std::to_string(ratio).substr(0, 5) +
                              " x the recent";
+    r.jamming = !jammed_;
     r.reason = (jammed_ ? r.reason + "; jamming: " + note : "jamming declared (" + note + "); " + r.reason);
     jammed_ = true;
     return;
@@ -261,6 +336,10 @@ void IntegrityGate::RestoreIfDragged(Estimator& nav, IntegrityRecord& r) {
   // both filters' marginal p and v covariances (taken as independent and without the p–v cross
   // terms), against χ²_2m at the T1 gate's α. A clean alarm (nothing spoofed was fused) keeps the
   // navigation filter, whose GPS-aided velocity and attitude are better than the monitor's.
+  // Only a healthy monitor is restored from, and only when it is the better estimate: its own
+  // (inflated) horizontal uncertainty must be smaller than the pull it would undo; otherwise the
+  // restore would swap a dragged estimate for a vaguer one.
+  if (health_ != MonitorHealth::kHealthy) return;
   const EstimateSample a = nav.Snapshot();
   const EstimateSample b = vio_->Snapshot();
   const double lambda = options_.VioInflation(ToSeconds(r.t_ns - *last_seed_ns_));
@@ -274,6 +353,8 @@ void IntegrityGate::RestoreIfDragged(Estimator& nav, IntegrityRecord& r) {
   if (ldlt.info() != Eigen::Success || !ldlt.isPositive()) return;
   const double T = d.dot(ldlt.solve(d));
   if (!(T > ChiSquareThreshold(options_.tests.t1_gate_alpha, 2 * m))) return;
+  const double pull2 = (E_ * (a.p_NB - b.p_NB)).squaredNorm();
+  if (!(lambda * (E_ * b.P_p * E_.transpose()).trace() < pull2)) return;
   // The navigation MSCKF's tracks find the clones by time: clones the monitor took at other
   // keyframes are skipped, and the T2 clone leaves the navigation window as it ages.
   nav = *vio_;
@@ -292,6 +373,9 @@ void IntegrityGate::OnFrame(const CameraFrame& frame) {
   const int n_before = vio_->num_clones();
   const int keyframes_before = msckf_->stats().keyframes;
   msckf_->ProcessFrame(*vio_, frame);
+  const long fused = msckf_->stats().features_used + msckf_->stats().slam_updates;
+  if (fused > visual_fused_) last_visual_ns_ = frame.t_ns;
+  visual_fused_ = fused;
   if (!clone_t_ns_) return;
   // ProcessFrame appends at most one keyframe clone and marginalises from the front: the T2
   // clone, last before, now sits at n_before - 1 - dropped.
@@ -350,8 +434,65 @@ bool IntegrityGate::ShouldFuse(const GpsFix& fix, Estimator& nav) {
     const bool window_due = in.window.has_value();
     const bool settling = after_gap || (t3_settle_from_ns_ && ToSeconds(fix.t_ns - *t3_settle_from_ns_) <
                                                                 options_.t3_settle_s);
+    const bool gps_trusted = monitor_->state() != IntegrityState::kRejected;
     r = monitor_->Check(fix, in, settling ? std::nullopt : std::optional<Innovation>(aided));
     if (!IsInvalid(r)) {
+      // The per-fix gate on the navigation filter's innovation: the fallback decision, and the
+      // reference the monitor's health is judged against.
+      const std::optional<Nis> nav_nis = ProjectedNis(aided.nu, aided.S, E_);
+      const bool nav_consistent = nav_nis && nav_nis->T <= monitor_->t1_gate();
+      if (last_fix_ns_ && health_ == MonitorHealth::kDegraded) {
+        monitor_degraded_s_ += ToSeconds(fix.t_ns - *last_fix_ns_);
+      }
+      last_fix_ns_ = fix.t_ns;
+      UpdateHealth(nav, r, gps_trusted, nav_consistent);
+      // A monitor that jumps: a declaration on a fix that agrees with the navigation filter,
+      // one fix after the monitor itself agreed with GPS. No drag-off moves that fast (a ramp
+      // crosses the band between the T1 gate and the declaration over several fixes, and a jump
+      // of the fixes moves them off the navigation filter too): the monitor's state has moved.
+      if (health_ == MonitorHealth::kHealthy && r.event == IntegrityEvent::kSpoofing &&
+          nav_consistent && previous_t1_passed_) {
+        Degrade(nav, fix.t_ns,
+                "monitor jumped: T1 " + std::to_string(r.t1).substr(0, 7) +
+                    " one fix after a pass while GPS agrees with navigation");
+      }
+      previous_t1_passed_ = std::isfinite(r.t1) && r.t1 <= monitor_->t1_gate();
+      if (health_ != MonitorHealth::kHealthy) {
+        // An unproven or degraded monitor neither declares nor refuses: what it decided is
+        // dropped with its statistics, and the per-fix gate decides.
+        if (monitor_->state() != IntegrityState::kTrusted) monitor_->Reset();
+        r.event = IntegrityEvent::kMonitorDegraded;
+        r.fuse = nav_consistent;
+        r.state = r.fuse ? IntegrityState::kTrusted : IntegrityState::kSuspect;
+        r.reason = std::string("monitor ") + ToString(health_) +
+                   (health_note_.empty() ? "" : " (" + health_note_ + ")") +
+                   (r.fuse ? ": per-fix gate pass" : ": per-fix gate refused") +
+                   " [monitor said: " + r.reason + "]";
+        nav_consistent_since_ns_.reset();
+      } else if (monitor_->state() == IntegrityState::kRejected &&
+                 r.event != IntegrityEvent::kSpoofing) {
+        // No irreversible verdict: GPS that agrees with the navigation filter for long enough
+        // while the monitor still disagrees means the monitor is what is wrong.
+        if (!nav_consistent) {
+          nav_consistent_since_ns_.reset();
+        } else if (!nav_consistent_since_ns_) {
+          nav_consistent_since_ns_ = fix.t_ns;
+        }
+        if (nav_consistent_since_ns_ &&
+            ToSeconds(fix.t_ns - *nav_consistent_since_ns_) >= options_.readmit_window_s) {
+          const double streak_s = ToSeconds(fix.t_ns - *nav_consistent_since_ns_);
+          Degrade(nav, fix.t_ns, "disagreed with GPS and navigation for " +
+                                     std::to_string(streak_s).substr(0, 5) + " s");
+          nav_consistent_since_ns_.reset();
+          r.event = IntegrityEvent::kReadmitted;
+          r.fuse = true;
+          r.state = IntegrityState::kTrusted;
+          r.reason = "re-admitted: consistent with navigation for " +
+                     std::to_string(streak_s).substr(0, 5) + " s; monitor degraded and re-seeded";
+        }
+      } else {
+        nav_consistent_since_ns_.reset();
+      }
       CheckJamming(fix, r);
       if (!r.fuse || r.state != IntegrityState::kTrusted) passed_since_seed_ = false;
       if (window_due || !clone_t_ns_) {
@@ -369,7 +510,7 @@ bool IntegrityGate::ShouldFuse(const GpsFix& fix, Estimator& nav) {
         if (reseed) Seed(nav, fix.t_ns);
         TakeClone(fix.t_ns);
       }
-      if (options_.restore_on_alarm && StartsWith(r.reason, "spoofing declared")) {
+      if (options_.restore_on_alarm && r.event == IntegrityEvent::kSpoofing) {
         RestoreIfDragged(nav, r);
       }
     }
@@ -411,6 +552,8 @@ void IntegrityGate::Finish(RunRecord& record) {
                                     record.metrics.gps_loss_t_s);
   }
   ComputeIntegrityMetrics(records_, data_.gps, data_.gps_attacked, record.errors, record.metrics);
+  record.metrics.monitor_degraded_s = monitor_degraded_s_;
+  record.metrics.integrity_restores = static_cast<int>(restore_times_.size());
 }
 
 }  // namespace vigil

@@ -51,6 +51,14 @@ void ComputeIntegrityMetrics(const std::vector<IntegrityRecord>& records,
                              const std::vector<GpsFix>& gps, const std::vector<bool>& attacked,
                              const std::vector<ErrorSample>& errors, Metrics& metrics);
 
+/// Health of the VIO-only monitor filter (integrity_options.h, health_*): unproven after the first
+/// seed until a health window passes, healthy, or degraded after a failed health test until a
+/// window passes again. Only a healthy monitor declares spoofing or refuses a fix.
+enum class MonitorHealth { kUnproven, kHealthy, kDegraded };
+
+/// "unproven", "healthy", "degraded".
+const char* ToString(MonitorHealth health);
+
 /// See the header comment. Usage: RunFilter(data, config, progress, &gate); RunFilter builds one
 /// from config.integrity itself when it is given none (MakeIntegrityGate).
 class IntegrityGate : public GpsGatekeeper {
@@ -74,6 +82,9 @@ class IntegrityGate : public GpsGatekeeper {
   const std::vector<TimeNs>& seed_times() const { return seed_times_; }
   /// Times at which the navigation filter was restored from the monitor (restore_on_alarm).
   const std::vector<TimeNs>& restore_times() const { return restore_times_; }
+  /// Times at which the monitor was found degraded (and re-seeded).
+  const std::vector<TimeNs>& degraded_times() const { return degraded_times_; }
+  MonitorHealth health() const { return health_; }
 
  private:
   void Initialize();
@@ -84,6 +95,11 @@ class IntegrityGate : public GpsGatekeeper {
   void RecordRejected(const GpsFix& fix, const Innovation& aided, const std::string& reason);
   void CheckJamming(const GpsFix& fix, IntegrityRecord& r);
   void RestoreIfDragged(Estimator& nav, IntegrityRecord& r);
+  /// Marks the monitor degraded at t_ns, re-seeds it from `nav` and resets the tests' verdicts.
+  void Degrade(const Estimator& nav, TimeNs t_ns, const std::string& why);
+  /// Health bookkeeping of one tested fix (see integrity_options.h); may call Degrade.
+  void UpdateHealth(const Estimator& nav, const IntegrityRecord& r, bool gps_trusted,
+                    bool nav_consistent);
 
   IntegrityRunOptions options_;
   std::string mode_;
@@ -108,6 +124,19 @@ class IntegrityGate : public GpsGatekeeper {
   int ramp_index_ = 0;                   ///< fixes fused since the ramp started
   std::optional<double> sigma_ref_m_;    ///< stated horizontal σ of recent trusted fixes
   bool jammed_ = false;
+
+  MonitorHealth health_ = MonitorHealth::kUnproven;
+  std::string health_note_;                  ///< why the monitor is not healthy
+  std::optional<TimeNs> health_start_ns_;    ///< start of the current health window
+  double health_sum_ = 0.0;                  ///< Σ T1 over its fixes agreeing with navigation
+  int health_n_ = 0;
+  std::optional<TimeNs> last_visual_ns_;     ///< last frame at which the monitor fused features
+  long visual_fused_ = 0;                    ///< features + landmark observations fused so far
+  std::optional<TimeNs> nav_consistent_since_ns_;  ///< rejected: start of the agreement streak
+  std::optional<TimeNs> last_fix_ns_;        ///< last valid fix (time accounting)
+  bool previous_t1_passed_ = false;          ///< the last valid fix passed the T1 gate
+  double monitor_degraded_s_ = 0.0;
+  std::vector<TimeNs> degraded_times_;
 
   std::vector<IntegrityRecord> records_;
   std::vector<UpdateReport> reports_;    ///< fused here or rejected, merged in Finish

@@ -2,10 +2,13 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
 
 #include "vigil/core/error.h"
+#include "vigil/core/random.h"
 #include "vigil/eval/metrics.h"
 #include "vigil/pipeline/run.h"
 #include "vigil/sim/simulator.h"
@@ -307,8 +310,11 @@ TEST(IntegrityGate, IntegrityMetricsCountAlarmsInsideAndOutsideTheAttack) {
   }
   for (int i = 5; i < 10; ++i) attacked[i] = true;
   rec[2].reason = "spoofing declared: T1 above spoofing threshold";
+  rec[2].event = IntegrityEvent::kSpoofing;
   rec[2].fuse = false;
+  rec[3].event = IntegrityEvent::kReadmitted;
   rec[7].reason = "spoofing declared: T2 failed 2 of last 3";
+  rec[7].event = IntegrityEvent::kSpoofing;
   rec[7].fuse = false;
   std::vector<ErrorSample> errors(10);
   for (int i = 0; i < 10; ++i) {
@@ -321,12 +327,122 @@ TEST(IntegrityGate, IntegrityMetricsCountAlarmsInsideAndOutsideTheAttack) {
   EXPECT_DOUBLE_EQ(m.gps_detect_delay_s, 2.0);
   EXPECT_DOUBLE_EQ(m.e2d_max_during_attack_m, 30.0);
   EXPECT_EQ(m.gps_false_alarms, 1);
+  EXPECT_EQ(m.gps_readmissions, 1);
+  EXPECT_DOUBLE_EQ(m.gps_refused_s, 2.0);  // fixes 2 and 7, one second each
   // Baseline: the first gated fix of a streak is the alarm.
   IntegrityRecord pass, gate;
   pass.fuse = true;
   gate.reason = "gate";
+  gate.event = IntegrityEvent::kGate;
   EXPECT_TRUE(IsAlarm(gate, &pass));
   EXPECT_FALSE(IsAlarm(gate, &gate));
+}
+
+/// Forwards to an IntegrityGate, with what the gate sees altered: camera frames corrupted from
+/// corrupt_from_ns (features moved at random, as a broken camera or matcher would), or fixes
+/// displaced by `displacement_N` during [displace_from_ns, displace_until_ns) while the navigation
+/// filter still gets the genuine fix (a false alarm forced on genuine GPS).
+class AlteringGate : public GpsGatekeeper {
+ public:
+  AlteringGate(const Dataset& data, Config* config) : gate_(MakeIntegrityGate(data, config)) {}
+  void OnImu(const ImuSample& imu) override { gate_->OnImu(imu); }
+  void OnFrame(const CameraFrame& frame) override {
+    if (frame.t_ns < corrupt_from_ns) return gate_->OnFrame(frame);
+    CameraFrame bad = frame;
+    for (FeatureObservation& f : bad.features) {
+      f.xn += Eigen::Vector2d(rng_.Normal(), rng_.Normal()) * 0.05;
+      f.uv += Eigen::Vector2d(rng_.Normal(), rng_.Normal()) * 20.0;
+    }
+    gate_->OnFrame(bad);
+  }
+  bool ShouldFuse(const GpsFix& fix, Estimator& nav) override {
+    if (fix.t_ns < displace_from_ns || fix.t_ns >= displace_until_ns) {
+      return gate_->ShouldFuse(fix, nav);
+    }
+    GpsFix moved = fix;
+    moved.p_N += displacement_N;
+    return gate_->ShouldFuse(moved, nav);
+  }
+  void Finish(RunRecord& record) override { gate_->Finish(record); }
+  const IntegrityGate& gate() const { return static_cast<const IntegrityGate&>(*gate_); }
+
+  TimeNs corrupt_from_ns = std::numeric_limits<TimeNs>::max();
+  TimeNs displace_from_ns = 0, displace_until_ns = 0;
+  Eigen::Vector3d displacement_N = Eigen::Vector3d::Zero();
+
+ private:
+  std::unique_ptr<GpsGatekeeper> gate_;
+  Rng rng_{101};
+};
+
+TEST(IntegrityGate, MonitorWithACorruptedCameraIsDegradedDeclaresNothingAndNavigationIsUnaffected) {
+  // Seed 101 (evaluation seeds). The monitor's frames are corrupted from 40 s on; the navigation
+  // filter's are not.
+  const std::uint64_t seed = 101;
+  Config c = FlightConfig(120.0, "monitor");
+  c.run.seed = seed;
+  const Dataset data = Simulate(c.sim, seed);
+  Config gated = c;
+  AlteringGate gate(data, &gated);
+  gate.corrupt_from_ns = 40 * kSecond;
+  const RunRecord r = RunFilter(data, gated, {}, &gate);
+  Config off = c;
+  off.integrity.mode = "none";
+  const RunRecord n = RunFilter(data, off);
+  EXPECT_EQ(r.metrics.gps_false_alarms, 0);
+  EXPECT_EQ(r.metrics.integrity_restores, 0);
+  EXPECT_GT(r.metrics.monitor_degraded_s, 60.0);  // from about 43 s to the end
+  EXPECT_LT(r.metrics.gps_refused_s, 2.0);
+  ASSERT_FALSE(gate.gate().degraded_times().empty());
+  EXPECT_GE(gate.gate().degraded_times().front(), 40 * kSecond);
+  for (const IntegrityRecord& x : r.integrity) {
+    ASSERT_NE(x.event, IntegrityEvent::kSpoofing) << "at t = " << ToSeconds(x.t_ns) << " s";
+    if (x.t_ns > 45 * kSecond) EXPECT_EQ(x.event, IntegrityEvent::kMonitorDegraded);
+  }
+  EXPECT_NEAR(r.metrics.e2d_final_m, n.metrics.e2d_final_m, 0.1);
+  EXPECT_NEAR(r.metrics.e2d_max_m, n.metrics.e2d_max_m, 0.2);
+}
+
+TEST(IntegrityGate, AForcedFalseAlarmOnGenuineGpsIsReadmittedAndCostsNothingAtTheEnd) {
+  // The gate is shown fixes displaced by 40 m for 1 s at 50 s while the navigation filter keeps
+  // the genuine ones: a declaration on genuine GPS. It must be re-admitted within 25 s (K = 10
+  // passes and a T2 pass: about one T2 window after the displacement ends) and the run end where
+  // the monitor-off run ends, within the spread of that error over seeds 101-103.
+  std::vector<double> off_final, forced_final;
+  for (std::uint64_t seed = 101; seed <= 103; ++seed) {
+    Config c = FlightConfig(120.0, "monitor");
+    c.run.seed = seed;
+    const Dataset data = Simulate(c.sim, seed);
+    Config gated = c;
+    AlteringGate gate(data, &gated);
+    gate.displace_from_ns = 50 * kSecond;
+    gate.displace_until_ns = 51 * kSecond;
+    gate.displacement_N = Eigen::Vector3d(0.0, 40.0, 0.0);
+    const RunRecord r = RunFilter(data, gated, {}, &gate);
+    Config off = c;
+    off.integrity.mode = "none";
+    const RunRecord n = RunFilter(data, off);
+    EXPECT_GE(r.metrics.gps_false_alarms, 1) << "seed " << seed;
+    EXPECT_GE(r.metrics.gps_readmissions, 1) << "seed " << seed;
+    EXPECT_EQ(r.metrics.integrity_restores, 0) << "seed " << seed;
+    TimeNs alarm = -1, readmitted = -1;
+    for (const IntegrityRecord& x : r.integrity) {
+      if (x.event == IntegrityEvent::kSpoofing && alarm < 0) alarm = x.t_ns;
+      if (x.event == IntegrityEvent::kReadmitted && alarm >= 0 && readmitted < 0) {
+        readmitted = x.t_ns;
+      }
+    }
+    ASSERT_GE(alarm, 50 * kSecond) << "seed " << seed;
+    ASSERT_GT(readmitted, alarm) << "seed " << seed;
+    EXPECT_LE(ToSeconds(readmitted - 51 * kSecond), 25.0) << "seed " << seed;
+    off_final.push_back(n.metrics.e2d_final_m);
+    forced_final.push_back(r.metrics.e2d_final_m);
+  }
+  const auto [lo, hi] = std::minmax_element(off_final.begin(), off_final.end());
+  const double spread = std::max(*hi - *lo, 0.05);
+  for (std::size_t i = 0; i < off_final.size(); ++i) {
+    EXPECT_NEAR(forced_final[i], off_final[i], spread) << "seed " << 101 + i;
+  }
 }
 
 }  // namespace

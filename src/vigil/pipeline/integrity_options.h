@@ -35,7 +35,9 @@ struct IntegrityRunOptions {
   /// is still usable until it stops).
   double jamming_sigma_factor = 3.0;
   /// On a spoofing declaration, when the navigation filter's position has been pulled away from
-  /// the monitor's (their difference fails the T1 fusion gate), the navigation filter is restored
+  /// the monitor's (their difference fails the T1 fusion gate), the monitor is healthy (passed
+  /// its last health window) and the monitor is the better estimate (its inflated horizontal σ
+  /// below the pull), the navigation filter is restored
   /// from the monitor (state, covariance and clones), which never saw the fixes fused before the
   /// alarm: what the spoofer injected is undone, up to what a re-seed inside the attack let in.
   bool restore_on_alarm = true;
@@ -52,6 +54,23 @@ struct IntegrityRunOptions {
   /// while it converges onto GPS (its initial or accumulated errors are still being corrected)
   /// and the CUSUM would read that as a drag-off. T1 and T2 still test every fix.
   double t3_settle_s = 30.0;
+  /// Monitor health (issue 17): the VIO-only monitor can diverge (slow, aggressive motion, a
+  /// bad seed, a lost camera), and a diverged monitor reads genuine GPS as spoofed. Over each
+  /// health window the monitor's T1 against the fixes that agree with the navigation filter
+  /// (aided NIS within the T1 gate) is summed; the sum is χ²_{m n} under a consistent monitor
+  /// and a failure at health_alpha marks the monitor degraded. A degraded monitor, and one
+  /// seeded since its last passed window (unproven), cannot declare spoofing or refuse a fix: the
+  /// per-fix gate on the navigation filter's innovation decides alone. A degraded monitor is
+  /// re-seeded from the navigation filter at once.
+  double health_window_s = 10.0;
+  double health_alpha = 1e-4;
+  /// The monitor is degraded when its visual update has fused nothing for this long (camera cut,
+  /// frames it cannot match, a state so wrong that every feature fails its gate), s.
+  double health_max_blind_s = 3.0;
+  /// While GPS is rejected: fixes consistent with the navigation filter (aided NIS within the T1
+  /// gate, its covariance inflated by λ(gap)) for this long re-admit GPS even when the monitor
+  /// disagrees; the monitor is then found degraded (it disagrees with both) and re-seeded, s.
+  double readmit_window_s = 20.0;
   IntegrityOptions tests;  ///< T1/T2/T3, decision logic and the baseline gate (flattened)
 
   /// λ(τ) above for τ s without GPS (1 when vio_inflation_time_s is 0).
@@ -80,6 +99,12 @@ struct IntegrityRunOptions {
       "T3 held for this long after the first fix and after GPS is fused again after a gap, s");
     v("restore_on_alarm", restore_on_alarm,
       "restore the navigation filter from the monitor when spoofing is declared");
+    v("health_window_s", health_window_s, "monitor health window, s");
+    v("health_alpha", health_alpha, "false 'monitor degraded' probability per health window");
+    v("health_max_blind_s", health_max_blind_s,
+      "monitor degraded after this long without a fused visual update, s");
+    v("readmit_window_s", readmit_window_s,
+      "rejected GPS consistent with navigation this long is re-admitted, s");
     tests.Visit(v);
   }
   /// Throws InputError naming "<where>.<field>".

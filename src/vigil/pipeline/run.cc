@@ -108,6 +108,7 @@ RunRecord RunFilter(const Dataset& data, const Config& config, const ProgressFn&
   rec.scenario = data.name;
   rec.label = data.name;
   rec.g_N = data.g_N;
+  rec.warnings = data.warnings;
   const TimeNs out_dt_ns = config.run.estimate_rate_hz > 0.0
                                ? FromSeconds(1.0 / config.run.estimate_rate_hz)
                                : TimeNs{0};

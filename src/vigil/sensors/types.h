@@ -94,6 +94,9 @@ struct Dataset {
   std::vector<CameraFrame> frames;     ///< camera observations, time-ordered (may be empty)
   std::optional<CameraOptions> camera; ///< calibration of the camera the frames come from
   double pixel_sigma_px = 0.7;         ///< measurement noise of the frames' pixels, per axis
+  /// What the producer of the data found questionable but not fatal (e.g. the simulator: a
+  /// trajectory below the ground, a camera that sees nothing); the library never prints them.
+  std::vector<std::string> warnings;
 };
 
 }  // namespace vigil

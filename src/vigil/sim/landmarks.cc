@@ -170,13 +170,14 @@ Eigen::Vector3d SimulatedLandmark(const CameraSimOptions& options, std::uint64_t
 std::vector<CameraFrame> SimulateCameraFrames(const std::vector<TruthSample>& truth,
                                               int every_n_samples,
                                               const CameraSimOptions& options,
-                                              std::uint64_t seed) {
+                                              std::uint64_t seed, const Eigen::Vector3d& g_N) {
   options.Validate("sim.camera_sim");
   VIGIL_CHECK(every_n_samples > 0, "SimulateCameraFrames: every_n_samples must be positive");
   const Camera camera(options.camera);
   LandmarkField field(options, seed);
   Rng noise(Mix(seed ^ 0x9a1e5ULL));
   const double sigma = options.pixel_sigma_px;
+  const double down_sign = g_N.z() < 0.0 ? -1.0 : 1.0;
   const CameraOptions& co = options.camera;
   const Eigen::Vector2d corners[4] = {{-0.5, -0.5},
                                       {co.width - 0.5, -0.5},
@@ -193,11 +194,13 @@ std::vector<CameraFrame> SimulateCameraFrames(const std::vector<TruthSample>& tr
 
     // Ground footprint: the image corners' rays on the plane z_N = 0, padded for the relief;
     // rays that miss the ground (camera looking above the horizon) bound it by 10× the height.
-    const double height = std::max(1.0, -r_N.z());
+    // Height and "down" are along gravity (g_N along ±z_N, SimOptions::Validate).
+    const double height = std::max(1.0, -down_sign * r_N.z());
     double x_lo = r_N.x(), x_hi = r_N.x(), y_lo = r_N.y(), y_hi = r_N.y();
     for (const Eigen::Vector2d& c : corners) {
       const Eigen::Vector3d ray_N = R_CN.transpose() * camera.Unproject(c);
-      double s = ray_N.z() > 1e-6 ? height / ray_N.z() : 10.0 * height;
+      const double ray_down = down_sign * ray_N.z();
+      double s = ray_down > 1e-6 ? height / ray_down : 10.0 * height;
       s = std::min(s, 10.0 * height / std::max(1e-6, ray_N.head<2>().norm()));
       const Eigen::Vector2d g = r_N.head<2>() + s * ray_N.head<2>();
       x_lo = std::min(x_lo, g.x());

@@ -42,11 +42,14 @@ struct CameraSimOptions {
 double TerrainHeight(const CameraSimOptions& options, std::uint64_t seed, double x_N, double y_N);
 
 /// Camera frames at the truth samples whose index is a multiple of `every_n_samples`.
-/// g_N fixes the ground plane's "down". Deterministic for (options, seed).
+/// The ground is the plane z_N = 0; g_N (along ±z_N) says which side is up: heights and the
+/// footprint are measured along gravity. Deterministic for (options, seed).
 std::vector<CameraFrame> SimulateCameraFrames(const std::vector<TruthSample>& truth,
                                               int every_n_samples,
                                               const CameraSimOptions& options,
-                                              std::uint64_t seed);
+                                              std::uint64_t seed,
+                                              const Eigen::Vector3d& g_N = Eigen::Vector3d(0.0, 0.0,
+                                                                                           9.81));
 
 /// The landmark of a simulated track id (for tests and diagnostics): its position in N.
 Eigen::Vector3d SimulatedLandmark(const CameraSimOptions& options, std::uint64_t seed,

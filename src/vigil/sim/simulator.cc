@@ -61,6 +61,19 @@ void TrajectoryOptions::Validate(const std::string& where) const {
   RequireFinite(file_lift_m, where, "file_lift_m");
   RequirePositive(file_speed_scale, where, "file_speed_scale");
   RequirePositive(file_smoothing_knot_s, where, "file_smoothing_knot_s");
+  if (frame != "ned" && frame != "enu") {
+    throw InputError(Field(where, "frame") + ": must be ned or enu, got '" + frame + "'");
+  }
+  RequireFinite(file_body_rpy_deg, where, "file_body_rpy_deg");
+  for (const auto& [key, value] : {std::pair<const char*, const std::string*>{"below_ground",
+                                                                               &below_ground},
+                                   {"camera_blind", &camera_blind}}) {
+    if (*value != "warn" && *value != "error") {
+      throw InputError(Field(where, key) + ": must be warn or error, got '" + *value + "'");
+    }
+  }
+  RequireFinite(min_height_m, where, "min_height_m");
+  RequirePositive(camera_blind_max_s, where, "camera_blind_max_s");
 }
 
 void ImuSimOptions::Validate(const std::string& where) const {
@@ -96,6 +109,11 @@ void SimOptions::Validate(const std::string& where) const {
   camera_sim.Validate(Field(where, "camera_sim"));
   RequireFinite(g_N, where, "g_N");
   if (g_N.norm() <= 0.0) throw InputError(Field(where, "g_N") + ": must not be zero");
+  if (camera_sim.enabled && (g_N.x() != 0.0 || g_N.y() != 0.0)) {
+    throw InputError(Field(where, "g_N") +
+                     ": the simulated ground is the plane z_N = 0, level only for gravity along "
+                     "z_N; got a tilted g_N (for a z-up file use sim.trajectory.frame = enu)");
+  }
   if (scenario != "from_file" && (g_N.x() != 0.0 || g_N.y() != 0.0 || g_N.z() <= 0.0)) {
     throw InputError(Field(where, "g_N") +
                      ": the coordinated-flight scenarios fly in NED and need g_N = [0, 0, g > 0]");
@@ -118,7 +136,13 @@ std::unique_ptr<Trajectory> MakeTrajectory(const SimOptions& options,
                                            const std::vector<PoseSample>& file_poses) {
   options.Validate("sim");
   const TrajectoryOptions& o = options.trajectory;
-  if (options.scenario == "from_file") return MakeSplineTrajectory(o, file_poses, options.g_N);
+  if (options.scenario == "from_file") {
+    if (file_poses.empty() && o.file.empty()) {
+      throw InputError("sim.trajectory.file: the from_file scenario needs a trajectory file "
+                       "(TUM or EuRoC ground-truth CSV)");
+    }
+    return MakeSplineTrajectory(o, file_poses, options.g_N);
+  }
 
   const bool long_variant = EndsWith(options.scenario, kLongSuffix);
   const std::string shape =
@@ -273,6 +297,30 @@ Dataset Simulate(const SimOptions& options, std::uint64_t seed,
   data.gps = std::move(faulted.gps);
   data.gps_attacked = std::move(faulted.attacked);
 
+  // The ground is the plane z_N = 0 (relief aside); heights are measured along gravity.
+  const double up_sign = options.g_N.z() > 0.0 ? -1.0 : 1.0;  // +z_N is up when g_N points to -z
+  if (options.scenario == "from_file") {
+    const TrajectoryOptions& o = options.trajectory;
+    double lowest = std::numeric_limits<double>::infinity();
+    TimeNs lowest_t = 0;
+    for (const TruthSample& t : data.truth) {
+      const double h = up_sign * t.p_NB.z();
+      if (h < lowest) {
+        lowest = h;
+        lowest_t = t.t_ns;
+      }
+    }
+    if (lowest < o.min_height_m) {
+      std::ostringstream os;
+      os << "sim.trajectory.below_ground: the trajectory is " << lowest
+         << " m above the ground (along gravity) at t = " << ToSeconds(lowest_t)
+         << " s, below sim.trajectory.min_height_m = " << o.min_height_m
+         << " (raise it with sim.trajectory.file_lift_m, or check sim.trajectory.frame)";
+      if (o.below_ground == "error") throw InputError(os.str());
+      data.warnings.push_back(os.str());
+    }
+  }
+
   if (options.camera_sim.enabled) {
     // Frames on every n-th IMU sample (scenarios.md §1: synchronous with every 10th at 20 Hz).
     const double ratio = imu.rate_hz / options.camera_sim.rate_hz;
@@ -282,9 +330,37 @@ Dataset Simulate(const SimOptions& options, std::uint64_t seed,
                        std::to_string(imu.rate_hz) + ", got " +
                        std::to_string(options.camera_sim.rate_hz));
     }
-    data.frames = SimulateCameraFrames(data.truth, every, options.camera_sim, root.NextSeed());
+    data.frames = SimulateCameraFrames(data.truth, every, options.camera_sim, root.NextSeed(),
+                                       options.g_N);
     data.camera = options.camera_sim.camera;
     data.pixel_sigma_px = options.camera_sim.pixel_sigma_px;
+    // A camera that sees nothing for long leaves a "visual" run inertial-only without a word.
+    const TrajectoryOptions& o = options.trajectory;
+    double longest_s = 0.0;
+    TimeNs blind_from = 0, longest_from = 0;
+    bool blind = false;
+    for (const CameraFrame& f : data.frames) {
+      if (!f.features.empty()) {
+        blind = false;
+        continue;
+      }
+      if (!blind) blind_from = f.t_ns;
+      blind = true;
+      const double span_s = ToSeconds(f.t_ns - blind_from) + 1.0 / options.camera_sim.rate_hz;
+      if (span_s > longest_s) {
+        longest_s = span_s;
+        longest_from = blind_from;
+      }
+    }
+    if (longest_s > o.camera_blind_max_s) {
+      std::ostringstream os;
+      os << "sim.trajectory.camera_blind: the camera sees no landmark for " << longest_s
+         << " s from t = " << ToSeconds(longest_from) << " s (sim.trajectory.camera_blind_max_s = "
+         << o.camera_blind_max_s << "; is the camera looking at the ground? check "
+         << "sim.trajectory.frame and file_body_rpy_deg)";
+      if (o.camera_blind == "error") throw InputError(os.str());
+      data.warnings.push_back(os.str());
+    }
   }
   return data;
 }

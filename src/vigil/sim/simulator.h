@@ -37,6 +37,20 @@ struct TrajectoryOptions {
   double file_lift_m = 0.0;            ///< from_file: moved up (against g_N) by this, m
   double file_speed_scale = 1.0;       ///< from_file: time is divided by this factor
   double file_smoothing_knot_s = 0.1;  ///< from_file: B-spline knot spacing, s
+  /// from_file: the file's conventions. ned: world x north, y east, z down, body FRD (x
+  /// forward, y right, z down: the camera looks along +z_B); enu: world x east, y north, z up,
+  /// body FLU, converted to NED/FRD on reading (sim.g_N stays the NED gravity).
+  std::string frame = "ned";
+  /// from_file: roll, pitch, yaw (deg, z-y-x) of the simulated body = IMU frame relative to the
+  /// file's body frame after the frame conversion: R_NB = R_NB,file R_z(yaw) R_y(pitch) R_x(roll).
+  Eigen::Vector3d file_body_rpy_deg = Eigen::Vector3d::Zero();
+  /// from_file: the trajectory going below the ground (height along gravity under
+  /// min_height_m): "warn" (recorded in the run's warnings) or "error" (InputError).
+  std::string below_ground = "warn";
+  double min_height_m = 0.0;
+  /// The camera seeing no landmark for longer than camera_blind_max_s: "warn" or "error".
+  std::string camera_blind = "warn";
+  double camera_blind_max_s = 2.0;
 
   template <class V>
   void Visit(V& v) {
@@ -58,6 +72,13 @@ struct TrajectoryOptions {
     v("file_lift_m", file_lift_m, "from_file: height added to the file's trajectory, m");
     v("file_speed_scale", file_speed_scale, "from_file: speed-up factor of the file's motion");
     v("file_smoothing_knot_s", file_smoothing_knot_s, "from_file: B-spline knot spacing, s");
+    v("frame", frame, "from_file: ned (world NED, body FRD) | enu (world ENU, body FLU)");
+    v("file_body_rpy_deg", file_body_rpy_deg,
+      "from_file: roll, pitch, yaw of the IMU body frame relative to the file's body, deg");
+    v("below_ground", below_ground, "trajectory below min_height_m above the ground: warn | error");
+    v("min_height_m", min_height_m, "lowest height above the ground along gravity, m");
+    v("camera_blind", camera_blind, "camera seeing no landmark for camera_blind_max_s: warn | error");
+    v("camera_blind_max_s", camera_blind_max_s, "longest tolerated time without landmarks, s");
   }
   void Validate(const std::string& where) const;
 };

@@ -151,6 +151,22 @@ std::unique_ptr<Trajectory> MakeSplineTrajectory(const TrajectoryOptions& option
     duration_s = options.duration_s;
   }
 
+  // The file's conventions (TrajectoryOptions::frame): an ENU world with an FLU body becomes
+  // NED with FRD, p_N = R_NE p_E and R_NB = R_NE R_EB R_LR (R_NE swaps x, y and flips z;
+  // R_LR = diag(1, -1, -1) takes FRD to FLU); then the IMU body's rotation from the file's body.
+  Eigen::Matrix3d R_NE = Eigen::Matrix3d::Identity(), R_LR = Eigen::Matrix3d::Identity();
+  if (options.frame == "enu") {
+    R_NE << 0, 1, 0, 1, 0, 0, 0, 0, -1;
+    R_LR = Eigen::Vector3d(1, -1, -1).asDiagonal();
+  }
+  const Eigen::Vector3d rpy = options.file_body_rpy_deg * (M_PI / 180.0);
+  const Eigen::Matrix3d R_file_imu =
+      (Eigen::AngleAxisd(rpy.z(), Eigen::Vector3d::UnitZ()) *
+       Eigen::AngleAxisd(rpy.y(), Eigen::Vector3d::UnitY()) *
+       Eigen::AngleAxisd(rpy.x(), Eigen::Vector3d::UnitX()))
+          .toRotationMatrix();
+  const Eigen::Matrix3d R_body = R_LR * R_file_imu;
+
   // Samples: lifted positions and sign-continuous q_NB.
   const Eigen::Vector3d up_N = -g_N.normalized();
   Eigen::MatrixXd Y(N, 7);
@@ -163,12 +179,13 @@ std::unique_ptr<Trajectory> MakeSplineTrajectory(const TrajectoryOptions& option
       os << "pose " << n << " has a non-finite position or an invalid quaternion";
       Fail(os.str());
     }
-    const Eigen::Quaterniond q_NB = pose.q_BN.conjugate();
+    const Eigen::Quaterniond q_NB(R_NE * (pose.q_BN.conjugate().normalized() *
+                                          Eigen::Quaterniond(R_body)).toRotationMatrix());
     Eigen::Vector4d q(q_NB.w(), q_NB.x(), q_NB.y(), q_NB.z());
-    q /= qn;
+    q.normalize();
     if (q.dot(previous) < 0.0) q = -q;
     previous = q;
-    Y.block<1, 3>(n, 0) = (pose.p_NB + options.file_lift_m * up_N).transpose();
+    Y.block<1, 3>(n, 0) = (R_NE * pose.p_NB + options.file_lift_m * up_N).transpose();
     Y.block<1, 4>(n, 3) = q.transpose();
   }
 
