@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "vigil/core/error.h"
 #include "vigil/io/config_yaml.h"
 #include "vigil/io/trajectory_io.h"
 

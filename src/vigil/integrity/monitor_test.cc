@@ -502,8 +502,16 @@ TEST(IntegrityRecord, ColumnNamesAreStable) {
   EXPECT_EQ(IntegrityRecord::ColumnNames(),
             (std::vector<std::string>{"t_ns", "t1", "t1_gate", "t1_threshold", "t2",
                                       "t2_threshold", "t3", "t3_threshold", "state", "fuse",
-                                      "reset_to_gps", "reason"}));
+                                      "reset_to_gps", "reason", "event", "jamming"}));
   EXPECT_STREQ(ToString(IntegrityState::kSuspect), "suspect");
+  for (const IntegrityEvent e :
+       {IntegrityEvent::kPass, IntegrityEvent::kInvalid, IntegrityEvent::kNotTested,
+        IntegrityEvent::kSuspect, IntegrityEvent::kSpoofing, IntegrityEvent::kRejected,
+        IntegrityEvent::kReadmitted, IntegrityEvent::kGate, IntegrityEvent::kReset,
+        IntegrityEvent::kMonitorDegraded}) {
+    EXPECT_EQ(ParseIntegrityEvent(ToString(e)), e) << ToString(e);
+  }
+  EXPECT_FALSE(ParseIntegrityEvent("spoofed").has_value());
 }
 
 }  // namespace

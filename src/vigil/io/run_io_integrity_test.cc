@@ -41,11 +41,17 @@ RunRecord RecordWithIntegrity() {
   b.fuse = false;
   b.reset_to_gps = true;
   b.reason = "spoofing declared: T1, T2";  // the comma becomes ';' in the file
+  b.event = IntegrityEvent::kSpoofing;
+  b.jamming = true;
   r.integrity = {a, b};
   r.metrics.gps_attack_detected = 1;
   r.metrics.gps_detect_delay_s = 0.4;
   r.metrics.e2d_max_during_attack_m = 3.5;
   r.metrics.gps_false_alarms = 2;
+  r.metrics.monitor_degraded_s = 12.5;
+  r.metrics.gps_refused_s = 3.25;
+  r.metrics.integrity_restores = 1;
+  r.metrics.gps_readmissions = 4;
   return r;
 }
 
@@ -63,6 +69,14 @@ TEST(RunIoIntegrity, IntegrityCsvAndMetricsRoundTrip) {
   EXPECT_FALSE(back.integrity[1].fuse);
   EXPECT_TRUE(back.integrity[1].reset_to_gps);
   EXPECT_EQ(back.integrity[1].reason, "spoofing declared: T1; T2");
+  EXPECT_EQ(back.integrity[0].event, IntegrityEvent::kPass);
+  EXPECT_EQ(back.integrity[1].event, IntegrityEvent::kSpoofing);
+  EXPECT_FALSE(back.integrity[0].jamming);
+  EXPECT_TRUE(back.integrity[1].jamming);
+  EXPECT_DOUBLE_EQ(back.metrics.monitor_degraded_s, 12.5);
+  EXPECT_DOUBLE_EQ(back.metrics.gps_refused_s, 3.25);
+  EXPECT_EQ(back.metrics.integrity_restores, 1);
+  EXPECT_EQ(back.metrics.gps_readmissions, 4);
   EXPECT_EQ(back.metrics.gps_attack_detected, 1);
   EXPECT_DOUBLE_EQ(back.metrics.gps_detect_delay_s, 0.4);
   EXPECT_DOUBLE_EQ(back.metrics.e2d_max_during_attack_m, 3.5);
@@ -84,7 +98,7 @@ TEST(RunIoIntegrity, BadStateInIntegrityCsvNamesTheLine) {
   WriteRunFolder(RecordWithIntegrity(), dir);
   WriteFile(dir + "/integrity.csv",
             "#t_ns,t1,t1_gate,t1_threshold,t2,t2_threshold,t3,t3_threshold,state,fuse,"
-            "reset_to_gps,reason\n1000,1,2,3,nan,4,5,6,confused,1,0,pass\n");
+            "reset_to_gps,reason,event,jamming\n1000,1,2,3,nan,4,5,6,confused,1,0,pass,pass,0\n");
   const std::string msg = MessageOf([&] { ReadRunFolder(dir); });
   EXPECT_TRUE(Contains(msg, "integrity.csv")) << msg;
   EXPECT_TRUE(Contains(msg, "unknown state 'confused'")) << msg;

@@ -68,7 +68,9 @@ void IntegrityRunOptions::Validate(const std::string& where) const {
   RequirePositive(health_alpha, where, "health_alpha");
   RequireInRange(health_alpha, 0.0, 0.5, where, "health_alpha");
   RequirePositive(health_max_blind_s, where, "health_max_blind_s");
+  RequireInRange(health_blind_keyframes, 1, 1000, where, "health_blind_keyframes");
   RequirePositive(readmit_window_s, where, "readmit_window_s");
+  RequireInRange(monitor_frame_stride, 1, 100, where, "monitor_frame_stride");
   tests.Validate(where);
 }
 
@@ -193,6 +195,7 @@ void IntegrityGate::Seed(const Estimator& nav, TimeNs t_ns) {
     msckf_.emplace(nav.options().visual, *camera_, data_.pixel_sigma_px);
   }
   visual_fused_ = 0;
+  keyframes_at_visual_ = 0;
   clone_t_ns_.reset();
   last_seed_ns_ = t_ns;
   last_visual_ns_ = t_ns;  // a fresh filter gets the blind time to find features
@@ -200,11 +203,12 @@ void IntegrityGate::Seed(const Estimator& nav, TimeNs t_ns) {
   seed_times_.push_back(t_ns);
 }
 
-void IntegrityGate::Degrade(const Estimator& nav, TimeNs t_ns, const std::string& why) {
+void IntegrityGate::Degrade(const Estimator& nav, TimeNs t_ns, const std::string& why,
+                            bool reseed) {
   health_ = MonitorHealth::kDegraded;
   health_note_ = why;
   degraded_times_.push_back(t_ns);
-  Seed(nav, t_ns);
+  if (reseed) Seed(nav, t_ns);
   monitor_->Reset();
   health_start_ns_ = t_ns;
   health_sum_ = 0.0;
@@ -215,13 +219,24 @@ void IntegrityGate::UpdateHealth(const Estimator& nav, const IntegrityRecord& r,
                                  bool gps_trusted, bool nav_consistent) {
   // Visual liveness first: a monitor that fuses no feature is inertial-only and its verdicts
   // follow its IMU drift.
-  if (msckf_ && last_visual_ns_ &&
-      ToSeconds(r.t_ns - *last_visual_ns_) > options_.health_max_blind_s) {
-    Degrade(nav, r.t_ns,
-            "no visual update for " + std::to_string(ToSeconds(r.t_ns - *last_visual_ns_))
-                                          .substr(0, 5) + " s");
+  // Visual updates come at keyframes (by distance), so a slow flight fuses seldom: blind means
+  // no fused update for health_max_blind_s and over health_blind_keyframes keyframes. A blind
+  // monitor is re-seeded once; re-seeding it again would only restart its tracks.
+  const bool blind = msckf_ && last_visual_ns_ &&
+                     ToSeconds(r.t_ns - *last_visual_ns_) > options_.health_max_blind_s &&
+                     msckf_->stats().keyframes - keyframes_at_visual_ >=
+                         options_.health_blind_keyframes;
+  if (blind) {
+    if (!blind_) {
+      Degrade(nav, r.t_ns,
+              "no visual update for " +
+                  std::to_string(ToSeconds(r.t_ns - *last_visual_ns_)).substr(0, 5) + " s",
+              /*reseed=*/false);
+    }
+    blind_ = true;
     return;
   }
+  blind_ = false;
   // GPS consistency while GPS is trusted and agrees with the navigation filter: Σ T1 ~ χ²_{mn}.
   if (gps_trusted && nav_consistent && std::isfinite(r.t1)) {
     health_sum_ += r.t1;
@@ -369,12 +384,16 @@ void IntegrityGate::OnImu(const ImuSample& imu) {
 
 void IntegrityGate::OnFrame(const CameraFrame& frame) {
   if (!vio_ || !msckf_) return;
+  if (frame_count_++ % options_.monitor_frame_stride != 0) return;
   vio_->PropagateTo(frame.t_ns);
   const int n_before = vio_->num_clones();
   const int keyframes_before = msckf_->stats().keyframes;
   msckf_->ProcessFrame(*vio_, frame);
   const long fused = msckf_->stats().features_used + msckf_->stats().slam_updates;
-  if (fused > visual_fused_) last_visual_ns_ = frame.t_ns;
+  if (fused > visual_fused_) {
+    last_visual_ns_ = frame.t_ns;
+    keyframes_at_visual_ = msckf_->stats().keyframes;
+  }
   visual_fused_ = fused;
   if (!clone_t_ns_) return;
   // ProcessFrame appends at most one keyframe clone and marginalises from the front: the T2
@@ -459,15 +478,17 @@ bool IntegrityGate::ShouldFuse(const GpsFix& fix, Estimator& nav) {
       previous_t1_passed_ = std::isfinite(r.t1) && r.t1 <= monitor_->t1_gate();
       if (health_ != MonitorHealth::kHealthy) {
         // An unproven or degraded monitor neither declares nor refuses: what it decided is
-        // dropped with its statistics, and the per-fix gate decides.
+        // dropped with its statistics, and the navigation filter's own per-fix χ² gate
+        // (estimator.gps.gate_probability) decides, as without a monitor.
         if (monitor_->state() != IntegrityState::kTrusted) monitor_->Reset();
         r.event = IntegrityEvent::kMonitorDegraded;
-        r.fuse = nav_consistent;
-        r.state = r.fuse ? IntegrityState::kTrusted : IntegrityState::kSuspect;
+        r.fuse = true;
+        r.state = IntegrityState::kTrusted;
         r.reason = std::string("monitor ") + ToString(health_) +
                    (health_note_.empty() ? "" : " (" + health_note_ + ")") +
-                   (r.fuse ? ": per-fix gate pass" : ": per-fix gate refused") +
-                   " [monitor said: " + r.reason + "]";
+                   ": to the navigation filter's gate" +
+                   (nav_consistent ? "" : " (outside the T1 gate)") + " [monitor said: " +
+                   r.reason + "]";
         nav_consistent_since_ns_.reset();
       } else if (monitor_->state() == IntegrityState::kRejected &&
                  r.event != IntegrityEvent::kSpoofing) {

@@ -95,8 +95,9 @@ class IntegrityGate : public GpsGatekeeper {
   void RecordRejected(const GpsFix& fix, const Innovation& aided, const std::string& reason);
   void CheckJamming(const GpsFix& fix, IntegrityRecord& r);
   void RestoreIfDragged(Estimator& nav, IntegrityRecord& r);
-  /// Marks the monitor degraded at t_ns, re-seeds it from `nav` and resets the tests' verdicts.
-  void Degrade(const Estimator& nav, TimeNs t_ns, const std::string& why);
+  /// Marks the monitor degraded at t_ns, re-seeds it from `nav` (unless blind: a new seed would
+  /// only restart its tracks) and resets the tests' verdicts.
+  void Degrade(const Estimator& nav, TimeNs t_ns, const std::string& why, bool reseed = true);
   /// Health bookkeeping of one tested fix (see integrity_options.h); may call Degrade.
   void UpdateHealth(const Estimator& nav, const IntegrityRecord& r, bool gps_trusted,
                     bool nav_consistent);
@@ -132,9 +133,12 @@ class IntegrityGate : public GpsGatekeeper {
   int health_n_ = 0;
   std::optional<TimeNs> last_visual_ns_;     ///< last frame at which the monitor fused features
   long visual_fused_ = 0;                    ///< features + landmark observations fused so far
+  int keyframes_at_visual_ = 0;              ///< monitor keyframes at the last fused update
+  bool blind_ = false;                       ///< degraded for want of visual updates
   std::optional<TimeNs> nav_consistent_since_ns_;  ///< rejected: start of the agreement streak
   std::optional<TimeNs> last_fix_ns_;        ///< last valid fix (time accounting)
   bool previous_t1_passed_ = false;          ///< the last valid fix passed the T1 gate
+  long frame_count_ = 0;                     ///< frames seen (monitor_frame_stride)
   double monitor_degraded_s_ = 0.0;
   std::vector<TimeNs> degraded_times_;
 

@@ -60,17 +60,22 @@ struct IntegrityRunOptions {
   /// (aided NIS within the T1 gate) is summed; the sum is χ²_{m n} under a consistent monitor
   /// and a failure at health_alpha marks the monitor degraded. A degraded monitor, and one
   /// seeded since its last passed window (unproven), cannot declare spoofing or refuse a fix: the
-  /// per-fix gate on the navigation filter's innovation decides alone. A degraded monitor is
-  /// re-seeded from the navigation filter at once.
+  /// navigation filter's own per-fix χ² gate decides alone, as with mode none. A degraded
+  /// monitor is re-seeded from the navigation filter at once.
   double health_window_s = 10.0;
   double health_alpha = 1e-4;
-  /// The monitor is degraded when its visual update has fused nothing for this long (camera cut,
-  /// frames it cannot match, a state so wrong that every feature fails its gate), s.
+  /// The monitor is degraded when its visual update has fused nothing for this long and over
+  /// health_blind_keyframes keyframes or more (camera cut, frames it cannot match, a state so wrong that every feature
+  /// fails its gate), s.
   double health_max_blind_s = 3.0;
+  int health_blind_keyframes = 6;
   /// While GPS is rejected: fixes consistent with the navigation filter (aided NIS within the T1
   /// gate, its covariance inflated by λ(gap)) for this long re-admit GPS even when the monitor
   /// disagrees; the monitor is then found degraded (it disagrees with both) and re-seeded, s.
   double readmit_window_s = 20.0;
+  /// The monitor's visual update runs on every n-th camera frame only (its IMU propagation on
+  /// every sample): the monitor's cost against the navigation filter's (issue 17, ≤ 1.3×).
+  int monitor_frame_stride = 1;
   IntegrityOptions tests;  ///< T1/T2/T3, decision logic and the baseline gate (flattened)
 
   /// λ(τ) above for τ s without GPS (1 when vio_inflation_time_s is 0).
@@ -103,8 +108,12 @@ struct IntegrityRunOptions {
     v("health_alpha", health_alpha, "false 'monitor degraded' probability per health window");
     v("health_max_blind_s", health_max_blind_s,
       "monitor degraded after this long without a fused visual update, s");
+    v("health_blind_keyframes", health_blind_keyframes,
+      "... and over at least this many keyframes");
     v("readmit_window_s", readmit_window_s,
       "rejected GPS consistent with navigation this long is re-admitted, s");
+    v("monitor_frame_stride", monitor_frame_stride,
+      "the monitor's visual update runs on every n-th frame");
     tests.Visit(v);
   }
   /// Throws InputError naming "<where>.<field>".

@@ -139,7 +139,7 @@ std::unique_ptr<Trajectory> MakeTrajectory(const SimOptions& options,
   if (options.scenario == "from_file") {
     if (file_poses.empty() && o.file.empty()) {
       throw InputError("sim.trajectory.file: the from_file scenario needs a trajectory file "
-                       "(TUM or EuRoC ground-truth CSV)");
+                       "(TUM or EuRoC ground-truth CSV); none is set and 0 poses were given");
     }
     return MakeSplineTrajectory(o, file_poses, options.g_N);
   }

@@ -181,3 +181,81 @@ TEST(SplineTrajectory, SimulateFromPosesGivesTheFileScenarioDataset) {
 
 }  // namespace
 }  // namespace vigil
+
+namespace vigil {
+namespace {
+
+TEST(FromFileConventions, EnuFluFileIsFlownAsItsNedFrdEquivalent) {
+  // The same motion written in ENU/FLU: p_E = (y, x, -z), R_EB' = R_EN R_NB R_FRD→FLU.
+  const std::vector<PoseSample> ned = SampleMotion(0.0, 20.0);
+  Eigen::Matrix3d R_EN;
+  R_EN << 0, 1, 0, 1, 0, 0, 0, 0, -1;
+  const Eigen::Matrix3d R_FL = Eigen::Vector3d(1, -1, -1).asDiagonal();
+  std::vector<PoseSample> enu = ned;
+  for (PoseSample& p : enu) {
+    p.p_NB = R_EN * p.p_NB;
+    const Eigen::Matrix3d R_EB = R_EN * p.q_BN.conjugate().toRotationMatrix() * R_FL;
+    p.q_BN = Eigen::Quaterniond(R_EB.transpose());
+  }
+  SimOptions o = FromFile();
+  const auto a = MakeTrajectory(o, ned);
+  o.trajectory.frame = "enu";
+  const auto b = MakeTrajectory(o, enu);
+  for (double t = 0.5; t < 19.0; t += 1.3) {
+    EXPECT_LT((a->At(t).p_N - b->At(t).p_N).norm(), 1e-9) << t;
+    EXPECT_LT(Log(a->At(t).R_NB.transpose() * b->At(t).R_NB).norm(), 1e-9) << t;
+  }
+}
+
+TEST(FromFileConventions, BodyRotationTurnsTheImuFrameAgainstTheFileBody) {
+  const std::vector<PoseSample> poses = SampleMotion(0.0, 20.0);
+  SimOptions o = FromFile();
+  const auto a = MakeTrajectory(o, poses);
+  o.trajectory.file_body_rpy_deg = Eigen::Vector3d(0.0, 0.0, 90.0);
+  const auto b = MakeTrajectory(o, poses);
+  const Eigen::Matrix3d Rz = Exp(Eigen::Vector3d(0.0, 0.0, M_PI / 2));
+  for (double t = 0.5; t < 19.0; t += 1.3) {
+    EXPECT_LT(Log((a->At(t).R_NB * Rz).transpose() * b->At(t).R_NB).norm(), 1e-6) << t;
+    EXPECT_LT((a->At(t).p_N - b->At(t).p_N).norm(), 1e-9) << t;
+  }
+  o.trajectory.frame = "nwu";
+  EXPECT_NE(MessageOf(o, poses).find("sim.trajectory.frame"), std::string::npos);
+}
+
+TEST(FromFileConventions, BelowTheGroundAndABlindCameraWarnOrFailNamingTheKey) {
+  // Motion flies 18-22 m above the ground (z_N = -20 ± 2, NED).
+  const std::vector<PoseSample> poses = SampleMotion(0.0, 20.0);
+  SimOptions o = FromFile();
+  for (const std::string& w : Simulate(o, 101, poses).warnings) {
+    EXPECT_EQ(w.find("below_ground"), std::string::npos) << w;
+  }
+  o.trajectory.min_height_m = 30.0;
+  const Dataset low = Simulate(o, 101, poses);
+  ASSERT_FALSE(low.warnings.empty());
+  EXPECT_NE(low.warnings.front().find("sim.trajectory.below_ground"), std::string::npos);
+  o.trajectory.below_ground = "error";
+  try {
+    Simulate(o, 101, poses);
+    ADD_FAILURE() << "no error below the ground";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("sim.trajectory.below_ground"), std::string::npos);
+  }
+  // Upside down (body z up): the downward camera looks at the sky for the whole flight.
+  SimOptions sky = FromFile();
+  sky.trajectory.file_body_rpy_deg = Eigen::Vector3d(180.0, 0.0, 0.0);
+  std::vector<PoseSample> level = poses;
+  for (PoseSample& p : level) p.q_BN = Eigen::Quaterniond::Identity();
+  const Dataset blind = Simulate(sky, 101, level);
+  bool warned = false;
+  for (const std::string& w : blind.warnings) {
+    warned = warned || w.find("sim.trajectory.camera_blind") != std::string::npos;
+  }
+  EXPECT_TRUE(warned);
+  sky.trajectory.camera_blind = "error";
+  EXPECT_THROW(Simulate(sky, 101, level), InputError);
+  // from_file without a file or poses names the key.
+  EXPECT_NE(MessageOf(FromFile(), {}).find("sim.trajectory.file"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace vigil
