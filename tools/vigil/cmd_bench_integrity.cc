@@ -213,6 +213,7 @@ void RegisterBenchIntegrity(CLI::App& app) {
     std::string parts = "clean,attacks,floor,reacq";
     std::string shapes;
     double shape_hours = 2.0;
+    bool shape_compare = false;
     std::string drone_file = "../shared/data/trajectories/uzhfpv_outdoor_forward_1.txt";
     std::string glider_thermal_file, glider_glide_file;
     int jobs = 1;
@@ -237,6 +238,8 @@ void RegisterBenchIntegrity(CLI::App& app) {
                   "drone_lift150_slow, glider_thermal, glider_glide); default all");
   cmd->add_option("--shape-hours", args->shape_hours, "shapes part: clean flight hours per shape")
       ->check(CLI::Range(0.001, 1000.0));
+  cmd->add_flag("--shape-compare", args->shape_compare,
+                "shapes part: also run integrity.mode=none for the drift column");
   cmd->add_option("--drone-file", args->drone_file, "TUM file of the drone shapes");
   cmd->add_option("--glider-thermal-file", args->glider_thermal_file,
                   "TUM file of glider_thermal (scripts/igc_to_tum.py)");
@@ -309,7 +312,9 @@ void RegisterBenchIntegrity(CLI::App& app) {
         std::uint64_t seed = static_cast<std::uint64_t>(args->seed_start);
         while (hours < args->shape_hours) {
           const McCaseResult r = run_case(shape.name, shape.sets, "auto", {seed});
-          const McCaseResult n = run_case(shape.name, shape.sets, "none", {seed});
+          const McCaseResult n = args->shape_compare
+                                     ? run_case(shape.name, shape.sets, "none", {seed})
+                                     : McCaseResult{};
           ++seed;
           for (const RunRecord& run : r.runs) {
             ++flights;
