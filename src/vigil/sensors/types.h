@@ -120,6 +120,9 @@ struct Dataset {
   std::vector<TimeNs> imu_repeats_dropped;
   /// What the reader left out of the data and why (e.g. sensor folders it does not use yet).
   std::vector<std::string> notes;
+  /// What the producer of the data found questionable but not fatal (e.g. the simulator: a
+  /// trajectory below the ground, a camera that sees nothing); the library never prints them.
+  std::vector<std::string> warnings;
 };
 
 }  // namespace vigil
