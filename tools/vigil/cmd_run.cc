@@ -1,21 +1,46 @@
 // vigil run: runs the navigation filter on a simulated scenario (or a scenario preset such as
 // city_images) or a dataset folder and writes trajectory.tum, estimate/truth/updates/errors CSVs,
-// metrics.json, resolved_config.yaml and report.html into --out; with images.source = render |
-// folder the camera frames come from the image pipeline, and images.json holds its figures
-// (front-end time, track lengths, the pipeline's real-time factor).
+// metrics.json, resolved_config.yaml and report.html into --out. The run streams: samples go from
+// the simulator (or the dataset) through the filter to the files and the metric accumulators as
+// they are made (pipeline/stream_run.h), so memory does not grow with the flight; the report is
+// drawn from the written files, thinned. With images (images.source = render | folder, or a
+// dataset folder with camera images under the default auto) the frames come from the image
+// pipeline first, and images.json holds its figures (front-end time, track lengths, the
+// pipeline's real-time factor).
 #include <cstdio>
 #include <filesystem>
+#include <stdexcept>
 
 #include "commands.h"
 #include "common.h"
 #include "image_output.h"
 #include "vigil/eval/report.h"
-#include "vigil/io/config_yaml.h"
 #include "vigil/imaging/image_pipeline.h"
+#include "vigil/io/config_yaml.h"
 #include "vigil/io/euroc.h"
 #include "vigil/io/run_io.h"
+#include "vigil/pipeline/stream_run.h"
+#include "vigil/sensors/stream.h"
+#include "vigil/sim/simulator.h"
 
 namespace vigil::cli {
+namespace {
+
+constexpr std::size_t kReportRows = 20000;  // rows per file the report reads back
+
+nlohmann::json RunInfo(const std::string& images_source, const StreamRunResult* streamed) {
+  nlohmann::json j;
+  // The filter starts from the truth (math.md §8.1) and evaluates in the truth's own frame.
+  j["init_source"] = streamed ? streamed->init_source : "truth";
+  j["eval_alignment"] = "none";
+  j["status_final"] = streamed ? streamed->status_final : "ok";
+  j["diverged_at_s"] = streamed && streamed->diverged_at_s ? nlohmann::json(*streamed->diverged_at_s)
+                                                            : nlohmann::json(nullptr);
+  j["images_source"] = images_source;
+  return j;
+}
+
+}  // namespace
 
 void RegisterRun(CLI::App& app) {
   struct Args {
@@ -42,42 +67,86 @@ void RegisterRun(CLI::App& app) {
     }
     const ScenarioPreset* preset = nullptr;
     const Config config = LoadScenarioConfig(args->config, args->scenario, args->seed, &preset);
-    RunRecord rec;
+    std::string label, scenario;
+    std::uint64_t seed = config.run.seed;
+    Metrics metrics;
     std::optional<ImageRun> image_run;
+    std::optional<StreamRunResult> streamed;
+    std::string images_source;
+
+    // The streaming run of `stream` into --out.
+    auto stream_run = [&](SampleStream& stream, const std::string& what) {
+      RunFolderWriter writer(args->out);
+      streamed = RunStream(stream, config, writer, TerminalProgress("run " + what));
+      scenario = label = streamed->name;
+      if (preset) scenario = label = preset->name;
+      if (!args->label.empty()) label = args->label;
+      metrics = streamed->metrics;
+      RunFolderSummary summary;
+      summary.label = label;
+      summary.scenario = scenario;
+      summary.seed = seed;
+      summary.g_N = streamed->g_N;
+      summary.metrics = metrics;
+      summary.run_info = RunInfo(images_source, &*streamed);
+      summary.integrity = streamed->integrity;
+      summary.extra_updates = streamed->gate_updates;
+      summary.resolved_config_yaml = DumpConfig(config);
+      writer.Finish(summary);
+    };
+
     if (!args->dataset.empty()) {
-      Dataset data = ReadAslDataset(args->dataset);
-      const std::string name = data.name;
-      if (config.images.source != "none") {
-        image_run = RunDatasetWithImages(std::move(data), config, args->dataset,
+      Dataset dataset = ReadAslDataset(args->dataset);
+      seed = 0;  // recorded data has no seed
+      images_source = ResolveImageSource(config.images, args->dataset, !dataset.frames.empty());
+      const std::string name = dataset.name;
+      if (images_source != "none") {
+        image_run = RunDatasetWithImages(std::move(dataset), config, args->dataset,
                                          TerminalProgress("run " + name));
       } else {
-        rec = RunFilter(data, config, TerminalProgress("run " + name));
+        DatasetStream stream(dataset);
+        stream_run(stream, name);
       }
-    } else if (config.images.source != "none") {
-      image_run = RunScenarioWithImages(config, config.run.seed, LoadScenarioPoses(config),
-                                        TerminalProgress("run " + args->scenario));
     } else {
-      rec = RunScenario(config, config.run.seed, LoadScenarioPoses(config),
-                        TerminalProgress("run " + config.sim.scenario));
+      images_source = ResolveImageSource(config.images, "", false);
+      if (images_source != "none") {
+        image_run = RunScenarioWithImages(config, config.run.seed, LoadScenarioPoses(config),
+                                          TerminalProgress("run " + args->scenario));
+      } else {
+        SimulationStream stream(config.sim, config.run.seed, LoadScenarioPoses(config));
+        stream_run(stream, config.sim.scenario);
+      }
     }
-    if (image_run) rec = std::move(image_run->record);
-    if (preset) rec.scenario = rec.label = preset->name;
-    if (!args->label.empty()) rec.label = args->label;
-    rec.resolved_config_yaml = DumpConfig(config);
-    WriteRunFolder(rec, args->out);
+    if (image_run) {
+      // Image runs hold their frames (the front end's output) and run in memory.
+      RunRecord& rec = image_run->record;
+      if (preset) rec.scenario = rec.label = preset->name;
+      if (!args->label.empty()) rec.label = args->label;
+      rec.resolved_config_yaml = DumpConfig(config);
+      WriteRunFolder(rec, args->out, RunInfo(images_source, nullptr));
+      label = rec.label;
+      scenario = rec.scenario;
+      seed = rec.seed;
+      metrics = rec.metrics;
+    }
     ReportOptions ro;
-    ro.title = "vigil run: " + rec.label;
-    ro.reference_drift_pct = PaperDriftPct(rec.scenario);
+    ro.title = "vigil run: " + label;
+    ro.reference_drift_pct = PaperDriftPct(scenario);
     const std::string report = (std::filesystem::path(args->out) / "report.html").string();
-    WriteReport({rec}, ro, report);
-    std::printf("%s (seed %llu)\n%s", rec.label.c_str(),
-                static_cast<unsigned long long>(rec.seed), MetricsTable(rec.metrics).c_str());
+    WriteReport({ReadRunFolderDecimated(args->out, kReportRows)}, ro, report);
+    std::printf("%s (seed %llu)\n%s", label.c_str(), static_cast<unsigned long long>(seed),
+                MetricsTable(metrics).c_str());
     if (image_run) {
       const std::string json = (std::filesystem::path(args->out) / "images.json").string();
       WriteImageRunJson(*image_run, json);
       std::printf("%s", ImageRunTable(*image_run).c_str());
     }
     std::printf("report: %s\n", report.c_str());
+    if (streamed && streamed->status_final == "diverged") {
+      throw std::runtime_error("the filter diverged at t = " +
+                               std::to_string(*streamed->diverged_at_s) +
+                               " s (non-finite state or covariance)");
+    }
   });
 }
 

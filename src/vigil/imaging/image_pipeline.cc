@@ -195,12 +195,23 @@ ImagePipelineStats TrackImageFolder(Dataset& data, const ImagePipelineOptions& o
   return tracker.Finish(data);
 }
 
+std::string ResolveImageSource(const ImagePipelineOptions& options, const std::string& dataset_dir,
+                               bool dataset_has_frames) {
+  if (options.source != "auto") return options.source;
+  if (dataset_dir.empty() || dataset_has_frames) return "none";
+  std::error_code ec;
+  const fs::path cam_dir =
+      options.folder.empty() ? CameraFolderOf(dataset_dir) : fs::path(options.folder);
+  return fs::is_regular_file(cam_dir / "data.csv", ec) ? "folder" : "none";
+}
+
 ImageRun RunScenarioWithImages(const Config& config, std::uint64_t seed,
                                const std::vector<PoseSample>& file_poses,
                                const ProgressFn& progress) {
   Config seeded = config;
   seeded.run.seed = seed;
   seeded.Validate();
+  seeded.images.source = ResolveImageSource(seeded.images, "", false);
   const std::string& source = seeded.images.source;
   if (source == "folder") {
     throw InputError("images.source: folder needs a dataset (--dataset); a simulated scenario "
@@ -226,7 +237,7 @@ ImageRun RunScenarioWithImages(const Config& config, std::uint64_t seed,
 ImageRun RunDatasetWithImages(Dataset data, const Config& config, const std::string& dataset_dir,
                               const ProgressFn& progress) {
   config.Validate();
-  const std::string& source = config.images.source;
+  const std::string source = ResolveImageSource(config.images, dataset_dir, !data.frames.empty());
   ImageRun run;
   if (source == "none") {
     run.record = RunFilter(data, config, progress);

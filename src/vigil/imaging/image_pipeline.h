@@ -63,6 +63,12 @@ ImagePipelineStats RenderAndTrack(Dataset& data, const ImagePipelineOptions& opt
 ImagePipelineStats TrackImageFolder(Dataset& data, const ImagePipelineOptions& options,
                                     const std::string& cam_dir, const ProgressFn& progress = {});
 
+/// options.source with "auto" resolved: "folder" when `dataset_dir` (empty: a simulated flight)
+/// has camera images (mav0/cam0/data.csv, or options.folder) and the dataset has no frames of its
+/// own (`dataset_has_frames`: e.g. cam0/features.csv), else "none". Other values unchanged.
+std::string ResolveImageSource(const ImagePipelineOptions& options, const std::string& dataset_dir,
+                               bool dataset_has_frames);
+
 /// A run on frames made by the image pipeline.
 struct ImageRun {
   RunRecord record;

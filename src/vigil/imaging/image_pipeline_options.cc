@@ -6,8 +6,8 @@
 namespace vigil {
 
 void ImagePipelineOptions::Validate(const std::string& where) const {
-  if (source != "none" && source != "render" && source != "folder") {
-    throw InputError(where + ".source: must be none, render or folder, got '" + source + "'");
+  if (source != "auto" && source != "none" && source != "render" && source != "folder") {
+    throw InputError(where + ".source: must be auto, none, render or folder, got '" + source + "'");
   }
   render.Validate(where + ".render");
   frontend.Validate(where + ".frontend");

@@ -19,11 +19,13 @@ inline RenderOptions AntiAliasedRenderOptions() {
 }
 
 struct ImagePipelineOptions {
+  /// auto (the default): folder for a dataset folder that has camera images (mav0/cam0/data.csv)
+  /// and no tracked features of its own, else none (ResolveImageSource, imaging/image_pipeline.h);
   /// none: the dataset's own frames (simulated landmarks or features.csv) are used as they are;
   /// render: images rendered from the dataset's truth at sim.camera_sim.rate_hz with the
   /// sim.camera_sim.camera model (the simulated landmark frames are switched off);
   /// folder: images read from an EuRoC cam0 folder with its own sensor.yaml.
-  std::string source = "none";
+  std::string source = "auto";
   std::string folder;  ///< source = folder: the cam0 folder; empty = <dataset>/mav0/cam0
   /// The renderer's options, with a 2-pixel anti-aliasing filter (RenderOptions::footprint_scale)
   /// instead of 1: with the one-pixel box the Pix4D texture aliases and KLT tracks drift by
@@ -42,7 +44,9 @@ struct ImagePipelineOptions {
 
   template <class V>
   void Visit(V& v) {
-    v("source", source, "none (the dataset's frames) | render (from the truth) | folder (cam0 images)");
+    v("source", source,
+      "auto (folder when the dataset has cam0 images and no features, else none) | none (the "
+      "dataset's frames) | render (from the truth) | folder (cam0 images)");
     v("folder", folder, "source = folder: EuRoC cam0 folder; empty = <dataset>/mav0/cam0");
     v("render", render, "image renderer (source = render)");
     v("frontend", frontend, "KLT front end");

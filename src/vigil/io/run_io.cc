@@ -380,6 +380,10 @@ void ForEachMetric(M& m, F&& f) {
   f("gps_false_alarms", m.gps_false_alarms);
 }
 
+/// Keys of RunFolderSummary::run_info that metrics.json may carry besides the metrics.
+constexpr const char* kRunInfoKeys[] = {"eval_alignment", "init_source", "status_final",
+                                        "diverged_at_s", "images_source"};
+
 const nlohmann::json& Member(const nlohmann::json& j, const char* key, const std::string& where) {
   const auto it = j.find(key);
   if (it == j.end()) throw InputError(where + ": missing key '" + key + "'");
@@ -407,6 +411,7 @@ Metrics MetricsFromJson(const nlohmann::json& json, const std::string& where) {
   if (!json.is_object()) throw InputError(where + ": expected a JSON object");
   Metrics m;
   std::vector<std::string> known = {"label", "scenario", "seed", "g_N"};
+  for (const char* key : kRunInfoKeys) known.emplace_back(key);
   ForEachMetric(m, [&](const char* name, auto& field) {
     known.emplace_back(name);
     const nlohmann::json& v = Member(json, name, where);
@@ -437,72 +442,122 @@ Metrics MetricsFromJson(const nlohmann::json& json, const std::string& where) {
 
 // ---- run folder -----------------------------------------------------------------------------
 
-void WriteRunFolder(const RunRecord& record, const std::string& dir) {
+// ---- streaming writer -----------------------------------------------------------------------
+
+namespace {
+
+std::string EstimateLine(const EstimateSample& e) {
+  std::string line = StateRow(e.t_ns, e.p_NB, e.q_BN, e.v_N, e.beta_a, e.beta_w);
+  if (e.has_covariance) {
+    line += "," + Sym(e.P_p) + "," + Sym(e.P_theta) + "," + Sym(e.P_v_N) + "," +
+            Vec(e.sigma_beta_a) + "," + Vec(e.sigma_beta_w) + "\n";
+  } else {
+    line += std::string(EstimateColumns().size() - kStateColumns, ',') + "\n";
+  }
+  return line;
+}
+
+std::string UpdateLine(const UpdateReport& u) {
+  std::string line = fmt::format("{},{},{},{},{},{},{}", u.t_ns, ToString(u.kind), u.dof,
+                                 Num(u.nis), Num(u.gate), u.accepted ? 1 : 0, CsvSafe(u.reason));
+  for (int i = 0; i < 3; ++i) line += "," + (i < u.innovation.size() ? Num(u.innovation[i]) : "");
+  for (int i = 0; i < 3; ++i) {
+    line += "," + (i < u.S.rows() && i < u.S.cols() ? Num(u.S(i, i)) : std::string());
+  }
+  return line + "\n";
+}
+
+}  // namespace
+
+struct RunFolderWriter::Files {
+  explicit Files(const fs::path& root)
+      : tum((root / "trajectory.tum").string()),
+        estimate((root / "estimate.csv").string()),
+        truth((root / "truth.csv").string()),
+        updates((root / "updates.csv").string()),
+        errors((root / "errors.csv").string()) {}
+  io_detail::OutputFile tum, estimate, truth, updates, errors;
+};
+
+RunFolderWriter::RunFolderWriter(const std::string& dir) : dir_(dir) {
   io_detail::CreateFolder(dir);
-  const fs::path root(dir);
+  files_ = std::make_unique<Files>(fs::path(dir));
+  files_->tum.stream() << TumHeaderLine();
+  files_->estimate.stream() << io_detail::HeaderLine(EstimateColumns()) << "\n";
+  files_->truth.stream() << io_detail::HeaderLine(StateColumns()) << "\n";
+  files_->updates.stream() << io_detail::HeaderLine(UpdateColumns()) << "\n";
+  files_->errors.stream() << io_detail::HeaderLine(ErrorColumns()) << "\n";
+}
 
-  std::vector<PoseSample> poses(record.estimate.size());
-  for (std::size_t i = 0; i < poses.size(); ++i) {
-    poses[i] = {record.estimate[i].t_ns, record.estimate[i].p_NB, record.estimate[i].q_BN};
-  }
-  WriteTum((root / "trajectory.tum").string(), poses);
+RunFolderWriter::~RunFolderWriter() = default;
 
-  {
-    io_detail::OutputFile file((root / "estimate.csv").string());
-    auto& out = file.stream();
-    out << io_detail::HeaderLine(EstimateColumns()) << "\n";
-    for (const EstimateSample& e : record.estimate) {
-      out << StateRow(e.t_ns, e.p_NB, e.q_BN, e.v_N, e.beta_a, e.beta_w);
-      if (e.has_covariance) {
-        out << "," << Sym(e.P_p) << "," << Sym(e.P_theta) << "," << Sym(e.P_v_N) << ","
-            << Vec(e.sigma_beta_a) << "," << Vec(e.sigma_beta_w) << "\n";
-      } else {
-        out << std::string(EstimateColumns().size() - kStateColumns, ',') << "\n";
+void RunFolderWriter::OnEstimate(const EstimateSample& e) {
+  files_->tum.stream() << TumLine({e.t_ns, e.p_NB, e.q_BN});
+  files_->estimate.stream() << EstimateLine(e);
+}
+
+void RunFolderWriter::OnUpdate(const UpdateReport& u) {
+  files_->updates.stream() << UpdateLine(u);
+  if (u.t_ns < last_update_ns_) updates_sorted_ = false;
+  last_update_ns_ = std::max(last_update_ns_, u.t_ns);
+}
+
+void RunFolderWriter::OnError(const TruthSample& truth, const ErrorSample& error) {
+  WriteTruth(truth);
+  WriteError(error);
+}
+
+void RunFolderWriter::WriteTruth(const TruthSample& s) {
+  files_->truth.stream() << StateRow(s.t_ns, s.p_NB, s.q_BN, s.v_N, s.beta_a, s.beta_w) << "\n";
+}
+
+void RunFolderWriter::WriteError(const ErrorSample& e) {
+  files_->errors.stream() << fmt::format(
+      "{},{},{},{},{},{},{},{},{},{},{},{}\n", e.t_ns, Num(e.d_m), Num(e.e2d_m), Num(e.drift_pct),
+      Vec(e.err_p_N), Vec(e.err_v_N), Vec(e.err_theta_B), Vec(e.sigma_p_N), Vec(e.sigma_v_N),
+      Vec(e.sigma_theta_B), Num(e.nees_pos), Num(e.nees_att));
+}
+
+void RunFolderWriter::Finish(const RunFolderSummary& summary) {
+  files_->tum.Close();
+  files_->estimate.Close();
+  files_->truth.Close();
+  files_->updates.Close();
+  files_->errors.Close();
+  files_.reset();
+  const fs::path root(dir_);
+  if (!summary.extra_updates.empty() || !updates_sorted_) {
+    // Merge the late reports (the integrity gate's) into updates.csv by time, the streamed ones
+    // first at equal times, reading the file line by line.
+    std::vector<UpdateReport> extra = summary.extra_updates;
+    std::stable_sort(extra.begin(), extra.end(),
+                     [](const UpdateReport& a, const UpdateReport& b) { return a.t_ns < b.t_ns; });
+    const std::string path = (root / "updates.csv").string();
+    const std::string merged = path + ".merge";
+    {
+      std::ifstream in(path);
+      if (!in) throw InputError(path + ": cannot open file");
+      io_detail::OutputFile file(merged);
+      auto& out = file.stream();
+      std::string line;
+      std::size_t k = 0;
+      while (std::getline(in, line)) {
+        if (!line.empty() && line[0] != '#') {
+          const TimeNs t = std::stoll(line.substr(0, line.find(',')));
+          while (k < extra.size() && extra[k].t_ns < t) out << UpdateLine(extra[k++]);
+        }
+        out << line << "\n";
       }
+      while (k < extra.size()) out << UpdateLine(extra[k++]);
+      file.Close();
     }
-    file.Close();
-  }
-  {
-    io_detail::OutputFile file((root / "truth.csv").string());
-    auto& out = file.stream();
-    out << io_detail::HeaderLine(StateColumns()) << "\n";
-    for (const TruthSample& s : record.truth) {
-      out << StateRow(s.t_ns, s.p_NB, s.q_BN, s.v_N, s.beta_a, s.beta_w) << "\n";
-    }
-    file.Close();
-  }
-  {
-    io_detail::OutputFile file((root / "updates.csv").string());
-    auto& out = file.stream();
-    out << io_detail::HeaderLine(UpdateColumns()) << "\n";
-    for (const UpdateReport& u : record.updates) {
-      out << fmt::format("{},{},{},{},{},{},{}", u.t_ns, ToString(u.kind), u.dof, Num(u.nis),
-                         Num(u.gate), u.accepted ? 1 : 0, CsvSafe(u.reason));
-      for (int i = 0; i < 3; ++i) out << "," << (i < u.innovation.size() ? Num(u.innovation[i]) : "");
-      for (int i = 0; i < 3; ++i) {
-        out << "," << (i < u.S.rows() && i < u.S.cols() ? Num(u.S(i, i)) : "");
-      }
-      out << "\n";
-    }
-    file.Close();
-  }
-  {
-    io_detail::OutputFile file((root / "errors.csv").string());
-    auto& out = file.stream();
-    out << io_detail::HeaderLine(ErrorColumns()) << "\n";
-    for (const ErrorSample& e : record.errors) {
-      out << fmt::format("{},{},{},{},{},{},{},{},{},{},{},{}\n", e.t_ns, Num(e.d_m), Num(e.e2d_m),
-                         Num(e.drift_pct), Vec(e.err_p_N), Vec(e.err_v_N), Vec(e.err_theta_B),
-                         Vec(e.sigma_p_N), Vec(e.sigma_v_N), Vec(e.sigma_theta_B), Num(e.nees_pos),
-                         Num(e.nees_att));
-    }
-    file.Close();
+    fs::rename(merged, path);
   }
   {
     io_detail::OutputFile file((root / "integrity.csv").string());
     auto& out = file.stream();
     out << io_detail::HeaderLine(IntegrityRecord::ColumnNames()) << "\n";
-    for (const IntegrityRecord& r : record.integrity) {
+    for (const IntegrityRecord& r : summary.integrity) {
       out << fmt::format("{},{},{},{},{},{},{},{},{},{},{},{}\n", r.t_ns, Num(r.t1), Num(r.t1_gate),
                          Num(r.t1_threshold), Num(r.t2), Num(r.t2_threshold), Num(r.t3),
                          Num(r.t3_threshold), ToString(r.state), r.fuse ? 1 : 0,
@@ -510,13 +565,33 @@ void WriteRunFolder(const RunRecord& record, const std::string& dir) {
     }
     file.Close();
   }
-  nlohmann::json metrics = MetricsToJson(record.metrics);
-  metrics["label"] = record.label;
-  metrics["scenario"] = record.scenario;
-  metrics["seed"] = record.seed;
-  metrics["g_N"] = {record.g_N.x(), record.g_N.y(), record.g_N.z()};
+  nlohmann::json metrics = MetricsToJson(summary.metrics);
+  metrics["label"] = summary.label;
+  metrics["scenario"] = summary.scenario;
+  metrics["seed"] = summary.seed;
+  metrics["g_N"] = {summary.g_N.x(), summary.g_N.y(), summary.g_N.z()};
+  for (const auto& [key, value] : summary.run_info.items()) metrics[key] = value;
   WriteText((root / "metrics.json").string(), metrics.dump(2) + "\n");
-  WriteText((root / "resolved_config.yaml").string(), record.resolved_config_yaml);
+  WriteText((root / "resolved_config.yaml").string(), summary.resolved_config_yaml);
+}
+
+void WriteRunFolder(const RunRecord& record, const std::string& dir,
+                    const nlohmann::json& run_info) {
+  RunFolderWriter writer(dir);
+  for (const EstimateSample& e : record.estimate) writer.OnEstimate(e);
+  for (const TruthSample& s : record.truth) writer.WriteTruth(s);
+  for (const UpdateReport& u : record.updates) writer.OnUpdate(u);
+  for (const ErrorSample& e : record.errors) writer.WriteError(e);
+  RunFolderSummary summary;
+  summary.label = record.label;
+  summary.scenario = record.scenario;
+  summary.seed = record.seed;
+  summary.g_N = record.g_N;
+  summary.metrics = record.metrics;
+  summary.integrity = record.integrity;
+  summary.run_info = run_info;
+  summary.resolved_config_yaml = record.resolved_config_yaml;
+  writer.Finish(summary);
 }
 
 RunRecord ReadRunFolder(const std::string& dir) {
@@ -563,6 +638,64 @@ RunRecord ReadRunFolder(const std::string& dir) {
   if (fs::exists(errors, ec)) record.errors = ReadErrorsCsv(errors.string());
   const fs::path integrity = root / "integrity.csv";
   if (fs::exists(integrity, ec)) record.integrity = ReadIntegrityCsv(integrity.string());
+  return record;
+}
+
+namespace {
+
+/// Data rows of a text file (lines that are neither empty nor comments), counted line by line.
+std::size_t CountDataRows(const fs::path& path) {
+  std::ifstream in(path);
+  std::size_t n = 0;
+  std::string line;
+  while (std::getline(in, line)) n += !line.empty() && line[0] != '#';
+  return n;
+}
+
+/// Copies `from` to `to` keeping the comment lines, every `stride`-th data row and the last.
+void CopyDecimated(const fs::path& from, const fs::path& to, std::size_t stride) {
+  const std::size_t rows = CountDataRows(from);
+  std::ifstream in(from);
+  if (!in) throw InputError(from.string() + ": cannot open file");
+  io_detail::OutputFile file(to.string());
+  std::string line;
+  std::size_t k = 0;
+  while (std::getline(in, line)) {
+    const bool data = !line.empty() && line[0] != '#';
+    if (!data || k % stride == 0 || k + 1 == rows) file.stream() << line << "\n";
+    k += data;
+  }
+  file.Close();
+}
+
+}  // namespace
+
+RunRecord ReadRunFolderDecimated(const std::string& dir, std::size_t max_rows) {
+  const fs::path root(dir);
+  std::error_code ec;
+  if (!fs::is_directory(root, ec)) throw InputError(dir + ": no such run folder");
+  const fs::path tmp = root / ".decimated";
+  fs::remove_all(tmp, ec);
+  io_detail::CreateFolder(tmp.string());
+  // One stride for the per-estimate files, so that their rows stay paired.
+  std::size_t rows = 0;
+  for (const char* name : {"estimate.csv", "truth.csv", "errors.csv"}) {
+    if (fs::exists(root / name, ec)) rows = std::max(rows, CountDataRows(root / name));
+  }
+  const std::size_t cap = std::max<std::size_t>(max_rows, 2);
+  const std::size_t stride = rows > cap ? (rows + cap - 1) / cap : 1;
+  for (const char* name : {"estimate.csv", "truth.csv", "errors.csv"}) {
+    if (fs::exists(root / name, ec)) CopyDecimated(root / name, tmp / name, stride);
+  }
+  if (fs::exists(root / "updates.csv", ec)) {
+    const std::size_t n = CountDataRows(root / "updates.csv");
+    CopyDecimated(root / "updates.csv", tmp / "updates.csv", n > cap ? (n + cap - 1) / cap : 1);
+  }
+  for (const char* name : {"metrics.json", "resolved_config.yaml", "integrity.csv"}) {
+    if (fs::exists(root / name, ec)) fs::copy_file(root / name, tmp / name);
+  }
+  RunRecord record = ReadRunFolder(tmp.string());
+  fs::remove_all(tmp, ec);
   return record;
 }
 

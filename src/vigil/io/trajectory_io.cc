@@ -27,16 +27,22 @@ std::vector<PoseSample> ReadTum(const std::string& path) {
   return poses;
 }
 
+const char* TumHeaderLine() {
+  return "# t_s p_NB_x_m p_NB_y_m p_NB_z_m q_NB_x q_NB_y q_NB_z q_NB_w\n";
+}
+
+std::string TumLine(const PoseSample& s) {
+  const Eigen::Quaterniond q_NB = s.q_BN.conjugate();
+  return fmt::format("{} {:.6f} {:.6f} {:.6f} {:.9f} {:.9f} {:.9f} {:.9f}\n",
+                     io_detail::SecondsText(s.t_ns), s.p_NB.x(), s.p_NB.y(), s.p_NB.z(), q_NB.x(),
+                     q_NB.y(), q_NB.z(), q_NB.w());
+}
+
 void WriteTum(const std::string& path, const std::vector<PoseSample>& poses) {
   io_detail::OutputFile file(path);
   auto& out = file.stream();
-  out << "# t_s p_NB_x_m p_NB_y_m p_NB_z_m q_NB_x q_NB_y q_NB_z q_NB_w\n";
-  for (const PoseSample& s : poses) {
-    const Eigen::Quaterniond q_NB = s.q_BN.conjugate();
-    out << fmt::format("{} {:.6f} {:.6f} {:.6f} {:.9f} {:.9f} {:.9f} {:.9f}\n",
-                       io_detail::SecondsText(s.t_ns), s.p_NB.x(), s.p_NB.y(), s.p_NB.z(),
-                       q_NB.x(), q_NB.y(), q_NB.z(), q_NB.w());
-  }
+  out << TumHeaderLine();
+  for (const PoseSample& s : poses) out << TumLine(s);
   file.Close();
 }
 

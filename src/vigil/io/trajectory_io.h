@@ -15,6 +15,10 @@ namespace vigil {
 /// decimal seconds are converted to nanoseconds exactly.
 std::vector<PoseSample> ReadTum(const std::string& path);
 
+/// The header and one line of WriteTum's format (for writers that stream).
+const char* TumHeaderLine();
+std::string TumLine(const PoseSample& pose);
+
 /// Writes a TUM trajectory: t with 9 decimals, positions with 6, quaternions with 9.
 void WriteTum(const std::string& path, const std::vector<PoseSample>& poses);
 

@@ -92,88 +92,103 @@ Eigen::Vector3d HorizontalDirection(double azimuth_deg, const Eigen::Vector3d& g
   return std::cos(a) * north + std::sin(a) * east;
 }
 
-GpsFaultResult ApplyGpsFaults(const std::vector<GpsFix>& genuine,
-                              const std::vector<TruthSample>& truth,
-                              const GpsAttackOptions& attack, const GpsOutageOptions& outage,
-                              const Eigen::Vector3d& g_N, std::uint64_t seed) {
+GpsFaultStream::GpsFaultStream(const GpsAttackOptions& attack, const GpsOutageOptions& outage,
+                               const Eigen::Vector3d& g_N, std::uint64_t seed)
+    : attack_(attack), outage_(outage), noise_rng_(0) {
   attack.Validate("attack");
   outage.Validate("outage");
   Rng root(seed);
   Rng direction_rng = root.Fork();
-  Rng noise_rng = root.Fork();
-
+  noise_rng_ = root.Fork();
   const double azimuth_deg =
       attack.random_direction ? direction_rng.Uniform(0.0, 360.0) : attack.direction_deg;
-  const Eigen::Vector3d u = HorizontalDirection(azimuth_deg, g_N);
+  u_ = HorizontalDirection(azimuth_deg, g_N);
   const bool directional =
       attack.type == "jump" || attack.type == "ramp" || attack.type == "tracking";
+  offset_direction_N_ = directional ? u_ : Eigen::Vector3d::Zero();
+}
 
+std::optional<GpsFix> GpsFaultStream::Apply(const GpsFix& g,
+                                            const std::optional<Eigen::Vector3d>& p_true,
+                                            bool* attacked) {
+  const GpsAttackOptions& attack = attack_;
   const TimeNs t0_ns = FromSeconds(attack.start_s);
   const TimeNs t1_ns = attack.duration_s > 0.0 ? FromSeconds(attack.start_s + attack.duration_s)
                                                : std::numeric_limits<TimeNs>::max();
-  const TimeNs delay_ns = FromSeconds(attack.delay_s);
-  const TimeNs outage_from_ns = FromSeconds(outage.start_s);
-  const TimeNs outage_until_ns = FromSeconds(outage.end_s);
-
-  GpsFaultResult out;
-  out.offset_direction_N = directional ? u : Eigen::Vector3d::Zero();
-  out.gps.reserve(genuine.size());
-  out.attacked.reserve(genuine.size());
-  std::optional<Eigen::Vector3d> frozen_p_N;
-  for (std::size_t j = 0; j < genuine.size(); ++j) {
-    const GpsFix& g = genuine[j];
-    const bool in_attack = attack.type != "none" && g.t_ns >= t0_ns && g.t_ns < t1_ns;
-    const bool in_outage = g.t_ns >= outage_from_ns && g.t_ns < outage_until_ns;
-    const double since_s = ToSeconds(g.t_ns - t0_ns);  // t - t0, meaningful inside the attack
-    GpsFix fix = g;
-    bool reported = true;
-    if (in_attack) {
-      if (attack.type == "jump") {
-        fix.p_N = g.p_N + attack.magnitude_m * u;
-      } else if (attack.type == "ramp") {
-        fix.p_N = g.p_N + attack.rate_mps * since_s * u;
-      } else if (attack.type == "freeze") {
-        if (!frozen_p_N) frozen_p_N = g.p_N;
-        fix.p_N = *frozen_p_N;
-      } else if (attack.type == "meaconing") {
-        // Replay: the latest genuine fix recorded at or before t - delay.
-        const TimeNs replay_ns = g.t_ns - delay_ns;
-        const auto after = std::upper_bound(
-            genuine.begin(), genuine.end(), replay_ns,
-            [](TimeNs t, const GpsFix& f) { return t < f.t_ns; });
-        if (after == genuine.begin()) {
-          reported = false;
-        } else {
-          fix = *(after - 1);
-          fix.t_ns = g.t_ns;
-        }
-      } else if (attack.type == "tracking") {
-        const std::optional<Eigen::Vector3d> p_true = TruthPositionAt(truth, g.t_ns);
-        if (!p_true) {
-          throw InputError("attack.type: tracking needs the truth at every fix time (fix at " +
-                           std::to_string(g.t_ns) + " ns is outside the truth)");
-        }
-        fix.p_N = *p_true + DrawNoise(g.R_p, noise_rng);
-        const double drag_s = since_s - attack.capture_s;
-        if (drag_s > 0.0) fix.p_N += attack.rate_mps * drag_s * u;
-      } else if (attack.type == "jamming") {
-        if (since_s >= attack.jamming_growth_s) {
-          reported = false;
-        } else {
-          const double s =
-              1.0 + (attack.jamming_noise_factor - 1.0) * since_s / attack.jamming_growth_s;
-          fix.p_N = g.p_N + std::sqrt(s * s - 1.0) * DrawNoise(g.R_p, noise_rng);
-          fix.R_p = s * s * g.R_p;
-          if (fix.v_N) {
-            fix.v_N = *g.v_N + std::sqrt(s * s - 1.0) * DrawNoise(g.R_v, noise_rng);
-            fix.R_v = s * s * g.R_v;
-          }
+  const bool in_attack = attack.type != "none" && g.t_ns >= t0_ns && g.t_ns < t1_ns;
+  const bool in_outage =
+      g.t_ns >= FromSeconds(outage_.start_s) && g.t_ns < FromSeconds(outage_.end_s);
+  if (attack.type == "meaconing") {
+    // Keep the latest genuine fix at or before t - delay and the ones after it.
+    history_.push_back(g);
+    const TimeNs replay_ns = g.t_ns - FromSeconds(attack.delay_s);
+    while (history_.size() > 1 && history_[1].t_ns <= replay_ns) history_.pop_front();
+  }
+  const double since_s = ToSeconds(g.t_ns - t0_ns);  // t - t0, meaningful inside the attack
+  GpsFix fix = g;
+  bool reported = true;
+  if (in_attack) {
+    if (attack.type == "jump") {
+      fix.p_N = g.p_N + attack.magnitude_m * u_;
+    } else if (attack.type == "ramp") {
+      fix.p_N = g.p_N + attack.rate_mps * since_s * u_;
+    } else if (attack.type == "freeze") {
+      if (!frozen_p_N_) frozen_p_N_ = g.p_N;
+      fix.p_N = *frozen_p_N_;
+    } else if (attack.type == "meaconing") {
+      // Replay: the latest genuine fix recorded at or before t - delay.
+      const TimeNs replay_ns = g.t_ns - FromSeconds(attack.delay_s);
+      if (history_.front().t_ns > replay_ns) {
+        reported = false;
+      } else {
+        fix = history_.front();
+        fix.t_ns = g.t_ns;
+      }
+    } else if (attack.type == "tracking") {
+      if (!p_true) {
+        throw InputError("attack.type: tracking needs the truth at every fix time (fix at " +
+                         std::to_string(g.t_ns) + " ns is outside the truth)");
+      }
+      fix.p_N = *p_true + DrawNoise(g.R_p, noise_rng_);
+      const double drag_s = since_s - attack.capture_s;
+      if (drag_s > 0.0) fix.p_N += attack.rate_mps * drag_s * u_;
+    } else if (attack.type == "jamming") {
+      if (since_s >= attack.jamming_growth_s) {
+        reported = false;
+      } else {
+        const double s =
+            1.0 + (attack.jamming_noise_factor - 1.0) * since_s / attack.jamming_growth_s;
+        fix.p_N = g.p_N + std::sqrt(s * s - 1.0) * DrawNoise(g.R_p, noise_rng_);
+        fix.R_p = s * s * g.R_p;
+        if (fix.v_N) {
+          fix.v_N = *g.v_N + std::sqrt(s * s - 1.0) * DrawNoise(g.R_v, noise_rng_);
+          fix.R_v = s * s * g.R_v;
         }
       }
     }
-    if (!reported || in_outage) continue;
-    out.gps.push_back(fix);
-    out.attacked.push_back(in_attack);
+  }
+  *attacked = in_attack;
+  if (!reported || in_outage) return std::nullopt;
+  return fix;
+}
+
+GpsFaultResult ApplyGpsFaults(const std::vector<GpsFix>& genuine,
+                              const std::vector<TruthSample>& truth,
+                              const GpsAttackOptions& attack, const GpsOutageOptions& outage,
+                              const Eigen::Vector3d& g_N, std::uint64_t seed) {
+  GpsFaultStream stream(attack, outage, g_N, seed);
+  GpsFaultResult out;
+  out.offset_direction_N = stream.offset_direction_N();
+  out.gps.reserve(genuine.size());
+  out.attacked.reserve(genuine.size());
+  for (const GpsFix& g : genuine) {
+    std::optional<Eigen::Vector3d> p_true;
+    if (attack.type == "tracking") p_true = TruthPositionAt(truth, g.t_ns);
+    bool attacked = false;
+    const std::optional<GpsFix> fix = stream.Apply(g, p_true, &attacked);
+    if (!fix) continue;
+    out.gps.push_back(*fix);
+    out.attacked.push_back(attacked);
   }
   return out;
 }

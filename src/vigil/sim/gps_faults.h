@@ -7,9 +7,12 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <deque>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "vigil/core/random.h"
 #include "vigil/sensors/types.h"
 
 namespace vigil {
@@ -81,6 +84,37 @@ struct GpsFaultResult {
 /// Unit horizontal vector of azimuth `azimuth_deg` in N: north is the world x axis projected on the
 /// plane perpendicular to g_N (the y axis if x is vertical), east = down × north. NED: (cos, sin, 0).
 Eigen::Vector3d HorizontalDirection(double azimuth_deg, const Eigen::Vector3d& g_N);
+
+/// ApplyGpsFaults one fix at a time, for a simulator that streams its samples: the same fixes,
+/// labels and random draws as the batch function on the same genuine stream. Holds only the
+/// genuine fixes of the last meaconing delay.
+class GpsFaultStream {
+ public:
+  /// Throws InputError for invalid options.
+  GpsFaultStream(const GpsAttackOptions& attack, const GpsOutageOptions& outage,
+                 const Eigen::Vector3d& g_N, std::uint64_t seed);
+
+  /// The reported fix for the genuine fix `g` (fixes in time order), or nullopt when the attack
+  /// or the outage suppresses it; *attacked is set to the fix's label. `p_true` is the true
+  /// position at g.t_ns (only the tracking attack needs it; nullopt: unknown, an InputError for
+  /// tracking).
+  std::optional<GpsFix> Apply(const GpsFix& g, const std::optional<Eigen::Vector3d>& p_true,
+                              bool* attacked);
+
+  /// Unit horizontal offset direction (jump, ramp, tracking); zero otherwise.
+  const Eigen::Vector3d& offset_direction_N() const { return offset_direction_N_; }
+  /// Genuine fixes held for meaconing (bounded by the delay).
+  std::size_t held() const { return history_.size(); }
+
+ private:
+  GpsAttackOptions attack_;
+  GpsOutageOptions outage_;
+  Rng noise_rng_;
+  Eigen::Vector3d u_;
+  Eigen::Vector3d offset_direction_N_;
+  std::optional<Eigen::Vector3d> frozen_p_N_;
+  std::deque<GpsFix> history_;  ///< genuine fixes from the latest one at or before t - delay
+};
 
 /// Applies the attack, then the outage, to the genuine fixes (time-ordered). For every fix at
 /// time t inside the attack window (t0 = start_s, t_c = t0 + capture_s, u = the offset direction):

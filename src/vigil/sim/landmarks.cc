@@ -98,7 +98,10 @@ class LandmarkField {
   const std::vector<Landmark>& Cell(std::int64_t i, std::int64_t j) {
     const std::uint64_t key = CellKey(i, j);
     auto it = cells_.find(key);
-    if (it != cells_.end()) return it->second;
+    if (it != cells_.end()) {
+      it->second.used = epoch_;
+      return it->second.landmarks;
+    }
     Rng rng(Mix(seed_ ^ Mix(key)));
     // Count: Poisson by inversion around the mean density × area (capped for safety).
     const double mean = o_.landmark_density_per_m2 * kCellM * kCellM;
@@ -118,13 +121,29 @@ class LandmarkField {
       const double h = TerrainHeight(o_, seed_, x, y);
       v.push_back({(key << 12) + static_cast<std::uint64_t>(k), {x, y, -h}});
     }
-    return cells_.emplace(key, std::move(v)).first->second;
+    return cells_.emplace(key, Entry{std::move(v), epoch_}).first->second.landmarks;
   }
 
+  /// Starts a new epoch (one camera frame) and drops the cells unused for `keep` epochs: a
+  /// cell's landmarks depend only on the seed and its index, so dropping changes nothing.
+  void NextEpoch(std::uint64_t keep) {
+    ++epoch_;
+    if (epoch_ % keep != 0) return;
+    for (auto it = cells_.begin(); it != cells_.end();) {
+      it = epoch_ - it->second.used > keep ? cells_.erase(it) : std::next(it);
+    }
+  }
+  std::size_t size() const { return cells_.size(); }
+
  private:
+  struct Entry {
+    std::vector<Landmark> landmarks;
+    std::uint64_t used = 0;  ///< last epoch that looked at the cell
+  };
   const CameraSimOptions& o_;
   std::uint64_t seed_;
-  std::map<std::uint64_t, std::vector<Landmark>> cells_;
+  std::uint64_t epoch_ = 0;
+  std::map<std::uint64_t, Entry> cells_;
 };
 
 }  // namespace
@@ -167,26 +186,40 @@ Eigen::Vector3d SimulatedLandmark(const CameraSimOptions& options, std::uint64_t
   throw InputError("no simulated landmark with id " + std::to_string(id));
 }
 
-std::vector<CameraFrame> SimulateCameraFrames(const std::vector<TruthSample>& truth,
-                                              int every_n_samples,
-                                              const CameraSimOptions& options,
-                                              std::uint64_t seed) {
+struct CameraFrameSimulator::Impl {
+  Impl(const CameraSimOptions& o, std::uint64_t s)
+      : options(o), seed(s), camera(o.camera), field(options, s), noise(Mix(s ^ 0x9a1e5ULL)) {}
+  CameraSimOptions options;
+  std::uint64_t seed;
+  Camera camera;
+  LandmarkField field;
+  Rng noise;
+  std::unordered_set<std::uint64_t> tracked;
+};
+
+CameraFrameSimulator::CameraFrameSimulator(const CameraSimOptions& options, std::uint64_t seed) {
   options.Validate("sim.camera_sim");
-  VIGIL_CHECK(every_n_samples > 0, "SimulateCameraFrames: every_n_samples must be positive");
-  const Camera camera(options.camera);
-  LandmarkField field(options, seed);
-  Rng noise(Mix(seed ^ 0x9a1e5ULL));
+  impl_ = std::make_unique<Impl>(options, seed);
+}
+CameraFrameSimulator::~CameraFrameSimulator() = default;
+CameraFrameSimulator::CameraFrameSimulator(CameraFrameSimulator&&) noexcept = default;
+CameraFrameSimulator& CameraFrameSimulator::operator=(CameraFrameSimulator&&) noexcept = default;
+std::size_t CameraFrameSimulator::cells_held() const { return impl_->field.size(); }
+
+CameraFrame CameraFrameSimulator::Frame(const TruthSample& t) {
+  const CameraSimOptions& options = impl_->options;
+  const Camera& camera = impl_->camera;
+  LandmarkField& field = impl_->field;
+  const std::uint64_t seed = impl_->seed;
   const double sigma = options.pixel_sigma_px;
   const CameraOptions& co = options.camera;
   const Eigen::Vector2d corners[4] = {{-0.5, -0.5},
                                       {co.width - 0.5, -0.5},
                                       {-0.5, co.height - 0.5},
                                       {co.width - 0.5, co.height - 0.5}};
-
-  std::vector<CameraFrame> frames;
-  std::unordered_set<std::uint64_t> tracked;
-  for (std::size_t k = 0; k < truth.size(); k += static_cast<std::size_t>(every_n_samples)) {
-    const TruthSample& t = truth[k];
+  // Cells not seen for 64 frames (3 s at 20 Hz) are dropped.
+  field.NextEpoch(64);
+  {
     const Eigen::Matrix3d R_BN = t.q_BN.toRotationMatrix();
     const Eigen::Matrix3d R_CN = camera.R_CB() * R_BN;
     const Eigen::Vector3d r_N = CameraCentre(camera, R_BN, t.p_NB);
@@ -225,7 +258,7 @@ std::vector<CameraFrame> SimulateCameraFrames(const std::vector<TruthSample>& tr
     // a detector with a spatial grid does (ids follow the ground cells, so taking new tracks in
     // id order would start them all at one edge of the footprint: at the trailing edge when
     // flying north, where they die within seconds).
-    visible = SelectTracks(visible, tracked, options.max_tracks, co.width, co.height, seed);
+    visible = SelectTracks(visible, impl_->tracked, options.max_tracks, co.width, co.height, seed);
 
     CameraFrame frame;
     frame.t_ns = t.t_ns;
@@ -233,15 +266,27 @@ std::vector<CameraFrame> SimulateCameraFrames(const std::vector<TruthSample>& tr
     for (const Seen& s : visible) {
       FeatureObservation f;
       f.id = s.id;
-      f.uv = s.uv + sigma * noise.NormalVector<2>();
+      f.uv = s.uv + sigma * impl_->noise.NormalVector<2>();
       f.xn = camera.Unproject(f.uv).head<2>();
       frame.features.push_back(f);
       now.insert(s.id);
     }
     std::sort(frame.features.begin(), frame.features.end(),
               [](const FeatureObservation& a, const FeatureObservation& b) { return a.id < b.id; });
-    tracked = std::move(now);
-    frames.push_back(std::move(frame));
+    impl_->tracked = std::move(now);
+    return frame;
+  }
+}
+
+std::vector<CameraFrame> SimulateCameraFrames(const std::vector<TruthSample>& truth,
+                                              int every_n_samples,
+                                              const CameraSimOptions& options,
+                                              std::uint64_t seed) {
+  VIGIL_CHECK(every_n_samples > 0, "SimulateCameraFrames: every_n_samples must be positive");
+  CameraFrameSimulator simulator(options, seed);
+  std::vector<CameraFrame> frames;
+  for (std::size_t k = 0; k < truth.size(); k += static_cast<std::size_t>(every_n_samples)) {
+    frames.push_back(simulator.Frame(truth[k]));
   }
   return frames;
 }

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -40,6 +41,27 @@ struct CameraSimOptions {
 
 /// Height of the ground above z_N = 0 (m, positive up) at (x_N, y_N): smooth deterministic relief.
 double TerrainHeight(const CameraSimOptions& options, std::uint64_t seed, double x_N, double y_N);
+
+/// The camera frames of SimulateCameraFrames one at a time, for a simulator that streams its
+/// samples: Frame(truth) for each frame's truth sample, in time order, gives the same frames as
+/// the batch function. Memory stays bounded over any flight length: the landmark cells that no
+/// recent frame looked at are dropped (they are regenerated identically from the seed).
+class CameraFrameSimulator {
+ public:
+  /// Throws InputError for invalid options.
+  CameraFrameSimulator(const CameraSimOptions& options, std::uint64_t seed);
+  ~CameraFrameSimulator();
+  CameraFrameSimulator(CameraFrameSimulator&&) noexcept;
+  CameraFrameSimulator& operator=(CameraFrameSimulator&&) noexcept;
+
+  CameraFrame Frame(const TruthSample& truth);
+  /// Landmark grid cells held in memory (for tests of boundedness).
+  std::size_t cells_held() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
 
 /// Camera frames at the truth samples whose index is a multiple of `every_n_samples`.
 /// g_N fixes the ground plane's "down". Deterministic for (options, seed).

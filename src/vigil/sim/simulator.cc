@@ -173,118 +173,172 @@ ImuSample IdealImu(const KinematicState& x, const Eigen::Vector3d& g_N, TimeNs t
   return s;
 }
 
-Dataset Simulate(const SimOptions& options, std::uint64_t seed,
-                 const std::vector<PoseSample>& file_poses) {
-  const std::unique_ptr<Trajectory> trajectory = MakeTrajectory(options, file_poses);
-  const ImuSimOptions& imu = options.imu;
-  const GpsSimOptions& gps = options.gps;
+SimulationStream::SimulationStream(const SimOptions& options, std::uint64_t seed,
+                                   const std::vector<PoseSample>& file_poses)
+    : options_(options) {
+  trajectory_ = MakeTrajectory(options_, file_poses);
+  const ImuSimOptions& imu = options_.imu;
+  const GpsSimOptions& gps = options_.gps;
 
-  const TimeNs dt_ns = std::llround(1e9 / imu.rate_hz);
-  const double dt = ToSeconds(dt_ns);
-  const TimeNs end_ns = FromSeconds(trajectory->duration_s());
-  const std::int64_t samples = end_ns / dt_ns + 1;
+  dt_ns_ = std::llround(1e9 / imu.rate_hz);
+  const double dt = ToSeconds(dt_ns_);
+  const TimeNs end_ns = FromSeconds(trajectory_->duration_s());
+  samples_ = end_ns / dt_ns_ + 1;
 
   // math.md §8.1: per-sample σ_d = N/√Δt, bias step N_β √Δt.
-  const double sigma_a = imu.noise.accel_noise_density / std::sqrt(dt);
-  const double sigma_w = imu.noise.gyro_noise_density / std::sqrt(dt);
-  const double step_beta_a = imu.noise.accel_random_walk * std::sqrt(dt);
-  const double step_beta_w = imu.noise.gyro_random_walk * std::sqrt(dt);
+  sigma_a_ = imu.noise.accel_noise_density / std::sqrt(dt);
+  sigma_w_ = imu.noise.gyro_noise_density / std::sqrt(dt);
+  step_beta_a_ = imu.noise.accel_random_walk * std::sqrt(dt);
+  step_beta_w_ = imu.noise.gyro_random_walk * std::sqrt(dt);
 
   // GPS: tick j at j·round(1e9/rate) ns, placed on the nearest IMU sample; the vertical axis is
   // the direction of g_N.
-  const TimeNs gps_period_ns = std::llround(1e9 / gps.rate_hz);
-  const TimeNs gps_from_ns = FromSeconds(gps.available_from_s);
-  const TimeNs gps_until_ns = gps.available_until_s < 0.0
-                                  ? std::numeric_limits<TimeNs>::max()
-                                  : FromSeconds(gps.available_until_s);
-  const Eigen::Vector3d down = options.g_N.normalized();
-  const Eigen::Matrix3d vertical = down * down.transpose();
-  const Eigen::Matrix3d horizontal = Eigen::Matrix3d::Identity() - vertical;
+  gps_period_ns_ = std::llround(1e9 / gps.rate_hz);
+  gps_from_ns_ = FromSeconds(gps.available_from_s);
+  gps_until_ns_ = gps.available_until_s < 0.0 ? std::numeric_limits<TimeNs>::max()
+                                              : FromSeconds(gps.available_until_s);
+  const Eigen::Vector3d down = options_.g_N.normalized();
+  vertical_ = down * down.transpose();
+  horizontal_ = Eigen::Matrix3d::Identity() - vertical_;
   const double sh = gps.sigma_horizontal_m, sv = gps.sigma_vertical_m;
-  const Eigen::Matrix3d R_p = sh * sh * horizontal + sv * sv * vertical;
-  const Eigen::Matrix3d R_v =
-      gps.sigma_velocity_mps * gps.sigma_velocity_mps * Eigen::Matrix3d::Identity();
+  R_p_ = sh * sh * horizontal_ + sv * sv * vertical_;
+  R_v_ = gps.sigma_velocity_mps * gps.sigma_velocity_mps * Eigen::Matrix3d::Identity();
 
   Rng root(seed);
-  Rng imu_rng = root.Fork();
-  Rng bias_rng = root.Fork();
-  Rng gps_rng = root.Fork();
-  Rng gps_velocity_rng = root.Fork();
+  imu_rng_ = root.Fork();
+  bias_rng_ = root.Fork();
+  gps_rng_ = root.Fork();
+  gps_velocity_rng_ = root.Fork();
+  // scenarios.md §5: faults act on the genuine stream, with their own random stream.
+  faults_ = std::make_unique<GpsFaultStream>(gps.attack, gps.outage, options_.g_N, MixSeed(seed));
 
-  Dataset data;
-  data.name = options.scenario;
-  data.g_N = options.g_N;
-  data.imu_noise = imu.noise;
-  data.imu.reserve(samples);
-  data.truth.reserve(samples);
-
-  Eigen::Vector3d beta_a = imu.initial_beta_a;
-  Eigen::Vector3d beta_w = imu.initial_beta_w;
-  Eigen::Quaterniond q_BN_previous = Eigen::Quaterniond::Identity();
-  std::int64_t gps_tick = 0;
-  std::int64_t gps_sample = 0;
-  for (std::int64_t k = 0; k < samples; ++k) {
-    const TimeNs t_ns = k * dt_ns;
-    const KinematicState x = trajectory->At(ToSeconds(t_ns));
-
-    TruthSample truth;
-    truth.t_ns = t_ns;
-    truth.p_NB = x.p_N;
-    truth.q_BN = Eigen::Quaterniond(x.R_NB.transpose()).normalized();
-    if (truth.q_BN.dot(q_BN_previous) < 0.0) truth.q_BN.coeffs() *= -1.0;  // sign-continuous
-    q_BN_previous = truth.q_BN;
-    truth.v_N = x.v_N;
-    truth.beta_a = beta_a;
-    truth.beta_w = beta_w;
-    data.truth.push_back(truth);
-
-    ImuSample m = IdealImu(x, options.g_N, t_ns);
-    m.a_B += beta_a + sigma_a * imu_rng.NormalVector<3>();
-    m.w_B += beta_w + sigma_w * imu_rng.NormalVector<3>();
-    data.imu.push_back(m);
-
-    if (k == gps_sample) {
-      // Noise is drawn for every tick, so the window does not shift the noise of other fixes.
-      const Eigen::Vector3d xi = gps_rng.NormalVector<3>();
-      const Eigen::Vector3d xi_v = gps_velocity_rng.NormalVector<3>();
-      if (t_ns >= gps_from_ns && t_ns < gps_until_ns) {
-        GpsFix fix;
-        fix.t_ns = t_ns;
-        fix.p_N = x.p_N + sh * (horizontal * xi) + sv * (vertical * xi);
-        fix.R_p = R_p;
-        if (gps.report_velocity) {
-          fix.v_N = x.v_N + gps.sigma_velocity_mps * xi_v;
-          fix.R_v = R_v;
-        }
-        data.gps.push_back(fix);
-      }
-      ++gps_tick;
-      gps_sample = (gps_tick * gps_period_ns + dt_ns / 2) / dt_ns;
-      VIGIL_CHECK(gps_sample > k, "GPS ticks must be at most one per IMU sample");
-    }
-
-    beta_a += step_beta_a * bias_rng.NormalVector<3>();
-    beta_w += step_beta_w * bias_rng.NormalVector<3>();
-  }
-
-  // scenarios.md §5: faults act on the finished genuine stream, with their own random stream.
-  GpsFaultResult faulted =
-      ApplyGpsFaults(data.gps, data.truth, gps.attack, gps.outage, options.g_N, MixSeed(seed));
-  data.gps = std::move(faulted.gps);
-  data.gps_attacked = std::move(faulted.attacked);
-
-  if (options.camera_sim.enabled) {
+  info_.name = options_.scenario;
+  info_.g_N = options_.g_N;
+  info_.imu_noise = imu.noise;
+  info_.has_truth = true;
+  info_.gps_labelled = true;
+  info_.duration_s = ToSeconds((samples_ - 1) * dt_ns_);
+  if (options_.camera_sim.enabled) {
     // Frames on every n-th IMU sample (scenarios.md §1: synchronous with every 10th at 20 Hz).
-    const double ratio = imu.rate_hz / options.camera_sim.rate_hz;
-    const int every = static_cast<int>(std::lround(ratio));
-    if (every < 1 || std::abs(ratio - every) > 1e-9 * ratio) {
+    const double ratio = imu.rate_hz / options_.camera_sim.rate_hz;
+    frame_every_ = static_cast<int>(std::lround(ratio));
+    if (frame_every_ < 1 || std::abs(ratio - frame_every_) > 1e-9 * ratio) {
       throw InputError("sim.camera_sim.rate_hz: must divide imu.rate_hz = " +
                        std::to_string(imu.rate_hz) + ", got " +
-                       std::to_string(options.camera_sim.rate_hz));
+                       std::to_string(options_.camera_sim.rate_hz));
     }
-    data.frames = SimulateCameraFrames(data.truth, every, options.camera_sim, root.NextSeed());
-    data.camera = options.camera_sim.camera;
-    data.pixel_sigma_px = options.camera_sim.pixel_sigma_px;
+    camera_ = std::make_unique<CameraFrameSimulator>(options_.camera_sim, root.NextSeed());
+    info_.camera = options_.camera_sim.camera;
+    info_.pixel_sigma_px = options_.camera_sim.pixel_sigma_px;
+    info_.has_frames = true;
+    info_.last_frame_t_ns = ((samples_ - 1) / frame_every_) * frame_every_ * dt_ns_;
+  }
+  beta_a_ = imu.initial_beta_a;
+  beta_w_ = imu.initial_beta_w;
+}
+
+SimulationStream::~SimulationStream() = default;
+
+std::size_t SimulationStream::landmark_cells_held() const {
+  return camera_ ? camera_->cells_held() : 0;
+}
+
+bool SimulationStream::Next(StreamSample& sample) {
+  if (queue_.empty() && k_ < samples_) Step();
+  if (queue_.empty()) return false;
+  sample = std::move(queue_.front());
+  queue_.pop_front();
+  return true;
+}
+
+void SimulationStream::Step() {
+  const GpsSimOptions& gps = options_.gps;
+  const std::int64_t k = k_++;
+  const TimeNs t_ns = k * dt_ns_;
+  const KinematicState x = trajectory_->At(ToSeconds(t_ns));
+
+  StreamSample& ts = queue_.emplace_back();
+  ts.kind = SampleKind::kTruth;
+  TruthSample& truth = ts.truth;
+  truth.t_ns = t_ns;
+  truth.p_NB = x.p_N;
+  truth.q_BN = Eigen::Quaterniond(x.R_NB.transpose()).normalized();
+  if (truth.q_BN.dot(q_BN_previous_) < 0.0) truth.q_BN.coeffs() *= -1.0;  // sign-continuous
+  q_BN_previous_ = truth.q_BN;
+  truth.v_N = x.v_N;
+  truth.beta_a = beta_a_;
+  truth.beta_w = beta_w_;
+
+  StreamSample& is = queue_.emplace_back();
+  is.kind = SampleKind::kImu;
+  is.imu = IdealImu(x, options_.g_N, t_ns);
+  is.imu.a_B += beta_a_ + sigma_a_ * imu_rng_.NormalVector<3>();
+  is.imu.w_B += beta_w_ + sigma_w_ * imu_rng_.NormalVector<3>();
+
+  if (k == gps_sample_) {
+    // Noise is drawn for every tick, so the window does not shift the noise of other fixes.
+    const Eigen::Vector3d xi = gps_rng_.NormalVector<3>();
+    const Eigen::Vector3d xi_v = gps_velocity_rng_.NormalVector<3>();
+    if (t_ns >= gps_from_ns_ && t_ns < gps_until_ns_) {
+      GpsFix fix;
+      fix.t_ns = t_ns;
+      fix.p_N = x.p_N + gps.sigma_horizontal_m * (horizontal_ * xi) +
+                gps.sigma_vertical_m * (vertical_ * xi);
+      fix.R_p = R_p_;
+      if (gps.report_velocity) {
+        fix.v_N = x.v_N + gps.sigma_velocity_mps * xi_v;
+        fix.R_v = R_v_;
+      }
+      bool attacked = false;
+      const std::optional<GpsFix> reported = faults_->Apply(fix, x.p_N, &attacked);
+      if (reported) {
+        StreamSample& gs = queue_.emplace_back();
+        gs.kind = SampleKind::kGps;
+        gs.gps = *reported;
+        gs.gps_attacked = attacked;
+      }
+    }
+    ++gps_tick_;
+    gps_sample_ = (gps_tick_ * gps_period_ns_ + dt_ns_ / 2) / dt_ns_;
+    VIGIL_CHECK(gps_sample_ > k, "GPS ticks must be at most one per IMU sample");
+  }
+
+  if (camera_ && k % frame_every_ == 0) {
+    const TruthSample frame_truth = truth;  // copied: the deque grows below
+    StreamSample& fs = queue_.emplace_back();
+    fs.kind = SampleKind::kFrame;
+    fs.frame = camera_->Frame(frame_truth);
+  }
+
+  beta_a_ += step_beta_a_ * bias_rng_.NormalVector<3>();
+  beta_w_ += step_beta_w_ * bias_rng_.NormalVector<3>();
+}
+
+Dataset Simulate(const SimOptions& options, std::uint64_t seed,
+                 const std::vector<PoseSample>& file_poses) {
+  SimulationStream stream(options, seed, file_poses);
+  const StreamInfo& info = stream.info();
+  Dataset data;
+  data.name = info.name;
+  data.g_N = info.g_N;
+  data.imu_noise = info.imu_noise;
+  data.camera = info.camera;
+  if (info.has_frames) data.pixel_sigma_px = info.pixel_sigma_px;
+  const TimeNs dt_ns = std::llround(1e9 / options.imu.rate_hz);
+  const std::size_t samples = static_cast<std::size_t>(info.duration_s * 1e9 / dt_ns + 1.5);
+  data.imu.reserve(samples);
+  data.truth.reserve(samples);
+  StreamSample s;
+  while (stream.Next(s)) {
+    switch (s.kind) {
+      case SampleKind::kTruth: data.truth.push_back(s.truth); break;
+      case SampleKind::kImu: data.imu.push_back(s.imu); break;
+      case SampleKind::kGps:
+        data.gps.push_back(s.gps);
+        data.gps_attacked.push_back(s.gps_attacked);
+        break;
+      case SampleKind::kFrame: data.frames.push_back(std::move(s.frame)); break;
+    }
   }
   return data;
 }

@@ -6,14 +6,17 @@
 #pragma once
 
 #include <cstdint>
+#include <deque>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include <Eigen/Core>
 
+#include "vigil/core/random.h"
 #include "vigil/core/so3.h"
 #include "vigil/sim/landmarks.h"
+#include "vigil/sensors/stream.h"
 #include "vigil/sensors/types.h"
 #include "vigil/sim/gps_faults.h"
 
@@ -157,6 +160,43 @@ std::unique_ptr<Trajectory> MakeTrajectory(const SimOptions& options,
 
 /// Noise-free specific force and rate of a kinematic state: a_m = R_BN (a_N - g_N), ω_m = ω_B.
 ImuSample IdealImu(const KinematicState& x, const Eigen::Vector3d& g_N, TimeNs t_ns);
+
+/// The simulated flight of Simulate() one sample at a time (truth, IMU, GPS fix, camera frame of
+/// each IMU tick, in that order): the same samples bit for bit, in constant memory whatever the
+/// flight's length. Simulate() is this stream collected into a Dataset.
+class SimulationStream : public SampleStream {
+ public:
+  /// Throws InputError for bad options (as Simulate).
+  SimulationStream(const SimOptions& options, std::uint64_t seed,
+                   const std::vector<PoseSample>& file_poses = {});
+  ~SimulationStream() override;
+  const StreamInfo& info() const override { return info_; }
+  bool Next(StreamSample& sample) override;
+  /// Samples generated but not yet returned (bounded by the samples of one IMU tick).
+  std::size_t queued() const { return queue_.size(); }
+  /// Landmark cells held by the camera simulator (bounded; 0 without camera).
+  std::size_t landmark_cells_held() const;
+
+ private:
+  void Step();
+
+  SimOptions options_;
+  StreamInfo info_;
+  std::unique_ptr<Trajectory> trajectory_;
+  TimeNs dt_ns_ = 0;
+  std::int64_t samples_ = 0, k_ = 0;
+  double sigma_a_ = 0.0, sigma_w_ = 0.0, step_beta_a_ = 0.0, step_beta_w_ = 0.0;
+  TimeNs gps_period_ns_ = 0, gps_from_ns_ = 0, gps_until_ns_ = 0;
+  Eigen::Matrix3d vertical_, horizontal_, R_p_, R_v_;
+  Rng imu_rng_{0}, bias_rng_{0}, gps_rng_{0}, gps_velocity_rng_{0};
+  Eigen::Vector3d beta_a_, beta_w_;
+  Eigen::Quaterniond q_BN_previous_ = Eigen::Quaterniond::Identity();
+  std::int64_t gps_tick_ = 0, gps_sample_ = 0;
+  int frame_every_ = 0;
+  std::unique_ptr<GpsFaultStream> faults_;
+  std::unique_ptr<CameraFrameSimulator> camera_;
+  std::deque<StreamSample> queue_;
+};
 
 /// Simulates the whole flight: truth at every IMU sample, IMU with noise and bias random walks,
 /// GPS fixes inside the availability window. The dataset's imu_noise is the truth noise.
