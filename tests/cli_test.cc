@@ -176,5 +176,22 @@ TEST(Cli, SimulatedDatasetReplaysLikeTheScenario) {
               1e-6 * (1.0 + mb["e2d_final_m"].get<double>()));
 }
 
+TEST(Cli, EurocRunUsesItsCameraImagesByDefault) {
+  const fs::path data = fs::path(VIGIL_SHARED_DATA_DIR) / "euroc_v101_micro";
+  if (!fs::is_directory(data)) GTEST_SKIP() << "no shared data at " << data;
+  const fs::path dir = TempDir("euroc");
+  const Result r = Vigil("run --dataset " + data.string() + " --out " + (dir / "run").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::ifstream mj(dir / "run" / "metrics.json");
+  const nlohmann::json m = nlohmann::json::parse(mj);
+  EXPECT_EQ(m["images_source"], "folder");
+  EXPECT_EQ(m["camera_frames"].get<int>(), 95);
+  // The run ends with the images (run.end_at_last_frame), not 140 s of IMU later.
+  EXPECT_LT(m["flight_s"].get<double>(), 6.0);
+  EXPECT_EQ(m["status_final"], "ok");
+  EXPECT_TRUE(m.contains("init_source") && m.contains("eval_alignment") &&
+              m.contains("diverged_at_s"));
+}
+
 }  // namespace
 }  // namespace vigil

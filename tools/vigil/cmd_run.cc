@@ -26,7 +26,7 @@
 namespace vigil::cli {
 namespace {
 
-constexpr std::size_t kReportRows = 20000;  // rows per file the report reads back
+constexpr std::size_t kReportRows = 4000;  // rows per file the report reads back (it draws 2000)
 
 nlohmann::json RunInfo(const std::string& images_source, const StreamRunResult* streamed) {
   nlohmann::json j;

@@ -23,8 +23,10 @@ struct RunOptions {
   /// Stop the run this long after its start (the first IMU sample covered by the truth), s;
   /// 0 = run to the end of the IMU data.
   double duration_s = 0.0;
-  /// Stop the run at the last camera frame (real datasets whose IMU outlasts the images).
-  bool end_at_last_frame = false;
+  /// Stop the run at the last camera frame when the data has frames: a real dataset's IMU often
+  /// outlasts its images (EuRoC V1_01 micro: 4.7 s of images, 145 s of IMU), and the inertial
+  /// flight after them is not what the estimate can support. false: fly on to the IMU's end.
+  bool end_at_last_frame = true;
 
   template <class V>
   void Visit(V& v) {
@@ -34,7 +36,8 @@ struct RunOptions {
     v("perturb_initial_state", perturb_initial_state,
       "draw the initial p, θ, v error from P0 (Monte Carlo consistency runs)");
     v("duration_s", duration_s, "stop this long after the start, s; 0 = the whole IMU data");
-    v("end_at_last_frame", end_at_last_frame, "stop at the last camera frame");
+    v("end_at_last_frame", end_at_last_frame,
+      "stop at the last camera frame when the data has frames (false: to the IMU's end)");
   }
   void Validate(const std::string& where) const;
 };

@@ -1,0 +1,90 @@
+// The streaming run folder: the files RunStream + RunFolderWriter write are those of RunFilter +
+// WriteRunFolder byte for byte, they read back, and the thinned read for reports is bounded.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "vigil/io/io_test_util.h"
+#include "vigil/io/run_io.h"
+#include "vigil/pipeline/run.h"
+#include "vigil/pipeline/stream_run.h"
+#include "vigil/sim/simulator.h"
+
+namespace vigil {
+namespace {
+
+namespace fs = std::filesystem;
+using io_test::Contains;
+using io_test::FreshDir;
+
+std::string Slurp(const fs::path& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+Config Flight() {
+  Config c;
+  c.sim.scenario = "straight_level";
+  c.sim.trajectory.duration_s = 30.0;
+  c.sim.gps.available_until_s = 10.0;
+  c.integrity.mode = "monitor";  // the gate's own reports are merged into updates.csv at the end
+  c.run.seed = 106;
+  return c;
+}
+
+TEST(RunFolderWriter, StreamedFolderIsTheBatchFolder) {
+  const Config c = Flight();
+  const std::string batch_dir = FreshDir("stream_batch");
+  const std::string stream_dir = FreshDir("stream_streamed");
+  RunRecord batch = RunScenario(c, 106);
+  WriteRunFolder(batch, batch_dir);
+
+  SimulationStream stream(c.sim, 106);
+  RunFolderWriter writer(stream_dir);
+  const StreamRunResult r = RunStream(stream, c, writer);
+  RunFolderSummary summary;
+  summary.label = summary.scenario = r.name;
+  summary.seed = 106;
+  summary.metrics = r.metrics;
+  summary.integrity = r.integrity;
+  summary.extra_updates = r.gate_updates;
+  summary.run_info = {{"init_source", "truth"}, {"eval_alignment", "none"},
+                      {"status_final", r.status_final}, {"diverged_at_s", nullptr}};
+  writer.Finish(summary);
+
+  for (const char* name : {"trajectory.tum", "estimate.csv", "truth.csv", "updates.csv",
+                           "errors.csv", "integrity.csv"}) {
+    const std::string a = Slurp(fs::path(batch_dir) / name);
+    EXPECT_FALSE(a.empty()) << name;
+    EXPECT_TRUE(a == Slurp(fs::path(stream_dir) / name)) << name << " differs";
+  }
+  // metrics.json carries the run's description and still reads back.
+  const RunRecord back = ReadRunFolder(stream_dir);
+  EXPECT_EQ(back.estimate.size(), batch.estimate.size());
+  EXPECT_EQ(back.updates.size(), batch.updates.size());
+  EXPECT_EQ(back.metrics.camera_frames, batch.metrics.camera_frames);
+  EXPECT_TRUE(Contains(Slurp(fs::path(stream_dir) / "metrics.json"), "\"status_final\": \"ok\""));
+}
+
+TEST(RunFolderWriter, DecimatedReadIsBoundedAndKeepsTheEnds) {
+  const Config c = Flight();
+  const std::string dir = FreshDir("stream_decimated");
+  const RunRecord rec = RunScenario(c, 107);
+  WriteRunFolder(rec, dir);
+  const RunRecord thin = ReadRunFolderDecimated(dir, 100);
+  EXPECT_LE(thin.estimate.size(), 101u);
+  EXPECT_GE(thin.estimate.size(), 50u);
+  EXPECT_EQ(thin.estimate.front().t_ns, rec.estimate.front().t_ns);
+  EXPECT_EQ(thin.estimate.back().t_ns, rec.estimate.back().t_ns);
+  EXPECT_EQ(thin.errors.size(), thin.truth.size());
+  EXPECT_LE(thin.updates.size(), 101u);
+  EXPECT_EQ(thin.metrics.ate_m, rec.metrics.ate_m);
+  EXPECT_FALSE(fs::exists(fs::path(dir) / ".decimated"));
+}
+
+}  // namespace
+}  // namespace vigil
