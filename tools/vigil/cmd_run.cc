@@ -34,8 +34,9 @@ nlohmann::json RunInfo(const std::string& images_source, const StreamRunResult* 
   j["init_source"] = streamed ? streamed->init_source : "truth";
   j["eval_alignment"] = "none";
   j["status_final"] = streamed ? streamed->status_final : "ok";
-  j["diverged_at_s"] = streamed && streamed->diverged_at_s ? nlohmann::json(*streamed->diverged_at_s)
-                                                            : nlohmann::json(nullptr);
+  j["diverged_at_s"] = streamed && streamed->diverged_at_s
+                           ? nlohmann::json(*streamed->diverged_at_s)
+                           : nlohmann::json(nullptr);
   j["images_source"] = images_source;
   return j;
 }

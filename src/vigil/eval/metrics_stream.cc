@@ -194,9 +194,8 @@ void MetricsAccumulator::ResolvePathTarget() {
     path_at_target_m_ = D_last_;
   } else if (truth_prev_ && t >= truth_prev_->t_ns && t < truth_last_->t_ns) {
     const double frac = Fraction(t, truth_prev_->t_ns, truth_last_->t_ns);
-    path_at_target_m_ =
-        frac == 0.0 ? D_prev_
-                    : D_prev_ + frac * Horizontal(truth_last_->p_NB - truth_prev_->p_NB, g_hat_).norm();
+    const double step = Horizontal(truth_last_->p_NB - truth_prev_->p_NB, g_hat_).norm();
+    path_at_target_m_ = frac == 0.0 ? D_prev_ : D_prev_ + frac * step;
   }
 }
 
@@ -253,8 +252,9 @@ Metrics MetricsAccumulator::Finish(TimeNs t_end_ns, bool fuse_gps) {
   // GpsLossTime (pipeline/run.cc) over the fixes seen; 0 when GPS is not fused.
   double loss_s = 0.0;
   if (fuse_gps && fixes_ > 0) {
-    const TimeNs interval =
-        fixes_ > 1 ? (fix_last_ns_ - fix_first_ns_) / static_cast<TimeNs>(fixes_ - 1) : kNsPerSecond;
+    const TimeNs interval = fixes_ > 1
+                                ? (fix_last_ns_ - fix_first_ns_) / static_cast<TimeNs>(fixes_ - 1)
+                                : kNsPerSecond;
     loss_s = t_end_ns - fix_last_ns_ <= 2 * interval ? kNaN
                                                      : ToSeconds(fix_last_ns_ - t_data_start_ns_);
   }

@@ -24,7 +24,9 @@ DatasetStream::DatasetStream(const Dataset& data) : data_(data) {
   info_.has_truth = !data.truth.empty();
   info_.gps_labelled = !data.gps_attacked.empty();
   if (!data.frames.empty()) info_.last_frame_t_ns = data.frames.back().t_ns;
-  if (data.imu.size() > 1) info_.duration_s = ToSeconds(data.imu.back().t_ns - data.imu.front().t_ns);
+  if (data.imu.size() > 1) {
+    info_.duration_s = ToSeconds(data.imu.back().t_ns - data.imu.front().t_ns);
+  }
 }
 
 bool DatasetStream::Next(StreamSample& s) {
@@ -38,7 +40,8 @@ bool DatasetStream::Next(StreamSample& s) {
   int best = -1;
   for (int k = 0; k < 4; ++k) {
     const bool present = (k == 0 && truth_ < data_.truth.size()) ||
-                         (k == 1 && imu_ < data_.imu.size()) || (k == 2 && gps_ < data_.gps.size()) ||
+                         (k == 1 && imu_ < data_.imu.size()) ||
+                         (k == 2 && gps_ < data_.gps.size()) ||
                          (k == 3 && frame_ < data_.frames.size());
     if (present && (best < 0 || t[k] < t[best])) best = k;
   }

@@ -219,63 +219,61 @@ CameraFrame CameraFrameSimulator::Frame(const TruthSample& t) {
                                       {co.width - 0.5, co.height - 0.5}};
   // Cells not seen for 64 frames (3 s at 20 Hz) are dropped.
   field.NextEpoch(64);
-  {
-    const Eigen::Matrix3d R_BN = t.q_BN.toRotationMatrix();
-    const Eigen::Matrix3d R_CN = camera.R_CB() * R_BN;
-    const Eigen::Vector3d r_N = CameraCentre(camera, R_BN, t.p_NB);
+  const Eigen::Matrix3d R_BN = t.q_BN.toRotationMatrix();
+  const Eigen::Matrix3d R_CN = camera.R_CB() * R_BN;
+  const Eigen::Vector3d r_N = CameraCentre(camera, R_BN, t.p_NB);
 
-    // Ground footprint: the image corners' rays on the plane z_N = 0, padded for the relief;
-    // rays that miss the ground (camera looking above the horizon) bound it by 10× the height.
-    const double height = std::max(1.0, -r_N.z());
-    double x_lo = r_N.x(), x_hi = r_N.x(), y_lo = r_N.y(), y_hi = r_N.y();
-    for (const Eigen::Vector2d& c : corners) {
-      const Eigen::Vector3d ray_N = R_CN.transpose() * camera.Unproject(c);
-      double s = ray_N.z() > 1e-6 ? height / ray_N.z() : 10.0 * height;
-      s = std::min(s, 10.0 * height / std::max(1e-6, ray_N.head<2>().norm()));
-      const Eigen::Vector2d g = r_N.head<2>() + s * ray_N.head<2>();
-      x_lo = std::min(x_lo, g.x());
-      x_hi = std::max(x_hi, g.x());
-      y_lo = std::min(y_lo, g.y());
-      y_hi = std::max(y_hi, g.y());
-    }
-    const double pad = 2.0 * options.terrain_relief_m + 5.0;
-    const auto i0 = static_cast<std::int64_t>(std::floor((x_lo - pad) / kCellM));
-    const auto i1 = static_cast<std::int64_t>(std::floor((x_hi + pad) / kCellM));
-    const auto j0 = static_cast<std::int64_t>(std::floor((y_lo - pad) / kCellM));
-    const auto j1 = static_cast<std::int64_t>(std::floor((y_hi + pad) / kCellM));
+  // Ground footprint: the image corners' rays on the plane z_N = 0, padded for the relief;
+  // rays that miss the ground (camera looking above the horizon) bound it by 10× the height.
+  const double height = std::max(1.0, -r_N.z());
+  double x_lo = r_N.x(), x_hi = r_N.x(), y_lo = r_N.y(), y_hi = r_N.y();
+  for (const Eigen::Vector2d& c : corners) {
+    const Eigen::Vector3d ray_N = R_CN.transpose() * camera.Unproject(c);
+    double s = ray_N.z() > 1e-6 ? height / ray_N.z() : 10.0 * height;
+    s = std::min(s, 10.0 * height / std::max(1e-6, ray_N.head<2>().norm()));
+    const Eigen::Vector2d g = r_N.head<2>() + s * ray_N.head<2>();
+    x_lo = std::min(x_lo, g.x());
+    x_hi = std::max(x_hi, g.x());
+    y_lo = std::min(y_lo, g.y());
+    y_hi = std::max(y_hi, g.y());
+  }
+  const double pad = 2.0 * options.terrain_relief_m + 5.0;
+  const auto i0 = static_cast<std::int64_t>(std::floor((x_lo - pad) / kCellM));
+  const auto i1 = static_cast<std::int64_t>(std::floor((x_hi + pad) / kCellM));
+  const auto j0 = static_cast<std::int64_t>(std::floor((y_lo - pad) / kCellM));
+  const auto j1 = static_cast<std::int64_t>(std::floor((y_hi + pad) / kCellM));
 
-    std::vector<Seen> visible;
-    for (std::int64_t i = i0; i <= i1; ++i) {
-      for (std::int64_t j = j0; j <= j1; ++j) {
-        for (const Landmark& l : field.Cell(i, j)) {
-          const Eigen::Vector3d p_C = CameraFramePoint(camera, R_BN, t.p_NB, l.p_NF);
-          const auto uv = camera.Project(p_C);
-          if (uv && camera.InImage(*uv)) visible.push_back({l.id, *uv});
-        }
+  std::vector<Seen> visible;
+  for (std::int64_t i = i0; i <= i1; ++i) {
+    for (std::int64_t j = j0; j <= j1; ++j) {
+      for (const Landmark& l : field.Cell(i, j)) {
+        const Eigen::Vector3d p_C = CameraFramePoint(camera, R_BN, t.p_NB, l.p_NF);
+        const auto uv = camera.Project(p_C);
+        if (uv && camera.InImage(*uv)) visible.push_back({l.id, *uv});
       }
     }
-    // Existing tracks first; new ones, up to the cap, where the image has the fewest tracks, as
-    // a detector with a spatial grid does (ids follow the ground cells, so taking new tracks in
-    // id order would start them all at one edge of the footprint: at the trailing edge when
-    // flying north, where they die within seconds).
-    visible = SelectTracks(visible, impl_->tracked, options.max_tracks, co.width, co.height, seed);
-
-    CameraFrame frame;
-    frame.t_ns = t.t_ns;
-    std::unordered_set<std::uint64_t> now;
-    for (const Seen& s : visible) {
-      FeatureObservation f;
-      f.id = s.id;
-      f.uv = s.uv + sigma * impl_->noise.NormalVector<2>();
-      f.xn = camera.Unproject(f.uv).head<2>();
-      frame.features.push_back(f);
-      now.insert(s.id);
-    }
-    std::sort(frame.features.begin(), frame.features.end(),
-              [](const FeatureObservation& a, const FeatureObservation& b) { return a.id < b.id; });
-    impl_->tracked = std::move(now);
-    return frame;
   }
+  // Existing tracks first; new ones, up to the cap, where the image has the fewest tracks, as
+  // a detector with a spatial grid does (ids follow the ground cells, so taking new tracks in
+  // id order would start them all at one edge of the footprint: at the trailing edge when
+  // flying north, where they die within seconds).
+  visible = SelectTracks(visible, impl_->tracked, options.max_tracks, co.width, co.height, seed);
+
+  CameraFrame frame;
+  frame.t_ns = t.t_ns;
+  std::unordered_set<std::uint64_t> now;
+  for (const Seen& s : visible) {
+    FeatureObservation f;
+    f.id = s.id;
+    f.uv = s.uv + sigma * impl_->noise.NormalVector<2>();
+    f.xn = camera.Unproject(f.uv).head<2>();
+    frame.features.push_back(f);
+    now.insert(s.id);
+  }
+  std::sort(frame.features.begin(), frame.features.end(),
+            [](const FeatureObservation& a, const FeatureObservation& b) { return a.id < b.id; });
+  impl_->tracked = std::move(now);
+  return frame;
 }
 
 std::vector<CameraFrame> SimulateCameraFrames(const std::vector<TruthSample>& truth,
