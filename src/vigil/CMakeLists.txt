@@ -14,7 +14,7 @@
 set(vigil_core_srcs
     core/chi2.cc core/error.cc core/so3.cc core/validate.cc)
 set(vigil_sensors_srcs
-    sensors/camera.cc sensors/dataset_options.cc sensors/types.cc)
+    sensors/camera.cc sensors/dataset_options.cc sensors/stream.cc sensors/types.cc)
 set(vigil_geodesy_srcs
     geodesy/geodetic.cc)
 set(vigil_estimator_srcs
@@ -28,10 +28,12 @@ set(vigil_sim_srcs
     sim/gps_faults.cc sim/landmarks.cc sim/simulator.cc sim/spline_trajectory.cc
     sim/trajectory.cc)
 set(vigil_eval_srcs
-    eval/metrics.cc eval/outage_metrics.cc eval/report.cc eval/svg_plot.cc)
+    eval/metrics.cc eval/metrics_stream.cc eval/outage_metrics.cc eval/report.cc
+    eval/svg_plot.cc)
 set(vigil_pipeline_srcs
     pipeline/config.cc pipeline/gps_cold_start.cc pipeline/integrity_gate.cc
-    pipeline/monte_carlo.cc pipeline/run.cc pipeline/scenario_presets.cc)
+    pipeline/monte_carlo.cc pipeline/run.cc pipeline/scenario_presets.cc
+    pipeline/stream_run.cc)
 # OpenCV-free options of the vision modules (see above).
 set(vigil_vision_options_srcs
     render/render_options.cc frontend/frontend_options.cc imaging/image_pipeline_options.cc)
@@ -43,7 +45,7 @@ set(vigil_core_tests
     integrity/monitor_test.cc integrity/spoof_tests_test.cc sim/gps_faults_test.cc
     sim/simulator_test.cc sim/spline_trajectory_test.cc eval/metrics_test.cc
     eval/outage_metrics_test.cc
-    eval/report_test.cc pipeline/integrity_gate_test.cc)
+    eval/report_test.cc pipeline/integrity_gate_test.cc pipeline/stream_run_test.cc)
 
 # ---- io ---------------------------------------------------------------------------------------
 set(vigil_io_srcs
@@ -52,7 +54,7 @@ set(vigil_io_srcs
 set(vigil_io_tests
     io/camera_yaml_test.cc io/config_yaml_test.cc io/csv_test.cc io/euroc_test.cc
     io/geodetic_gps_csv_test.cc
-    io/run_io_integrity_test.cc io/run_io_test.cc io/scenario_preset_test.cc
+    io/run_io_integrity_test.cc io/run_io_test.cc io/run_stream_test.cc io/scenario_preset_test.cc
     io/sim_from_file_test.cc io/trajectory_io_test.cc)
 
 # ---- vision -----------------------------------------------------------------------------------

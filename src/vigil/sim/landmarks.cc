@@ -98,7 +98,10 @@ class LandmarkField {
   const std::vector<Landmark>& Cell(std::int64_t i, std::int64_t j) {
     const std::uint64_t key = CellKey(i, j);
     auto it = cells_.find(key);
-    if (it != cells_.end()) return it->second;
+    if (it != cells_.end()) {
+      it->second.used = epoch_;
+      return it->second.landmarks;
+    }
     Rng rng(Mix(seed_ ^ Mix(key)));
     // Count: Poisson by inversion around the mean density × area (capped for safety).
     const double mean = o_.landmark_density_per_m2 * kCellM * kCellM;
@@ -118,13 +121,29 @@ class LandmarkField {
       const double h = TerrainHeight(o_, seed_, x, y);
       v.push_back({(key << 12) + static_cast<std::uint64_t>(k), {x, y, -h}});
     }
-    return cells_.emplace(key, std::move(v)).first->second;
+    return cells_.emplace(key, Entry{std::move(v), epoch_}).first->second.landmarks;
   }
 
+  /// Starts a new epoch (one camera frame) and drops the cells unused for `keep` epochs: a
+  /// cell's landmarks depend only on the seed and its index, so dropping changes nothing.
+  void NextEpoch(std::uint64_t keep) {
+    ++epoch_;
+    if (epoch_ % keep != 0) return;
+    for (auto it = cells_.begin(); it != cells_.end();) {
+      it = epoch_ - it->second.used > keep ? cells_.erase(it) : std::next(it);
+    }
+  }
+  std::size_t size() const { return cells_.size(); }
+
  private:
+  struct Entry {
+    std::vector<Landmark> landmarks;
+    std::uint64_t used = 0;  ///< last epoch that looked at the cell
+  };
   const CameraSimOptions& o_;
   std::uint64_t seed_;
-  std::map<std::uint64_t, std::vector<Landmark>> cells_;
+  std::uint64_t epoch_ = 0;
+  std::map<std::uint64_t, Entry> cells_;
 };
 
 }  // namespace
@@ -167,84 +186,115 @@ Eigen::Vector3d SimulatedLandmark(const CameraSimOptions& options, std::uint64_t
   throw InputError("no simulated landmark with id " + std::to_string(id));
 }
 
-std::vector<CameraFrame> SimulateCameraFrames(const std::vector<TruthSample>& truth,
-                                              int every_n_samples,
-                                              const CameraSimOptions& options,
-                                              std::uint64_t seed, const Eigen::Vector3d& g_N) {
+struct CameraFrameSimulator::Impl {
+  Impl(const CameraSimOptions& o, std::uint64_t s, const Eigen::Vector3d& g_N)
+      : options(o),
+        seed(s),
+        down_sign(g_N.z() < 0.0 ? -1.0 : 1.0),
+        camera(o.camera),
+        field(options, s),
+        noise(Mix(s ^ 0x9a1e5ULL)) {}
+  CameraSimOptions options;
+  std::uint64_t seed;
+  double down_sign;  ///< +1 when +z_N points down (along g_N), -1 when it points up
+  Camera camera;
+  LandmarkField field;
+  Rng noise;
+  std::unordered_set<std::uint64_t> tracked;
+};
+
+CameraFrameSimulator::CameraFrameSimulator(const CameraSimOptions& options, std::uint64_t seed,
+                                           const Eigen::Vector3d& g_N) {
   options.Validate("sim.camera_sim");
-  VIGIL_CHECK(every_n_samples > 0, "SimulateCameraFrames: every_n_samples must be positive");
-  const Camera camera(options.camera);
-  LandmarkField field(options, seed);
-  Rng noise(Mix(seed ^ 0x9a1e5ULL));
+  impl_ = std::make_unique<Impl>(options, seed, g_N);
+}
+CameraFrameSimulator::~CameraFrameSimulator() = default;
+CameraFrameSimulator::CameraFrameSimulator(CameraFrameSimulator&&) noexcept = default;
+CameraFrameSimulator& CameraFrameSimulator::operator=(CameraFrameSimulator&&) noexcept = default;
+std::size_t CameraFrameSimulator::cells_held() const { return impl_->field.size(); }
+
+CameraFrame CameraFrameSimulator::Frame(const TruthSample& t) {
+  const CameraSimOptions& options = impl_->options;
+  const Camera& camera = impl_->camera;
+  LandmarkField& field = impl_->field;
+  const std::uint64_t seed = impl_->seed;
   const double sigma = options.pixel_sigma_px;
-  const double down_sign = g_N.z() < 0.0 ? -1.0 : 1.0;
+  const double down_sign = impl_->down_sign;
   const CameraOptions& co = options.camera;
   const Eigen::Vector2d corners[4] = {{-0.5, -0.5},
                                       {co.width - 0.5, -0.5},
                                       {-0.5, co.height - 0.5},
                                       {co.width - 0.5, co.height - 0.5}};
+  // Cells not seen for 64 frames (3 s at 20 Hz) are dropped.
+  field.NextEpoch(64);
+  const Eigen::Matrix3d R_BN = t.q_BN.toRotationMatrix();
+  const Eigen::Matrix3d R_CN = camera.R_CB() * R_BN;
+  const Eigen::Vector3d r_N = CameraCentre(camera, R_BN, t.p_NB);
 
-  std::vector<CameraFrame> frames;
-  std::unordered_set<std::uint64_t> tracked;
-  for (std::size_t k = 0; k < truth.size(); k += static_cast<std::size_t>(every_n_samples)) {
-    const TruthSample& t = truth[k];
-    const Eigen::Matrix3d R_BN = t.q_BN.toRotationMatrix();
-    const Eigen::Matrix3d R_CN = camera.R_CB() * R_BN;
-    const Eigen::Vector3d r_N = CameraCentre(camera, R_BN, t.p_NB);
+  // Ground footprint: the image corners' rays on the plane z_N = 0, padded for the relief;
+  // rays that miss the ground (camera looking above the horizon) bound it by 10× the height.
+  // Height and "down" are along gravity (g_N along ±z_N, SimOptions::Validate).
+  const double height = std::max(1.0, -down_sign * r_N.z());
+  double x_lo = r_N.x(), x_hi = r_N.x(), y_lo = r_N.y(), y_hi = r_N.y();
+  for (const Eigen::Vector2d& c : corners) {
+    const Eigen::Vector3d ray_N = R_CN.transpose() * camera.Unproject(c);
+    const double ray_down = down_sign * ray_N.z();
+    double s = ray_down > 1e-6 ? height / ray_down : 10.0 * height;
+    s = std::min(s, 10.0 * height / std::max(1e-6, ray_N.head<2>().norm()));
+    const Eigen::Vector2d g = r_N.head<2>() + s * ray_N.head<2>();
+    x_lo = std::min(x_lo, g.x());
+    x_hi = std::max(x_hi, g.x());
+    y_lo = std::min(y_lo, g.y());
+    y_hi = std::max(y_hi, g.y());
+  }
+  const double pad = 2.0 * options.terrain_relief_m + 5.0;
+  const auto i0 = static_cast<std::int64_t>(std::floor((x_lo - pad) / kCellM));
+  const auto i1 = static_cast<std::int64_t>(std::floor((x_hi + pad) / kCellM));
+  const auto j0 = static_cast<std::int64_t>(std::floor((y_lo - pad) / kCellM));
+  const auto j1 = static_cast<std::int64_t>(std::floor((y_hi + pad) / kCellM));
 
-    // Ground footprint: the image corners' rays on the plane z_N = 0, padded for the relief;
-    // rays that miss the ground (camera looking above the horizon) bound it by 10× the height.
-    // Height and "down" are along gravity (g_N along ±z_N, SimOptions::Validate).
-    const double height = std::max(1.0, -down_sign * r_N.z());
-    double x_lo = r_N.x(), x_hi = r_N.x(), y_lo = r_N.y(), y_hi = r_N.y();
-    for (const Eigen::Vector2d& c : corners) {
-      const Eigen::Vector3d ray_N = R_CN.transpose() * camera.Unproject(c);
-      const double ray_down = down_sign * ray_N.z();
-      double s = ray_down > 1e-6 ? height / ray_down : 10.0 * height;
-      s = std::min(s, 10.0 * height / std::max(1e-6, ray_N.head<2>().norm()));
-      const Eigen::Vector2d g = r_N.head<2>() + s * ray_N.head<2>();
-      x_lo = std::min(x_lo, g.x());
-      x_hi = std::max(x_hi, g.x());
-      y_lo = std::min(y_lo, g.y());
-      y_hi = std::max(y_hi, g.y());
-    }
-    const double pad = 2.0 * options.terrain_relief_m + 5.0;
-    const auto i0 = static_cast<std::int64_t>(std::floor((x_lo - pad) / kCellM));
-    const auto i1 = static_cast<std::int64_t>(std::floor((x_hi + pad) / kCellM));
-    const auto j0 = static_cast<std::int64_t>(std::floor((y_lo - pad) / kCellM));
-    const auto j1 = static_cast<std::int64_t>(std::floor((y_hi + pad) / kCellM));
-
-    std::vector<Seen> visible;
-    for (std::int64_t i = i0; i <= i1; ++i) {
-      for (std::int64_t j = j0; j <= j1; ++j) {
-        for (const Landmark& l : field.Cell(i, j)) {
-          const Eigen::Vector3d p_C = CameraFramePoint(camera, R_BN, t.p_NB, l.p_NF);
-          const auto uv = camera.Project(p_C);
-          if (uv && camera.InImage(*uv)) visible.push_back({l.id, *uv});
-        }
+  std::vector<Seen> visible;
+  for (std::int64_t i = i0; i <= i1; ++i) {
+    for (std::int64_t j = j0; j <= j1; ++j) {
+      for (const Landmark& l : field.Cell(i, j)) {
+        const Eigen::Vector3d p_C = CameraFramePoint(camera, R_BN, t.p_NB, l.p_NF);
+        const auto uv = camera.Project(p_C);
+        if (uv && camera.InImage(*uv)) visible.push_back({l.id, *uv});
       }
     }
-    // Existing tracks first; new ones, up to the cap, where the image has the fewest tracks, as
-    // a detector with a spatial grid does (ids follow the ground cells, so taking new tracks in
-    // id order would start them all at one edge of the footprint: at the trailing edge when
-    // flying north, where they die within seconds).
-    visible = SelectTracks(visible, tracked, options.max_tracks, co.width, co.height, seed);
+  }
+  // Existing tracks first; new ones, up to the cap, where the image has the fewest tracks, as
+  // a detector with a spatial grid does (ids follow the ground cells, so taking new tracks in
+  // id order would start them all at one edge of the footprint: at the trailing edge when
+  // flying north, where they die within seconds).
+  visible = SelectTracks(visible, impl_->tracked, options.max_tracks, co.width, co.height, seed);
 
-    CameraFrame frame;
-    frame.t_ns = t.t_ns;
-    std::unordered_set<std::uint64_t> now;
-    for (const Seen& s : visible) {
-      FeatureObservation f;
-      f.id = s.id;
-      f.uv = s.uv + sigma * noise.NormalVector<2>();
-      f.xn = camera.Unproject(f.uv).head<2>();
-      frame.features.push_back(f);
-      now.insert(s.id);
-    }
-    std::sort(frame.features.begin(), frame.features.end(),
-              [](const FeatureObservation& a, const FeatureObservation& b) { return a.id < b.id; });
-    tracked = std::move(now);
-    frames.push_back(std::move(frame));
+  CameraFrame frame;
+  frame.t_ns = t.t_ns;
+  std::unordered_set<std::uint64_t> now;
+  for (const Seen& s : visible) {
+    FeatureObservation f;
+    f.id = s.id;
+    f.uv = s.uv + sigma * impl_->noise.NormalVector<2>();
+    f.xn = camera.Unproject(f.uv).head<2>();
+    frame.features.push_back(f);
+    now.insert(s.id);
+  }
+  std::sort(frame.features.begin(), frame.features.end(),
+            [](const FeatureObservation& a, const FeatureObservation& b) { return a.id < b.id; });
+  impl_->tracked = std::move(now);
+  return frame;
+}
+
+std::vector<CameraFrame> SimulateCameraFrames(const std::vector<TruthSample>& truth,
+                                              int every_n_samples,
+                                              const CameraSimOptions& options,
+                                              std::uint64_t seed, const Eigen::Vector3d& g_N) {
+  VIGIL_CHECK(every_n_samples > 0, "SimulateCameraFrames: every_n_samples must be positive");
+  CameraFrameSimulator simulator(options, seed, g_N);
+  std::vector<CameraFrame> frames;
+  for (std::size_t k = 0; k < truth.size(); k += static_cast<std::size_t>(every_n_samples)) {
+    frames.push_back(simulator.Frame(truth[k]));
   }
   return frames;
 }
