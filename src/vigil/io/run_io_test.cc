@@ -341,7 +341,8 @@ TEST(Metrics, JsonRoundTripWithNullForNaN) {
   const nlohmann::json j = MetricsToJson(m);
   EXPECT_TRUE(j.at("gps_loss_t_s").is_null());
   EXPECT_EQ(j.at("gps_fixes_accepted").get<int>(), 2);
-  EXPECT_EQ(j.size(), 35u);  // 17 + 14 timing, consistency, feature and landmark counts + 4 integrity
+  // 17 + 14 timing, consistency, feature and landmark counts + 4 integrity + 4 monitor health
+  EXPECT_EQ(j.size(), 39u);
   ExpectSameMetrics(MetricsFromJson(nlohmann::json::parse(j.dump())), m);
 }
 
