@@ -56,10 +56,9 @@ std::map<std::string, double> ComputeFigures() {
     f[k + "nees_att_mean_after_gps_loss"] = run.metrics.nees_att_mean_after_gps_loss;
     f[k + "visual_features_used"] = run.metrics.visual_features_used;
   }
-  Config ramp =
-      LoadConfig({std::string(VIGIL_SOURCE_DIR) + "/config/attacks/ramp.yaml"},
-                 {"sim.scenario=straight_level", "sim.camera_sim.enabled=false",
-                  "estimator.visual.mode=none"});
+  // The default filter with its camera: the integrity monitor needs the visual reference.
+  Config ramp = LoadConfig({std::string(VIGIL_SOURCE_DIR) + "/config/attacks/ramp.yaml"},
+                           {"sim.scenario=straight_level"});
   const RunRecord run = RunScenario(ramp, kSeed);
   f["ramp_attack.gps_attack_detected"] = run.metrics.gps_attack_detected;
   f["ramp_attack.gps_detect_delay_s"] = run.metrics.gps_detect_delay_s;
