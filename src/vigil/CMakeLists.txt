@@ -1,12 +1,12 @@
 # Library targets are dependency boundaries; folders are for readers.
-#   vigil_core : core, sensors, estimator, sim, eval, pipeline  (Eigen only)
+#   vigil_core : core, sensors, estimator, navigator, sim, eval, pipeline  (Eigen only)
 #   vigil_io   : datasets, trajectory files, YAML config, JSON/CSV outputs (yaml-cpp, fmt, json)
 #   vigil_vision: image renderer, KLT front end and the image pipeline (OpenCV; the only modules
 #                 that use it). Their options files (*_options.cc, OpenCV-free) go into vigil_core,
 #                 so that the run configuration (pipeline/config.h) can hold and validate them.
 # Each module folder keeps foo.h, foo.cc and foo_test.cc side by side.
 
-set(VIGIL_CORE_MODULES core sensors estimator triangulation integrity sim eval pipeline)
+set(VIGIL_CORE_MODULES core sensors estimator triangulation integrity navigator sim eval pipeline)
 set(VIGIL_IO_MODULES io)
 set(VIGIL_VISION_MODULES render frontend imaging)
 

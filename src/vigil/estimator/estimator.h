@@ -15,7 +15,7 @@
 
 #include <Eigen/Core>
 
-#include "vigil/eval/run_record.h"
+#include "vigil/estimator/estimate.h"
 #include "vigil/estimator/options.h"
 #include "vigil/estimator/propagation.h"
 #include "vigil/estimator/state.h"

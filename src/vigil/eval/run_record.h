@@ -10,27 +10,12 @@
 #include <vector>
 
 #include "vigil/core/time.h"
+#include "vigil/estimator/estimate.h"
 #include "vigil/estimator/update.h"
 #include "vigil/integrity/monitor.h"
 #include "vigil/sensors/types.h"
 
 namespace vigil {
-
-/// The filter's estimate at one instant with the marginal covariances needed for consistency.
-struct EstimateSample {
-  TimeNs t_ns = 0;
-  Eigen::Vector3d p_NB = Eigen::Vector3d::Zero();
-  Eigen::Quaterniond q_BN = Eigen::Quaterniond::Identity();
-  Eigen::Vector3d v_N = Eigen::Vector3d::Zero();
-  Eigen::Vector3d beta_a = Eigen::Vector3d::Zero();
-  Eigen::Vector3d beta_w = Eigen::Vector3d::Zero();
-  Eigen::Matrix3d P_p = Eigen::Matrix3d::Zero();      ///< position covariance in N, m²
-  Eigen::Matrix3d P_theta = Eigen::Matrix3d::Zero();  ///< attitude-error covariance (left, B), rad²
-  Eigen::Matrix3d P_v_N = Eigen::Matrix3d::Zero();    ///< velocity covariance in N, (m/s)²
-  Eigen::Vector3d sigma_beta_a = Eigen::Vector3d::Zero();  ///< m/s²
-  Eigen::Vector3d sigma_beta_w = Eigen::Vector3d::Zero();  ///< rad/s
-  bool has_covariance = true;  ///< false for estimates read from a plain TUM file
-};
 
 /// The headline figures of a run (scenarios.md §3). NaN where a figure does not apply (e.g.
 /// drift from GPS loss in a flight that never loses GPS); written as null in JSON.
