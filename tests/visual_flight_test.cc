@@ -37,6 +37,7 @@ TEST_P(MsckfConsistency, MonteCarloNeesAfterGpsLossInsideBounds) {
   McCase mc;
   mc.name = GetParam() + " / msckf";
   mc.config.sim.scenario = GetParam();
+  mc.config.run.init_source = "truth";
   mc.config.run.perturb_initial_state = true;
   std::vector<std::uint64_t> seeds;
   for (int k = 1; k <= kSeeds; ++k) seeds.push_back(static_cast<std::uint64_t>(k));

@@ -5,6 +5,7 @@
 // (front-end time, track lengths, the pipeline's real-time factor).
 #include <cstdio>
 #include <filesystem>
+#include <stdexcept>
 
 #include "commands.h"
 #include "common.h"
@@ -14,6 +15,7 @@
 #include "vigil/imaging/image_pipeline.h"
 #include "vigil/io/euroc.h"
 #include "vigil/io/run_io.h"
+#include <fmt/format.h>
 
 namespace vigil::cli {
 
@@ -78,6 +80,12 @@ void RegisterRun(CLI::App& app) {
       std::printf("%s", ImageRunTable(*image_run).c_str());
     }
     std::printf("report: %s\n", report.c_str());
+    if (rec.metrics.status_final == "diverged") {
+      // The outputs are written (they show where it went wrong); the run itself failed.
+      throw std::runtime_error("navigation diverged at " +
+                               fmt::format("{:.2f}", rec.metrics.diverged_at_s) +
+                               " s: " + rec.metrics.diverged_cause);
+    }
   });
 }
 

@@ -56,6 +56,14 @@ struct Metrics {
   double gps_detect_delay_s = std::numeric_limits<double>::quiet_NaN();  ///< first alarm - start
   double e2d_max_during_attack_m = std::numeric_limits<double>::quiet_NaN();  ///< output error, m
   int gps_false_alarms = 0;          ///< alarms at fixes outside any attack
+  // Navigator (navigator/navigator.h): how the run started and ended.
+  std::string init_source = "none";  ///< gps | static | truth (none: never initialised)
+  std::string eval_alignment = "none";  ///< none | posyaw (estimate in its own gauge, eval/align.h)
+  std::string status_final = "ok";   ///< ok | diverged | initialising (never initialised)
+  double diverged_at_s = std::numeric_limits<double>::quiet_NaN();  ///< from the run's start
+  std::string diverged_cause;        ///< empty unless diverged
+  int gps_fixes_late = 0;            ///< fixes fused that arrived after newer IMU samples
+  int imu_refused = 0;               ///< IMU samples refused (non-finite, absurd, not increasing)
 };
 
 /// Per-sample errors for plots, at the estimate's timestamps.

@@ -378,6 +378,13 @@ void ForEachMetric(M& m, F&& f) {
   f("gps_detect_delay_s", m.gps_detect_delay_s);
   f("e2d_max_during_attack_m", m.e2d_max_during_attack_m);
   f("gps_false_alarms", m.gps_false_alarms);
+  f("init_source", m.init_source);
+  f("eval_alignment", m.eval_alignment);
+  f("status_final", m.status_final);
+  f("diverged_at_s", m.diverged_at_s);
+  f("diverged_cause", m.diverged_cause);
+  f("gps_fixes_late", m.gps_fixes_late);
+  f("imu_refused", m.imu_refused);
 }
 
 const nlohmann::json& Member(const nlohmann::json& j, const char* key, const std::string& where) {
@@ -409,8 +416,21 @@ Metrics MetricsFromJson(const nlohmann::json& json, const std::string& where) {
   std::vector<std::string> known = {"label", "scenario", "seed", "g_N"};
   ForEachMetric(m, [&](const char* name, auto& field) {
     known.emplace_back(name);
-    const nlohmann::json& v = Member(json, name, where);
     using T = std::decay_t<decltype(field)>;
+    if constexpr (std::is_same_v<T, std::string>) {
+      // Added with the Navigator: older run folders do not have them.
+      const auto it = json.find(name);
+      if (it == json.end()) return;
+      if (!it->is_string()) throw InputError(where + ": " + name + ": expected a string");
+      field = it->get<std::string>();
+      return;
+    }
+    const std::string key = name;
+    if ((key == "diverged_at_s" || key == "gps_fixes_late" || key == "imu_refused") &&
+        json.find(name) == json.end()) {
+      return;  // added with the Navigator
+    }
+    const nlohmann::json& v = Member(json, name, where);
     if constexpr (std::is_same_v<T, double>) {
       if (v.is_null()) {
         field = std::numeric_limits<double>::quiet_NaN();

@@ -67,7 +67,7 @@ struct NavInitOptions {
   /// auto: GPS + IMU once the ground speed allows a heading, else static alignment when the IMU
   /// is stationary; gps / static: only that one.
   std::string mode = "auto";
-  double gps_window_s = 2.0;          ///< fixes fitted for position, velocity, acceleration, s
+  double gps_window_s = 4.0;          ///< fixes fitted for position, velocity, acceleration, s
   double min_ground_speed_mps = 3.0;  ///< heading from the GPS course above this speed
   double heading_sigma_deg = 2.0;     ///< floor on the heading σ (sideslip, wind crab)
   double accel_average_s = 0.5;       ///< specific force averaged over this long for roll/pitch
@@ -278,6 +278,7 @@ class Navigator {
     bool accepted;
   };
   std::deque<Innovation> innovations_;
+  int health_counter_ = 0;
 
   NavStatus status_ = NavStatus::kInitialising;
   InitSource init_source_ = InitSource::kNone;

@@ -74,6 +74,7 @@ void ImuSimOptions::Validate(const std::string& where) const {
 void GpsSimOptions::Validate(const std::string& where) const {
   RequirePositive(rate_hz, where, "rate_hz");
   RequireNonNegative(sigma_horizontal_m, where, "sigma_horizontal_m");
+  RequireNonNegative(latency_s, where, "latency_s");
   RequireNonNegative(sigma_vertical_m, where, "sigma_vertical_m");
   RequireNonNegative(available_from_s, where, "available_from_s");
   RequireFinite(available_until_s, where, "available_until_s");
@@ -215,6 +216,7 @@ Dataset Simulate(const SimOptions& options, std::uint64_t seed,
   data.name = options.scenario;
   data.g_N = options.g_N;
   data.imu_noise = imu.noise;
+  data.gps_latency_s = options.gps.latency_s;
   data.imu.reserve(samples);
   data.truth.reserve(samples);
 
