@@ -96,6 +96,7 @@ void NavInitOptions::Validate(const std::string& where) const {
   RequirePositive(static_gyro_tol_rps, where + ".static_gyro_tol_rps");
   RequirePositive(static_yaw_sigma_deg, where + ".static_yaw_sigma_deg");
   RequirePositive(static_velocity_sigma_mps, where + ".static_velocity_sigma_mps");
+  RequirePositive(moving_velocity_sigma_mps, where + ".moving_velocity_sigma_mps");
 }
 
 void DivergenceOptions::Validate(const std::string& where) const {
@@ -344,6 +345,7 @@ void Navigator::ProcessImu(const ImuSample& imu) {
       est_->Propagate(imu);
       return;
     }
+    if (init_imu_.empty() && StartFromLookAhead(imu)) return;
     init_imu_.push_back(imu);
     const double keep_s = std::max({options_.init.static_s, options_.init.accel_average_s,
                                     options_.init.gps_window_s}) + 0.5;
@@ -535,6 +537,38 @@ void Navigator::Restart(const std::string& reason) {
   if (status_ != NavStatus::kDiverged) SetStatus(NavStatus::kInitialising);
 }
 
+// The tilt error of an alignment R̂ u_N = f_B: δθ = J (δβ_a + n_f + R̂ δu), J = −[f]×/|f|²
+// (left attitude error in B, math.md §3.1), so the tilt is correlated with the accelerometer
+// bias exactly as the filter will need to separate them.
+Matrix15d Navigator::InitialCovariance(const Vector3d& f_B, const Matrix3d& R_BN,
+                                       const Matrix3d& S_u, double sigma_f, double sigma_yaw,
+                                       const Matrix3d& P_p, const Matrix3d& P_v_N,
+                                       double sigma_bw) const {
+  const InitialSigmas& s0 = est_options_.initial;
+  const Vector3d g_N = est_options_.g_N;
+  Matrix15d P = Matrix15d::Zero();
+  const Matrix3d J = -Skew(f_B) / f_B.squaredNorm();
+  const Matrix3d P_ba = Matrix3d::Identity() * s0.beta_a_mps2 * s0.beta_a_mps2;
+  const Matrix3d S_w = P_ba + Matrix3d::Identity() * sigma_f * sigma_f + R_BN * S_u * R_BN.transpose();
+  const Vector3d yaw_axis = (R_BN * (-g_N)).normalized();
+  P.block<3, 3>(I::kP, I::kP) = P_p;
+  P.block<3, 3>(I::kTheta, I::kTheta) =
+      J * S_w * J.transpose() + sigma_yaw * sigma_yaw * yaw_axis * yaw_axis.transpose();
+  P.block<3, 3>(I::kTheta, I::kBetaA) = J * P_ba;
+  P.block<3, 3>(I::kBetaA, I::kTheta) = (J * P_ba).transpose();
+  P.block<3, 3>(I::kBetaA, I::kBetaA) = P_ba;
+  P.block<3, 3>(I::kBetaW, I::kBetaW) = Matrix3d::Identity() * sigma_bw * sigma_bw;
+  if (est_options_.velocity_error_frame() == VelocityErrorFrame::kWorld) {
+    P.block<3, 3>(I::kV, I::kV) = P_v_N;
+  } else {
+    P.block<3, 3>(I::kV, I::kV) = R_BN * P_v_N * R_BN.transpose();  // attitude coupling dropped
+  }
+  // A tiny floor keeps P positive definite where a direction has no uncertainty by
+  // construction (e.g. tilt about f).
+  P.diagonal().array() += 1e-12;
+  return Matrix15d(0.5 * (P + P.transpose()));
+}
+
 void Navigator::TryInitialise() {
   const NavInitOptions& o = options_.init;
   const Vector3d g_N = est_options_.g_N;
@@ -577,34 +611,7 @@ void Navigator::TryInitialise() {
     return n;
   };
 
-  // The tilt error of an alignment R̂ u_N = f_B: δθ = J (δβ_a + n_f + R̂ δu), J = −[f]×/|f|²
-  // (left attitude error in B, math.md §3.1), so the tilt is correlated with the accelerometer
-  // bias exactly as the filter will need to separate them.
-  auto initial_covariance = [&](const Vector3d& f_B, const Matrix3d& R_BN, const Matrix3d& S_u,
-                                double sigma_f, double sigma_yaw, const Matrix3d& P_p,
-                                const Matrix3d& P_v_N, double sigma_bw) {
-    Matrix15d P = Matrix15d::Zero();
-    const Matrix3d J = -Skew(f_B) / f_B.squaredNorm();
-    const Matrix3d P_ba = Matrix3d::Identity() * s0.beta_a_mps2 * s0.beta_a_mps2;
-    const Matrix3d S_w = P_ba + Matrix3d::Identity() * sigma_f * sigma_f + R_BN * S_u * R_BN.transpose();
-    const Vector3d yaw_axis = (R_BN * (-g_N)).normalized();
-    P.block<3, 3>(I::kP, I::kP) = P_p;
-    P.block<3, 3>(I::kTheta, I::kTheta) =
-        J * S_w * J.transpose() + sigma_yaw * sigma_yaw * yaw_axis * yaw_axis.transpose();
-    P.block<3, 3>(I::kTheta, I::kBetaA) = J * P_ba;
-    P.block<3, 3>(I::kBetaA, I::kTheta) = (J * P_ba).transpose();
-    P.block<3, 3>(I::kBetaA, I::kBetaA) = P_ba;
-    P.block<3, 3>(I::kBetaW, I::kBetaW) = Matrix3d::Identity() * sigma_bw * sigma_bw;
-    if (est_options_.velocity_error_frame() == VelocityErrorFrame::kWorld) {
-      P.block<3, 3>(I::kV, I::kV) = P_v_N;
-    } else {
-      P.block<3, 3>(I::kV, I::kV) = R_BN * P_v_N * R_BN.transpose();  // attitude coupling dropped
-    }
-    // A tiny floor keeps P positive definite where a direction has no uncertainty by
-    // construction (e.g. tilt about f).
-    P.diagonal().array() += 1e-12;
-    return Matrix15d(0.5 * (P + P.transpose()));
-  };
+
 
   // In flight with GPS: quadratic fit p(τ) = p + v τ + ½ a τ² (τ = t − t_last) per axis over the
   // window's fixes (their velocity too, when they carry one).
@@ -665,7 +672,7 @@ void Navigator::TryInitialise() {
       const double perp_var = (P_v(0, 0) + P_v(1, 1) + P_v(2, 2)) / 3.0;
       const double sigma_yaw = std::sqrt(perp_var / v_h.squaredNorm() +
                                          std::pow(o.heading_sigma_deg * kDegToRad, 2));
-      const Matrix15d P0 = initial_covariance(f_B, R_BN, P_a, sigma_f, sigma_yaw, P_p, P_v,
+      const Matrix15d P0 = InitialCovariance(f_B, R_BN, P_a, sigma_f, sigma_yaw, P_p, P_v,
                                               s0.beta_w_rps);
       StartFilter(x0, &P0, InitSource::kGps);
       est_->Propagate(last_imu);  // holds the input of the sample the filter starts at
@@ -683,33 +690,88 @@ void Navigator::TryInitialise() {
         f_std.maxCoeff() > o.static_accel_tol_mps2 || w_std.maxCoeff() > o.static_gyro_tol_rps) {
       return;
     }
-    // Yaw is the gauge: body x towards N's first horizontal axis.
-    const Vector3d up = -g_N / g;
-    Vector3d h = Vector3d::UnitX() - up.x() * up;
-    if (h.norm() < 0.1) h = Vector3d::UnitY() - up.y() * up;
-    const Matrix3d R_BN = Triad(f_B, -g_N, Vector3d::UnitX(), h);
-    NominalState x0;
-    x0.t_ns = t_k;
-    x0.q_BN = Eigen::Quaterniond(R_BN).normalized();
-    x0.beta_w = w_B;  // at rest the gyro measures its bias (the Earth's rate is left in σ)
-    Matrix3d P_p = Matrix3d::Identity() * s0.p_m * s0.p_m;
-    if (!init_gps_.empty()) {
-      Vector3d mean = Vector3d::Zero();
-      for (const GpsFix& f : init_gps_) mean += f.p_N;
-      x0.p_NB = mean / static_cast<double>(init_gps_.size()) -
-                R_BN.transpose() * est_options_.gps.lever_arm_B;
-      P_p = init_gps_.back().R_p;
-    }
-    const double sv = o.static_velocity_sigma_mps;
-    const double sigma_f = na / std::sqrt(span_s);
-    constexpr double kEarthRate = 7.292115e-5;  // rad/s
-    const double sigma_bw = std::sqrt(ng * ng / span_s + kEarthRate * kEarthRate);
-    const Matrix15d P0 = initial_covariance(f_B, R_BN, Matrix3d::Zero(), sigma_f,
-                                            o.static_yaw_sigma_deg * kDegToRad, P_p,
-                                            Matrix3d::Identity() * sv * sv, sigma_bw);
-    StartFilter(x0, &P0, InitSource::kStatic);
-    est_->Propagate(last_imu);
+    StartStatic(last_imu, f_B, w_B, f_std, span_s, n, /*at_rest=*/true);
   }
+}
+
+bool Navigator::StartFromLookAhead(const ImuSample& first) {
+  // Without GPS in sight, the filter can start at the very first sample: the IMU samples of
+  // the delay window ahead of the horizon are already buffered. Their mean specific force,
+  // rotated into the first body frame with the gyro (R_BkBj = Π Exp(ω dt)), gives roll and
+  // pitch when it is close to |g| (a vehicle at rest or hovering: not accelerating).
+  const NavInitOptions& o = options_.init;
+  if (o.mode == "gps" || !init_gps_.empty()) return false;
+  for (const auto& item : buffer_) {
+    if (item->rank == 1) return false;  // a fix is coming: the GPS initialisation will do
+  }
+  if (pending_imu_.empty()) return false;
+  const double span_s = ToSeconds(pending_imu_.back().t_ns - first.t_ns);
+  if (span_s < 0.5 * options_.delay_window_s || span_s <= 0.0) return false;
+  Matrix3d M = Matrix3d::Identity();
+  Vector3d sf = first.a_B, sw = first.w_B;
+  Vector3d sf2 = first.a_B.cwiseProduct(first.a_B), sw2 = first.w_B.cwiseProduct(first.w_B);
+  const ImuSample* prev = &first;
+  int n = 1;
+  for (const ImuSample& s : pending_imu_) {
+    M = M * Exp(prev->w_B * ToSeconds(s.t_ns - prev->t_ns));
+    const Vector3d f = M * s.a_B;
+    sf += f;
+    sf2 += f.cwiseProduct(f);
+    sw += s.w_B;
+    sw2 += s.w_B.cwiseProduct(s.w_B);
+    prev = &s;
+    ++n;
+  }
+  const Vector3d f_B = sf / n, w_B = sw / n;
+  const Vector3d f_std = (sf2 / n - f_B.cwiseProduct(f_B)).cwiseMax(0.0).cwiseSqrt();
+  const Vector3d w_std = (sw2 / n - w_B.cwiseProduct(w_B)).cwiseMax(0.0).cwiseSqrt();
+  const double g = est_options_.g_N.norm();
+  if (std::abs(f_B.norm() - g) > o.static_accel_tol_mps2) return false;
+  const bool at_rest =
+      f_std.maxCoeff() <= o.static_accel_tol_mps2 && w_std.maxCoeff() <= o.static_gyro_tol_rps;
+  StartStatic(first, f_B, w_B, f_std, span_s, n, at_rest);
+  return true;
+}
+
+void Navigator::StartStatic(const ImuSample& at, const Vector3d& f_B, const Vector3d& w_B,
+                            const Vector3d& f_std, double span_s, int n, bool at_rest) {
+  const NavInitOptions& o = options_.init;
+  const Vector3d g_N = est_options_.g_N;
+  const InitialSigmas& s0 = est_options_.initial;
+  // Yaw is the gauge: body x towards N's first horizontal axis.
+  const Vector3d up = -g_N.normalized();
+  Vector3d h = Vector3d::UnitX() - up.x() * up;
+  if (h.norm() < 0.1) h = Vector3d::UnitY() - up.y() * up;
+  const Matrix3d R_BN = Triad(f_B, -g_N, Vector3d::UnitX(), h);
+  NominalState x0;
+  x0.t_ns = at.t_ns;
+  x0.q_BN = Eigen::Quaterniond(R_BN).normalized();
+  Matrix3d P_p = Matrix3d::Identity() * s0.p_m * s0.p_m;
+  if (!init_gps_.empty()) {
+    Vector3d mean = Vector3d::Zero();
+    for (const GpsFix& f : init_gps_) mean += f.p_N;
+    x0.p_NB = mean / static_cast<double>(init_gps_.size()) -
+              R_BN.transpose() * est_options_.gps.lever_arm_B;
+    P_p = init_gps_.back().R_p;
+  }
+  // At rest the gyro measures its bias (σ: its noise over the period and the Earth's rate, not
+  // modelled); vibrating or hovering, the mean rate is not the bias and the prior stays.
+  constexpr double kEarthRate = 7.292115e-5;  // rad/s
+  const double ng = imu_noise_.gyro_noise_density;
+  double sigma_bw = s0.beta_w_rps;
+  if (at_rest) {
+    x0.beta_w = w_B;
+    sigma_bw = std::sqrt(ng * ng / span_s + kEarthRate * kEarthRate);
+  }
+  const double sv = at_rest ? o.static_velocity_sigma_mps : o.moving_velocity_sigma_mps;
+  // The noise of the mean specific force: the white noise, or the vibration when larger.
+  const double sigma_f = std::max(imu_noise_.accel_noise_density / std::sqrt(span_s),
+                                  f_std.maxCoeff() / std::sqrt(static_cast<double>(n)));
+  const Matrix15d P0 = InitialCovariance(f_B, R_BN, Matrix3d::Zero(), sigma_f,
+                                         o.static_yaw_sigma_deg * kDegToRad, P_p,
+                                         Matrix3d::Identity() * sv * sv, sigma_bw);
+  StartFilter(x0, &P0, InitSource::kStatic);
+  est_->Propagate(at);
 }
 
 void Navigator::RepredictOutput() {

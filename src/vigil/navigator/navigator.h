@@ -76,6 +76,8 @@ struct NavInitOptions {
   double static_gyro_tol_rps = 0.02;   ///< max std of ω while stationary, rad/s
   double static_yaw_sigma_deg = 10.0;  ///< yaw σ after static alignment (the gauge without GPS)
   double static_velocity_sigma_mps = 0.02;  ///< velocity σ of a vehicle at rest, m/s
+  /// Velocity σ when the IMU is not at rest but not accelerating (vibrating, hovering), m/s.
+  double moving_velocity_sigma_mps = 0.5;
 
   template <class V>
   void Visit(V& v) {
@@ -89,6 +91,8 @@ struct NavInitOptions {
     v("static_gyro_tol_rps", static_gyro_tol_rps, "stationary: max std of ω, rad/s");
     v("static_yaw_sigma_deg", static_yaw_sigma_deg, "yaw σ after static alignment, deg");
     v("static_velocity_sigma_mps", static_velocity_sigma_mps, "velocity σ at rest, m/s");
+    v("moving_velocity_sigma_mps", moving_velocity_sigma_mps,
+      "velocity σ of a static start that vibrates or hovers, m/s");
   }
   void Validate(const std::string& where) const;
 };
@@ -229,6 +233,15 @@ class Navigator {
   void ProcessGps(const GpsFix& fix);
   void ProcessFrame(const CameraFrame& frame);
   void TryInitialise();
+  /// Starts at the first sample from the look-ahead of the delay window (no GPS in sight).
+  bool StartFromLookAhead(const ImuSample& first);
+  void StartStatic(const ImuSample& at, const Eigen::Vector3d& f_B, const Eigen::Vector3d& w_B,
+                   const Eigen::Vector3d& f_std, double span_s, int n, bool at_rest);
+  /// P0 of an alignment R_BN f = u (docs/estimator.md "Initialisation").
+  Matrix15d InitialCovariance(const Eigen::Vector3d& f_B, const Eigen::Matrix3d& R_BN,
+                              const Eigen::Matrix3d& S_u, double sigma_f, double sigma_yaw,
+                              const Eigen::Matrix3d& P_p, const Eigen::Matrix3d& P_v_N,
+                              double sigma_bw) const;
   void StartFilter(const NominalState& x0, const Eigen::Matrix<double, 15, 15>* P0,
                    InitSource source);
   void Report(const UpdateReport& report);

@@ -70,6 +70,8 @@ void Stream(const Dataset& data, Navigator& nav, double latency_s) {
     while (g < data.gps.size() && data.gps[g].t_ns + lat <= imu.t_ns) nav.Push(data.gps[g++]);
     nav.Push(imu);
   }
+  // Fixes valid before the last IMU sample that arrive after it: still delivered.
+  while (g < data.gps.size() && data.gps[g].t_ns <= data.imu.back().t_ns) nav.Push(data.gps[g++]);
   nav.Flush();
 }
 
@@ -108,11 +110,15 @@ TEST(Navigator, FixLaterThanTheWindowIsRefusedWithAReason) {
   Stream(data, nav, 0.5);  // window 0.3 s
   EXPECT_EQ(nav.init_source(), InitSource::kTruth);
   EXPECT_GT(nav.stats().gps_pushed, 40);
-  EXPECT_EQ(nav.stats().gps_refused, nav.stats().gps_pushed);
+  // All refused but the ones valid within the last window, which Stream delivers after the last
+  // IMU sample (they are then no older than the horizon).
+  EXPECT_GE(nav.stats().gps_refused, nav.stats().gps_pushed - 2);
   ASSERT_FALSE(sink.refusals.empty());
   EXPECT_NE(sink.refusals.front().reason.find("delay_window_s"), std::string::npos);
-  for (const UpdateReport& u : sink.updates) EXPECT_NE(u.kind, MeasurementKind::kGpsPosition);
-  EXPECT_EQ(nav.status(), NavStatus::kDeadReckoning);
+  const TimeNs t_end = data.imu.back().t_ns;
+  for (const UpdateReport& u : sink.updates) {
+    if (u.kind == MeasurementKind::kGpsPosition) EXPECT_GT(u.t_ns, t_end - FromSeconds(0.3));
+  }
 }
 
 TEST(Navigator, RefusesBrokenInputWithoutFusingIt) {
@@ -165,7 +171,7 @@ TEST(Navigator, RefusesBrokenInputWithoutFusingIt) {
 }
 
 TEST(Navigator, ShortImuGapIsBridgedALongOneRestarts) {
-  const Config c = ShortGpsFlight(12.0);
+  const Config c = ShortGpsFlight(16.0);  // 4 s of fixes after the restart to start again
   const Dataset data = Simulate(c.sim, 104);
   EstimatorOptions eo = c.estimator;
   eo.g_N = data.g_N;
@@ -275,9 +281,17 @@ TEST(Navigator, StaticAlignmentWithoutGpsEstimatesTiltAndGyroBias) {
   EXPECT_EQ(nav.status(), NavStatus::kDeadReckoning);
 }
 
+TEST(Navigator, ImuWithAbsurdNoiseIsRefusedNotFused) {
+  Config c = ShortGpsFlight(20.0);
+  c.sim.imu.noise.accel_noise_density *= 1000.0;  // 1000 m/s² per sample: beyond max_accel_mps2
+  const RunRecord rec = RunScenario(c, 108);
+  EXPECT_GT(rec.metrics.imu_refused, 1000);
+  EXPECT_EQ(rec.metrics.status_final, "initialising");  // never enough sane samples to start
+}
+
 TEST(Navigator, BrokenImuIsDetectedAsDivergence) {
   Config c = ShortGpsFlight(40.0);
-  c.sim.imu.noise.accel_noise_density *= 1000.0;  // the filter still believes the nominal noise
+  c.sim.imu.noise.gyro_noise_density *= 1000.0;  // 100 °/s per sample; the filter believes 0.1
   c.estimator.imu_noise_from_dataset = false;
   const RunRecord rec = RunScenario(c, 106);
   EXPECT_EQ(rec.metrics.status_final, "diverged");

@@ -207,6 +207,10 @@ RunRecord RunFilter(const Dataset& data, const Config& config, const ProgressFn&
       progress(static_cast<double>(k - k0) / static_cast<double>(n - k0));
     }
   }
+  // Fixes valid within the run that arrive after its last IMU sample are still delivered.
+  while (fuse_gps && g < data.gps.size() && data.gps[g].t_ns <= data.imu[n - 1].t_ns) {
+    nav.Push(data.gps[g++]);
+  }
   nav.Flush();
   if (progress) progress(1.0);
 
