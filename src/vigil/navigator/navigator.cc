@@ -53,6 +53,12 @@ const char* ToString(SensorKind kind) {
 
 namespace {
 
+// A measurement may arrive before the IMU sample of its own instant (the runner pushes them
+// so): allow one IMU gap beyond the window, which may be 0.
+TimeNs AheadTolerance(const NavigatorOptions& o) {
+  return FromSeconds(std::max(o.delay_window_s, o.max_imu_gap_s));
+}
+
 void RequirePositive(double value, const std::string& key) {
   if (!std::isfinite(value) || value <= 0.0) {
     throw InputError(key + " must be positive and finite, got " + std::to_string(value));
@@ -265,7 +271,7 @@ void Navigator::Push(const GpsFix& fix) {
                " s old, beyond navigator.delay_window_s");
     return;
   }
-  if (newest_imu_ && fix.t_ns > newest_imu_->t_ns + FromSeconds(options_.delay_window_s)) {
+  if (newest_imu_ && fix.t_ns > newest_imu_->t_ns + AheadTolerance(options_)) {
     Refuse(fix.t_ns, SensorKind::kGps, "fix time stamp ahead of the IMU by more than the window");
     return;
   }
@@ -289,7 +295,7 @@ void Navigator::Push(const CameraFrame& frame) {
     Refuse(frame.t_ns, SensorKind::kCamera, "frame older than navigator.delay_window_s");
     return;
   }
-  if (newest_imu_ && frame.t_ns > newest_imu_->t_ns + FromSeconds(options_.delay_window_s)) {
+  if (newest_imu_ && frame.t_ns > newest_imu_->t_ns + AheadTolerance(options_)) {
     Refuse(frame.t_ns, SensorKind::kCamera, "frame time stamp ahead of the IMU by more than the window");
     return;
   }
@@ -376,6 +382,8 @@ void Navigator::ProcessGps(const GpsFix& fix) {
   if (gate_) {
     est_->PropagateTo(fix.t_ns);
     fuse = gate_->ShouldFuse(fix, *est_);
+    // The gate may change the filter itself (covariance inflation, ramped re-admission).
+    out_stale_ = true;
   }
   if (!fuse) return;
   for (const UpdateReport& r : est_->UpdateGps(fix)) {

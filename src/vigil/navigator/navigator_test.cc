@@ -117,7 +117,9 @@ TEST(Navigator, FixLaterThanTheWindowIsRefusedWithAReason) {
   EXPECT_NE(sink.refusals.front().reason.find("delay_window_s"), std::string::npos);
   const TimeNs t_end = data.imu.back().t_ns;
   for (const UpdateReport& u : sink.updates) {
-    if (u.kind == MeasurementKind::kGpsPosition) EXPECT_GT(u.t_ns, t_end - FromSeconds(0.3));
+    if (u.kind == MeasurementKind::kGpsPosition) {
+      EXPECT_GT(u.t_ns, t_end - FromSeconds(0.3));
+    }
   }
 }
 
