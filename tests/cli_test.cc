@@ -113,7 +113,9 @@ TEST(Cli, MalformedDatasetNamesFileAndLine) {
   r = Vigil("run --dataset " + dir.string() + " --out " + (dir / "out").string());
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_TRUE(Contains(r.output, line_ref)) << r.output;
-  write_with(row, lines[row - 1]);
+  // A repeated time stamp with other values (an exact repeat of a row is dropped and reported).
+  write_with(row, lines[row - 1].substr(0, lines[row - 1].find(',')) +
+                      lines[row].substr(lines[row].find(',')));
   r = Vigil("run --dataset " + dir.string() + " --out " + (dir / "out").string());
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_TRUE(Contains(r.output, line_ref)) << r.output;
@@ -172,8 +174,10 @@ TEST(Cli, SimulatedDatasetReplaysLikeTheScenario) {
   ASSERT_EQ(direct.exit_code, 0) << direct.output;
   std::ifstream a(dir / "disk" / "metrics.json"), b(dir / "direct" / "metrics.json");
   const nlohmann::json ma = nlohmann::json::parse(a), mb = nlohmann::json::parse(b);
+  // The dataset's GPS is geodetic (vigil simulate writes WGS-84 fixes): the conversion to N and
+  // back perturbs each fix at the 1e-9 m level, which the filter carries to a few µm.
   EXPECT_NEAR(ma["e2d_final_m"].get<double>(), mb["e2d_final_m"].get<double>(),
-              1e-6 * (1.0 + mb["e2d_final_m"].get<double>()));
+              1e-5 * (1.0 + mb["e2d_final_m"].get<double>()));
 }
 
 TEST(Cli, EurocRunUsesItsCameraImagesByDefault) {
