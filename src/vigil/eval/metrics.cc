@@ -14,33 +14,6 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-/// Unit "down" direction of gravity; throws for a zero vector (a config error upstream).
-Eigen::Vector3d GravityDirection(const Eigen::Vector3d& g_N) {
-  const double norm = g_N.norm();
-  if (!(norm > 0.0) || !std::isfinite(norm)) {
-    throw InputError("metrics: g_N must be a finite non-zero vector");
-  }
-  return g_N / norm;
-}
-
-Eigen::Vector3d Horizontal(const Eigen::Vector3d& v, const Eigen::Vector3d& g_hat) {
-  return v - v.dot(g_hat) * g_hat;
-}
-
-/// eᵀ P⁻¹ e, NaN when P is not positive definite to working precision.
-double Nees(const Eigen::Vector3d& e, const Eigen::Matrix3d& P) {
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(0.5 * (P + P.transpose()));
-  if (eig.info() != Eigen::Success) return kNaN;
-  const Eigen::Vector3d lambda = eig.eigenvalues();  // ascending
-  if (!(lambda[0] > 1e-12 * lambda[2]) || !(lambda[0] > 0.0)) return kNaN;
-  const Eigen::Vector3d u = eig.eigenvectors().transpose() * e;
-  return (u.array().square() / lambda.array()).sum();
-}
-
-Eigen::Vector3d SqrtDiagonal(const Eigen::Matrix3d& P) {
-  return P.diagonal().cwiseMax(0.0).cwiseSqrt();
-}
-
 /// Cumulative horizontal path length of the truth at each of its samples.
 std::vector<double> CumulativePath(const std::vector<TruthSample>& truth,
                                    const Eigen::Vector3d& g_hat) {
@@ -96,6 +69,31 @@ double MeanOfFinite(const std::vector<double>& values) {
 }
 
 }  // namespace
+
+Eigen::Vector3d GravityDirection(const Eigen::Vector3d& g_N) {
+  const double norm = g_N.norm();
+  if (!(norm > 0.0) || !std::isfinite(norm)) {
+    throw InputError("metrics: g_N must be a finite non-zero vector");
+  }
+  return g_N / norm;
+}
+
+Eigen::Vector3d Horizontal(const Eigen::Vector3d& v, const Eigen::Vector3d& g_hat) {
+  return v - v.dot(g_hat) * g_hat;
+}
+
+double Nees(const Eigen::Vector3d& e, const Eigen::Matrix3d& P) {
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(0.5 * (P + P.transpose()));
+  if (eig.info() != Eigen::Success) return kNaN;
+  const Eigen::Vector3d lambda = eig.eigenvalues();  // ascending
+  if (!(lambda[0] > 1e-12 * lambda[2]) || !(lambda[0] > 0.0)) return kNaN;
+  const Eigen::Vector3d u = eig.eigenvectors().transpose() * e;
+  return (u.array().square() / lambda.array()).sum();
+}
+
+Eigen::Vector3d SqrtDiagonal(const Eigen::Matrix3d& P) {
+  return P.diagonal().cwiseMax(0.0).cwiseSqrt();
+}
 
 Eigen::Vector3d HorizontalPart(const Eigen::Vector3d& v, const Eigen::Vector3d& g_N) {
   return Horizontal(v, GravityDirection(g_N));

@@ -11,6 +11,15 @@
 
 namespace vigil {
 
+/// Unit "down" direction of gravity; throws InputError for a zero or non-finite g_N.
+Eigen::Vector3d GravityDirection(const Eigen::Vector3d& g_N);
+/// The part of v perpendicular to the unit vector g_hat.
+Eigen::Vector3d Horizontal(const Eigen::Vector3d& v, const Eigen::Vector3d& g_hat);
+/// eᵀ P⁻¹ e (3 dof), NaN when P is not positive definite to working precision.
+double Nees(const Eigen::Vector3d& e, const Eigen::Matrix3d& P);
+/// √diag(P), negative entries clamped to 0.
+Eigen::Vector3d SqrtDiagonal(const Eigen::Matrix3d& P);
+
 /// The part of v perpendicular to g_N (the horizontal part). g_N must be non-zero.
 Eigen::Vector3d HorizontalPart(const Eigen::Vector3d& v, const Eigen::Vector3d& g_N);
 

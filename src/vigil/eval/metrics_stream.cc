@@ -14,32 +14,6 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-Eigen::Vector3d GravityDirection(const Eigen::Vector3d& g_N) {
-  const double norm = g_N.norm();
-  if (!(norm > 0.0) || !std::isfinite(norm)) {
-    throw InputError("metrics: g_N must be a finite non-zero vector");
-  }
-  return g_N / norm;
-}
-
-Eigen::Vector3d Horizontal(const Eigen::Vector3d& v, const Eigen::Vector3d& g_hat) {
-  return v - v.dot(g_hat) * g_hat;
-}
-
-// The same NEES as ComputeErrors (metrics.cc): NaN unless P is positive definite.
-double Nees(const Eigen::Vector3d& e, const Eigen::Matrix3d& P) {
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(0.5 * (P + P.transpose()));
-  if (eig.info() != Eigen::Success) return kNaN;
-  const Eigen::Vector3d lambda = eig.eigenvalues();
-  if (!(lambda[0] > 1e-12 * lambda[2]) || !(lambda[0] > 0.0)) return kNaN;
-  const Eigen::Vector3d u = eig.eigenvectors().transpose() * e;
-  return (u.array().square() / lambda.array()).sum();
-}
-
-Eigen::Vector3d SqrtDiagonal(const Eigen::Matrix3d& P) {
-  return P.diagonal().cwiseMax(0.0).cwiseSqrt();
-}
-
 double Fraction(TimeNs t, TimeNs a, TimeNs c) {
   return static_cast<double>(t - a) / static_cast<double>(c - a);
 }

@@ -399,7 +399,9 @@ TEST(IntegrityGate, MonitorWithACorruptedCameraIsDegradedDeclaresNothingAndNavig
     ASSERT_NE(x.event, IntegrityEvent::kSpoofing) << "at t = " << ToSeconds(x.t_ns) << " s";
     // Corrupted features that still pass the monitor's gates can leave it consistent with GPS
     // for a window (healthy again); either way genuine GPS keeps being fused.
-    if (x.t_ns > 40 * kSecond) EXPECT_TRUE(x.fuse) << "at t = " << ToSeconds(x.t_ns) << " s";
+    if (x.t_ns > 40 * kSecond) {
+      EXPECT_TRUE(x.fuse) << "at t = " << ToSeconds(x.t_ns) << " s";
+    }
   }
   EXPECT_NEAR(r.metrics.e2d_final_m, n.metrics.e2d_final_m, 0.1);
   EXPECT_NEAR(r.metrics.e2d_max_m, n.metrics.e2d_max_m, 0.2);
