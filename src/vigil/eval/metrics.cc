@@ -99,6 +99,33 @@ Eigen::Vector3d HorizontalPart(const Eigen::Vector3d& v, const Eigen::Vector3d& 
   return Horizontal(v, GravityDirection(g_N));
 }
 
+ErrorSample ErrorAt(const EstimateSample& est, const Eigen::Vector3d& p_NB,
+                    const Eigen::Vector3d& v_N, const Eigen::Quaterniond& q_BN, double d,
+                    const Eigen::Vector3d& g_hat) {
+  ErrorSample e;
+  e.t_ns = est.t_ns;
+  e.d_m = d;
+  e.err_p_N = est.p_NB - p_NB;
+  e.err_v_N = est.v_N - v_N;
+  e.err_theta_B = AttitudeError(q_BN.normalized(), est.q_BN.normalized());
+  e.e2d_m = Horizontal(e.err_p_N, g_hat).norm();
+  e.drift_pct = d < 1e-9 ? kNaN : 100.0 * e.e2d_m / d;
+  if (est.has_covariance) {
+    e.sigma_p_N = SqrtDiagonal(est.P_p);
+    e.sigma_v_N = SqrtDiagonal(est.P_v_N);
+    e.sigma_theta_B = SqrtDiagonal(est.P_theta);
+    e.nees_pos = Nees(e.err_p_N, est.P_p);
+    e.nees_att = Nees(e.err_theta_B, est.P_theta);
+  } else {
+    e.sigma_p_N.setConstant(kNaN);
+    e.sigma_v_N.setConstant(kNaN);
+    e.sigma_theta_B.setConstant(kNaN);
+    e.nees_pos = kNaN;
+    e.nees_att = kNaN;
+  }
+  return e;
+}
+
 std::vector<ErrorSample> ComputeErrors(const std::vector<TruthSample>& truth,
                                        const std::vector<EstimateSample>& estimate,
                                        const Eigen::Vector3d& g_N) {
@@ -124,28 +151,7 @@ std::vector<ErrorSample> ComputeErrors(const std::vector<TruthSample>& truth,
       d += b.frac * Horizontal(c.p_NB - a.p_NB, g_hat).norm();
     }
 
-    ErrorSample e;
-    e.t_ns = est.t_ns;
-    e.d_m = d;
-    e.err_p_N = est.p_NB - p_NB;
-    e.err_v_N = est.v_N - v_N;
-    e.err_theta_B = AttitudeError(q_BN.normalized(), est.q_BN.normalized());
-    e.e2d_m = Horizontal(e.err_p_N, g_hat).norm();
-    e.drift_pct = d < 1e-9 ? kNaN : 100.0 * e.e2d_m / d;
-    if (est.has_covariance) {
-      e.sigma_p_N = SqrtDiagonal(est.P_p);
-      e.sigma_v_N = SqrtDiagonal(est.P_v_N);
-      e.sigma_theta_B = SqrtDiagonal(est.P_theta);
-      e.nees_pos = Nees(e.err_p_N, est.P_p);
-      e.nees_att = Nees(e.err_theta_B, est.P_theta);
-    } else {
-      e.sigma_p_N.setConstant(kNaN);
-      e.sigma_v_N.setConstant(kNaN);
-      e.sigma_theta_B.setConstant(kNaN);
-      e.nees_pos = kNaN;
-      e.nees_att = kNaN;
-    }
-    errors.push_back(e);
+    errors.push_back(ErrorAt(est, p_NB, v_N, q_BN, d, g_hat));
   }
   return errors;
 }

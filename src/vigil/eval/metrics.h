@@ -19,6 +19,11 @@ Eigen::Vector3d Horizontal(const Eigen::Vector3d& v, const Eigen::Vector3d& g_ha
 double Nees(const Eigen::Vector3d& e, const Eigen::Matrix3d& P);
 /// √diag(P), negative entries clamped to 0.
 Eigen::Vector3d SqrtDiagonal(const Eigen::Matrix3d& P);
+/// The error sample of `est` against the truth (p_NB, v_N, q_BN) at its time, with the
+/// horizontal path length d flown so far and the unit gravity direction g_hat (ComputeErrors).
+ErrorSample ErrorAt(const EstimateSample& est, const Eigen::Vector3d& p_NB,
+                    const Eigen::Vector3d& v_N, const Eigen::Quaterniond& q_BN, double d,
+                    const Eigen::Vector3d& g_hat);
 
 /// The part of v perpendicular to g_N (the horizontal part). g_N must be non-zero.
 Eigen::Vector3d HorizontalPart(const Eigen::Vector3d& v, const Eigen::Vector3d& g_N);

@@ -48,26 +48,7 @@ ErrorStream::Paired ErrorStream::Pair(const EstimateSample& est, const TruthSamp
     s.beta_a = (1.0 - frac) * a.beta_a + frac * c->beta_a;
     s.beta_w = (1.0 - frac) * a.beta_w + frac * c->beta_w;
   }
-  ErrorSample& e = out.error;
-  e.t_ns = est.t_ns;
-  e.d_m = d;
-  e.err_p_N = est.p_NB - p_NB;
-  e.err_v_N = est.v_N - v_N;
-  e.err_theta_B = AttitudeError(q_BN.normalized(), est.q_BN.normalized());
-  e.e2d_m = Horizontal(e.err_p_N, g_hat_).norm();
-  e.drift_pct = d < 1e-9 ? kNaN : 100.0 * e.e2d_m / d;
-  if (est.has_covariance) {
-    e.sigma_p_N = SqrtDiagonal(est.P_p);
-    e.sigma_v_N = SqrtDiagonal(est.P_v_N);
-    e.sigma_theta_B = SqrtDiagonal(est.P_theta);
-    e.nees_pos = Nees(e.err_p_N, est.P_p);
-    e.nees_att = Nees(e.err_theta_B, est.P_theta);
-  } else {
-    e.sigma_p_N.setConstant(kNaN);
-    e.sigma_v_N.setConstant(kNaN);
-    e.sigma_theta_B.setConstant(kNaN);
-    e.nees_pos = e.nees_att = kNaN;
-  }
+  out.error = ErrorAt(est, p_NB, v_N, q_BN, d, g_hat_);
   return out;
 }
 
