@@ -19,7 +19,8 @@ McCaseResult GpsWholeFlight(const std::string& scenario) {
   mc.name = scenario + " / gps";
   mc.config.sim.scenario = scenario;
   mc.config.sim.gps.available_until_s = -1.0;  // GPS for the whole flight
-  mc.config.run.perturb_initial_state = true;  // initial errors drawn from P0
+  mc.config.run.init_source = "truth";
+  mc.config.run.perturb_initial_state = true;  // initial errors drawn from P0 around the truth
   // The GPS-aided ESKF alone: no camera (the visual mode has its own test).
   mc.config.sim.camera_sim.enabled = false;
   mc.config.estimator.visual.mode = "none";

@@ -88,6 +88,7 @@ TEST(ImageRuns, RealEurocSnippetStaysPut) {
   if (!fs::exists(dir + "/mav0/cam0/data.csv")) GTEST_SKIP() << "shared data absent: " << dir;
   Config config;
   config.images.source = "folder";
+  config.run.init_source = "truth";  // this test measures the visual update, not the start
   config.run.init_biases_from_truth = true;
   config.run.end_at_last_frame = true;
   config.estimator.imu_noise_from_dataset = true;

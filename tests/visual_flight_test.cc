@@ -39,6 +39,7 @@ TEST_P(MsckfConsistency, TimeAveragedNeesAfterGpsLossPassesTheMonteCarloTest) {
   McCase mc;
   mc.name = GetParam() + " / msckf";
   mc.config.sim.scenario = GetParam();
+  mc.config.run.init_source = "truth";
   mc.config.run.perturb_initial_state = true;
   const McCaseResult r = RunMonteCarloCase(mc, test::Seeds(101, 10), 2);
   std::vector<double> pos, att;

@@ -1,6 +1,7 @@
 # Library targets are dependency boundaries; folders are for readers.
 #   vigil_core   (vigil::core)  : core, sensors, geodesy, estimator, triangulation, integrity,
-#                                 sim, eval, pipeline (Eigen, GeographicLib; no OpenCV, no yaml)
+#                                 navigator, sim, eval, pipeline (Eigen, GeographicLib; no OpenCV, no
+#                                 yaml)
 #   vigil_io     (vigil::io)    : datasets, trajectory files, YAML config, JSON/CSV outputs
 #                                 (yaml-cpp, fmt, json)
 #   vigil_vision (vigil::vision): image renderer, KLT front end and the image pipeline (OpenCV; the
@@ -24,14 +25,16 @@ set(vigil_triangulation_srcs
     triangulation/lost.cc)
 set(vigil_integrity_srcs
     integrity/monitor.cc integrity/spoof_tests.cc)
+set(vigil_navigator_srcs
+    navigator/navigator.cc)
 set(vigil_sim_srcs
     sim/gps_faults.cc sim/landmarks.cc sim/simulator.cc sim/spline_trajectory.cc
     sim/trajectory.cc)
 set(vigil_eval_srcs
-    eval/metrics.cc eval/metrics_stream.cc eval/outage_metrics.cc eval/report.cc
+    eval/align.cc eval/metrics.cc eval/metrics_stream.cc eval/outage_metrics.cc eval/report.cc
     eval/svg_plot.cc)
 set(vigil_pipeline_srcs
-    pipeline/config.cc pipeline/gps_cold_start.cc pipeline/integrity_gate.cc
+    pipeline/config.cc pipeline/integrity_gate.cc
     pipeline/monte_carlo.cc pipeline/run.cc pipeline/scenario_presets.cc
     pipeline/stream_run.cc)
 # OpenCV-free options of the vision modules (see above).
@@ -42,7 +45,8 @@ set(vigil_core_tests
     core/core_test.cc sensors/camera_test.cc geodesy/geodetic_test.cc
     estimator/estimator_test.cc
     estimator/msckf_test.cc estimator/paper_update_test.cc triangulation/lost_test.cc
-    integrity/monitor_test.cc integrity/spoof_tests_test.cc sim/gps_faults_test.cc
+    integrity/monitor_test.cc integrity/spoof_tests_test.cc navigator/navigator_test.cc
+    sim/gps_faults_test.cc
     sim/simulator_test.cc sim/spline_trajectory_test.cc eval/metrics_test.cc
     eval/outage_metrics_test.cc
     eval/report_test.cc pipeline/integrity_gate_test.cc pipeline/stream_run_test.cc)
@@ -75,8 +79,8 @@ find_package(Boost 1.74 REQUIRED)  # header-only Boost.Math (χ² quantiles), pr
 
 add_library(vigil_core STATIC
     ${vigil_core_srcs} ${vigil_sensors_srcs} ${vigil_geodesy_srcs} ${vigil_estimator_srcs}
-    ${vigil_triangulation_srcs} ${vigil_integrity_srcs} ${vigil_sim_srcs} ${vigil_eval_srcs} ${vigil_pipeline_srcs}
-    ${vigil_vision_options_srcs})
+    ${vigil_triangulation_srcs} ${vigil_integrity_srcs} ${vigil_navigator_srcs} ${vigil_sim_srcs}
+    ${vigil_eval_srcs} ${vigil_pipeline_srcs} ${vigil_vision_options_srcs})
 target_include_directories(vigil_core PUBLIC
     $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(vigil_core PUBLIC Eigen3::Eigen PRIVATE $<BUILD_INTERFACE:Boost::headers>)

@@ -23,21 +23,16 @@
 #include "vigil/pipeline/stream_run.h"
 #include "vigil/sensors/stream.h"
 #include "vigil/sim/simulator.h"
+#include <fmt/format.h>
 
 namespace vigil::cli {
 namespace {
 
 constexpr std::size_t kReportRows = 4000;  // rows per file the report reads back (it draws 2000)
 
-nlohmann::json RunInfo(const std::string& images_source, const StreamRunResult* streamed) {
+// metrics.json besides the Metrics (which say how the run started and ended).
+nlohmann::json RunInfo(const std::string& images_source) {
   nlohmann::json j;
-  // The filter starts from the truth (math.md §8.1) and evaluates in the truth's own frame.
-  j["init_source"] = streamed ? streamed->init_source : "truth";
-  j["eval_alignment"] = "none";
-  j["status_final"] = streamed ? streamed->status_final : "ok";
-  j["diverged_at_s"] = streamed && streamed->diverged_at_s
-                           ? nlohmann::json(*streamed->diverged_at_s)
-                           : nlohmann::json(nullptr);
   j["images_source"] = images_source;
   return j;
 }
@@ -85,13 +80,18 @@ void RegisterRun(CLI::App& app) {
       if (preset) scenario = label = preset->name;
       if (!args->label.empty()) label = args->label;
       metrics = streamed->metrics;
+      // The streaming loop starts from the truth (math.md §8.1) and evaluates in its frame.
+      metrics.init_source = streamed->init_source;
+      metrics.eval_alignment = "none";
+      metrics.status_final = streamed->status_final;
+      if (streamed->diverged_at_s) metrics.diverged_at_s = *streamed->diverged_at_s;
       RunFolderSummary summary;
       summary.label = label;
       summary.scenario = scenario;
       summary.seed = seed;
       summary.g_N = streamed->g_N;
       summary.metrics = metrics;
-      summary.run_info = RunInfo(images_source, &*streamed);
+      summary.run_info = RunInfo(images_source);
       summary.integrity = streamed->integrity;
       summary.extra_updates = streamed->gate_updates;
       summary.resolved_config_yaml = DumpConfig(config);
@@ -117,9 +117,14 @@ void RegisterRun(CLI::App& app) {
       if (images_source != "none") {
         image_run = RunScenarioWithImages(config, config.run.seed, LoadScenarioPoses(config),
                                           TerminalProgress("run " + args->scenario));
-      } else {
+      } else if (config.run.init_source == "truth") {
+        // The streaming loop (bounded memory) starts from the truth; the Navigator's start from
+        // the sensors does not stream yet and runs in memory below.
         SimulationStream stream(config.sim, config.run.seed, LoadScenarioPoses(config));
         stream_run(stream, config.sim.scenario);
+      } else {
+        record_run = RunScenario(config, config.run.seed, LoadScenarioPoses(config),
+                                 TerminalProgress("run " + config.sim.scenario));
       }
     }
     if (image_run) record_run = std::move(image_run->record);
@@ -130,7 +135,7 @@ void RegisterRun(CLI::App& app) {
       if (preset) rec.scenario = rec.label = preset->name;
       if (!args->label.empty()) rec.label = args->label;
       rec.resolved_config_yaml = DumpConfig(config);
-      WriteRunFolder(rec, args->out, RunInfo(images_source, nullptr));
+      WriteRunFolder(rec, args->out, RunInfo(images_source));
       label = rec.label;
       scenario = rec.scenario;
       seed = rec.seed;
@@ -157,10 +162,12 @@ void RegisterRun(CLI::App& app) {
       std::printf("%s", ImageRunTable(*image_run).c_str());
     }
     std::printf("report: %s\n", report.c_str());
-    if (streamed && streamed->status_final == "diverged") {
-      throw std::runtime_error("the filter diverged at t = " +
-                               std::to_string(*streamed->diverged_at_s) +
-                               " s (non-finite state or covariance)");
+    if (metrics.status_final == "diverged") {
+      // The outputs are written (they show where it went wrong); the run itself failed.
+      throw std::runtime_error("navigation diverged at " +
+                               fmt::format("{:.2f}", metrics.diverged_at_s) + " s: " +
+                               (metrics.diverged_cause.empty() ? std::string("non-finite state or covariance")
+                                                               : metrics.diverged_cause));
     }
   });
 }

@@ -55,6 +55,15 @@ Estimator::Estimator(const EstimatorOptions& options, const ImuNoise& imu_noise,
   P_CC_.resize(0, 0);
 }
 
+Estimator::Estimator(const EstimatorOptions& options, const ImuNoise& imu_noise,
+                     const NominalState& x0, const Matrix15d& P0)
+    : Estimator(options, imu_noise, x0) {
+  if (!P0.allFinite() || (P0 - P0.transpose()).norm() > 1e-9 * (1.0 + P0.norm())) {
+    throw InputError("Estimator: initial covariance not finite or not symmetric");
+  }
+  P_II_ = P0;
+}
+
 void Estimator::Step(const ImuStepInput& u) {
   // math.md §3.3: noise at the pre-step state, transition over the step (see propagation.h).
   const NominalState x_next = PropagateNominal(x_, u, options_.g_N);
@@ -364,30 +373,35 @@ std::vector<UpdateReport> Estimator::UpdateGps(const GpsFix& fix) {
   return reports;
 }
 
-EstimateSample Estimator::Snapshot() const {
+EstimateSample MakeEstimateSample(const NominalState& x, const Matrix15d& P,
+                                  VelocityErrorFrame frame) {
   EstimateSample s;
-  s.t_ns = x_.t_ns;
-  s.p_NB = x_.p_NB;
-  s.q_BN = x_.q_BN;
-  const Matrix3d R_NB = x_.R_BN().transpose();
-  s.v_N = R_NB * x_.v_B;
-  s.beta_a = x_.beta_a;
-  s.beta_w = x_.beta_w;
-  s.P_p = P_II_.block<3, 3>(I::kP, I::kP);
-  s.P_theta = P_II_.block<3, 3>(I::kTheta, I::kTheta);
-  if (options_.velocity_error_frame() == VelocityErrorFrame::kWorld) {
-    s.P_v_N = P_II_.block<3, 3>(I::kV, I::kV);
+  s.t_ns = x.t_ns;
+  s.p_NB = x.p_NB;
+  s.q_BN = x.q_BN;
+  const Matrix3d R_NB = x.R_BN().transpose();
+  s.v_N = R_NB * x.v_B;
+  s.beta_a = x.beta_a;
+  s.beta_w = x.beta_w;
+  s.P_p = P.block<3, 3>(I::kP, I::kP);
+  s.P_theta = P.block<3, 3>(I::kTheta, I::kTheta);
+  if (frame == VelocityErrorFrame::kWorld) {
+    s.P_v_N = P.block<3, 3>(I::kV, I::kV);
   } else {
     // δv_N = Rᵀ[v_b]_× δθ + Rᵀ δv_b (math.md §3.4).
     Eigen::Matrix<double, 3, 6> J;
-    J << R_NB * Skew(x_.v_B), R_NB;
-    const Eigen::Matrix<double, 6, 6> P_thv = P_II_.block<6, 6>(I::kTheta, I::kTheta);
+    J << R_NB * Skew(x.v_B), R_NB;
+    const Eigen::Matrix<double, 6, 6> P_thv = P.block<6, 6>(I::kTheta, I::kTheta);
     s.P_v_N = J * P_thv * J.transpose();
   }
-  s.sigma_beta_a = P_II_.block<3, 3>(I::kBetaA, I::kBetaA).diagonal().cwiseSqrt();
-  s.sigma_beta_w = P_II_.block<3, 3>(I::kBetaW, I::kBetaW).diagonal().cwiseSqrt();
+  s.sigma_beta_a = P.block<3, 3>(I::kBetaA, I::kBetaA).diagonal().cwiseSqrt();
+  s.sigma_beta_w = P.block<3, 3>(I::kBetaW, I::kBetaW).diagonal().cwiseSqrt();
   s.has_covariance = true;
   return s;
+}
+
+EstimateSample Estimator::Snapshot() const {
+  return MakeEstimateSample(x_, P_II_, options_.velocity_error_frame());
 }
 
 }  // namespace vigil

@@ -15,7 +15,7 @@
 
 #include <Eigen/Core>
 
-#include "vigil/eval/run_record.h"
+#include "vigil/estimator/estimate.h"
 #include "vigil/estimator/options.h"
 #include "vigil/estimator/propagation.h"
 #include "vigil/estimator/state.h"
@@ -24,10 +24,18 @@
 
 namespace vigil {
 
+/// The estimate of nominal state x with core covariance P (velocity error in `frame`).
+EstimateSample MakeEstimateSample(const NominalState& x, const Matrix15d& P,
+                                  VelocityErrorFrame frame);
+
 class Estimator {
  public:
   /// Starts at x0 with P0 from options.initial. `imu_noise` is the filter's Q.
   Estimator(const EstimatorOptions& options, const ImuNoise& imu_noise, const NominalState& x0);
+  /// Starts at x0 with the core covariance P0 (e.g. from an initialisation that correlates tilt
+  /// and accelerometer bias). Throws InputError when P0 is not finite or not symmetric.
+  Estimator(const EstimatorOptions& options, const ImuNoise& imu_noise, const NominalState& x0,
+            const Matrix15d& P0);
 
   /// Integrates from the current state time to imu.t_ns with the mean of the previous and this
   /// sample (held constant over the step; the first sample only initialises the input).
@@ -101,6 +109,8 @@ class Estimator {
 
   /// Estimate with marginal covariances, for outputs and metrics.
   EstimateSample Snapshot() const;
+  /// The IMU sample whose input is held (the last one given to Propagate), if any.
+  const std::optional<ImuSample>& last_imu() const { return last_imu_; }
 
  private:
   void Step(const ImuStepInput& u);

@@ -192,6 +192,29 @@ void MsckfUpdater::DropClone(Estimator& est, int j) {
   est.MarginalizeClone(j);
 }
 
+double MsckfUpdater::MedianParallax(const Estimator& est, const CameraFrame& frame) const {
+  if (est.num_clones() == 0) return 0.0;
+  const TimeNs t_last = est.clones().back().t_ns;
+  // Bearings at the last clone seen from the current camera: R_CcCl = R_CB R_BcN R_BlNᵀ R_CBᵀ.
+  const Eigen::Matrix3d& R_CB = camera_.R_CB();
+  const Eigen::Matrix3d R =
+      R_CB * (est.state().R_BN() * last_clone_q_.toRotationMatrix().transpose()) * R_CB.transpose();
+  std::vector<double> px;
+  for (const FeatureObservation& f : frame.features) {
+    const auto it = tracks_.find(f.id);
+    if (it == tracks_.end() || it->second.obs.empty() || it->second.obs.back().first != t_last ||
+        !f.xn.allFinite()) {
+      continue;
+    }
+    const Eigen::Vector3d b = R * it->second.obs.back().second.homogeneous();
+    if (b.z() <= 1e-6) continue;
+    px.push_back((f.xn - b.hnormalized()).norm());
+  }
+  if (px.empty()) return 0.0;
+  std::nth_element(px.begin(), px.begin() + static_cast<std::ptrdiff_t>(px.size() / 2), px.end());
+  return px[px.size() / 2];
+}
+
 std::vector<UpdateReport> MsckfUpdater::ProcessFrame(Estimator& est, const CameraFrame& frame) {
   const auto t_frame = std::chrono::steady_clock::now();
   ++stats_.frames;
@@ -202,8 +225,11 @@ std::vector<UpdateReport> MsckfUpdater::ProcessFrame(Estimator& est, const Camer
     if (track.first_seen_ns < 0) track.first_seen_ns = frame.t_ns;
     track.last_seen_ns = frame.t_ns;
   }
-  const bool keyframe = est.num_clones() == 0 ||
-                        (est.state().p_NB - last_clone_p_).norm() >= options_.keyframe_distance_m;
+  const bool keyframe =
+      est.num_clones() == 0 ||
+      (est.state().p_NB - last_clone_p_).norm() >= options_.keyframe_distance_m ||
+      ToSeconds(frame.t_ns - last_clone_t_ns_) >= options_.keyframe_max_interval_s ||
+      MedianParallax(est, frame) >= options_.keyframe_parallax;
   if (!keyframe) {
     // Tracks that ended since the last keyframe are processed at the next keyframe; drop tracks
     // that ended without enough clones so the map does not grow.
@@ -214,6 +240,8 @@ std::vector<UpdateReport> MsckfUpdater::ProcessFrame(Estimator& est, const Camer
   MarginalizeLostLandmarks(est, frame);
   est.AugmentClone();
   last_clone_p_ = est.state().p_NB;
+  last_clone_q_ = est.state().q_BN;
+  last_clone_t_ns_ = frame.t_ns;
   const TimeNs t_clone = est.clones().back().t_ns;
   for (const FeatureObservation& f : frame.features) {
     // A landmark's observations go to the landmark update below, not into its track.

@@ -1,4 +1,5 @@
-// The MSCKF visual update (math.md §6.3–6.4): pose clones at keyframes chosen by distance flown,
+// The MSCKF visual update (math.md §6.3–6.4): pose clones at keyframes chosen by distance flown
+// (or by time and parallax, when slow or hovering),
 // a sliding window, LOST triangulation from the current clone estimates, left-nullspace
 // projection of the feature Jacobian, a χ² gate per feature with dof 2M − 3, a stacked and
 // QR-compressed update, marginalisation of the oldest clone. A track still alive when the window
@@ -112,7 +113,13 @@ class MsckfUpdater {
   Camera camera_;
   double sigma_n_;
   std::unordered_map<std::uint64_t, Track> tracks_;
+  /// Median parallax, rotation-compensated with the attitude estimate, of this frame's features
+  /// against their observation at the last clone (normalised units; 0 without any).
+  double MedianParallax(const Estimator& est, const CameraFrame& frame) const;
+
   Eigen::Vector3d last_clone_p_ = Eigen::Vector3d::Zero();
+  Eigen::Quaterniond last_clone_q_ = Eigen::Quaterniond::Identity();
+  TimeNs last_clone_t_ns_ = 0;
   VisualStats stats_;
 };
 

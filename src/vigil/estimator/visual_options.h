@@ -16,6 +16,14 @@ struct VisualOptions {
   /// little less but runs at a third of the speed, and neither it nor 10 m × 15 kept the zig-zag
   /// attitude NEES after GPS loss inside its 95 % bounds over 10 seeds; 12.5 m × 12 did.
   double keyframe_distance_m = 12.5;
+  /// MSCKF: a clone is also taken this long after the last one, so that a hovering or slow
+  /// vehicle's frames still constrain it (1 s: never before the distance at the paper's cruise
+  /// speed of 25 m/s, where 12.5 m take 0.5 s), s.
+  double keyframe_max_interval_s = 1.0;
+  /// MSCKF: ... or when the median rotation-compensated parallax of the tracks seen at the last
+  /// clone reaches this, in normalised image units (0.1 ≈ 46 px at EuRoC's f = 458 px; the 3 km
+  /// flights move 12.5 m / 150 m ≈ 0.083 between distance keyframes).
+  double keyframe_parallax = 0.1;
   int min_clones_per_feature = 3;  ///< MSCKF: clones a track needs before it is used
   double gate_probability = 0.95;  ///< χ² quantile of the per-feature gate (dof 2M - 3)
   int max_features_per_update = 80;  ///< MSCKF: most features stacked into one update
@@ -54,6 +62,10 @@ struct VisualOptions {
   void Visit(V& v) {
     v("mode", mode, "none | msckf | paper");
     v("keyframe_distance_m", keyframe_distance_m, "distance between pose clones, m");
+    v("keyframe_max_interval_s", keyframe_max_interval_s,
+      "MSCKF: also a clone this long after the last one (hover, slow flight), s");
+    v("keyframe_parallax", keyframe_parallax,
+      "MSCKF: also a clone at this median rotation-compensated parallax (normalised units)");
     v("min_clones_per_feature", min_clones_per_feature, "MSCKF: clones a track needs (>= 2)");
     v("gate_probability", gate_probability, "χ² quantile of the per-feature gate");
     v("max_features_per_update", max_features_per_update, "MSCKF: features per update");

@@ -10,28 +10,13 @@
 #include <vector>
 
 #include "vigil/core/time.h"
+#include "vigil/estimator/estimate.h"
 #include "vigil/estimator/update.h"
 #include "vigil/eval/outage_metrics.h"
 #include "vigil/integrity/monitor.h"
 #include "vigil/sensors/types.h"
 
 namespace vigil {
-
-/// The filter's estimate at one instant with the marginal covariances needed for consistency.
-struct EstimateSample {
-  TimeNs t_ns = 0;
-  Eigen::Vector3d p_NB = Eigen::Vector3d::Zero();
-  Eigen::Quaterniond q_BN = Eigen::Quaterniond::Identity();
-  Eigen::Vector3d v_N = Eigen::Vector3d::Zero();
-  Eigen::Vector3d beta_a = Eigen::Vector3d::Zero();
-  Eigen::Vector3d beta_w = Eigen::Vector3d::Zero();
-  Eigen::Matrix3d P_p = Eigen::Matrix3d::Zero();      ///< position covariance in N, m²
-  Eigen::Matrix3d P_theta = Eigen::Matrix3d::Zero();  ///< attitude-error covariance (left, B), rad²
-  Eigen::Matrix3d P_v_N = Eigen::Matrix3d::Zero();    ///< velocity covariance in N, (m/s)²
-  Eigen::Vector3d sigma_beta_a = Eigen::Vector3d::Zero();  ///< m/s²
-  Eigen::Vector3d sigma_beta_w = Eigen::Vector3d::Zero();  ///< rad/s
-  bool has_covariance = true;  ///< false for estimates read from a plain TUM file
-};
 
 /// The headline figures of a run (scenarios.md §3). NaN where a figure does not apply (e.g.
 /// drift from GPS loss in a flight that never loses GPS); written as null in JSON.
@@ -76,6 +61,14 @@ struct Metrics {
   double gps_refused_s = 0.0;        ///< time GPS (genuine or spoofed) was not fused, s
   int integrity_restores = 0;        ///< navigation restored from the monitor
   int gps_readmissions = 0;          ///< GPS re-admitted after a declaration
+  // Navigator (navigator/navigator.h): how the run started and ended.
+  std::string init_source = "none";  ///< gps | static | truth (none: never initialised)
+  std::string eval_alignment = "none";  ///< none | posyaw (estimate in its own gauge, eval/align.h)
+  std::string status_final = "ok";   ///< ok | diverged | initialising (never initialised)
+  double diverged_at_s = std::numeric_limits<double>::quiet_NaN();  ///< from the run's start
+  std::string diverged_cause;        ///< empty unless diverged
+  int gps_fixes_late = 0;            ///< fixes fused that arrived after newer IMU samples
+  int imu_refused = 0;               ///< IMU samples refused (non-finite, absurd, not increasing)
 };
 
 /// Per-sample errors for plots, at the estimate's timestamps.
@@ -113,7 +106,6 @@ struct RunRecord {
   /// Geodetic origin of N, when N is a local NED frame with one (geodetic output is possible).
   std::optional<GeodeticPoint> geo_origin;
   int imu_repeats_dropped = 0;  ///< repeated IMU samples the dataset reader dropped
-  std::string init_source;      ///< how the filter started: "truth", "gps" ("" = not recorded)
   std::vector<std::string> warnings;  ///< the data's warnings (Dataset::warnings), written as-is
 };
 

@@ -47,7 +47,7 @@ const std::vector<std::string>& RunExtrasJsonKeys() {
       "e2d_max_during_outage_m", "e2d_end_of_outage_m", "outage_start_s",
       "outage_length_s",         "outage_fixes_masked", "outage_fixes_compared",
       "onboard_rms_diff_h_m",    "onboard_rms_diff_v_m", "onboard_diff_samples",
-      "geo_origin",              "imu_repeats_dropped",  "init_source"};
+      "geo_origin",              "imu_repeats_dropped"};
   return keys;
 }
 
@@ -67,7 +67,6 @@ void AddRunExtrasToJson(const RunRecord& r, nlohmann::json& j) {
   }
   if (r.geo_origin) j["geo_origin"] = {r.geo_origin->lat_deg, r.geo_origin->lon_deg, r.geo_origin->h_m};
   j["imu_repeats_dropped"] = r.imu_repeats_dropped;
-  if (!r.init_source.empty()) j["init_source"] = r.init_source;
 }
 
 void ReadRunExtrasFromJson(const nlohmann::json& j, const std::string& where, RunRecord& r) {
@@ -105,10 +104,6 @@ void ReadRunExtrasFromJson(const nlohmann::json& j, const std::string& where, Ru
     const nlohmann::json& v = j.at("imu_repeats_dropped");
     if (!v.is_number_integer()) throw InputError(where + ": imu_repeats_dropped: expected an integer");
     r.imu_repeats_dropped = v.get<int>();
-  }
-  if (j.contains("init_source")) {
-    if (!j.at("init_source").is_string()) throw InputError(where + ": init_source: expected a string");
-    r.init_source = j.at("init_source").get<std::string>();
   }
 }
 

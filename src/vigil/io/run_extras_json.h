@@ -8,7 +8,6 @@
 //   onboard_rms_diff_h_m, onboard_rms_diff_v_m, onboard_diff_samples  (when samples > 0)
 //   geo_origin: [lat deg, lon deg, WGS-84 height m]                     (when N has one)
 //   imu_repeats_dropped                                                 (always)
-//   init_source: "truth" | "gps" (cold start, pipeline/gps_cold_start.h)  (when recorded)
 #pragma once
 
 #include <nlohmann/json.hpp>

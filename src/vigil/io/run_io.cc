@@ -387,11 +387,17 @@ void ForEachMetric(M& m, F&& f) {
   f("gps_refused_s", m.gps_refused_s);
   f("integrity_restores", m.integrity_restores);
   f("gps_readmissions", m.gps_readmissions);
+  f("init_source", m.init_source);
+  f("eval_alignment", m.eval_alignment);
+  f("status_final", m.status_final);
+  f("diverged_at_s", m.diverged_at_s);
+  f("diverged_cause", m.diverged_cause);
+  f("gps_fixes_late", m.gps_fixes_late);
+  f("imu_refused", m.imu_refused);
 }
 
 /// Keys of RunFolderSummary::run_info that metrics.json may carry besides the metrics.
-constexpr const char* kRunInfoKeys[] = {"eval_alignment", "init_source", "status_final",
-                                        "diverged_at_s", "images_source"};
+constexpr const char* kRunInfoKeys[] = {"images_source"};
 
 const nlohmann::json& Member(const nlohmann::json& j, const char* key, const std::string& where) {
   const auto it = j.find(key);
@@ -424,8 +430,21 @@ Metrics MetricsFromJson(const nlohmann::json& json, const std::string& where) {
   for (const char* key : kRunInfoKeys) known.emplace_back(key);
   ForEachMetric(m, [&](const char* name, auto& field) {
     known.emplace_back(name);
-    const nlohmann::json& v = Member(json, name, where);
     using T = std::decay_t<decltype(field)>;
+    if constexpr (std::is_same_v<T, std::string>) {
+      // Added with the Navigator: older run folders do not have them.
+      const auto it = json.find(name);
+      if (it == json.end()) return;
+      if (!it->is_string()) throw InputError(where + ": " + name + ": expected a string");
+      field = it->get<std::string>();
+      return;
+    }
+    const std::string key = name;
+    if ((key == "diverged_at_s" || key == "gps_fixes_late" || key == "imu_refused") &&
+        json.find(name) == json.end()) {
+      return;  // added with the Navigator
+    }
+    const nlohmann::json& v = Member(json, name, where);
     if constexpr (std::is_same_v<T, double>) {
       if (v.is_null()) {
         field = std::numeric_limits<double>::quiet_NaN();

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "vigil/estimator/options.h"
+#include "vigil/navigator/navigator.h"
 #include "vigil/pipeline/integrity_options.h"
 #include "vigil/imaging/image_pipeline_options.h"
 #include "vigil/sensors/dataset_options.h"
@@ -17,8 +18,12 @@ namespace vigil {
 struct RunOptions {
   std::uint64_t seed = 1;              ///< simulator seed (the CLI's --seed overrides it)
   double estimate_rate_hz = 20.0;      ///< rate of the written estimate trajectory; 0 = every IMU sample
-  bool init_biases_from_truth = false;  ///< start the bias estimates at the truth (else zero)
-  /// Draw the initial position, attitude and velocity error from P0 (seeded by `seed`) instead of
+  /// Where the filter starts: "sensors" (GPS + IMU in motion or static alignment,
+  /// navigator.init) or "truth" (the true state at the first IMU sample the truth covers: for
+  /// evaluation studies only, never needed to navigate).
+  std::string init_source = "sensors";
+  bool init_biases_from_truth = false;  ///< init_source truth: start the biases at the truth
+  /// init_source truth: draw the initial position, attitude and velocity error from P0 (seeded by `seed`) instead of
   /// starting exactly at the truth: what a Monte Carlo consistency check needs.
   bool perturb_initial_state = false;
   /// Stop the run this long after its start (the first IMU sample covered by the truth), s;
@@ -36,7 +41,10 @@ struct RunOptions {
   void Visit(V& v) {
     v("seed", seed, "simulator seed");
     v("estimate_rate_hz", estimate_rate_hz, "output trajectory rate, Hz; 0 = every IMU sample");
-    v("init_biases_from_truth", init_biases_from_truth, "start bias estimates at the ground truth");
+    v("init_source", init_source,
+      "sensors (GPS + IMU or static alignment) | truth (evaluation studies only)");
+    v("init_biases_from_truth", init_biases_from_truth,
+      "init_source truth: start bias estimates at the ground truth");
     v("perturb_initial_state", perturb_initial_state,
       "draw the initial p, θ, v error from P0 (Monte Carlo consistency runs)");
     v("duration_s", duration_s, "stop this long after the start, s; 0 = the whole IMU data");
@@ -52,6 +60,7 @@ struct RunOptions {
 struct Config {
   SimOptions sim;
   EstimatorOptions estimator;
+  NavigatorOptions navigator;  ///< streaming front of the filter: delay window, init, divergence
   RunOptions run;
   IntegrityRunOptions integrity;  ///< GPS gatekeeper of the run (pipeline/integrity_gate.h)
   /// Camera frames from images (rendered or read) through the KLT front end; applied by the
@@ -64,6 +73,7 @@ struct Config {
   void Visit(V& v) {
     v("sim", sim, "flight simulator");
     v("estimator", estimator, "navigation filter");
+    v("navigator", navigator, "streaming navigator: late-measurement window, initialisation, divergence");
     v("run", run, "run and output options");
     v("integrity", integrity, "GPS integrity: spoofing monitor, baseline gate or none");
     v("images", images, "image pipeline: rendered or recorded images through the KLT front end");

@@ -25,6 +25,12 @@ Config FlightConfig(double duration_s, const std::string& mode) {
   c.sim.trajectory.duration_s = duration_s;
   c.sim.gps.available_until_s = -1.0;
   c.integrity.mode = mode;
+  // These tests measure the gate from a filter started at the truth, as they were written.
+  // From the GPS + IMU start (the default since the Navigator) the fixes of the first 4 s
+  // initialise the filter and are not gated, and the 60 s outage re-admission took 111 s instead
+  // of <= 91 s, with one false alarm (the start's roll / accelerometer-bias split, which the
+  // filter gets confidently wrong in straight flight: docs/estimator.md "Initialisation").
+  c.run.init_source = "truth";
   return c;
 }
 
@@ -178,7 +184,9 @@ Reacquisition ReacquisitionAfter(const RunRecord& r, double end_s) {
     if (x.fuse && !q.t_in) q.t_in = x.t_ns;
   }
   if (!q.t_in) return q;
-  q.before = E2dAt(r, *q.t_in - 1);
+  // The output shows the fix once the Navigator's horizon reaches it, one delay window later
+  // (navigator/navigator.h): the error being corrected is the one just before that.
+  q.before = E2dAt(r, *q.t_in + FromSeconds(NavigatorOptions{}.delay_window_s) - 1);
   for (std::size_t k = 1; k < r.errors.size(); ++k) {
     if (r.errors[k].t_ns < *q.t_in) continue;
     const Eigen::Vector3d d = r.errors[k].err_p_N - r.errors[k - 1].err_p_N;
@@ -251,15 +259,25 @@ TEST(IntegrityGate, BrokenFixesAreRejectedWithAReasonAndNeverFused) {
   data.gps[20].p_N.x() = std::numeric_limits<double>::quiet_NaN();
   data.gps[25].R_p.setZero();
   data.gps[30].R_p *= 1e12;
-  injected.push_back({data.gps[20].t_ns, "invalid fix"});
   injected.push_back({data.gps[25].t_ns, "invalid fix"});
   injected.push_back({data.gps[30].t_ns, "invalid fix"});
   GpsFix older = data.gps[45];
+  const GpsFix nan_fix = data.gps[20];
   data.gps.insert(data.gps.begin() + 51, older);
   data.gps.insert(data.gps.begin() + 41, data.gps[40]);
   data.gps_attacked.assign(data.gps.size(), false);
   const RunRecord r = RunFilter(data, c);
-  ASSERT_EQ(r.integrity.size(), data.gps.size());
+  // The Navigator refuses the NaN fix and the one that arrives 1 s late (beyond its 0.3 s
+  // window) before the gate sees them; the gate sees every other fix.
+  ASSERT_EQ(r.integrity.size(), data.gps.size() - 2);
+  auto refused_with = [&](TimeNs t, const std::string& what) {
+    for (const UpdateReport& u : r.updates) {
+      if (u.t_ns == t && !u.accepted && u.reason.find(what) != std::string::npos) return true;
+    }
+    return false;
+  };
+  EXPECT_TRUE(refused_with(nan_fix.t_ns, "non-finite"));
+  EXPECT_FALSE(AcceptedGpsAt(r, nan_fix.t_ns));
   for (const Injected& inj : injected) {
     bool found = false;
     for (const IntegrityRecord& x : r.integrity) {
@@ -271,14 +289,15 @@ TEST(IntegrityGate, BrokenFixesAreRejectedWithAReasonAndNeverFused) {
     EXPECT_TRUE(found);
     EXPECT_FALSE(AcceptedGpsAt(r, inj.t_ns));
   }
-  const IntegrityRecord& duplicate = r.integrity[41];
-  EXPECT_FALSE(duplicate.fuse);
-  EXPECT_NE(duplicate.reason.find("duplicate timestamp"), std::string::npos) << duplicate.reason;
+  int duplicates = 0;
+  for (const IntegrityRecord& x : r.integrity) {
+    if (x.t_ns != data.gps[40].t_ns || x.fuse) continue;
+    ++duplicates;
+    EXPECT_NE(x.reason.find("duplicate timestamp"), std::string::npos) << x.reason;
+  }
+  EXPECT_EQ(duplicates, 1);
   EXPECT_EQ(AcceptedGpsCount(r, data.gps[40].t_ns), 1);
-  const IntegrityRecord& out_of_order = r.integrity[52];
-  EXPECT_EQ(out_of_order.t_ns, older.t_ns);
-  EXPECT_FALSE(out_of_order.fuse);
-  EXPECT_NE(out_of_order.reason.find("out of order"), std::string::npos) << out_of_order.reason;
+  EXPECT_TRUE(refused_with(older.t_ns, "delay_window_s"));
   EXPECT_EQ(AcceptedGpsCount(r, older.t_ns), 1);  // the genuine one, in its place
   EXPECT_EQ(r.metrics.gps_false_alarms, 0);
 }

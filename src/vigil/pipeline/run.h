@@ -1,12 +1,15 @@
-// Runs the estimator over a dataset (simulated or read from disk): initialises from the ground
-// truth, sequences IMU propagation and GPS updates by time, records the estimate, every update
-// report and the metrics of scenarios.md §3. No I/O: the CLI writes the record (io/run_io.h).
+// Runs a dataset (simulated or read from disk) through the streaming Navigator
+// (navigator/navigator.h): pushes IMU, GPS (after its latency) and camera frames in arrival
+// order, records the estimate, every update report and the metrics of scenarios.md §3. The filter
+// starts from the sensors unless run.init_source is truth. No I/O: the CLI writes the record
+// (io/run_io.h).
 #pragma once
 
 #include <functional>
 
 #include "vigil/estimator/estimator.h"
 #include "vigil/eval/run_record.h"
+#include "vigil/navigator/navigator.h"
 #include "vigil/pipeline/config.h"
 #include "vigil/sensors/types.h"
 
@@ -17,25 +20,20 @@ using ProgressFn = std::function<void(double fraction)>;
 
 /// Decides, fix by fix, whether the navigation filter may fuse GPS (the integrity monitor of
 /// math.md §7.2, or a baseline gate). It sees every sensor sample in time order, before the
-/// navigation filter does, so that it can run filters of its own (e.g. a VIO-only monitor).
-class GpsGatekeeper {
+/// navigation filter does, so that it can run filters of its own (e.g. a VIO-only monitor):
+/// the Navigator calls OnImu, OnFrame and ShouldFuse (GpsGate) at its delayed horizon.
+class GpsGatekeeper : public GpsGate {
  public:
-  virtual ~GpsGatekeeper() = default;
-  virtual void OnImu(const ImuSample& imu) { (void)imu; }
-  virtual void OnFrame(const CameraFrame& frame) { (void)frame; }
-  /// Called for each fix before the navigation filter `nav` (propagated to the fix time) would
-  /// fuse it; returns whether to fuse.
-  virtual bool ShouldFuse(const GpsFix& fix, Estimator& nav) = 0;
   /// Called once at the end; adds the gatekeeper's records and figures to the run's record.
   virtual void Finish(RunRecord& record) { (void)record; }
 };
 
-/// Runs the filter configured by config.estimator over `data`, up to run.duration_s after the
-/// start and/or the last camera frame (run.end_at_last_frame); the metrics then use the truth up
-/// to the run's end. config.images is not read here: the image pipeline (vigil_vision,
-/// imaging/image_pipeline.h) fills data.frames before. Throws InputError when the dataset cannot
-/// be run (fewer than two IMU samples, no ground truth to start from, IMU timestamps not
-/// increasing, non-finite samples).
+/// Runs the filter configured by config.estimator and config.navigator over `data`, up to
+/// run.duration_s after the first IMU sample and/or the last camera frame (run.end_at_last_frame);
+/// the metrics then use the truth up to the run's end (none without truth). config.images is not
+/// read here: the image pipeline (vigil_vision, imaging/image_pipeline.h) fills data.frames
+/// before. Throws InputError when the dataset cannot be run (fewer than two IMU samples, IMU
+/// timestamps not increasing, non-finite samples, run.init_source truth without a truth).
 RunRecord RunFilter(const Dataset& data, const Config& config, const ProgressFn& progress = {},
                     GpsGatekeeper* gatekeeper = nullptr);
 

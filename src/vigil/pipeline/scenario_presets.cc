@@ -12,6 +12,8 @@ std::vector<std::string> CitySets(double duration_s, double gps_until_s) {
           "sim.imu.initial_beta_a=[0, 0, 0]",
           "sim.imu.initial_beta_w=[0, 0, 0]",
           "sim.gps.available_until_s=" + std::to_string(gps_until_s),
+          // No GPS to start from in flight: the paper's image run starts at the true state.
+          "run.init_source=truth",
           "images.source=render",
           "images.render.world=city",
           // Buildings of 5-40 m seen from 150 m are far from one plane: the front end's

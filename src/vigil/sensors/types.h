@@ -99,6 +99,9 @@ struct Dataset {
   std::string name;
   std::vector<ImuSample> imu;
   std::vector<GpsFix> gps;
+  /// Each fix reaches the navigator this long after its time of validity t_ns (receiver latency;
+  /// a streaming runner pushes it after the IMU samples up to t_ns + latency), s.
+  double gps_latency_s = 0.0;
   /// Evaluation label, parallel to gps: true for a fix produced inside a simulated attack window
   /// (sim/gps_faults.h). Empty when the data carries no labels (real data); never used to navigate.
   std::vector<bool> gps_attacked;

@@ -84,6 +84,7 @@ void ImuSimOptions::Validate(const std::string& where) const {
 void GpsSimOptions::Validate(const std::string& where) const {
   RequirePositive(rate_hz, where, "rate_hz");
   RequireNonNegative(sigma_horizontal_m, where, "sigma_horizontal_m");
+  RequireNonNegative(latency_s, where, "latency_s");
   RequireNonNegative(sigma_vertical_m, where, "sigma_vertical_m");
   RequireNonNegative(available_from_s, where, "available_from_s");
   RequireFinite(available_until_s, where, "available_until_s");
@@ -350,6 +351,7 @@ Dataset Simulate(const SimOptions& options, std::uint64_t seed,
     data.geo_origin = options.origin;
   }
   data.imu_noise = info.imu_noise;
+  data.gps_latency_s = options.gps.latency_s;
   data.camera = info.camera;
   if (info.has_frames) data.pixel_sigma_px = info.pixel_sigma_px;
   const TimeNs dt_ns = std::llround(1e9 / options.imu.rate_hz);

@@ -110,6 +110,8 @@ struct GpsSimOptions {
   double available_until_s = 30.0;  ///< a negative value: available for the whole flight
   bool report_velocity = false;
   double sigma_velocity_mps = 0.1;  ///< per axis, when report_velocity
+  /// Fixes are delivered this long after their time of validity (receiver latency), s.
+  double latency_s = 0.0;
   GpsAttackOptions attack;  ///< spoofing / jamming (scenarios.md §5); type "none" by default
   GpsOutageOptions outage;  ///< dropout window; none by default
 
@@ -122,6 +124,7 @@ struct GpsSimOptions {
     v("available_until_s", available_until_s, "fixes stop at this time, s; < 0: whole flight");
     v("report_velocity", report_velocity, "fixes also carry velocity");
     v("sigma_velocity_mps", sigma_velocity_mps, "velocity noise per axis, m/s");
+    v("latency_s", latency_s, "fixes delivered this long after their time of validity, s");
     v("attack", attack, "GPS attack applied to the genuine fixes (scenarios.md §5)");
     v("outage", outage, "GPS dropout window, combinable with the attack");
   }

@@ -1,0 +1,821 @@
+#include "vigil/navigator/navigator.h"
+
+#include <Eigen/Cholesky>
+#include <Eigen/LU>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "vigil/core/error.h"
+#include "vigil/core/so3.h"
+#include "vigil/core/units.h"
+#include "vigil/core/validate.h"
+#include "vigil/estimator/msckf.h"
+#include "vigil/estimator/paper_update.h"
+#include "vigil/estimator/propagation.h"
+
+namespace vigil {
+
+using Eigen::Matrix3d;
+using Eigen::Vector3d;
+using I = ErrorIndex;
+
+const char* ToString(NavStatus status) {
+  switch (status) {
+    case NavStatus::kInitialising: return "initialising";
+    case NavStatus::kGpsAided: return "gps_aided";
+    case NavStatus::kVisualInertial: return "visual_inertial";
+    case NavStatus::kDeadReckoning: return "dead_reckoning";
+    case NavStatus::kDiverged: return "diverged";
+  }
+  return "?";
+}
+
+const char* ToString(InitSource source) {
+  switch (source) {
+    case InitSource::kNone: return "none";
+    case InitSource::kGps: return "gps";
+    case InitSource::kStatic: return "static";
+    case InitSource::kTruth: return "truth";
+  }
+  return "?";
+}
+
+const char* ToString(SensorKind kind) {
+  switch (kind) {
+    case SensorKind::kImu: return "imu";
+    case SensorKind::kGps: return "gps";
+    case SensorKind::kCamera: return "camera";
+  }
+  return "?";
+}
+
+namespace {
+
+// A measurement may arrive before the IMU sample of its own instant (the runner pushes them
+// so): allow one IMU gap beyond the window, which may be 0.
+TimeNs AheadTolerance(const NavigatorOptions& o) {
+  return FromSeconds(std::max(o.delay_window_s, o.max_imu_gap_s));
+}
+
+void RequirePositive(double value, const std::string& key) {
+  if (!std::isfinite(value) || value <= 0.0) {
+    throw InputError(key + " must be positive and finite, got " + std::to_string(value));
+  }
+}
+
+std::string Fmt(double v) {
+  std::ostringstream s;
+  s.precision(4);
+  s << v;
+  return s.str();
+}
+
+// TRIAD: the rotation R_BN with R_BN u_N = f_B exactly (primary pair) and the body vector s_B
+// turned towards the world vector s_N about it (secondary pair).
+Matrix3d Triad(const Vector3d& f_B, const Vector3d& u_N, const Vector3d& s_B, const Vector3d& s_N) {
+  const Vector3d t1 = u_N.normalized();
+  const Vector3d t2 = t1.cross(s_N).normalized();
+  const Vector3d t3 = t1.cross(t2);
+  const Vector3d b1 = f_B.normalized();
+  const Vector3d b2 = b1.cross(s_B).normalized();
+  const Vector3d b3 = b1.cross(b2);
+  Matrix3d T, B;
+  T << t1, t2, t3;
+  B << b1, b2, b3;
+  return B * T.transpose();
+}
+
+}  // namespace
+
+void NavInitOptions::Validate(const std::string& where) const {
+  if (mode != "auto" && mode != "gps" && mode != "static") {
+    throw InputError(where + ".mode must be auto, gps or static, got '" + mode + "'");
+  }
+  RequirePositive(gps_window_s, where + ".gps_window_s");
+  RequirePositive(min_ground_speed_mps, where + ".min_ground_speed_mps");
+  RequirePositive(heading_sigma_deg, where + ".heading_sigma_deg");
+  RequirePositive(accel_average_s, where + ".accel_average_s");
+  RequirePositive(static_s, where + ".static_s");
+  RequirePositive(static_accel_tol_mps2, where + ".static_accel_tol_mps2");
+  RequirePositive(static_gyro_tol_rps, where + ".static_gyro_tol_rps");
+  RequirePositive(static_yaw_sigma_deg, where + ".static_yaw_sigma_deg");
+  RequirePositive(static_velocity_sigma_mps, where + ".static_velocity_sigma_mps");
+  RequirePositive(moving_velocity_sigma_mps, where + ".moving_velocity_sigma_mps");
+}
+
+void DivergenceOptions::Validate(const std::string& where) const {
+  RequirePositive(window_s, where + ".window_s");
+  if (min_innovations < 1) {
+    throw InputError(where + ".min_innovations must be >= 1, got " +
+                     std::to_string(min_innovations));
+  }
+  RequirePositive(nis_ratio, where + ".nis_ratio");
+  RequirePositive(max_position_sigma_m, where + ".max_position_sigma_m");
+}
+
+void NavigatorOptions::Validate(const std::string& where) const {
+  if (!std::isfinite(delay_window_s) || delay_window_s < 0.0 || delay_window_s > 10.0) {
+    throw InputError(where + ".delay_window_s must be in [0, 10] s, got " +
+                     std::to_string(delay_window_s));
+  }
+  RequirePositive(max_imu_gap_s, where + ".max_imu_gap_s");
+  RequirePositive(imu_max_step_s, where + ".imu_max_step_s");
+  RequirePositive(max_gyro_rps, where + ".max_gyro_rps");
+  RequirePositive(max_accel_mps2, where + ".max_accel_mps2");
+  RequirePositive(gps_timeout_s, where + ".gps_timeout_s");
+  RequirePositive(visual_timeout_s, where + ".visual_timeout_s");
+  init.Validate(where + ".init");
+  divergence.Validate(where + ".divergence");
+}
+
+struct Navigator::Item {
+  TimeNs t_ns = 0;
+  int rank = 0;  // at equal time: IMU, then GPS, then camera (the order of the batch runner)
+  std::uint64_t seq = 0;
+  std::variant<ImuSample, GpsFix, CameraFrame> m;
+  bool Before(const Item& o) const {
+    if (t_ns != o.t_ns) return t_ns < o.t_ns;
+    if (rank != o.rank) return rank < o.rank;
+    return seq < o.seq;
+  }
+};
+
+Navigator::Navigator(const NavigatorOptions& options, const EstimatorOptions& estimator,
+                     const ImuNoise& imu_noise, const std::optional<CameraOptions>& camera,
+                     double pixel_sigma_px, NavigatorSink* sink, GpsGate* gate)
+    : options_(options),
+      est_options_(estimator),
+      imu_noise_(imu_noise),
+      camera_(camera),
+      pixel_sigma_px_(pixel_sigma_px),
+      sink_(sink),
+      gate_(gate) {
+  options_.Validate("navigator");
+  est_options_.Validate("estimator");
+  imu_noise_.Validate("estimator.imu_noise");
+  P_out_.setZero();
+}
+
+Navigator::~Navigator() = default;
+
+const VisualStats* Navigator::visual_stats() const {
+  if (msckf_) return &msckf_->stats();
+  if (paper_) return &paper_->stats();
+  return nullptr;
+}
+
+void Navigator::SetInitialState(const NominalState& x0) {
+  VIGIL_CHECK(!newest_imu_ && !est_, "Navigator::SetInitialState after the first Push");
+  given_x0_ = x0;
+}
+
+void Navigator::Refuse(TimeNs t_ns, SensorKind sensor, const std::string& reason) {
+  switch (sensor) {
+    case SensorKind::kImu: ++stats_.imu_refused; break;
+    case SensorKind::kGps: ++stats_.gps_refused; break;
+    case SensorKind::kCamera: ++stats_.frames_refused; break;
+  }
+  if (sink_) sink_->OnRefusal(Refusal{t_ns, sensor, reason});
+}
+
+void Navigator::Enqueue(Item item) {
+  item.seq = arrivals_++;
+  auto p = std::make_unique<Item>(std::move(item));
+  // Mostly in order: search from the back.
+  auto it = buffer_.end();
+  while (it != buffer_.begin() && p->Before(**std::prev(it))) --it;
+  buffer_.insert(it, std::move(p));
+}
+
+void Navigator::Push(const ImuSample& imu) {
+  ++stats_.imu_pushed;
+  if (!imu.w_B.allFinite() || !imu.a_B.allFinite()) {
+    Refuse(imu.t_ns, SensorKind::kImu, "non-finite IMU sample");
+    return;
+  }
+  if (imu.w_B.norm() > options_.max_gyro_rps) {
+    Refuse(imu.t_ns, SensorKind::kImu,
+           "angular rate " + Fmt(imu.w_B.norm()) + " rad/s above navigator.max_gyro_rps");
+    return;
+  }
+  if (imu.a_B.norm() > options_.max_accel_mps2) {
+    Refuse(imu.t_ns, SensorKind::kImu,
+           "specific force " + Fmt(imu.a_B.norm()) + " m/s² above navigator.max_accel_mps2");
+    return;
+  }
+  if (newest_imu_ && imu.t_ns <= newest_imu_->t_ns) {
+    Refuse(imu.t_ns, SensorKind::kImu, "IMU time stamp not increasing");
+    return;
+  }
+  if (newest_imu_) {
+    const double gap_s = ToSeconds(imu.t_ns - newest_imu_->t_ns);
+    if (gap_s > options_.max_imu_gap_s) {
+      // Too long to integrate: the inertial solution is lost over the gap. Fuse what is
+      // buffered, then start again from the sensors with this sample.
+      Refuse(imu.t_ns, SensorKind::kImu,
+             "IMU gap of " + Fmt(gap_s) + " s above navigator.max_imu_gap_s: restart");
+      Restart("IMU gap");
+    } else if (gap_s > options_.imu_max_step_s) {
+      // Bridged in steps of at most imu_max_step_s with the input interpolated linearly.
+      ++stats_.imu_gaps_bridged;
+      const ImuSample a = *newest_imu_;
+      const int n = static_cast<int>(std::ceil(gap_s / options_.imu_max_step_s));
+      for (int i = 1; i < n; ++i) {
+        const double u = static_cast<double>(i) / n;
+        ImuSample s;
+        s.t_ns = a.t_ns + static_cast<TimeNs>(std::llround(u * static_cast<double>(imu.t_ns - a.t_ns)));
+        s.w_B = (1.0 - u) * a.w_B + u * imu.w_B;
+        s.a_B = (1.0 - u) * a.a_B + u * imu.a_B;
+        if (s.t_ns <= newest_imu_->t_ns) continue;
+        Item item;
+        item.t_ns = s.t_ns;
+        item.rank = 0;
+        item.m = s;
+        Enqueue(std::move(item));
+        pending_imu_.push_back(s);
+        newest_imu_ = s;
+        if (est_ && !out_stale_) StepOutput(s);
+      }
+    }
+  }
+  Item item;
+  item.t_ns = imu.t_ns;
+  item.rank = 0;
+  item.m = imu;
+  Enqueue(std::move(item));
+  pending_imu_.push_back(imu);
+  newest_imu_ = imu;
+  if (est_ && !out_stale_) StepOutput(imu);
+  AdvanceHorizon(imu.t_ns - FromSeconds(options_.delay_window_s));
+  if (est_) {
+    if (out_stale_) RepredictOutput();
+    EmitOutput();
+  }
+}
+
+void Navigator::Push(const GpsFix& fix) {
+  ++stats_.gps_pushed;
+  if (!fix.p_N.allFinite() || !fix.R_p.allFinite()) {
+    Refuse(fix.t_ns, SensorKind::kGps, "non-finite GPS position or covariance");
+    return;
+  }
+  if (fix.v_N && (!fix.v_N->allFinite() || !fix.R_v.allFinite())) {
+    Refuse(fix.t_ns, SensorKind::kGps, "non-finite GPS velocity or covariance");
+    return;
+  }
+  if (horizon_ns_ >= 0 && fix.t_ns <= horizon_ns_) {
+    Refuse(fix.t_ns, SensorKind::kGps,
+           "fix " + Fmt(ToSeconds(newest_imu_->t_ns - fix.t_ns)) +
+               " s old, beyond navigator.delay_window_s");
+    return;
+  }
+  if (newest_imu_ && fix.t_ns > newest_imu_->t_ns + AheadTolerance(options_)) {
+    Refuse(fix.t_ns, SensorKind::kGps, "fix time stamp ahead of the IMU by more than the window");
+    return;
+  }
+  if (newest_imu_ && fix.t_ns < newest_imu_->t_ns) ++stats_.late_fused;
+  Item item;
+  item.t_ns = fix.t_ns;
+  item.rank = 1;
+  item.m = fix;
+  Enqueue(std::move(item));
+}
+
+void Navigator::Push(const CameraFrame& frame) {
+  ++stats_.frames_pushed;
+  for (const FeatureObservation& o : frame.features) {
+    if (!o.uv.allFinite() || !o.xn.allFinite()) {
+      Refuse(frame.t_ns, SensorKind::kCamera, "non-finite feature coordinates");
+      return;
+    }
+  }
+  if (horizon_ns_ >= 0 && frame.t_ns <= horizon_ns_) {
+    Refuse(frame.t_ns, SensorKind::kCamera, "frame older than navigator.delay_window_s");
+    return;
+  }
+  if (newest_imu_ && frame.t_ns > newest_imu_->t_ns + AheadTolerance(options_)) {
+    Refuse(frame.t_ns, SensorKind::kCamera, "frame time stamp ahead of the IMU by more than the window");
+    return;
+  }
+  if (newest_imu_ && frame.t_ns < newest_imu_->t_ns) ++stats_.late_fused;
+  Item item;
+  item.t_ns = frame.t_ns;
+  item.rank = 2;
+  item.m = frame;
+  Enqueue(std::move(item));
+}
+
+void Navigator::Flush() {
+  if (!newest_imu_) return;
+  AdvanceHorizon(newest_imu_->t_ns);
+  // Whatever is left is after the last IMU sample: it cannot be propagated to.
+  while (!buffer_.empty()) {
+    const Item& it = *buffer_.front();
+    Refuse(it.t_ns, it.rank == 1 ? SensorKind::kGps : SensorKind::kCamera,
+           "after the last IMU sample");
+    buffer_.pop_front();
+  }
+  if (est_) {
+    RepredictOutput();
+    EmitOutput();
+  }
+}
+
+void Navigator::AdvanceHorizon(TimeNs t_ns) {
+  while (!buffer_.empty() && buffer_.front()->t_ns <= t_ns) {
+    std::unique_ptr<Item> item = std::move(buffer_.front());
+    buffer_.pop_front();
+    horizon_ns_ = std::max(horizon_ns_, item->t_ns);
+    if (const auto* imu = std::get_if<ImuSample>(&item->m)) {
+      if (!pending_imu_.empty() && pending_imu_.front().t_ns == imu->t_ns) pending_imu_.pop_front();
+      ProcessImu(*imu);
+    } else if (const auto* fix = std::get_if<GpsFix>(&item->m)) {
+      ProcessGps(*fix);
+    } else if (const auto* frame = std::get_if<CameraFrame>(&item->m)) {
+      ProcessFrame(*frame);
+    }
+  }
+  horizon_ns_ = std::max(horizon_ns_, t_ns);
+}
+
+void Navigator::ProcessImu(const ImuSample& imu) {
+  if (!est_) {
+    if (given_x0_) {
+      if (imu.t_ns < given_x0_->t_ns) return;
+      NominalState x0 = *given_x0_;
+      x0.t_ns = imu.t_ns;
+      StartFilter(x0, nullptr, InitSource::kTruth);
+      if (gate_) gate_->OnImu(imu);
+      est_->Propagate(imu);
+      return;
+    }
+    if (init_imu_.empty() && StartFromLookAhead(imu)) return;
+    init_imu_.push_back(imu);
+    const double keep_s = std::max({options_.init.static_s, options_.init.accel_average_s,
+                                    options_.init.gps_window_s}) + 0.5;
+    while (!init_imu_.empty() && ToSeconds(imu.t_ns - init_imu_.front().t_ns) > keep_s) {
+      init_imu_.pop_front();
+    }
+    TryInitialise();
+    return;
+  }
+  if (gate_) gate_->OnImu(imu);
+  est_->Propagate(imu);
+  CheckHealth();
+  UpdateStatus();
+}
+
+void Navigator::ProcessGps(const GpsFix& fix) {
+  if (!est_) {
+    init_gps_.push_back(fix);
+    while (!init_gps_.empty() &&
+           ToSeconds(fix.t_ns - init_gps_.front().t_ns) > options_.init.gps_window_s) {
+      init_gps_.pop_front();
+    }
+    TryInitialise();
+    return;
+  }
+  if (status_ == NavStatus::kDiverged || !est_options_.gps.enabled) return;
+  bool fuse = true;
+  if (gate_) {
+    est_->PropagateTo(fix.t_ns);
+    fuse = gate_->ShouldFuse(fix, *est_);
+    // The gate may change the filter itself (covariance inflation, ramped re-admission).
+    out_stale_ = true;
+  }
+  if (!fuse) return;
+  for (const UpdateReport& r : est_->UpdateGps(fix)) {
+    if (r.accepted) {
+      last_gps_fused_ns_ = fix.t_ns;
+      out_stale_ = true;
+    }
+    Report(r);
+  }
+  CheckHealth();
+  UpdateStatus();
+}
+
+void Navigator::ProcessFrame(const CameraFrame& frame) {
+  if (!est_) {
+    Refuse(frame.t_ns, SensorKind::kCamera, "navigator still initialising");
+    return;
+  }
+  if (!msckf_ && !paper_) {
+    if (est_options_.visual.mode != "none" && !camera_) {
+      Refuse(frame.t_ns, SensorKind::kCamera, "camera frames without a calibration");
+    }
+    return;
+  }
+  if (status_ == NavStatus::kDiverged) return;
+  est_->PropagateTo(frame.t_ns);
+  if (gate_) gate_->OnFrame(frame);
+  std::vector<UpdateReport> reports =
+      msckf_ ? msckf_->ProcessFrame(*est_, frame) : paper_->ProcessFrame(*est_, frame);
+  ++stats_.camera_frames;
+  for (const UpdateReport& r : reports) {
+    if (r.accepted) {
+      last_visual_fused_ns_ = frame.t_ns;
+      out_stale_ = true;
+    }
+    Report(r);
+  }
+  CheckHealth();
+  UpdateStatus();
+}
+
+void Navigator::Report(const UpdateReport& report) {
+  if (sink_) sink_->OnUpdate(report);
+  if (report.dof > 0 && std::isfinite(report.nis)) {
+    innovations_.push_back({report.t_ns, report.nis / report.dof, report.accepted});
+  }
+  const TimeNs window = FromSeconds(options_.divergence.window_s);
+  while (!innovations_.empty() && report.t_ns - innovations_.front().t_ns > window) {
+    innovations_.pop_front();
+  }
+  const int n = static_cast<int>(innovations_.size());
+  if (n < options_.divergence.min_innovations || status_ == NavStatus::kDiverged) return;
+  double sum = 0.0;
+  for (const Innovation& in : innovations_) {
+    if (in.accepted) return;
+    sum += in.nis_per_dof;
+  }
+  if (sum / n > options_.divergence.nis_ratio) {
+    SetStatus(NavStatus::kDiverged,
+              "innovations: all " + std::to_string(n) + " updates of the last " +
+                  Fmt(options_.divergence.window_s) + " s rejected, mean NIS/dof " +
+                  Fmt(sum / n));
+  }
+}
+
+void Navigator::CheckHealth() {
+  if (status_ == NavStatus::kDiverged) return;
+  const NominalState& x = est_->state();
+  const Matrix15d& P = est_->CoreCovariance();
+  if (!x.p_NB.allFinite() || !x.v_B.allFinite() || !x.q_BN.coeffs().allFinite() ||
+      !x.beta_a.allFinite() || !x.beta_w.allFinite()) {
+    SetStatus(NavStatus::kDiverged, "non-finite state");
+    return;
+  }
+  if (!P.allFinite()) {
+    SetStatus(NavStatus::kDiverged, "non-finite covariance");
+    return;
+  }
+  if (P.diagonal().minCoeff() <= 0.0) {
+    SetStatus(NavStatus::kDiverged, "covariance not positive definite (diagonal)");
+    return;
+  }
+  const double var_p = P.block<3, 3>(I::kP, I::kP).diagonal().maxCoeff();
+  if (var_p > options_.divergence.max_position_sigma_m * options_.divergence.max_position_sigma_m) {
+    SetStatus(NavStatus::kDiverged, "position σ above navigator.divergence.max_position_sigma_m");
+    return;
+  }
+  // The full positive-definiteness test every few samples (it costs about a propagation step).
+  if (++health_counter_ % 16 == 0) {
+    const Eigen::LLT<Matrix15d> llt(P);
+    if (llt.info() != Eigen::Success) {
+      SetStatus(NavStatus::kDiverged, "covariance not positive definite");
+    }
+  }
+}
+
+void Navigator::SetStatus(NavStatus status, const std::string& cause) {
+  if (status == status_) return;
+  status_ = status;
+  const TimeNs t = est_ ? est_->state().t_ns : horizon_ns_;
+  if (status == NavStatus::kDiverged) {
+    diverged_cause_ = cause;
+    diverged_at_ns_ = t;
+  }
+  if (sink_) sink_->OnStatus(status, t, cause);
+}
+
+void Navigator::UpdateStatus() {
+  if (status_ == NavStatus::kDiverged || !est_) return;
+  const TimeNs t = est_->state().t_ns;
+  if (last_gps_fused_ns_ >= 0 && t - last_gps_fused_ns_ <= FromSeconds(options_.gps_timeout_s)) {
+    SetStatus(NavStatus::kGpsAided);
+  } else if (last_visual_fused_ns_ >= 0 &&
+             t - last_visual_fused_ns_ <= FromSeconds(options_.visual_timeout_s)) {
+    SetStatus(NavStatus::kVisualInertial);
+  } else {
+    SetStatus(NavStatus::kDeadReckoning);
+  }
+}
+
+void Navigator::StartFilter(const NominalState& x0, const Matrix15d* P0, InitSource source) {
+  est_ = P0 ? std::make_unique<Estimator>(est_options_, imu_noise_, x0, *P0)
+            : std::make_unique<Estimator>(est_options_, imu_noise_, x0);
+  msckf_.reset();
+  paper_.reset();
+  if (camera_ && est_options_.visual.mode != "none") {
+    const Camera camera(*camera_);
+    if (est_options_.visual.mode == "msckf") {
+      msckf_ = std::make_unique<MsckfUpdater>(est_options_.visual, camera, pixel_sigma_px_);
+    } else if (est_options_.visual.mode == "paper") {
+      paper_ = std::make_unique<PaperUpdater>(est_options_.visual, camera, pixel_sigma_px_);
+    }
+  }
+  init_source_ = source;
+  start_ns_ = x0.t_ns;
+  init_imu_.clear();
+  init_gps_.clear();
+  innovations_.clear();
+  out_stale_ = true;
+  SetStatus(NavStatus::kDeadReckoning);
+}
+
+void Navigator::Restart(const std::string& reason) {
+  (void)reason;
+  if (newest_imu_) AdvanceHorizon(newest_imu_->t_ns);
+  buffer_.clear();
+  pending_imu_.clear();
+  est_.reset();
+  msckf_.reset();
+  paper_.reset();
+  given_x0_.reset();  // a given state is a start, not a state to return to
+  init_imu_.clear();
+  init_gps_.clear();
+  innovations_.clear();
+  newest_imu_.reset();
+  horizon_ns_ = -1;
+  last_gps_fused_ns_ = last_visual_fused_ns_ = -1;
+  ++stats_.restarts;
+  if (status_ != NavStatus::kDiverged) SetStatus(NavStatus::kInitialising);
+}
+
+// The tilt error of an alignment R̂ u_N = f_B: δθ = J (δβ_a + n_f + R̂ δu), J = −[f]×/|f|²
+// (left attitude error in B, math.md §3.1), so the tilt is correlated with the accelerometer
+// bias exactly as the filter will need to separate them.
+Matrix15d Navigator::InitialCovariance(const Vector3d& f_B, const Matrix3d& R_BN,
+                                       const Matrix3d& S_u, double sigma_f, double sigma_yaw,
+                                       const Matrix3d& P_p, const Matrix3d& P_v_N,
+                                       double sigma_bw) const {
+  const InitialSigmas& s0 = est_options_.initial;
+  const Vector3d g_N = est_options_.g_N;
+  Matrix15d P = Matrix15d::Zero();
+  const Matrix3d J = -Skew(f_B) / f_B.squaredNorm();
+  const Matrix3d P_ba = Matrix3d::Identity() * s0.beta_a_mps2 * s0.beta_a_mps2;
+  const Matrix3d S_w = P_ba + Matrix3d::Identity() * sigma_f * sigma_f + R_BN * S_u * R_BN.transpose();
+  const Vector3d yaw_axis = (R_BN * (-g_N)).normalized();
+  P.block<3, 3>(I::kP, I::kP) = P_p;
+  P.block<3, 3>(I::kTheta, I::kTheta) =
+      J * S_w * J.transpose() + sigma_yaw * sigma_yaw * yaw_axis * yaw_axis.transpose();
+  P.block<3, 3>(I::kTheta, I::kBetaA) = J * P_ba;
+  P.block<3, 3>(I::kBetaA, I::kTheta) = (J * P_ba).transpose();
+  P.block<3, 3>(I::kBetaA, I::kBetaA) = P_ba;
+  P.block<3, 3>(I::kBetaW, I::kBetaW) = Matrix3d::Identity() * sigma_bw * sigma_bw;
+  if (est_options_.velocity_error_frame() == VelocityErrorFrame::kWorld) {
+    P.block<3, 3>(I::kV, I::kV) = P_v_N;
+  } else {
+    P.block<3, 3>(I::kV, I::kV) = R_BN * P_v_N * R_BN.transpose();  // attitude coupling dropped
+  }
+  // A tiny floor keeps P positive definite where a direction has no uncertainty by
+  // construction (e.g. tilt about f).
+  P.diagonal().array() += 1e-12;
+  return Matrix15d(0.5 * (P + P.transpose()));
+}
+
+void Navigator::TryInitialise() {
+  const NavInitOptions& o = options_.init;
+  const Vector3d g_N = est_options_.g_N;
+  const double g = g_N.norm();
+  if (init_imu_.empty()) return;
+  const ImuSample last_imu = init_imu_.back();
+  const TimeNs t_k = last_imu.t_ns;
+  const InitialSigmas& s0 = est_options_.initial;
+  const double na = imu_noise_.accel_noise_density;
+  const double ng = imu_noise_.gyro_noise_density;
+
+  // Mean specific force over the last `avg_s`, rotated into the body frame of the last sample
+  // with the gyro (R_B(k+1)B(k) = Exp(-ω dt)), and the mean rate.
+  auto mean_imu = [&](double avg_s, Vector3d* f_B, Vector3d* w_B, Vector3d* f_std,
+                      Vector3d* w_std, double* span_s) {
+    Matrix3d M = Matrix3d::Identity();
+    Vector3d sf = Vector3d::Zero(), sw = Vector3d::Zero();
+    Vector3d sf2 = Vector3d::Zero(), sw2 = Vector3d::Zero();
+    int n = 0;
+    TimeNs t_first = t_k;
+    for (auto it = init_imu_.rbegin(); it != init_imu_.rend(); ++it) {
+      if (ToSeconds(t_k - it->t_ns) > avg_s) break;
+      if (it != init_imu_.rbegin()) {
+        const auto next = std::prev(it);  // the later sample
+        M = M * Exp(-it->w_B * ToSeconds(next->t_ns - it->t_ns));
+      }
+      const Vector3d f = M * it->a_B;
+      sf += f;
+      sf2 += f.cwiseProduct(f);
+      sw += it->w_B;
+      sw2 += it->w_B.cwiseProduct(it->w_B);
+      t_first = it->t_ns;
+      ++n;
+    }
+    *f_B = sf / n;
+    *w_B = sw / n;
+    *f_std = (sf2 / n - f_B->cwiseProduct(*f_B)).cwiseMax(0.0).cwiseSqrt();
+    *w_std = (sw2 / n - w_B->cwiseProduct(*w_B)).cwiseMax(0.0).cwiseSqrt();
+    *span_s = ToSeconds(t_k - t_first);
+    return n;
+  };
+
+
+
+  // In flight with GPS: quadratic fit p(τ) = p + v τ + ½ a τ² (τ = t − t_last) per axis over the
+  // window's fixes (their velocity too, when they carry one).
+  if ((o.mode == "auto" || o.mode == "gps") && init_gps_.size() >= 3 &&
+      ToSeconds(init_gps_.back().t_ns - init_gps_.front().t_ns) >= 0.75 * o.gps_window_s) {
+    const GpsFix& last = init_gps_.back();
+    Vector3d p, v, a;
+    Matrix3d P_p = Matrix3d::Zero(), P_v = Matrix3d::Zero(), P_a = Matrix3d::Zero();
+    bool ok = true;
+    for (int axis = 0; axis < 3 && ok; ++axis) {
+      Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+      Vector3d b = Vector3d::Zero();
+      for (const GpsFix& f : init_gps_) {
+        const double tau = ToSeconds(f.t_ns - last.t_ns);
+        const double w = 1.0 / f.R_p(axis, axis);
+        const Vector3d h(1.0, tau, 0.5 * tau * tau);
+        A += w * h * h.transpose();
+        b += w * h * f.p_N[axis];
+        if (f.v_N && est_options_.gps.use_velocity) {
+          const double wv = 1.0 / f.R_v(axis, axis);
+          const Vector3d hv(0.0, 1.0, tau);
+          A += wv * hv * hv.transpose();
+          b += wv * hv * (*f.v_N)[axis];
+        }
+      }
+      const Eigen::FullPivLU<Matrix3d> lu(A);
+      if (!lu.isInvertible()) {
+        ok = false;
+        break;
+      }
+      const Matrix3d C = lu.inverse();
+      const Vector3d x = C * b;
+      p[axis] = x[0];
+      v[axis] = x[1];
+      a[axis] = x[2];
+      P_p(axis, axis) = C(0, 0);
+      P_v(axis, axis) = C(1, 1);
+      P_a(axis, axis) = C(2, 2);
+    }
+    const Vector3d up = -g_N / g;
+    const Vector3d v_h = v - v.dot(up) * up;
+    Vector3d f_B, w_B, f_std, w_std;
+    double span_s = 0.0;
+    const int n = mean_imu(o.accel_average_s, &f_B, &w_B, &f_std, &w_std, &span_s);
+    if (ok && v_h.norm() >= o.min_ground_speed_mps && n >= 2 &&
+        span_s >= 0.5 * o.accel_average_s) {
+      const double dt_s = ToSeconds(t_k - last.t_ns);  // ≤ 0: the IMU sample at or before it
+      const Vector3d u_N = a - g_N;
+      const Matrix3d R_BN = Triad(f_B, u_N, Vector3d::UnitX(), v);
+      NominalState x0;
+      x0.t_ns = t_k;
+      x0.q_BN = Eigen::Quaterniond(R_BN).normalized();
+      const Vector3d v_k = v + a * dt_s;
+      x0.v_B = R_BN * v_k;
+      x0.p_NB = p + v * dt_s + 0.5 * a * dt_s * dt_s -
+                R_BN.transpose() * est_options_.gps.lever_arm_B;
+      const double sigma_f = na / std::sqrt(std::max(span_s, 1e-3));
+      const double perp_var = (P_v(0, 0) + P_v(1, 1) + P_v(2, 2)) / 3.0;
+      const double sigma_yaw = std::sqrt(perp_var / v_h.squaredNorm() +
+                                         std::pow(o.heading_sigma_deg * kDegToRad, 2));
+      const Matrix15d P0 = InitialCovariance(f_B, R_BN, P_a, sigma_f, sigma_yaw, P_p, P_v,
+                                              s0.beta_w_rps);
+      StartFilter(x0, &P0, InitSource::kGps);
+      est_->Propagate(last_imu);  // holds the input of the sample the filter starts at
+      return;
+    }
+  }
+
+  // Static alignment: the IMU at rest for static_s.
+  if (o.mode == "auto" || o.mode == "static") {
+    Vector3d f_B, w_B, f_std, w_std;
+    double span_s = 0.0;
+    const int n = mean_imu(o.static_s, &f_B, &w_B, &f_std, &w_std, &span_s);
+    if (n < 2 || span_s < 0.95 * o.static_s) return;
+    if (std::abs(f_B.norm() - g) > o.static_accel_tol_mps2 ||
+        f_std.maxCoeff() > o.static_accel_tol_mps2 || w_std.maxCoeff() > o.static_gyro_tol_rps) {
+      return;
+    }
+    StartStatic(last_imu, f_B, w_B, f_std, span_s, n, /*at_rest=*/true);
+  }
+}
+
+bool Navigator::StartFromLookAhead(const ImuSample& first) {
+  // Without GPS in sight, the filter can start at the very first sample: the IMU samples of
+  // the delay window ahead of the horizon are already buffered. Their mean specific force,
+  // rotated into the first body frame with the gyro (R_BkBj = Π Exp(ω dt)), gives roll and
+  // pitch when it is close to |g| (a vehicle at rest or hovering: not accelerating).
+  const NavInitOptions& o = options_.init;
+  if (o.mode == "gps" || !init_gps_.empty()) return false;
+  for (const auto& item : buffer_) {
+    if (item->rank == 1) return false;  // a fix is coming: the GPS initialisation will do
+  }
+  if (pending_imu_.empty()) return false;
+  const double span_s = ToSeconds(pending_imu_.back().t_ns - first.t_ns);
+  if (span_s < 0.5 * options_.delay_window_s || span_s <= 0.0) return false;
+  Matrix3d M = Matrix3d::Identity();
+  Vector3d sf = first.a_B, sw = first.w_B;
+  Vector3d sf2 = first.a_B.cwiseProduct(first.a_B), sw2 = first.w_B.cwiseProduct(first.w_B);
+  const ImuSample* prev = &first;
+  int n = 1;
+  for (const ImuSample& s : pending_imu_) {
+    M = M * Exp(prev->w_B * ToSeconds(s.t_ns - prev->t_ns));
+    const Vector3d f = M * s.a_B;
+    sf += f;
+    sf2 += f.cwiseProduct(f);
+    sw += s.w_B;
+    sw2 += s.w_B.cwiseProduct(s.w_B);
+    prev = &s;
+    ++n;
+  }
+  const Vector3d f_B = sf / n, w_B = sw / n;
+  const Vector3d f_std = (sf2 / n - f_B.cwiseProduct(f_B)).cwiseMax(0.0).cwiseSqrt();
+  const Vector3d w_std = (sw2 / n - w_B.cwiseProduct(w_B)).cwiseMax(0.0).cwiseSqrt();
+  const double g = est_options_.g_N.norm();
+  if (std::abs(f_B.norm() - g) > o.static_accel_tol_mps2) return false;
+  const bool at_rest =
+      f_std.maxCoeff() <= o.static_accel_tol_mps2 && w_std.maxCoeff() <= o.static_gyro_tol_rps;
+  StartStatic(first, f_B, w_B, f_std, span_s, n, at_rest);
+  return true;
+}
+
+void Navigator::StartStatic(const ImuSample& at, const Vector3d& f_B, const Vector3d& w_B,
+                            const Vector3d& f_std, double span_s, int n, bool at_rest) {
+  const NavInitOptions& o = options_.init;
+  const Vector3d g_N = est_options_.g_N;
+  const InitialSigmas& s0 = est_options_.initial;
+  // Yaw is the gauge: body x towards N's first horizontal axis.
+  const Vector3d up = -g_N.normalized();
+  Vector3d h = Vector3d::UnitX() - up.x() * up;
+  if (h.norm() < 0.1) h = Vector3d::UnitY() - up.y() * up;
+  const Matrix3d R_BN = Triad(f_B, -g_N, Vector3d::UnitX(), h);
+  NominalState x0;
+  x0.t_ns = at.t_ns;
+  x0.q_BN = Eigen::Quaterniond(R_BN).normalized();
+  Matrix3d P_p = Matrix3d::Identity() * s0.p_m * s0.p_m;
+  if (!init_gps_.empty()) {
+    Vector3d mean = Vector3d::Zero();
+    for (const GpsFix& f : init_gps_) mean += f.p_N;
+    x0.p_NB = mean / static_cast<double>(init_gps_.size()) -
+              R_BN.transpose() * est_options_.gps.lever_arm_B;
+    P_p = init_gps_.back().R_p;
+  }
+  // At rest the gyro measures its bias (σ: its noise over the period and the Earth's rate, not
+  // modelled); vibrating or hovering, the mean rate is not the bias and the prior stays.
+  constexpr double kEarthRate = 7.292115e-5;  // rad/s
+  const double ng = imu_noise_.gyro_noise_density;
+  double sigma_bw = s0.beta_w_rps;
+  if (at_rest) {
+    x0.beta_w = w_B;
+    sigma_bw = std::sqrt(ng * ng / span_s + kEarthRate * kEarthRate);
+  }
+  const double sv = at_rest ? o.static_velocity_sigma_mps : o.moving_velocity_sigma_mps;
+  // The noise of the mean specific force: the white noise, or the vibration when larger.
+  const double sigma_f = std::max(imu_noise_.accel_noise_density / std::sqrt(span_s),
+                                  f_std.maxCoeff() / std::sqrt(static_cast<double>(n)));
+  const Matrix15d P0 = InitialCovariance(f_B, R_BN, Matrix3d::Zero(), sigma_f,
+                                         o.static_yaw_sigma_deg * kDegToRad, P_p,
+                                         Matrix3d::Identity() * sv * sv, sigma_bw);
+  StartFilter(x0, &P0, InitSource::kStatic);
+  est_->Propagate(at);
+}
+
+void Navigator::RepredictOutput() {
+  x_out_ = est_->state();
+  P_out_ = est_->CoreCovariance();
+  out_last_imu_ = est_->last_imu();
+  out_stale_ = false;
+  for (const ImuSample& s : pending_imu_) StepOutput(s);
+}
+
+void Navigator::StepOutput(const ImuSample& imu) {
+  // The same step as Estimator::Propagate: the mean of the held and the new sample.
+  if (out_last_imu_ && imu.t_ns > x_out_.t_ns) {
+    const Vector3d w_m = 0.5 * (out_last_imu_->w_B + imu.w_B);
+    const Vector3d a_m = 0.5 * (out_last_imu_->a_B + imu.a_B);
+    const ImuStepInput u{w_m - x_out_.beta_w, a_m - x_out_.beta_a,
+                         ToSeconds(imu.t_ns - x_out_.t_ns)};
+    const NominalState x_next = PropagateNominal(x_out_, u, est_options_.g_N);
+    const VelocityErrorFrame frame = est_options_.velocity_error_frame();
+    const ErrorTransition phi = ComputeErrorTransition(x_out_, x_next, u, est_options_.g_N, frame);
+    const Matrix15d Q_d = DiscreteProcessNoise(x_out_, imu_noise_, u.dt_s, frame);
+    x_out_ = x_next;
+    x_out_.t_ns = imu.t_ns;
+    PropagateCoreCovariance(phi, Q_d, P_out_);
+  }
+  out_last_imu_ = imu;
+}
+
+void Navigator::EmitOutput() {
+  if (!sink_ || !newest_imu_) return;
+  NavOutput out;
+  out.estimate = MakeEstimateSample(x_out_, P_out_, est_options_.velocity_error_frame());
+  out.estimate.t_ns = newest_imu_->t_ns;
+  out.status = status_;
+  out.filter_t_ns = est_->state().t_ns;
+  sink_->OnEstimate(out);
+}
+
+}  // namespace vigil

@@ -1,0 +1,306 @@
+// The streaming Navigator: the one way into the navigation filter for every caller (issue 11).
+// Measurements are pushed in arrival order; the estimate comes out at IMU rate, with its marginal
+// covariances and a status, through a sink. It knows nothing of ground truth, does no I/O, starts
+// no thread and holds memory bounded by its delay window, not by the length of the flight.
+//
+// Delayed horizon (docs/architecture.md "Navigator"): the filter runs `delay_window_s` behind
+// the newest IMU sample, from a reorder buffer ordered by time of validity, so that a measurement
+// arriving up to that late is fused at its own time stamp. The output at the newest IMU sample is
+// the filter state predicted forward through the buffered IMU samples (nominal state and core
+// covariance), re-predicted after every update of the filter. Measurements older than the
+// horizon, IMU stamps that do not increase, non-finite or absurd values are refused with a
+// reason (sink OnRefusal; counted in stats()), never fused.
+#pragma once
+
+#include <cstdint>
+#include <deque>
+#include <memory>
+#include <optional>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include "vigil/core/time.h"
+#include "vigil/estimator/estimate.h"
+#include "vigil/estimator/estimator.h"
+#include "vigil/estimator/options.h"
+#include "vigil/estimator/update.h"
+#include "vigil/sensors/camera.h"
+#include "vigil/sensors/types.h"
+
+namespace vigil {
+
+class MsckfUpdater;
+class PaperUpdater;
+struct VisualStats;
+
+/// What the navigator can say about its estimate.
+enum class NavStatus {
+  kInitialising,    ///< no estimate yet (waiting for GPS motion or a stationary period)
+  kGpsAided,        ///< a GPS fix was fused within navigator.gps_timeout_s
+  kVisualInertial,  ///< no recent GPS, a visual update within navigator.visual_timeout_s
+  kDeadReckoning,   ///< inertial only
+  kDiverged,        ///< terminal: the filter is no longer trusted (cause in diverged_cause())
+};
+/// Stable lower-case name: "initialising", "gps_aided", "visual_inertial", "dead_reckoning",
+/// "diverged".
+const char* ToString(NavStatus status);
+
+/// How the filter was initialised: not yet, from GPS + IMU in motion, by static alignment, or
+/// from a state given by the caller (evaluation studies only: Navigator::SetInitialState).
+enum class InitSource { kNone, kGps, kStatic, kTruth };
+/// "none", "gps", "static", "truth".
+const char* ToString(InitSource source);
+
+enum class SensorKind { kImu, kGps, kCamera };
+const char* ToString(SensorKind kind);  ///< "imu", "gps", "camera"
+
+/// A measurement the navigator did not fuse because the input itself was unusable or too late.
+struct Refusal {
+  TimeNs t_ns = 0;  ///< the measurement's own time stamp
+  SensorKind sensor = SensorKind::kImu;
+  std::string reason;
+};
+
+/// Initialisation from the sensors (docs/estimator.md "Initialisation").
+struct NavInitOptions {
+  /// auto: GPS + IMU once the ground speed allows a heading, else static alignment when the IMU
+  /// is stationary; gps / static: only that one.
+  std::string mode = "auto";
+  double gps_window_s = 4.0;          ///< fixes fitted for position, velocity, acceleration, s
+  double min_ground_speed_mps = 3.0;  ///< heading from the GPS course above this speed
+  double heading_sigma_deg = 2.0;     ///< floor on the heading σ (sideslip, wind crab)
+  double accel_average_s = 0.5;       ///< specific force averaged over this long for roll/pitch
+  double static_s = 1.0;              ///< stationary period for static alignment, s
+  double static_accel_tol_mps2 = 0.3;  ///< max |mean f| − |g| and max std of f while stationary
+  double static_gyro_tol_rps = 0.02;   ///< max std of ω while stationary, rad/s
+  double static_yaw_sigma_deg = 10.0;  ///< yaw σ after static alignment (the gauge without GPS)
+  double static_velocity_sigma_mps = 0.02;  ///< velocity σ of a vehicle at rest, m/s
+  /// Velocity σ when the IMU is not at rest but not accelerating (vibrating, hovering), m/s.
+  double moving_velocity_sigma_mps = 0.5;
+
+  template <class V>
+  void Visit(V& v) {
+    v("mode", mode, "auto | gps | static: initialise from GPS + IMU, static alignment, or either");
+    v("gps_window_s", gps_window_s, "GPS fixes fitted for p, v, a at initialisation, s");
+    v("min_ground_speed_mps", min_ground_speed_mps, "heading from GPS course above this, m/s");
+    v("heading_sigma_deg", heading_sigma_deg, "floor on the initial heading σ (sideslip), deg");
+    v("accel_average_s", accel_average_s, "specific force averaged for roll/pitch, s");
+    v("static_s", static_s, "stationary period for static alignment, s");
+    v("static_accel_tol_mps2", static_accel_tol_mps2, "stationary: max |f|-g and std of f, m/s²");
+    v("static_gyro_tol_rps", static_gyro_tol_rps, "stationary: max std of ω, rad/s");
+    v("static_yaw_sigma_deg", static_yaw_sigma_deg, "yaw σ after static alignment, deg");
+    v("static_velocity_sigma_mps", static_velocity_sigma_mps, "velocity σ at rest, m/s");
+    v("moving_velocity_sigma_mps", moving_velocity_sigma_mps,
+      "velocity σ of a static start that vibrates or hovers, m/s");
+  }
+  void Validate(const std::string& where) const;
+};
+
+/// Divergence detection (docs/estimator.md "Divergence").
+struct DivergenceOptions {
+  double window_s = 5.0;     ///< innovations judged over this long, s
+  int min_innovations = 5;   ///< at least this many in the window
+  double nis_ratio = 100.0;  ///< diverged when all are rejected and mean NIS/dof exceeds this
+  double max_position_sigma_m = 1e6;  ///< a position σ above this is not a navigation solution
+
+  template <class V>
+  void Visit(V& v) {
+    v("window_s", window_s, "innovations judged over this long, s");
+    v("min_innovations", min_innovations, "at least this many innovations in the window");
+    v("nis_ratio", nis_ratio, "diverged: all rejected and mean NIS/dof above this");
+    v("max_position_sigma_m", max_position_sigma_m, "diverged: position σ above this, m");
+  }
+  void Validate(const std::string& where) const;
+};
+
+struct NavigatorOptions {
+  double delay_window_s = 0.3;    ///< fusion horizon behind the newest IMU sample, s
+  double max_imu_gap_s = 0.5;     ///< longer IMU gaps are refused and the navigator restarts, s
+  double imu_max_step_s = 0.02;   ///< shorter gaps are integrated in steps of at most this, s
+  double max_gyro_rps = 35.0;     ///< |ω| above this is refused as absurd, rad/s
+  double max_accel_mps2 = 200.0;  ///< |f| above this is refused as absurd, m/s²
+  double gps_timeout_s = 3.0;     ///< status gps_aided while a fix was fused this recently, s
+  double visual_timeout_s = 2.0;  ///< status visual_inertial while a visual update is this recent
+  NavInitOptions init;
+  DivergenceOptions divergence;
+
+  template <class V>
+  void Visit(V& v) {
+    v("delay_window_s", delay_window_s, "late measurements fused up to this late, s");
+    v("max_imu_gap_s", max_imu_gap_s, "IMU gap above this is refused (restart), s");
+    v("imu_max_step_s", imu_max_step_s, "IMU gaps integrated in steps of at most this, s");
+    v("max_gyro_rps", max_gyro_rps, "angular rate above this is refused, rad/s");
+    v("max_accel_mps2", max_accel_mps2, "specific force above this is refused, m/s²");
+    v("gps_timeout_s", gps_timeout_s, "status gps_aided while the last fused fix is this recent, s");
+    v("visual_timeout_s", visual_timeout_s, "status visual_inertial while a visual update is this recent, s");
+    v("init", init, "initialisation from the sensors");
+    v("divergence", divergence, "divergence detection");
+  }
+  void Validate(const std::string& where) const;
+};
+
+/// The navigation output at one IMU sample.
+struct NavOutput {
+  EstimateSample estimate;  ///< predicted to the newest IMU sample
+  NavStatus status = NavStatus::kInitialising;
+  TimeNs filter_t_ns = 0;   ///< time of the filter state behind it (the delayed horizon)
+};
+
+/// Receives the navigator's outputs, synchronously, from inside Push/Flush. Constant memory:
+/// the navigator keeps none of what it hands out.
+class NavigatorSink {
+ public:
+  virtual ~NavigatorSink() = default;
+  /// Once per IMU sample once initialised (and once more per sample re-emitted by Flush).
+  virtual void OnEstimate(const NavOutput& out) { (void)out; }
+  /// Every update the filter attempted (accepted or gated), at its measurement time.
+  virtual void OnUpdate(const UpdateReport& report) { (void)report; }
+  virtual void OnRefusal(const Refusal& refusal) { (void)refusal; }
+  /// Status changes (at filter time); `cause` is set for kDiverged.
+  virtual void OnStatus(NavStatus status, TimeNs t_ns, const std::string& cause) {
+    (void)status, (void)t_ns, (void)cause;
+  }
+};
+
+/// Decides, fix by fix, whether the filter may fuse GPS. It sees every sample in time-of-validity
+/// order at the filter horizon, before the filter does (pipeline/run.h GpsGatekeeper extends it).
+class GpsGate {
+ public:
+  virtual ~GpsGate() = default;
+  virtual void OnImu(const ImuSample& imu) { (void)imu; }
+  virtual void OnFrame(const CameraFrame& frame) { (void)frame; }
+  /// Called for each fix with the filter propagated to the fix time; returns whether to fuse.
+  virtual bool ShouldFuse(const GpsFix& fix, Estimator& nav) = 0;
+};
+
+/// Counters of what the navigator received and did.
+struct NavigatorStats {
+  std::int64_t imu_pushed = 0, gps_pushed = 0, frames_pushed = 0;
+  std::int64_t imu_refused = 0, gps_refused = 0, frames_refused = 0;
+  std::int64_t late_fused = 0;       ///< measurements older than the newest IMU sample, fused
+  std::int64_t imu_gaps_bridged = 0;  ///< gaps integrated in bounded steps
+  std::int64_t restarts = 0;          ///< IMU gaps too long: initialised again
+  std::int64_t camera_frames = 0;     ///< frames the visual update processed
+};
+
+class Navigator {
+ public:
+  /// `camera` is the calibration of the frames (none: frames are refused); `sink` and `gate`
+  /// may be null and must outlive the navigator. estimator.g_N is the world's gravity.
+  Navigator(const NavigatorOptions& options, const EstimatorOptions& estimator,
+            const ImuNoise& imu_noise, const std::optional<CameraOptions>& camera,
+            double pixel_sigma_px, NavigatorSink* sink = nullptr, GpsGate* gate = nullptr);
+  ~Navigator();
+  Navigator(const Navigator&) = delete;
+  Navigator& operator=(const Navigator&) = delete;
+
+  /// Starts from a state given by the caller, with P0 from estimator.initial (init_source truth:
+  /// for evaluation studies; never the default). Call before the first Push; the filter starts
+  /// at the first IMU sample at or after x0.t_ns.
+  void SetInitialState(const NominalState& x0);
+
+  void Push(const ImuSample& imu);
+  /// A fix in the local frame N. Geodetic fixes are converted by the caller (geo: local NED
+  /// anchored at the first fix) before this push; a Push(const GeodeticFix&) belongs here.
+  void Push(const GpsFix& fix);
+  void Push(const CameraFrame& frame);
+  /// End of data: fuses everything buffered (the horizon moves to the newest IMU sample) and
+  /// emits the final output at the newest IMU sample.
+  void Flush();
+
+  NavStatus status() const { return status_; }
+  InitSource init_source() const { return init_source_; }
+  /// Why the status became diverged ("" otherwise), and when (filter time; -1 if not).
+  const std::string& diverged_cause() const { return diverged_cause_; }
+  TimeNs diverged_at_ns() const { return diverged_at_ns_; }
+  /// Time of the first filter state (-1 before initialisation).
+  TimeNs start_ns() const { return start_ns_; }
+  const NavigatorStats& stats() const { return stats_; }
+  /// The visual update's counters (null without a camera or visual.mode none).
+  const VisualStats* visual_stats() const;
+  /// The filter at the delayed horizon (null before initialisation).
+  const Estimator* estimator() const { return est_.get(); }
+  const NavigatorOptions& options() const { return options_; }
+
+ private:
+  struct Item;  // one buffered measurement
+  void Enqueue(Item item);
+  void Refuse(TimeNs t_ns, SensorKind sensor, const std::string& reason);
+  /// Processes buffered measurements with time <= t_ns in time order at the horizon.
+  void AdvanceHorizon(TimeNs t_ns);
+  void ProcessImu(const ImuSample& imu);
+  void ProcessGps(const GpsFix& fix);
+  void ProcessFrame(const CameraFrame& frame);
+  void TryInitialise();
+  /// Starts at the first sample from the look-ahead of the delay window (no GPS in sight).
+  bool StartFromLookAhead(const ImuSample& first);
+  void StartStatic(const ImuSample& at, const Eigen::Vector3d& f_B, const Eigen::Vector3d& w_B,
+                   const Eigen::Vector3d& f_std, double span_s, int n, bool at_rest);
+  /// P0 of an alignment R_BN f = u (docs/estimator.md "Initialisation").
+  Matrix15d InitialCovariance(const Eigen::Vector3d& f_B, const Eigen::Matrix3d& R_BN,
+                              const Eigen::Matrix3d& S_u, double sigma_f, double sigma_yaw,
+                              const Eigen::Matrix3d& P_p, const Eigen::Matrix3d& P_v_N,
+                              double sigma_bw) const;
+  void StartFilter(const NominalState& x0, const Eigen::Matrix<double, 15, 15>* P0,
+                   InitSource source);
+  void Report(const UpdateReport& report);
+  void CheckHealth();
+  void SetStatus(NavStatus status, const std::string& cause = "");
+  void UpdateStatus();
+  /// Re-predicts the output from the filter state through the buffered IMU samples.
+  void RepredictOutput();
+  void StepOutput(const ImuSample& imu);
+  void EmitOutput();
+  void Restart(const std::string& reason);
+
+  NavigatorOptions options_;
+  EstimatorOptions est_options_;
+  ImuNoise imu_noise_;
+  std::optional<CameraOptions> camera_;
+  double pixel_sigma_px_;
+  NavigatorSink* sink_;
+  GpsGate* gate_;
+
+  std::unique_ptr<Estimator> est_;
+  std::unique_ptr<MsckfUpdater> msckf_;
+  std::unique_ptr<PaperUpdater> paper_;
+  std::optional<NominalState> given_x0_;
+
+  // Reorder buffer, ordered by (time of validity, IMU < GPS < camera, arrival).
+  std::deque<std::unique_ptr<Item>> buffer_;
+  std::uint64_t arrivals_ = 0;
+  std::optional<ImuSample> newest_imu_;     ///< last accepted IMU sample (arrival side)
+  TimeNs horizon_ns_ = -1;                  ///< everything up to here has been processed
+  std::deque<ImuSample> pending_imu_;       ///< IMU samples after the horizon (for the output)
+
+  // Initialisation buffers (bounded by the init windows).
+  std::deque<ImuSample> init_imu_;
+  std::deque<GpsFix> init_gps_;
+
+  // Output predictor: the filter state carried forward to the newest IMU sample.
+  NominalState x_out_;
+  Eigen::Matrix<double, 15, 15> P_out_;
+  std::optional<ImuSample> out_last_imu_;
+  bool out_stale_ = true;
+
+  // Divergence: recent innovations (time, NIS/dof, accepted).
+  struct Innovation {
+    TimeNs t_ns;
+    double nis_per_dof;
+    bool accepted;
+  };
+  std::deque<Innovation> innovations_;
+  int health_counter_ = 0;
+
+  NavStatus status_ = NavStatus::kInitialising;
+  InitSource init_source_ = InitSource::kNone;
+  std::string diverged_cause_;
+  TimeNs diverged_at_ns_ = -1;
+  TimeNs start_ns_ = -1;
+  TimeNs last_gps_fused_ns_ = -1;
+  TimeNs last_visual_fused_ns_ = -1;
+  NavigatorStats stats_;
+};
+
+}  // namespace vigil
