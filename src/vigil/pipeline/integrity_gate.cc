@@ -211,12 +211,14 @@ void IntegrityGate::Degrade(const Estimator& nav, TimeNs t_ns, const std::string
   if (reseed) Seed(nav, t_ns);
   monitor_->Reset();
   health_start_ns_ = t_ns;
-  health_sum_ = 0.0;
+  health_nu_sum_.setZero();
+  health_S_sum_.setZero();
   health_n_ = 0;
 }
 
 void IntegrityGate::UpdateHealth(const Estimator& nav, const IntegrityRecord& r,
-                                 bool gps_trusted, bool nav_consistent) {
+                                 const Innovation& monitor, bool gps_trusted,
+                                 bool nav_consistent) {
   // Visual liveness first: a monitor that fuses no feature is inertial-only and its verdicts
   // follow its IMU drift.
   // Visual updates come at keyframes (by distance), so a slow flight fuses seldom: blind means
@@ -237,19 +239,25 @@ void IntegrityGate::UpdateHealth(const Estimator& nav, const IntegrityRecord& r,
     return;
   }
   blind_ = false;
-  // GPS consistency while GPS is trusted and agrees with the navigation filter: Σ T1 ~ χ²_{mn}.
-  if (gps_trusted && nav_consistent && std::isfinite(r.t1)) {
-    health_sum_ += r.t1;
+  // GPS consistency while GPS is trusted and agrees with the navigation filter: the window's
+  // mean innovation against its mean covariance (integrity_options.h health_window_s).
+  if (gps_trusted && nav_consistent && std::isfinite(r.t1) && monitor.nu.allFinite() &&
+      monitor.S.allFinite()) {
+    health_nu_sum_ += monitor.nu;
+    health_S_sum_ += monitor.S;
     ++health_n_;
   }
   if (!health_start_ns_) health_start_ns_ = r.t_ns;
   if (ToSeconds(r.t_ns - *health_start_ns_) < options_.health_window_s) return;
   if (health_n_ > 0) {
-    const double threshold = ChiSquareThreshold(options_.health_alpha, monitor_->dof() * health_n_);
-    if (health_sum_ > threshold) {
+    const double n = static_cast<double>(health_n_);
+    const std::optional<Nis> mean = ProjectedNis(health_nu_sum_ / n, health_S_sum_ / n, E_);
+    const double threshold = ChiSquareThreshold(options_.health_alpha, monitor_->dof());
+    if (mean && mean->T > threshold) {
       Degrade(nav, r.t_ns,
-              "monitor inconsistent with GPS: sum T1 " + std::to_string(health_sum_).substr(0, 7) +
-                  " > " + std::to_string(threshold).substr(0, 6) + " over " +
+              "monitor inconsistent with GPS: mean innovation NIS " +
+                  std::to_string(mean->T).substr(0, 7) + " > " +
+                  std::to_string(threshold).substr(0, 6) + " over " +
                   std::to_string(health_n_) + " fixes");
       return;
     }
@@ -257,7 +265,8 @@ void IntegrityGate::UpdateHealth(const Estimator& nav, const IntegrityRecord& r,
     health_note_.clear();
   }
   health_start_ns_ = r.t_ns;
-  health_sum_ = 0.0;
+  health_nu_sum_.setZero();
+  health_S_sum_.setZero();
   health_n_ = 0;
 }
 
@@ -464,7 +473,10 @@ bool IntegrityGate::ShouldFuse(const GpsFix& fix, Estimator& nav) {
         monitor_degraded_s_ += ToSeconds(fix.t_ns - *last_fix_ns_);
       }
       last_fix_ns_ = fix.t_ns;
-      UpdateHealth(nav, r, gps_trusted, nav_consistent);
+      Innovation mon;
+      mon.nu = fix.p_N - in.p_N;
+      mon.S = in.P_pp + fix.R_p;
+      UpdateHealth(nav, r, mon, gps_trusted, nav_consistent);
       // A monitor that jumps: a declaration on a fix that agrees with the navigation filter,
       // one fix after the monitor itself agreed with GPS. No drag-off moves that fast (a ramp
       // crosses the band between the T1 gate and the declaration over several fixes, and a jump

@@ -99,8 +99,9 @@ class IntegrityGate : public GpsGatekeeper {
   /// only restart its tracks) and resets the tests' verdicts.
   void Degrade(const Estimator& nav, TimeNs t_ns, const std::string& why, bool reseed = true);
   /// Health bookkeeping of one tested fix (see integrity_options.h); may call Degrade.
-  void UpdateHealth(const Estimator& nav, const IntegrityRecord& r, bool gps_trusted,
-                    bool nav_consistent);
+  /// `monitor` is the monitor's innovation against the fix (ν = z - p̂^V, S = P^V_pp + R).
+  void UpdateHealth(const Estimator& nav, const IntegrityRecord& r, const Innovation& monitor,
+                    bool gps_trusted, bool nav_consistent);
 
   IntegrityRunOptions options_;
   std::string mode_;
@@ -129,7 +130,8 @@ class IntegrityGate : public GpsGatekeeper {
   MonitorHealth health_ = MonitorHealth::kUnproven;
   std::string health_note_;                  ///< why the monitor is not healthy
   std::optional<TimeNs> health_start_ns_;    ///< start of the current health window
-  double health_sum_ = 0.0;                  ///< Σ T1 over its fixes agreeing with navigation
+  Eigen::Vector3d health_nu_sum_ = Eigen::Vector3d::Zero();  ///< Σ ν over the window's fixes
+  Eigen::Matrix3d health_S_sum_ = Eigen::Matrix3d::Zero();   ///< Σ S over the same fixes
   int health_n_ = 0;
   std::optional<TimeNs> last_visual_ns_;     ///< last frame at which the monitor fused features
   long visual_fused_ = 0;                    ///< features + landmark observations fused so far

@@ -314,7 +314,13 @@ TEST(IntegrityGate, CleanFlightHasNoFalseAlarmAndFusesEveryFix) {
   for (const IntegrityRecord& x : r.integrity) fused += x.fuse;
   EXPECT_GE(fused, static_cast<int>(r.integrity.size()) - 5);
   EXPECT_EQ(r.metrics.gps_fixes_accepted, fused);
-  EXPECT_LT(r.metrics.e2d_max_m, 1.0);
+  // Navigation is what it is without the monitor (issue 17: within 1.1×). The largest error is
+  // the start's transient (zero bias estimates, the output predicted 0.3 s ahead of the
+  // Navigator's horizon), about 1 m at 1.6 s, monitor or not.
+  Config off = FlightConfig(120.0, "none");
+  const RunRecord n = RunScenario(off, 8);
+  EXPECT_LE(r.metrics.e2d_max_m, 1.1 * n.metrics.e2d_max_m);
+  EXPECT_LE(r.metrics.e2d_final_m, 1.1 * n.metrics.e2d_final_m + 0.05);
 }
 
 TEST(IntegrityGate, IntegrityMetricsCountAlarmsInsideAndOutsideTheAttack) {

@@ -56,9 +56,13 @@ struct IntegrityRunOptions {
   double t3_settle_s = 30.0;
   /// Monitor health (issue 17): the VIO-only monitor can diverge (slow, aggressive motion, a
   /// bad seed, a lost camera), and a diverged monitor reads genuine GPS as spoofed. Over each
-  /// health window the monitor's T1 against the fixes that agree with the navigation filter
-  /// (aided NIS within the T1 gate) is summed; the sum is χ²_{m n} under a consistent monitor
-  /// and a failure at health_alpha marks the monitor degraded. A degraded monitor, and one
+  /// health window the monitor's innovations against the fixes that agree with the navigation
+  /// filter (aided NIS within the T1 gate) are averaged: ν̄ = Σν/n, S̄ = ΣS/n, and
+  /// T = ν̄ᵀ S̄⁻¹ ν̄ (horizontal) above χ²_m(1 - health_alpha) marks the monitor degraded. The
+  /// monitor's error is a slowly varying process, so its T1s are serially correlated and
+  /// Σ T1 is far wider than χ²_{m n} (docs/statistics.md "Monitor health"); Cov ν̄ lies between
+  /// S̄/n (independent) and S̄ (fully correlated), so the test holds its α whatever the
+  /// correlation and catches what matters: a monitor whose error is many of its σ. A degraded monitor, and one
   /// seeded since its last passed window (unproven), cannot declare spoofing or refuse a fix: the
   /// navigation filter's own per-fix χ² gate decides alone, as with mode none. A degraded
   /// monitor is re-seeded from the navigation filter at once.
