@@ -43,6 +43,10 @@ TEST(ImageRuns, StraightLevelOnRenderedImagesDriftsLessThanOnePercent) {
   config.sim.imu.initial_beta_w.setZero();
   config.images.source = "render";
   config.images.render.texture.texture_dir = kTextures;  // pix4d when present
+  // From the true state, as the comment above says: without GPS a vehicle in steady flight
+  // cannot be initialised from its sensors (the IMU sees no acceleration, so its velocity is
+  // unknown; the Navigator's look-ahead start would take it for a vehicle at rest).
+  config.run.init_source = "truth";
   const ImageRun run = RunScenarioWithImages(config, 3);
   EXPECT_EQ(run.images.frames, 401u);
   EXPECT_EQ(run.images.frames_without_features, 0u);

@@ -19,6 +19,7 @@
 #include "vigil/io/config_yaml.h"
 #include "vigil/io/euroc.h"
 #include "vigil/io/geodetic_gps_csv.h"
+#include "vigil/io/run_extras_json.h"
 #include "vigil/io/run_io.h"
 #include "vigil/pipeline/stream_run.h"
 #include "vigil/sensors/stream.h"
@@ -80,11 +81,6 @@ void RegisterRun(CLI::App& app) {
       if (preset) scenario = label = preset->name;
       if (!args->label.empty()) label = args->label;
       metrics = streamed->metrics;
-      // The streaming loop starts from the truth (math.md §8.1) and evaluates in its frame.
-      metrics.init_source = streamed->init_source;
-      metrics.eval_alignment = "none";
-      metrics.status_final = streamed->status_final;
-      if (streamed->diverged_at_s) metrics.diverged_at_s = *streamed->diverged_at_s;
       RunFolderSummary summary;
       summary.label = label;
       summary.scenario = scenario;
@@ -92,6 +88,9 @@ void RegisterRun(CLI::App& app) {
       summary.g_N = streamed->g_N;
       summary.metrics = metrics;
       summary.run_info = RunInfo(images_source);
+      RunRecord extras;  // the outage figures (run.gps_outages), as WriteRunFolder writes them
+      extras.outage = streamed->outage;
+      AddRunExtrasToJson(extras, summary.run_info);
       summary.integrity = streamed->integrity;
       summary.extra_updates = streamed->gate_updates;
       summary.resolved_config_yaml = DumpConfig(config);
@@ -117,14 +116,10 @@ void RegisterRun(CLI::App& app) {
       if (images_source != "none") {
         image_run = RunScenarioWithImages(config, config.run.seed, LoadScenarioPoses(config),
                                           TerminalProgress("run " + args->scenario));
-      } else if (config.run.init_source == "truth") {
-        // The streaming loop (bounded memory) starts from the truth; the Navigator's start from
-        // the sensors does not stream yet and runs in memory below.
+      } else {
+        // A simulated flight streams: memory does not grow with its length.
         SimulationStream stream(config.sim, config.run.seed, LoadScenarioPoses(config));
         stream_run(stream, config.sim.scenario);
-      } else {
-        record_run = RunScenario(config, config.run.seed, LoadScenarioPoses(config),
-                                 TerminalProgress("run " + config.sim.scenario));
       }
     }
     if (image_run) record_run = std::move(image_run->record);

@@ -114,7 +114,7 @@ TEST(ConfigYaml, UnknownTopLevelKeyNamesFileLineAndKnownKeys) {
       WriteFile(FreshDir("cfg_unknown_top") + "/c.yaml", "run:\n  seed: 3\nfoo: 1\n");
   const std::string msg = MessageOf([&] { LoadConfig({path}, {}); });
   EXPECT_TRUE(Contains(msg, path + ":3: unknown key 'foo'")) << msg;
-  EXPECT_TRUE(Contains(msg, "known keys at this level: sim, estimator, run")) << msg;
+  EXPECT_TRUE(Contains(msg, "known keys at this level: sim, estimator, navigator, run")) << msg;
 }
 
 TEST(ConfigYaml, UnknownNestedKeyNamesFileLineAndDottedPath) {

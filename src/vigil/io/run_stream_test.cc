@@ -52,8 +52,6 @@ TEST(RunFolderWriter, StreamedFolderIsTheBatchFolder) {
   summary.metrics = r.metrics;
   summary.integrity = r.integrity;
   summary.extra_updates = r.gate_updates;
-  summary.run_info = {{"init_source", "truth"}, {"eval_alignment", "none"},
-                      {"status_final", r.status_final}, {"diverged_at_s", nullptr}};
   writer.Finish(summary);
 
   for (const char* name : {"trajectory.tum", "estimate.csv", "truth.csv", "updates.csv",

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <deque>
+#include <functional>
 #include <limits>
 #include <memory>
 
@@ -11,11 +12,10 @@
 #include "vigil/core/random.h"
 #include "vigil/core/so3.h"
 #include "vigil/core/units.h"
-#include "vigil/estimator/estimator.h"
 #include "vigil/estimator/msckf.h"
-#include "vigil/estimator/paper_update.h"
 #include "vigil/eval/metrics.h"
 #include "vigil/eval/metrics_stream.h"
+#include "vigil/navigator/navigator.h"
 #include "vigil/pipeline/integrity_gate.h"
 
 namespace vigil {
@@ -71,31 +71,131 @@ TruthSample Interpolated(const TruthSample& a, const TruthSample& c, TimeNs t_ns
   return t_ns == a.t_ns ? TruthSample(a) : InterpolateTruth({a, c}, t_ns);
 }
 
+/// The Navigator's outputs, thinned to run.estimate_rate_hz. The newest output is held back by
+/// one: Flush re-emits the last IMU sample's output once everything buffered is fused, and that
+/// one replaces it. The last output of the run is always recorded.
+class Thinner : public NavigatorSink {
+ public:
+  using EstimateFn = std::function<void(const EstimateSample&)>;
+  using UpdateFn = std::function<void(const UpdateReport&)>;
+  Thinner(TimeNs out_dt_ns, EstimateFn on_estimate, UpdateFn on_update)
+      : out_dt_ns_(out_dt_ns), on_estimate_(std::move(on_estimate)),
+        on_update_(std::move(on_update)) {}
+
+  void OnEstimate(const NavOutput& out) override {
+    const TimeNs t = out.estimate.t_ns;
+    if (held_ && held_->t_ns == t) {  // the final output after Flush
+      *held_ = out.estimate;
+      return;
+    }
+    if (held_ && held_due_) on_estimate_(*held_);
+    held_ = out.estimate;
+    held_due_ = next_out_ns_ < 0 || t >= next_out_ns_;
+    if (held_due_) {
+      if (next_out_ns_ < 0) next_out_ns_ = t;
+      next_out_ns_ = out_dt_ns_ > 0 ? next_out_ns_ + out_dt_ns_ : t + 1;
+    }
+  }
+  void OnUpdate(const UpdateReport& report) override { on_update_(report); }
+  void OnRefusal(const Refusal& r) override {
+    if (r.sensor == SensorKind::kImu) {
+      ++imu_refused_;
+      return;
+    }
+    // Frames pushed before the filter has started are not a refusal of the frame's content.
+    if (r.sensor == SensorKind::kCamera && r.reason == "navigator still initialising") return;
+    UpdateReport rep;
+    rep.t_ns = r.t_ns;
+    rep.kind = r.sensor == SensorKind::kGps ? MeasurementKind::kGpsPosition
+                                             : MeasurementKind::kCamera;
+    rep.nis = kNaN;
+    rep.dof = r.sensor == SensorKind::kGps ? 3 : 0;
+    rep.accepted = false;
+    rep.reason = r.reason;
+    on_update_(rep);
+  }
+  /// Records the held output (the run's last).
+  void Finish() {
+    if (held_) on_estimate_(*held_);
+    held_.reset();
+  }
+  int imu_refused() const { return imu_refused_; }
+
+ private:
+  TimeNs out_dt_ns_;
+  EstimateFn on_estimate_;
+  UpdateFn on_update_;
+  std::optional<EstimateSample> held_;
+  bool held_due_ = false;
+  TimeNs next_out_ns_ = -1;
+  int imu_refused_ = 0;
+};
+
+void FillVisualMetrics(const VisualStats* vs, Metrics& m) {
+  m.camera_frames = vs ? vs->frames : 0;
+  m.frame_ms_mean = m.frame_ms_p99 = m.triangulation_ms_per_frame = m.update_ms_per_frame = kNaN;
+  if (!vs || vs->frames == 0) return;
+  std::vector<double> ms = vs->frame_ms;
+  double sum = 0.0;
+  for (double v : ms) sum += v;
+  m.frame_ms_mean = sum / static_cast<double>(ms.size());
+  const std::size_t k = std::min(ms.size() - 1, static_cast<std::size_t>(0.99 * ms.size()));
+  std::nth_element(ms.begin(), ms.begin() + static_cast<std::ptrdiff_t>(k), ms.end());
+  m.frame_ms_p99 = ms[k];
+  m.triangulation_ms_per_frame = vs->triangulation_ms_total / vs->frames;
+  m.update_ms_per_frame = vs->update_ms_total / vs->frames;
+  m.visual_features_used = vs->features_used;
+  m.visual_features_rejected_triangulation = vs->features_rejected_triangulation;
+  m.visual_features_rejected_gate = vs->features_rejected_gate;
+  m.visual_slam_initialized = vs->slam_initialized;
+  m.visual_slam_updates = vs->slam_updates;
+  m.visual_slam_rejected_gate = vs->slam_rejected_gate;
+  m.visual_slam_rejected_init = vs->slam_rejected_init;
+}
+
 }  // namespace
 
 StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink& sink,
-                          const ProgressFn& progress) {
+                          const ProgressFn& progress, GpsGatekeeper* gatekeeper) {
   config_in.Validate();
   const StreamInfo& info = stream.info();
   if (!info.g_N.allFinite() || info.g_N.norm() < 1.0 || info.g_N.norm() > 20.0) {
     throw InputError("dataset '" + info.name + "': gravity g_N must have a magnitude of 1-20 m/s²");
   }
-  if (!info.has_truth) {
-    throw InputError("dataset '" + info.name + "': no ground truth to initialise the filter from");
+  const bool from_truth = config_in.run.init_source == "truth";
+  if (from_truth && !info.has_truth) {
+    throw InputError("dataset '" + info.name +
+                     "': run.init_source truth, but the dataset has no ground truth");
   }
   // The configured integrity gate, made from the stream's header (it holds no samples).
   Config config = config_in;
-  const Dataset header = HeaderDataset(info);
-  const std::unique_ptr<GpsGatekeeper> gate = MakeIntegrityGate(header, &config);
+  const Dataset header = HeaderDataset(info);  // the gate keeps a reference to it
+  std::unique_ptr<GpsGatekeeper> own_gate;
+  if (!gatekeeper) {
+    own_gate = MakeIntegrityGate(header, &config);
+    gatekeeper = own_gate.get();
+  }
+  GpsGatekeeper* const gate = gatekeeper;
   const auto wall_start = std::chrono::steady_clock::now();
 
   StreamRunResult out;
   out.name = info.name;
   out.g_N = info.g_N;
   EstimatorOptions eo = config.estimator;
-  eo.g_N = info.g_N;
+  eo.g_N = info.g_N;  // the world frame is the data's
+  const ImuNoise noise = (eo.imu_noise_from_dataset && info.imu_noise) ? *info.imu_noise
+                                                                       : eo.imu_noise;
+  const bool use_camera = eo.visual.mode != "none" && info.has_frames;
+  if (use_camera && !info.camera) {
+    throw InputError("dataset '" + info.name + "': camera frames without a calibration");
+  }
+  const bool fuse_gps = eo.gps.enabled;
+  const TimeNs gps_latency_ns = FromSeconds(info.gps_latency_s);
+
   ErrorStream errors(info.g_N);
   std::optional<MetricsAccumulator> metrics;
+  std::optional<OutageEvaluator> outage_eval;
+  std::optional<GpsOutageMask> outage_mask;
   std::optional<TimeNs> t_data_start, t_last_imu;
   std::optional<TruthSample> truth_first, truth_last;
   std::size_t imu_count = 0;
@@ -106,9 +206,6 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
   std::optional<TimeNs> first_attacked;
   std::vector<std::pair<TimeNs, double>> e2d_in_attack;
 
-  Reader reader(stream);
-  StreamSample s;
-  std::deque<StreamSample> early;  // samples before the metrics exist (before the first IMU)
   auto evaluate = [&](const std::vector<ErrorStream::Paired>& paired) {
     for (const ErrorStream::Paired& p : paired) {
       metrics->OnError(p.error);
@@ -132,17 +229,38 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
     attacked.push_back(g.gps_attacked);
     if (g.gps_attacked && !first_attacked) first_attacked = g.gps.t_ns;
   };
+  const TimeNs out_dt_ns = config.run.estimate_rate_hz > 0.0
+                               ? FromSeconds(1.0 / config.run.estimate_rate_hz)
+                               : TimeNs{0};
+  Thinner thinner(
+      out_dt_ns,
+      [&](const EstimateSample& e) {
+        sink.OnEstimate(e);
+        metrics->OnEstimateTime(e.t_ns);
+        outage_eval->AddEstimate(e.t_ns, e.p_NB);
+        ++out.estimates;
+        evaluate(errors.AddEstimate(e));
+      },
+      [&](const UpdateReport& r) {
+        metrics->OnUpdate(r);
+        sink.OnUpdate(r);
+      });
+  Navigator nav(config.navigator, eo, noise,
+                use_camera ? info.camera : std::optional<CameraOptions>{}, info.pixel_sigma_px,
+                &thinner, gate);
 
-  // ---- the start: the first IMU sample covered by the truth (math.md §8.1) -----------------
+  // ---- the start: the first IMU sample (covered by the truth when starting from it) ---------
+  Reader reader(stream);
+  StreamSample s;
+  std::deque<StreamSample> early;  // samples before the metrics exist (before the first IMU)
   std::optional<ImuSample> imu0;
-  std::optional<TimeNs> previous_imu;
   while (!imu0 && reader.Next(s)) {
     if (s.kind == SampleKind::kImu) {
-      CheckImu(info, s.imu, imu_count, previous_imu);
-      previous_imu = s.imu.t_ns;
+      CheckImu(info, s.imu, imu_count, t_last_imu);
+      t_last_imu = s.imu.t_ns;
       ++imu_count;
       if (!t_data_start) t_data_start = s.imu.t_ns;
-      if (truth_first && s.imu.t_ns >= truth_first->t_ns) imu0 = s.imu;
+      if (!from_truth || (truth_first && s.imu.t_ns >= truth_first->t_ns)) imu0 = s.imu;
       continue;
     }
     early.push_back(s);
@@ -156,109 +274,76 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
   }
   const TimeNs t0_ns = imu0->t_ns;
   metrics.emplace(info.g_N, *t_data_start, t0_ns);
+  outage_mask.emplace(ParseGpsOutages(config.run.gps_outages, "run.gps_outages"), *t_data_start);
+  outage_eval.emplace(*outage_mask, info.g_N);
   truth_first.reset();
-  TruthSample before{}, after{};
   for (const StreamSample& e : early) {
     if (e.kind == SampleKind::kTruth) on_truth(e.truth);
     if (e.kind == SampleKind::kGps) on_fix_seen(e);
   }
-  before = *truth_last;
-  if (before.t_ns != t0_ns && !reader.PeekTruthFrom(t0_ns, &after)) {
-    throw InputError("dataset '" + info.name + "': ground truth and IMU do not overlap in time");
-  }
-  const TruthSample truth0 = before.t_ns == t0_ns ? before : Interpolated(before, after, t0_ns);
-
-  NominalState x0;
-  x0.t_ns = t0_ns;
-  x0.p_NB = truth0.p_NB;
-  x0.q_BN = truth0.q_BN;
-  x0.v_B = truth0.q_BN.toRotationMatrix() * truth0.v_N;
-  if (config.run.init_biases_from_truth) {
-    x0.beta_a = truth0.beta_a;
-    x0.beta_w = truth0.beta_w;
-  }
-  if (config.run.perturb_initial_state) {
-    Rng rng(config.run.seed ^ 0x9e3779b97f4a7c15ULL);  // RunFilter's stream
-    const InitialSigmas& sg = eo.initial;
-    x0.p_NB += sg.p_m * rng.NormalVector<3>();
-    x0.q_BN = (ExpQ(sg.theta_deg * kDegToRad * rng.NormalVector<3>()) * x0.q_BN).normalized();
-    x0.v_B += sg.v_mps * rng.NormalVector<3>();
-  }
-  const ImuNoise noise = (eo.imu_noise_from_dataset && info.imu_noise) ? *info.imu_noise
-                                                                       : eo.imu_noise;
-  Estimator est(eo, noise, x0);
-
-  std::optional<MsckfUpdater> msckf;
-  std::optional<PaperUpdater> paper;
-  const bool use_camera = eo.visual.mode != "none" && info.has_frames;
-  if (use_camera) {
-    if (!info.camera) {
-      throw InputError("dataset '" + info.name + "': camera frames without a calibration");
+  early.clear();
+  if (from_truth) {
+    // math.md §8.1: known initial position and attitude; zero bias estimates unless configured.
+    const TruthSample before = *truth_last;
+    TruthSample after{};
+    if (before.t_ns != t0_ns && !reader.PeekTruthFrom(t0_ns, &after)) {
+      throw InputError("dataset '" + info.name + "': ground truth and IMU do not overlap in time");
     }
-    const Camera camera(*info.camera);
-    if (eo.visual.mode == "msckf") msckf.emplace(eo.visual, camera, info.pixel_sigma_px);
-    if (eo.visual.mode == "paper") paper.emplace(eo.visual, camera, info.pixel_sigma_px);
+    const TruthSample truth0 = Interpolated(before, after, t0_ns);
+    NominalState x0;
+    x0.t_ns = t0_ns;
+    x0.p_NB = truth0.p_NB;
+    x0.q_BN = truth0.q_BN;
+    x0.v_B = truth0.q_BN.toRotationMatrix() * truth0.v_N;
+    if (config.run.init_biases_from_truth) {
+      x0.beta_a = truth0.beta_a;
+      x0.beta_w = truth0.beta_w;
+    }
+    if (config.run.perturb_initial_state) {
+      // A stream of its own, so that the sensors' noise does not change with this option.
+      Rng rng(config.run.seed ^ 0x9e3779b97f4a7c15ULL);
+      const InitialSigmas& sg = eo.initial;
+      x0.p_NB += sg.p_m * rng.NormalVector<3>();
+      x0.q_BN = (ExpQ(sg.theta_deg * kDegToRad * rng.NormalVector<3>()) * x0.q_BN).normalized();
+      x0.v_B += sg.v_mps * rng.NormalVector<3>();
+    }
+    nav.SetInitialState(x0);
   }
-  const bool fuse_gps = eo.gps.enabled;
 
   TimeNs t_stop_ns = std::numeric_limits<TimeNs>::max();
   if (config.run.duration_s > 0.0) t_stop_ns = t0_ns + FromSeconds(config.run.duration_s);
   if (config.run.end_at_last_frame && info.last_frame_t_ns) {
     t_stop_ns = std::min(t_stop_ns, *info.last_frame_t_ns);
   }
-  const TimeNs out_dt_ns = config.run.estimate_rate_hz > 0.0
-                               ? FromSeconds(1.0 / config.run.estimate_rate_hz)
-                               : TimeNs{0};
-  TimeNs next_out_ns = t0_ns;
-  bool snapshot_due = false, snapshot_done = false;
-  auto emit_snapshot = [&]() {
-    const EstimateSample e = est.Snapshot();
-    if (!out.diverged_at_s && (!e.p_NB.allFinite() || !e.P_p.allFinite())) {
-      out.status_final = "diverged";
-      out.diverged_at_s = ToSeconds(e.t_ns - t0_ns);
+
+  // Arrival order: a fix reaches the navigator gps_latency_s after its time of validity, a frame
+  // at its own time; both before the IMU sample of the same instant. A fix inside an outage asked
+  // for (run.gps_outages) reaches neither the gate nor the filter: it is the reference the outage
+  // metrics are measured against.
+  std::deque<GpsFix> in_flight;  // fixes on their way (the receiver's latency)
+  auto release_fixes = [&]() {  // the fixes that have arrived by the last IMU sample
+    while (!in_flight.empty() && in_flight.front().t_ns + gps_latency_ns <= *t_last_imu) {
+      nav.Push(in_flight.front());
+      in_flight.pop_front();
     }
-    sink.OnEstimate(e);
-    metrics->OnEstimateTime(e.t_ns);
-    ++out.estimates;
-    evaluate(errors.AddEstimate(e));
-    snapshot_done = true;
   };
   auto on_gps = [&](const StreamSample& g) {
     on_fix_seen(g);
     if (!fuse_gps || g.gps.t_ns < t0_ns) return;
-    bool fuse = true;
-    if (gate) {
-      est.PropagateTo(g.gps.t_ns);
-      fuse = gate->ShouldFuse(g.gps, est);
+    if (const int o = outage_mask->OutageAt(g.gps.t_ns); o >= 0) {
+      outage_eval->AddMaskedFix(o, g.gps);
+      return;
     }
-    if (!fuse) return;
-    for (const UpdateReport& r : est.UpdateGps(g.gps)) {
-      metrics->OnUpdate(r);
-      sink.OnUpdate(r);
-    }
+    in_flight.push_back(g.gps);
+    release_fixes();  // arrived already (a fix at the time of the last IMU sample, no latency)
   };
   auto on_frame = [&](const CameraFrame& f) {
-    if (!use_camera || f.t_ns < t0_ns) return;
-    est.PropagateTo(f.t_ns);
-    if (gate) gate->OnFrame(f);
-    std::vector<UpdateReport> reports;
-    if (msckf) reports = msckf->ProcessFrame(est, f);
-    if (paper) reports = paper->ProcessFrame(est, f);
-    for (const UpdateReport& r : reports) {
-      metrics->OnUpdate(r);
-      sink.OnUpdate(r);
-    }
+    if (use_camera && f.t_ns >= t0_ns) nav.Push(f);
   };
   auto on_imu = [&](const ImuSample& imu) {
-    if (gate) gate->OnImu(imu);
-    est.Propagate(imu);
     t_last_imu = imu.t_ns;
-    snapshot_done = false;
-    snapshot_due = imu.t_ns >= next_out_ns;
-    if (snapshot_due) {
-      next_out_ns += out_dt_ns;
-      if (out_dt_ns == 0) next_out_ns = imu.t_ns + 1;
-    }
+    release_fixes();
+    nav.Push(imu);
   };
 
   // ---- the loop: samples later than the last IMU sample wait for the next one --------------
@@ -270,7 +355,7 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
   bool stopped = false;
   while (reader.Next(s)) {
     out.peak_held = std::max(out.peak_held, waiting.size() + reader.held() + errors.held() +
-                                                metrics->held());
+                                                metrics->held() + in_flight.size());
     if (s.kind != SampleKind::kImu) {
       if (s.t_ns() <= *t_last_imu) {  // the same time as the last IMU sample: now
         if (s.kind == SampleKind::kTruth) on_truth(s.truth);
@@ -278,13 +363,11 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
         if (s.kind == SampleKind::kFrame) on_frame(s.frame);
         continue;
       }
-      if (snapshot_due && !snapshot_done) emit_snapshot();
       waiting.push_back(std::move(s));
       continue;
     }
     CheckImu(info, s.imu, imu_count, t_last_imu);
     ++imu_count;
-    if (snapshot_due && !snapshot_done) emit_snapshot();
     if (s.imu.t_ns > t_stop_ns) {
       waiting.push_back(std::move(s));
       stopped = true;
@@ -306,7 +389,8 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
     throw InputError("dataset '" + info.name + "': needs at least two IMU samples, has " +
                      std::to_string(imu_count));
   }
-  if (!snapshot_done) emit_snapshot();  // the last sample of a run is always written
+  nav.Flush();
+  thinner.Finish();  // the last sample of a run is always written
   if (progress) progress(1.0);
   const double wall_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
@@ -317,9 +401,14 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
   const TimeNs t_end_ns = *t_last_imu;
   bool clipped = false;
   auto after_end = [&](const StreamSample& w) {
-    if (w.kind == SampleKind::kGps) on_fix_seen(w);
+    if (w.kind == SampleKind::kGps) {
+      on_fix_seen(w);
+      if (const int o = outage_mask->OutageAt(w.gps.t_ns); o >= 0) {
+        outage_eval->AddMaskedFix(o, w.gps);
+      }
+    }
     if (w.kind != SampleKind::kTruth || clipped) return;
-    if (!stopped || w.truth.t_ns < t_end_ns || t_end_ns <= truth_first->t_ns) {
+    if (!stopped || !truth_first || w.truth.t_ns < t_end_ns || t_end_ns <= truth_first->t_ns) {
       on_truth(w.truth);
     } else {
       // The truth at the last IMU sample, unless a sample sits exactly there.
@@ -346,6 +435,8 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
       out.metrics.nis_gps_mean = with_gate.nis_gps_mean;
     }
     ComputeIntegrityMetrics(out.integrity, fixes, attacked, {}, out.metrics);
+    out.metrics.monitor_degraded_s = scratch.metrics.monitor_degraded_s;
+    out.metrics.integrity_restores = scratch.metrics.integrity_restores;
     // e2d_max_during_attack_m over the attack window of ComputeIntegrityMetrics: first to last
     // attacked fix plus one mean fix interval.
     if (first_attacked) {
@@ -363,29 +454,19 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
       out.metrics.e2d_max_during_attack_m = e2d;
     }
   }
+  out.outage = outage_eval->Result();
 
-  const VisualStats* vs = msckf ? &msckf->stats() : paper ? &paper->stats() : nullptr;
   Metrics& m = out.metrics;
-  m.camera_frames = vs ? vs->frames : 0;
-  m.frame_ms_mean = m.frame_ms_p99 = m.triangulation_ms_per_frame = m.update_ms_per_frame = kNaN;
-  if (vs && vs->frames > 0) {
-    std::vector<double> ms = vs->frame_ms;
-    double sum = 0.0;
-    for (double v : ms) sum += v;
-    m.frame_ms_mean = sum / static_cast<double>(ms.size());
-    const std::size_t k = std::min(ms.size() - 1, static_cast<std::size_t>(0.99 * ms.size()));
-    std::nth_element(ms.begin(), ms.begin() + static_cast<std::ptrdiff_t>(k), ms.end());
-    m.frame_ms_p99 = ms[k];
-    m.triangulation_ms_per_frame = vs->triangulation_ms_total / vs->frames;
-    m.update_ms_per_frame = vs->update_ms_total / vs->frames;
-    m.visual_features_used = vs->features_used;
-    m.visual_features_rejected_triangulation = vs->features_rejected_triangulation;
-    m.visual_features_rejected_gate = vs->features_rejected_gate;
-    m.visual_slam_initialized = vs->slam_initialized;
-    m.visual_slam_updates = vs->slam_updates;
-    m.visual_slam_rejected_gate = vs->slam_rejected_gate;
-    m.visual_slam_rejected_init = vs->slam_rejected_init;
-  }
+  FillVisualMetrics(nav.visual_stats(), m);
+  m.init_source = ToString(nav.init_source());
+  m.eval_alignment = "none";
+  m.status_final = nav.status() == NavStatus::kDiverged       ? "diverged"
+                   : nav.status() == NavStatus::kInitialising ? "initialising"
+                                                              : "ok";
+  m.diverged_at_s = nav.diverged_at_ns() >= 0 ? ToSeconds(nav.diverged_at_ns() - t0_ns) : kNaN;
+  m.diverged_cause = nav.diverged_cause();
+  m.gps_fixes_late = static_cast<int>(nav.stats().late_fused);
+  m.imu_refused = thinner.imu_refused();
   m.wall_s = wall_s;
   m.realtime_factor = wall_s > 0.0 ? m.flight_s / wall_s : 0.0;
   return out;

@@ -1,14 +1,16 @@
-// The streaming run: samples from a SampleStream (sensors/stream.h) go through the filter in time
-// order and the outputs go to a RunSink as they are made; the metrics come from accumulators
-// (eval/metrics_stream.h). Nothing grows with the flight's length except the per-fix integrity
-// records and, in a run with a simulated attack, the horizontal error after the attack starts.
-// The same sequencing and figures as RunFilter (pipeline/run.h) on the same data.
+// The run loop: samples from a SampleStream (sensors/stream.h) are pushed into the streaming
+// Navigator (navigator/navigator.h) in arrival order (a GPS fix StreamInfo::gps_latency_s after its
+// time of validity) and its outputs go to a RunSink as they are made; the metrics come from
+// accumulators (eval/metrics_stream.h). Nothing grows with the flight's length except the
+// per-fix integrity records and, in a run with a simulated attack, the horizontal error after the
+// attack starts. RunFilter (pipeline/run.h) is this loop over an in-memory Dataset.
 #pragma once
 
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "vigil/eval/outage_metrics.h"
 #include "vigil/eval/run_record.h"
 #include "vigil/pipeline/config.h"
 #include "vigil/pipeline/run.h"
@@ -37,17 +39,22 @@ struct StreamRunResult {
   Metrics metrics;
   std::vector<IntegrityRecord> integrity;   ///< one per GPS fix the gate saw
   std::vector<UpdateReport> gate_updates;   ///< reports of fixes the gate fused or refused itself
-  std::string init_source = "truth";        ///< how the estimate was initialised
-  std::string status_final = "ok";          ///< ok | diverged
-  std::optional<double> diverged_at_s;      ///< s since the start, when diverged
+  OutageMetrics outage;                     ///< run.gps_outages: errors against masked fixes
   std::size_t estimates = 0;                ///< estimates given to the sink
   std::size_t peak_held = 0;  ///< most samples held at once by the loop and its accumulators
 };
 
-/// Runs config.estimator over `stream` (config.images is not read: the stream's frames are used)
-/// and gives the outputs to `sink`. Throws InputError as RunFilter does (no truth to start from,
-/// IMU timestamps not increasing, non-finite samples, frames without a calibration).
+/// Runs the Navigator configured by config.estimator and config.navigator over `stream`
+/// (config.images is not read: the stream's frames are used) and gives the outputs to `sink`.
+/// The run starts from the sensors, or from the truth with run.init_source truth; GPS fixes
+/// inside run.gps_outages are withheld and scored (StreamRunResult::outage). `gatekeeper`
+/// replaces the configured integrity gate (config.integrity) when given. The metrics record how
+/// the run started (init_source), how it ended (status_final, diverged_at_s, diverged_cause)
+/// and, with a truth, its errors in the navigation frame (eval_alignment none). Throws
+/// InputError when the stream cannot be run (fewer than two IMU samples, IMU timestamps not
+/// increasing, non-finite samples, frames without a calibration, run.init_source truth without
+/// a truth covering the IMU).
 StreamRunResult RunStream(SampleStream& stream, const Config& config, RunSink& sink,
-                          const ProgressFn& progress = {});
+                          const ProgressFn& progress = {}, GpsGatekeeper* gatekeeper = nullptr);
 
 }  // namespace vigil

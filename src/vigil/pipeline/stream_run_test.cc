@@ -183,10 +183,14 @@ TEST(RunStream, HoldsABoundedNumberOfSamplesOverALongFlight) {
   c.sim.trajectory.duration_s = 600.0;
   c.sim.gps.available_until_s = 30.0;
   c.estimator.visual.mode = "none";  // the container sizes, not the visual update, are tested
+  c.run.init_source = "truth";  // an estimate at every 50 ms from the first sample: counted
   SimulationStream stream(c.sim, 105);
   Count sink;
   const StreamRunResult r = RunStream(stream, c, sink);
-  EXPECT_EQ(sink.estimates, 600u * 20u + 1u);
+  // One estimate per 50 ms from the Navigator's first output, which comes once its delayed
+  // horizon (navigator.delay_window_s = 0.3 s) has reached the first sample, to the last sample.
+  ASSERT_DOUBLE_EQ(c.navigator.delay_window_s, 0.3);
+  EXPECT_EQ(sink.estimates, 600u * 20u + 1u - 6u);
   EXPECT_LT(r.peak_held, 200u);
   EXPECT_LE(stream.queued(), 4u);
   // The landmark cells of the last few seconds only (the footprint is a few cells wide).

@@ -20,6 +20,7 @@ DatasetStream::DatasetStream(const Dataset& data) : data_(data) {
   info_.imu_noise = data.imu_noise;
   info_.camera = data.camera;
   info_.pixel_sigma_px = data.pixel_sigma_px;
+  info_.gps_latency_s = data.gps_latency_s;
   info_.has_frames = !data.frames.empty();
   info_.has_truth = !data.truth.empty();
   info_.gps_labelled = !data.gps_attacked.empty();
@@ -75,6 +76,7 @@ Dataset HeaderDataset(const StreamInfo& info) {
   d.imu_noise = info.imu_noise;
   d.camera = info.camera;
   d.pixel_sigma_px = info.pixel_sigma_px;
+  d.gps_latency_s = info.gps_latency_s;
   if (info.has_frames) d.frames.emplace_back();
   return d;
 }

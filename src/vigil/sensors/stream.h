@@ -36,6 +36,9 @@ struct StreamInfo {
   std::optional<ImuNoise> imu_noise;
   std::optional<CameraOptions> camera;
   double pixel_sigma_px = 0.7;
+  /// GPS fixes reach the navigator this long after their time of validity, s (the stream gives
+  /// them at their time of validity; the run delays them).
+  double gps_latency_s = 0.0;
   bool has_frames = false;   ///< the stream carries camera frames
   bool has_truth = false;    ///< the stream carries ground truth (for evaluation)
   bool gps_labelled = false;  ///< the fixes carry attack labels (simulated data)

@@ -241,6 +241,7 @@ SimulationStream::SimulationStream(const SimOptions& options, std::uint64_t seed
   info_.g_N = options_.g_N;
   info_.imu_noise = imu.noise;
   info_.has_truth = true;
+  info_.gps_latency_s = options_.gps.latency_s;
   info_.gps_labelled = true;
   info_.duration_s = ToSeconds((samples_ - 1) * dt_ns_);
   if (options_.camera_sim.enabled) {
