@@ -14,6 +14,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "vigil/core/time.h"
 #include "vigil/eval/run_record.h"
@@ -37,6 +38,14 @@ struct GeodeticFix {
   Eigen::Matrix3d R_p_NED = Eigen::Matrix3d::Identity();
   std::optional<Eigen::Vector3d> v_NED;  ///< velocity north, east, down at the fix, m/s
   Eigen::Matrix3d R_v_NED = Eigen::Matrix3d::Identity();  ///< velocity covariance, (m/s)²
+};
+
+/// A receiver's fixes as a log holds them (io/geodetic_gps_csv.h reads and writes the file), e.g.
+/// the recorded GPS that the simulator replays (sim.gps.file, sim/simulator.h).
+struct GeodeticGpsLog {
+  std::vector<GeodeticFix> fixes;  ///< time-ordered
+  std::vector<bool> attacked;  ///< parallel to fixes when the file has an `attacked` column
+  bool has_accuracy = false;   ///< the file states sigma_h and sigma_v (else the defaults apply)
 };
 
 /// A fix with diagonal accuracy: σ_h per horizontal axis, σ_v vertical, σ_vel per velocity axis

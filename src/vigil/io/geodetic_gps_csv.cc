@@ -163,6 +163,22 @@ GeodeticGpsLog ReadGeodeticGpsCsv(const std::string& path, const GpsAccuracyDefa
   return log;
 }
 
+GeodeticGpsLog ReadSimGpsFile(const GpsSimOptions& gps) {
+  if (gps.file.empty()) throw InputError("sim.gps.file: no file is set");
+  GpsAccuracyDefaults defaults;
+  defaults.sigma_h_m = gps.sigma_horizontal_m;
+  defaults.sigma_v_m = gps.sigma_vertical_m;
+  defaults.sigma_vel_mps = gps.sigma_velocity_mps;
+  try {
+    gps.Validate("sim.gps");  // names the sim.gps sigmas before the reader sees them
+    return ReadGeodeticGpsCsv(gps.file, defaults);
+  } catch (const InputError& e) {
+    const std::string what = e.what();
+    if (what.rfind("sim.gps.", 0) == 0) throw;
+    throw InputError("sim.gps.file: " + what);
+  }
+}
+
 void WriteGeodeticGpsCsv(const std::string& path, const std::vector<GeodeticFix>& fixes,
                          const std::vector<bool>& attacked) {
   if (!attacked.empty() && attacked.size() != fixes.size()) {

@@ -23,20 +23,21 @@
 
 #include "vigil/geodesy/geodetic.h"
 #include "vigil/sensors/dataset_options.h"
+#include "vigil/sim/simulator.h"
 
 namespace vigil {
-
-struct GeodeticGpsLog {
-  std::vector<GeodeticFix> fixes;
-  std::vector<bool> attacked;  ///< parallel to fixes when the file has an `attacked` column
-  bool has_accuracy = false;   ///< the file states sigma_h and sigma_v (else the defaults apply)
-};
 
 /// Whether a CSV's header names geodetic columns (latitude): tells vigil's geodetic gps0 file
 /// from the older local-NED one (io/euroc.h). Throws InputError when it cannot be opened.
 bool IsGeodeticGpsCsv(const std::string& path);
 
 GeodeticGpsLog ReadGeodeticGpsCsv(const std::string& path, const GpsAccuracyDefaults& defaults = {});
+
+/// The recorded GPS of sim.gps.file for the simulator (sim/simulator.h): ReadGeodeticGpsCsv with
+/// sim.gps.sigma_horizontal_m, sigma_vertical_m and sigma_velocity_mps as the accuracy of fixes
+/// whose file states none. Every InputError starts with the key "sim.gps.file: " (a missing file:
+/// "sim.gps.file: <path>: cannot open file"; a bad row names the file and the line).
+GeodeticGpsLog ReadSimGpsFile(const GpsSimOptions& gps);
 
 /// Writes every column the fixes need (velocity columns when any fix has a velocity; `attacked`
 /// when `attacked` is not empty, then parallel to fixes). The file stores σ_h, σ_v and σ_vel

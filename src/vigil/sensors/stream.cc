@@ -23,6 +23,7 @@ DatasetStream::DatasetStream(const Dataset& data) : data_(data) {
   info_.has_frames = !data.frames.empty();
   info_.has_truth = !data.truth.empty();
   info_.gps_labelled = !data.gps_attacked.empty();
+  info_.warnings = data.warnings;
   if (!data.frames.empty()) info_.last_frame_t_ns = data.frames.back().t_ns;
   if (data.imu.size() > 1) {
     info_.duration_s = ToSeconds(data.imu.back().t_ns - data.imu.front().t_ns);
@@ -76,6 +77,7 @@ Dataset HeaderDataset(const StreamInfo& info) {
   d.camera = info.camera;
   d.pixel_sigma_px = info.pixel_sigma_px;
   if (info.has_frames) d.frames.emplace_back();
+  d.warnings = info.warnings;
   return d;
 }
 

@@ -9,6 +9,7 @@
 #include <limits>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "vigil/sensors/camera.h"
 #include "vigil/sensors/types.h"
@@ -43,6 +44,8 @@ struct StreamInfo {
   std::optional<TimeNs> last_frame_t_ns;
   /// Expected time span of the stream, s, for progress; NaN when unknown.
   double duration_s = std::numeric_limits<double>::quiet_NaN();
+  /// What the producer found questionable but not fatal (Dataset::warnings), known up front.
+  std::vector<std::string> warnings;
 };
 
 class SampleStream {

@@ -91,6 +91,59 @@ void GpsSimOptions::Validate(const std::string& where) const {
   RequireNonNegative(sigma_velocity_mps, where, "sigma_velocity_mps");
   attack.Validate(FieldName(where, "attack"));
   outage.Validate(FieldName(where, "outage"));
+  if (file_time != "flight" && file_time != "first_fix") {
+    throw InputError(FieldName(where, "file_time") + ": must be flight or first_fix, got '" +
+                     file_time + "'");
+  }
+  ParseGpsLabelIntervals(file_attacks, FieldName(where, "file_attacks"));
+  if (!file.empty()) {
+    // They become the accuracy of fixes whose file states none, and a fix needs a positive one.
+    for (const auto& [name, value] : {std::pair<const char*, double>{"sigma_horizontal_m",
+                                                                     sigma_horizontal_m},
+                                      {"sigma_vertical_m", sigma_vertical_m},
+                                      {"sigma_velocity_mps", sigma_velocity_mps}}) {
+      if (!(value > 0.0)) {
+        std::ostringstream os;
+        os << FieldName(where, name) << ": must be > 0 with " << FieldName(where, "file")
+           << " (the accuracy of recorded fixes that state none), got " << value;
+        throw InputError(os.str());
+      }
+    }
+  }
+}
+
+std::vector<GpsLabelInterval> ParseGpsLabelIntervals(const std::string& text,
+                                                     const std::string& key) {
+  std::vector<GpsLabelInterval> out;
+  std::size_t begin = 0;
+  while (begin <= text.size() && !text.empty()) {
+    const std::size_t comma = std::min(text.find(',', begin), text.size());
+    std::string item = text.substr(begin, comma - begin);
+    item.erase(0, std::min(item.find_first_not_of(" \t"), item.size()));
+    item.erase(std::min(item.find_last_not_of(" \t") + 1, item.size()));
+    const auto bad = [&](const std::string& why) {
+      return InputError(key + ": item '" + item + "' " + why + " (expected START_S:LEN_S,...)");
+    };
+    const std::size_t colon = item.find(':');
+    if (colon == std::string::npos) throw bad("has no ':'");
+    GpsLabelInterval interval;
+    for (const auto& [part, value] :
+         {std::pair<std::string, double*>{item.substr(0, colon), &interval.start_s},
+          {item.substr(colon + 1), &interval.duration_s}}) {
+      std::size_t used = 0;
+      try {
+        *value = std::stod(part, &used);
+      } catch (const std::exception&) {
+        throw bad("is not two numbers");
+      }
+      if (used != part.size() || !std::isfinite(*value)) throw bad("is not two numbers");
+    }
+    if (interval.start_s < 0.0) throw bad("starts before the flight (START_S < 0)");
+    if (!(interval.duration_s > 0.0)) throw bad("has a length that is not positive");
+    out.push_back(interval);
+    begin = comma + 1;
+  }
+  return out;
 }
 
 void SimOptions::Validate(const std::string& where) const {
@@ -199,7 +252,8 @@ ImuSample IdealImu(const KinematicState& x, const Eigen::Vector3d& g_N, TimeNs t
 }
 
 SimulationStream::SimulationStream(const SimOptions& options, std::uint64_t seed,
-                                   const std::vector<PoseSample>& file_poses)
+                                   const std::vector<PoseSample>& file_poses,
+                                   const GeodeticGpsLog* recorded_gps)
     : options_(options) {
   trajectory_ = MakeTrajectory(options_, file_poses);
   const ImuSimOptions& imu = options_.imu;
@@ -261,6 +315,112 @@ SimulationStream::SimulationStream(const SimOptions& options, std::uint64_t seed
   }
   beta_a_ = imu.initial_beta_a;
   beta_w_ = imu.initial_beta_w;
+
+  if (recorded_gps) {
+    LoadRecorded(*recorded_gps, (samples_ - 1) * dt_ns_);
+  } else if (!gps.file.empty()) {
+    throw InputError("sim.gps.file: set to '" + gps.file +
+                     "', but its fixes were not given to the simulator (this command cannot "
+                     "replay recorded GPS yet; io/geodetic_gps_csv.h ReadSimGpsFile loads them)");
+  } else if (!gps.file_attacks.empty()) {
+    throw InputError("sim.gps.file_attacks: labels recorded GPS, but sim.gps.file is not set");
+  }
+}
+
+void SimulationStream::LoadRecorded(const GeodeticGpsLog& log, TimeNs end_ns) {
+  const GpsSimOptions& gps = options_.gps;
+  const std::string source = gps.file.empty() ? std::string("sim.gps.file (fixes given in memory)")
+                                              : "sim.gps.file: " + gps.file;
+  const Eigen::Vector3d& g = options_.g_N;
+  if (g.x() != 0.0 || g.y() != 0.0 || g.z() <= 0.0) {
+    throw InputError("sim.g_N: recorded GPS (sim.gps.file) is converted into the NED frame at "
+                     "sim.origin, so the simulated world must be NED (g_N = [0, 0, g > 0]); for a "
+                     "z-up trajectory file keep g_N and set sim.trajectory.frame = enu");
+  }
+  if (!log.attacked.empty() && log.attacked.size() != log.fixes.size()) {
+    throw InputError(source + ": " + std::to_string(log.attacked.size()) + " attack labels for " +
+                     std::to_string(log.fixes.size()) + " fixes");
+  }
+  for (std::size_t i = 1; i < log.fixes.size(); ++i) {
+    if (log.fixes[i].t_ns <= log.fixes[i - 1].t_ns) {
+      throw InputError(source + ": fix " + std::to_string(i + 1) + " at t_ns " +
+                       std::to_string(log.fixes[i].t_ns) + " is not after the previous one");
+    }
+  }
+  const std::vector<GpsLabelInterval> intervals =
+      ParseGpsLabelIntervals(gps.file_attacks, "sim.gps.file_attacks");
+  if (!intervals.empty() && !log.attacked.empty()) {
+    info_.warnings.push_back("sim.gps.file_attacks: replaces the attacked column of " + source);
+  }
+  const auto labelled = [&](TimeNs t_ns) {
+    for (const GpsLabelInterval& in : intervals) {
+      if (t_ns >= FromSeconds(in.start_s) && t_ns < FromSeconds(in.start_s + in.duration_s)) {
+        return true;
+      }
+    }
+    return false;
+  };
+  const TimeNs shift =
+      gps.file_time == "first_fix" && !log.fixes.empty() ? log.fixes.front().t_ns : 0;
+  const LocalFrame frame(options_.origin);
+  std::size_t before = 0, after = 0;
+  for (std::size_t i = 0; i < log.fixes.size(); ++i) {
+    const TimeNs t_ns = log.fixes[i].t_ns - shift;
+    if (t_ns < 0) {
+      ++before;
+      continue;
+    }
+    if (t_ns > end_ns) {
+      ++after;
+      continue;
+    }
+    GpsFix local;
+    try {
+      local = frame.ToLocal(log.fixes[i]);
+    } catch (const InputError& e) {
+      throw InputError(source + ": fix " + std::to_string(i + 1) + ": " + e.what());
+    }
+    local.t_ns = t_ns;
+    recorded_.push_back(local);
+    recorded_attacked_.push_back(intervals.empty() ? !log.attacked.empty() && log.attacked[i]
+                                                   : labelled(t_ns));
+  }
+  std::ostringstream span;
+  span << "the flight spans 0 to " << ToSeconds(end_ns) << " s";
+  if (!log.fixes.empty()) {
+    span << ", the file's " << log.fixes.size() << " fixes " << ToSeconds(log.fixes.front().t_ns - shift)
+         << " to " << ToSeconds(log.fixes.back().t_ns - shift) << " s";
+  }
+  span << " (sim.gps.file_time = " << gps.file_time << ")";
+  if (recorded_.empty()) {
+    throw InputError(source + ": no fix inside the flight: " + span.str());
+  }
+  if (before + after > 0) {
+    std::ostringstream os;
+    os << source << ": dropped " << before + after << " fixes outside the flight (" << before
+       << " before, " << after << " after): " << span.str();
+    info_.warnings.push_back(os.str());
+  }
+  recorded_used_ = true;
+}
+
+void SimulationStream::QueueGps(const GpsFix& g, bool labelled, const Eigen::Vector3d& p_true) {
+  bool attacked = false;
+  const std::optional<GpsFix> reported = faults_->Apply(g, p_true, &attacked);
+  if (!reported) return;
+  StreamSample& gs = queue_.emplace_back();
+  gs.kind = SampleKind::kGps;
+  gs.gps = *reported;
+  gs.gps_attacked = attacked || labelled;
+}
+
+void SimulationStream::QueueRecorded(TimeNs from_ns, TimeNs to_ns) {
+  while (recorded_next_ < recorded_.size() && recorded_[recorded_next_].t_ns < to_ns) {
+    const GpsFix& g = recorded_[recorded_next_];
+    VIGIL_CHECK(g.t_ns >= from_ns, "recorded fixes are queued in time order");
+    QueueGps(g, recorded_attacked_[recorded_next_], trajectory_->At(ToSeconds(g.t_ns)).p_N);
+    ++recorded_next_;
+  }
 }
 
 SimulationStream::~SimulationStream() = default;
@@ -301,7 +461,9 @@ void SimulationStream::Step() {
   is.imu.a_B += beta_a_ + sigma_a_ * imu_rng_.NormalVector<3>();
   is.imu.w_B += beta_w_ + sigma_w_ * imu_rng_.NormalVector<3>();
 
-  if (k == gps_sample_) {
+  if (recorded_used_) {
+    QueueRecorded(t_ns, t_ns + 1);  // a fix at this tick: before its frame, as a simulated one
+  } else if (k == gps_sample_) {
     // Noise is drawn for every tick, so the window does not shift the noise of other fixes.
     const Eigen::Vector3d xi = gps_rng_.NormalVector<3>();
     const Eigen::Vector3d xi_v = gps_velocity_rng_.NormalVector<3>();
@@ -315,14 +477,7 @@ void SimulationStream::Step() {
         fix.v_N = x.v_N + gps.sigma_velocity_mps * xi_v;
         fix.R_v = R_v_;
       }
-      bool attacked = false;
-      const std::optional<GpsFix> reported = faults_->Apply(fix, x.p_N, &attacked);
-      if (reported) {
-        StreamSample& gs = queue_.emplace_back();
-        gs.kind = SampleKind::kGps;
-        gs.gps = *reported;
-        gs.gps_attacked = attacked;
-      }
+      QueueGps(fix, false, x.p_N);
     }
     ++gps_tick_;
     gps_sample_ = (gps_tick_ * gps_period_ns_ + dt_ns_ / 2) / dt_ns_;
@@ -335,17 +490,20 @@ void SimulationStream::Step() {
     fs.kind = SampleKind::kFrame;
     fs.frame = camera_->Frame(frame_truth);
   }
+  // Recorded fixes between this tick and the next come after this tick's frame (time order).
+  if (recorded_used_) QueueRecorded(t_ns + 1, t_ns + dt_ns_);
 
   beta_a_ += step_beta_a_ * bias_rng_.NormalVector<3>();
   beta_w_ += step_beta_w_ * bias_rng_.NormalVector<3>();
 }
 
 Dataset Simulate(const SimOptions& options, std::uint64_t seed,
-                 const std::vector<PoseSample>& file_poses) {
-  SimulationStream stream(options, seed, file_poses);
+                 const std::vector<PoseSample>& file_poses, const GeodeticGpsLog* recorded_gps) {
+  SimulationStream stream(options, seed, file_poses, recorded_gps);
   const StreamInfo& info = stream.info();
   Dataset data;
   data.name = info.name;
+  data.warnings = info.warnings;
   data.g_N = info.g_N;
   if (options.g_N.x() == 0.0 && options.g_N.y() == 0.0 && options.g_N.z() > 0.0) {
     data.geo_origin = options.origin;

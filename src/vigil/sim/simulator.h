@@ -15,6 +15,7 @@
 
 #include "vigil/core/random.h"
 #include "vigil/core/so3.h"
+#include "vigil/geodesy/geodetic.h"
 #include "vigil/sim/landmarks.h"
 #include "vigil/sensors/stream.h"
 #include "vigil/sensors/types.h"
@@ -114,6 +115,20 @@ struct GpsSimOptions {
   double latency_s = 0.0;
   GpsAttackOptions attack;  ///< spoofing / jamming (scenarios.md §5); type "none" by default
   GpsOutageOptions outage;  ///< dropout window; none by default
+  /// Recorded GPS (docs/trajectories.md "Recorded GPS"): a geodetic GPS CSV
+  /// (io/geodetic_gps_csv.h) whose fixes replace the simulated ones, converted into N through
+  /// sim.origin. The file is the GPS: rate_hz, the availability window, report_velocity and the
+  /// simulated noise do not apply to it; its sigma columns give R_p / R_v, else
+  /// sigma_horizontal_m, sigma_vertical_m, sigma_velocity_mps do. latency_s, outage and attack
+  /// apply on top of it (its fixes are the genuine stream the attack transforms).
+  std::string file;
+  /// With `file`: attack labels "START_S:LEN_S,..." (flight seconds, each labelling
+  /// START_S <= t < START_S + LEN_S). When set it replaces the file's `attacked` column (a
+  /// warning says so); empty: the column's labels, or none. A simulated attack labels its own fixes too.
+  std::string file_attacks;
+  /// With `file`: flight time of a fix. flight: its timestamp is the flight time already (files
+  /// written by `vigil simulate`); first_fix: the file's first fix is at t = 0 (a receiver log).
+  std::string file_time = "flight";
 
   template <class V>
   void Visit(V& v) {
@@ -127,6 +142,13 @@ struct GpsSimOptions {
     v("latency_s", latency_s, "fixes delivered this long after their time of validity, s");
     v("attack", attack, "GPS attack applied to the genuine fixes (scenarios.md §5)");
     v("outage", outage, "GPS dropout window, combinable with the attack");
+    v("file", file,
+      "recorded GPS: geodetic GPS CSV whose fixes replace the simulated ones (via sim.origin)");
+    v("file_attacks", file_attacks,
+      "with file: attack labels START_S:LEN_S,... in flight seconds; replaces the file's "
+      "attacked column");
+    v("file_time", file_time,
+      "with file: flight (timestamps are flight time) | first_fix (the first fix is t = 0)");
   }
   void Validate(const std::string& where) const;
 };
@@ -154,6 +176,17 @@ struct SimOptions {
   }
   void Validate(const std::string& where) const;
 };
+
+/// One labelled interval of GpsSimOptions::file_attacks: start_s <= t < start_s + duration_s.
+struct GpsLabelInterval {
+  double start_s = 0.0;
+  double duration_s = 0.0;
+};
+
+/// Parses "START_S:LEN_S,..." (empty: none). Throws InputError naming `key` for a malformed item,
+/// a negative start or a length that is not positive.
+std::vector<GpsLabelInterval> ParseGpsLabelIntervals(const std::string& text,
+                                                     const std::string& key);
 
 /// The kinematic truth at one instant. R_NB from coordinated flight (8.1) or from the file.
 struct KinematicState {
@@ -190,13 +223,21 @@ std::unique_ptr<Trajectory> MakeTrajectory(const SimOptions& options,
 ImuSample IdealImu(const KinematicState& x, const Eigen::Vector3d& g_N, TimeNs t_ns);
 
 /// The simulated flight of Simulate() one sample at a time (truth, IMU, GPS fix, camera frame of
-/// each IMU tick, in that order): the same samples bit for bit, in constant memory whatever the
-/// flight's length. Simulate() is this stream collected into a Dataset.
+/// each IMU tick, in that order; a recorded fix between two IMU ticks after the earlier tick's
+/// frame): the same samples bit for bit, in constant memory whatever the flight's length, except
+/// that recorded GPS (sim.gps.file) is held whole, converted into N (its fixes only: 5 Hz over an
+/// hour is 18 000). Simulate() is this stream collected into a Dataset.
 class SimulationStream : public SampleStream {
  public:
-  /// Throws InputError for bad options (as Simulate).
+  /// `recorded_gps`: the fixes of options.gps.file (io/geodetic_gps_csv.h ReadSimGpsFile loads
+  /// them; the simulator reads no files), which replace the simulated GPS; may be given without
+  /// options.gps.file for fixes made in memory. Fixes outside the flight's time span [0, T] are
+  /// dropped with a warning (info().warnings). Throws InputError for bad options (as Simulate),
+  /// options.gps.file set without `recorded_gps`, recorded fixes not in time order, none inside
+  /// the flight, or a world that is not NED (g_N not along +z_N: geodetic fixes are NED).
   SimulationStream(const SimOptions& options, std::uint64_t seed,
-                   const std::vector<PoseSample>& file_poses = {});
+                   const std::vector<PoseSample>& file_poses = {},
+                   const GeodeticGpsLog* recorded_gps = nullptr);
   ~SimulationStream() override;
   const StreamInfo& info() const override { return info_; }
   bool Next(StreamSample& sample) override;
@@ -207,6 +248,13 @@ class SimulationStream : public SampleStream {
 
  private:
   void Step();
+  /// Sets up the recorded fixes (constructor).
+  void LoadRecorded(const GeodeticGpsLog& log, TimeNs end_ns);
+  /// Queues the reported fix for the genuine fix `g` (faults applied), labelled attacked when
+  /// `labelled` or the simulated attack says so.
+  void QueueGps(const GpsFix& g, bool labelled, const Eigen::Vector3d& p_true);
+  /// Queues the recorded fixes with t_ns in [from_ns, to_ns).
+  void QueueRecorded(TimeNs from_ns, TimeNs to_ns);
 
   SimOptions options_;
   StreamInfo info_;
@@ -222,6 +270,10 @@ class SimulationStream : public SampleStream {
   std::int64_t gps_tick_ = 0, gps_sample_ = 0;
   int frame_every_ = 0;
   std::unique_ptr<GpsFaultStream> faults_;
+  bool recorded_used_ = false;           ///< GPS comes from recorded fixes
+  std::vector<GpsFix> recorded_;         ///< in N, inside the flight, time-ordered
+  std::vector<bool> recorded_attacked_;  ///< their labels (file column or file_attacks)
+  std::size_t recorded_next_ = 0;
   std::unique_ptr<CameraFrameSimulator> camera_;
   std::deque<StreamSample> queue_;
 };
@@ -235,7 +287,10 @@ class SimulationStream : public SampleStream {
 /// derived from `seed`, so they never change the genuine IMU and GPS noise; the dataset's
 /// gps_attacked labels the attacked fixes. When g_N points down the z axis (an NED world) the
 /// dataset's geo_origin is options.origin, so that its fixes can be written geodetically.
+/// With `recorded_gps` (sim.gps.file) its fixes replace the simulated GPS, as in SimulationStream,
+/// and its warnings go to the dataset's.
 Dataset Simulate(const SimOptions& options, std::uint64_t seed,
-                 const std::vector<PoseSample>& file_poses = {});
+                 const std::vector<PoseSample>& file_poses = {},
+                 const GeodeticGpsLog* recorded_gps = nullptr);
 
 }  // namespace vigil
