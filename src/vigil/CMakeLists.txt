@@ -59,7 +59,7 @@ set(vigil_io_tests
     io/camera_yaml_test.cc io/config_yaml_test.cc io/csv_test.cc io/euroc_test.cc
     io/geodetic_gps_csv_test.cc
     io/run_io_integrity_test.cc io/run_io_test.cc io/run_stream_test.cc io/scenario_preset_test.cc
-    io/sim_from_file_test.cc io/trajectory_io_test.cc)
+    io/sim_from_file_test.cc io/sim_gps_file_test.cc io/trajectory_io_test.cc)
 
 # ---- vision -----------------------------------------------------------------------------------
 set(vigil_render_srcs
