@@ -95,6 +95,10 @@ void RegisterRun(CLI::App& app) {
       summary.integrity = streamed->integrity;
       summary.extra_updates = streamed->gate_updates;
       summary.resolved_config_yaml = DumpConfig(config);
+      summary.warnings = stream.info().warnings;
+      for (const std::string& w : summary.warnings) {
+        std::fprintf(stderr, "vigil: warning: %s\n", w.c_str());
+      }
       writer.Finish(summary);
     };
 
@@ -120,8 +124,17 @@ void RegisterRun(CLI::App& app) {
       } else if (config.run.init_source == "truth") {
         // The streaming loop (bounded memory) starts from the truth; the Navigator's start from
         // the sensors does not stream yet and runs in memory below.
-        SimulationStream stream(config.sim, config.run.seed, LoadScenarioPoses(config));
+        const std::optional<GeodeticGpsLog> recorded_gps = LoadScenarioGps(config);
+        SimulationStream stream(config.sim, config.run.seed, LoadScenarioPoses(config),
+                                recorded_gps ? &*recorded_gps : nullptr);
         stream_run(stream, config.sim.scenario);
+      } else if (const std::optional<GeodeticGpsLog> recorded_gps = LoadScenarioGps(config)) {
+        // Recorded GPS (sim.gps.file): RunScenario takes no fixes, so simulate here and run the
+        // same filter on the dataset (what RunScenario does).
+        const Dataset dataset =
+            Simulate(config.sim, config.run.seed, LoadScenarioPoses(config), &*recorded_gps);
+        record_run = RunFilter(dataset, config, TerminalProgress("run " + config.sim.scenario));
+        record_run->seed = config.run.seed;
       } else {
         record_run = RunScenario(config, config.run.seed, LoadScenarioPoses(config),
                                  TerminalProgress("run " + config.sim.scenario));

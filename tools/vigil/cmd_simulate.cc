@@ -35,7 +35,10 @@ void RegisterSimulate(CLI::App& app) {
     SimOptions sim = config.sim;
     const bool render = config.images.source == "render";
     if (render) sim.camera_sim.enabled = false;  // the images replace the landmark frames
-    const Dataset data = Simulate(sim, config.run.seed, LoadScenarioPoses(config));
+    const std::optional<GeodeticGpsLog> recorded_gps = LoadScenarioGps(config);
+    const Dataset data = Simulate(sim, config.run.seed, LoadScenarioPoses(config),
+                                  recorded_gps ? &*recorded_gps : nullptr);
+    for (const std::string& w : data.warnings) std::fprintf(stderr, "vigil: warning: %s\n", w.c_str());
     WriteAslDataset(data, args->out);
     std::printf("wrote %s: %zu IMU samples, %zu GPS fixes, %zu truth samples, %zu camera frames\n",
                 args->out.c_str(), data.imu.size(), data.gps.size(), data.truth.size(),

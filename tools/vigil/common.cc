@@ -8,6 +8,7 @@
 
 #include "vigil/core/error.h"
 #include "vigil/io/config_yaml.h"
+#include "vigil/io/geodetic_gps_csv.h"
 #include "vigil/io/trajectory_io.h"
 
 namespace vigil::cli {
@@ -51,6 +52,11 @@ std::vector<PoseSample> LoadScenarioPoses(const Config& config) {
   } catch (const InputError& e) {
     throw InputError(std::string("sim.trajectory.file: ") + e.what());
   }
+}
+
+std::optional<GeodeticGpsLog> LoadScenarioGps(const Config& config) {
+  if (config.sim.gps.file.empty()) return std::nullopt;
+  return ReadSimGpsFile(config.sim.gps);
 }
 
 ProgressFn TerminalProgress(const std::string& what) {

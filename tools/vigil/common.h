@@ -44,6 +44,9 @@ Config LoadScenarioConfig(const ConfigArgs& args, const std::string& scenario,
 /// Poses of the from_file scenario (empty for the others).
 std::vector<PoseSample> LoadScenarioPoses(const Config& config);
 
+/// The recorded GPS of sim.gps.file (io/geodetic_gps_csv.h ReadSimGpsFile), none when unset.
+std::optional<GeodeticGpsLog> LoadScenarioGps(const Config& config);
+
 /// A progress callback drawing a one-line bar on stderr when it is a terminal; empty otherwise.
 ProgressFn TerminalProgress(const std::string& what);
 
