@@ -94,6 +94,10 @@ void RegisterRun(CLI::App& app) {
       summary.integrity = streamed->integrity;
       summary.extra_updates = streamed->gate_updates;
       summary.resolved_config_yaml = DumpConfig(config);
+      summary.warnings = stream.info().warnings;
+      for (const std::string& w : summary.warnings) {
+        std::fprintf(stderr, "vigil: warning: %s\n", w.c_str());
+      }
       writer.Finish(summary);
     };
 
@@ -117,8 +121,11 @@ void RegisterRun(CLI::App& app) {
         image_run = RunScenarioWithImages(config, config.run.seed, LoadScenarioPoses(config),
                                           TerminalProgress("run " + args->scenario));
       } else {
-        // A simulated flight streams: memory does not grow with its length.
-        SimulationStream stream(config.sim, config.run.seed, LoadScenarioPoses(config));
+        // A simulated flight streams: memory does not grow with its length. Recorded GPS
+        // (sim.gps.file) replaces the simulated fixes.
+        const std::optional<GeodeticGpsLog> recorded_gps = LoadScenarioGps(config);
+        SimulationStream stream(config.sim, config.run.seed, LoadScenarioPoses(config),
+                                recorded_gps ? &*recorded_gps : nullptr);
         stream_run(stream, config.sim.scenario);
       }
     }
