@@ -95,6 +95,7 @@ void NavInitOptions::Validate(const std::string& where) const {
   }
   RequirePositive(gps_window_s, where + ".gps_window_s");
   RequirePositive(min_ground_speed_mps, where + ".min_ground_speed_mps");
+  RequirePositive(max_course_sigma_deg, where + ".max_course_sigma_deg");
   RequirePositive(heading_sigma_deg, where + ".heading_sigma_deg");
   RequirePositive(accel_average_s, where + ".accel_average_s");
   RequirePositive(static_s, where + ".static_s");
@@ -352,19 +353,24 @@ void Navigator::ProcessImu(const ImuSample& imu) {
       return;
     }
     if (init_imu_.empty() && StartFromLookAhead(imu)) return;
-    init_imu_.push_back(imu);
-    const double keep_s = std::max({options_.init.static_s, options_.init.accel_average_s,
-                                    options_.init.gps_window_s}) + 0.5;
-    while (!init_imu_.empty() && ToSeconds(imu.t_ns - init_imu_.front().t_ns) > keep_s) {
-      init_imu_.pop_front();
-    }
+    KeepForInitialisation(imu);
     TryInitialise();
     return;
   }
   if (gate_) gate_->OnImu(imu);
   est_->Propagate(imu);
+  if (heading_from_gps_pending_) KeepForInitialisation(imu);
   CheckHealth();
   UpdateStatus();
+}
+
+void Navigator::KeepForInitialisation(const ImuSample& imu) {
+  init_imu_.push_back(imu);
+  const double keep_s = std::max({options_.init.static_s, options_.init.accel_average_s,
+                                  options_.init.gps_window_s}) + 0.5;
+  while (!init_imu_.empty() && ToSeconds(imu.t_ns - init_imu_.front().t_ns) > keep_s) {
+    init_imu_.pop_front();
+  }
 }
 
 void Navigator::ProcessGps(const GpsFix& fix) {
@@ -378,6 +384,20 @@ void Navigator::ProcessGps(const GpsFix& fix) {
     return;
   }
   if (status_ == NavStatus::kDiverged || !est_options_.gps.enabled) return;
+  if (heading_from_gps_pending_) {
+    // Started static with a guessed heading: once the GPS course gives the heading, start again
+    // from GPS + IMU (the fixes before fuse as positions into the static start).
+    init_gps_.push_back(fix);
+    while (!init_gps_.empty() &&
+           ToSeconds(fix.t_ns - init_gps_.front().t_ns) > options_.init.gps_window_s) {
+      init_gps_.pop_front();
+    }
+    TryInitialise();
+    if (init_source_ == InitSource::kGps) {
+      heading_from_gps_pending_ = false;
+      return;
+    }
+  }
   bool fuse = true;
   if (gate_) {
     est_->PropagateTo(fix.t_ns);
@@ -436,6 +456,9 @@ void Navigator::Report(const UpdateReport& report) {
   }
   const int n = static_cast<int>(innovations_.size());
   if (n < options_.divergence.min_innovations || status_ == NavStatus::kDiverged) return;
+  // A static start meeting the first GPS of a take-off rejects fixes until the ground speed
+  // gives the course and the GPS + IMU start replaces it: the start's end, not a divergence.
+  if (heading_from_gps_pending_) return;
   double sum = 0.0;
   for (const Innovation& in : innovations_) {
     if (in.accepted) return;
@@ -664,7 +687,10 @@ void Navigator::TryInitialise() {
     Vector3d f_B, w_B, f_std, w_std;
     double span_s = 0.0;
     const int n = mean_imu(o.accel_average_s, &f_B, &w_B, &f_std, &w_std, &span_s);
-    if (ok && v_h.norm() >= o.min_ground_speed_mps && n >= 2 &&
+    const double course_sigma_rad =
+        std::sqrt((P_v(0, 0) + P_v(1, 1) + P_v(2, 2)) / 3.0) / std::max(v_h.norm(), 1e-9);
+    if (ok && v_h.norm() >= o.min_ground_speed_mps &&
+        course_sigma_rad <= o.max_course_sigma_deg * kDegToRad && n >= 2 &&
         span_s >= 0.5 * o.accel_average_s) {
       const double dt_s = ToSeconds(t_k - last.t_ns);  // ≤ 0: the IMU sample at or before it
       const Vector3d u_N = a - g_N;
@@ -688,8 +714,12 @@ void Navigator::TryInitialise() {
     }
   }
 
-  // Static alignment: the IMU at rest for static_s.
-  if (o.mode == "auto" || o.mode == "static") {
+  // Static alignment: the IMU at rest for static_s. Under auto, not while GPS is being
+  // received or expected (ExpectGps): the heading of a vehicle at rest is unknown (no magnetometer yet), and a static
+  // start with a guessed heading meets the first GPS velocities of the take-off with a heading
+  // error far outside its σ (the real fixed-wing log diverged at 94.8 s that way); the GPS + IMU
+  // start above takes over once the ground speed gives the course.
+  if (o.mode == "static" || (o.mode == "auto" && init_gps_.empty() && !gps_expected_)) {
     Vector3d f_B, w_B, f_std, w_std;
     double span_s = 0.0;
     const int n = mean_imu(o.static_s, &f_B, &w_B, &f_std, &w_std, &span_s);
@@ -708,7 +738,7 @@ bool Navigator::StartFromLookAhead(const ImuSample& first) {
   // rotated into the first body frame with the gyro (R_BkBj = Π Exp(ω dt)), gives roll and
   // pitch when it is close to |g| (a vehicle at rest or hovering: not accelerating).
   const NavInitOptions& o = options_.init;
-  if (o.mode == "gps" || !init_gps_.empty()) return false;
+  if (o.mode == "gps" || !init_gps_.empty() || (o.mode == "auto" && gps_expected_)) return false;
   for (const auto& item : buffer_) {
     if (item->rank == 1) return false;  // a fix is coming: the GPS initialisation will do
   }
@@ -780,6 +810,9 @@ void Navigator::StartStatic(const ImuSample& at, const Vector3d& f_B, const Vect
                                          Matrix3d::Identity() * sv * sv, sigma_bw);
   StartFilter(x0, &P0, InitSource::kStatic);
   est_->Propagate(at);
+  // The heading of a static start is a guess (the gauge without GPS): under auto, GPS motion
+  // later replaces the whole start by the GPS + IMU one (ProcessGps).
+  heading_from_gps_pending_ = o.mode == "auto";
 }
 
 void Navigator::RepredictOutput() {

@@ -68,7 +68,11 @@ struct NavInitOptions {
   /// is stationary; gps / static: only that one.
   std::string mode = "auto";
   double gps_window_s = 4.0;          ///< fixes fitted for position, velocity, acceleration, s
-  double min_ground_speed_mps = 3.0;  ///< heading from the GPS course above this speed
+  /// Heading from the GPS course above this speed, m/s, and once the course is known to
+  /// max_course_sigma_deg (σ_course = σ_v⊥ / |v_h| of the fit): a taxiing aircraft at 1–2 m/s
+  /// with good GPS velocities qualifies, a hovering one does not.
+  double min_ground_speed_mps = 0.5;
+  double max_course_sigma_deg = 10.0;
   double heading_sigma_deg = 2.0;     ///< floor on the heading σ (sideslip, wind crab)
   double accel_average_s = 0.5;       ///< specific force averaged over this long for roll/pitch
   double static_s = 1.0;              ///< stationary period for static alignment, s
@@ -84,6 +88,8 @@ struct NavInitOptions {
     v("mode", mode, "auto | gps | static: initialise from GPS + IMU, static alignment, or either");
     v("gps_window_s", gps_window_s, "GPS fixes fitted for p, v, a at initialisation, s");
     v("min_ground_speed_mps", min_ground_speed_mps, "heading from GPS course above this, m/s");
+    v("max_course_sigma_deg", max_course_sigma_deg,
+      "heading from GPS course once its σ (σ_v / speed) is below this, deg");
     v("heading_sigma_deg", heading_sigma_deg, "floor on the initial heading σ (sideslip), deg");
     v("accel_average_s", accel_average_s, "specific force averaged for roll/pitch, s");
     v("static_s", static_s, "stationary period for static alignment, s");
@@ -199,6 +205,10 @@ class Navigator {
   /// for evaluation studies; never the default). Call before the first Push; the filter starts
   /// at the first IMU sample at or after x0.t_ns.
   void SetInitialState(const NominalState& x0);
+  /// The caller knows that GPS fixes will come (a log or a receiver that has them): under
+  /// init.mode auto the navigator then waits for the GPS + IMU start instead of aligning
+  /// statically with a guessed heading before the first fix. Call before the first Push.
+  void ExpectGps() { gps_expected_ = true; }
 
   void Push(const ImuSample& imu);
   /// A fix in the local frame N. Geodetic fixes are converted by the caller (geo: local NED
@@ -233,6 +243,8 @@ class Navigator {
   void ProcessGps(const GpsFix& fix);
   void ProcessFrame(const CameraFrame& frame);
   void TryInitialise();
+  /// Keeps the recent IMU samples the GPS + IMU start needs (bounded by the init windows).
+  void KeepForInitialisation(const ImuSample& imu);
   /// Starts at the first sample from the look-ahead of the delay window (no GPS in sight).
   bool StartFromLookAhead(const ImuSample& first);
   void StartStatic(const ImuSample& at, const Eigen::Vector3d& f_B, const Eigen::Vector3d& w_B,
@@ -277,6 +289,9 @@ class Navigator {
   // Initialisation buffers (bounded by the init windows).
   std::deque<ImuSample> init_imu_;
   std::deque<GpsFix> init_gps_;
+  /// A static start under init.mode auto: its heading is a guess until GPS motion gives one.
+  bool heading_from_gps_pending_ = false;
+  bool gps_expected_ = false;  ///< ExpectGps()
 
   // Output predictor: the filter state carried forward to the newest IMU sample.
   NominalState x_out_;

@@ -249,6 +249,8 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
                 use_camera ? info.camera : std::optional<CameraOptions>{}, info.pixel_sigma_px,
                 &thinner, gate);
 
+  if (info.has_gps && fuse_gps) nav.ExpectGps();
+
   // ---- the start: the first IMU sample (covered by the truth when starting from it) ---------
   Reader reader(stream);
   StreamSample s;

@@ -23,6 +23,7 @@ DatasetStream::DatasetStream(const Dataset& data) : data_(data) {
   info_.gps_latency_s = data.gps_latency_s;
   info_.has_frames = !data.frames.empty();
   info_.has_truth = !data.truth.empty();
+  info_.has_gps = !data.gps.empty();
   info_.gps_labelled = !data.gps_attacked.empty();
   info_.warnings = data.warnings;
   if (!data.frames.empty()) info_.last_frame_t_ns = data.frames.back().t_ns;

@@ -295,6 +295,9 @@ SimulationStream::SimulationStream(const SimOptions& options, std::uint64_t seed
   info_.g_N = options_.g_N;
   info_.imu_noise = imu.noise;
   info_.has_truth = true;
+  info_.has_gps = recorded_gps != nullptr ||
+                  options_.gps.available_until_s < 0.0 ||
+                  options_.gps.available_until_s > options_.gps.available_from_s;
   info_.gps_latency_s = options_.gps.latency_s;
   info_.gps_labelled = true;
   info_.duration_s = ToSeconds((samples_ - 1) * dt_ns_);
