@@ -7,6 +7,7 @@
 #include <limits>
 #include <sstream>
 
+#include "vigil/core/chi2.h"
 #include "vigil/core/error.h"
 #include "vigil/core/so3.h"
 #include "vigil/core/units.h"
@@ -103,6 +104,10 @@ void NavInitOptions::Validate(const std::string& where) const {
   RequirePositive(static_yaw_sigma_deg, where + ".static_yaw_sigma_deg");
   RequirePositive(static_velocity_sigma_mps, where + ".static_velocity_sigma_mps");
   RequirePositive(moving_velocity_sigma_mps, where + ".moving_velocity_sigma_mps");
+  if (!(gyro_constant_probability > 0.0 && gyro_constant_probability < 1.0)) {
+    throw InputError(where + ".gyro_constant_probability must be in (0, 1), got " +
+                     std::to_string(gyro_constant_probability));
+  }
 }
 
 void DivergenceOptions::Validate(const std::string& where) const {
@@ -551,7 +556,7 @@ void Navigator::Restart(const std::string& reason) {
 Matrix15d Navigator::InitialCovariance(const Vector3d& f_B, const Matrix3d& R_BN,
                                        const Matrix3d& S_u, double sigma_f, double sigma_yaw,
                                        const Matrix3d& P_p, const Matrix3d& P_v_N,
-                                       double sigma_bw) const {
+                                       const Matrix3d& P_bw) const {
   const InitialSigmas& s0 = est_options_.initial;
   const Vector3d g_N = est_options_.g_N;
   Matrix15d P = Matrix15d::Zero();
@@ -565,7 +570,7 @@ Matrix15d Navigator::InitialCovariance(const Vector3d& f_B, const Matrix3d& R_BN
   P.block<3, 3>(I::kTheta, I::kBetaA) = J * P_ba;
   P.block<3, 3>(I::kBetaA, I::kTheta) = (J * P_ba).transpose();
   P.block<3, 3>(I::kBetaA, I::kBetaA) = P_ba;
-  P.block<3, 3>(I::kBetaW, I::kBetaW) = Matrix3d::Identity() * sigma_bw * sigma_bw;
+  P.block<3, 3>(I::kBetaW, I::kBetaW) = P_bw;
   if (est_options_.velocity_error_frame() == VelocityErrorFrame::kWorld) {
     P.block<3, 3>(I::kV, I::kV) = P_v_N;
   } else {
@@ -577,6 +582,61 @@ Matrix15d Navigator::InitialCovariance(const Vector3d& f_B, const Matrix3d& R_BN
   return Matrix15d(0.5 * (P + P.transpose()));
 }
 
+void Navigator::GyroBiasInFlight(const Vector3d& v_N, const Vector3d& a_N, const Matrix3d& P_a,
+                                 const Matrix3d& R_BN, Vector3d* beta_w, Matrix3d* P_bw) const {
+  // Under the assumptions the GPS start already makes (constant acceleration over the window,
+  // coordinated flight), the body turns with its flight path: ω_N = v × a / |v|², constant. The
+  // gyro then measures ω_B = R_BN ω_N plus its bias and white noise over the whole GPS window.
+  // Whether the rate was constant is tested per axis: the sample variance of ω_m over n samples
+  // against χ²_{n−1} of pure gyro noise. If it was not (a roll-in, turbulence, vibration), or
+  // the implied bias is implausible under its prior, the prior stays.
+  const NavInitOptions& o = options_.init;
+  const InitialSigmas& s0 = est_options_.initial;
+  if (init_gps_.empty() || init_imu_.size() < 3) return;
+  const TimeNs t_first = init_gps_.front().t_ns;
+  Vector3d sum = Vector3d::Zero(), sum2 = Vector3d::Zero();
+  int n = 0;
+  TimeNs t_lo = -1, t_hi = -1;
+  for (const ImuSample& s : init_imu_) {
+    if (s.t_ns < t_first) continue;
+    sum += s.w_B;
+    sum2 += s.w_B.cwiseProduct(s.w_B);
+    if (t_lo < 0) t_lo = s.t_ns;
+    t_hi = s.t_ns;
+    ++n;
+  }
+  if (n < 3 || t_hi <= t_lo) return;
+  const double span_s = ToSeconds(t_hi - t_lo);
+  const double dt_s = span_s / (n - 1);
+  const Vector3d mean = sum / n;
+  const Vector3d var =
+      ((sum2 - n * mean.cwiseProduct(mean)) / (n - 1)).cwiseMax(0.0);  // sample variance
+  const double ng = imu_noise_.gyro_noise_density;
+  const double noise_var = ng * ng / dt_s;  // per-sample variance of the white rate noise
+  const double limit = ChiSquareQuantile(o.gyro_constant_probability, n - 1) / (n - 1);
+  if ((var / noise_var).maxCoeff() > limit) return;
+
+  const double v2 = v_N.squaredNorm();
+  const Vector3d w_N = v_N.cross(a_N) / v2;
+  const Matrix3d Sv = Skew(v_N) / v2;
+  const Matrix3d P_wN = Sv * P_a * Sv.transpose();
+  constexpr double kEarthRate = 7.292115e-5;  // rad/s, not modelled by the filter
+  const Vector3d b = mean - R_BN * w_N;  // = mean - w_B
+  // R_BN is itself uncertain (tilt from the accelerometer with its bias prior, heading σ):
+  // δ(R_BN ω_N) = [R_BN ω_N]× δθ, with an isotropic bound on the attitude variance.
+  const Vector3d w_B = R_BN * w_N;
+  const double g = est_options_.g_N.norm();
+  const double att_var = (s0.beta_a_mps2 * s0.beta_a_mps2 + P_a.trace() / 3.0) / (g * g) +
+                         std::pow(o.heading_sigma_deg * kDegToRad, 2);
+  const Matrix3d P = R_BN * P_wN * R_BN.transpose() +
+                     att_var * Skew(w_B) * Skew(w_B).transpose() +
+                     Matrix3d::Identity() * (ng * ng / span_s + kEarthRate * kEarthRate);
+  const double prior_var = s0.beta_w_rps * s0.beta_w_rps;
+  if (b.squaredNorm() / prior_var > ChiSquareQuantile(o.gyro_constant_probability, 3)) return;
+  *beta_w = b;
+  *P_bw = 0.5 * (P + P.transpose());
+}
+
 void Navigator::TryInitialise() {
   const NavInitOptions& o = options_.init;
   const Vector3d g_N = est_options_.g_N;
@@ -586,7 +646,6 @@ void Navigator::TryInitialise() {
   const TimeNs t_k = last_imu.t_ns;
   const InitialSigmas& s0 = est_options_.initial;
   const double na = imu_noise_.accel_noise_density;
-  const double ng = imu_noise_.gyro_noise_density;
 
   // Mean specific force over the last `avg_s`, rotated into the body frame of the last sample
   // with the gyro (R_B(k+1)B(k) = Exp(-ω dt)), and the mean rate.
@@ -680,8 +739,12 @@ void Navigator::TryInitialise() {
       const double perp_var = (P_v(0, 0) + P_v(1, 1) + P_v(2, 2)) / 3.0;
       const double sigma_yaw = std::sqrt(perp_var / v_h.squaredNorm() +
                                          std::pow(o.heading_sigma_deg * kDegToRad, 2));
+      Matrix3d P_bw = Matrix3d::Identity() * s0.beta_w_rps * s0.beta_w_rps;
+      if (o.gyro_bias_from_window) {
+        GyroBiasInFlight(v, a, P_a, R_BN, &x0.beta_w, &P_bw);
+      }
       const Matrix15d P0 = InitialCovariance(f_B, R_BN, P_a, sigma_f, sigma_yaw, P_p, P_v,
-                                              s0.beta_w_rps);
+                                              P_bw);
       StartFilter(x0, &P0, InitSource::kGps);
       est_->Propagate(last_imu);  // holds the input of the sample the filter starts at
       return;
@@ -777,7 +840,8 @@ void Navigator::StartStatic(const ImuSample& at, const Vector3d& f_B, const Vect
                                   f_std.maxCoeff() / std::sqrt(static_cast<double>(n)));
   const Matrix15d P0 = InitialCovariance(f_B, R_BN, Matrix3d::Zero(), sigma_f,
                                          o.static_yaw_sigma_deg * kDegToRad, P_p,
-                                         Matrix3d::Identity() * sv * sv, sigma_bw);
+                                         Matrix3d::Identity() * sv * sv,
+                                         Matrix3d::Identity() * sigma_bw * sigma_bw);
   StartFilter(x0, &P0, InitSource::kStatic);
   est_->Propagate(at);
 }

@@ -78,6 +78,12 @@ struct NavInitOptions {
   double static_velocity_sigma_mps = 0.02;  ///< velocity σ of a vehicle at rest, m/s
   /// Velocity σ when the IMU is not at rest but not accelerating (vibrating, hovering), m/s.
   double moving_velocity_sigma_mps = 0.5;
+  /// In flight with GPS: the gyro bias from the mean rate over the GPS window minus the flight
+  /// path's rotation, when the rate stayed constant within its noise (else the prior).
+  bool gyro_bias_from_window = true;
+  /// The rate is constant when its sample variance over the window stays below this quantile
+  /// of the variance of pure gyro noise (χ² with n−1 dof, per axis).
+  double gyro_constant_probability = 0.999;
 
   template <class V>
   void Visit(V& v) {
@@ -93,6 +99,10 @@ struct NavInitOptions {
     v("static_velocity_sigma_mps", static_velocity_sigma_mps, "velocity σ at rest, m/s");
     v("moving_velocity_sigma_mps", moving_velocity_sigma_mps,
       "velocity σ of a static start that vibrates or hovers, m/s");
+    v("gyro_bias_from_window", gyro_bias_from_window,
+      "in flight: gyro bias = mean rate over the GPS window - flight-path rotation");
+    v("gyro_constant_probability", gyro_constant_probability,
+      "rate constant over the window: sample variance below this χ² quantile of gyro noise");
   }
   void Validate(const std::string& where) const;
 };
@@ -241,7 +251,13 @@ class Navigator {
   Matrix15d InitialCovariance(const Eigen::Vector3d& f_B, const Eigen::Matrix3d& R_BN,
                               const Eigen::Matrix3d& S_u, double sigma_f, double sigma_yaw,
                               const Eigen::Matrix3d& P_p, const Eigen::Matrix3d& P_v_N,
-                              double sigma_bw) const;
+                              const Eigen::Matrix3d& P_bw) const;
+  /// In flight: the gyro bias as the mean rate over the GPS window minus the rotation of the
+  /// flight path, v × a / |v|² (docs/estimator.md "Initialisation"). Leaves the prior when the
+  /// rate varied over the window by more than the gyro noise explains.
+  void GyroBiasInFlight(const Eigen::Vector3d& v_N, const Eigen::Vector3d& a_N,
+                        const Eigen::Matrix3d& P_a, const Eigen::Matrix3d& R_BN,
+                        Eigen::Vector3d* beta_w, Eigen::Matrix3d* P_bw) const;
   void StartFilter(const NominalState& x0, const Eigen::Matrix<double, 15, 15>* P0,
                    InitSource source);
   void Report(const UpdateReport& report);

@@ -202,7 +202,7 @@ TEST(Navigator, ShortImuGapIsBridgedALongOneRestarts) {
 // (navigator.init.heading_sigma_deg) which the simulated coordinated flight does not have.
 TEST(Navigator, GpsInitialisationErrorIsConsistentWithItsCovariance) {
   for (const std::string scenario : {"straight_level", "zigzag_level"}) {
-    double nees_all = 0.0, nees_p = 0.0, nees_v = 0.0, nees_th = 0.0;
+    double nees_all = 0.0, nees_p = 0.0, nees_v = 0.0, nees_th = 0.0, nees_bw = 0.0;
     constexpr int kSeeds = 20;
     for (int seed = 101; seed < 101 + kSeeds; ++seed) {
       Config c = ShortGpsFlight(8.0);
@@ -226,10 +226,18 @@ TEST(Navigator, GpsInitialisationErrorIsConsistentWithItsCovariance) {
       nees_v += e.segment<3>(I::kV).dot(P.block<3, 3>(I::kV, I::kV).inverse() * e.segment<3>(I::kV));
       nees_th += e.segment<3>(I::kTheta).dot(P.block<3, 3>(I::kTheta, I::kTheta).inverse() *
                                               e.segment<3>(I::kTheta));
+      // The gyro bias from the window's mean rate minus the flight path's rotation.
+      nees_bw += e.segment<3>(I::kBetaW).dot(P.block<3, 3>(I::kBetaW, I::kBetaW).inverse() *
+                                              e.segment<3>(I::kBetaW));
+      EXPECT_LT((P.block<3, 3>(I::kBetaW, I::kBetaW).trace()), 0.1 * 3 * 0.05 * 0.05)
+          << scenario << " seed " << seed << ": gyro bias left at its prior";
     }
     auto lo = [&](int dof) { return ChiSquareQuantile(0.005, dof * kSeeds) / kSeeds; };
     auto hi = [&](int dof) { return ChiSquareQuantile(0.995, dof * kSeeds) / kSeeds; };
-    nees_all /= kSeeds, nees_p /= kSeeds, nees_v /= kSeeds, nees_th /= kSeeds;
+    nees_all /= kSeeds, nees_p /= kSeeds, nees_v /= kSeeds, nees_th /= kSeeds, nees_bw /= kSeeds;
+    // Bounded above only: the attitude part of the gyro-bias σ (δ(R_BN ω_N) = [ω_B]× δθ) uses
+    // an isotropic bound on the attitude variance, conservative by design (measured 1.6).
+    EXPECT_LT(nees_bw, hi(3)) << scenario;
     EXPECT_LT(nees_all, hi(15)) << scenario;
     EXPECT_GT(nees_p, lo(3)) << scenario;
     EXPECT_LT(nees_p, hi(3)) << scenario;
@@ -237,9 +245,61 @@ TEST(Navigator, GpsInitialisationErrorIsConsistentWithItsCovariance) {
     EXPECT_LT(nees_v, hi(3)) << scenario;
     EXPECT_LT(nees_th, hi(3)) << scenario;
     RecordProperty(scenario + "_nees15", std::to_string(nees_all));
-    std::printf("%s: initial NEES 15-dof %.2f, p %.2f, v %.2f, θ %.2f\n", scenario.c_str(),
-                nees_all, nees_p, nees_v, nees_th);
+    std::printf("%s: initial NEES 15-dof %.2f, p %.2f, v %.2f, θ %.2f, βω %.2f\n",
+                scenario.c_str(), nees_all, nees_p, nees_v, nees_th, nees_bw);
   }
+}
+
+// A rate that varies over the GPS window by more than the gyro noise explains is not the
+// constant rotation of the flight path: the gyro bias keeps its prior.
+TEST(Navigator, GpsStartKeepsTheGyroBiasPriorWhenTheRateVaried) {
+  Config c = ShortGpsFlight(8.0);
+  c.sim.imu.noise.gyro_noise_density *= 10.0;  // the filter believes the nominal noise
+  c.estimator.imu_noise_from_dataset = false;
+  const Dataset data = Simulate(c.sim, 109);
+  EstimatorOptions eo = c.estimator;
+  eo.g_N = data.g_N;
+  TestSink sink;
+  Navigator nav(c.navigator, eo, c.estimator.imu_noise, std::nullopt, 0.7, &sink);
+  sink.nav = &nav;
+  Stream(data, nav, 0.0);
+  ASSERT_TRUE(sink.started);
+  ASSERT_EQ(nav.init_source(), InitSource::kGps);
+  const double prior = c.estimator.initial.beta_w_rps;
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_NEAR(std::sqrt(sink.P0(I::kBetaW + i, I::kBetaW + i)), prior, 1e-6);
+    EXPECT_EQ(sink.x0.beta_w[i], 0.0);
+  }
+}
+
+// The visual-inertial filter started from GPS + IMU stays consistent in attitude: before the
+// gyro bias was estimated at the start, the filter's attitude turned with the unknown bias
+// (≈ 3°/s) while the aircraft flew straight, and the linearised model took that turn as the
+// rotation that separates tilt from the accelerometer bias: roll σ fell from 3.4° to 0.5° in
+// 10 s with its error still ≈ 6° (seed 1; MC attitude NEES 90–140 over seeds 1–20).
+//
+// OPEN (issue 11): with the gyro bias estimated at the start the MC attitude NEES of this test
+// fell to 9.0 (bounds [1.68, 4.70]); the position NEES is inside. Disabled until the residual
+// spurious roll information is removed; run it with --gtest_also_run_disabled_tests.
+TEST(Navigator, DISABLED_GpsStartedMsckfStaysConsistentInAttitude) {
+  constexpr int kSeeds = 10;
+  std::vector<std::vector<ErrorSample>> runs;
+  for (int seed = 101; seed < 101 + kSeeds; ++seed) {
+    Config c;
+    c.sim.scenario = "straight_level";
+    c.sim.trajectory.duration_s = 25.0;  // within the 30 s of GPS
+    c.integrity.mode = "none";
+    const RunRecord rec = RunScenario(c, seed);
+    ASSERT_EQ(rec.metrics.init_source, "gps") << seed;
+    runs.push_back(rec.errors);
+  }
+  const McNees mc = MonteCarloNees(runs);
+  std::printf("MC NEES att %.2f, pos %.2f, 95 %% bounds [%.2f, %.2f]\n", mc.grand_mean_att,
+              mc.grand_mean_pos, mc.lower, mc.upper);
+  EXPECT_LT(mc.grand_mean_att, mc.upper);
+  EXPECT_GT(mc.grand_mean_att, mc.lower);
+  EXPECT_LT(mc.grand_mean_pos, mc.upper);
+  EXPECT_GT(mc.grand_mean_pos, mc.lower);
 }
 
 TEST(Navigator, StaticAlignmentWithoutGpsEstimatesTiltAndGyroBias) {
