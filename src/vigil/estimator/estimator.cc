@@ -216,7 +216,8 @@ void Estimator::AugmentLandmark(std::uint64_t id, const Vector3d& p_N, const Mat
   P_new.bottomLeftCorner(3, n) = P_fx;
   P_new.bottomRightCorner<3, 3>() = P_ff;
   SetCovariance(P_new);
-  landmarks_.push_back(StateLandmark{id, p_N + H_f_inv * r});
+  const Vector3d p_new = p_N + H_f_inv * r;
+  landmarks_.push_back(StateLandmark{id, p_new, p_new});
 }
 
 void Estimator::MarginalizeLandmark(int k) {

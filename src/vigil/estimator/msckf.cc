@@ -95,15 +95,24 @@ MsckfUpdater::MsckfUpdater(const VisualOptions& options, const Camera& camera,
 }
 
 LandmarkObservation ObserveLandmark(const Estimator& est, const Camera& camera, int k,
-                                    const Vector2d& xn) {
+                                    const Vector2d& xn, bool first_estimate) {
   CameraPointJacobians J;
-  const Vector3d p_C = CameraFramePoint(camera, est.state().R_BN(), est.state().p_NB,
-                                        est.landmarks()[k].p_N, &J);
+  const StateLandmark& l = est.landmarks()[k];
+  const Vector3d p_C = CameraFramePoint(camera, est.state().R_BN(), est.state().p_NB, l.p_N, &J);
   const NormalisedProjection pi = Normalise(p_C);
   LandmarkObservation obs;
   obs.k = k;
   obs.depth_m = p_C.z();
   obs.r = xn - pi.xn;
+  if (first_estimate) {
+    CameraPointJacobians J0;
+    const Vector3d p_C0 =
+        CameraFramePoint(camera, est.state().R_BN(), est.state().p_NB, l.p_N_first, &J0);
+    const NormalisedProjection pi0 = Normalise(p_C0);
+    obs.H_pose << pi0.J * J0.J_pCF_dp, pi0.J * J0.J_pCF_dtheta;
+    obs.H_f = pi0.J * J0.J_pCF_pNF;
+    return obs;
+  }
   obs.H_pose << pi.J * J.J_pCF_dp, pi.J * J.J_pCF_dtheta;
   obs.H_f = pi.J * J.J_pCF_pNF;
   return obs;
@@ -160,7 +169,8 @@ std::vector<LandmarkObservation> MsckfUpdater::SlamObservations(const Estimator&
     if (!f.xn.allFinite()) continue;
     const int k = est.FindLandmark(f.id);
     if (k < 0) continue;
-    const LandmarkObservation obs = ObserveLandmark(est, camera_, k, f.xn);
+    const LandmarkObservation obs =
+        ObserveLandmark(est, camera_, k, f.xn, options_.slam_first_estimate_jacobians);
     // Gate: S = H P Hᵀ + σ² I over the pose and landmark blocks.
     const std::array<int, 3> at = {I::kP, I::kTheta, est.LandmarkIndex(k)};
     Eigen::Matrix<double, 9, 9> P_s;

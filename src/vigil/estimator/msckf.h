@@ -73,10 +73,11 @@ struct LandmarkObservation {
   int k = 0;
 };
 
-/// Linearises the observation xn (normalised) of landmark k at the estimator's current pose.
-/// Exposed for tests.
+/// Linearises the observation xn (normalised) of landmark k at the estimator's current pose and
+/// the landmark's current estimate, or its first estimate (`first_estimate`, FEJ: the residual
+/// still uses the current one). Exposed for tests.
 LandmarkObservation ObserveLandmark(const Estimator& est, const Camera& camera, int k,
-                                    const Eigen::Vector2d& xn);
+                                    const Eigen::Vector2d& xn, bool first_estimate = false);
 
 class MsckfUpdater {
  public:

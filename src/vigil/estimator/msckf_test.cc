@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <limits>
 
 #include "vigil/core/random.h"
 #include "vigil/core/so3.h"
@@ -217,6 +218,53 @@ TEST(Msckf, LandmarkObservationJacobianMatchesNumericDifferentiation) {
   EXPECT_LT((obs.H_f - H_f).norm(), 1e-6 * H_f.norm());
   EXPECT_LT((obs.r - residual(z, z, z)).norm(), 1e-15);
   EXPECT_GT(obs.depth_m, 100.0);
+}
+
+// First-estimate Jacobians (estimator.visual.slam_first_estimate_jacobians): after an update
+// has moved the landmark, its observation is linearised at the estimate it entered the state
+// with (the numerical Jacobian there), while the residual uses the current estimate.
+TEST(Msckf, FirstEstimateLandmarkJacobianIsTakenAtTheFirstEstimate) {
+  const Camera cam{CameraOptions{}};
+  Estimator est = FlightWithClones(2);
+  MatrixXd H_x = MatrixXd::Zero(3, est.ErrorSize());
+  H_x.block<3, 3>(0, I::kP) = -Eigen::Matrix3d::Identity();
+  est.AugmentLandmark(5, Vector3d(60.0, -25.0, 2.0), H_x, Eigen::Matrix3d::Identity(),
+                      Vector3d::Zero(), Eigen::Matrix3d::Identity());
+  const Vector3d p_first = est.landmarks()[0].p_N;
+  MatrixXd H = MatrixXd::Zero(3, est.ErrorSize());
+  H.block<3, 3>(0, est.LandmarkIndex(0)).setIdentity();
+  const UpdateReport rep = est.Update(H, Vector3d(6.0, -4.0, 3.0), 1e-4 * MatrixXd::Identity(3, 3),
+                                      std::numeric_limits<double>::infinity(),
+                                      MeasurementKind::kCamera);
+  ASSERT_TRUE(rep.accepted);
+  const Vector3d p_now = est.landmarks()[0].p_N;
+  ASSERT_GT((p_now - p_first).norm(), 5.0);
+  EXPECT_EQ(est.landmarks()[0].p_N_first, p_first);
+
+  const Vector2d xn(0.07, -0.11);
+  const LandmarkObservation fej = ObserveLandmark(est, cam, 0, xn, /*first_estimate=*/true);
+  const LandmarkObservation cur = ObserveLandmark(est, cam, 0, xn, /*first_estimate=*/false);
+  const NominalState& x = est.state();
+  auto residual = [&](const Vector3d& p_F, const Vector3d& dp, const Vector3d& dtheta,
+                      const Vector3d& df) {
+    const Vector3d p_C = CameraFramePoint(cam, Exp(dtheta) * x.R_BN(), x.p_NB + dp, p_F + df);
+    return Vector2d(xn - Vector2d(p_C.x() / p_C.z(), p_C.y() / p_C.z()));
+  };
+  const double eps = 1e-6;
+  const Vector3d z = Vector3d::Zero();
+  Eigen::Matrix<double, 2, 6> H_pose;
+  Eigen::Matrix<double, 2, 3> H_f;
+  for (int k = 0; k < 3; ++k) {
+    const Vector3d e = eps * Vector3d::Unit(k);
+    H_pose.col(k) = (residual(p_first, e, z, z) - residual(p_first, -e, z, z)) / (-2 * eps);
+    H_pose.col(3 + k) = (residual(p_first, z, e, z) - residual(p_first, z, -e, z)) / (-2 * eps);
+    H_f.col(k) = (residual(p_first, z, z, e) - residual(p_first, z, z, -e)) / (-2 * eps);
+  }
+  EXPECT_LT((fej.H_pose - H_pose).norm(), 1e-6 * H_pose.norm());
+  EXPECT_LT((fej.H_f - H_f).norm(), 1e-6 * H_f.norm());
+  EXPECT_GT((cur.H_f - fej.H_f).norm(), 1e-3 * H_f.norm());  // not the current-point Jacobian
+  EXPECT_LT((fej.r - residual(p_now, z, z, z)).norm(), 1e-15);
+  EXPECT_EQ(fej.r, cur.r);
 }
 
 /// A straight level flight at 150 m, 25 m/s, flown by an estimator (8 clones) on exact IMU

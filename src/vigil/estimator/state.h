@@ -76,6 +76,9 @@ struct PoseClone {
 struct StateLandmark {
   std::uint64_t id = 0;                          ///< the feature track's id
   Eigen::Vector3d p_N = Eigen::Vector3d::Zero();  ///< m, in N
+  /// The estimate it entered the state with: the linearisation point of its observations when
+  /// estimator.visual.slam_first_estimate_jacobians is on (first-estimate Jacobians).
+  Eigen::Vector3d p_N_first = Eigen::Vector3d::Zero();
 };
 
 }  // namespace vigil

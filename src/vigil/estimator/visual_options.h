@@ -32,6 +32,11 @@ struct VisualOptions {
   /// straight 3 km drift (0.365 → 0.186 %) and cut the 10 km descent from 600 m from 7.1 % to
   /// 0.31 % with its NEES back inside the bounds, at about twice the update cost.
   int max_slam_features = 20;
+  /// MSCKF: linearise a landmark's observations at the landmark's first estimate instead of its
+  /// current one (first-estimate Jacobians, FEJ): relinearising at an estimate that every update
+  /// moves gives the filter information along directions no measurement observes (docs/estimator.md
+  /// "Initialisation").
+  bool slam_first_estimate_jacobians = true;
   /// MSCKF: a landmark whose observation the gate refuses at this many keyframes in a row
   /// leaves the state.
   int slam_max_misses = 2;
@@ -71,6 +76,8 @@ struct VisualOptions {
     v("max_features_per_update", max_features_per_update, "MSCKF: features per update");
     v("max_slam_features", max_slam_features,
       "MSCKF: tracks kept in the state as landmarks once they outlive the window; 0 = none");
+    v("slam_first_estimate_jacobians", slam_first_estimate_jacobians,
+      "MSCKF: landmark observations linearised at the landmark's first estimate (FEJ)");
     v("slam_max_misses", slam_max_misses,
       "MSCKF: consecutive gate refusals before a landmark leaves the state");
     v("slam_max_relative_sigma", slam_max_relative_sigma,

@@ -279,8 +279,9 @@ TEST(Navigator, GpsStartKeepsTheGyroBiasPriorWhenTheRateVaried) {
 // 10 s with its error still ≈ 6° (seed 1; MC attitude NEES 90–140 over seeds 1–20).
 //
 // OPEN (issue 11): with the gyro bias estimated at the start the MC attitude NEES of this test
-// fell to 9.0 (bounds [1.68, 4.70]); the position NEES is inside. Disabled until the residual
-// spurious roll information is removed; run it with --gtest_also_run_disabled_tests.
+// fell to 9.0, with first-estimate Jacobians for the SLAM landmarks to 5.3 (bounds
+// [1.68, 4.70]); the position NEES is inside. Disabled until the residual spurious roll
+// information is removed; run it with --gtest_also_run_disabled_tests.
 TEST(Navigator, DISABLED_GpsStartedMsckfStaysConsistentInAttitude) {
   constexpr int kSeeds = 10;
   std::vector<std::vector<ErrorSample>> runs;
