@@ -197,5 +197,21 @@ TEST(Cli, EurocRunUsesItsCameraImagesByDefault) {
               m.contains("diverged_at_s"));
 }
 
+TEST(Cli, ABrokenImuIsReportedDivergedAndTheRunExitsOne) {
+  // Gyro noise 1000 times what the filter is told (0.1 deg/s -> 100 deg/s per sample).
+  const fs::path dir = TempDir("diverged");
+  const Result r = Vigil("run --scenario straight_level --seed 106 --out " + dir.string() +
+                         " --set sim.trajectory.duration_s=40"
+                         " --set sim.imu.noise.gyro_noise_density=0.1234134149488435"
+                         " --set estimator.imu_noise_from_dataset=false");
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_TRUE(Contains(r.output, "navigation diverged at")) << r.output;
+  std::ifstream mj(dir / "metrics.json");
+  const nlohmann::json m = nlohmann::json::parse(mj);
+  EXPECT_EQ(m["status_final"], "diverged");
+  EXPECT_TRUE(m["diverged_at_s"].is_number());
+  EXPECT_FALSE(m["diverged_cause"].get<std::string>().empty());
+}
+
 }  // namespace
 }  // namespace vigil

@@ -128,9 +128,12 @@ std::string FrameImage(const fs::path& dir, int i) {
   return (dir / "data" / "mav0" / "cam0" / "data" / line.substr(line.find(',') + 1)).string();
 }
 
+// The 1 s flight is shorter than the GPS + IMU start's window: the image pipeline is what these
+// tests exercise, so the filter starts from the dataset's truth.
 Result RunFolder(const fs::path& dir) {
   return Vigil("run --dataset " + (dir / "data").string() +
-               " --set images.source=folder --out " + (dir / "out").string());
+               " --set images.source=folder --set run.init_source=truth --out " +
+               (dir / "out").string());
 }
 
 TEST(ImageCli, RenderedDatasetRunsFromItsImagesAndWritesImagesJson) {

@@ -164,6 +164,12 @@ void RegisterRun(CLI::App& app) {
       std::printf("%s", ImageRunTable(*image_run).c_str());
     }
     std::printf("report: %s\n", report.c_str());
+    if (metrics.status_final == "initialising") {
+      // Written too, with the refusals that explain it; but no estimate is no navigation.
+      throw std::runtime_error(
+          "navigation never initialised (no GPS motion for the GPS + IMU start and no "
+          "stationary period for a static one; see navigator.init and updates.csv)");
+    }
     if (metrics.status_final == "diverged") {
       // The outputs are written (they show where it went wrong); the run itself failed.
       throw std::runtime_error("navigation diverged at " +
