@@ -20,13 +20,13 @@ set(vigil_geodesy_srcs
     geodesy/geodetic.cc)
 set(vigil_estimator_srcs
     estimator/estimator.cc estimator/msckf.cc estimator/options.cc estimator/paper_update.cc
-    estimator/propagation.cc estimator/update.cc)
+    estimator/propagation.cc estimator/update.cc estimator/zupt.cc)
 set(vigil_triangulation_srcs
     triangulation/lost.cc)
 set(vigil_integrity_srcs
     integrity/monitor.cc integrity/spoof_tests.cc)
 set(vigil_navigator_srcs
-    navigator/navigator.cc)
+    navigator/navigator.cc navigator/zupt_detector.cc)
 set(vigil_sim_srcs
     sim/gps_faults.cc sim/landmarks.cc sim/simulator.cc sim/spline_trajectory.cc
     sim/trajectory.cc)

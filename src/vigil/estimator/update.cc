@@ -17,6 +17,8 @@ const char* ToString(MeasurementKind kind) {
       return "gps_velocity";
     case MeasurementKind::kCamera:
       return "camera";
+    case MeasurementKind::kZupt:
+      return "zupt";
   }
   return "unknown";
 }

@@ -10,7 +10,9 @@
 
 namespace vigil {
 
-enum class MeasurementKind { kGpsPosition, kGpsVelocity, kCamera };
+/// kZupt: the zero-velocity (and zero-rate) pseudo-measurement of a vehicle at rest
+/// (estimator/zupt.h, navigator/zupt_detector.h).
+enum class MeasurementKind { kGpsPosition, kGpsVelocity, kCamera, kZupt };
 
 /// Stable lower-case name of a kind ("gps_position", ...), used in files.
 const char* ToString(MeasurementKind kind);

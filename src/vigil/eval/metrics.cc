@@ -228,6 +228,7 @@ Metrics ComputeMetrics(const std::vector<TruthSample>& truth,
 
   std::vector<double> nis;
   for (const UpdateReport& u : updates) {
+    if (u.kind == MeasurementKind::kZupt && u.accepted) ++m.zupt_updates;
     if (u.kind != MeasurementKind::kGpsPosition) continue;
     if (u.accepted) {
       ++m.gps_fixes_accepted;

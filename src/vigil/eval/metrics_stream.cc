@@ -176,6 +176,7 @@ void MetricsAccumulator::OnError(const ErrorSample& e) {
 }
 
 void MetricsAccumulator::OnUpdate(const UpdateReport& u) {
+  if (u.kind == MeasurementKind::kZupt && u.accepted) ++zupt_;
   if (u.kind != MeasurementKind::kGpsPosition) return;
   if (u.accepted) {
     ++accepted_;
@@ -243,6 +244,7 @@ Metrics MetricsAccumulator::Finish(TimeNs t_end_ns, bool fuse_gps) {
   m.nis_gps_mean = nis_n_ > 0 ? nis_sum_ / nis_n_ : kNaN;
   m.gps_fixes_accepted = accepted_;
   m.gps_fixes_rejected = rejected_;
+  m.zupt_updates = zupt_;
 
   const Bucket& after = fuse_gps && fixes_ > 0 ? after_last_fix_ : after_start_;
   const bool lost = std::isfinite(loss_s);

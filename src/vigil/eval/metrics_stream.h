@@ -112,7 +112,7 @@ class MetricsAccumulator {
   std::optional<TimeNs> path_target_ns_;  ///< where the path at the last fix is wanted
   std::optional<double> path_at_target_m_;
   double nis_sum_ = 0.0;
-  int nis_n_ = 0, accepted_ = 0, rejected_ = 0;
+  int nis_n_ = 0, accepted_ = 0, rejected_ = 0, zupt_ = 0;
 };
 
 /// The position + yaw (about g_N) alignment that minimises Σ‖R_ψ p̂_i + t − p_i‖² over pairs of

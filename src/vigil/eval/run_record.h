@@ -69,6 +69,7 @@ struct Metrics {
   std::string diverged_cause;        ///< empty unless diverged
   int gps_fixes_late = 0;            ///< fixes fused that arrived after newer IMU samples
   int imu_refused = 0;               ///< IMU samples refused (non-finite, absurd, not increasing)
+  int zupt_updates = 0;              ///< zero-velocity updates fused (navigator.zupt)
 };
 
 /// Per-sample errors for plots, at the estimate's timestamps.

@@ -79,7 +79,7 @@ std::vector<std::string> ErrorColumns() {
 // ---- measurement kinds ----------------------------------------------------------------------
 
 constexpr MeasurementKind kKinds[] = {MeasurementKind::kGpsPosition, MeasurementKind::kGpsVelocity,
-                                      MeasurementKind::kCamera};
+                                      MeasurementKind::kCamera, MeasurementKind::kZupt};
 
 // ---- writing helpers ------------------------------------------------------------------------
 
@@ -394,6 +394,7 @@ void ForEachMetric(M& m, F&& f) {
   f("diverged_cause", m.diverged_cause);
   f("gps_fixes_late", m.gps_fixes_late);
   f("imu_refused", m.imu_refused);
+  f("zupt_updates", m.zupt_updates);
 }
 
 /// Keys of RunFolderSummary::run_info that metrics.json may carry besides the metrics.
@@ -440,7 +441,8 @@ Metrics MetricsFromJson(const nlohmann::json& json, const std::string& where) {
       return;
     }
     const std::string key = name;
-    if ((key == "diverged_at_s" || key == "gps_fixes_late" || key == "imu_refused") &&
+    if ((key == "diverged_at_s" || key == "gps_fixes_late" || key == "imu_refused" ||
+         key == "zupt_updates") &&
         json.find(name) == json.end()) {
       return;  // added with the Navigator
     }

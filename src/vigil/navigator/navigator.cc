@@ -7,6 +7,7 @@
 #include <limits>
 #include <sstream>
 
+#include "vigil/core/chi2.h"
 #include "vigil/core/error.h"
 #include "vigil/core/so3.h"
 #include "vigil/core/units.h"
@@ -14,6 +15,7 @@
 #include "vigil/estimator/msckf.h"
 #include "vigil/estimator/paper_update.h"
 #include "vigil/estimator/propagation.h"
+#include "vigil/estimator/zupt.h"
 
 namespace vigil {
 
@@ -128,6 +130,7 @@ void NavigatorOptions::Validate(const std::string& where) const {
   RequirePositive(visual_timeout_s, where + ".visual_timeout_s");
   init.Validate(where + ".init");
   divergence.Validate(where + ".divergence");
+  zupt.Validate(where + ".zupt");
 }
 
 struct Navigator::Item {
@@ -156,6 +159,13 @@ Navigator::Navigator(const NavigatorOptions& options, const EstimatorOptions& es
   est_options_.Validate("estimator");
   imu_noise_.Validate("estimator.imu_noise");
   P_out_.setZero();
+  if (options_.zupt.mode != "off") {
+    std::optional<double> focal;
+    if (camera_) focal = camera_->fx;
+    zupt_ = std::make_unique<ZuptDetector>(options_.zupt, imu_noise_.accel_noise_density,
+                                           imu_noise_.gyro_noise_density, focal, pixel_sigma_px_,
+                                           options_.gps_timeout_s);
+  }
 }
 
 Navigator::~Navigator() = default;
@@ -341,6 +351,7 @@ void Navigator::AdvanceHorizon(TimeNs t_ns) {
 }
 
 void Navigator::ProcessImu(const ImuSample& imu) {
+  if (zupt_) zupt_->OnImu(imu);
   if (!est_) {
     if (given_x0_) {
       if (imu.t_ns < given_x0_->t_ns) return;
@@ -363,11 +374,13 @@ void Navigator::ProcessImu(const ImuSample& imu) {
   }
   if (gate_) gate_->OnImu(imu);
   est_->Propagate(imu);
+  MaybeZupt(imu.t_ns);
   CheckHealth();
   UpdateStatus();
 }
 
 void Navigator::ProcessGps(const GpsFix& fix) {
+  if (zupt_) zupt_->OnGps(fix);
   if (!est_) {
     init_gps_.push_back(fix);
     while (!init_gps_.empty() &&
@@ -398,6 +411,7 @@ void Navigator::ProcessGps(const GpsFix& fix) {
 }
 
 void Navigator::ProcessFrame(const CameraFrame& frame) {
+  if (zupt_) zupt_->OnFrame(frame);
   if (!est_) {
     Refuse(frame.t_ns, SensorKind::kCamera, "navigator still initialising");
     return;
@@ -541,6 +555,7 @@ void Navigator::Restart(const std::string& reason) {
   newest_imu_.reset();
   horizon_ns_ = -1;
   last_gps_fused_ns_ = last_visual_fused_ns_ = -1;
+  if (zupt_) zupt_->Reset();
   ++stats_.restarts;
   if (status_ != NavStatus::kDiverged) SetStatus(NavStatus::kInitialising);
 }
@@ -816,6 +831,64 @@ void Navigator::EmitOutput() {
   out.status = status_;
   out.filter_t_ns = est_->state().t_ns;
   sink_->OnEstimate(out);
+}
+
+void Navigator::MaybeZupt(TimeNs t_ns) {
+  if (!zupt_ || !est_ || status_ == NavStatus::kDiverged) return;
+  const ZuptOptions& o = options_.zupt;
+  if (start_ns_ != zupt_armed_start_ns_) {  // a new start: a new static period
+    zupt_armed_start_ns_ = start_ns_;
+    zupt_moved_ = false;
+    zupt_last_ns_ = t_ns;
+    Vector3d w, var;
+    zupt_->TakeRateMean(&w, &var);
+    return;
+  }
+  if (ToSeconds(t_ns - zupt_last_ns_) < o.interval_s) return;
+  zupt_last_ns_ = t_ns;
+  Vector3d w_mean = Vector3d::Zero(), w_var = Vector3d::Zero();
+  const int n_w = zupt_->TakeRateMean(&w_mean, &w_var);
+  // static_start: the detector is trusted only while the vehicle has not moved since a static
+  // initialisation; a start from GPS in flight never fires it.
+  if (o.mode == "static_start" && (init_source_ != InitSource::kStatic || zupt_moved_)) return;
+  const ZuptDecision d = zupt_->Decide(t_ns);
+  if (!d.stationary) {
+    if (d.moving) zupt_moved_ = true;
+    return;
+  }
+  const int n = est_->ErrorSize();
+  const LinearMeasurement v = ZeroVelocityMeasurement(est_->state(),
+                                                      est_options_.velocity_error_frame(), n);
+  const bool rate = o.angular_rate && n_w > 0;
+  const int rows = rate ? 6 : 3;
+  Eigen::MatrixXd H(rows, n);
+  Eigen::VectorXd r(rows);
+  Eigen::MatrixXd R = Eigen::MatrixXd::Zero(rows, rows);
+  H.topRows(3) = v.H;
+  r.head(3) = v.r;
+  R.topLeftCorner(3, 3).diagonal().setConstant(o.velocity_sigma_mps * o.velocity_sigma_mps);
+  if (rate) {
+    const LinearMeasurement w = ZeroRateMeasurement(est_->state(), w_mean, n);
+    H.bottomRows(3) = w.H;
+    r.tail(3) = w.r;
+    // The mean's noise, a rotation the cue cannot see, and the Earth's rate (not modelled).
+    constexpr double kEarthRate = 7.292115e-5;  // rad/s
+    const double unseen2 = d.rate_bound_rps * d.rate_bound_rps + kEarthRate * kEarthRate;
+    R.bottomRightCorner(3, 3).diagonal() = w_var.array() + unseen2;
+  }
+  const double gate = o.gate_probability >= 1.0 ? std::numeric_limits<double>::infinity()
+                                                : ChiSquareQuantile(o.gate_probability, rows);
+  UpdateReport rep = est_->Update(H, r, R, gate, MeasurementKind::kZupt);
+  rep.t_ns = t_ns;
+  if (rep.accepted) {
+    ++stats_.zupt_updates;
+    out_stale_ = true;
+  } else {
+    zupt_moved_ = true;  // v = 0 contradicts the filter: not at rest after all
+  }
+  // Reported, but kept out of the divergence test: a wrong rest decision is the detector's
+  // failure, not the filter's.
+  if (sink_) sink_->OnUpdate(rep);
 }
 
 }  // namespace vigil

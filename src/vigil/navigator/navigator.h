@@ -25,6 +25,7 @@
 #include "vigil/estimator/estimator.h"
 #include "vigil/estimator/options.h"
 #include "vigil/estimator/update.h"
+#include "vigil/navigator/zupt_detector.h"
 #include "vigil/sensors/camera.h"
 #include "vigil/sensors/types.h"
 
@@ -124,6 +125,7 @@ struct NavigatorOptions {
   double visual_timeout_s = 2.0;  ///< status visual_inertial while a visual update is this recent
   NavInitOptions init;
   DivergenceOptions divergence;
+  ZuptOptions zupt;
 
   template <class V>
   void Visit(V& v) {
@@ -136,6 +138,7 @@ struct NavigatorOptions {
     v("visual_timeout_s", visual_timeout_s, "status visual_inertial while a visual update is this recent, s");
     v("init", init, "initialisation from the sensors");
     v("divergence", divergence, "divergence detection");
+    v("zupt", zupt, "zero-velocity update of a vehicle at rest");
   }
   void Validate(const std::string& where) const;
 };
@@ -182,6 +185,7 @@ struct NavigatorStats {
   std::int64_t imu_gaps_bridged = 0;  ///< gaps integrated in bounded steps
   std::int64_t restarts = 0;          ///< IMU gaps too long: initialised again
   std::int64_t camera_frames = 0;     ///< frames the visual update processed
+  std::int64_t zupt_updates = 0;      ///< zero-velocity updates fused
 };
 
 class Navigator {
@@ -253,6 +257,9 @@ class Navigator {
   void StepOutput(const ImuSample& imu);
   void EmitOutput();
   void Restart(const std::string& reason);
+  /// The zero-velocity update at filter time t_ns, when the detector says the vehicle is at rest
+  /// (docs/estimator.md "Zero-velocity update").
+  void MaybeZupt(TimeNs t_ns);
 
   NavigatorOptions options_;
   EstimatorOptions est_options_;
@@ -265,6 +272,10 @@ class Navigator {
   std::unique_ptr<Estimator> est_;
   std::unique_ptr<MsckfUpdater> msckf_;
   std::unique_ptr<PaperUpdater> paper_;
+  std::unique_ptr<ZuptDetector> zupt_;
+  TimeNs zupt_armed_start_ns_ = -1;  ///< the start the zero-velocity state below belongs to
+  TimeNs zupt_last_ns_ = -1;
+  bool zupt_moved_ = false;          ///< static_start: motion seen since the start
   std::optional<NominalState> given_x0_;
 
   // Reorder buffer, ordered by (time of validity, IMU < GPS < camera, arrival).
