@@ -195,6 +195,14 @@ TEST(Cli, EurocRunUsesItsCameraImagesByDefault) {
   EXPECT_EQ(m["status_final"], "ok");
   EXPECT_TRUE(m.contains("init_source") && m.contains("eval_alignment") &&
               m.contains("diverged_at_s"));
+  // Issue 11: no truth in the start, the estimate in its own gauge, and the vehicle at rest for
+  // all 95 frames, held by the zero-velocity update (camera flow ≈ 0): final 3-D error after
+  // the position + yaw alignment within the issue's 0.2 m (measured 0.003 m; 0.77 m without
+  // the ZUPT).
+  EXPECT_EQ(m["init_source"], "static");
+  EXPECT_EQ(m["eval_alignment"], "posyaw");
+  EXPECT_GT(m["zupt_updates"].get<int>(), 0);
+  EXPECT_LE(m["e3d_final_m"].get<double>(), 0.2);
 }
 
 }  // namespace

@@ -46,6 +46,7 @@ set(vigil_core_tests
     estimator/estimator_test.cc
     estimator/msckf_test.cc estimator/paper_update_test.cc triangulation/lost_test.cc
     integrity/monitor_test.cc integrity/spoof_tests_test.cc navigator/navigator_test.cc
+    navigator/zupt_detector_test.cc estimator/zupt_test.cc
     sim/gps_faults_test.cc
     sim/simulator_test.cc sim/spline_trajectory_test.cc eval/metrics_test.cc
     eval/outage_metrics_test.cc

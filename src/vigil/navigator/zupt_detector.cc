@@ -56,7 +56,6 @@ void ZuptDetector::Reset() {
   last_fix_.reset();
   gps_moving_t_ns_ = -1;
   w_sum_.setZero();
-  w_sum2_.setZero();
   w_n_ = 0;
 }
 
@@ -64,7 +63,6 @@ void ZuptDetector::OnImu(const ImuSample& imu) {
   imu_.push_back(imu);
   while (!imu_.empty() && ToSeconds(imu.t_ns - imu_.front().t_ns) > o_.window_s) imu_.pop_front();
   w_sum_ += imu.w_B;
-  w_sum2_ += imu.w_B.cwiseProduct(imu.w_B);
   ++w_n_;
 }
 
@@ -158,20 +156,29 @@ ZuptDecision ZuptDetector::Decide(TimeNs t_ns) const {
 }
 
 int ZuptDetector::TakeRateMean(Eigen::Vector3d* mean, Eigen::Vector3d* var_of_mean) {
-  const int n = w_n_;
+  const int n = imu_.size() >= 2 ? w_n_ : 0;  // no spread from fewer samples
   if (n > 0) {
     *mean = w_sum_ / n;
-    const Eigen::Vector3d spread2 = (w_sum2_ / n - mean->cwiseProduct(*mean)).cwiseMax(0.0);
-    double white2 = 0.0;
-    if (imu_.size() >= 2) {
-      const double dt = ToSeconds(imu_.back().t_ns - imu_.front().t_ns) /
-                        static_cast<double>(imu_.size() - 1);
-      white2 = ng_ * ng_ / dt;
+    // The per-sample variance from the whole window (Bessel-corrected; more samples than the
+    // interval, so the estimated variance scatters less): white noise at rest, vibration on a
+    // multirotor's frame. The white-noise model only when the window is too short to tell.
+    const int m = static_cast<int>(imu_.size());
+    Eigen::Vector3d var = Eigen::Vector3d::Zero();
+    if (m >= 10) {
+      Eigen::Vector3d s = Eigen::Vector3d::Zero(), s2 = Eigen::Vector3d::Zero();
+      for (const ImuSample& x : imu_) {
+        s += x.w_B;
+        s2 += x.w_B.cwiseProduct(x.w_B);
+      }
+      const Eigen::Vector3d mu = s / m;
+      var = ((s2 - m * mu.cwiseProduct(mu)) / (m - 1.0)).cwiseMax(0.0);
+    } else {
+      const double dt = ToSeconds(imu_.back().t_ns - imu_.front().t_ns) / (m - 1.0);
+      var.setConstant(ng_ * ng_ / dt);
     }
-    *var_of_mean = spread2.cwiseMax(white2) / n;
+    *var_of_mean = var / n;
   }
   w_sum_.setZero();
-  w_sum2_.setZero();
   w_n_ = 0;
   return n;
 }

@@ -85,8 +85,9 @@ class ZuptDetector {
   void OnGps(const GpsFix& fix);
   /// The decision at t_ns (the newest processed sample).
   ZuptDecision Decide(TimeNs t_ns) const;
-  /// Mean gyro reading since the last call, and the variance of that mean per axis (the white
-  /// noise or the measured spread, whichever is larger). Returns the number of samples.
+  /// Mean gyro reading since the last call, and the variance of that mean per axis (the spread
+  /// of the samples over the window, divided by their number). Returns the number of samples
+  /// (0: no rate measurement).
   int TakeRateMean(Eigen::Vector3d* mean, Eigen::Vector3d* var_of_mean);
   /// The last camera decision's median flow over the window, px (NaN if none).
   double last_flow_px() const { return flow_px_; }
@@ -112,7 +113,7 @@ class ZuptDetector {
   std::optional<GpsFix> last_fix_;
   TimeNs gps_moving_t_ns_ = -1;
   // Gyro sums since TakeRateMean.
-  Eigen::Vector3d w_sum_ = Eigen::Vector3d::Zero(), w_sum2_ = Eigen::Vector3d::Zero();
+  Eigen::Vector3d w_sum_ = Eigen::Vector3d::Zero();
   int w_n_ = 0;
 };
 
