@@ -238,8 +238,10 @@ std::vector<UpdateReport> MsckfUpdater::ProcessFrame(Estimator& est, const Camer
   const bool keyframe =
       est.num_clones() == 0 ||
       (est.state().p_NB - last_clone_p_).norm() >= options_.keyframe_distance_m ||
-      ToSeconds(frame.t_ns - last_clone_t_ns_) >= options_.keyframe_max_interval_s ||
-      MedianParallax(est, frame) >= options_.keyframe_parallax;
+      (options_.keyframe_max_interval_s > 0.0 &&
+       ToSeconds(frame.t_ns - last_clone_t_ns_) >= options_.keyframe_max_interval_s) ||
+      (options_.keyframe_parallax > 0.0 &&
+       MedianParallax(est, frame) >= options_.keyframe_parallax);
   if (!keyframe) {
     // Tracks that ended since the last keyframe are processed at the next keyframe; drop tracks
     // that ended without enough clones so the map does not grow.

@@ -47,8 +47,8 @@ void VisualOptions::Validate(const std::string& where) const {
     throw InputError(where + ".mode: must be none, msckf or paper, got '" + mode + "'");
   }
   RequirePositive(keyframe_distance_m, where, "keyframe_distance_m");
-  RequirePositive(keyframe_max_interval_s, where, "keyframe_max_interval_s");
-  RequirePositive(keyframe_parallax, where, "keyframe_parallax");
+  RequireNonNegative(keyframe_max_interval_s, where, "keyframe_max_interval_s");
+  RequireNonNegative(keyframe_parallax, where, "keyframe_parallax");
   RequireInRange(min_clones_per_feature, 2, 1000, where, "min_clones_per_feature");
   RequireInRange(gate_probability, 0.5, 1.0, where, "gate_probability");
   RequireInRange(max_features_per_update, 1, 100000, where, "max_features_per_update");

@@ -17,13 +17,17 @@ struct VisualOptions {
   /// attitude NEES after GPS loss inside its 95 % bounds over 10 seeds; 12.5 m × 12 did.
   double keyframe_distance_m = 12.5;
   /// MSCKF: a clone is also taken this long after the last one, so that a hovering or slow
-  /// vehicle's frames still constrain it (1 s: never before the distance at the paper's cruise
-  /// speed of 25 m/s, where 12.5 m take 0.5 s), s.
-  double keyframe_max_interval_s = 1.0;
+  /// vehicle's frames still constrain it, s; 0: off, the default. Measured on the tuning seeds
+  /// 1–10 of the real drone path lifted 150 m (GPS + IMU start, integrity off): with 1 s and
+  /// keyframe_parallax 0.1 four of ten runs drifted > 100 %, with neither the worst was 2.95 %
+  /// (docs/benchmarks.md, session 2026-12-19); the paper's flights never reach either (12.5 m take
+  /// 0.5 s at 25 m/s), and a vehicle at rest is held by the zero-velocity update instead.
+  double keyframe_max_interval_s = 0.0;
   /// MSCKF: ... or when the median rotation-compensated parallax of the tracks seen at the last
   /// clone reaches this, in normalised image units (0.1 ≈ 46 px at EuRoC's f = 458 px; the 3 km
-  /// flights move 12.5 m / 150 m ≈ 0.083 between distance keyframes).
-  double keyframe_parallax = 0.1;
+  /// flights move 12.5 m / 150 m ≈ 0.083 between distance keyframes); 0: off, the default (see
+  /// keyframe_max_interval_s).
+  double keyframe_parallax = 0.0;
   int min_clones_per_feature = 3;  ///< MSCKF: clones a track needs before it is used
   double gate_probability = 0.95;  ///< χ² quantile of the per-feature gate (dof 2M - 3)
   int max_features_per_update = 80;  ///< MSCKF: most features stacked into one update
