@@ -261,6 +261,15 @@ void IntegrityGate::UpdateHealth(const Estimator& nav, const IntegrityRecord& r,
                   std::to_string(health_n_) + " fixes");
       return;
     }
+    // The mean dilutes a monitor that went wrong late in the window: one that, at the window's
+    // end, disagrees with GPS that agrees with navigation is not proven (a T1 beyond its gate on
+    // a fix both other estimates share is the monitor's error, not the fix's).
+    if (gps_trusted && nav_consistent && std::isfinite(r.t1) && r.t1 > monitor_->t1_gate()) {
+      Degrade(nav, r.t_ns,
+              "monitor disagrees with GPS that agrees with navigation at the end of its health "
+              "window: T1 " + std::to_string(r.t1).substr(0, 7));
+      return;
+    }
     health_ = MonitorHealth::kHealthy;
     health_note_.clear();
   }
