@@ -1,21 +1,13 @@
 #include "vigil/pipeline/run.h"
 
 #include <algorithm>
-#include <chrono>
-#include <cmath>
 #include <limits>
 
 #include "vigil/core/error.h"
-#include "vigil/core/random.h"
-#include "vigil/core/so3.h"
-#include "vigil/core/units.h"
 #include "vigil/estimator/estimator.h"
-#include "vigil/estimator/msckf.h"
-#include "vigil/estimator/paper_update.h"
 #include "vigil/eval/align.h"
 #include "vigil/eval/metrics.h"
 #include "vigil/eval/outage_metrics.h"
-#include "vigil/pipeline/integrity_gate.h"
 #include "vigil/pipeline/stream_run.h"
 #include "vigil/sensors/stream.h"
 #include "vigil/sim/simulator.h"
