@@ -69,6 +69,7 @@ void IntegrityRunOptions::Validate(const std::string& where) const {
   RequireInRange(health_alpha, 0.0, 0.5, where, "health_alpha");
   RequirePositive(health_max_blind_s, where, "health_max_blind_s");
   RequireInRange(health_blind_keyframes, 1, 1000, where, "health_blind_keyframes");
+  RequireInRange(health_min_fixes, 1, 100000, where, "health_min_fixes");
   RequirePositive(readmit_window_s, where, "readmit_window_s");
   RequireInRange(monitor_frame_stride, 1, 100, where, "monitor_frame_stride");
   tests.Validate(where);
@@ -214,6 +215,7 @@ void IntegrityGate::Degrade(const Estimator& nav, TimeNs t_ns, const std::string
   health_nu_sum_.setZero();
   health_S_sum_.setZero();
   health_n_ = 0;
+  health_fixes_ = 0;
 }
 
 void IntegrityGate::UpdateHealth(const Estimator& nav, const IntegrityRecord& r,
@@ -241,6 +243,7 @@ void IntegrityGate::UpdateHealth(const Estimator& nav, const IntegrityRecord& r,
   blind_ = false;
   // GPS consistency while GPS is trusted and agrees with the navigation filter: the window's
   // mean innovation against its mean covariance (integrity_options.h health_window_s).
+  ++health_fixes_;
   if (gps_trusted && nav_consistent && std::isfinite(r.t1) && monitor.nu.allFinite() &&
       monitor.S.allFinite()) {
     health_nu_sum_ += monitor.nu;
@@ -249,7 +252,12 @@ void IntegrityGate::UpdateHealth(const Estimator& nav, const IntegrityRecord& r,
   }
   if (!health_start_ns_) health_start_ns_ = r.t_ns;
   if (ToSeconds(r.t_ns - *health_start_ns_) < options_.health_window_s) return;
-  if (health_n_ > 0) {
+  // A window judges the monitor only on enough fixes that agree with navigation: one judged on a
+  // few (navigation still converging, or GPS disagreeing with it) proves nothing, and the
+  // monitor keeps the health it had.
+  const bool conclusive = health_n_ >= options_.health_min_fixes &&
+                          2 * health_n_ >= health_fixes_;
+  if (conclusive) {
     const double n = static_cast<double>(health_n_);
     const std::optional<Nis> mean = ProjectedNis(health_nu_sum_ / n, health_S_sum_ / n, E_);
     const double threshold = ChiSquareThreshold(options_.health_alpha, monitor_->dof());
@@ -270,10 +278,16 @@ void IntegrityGate::UpdateHealth(const Estimator& nav, const IntegrityRecord& r,
               "window: T1 " + std::to_string(r.t1).substr(0, 7));
       return;
     }
-    health_ = MonitorHealth::kHealthy;
-    health_note_.clear();
+    // Proving an unproven or degraded monitor also needs it to agree with GPS at the window's
+    // end: a monitor that disagrees now would declare at once on the fix it was proven on.
+    const bool agrees_now = std::isfinite(r.t1) && r.t1 <= monitor_->t1_gate();
+    if (health_ == MonitorHealth::kHealthy || agrees_now) {
+      health_ = MonitorHealth::kHealthy;
+      health_note_.clear();
+    }
   }
   health_start_ns_ = r.t_ns;
+  health_fixes_ = 0;
   health_nu_sum_.setZero();
   health_S_sum_.setZero();
   health_n_ = 0;

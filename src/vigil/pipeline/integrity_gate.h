@@ -132,7 +132,8 @@ class IntegrityGate : public GpsGatekeeper {
   std::optional<TimeNs> health_start_ns_;    ///< start of the current health window
   Eigen::Vector3d health_nu_sum_ = Eigen::Vector3d::Zero();  ///< Σ ν over the window's fixes
   Eigen::Matrix3d health_S_sum_ = Eigen::Matrix3d::Zero();   ///< Σ S over the same fixes
-  int health_n_ = 0;
+  int health_n_ = 0;                         ///< fixes in ν̄ (agreeing with navigation)
+  int health_fixes_ = 0;                     ///< valid fixes in the window
   std::optional<TimeNs> last_visual_ns_;     ///< last frame at which the monitor fused features
   long visual_fused_ = 0;                    ///< features + landmark observations fused so far
   int keyframes_at_visual_ = 0;              ///< monitor keyframes at the last fused update

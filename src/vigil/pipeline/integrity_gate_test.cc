@@ -323,6 +323,48 @@ TEST(IntegrityGate, CleanFlightHasNoFalseAlarmAndFusesEveryFix) {
   EXPECT_LE(r.metrics.e2d_final_m, 1.1 * n.metrics.e2d_final_m + 0.05);
 }
 
+// A health window proves the monitor only on enough fixes that agree with navigation (issue 17:
+// on the circling glider the first window had one such fix, its T1 17.6 passed the mean test,
+// the monitor was proven at a fix it disagreed with and declared spoofing on genuine GPS at once).
+// With more fixes required than a window holds, no window is conclusive: the monitor stays
+// unproven all flight and never declares, even during a 50 m jump, which navigation's own gate
+// still refuses.
+TEST(IntegrityGate, AMonitorNeverProvenByAConclusiveWindowNeverDeclares) {
+  Config c = AttackConfig(90.0, "monitor", "jump");
+  c.sim.gps.attack.magnitude_m = 50.0;
+  c.integrity.health_min_fixes = 1000;
+  const RunRecord r = RunScenario(c, 8);
+  ASSERT_FALSE(r.integrity.empty());
+  for (const IntegrityRecord& x : r.integrity) {
+    if (x.event == IntegrityEvent::kInvalid) continue;
+    EXPECT_EQ(x.event, IntegrityEvent::kMonitorDegraded) << x.t_ns;
+    EXPECT_NE(x.reason.find("monitor unproven"), std::string::npos) << x.reason;
+  }
+  EXPECT_EQ(r.metrics.gps_attack_detected, 0);
+  EXPECT_EQ(r.metrics.integrity_restores, 0);
+  // Navigation's χ² gate refuses the jumped fixes by itself.
+  EXPECT_FALSE(AcceptedGpsAt(r, 70 * kSecond));
+}
+
+// ... and the fix at which an unproven monitor becomes healthy is one it agrees with (T1 within
+// its gate).
+TEST(IntegrityGate, TheMonitorIsProvenOnlyAtAFixItAgreesWith) {
+  const RunRecord r = RunScenario(FlightConfig(120.0, "monitor"), 8);
+  const IntegrityRecord* previous = nullptr;
+  int proven = 0;
+  for (const IntegrityRecord& x : r.integrity) {
+    if (x.event == IntegrityEvent::kInvalid) continue;
+    if (previous && previous->event == IntegrityEvent::kMonitorDegraded &&
+        x.event != IntegrityEvent::kMonitorDegraded) {
+      // The health window ended at this fix, the first with the monitor's own verdict.
+      EXPECT_LE(x.t1, x.t1_gate) << x.t_ns;
+      ++proven;
+    }
+    previous = &x;
+  }
+  EXPECT_GE(proven, 1);
+}
+
 TEST(IntegrityGate, IntegrityMetricsCountAlarmsInsideAndOutsideTheAttack) {
   std::vector<GpsFix> gps(10);
   std::vector<bool> attacked(10, false);

@@ -68,6 +68,10 @@ struct IntegrityRunOptions {
   /// monitor is re-seeded from the navigation filter at once.
   double health_window_s = 10.0;
   double health_alpha = 1e-4;
+  /// A health window is conclusive only with at least this many fixes that agree with the
+  /// navigation filter, and at least half of its fixes: otherwise the monitor keeps its health
+  /// (an unproven one stays unproven).
+  int health_min_fixes = 10;
   /// The monitor is degraded when its visual update has fused nothing for this long and over
   /// health_blind_keyframes keyframes or more (camera cut, frames it cannot match, a state so wrong that every feature
   /// fails its gate), s.
@@ -110,6 +114,8 @@ struct IntegrityRunOptions {
       "restore the navigation filter from the monitor when spoofing is declared");
     v("health_window_s", health_window_s, "monitor health window, s");
     v("health_alpha", health_alpha, "false 'monitor degraded' probability per health window");
+    v("health_min_fixes", health_min_fixes,
+      "fixes agreeing with navigation a health window needs to judge the monitor");
     v("health_max_blind_s", health_max_blind_s,
       "monitor degraded after this long without a fused visual update, s");
     v("health_blind_keyframes", health_blind_keyframes,
