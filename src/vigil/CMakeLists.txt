@@ -26,7 +26,7 @@ set(vigil_triangulation_srcs
 set(vigil_integrity_srcs
     integrity/monitor.cc integrity/spoof_tests.cc)
 set(vigil_navigator_srcs
-    navigator/navigator.cc navigator/zupt_detector.cc)
+    navigator/navigator.cc navigator/zupt_detector.cc navigator/in_flight_alignment.cc)
 set(vigil_sim_srcs
     sim/gps_faults.cc sim/landmarks.cc sim/simulator.cc sim/spline_trajectory.cc
     sim/trajectory.cc)
@@ -46,7 +46,7 @@ set(vigil_core_tests
     estimator/estimator_test.cc
     estimator/msckf_test.cc estimator/paper_update_test.cc triangulation/lost_test.cc
     integrity/monitor_test.cc integrity/spoof_tests_test.cc navigator/navigator_test.cc
-    navigator/zupt_detector_test.cc estimator/zupt_test.cc
+    navigator/zupt_detector_test.cc estimator/zupt_test.cc navigator/in_flight_alignment_test.cc
     sim/gps_faults_test.cc
     sim/simulator_test.cc sim/spline_trajectory_test.cc eval/metrics_test.cc
     eval/outage_metrics_test.cc

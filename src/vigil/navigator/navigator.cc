@@ -16,6 +16,7 @@
 #include "vigil/estimator/paper_update.h"
 #include "vigil/estimator/propagation.h"
 #include "vigil/estimator/zupt.h"
+#include "vigil/navigator/in_flight_alignment.h"
 
 namespace vigil {
 
@@ -780,6 +781,35 @@ void Navigator::TryInitialise() {
       const double sigma_yaw = std::sqrt(perp_var / v_h.squaredNorm() +
                                          std::pow(o.heading_sigma_deg * kDegToRad, 2));
       Matrix3d P_bw = Matrix3d::Identity() * s0.beta_w_rps * s0.beta_w_rps;
+      if (o.in_flight_alignment) {
+        // The fit's attitude is the guess; the alignment over the window's IMU replaces it
+        // (in_flight_alignment.h): valid in turns, where the fit's constant acceleration is not.
+        InFlightAlignmentInputs in;
+        in.g_N = g_N;
+        in.lever_arm_B = est_options_.gps.lever_arm_B;
+        in.use_velocity = est_options_.gps.use_velocity;
+        in.sigma_beta_a_mps2 = s0.beta_a_mps2;
+        in.sigma_heading_rad = o.heading_sigma_deg * kDegToRad;
+        in.R_BN_guess = R_BN;
+        // The gyro bias prior: the window's mean rate minus the flight path's rotation when that
+        // test passes (GyroBiasInFlight), else zero with the configured σ.
+        in.P_beta_w = Matrix3d::Identity() * s0.beta_w_rps * s0.beta_w_rps;
+        if (o.gyro_bias_from_window) GyroBiasInFlight(v, a, P_a, R_BN, &in.beta_w_prior, &in.P_beta_w);
+        if (const std::optional<InFlightAlignment> al = AlignInFlight(init_gps_, init_imu_, in)) {
+          const NominalState& xa = al->x;
+          Matrix15d P0 = al->P;
+          if (est_options_.velocity_error_frame() == VelocityErrorFrame::kBody) {
+            // δv_B ≈ R_BN δv_N (the attitude coupling dropped, as for the fit's start).
+            Matrix15d T = Matrix15d::Identity();
+            T.block<3, 3>(I::kV, I::kV) = xa.q_BN.toRotationMatrix();
+            P0 = T * al->P * T.transpose();
+          }
+          P0.diagonal().array() += 1e-12;
+          StartFilter(xa, &P0, InitSource::kGps);
+          est_->Propagate(last_imu);
+          return;
+        }
+      }
       if (o.gyro_bias_from_window) {
         GyroBiasInFlight(v, a, P_a, R_BN, &x0.beta_w, &P_bw);
       }

@@ -256,6 +256,9 @@ TEST(Navigator, GpsStartKeepsTheGyroBiasPriorWhenTheRateVaried) {
   Config c = ShortGpsFlight(8.0);
   c.sim.imu.noise.gyro_noise_density *= 10.0;  // the filter believes the nominal noise
   c.estimator.imu_noise_from_dataset = false;
+  // The fit's start (GyroBiasInFlight alone); the alignment estimates the bias from its prior
+  // and is tested in in_flight_alignment_test.cc.
+  c.navigator.init.in_flight_alignment = false;
   const Dataset data = Simulate(c.sim, 109);
   EstimatorOptions eo = c.estimator;
   eo.g_N = data.g_N;
@@ -276,13 +279,11 @@ TEST(Navigator, GpsStartKeepsTheGyroBiasPriorWhenTheRateVaried) {
 // gyro bias was estimated at the start, the filter's attitude turned with the unknown bias
 // (≈ 3°/s) while the aircraft flew straight, and the linearised model took that turn as the
 // rotation that separates tilt from the accelerometer bias: roll σ fell from 3.4° to 0.5° in
-// 10 s with its error still ≈ 6° (seed 1; MC attitude NEES 90–140 over seeds 1–20).
-//
-// OPEN (issue 11): with the gyro bias estimated at the start the MC attitude NEES of this test
-// fell to 9.0, with first-estimate Jacobians for the SLAM landmarks to 5.3 (bounds
-// [1.68, 4.70]); the position NEES is inside. Disabled until the residual spurious roll
-// information is removed; run it with --gtest_also_run_disabled_tests.
-TEST(Navigator, DISABLED_GpsStartedMsckfStaysConsistentInAttitude) {
+// 10 s with its error still ≈ 6° (seed 1; MC attitude NEES 90–140 over seeds 1–20). With the
+// gyro bias from the window's mean rate the MC attitude NEES was 9.0, with first-estimate
+// Jacobians for the SLAM landmarks 5.3; with the in-flight alignment over the window's IMU
+// (in_flight_alignment.h: tilt and both biases fitted together) it is inside the bounds.
+TEST(Navigator, GpsStartedMsckfStaysConsistentInAttitude) {
   constexpr int kSeeds = 10;
   std::vector<std::vector<ErrorSample>> runs;
   for (int seed = 101; seed < 101 + kSeeds; ++seed) {
