@@ -155,6 +155,28 @@ TEST(IntegrityGate, Ramp2mpsIsDetectedWithin20sAndTheErrorStaysNearVioDrift) {
       << "VIO drift " << vio_drift << " m";
 }
 
+// A declaration by T3 (the CUSUM on navigation's innovations) while T1 still passes is a
+// drag-off, not a monitor that jumped: the "monitor jumped" self-check once took it for one,
+// degraded the monitor at the very fix the ramp was detected and let the ramp through (the
+// default GPS + IMU start, seed 103, 1 m/s in a random direction: missed, 15 m dragged).
+TEST(IntegrityGate, ARampDeclaredByT3WhileT1PassesIsNotTakenForAMonitorJump) {
+  Config c;
+  c.sim.scenario = "straight_level";
+  c.sim.trajectory.duration_s = 120.0;
+  c.sim.gps.available_until_s = -1.0;
+  c.sim.gps.attack.type = "ramp";
+  c.sim.gps.attack.start_s = 60.0;
+  c.sim.gps.attack.rate_mps = 1.0;
+  c.sim.gps.attack.random_direction = true;
+  c.integrity.mode = "monitor";
+  const RunRecord r = RunScenario(c, 103);
+  EXPECT_EQ(r.metrics.gps_attack_detected, 1);
+  EXPECT_LE(r.metrics.gps_detect_delay_s, 20.0);
+  for (const IntegrityRecord& x : r.integrity) {
+    EXPECT_EQ(x.reason.find("monitor jumped"), std::string::npos) << x.t_ns << ": " << x.reason;
+  }
+}
+
 TEST(IntegrityGate, BaselineFollowsA5mpsRampWhileTheMonitorDoesNot) {
   const std::uint64_t seed = 5;
   Config c = AttackConfig(120.0, "baseline", "ramp");
