@@ -97,6 +97,10 @@ void NavInitOptions::Validate(const std::string& where) const {
     throw InputError(where + ".mode must be auto, gps or static, got '" + mode + "'");
   }
   RequirePositive(gps_window_s, where + ".gps_window_s");
+  if (!(alignment_min_turn_deg >= 0.0 && alignment_min_turn_deg <= 180.0)) {
+    throw InputError(where + ".alignment_min_turn_deg must be in [0, 180], got " +
+                     std::to_string(alignment_min_turn_deg));
+  }
   RequirePositive(min_ground_speed_mps, where + ".min_ground_speed_mps");
   RequirePositive(max_course_sigma_deg, where + ".max_course_sigma_deg");
   RequirePositive(heading_sigma_deg, where + ".heading_sigma_deg");
@@ -781,9 +785,18 @@ void Navigator::TryInitialise() {
       const double sigma_yaw = std::sqrt(perp_var / v_h.squaredNorm() +
                                          std::pow(o.heading_sigma_deg * kDegToRad, 2));
       Matrix3d P_bw = Matrix3d::Identity() * s0.beta_w_rps * s0.beta_w_rps;
-      if (o.in_flight_alignment) {
-        // The fit's attitude is the guess; the alignment over the window's IMU replaces it
-        // (in_flight_alignment.h): valid in turns, where the fit's constant acceleration is not.
+      // The course turned over the window (from the fit's velocity at its two ends): the
+      // constant acceleration does not hold, and the alignment over the window's IMU replaces
+      // the fit's attitude (in_flight_alignment.h). On straight legs the fit's tilt, from the
+      // last accel_average_s only, is the tighter one (a whole window's attitude also carries
+      // the gyro bias's uncertainty over 4 s).
+      const double span = ToSeconds(init_gps_.back().t_ns - init_gps_.front().t_ns);
+      const Vector3d v0 = v - a * span;
+      const Vector3d v0_h = v0 - v0.dot(up) * up;
+      const double course_turn = std::atan2(up.dot(v0_h.cross(v_h)), v0_h.dot(v_h));
+      if (o.in_flight_alignment &&
+          std::abs(course_turn) >= o.alignment_min_turn_deg * kDegToRad) {
+        // The fit's attitude is the guess.
         InFlightAlignmentInputs in;
         in.g_N = g_N;
         in.lever_arm_B = est_options_.gps.lever_arm_B;

@@ -70,8 +70,10 @@ struct NavInitOptions {
   std::string mode = "auto";
   double gps_window_s = 4.0;          ///< fixes fitted for position, velocity, acceleration, s
   /// The GPS + IMU start aligns over the window's IMU (in_flight_alignment.h) instead of taking
-  /// the tilt from the fit's constant acceleration; false: the fit alone.
+  /// the tilt from the fit's constant acceleration when the course turned by at least
+  /// alignment_min_turn_deg over the window (a turn); false: the fit alone.
   bool in_flight_alignment = true;
+  double alignment_min_turn_deg = 15.0;
   /// Heading from the GPS course above this speed, m/s, and once the course is known to
   /// max_course_sigma_deg (σ_course = σ_v⊥ / |v_h| of the fit): a taxiing aircraft at 1–2 m/s
   /// with good GPS velocities qualifies, a hovering one does not.
@@ -98,7 +100,9 @@ struct NavInitOptions {
     v("mode", mode, "auto | gps | static: initialise from GPS + IMU, static alignment, or either");
     v("gps_window_s", gps_window_s, "GPS fixes fitted for p, v, a at initialisation, s");
     v("in_flight_alignment", in_flight_alignment,
-      "align over the window's IMU (valid in turns); false: tilt from the fit's acceleration");
+      "align over the window's IMU in a turn; false: tilt from the fit's acceleration always");
+    v("alignment_min_turn_deg", alignment_min_turn_deg,
+      "course turn over the GPS window from which the alignment replaces the fit, deg");
     v("min_ground_speed_mps", min_ground_speed_mps, "heading from GPS course above this, m/s");
     v("max_course_sigma_deg", max_course_sigma_deg,
       "heading from GPS course once its σ (σ_v / speed) is below this, deg");
