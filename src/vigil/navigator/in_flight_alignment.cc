@@ -1,12 +1,11 @@
 // In-flight GPS + IMU alignment (see in_flight_alignment.h).
 #include "vigil/navigator/in_flight_alignment.h"
 
+#include <Eigen/Cholesky>
+#include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
 #include <vector>
-
-#include <Eigen/Cholesky>
-#include <Eigen/LU>
 
 #include "vigil/core/so3.h"
 #include "vigil/core/time.h"
@@ -128,8 +127,8 @@ std::optional<InFlightAlignment> AlignInFlight(const std::deque<GpsFix>& fixes,
       const GpsFix& f = *used[i];
       const Increment& inc = at[i];
       const double tau = inc.tau;
-      const Vector3d p = x.p + x.v * tau + R_s * inc.beta + 0.5 * g * tau * tau +
-                         R_s * inc.dR * in.lever_arm_B;
+      const Vector3d p =
+          x.p + x.v * tau + R_s * inc.beta + 0.5 * g * tau * tau + R_s * inc.dR * in.lever_arm_B;
       const Vector3d e = Eigen::LLT<Matrix3d>(f.R_p).matrixL().solve(f.p_N - p);
       r.insert(r.end(), e.data(), e.data() + 3);
       if (f.v_N && in.use_velocity) {
@@ -155,12 +154,12 @@ std::optional<InFlightAlignment> AlignInFlight(const std::deque<GpsFix>& fixes,
     r.insert(r.end(), ew.data(), ew.data() + 3);
     return VectorXd(Eigen::Map<VectorXd>(r.data(), static_cast<Eigen::Index>(r.size())));
   };
-  auto step_size = [](int i) { return i >= I::kTheta && i < I::kV ? 1e-6 : 1e-6; };
+  constexpr double kStep = 1e-6;  // numerical Jacobians: rad, m, m/s, m/s², rad/s
   auto jacobian = [&](const State& x, const VectorXd& r0) {
     MatrixXd J(r0.size(), kN);
     for (int i = 0; i < kN; ++i) {
       Vector15 dx = Vector15::Zero();
-      dx[i] = step_size(i);
+      dx[i] = kStep;
       J.col(i) = (residuals(Apply(x, dx)) - r0) / dx[i];
     }
     return J;
@@ -180,7 +179,8 @@ std::optional<InFlightAlignment> AlignInFlight(const std::deque<GpsFix>& fixes,
     const Matrix3d R_s = x.R_BN_s.transpose();
     const double T = i1.tau - i0.tau;
     x.v = ((used.back()->p_N - used.front()->p_N) - R_s * (i1.beta - i0.beta) -
-           0.5 * g * (i1.tau * i1.tau - i0.tau * i0.tau)) / T;
+           0.5 * g * (i1.tau * i1.tau - i0.tau * i0.tau)) /
+          T;
   }
   InFlightAlignment out;
   for (int iter = 0; iter < 10; ++iter) {
@@ -213,7 +213,7 @@ std::optional<InFlightAlignment> AlignInFlight(const std::deque<GpsFix>& fixes,
   Matrix15 G;
   for (int i = 0; i < kN; ++i) {
     Vector15 dx = Vector15::Zero();
-    dx[i] = step_size(i);
+    dx[i] = kStep;
     const State y = Apply(x, dx);
     Increment e;
     integrate(y.beta_a, y.beta_w, &at, &e);

@@ -17,10 +17,9 @@
 // on both biases (a consumer MEMS gyro's bias turns the window's attitude by tenths of a radian).
 #pragma once
 
+#include <Eigen/Core>
 #include <deque>
 #include <optional>
-
-#include <Eigen/Core>
 
 #include "vigil/estimator/state.h"
 #include "vigil/sensors/types.h"

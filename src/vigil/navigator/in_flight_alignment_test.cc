@@ -1,10 +1,10 @@
 // AlignInFlight on exact and noisy synthetic windows: a straight climb and a steady turn.
 #include "vigil/navigator/in_flight_alignment.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <deque>
-
-#include <gtest/gtest.h>
 
 #include "vigil/core/random.h"
 #include "vigil/core/so3.h"
@@ -30,9 +30,7 @@ struct Flight {
     if (w_z == 0.0) return Velocity(0.0) * t;
     return {speed / w_z * std::sin(w_z * t), speed / w_z * (1.0 - std::cos(w_z * t)), -climb * t};
   }
-  Vector3d Acceleration(double t) const {
-    return Vector3d(0.0, 0.0, w_z).cross(Velocity(t));
-  }
+  Vector3d Acceleration(double t) const { return Vector3d(0.0, 0.0, w_z).cross(Velocity(t)); }
   Matrix3d R_NB(double t) const {
     // x along the velocity, z along the specific force's negative (a - g points "up" in body -z).
     const Vector3d x = Velocity(t).normalized();

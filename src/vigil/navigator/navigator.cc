@@ -807,7 +807,9 @@ void Navigator::TryInitialise() {
         // The gyro bias prior: the window's mean rate minus the flight path's rotation when that
         // test passes (GyroBiasInFlight), else zero with the configured σ.
         in.P_beta_w = Matrix3d::Identity() * s0.beta_w_rps * s0.beta_w_rps;
-        if (o.gyro_bias_from_window) GyroBiasInFlight(v, a, P_a, R_BN, &in.beta_w_prior, &in.P_beta_w);
+        if (o.gyro_bias_from_window) {
+          GyroBiasInFlight(v, a, P_a, R_BN, &in.beta_w_prior, &in.P_beta_w);
+        }
         if (const std::optional<InFlightAlignment> al = AlignInFlight(init_gps_, init_imu_, in)) {
           const NominalState& xa = al->x;
           Matrix15d P0 = al->P;
