@@ -206,10 +206,11 @@ TEST(Cli, EurocRunUsesItsCameraImagesByDefault) {
 }
 
 TEST(Cli, ABrokenImuIsReportedDivergedAndTheRunExitsOne) {
-  // Gyro noise 1000 times what the filter is told (0.1 deg/s -> 100 deg/s per sample).
+  // Gyro noise 1000 times what the filter is told (0.1 deg/s -> 100 deg/s per sample). GPS all
+  // flight: the re-initialisation after the first divergence is lost again, which is final.
   const fs::path dir = TempDir("diverged");
   const Result r = Vigil("run --scenario straight_level --seed 106 --out " + dir.string() +
-                         " --set sim.trajectory.duration_s=40"
+                         " --set sim.trajectory.duration_s=60 --set sim.gps.available_until_s=-1"
                          " --set sim.imu.noise.gyro_noise_density=0.1234134149488435"
                          " --set estimator.imu_noise_from_dataset=false");
   EXPECT_EQ(r.exit_code, 1) << r.output;

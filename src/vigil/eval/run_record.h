@@ -67,6 +67,7 @@ struct Metrics {
   std::string status_final = "ok";   ///< ok | diverged | initialising (never initialised)
   double diverged_at_s = std::numeric_limits<double>::quiet_NaN();  ///< from the run's start
   std::string diverged_cause;        ///< empty unless diverged
+  int nav_reinits = 0;               ///< in-flight re-initialisations from GPS + IMU
   int gps_fixes_late = 0;            ///< fixes fused that arrived after newer IMU samples
   int imu_refused = 0;               ///< IMU samples refused (non-finite, absurd, not increasing)
   int zupt_updates = 0;              ///< zero-velocity updates fused (navigator.zupt)

@@ -392,6 +392,7 @@ void ForEachMetric(M& m, F&& f) {
   f("status_final", m.status_final);
   f("diverged_at_s", m.diverged_at_s);
   f("diverged_cause", m.diverged_cause);
+  f("nav_reinits", m.nav_reinits);
   f("gps_fixes_late", m.gps_fixes_late);
   f("imu_refused", m.imu_refused);
   f("zupt_updates", m.zupt_updates);

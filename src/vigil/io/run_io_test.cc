@@ -342,11 +342,12 @@ TEST(Metrics, JsonRoundTripWithNullForNaN) {
   EXPECT_TRUE(j.at("gps_loss_t_s").is_null());
   EXPECT_EQ(j.at("gps_fixes_accepted").get<int>(), 2);
   // 17 + 14 timing, consistency, feature and landmark counts + 4 integrity + 4 monitor health
-  // + 8 of the Navigator (init_source, eval_alignment, status_final, diverged_at_s,
-  // diverged_cause, gps_fixes_late, imu_refused, zupt_updates)
-  EXPECT_EQ(j.size(), 47u);
+  // + 9 of the Navigator (init_source, eval_alignment, status_final, diverged_at_s,
+  // diverged_cause, nav_reinits, gps_fixes_late, imu_refused, zupt_updates)
+  EXPECT_EQ(j.size(), 48u);
   for (const char* key : {"init_source", "eval_alignment", "status_final", "diverged_at_s",
-                          "diverged_cause", "gps_fixes_late", "imu_refused", "zupt_updates"}) {
+                          "diverged_cause", "nav_reinits", "gps_fixes_late", "imu_refused",
+                          "zupt_updates"}) {
     EXPECT_TRUE(j.contains(key)) << key;
   }
   ExpectSameMetrics(MetricsFromJson(nlohmann::json::parse(j.dump())), m);

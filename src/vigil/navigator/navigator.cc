@@ -138,6 +138,18 @@ void NavigatorOptions::Validate(const std::string& where) const {
   RequirePositive(max_accel_mps2, where + ".max_accel_mps2");
   RequirePositive(gps_timeout_s, where + ".gps_timeout_s");
   RequirePositive(visual_timeout_s, where + ".visual_timeout_s");
+  if (!std::isfinite(gps_reinit_after_s) || gps_reinit_after_s < 0.0 || gps_reinit_after_s > 1e6) {
+    throw InputError(where + ".gps_reinit_after_s must be in [0, 1e6] s, got " +
+                     std::to_string(gps_reinit_after_s));
+  }
+  if (!std::isfinite(gps_reinit_min_interval_s) || gps_reinit_min_interval_s < 0.0) {
+    throw InputError(where + ".gps_reinit_min_interval_s must be finite and >= 0, got " +
+                     std::to_string(gps_reinit_min_interval_s));
+  }
+  if (gps_reinit_min_fixes < 1) {
+    throw InputError(where + ".gps_reinit_min_fixes must be at least 1, got " +
+                     std::to_string(gps_reinit_min_fixes));
+  }
   init.Validate(where + ".init");
   divergence.Validate(where + ".divergence");
   zupt.Validate(where + ".zupt");
@@ -379,7 +391,7 @@ void Navigator::ProcessImu(const ImuSample& imu) {
   }
   if (gate_) gate_->OnImu(imu);
   est_->Propagate(imu);
-  if (heading_from_gps_pending_) KeepForInitialisation(imu);
+  if (heading_from_gps_pending_ || options_.gps_reinit_after_s > 0.0) KeepForInitialisation(imu);
   MaybeZupt(imu.t_ns);
   CheckHealth();
   UpdateStatus();
@@ -405,7 +417,11 @@ void Navigator::ProcessGps(const GpsFix& fix) {
     TryInitialise();
     return;
   }
-  if (status_ == NavStatus::kDiverged || !est_options_.gps.enabled) return;
+  if (!est_options_.gps.enabled) return;
+  if (status_ == NavStatus::kDiverged) {
+    RecoverFromDivergence(fix);
+    return;
+  }
   if (heading_from_gps_pending_) {
     // Started static with a guessed heading: once the GPS course gives the heading, start again
     // from GPS + IMU (the fixes before fuse as positions into the static start).
@@ -427,16 +443,156 @@ void Navigator::ProcessGps(const GpsFix& fix) {
     // The gate may change the filter itself (covariance inflation, ramped re-admission).
     out_stale_ = true;
   }
-  if (!fuse) return;
+  if (!fuse) {
+    CheckGpsRefusals(fix, /*fused=*/false, false, false, false);
+    return;
+  }
+  if (options_.gps_reinit_after_s > 0.0 && !heading_from_gps_pending_) {
+    init_gps_.push_back(fix);  // the window a re-initialisation starts from
+    while (!init_gps_.empty() &&
+           ToSeconds(fix.t_ns - init_gps_.front().t_ns) > options_.init.gps_window_s) {
+      init_gps_.pop_front();
+    }
+  }
+  const bool jumped = GpsJumped(fix);
+  if (jumped) gps_run_jumped_ = true;  // until a fix is accepted (CheckGpsRefusals)
+  bool accepted = false, refused = false;
   for (const UpdateReport& r : est_->UpdateGps(fix)) {
     if (r.accepted) {
+      accepted = true;
       last_gps_fused_ns_ = fix.t_ns;
       out_stale_ = true;
+    } else {
+      refused = true;
     }
     Report(r);
   }
   CheckHealth();
   UpdateStatus();
+  CheckGpsRefusals(fix, /*fused=*/true, accepted, refused, jumped);
+}
+
+bool Navigator::GpsJumped(const GpsFix& fix) {
+  // The GPS track against itself: the speed over this fix interval against the speed over the
+  // one before. No motion changes it by more than the accelerometer allows, |a_N| ≤ |f_B| + |g|
+  // whatever the attitude, so the excess is tested with the fixes' stated σ at the filter's GPS
+  // gate (χ²₁). Neither the filter's velocity nor its attitude enters: the filter may be what is
+  // wrong (a start with the heading off, a broken IMU), and then the fixes did not jump.
+  std::deque<GpsFix>& h = passed_fixes_;
+  h.push_back(fix);
+  while (h.size() > 3) h.pop_front();
+  const double p = est_options_.gps.gate_probability;
+  if (h.size() < 3 || p >= 1.0 || init_imu_.empty()) return false;
+  const GpsFix &a = h[0], &b = h[1], &c = h[2];
+  const double dt1 = ToSeconds(b.t_ns - a.t_ns), dt2 = ToSeconds(c.t_ns - b.t_ns);
+  if (!(dt1 > 0.0) || !(dt2 > 0.0) || dt1 + dt2 > options_.init.gps_window_s) return false;
+  const Vector3d d1 = b.p_N - a.p_N, d2 = c.p_N - b.p_N;
+  const auto along = [](const Vector3d& d) {
+    return d.norm() > 1e-9 ? Vector3d(d.normalized()) : Vector3d::UnitX();
+  };
+  const Vector3d u1 = along(d1), u2 = along(d2);
+  const double sd1 = std::sqrt(u1.dot((a.R_p + b.R_p) * u1)) / dt1;
+  const double sd2 = std::sqrt(u2.dot((b.R_p + c.R_p) * u2)) / dt2;
+  const double a_max = init_imu_.back().a_B.norm() + est_options_.g_N.norm();
+  const double excess =
+      std::abs(d2.norm() / dt2 - d1.norm() / dt1) - a_max * 0.5 * (dt1 + dt2);
+  if (excess <= 0.0) return false;
+  const double sd = sd1 + sd2;  // the shared fix b counted in both, conservatively
+  return excess * excess > ChiSquareQuantile(p, 1) * sd * sd;
+}
+
+void Navigator::RecoverFromDivergence(const GpsFix& fix) {
+  // A diverged filter fuses nothing; GPS that the integrity layer would pass starts it again
+  // from GPS + IMU, as at the flight's start (where no gate is asked either). The gate is asked
+  // while the state is still finite, so that a healthy monitor that is refusing the GPS as
+  // spoofed keeps it from being the start.
+  if (options_.gps_reinit_after_s <= 0.0) return;
+  // A filter that diverges again soon after starting again is not a bad start: the sensors
+  // are (a broken IMU diverges every filter). It stays diverged.
+  if (last_reinit_ns_ >= 0 &&
+      ToSeconds(diverged_at_ns_ - last_reinit_ns_) < options_.gps_reinit_min_interval_s) {
+    return;
+  }
+  const NominalState& x = est_->state();
+  const bool finite = x.p_NB.allFinite() && x.v_B.allFinite() && x.q_BN.coeffs().allFinite() &&
+                      est_->CoreCovariance().allFinite();
+  if (gate_ && finite) {
+    est_->PropagateTo(fix.t_ns);
+    if (!gate_->ShouldFuse(fix, *est_)) return;
+  }
+  init_gps_.push_back(fix);
+  while (!init_gps_.empty() &&
+         ToSeconds(fix.t_ns - init_gps_.front().t_ns) > options_.init.gps_window_s) {
+    init_gps_.pop_front();
+  }
+  reinit_cause_ = "re-initialised from GPS + IMU after diverging (" + diverged_cause_ + ")";
+  TryInitialise();
+  if (!reinit_cause_.empty()) {
+    reinit_cause_.clear();
+    return;
+  }
+  ++stats_.gps_reinits;
+  last_reinit_ns_ = est_->state().t_ns;
+  gps_refused_since_ns_ = -1;
+  gps_refused_run_ = 0;
+  gps_run_jumped_ = false;
+  passed_fixes_.clear();
+  if (gate_) gate_->OnReinitialise(*est_);
+}
+
+void Navigator::CheckGpsRefusals(const GpsFix& fix, bool fused, bool accepted, bool refused,
+                                 bool jumped) {
+  // Only fixes the integrity layer passed count, and only an unbroken run of them: a fix it
+  // withheld says nothing about the filter, one the filter accepted says it is not lost.
+  if (!fused) passed_fixes_.clear();
+  if (!fused || accepted || !refused) {
+    gps_refused_since_ns_ = -1;
+    gps_refused_run_ = 0;
+    gps_run_jumped_ = false;
+    return;
+  }
+  if (options_.gps_reinit_after_s <= 0.0 || heading_from_gps_pending_ ||
+      status_ == NavStatus::kDiverged) {
+    return;
+  }
+  if (gps_refused_since_ns_ < 0) gps_refused_since_ns_ = fix.t_ns;
+  ++gps_refused_run_;
+  // A run of refusals that a jump of the fixes began (or that holds one) is the GPS's doing: a
+  // jumped or spoofed track must not become the start. The filter flies on without it, as it
+  // would without this rule, until a fix is accepted again.
+  if (jumped) gps_run_jumped_ = true;
+  if (gps_run_jumped_) return;
+  const double span_s = ToSeconds(fix.t_ns - gps_refused_since_ns_);
+  if (gps_refused_run_ < options_.gps_reinit_min_fixes || span_s < options_.gps_reinit_after_s) {
+    return;
+  }
+  if (last_reinit_ns_ >= 0 &&
+      ToSeconds(fix.t_ns - last_reinit_ns_) < options_.gps_reinit_min_interval_s) {
+    // Lost again this soon after starting again: not the start, the sensors.
+    SetStatus(NavStatus::kDiverged,
+              "the filter refused " + std::to_string(gps_refused_run_) + " fixes over " +
+                  Fmt(span_s) + " s, " + Fmt(ToSeconds(fix.t_ns - last_reinit_ns_)) +
+                  " s after it was re-initialised");
+    return;
+  }
+  // The filter has refused every fix for gps_reinit_after_s while nothing says the GPS is wrong:
+  // its own state is (an attitude that the start got wrong, an overconfident covariance after a
+  // restore). Start again from GPS + IMU over the last init.gps_window_s; when that cannot start
+  // yet (too slow for a course), the next refused fix tries again.
+  reinit_cause_ = "re-initialised from GPS + IMU: the filter refused " +
+                  std::to_string(gps_refused_run_) + " fixes over " + Fmt(span_s) + " s";
+  TryInitialise();  // StartFilter takes reinit_cause_ into the status stream
+  if (!reinit_cause_.empty()) {
+    reinit_cause_.clear();
+    return;
+  }
+  ++stats_.gps_reinits;
+  last_reinit_ns_ = est_->state().t_ns;
+  gps_refused_since_ns_ = -1;
+  gps_refused_run_ = 0;
+  gps_run_jumped_ = false;
+  passed_fixes_.clear();
+  if (gate_) gate_->OnReinitialise(*est_);
 }
 
 void Navigator::ProcessFrame(const CameraFrame& frame) {
@@ -470,7 +626,10 @@ void Navigator::ProcessFrame(const CameraFrame& frame) {
 
 void Navigator::Report(const UpdateReport& report) {
   if (sink_) sink_->OnUpdate(report);
-  if (report.dof > 0 && std::isfinite(report.nis)) {
+  // Fixes refused since they jumped are no evidence against the filter (GpsJumped).
+  const bool jumped_gps = gps_run_jumped_ && (report.kind == MeasurementKind::kGpsPosition ||
+                                              report.kind == MeasurementKind::kGpsVelocity);
+  if (report.dof > 0 && std::isfinite(report.nis) && !jumped_gps) {
     innovations_.push_back({report.t_ns, report.nis / report.dof, report.accepted});
   }
   const TimeNs window = FromSeconds(options_.divergence.window_s);
@@ -562,6 +721,10 @@ void Navigator::StartFilter(const NominalState& x0, const Matrix15d* P0, InitSou
     } else if (est_options_.visual.mode == "paper") {
       paper_ = std::make_unique<PaperUpdater>(est_options_.visual, camera, pixel_sigma_px_);
     }
+  }
+  if (!reinit_cause_.empty()) {
+    SetStatus(NavStatus::kInitialising, reinit_cause_);
+    reinit_cause_.clear();
   }
   init_source_ = source;
   start_ns_ = x0.t_ns;

@@ -37,11 +37,14 @@ struct VisualStats;
 
 /// What the navigator can say about its estimate.
 enum class NavStatus {
-  kInitialising,    ///< no estimate yet (waiting for GPS motion or a stationary period)
+  kInitialising,    ///< no estimate yet (waiting for GPS motion or a stationary period), or
+                    ///< starting again in flight (gps_reinit_after_s)
   kGpsAided,        ///< a GPS fix was fused within navigator.gps_timeout_s
   kVisualInertial,  ///< no recent GPS, a visual update within navigator.visual_timeout_s
   kDeadReckoning,   ///< inertial only
-  kDiverged,        ///< terminal: the filter is no longer trusted (cause in diverged_cause())
+  kDiverged,        ///< the filter is no longer trusted (cause in diverged_cause()); it fuses
+                    ///< nothing, and starts again from GPS + IMU once the gate passes GPS
+                    ///< (gps_reinit_after_s > 0), else it stays diverged
 };
 /// Stable lower-case name: "initialising", "gps_aided", "visual_inertial", "dead_reckoning",
 /// "diverged".
@@ -148,6 +151,14 @@ struct NavigatorOptions {
   double max_accel_mps2 = 200.0;  ///< |f| above this is refused as absurd, m/s²
   double gps_timeout_s = 3.0;     ///< status gps_aided while a fix was fused this recently, s
   double visual_timeout_s = 2.0;  ///< status visual_inertial while a visual update is this recent
+  /// A filter whose own χ² gate refuses every fix the integrity layer passes for this long is
+  /// what is wrong, not the GPS: it starts again from GPS + IMU over the last init.gps_window_s
+  /// (docs/estimator.md "Re-initialisation"), s; 0: never.
+  double gps_reinit_after_s = 5.0;
+  int gps_reinit_min_fixes = 5;  ///< ... and over at least this many refused fixes
+  /// No second re-initialisation this soon after one; a filter that diverges this soon after
+  /// one stays diverged (the sensors are at fault, not the start), s.
+  double gps_reinit_min_interval_s = 20.0;
   NavInitOptions init;
   DivergenceOptions divergence;
   ZuptOptions zupt;
@@ -161,6 +172,11 @@ struct NavigatorOptions {
     v("max_accel_mps2", max_accel_mps2, "specific force above this is refused, m/s²");
     v("gps_timeout_s", gps_timeout_s, "status gps_aided while the last fused fix is this recent, s");
     v("visual_timeout_s", visual_timeout_s, "status visual_inertial while a visual update is this recent, s");
+    v("gps_reinit_after_s", gps_reinit_after_s,
+      "start again from GPS + IMU when the filter's gate refuses every passed fix this long, s; 0 = never");
+    v("gps_reinit_min_fixes", gps_reinit_min_fixes, "... and at least this many refused fixes");
+    v("gps_reinit_min_interval_s", gps_reinit_min_interval_s,
+      "no re-initialisation this soon after one; diverging this soon after one is final, s");
     v("init", init, "initialisation from the sensors");
     v("divergence", divergence, "divergence detection");
     v("zupt", zupt, "zero-velocity update of a vehicle at rest");
@@ -185,7 +201,8 @@ class NavigatorSink {
   /// Every update the filter attempted (accepted or gated), at its measurement time.
   virtual void OnUpdate(const UpdateReport& report) { (void)report; }
   virtual void OnRefusal(const Refusal& refusal) { (void)refusal; }
-  /// Status changes (at filter time); `cause` is set for kDiverged.
+  /// Status changes (at filter time); `cause` is set for kDiverged and for the kInitialising of
+  /// an in-flight re-initialisation.
   virtual void OnStatus(NavStatus status, TimeNs t_ns, const std::string& cause) {
     (void)status, (void)t_ns, (void)cause;
   }
@@ -200,6 +217,9 @@ class GpsGate {
   virtual void OnFrame(const CameraFrame& frame) { (void)frame; }
   /// Called for each fix with the filter propagated to the fix time; returns whether to fuse.
   virtual bool ShouldFuse(const GpsFix& fix, Estimator& nav) = 0;
+  /// The navigator has started a new filter `nav` in flight (re-initialisation from GPS + IMU,
+  /// Navigator::gps_reinit_after_s): whatever the gate derived from the old one is void.
+  virtual void OnReinitialise(const Estimator& nav) { (void)nav; }
 };
 
 /// Counters of what the navigator received and did.
@@ -209,6 +229,9 @@ struct NavigatorStats {
   std::int64_t late_fused = 0;       ///< measurements older than the newest IMU sample, fused
   std::int64_t imu_gaps_bridged = 0;  ///< gaps integrated in bounded steps
   std::int64_t restarts = 0;          ///< IMU gaps too long: initialised again
+  /// In-flight re-initialisations from GPS + IMU: the filter refused the GPS the integrity layer
+  /// passed for gps_reinit_after_s.
+  std::int64_t gps_reinits = 0;
   std::int64_t camera_frames = 0;     ///< frames the visual update processed
   std::int64_t zupt_updates = 0;      ///< zero-velocity updates fused
 };
@@ -294,6 +317,15 @@ class Navigator {
   void StepOutput(const ImuSample& imu);
   void EmitOutput();
   void Restart(const std::string& reason);
+  /// Counts the fixes the filter's gate refused in a row (of those the gate passed) and starts
+  /// again from GPS + IMU once they span gps_reinit_after_s.
+  /// Diverged: starts again from GPS + IMU on the fixes the gate passes (gps_reinit_after_s > 0).
+  void RecoverFromDivergence(const GpsFix& fix);
+  void CheckGpsRefusals(const GpsFix& fix, bool fused, bool accepted, bool refused,
+                        bool jumped);
+  /// Whether the GPS track jumped at `fix`: its speed changed from the previous fix interval by
+  /// more than the accelerometer allows (at estimator.gps.gate_probability). Remembers `fix`.
+  bool GpsJumped(const GpsFix& fix);
   /// The zero-velocity update at filter time t_ns, when the detector says the vehicle is at rest
   /// (docs/estimator.md "Zero-velocity update").
   void MaybeZupt(TimeNs t_ns);
@@ -351,6 +383,12 @@ class Navigator {
   TimeNs start_ns_ = -1;
   TimeNs last_gps_fused_ns_ = -1;
   TimeNs last_visual_fused_ns_ = -1;
+  TimeNs gps_refused_since_ns_ = -1;  ///< first of the fixes the filter refused in a row
+  int gps_refused_run_ = 0;           ///< how many
+  std::string reinit_cause_;          ///< set while a re-initialisation is being attempted
+  bool gps_run_jumped_ = false;       ///< the fixes jumped during the current refusal run
+  std::deque<GpsFix> passed_fixes_;   ///< the last three fixes passed to the filter (GpsJumped)
+  TimeNs last_reinit_ns_ = -1;        ///< start of the last re-initialised filter
   NavigatorStats stats_;
 };
 

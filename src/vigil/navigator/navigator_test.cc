@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/LU>
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -195,6 +196,62 @@ TEST(Navigator, ShortImuGapIsBridgedALongOneRestarts) {
   EXPECT_LT((sink.last.estimate.p_NB - data.truth.back().p_NB).norm(), 3.0);
 }
 
+// A filter whose start is wrong and overconfident (a heading 60° off with the configured 0.1°
+// σ: a quadrotor's course is not its heading, a restore from a diverged monitor) refuses every
+// fix. After navigator.gps_reinit_after_s of that it starts again from GPS + IMU, says so in the
+// status stream, and ends where the GPS-aided flight should.
+TEST(Navigator, AFilterStartedWrongIsReinitialisedFromGps) {
+  const Config c = ShortGpsFlight(40.0);
+  const Dataset data = Simulate(c.sim, 109);
+  EstimatorOptions eo = c.estimator;
+  eo.g_N = data.g_N;
+  TestSink sink;
+  Navigator nav(c.navigator, eo, *data.imu_noise, std::nullopt, 0.7, &sink);
+  NominalState x0;
+  x0.t_ns = data.truth.front().t_ns;
+  x0.p_NB = data.truth.front().p_NB;
+  const Eigen::Quaterniond yaw60(Eigen::AngleAxisd(60.0 * kDegToRad, Vector3d::UnitZ()));
+  x0.q_BN = data.truth.front().q_BN * yaw60;  // R_BN R_N'N: the body turned 60° about down
+  x0.v_B = data.truth.front().q_BN * data.truth.front().v_N;
+  nav.SetInitialState(x0);
+  Stream(data, nav, 0.0);
+  EXPECT_EQ(nav.stats().gps_reinits, 1);
+  EXPECT_EQ(nav.init_source(), InitSource::kGps);
+  EXPECT_EQ(nav.status(), NavStatus::kGpsAided);
+  // The status stream: started (dead reckoning, then GPS-aided), initialising again, aided.
+  ASSERT_GE(sink.statuses.size(), 4u);
+  EXPECT_NE(std::find(sink.statuses.begin() + 1, sink.statuses.end(), NavStatus::kInitialising),
+            sink.statuses.end());
+  EXPECT_LT((sink.last.estimate.p_NB - data.truth.back().p_NB).norm(), 2.0);
+}
+
+// ... but fixes that jump (a spoofer's step, a receiver glitch) are the GPS's fault: the
+// filter refuses them and flies on, neither starting again from them nor calling itself
+// diverged, for the 15 s until the flight ends. (Without an integrity monitor nothing stops
+// the filter from accepting the jumped track once its own σ has grown to cover the jump.)
+TEST(Navigator, FixesThatJumpDoNotReinitialiseTheFilter) {
+  Config c = ShortGpsFlight(30.0);
+  c.sim.gps.attack.type = "jump";
+  c.sim.gps.attack.start_s = 15.0;
+  c.sim.gps.attack.magnitude_m = 50.0;
+  const Dataset data = Simulate(c.sim, 110);
+  EstimatorOptions eo = c.estimator;
+  eo.g_N = data.g_N;
+  TestSink sink;
+  Navigator nav(c.navigator, eo, *data.imu_noise, std::nullopt, 0.7, &sink);
+  Stream(data, nav, 0.0);
+  EXPECT_EQ(nav.init_source(), InitSource::kGps);
+  EXPECT_EQ(nav.stats().gps_reinits, 0);
+  EXPECT_EQ(nav.status(), NavStatus::kDeadReckoning);
+  int refused_after_jump = 0;
+  for (const UpdateReport& u : sink.updates) {
+    if (u.kind == MeasurementKind::kGpsPosition && u.t_ns > FromSeconds(15.5) && !u.accepted) {
+      ++refused_after_jump;
+    }
+  }
+  EXPECT_GT(refused_after_jump, 5 * 5);  // more than gps_reinit_after_s of them
+}
+
 // The initial error of the GPS + IMU initialisation against its own covariance, 20 seeds
 // (101-120): the full 15-dof NEES (tilt correlated with the accelerometer bias) and the
 // position and velocity blocks, inside the two-sided 99 % bounds of their Monte Carlo mean.
@@ -371,12 +428,16 @@ TEST(Navigator, ImuWithAbsurdNoiseIsRefusedNotFused) {
   EXPECT_EQ(rec.metrics.status_final, "initialising");  // never enough sane samples to start
 }
 
+// A broken IMU diverges every filter: the re-initialisation from GPS + IMU after the first
+// divergence (navigator.gps_reinit_after_s) is lost again within gps_reinit_min_interval_s, and
+// that is final.
 TEST(Navigator, BrokenImuIsDetectedAsDivergence) {
-  Config c = ShortGpsFlight(40.0);
+  Config c = ShortGpsFlight(60.0);
   c.sim.imu.noise.gyro_noise_density *= 1000.0;  // 100 °/s per sample; the filter believes 0.1
   c.estimator.imu_noise_from_dataset = false;
   const RunRecord rec = RunScenario(c, 106);
   EXPECT_EQ(rec.metrics.status_final, "diverged");
+  EXPECT_GE(rec.metrics.nav_reinits, 1);
   EXPECT_TRUE(std::isfinite(rec.metrics.diverged_at_s));
   EXPECT_FALSE(rec.metrics.diverged_cause.empty());
   std::printf("diverged at %.2f s: %s\n", rec.metrics.diverged_at_s,

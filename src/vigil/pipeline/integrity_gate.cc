@@ -410,6 +410,27 @@ void IntegrityGate::RestoreIfDragged(Estimator& nav, IntegrityRecord& r) {
               ")";
 }
 
+void IntegrityGate::OnReinitialise(const Estimator& nav) {
+  if (mode_ != "monitor" || !vio_) return;
+  const TimeNs t = nav.state().t_ns;
+  Seed(nav, t);
+  health_ = MonitorHealth::kUnproven;
+  health_note_ = "navigation re-initialised";
+  monitor_->Reset();
+  health_start_ns_.reset();
+  health_nu_sum_.setZero();
+  health_S_sum_.setZero();
+  health_n_ = 0;
+  health_fixes_ = 0;
+  blind_ = false;
+  nav_consistent_since_ns_.reset();
+  previous_t1_passed_ = false;
+  t3_settle_from_ns_ = t;  // the new filter converges from its start
+  last_fused_ns_.reset();  // no gap inflation or R_g ramp for a filter that has just started
+  nav_inflation_ = 1.0;
+  ramp_index_ = options_.ramp_fixes;
+}
+
 void IntegrityGate::OnImu(const ImuSample& imu) {
   if (vio_) vio_->Propagate(imu);
 }

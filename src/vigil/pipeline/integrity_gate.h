@@ -69,6 +69,9 @@ class IntegrityGate : public GpsGatekeeper {
 
   void OnImu(const ImuSample& imu) override;
   void OnFrame(const CameraFrame& frame) override;
+  /// Monitor: the new filter re-seeds the monitor, which is unproven again (its health was
+  /// judged against the filter that was lost).
+  void OnReinitialise(const Estimator& nav) override;
   /// Monitor: tests the fix; re-admitted fixes after a gap are fused here with ramped R_g (then
   /// false is returned and the report kept for Finish); rejected fixes leave a rejected report.
   bool ShouldFuse(const GpsFix& fix, Estimator& nav) override;

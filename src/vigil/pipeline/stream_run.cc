@@ -467,6 +467,7 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
                                                               : "ok";
   m.diverged_at_s = nav.diverged_at_ns() >= 0 ? ToSeconds(nav.diverged_at_ns() - t0_ns) : kNaN;
   m.diverged_cause = nav.diverged_cause();
+  m.nav_reinits = static_cast<int>(nav.stats().gps_reinits);
   m.gps_fixes_late = static_cast<int>(nav.stats().late_fused);
   m.imu_refused = thinner.imu_refused();
   m.wall_s = wall_s;
