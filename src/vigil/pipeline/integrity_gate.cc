@@ -8,6 +8,7 @@
 
 #include <Eigen/Cholesky>
 
+#include "vigil/core/chi2.h"
 #include "vigil/core/error.h"
 #include "vigil/core/so3.h"
 #include "vigil/core/validate.h"
@@ -62,6 +63,8 @@ void IntegrityRunOptions::Validate(const std::string& where) const {
   RequireInRange(ramp_initial_factor, 1.0, 1e6, where, "ramp_initial_factor");
   RequireInRange(ramp_fixes, 0, 1e6, where, "ramp_fixes");
   RequireInRange(jamming_sigma_factor, 1.0, 1e6, where, "jamming_sigma_factor");
+  RequireInRange(restore_evidence_fixes, 1, 1000, where, "restore_evidence_fixes");
+  RequireInRange(restore_evidence_alpha, 1e-12, 0.49, where, "restore_evidence_alpha");
   RequireNonNegative(vio_inflation_time_s, where, "vio_inflation_time_s");
   RequireNonNegative(t3_settle_s, where, "t3_settle_s");
   RequirePositive(health_window_s, where, "health_window_s");
@@ -402,6 +405,22 @@ void IntegrityGate::RestoreIfDragged(Estimator& nav, IntegrityRecord& r) {
   if (!(T > ChiSquareThreshold(options_.tests.t1_gate_alpha, 2 * m))) return;
   const double pull2 = (E_ * (a.p_NB - b.p_NB)).squaredNorm();
   if (!(lambda * (E_ * b.P_p * E_.transpose()).trace() < pull2)) return;
+  // Navigation's own evidence of a pull: the fused fixes ahead of it along the pull, by more
+  // than white innovations give (z = Σ uᵀν / √Σ uᵀSu, one-sided at restore_evidence_alpha).
+  if (static_cast<int>(fused_innovations_.size()) < options_.restore_evidence_fixes) return;
+  const Eigen::VectorXd u = (E_ * (a.p_NB - b.p_NB)).normalized();
+  double sum = 0.0, var = 0.0;
+  for (const Innovation& in : fused_innovations_) {
+    sum += u.dot(E_ * in.nu);
+    var += u.dot(E_ * in.S * E_.transpose() * u);
+  }
+  const double z_min =
+      std::sqrt(ChiSquareQuantile(1.0 - 2.0 * options_.restore_evidence_alpha, 1.0));
+  if (!(var > 0.0) || !(sum / std::sqrt(var) > z_min)) {
+    r.reason += "; navigation kept (its innovations show no pull: z " +
+                std::to_string(var > 0.0 ? sum / std::sqrt(var) : 0.0).substr(0, 5) + ")";
+    return;
+  }
   // The navigation MSCKF's tracks find the clones by time: clones the monitor took at other
   // keyframes are skipped, and the T2 clone leaves the navigation window as it ages.
   nav = *vio_;
@@ -429,6 +448,7 @@ void IntegrityGate::OnReinitialise(const Estimator& nav) {
   last_fused_ns_.reset();  // no gap inflation or R_g ramp for a filter that has just started
   nav_inflation_ = 1.0;
   ramp_index_ = options_.ramp_fixes;
+  fused_innovations_.clear();
 }
 
 void IntegrityGate::OnImu(const ImuSample& imu) {
@@ -600,6 +620,10 @@ bool IntegrityGate::ShouldFuse(const GpsFix& fix, Estimator& nav) {
   if (!r.fuse) {
     RecordRejected(fix, aided, r.reason);
     return false;
+  }
+  fused_innovations_.push_back(aided);
+  while (static_cast<int>(fused_innovations_.size()) > options_.restore_evidence_fixes) {
+    fused_innovations_.pop_front();
   }
   // math.md §7.1 re-acquisition: after a gap, R_g starts inflated and decays over a few fixes.
   if (mode_ == "monitor" && last_fused_ns_ &&

@@ -7,6 +7,7 @@
 // integrity metrics of the run (detection, delay, error during the attack, false alarms).
 #pragma once
 
+#include <deque>
 #include <memory>
 #include <optional>
 #include <string>
@@ -122,6 +123,7 @@ class IntegrityGate : public GpsGatekeeper {
   bool passed_since_seed_ = true;
   std::vector<TimeNs> seed_times_;
   std::vector<TimeNs> restore_times_;
+  std::deque<Innovation> fused_innovations_;  ///< navigation's last fused (restore evidence)
 
   std::optional<TimeNs> last_fused_ns_;
   double nav_inflation_ = 1.0;            ///< λ applied to the navigation filter in this gap

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 #include <memory>
 
@@ -434,7 +435,13 @@ TEST(IntegrityGate, IntegrityMetricsCountAlarmsInsideAndOutsideTheAttack) {
 class AlteringGate : public GpsGatekeeper {
  public:
   AlteringGate(const Dataset& data, Config* config) : gate_(MakeIntegrityGate(data, config)) {}
-  void OnImu(const ImuSample& imu) override { gate_->OnImu(imu); }
+  void OnImu(const ImuSample& imu) override {
+    if (imu.t_ns < bias_from_ns) return gate_->OnImu(imu);
+    ImuSample biased = imu;
+    biased.a_B += accel_bias_B;
+    gate_->OnImu(biased);
+  }
+  void OnReinitialise(const Estimator& nav) override { gate_->OnReinitialise(nav); }
   void OnFrame(const CameraFrame& frame) override {
     if (frame.t_ns < corrupt_from_ns) return gate_->OnFrame(frame);
     CameraFrame bad = frame;
@@ -456,6 +463,8 @@ class AlteringGate : public GpsGatekeeper {
   const IntegrityGate& gate() const { return static_cast<const IntegrityGate&>(*gate_); }
 
   TimeNs corrupt_from_ns = std::numeric_limits<TimeNs>::max();
+  TimeNs bias_from_ns = std::numeric_limits<TimeNs>::max();  ///< the monitor's IMU biased from
+  Eigen::Vector3d accel_bias_B = Eigen::Vector3d::Zero();
   TimeNs displace_from_ns = 0, displace_until_ns = 0;
   Eigen::Vector3d displacement_N = Eigen::Vector3d::Zero();
 
@@ -494,6 +503,29 @@ TEST(IntegrityGate, MonitorWithACorruptedCameraIsDegradedDeclaresNothingAndNavig
   }
   EXPECT_NEAR(r.metrics.e2d_final_m, n.metrics.e2d_final_m, 0.1);
   EXPECT_NEAR(r.metrics.e2d_max_m, n.metrics.e2d_max_m, 0.2);
+}
+
+// A monitor that drifts (its IMU biased by 3 m/s² from 70 s, the navigation filter's not) reads
+// genuine GPS as spoofed. Its covariance says it is the better estimate, and the restore used to
+// trust that: on tuning seeds 4 and 5 navigation was restored 37-41 m off. Navigation's own
+// innovations show no pull (white, not leading along the monitor's difference), so it is kept.
+TEST(IntegrityGate, AFalseAlarmOfADriftedMonitorDoesNotRestoreNavigationFromIt) {
+  for (std::uint64_t seed = 101; seed <= 103; ++seed) {
+    Config c = FlightConfig(120.0, "monitor");
+    c.run.seed = seed;
+    const Dataset data = Simulate(c.sim, seed);
+    Config gated = c;
+    AlteringGate gate(data, &gated);
+    gate.bias_from_ns = 70 * kSecond;
+    gate.accel_bias_B = Eigen::Vector3d(0.0, 3.0, 0.0);
+    const RunRecord r = RunFilter(data, gated, {}, &gate);
+    Config off = c;
+    off.integrity.mode = "none";
+    const RunRecord n = RunFilter(data, off);
+    EXPECT_GE(r.metrics.gps_false_alarms, 1) << "seed " << seed;
+    EXPECT_EQ(r.metrics.integrity_restores, 0) << "seed " << seed;
+    EXPECT_LE(r.metrics.e2d_max_m, 1.1 * n.metrics.e2d_max_m + 0.1) << "seed " << seed;
+  }
 }
 
 TEST(IntegrityGate, AForcedFalseAlarmOnGenuineGpsIsReadmittedAndCostsNothingAtTheEnd) {

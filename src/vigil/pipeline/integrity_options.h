@@ -41,6 +41,14 @@ struct IntegrityRunOptions {
   /// from the monitor (state, covariance and clones), which never saw the fixes fused before the
   /// alarm: what the spoofer injected is undone, up to what a re-seed inside the attack let in.
   bool restore_on_alarm = true;
+  /// ... and only when navigation's own innovations say it was pulled: a drag-off leaves the
+  /// fused fixes ahead of the filter along the pull (the filter lags the spoofed track), a
+  /// monitor that drifted leaves them white. The mean of the last restore_evidence_fixes fused
+  /// innovations projected on the pull direction, in units of its σ under white innovations,
+  /// must exceed the one-sided normal quantile at restore_evidence_alpha (docs/benchmarks.md:
+  /// the drone's false alarm restored navigation 20 m off from a drifted monitor).
+  int restore_evidence_fixes = 10;
+  double restore_evidence_alpha = 0.01;
   /// The VIO covariance grows too slowly over long stretches without GPS (straight flight: the
   /// scale drifts; docs/benchmarks.md, re-acquisition). Monte Carlo NEES per dof of the VIO-only
   /// horizontal position after τ s without GPS is modelled as λ(τ) = 1 + (τ/τ₀)², τ₀ this
@@ -112,6 +120,10 @@ struct IntegrityRunOptions {
       "T3 held for this long after the first fix and after GPS is fused again after a gap, s");
     v("restore_on_alarm", restore_on_alarm,
       "restore the navigation filter from the monitor when spoofing is declared");
+    v("restore_evidence_fixes", restore_evidence_fixes,
+      "restore only if navigation's last this many fused innovations lead along the pull");
+    v("restore_evidence_alpha", restore_evidence_alpha,
+      "false-restore probability of that test (one-sided normal quantile)");
     v("health_window_s", health_window_s, "monitor health window, s");
     v("health_alpha", health_alpha, "false 'monitor degraded' probability per health window");
     v("health_min_fixes", health_min_fixes,
