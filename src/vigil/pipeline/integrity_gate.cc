@@ -64,6 +64,7 @@ void IntegrityRunOptions::Validate(const std::string& where) const {
   RequireInRange(ramp_fixes, 0, 1e6, where, "ramp_fixes");
   RequireInRange(jamming_sigma_factor, 1.0, 1e6, where, "jamming_sigma_factor");
   RequireInRange(restore_evidence_fixes, 1, 1000, where, "restore_evidence_fixes");
+  RequireInRange(health_prove_probability, 0.01, 0.999999, where, "health_prove_probability");
   RequireInRange(restore_evidence_alpha, 1e-12, 0.49, where, "restore_evidence_alpha");
   RequireNonNegative(vio_inflation_time_s, where, "vio_inflation_time_s");
   RequireNonNegative(t3_settle_s, where, "t3_settle_s");
@@ -283,7 +284,9 @@ void IntegrityGate::UpdateHealth(const Estimator& nav, const IntegrityRecord& r,
     }
     // Proving an unproven or degraded monitor also needs it to agree with GPS at the window's
     // end: a monitor that disagrees now would declare at once on the fix it was proven on.
-    const bool agrees_now = std::isfinite(r.t1) && r.t1 <= monitor_->t1_gate();
+    const bool agrees_now =
+        std::isfinite(r.t1) &&
+        r.t1 <= ChiSquareQuantile(options_.health_prove_probability, monitor_->dof());
     if (health_ == MonitorHealth::kHealthy || agrees_now) {
       health_ = MonitorHealth::kHealthy;
       health_note_.clear();

@@ -80,6 +80,11 @@ struct IntegrityRunOptions {
   /// navigation filter, and at least half of its fixes: otherwise the monitor keeps its health
   /// (an unproven one stays unproven).
   int health_min_fixes = 10;
+  /// An unproven or degraded monitor is proven only at a fix whose T1 is below the χ²_m
+  /// quantile at this probability (4.6 for m = 2): a consistent monitor is there 90 % of the
+  /// time, one proven just inside the T1 gate (13.8) was not. Tuning seeds 1-30 of the slow drone
+  /// path: 6 of 16 false alarms came 3-9 s after proving at T1 4.4-13.3.
+  double health_prove_probability = 0.9;
   /// The monitor is degraded when its visual update has fused nothing for this long and over
   /// health_blind_keyframes keyframes or more (camera cut, frames it cannot match, a state so wrong that every feature
   /// fails its gate), s.
@@ -128,6 +133,8 @@ struct IntegrityRunOptions {
     v("health_alpha", health_alpha, "false 'monitor degraded' probability per health window");
     v("health_min_fixes", health_min_fixes,
       "fixes agreeing with navigation a health window needs to judge the monitor");
+    v("health_prove_probability", health_prove_probability,
+      "an unproven or degraded monitor is proven only at a fix with T1 below this χ² quantile");
     v("health_max_blind_s", health_max_blind_s,
       "monitor degraded after this long without a fused visual update, s");
     v("health_blind_keyframes", health_blind_keyframes,
