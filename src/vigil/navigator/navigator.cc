@@ -409,11 +409,7 @@ void Navigator::KeepForInitialisation(const ImuSample& imu) {
 void Navigator::ProcessGps(const GpsFix& fix) {
   if (zupt_) zupt_->OnGps(fix);
   if (!est_) {
-    init_gps_.push_back(fix);
-    while (!init_gps_.empty() &&
-           ToSeconds(fix.t_ns - init_gps_.front().t_ns) > options_.init.gps_window_s) {
-      init_gps_.pop_front();
-    }
+    KeepFixForInitialisation(fix);
     TryInitialise();
     return;
   }
@@ -425,11 +421,7 @@ void Navigator::ProcessGps(const GpsFix& fix) {
   if (heading_from_gps_pending_) {
     // Started static with a guessed heading: once the GPS course gives the heading, start again
     // from GPS + IMU (the fixes before fuse as positions into the static start).
-    init_gps_.push_back(fix);
-    while (!init_gps_.empty() &&
-           ToSeconds(fix.t_ns - init_gps_.front().t_ns) > options_.init.gps_window_s) {
-      init_gps_.pop_front();
-    }
+    KeepFixForInitialisation(fix);
     TryInitialise();
     if (init_source_ == InitSource::kGps) {
       heading_from_gps_pending_ = false;
@@ -448,11 +440,7 @@ void Navigator::ProcessGps(const GpsFix& fix) {
     return;
   }
   if (options_.gps_reinit_after_s > 0.0 && !heading_from_gps_pending_) {
-    init_gps_.push_back(fix);  // the window a re-initialisation starts from
-    while (!init_gps_.empty() &&
-           ToSeconds(fix.t_ns - init_gps_.front().t_ns) > options_.init.gps_window_s) {
-      init_gps_.pop_front();
-    }
+    KeepFixForInitialisation(fix);  // the window a re-initialisation starts from
   }
   const bool jumped = GpsJumped(fix);
   if (jumped) gps_run_jumped_ = true;  // until a fix is accepted (CheckGpsRefusals)
@@ -501,6 +489,24 @@ bool Navigator::GpsJumped(const GpsFix& fix) {
   return excess * excess > ChiSquareQuantile(p, 1) * sd * sd;
 }
 
+void Navigator::KeepFixForInitialisation(const GpsFix& fix) {
+  init_gps_.push_back(fix);
+  while (!init_gps_.empty() &&
+         ToSeconds(fix.t_ns - init_gps_.front().t_ns) > options_.init.gps_window_s) {
+    init_gps_.pop_front();
+  }
+}
+
+void Navigator::Reinitialised() {
+  ++stats_.gps_reinits;
+  last_reinit_ns_ = est_->state().t_ns;
+  gps_refused_since_ns_ = -1;
+  gps_refused_run_ = 0;
+  gps_run_jumped_ = false;
+  passed_fixes_.clear();
+  if (gate_) gate_->OnReinitialise(*est_);
+}
+
 void Navigator::RecoverFromDivergence(const GpsFix& fix) {
   // A diverged filter fuses nothing; GPS that the integrity layer would pass starts it again
   // from GPS + IMU, as at the flight's start (where no gate is asked either). The gate is asked
@@ -520,24 +526,14 @@ void Navigator::RecoverFromDivergence(const GpsFix& fix) {
     est_->PropagateTo(fix.t_ns);
     if (!gate_->ShouldFuse(fix, *est_)) return;
   }
-  init_gps_.push_back(fix);
-  while (!init_gps_.empty() &&
-         ToSeconds(fix.t_ns - init_gps_.front().t_ns) > options_.init.gps_window_s) {
-    init_gps_.pop_front();
-  }
+  KeepFixForInitialisation(fix);
   reinit_cause_ = "re-initialised from GPS + IMU after diverging (" + diverged_cause_ + ")";
   TryInitialise();
   if (!reinit_cause_.empty()) {
     reinit_cause_.clear();
     return;
   }
-  ++stats_.gps_reinits;
-  last_reinit_ns_ = est_->state().t_ns;
-  gps_refused_since_ns_ = -1;
-  gps_refused_run_ = 0;
-  gps_run_jumped_ = false;
-  passed_fixes_.clear();
-  if (gate_) gate_->OnReinitialise(*est_);
+  Reinitialised();
 }
 
 void Navigator::CheckGpsRefusals(const GpsFix& fix, bool fused, bool accepted, bool refused,
@@ -586,13 +582,7 @@ void Navigator::CheckGpsRefusals(const GpsFix& fix, bool fused, bool accepted, b
     reinit_cause_.clear();
     return;
   }
-  ++stats_.gps_reinits;
-  last_reinit_ns_ = est_->state().t_ns;
-  gps_refused_since_ns_ = -1;
-  gps_refused_run_ = 0;
-  gps_run_jumped_ = false;
-  passed_fixes_.clear();
-  if (gate_) gate_->OnReinitialise(*est_);
+  Reinitialised();
 }
 
 void Navigator::ProcessFrame(const CameraFrame& frame) {

@@ -319,6 +319,10 @@ class Navigator {
   void Restart(const std::string& reason);
   /// Counts the fixes the filter's gate refused in a row (of those the gate passed) and starts
   /// again from GPS + IMU once they span gps_reinit_after_s.
+  /// Keeps `fix` in the GPS window the GPS + IMU start is fitted to (init.gps_window_s).
+  void KeepFixForInitialisation(const GpsFix& fix);
+  /// Bookkeeping after a re-initialisation started a new filter; tells the gate.
+  void Reinitialised();
   /// Diverged: starts again from GPS + IMU on the fixes the gate passes (gps_reinit_after_s > 0).
   void RecoverFromDivergence(const GpsFix& fix);
   void CheckGpsRefusals(const GpsFix& fix, bool fused, bool accepted, bool refused,
