@@ -63,6 +63,16 @@ Config ShortGpsFlight(double duration_s) {
   return c;
 }
 
+// The true state at the dataset's first truth sample, as a given start.
+NominalState TruthStart(const Dataset& data) {
+  NominalState x0;
+  x0.t_ns = data.truth.front().t_ns;
+  x0.p_NB = data.truth.front().p_NB;
+  x0.q_BN = data.truth.front().q_BN;
+  x0.v_B = x0.q_BN * data.truth.front().v_N;
+  return x0;
+}
+
 // Pushes a dataset in arrival order (fixes `latency_s` after their time of validity).
 void Stream(const Dataset& data, Navigator& nav, double latency_s) {
   std::size_t g = 0;
@@ -102,12 +112,7 @@ TEST(Navigator, FixLaterThanTheWindowIsRefusedWithAReason) {
   eo.g_N = data.g_N;
   TestSink sink;
   Navigator nav(c.navigator, eo, *data.imu_noise, std::nullopt, 0.7, &sink);
-  NominalState x0;
-  x0.t_ns = data.truth.front().t_ns;
-  x0.p_NB = data.truth.front().p_NB;
-  x0.q_BN = data.truth.front().q_BN;
-  x0.v_B = x0.q_BN * data.truth.front().v_N;
-  nav.SetInitialState(x0);
+  nav.SetInitialState(TruthStart(data));
   Stream(data, nav, 0.5);  // window 0.3 s
   EXPECT_EQ(nav.init_source(), InitSource::kTruth);
   EXPECT_GT(nav.stats().gps_pushed, 40);
@@ -207,12 +212,9 @@ TEST(Navigator, AFilterStartedWrongIsReinitialisedFromGps) {
   eo.g_N = data.g_N;
   TestSink sink;
   Navigator nav(c.navigator, eo, *data.imu_noise, std::nullopt, 0.7, &sink);
-  NominalState x0;
-  x0.t_ns = data.truth.front().t_ns;
-  x0.p_NB = data.truth.front().p_NB;
+  NominalState x0 = TruthStart(data);
   const Eigen::Quaterniond yaw60(Eigen::AngleAxisd(60.0 * kDegToRad, Vector3d::UnitZ()));
-  x0.q_BN = data.truth.front().q_BN * yaw60;  // R_BN R_N'N: the body turned 60° about down
-  x0.v_B = data.truth.front().q_BN * data.truth.front().v_N;
+  x0.q_BN = x0.q_BN * yaw60;  // R_BN R_N'N: the body turned 60° about down, v_B kept
   nav.SetInitialState(x0);
   Stream(data, nav, 0.0);
   EXPECT_EQ(nav.stats().gps_reinits, 1);

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <cstdlib>
 #include <limits>
 #include <memory>
@@ -473,6 +474,26 @@ class AlteringGate : public GpsGatekeeper {
   Rng rng_{101};
 };
 
+/// One flight of FlightConfig(120 s, monitor) at `seed` through an AlteringGate set up by
+/// `alter`, and the same flight with integrity.mode none.
+struct AlteredRuns {
+  RunRecord gated, off;
+};
+AlteredRuns RunAltered(std::uint64_t seed, const std::function<void(AlteringGate&)>& alter) {
+  Config c = FlightConfig(120.0, "monitor");
+  c.run.seed = seed;
+  const Dataset data = Simulate(c.sim, seed);
+  Config gated = c;
+  AlteringGate gate(data, &gated);
+  alter(gate);
+  AlteredRuns out;
+  out.gated = RunFilter(data, gated, {}, &gate);
+  Config off = c;
+  off.integrity.mode = "none";
+  out.off = RunFilter(data, off);
+  return out;
+}
+
 TEST(IntegrityGate, MonitorWithACorruptedCameraIsDegradedDeclaresNothingAndNavigationIsUnaffected) {
   // Seed 101 (evaluation seeds). The monitor's frames are corrupted from 40 s on; the navigation
   // filter's are not.
@@ -511,17 +532,12 @@ TEST(IntegrityGate, MonitorWithACorruptedCameraIsDegradedDeclaresNothingAndNavig
 // innovations show no pull (white, not leading along the monitor's difference), so it is kept.
 TEST(IntegrityGate, AFalseAlarmOfADriftedMonitorDoesNotRestoreNavigationFromIt) {
   for (std::uint64_t seed = 101; seed <= 103; ++seed) {
-    Config c = FlightConfig(120.0, "monitor");
-    c.run.seed = seed;
-    const Dataset data = Simulate(c.sim, seed);
-    Config gated = c;
-    AlteringGate gate(data, &gated);
-    gate.bias_from_ns = 70 * kSecond;
-    gate.accel_bias_B = Eigen::Vector3d(0.0, 3.0, 0.0);
-    const RunRecord r = RunFilter(data, gated, {}, &gate);
-    Config off = c;
-    off.integrity.mode = "none";
-    const RunRecord n = RunFilter(data, off);
+    const AlteredRuns runs = RunAltered(seed, [](AlteringGate& gate) {
+      gate.bias_from_ns = 70 * kSecond;
+      gate.accel_bias_B = Eigen::Vector3d(0.0, 3.0, 0.0);
+    });
+    const RunRecord& r = runs.gated;
+    const RunRecord& n = runs.off;
     EXPECT_GE(r.metrics.gps_false_alarms, 1) << "seed " << seed;
     EXPECT_EQ(r.metrics.integrity_restores, 0) << "seed " << seed;
     EXPECT_LE(r.metrics.e2d_max_m, 1.1 * n.metrics.e2d_max_m + 0.1) << "seed " << seed;
@@ -535,18 +551,13 @@ TEST(IntegrityGate, AForcedFalseAlarmOnGenuineGpsIsReadmittedAndCostsNothingAtTh
   // the monitor-off run ends, within the spread of that error over seeds 101-103.
   std::vector<double> off_final, forced_final, off_sigma;
   for (std::uint64_t seed = 101; seed <= 103; ++seed) {
-    Config c = FlightConfig(120.0, "monitor");
-    c.run.seed = seed;
-    const Dataset data = Simulate(c.sim, seed);
-    Config gated = c;
-    AlteringGate gate(data, &gated);
-    gate.displace_from_ns = 50 * kSecond;
-    gate.displace_until_ns = 51 * kSecond;
-    gate.displacement_N = Eigen::Vector3d(0.0, 40.0, 0.0);
-    const RunRecord r = RunFilter(data, gated, {}, &gate);
-    Config off = c;
-    off.integrity.mode = "none";
-    const RunRecord n = RunFilter(data, off);
+    const AlteredRuns runs = RunAltered(seed, [](AlteringGate& gate) {
+      gate.displace_from_ns = 50 * kSecond;
+      gate.displace_until_ns = 51 * kSecond;
+      gate.displacement_N = Eigen::Vector3d(0.0, 40.0, 0.0);
+    });
+    const RunRecord& r = runs.gated;
+    const RunRecord& n = runs.off;
     EXPECT_GE(r.metrics.gps_false_alarms, 1) << "seed " << seed;
     EXPECT_GE(r.metrics.gps_readmissions, 1) << "seed " << seed;
     EXPECT_EQ(r.metrics.integrity_restores, 0) << "seed " << seed;
