@@ -215,7 +215,11 @@ void IntegrityGate::Degrade(const Estimator& nav, TimeNs t_ns, const std::string
   degraded_times_.push_back(t_ns);
   if (reseed) Seed(nav, t_ns);
   monitor_->Reset();
-  health_start_ns_ = t_ns;
+  ClearHealthWindow(t_ns);
+}
+
+void IntegrityGate::ClearHealthWindow(std::optional<TimeNs> start_ns) {
+  health_start_ns_ = start_ns;
   health_nu_sum_.setZero();
   health_S_sum_.setZero();
   health_n_ = 0;
@@ -292,11 +296,7 @@ void IntegrityGate::UpdateHealth(const Estimator& nav, const IntegrityRecord& r,
       health_note_.clear();
     }
   }
-  health_start_ns_ = r.t_ns;
-  health_fixes_ = 0;
-  health_nu_sum_.setZero();
-  health_S_sum_.setZero();
-  health_n_ = 0;
+  ClearHealthWindow(r.t_ns);
 }
 
 void IntegrityGate::TakeClone(TimeNs t_ns) {
@@ -439,11 +439,7 @@ void IntegrityGate::OnReinitialise(const Estimator& nav) {
   health_ = MonitorHealth::kUnproven;
   health_note_ = "navigation re-initialised";
   monitor_->Reset();
-  health_start_ns_.reset();
-  health_nu_sum_.setZero();
-  health_S_sum_.setZero();
-  health_n_ = 0;
-  health_fixes_ = 0;
+  ClearHealthWindow(std::nullopt);
   blind_ = false;
   nav_consistent_since_ns_.reset();
   previous_t1_passed_ = false;

@@ -102,6 +102,8 @@ class IntegrityGate : public GpsGatekeeper {
   /// Marks the monitor degraded at t_ns, re-seeds it from `nav` (unless blind: a new seed would
   /// only restart its tracks) and resets the tests' verdicts.
   void Degrade(const Estimator& nav, TimeNs t_ns, const std::string& why, bool reseed = true);
+  /// Starts a new, empty health window at start_ns (none: at the next tested fix).
+  void ClearHealthWindow(std::optional<TimeNs> start_ns);
   /// Health bookkeeping of one tested fix (see integrity_options.h); may call Degrade.
   /// `monitor` is the monitor's innovation against the fix (ν = z - p̂^V, S = P^V_pp + R).
   void UpdateHealth(const Estimator& nav, const IntegrityRecord& r, const Innovation& monitor,
