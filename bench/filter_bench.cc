@@ -10,11 +10,11 @@
 namespace vigil {
 namespace {
 
-void BM_KnownLandmarkRun(benchmark::State& state, const char* scenario, const char* mode) {
+void BM_KnownLandmarkRun(benchmark::State& state, const char* scenario, VisualMode mode) {
   Config config;
   config.sim.scenario = scenario;
   config.estimator.visual.mode = mode;
-  config.integrity.mode = "none";  // the navigation filter alone (the monitor doubles the work)
+  config.integrity.mode = IntegrityMode::kNone;  // the navigation filter alone (the monitor doubles the work)
   const Dataset data = Simulate(config.sim, 1);
   RunRecord last;
   for (auto _ : state) {
@@ -29,11 +29,11 @@ void BM_KnownLandmarkRun(benchmark::State& state, const char* scenario, const ch
   state.counters["update_ms_per_frame"] = last.metrics.update_ms_per_frame;
   state.counters["drift_pct"] = last.metrics.drift_pct_final;
 }
-BENCHMARK_CAPTURE(BM_KnownLandmarkRun, straight_level_msckf, "straight_level", "msckf")
+BENCHMARK_CAPTURE(BM_KnownLandmarkRun, straight_level_msckf, "straight_level", VisualMode::kMsckf)
     ->Unit(benchmark::kMillisecond)->Iterations(3);
-BENCHMARK_CAPTURE(BM_KnownLandmarkRun, zigzag_level_msckf, "zigzag_level", "msckf")
+BENCHMARK_CAPTURE(BM_KnownLandmarkRun, zigzag_level_msckf, "zigzag_level", VisualMode::kMsckf)
     ->Unit(benchmark::kMillisecond)->Iterations(3);
-BENCHMARK_CAPTURE(BM_KnownLandmarkRun, straight_level_paper, "straight_level", "paper")
+BENCHMARK_CAPTURE(BM_KnownLandmarkRun, straight_level_paper, "straight_level", VisualMode::kPaper)
     ->Unit(benchmark::kMillisecond)->Iterations(1);
 
 }  // namespace

@@ -12,7 +12,7 @@ void BM_PropagatePerImuSample(benchmark::State& state) {
   const int n_clones = static_cast<int>(state.range(0));
   EstimatorOptions options;
   options.max_clones = n_clones;
-  options.visual.mode = "none";  // propagation only; the window is filled by hand below
+  options.visual.mode = VisualMode::kNone;  // propagation only; the window is filled by hand below
   NominalState x0;
   x0.p_NB = Eigen::Vector3d(0, 0, -150);
   x0.v_B = Eigen::Vector3d(25, 0, 0);

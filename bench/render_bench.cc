@@ -10,6 +10,8 @@
 #include <filesystem>
 
 #include "vigil/render/renderer.h"
+#include "vigil/vision_options/render_options.h"
+#include "vigil/core/units.h"
 
 namespace {
 
@@ -25,10 +27,10 @@ void RunFrames(benchmark::State& state, const vigil::RenderOptions& options) {
   const vigil::Camera camera{vigil::CameraOptions{}};
   const vigil::GroundRenderer renderer(options, camera);
   // North-west heading, straight and level at 150 m, 25 m/s: a new pose every frame (20 Hz).
-  const double heading = -0.25 * 3.14159265358979;
+  const double heading = -0.25 * vigil::kPi;
   const Eigen::Matrix3d R_NB =
       Eigen::AngleAxisd(heading, Eigen::Vector3d::UnitZ()).toRotationMatrix() *
-      Eigen::AngleAxisd(2.0 * 3.14159265358979 / 180.0, Eigen::Vector3d::UnitY()).toRotationMatrix();
+      Eigen::AngleAxisd(2.0 * vigil::kDegToRad, Eigen::Vector3d::UnitY()).toRotationMatrix();
   const Eigen::Matrix3d R_BN = R_NB.transpose();
   int k = 0;
   for (auto _ : state) {
@@ -50,7 +52,7 @@ BENCHMARK(BM_RenderFlatGround)->Unit(benchmark::kMillisecond);
 
 void BM_RenderFlatGroundProcedural(benchmark::State& state) {
   vigil::RenderOptions o;
-  o.texture.texture = "procedural";
+  o.texture.texture = vigil::TextureSource::kProcedural;
   RunFrames(state, o);
 }
 BENCHMARK(BM_RenderFlatGroundProcedural)->Unit(benchmark::kMillisecond);
@@ -58,7 +60,7 @@ BENCHMARK(BM_RenderFlatGroundProcedural)->Unit(benchmark::kMillisecond);
 void BM_RenderCity(benchmark::State& state) {
   vigil::RenderOptions o;
   o.texture.texture_dir = TextureDir();
-  o.world = "city";
+  o.world = vigil::RenderWorld::kCity;
   RunFrames(state, o);
 }
 BENCHMARK(BM_RenderCity)->Unit(benchmark::kMillisecond);

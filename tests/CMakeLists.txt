@@ -25,3 +25,10 @@ add_test(NAME package_consumer
                  -DVIGIL_CXX_COMPILER=${CMAKE_CXX_COMPILER}
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer.cmake)
 set_tests_properties(package_consumer PROPERTIES TIMEOUT 600)
+
+# The module graph drawn from the includes is one-way and keeps the library rules
+# (scripts/module_graph.py; docs/architecture.md shows the graph).
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+add_test(NAME module_graph
+         COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/module_graph.py --check
+                 ${PROJECT_SOURCE_DIR}/src/vigil)

@@ -8,6 +8,7 @@
 
 #include "nees_test_util.h"
 #include "vigil/pipeline/monte_carlo.h"
+#include "vigil/runtime/parallel.h"
 
 namespace vigil {
 namespace {
@@ -19,12 +20,12 @@ McCaseResult GpsWholeFlight(const std::string& scenario) {
   mc.name = scenario + " / gps";
   mc.config.sim.scenario = scenario;
   mc.config.sim.gps.available_until_s = -1.0;  // GPS for the whole flight
-  mc.config.run.init_source = "truth";
+  mc.config.run.init_source = RunInitSource::kTruth;
   mc.config.run.perturb_initial_state = true;  // initial errors drawn from P0 around the truth
   // The GPS-aided ESKF alone: no camera (the visual mode has its own test).
   mc.config.sim.camera_sim.enabled = false;
-  mc.config.estimator.visual.mode = "none";
-  return RunMonteCarloCase(mc, test::Seeds(101, kSeeds), 2);
+  mc.config.estimator.visual.mode = VisualMode::kNone;
+  return RunMonteCarloCase(mc, test::Seeds(101, kSeeds), ParallelForEach(2));
 }
 
 // Each seed's time average of the NEES over the flight, tested across seeds. The per-epoch

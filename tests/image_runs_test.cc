@@ -41,12 +41,12 @@ TEST(ImageRuns, StraightLevelOnRenderedImagesDriftsLessThanOnePercent) {
   config.sim.gps.available_until_s = 0.0;
   config.sim.imu.initial_beta_a.setZero();
   config.sim.imu.initial_beta_w.setZero();
-  config.images.source = "render";
+  config.images.source = ImageSource::kRender;
   config.images.render.texture.texture_dir = kTextures;  // pix4d when present
   // From the true state, as the comment above says: without GPS a vehicle in steady flight
   // cannot be initialised from its sensors (the IMU sees no acceleration, so its velocity is
   // unknown; the Navigator's look-ahead start would take it for a vehicle at rest).
-  config.run.init_source = "truth";
+  config.run.init_source = RunInitSource::kTruth;
   const ImageRun run = RunScenarioWithImages(config, 3);
   EXPECT_EQ(run.images.frames, 401u);
   EXPECT_EQ(run.images.frames_without_features, 0u);
@@ -91,8 +91,8 @@ TEST(ImageRuns, RealEurocSnippetStaysPut) {
   const std::string dir = std::string(VIGIL_SHARED_DATA_DIR) + "/euroc_v101_micro";
   if (!fs::exists(dir + "/mav0/cam0/data.csv")) GTEST_SKIP() << "shared data absent: " << dir;
   Config config;
-  config.images.source = "folder";
-  config.run.init_source = "truth";  // this test measures the visual update, not the start
+  config.images.source = ImageSource::kFolder;
+  config.run.init_source = RunInitSource::kTruth;  // this test measures the visual update, not the start
   config.run.init_biases_from_truth = true;
   config.run.end_at_last_frame = true;
   config.estimator.imu_noise_from_dataset = true;
@@ -187,8 +187,8 @@ TEST(ImageCli, CityImagesPresetIsResolvedIntoTheWrittenConfig) {
   std::ifstream in(dir / "out" / "resolved_config.yaml");
   const std::string yaml((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   EXPECT_TRUE(Contains(yaml, "heading_deg: 315")) << yaml.substr(0, 2000);
-  EXPECT_TRUE(Contains(yaml, "world: \"city\""));
-  EXPECT_TRUE(Contains(yaml, "source: \"render\""));
+  EXPECT_TRUE(Contains(yaml, "world: city"));
+  EXPECT_TRUE(Contains(yaml, "source: render"));
   EXPECT_TRUE(Contains(r.output, "city_images")) << r.output;
 }
 

@@ -16,7 +16,8 @@
 
 #include "vigil/core/so3.h"
 #include "vigil/eval/metrics.h"
-#include "vigil/eval/report.h"
+#include "vigil/io/report_file.h"
+#include "vigil/core/units.h"
 
 namespace vigil {
 namespace {
@@ -54,7 +55,7 @@ RunRecord ZigzagRun() {
   const auto truth_at = [](double t) {
     TruthSample s;
     s.t_ns = FromSeconds(t);
-    const double w = 2.0 * M_PI / 24.0;  // one 300 m leg per 12 s at 25 m/s
+    const double w = 2.0 * kPi / 24.0;  // one 300 m leg per 12 s at 25 m/s
     s.p_NB = Eigen::Vector3d(24.5 * t, 50.0 * std::sin(w * t), -150.0);
     s.v_N = Eigen::Vector3d(24.5, 50.0 * w * std::cos(w * t), 0.0);
     const double yaw = std::atan2(s.v_N.y(), s.v_N.x());

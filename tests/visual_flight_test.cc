@@ -8,6 +8,7 @@
 
 #include "nees_test_util.h"
 #include "vigil/pipeline/monte_carlo.h"
+#include "vigil/runtime/parallel.h"
 
 namespace vigil {
 namespace {
@@ -39,9 +40,9 @@ TEST_P(MsckfConsistency, TimeAveragedNeesAfterGpsLossPassesTheMonteCarloTest) {
   McCase mc;
   mc.name = GetParam() + " / msckf";
   mc.config.sim.scenario = GetParam();
-  mc.config.run.init_source = "truth";
+  mc.config.run.init_source = RunInitSource::kTruth;
   mc.config.run.perturb_initial_state = true;
-  const McCaseResult r = RunMonteCarloCase(mc, test::Seeds(101, 10), 2);
+  const McCaseResult r = RunMonteCarloCase(mc, test::Seeds(101, 10), ParallelForEach(2));
   std::vector<double> pos, att;
   for (const RunRecord& run : r.runs) {
     pos.push_back(run.metrics.nees_pos_mean_after_gps_loss);

@@ -1,13 +1,15 @@
 # Library targets are dependency boundaries; folders are for readers.
 #   vigil_core   (vigil::core)  : core, sensors, geodesy, estimator, triangulation, integrity,
-#                                 navigator, sim, eval, pipeline (Eigen, GeographicLib; no OpenCV, no
-#                                 yaml)
-#   vigil_io     (vigil::io)    : datasets, trajectory files, YAML config, JSON/CSV outputs
-#                                 (yaml-cpp, fmt, json)
+#                                 navigator, sim, eval, vision_options, pipeline (Eigen,
+#                                 GeographicLib; no OpenCV, no yaml, no file I/O, no threads)
+#   vigil_io     (vigil::io)    : what touches the operating system: io (datasets, trajectory
+#                                 files, YAML config, JSON/CSV outputs, the report file; yaml-cpp,
+#                                 fmt, json) and runtime (threads for the Monte Carlo)
 #   vigil_vision (vigil::vision): image renderer, KLT front end and the image pipeline (OpenCV; the
-#                                 only modules that use it; VIGIL_WITH_VISION). Their options files
-#                                 (*_options.cc, OpenCV-free) go into vigil_core, so that the run
-#                                 configuration (pipeline/config.h) can hold and validate them.
+#                                 only modules that use it; VIGIL_WITH_VISION). Their options
+#                                 (vision_options/, plain OpenCV-free structs) are a module of
+#                                 vigil_core, so that the run configuration (pipeline/config.h) holds
+#                                 and validates them without depending on the vision modules.
 # Each module folder keeps foo.h, foo.cc and foo_test.cc side by side. Sources are listed, one
 # list per module (no globs): a new file is added to its module's list.
 
@@ -39,7 +41,8 @@ set(vigil_pipeline_srcs
     pipeline/stream_run.cc)
 # OpenCV-free options of the vision modules (see above).
 set(vigil_vision_options_srcs
-    render/render_options.cc frontend/frontend_options.cc imaging/image_pipeline_options.cc)
+    vision_options/render_options.cc vision_options/frontend_options.cc
+    vision_options/image_pipeline_options.cc)
 
 set(vigil_core_tests
     core/core_test.cc sensors/camera_test.cc geodesy/geodetic_test.cc
@@ -55,10 +58,11 @@ set(vigil_core_tests
 # ---- io ---------------------------------------------------------------------------------------
 set(vigil_io_srcs
     io/camera_yaml.cc io/config_yaml.cc io/csv.cc io/euroc.cc io/geodetic_gps_csv.cc
-    io/io_util.cc io/run_extras_json.cc io/run_io.cc io/trajectory_io.cc)
+    io/io_util.cc io/report_file.cc io/run_extras_json.cc io/run_io.cc io/trajectory_io.cc
+    runtime/parallel.cc)
 set(vigil_io_tests
     io/camera_yaml_test.cc io/config_yaml_test.cc io/csv_test.cc io/euroc_test.cc
-    io/geodetic_gps_csv_test.cc
+    io/geodetic_gps_csv_test.cc io/report_file_test.cc runtime/parallel_test.cc
     io/run_io_integrity_test.cc io/run_io_test.cc io/run_stream_test.cc io/scenario_preset_test.cc
     io/sim_from_file_test.cc io/sim_gps_file_test.cc io/trajectory_io_test.cc)
 
@@ -95,8 +99,10 @@ if(VIGIL_CHECK_COVARIANCE)
   target_compile_definitions(vigil_core PRIVATE VIGIL_CHECK_COVARIANCE)
 endif()
 
+find_package(Threads REQUIRED)
 add_library(vigil_io STATIC ${vigil_io_srcs})
-target_link_libraries(vigil_io PUBLIC vigil_core yaml-cpp fmt::fmt nlohmann_json::nlohmann_json)
+target_link_libraries(vigil_io PUBLIC vigil_core yaml-cpp fmt::fmt nlohmann_json::nlohmann_json
+                      Threads::Threads)
 
 set(vigil_libraries vigil_core vigil_io)
 if(VIGIL_WITH_VISION)

@@ -13,9 +13,10 @@
 #include "commands.h"
 #include "common.h"
 #include "vigil/core/error.h"
-#include "vigil/eval/report.h"
+#include "vigil/io/report_file.h"
 #include "vigil/io/config_yaml.h"
 #include "vigil/pipeline/monte_carlo.h"
+#include "vigil/runtime/parallel.h"
 
 namespace vigil::cli {
 namespace {
@@ -138,7 +139,7 @@ void RegisterBench(CLI::App& app) {
                   LoadResolvedConfig(args->config, extra), {}};
         mc.file_poses = LoadScenarioPoses(mc.config);
         const McCaseResult r =
-            RunMonteCarloCase(mc, seeds, args->jobs, TerminalProgress(mc.name));
+            RunMonteCarloCase(mc, seeds, ParallelForEach(args->jobs), TerminalProgress(mc.name));
         const double paper = PaperDriftPct(scenario);
         const std::vector<std::uint64_t> diverged = DivergedSeeds(r, seeds);
         const std::string seed_range =

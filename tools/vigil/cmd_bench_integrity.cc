@@ -17,6 +17,8 @@
 #include "vigil/core/error.h"
 #include "vigil/integrity/monitor.h"
 #include "vigil/pipeline/monte_carlo.h"
+#include "vigil/runtime/parallel.h"
+#include "vigil/core/stats.h"
 
 namespace vigil::cli {
 namespace {
@@ -119,13 +121,6 @@ std::string F(double v, const char* spec = "{:.1f}") {
 }
 nlohmann::json J(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
 
-double Median(std::vector<double> v) {
-  std::erase_if(v, [](double x) { return !std::isfinite(x); });
-  if (v.empty()) return kNaN;
-  std::sort(v.begin(), v.end());
-  const std::size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
 double Max(const std::vector<double>& v) {
   double m = kNaN;
   for (double x : v) {
@@ -155,10 +150,10 @@ AttackSummary Summarize(const McCaseResult& r) {
     s.false_alarms += run.metrics.gps_false_alarms;
   }
   s.p_detect = s.runs ? static_cast<double>(detected) / s.runs : kNaN;
-  s.delay_median_s = Median(delay);
+  s.delay_median_s = FiniteMedian(delay);
   // A missed detection makes the worst delay unbounded.
   s.delay_worst_s = detected < s.runs ? std::numeric_limits<double>::infinity() : Max(delay);
-  s.e2d_median_m = Median(e2d);
+  s.e2d_median_m = FiniteMedian(e2d);
   s.e2d_worst_m = Max(e2d);
   return s;
 }
@@ -272,7 +267,7 @@ void RegisterBenchIntegrity(CLI::App& app) {
       sets.push_back("integrity.mode=" + mode);
       McCase mc{name + " / " + mode, mode, LoadResolvedConfig(args->config, sets), {}};
       mc.file_poses = LoadScenarioPoses(mc.config);
-      return RunMonteCarloCase(mc, s, args->jobs, TerminalProgress(mc.name));
+      return RunMonteCarloCase(mc, s, ParallelForEach(args->jobs), TerminalProgress(mc.name));
     };
     nlohmann::json json = nlohmann::json::object();
     std::string md = "# GPS integrity benchmark\n\n";
@@ -455,16 +450,16 @@ void RegisterBenchIntegrity(CLI::App& app) {
           step.push_back(q.max_step_m);
         }
         const auto cell = [](const std::vector<double>& v) {
-          return F(Median(v)) + " (" + F(Max(v)) + ")";
+          return F(FiniteMedian(v)) + " (" + F(Max(v)) + ")";
         };
         md += fmt::format("| {:g} s | {} | {} | {} | {} | {} | {} |\n", denial, mode, cell(t_in),
                           cell(before), cell(after), cell(fin), cell(step));
         reacq.push_back({{"denial_s", denial},
                          {"mode", mode},
-                         {"readmit_s_median", J(Median(t_in))},
-                         {"e2d_before_m_median", J(Median(before))},
-                         {"e2d_after_10s_m_median", J(Median(after))},
-                         {"e2d_final_m_median", J(Median(fin))},
+                         {"readmit_s_median", J(FiniteMedian(t_in))},
+                         {"e2d_before_m_median", J(FiniteMedian(before))},
+                         {"e2d_after_10s_m_median", J(FiniteMedian(after))},
+                         {"e2d_final_m_median", J(FiniteMedian(fin))},
                          {"max_step_m_worst", J(Max(step))},
                          {"e2d_before_m_worst", J(Max(before))}});
       }

@@ -4,7 +4,7 @@
 
 #include "commands.h"
 #include "common.h"
-#include "vigil/eval/report.h"
+#include "vigil/io/report_file.h"
 #include "vigil/io/run_io.h"
 
 namespace vigil::cli {

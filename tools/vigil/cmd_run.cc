@@ -14,7 +14,7 @@
 #include "commands.h"
 #include "common.h"
 #include "image_output.h"
-#include "vigil/eval/report.h"
+#include "vigil/io/report_file.h"
 #include "vigil/imaging/image_pipeline.h"
 #include "vigil/io/config_yaml.h"
 #include "vigil/io/euroc.h"
@@ -32,9 +32,9 @@ namespace {
 constexpr std::size_t kReportRows = 4000;  // rows per file the report reads back (it draws 2000)
 
 // metrics.json besides the Metrics (which say how the run started and ended).
-nlohmann::json RunInfo(const std::string& images_source) {
+nlohmann::json RunInfo(ImageSource images_source) {
   nlohmann::json j;
-  j["images_source"] = images_source;
+  j["images_source"] = std::string(ToString(images_source));
   return j;
 }
 
@@ -71,7 +71,7 @@ void RegisterRun(CLI::App& app) {
     std::optional<ImageRun> image_run;
     std::optional<RunRecord> record_run;
     std::optional<StreamRunResult> streamed;
-    std::string images_source;
+    ImageSource images_source = ImageSource::kNone;
 
     // The streaming run of `stream` into --out.
     auto stream_run = [&](SampleStream& stream, const std::string& what) {
@@ -107,7 +107,7 @@ void RegisterRun(CLI::App& app) {
       seed = 0;  // recorded data has no seed
       images_source = ResolveImageSource(config.images, args->dataset, !dataset.frames.empty());
       const std::string name = dataset.name;
-      if (images_source != "none") {
+      if (images_source != ImageSource::kNone) {
         image_run = RunDatasetWithImages(std::move(dataset), config, args->dataset,
                                          TerminalProgress("run " + name));
       } else {
@@ -117,7 +117,7 @@ void RegisterRun(CLI::App& app) {
       }
     } else {
       images_source = ResolveImageSource(config.images, "", false);
-      if (images_source != "none") {
+      if (images_source != ImageSource::kNone) {
         image_run = RunScenarioWithImages(config, config.run.seed, LoadScenarioPoses(config),
                                           TerminalProgress("run " + args->scenario));
       } else {

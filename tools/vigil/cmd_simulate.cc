@@ -28,12 +28,12 @@ void RegisterSimulate(CLI::App& app) {
   cmd->add_option("--out", args->out, "output folder")->required();
   cmd->callback([args] {
     const Config config = LoadScenarioConfig(args->config, args->scenario, args->seed);
-    if (config.images.source == "folder") {
+    if (config.images.source == ImageSource::kFolder) {
       throw InputError("images.source: simulate renders images (render) or writes none (none); "
                        "folder is for `vigil run --dataset`");
     }
     SimOptions sim = config.sim;
-    const bool render = config.images.source == "render";
+    const bool render = config.images.source == ImageSource::kRender;
     if (render) sim.camera_sim.enabled = false;  // the images replace the landmark frames
     const std::optional<GeodeticGpsLog> recorded_gps = LoadScenarioGps(config);
     const Dataset data = Simulate(sim, config.run.seed, LoadScenarioPoses(config),

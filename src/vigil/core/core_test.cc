@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include "vigil/core/numerical_jacobian.h"
+#include "vigil/core/projection.h"
 #include "vigil/core/chi2.h"
 #include "vigil/core/error.h"
 #include "vigil/core/random.h"
@@ -70,11 +72,27 @@ TEST(So3, PureYawQuaternionIsConjugateOfBeardMcLain) {
 TEST(So3, RightJacobianMatchesNumeric) {
   const Vector3d phi(0.4, -0.3, 0.9);
   const Matrix3d Jr = RightJacobian(phi);
-  const double h = 1e-6;
-  for (int i = 0; i < 3; ++i) {
-    const Vector3d d = Vector3d::Unit(i) * h;
-    const Vector3d col = Log(Exp(phi).transpose() * Exp(phi + d)) / h;
-    EXPECT_LT((col - Jr.col(i)).norm(), 1e-5);
+  // Exp(φ + δ) = Exp(φ) Exp(J_r(φ) δ) to first order.
+  const Eigen::MatrixXd J_num = NumericalJacobian(
+      [&](const Eigen::VectorXd& d) -> Eigen::VectorXd {
+        return Log(Exp(phi).transpose() * Exp(phi + Vector3d(d)));
+      },
+      Eigen::VectorXd(Eigen::VectorXd::Zero(3)));
+  EXPECT_LT((J_num - Jr).norm(), 1e-8);
+}
+
+TEST(Projection, NormalisedProjectionJacobianMatchesNumeric) {
+  for (const Vector3d& p : {Vector3d(3.0, -2.0, 150.0), Vector3d(-40.0, 25.0, 60.0),
+                            Vector3d(0.5, 0.2, 1.5)}) {
+    const NormalisedProjection pi = ProjectNormalised(p);
+    EXPECT_NEAR(pi.xn.x(), p.x() / p.z(), 1e-15);
+    EXPECT_NEAR(pi.xn.y(), p.y() / p.z(), 1e-15);
+    const Eigen::MatrixXd J_num = NumericalJacobian(
+        [](const Eigen::VectorXd& q) -> Eigen::VectorXd {
+          return ProjectNormalised(Vector3d(q)).xn;
+        },
+        Eigen::VectorXd(p));
+    EXPECT_LT((J_num - pi.J).norm(), 1e-8 * pi.J.norm()) << p.transpose();
   }
 }
 

@@ -39,6 +39,22 @@ void RequireInRange(double value, double lo, double hi, const std::string& where
   }
 }
 
+void RequireTime(double value, const std::string& where, const char* field) {
+  RequireInRange(value, -kMaxConfigSeconds, kMaxConfigSeconds, where, field);
+}
+
+void RequireDuration(double value, const std::string& where, const char* field) {
+  RequireInRange(value, 0.0, kMaxConfigSeconds, where, field);
+}
+
+void RequirePositiveDuration(double value, const std::string& where, const char* field) {
+  if (!std::isfinite(value) || value <= 0.0 || value > kMaxConfigSeconds) {
+    std::ostringstream need;
+    need << "in (0, " << kMaxConfigSeconds << "] s";
+    Fail(where, field, need.str(), value);
+  }
+}
+
 void RequireFinite(const Eigen::Vector3d& value, const std::string& where, const char* field) {
   for (int i = 0; i < 3; ++i) {
     if (!std::isfinite(value[i])) Fail(where, field, "finite in every component", value[i]);

@@ -8,10 +8,12 @@
 #include <limits>
 #include <unordered_set>
 
+#include "vigil/core/projection.h"
 #include "vigil/core/chi2.h"
 #include "vigil/core/error.h"
 #include "vigil/core/time.h"
 #include "vigil/triangulation/lost.h"
+#include "vigil/core/stats.h"
 
 namespace vigil {
 
@@ -32,19 +34,6 @@ int CloneIndex(const std::deque<PoseClone>& clones, TimeNs t_ns) {
 
 /// A camera-frame point's normalised projection (x/z, y/z) and its Jacobian (math.md 4.2 with
 /// f = 1), shared by the clone rows and the landmark rows.
-struct NormalisedProjection {
-  Vector2d xn;
-  Eigen::Matrix<double, 2, 3> J;
-};
-
-NormalisedProjection Normalise(const Vector3d& p_C) {
-  const double iz = 1.0 / p_C.z();
-  NormalisedProjection out;
-  out.xn = Vector2d(p_C.x() * iz, p_C.y() * iz);
-  out.J << iz, 0.0, -p_C.x() * iz * iz, 0.0, iz, -p_C.y() * iz * iz;
-  return out;
-}
-
 }  // namespace
 
 ProjectedFeature ProjectFeature(const Estimator& est, const Camera& camera,
@@ -61,7 +50,7 @@ ProjectedFeature ProjectFeature(const Estimator& est, const Camera& camera,
     CameraPointJacobians J;
     const Vector3d p_C = CameraFramePoint(camera, c.q_BN.toRotationMatrix(), c.p_NB, p_NF, &J);
     // Normalised projection (x/z, y/z) and its Jacobian (math.md 4.2 with f = 1).
-    const NormalisedProjection pi = Normalise(p_C);
+    const NormalisedProjection pi = ProjectNormalised(p_C);
     const Eigen::Matrix<double, 2, 3>& J_pi = pi.J;
     r.segment<2>(2 * i) = xn[i] - pi.xn;
     const int o = I::Clone(clone_indices[i]);
@@ -99,7 +88,7 @@ LandmarkObservation ObserveLandmark(const Estimator& est, const Camera& camera, 
   CameraPointJacobians J;
   const StateLandmark& l = est.landmarks()[k];
   const Vector3d p_C = CameraFramePoint(camera, est.state().R_BN(), est.state().p_NB, l.p_N, &J);
-  const NormalisedProjection pi = Normalise(p_C);
+  const NormalisedProjection pi = ProjectNormalised(p_C);
   LandmarkObservation obs;
   obs.k = k;
   obs.depth_m = p_C.z();
@@ -108,7 +97,7 @@ LandmarkObservation ObserveLandmark(const Estimator& est, const Camera& camera, 
     CameraPointJacobians J0;
     const Vector3d p_C0 =
         CameraFramePoint(camera, est.state().R_BN(), est.state().p_NB, l.p_N_first, &J0);
-    const NormalisedProjection pi0 = Normalise(p_C0);
+    const NormalisedProjection pi0 = ProjectNormalised(p_C0);
     obs.H_pose << pi0.J * J0.J_pCF_dp, pi0.J * J0.J_pCF_dtheta;
     obs.H_f = pi0.J * J0.J_pCF_pNF;
     return obs;
@@ -221,8 +210,7 @@ double MsckfUpdater::MedianParallax(const Estimator& est, const CameraFrame& fra
     px.push_back((f.xn - b.hnormalized()).norm());
   }
   if (px.empty()) return 0.0;
-  std::nth_element(px.begin(), px.begin() + static_cast<std::ptrdiff_t>(px.size() / 2), px.end());
-  return px[px.size() / 2];
+  return UpperMedian(std::move(px));
 }
 
 std::vector<UpdateReport> MsckfUpdater::ProcessFrame(Estimator& est, const CameraFrame& frame) {

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <limits>
 
+#include "vigil/core/numerical_jacobian.h"
 #include "vigil/core/random.h"
 #include "vigil/core/so3.h"
 
@@ -101,7 +102,13 @@ TEST(Msckf, ProjectedJacobianMatchesNumericDifferentiation) {
   const MatrixXd gram = pf.H_o.transpose() * pf.H_o;
   EXPECT_LT((gram - gram_num).norm(), 1e-5 * gram_num.norm());
   // The residual, too: ‖r_o‖ = ‖Π r‖.
-  EXPECT_NEAR(pf.r_o.norm(), (Pi * residual(-1, z, z, z)).norm(), 1e-8 * pf.r_o.norm());
+  const VectorXd r = residual(-1, z, z, z);
+  EXPECT_NEAR(pf.r_o.norm(), (Pi * r).norm(), 1e-8 * pf.r_o.norm());
+  // Basis-free and sign-sensitive: H_oᵀ r_o = H_xᵀ Π r. The Gram matrix and the norms above
+  // cannot see r_o or H_o with the wrong sign; this (the information vector of the update) can.
+  const VectorXd info_num = H_x.transpose() * Pi * r;
+  EXPECT_LT((pf.H_o.transpose() * pf.r_o - info_num).norm(), 1e-5 * info_num.norm());
+  EXPECT_GT(info_num.norm(), 0.0);
 }
 
 TEST(Msckf, ProjectionRemovesTheFeatureError) {
@@ -204,16 +211,15 @@ TEST(Msckf, LandmarkObservationJacobianMatchesNumericDifferentiation) {
                                           est.landmarks()[0].p_N + df);
     return Vector2d(xn - Vector2d(p_C.x() / p_C.z(), p_C.y() / p_C.z()));
   };
-  const double eps = 1e-6;
   const Vector3d z = Vector3d::Zero();
-  Eigen::Matrix<double, 2, 6> H_pose;
-  Eigen::Matrix<double, 2, 3> H_f;
-  for (int k = 0; k < 3; ++k) {
-    const Vector3d e = eps * Vector3d::Unit(k);
-    H_pose.col(k) = (residual(e, z, z) - residual(-e, z, z)) / (-2 * eps);
-    H_pose.col(3 + k) = (residual(z, e, z) - residual(z, -e, z)) / (-2 * eps);
-    H_f.col(k) = (residual(z, z, e) - residual(z, z, -e)) / (-2 * eps);
-  }
+  // H maps the error (δp, δθ, δp_F) to the predicted measurement: minus the residual's Jacobian.
+  const MatrixXd J = NumericalJacobian(
+      [&](const VectorXd& d) -> VectorXd {
+        return -residual(d.segment<3>(0), d.segment<3>(3), d.segment<3>(6));
+      },
+      VectorXd(VectorXd::Zero(9)));
+  const Eigen::Matrix<double, 2, 6> H_pose = J.leftCols<6>();
+  const Eigen::Matrix<double, 2, 3> H_f = J.rightCols<3>();
   EXPECT_LT((obs.H_pose - H_pose).norm(), 1e-6 * H_pose.norm());
   EXPECT_LT((obs.H_f - H_f).norm(), 1e-6 * H_f.norm());
   EXPECT_LT((obs.r - residual(z, z, z)).norm(), 1e-15);
@@ -250,16 +256,15 @@ TEST(Msckf, FirstEstimateLandmarkJacobianIsTakenAtTheFirstEstimate) {
     const Vector3d p_C = CameraFramePoint(cam, Exp(dtheta) * x.R_BN(), x.p_NB + dp, p_F + df);
     return Vector2d(xn - Vector2d(p_C.x() / p_C.z(), p_C.y() / p_C.z()));
   };
-  const double eps = 1e-6;
   const Vector3d z = Vector3d::Zero();
-  Eigen::Matrix<double, 2, 6> H_pose;
-  Eigen::Matrix<double, 2, 3> H_f;
-  for (int k = 0; k < 3; ++k) {
-    const Vector3d e = eps * Vector3d::Unit(k);
-    H_pose.col(k) = (residual(p_first, e, z, z) - residual(p_first, -e, z, z)) / (-2 * eps);
-    H_pose.col(3 + k) = (residual(p_first, z, e, z) - residual(p_first, z, -e, z)) / (-2 * eps);
-    H_f.col(k) = (residual(p_first, z, z, e) - residual(p_first, z, z, -e)) / (-2 * eps);
-  }
+  // The numerical Jacobian at the first estimate p_first (minus the residual's, as above).
+  const MatrixXd J = NumericalJacobian(
+      [&](const VectorXd& d) -> VectorXd {
+        return -residual(p_first, d.segment<3>(0), d.segment<3>(3), d.segment<3>(6));
+      },
+      VectorXd(VectorXd::Zero(9)));
+  const Eigen::Matrix<double, 2, 6> H_pose = J.leftCols<6>();
+  const Eigen::Matrix<double, 2, 3> H_f = J.rightCols<3>();
   EXPECT_LT((fej.H_pose - H_pose).norm(), 1e-6 * H_pose.norm());
   EXPECT_LT((fej.H_f - H_f).norm(), 1e-6 * H_f.norm());
   EXPECT_GT((cur.H_f - fej.H_f).norm(), 1e-3 * H_f.norm());  // not the current-point Jacobian

@@ -28,13 +28,9 @@ void EstimatorOptions::Validate(const std::string& where) const {
   gps.Validate(where + ".gps");
   RequireInRange(max_clones, 0, 200, where, "max_clones");
   visual.Validate(where + ".visual");
-  if (visual.mode == "msckf" && max_clones < visual.min_clones_per_feature) {
+  if (visual.mode == VisualMode::kMsckf && max_clones < visual.min_clones_per_feature) {
     throw InputError(where + ".max_clones: the MSCKF needs at least visual.min_clones_per_feature (" +
                      std::to_string(visual.min_clones_per_feature) + ") clones");
-  }
-  if (velocity_error != "world" && velocity_error != "body") {
-    throw InputError(where + ".velocity_error: must be 'world' or 'body', got '" +
-                     velocity_error + "'");
   }
 }
 
@@ -43,11 +39,12 @@ void EstimatorOptions::Validate(const std::string& where) const {
 namespace vigil {
 
 void VisualOptions::Validate(const std::string& where) const {
-  if (mode != "none" && mode != "msckf" && mode != "paper") {
-    throw InputError(where + ".mode: must be none, msckf or paper, got '" + mode + "'");
+  if (mode == VisualMode::kPaper && lost.reprojection_probability != 1.0) {
+    throw InputError(where + ".lost.reprojection_probability: paper mode tests reprojection with " +
+                     where + ".paper_reprojection_probability; leave this at 1");
   }
   RequirePositive(keyframe_distance_m, where, "keyframe_distance_m");
-  RequireNonNegative(keyframe_max_interval_s, where, "keyframe_max_interval_s");
+  RequireDuration(keyframe_max_interval_s, where, "keyframe_max_interval_s");
   RequireNonNegative(keyframe_parallax, where, "keyframe_parallax");
   RequireInRange(min_clones_per_feature, 2, 1000, where, "min_clones_per_feature");
   RequireInRange(gate_probability, 0.5, 1.0, where, "gate_probability");

@@ -55,11 +55,10 @@ struct EstimatorOptions {
   GpsUpdateOptions gps;
   int max_clones = 12;   ///< sliding-window size N of pose clones (math.md §6.4)
   VisualOptions visual;
-  std::string velocity_error = "world";  ///< "world" (δv_N) | "body" (δv_b, math.md §3.1); state.h
+  /// world (δv_N) | body (δv_b, math.md §3.1); state.h
+  VelocityErrorFrame velocity_error = VelocityErrorFrame::kWorld;
 
-  VelocityErrorFrame velocity_error_frame() const {
-    return velocity_error == "body" ? VelocityErrorFrame::kBody : VelocityErrorFrame::kWorld;
-  }
+  VelocityErrorFrame velocity_error_frame() const { return velocity_error; }
 
   template <class V>
   void Visit(V& v) {

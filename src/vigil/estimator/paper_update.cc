@@ -3,6 +3,7 @@
 #include <chrono>
 #include <limits>
 
+#include "vigil/core/projection.h"
 #include "vigil/core/chi2.h"
 #include "vigil/core/error.h"
 #include "vigil/core/time.h"
@@ -58,14 +59,13 @@ std::vector<UpdateReport> PaperUpdater::ProcessFrame(Estimator& est, const Camer
       ++stats_.features_rejected_triangulation;
       continue;
     }
-    const double iz = 1.0 / p_C.z();
-    Eigen::Matrix<double, 2, 3> J_pi;
-    J_pi << iz, 0.0, -p_C.x() * iz * iz, 0.0, iz, -p_C.y() * iz * iz;
+    const NormalisedProjection pi = ProjectNormalised(p_C);
+    const Eigen::Matrix<double, 2, 3>& J_pi = pi.J;
     Eigen::Matrix<double, 2, Eigen::Dynamic> H = Eigen::MatrixXd::Zero(2, n);
     H.block<2, 3>(0, I::kP) = J_pi * J.J_pCF_dp;
     H.block<2, 3>(0, I::kTheta) = J_pi * J.J_pCF_dtheta;
     const Eigen::Matrix<double, 2, 3> H_f = J_pi * J.J_pCF_pNF;
-    const Vector2d r = f.xn - Vector2d(p_C.x() * iz, p_C.y() * iz);
+    const Vector2d r = f.xn - pi.xn;
     // math.md §6.2 A: S = H P Hᵀ + H_f P_f H_fᵀ + σ² I.
     Eigen::Matrix2d R = H_f * tri.P * H_f.transpose();
     R.diagonal().array() += sigma2;

@@ -8,6 +8,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include "vigil/core/enum_names.h"
 #include "vigil/core/time.h"
 
 namespace vigil {
@@ -19,6 +20,9 @@ namespace vigil {
 /// GPS-aided filter gains spurious yaw information on straight legs (docs/estimator.md measures
 /// it); the world form does not, and is the default.
 enum class VelocityErrorFrame { kWorld, kBody };
+constexpr std::array<EnumName<VelocityErrorFrame>, 2> EnumNames(VelocityErrorFrame) {
+  return {{{VelocityErrorFrame::kWorld, "world"}, {VelocityErrorFrame::kBody, "body"}}};
+}
 
 /// Named offsets into the error state and its covariance (style.md §2: no bare literals).
 struct ErrorIndex {

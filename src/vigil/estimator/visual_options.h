@@ -4,12 +4,20 @@
 
 #include <string>
 
+#include "vigil/core/enum_names.h"
 #include "vigil/triangulation/lost.h"
 
 namespace vigil {
 
+/// The visual update: none (inertial + GPS only), msckf (math.md §6.3-6.4) or paper (the
+/// paper's update, math.md §6.2 A).
+enum class VisualMode { kNone, kMsckf, kPaper };
+constexpr std::array<EnumName<VisualMode>, 3> EnumNames(VisualMode) {
+  return {{{VisualMode::kNone, "none"}, {VisualMode::kMsckf, "msckf"}, {VisualMode::kPaper, "paper"}}};
+}
+
 struct VisualOptions {
-  std::string mode = "msckf";  ///< none | msckf | paper
+  VisualMode mode = VisualMode::kMsckf;  ///< none | msckf | paper
   /// A pose clone is taken when the body has moved this far since the last one (math.md §6.3:
   /// keyframes by distance, so that the window of clones spans 100–200 m of baseline). With the
   /// default 12-clone window: 150 m. Measured (docs/benchmarks.md): 7.5 m × 20 clones drifts a
@@ -54,18 +62,10 @@ struct VisualOptions {
   /// paper: LOST's reprojection test on each landmark (it has no other outlier check on the
   /// landmark itself; without it the paper update diverged on every seed).
   double paper_reprojection_probability = 0.999;
-  /// LOST options. recursive_weights (paper mode only) defaults to the O(1) frozen weights,
-  /// which gave the same drift as "stats" at 1/17 of the cost on straight_level. LOST's own
-  /// reprojection test is off: it takes the clone poses as exact, and while the attitude still
-  /// carried the initial gyro-bias error it rejected every feature in 4 of 20 straight_level
-  /// seeds, locking the filter out of vision for the whole flight; the MSCKF's χ²(2M − 3) gate
-  /// (and the paper mode's χ²₂ gate) test the same residual with the state covariance included.
-  LostOptions lost = [] {
-    LostOptions o;
-    o.recursive_weights = "frozen";
-    o.reprojection_probability = 1.0;
-    return o;
-  }();
+  /// LOST options, with LOST's own defaults (triangulation/lost.h). recursive_weights is used
+  /// by paper mode only; in paper mode the reprojection test is paper_reprojection_probability
+  /// (Validate refuses a lost.reprojection_probability set beside it).
+  LostOptions lost;
 
   template <class V>
   void Visit(V& v) {

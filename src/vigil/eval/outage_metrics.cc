@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "vigil/core/error.h"
+#include "vigil/core/validate.h"
 
 namespace vigil {
 namespace {
@@ -44,6 +45,10 @@ std::vector<GpsOutage> ParseGpsOutages(const std::string& spec, const std::strin
                 ParseNumber(item.substr(colon + 1), key, item)};
     if (o.start_s < 0.0) throw InputError(key + ": '" + item + "': start must be >= 0 s");
     if (o.length_s <= 0.0) throw InputError(key + ": '" + item + "': length must be > 0 s");
+    if (o.start_s + o.length_s > kMaxConfigSeconds) {
+      throw InputError(key + ": '" + item + "': ends after " + std::to_string(kMaxConfigSeconds) +
+                       " s");
+    }
     if (!out.empty() && o.start_s < out.back().start_s + out.back().length_s) {
       throw InputError(key + ": '" + item +
                        "' starts before the previous outage ends (give them in time order, "

@@ -105,8 +105,8 @@ TEST(GpsOutages, MaskedOnASimulatedFlight) {
   config.sim.scenario = "straight_level";
   config.sim.trajectory.duration_s = 90.0;
   config.sim.gps.available_until_s = -1.0;  // the whole flight
-  config.estimator.visual.mode = "none";
-  config.integrity.mode = "none";
+  config.estimator.visual.mode = VisualMode::kNone;
+  config.integrity.mode = IntegrityMode::kNone;
   config.run.gps_outages = "40:30";
   const RunRecord rec = RunScenario(config, 101);
   ASSERT_EQ(rec.outage.e2d_max_m.size(), 1u);

@@ -3,13 +3,13 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <numbers>
 
 #include "vigil/core/chi2.h"
 #include "vigil/core/error.h"
 #include "vigil/eval/metrics.h"
 #include "vigil/eval/svg_plot.h"
+#include "vigil/core/units.h"
 
 namespace vigil {
 namespace {
@@ -23,7 +23,6 @@ using svg::Series;
 using svg::Style;
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-constexpr double kRadToDeg = 180.0 / std::numbers::pi;
 const char* const kTruthColor = "#000000";
 const char* const kReferenceColor = "#555555";
 
@@ -970,16 +969,6 @@ std::string BuildReportHtml(const std::vector<RunRecord>& runs, const ReportOpti
   }
   h += "</body></html>\n";
   return h;
-}
-
-void WriteReport(const std::vector<RunRecord>& runs, const ReportOptions& options,
-                 const std::string& html_path) {
-  const std::string html = BuildReportHtml(runs, options);
-  std::ofstream out(html_path, std::ios::binary | std::ios::trunc);
-  if (!out) throw InputError("report: cannot open '" + html_path + "' for writing");
-  out.write(html.data(), static_cast<std::streamsize>(html.size()));
-  out.close();
-  if (!out) throw InputError("report: could not write '" + html_path + "'");
 }
 
 }  // namespace vigil

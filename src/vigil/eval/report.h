@@ -3,6 +3,7 @@
 // the drift against distance flown next to the paper's figure, per-axis errors with ±3σ bounds,
 // NEES/NIS consistency against χ² bounds, bias estimates against truth, every metric and the
 // resolved configuration. Several runs overlay; many seeds of one scenario collapse into a band.
+// The page is built as a string; io/report_file.h writes it to a file.
 #pragma once
 
 #include <limits>
@@ -47,9 +48,5 @@ double PaperDriftPct(const std::string& scenario);
 /// estimate or updates still give a complete page whose empty plots say so. Throws InputError
 /// for invalid options or a truth that is not time-ordered.
 std::string BuildReportHtml(const std::vector<RunRecord>& runs, const ReportOptions& options);
-
-/// Builds the page and writes it to `html_path`; throws InputError when it cannot be written.
-void WriteReport(const std::vector<RunRecord>& runs, const ReportOptions& options,
-                 const std::string& html_path);
 
 }  // namespace vigil

@@ -246,10 +246,6 @@ TEST(Report, OneHourFlightStaysUnderFiveMegabytes) {
   EXPECT_LT(seconds, 5.0);  // the target is < 1 s; loose because timing on a shared machine varies
 }
 
-TEST(Report, WriteReportThrowsInputErrorForAnUnwritablePath) {
-  EXPECT_THROW(WriteReport({}, ReportOptions{}, "/nonexistent-vigil-dir/report.html"), InputError);
-}
-
 TEST(Report, ValidateNamesTheBadField) {
   ReportOptions o;
   o.max_points_per_series = 3;

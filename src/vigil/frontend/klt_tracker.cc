@@ -11,6 +11,8 @@
 
 #include "vigil/core/error.h"
 #include "vigil/core/validate.h"
+#include "vigil/core/units.h"
+#include "vigil/core/stats.h"
 
 namespace vigil {
 namespace {
@@ -23,18 +25,15 @@ std::string DescribeType(int type) {
   return os.str();
 }
 
-int OpenCvMethod(const std::string& name) {
-  if (name == "lmeds") return cv::LMEDS;
-  if (name == "usac") return cv::USAC_DEFAULT;
+int OpenCvMethod(RansacMethod method) {
+  switch (method) {
+    case RansacMethod::kLmeds: return cv::LMEDS;
+    case RansacMethod::kUsac: return cv::USAC_DEFAULT;
+    case RansacMethod::kRansac: break;
+  }
   return cv::RANSAC;
 }
 
-double Median(std::vector<double> v) {
-  VIGIL_CHECK(!v.empty(), "median of an empty set");
-  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
-  std::nth_element(v.begin(), mid, v.end());
-  return *mid;
-}
 
 }  // namespace
 
@@ -67,7 +66,7 @@ std::vector<int> CorruptPoints(double fraction, double min_px, double max_px, Rn
   if (displacements) displacements->clear();
   for (int i : chosen) {
     const double length = rng.Uniform(min_px, max_px);
-    const double angle = rng.Uniform(0.0, 2.0 * M_PI);
+    const double angle = rng.Uniform(0.0, 2.0 * kPi);
     const Eigen::Vector2d d(length * std::cos(angle), length * std::sin(angle));
     points[static_cast<std::size_t>(i)].x += static_cast<float>(d.x());
     points[static_cast<std::size_t>(i)].y += static_cast<float>(d.y());
@@ -209,7 +208,7 @@ void KltFrontEnd::TrackIntoCurrent(const std::optional<Eigen::Matrix3d>& R_C1C0)
     }
   };
   const bool corrupting = options_.corrupt_fraction > 0.0;
-  if (corrupting && options_.corrupt_stage == "tracking") corrupt();
+  if (corrupting && options_.corrupt_stage == CorruptStage::kTracking) corrupt();
 
   // Forward-backward check: track the new positions back into the previous frame, starting from
   // where the features were.
@@ -234,7 +233,7 @@ void KltFrontEnd::TrackIntoCurrent(const std::optional<Eigen::Matrix3d>& R_C1C0)
       }
     }
   }
-  if (corrupting && options_.corrupt_stage == "geometry") corrupt();
+  if (corrupting && options_.corrupt_stage == CorruptStage::kGeometry) corrupt();
 
   std::vector<Eigen::Vector2d> xn(n);
   for (std::size_t i = 0; i < n; ++i) {
@@ -252,7 +251,7 @@ void KltFrontEnd::TrackIntoCurrent(const std::optional<Eigen::Matrix3d>& R_C1C0)
   report_.geometry_tested = static_cast<int>(idx.size());
   report_.geometry_inliers = static_cast<int>(idx.size());
   bool unverified = false;
-  if (options_.geometric_model == "none") {
+  if (options_.geometric_model == GeometricModel::kNone) {
     report_.geometry = GeometryCheck::kNone;
   } else if (static_cast<int>(idx.size()) < options_.ransac_min_points) {
     report_.geometry = GeometryCheck::kTooFewPoints;
@@ -267,7 +266,7 @@ void KltFrontEnd::TrackIntoCurrent(const std::optional<Eigen::Matrix3d>& R_C1C0)
       x0[j] = cv::Point2d(tracks_[i].xn.x(), tracks_[i].xn.y());
       x1[j] = cv::Point2d(xn[i].x(), xn[i].y());
     }
-    report_.median_parallax_px = Median(parallax);
+    report_.median_parallax_px = UpperMedian(parallax);
     const double f = 0.5 * (camera_.fx() + camera_.fy());
     const double thr_n = options_.ransac_threshold_px / f;  // px -> normalised units
     const int method = OpenCvMethod(options_.ransac_method);
@@ -288,7 +287,7 @@ void KltFrontEnd::TrackIntoCurrent(const std::optional<Eigen::Matrix3d>& R_C1C0)
       ok = homography(inlier);
     } else {
       cv::Mat model;
-      if (options_.geometric_model == "essential") {
+      if (options_.geometric_model == GeometricModel::kEssential) {
         report_.geometry = GeometryCheck::kEssential;
         model = cv::findEssentialMat(x0, x1, cv::Mat::eye(3, 3, CV_64F), method,
                                      options_.ransac_confidence, thr_n,

@@ -17,7 +17,7 @@
 
 #include "vigil/core/random.h"
 #include "vigil/core/time.h"
-#include "vigil/frontend/frontend_options.h"
+#include "vigil/vision_options/frontend_options.h"
 #include "vigil/sensors/camera.h"
 #include "vigil/sensors/types.h"
 

@@ -10,6 +10,7 @@
 
 #include "vigil/core/error.h"
 #include "vigil/frontend/test_scene.h"
+#include "vigil/core/units.h"
 
 namespace vigil {
 namespace {
@@ -66,9 +67,6 @@ TEST(FrontEndOptions, ValidateNamesTheField) {
   b.window_size_px = 20;
   EXPECT_NE(message(b).find("frontend.window_size_px"), std::string::npos) << message(b);
   b = o;
-  b.geometric_model = "affine";
-  EXPECT_NE(message(b).find("frontend.geometric_model"), std::string::npos) << message(b);
-  b = o;
   b.ransac_confidence = 1.0;
   EXPECT_NE(message(b).find("frontend.ransac_confidence"), std::string::npos) << message(b);
   b = o;
@@ -78,7 +76,7 @@ TEST(FrontEndOptions, ValidateNamesTheField) {
   b.corrupt_max_px = 1.0;
   EXPECT_NE(message(b).find("frontend.corrupt_max_px"), std::string::npos) << message(b);
   b = o;
-  b.geometric_model = "fundamental";
+  b.geometric_model = GeometricModel::kFundamental;
   b.ransac_min_points = 5;
   EXPECT_NE(message(b).find("frontend.ransac_min_points"), std::string::npos) << message(b);
   EXPECT_THROW(KltFrontEnd(b, Camera(CameraOptions{})), InputError);
@@ -122,7 +120,7 @@ TEST(KltFrontEnd, TracksFollowKnownMotionWithRotationPrior) { ExpectTracksFollow
 TEST(KltFrontEnd, RotationPriorTracksLargeRotation) {
   const GroundScene scene = DefaultScene();
   CameraPose p0, p1;
-  p1.R_CN = NadirAttitude(0.0, 0.0, 4.0 * M_PI / 180.0);
+  p1.R_CN = NadirAttitude(0.0, 0.0, 4.0 * kDegToRad);
   p1.c_N = Eigen::Vector3d(kStep_m, 0.0, -kHeight_m);
   const cv::Mat i0 = scene.Render(p0), i1 = scene.Render(p1);
   FrontEndOptions o;
@@ -208,7 +206,7 @@ TEST(KltFrontEnd, ForwardBackwardRejectsInjectedBadTracks) {
   const GroundScene scene = DefaultScene();
   FrontEndOptions o;
   o.corrupt_fraction = 0.1;
-  o.corrupt_stage = "tracking";  // displaced after the forward LK, before the backward check
+  o.corrupt_stage = CorruptStage::kTracking;  // displaced after the forward LK, before the backward check
   o.corrupt_min_px = 3.0;
   o.corrupt_max_px = 15.0;
   KltFrontEnd fe(o, scene.camera());
@@ -240,7 +238,7 @@ CorruptionResult RunCorruption(bool select_planar_model, GeometryCheck expected)
   FrontEndOptions o;
   o.select_planar_model = select_planar_model;
   o.corrupt_fraction = 0.1;
-  o.corrupt_stage = "geometry";  // displaced after the forward-backward check
+  o.corrupt_stage = CorruptStage::kGeometry;  // displaced after the forward-backward check
   o.corrupt_min_px = 3.0;
   o.corrupt_max_px = 15.0;
   KltFrontEnd fe(o, scene.camera());
@@ -278,12 +276,16 @@ TEST(KltFrontEnd, RansacRejectsCorruptedTracksAndKeepsInliers) {
 }
 
 // Essential matrix only: over a plane a second E (epipole at the image centre) fits the ground
-// as well as the true one, and displacements along its epipolar lines pass. The figure is
-// reported; the clean tracks must still be kept.
-TEST(KltFrontEnd, EssentialOnlyCorruptionFigure) {
+// as well as the true one, and displacements along its epipolar lines pass, so fewer corrupted
+// tracks are caught than with the homography (all). The clean tracks must still be kept
+// (RunCorruption), and most corrupted ones still go: 74 % on this fixed scene when the bound
+// was set; below half would mean the essential check has lost its power.
+TEST(KltFrontEnd, EssentialOnlyRejectsMostCorruptedTracks) {
   const CorruptionResult r = RunCorruption(false, GeometryCheck::kEssential);
-  ::testing::Test::RecordProperty("essential_only_rejected_fraction",
-                                  std::to_string(static_cast<double>(r.rejected) / r.corrupted));
+  const double fraction = static_cast<double>(r.rejected) / r.corrupted;
+  ::testing::Test::RecordProperty("essential_only_rejected_fraction", std::to_string(fraction));
+  EXPECT_GT(fraction, 0.5);
+  EXPECT_LE(r.rejected, r.corrupted);
 }
 
 // A patch of another texture slides across the image against the scene's motion: it is tracked

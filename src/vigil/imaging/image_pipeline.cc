@@ -195,14 +195,14 @@ ImagePipelineStats TrackImageFolder(Dataset& data, const ImagePipelineOptions& o
   return tracker.Finish(data);
 }
 
-std::string ResolveImageSource(const ImagePipelineOptions& options, const std::string& dataset_dir,
+ImageSource ResolveImageSource(const ImagePipelineOptions& options, const std::string& dataset_dir,
                                bool dataset_has_frames) {
-  if (options.source != "auto") return options.source;
-  if (dataset_dir.empty() || dataset_has_frames) return "none";
+  if (options.source != ImageSource::kAuto) return options.source;
+  if (dataset_dir.empty() || dataset_has_frames) return ImageSource::kNone;
   std::error_code ec;
   const fs::path cam_dir =
       options.folder.empty() ? CameraFolderOf(dataset_dir) : fs::path(options.folder);
-  return fs::is_regular_file(cam_dir / "data.csv", ec) ? "folder" : "none";
+  return fs::is_regular_file(cam_dir / "data.csv", ec) ? ImageSource::kFolder : ImageSource::kNone;
 }
 
 ImageRun RunScenarioWithImages(const Config& config, std::uint64_t seed,
@@ -212,13 +212,13 @@ ImageRun RunScenarioWithImages(const Config& config, std::uint64_t seed,
   seeded.run.seed = seed;
   seeded.Validate();
   seeded.images.source = ResolveImageSource(seeded.images, "", false);
-  const std::string& source = seeded.images.source;
-  if (source == "folder") {
+  const ImageSource source = seeded.images.source;
+  if (source == ImageSource::kFolder) {
     throw InputError("images.source: folder needs a dataset (--dataset); a simulated scenario "
                      "has images only with images.source = render");
   }
   ImageRun run;
-  if (source == "none") {
+  if (source == ImageSource::kNone) {
     run.record = RunScenario(seeded, seed, file_poses, Stage(progress, 0.0, 1.0));
     run.realtime_factor = run.record.metrics.realtime_factor;
     return run;
@@ -237,15 +237,15 @@ ImageRun RunScenarioWithImages(const Config& config, std::uint64_t seed,
 ImageRun RunDatasetWithImages(Dataset data, const Config& config, const std::string& dataset_dir,
                               const ProgressFn& progress) {
   config.Validate();
-  const std::string source = ResolveImageSource(config.images, dataset_dir, !data.frames.empty());
+  const ImageSource source = ResolveImageSource(config.images, dataset_dir, !data.frames.empty());
   ImageRun run;
-  if (source == "none") {
+  if (source == ImageSource::kNone) {
     run.record = RunFilter(data, config, progress);
     run.realtime_factor = run.record.metrics.realtime_factor;
     return run;
   }
   ImagePipelineStats stats;
-  if (source == "folder") {
+  if (source == ImageSource::kFolder) {
     const std::string cam_dir = config.images.folder.empty()
                                     ? CameraFolderOf(dataset_dir).string()
                                     : config.images.folder;

@@ -13,7 +13,7 @@
 
 #include "vigil/eval/run_record.h"
 #include "vigil/frontend/klt_tracker.h"
-#include "vigil/imaging/image_pipeline_options.h"
+#include "vigil/vision_options/image_pipeline_options.h"
 #include "vigil/pipeline/config.h"
 #include "vigil/pipeline/run.h"
 #include "vigil/sensors/types.h"
@@ -66,7 +66,7 @@ ImagePipelineStats TrackImageFolder(Dataset& data, const ImagePipelineOptions& o
 /// options.source with "auto" resolved: "folder" when `dataset_dir` (empty: a simulated flight)
 /// has camera images (mav0/cam0/data.csv, or options.folder) and the dataset has no frames of its
 /// own (`dataset_has_frames`: e.g. cam0/features.csv), else "none". Other values unchanged.
-std::string ResolveImageSource(const ImagePipelineOptions& options, const std::string& dataset_dir,
+ImageSource ResolveImageSource(const ImagePipelineOptions& options, const std::string& dataset_dir,
                                bool dataset_has_frames);
 
 /// A run on frames made by the image pipeline.

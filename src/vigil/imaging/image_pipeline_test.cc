@@ -57,8 +57,8 @@ Dataset Flight(const std::string& scenario, double duration_s, bool noise_free =
 /// The procedural texture keeps these tests independent of the shared data.
 ImagePipelineOptions Procedural() {
   ImagePipelineOptions o;
-  o.source = "render";
-  o.render.texture.texture = "procedural";
+  o.source = ImageSource::kRender;
+  o.render.texture.texture = TextureSource::kProcedural;
   return o;
 }
 
@@ -234,10 +234,8 @@ TEST_F(ImageFolderRun, MissingUnreadableOrMisSizedImagesAreNamed) {
 
 TEST(RunScenarioWithImages, FolderSourceNeedsADataset) {
   Config config;
-  config.images.source = "folder";
+  config.images.source = ImageSource::kFolder;
   EXPECT_TRUE(Contains(MessageOf([&] { RunScenarioWithImages(config, 1); }), "images.source"));
-  config.images.source = "camera";
-  EXPECT_TRUE(Contains(MessageOf([&] { config.Validate(); }), "images.source"));
 }
 
 }  // namespace

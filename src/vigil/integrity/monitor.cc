@@ -14,10 +14,6 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-std::string Field(const std::string& where, const char* field) {
-  return where.empty() ? std::string(field) : where + "." + field;
-}
-
 void RequireProbability(double alpha, const std::string& where, const char* field) {
   RequirePositive(alpha, where, field);
   RequireInRange(alpha, 0.0, 0.5, where, field);
@@ -33,7 +29,7 @@ std::string Join(const std::vector<std::string>& tokens) {
 
 void BaselineGateOptions::Validate(const std::string& where) const {
   RequirePositive(gate_sigma, where, "gate_sigma");
-  RequireNonNegative(reset_after_s, where, "reset_after_s");
+  RequireDuration(reset_after_s, where, "reset_after_s");
 }
 
 void IntegrityOptions::Validate(const std::string& where) const {
@@ -41,20 +37,20 @@ void IntegrityOptions::Validate(const std::string& where) const {
   RequireProbability(t1_gate_alpha, where, "t1_gate_alpha");
   if (t1_alpha > t1_gate_alpha) {
     std::ostringstream os;
-    os << Field(where, "t1_alpha") << ": must not exceed t1_gate_alpha = " << t1_gate_alpha
+    os << FieldName(where, "t1_alpha") << ": must not exceed t1_gate_alpha = " << t1_gate_alpha
        << " (the spoofing threshold lies above the fusion gate), got " << t1_alpha;
     throw InputError(os.str());
   }
   RequireProbability(t2_alpha, where, "t2_alpha");
   RequireInRange(t2_of, 1, 16, where, "t2_of");
   RequireInRange(t2_votes, 1, t2_of, where, "t2_votes");
-  RequirePositive(window_s, where, "window_s");
-  RequireNonNegative(gps_correlation_time_s, where, "gps_correlation_time_s");
+  RequirePositiveDuration(window_s, where, "window_s");
+  RequireDuration(gps_correlation_time_s, where, "gps_correlation_time_s");
   RequirePositive(cusum_shift_sigma, where, "cusum_shift_sigma");
   const double floor = SiegmundArl(0.0, 0.5 * cusum_shift_sigma, 0.0);
   if (!std::isfinite(cusum_arl0_samples) || cusum_arl0_samples <= floor) {
     std::ostringstream os;
-    os << Field(where, "cusum_arl0_samples") << ": must be finite and > " << floor
+    os << FieldName(where, "cusum_arl0_samples") << ": must be finite and > " << floor
        << " (the run length of h = 0 at this shift), got " << cusum_arl0_samples;
     throw InputError(os.str());
   }
@@ -63,11 +59,11 @@ void IntegrityOptions::Validate(const std::string& where) const {
   RequirePositive(max_sigma_m, where, "max_sigma_m");
   if (max_sigma_m <= min_sigma_m) {
     std::ostringstream os;
-    os << Field(where, "max_sigma_m") << ": must exceed min_sigma_m = " << min_sigma_m
+    os << FieldName(where, "max_sigma_m") << ": must exceed min_sigma_m = " << min_sigma_m
        << ", got " << max_sigma_m;
     throw InputError(os.str());
   }
-  baseline.Validate(Field(where, "baseline"));
+  baseline.Validate(FieldName(where, "baseline"));
 }
 
 const char* ToString(IntegrityState state) {

@@ -10,9 +10,11 @@
 #include <cstdint>
 #include <fstream>
 #include <limits>
+#include <optional>
 #include <sstream>
 #include <type_traits>
 
+#include "vigil/core/enum_names.h"
 #include "vigil/core/error.h"
 #include "vigil/io/io_util.h"
 
@@ -113,6 +115,21 @@ void Read(const YAML::Node& node, const Where& at, const std::string& key, std::
     throw InputError(at.Text() + ": " + key + ": expected a string, got " +
                      (node.IsSequence() ? "a sequence" : "a mapping"));
   }
+}
+
+template <NamedEnum E>
+void Read(const YAML::Node& node, const Where& at, const std::string& key, E& field) {
+  const std::optional<E> value =
+      node.IsScalar() ? EnumFromString<E>(node.Scalar()) : std::optional<E>();
+  if (!value) {
+    const std::string got = node.IsScalar()     ? "'" + node.Scalar() + "'"
+                            : node.IsNull()     ? std::string("nothing")
+                            : node.IsSequence() ? std::string("a sequence")
+                                                : std::string("a mapping");
+    throw InputError(at.Text() + ": " + key + ": expected one of " + EnumChoices<E>() + ", got " +
+                     got);
+  }
+  field = *value;
 }
 
 void Read(const YAML::Node& node, const Where& at, const std::string& key,
@@ -289,6 +306,10 @@ std::string ScalarText(int x) { return std::to_string(x); }
 std::string ScalarText(std::uint64_t x) { return std::to_string(x); }
 std::string ScalarText(bool x) { return x ? "true" : "false"; }
 std::string ScalarText(const std::string& x) { return QuoteYaml(x); }
+template <NamedEnum E>
+std::string ScalarText(E x) {
+  return std::string(ToString(x));
+}
 std::string ScalarText(const Eigen::Vector3d& x) {
   return "[" + YamlNumber(x[0]) + ", " + YamlNumber(x[1]) + ", " + YamlNumber(x[2]) + "]";
 }

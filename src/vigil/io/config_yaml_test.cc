@@ -1,4 +1,5 @@
 #include "vigil/io/config_yaml.h"
+#include "vigil/core/enum_names.h"
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>
@@ -31,6 +32,8 @@ class Flatten {
       out_[path] = fmt::format("{:a} {:a} {:a}", field[0], field[1], field[2]);
     } else if constexpr (std::is_same_v<T, double>) {
       out_[path] = fmt::format("{:a}", field);
+    } else if constexpr (std::is_enum_v<T>) {
+      out_[path] = std::string(ToString(field));
     } else {
       out_[path] = fmt::format("{}", field);
     }
@@ -166,6 +169,47 @@ TEST(ConfigYaml, MistypedValuesInSetAreRejected) {
                        "estimator.initial: expected a mapping"));
   EXPECT_TRUE(Contains(MessageOf([] { LoadConfig({}, {"estimator.initial.p_m"}); }),
                        "--set 'estimator.initial.p_m': expected key=value"));
+}
+
+// Every mode-like option is an enum read as one of its words: an unknown word is refused with
+// the key, the word and the choices; each word reads back to its own value.
+TEST(ConfigYaml, ModeWordsAreReadAsEnumsAndUnknownWordsAreRefusedWithTheChoices) {
+  const std::vector<std::pair<std::string, std::string>> keys = {
+      {"estimator.visual.mode", EnumChoices<VisualMode>()},
+      {"estimator.velocity_error", EnumChoices<VelocityErrorFrame>()},
+      {"integrity.mode", EnumChoices<IntegrityMode>()},
+      {"navigator.init.mode", EnumChoices<NavInitMode>()},
+      {"navigator.zupt.mode", EnumChoices<ZuptMode>()},
+      {"run.init_source", EnumChoices<RunInitSource>()},
+      {"images.source", EnumChoices<ImageSource>()},
+      {"sim.gps.attack.type", EnumChoices<GpsAttackType>()}};
+  for (const auto& [key, choices] : keys) {
+    const std::string message = MessageOf([&] { LoadConfig({}, {key + "=sometimes"}); });
+    EXPECT_TRUE(Contains(message, key + ": expected one of " + choices + ", got 'sometimes'"))
+        << message;
+  }
+  EXPECT_EQ(LoadConfig({}, {"estimator.visual.mode=paper"}).estimator.visual.mode,
+            VisualMode::kPaper);
+  EXPECT_EQ(LoadConfig({}, {"integrity.mode=baseline"}).integrity.mode, IntegrityMode::kBaseline);
+  EXPECT_EQ(LoadConfig({}, {"navigator.zupt.mode=static_start"}).navigator.zupt.mode,
+            ZuptMode::kStaticStart);
+  EXPECT_EQ(LoadConfig({}, {"sim.gps.attack.type=meaconing"}).sim.gps.attack.type,
+            GpsAttackType::kMeaconing);
+  EXPECT_EQ(EnumChoices<GpsAttackType>(),
+            "none | jump | ramp | freeze | meaconing | tracking | jamming");
+}
+
+// Times convert to integer nanoseconds: a time option beyond kMaxConfigSeconds is refused by
+// its key instead of overflowing in FromSeconds.
+TEST(ConfigYaml, HugeTimesAreRefusedNamingTheKey) {
+  for (const char* key : {"sim.trajectory.duration_s", "run.duration_s", "navigator.gps_timeout_s",
+                          "navigator.init.static_s", "integrity.readmit_window_s",
+                          "sim.gps.attack.start_s", "sim.gps.available_until_s"}) {
+    const std::string message = MessageOf([&] { LoadConfig({}, {std::string(key) + "=1e300"}); });
+    EXPECT_TRUE(Contains(message, key)) << key << ": " << message;
+  }
+  const std::string outage = MessageOf([] { LoadConfig({}, {"run.gps_outages=1e300:60"}); });
+  EXPECT_TRUE(Contains(outage, "run.gps_outages")) << outage;
 }
 
 TEST(ConfigYaml, EmptyValueIsReportedAtItsKeyLine) {

@@ -375,7 +375,7 @@ TEST(AslDataset, SimulatedGpsIsWrittenGeodeticallyAndReadBackIntoN) {
   sim.trajectory.duration_s = 20.0;
   sim.gps.available_until_s = -1.0;
   sim.gps.report_velocity = true;
-  sim.gps.attack.type = "jump";
+  sim.gps.attack.type = GpsAttackType::kJump;
   sim.gps.attack.start_s = 10.0;
   Dataset d = Simulate(sim, 101);
   ASSERT_TRUE(d.geo_origin.has_value());

@@ -25,8 +25,8 @@ TEST(ScenarioPresets, CityImagesIsTheTenSecondNorthWestImageRunWithoutGpsOrBiase
   EXPECT_EQ(c.sim.imu.initial_beta_a, Eigen::Vector3d::Zero());
   EXPECT_EQ(c.sim.imu.initial_beta_w, Eigen::Vector3d::Zero());
   EXPECT_EQ(c.sim.gps.available_until_s, 0.0);
-  EXPECT_EQ(c.images.source, "render");
-  EXPECT_EQ(c.images.render.world, "city");
+  EXPECT_EQ(c.images.source, ImageSource::kRender);
+  EXPECT_EQ(c.images.render.world, RenderWorld::kCity);
   EXPECT_FALSE(c.images.frontend.select_planar_model);  // the city is not a plane
   EXPECT_FALSE(c.run.perturb_initial_state);
 }
@@ -37,7 +37,7 @@ TEST(ScenarioPresets, LongVariantFlies120SecondsWithThe30SecondGpsPhase) {
   const Config c = Resolve(*preset);
   EXPECT_EQ(c.sim.trajectory.duration_s, 120.0);
   EXPECT_EQ(c.sim.gps.available_until_s, 30.0);
-  EXPECT_EQ(c.images.render.world, "city");
+  EXPECT_EQ(c.images.render.world, RenderWorld::kCity);
 }
 
 TEST(ScenarioPresets, UserAssignmentsOverrideThePresetAndUnknownNamesAreNotPresets) {

@@ -11,6 +11,7 @@
 #include "vigil/core/so3.h"
 #include "vigil/io/csv.h"
 #include "vigil/sim/simulator.h"
+#include "vigil/core/units.h"
 
 namespace vigil {
 namespace {
@@ -60,7 +61,7 @@ TEST(SimFromFile, SplineThroughTheUzhFpvFlightPassesCloseToEveryRawPose) {
   // degree of the motion-capture poses.
   EXPECT_LT(rms_position_m, 0.005);
   EXPECT_LT(max_position_m, 0.02);
-  EXPECT_LT(max_attitude_rad, 0.5 * 3.14159265358979323846 / 180.0);
+  EXPECT_LT(max_attitude_rad, 0.5 * kDegToRad);
   // The README describes the flight as "up to ~8 m/s".
   EXPECT_GT(max_speed, 5.0);
   EXPECT_LT(max_speed, 12.0);

@@ -187,7 +187,7 @@ TEST(SimGpsFile, ASimulatedAttackActsOnTheRecordedFixes) {
   const std::string path = FreshDir("sim_gps_attack_on_file") + "/gps.csv";
   WriteGeodeticGpsCsv(path, Geodetic(sim));
   SimOptions attacked = o;
-  attacked.gps.attack.type = "jump";
+  attacked.gps.attack.type = GpsAttackType::kJump;
   attacked.gps.attack.start_s = 10.0;
   attacked.gps.attack.magnitude_m = 50.0;
   attacked.gps.attack.direction_deg = 90.0;  // east
@@ -233,7 +233,7 @@ RunRecord RunRecordedAttack(const std::string& name, std::uint64_t seed, bool ra
   const Dataset replay = Simulate(c.sim, seed, {}, &log);
   EXPECT_EQ(replay.gps_attacked, attacked);
   RunRecord r = RunFilter(replay, c);
-  EXPECT_EQ(ResolveIntegrityMode(c.integrity, c.estimator, replay), "monitor");
+  EXPECT_EQ(ResolveIntegrityMode(c.integrity, c.estimator, replay), IntegrityMode::kMonitor);
   return r;
 }
 
@@ -281,13 +281,13 @@ TEST(SimGpsFile, AFileOutsideTheFlightIsAnErrorAndPartlyOutsideAWarning) {
   EXPECT_TRUE(Contains(msg, "20 to 21 s")) << msg;
 
   // first_fix moves the file's start to t = 0: the same file then overlaps.
-  o.gps.file_time = "first_fix";
+  o.gps.file_time = GpsFileTime::kFirstFix;
   const Dataset shifted = Simulate(o, 101, {}, &log);
   ASSERT_EQ(shifted.gps.size(), 2u);
   EXPECT_EQ(shifted.gps[1].t_ns, kSecond);
   EXPECT_TRUE(shifted.warnings.empty());
 
-  o.gps.file_time = "flight";
+  o.gps.file_time = GpsFileTime::kFlight;
   o.gps.file = WriteFile(FreshDir("sim_gps_partial") + "/gps.csv",
                          header + "9000000000,47.397742,8.545594,638\n"
                                   "11000000000,47.39775,8.545594,638\n");
@@ -313,10 +313,6 @@ TEST(SimGpsFile, ConfigMistakesNameTheirKey) {
   EXPECT_TRUE(Contains(msg, "length that is not positive")) << msg;
   o.gps.file_attacks = "";
 
-  o.gps.file_time = "gps_week";
-  msg = MessageOf([&] { o.Validate("sim"); });
-  EXPECT_TRUE(Contains(msg, "sim.gps.file_time")) << msg;
-  o.gps.file_time = "flight";
 
   o.gps.sigma_horizontal_m = 0.0;
   msg = MessageOf([&] { ReadSimGpsFile(o.gps); });

@@ -109,16 +109,13 @@ void WriteEurocGroundTruth(const std::string& path, const std::vector<TruthSampl
   file.Close();
 }
 
-std::vector<PoseSample> ReadPoseFile(const std::string& path, const std::string& format) {
-  std::string kind = format;
-  if (format == "auto") {
-    kind = io_detail::FirstDataLine(path).find(',') != std::string::npos ? "euroc" : "tum";
+std::vector<PoseSample> ReadPoseFile(const std::string& path, TrajectoryFileFormat format) {
+  if (format == TrajectoryFileFormat::kAuto) {
+    format = io_detail::FirstDataLine(path).find(',') != std::string::npos
+                 ? TrajectoryFileFormat::kEuroc
+                 : TrajectoryFileFormat::kTum;
   }
-  if (kind == "tum") return ReadTum(path);
-  if (kind != "euroc") {
-    throw InputError(path + ": unknown trajectory format '" + format +
-                     "' (expected auto, tum or euroc)");
-  }
+  if (format == TrajectoryFileFormat::kTum) return ReadTum(path);
   const std::vector<TruthSample> truth = ReadEurocGroundTruth(path);
   std::vector<PoseSample> poses(truth.size());
   for (std::size_t i = 0; i < truth.size(); ++i) {

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "vigil/sensors/types.h"
+#include "vigil/sim/simulator.h"
 
 namespace vigil {
 
@@ -30,8 +31,8 @@ std::vector<TruthSample> ReadEurocGroundTruth(const std::string& path);
 /// Writes the 17-column EuRoC ground-truth CSV with shortest round-trip numbers.
 void WriteEurocGroundTruth(const std::string& path, const std::vector<TruthSample>& truth);
 
-/// Reads poses from a TUM or EuRoC ground-truth file. `format` is "auto" (a comma in the first
-/// data line means EuRoC, else TUM), "tum" or "euroc".
-std::vector<PoseSample> ReadPoseFile(const std::string& path, const std::string& format);
+/// Reads poses from a TUM or EuRoC ground-truth file. `format` auto: a comma in the first data
+/// line means EuRoC, else TUM.
+std::vector<PoseSample> ReadPoseFile(const std::string& path, TrajectoryFileFormat format);
 
 }  // namespace vigil

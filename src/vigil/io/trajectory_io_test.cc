@@ -123,7 +123,7 @@ TEST(Tum, SlightlyNonUnitQuaternionIsNormalized) {
 TEST(Tum, MissingFileIsNamed) {
   const std::string path = FreshDir("tum_missing") + "/absent.tum";
   EXPECT_TRUE(Contains(MessageOf([&] { ReadTum(path); }), path + ": cannot open"));
-  EXPECT_TRUE(Contains(MessageOf([&] { ReadPoseFile(path, "auto"); }), path + ": cannot open"));
+  EXPECT_TRUE(Contains(MessageOf([&] { ReadPoseFile(path, TrajectoryFileFormat::kAuto); }), path + ": cannot open"));
 }
 
 TEST(EurocGroundTruth, WriteThenReadIsExact) {
@@ -203,23 +203,21 @@ TEST(PoseFile, AutoDetectsTumAndEuroc) {
     truth[i].q_BN = poses[i].q_BN;
   }
   WriteEurocGroundTruth(dir + "/b.csv", truth);
-  const auto tum = ReadPoseFile(dir + "/a.tum", "auto");
-  const auto euroc = ReadPoseFile(dir + "/b.csv", "auto");
+  const auto tum = ReadPoseFile(dir + "/a.tum", TrajectoryFileFormat::kAuto);
+  const auto euroc = ReadPoseFile(dir + "/b.csv", TrajectoryFileFormat::kAuto);
   ASSERT_EQ(tum.size(), poses.size());
   ASSERT_EQ(euroc.size(), poses.size());
   EXPECT_EQ(euroc[3].p_NB, poses[3].p_NB);
   EXPECT_EQ(tum[3].t_ns, poses[3].t_ns);
-  EXPECT_EQ(ReadPoseFile(dir + "/b.csv", "euroc").size(), poses.size());
+  EXPECT_EQ(ReadPoseFile(dir + "/b.csv", TrajectoryFileFormat::kEuroc).size(), poses.size());
   // Forcing the wrong format fails on the first row instead of guessing.
-  EXPECT_TRUE(Contains(MessageOf([&] { ReadPoseFile(dir + "/b.csv", "tum"); }), dir + "/b.csv:2"));
-  EXPECT_TRUE(Contains(MessageOf([&] { ReadPoseFile(dir + "/a.tum", "kitti"); }),
-                       "unknown trajectory format 'kitti'"));
+  EXPECT_TRUE(Contains(MessageOf([&] { ReadPoseFile(dir + "/b.csv", TrajectoryFileFormat::kTum); }), dir + "/b.csv:2"));
 }
 
 TEST(RealData, ReadsUzhFpvTumTrajectory) {
   const std::string path = SharedData("trajectories/uzhfpv_outdoor_forward_1.txt");
   if (!std::filesystem::exists(path)) GTEST_SKIP() << "shared data absent: " << path;
-  const std::vector<PoseSample> poses = ReadPoseFile(path, "auto");
+  const std::vector<PoseSample> poses = ReadPoseFile(path, TrajectoryFileFormat::kAuto);
   ASSERT_EQ(poses.size(), 21300u);
   EXPECT_EQ(poses.front().t_ns, 552459880000LL);
   EXPECT_EQ(poses.back().t_ns, 595057880000LL);
@@ -241,7 +239,7 @@ TEST(RealData, ReadsEurocGroundTruth) {
   EXPECT_NEAR(truth.front().q_BN.x(), 0.824237, 1e-5);  // conjugate of q_RS
   EXPECT_EQ(truth.front().beta_w, Eigen::Vector3d(-0.00224703, 0.0215352, 0.0770299));
   EXPECT_EQ(truth.front().beta_a, Eigen::Vector3d(-0.0180115, 0.0659796, 0.0309774));
-  EXPECT_EQ(ReadPoseFile(path, "auto").size(), truth.size());
+  EXPECT_EQ(ReadPoseFile(path, TrajectoryFileFormat::kAuto).size(), truth.size());
 }
 
 }  // namespace

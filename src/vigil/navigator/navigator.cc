@@ -62,12 +62,6 @@ TimeNs AheadTolerance(const NavigatorOptions& o) {
   return FromSeconds(std::max(o.delay_window_s, o.max_imu_gap_s));
 }
 
-void RequirePositive(double value, const std::string& key) {
-  if (!std::isfinite(value) || value <= 0.0) {
-    throw InputError(key + " must be positive and finite, got " + std::to_string(value));
-  }
-}
-
 std::string Fmt(double v) {
   std::ostringstream s;
   s.precision(4);
@@ -93,24 +87,21 @@ Matrix3d Triad(const Vector3d& f_B, const Vector3d& u_N, const Vector3d& s_B, co
 }  // namespace
 
 void NavInitOptions::Validate(const std::string& where) const {
-  if (mode != "auto" && mode != "gps" && mode != "static") {
-    throw InputError(where + ".mode must be auto, gps or static, got '" + mode + "'");
-  }
-  RequirePositive(gps_window_s, where + ".gps_window_s");
+  RequirePositiveDuration(gps_window_s, where, "gps_window_s");
   if (!(alignment_min_turn_deg >= 0.0 && alignment_min_turn_deg <= 180.0)) {
     throw InputError(where + ".alignment_min_turn_deg must be in [0, 180], got " +
                      std::to_string(alignment_min_turn_deg));
   }
-  RequirePositive(min_ground_speed_mps, where + ".min_ground_speed_mps");
-  RequirePositive(max_course_sigma_deg, where + ".max_course_sigma_deg");
-  RequirePositive(heading_sigma_deg, where + ".heading_sigma_deg");
-  RequirePositive(accel_average_s, where + ".accel_average_s");
-  RequirePositive(static_s, where + ".static_s");
-  RequirePositive(static_accel_tol_mps2, where + ".static_accel_tol_mps2");
-  RequirePositive(static_gyro_tol_rps, where + ".static_gyro_tol_rps");
-  RequirePositive(static_yaw_sigma_deg, where + ".static_yaw_sigma_deg");
-  RequirePositive(static_velocity_sigma_mps, where + ".static_velocity_sigma_mps");
-  RequirePositive(moving_velocity_sigma_mps, where + ".moving_velocity_sigma_mps");
+  RequirePositive(min_ground_speed_mps, where, "min_ground_speed_mps");
+  RequirePositive(max_course_sigma_deg, where, "max_course_sigma_deg");
+  RequirePositive(heading_sigma_deg, where, "heading_sigma_deg");
+  RequirePositiveDuration(accel_average_s, where, "accel_average_s");
+  RequirePositiveDuration(static_s, where, "static_s");
+  RequirePositive(static_accel_tol_mps2, where, "static_accel_tol_mps2");
+  RequirePositive(static_gyro_tol_rps, where, "static_gyro_tol_rps");
+  RequirePositive(static_yaw_sigma_deg, where, "static_yaw_sigma_deg");
+  RequirePositive(static_velocity_sigma_mps, where, "static_velocity_sigma_mps");
+  RequirePositive(moving_velocity_sigma_mps, where, "moving_velocity_sigma_mps");
   if (!(gyro_constant_probability > 0.0 && gyro_constant_probability < 1.0)) {
     throw InputError(where + ".gyro_constant_probability must be in (0, 1), got " +
                      std::to_string(gyro_constant_probability));
@@ -118,13 +109,13 @@ void NavInitOptions::Validate(const std::string& where) const {
 }
 
 void DivergenceOptions::Validate(const std::string& where) const {
-  RequirePositive(window_s, where + ".window_s");
+  RequirePositiveDuration(window_s, where, "window_s");
   if (min_innovations < 1) {
     throw InputError(where + ".min_innovations must be >= 1, got " +
                      std::to_string(min_innovations));
   }
-  RequirePositive(nis_ratio, where + ".nis_ratio");
-  RequirePositive(max_position_sigma_m, where + ".max_position_sigma_m");
+  RequirePositive(nis_ratio, where, "nis_ratio");
+  RequirePositive(max_position_sigma_m, where, "max_position_sigma_m");
 }
 
 void NavigatorOptions::Validate(const std::string& where) const {
@@ -132,20 +123,17 @@ void NavigatorOptions::Validate(const std::string& where) const {
     throw InputError(where + ".delay_window_s must be in [0, 10] s, got " +
                      std::to_string(delay_window_s));
   }
-  RequirePositive(max_imu_gap_s, where + ".max_imu_gap_s");
-  RequirePositive(imu_max_step_s, where + ".imu_max_step_s");
-  RequirePositive(max_gyro_rps, where + ".max_gyro_rps");
-  RequirePositive(max_accel_mps2, where + ".max_accel_mps2");
-  RequirePositive(gps_timeout_s, where + ".gps_timeout_s");
-  RequirePositive(visual_timeout_s, where + ".visual_timeout_s");
+  RequirePositiveDuration(max_imu_gap_s, where, "max_imu_gap_s");
+  RequirePositiveDuration(imu_max_step_s, where, "imu_max_step_s");
+  RequirePositive(max_gyro_rps, where, "max_gyro_rps");
+  RequirePositive(max_accel_mps2, where, "max_accel_mps2");
+  RequirePositiveDuration(gps_timeout_s, where, "gps_timeout_s");
+  RequirePositiveDuration(visual_timeout_s, where, "visual_timeout_s");
   if (!std::isfinite(gps_reinit_after_s) || gps_reinit_after_s < 0.0 || gps_reinit_after_s > 1e6) {
     throw InputError(where + ".gps_reinit_after_s must be in [0, 1e6] s, got " +
                      std::to_string(gps_reinit_after_s));
   }
-  if (!std::isfinite(gps_reinit_min_interval_s) || gps_reinit_min_interval_s < 0.0) {
-    throw InputError(where + ".gps_reinit_min_interval_s must be finite and >= 0, got " +
-                     std::to_string(gps_reinit_min_interval_s));
-  }
+  RequireDuration(gps_reinit_min_interval_s, where, "gps_reinit_min_interval_s");
   if (gps_reinit_min_fixes < 1) {
     throw InputError(where + ".gps_reinit_min_fixes must be at least 1, got " +
                      std::to_string(gps_reinit_min_fixes));
@@ -181,7 +169,7 @@ Navigator::Navigator(const NavigatorOptions& options, const EstimatorOptions& es
   est_options_.Validate("estimator");
   imu_noise_.Validate("estimator.imu_noise");
   P_out_.setZero();
-  if (options_.zupt.mode != "off") {
+  if (options_.zupt.mode != ZuptMode::kOff) {
     std::optional<double> focal;
     if (camera_) focal = camera_->fx;
     zupt_ = std::make_unique<ZuptDetector>(options_.zupt, imu_noise_.accel_noise_density,
@@ -203,13 +191,14 @@ void Navigator::SetInitialState(const NominalState& x0) {
   given_x0_ = x0;
 }
 
-void Navigator::Refuse(TimeNs t_ns, SensorKind sensor, const std::string& reason) {
+void Navigator::Refuse(TimeNs t_ns, SensorKind sensor, RefusalCause cause,
+                       const std::string& reason) {
   switch (sensor) {
     case SensorKind::kImu: ++stats_.imu_refused; break;
     case SensorKind::kGps: ++stats_.gps_refused; break;
     case SensorKind::kCamera: ++stats_.frames_refused; break;
   }
-  if (sink_) sink_->OnRefusal(Refusal{t_ns, sensor, reason});
+  if (sink_) sink_->OnRefusal(Refusal{t_ns, sensor, cause, reason});
 }
 
 void Navigator::Enqueue(Item item) {
@@ -224,21 +213,21 @@ void Navigator::Enqueue(Item item) {
 void Navigator::Push(const ImuSample& imu) {
   ++stats_.imu_pushed;
   if (!imu.w_B.allFinite() || !imu.a_B.allFinite()) {
-    Refuse(imu.t_ns, SensorKind::kImu, "non-finite IMU sample");
+    Refuse(imu.t_ns, SensorKind::kImu, RefusalCause::kInvalid, "non-finite IMU sample");
     return;
   }
   if (imu.w_B.norm() > options_.max_gyro_rps) {
     Refuse(imu.t_ns, SensorKind::kImu,
-           "angular rate " + Fmt(imu.w_B.norm()) + " rad/s above navigator.max_gyro_rps");
+           RefusalCause::kInvalid, "angular rate " + Fmt(imu.w_B.norm()) + " rad/s above navigator.max_gyro_rps");
     return;
   }
   if (imu.a_B.norm() > options_.max_accel_mps2) {
     Refuse(imu.t_ns, SensorKind::kImu,
-           "specific force " + Fmt(imu.a_B.norm()) + " m/s² above navigator.max_accel_mps2");
+           RefusalCause::kInvalid, "specific force " + Fmt(imu.a_B.norm()) + " m/s² above navigator.max_accel_mps2");
     return;
   }
   if (newest_imu_ && imu.t_ns <= newest_imu_->t_ns) {
-    Refuse(imu.t_ns, SensorKind::kImu, "IMU time stamp not increasing");
+    Refuse(imu.t_ns, SensorKind::kImu, RefusalCause::kOutOfOrder, "IMU time stamp not increasing");
     return;
   }
   if (newest_imu_) {
@@ -247,7 +236,7 @@ void Navigator::Push(const ImuSample& imu) {
       // Too long to integrate: the inertial solution is lost over the gap. Fuse what is
       // buffered, then start again from the sensors with this sample.
       Refuse(imu.t_ns, SensorKind::kImu,
-             "IMU gap of " + Fmt(gap_s) + " s above navigator.max_imu_gap_s: restart");
+             RefusalCause::kImuGap, "IMU gap of " + Fmt(gap_s) + " s above navigator.max_imu_gap_s: restart");
       Restart("IMU gap");
     } else if (gap_s > options_.imu_max_step_s) {
       // Bridged in steps of at most imu_max_step_s with the input interpolated linearly.
@@ -290,21 +279,21 @@ void Navigator::Push(const ImuSample& imu) {
 void Navigator::Push(const GpsFix& fix) {
   ++stats_.gps_pushed;
   if (!fix.p_N.allFinite() || !fix.R_p.allFinite()) {
-    Refuse(fix.t_ns, SensorKind::kGps, "non-finite GPS position or covariance");
+    Refuse(fix.t_ns, SensorKind::kGps, RefusalCause::kInvalid, "non-finite GPS position or covariance");
     return;
   }
   if (fix.v_N && (!fix.v_N->allFinite() || !fix.R_v.allFinite())) {
-    Refuse(fix.t_ns, SensorKind::kGps, "non-finite GPS velocity or covariance");
+    Refuse(fix.t_ns, SensorKind::kGps, RefusalCause::kInvalid, "non-finite GPS velocity or covariance");
     return;
   }
   if (horizon_ns_ >= 0 && fix.t_ns <= horizon_ns_) {
     Refuse(fix.t_ns, SensorKind::kGps,
-           "fix " + Fmt(ToSeconds(newest_imu_->t_ns - fix.t_ns)) +
+           RefusalCause::kTooLate, "fix " + Fmt(ToSeconds(newest_imu_->t_ns - fix.t_ns)) +
                " s old, beyond navigator.delay_window_s");
     return;
   }
   if (newest_imu_ && fix.t_ns > newest_imu_->t_ns + AheadTolerance(options_)) {
-    Refuse(fix.t_ns, SensorKind::kGps, "fix time stamp ahead of the IMU by more than the window");
+    Refuse(fix.t_ns, SensorKind::kGps, RefusalCause::kAhead, "fix time stamp ahead of the IMU by more than the window");
     return;
   }
   if (newest_imu_ && fix.t_ns < newest_imu_->t_ns) ++stats_.late_fused;
@@ -319,16 +308,16 @@ void Navigator::Push(const CameraFrame& frame) {
   ++stats_.frames_pushed;
   for (const FeatureObservation& o : frame.features) {
     if (!o.uv.allFinite() || !o.xn.allFinite()) {
-      Refuse(frame.t_ns, SensorKind::kCamera, "non-finite feature coordinates");
+      Refuse(frame.t_ns, SensorKind::kCamera, RefusalCause::kInvalid, "non-finite feature coordinates");
       return;
     }
   }
   if (horizon_ns_ >= 0 && frame.t_ns <= horizon_ns_) {
-    Refuse(frame.t_ns, SensorKind::kCamera, "frame older than navigator.delay_window_s");
+    Refuse(frame.t_ns, SensorKind::kCamera, RefusalCause::kTooLate, "frame older than navigator.delay_window_s");
     return;
   }
   if (newest_imu_ && frame.t_ns > newest_imu_->t_ns + AheadTolerance(options_)) {
-    Refuse(frame.t_ns, SensorKind::kCamera, "frame time stamp ahead of the IMU by more than the window");
+    Refuse(frame.t_ns, SensorKind::kCamera, RefusalCause::kAhead, "frame time stamp ahead of the IMU by more than the window");
     return;
   }
   if (newest_imu_ && frame.t_ns < newest_imu_->t_ns) ++stats_.late_fused;
@@ -346,7 +335,7 @@ void Navigator::Flush() {
   while (!buffer_.empty()) {
     const Item& it = *buffer_.front();
     Refuse(it.t_ns, it.rank == 1 ? SensorKind::kGps : SensorKind::kCamera,
-           "after the last IMU sample");
+           RefusalCause::kTooLate, "after the last IMU sample");
     buffer_.pop_front();
   }
   if (est_) {
@@ -588,12 +577,12 @@ void Navigator::CheckGpsRefusals(const GpsFix& fix, bool fused, bool accepted, b
 void Navigator::ProcessFrame(const CameraFrame& frame) {
   if (zupt_) zupt_->OnFrame(frame);
   if (!est_) {
-    Refuse(frame.t_ns, SensorKind::kCamera, "navigator still initialising");
+    Refuse(frame.t_ns, SensorKind::kCamera, RefusalCause::kNotInitialised, "navigator still initialising");
     return;
   }
   if (!msckf_ && !paper_) {
-    if (est_options_.visual.mode != "none" && !camera_) {
-      Refuse(frame.t_ns, SensorKind::kCamera, "camera frames without a calibration");
+    if (est_options_.visual.mode != VisualMode::kNone && !camera_) {
+      Refuse(frame.t_ns, SensorKind::kCamera, RefusalCause::kNoCalibration, "camera frames without a calibration");
     }
     return;
   }
@@ -704,11 +693,11 @@ void Navigator::StartFilter(const NominalState& x0, const Matrix15d* P0, InitSou
             : std::make_unique<Estimator>(est_options_, imu_noise_, x0);
   msckf_.reset();
   paper_.reset();
-  if (camera_ && est_options_.visual.mode != "none") {
+  if (camera_ && est_options_.visual.mode != VisualMode::kNone) {
     const Camera camera(*camera_);
-    if (est_options_.visual.mode == "msckf") {
+    if (est_options_.visual.mode == VisualMode::kMsckf) {
       msckf_ = std::make_unique<MsckfUpdater>(est_options_.visual, camera, pixel_sigma_px_);
-    } else if (est_options_.visual.mode == "paper") {
+    } else if (est_options_.visual.mode == VisualMode::kPaper) {
       paper_ = std::make_unique<PaperUpdater>(est_options_.visual, camera, pixel_sigma_px_);
     }
   }
@@ -877,7 +866,7 @@ void Navigator::TryInitialise() {
 
   // In flight with GPS: quadratic fit p(τ) = p + v τ + ½ a τ² (τ = t − t_last) per axis over the
   // window's fixes (their velocity too, when they carry one).
-  if ((o.mode == "auto" || o.mode == "gps") && init_gps_.size() >= 3 &&
+  if ((o.mode == NavInitMode::kAuto || o.mode == NavInitMode::kGps) && init_gps_.size() >= 3 &&
       ToSeconds(init_gps_.back().t_ns - init_gps_.front().t_ns) >= 0.75 * o.gps_window_s) {
     const GpsFix& last = init_gps_.back();
     Vector3d p, v, a;
@@ -994,7 +983,7 @@ void Navigator::TryInitialise() {
   // start with a guessed heading meets the first GPS velocities of the take-off with a heading
   // error far outside its σ (the real fixed-wing log diverged at 94.8 s that way); the GPS + IMU
   // start above takes over once the ground speed gives the course.
-  if (o.mode == "static" || (o.mode == "auto" && init_gps_.empty() && !gps_expected_)) {
+  if (o.mode == NavInitMode::kStatic || (o.mode == NavInitMode::kAuto && init_gps_.empty() && !gps_expected_)) {
     Vector3d f_B, w_B, f_std, w_std;
     double span_s = 0.0;
     const int n = mean_imu(o.static_s, &f_B, &w_B, &f_std, &w_std, &span_s);
@@ -1013,7 +1002,7 @@ bool Navigator::StartFromLookAhead(const ImuSample& first) {
   // rotated into the first body frame with the gyro (R_BkBj = Π Exp(ω dt)), gives roll and
   // pitch when it is close to |g| (a vehicle at rest or hovering: not accelerating).
   const NavInitOptions& o = options_.init;
-  if (o.mode == "gps" || !init_gps_.empty() || (o.mode == "auto" && gps_expected_)) return false;
+  if (o.mode == NavInitMode::kGps || !init_gps_.empty() || (o.mode == NavInitMode::kAuto && gps_expected_)) return false;
   for (const auto& item : buffer_) {
     if (item->rank == 1) return false;  // a fix is coming: the GPS initialisation will do
   }
@@ -1088,7 +1077,7 @@ void Navigator::StartStatic(const ImuSample& at, const Vector3d& f_B, const Vect
   est_->Propagate(at);
   // The heading of a static start is a guess (the gauge without GPS): under auto, GPS motion
   // later replaces the whole start by the GPS + IMU one (ProcessGps).
-  heading_from_gps_pending_ = o.mode == "auto";
+  heading_from_gps_pending_ = o.mode == NavInitMode::kAuto;
 }
 
 void Navigator::RepredictOutput() {
@@ -1144,7 +1133,7 @@ void Navigator::MaybeZupt(TimeNs t_ns) {
   const int n_w = zupt_->TakeRateMean(&w_mean, &w_var);
   // static_start: the detector is trusted only while the vehicle has not moved since a static
   // initialisation; a start from GPS in flight never fires it.
-  if (o.mode == "static_start" && (init_source_ != InitSource::kStatic || zupt_moved_)) return;
+  if (o.mode == ZuptMode::kStaticStart && (init_source_ != InitSource::kStatic || zupt_moved_)) return;
   const ZuptDecision d = zupt_->Decide(t_ns);
   if (!d.stationary) {
     if (d.moving) zupt_moved_ = true;

@@ -20,6 +20,7 @@
 #include <variant>
 #include <vector>
 
+#include "vigil/core/enum_names.h"
 #include "vigil/core/time.h"
 #include "vigil/estimator/estimate.h"
 #include "vigil/estimator/estimator.h"
@@ -30,6 +31,12 @@
 #include "vigil/sensors/types.h"
 
 namespace vigil {
+
+/// How the Navigator starts (NavInitOptions::mode).
+enum class NavInitMode { kAuto, kGps, kStatic };
+constexpr std::array<EnumName<NavInitMode>, 3> EnumNames(NavInitMode) {
+  return {{{NavInitMode::kAuto, "auto"}, {NavInitMode::kGps, "gps"}, {NavInitMode::kStatic, "static"}}};
+}
 
 class MsckfUpdater;
 class PaperUpdater;
@@ -59,10 +66,31 @@ const char* ToString(InitSource source);
 enum class SensorKind { kImu, kGps, kCamera };
 const char* ToString(SensorKind kind);  ///< "imu", "gps", "camera"
 
+/// Why a measurement was refused (Refusal::cause); the reason text gives the details.
+enum class RefusalCause {
+  kInvalid,          ///< non-finite or physically out of range
+  kOutOfOrder,       ///< an IMU time stamp that does not increase
+  kTooLate,          ///< older than the delay window, or after the last IMU sample at the end
+  kAhead,            ///< ahead of the IMU by more than the window
+  kImuGap,           ///< an IMU gap too long to integrate (the navigator restarts)
+  kNotInitialised,   ///< a frame before the filter has started
+  kNoCalibration,    ///< camera frames without a camera calibration
+};
+constexpr std::array<EnumName<RefusalCause>, 7> EnumNames(RefusalCause) {
+  return {{{RefusalCause::kInvalid, "invalid"},
+           {RefusalCause::kOutOfOrder, "out_of_order"},
+           {RefusalCause::kTooLate, "too_late"},
+           {RefusalCause::kAhead, "ahead"},
+           {RefusalCause::kImuGap, "imu_gap"},
+           {RefusalCause::kNotInitialised, "not_initialised"},
+           {RefusalCause::kNoCalibration, "no_calibration"}}};
+}
+
 /// A measurement the navigator did not fuse because the input itself was unusable or too late.
 struct Refusal {
   TimeNs t_ns = 0;  ///< the measurement's own time stamp
   SensorKind sensor = SensorKind::kImu;
+  RefusalCause cause = RefusalCause::kInvalid;
   std::string reason;
 };
 
@@ -70,7 +98,7 @@ struct Refusal {
 struct NavInitOptions {
   /// auto: GPS + IMU once the ground speed allows a heading, else static alignment when the IMU
   /// is stationary; gps / static: only that one.
-  std::string mode = "auto";
+  NavInitMode mode = NavInitMode::kAuto;
   double gps_window_s = 4.0;          ///< fixes fitted for position, velocity, acceleration, s
   /// The GPS + IMU start aligns over the window's IMU (in_flight_alignment.h) instead of taking
   /// the tilt from the fit's constant acceleration when the course turned by at least
@@ -282,7 +310,7 @@ class Navigator {
  private:
   struct Item;  // one buffered measurement
   void Enqueue(Item item);
-  void Refuse(TimeNs t_ns, SensorKind sensor, const std::string& reason);
+  void Refuse(TimeNs t_ns, SensorKind sensor, RefusalCause cause, const std::string& reason);
   /// Processes buffered measurements with time <= t_ns in time order at the horizon.
   void AdvanceHorizon(TimeNs t_ns);
   void ProcessImu(const ImuSample& imu);

@@ -58,8 +58,8 @@ Config ShortGpsFlight(double duration_s) {
   c.sim.scenario = "straight_level";
   c.sim.trajectory.duration_s = duration_s;
   c.sim.gps.available_until_s = -1.0;  // GPS the whole flight
-  c.estimator.visual.mode = "none";
-  c.integrity.mode = "none";
+  c.estimator.visual.mode = VisualMode::kNone;
+  c.integrity.mode = IntegrityMode::kNone;
   return c;
 }
 
@@ -120,6 +120,7 @@ TEST(Navigator, FixLaterThanTheWindowIsRefusedWithAReason) {
   // IMU sample (they are then no older than the horizon).
   EXPECT_GE(nav.stats().gps_refused, nav.stats().gps_pushed - 2);
   ASSERT_FALSE(sink.refusals.empty());
+  EXPECT_EQ(sink.refusals.front().cause, RefusalCause::kTooLate);
   EXPECT_NE(sink.refusals.front().reason.find("delay_window_s"), std::string::npos);
   const TimeNs t_end = data.imu.back().t_ns;
   for (const UpdateReport& u : sink.updates) {
@@ -164,15 +165,19 @@ TEST(Navigator, RefusesBrokenInputWithoutFusingIt) {
   nav.Flush();
   EXPECT_EQ(nav.stats().imu_refused, injected_imu);
   EXPECT_EQ(nav.stats().gps_refused, injected_gps);
-  int nan_reasons = 0, stamp_reasons = 0, absurd_reasons = 0;
+  int nan_reasons = 0, stamp_reasons = 0, absurd_reasons = 0, invalid = 0, out_of_order = 0;
   for (const Refusal& r : sink.refusals) {
     nan_reasons += r.reason.find("non-finite") != std::string::npos;
     stamp_reasons += r.reason.find("not increasing") != std::string::npos;
     absurd_reasons += r.reason.find("max_accel") != std::string::npos;
+    invalid += r.cause == RefusalCause::kInvalid;
+    out_of_order += r.cause == RefusalCause::kOutOfOrder;
   }
   EXPECT_EQ(nan_reasons, injected_imu / 3 + injected_gps);
   EXPECT_EQ(stamp_reasons, injected_imu / 3);
   EXPECT_EQ(absurd_reasons, injected_imu / 3);
+  EXPECT_EQ(invalid, 2 * injected_imu / 3 + injected_gps);  // NaN and out-of-range samples
+  EXPECT_EQ(out_of_order, injected_imu / 3);
   EXPECT_EQ(nav.init_source(), InitSource::kGps);
   EXPECT_TRUE(sink.last.estimate.p_NB.allFinite());
   EXPECT_EQ(nav.status(), NavStatus::kGpsAided);
@@ -233,7 +238,7 @@ TEST(Navigator, AFilterStartedWrongIsReinitialisedFromGps) {
 // the filter from accepting the jumped track once its own σ has grown to cover the jump.)
 TEST(Navigator, FixesThatJumpDoNotReinitialiseTheFilter) {
   Config c = ShortGpsFlight(30.0);
-  c.sim.gps.attack.type = "jump";
+  c.sim.gps.attack.type = GpsAttackType::kJump;
   c.sim.gps.attack.start_s = 15.0;
   c.sim.gps.attack.magnitude_m = 50.0;
   const Dataset data = Simulate(c.sim, 110);
@@ -348,7 +353,7 @@ McNees GpsStartedStraightFlightNees(double alignment_min_turn_deg) {
     Config c;
     c.sim.scenario = "straight_level";
     c.sim.trajectory.duration_s = 25.0;  // within the 30 s of GPS
-    c.integrity.mode = "none";
+    c.integrity.mode = IntegrityMode::kNone;
     c.navigator.init.alignment_min_turn_deg = alignment_min_turn_deg;
     const RunRecord rec = RunScenario(c, seed);
     EXPECT_EQ(rec.metrics.init_source, "gps") << seed;
@@ -392,7 +397,7 @@ TEST(Navigator, StaticAlignmentWithoutGpsEstimatesTiltAndGyroBias) {
   Rng rng(105);
   EstimatorOptions eo;
   eo.g_N = g_N;
-  eo.visual.mode = "none";
+  eo.visual.mode = VisualMode::kNone;
   NavigatorOptions no;
   TestSink sink;
   Navigator nav(no, eo, noise, std::nullopt, 0.7, &sink);
@@ -458,9 +463,6 @@ TEST(Navigator, HealthyFlightDoesNotDiverge) {
 TEST(Navigator, OptionsAreValidated) {
   NavigatorOptions o;
   o.delay_window_s = -1.0;
-  EXPECT_THROW(o.Validate("navigator"), InputError);
-  o = NavigatorOptions{};
-  o.init.mode = "magic";
   EXPECT_THROW(o.Validate("navigator"), InputError);
 }
 

@@ -5,32 +5,21 @@
 #include <limits>
 
 #include "vigil/core/error.h"
+#include "vigil/core/validate.h"
+#include "vigil/core/stats.h"
 
 namespace vigil {
 
-namespace {
-
-void RequirePositive(double value, const std::string& key) {
-  if (!std::isfinite(value) || value <= 0.0) {
-    throw InputError(key + " must be positive and finite, got " + std::to_string(value));
-  }
-}
-
-}  // namespace
-
 void ZuptOptions::Validate(const std::string& where) const {
-  if (mode != "static_start" && mode != "always" && mode != "off") {
-    throw InputError(where + ".mode must be static_start, always or off, got '" + mode + "'");
-  }
-  RequirePositive(window_s, where + ".window_s");
-  RequirePositive(interval_s, where + ".interval_s");
-  RequirePositive(imu_std_factor, where + ".imu_std_factor");
-  RequirePositive(flow_sigma_factor, where + ".flow_sigma_factor");
+  RequirePositiveDuration(window_s, where, "window_s");
+  RequirePositiveDuration(interval_s, where, "interval_s");
+  RequirePositive(imu_std_factor, where, "imu_std_factor");
+  RequirePositive(flow_sigma_factor, where, "flow_sigma_factor");
   if (min_tracks < 1) {
     throw InputError(where + ".min_tracks must be >= 1, got " + std::to_string(min_tracks));
   }
-  RequirePositive(max_gps_speed_mps, where + ".max_gps_speed_mps");
-  RequirePositive(velocity_sigma_mps, where + ".velocity_sigma_mps");
+  RequirePositive(max_gps_speed_mps, where, "max_gps_speed_mps");
+  RequirePositive(velocity_sigma_mps, where, "velocity_sigma_mps");
   if (!(gate_probability > 0.0 && gate_probability <= 1.0)) {
     throw InputError(where + ".gate_probability must be in (0, 1], got " +
                      std::to_string(gate_probability));
@@ -88,8 +77,7 @@ void ZuptDetector::OnFrame(const CameraFrame& frame) {
       if (a != ref.xn.end() && a->first == id) d.push_back((xn - a->second).norm() * *focal_px_);
     }
     if (static_cast<int>(d.size()) >= o_.min_tracks) {
-      std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
-      flow_px_ = d[d.size() / 2];
+      flow_px_ = UpperMedian(std::move(d));
       flow_still_ = flow_px_ <= o_.flow_sigma_factor * std::sqrt(2.0) * pixel_sigma_px_;
       flow_t_ns_ = f.t_ns;
     }

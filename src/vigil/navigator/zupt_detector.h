@@ -22,15 +22,22 @@
 
 #include <Eigen/Core>
 
+#include "vigil/core/enum_names.h"
 #include "vigil/core/time.h"
 #include "vigil/sensors/types.h"
 
 namespace vigil {
 
+/// When the zero-velocity update may fire (ZuptOptions::mode).
+enum class ZuptMode { kStaticStart, kAlways, kOff };
+constexpr std::array<EnumName<ZuptMode>, 3> EnumNames(ZuptMode) {
+  return {{{ZuptMode::kStaticStart, "static_start"}, {ZuptMode::kAlways, "always"}, {ZuptMode::kOff, "off"}}};
+}
+
 struct ZuptOptions {
   /// static_start: only after a static initialisation, until the first evidence of motion;
   /// always: whenever the detector says so (ground vehicles, hovering with a camera); off.
-  std::string mode = "static_start";
+  ZuptMode mode = ZuptMode::kStaticStart;
   double window_s = 0.5;             ///< cues judged over this long, s
   double interval_s = 0.1;           ///< at most one ZUPT per interval (non-overlapping means), s
   double imu_std_factor = 2.0;       ///< IMU at rest: spread ≤ this × the per-sample white noise

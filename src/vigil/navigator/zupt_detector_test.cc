@@ -43,7 +43,7 @@ TEST(Zupt, StationaryImuUpdatesAreConsistent) {
   noise.gyro_random_walk = 1e-6;
   EstimatorOptions eo;
   eo.g_N = g_N;
-  eo.visual.mode = "none";
+  eo.visual.mode = VisualMode::kNone;
   NavigatorOptions no;
   no.zupt.velocity_sigma_mps = 1e-5;
   const double dt = 0.005;
@@ -111,25 +111,22 @@ TEST(Zupt, StationaryImuUpdatesAreConsistent) {
 // camera's flow (afterwards) must keep the detector silent even with mode always, and the
 // default (static_start) never arms after a start from GPS in flight.
 TEST(Zupt, NeverFiresInTheStraightLevelFlight) {
-  for (const char* mode : {"always", "static_start"}) {
+  for (const ZuptMode mode : {ZuptMode::kAlways, ZuptMode::kStaticStart}) {
     Config c;
     c.sim.scenario = "straight_level";
     c.sim.trajectory.duration_s = 60.0;
-    c.integrity.mode = "none";
+    c.integrity.mode = IntegrityMode::kNone;
     c.navigator.zupt.mode = mode;
     const RunRecord rec = RunScenario(c, 109);
-    EXPECT_EQ(rec.metrics.zupt_updates, 0) << mode;
-    EXPECT_GT(rec.metrics.camera_frames, 0) << mode;
-    EXPECT_EQ(rec.metrics.status_final, "ok") << mode;
-    for (const UpdateReport& u : rec.updates) EXPECT_NE(u.kind, MeasurementKind::kZupt) << mode;
+    EXPECT_EQ(rec.metrics.zupt_updates, 0) << ToString(mode);
+    EXPECT_GT(rec.metrics.camera_frames, 0) << ToString(mode);
+    EXPECT_EQ(rec.metrics.status_final, "ok") << ToString(mode);
+    for (const UpdateReport& u : rec.updates) EXPECT_NE(u.kind, MeasurementKind::kZupt) << ToString(mode);
   }
 }
 
 TEST(Zupt, OptionsAreValidated) {
   ZuptOptions o;
-  o.mode = "sometimes";
-  EXPECT_THROW(o.Validate("navigator.zupt"), InputError);
-  o = ZuptOptions{};
   o.velocity_sigma_mps = 0.0;
   EXPECT_THROW(o.Validate("navigator.zupt"), InputError);
   o = ZuptOptions{};

@@ -8,12 +8,9 @@ namespace vigil {
 
 void RunOptions::Validate(const std::string& where) const {
   RequireNonNegative(estimate_rate_hz, where, "estimate_rate_hz");
-  RequireNonNegative(duration_s, where, "duration_s");
+  RequireDuration(duration_s, where, "duration_s");
   ParseGpsOutages(gps_outages, where + ".gps_outages");  // throws naming the key
-  if (init_source != "sensors" && init_source != "truth") {
-    throw InputError(where + ".init_source must be sensors or truth, got '" + init_source + "'");
-  }
-  if (init_source != "truth" && (init_biases_from_truth || perturb_initial_state)) {
+  if (init_source != RunInitSource::kTruth && (init_biases_from_truth || perturb_initial_state)) {
     throw InputError(where + ".init_biases_from_truth and " + where +
                      ".perturb_initial_state need " + where + ".init_source: truth");
   }

@@ -6,14 +6,21 @@
 #include <cstdint>
 #include <string>
 
+#include "vigil/core/enum_names.h"
 #include "vigil/estimator/options.h"
 #include "vigil/navigator/navigator.h"
 #include "vigil/pipeline/integrity_options.h"
-#include "vigil/imaging/image_pipeline_options.h"
+#include "vigil/vision_options/image_pipeline_options.h"
 #include "vigil/sensors/dataset_options.h"
 #include "vigil/sim/simulator.h"
 
 namespace vigil {
+
+/// Where a run's filter starts (RunOptions::init_source).
+enum class RunInitSource { kSensors, kTruth };
+constexpr std::array<EnumName<RunInitSource>, 2> EnumNames(RunInitSource) {
+  return {{{RunInitSource::kSensors, "sensors"}, {RunInitSource::kTruth, "truth"}}};
+}
 
 struct RunOptions {
   std::uint64_t seed = 1;              ///< simulator seed (the CLI's --seed overrides it)
@@ -21,7 +28,7 @@ struct RunOptions {
   /// Where the filter starts: "sensors" (GPS + IMU in motion or static alignment,
   /// navigator.init) or "truth" (the true state at the first IMU sample the truth covers: for
   /// evaluation studies only, never needed to navigate).
-  std::string init_source = "sensors";
+  RunInitSource init_source = RunInitSource::kSensors;
   bool init_biases_from_truth = false;  ///< init_source truth: start the biases at the truth
   /// init_source truth: draw the initial position, attitude and velocity error from P0 (seeded by `seed`) instead of
   /// starting exactly at the truth: what a Monte Carlo consistency check needs.

@@ -54,27 +54,24 @@ Matrix6d PoseBlock(const MatrixXd& P, int a_p, int a_th, int b_p, int b_th) {
 }  // namespace
 
 void IntegrityRunOptions::Validate(const std::string& where) const {
-  if (mode != "auto" && mode != "monitor" && mode != "baseline" && mode != "none") {
-    throw InputError(where + ".mode: must be auto, monitor, baseline or none, got '" + mode + "'");
-  }
-  RequireNonNegative(reseed_period_s, where, "reseed_period_s");
-  RequireNonNegative(reseed_warmup_s, where, "reseed_warmup_s");
-  RequireNonNegative(ramp_after_gap_s, where, "ramp_after_gap_s");
+  RequireDuration(reseed_period_s, where, "reseed_period_s");
+  RequireDuration(reseed_warmup_s, where, "reseed_warmup_s");
+  RequireDuration(ramp_after_gap_s, where, "ramp_after_gap_s");
   RequireInRange(ramp_initial_factor, 1.0, 1e6, where, "ramp_initial_factor");
   RequireInRange(ramp_fixes, 0, 1e6, where, "ramp_fixes");
   RequireInRange(jamming_sigma_factor, 1.0, 1e6, where, "jamming_sigma_factor");
   RequireInRange(restore_evidence_fixes, 1, 1000, where, "restore_evidence_fixes");
   RequireInRange(health_prove_probability, 0.01, 0.999999, where, "health_prove_probability");
   RequireInRange(restore_evidence_alpha, 1e-12, 0.49, where, "restore_evidence_alpha");
-  RequireNonNegative(vio_inflation_time_s, where, "vio_inflation_time_s");
-  RequireNonNegative(t3_settle_s, where, "t3_settle_s");
-  RequirePositive(health_window_s, where, "health_window_s");
+  RequireDuration(vio_inflation_time_s, where, "vio_inflation_time_s");
+  RequireDuration(t3_settle_s, where, "t3_settle_s");
+  RequirePositiveDuration(health_window_s, where, "health_window_s");
   RequirePositive(health_alpha, where, "health_alpha");
   RequireInRange(health_alpha, 0.0, 0.5, where, "health_alpha");
-  RequirePositive(health_max_blind_s, where, "health_max_blind_s");
+  RequirePositiveDuration(health_max_blind_s, where, "health_max_blind_s");
   RequireInRange(health_blind_keyframes, 1, 1000, where, "health_blind_keyframes");
   RequireInRange(health_min_fixes, 1, 100000, where, "health_min_fixes");
-  RequirePositive(readmit_window_s, where, "readmit_window_s");
+  RequirePositiveDuration(readmit_window_s, where, "readmit_window_s");
   RequireInRange(monitor_frame_stride, 1, 100, where, "monitor_frame_stride");
   tests.Validate(where);
 }
@@ -91,18 +88,18 @@ const char* ToString(MonitorHealth health) {
   return "unknown";
 }
 
-std::string ResolveIntegrityMode(const IntegrityRunOptions& options, const EstimatorOptions& eo,
-                                 const Dataset& data) {
-  if (options.mode != "auto") return options.mode;
-  const bool visual = eo.visual.mode != "none" && !data.frames.empty() && data.camera.has_value();
-  return visual ? "monitor" : "none";
+IntegrityMode ResolveIntegrityMode(const IntegrityRunOptions& options, const EstimatorOptions& eo,
+                                   const Dataset& data) {
+  if (options.mode != IntegrityMode::kAuto) return options.mode;
+  const bool visual = eo.visual.mode != VisualMode::kNone && !data.frames.empty() && data.camera.has_value();
+  return visual ? IntegrityMode::kMonitor : IntegrityMode::kNone;
 }
 
 std::unique_ptr<GpsGatekeeper> MakeIntegrityGate(const Dataset& data, Config* config) {
   config->integrity.Validate("integrity");
-  const std::string mode = ResolveIntegrityMode(config->integrity, config->estimator, data);
+  const IntegrityMode mode = ResolveIntegrityMode(config->integrity, config->estimator, data);
   // The baseline decides alone: the navigation filter's own χ² gate would hide its behaviour.
-  if (mode == "baseline") config->estimator.gps.gate_probability = 1.0;
+  if (mode == IntegrityMode::kBaseline) config->estimator.gps.gate_probability = 1.0;
   return std::make_unique<IntegrityGate>(config->integrity, mode, data);
 }
 
@@ -166,13 +163,13 @@ void ComputeIntegrityMetrics(const std::vector<IntegrityRecord>& records,
   }
 }
 
-IntegrityGate::IntegrityGate(const IntegrityRunOptions& options, const std::string& mode,
+IntegrityGate::IntegrityGate(const IntegrityRunOptions& options, IntegrityMode mode,
                              const Dataset& data)
     : options_(options), mode_(mode), data_(data), ramp_index_(options.ramp_fixes) {
   options_.Validate("integrity");
-  if (mode_ != "monitor" && mode_ != "baseline" && mode_ != "none") {
-    throw InputError("integrity.mode: the gate needs monitor, baseline or none, got '" + mode_ +
-                     "'");
+  if (mode_ == IntegrityMode::kAuto) {
+    throw InputError("integrity.mode: the gate needs a resolved mode (monitor, baseline or none), "
+                     "got auto (ResolveIntegrityMode)");
   }
 }
 
@@ -181,10 +178,10 @@ void IntegrityGate::Initialize() {
   initialized_ = true;
   const IntegrityOptions& t = options_.tests;
   E_ = TestedSubspace(data_.g_N, t.horizontal_only);
-  if (mode_ == "monitor") {
+  if (mode_ == IntegrityMode::kMonitor) {
     monitor_.emplace(t, data_.g_N);
     if (!data_.frames.empty() && data_.camera) camera_.emplace(*data_.camera);
-  } else if (mode_ == "baseline") {
+  } else if (mode_ == IntegrityMode::kBaseline) {
     baseline_.emplace(t.baseline, data_.g_N, t.horizontal_only,
                       FixLimits{t.min_sigma_m, t.max_sigma_m});
   }
@@ -196,7 +193,7 @@ void IntegrityGate::Seed(const Estimator& nav, TimeNs t_ns) {
   // track references, leave the window as new keyframes come.
   vio_.emplace(nav);
   msckf_.reset();
-  if (camera_ && nav.options().visual.mode == "msckf") {
+  if (camera_ && nav.options().visual.mode == VisualMode::kMsckf) {
     msckf_.emplace(nav.options().visual, *camera_, data_.pixel_sigma_px);
   }
   visual_fused_ = 0;
@@ -433,7 +430,7 @@ void IntegrityGate::RestoreIfDragged(Estimator& nav, IntegrityRecord& r) {
 }
 
 void IntegrityGate::OnReinitialise(const Estimator& nav) {
-  if (mode_ != "monitor" || !vio_) return;
+  if (mode_ != IntegrityMode::kMonitor || !vio_) return;
   const TimeNs t = nav.state().t_ns;
   Seed(nav, t);
   health_ = MonitorHealth::kUnproven;
@@ -481,13 +478,13 @@ void IntegrityGate::OnFrame(const CameraFrame& frame) {
 }
 
 bool IntegrityGate::ShouldFuse(const GpsFix& fix, Estimator& nav) {
-  if (mode_ == "none") return true;
+  if (mode_ == IntegrityMode::kNone) return true;
   if (!initialized_) Initialize();
   // A fix after a gap (an outage, or a rejection period): the navigation filter has been on
   // vision alone since its last fused fix, and its covariance gets the monitor's calibrated
   // inflation λ(gap) before it is compared with the fix (raised, not compounded, at each fix of
   // the gap), so that it covers the drift the fix would correct.
-  const bool after_gap = mode_ == "monitor" && last_fused_ns_ &&
+  const bool after_gap = mode_ == IntegrityMode::kMonitor && last_fused_ns_ &&
                          ToSeconds(fix.t_ns - *last_fused_ns_) >= options_.ramp_after_gap_s;
   if (after_gap) {
     const double target = options_.VioInflation(ToSeconds(fix.t_ns - *last_fused_ns_));
@@ -498,7 +495,7 @@ bool IntegrityGate::ShouldFuse(const GpsFix& fix, Estimator& nav) {
   }
   const Innovation aided = AidedInnovation(fix, nav);
   IntegrityRecord r;
-  if (mode_ == "baseline") {
+  if (mode_ == IntegrityMode::kBaseline) {
     r = baseline_->Check(fix, aided);
   } else {
     if (!vio_) {
@@ -625,7 +622,7 @@ bool IntegrityGate::ShouldFuse(const GpsFix& fix, Estimator& nav) {
     fused_innovations_.pop_front();
   }
   // math.md §7.1 re-acquisition: after a gap, R_g starts inflated and decays over a few fixes.
-  if (mode_ == "monitor" && last_fused_ns_ &&
+  if (mode_ == IntegrityMode::kMonitor && last_fused_ns_ &&
       ToSeconds(fix.t_ns - *last_fused_ns_) >= options_.ramp_after_gap_s) {
     ramp_index_ = 0;
     t3_settle_from_ns_ = fix.t_ns;

@@ -26,7 +26,7 @@ namespace vigil {
 /// The mode `options.mode` resolves to for a run on `data` with estimator options `eo`:
 /// "auto" becomes "monitor" when eo.visual.mode is not "none" and the data has camera frames with
 /// a calibration, else "none"; the other modes are returned unchanged.
-std::string ResolveIntegrityMode(const IntegrityRunOptions& options, const EstimatorOptions& eo,
+IntegrityMode ResolveIntegrityMode(const IntegrityRunOptions& options, const EstimatorOptions& eo,
                                  const Dataset& data);
 
 /// The gatekeeper of config.integrity for `data` (never null: mode "none" gives a gate that fuses
@@ -66,7 +66,7 @@ class IntegrityGate : public GpsGatekeeper {
  public:
   /// mode: "monitor", "baseline" or "none" (resolved). Throws InputError for invalid options;
   /// the tests are built at the first fix (after the runner has checked the data).
-  IntegrityGate(const IntegrityRunOptions& options, const std::string& mode, const Dataset& data);
+  IntegrityGate(const IntegrityRunOptions& options, IntegrityMode mode, const Dataset& data);
 
   void OnImu(const ImuSample& imu) override;
   void OnFrame(const CameraFrame& frame) override;
@@ -81,7 +81,7 @@ class IntegrityGate : public GpsGatekeeper {
   void Finish(RunRecord& record) override;
 
   const std::vector<IntegrityRecord>& records() const { return records_; }
-  const std::string& mode() const { return mode_; }
+  IntegrityMode mode() const { return mode_; }
   /// Times at which the monitor filter was (re-)seeded from the navigation filter.
   const std::vector<TimeNs>& seed_times() const { return seed_times_; }
   /// Times at which the navigation filter was restored from the monitor (restore_on_alarm).
@@ -110,7 +110,7 @@ class IntegrityGate : public GpsGatekeeper {
                     bool gps_trusted, bool nav_consistent);
 
   IntegrityRunOptions options_;
-  std::string mode_;
+  IntegrityMode mode_;
   const Dataset& data_;
   bool initialized_ = false;
   std::optional<IntegrityMonitor> monitor_;

@@ -21,7 +21,7 @@ namespace {
 constexpr TimeNs kSecond = kNsPerSecond;
 
 /// straight_level with GPS over the whole flight and the MSCKF on simulated landmarks.
-Config FlightConfig(double duration_s, const std::string& mode) {
+Config FlightConfig(double duration_s, IntegrityMode mode) {
   Config c;
   c.sim.scenario = "straight_level";
   c.sim.trajectory.duration_s = duration_s;
@@ -32,11 +32,11 @@ Config FlightConfig(double duration_s, const std::string& mode) {
   // initialise the filter and are not gated, and the 60 s outage re-admission took 111 s instead
   // of <= 91 s, with one false alarm (the start's roll / accelerometer-bias split, which the
   // filter gets confidently wrong in straight flight: docs/estimator.md "Initialisation").
-  c.run.init_source = "truth";
+  c.run.init_source = RunInitSource::kTruth;
   return c;
 }
 
-Config AttackConfig(double duration_s, const std::string& mode, const std::string& type) {
+Config AttackConfig(double duration_s, IntegrityMode mode, GpsAttackType type) {
   Config c = FlightConfig(duration_s, mode);
   c.sim.gps.attack.type = type;
   c.sim.gps.attack.start_s = 60.0;
@@ -106,20 +106,18 @@ TEST(IntegrityGate, AutoModeIsMonitorWithCamerasAndNoneWithout) {
   Dataset data;
   IntegrityRunOptions o;
   EstimatorOptions eo;
-  EXPECT_EQ(ResolveIntegrityMode(o, eo, data), "none");
+  EXPECT_EQ(ResolveIntegrityMode(o, eo, data), IntegrityMode::kNone);
   data.frames.resize(1);
   data.camera = CameraOptions{};
-  EXPECT_EQ(ResolveIntegrityMode(o, eo, data), "monitor");
-  eo.visual.mode = "none";
-  EXPECT_EQ(ResolveIntegrityMode(o, eo, data), "none");
-  o.mode = "baseline";
-  EXPECT_EQ(ResolveIntegrityMode(o, eo, data), "baseline");
-  o.mode = "sometimes";
-  EXPECT_THROW(o.Validate("integrity"), InputError);
+  EXPECT_EQ(ResolveIntegrityMode(o, eo, data), IntegrityMode::kMonitor);
+  eo.visual.mode = VisualMode::kNone;
+  EXPECT_EQ(ResolveIntegrityMode(o, eo, data), IntegrityMode::kNone);
+  o.mode = IntegrityMode::kBaseline;
+  EXPECT_EQ(ResolveIntegrityMode(o, eo, data), IntegrityMode::kBaseline);
 }
 
 TEST(IntegrityGate, Jump50mIsDetectedWithinOneSecondAndNeverFused) {
-  Config c = AttackConfig(90.0, "monitor", "jump");
+  Config c = AttackConfig(90.0, IntegrityMode::kMonitor, GpsAttackType::kJump);
   c.sim.gps.attack.magnitude_m = 50.0;
   const Dataset data = Simulate(c.sim, 3);
   const RunRecord r = RunFilter(data, c);
@@ -140,13 +138,13 @@ TEST(IntegrityGate, Jump50mIsDetectedWithinOneSecondAndNeverFused) {
 
 TEST(IntegrityGate, Ramp2mpsIsDetectedWithin20sAndTheErrorStaysNearVioDrift) {
   const std::uint64_t seed = 4;
-  Config c = AttackConfig(120.0, "monitor", "ramp");
+  Config c = AttackConfig(120.0, IntegrityMode::kMonitor, GpsAttackType::kRamp);
   c.sim.gps.attack.rate_mps = 2.0;
   const RunRecord r = RunScenario(c, seed);
   EXPECT_EQ(r.metrics.gps_attack_detected, 1);
   EXPECT_LE(r.metrics.gps_detect_delay_s, 20.0);
   // VIO drift: the same flight with GPS ending where the attack starts.
-  Config vio = FlightConfig(120.0, "none");
+  Config vio = FlightConfig(120.0, IntegrityMode::kNone);
   vio.sim.gps.available_until_s = 60.0;
   const RunRecord v = RunScenario(vio, seed);
   double vio_drift = 0.0;
@@ -166,11 +164,11 @@ TEST(IntegrityGate, ARampDeclaredByT3WhileT1PassesIsNotTakenForAMonitorJump) {
   c.sim.scenario = "straight_level";
   c.sim.trajectory.duration_s = 120.0;
   c.sim.gps.available_until_s = -1.0;
-  c.sim.gps.attack.type = "ramp";
+  c.sim.gps.attack.type = GpsAttackType::kRamp;
   c.sim.gps.attack.start_s = 60.0;
   c.sim.gps.attack.rate_mps = 1.0;
   c.sim.gps.attack.random_direction = true;
-  c.integrity.mode = "monitor";
+  c.integrity.mode = IntegrityMode::kMonitor;
   const RunRecord r = RunScenario(c, 103);
   EXPECT_EQ(r.metrics.gps_attack_detected, 1);
   EXPECT_LE(r.metrics.gps_detect_delay_s, 20.0);
@@ -181,10 +179,10 @@ TEST(IntegrityGate, ARampDeclaredByT3WhileT1PassesIsNotTakenForAMonitorJump) {
 
 TEST(IntegrityGate, BaselineFollowsA5mpsRampWhileTheMonitorDoesNot) {
   const std::uint64_t seed = 5;
-  Config c = AttackConfig(120.0, "baseline", "ramp");
+  Config c = AttackConfig(120.0, IntegrityMode::kBaseline, GpsAttackType::kRamp);
   c.sim.gps.attack.rate_mps = 5.0;
   const RunRecord base = RunScenario(c, seed);
-  c.integrity.mode = "monitor";
+  c.integrity.mode = IntegrityMode::kMonitor;
   const RunRecord mon = RunScenario(c, seed);
   EXPECT_GT(base.metrics.e2d_max_during_attack_m, 50.0);
   EXPECT_LT(mon.metrics.e2d_max_during_attack_m, 25.0);
@@ -220,7 +218,7 @@ Reacquisition ReacquisitionAfter(const RunRecord& r, double end_s) {
 }
 
 TEST(IntegrityGate, GenuineGpsAfterA60sOutageIsReadmittedWithoutAJump) {
-  Config c = FlightConfig(120.0, "monitor");
+  Config c = FlightConfig(120.0, IntegrityMode::kMonitor);
   c.sim.gps.outage.start_s = 30.0;
   c.sim.gps.outage.end_s = 90.0;
   const RunRecord r = RunScenario(c, 6);
@@ -240,7 +238,7 @@ TEST(IntegrityGate, GenuineGpsAfterA600sDenialIsReadmittedAndCorrectsTheDrift) {
   // After 600 s on vision alone the straight flight has drifted by hundreds of metres, several
   // times the VIO covariance: without the calibrated inflation (vio_inflation_time_s) T1 and T2
   // refused the genuine fixes for the rest of the flight.
-  Config c = FlightConfig(700.0, "monitor");
+  Config c = FlightConfig(700.0, IntegrityMode::kMonitor);
   c.sim.gps.outage.start_s = 30.0;
   c.sim.gps.outage.end_s = 630.0;
   const RunRecord r = RunScenario(c, 1);
@@ -270,7 +268,7 @@ TEST(IntegrityGate, VioInflationIsOneAtTheSeedAndGrowsQuadratically) {
 }
 
 TEST(IntegrityGate, BrokenFixesAreRejectedWithAReasonAndNeverFused) {
-  Config c = FlightConfig(20.0, "monitor");
+  Config c = FlightConfig(20.0, IntegrityMode::kMonitor);
   Dataset data = Simulate(c.sim, 7);
   ASSERT_GT(data.gps.size(), 60u);
   struct Injected {
@@ -327,7 +325,7 @@ TEST(IntegrityGate, BrokenFixesAreRejectedWithAReasonAndNeverFused) {
 }
 
 TEST(IntegrityGate, CleanFlightHasNoFalseAlarmAndFusesEveryFix) {
-  const RunRecord r = RunScenario(FlightConfig(120.0, "monitor"), 8);
+  const RunRecord r = RunScenario(FlightConfig(120.0, IntegrityMode::kMonitor), 8);
   EXPECT_EQ(r.metrics.gps_false_alarms, 0);
   EXPECT_EQ(r.metrics.gps_attack_detected, 0);
   EXPECT_TRUE(std::isnan(r.metrics.gps_detect_delay_s));
@@ -341,7 +339,7 @@ TEST(IntegrityGate, CleanFlightHasNoFalseAlarmAndFusesEveryFix) {
   // Navigation is what it is without the monitor (issue 17: within 1.1×). The largest error is
   // the start's transient (zero bias estimates, the output predicted 0.3 s ahead of the
   // Navigator's horizon), about 1 m at 1.6 s, monitor or not.
-  Config off = FlightConfig(120.0, "none");
+  Config off = FlightConfig(120.0, IntegrityMode::kNone);
   const RunRecord n = RunScenario(off, 8);
   EXPECT_LE(r.metrics.e2d_max_m, 1.1 * n.metrics.e2d_max_m);
   EXPECT_LE(r.metrics.e2d_final_m, 1.1 * n.metrics.e2d_final_m + 0.05);
@@ -354,7 +352,7 @@ TEST(IntegrityGate, CleanFlightHasNoFalseAlarmAndFusesEveryFix) {
 // unproven all flight and never declares, even during a 50 m jump, which navigation's own gate
 // still refuses.
 TEST(IntegrityGate, AMonitorNeverProvenByAConclusiveWindowNeverDeclares) {
-  Config c = AttackConfig(90.0, "monitor", "jump");
+  Config c = AttackConfig(90.0, IntegrityMode::kMonitor, GpsAttackType::kJump);
   c.sim.gps.attack.magnitude_m = 50.0;
   c.integrity.health_min_fixes = 1000;
   const RunRecord r = RunScenario(c, 8);
@@ -373,7 +371,7 @@ TEST(IntegrityGate, AMonitorNeverProvenByAConclusiveWindowNeverDeclares) {
 // ... and the fix at which an unproven monitor becomes healthy is one it agrees with (T1 within
 // its gate).
 TEST(IntegrityGate, TheMonitorIsProvenOnlyAtAFixItAgreesWith) {
-  const RunRecord r = RunScenario(FlightConfig(120.0, "monitor"), 8);
+  const RunRecord r = RunScenario(FlightConfig(120.0, IntegrityMode::kMonitor), 8);
   const IntegrityRecord* previous = nullptr;
   int proven = 0;
   for (const IntegrityRecord& x : r.integrity) {
@@ -480,7 +478,7 @@ struct AlteredRuns {
   RunRecord gated, off;
 };
 AlteredRuns RunAltered(std::uint64_t seed, const std::function<void(AlteringGate&)>& alter) {
-  Config c = FlightConfig(120.0, "monitor");
+  Config c = FlightConfig(120.0, IntegrityMode::kMonitor);
   c.run.seed = seed;
   const Dataset data = Simulate(c.sim, seed);
   Config gated = c;
@@ -489,7 +487,7 @@ AlteredRuns RunAltered(std::uint64_t seed, const std::function<void(AlteringGate
   AlteredRuns out;
   out.gated = RunFilter(data, gated, {}, &gate);
   Config off = c;
-  off.integrity.mode = "none";
+  off.integrity.mode = IntegrityMode::kNone;
   out.off = RunFilter(data, off);
   return out;
 }
@@ -498,7 +496,7 @@ TEST(IntegrityGate, MonitorWithACorruptedCameraIsDegradedDeclaresNothingAndNavig
   // Seed 101 (evaluation seeds). The monitor's frames are corrupted from 40 s on; the navigation
   // filter's are not.
   const std::uint64_t seed = 101;
-  Config c = FlightConfig(120.0, "monitor");
+  Config c = FlightConfig(120.0, IntegrityMode::kMonitor);
   c.run.seed = seed;
   const Dataset data = Simulate(c.sim, seed);
   Config gated = c;
@@ -506,7 +504,7 @@ TEST(IntegrityGate, MonitorWithACorruptedCameraIsDegradedDeclaresNothingAndNavig
   gate.corrupt_from_ns = 40 * kSecond;
   const RunRecord r = RunFilter(data, gated, {}, &gate);
   Config off = c;
-  off.integrity.mode = "none";
+  off.integrity.mode = IntegrityMode::kNone;
   const RunRecord n = RunFilter(data, off);
   EXPECT_EQ(r.metrics.gps_false_alarms, 0);
   EXPECT_EQ(r.metrics.integrity_restores, 0);

@@ -6,14 +6,24 @@
 
 #include <string>
 
+#include "vigil/core/enum_names.h"
 #include "vigil/integrity/monitor.h"
 
 namespace vigil {
 
+/// Which GPS gatekeeper a run uses (IntegrityRunOptions::mode).
+enum class IntegrityMode { kAuto, kMonitor, kBaseline, kNone };
+constexpr std::array<EnumName<IntegrityMode>, 4> EnumNames(IntegrityMode) {
+  return {{{IntegrityMode::kAuto, "auto"},
+           {IntegrityMode::kMonitor, "monitor"},
+           {IntegrityMode::kBaseline, "baseline"},
+           {IntegrityMode::kNone, "none"}}};
+}
+
 struct IntegrityRunOptions {
   /// auto: monitor when the estimator has a visual update and the data has camera frames (a VIO
   /// monitor worth trusting), else none; monitor | baseline | none force the choice.
-  std::string mode = "auto";
+  IntegrityMode mode = IntegrityMode::kAuto;
   /// W of math.md §7.2: the monitor filter is re-seeded from the navigation filter (state and
   /// covariance copied) when this long has passed since the last seed and every fix since was
   /// fused as trusted. Re-seeding happens at a T2 window boundary, so W is rounded up to whole

@@ -1,48 +1,31 @@
 #include "vigil/pipeline/monte_carlo.h"
 
 #include <atomic>
-#include <exception>
 #include <mutex>
-#include <thread>
 
 #include "vigil/core/error.h"
 
 namespace vigil {
 
 McCaseResult RunMonteCarloCase(const McCase& mc_case, const std::vector<std::uint64_t>& seeds,
-                               int jobs, const ProgressFn& progress) {
+                               const ForEachIndex& for_each, const ProgressFn& progress) {
   McCaseResult out;
   out.name = mc_case.name;
   out.mode = mc_case.mode;
   out.scenario = mc_case.config.sim.scenario;
   out.runs.resize(seeds.size());
 
-  std::atomic<std::size_t> next{0};
   std::atomic<std::size_t> done{0};
-  std::mutex mutex;
-  std::exception_ptr failure;
-  auto worker = [&] {
-    for (std::size_t i = next++; i < seeds.size(); i = next++) {
-      try {
-        out.runs[i] = RunScenario(mc_case.config, seeds[i], mc_case.file_poses);
-        out.runs[i].label = mc_case.name;
-      } catch (...) {
-        const std::lock_guard<std::mutex> lock(mutex);
-        if (!failure) failure = std::current_exception();
-      }
-      const std::size_t finished = ++done;
-      if (progress) {
-        const std::lock_guard<std::mutex> lock(mutex);
-        progress(static_cast<double>(finished) / static_cast<double>(seeds.size()));
-      }
+  std::mutex progress_mutex;
+  for_each(seeds.size(), [&](std::size_t i) {
+    out.runs[i] = RunScenario(mc_case.config, seeds[i], mc_case.file_poses);
+    out.runs[i].label = mc_case.name;
+    const std::size_t finished = ++done;
+    if (progress) {
+      const std::lock_guard<std::mutex> lock(progress_mutex);
+      progress(static_cast<double>(finished) / static_cast<double>(seeds.size()));
     }
-  };
-  const int n_threads = std::max(1, std::min<int>(jobs, static_cast<int>(seeds.size())));
-  std::vector<std::thread> threads;
-  for (int t = 1; t < n_threads; ++t) threads.emplace_back(worker);
-  worker();
-  for (std::thread& t : threads) t.join();
-  if (failure) std::rethrow_exception(failure);
+  });
 
   std::vector<double> final_drift, loss_drift;
   std::vector<std::vector<ErrorSample>> errors;

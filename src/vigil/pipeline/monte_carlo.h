@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "vigil/core/for_each_index.h"
 #include "vigil/eval/metrics.h"
 #include "vigil/eval/run_record.h"
 #include "vigil/pipeline/config.h"
@@ -36,9 +37,12 @@ struct McCaseResult {
   double mean_frame_ms_p99 = 0.0;
 };
 
-/// Runs one case for every seed on `jobs` threads (results do not depend on `jobs`).
-/// progress receives the fraction of runs finished.
+/// Runs one case for every seed through `for_each` (one seed per index; SerialForEach, or
+/// ParallelForEach(jobs) of runtime/parallel.h for threads; results do not depend on it).
+/// progress receives the fraction of runs finished; it is called from the bodies, one call at a
+/// time.
 McCaseResult RunMonteCarloCase(const McCase& mc_case, const std::vector<std::uint64_t>& seeds,
-                               int jobs, const ProgressFn& progress = {});
+                               const ForEachIndex& for_each = SerialForEach,
+                               const ProgressFn& progress = {});
 
 }  // namespace vigil

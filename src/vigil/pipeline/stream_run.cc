@@ -103,7 +103,7 @@ class Thinner : public NavigatorSink {
       return;
     }
     // Frames pushed before the filter has started are not a refusal of the frame's content.
-    if (r.sensor == SensorKind::kCamera && r.reason == "navigator still initialising") return;
+    if (r.sensor == SensorKind::kCamera && r.cause == RefusalCause::kNotInitialised) return;
     UpdateReport rep;
     rep.t_ns = r.t_ns;
     rep.kind = r.sensor == SensorKind::kGps ? MeasurementKind::kGpsPosition
@@ -162,7 +162,7 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
   if (!info.g_N.allFinite() || info.g_N.norm() < 1.0 || info.g_N.norm() > 20.0) {
     throw InputError("dataset '" + info.name + "': gravity g_N must have a magnitude of 1-20 m/s²");
   }
-  const bool from_truth = config_in.run.init_source == "truth";
+  const bool from_truth = config_in.run.init_source == RunInitSource::kTruth;
   if (from_truth && !info.has_truth) {
     throw InputError("dataset '" + info.name +
                      "': run.init_source truth, but the dataset has no ground truth");
@@ -185,7 +185,7 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
   eo.g_N = info.g_N;  // the world frame is the data's
   const ImuNoise noise = (eo.imu_noise_from_dataset && info.imu_noise) ? *info.imu_noise
                                                                        : eo.imu_noise;
-  const bool use_camera = eo.visual.mode != "none" && info.has_frames;
+  const bool use_camera = eo.visual.mode != VisualMode::kNone && info.has_frames;
   if (use_camera && !info.camera) {
     throw InputError("dataset '" + info.name + "': camera frames without a calibration");
   }

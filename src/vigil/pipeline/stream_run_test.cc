@@ -29,7 +29,7 @@ struct Collect : RunSink {
   }
 };
 
-Config ShortFlight(const std::string& integrity_mode) {
+Config ShortFlight(IntegrityMode integrity_mode) {
   Config c;
   c.sim.scenario = "straight_level";
   c.sim.trajectory.duration_s = 40.0;
@@ -106,8 +106,8 @@ void ExpectSameRun(const Config& config, std::uint64_t seed, double nis_toleranc
 }
 
 TEST(SimulationStream, IsSimulateSampleForSample) {
-  Config c = ShortFlight("none");
-  c.sim.gps.attack.type = "meaconing";
+  Config c = ShortFlight(IntegrityMode::kNone);
+  c.sim.gps.attack.type = GpsAttackType::kMeaconing;
   c.sim.gps.attack.start_s = 5.0;
   const Dataset data = Simulate(c.sim, 101);
   // The batch camera simulator on the simulated truth gives the stream's frames.
@@ -127,7 +127,7 @@ TEST(SimulationStream, IsSimulateSampleForSample) {
   }
   // The batch fault model on the genuine fixes gives the stream's fixes.
   Config genuine = c;
-  genuine.sim.gps.attack.type = "none";
+  genuine.sim.gps.attack.type = GpsAttackType::kNone;
   const Dataset clean = Simulate(genuine.sim, 101);
   ASSERT_EQ(clean.gps.size(), 75u);
   ASSERT_EQ(data.gps.size(), clean.gps.size());  // a replay of 5 s before exists for each
@@ -147,23 +147,23 @@ TEST(SimulationStream, IsSimulateSampleForSample) {
   EXPECT_EQ(replayed, 50);  // 5 s to 15 s at 5 Hz
 }
 
-TEST(RunStream, EqualsRunFilterWithoutIntegrityGate) { ExpectSameRun(ShortFlight("none"), 101); }
+TEST(RunStream, EqualsRunFilterWithoutIntegrityGate) { ExpectSameRun(ShortFlight(IntegrityMode::kNone), 101); }
 
 TEST(RunStream, EqualsRunFilterWithTheMonitor) {
   // Re-admitted fixes fused by the gate come at the end: the NIS mean sums them in another order.
-  ExpectSameRun(ShortFlight("monitor"), 102, 1e-12);
+  ExpectSameRun(ShortFlight(IntegrityMode::kMonitor), 102, 1e-12);
 }
 
 TEST(RunStream, EqualsRunFilterUnderAnAttack) {
-  Config c = ShortFlight("monitor");
+  Config c = ShortFlight(IntegrityMode::kMonitor);
   c.sim.gps.available_until_s = -1.0;
-  c.sim.gps.attack.type = "jump";
+  c.sim.gps.attack.type = GpsAttackType::kJump;
   c.sim.gps.attack.start_s = 20.0;
   ExpectSameRun(c, 103, 1e-12);
 }
 
 TEST(RunStream, EqualsRunFilterWhenStoppedEarlyAtEveryImuSample) {
-  Config c = ShortFlight("none");
+  Config c = ShortFlight(IntegrityMode::kNone);
   c.run.duration_s = 25.05;
   c.run.estimate_rate_hz = 0.0;
   ExpectSameRun(c, 104);
@@ -179,11 +179,11 @@ struct Count : RunSink {
 TEST(RunStream, HoldsABoundedNumberOfSamplesOverALongFlight) {
   // 10 minutes: the loop, the stream and the accumulators hold as much at the end as after a
   // minute (the RPE queue holds the last 100 m of path: 4 s at 25 m/s).
-  Config c = ShortFlight("none");
+  Config c = ShortFlight(IntegrityMode::kNone);
   c.sim.trajectory.duration_s = 600.0;
   c.sim.gps.available_until_s = 30.0;
-  c.estimator.visual.mode = "none";  // the container sizes, not the visual update, are tested
-  c.run.init_source = "truth";  // an estimate at every 50 ms from the first sample: counted
+  c.estimator.visual.mode = VisualMode::kNone;  // the container sizes, not the visual update, are tested
+  c.run.init_source = RunInitSource::kTruth;  // an estimate at every 50 ms from the first sample: counted
   SimulationStream stream(c.sim, 105);
   Count sink;
   const StreamRunResult r = RunStream(stream, c, sink);

@@ -53,8 +53,8 @@ TEST(RenderFlight, WritesAFolderOfTheTruePoseImages) {
   small.cx = 79.5;
   small.cy = 59.5;
   RenderOptions o;
-  o.texture.texture = "procedural";
-  o.world = "city";
+  o.texture.texture = TextureSource::kProcedural;
+  o.world = RenderWorld::kCity;
   const GroundRenderer renderer(o, Camera(small));
   const std::string dir = FreshDir("flight") + "/mav0/cam0";
   const std::size_t n = RenderFlightToFolder(renderer, d.truth, 20.0, dir);

@@ -12,6 +12,7 @@
 #include "vigil/core/random.h"
 #include "vigil/core/validate.h"
 #include "vigil/render/noise.h"
+#include "vigil/core/units.h"
 
 namespace vigil {
 namespace {
@@ -217,7 +218,7 @@ cv::Mat ProceduralTexture(int size_px, double m_per_px, std::uint64_t seed) {
   for (int i = 0; i < fields; ++i) {
     cv::Mat layer = cv::Mat::zeros(n, n, CV_8U);
     const auto poly = rotated_box(rng.Uniform(0, n), rng.Uniform(0, n), rng.Uniform(20, 70),
-                                  rng.Uniform(20, 70), rng.Uniform(0, std::numbers::pi));
+                                  rng.Uniform(20, 70), rng.Uniform(0, kPi));
     cv::fillConvexPoly(layer, poly, cv::Scalar(1));
     const float shift = static_cast<float>(rng.Uniform(-50.0, 50.0));
     const float contrast = static_cast<float>(rng.Uniform(0.4, 1.2));
@@ -248,7 +249,7 @@ cv::Mat ProceduralTexture(int size_px, double m_per_px, std::uint64_t seed) {
     const double cy = rng.Uniform(0, n);
     const double a = rng.Uniform(5.0, 18.0);
     const double b = rng.Uniform(5.0, 18.0);
-    const double angle = rng.Uniform(0, std::numbers::pi);
+    const double angle = rng.Uniform(0, kPi);
     const double shadow = 2.0 * px_per_m;
     cv::fillConvexPoly(t, rotated_box(cx + shadow, cy + shadow, a, b, angle),
                        cv::Scalar(rng.Uniform(20.0, 50.0)));
@@ -268,15 +269,15 @@ std::shared_ptr<const GroundTexture> LoadGroundTexture(const GroundTextureOption
   const std::filesystem::path dir(options.texture_dir);
   const std::string pix4d = (dir / kPix4dTextureFile).string();
   const std::string usgs = (dir / kUsgsTextureFile).string();
-  std::string choice = options.texture;
-  if (choice == "auto") {
-    choice = std::filesystem::is_regular_file(pix4d) ? "pix4d" : "procedural";
+  TextureSource choice = options.texture;
+  if (choice == TextureSource::kAuto) {
+    choice = std::filesystem::is_regular_file(pix4d) ? TextureSource::kPix4d : TextureSource::kProcedural;
   }
-  if (choice == "pix4d") {
+  if (choice == TextureSource::kPix4d) {
     return std::make_shared<GroundTexture>(ReadOrthophotoGrey(pix4d), kPix4dMetresPerPixel,
                                            "pix4d: " + pix4d);
   }
-  if (choice == "usgs") {
+  if (choice == TextureSource::kUsgs) {
     return std::make_shared<GroundTexture>(ReadOrthophotoGrey(usgs), kUsgsMetresPerPixel,
                                            "usgs: " + usgs);
   }

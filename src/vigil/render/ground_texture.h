@@ -12,7 +12,7 @@
 
 #include <opencv2/core.hpp>
 
-#include "vigil/render/render_options.h"
+#include "vigil/vision_options/render_options.h"
 
 namespace vigil {
 

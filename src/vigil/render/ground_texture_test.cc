@@ -139,7 +139,7 @@ TEST(GroundTexture, ReadsThePix4dOrthophotoWithoutItsNoDataBorder) {
   EXPECT_EQ(grey.type(), CV_8UC1);
   // No black no-data pixels (RGBA 0, 0, 0, 0) left.
   EXPECT_EQ(cv::countNonZero(grey), grey.rows * grey.cols);
-  const auto tex = LoadGroundTexture(GroundTextureOptions{"pix4d", SharedData("textures")});
+  const auto tex = LoadGroundTexture(GroundTextureOptions{TextureSource::kPix4d, SharedData("textures")});
   EXPECT_DOUBLE_EQ(tex->m_per_px(), 0.35);
   EXPECT_TRUE(Contains(tex->source(), "pix4d"));
 }
@@ -151,7 +151,7 @@ TEST(GroundTexture, ReadsTheUsgsOrthophoto) {
   EXPECT_EQ(grey.cols, 383);
   EXPECT_EQ(grey.rows, 232);
   GroundTextureOptions o;
-  o.texture = "usgs";
+  o.texture = TextureSource::kUsgs;
   o.texture_dir = SharedData("textures");
   const auto tex = LoadGroundTexture(o);
   EXPECT_DOUBLE_EQ(tex->m_per_px(), 0.15);
@@ -175,20 +175,18 @@ TEST(GroundTexture, AutoFallsBackToProceduralWithoutTheData) {
 }
 
 TEST(GroundTexture, NamedRealTextureThatIsMissingThrowsNamingTheFile) {
-  for (const char* which : {"pix4d", "usgs"}) {
+  for (const TextureSource which : {TextureSource::kPix4d, TextureSource::kUsgs}) {
     GroundTextureOptions o;
     o.texture = which;
     o.texture_dir = "/nonexistent/vigil/textures";
     const std::string message = MessageOf([&] { LoadGroundTexture(o); });
     EXPECT_TRUE(Contains(message, "/nonexistent/vigil/textures/")) << message;
-    EXPECT_TRUE(Contains(message, which)) << message;
+    EXPECT_TRUE(Contains(message, std::string(ToString(which)))) << message;
   }
 }
 
 TEST(GroundTexture, OptionsValidationNamesTheField) {
   GroundTextureOptions o;
-  o.texture = "marble";
-  EXPECT_TRUE(Contains(MessageOf([&] { o.Validate("render.texture"); }), "render.texture.texture"));
   o = {};
   o.procedural_size_px = 1000;
   EXPECT_TRUE(Contains(MessageOf([&] { o.Validate("t"); }), "t.procedural_size_px"));

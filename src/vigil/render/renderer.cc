@@ -8,6 +8,7 @@
 #include "vigil/core/error.h"
 #include "vigil/core/validate.h"
 #include "vigil/render/noise.h"
+#include "vigil/core/units.h"
 
 namespace vigil {
 namespace {
@@ -58,7 +59,7 @@ double GroundRenderer::Gain(TimeNs t_ns) const {
   const double a = options_.exposure_gain_min;
   const double b = options_.exposure_gain_max;
   if (a == b) return a;
-  const double phase = 2.0 * std::numbers::pi * ToSeconds(t_ns) / options_.exposure_period_s;
+  const double phase = 2.0 * kPi * ToSeconds(t_ns) / options_.exposure_period_s;
   return a + (b - a) * 0.5 * (1.0 - std::cos(phase));
 }
 

@@ -17,7 +17,7 @@
 
 #include "vigil/core/time.h"
 #include "vigil/render/ground_texture.h"
-#include "vigil/render/render_options.h"
+#include "vigil/vision_options/render_options.h"
 #include "vigil/render/world.h"
 #include "vigil/sensors/camera.h"
 

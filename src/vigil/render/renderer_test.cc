@@ -9,6 +9,7 @@
 
 #include "vigil/core/so3.h"
 #include "vigil/render/render_test_util.h"
+#include "vigil/core/units.h"
 
 namespace vigil {
 namespace {
@@ -40,7 +41,7 @@ Eigen::Vector3d DotPoint() {
 
 // R_BN of a body with yaw ψ, pitch θ, roll φ (R_NB = Rz(ψ) Ry(θ) Rx(φ)).
 Eigen::Matrix3d AttitudeBN(double yaw_deg, double pitch_deg, double roll_deg) {
-  const double k = std::numbers::pi / 180.0;
+  const double k = kDegToRad;
   const Eigen::Matrix3d R_NB =
       (Eigen::AngleAxisd(yaw_deg * k, Eigen::Vector3d::UnitZ()) *
        Eigen::AngleAxisd(pitch_deg * k, Eigen::Vector3d::UnitY()) *
@@ -69,7 +70,7 @@ CameraOptions Equidistant() {
 
 RenderOptions Procedural() {
   RenderOptions o;
-  o.texture.texture = "procedural";
+  o.texture.texture = TextureSource::kProcedural;
   return o;
 }
 
@@ -182,7 +183,7 @@ TEST(GroundRenderer, RaysAboveTheHorizonSeeTheSkyConstant) {
 
 TEST(GroundRenderer, SameSeedGivesIdenticalImages) {
   RenderOptions o = Procedural();
-  o.world = "city";
+  o.world = RenderWorld::kCity;
   o.sensor_noise_sigma = 3.0;
   o.exposure_gain_min = 0.7;
   o.exposure_gain_max = 1.3;
@@ -281,11 +282,11 @@ TEST(GroundRenderer, RenderedGroundHasTrackableCorners) {
   std::vector<std::pair<std::string, RenderOptions>> cases = {{"procedural", Procedural()}};
   const std::string pix4d = SharedData(std::string("textures/") + kPix4dTextureFile);
   RenderOptions real;
-  real.texture.texture = "pix4d";
+  real.texture.texture = TextureSource::kPix4d;
   real.texture.texture_dir = SharedData("textures");
   if (Exists(pix4d)) cases.emplace_back("pix4d", real);
   RenderOptions city = Procedural();
-  city.world = "city";
+  city.world = RenderWorld::kCity;
   cases.emplace_back("city", city);
   for (const auto& [name, options] : cases) {
     const GroundRenderer renderer(options, Camera(CameraOptions{}));
@@ -307,7 +308,7 @@ TEST(GroundRenderer, AutoTextureWorksWithoutTheSharedData) {
   cv::Scalar mean, stddev;
   cv::meanStdDev(image, mean, stddev);
   EXPECT_GT(stddev[0], 10.0);
-  o.texture.texture = "pix4d";
+  o.texture.texture = TextureSource::kPix4d;
   EXPECT_TRUE(Contains(MessageOf([&] { GroundRenderer(o, Camera(CameraOptions{})); }),
                        std::string("/nonexistent/vigil/textures/") + kPix4dTextureFile));
 }
@@ -315,8 +316,6 @@ TEST(GroundRenderer, AutoTextureWorksWithoutTheSharedData) {
 TEST(GroundRenderer, OptionsValidationNamesTheField) {
   const Camera camera(CameraOptions{});
   RenderOptions o = Procedural();
-  o.world = "moon";
-  EXPECT_TRUE(Contains(MessageOf([&] { GroundRenderer(o, camera); }), "render.world"));
   o = Procedural();
   o.exposure_gain_max = 0.5;
   EXPECT_TRUE(Contains(MessageOf([&] { o.Validate("render"); }), "render.exposure_gain_max"));
@@ -344,7 +343,7 @@ std::optional<Building> SomeBuilding(const World& world) {
 
 TEST(CityWorld, PixelLookingAtARoofHasTheRoofsRange) {
   RenderOptions o = Procedural();
-  o.world = "city";
+  o.world = RenderWorld::kCity;
   const Camera camera(CameraOptions{});
   const GroundRenderer renderer(o, camera);
   const std::optional<Building> b = SomeBuilding(renderer.world());
@@ -372,7 +371,7 @@ TEST(CityWorld, PixelLookingAtARoofHasTheRoofsRange) {
 }
 
 TEST(CityWorld, HorizontalRayMeetsTheWallAndStreetsAreFree) {
-  const World world("city", TerrainOptions{}, CityOptions{});
+  const World world(RenderWorld::kCity, TerrainOptions{}, CityOptions{});
   const std::optional<Building> b = SomeBuilding(world);
   ASSERT_TRUE(b.has_value());
   const double y = 0.5 * (b->y0 + b->y1);
@@ -407,10 +406,10 @@ TEST(CityWorld, HorizontalRayMeetsTheWallAndStreetsAreFree) {
 
 TEST(CityWorld, CityIsSeededAndBuildingsVary) {
   CityOptions a;
-  const World w1("city", TerrainOptions{}, a);
-  const World w2("city", TerrainOptions{}, a);
+  const World w1(RenderWorld::kCity, TerrainOptions{}, a);
+  const World w2(RenderWorld::kCity, TerrainOptions{}, a);
   a.seed = 4;
-  const World w3("city", TerrainOptions{}, a);
+  const World w3(RenderWorld::kCity, TerrainOptions{}, a);
   int same = 0, differ = 0, built = 0;
   double lo = 1e9, hi = 0.0;
   for (std::int64_t i = -10; i < 10; ++i) {

@@ -105,12 +105,11 @@ std::optional<RayHit> IntersectBuilding(const Building& b, const Eigen::Vector3d
 
 }  // namespace
 
-World::World(const std::string& kind, const TerrainOptions& terrain, const CityOptions& city)
+World::World(RenderWorld kind, const TerrainOptions& terrain, const CityOptions& city)
     : relief_m_(terrain.relief_m),
       relief_(terrain.seed, terrain.wavelength_m, terrain.octaves, 0.5),
-      city_enabled_(kind == "city"),
+      city_enabled_(kind == RenderWorld::kCity),
       city_(city) {
-  VIGIL_CHECK(kind == "ground" || kind == "city", "World kind must be ground or city");
   relief_slope_bound_ = relief_m_ * relief_.LipschitzBound();
 }
 

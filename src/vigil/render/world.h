@@ -13,7 +13,7 @@
 
 #include "vigil/render/ground_texture.h"
 #include "vigil/render/noise.h"
-#include "vigil/render/render_options.h"
+#include "vigil/vision_options/render_options.h"
 
 namespace vigil {
 
@@ -41,8 +41,8 @@ struct RayHit {
 
 class World {
  public:
-  /// kind = "ground" | "city". Options must be valid (the renderer validates them).
-  World(const std::string& kind, const TerrainOptions& terrain, const CityOptions& city);
+  /// kind: ground or city. Options must be valid (the renderer validates them).
+  World(RenderWorld kind, const TerrainOptions& terrain, const CityOptions& city);
 
   /// Height of the ground above the datum at (x_N, y_N), m (ground at z_N = -h).
   double GroundHeight(double x_N, double y_N) const;

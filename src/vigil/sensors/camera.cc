@@ -4,9 +4,11 @@
 #include <cmath>
 #include <numbers>
 
+#include "vigil/core/projection.h"
 #include "vigil/core/error.h"
 #include "vigil/core/so3.h"
 #include "vigil/core/validate.h"
+#include "vigil/core/units.h"
 
 namespace vigil {
 namespace {
@@ -17,7 +19,7 @@ constexpr double kUndistortTolerance = 1e-13;  // |D(xn) - xd|, normalised units
 void RequireZero(double value, const std::string& where, const char* field,
                  const std::string& model) {
   if (value != 0.0) {
-    throw InputError(where + "." + field + ": not used by distortion model '" + model +
+    throw InputError(FieldName(where, field) + ": not used by distortion model '" + model +
                      "', must be 0");
   }
 }
@@ -158,7 +160,7 @@ Eigen::Vector2d Camera::Undistort(const Eigen::Vector2d& xd, bool* converged) co
       const double df =
           1.0 + t2 * (3.0 * o.k1 + t2 * (5.0 * o.k2 + t2 * (7.0 * o.k3 + t2 * 9.0 * o.k4)));
       if (!(std::abs(df) > 1e-300)) break;
-      theta = std::clamp(theta - f / df, 0.0, 0.5 * std::numbers::pi - 1e-9);
+      theta = std::clamp(theta - f / df, 0.0, 0.5 * kPi - 1e-9);
     }
     if (converged) *converged = ok;
     return xd * (std::tan(theta) / theta_d);
@@ -202,8 +204,7 @@ std::optional<Eigen::Vector2d> Camera::Project(const Eigen::Vector3d& p_C,
   const Eigen::Vector2d xd = Distort(xn, J_uv_pC ? &J_xd_xn : nullptr);
   const Eigen::Vector2d uv(options_.fx * xd.x() + options_.cx, options_.fy * xd.y() + options_.cy);
   if (J_uv_pC) {
-    Eigen::Matrix<double, 2, 3> J_xn_pC;
-    J_xn_pC << 1.0 / z, 0.0, -xn.x() / z, 0.0, 1.0 / z, -xn.y() / z;
+    const Eigen::Matrix<double, 2, 3> J_xn_pC = NormalisedProjectionJacobian(p_C);
     const Eigen::Matrix2d F = Eigen::Vector2d(options_.fx, options_.fy).asDiagonal();
     *J_uv_pC = F * J_xd_xn * J_xn_pC;
   }

@@ -9,24 +9,23 @@
 #include "vigil/core/error.h"
 #include "vigil/core/random.h"
 #include "vigil/core/so3.h"
+#include "vigil/core/numerical_jacobian.h"
+#include "vigil/core/units.h"
 
 namespace vigil {
 namespace {
 
-// Central differences of f: R^n -> R^m at x, step h per coordinate.
+// Central differences of f: R^n -> R^m at x, step h per coordinate (core/numerical_jacobian.h
+// with fixed sizes).
 template <int M, int N>
 Eigen::Matrix<double, M, N> NumericJacobian(
     const std::function<Eigen::Matrix<double, M, 1>(const Eigen::Matrix<double, N, 1>&)>& f,
     const Eigen::Matrix<double, N, 1>& x, double h) {
-  Eigen::Matrix<double, M, N> J;
-  for (int k = 0; k < N; ++k) {
-    Eigen::Matrix<double, N, 1> xp = x;
-    Eigen::Matrix<double, N, 1> xm = x;
-    xp[k] += h;
-    xm[k] -= h;
-    J.col(k) = (f(xp) - f(xm)) / (2.0 * h);
-  }
-  return J;
+  return NumericalJacobian(
+      [&](const Eigen::VectorXd& v) -> Eigen::VectorXd {
+        return f(Eigen::Matrix<double, N, 1>(v));
+      },
+      Eigen::VectorXd(x), h);
 }
 
 struct NamedOptions {
@@ -273,7 +272,7 @@ TEST(Camera, InImageUsesPixelCentreConvention) {
 TEST(CameraFramePoint, EqualsAttitudeTimesOffsetFromCameraCentre) {
   // math.md (1.3): R_CB (R_BN (p_NF - p_NB) - p_BC) = T (p_NF - r_c).
   CameraOptions o;
-  o.phi_CB = Eigen::Vector3d(0.0, 0.0, -0.5 * 3.14159265358979323846);  // math.md (1.2)
+  o.phi_CB = Eigen::Vector3d(0.0, 0.0, -0.5 * kPi);  // math.md (1.2)
   o.p_BC = Eigen::Vector3d(0.3, -0.1, 0.2);
   const Camera cam(o);
   Eigen::Matrix3d R_CB_12;

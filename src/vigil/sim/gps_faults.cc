@@ -37,26 +37,15 @@ Eigen::Vector3d DrawNoise(const Eigen::Matrix3d& R, Rng& rng) {
 
 }  // namespace
 
-std::vector<std::string> GpsAttackTypes() {
-  return {"none", "jump", "ramp", "freeze", "meaconing", "tracking", "jamming"};
-}
-
 void GpsAttackOptions::Validate(const std::string& where) const {
-  const std::vector<std::string> types = GpsAttackTypes();
-  if (std::find(types.begin(), types.end(), type) == types.end()) {
-    std::ostringstream os;
-    os << FieldName(where, "type") << ": unknown attack type '" << type << "'; valid types:";
-    for (const std::string& t : types) os << ' ' << t;
-    throw InputError(os.str());
-  }
-  RequireNonNegative(start_s, where, "start_s");
-  RequireNonNegative(duration_s, where, "duration_s");
+  RequireDuration(start_s, where, "start_s");
+  RequireDuration(duration_s, where, "duration_s");
   RequireNonNegative(magnitude_m, where, "magnitude_m");
   RequireNonNegative(rate_mps, where, "rate_mps");
   RequireFinite(direction_deg, where, "direction_deg");
-  RequirePositive(delay_s, where, "delay_s");
-  RequireNonNegative(capture_s, where, "capture_s");
-  RequirePositive(jamming_growth_s, where, "jamming_growth_s");
+  RequirePositiveDuration(delay_s, where, "delay_s");
+  RequireDuration(capture_s, where, "capture_s");
+  RequirePositiveDuration(jamming_growth_s, where, "jamming_growth_s");
   if (!std::isfinite(jamming_noise_factor) || jamming_noise_factor < 1.0) {
     std::ostringstream os;
     os << FieldName(where, "jamming_noise_factor") << ": must be finite and >= 1, got "
@@ -66,8 +55,8 @@ void GpsAttackOptions::Validate(const std::string& where) const {
 }
 
 void GpsOutageOptions::Validate(const std::string& where) const {
-  RequireNonNegative(start_s, where, "start_s");
-  RequireNonNegative(end_s, where, "end_s");
+  RequireDuration(start_s, where, "start_s");
+  RequireDuration(end_s, where, "end_s");
   if (end_s < start_s) {
     std::ostringstream os;
     os << FieldName(where, "end_s") << ": must not be before start_s = " << start_s << ", got "
@@ -99,7 +88,7 @@ GpsFaultStream::GpsFaultStream(const GpsAttackOptions& attack, const GpsOutageOp
       attack.random_direction ? direction_rng.Uniform(0.0, 360.0) : attack.direction_deg;
   u_ = HorizontalDirection(azimuth_deg, g_N);
   const bool directional =
-      attack.type == "jump" || attack.type == "ramp" || attack.type == "tracking";
+      attack.type == GpsAttackType::kJump || attack.type == GpsAttackType::kRamp || attack.type == GpsAttackType::kTracking;
   offset_direction_N_ = directional ? u_ : Eigen::Vector3d::Zero();
 }
 
@@ -110,10 +99,10 @@ std::optional<GpsFix> GpsFaultStream::Apply(const GpsFix& g,
   const TimeNs t0_ns = FromSeconds(attack.start_s);
   const TimeNs t1_ns = attack.duration_s > 0.0 ? FromSeconds(attack.start_s + attack.duration_s)
                                                : std::numeric_limits<TimeNs>::max();
-  const bool in_attack = attack.type != "none" && g.t_ns >= t0_ns && g.t_ns < t1_ns;
+  const bool in_attack = attack.type != GpsAttackType::kNone && g.t_ns >= t0_ns && g.t_ns < t1_ns;
   const bool in_outage =
       g.t_ns >= FromSeconds(outage_.start_s) && g.t_ns < FromSeconds(outage_.end_s);
-  if (attack.type == "meaconing") {
+  if (attack.type == GpsAttackType::kMeaconing) {
     // Keep the latest genuine fix at or before t - delay and the ones after it.
     history_.push_back(g);
     const TimeNs replay_ns = g.t_ns - FromSeconds(attack.delay_s);
@@ -123,14 +112,14 @@ std::optional<GpsFix> GpsFaultStream::Apply(const GpsFix& g,
   GpsFix fix = g;
   bool reported = true;
   if (in_attack) {
-    if (attack.type == "jump") {
+    if (attack.type == GpsAttackType::kJump) {
       fix.p_N = g.p_N + attack.magnitude_m * u_;
-    } else if (attack.type == "ramp") {
+    } else if (attack.type == GpsAttackType::kRamp) {
       fix.p_N = g.p_N + attack.rate_mps * since_s * u_;
-    } else if (attack.type == "freeze") {
+    } else if (attack.type == GpsAttackType::kFreeze) {
       if (!frozen_p_N_) frozen_p_N_ = g.p_N;
       fix.p_N = *frozen_p_N_;
-    } else if (attack.type == "meaconing") {
+    } else if (attack.type == GpsAttackType::kMeaconing) {
       // Replay: the latest genuine fix recorded at or before t - delay.
       const TimeNs replay_ns = g.t_ns - FromSeconds(attack.delay_s);
       if (history_.front().t_ns > replay_ns) {
@@ -139,7 +128,7 @@ std::optional<GpsFix> GpsFaultStream::Apply(const GpsFix& g,
         fix = history_.front();
         fix.t_ns = g.t_ns;
       }
-    } else if (attack.type == "tracking") {
+    } else if (attack.type == GpsAttackType::kTracking) {
       if (!p_true) {
         throw InputError("attack.type: tracking needs the truth at every fix time (fix at " +
                          std::to_string(g.t_ns) + " ns is outside the truth)");
@@ -147,7 +136,7 @@ std::optional<GpsFix> GpsFaultStream::Apply(const GpsFix& g,
       fix.p_N = *p_true + DrawNoise(g.R_p, noise_rng_);
       const double drag_s = since_s - attack.capture_s;
       if (drag_s > 0.0) fix.p_N += attack.rate_mps * drag_s * u_;
-    } else if (attack.type == "jamming") {
+    } else if (attack.type == GpsAttackType::kJamming) {
       if (since_s >= attack.jamming_growth_s) {
         reported = false;
       } else {
@@ -178,7 +167,7 @@ GpsFaultResult ApplyGpsFaults(const std::vector<GpsFix>& genuine,
   out.attacked.reserve(genuine.size());
   for (const GpsFix& g : genuine) {
     std::optional<Eigen::Vector3d> p_true;
-    if (attack.type == "tracking") p_true = TruthPositionAt(truth, g.t_ns);
+    if (attack.type == GpsAttackType::kTracking) p_true = TruthPositionAt(truth, g.t_ns);
     bool attacked = false;
     const std::optional<GpsFix> fix = stream.Apply(g, p_true, &attacked);
     if (!fix) continue;

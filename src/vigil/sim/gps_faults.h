@@ -12,10 +12,23 @@
 #include <string>
 #include <vector>
 
+#include "vigil/core/enum_names.h"
 #include "vigil/core/random.h"
 #include "vigil/sensors/types.h"
 
 namespace vigil {
+
+/// The simulated GPS attack (scenarios.md §4): none, or what transforms the genuine fixes.
+enum class GpsAttackType { kNone, kJump, kRamp, kFreeze, kMeaconing, kTracking, kJamming };
+constexpr std::array<EnumName<GpsAttackType>, 7> EnumNames(GpsAttackType) {
+  return {{{GpsAttackType::kNone, "none"},
+           {GpsAttackType::kJump, "jump"},
+           {GpsAttackType::kRamp, "ramp"},
+           {GpsAttackType::kFreeze, "freeze"},
+           {GpsAttackType::kMeaconing, "meaconing"},
+           {GpsAttackType::kTracking, "tracking"},
+           {GpsAttackType::kJamming, "jamming"}}};
+}
 
 /// One attack on the fix stream. All times are flight times in seconds (the fix t_ns / 1e9).
 /// The attack is active for start_s <= t < start_s + duration_s (duration_s = 0: until the end);
@@ -23,7 +36,7 @@ namespace vigil {
 /// so they act only where genuine fixes exist (set gps.available_until_s < 0 for GPS over the
 /// whole flight).
 struct GpsAttackOptions {
-  std::string type = "none";  ///< see GpsAttackTypes()
+  GpsAttackType type = GpsAttackType::kNone;
   double start_s = 60.0;
   double duration_s = 0.0;    ///< 0: until the end of the flight
   double magnitude_m = 50.0;  ///< jump: offset J
@@ -69,9 +82,6 @@ struct GpsOutageOptions {
   }
   void Validate(const std::string& where) const;
 };
-
-/// Names accepted by GpsAttackOptions::type.
-std::vector<std::string> GpsAttackTypes();
 
 /// The reported fix stream and its evaluation labels.
 struct GpsFaultResult {

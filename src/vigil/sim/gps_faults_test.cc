@@ -56,7 +56,7 @@ TEST(HorizontalDirection, AzimuthIsFromNorthTowardsEastInTheHorizontalPlane) {
 TEST(GpsFaults, JumpAddsTheMagnitudeAlongTheAzimuthInsideTheWindowOnly) {
   const SimOptions clean_options = FullGps();
   SimOptions o = clean_options;
-  o.gps.attack.type = "jump";
+  o.gps.attack.type = GpsAttackType::kJump;
   o.gps.attack.start_s = 20.0;
   o.gps.attack.duration_s = 15.0;
   o.gps.attack.magnitude_m = 120.0;
@@ -80,7 +80,7 @@ TEST(GpsFaults, JumpAddsTheMagnitudeAlongTheAzimuthInsideTheWindowOnly) {
 
 TEST(GpsFaults, RampGrowsAtTheConfiguredRate) {
   SimOptions o = FullGps();
-  o.gps.attack.type = "ramp";
+  o.gps.attack.type = GpsAttackType::kRamp;
   o.gps.attack.start_s = 10.0;
   o.gps.attack.rate_mps = 3.0;
   o.gps.attack.direction_deg = 180.0;  // south
@@ -97,7 +97,7 @@ TEST(GpsFaults, RampGrowsAtTheConfiguredRate) {
 
 TEST(GpsFaults, RandomDirectionIsHorizontalUnitAndFixedBySeed) {
   SimOptions o = FullGps();
-  o.gps.attack.type = "jump";
+  o.gps.attack.type = GpsAttackType::kJump;
   o.gps.attack.random_direction = true;
   o.gps.attack.magnitude_m = 10.0;
   const Dataset clean = Simulate(FullGps(), 8);
@@ -113,7 +113,7 @@ TEST(GpsFaults, RandomDirectionIsHorizontalUnitAndFixedBySeed) {
 
 TEST(GpsFaults, FreezeHoldsTheFirstFixOfTheWindow) {
   SimOptions o = FullGps();
-  o.gps.attack.type = "freeze";
+  o.gps.attack.type = GpsAttackType::kFreeze;
   o.gps.attack.start_s = 12.0;
   o.gps.attack.duration_s = 20.0;
   const Dataset clean = Simulate(FullGps(), 3), data = Simulate(o, 3);
@@ -128,7 +128,7 @@ TEST(GpsFaults, FreezeHoldsTheFirstFixOfTheWindow) {
 
 TEST(GpsFaults, MeaconingReplaysTheGenuineStreamDelayed) {
   SimOptions o = FullGps();
-  o.gps.attack.type = "meaconing";
+  o.gps.attack.type = GpsAttackType::kMeaconing;
   o.gps.attack.start_s = 20.0;
   o.gps.attack.delay_s = 7.0;
   const Dataset clean = Simulate(FullGps(), 4), data = Simulate(o, 4);
@@ -151,7 +151,7 @@ TEST(GpsFaults, MeaconingReplaysTheGenuineStreamDelayed) {
 TEST(GpsFaults, TrackingSpooferHasNoStepAtCaptureThenDragsOffAsARamp) {
   SimOptions o = FullGps();
   o.gps.rate_hz = 50.0;  // more fixes for the statistics
-  o.gps.attack.type = "tracking";
+  o.gps.attack.type = GpsAttackType::kTracking;
   o.gps.attack.start_s = 5.0;
   o.gps.attack.capture_s = 25.0;
   o.gps.attack.rate_mps = 2.0;
@@ -201,7 +201,7 @@ TEST(GpsFaults, TrackingSpooferHasNoStepAtCaptureThenDragsOffAsARamp) {
 TEST(GpsFaults, JammingGrowsTheNoiseTenfoldOverFiveSecondsThenStopsTheFixes) {
   SimOptions o = FullGps();
   o.gps.rate_hz = 100.0;
-  o.gps.attack.type = "jamming";
+  o.gps.attack.type = GpsAttackType::kJamming;
   o.gps.attack.start_s = 20.0;
   o.gps.attack.duration_s = 20.0;
   SimOptions clean_fast = FullGps();
@@ -250,7 +250,7 @@ TEST(GpsFaults, OutageRemovesFixesInItsHalfOpenWindowAndCombinesWithAnAttack) {
   SimOptions o = FullGps();
   o.gps.outage.start_s = 10.0;
   o.gps.outage.end_s = 25.0;
-  o.gps.attack.type = "jump";
+  o.gps.attack.type = GpsAttackType::kJump;
   o.gps.attack.start_s = 20.0;
   o.gps.attack.magnitude_m = 30.0;
   const Dataset clean = Simulate(FullGps(), 13), data = Simulate(o, 13);
@@ -272,7 +272,7 @@ TEST(GpsFaults, OutageRemovesFixesInItsHalfOpenWindowAndCombinesWithAnAttack) {
 
 TEST(GpsFaults, AttackOptionsNeverChangeTheImuOrTheGenuineFixesOutsideTheWindow) {
   SimOptions o = FullGps();
-  o.gps.attack.type = "tracking";
+  o.gps.attack.type = GpsAttackType::kTracking;
   o.gps.attack.start_s = 30.0;
   o.gps.attack.random_direction = true;
   const Dataset clean = Simulate(FullGps(), 21), a = Simulate(o, 21), b = Simulate(o, 21);
@@ -300,9 +300,6 @@ TEST(GpsFaults, ValidateNamesTheBadField) {
     mutate(o);
     return InputErrorOf([&] { o.Validate("sim"); });
   };
-  const std::string unknown = error_of([](SimOptions& o) { o.gps.attack.type = "wormhole"; });
-  EXPECT_NE(unknown.find("sim.gps.attack.type"), std::string::npos) << unknown;
-  for (const std::string& t : GpsAttackTypes()) EXPECT_NE(unknown.find(t), std::string::npos);
   EXPECT_NE(error_of([](SimOptions& o) { o.gps.attack.rate_mps = -1.0; })
                 .find("sim.gps.attack.rate_mps"),
             std::string::npos);
@@ -327,7 +324,7 @@ TEST(GpsFaults, TrackingWithoutTruthIsAnInputError) {
   GpsFix fix;
   fix.t_ns = kNsPerSecond;
   GpsAttackOptions attack;
-  attack.type = "tracking";
+  attack.type = GpsAttackType::kTracking;
   attack.start_s = 0.0;
   EXPECT_NE(InputErrorOf([&] {
               ApplyGpsFaults({fix}, {}, attack, GpsOutageOptions{}, Eigen::Vector3d(0, 0, 9.81), 1);

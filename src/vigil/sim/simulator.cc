@@ -43,7 +43,7 @@ void TrajectoryOptions::Validate(const std::string& where) const {
   RequirePositive(altitude_agl_m, where, "altitude_agl_m");
   RequireInRange(alpha_deg, -45.0, 45.0, where, "alpha_deg");
   RequireInRange(heading_deg, -360.0, 360.0, where, "heading_deg");
-  RequireNonNegative(duration_s, where, "duration_s");
+  RequireDuration(duration_s, where, "duration_s");
   RequirePositive(descent_start_agl_m, where, "descent_start_agl_m");
   RequirePositive(descent_start_long_agl_m, where, "descent_start_long_agl_m");
   RequireInRange(descent_per_horizontal, 0.0, 1.0, where, "descent_per_horizontal");
@@ -51,26 +51,12 @@ void TrajectoryOptions::Validate(const std::string& where) const {
   RequirePositive(zigzag_leg_north_m, where, "zigzag_leg_north_m");
   RequirePositive(max_bank_deg, where, "max_bank_deg");
   RequireInRange(max_bank_deg, 0.0, 85.0, where, "max_bank_deg");
-  if (file_format != "auto" && file_format != "tum" && file_format != "euroc") {
-    throw InputError(FieldName(where, "file_format") + ": must be auto, tum or euroc, got '" +
-                     file_format + "'");
-  }
   RequireFinite(file_lift_m, where, "file_lift_m");
   RequirePositive(file_speed_scale, where, "file_speed_scale");
-  RequirePositive(file_smoothing_knot_s, where, "file_smoothing_knot_s");
-  if (frame != "ned" && frame != "enu") {
-    throw InputError(FieldName(where, "frame") + ": must be ned or enu, got '" + frame + "'");
-  }
+  RequirePositiveDuration(file_smoothing_knot_s, where, "file_smoothing_knot_s");
   RequireFinite(file_body_rpy_deg, where, "file_body_rpy_deg");
-  for (const auto& [key, value] : {std::pair<const char*, const std::string*>{"below_ground",
-                                                                               &below_ground},
-                                   {"camera_blind", &camera_blind}}) {
-    if (*value != "warn" && *value != "error") {
-      throw InputError(FieldName(where, key) + ": must be warn or error, got '" + *value + "'");
-    }
-  }
   RequireFinite(min_height_m, where, "min_height_m");
-  RequirePositive(camera_blind_max_s, where, "camera_blind_max_s");
+  RequirePositiveDuration(camera_blind_max_s, where, "camera_blind_max_s");
 }
 
 void ImuSimOptions::Validate(const std::string& where) const {
@@ -84,17 +70,13 @@ void ImuSimOptions::Validate(const std::string& where) const {
 void GpsSimOptions::Validate(const std::string& where) const {
   RequirePositive(rate_hz, where, "rate_hz");
   RequireNonNegative(sigma_horizontal_m, where, "sigma_horizontal_m");
-  RequireNonNegative(latency_s, where, "latency_s");
+  RequireDuration(latency_s, where, "latency_s");
   RequireNonNegative(sigma_vertical_m, where, "sigma_vertical_m");
-  RequireNonNegative(available_from_s, where, "available_from_s");
-  RequireFinite(available_until_s, where, "available_until_s");
+  RequireDuration(available_from_s, where, "available_from_s");
+  RequireTime(available_until_s, where, "available_until_s");
   RequireNonNegative(sigma_velocity_mps, where, "sigma_velocity_mps");
   attack.Validate(FieldName(where, "attack"));
   outage.Validate(FieldName(where, "outage"));
-  if (file_time != "flight" && file_time != "first_fix") {
-    throw InputError(FieldName(where, "file_time") + ": must be flight or first_fix, got '" +
-                     file_time + "'");
-  }
   ParseGpsLabelIntervals(file_attacks, FieldName(where, "file_attacks"));
   if (!file.empty()) {
     // They become the accuracy of fixes whose file states none, and a fix needs a positive one.
@@ -140,6 +122,9 @@ std::vector<GpsLabelInterval> ParseGpsLabelIntervals(const std::string& text,
     }
     if (interval.start_s < 0.0) throw bad("starts before the flight (START_S < 0)");
     if (!(interval.duration_s > 0.0)) throw bad("has a length that is not positive");
+    if (interval.start_s + interval.duration_s > kMaxConfigSeconds) {
+      throw bad("ends after " + std::to_string(kMaxConfigSeconds) + " s");
+    }
     out.push_back(interval);
     begin = comma + 1;
   }
@@ -365,7 +350,7 @@ void SimulationStream::LoadRecorded(const GeodeticGpsLog& log, TimeNs end_ns) {
     return false;
   };
   const TimeNs shift =
-      gps.file_time == "first_fix" && !log.fixes.empty() ? log.fixes.front().t_ns : 0;
+      gps.file_time == GpsFileTime::kFirstFix && !log.fixes.empty() ? log.fixes.front().t_ns : 0;
   const LocalFrame frame(options_.origin);
   std::size_t before = 0, after = 0;
   for (std::size_t i = 0; i < log.fixes.size(); ++i) {
@@ -395,7 +380,7 @@ void SimulationStream::LoadRecorded(const GeodeticGpsLog& log, TimeNs end_ns) {
     span << ", the file's " << log.fixes.size() << " fixes " << ToSeconds(log.fixes.front().t_ns - shift)
          << " to " << ToSeconds(log.fixes.back().t_ns - shift) << " s";
   }
-  span << " (sim.gps.file_time = " << gps.file_time << ")";
+  span << " (sim.gps.file_time = " << ToString(gps.file_time) << ")";
   if (recorded_.empty()) {
     throw InputError(source + ": no fix inside the flight: " + span.str());
   }
@@ -551,7 +536,7 @@ Dataset Simulate(const SimOptions& options, std::uint64_t seed,
          << " m above the ground (along gravity) at t = " << ToSeconds(lowest_t)
          << " s, below sim.trajectory.min_height_m = " << o.min_height_m
          << " (raise it with sim.trajectory.file_lift_m, or check sim.trajectory.frame)";
-      if (o.below_ground == "error") throw InputError(os.str());
+      if (o.below_ground == TrajectoryCheck::kError) throw InputError(os.str());
       data.warnings.push_back(os.str());
     }
   }
@@ -580,7 +565,7 @@ Dataset Simulate(const SimOptions& options, std::uint64_t seed,
          << " s from t = " << ToSeconds(longest_from) << " s (sim.trajectory.camera_blind_max_s = "
          << o.camera_blind_max_s << "; is the camera looking at the ground? check "
          << "sim.trajectory.frame and file_body_rpy_deg)";
-      if (o.camera_blind == "error") throw InputError(os.str());
+      if (o.camera_blind == TrajectoryCheck::kError) throw InputError(os.str());
       data.warnings.push_back(os.str());
     }
   }

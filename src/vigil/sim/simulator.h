@@ -11,6 +11,8 @@
 #include <string>
 #include <vector>
 
+#include "vigil/core/enum_names.h"
+
 #include <Eigen/Core>
 
 #include "vigil/core/random.h"
@@ -22,6 +24,35 @@
 #include "vigil/sim/gps_faults.h"
 
 namespace vigil {
+
+/// The format of sim.trajectory.file: by its content (auto), TUM or EuRoC ground truth.
+enum class TrajectoryFileFormat { kAuto, kTum, kEuroc };
+constexpr std::array<EnumName<TrajectoryFileFormat>, 3> EnumNames(TrajectoryFileFormat) {
+  return {{{TrajectoryFileFormat::kAuto, "auto"},
+           {TrajectoryFileFormat::kTum, "tum"},
+           {TrajectoryFileFormat::kEuroc, "euroc"}}};
+}
+
+/// The world / body convention of sim.trajectory.file (docs/trajectories.md).
+enum class TrajectoryFrame { kNed, kEnu };
+constexpr std::array<EnumName<TrajectoryFrame>, 2> EnumNames(TrajectoryFrame) {
+  return {{{TrajectoryFrame::kNed, "ned"},
+           {TrajectoryFrame::kEnu, "enu"}}};
+}
+
+/// What a failed check of a trajectory file does: a warning, or an InputError.
+enum class TrajectoryCheck { kWarn, kError };
+constexpr std::array<EnumName<TrajectoryCheck>, 2> EnumNames(TrajectoryCheck) {
+  return {{{TrajectoryCheck::kWarn, "warn"},
+           {TrajectoryCheck::kError, "error"}}};
+}
+
+/// The clock of sim.gps.file: flight time already, or the first fix at t = 0.
+enum class GpsFileTime { kFlight, kFirstFix };
+constexpr std::array<EnumName<GpsFileTime>, 2> EnumNames(GpsFileTime) {
+  return {{{GpsFileTime::kFlight, "flight"},
+           {GpsFileTime::kFirstFix, "first_fix"}}};
+}
 
 /// Shape of the flight. Defaults are the paper's scenarios (scenarios.md §1–2).
 struct TrajectoryOptions {
@@ -37,23 +68,23 @@ struct TrajectoryOptions {
   double zigzag_leg_north_m = 300.0;   ///< north distance of one leg
   double max_bank_deg = 30.0;          ///< corners are smoothed so the bank stays below this
   std::string file;                    ///< from_file: TUM ("t x y z qx qy qz qw") or EuRoC GT CSV
-  std::string file_format = "auto";    ///< from_file: auto | tum | euroc
+  TrajectoryFileFormat file_format = TrajectoryFileFormat::kAuto;///< from_file: auto | tum | euroc
   double file_lift_m = 0.0;            ///< from_file: moved up (against g_N) by this, m
   double file_speed_scale = 1.0;       ///< from_file: time is divided by this factor
   double file_smoothing_knot_s = 0.1;  ///< from_file: B-spline knot spacing, s
   /// from_file: the file's conventions. ned: world x north, y east, z down, body FRD (x
   /// forward, y right, z down: the camera looks along +z_B); enu: world x east, y north, z up,
   /// body FLU, converted to NED/FRD on reading (sim.g_N stays the NED gravity).
-  std::string frame = "ned";
+  TrajectoryFrame frame = TrajectoryFrame::kNed;
   /// from_file: roll, pitch, yaw (deg, z-y-x) of the simulated body = IMU frame relative to the
   /// file's body frame after the frame conversion: R_NB = R_NB,file R_z(yaw) R_y(pitch) R_x(roll).
   Eigen::Vector3d file_body_rpy_deg = Eigen::Vector3d::Zero();
   /// from_file: the trajectory going below the ground (height along gravity under
   /// min_height_m): "warn" (recorded in the run's warnings) or "error" (InputError).
-  std::string below_ground = "warn";
+  TrajectoryCheck below_ground = TrajectoryCheck::kWarn;
   double min_height_m = 0.0;
   /// The camera seeing no landmark for longer than camera_blind_max_s: "warn" or "error".
-  std::string camera_blind = "warn";
+  TrajectoryCheck camera_blind = TrajectoryCheck::kWarn;
   double camera_blind_max_s = 2.0;
 
   template <class V>
@@ -128,7 +159,7 @@ struct GpsSimOptions {
   std::string file_attacks;
   /// With `file`: flight time of a fix. flight: its timestamp is the flight time already (files
   /// written by `vigil simulate`); first_fix: the file's first fix is at t = 0 (a receiver log).
-  std::string file_time = "flight";
+  GpsFileTime file_time = GpsFileTime::kFlight;
 
   template <class V>
   void Visit(V& v) {

@@ -553,9 +553,6 @@ TEST(SimOptionsValidate, BadValuesThrowInputErrorNamingTheField) {
   EXPECT_NE(error_of([](SimOptions& o) { o.trajectory.max_bank_deg = 90.0; })
                 .find("sim.trajectory.max_bank_deg"),
             std::string::npos);
-  EXPECT_NE(error_of([](SimOptions& o) { o.trajectory.file_format = "kitti"; })
-                .find("sim.trajectory.file_format"),
-            std::string::npos);
   EXPECT_NE(error_of([](SimOptions& o) { o.trajectory.file_speed_scale = 0.0; })
                 .find("sim.trajectory.file_speed_scale"),
             std::string::npos);

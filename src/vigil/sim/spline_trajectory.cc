@@ -28,6 +28,7 @@
 
 #include "vigil/core/error.h"
 #include "vigil/sim/trajectory.h"
+#include "vigil/core/units.h"
 
 namespace vigil {
 namespace {
@@ -155,11 +156,11 @@ std::unique_ptr<Trajectory> MakeSplineTrajectory(const TrajectoryOptions& option
   // NED with FRD, p_N = R_NE p_E and R_NB = R_NE R_EB R_LR (R_NE swaps x, y and flips z;
   // R_LR = diag(1, -1, -1) takes FRD to FLU); then the IMU body's rotation from the file's body.
   Eigen::Matrix3d R_NE = Eigen::Matrix3d::Identity(), R_LR = Eigen::Matrix3d::Identity();
-  if (options.frame == "enu") {
+  if (options.frame == TrajectoryFrame::kEnu) {
     R_NE << 0, 1, 0, 1, 0, 0, 0, 0, -1;
     R_LR = Eigen::Vector3d(1, -1, -1).asDiagonal();
   }
-  const Eigen::Vector3d rpy = options.file_body_rpy_deg * (M_PI / 180.0);
+  const Eigen::Vector3d rpy = options.file_body_rpy_deg * kDegToRad;
   const Eigen::Matrix3d R_file_imu =
       (Eigen::AngleAxisd(rpy.z(), Eigen::Vector3d::UnitZ()) *
        Eigen::AngleAxisd(rpy.y(), Eigen::Vector3d::UnitY()) *

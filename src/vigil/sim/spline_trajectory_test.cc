@@ -9,6 +9,7 @@
 #include "vigil/core/so3.h"
 #include "vigil/sim/simulator.h"
 #include "vigil/sim/trajectory.h"
+#include "vigil/core/units.h"
 
 namespace vigil {
 namespace {
@@ -199,7 +200,7 @@ TEST(FromFileConventions, EnuFluFileIsFlownAsItsNedFrdEquivalent) {
   }
   SimOptions o = FromFile();
   const auto a = MakeTrajectory(o, ned);
-  o.trajectory.frame = "enu";
+  o.trajectory.frame = TrajectoryFrame::kEnu;
   const auto b = MakeTrajectory(o, enu);
   for (double t = 0.5; t < 19.0; t += 1.3) {
     EXPECT_LT((a->At(t).p_N - b->At(t).p_N).norm(), 1e-9) << t;
@@ -213,13 +214,11 @@ TEST(FromFileConventions, BodyRotationTurnsTheImuFrameAgainstTheFileBody) {
   const auto a = MakeTrajectory(o, poses);
   o.trajectory.file_body_rpy_deg = Eigen::Vector3d(0.0, 0.0, 90.0);
   const auto b = MakeTrajectory(o, poses);
-  const Eigen::Matrix3d Rz = Exp(Eigen::Vector3d(0.0, 0.0, M_PI / 2));
+  const Eigen::Matrix3d Rz = Exp(Eigen::Vector3d(0.0, 0.0, kPi / 2));
   for (double t = 0.5; t < 19.0; t += 1.3) {
     EXPECT_LT(Log((a->At(t).R_NB * Rz).transpose() * b->At(t).R_NB).norm(), 1e-6) << t;
     EXPECT_LT((a->At(t).p_N - b->At(t).p_N).norm(), 1e-9) << t;
   }
-  o.trajectory.frame = "nwu";
-  EXPECT_NE(MessageOf(o, poses).find("sim.trajectory.frame"), std::string::npos);
 }
 
 TEST(FromFileConventions, BelowTheGroundAndABlindCameraWarnOrFailNamingTheKey) {
@@ -233,7 +232,7 @@ TEST(FromFileConventions, BelowTheGroundAndABlindCameraWarnOrFailNamingTheKey) {
   const Dataset low = Simulate(o, 101, poses);
   ASSERT_FALSE(low.warnings.empty());
   EXPECT_NE(low.warnings.front().find("sim.trajectory.below_ground"), std::string::npos);
-  o.trajectory.below_ground = "error";
+  o.trajectory.below_ground = TrajectoryCheck::kError;
   try {
     Simulate(o, 101, poses);
     ADD_FAILURE() << "no error below the ground";
@@ -251,7 +250,7 @@ TEST(FromFileConventions, BelowTheGroundAndABlindCameraWarnOrFailNamingTheKey) {
     warned = warned || w.find("sim.trajectory.camera_blind") != std::string::npos;
   }
   EXPECT_TRUE(warned);
-  sky.trajectory.camera_blind = "error";
+  sky.trajectory.camera_blind = TrajectoryCheck::kError;
   EXPECT_THROW(Simulate(sky, 101, level), InputError);
   // from_file without a file or poses names the key.
   EXPECT_NE(MessageOf(FromFile(), {}).find("sim.trajectory.file"), std::string::npos);

@@ -8,9 +8,11 @@
 #include <limits>
 #include <numbers>
 
+#include "vigil/core/projection.h"
 #include "vigil/core/chi2.h"
 #include "vigil/core/error.h"
 #include "vigil/core/validate.h"
+#include "vigil/core/units.h"
 
 namespace vigil {
 namespace {
@@ -20,7 +22,6 @@ using Eigen::Vector2d;
 using Eigen::Vector3d;
 using Matrix23d = Eigen::Matrix<double, 2, 3>;
 
-constexpr double kRadToDeg = 180.0 / std::numbers::pi;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 // Beyond this κ(Λ) the solution has fewer than ~4 correct digits: not solvable in double.
 constexpr double kMaxSolvableCondition = 1e12;
@@ -78,20 +79,12 @@ double Chi2Threshold(const LostOptions& options, int dof) {
   return ChiSquareQuantile(options.reprojection_probability, dof);
 }
 
-// ∂π/∂p_C of the normalised projection π(p) = (x/z, y/z).
-Matrix23d JacobianPi(const Vector3d& p_C) {
-  const double z = p_C.z();
-  Matrix23d J;
-  J << 1.0 / z, 0.0, -p_C.x() / (z * z), 0.0, 1.0 / z, -p_C.y() / (z * z);
-  return J;
-}
-
 // Fisher information of the reprojection model at p_N, Σ H_iᵀ H_i / σ_i², H_i = J_π T_i
 // (math.md §5.2).
 Matrix3d ReprojectionInformation(std::span<const LostView> views, const Vector3d& p_N) {
   Matrix3d F = Matrix3d::Zero();
   for (const LostView& v : views) {
-    const Matrix23d H = JacobianPi(v.R_CN * (p_N - v.r_N)) * v.R_CN;
+    const Matrix23d H = NormalisedProjectionJacobian(v.R_CN * (p_N - v.r_N)) * v.R_CN;
     F += H.transpose() * H / (v.sigma_n * v.sigma_n);
   }
   return 0.5 * (F + F.transpose());
@@ -122,7 +115,7 @@ int RefineGaussNewton(std::span<const LostView> views, int max_steps, Vector3d* 
     for (const LostView& v : views) {
       const Vector3d p_C = v.R_CN * (p - v.r_N);
       const Vector2d e = (v.x_bar - p_C.head<2>() / p_C.z()) / v.sigma_n;
-      const Matrix23d J_e_theta = -JacobianPi(p_C) * v.R_CN * J_p_theta / v.sigma_n;
+      const Matrix23d J_e_theta = -NormalisedProjectionJacobian(p_C) * v.R_CN * J_p_theta / v.sigma_n;
       H += J_e_theta.transpose() * J_e_theta;
       g += J_e_theta.transpose() * e;
     }
@@ -255,23 +248,12 @@ const char* ToString(LostStatus status) {
   return "unknown";
 }
 
-std::optional<LostWeightStrategy> ParseLostWeightStrategy(const std::string& name) {
-  if (name == "frozen") return LostWeightStrategy::kFrozen;
-  if (name == "estimate") return LostWeightStrategy::kEstimate;
-  if (name == "stats") return LostWeightStrategy::kStats;
-  return std::nullopt;
-}
-
 void LostOptions::Validate(const std::string& where) const {
   RequireInRange(min_parallax_deg, 0.0, 180.0, where, "min_parallax_deg");
   RequireNonNegative(max_condition, where, "max_condition");
   RequireInRange(reprojection_probability, 0.5, 1.0, where, "reprojection_probability");
   RequireInRange(refine_iterations, 0, 100, where, "refine_iterations");
   RequireInRange(reweight_iterations, 1, 100, where, "reweight_iterations");
-  if (!ParseLostWeightStrategy(recursive_weights)) {
-    throw InputError(where + ".recursive_weights: unknown strategy '" + recursive_weights +
-                     "' (frozen | estimate | stats)");
-  }
 }
 
 std::optional<double> LawOfSinesInverseDepth(const LostView& view, const LostView& partner) {
@@ -336,7 +318,7 @@ double ReprojectionChi2(std::span<const LostView> views, const Vector3d& p_N) {
 
 RecursiveLost::RecursiveLost(const LostOptions& options) : options_(options) {
   options_.Validate("lost");
-  strategy_ = *ParseLostWeightStrategy(options_.recursive_weights);
+  strategy_ = options_.recursive_weights;
 }
 
 RecursiveLost::ViewRecord RecursiveLost::MakeRecord(const LostView& view, int id) const {

@@ -12,6 +12,8 @@
 #include <string>
 #include <vector>
 
+#include "vigil/core/enum_names.h"
+
 namespace vigil {
 
 /// One view of a feature.
@@ -39,15 +41,24 @@ enum class LostWeightStrategy {
   kEstimate,  ///< 2: q_k = 1 / (σ_n z_k(p̂_{k-1})) once p̂_{k-1} is accepted; law of sines before
   kStats,     ///< 3: per-view sufficient statistics, re-weighted at Estimate(); allows downdating
 };
-/// "frozen" | "estimate" | "stats"; nullopt otherwise.
-std::optional<LostWeightStrategy> ParseLostWeightStrategy(const std::string& name);
+constexpr std::array<EnumName<LostWeightStrategy>, 3> EnumNames(LostWeightStrategy) {
+  return {{{LostWeightStrategy::kFrozen, "frozen"},
+           {LostWeightStrategy::kEstimate, "estimate"},
+           {LostWeightStrategy::kStats, "stats"}}};
+}
 
 struct LostOptions {
   double min_parallax_deg = 2.0;   ///< accept when the max parallax exceeds this ...
   double max_condition = 1e6;      ///< ... or when κ(Λ) is below this (math.md §5.3)
-  double reprojection_probability = 0.999;  ///< χ² quantile of the reprojection test; 1 = off
+  /// χ² quantile of the reprojection test; 1 = off, the default: the test takes the views'
+  /// poses as exact, and while a filter's attitude still carried the initial gyro-bias error it
+  /// rejected every feature in 4 of 20 straight_level seeds, locking the filter out of vision.
+  /// The MSCKF's χ²(2M − 3) gate tests the same residual with the state covariance included.
+  double reprojection_probability = 1.0;
   int refine_iterations = 0;       ///< Gauss–Newton steps on the reprojection error; 0 = off
-  std::string recursive_weights = "stats";  ///< frozen | estimate | stats (math.md §5.3)
+  /// frozen | estimate | stats (math.md §5.3); frozen, O(1) per view, gave the same drift as
+  /// stats in paper mode at 1/17 of the cost on straight_level.
+  LostWeightStrategy recursive_weights = LostWeightStrategy::kFrozen;
   int reweight_iterations = 10;    ///< stats strategy: max re-weighting passes in Estimate()
 
   template <class V>

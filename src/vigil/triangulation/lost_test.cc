@@ -5,9 +5,11 @@
 #include <cmath>
 #include <vector>
 
+#include "vigil/core/projection.h"
 #include "vigil/core/error.h"
 #include "vigil/core/random.h"
 #include "vigil/core/so3.h"
+#include "vigil/core/units.h"
 
 namespace vigil {
 namespace {
@@ -100,9 +102,7 @@ Matrix3d Crlb(const Geometry& g) {
   Matrix3d F = Matrix3d::Zero();
   for (std::size_t i = 0; i < g.r_N.size(); ++i) {
     const Vector3d p_C = g.R_CN[i] * (g.p_NF - g.r_N[i]);
-    Eigen::Matrix<double, 2, 3> J_pi;
-    J_pi << 1 / p_C.z(), 0, -p_C.x() / (p_C.z() * p_C.z()), 0, 1 / p_C.z(),
-        -p_C.y() / (p_C.z() * p_C.z());
+    const Eigen::Matrix<double, 2, 3> J_pi = NormalisedProjectionJacobian(p_C);
     const Eigen::Matrix<double, 2, 3> H = J_pi * g.R_CN[i];
     F += H.transpose() * H / (kSigmaN * kSigmaN);
   }
@@ -133,13 +133,6 @@ bool AllFinite(const LostResult& r) {
 TEST(LostOptions, DefaultsAreValidAndBadFieldsAreNamed) {
   EXPECT_NO_THROW(LostOptions().Validate("lost"));
   LostOptions o;
-  o.recursive_weights = "magic";
-  EXPECT_THROW(o.Validate("lost"), InputError);
-  try {
-    o.Validate("estimator.lost");
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("estimator.lost.recursive_weights"), std::string::npos);
-  }
   o = {};
   o.reprojection_probability = 1.5;
   EXPECT_THROW(o.Validate("lost"), InputError);
@@ -325,12 +318,12 @@ TEST(Lost, ReprojectionTestRejectsAnOutlier) {
   const Geometry g = Generic();
   std::vector<LostView> views = g.Views();
   views[2].x_bar.x() += 20.0 / kF;  // a 20 px outlier
-  const LostResult r = TriangulateLost(views);
+  LostOptions on;
+  on.reprojection_probability = 0.999;
+  const LostResult r = TriangulateLost(views, on);
   EXPECT_EQ(r.status, LostStatus::kReprojection);
   EXPECT_TRUE(AllFinite(r));
-  LostOptions off;
-  off.reprojection_probability = 1.0;
-  EXPECT_EQ(TriangulateLost(views, off).status, LostStatus::kOk);
+  EXPECT_EQ(TriangulateLost(views).status, LostStatus::kOk);  // the test is off by default
 }
 
 TEST(Lost, LowParallaxIsRejectedUnlessWellConditioned) {
@@ -343,7 +336,7 @@ TEST(Lost, LowParallaxIsRejectedUnlessWellConditioned) {
   EXPECT_TRUE(AllFinite(r));
 
   // 1° of parallax: below the 2° default; κ decides.
-  g.r_N[1] = Vector3d(150.0 * std::tan(1.0 * 3.14159265358979 / 180.0), 0.0, -150.0);
+  g.r_N[1] = Vector3d(150.0 * std::tan(1.0 * kDegToRad), 0.0, -150.0);
   g.p_NF = Vector3d(0.0, 0.0, 0.0);
   LostOptions parallax_only;
   parallax_only.max_condition = 0.0;
@@ -393,9 +386,9 @@ TEST(Lost, DegenerateInputsGiveAStatusNeverNaN) {
 
 // ---------------------------------------------------------------------------------------------
 
-LostOptions WithStrategy(const char* name) {
+LostOptions WithStrategy(LostWeightStrategy strategy) {
   LostOptions o;
-  o.recursive_weights = name;
+  o.recursive_weights = strategy;
   return o;
 }
 
@@ -404,17 +397,18 @@ TEST(RecursiveLost, EqualsBatchNoiseFreeForEveryStrategy) {
     const std::vector<LostView> views = g.Views();
     const LostResult batch = TriangulateLost(views);
     ASSERT_TRUE(batch.ok());
-    for (const char* s : {"frozen", "estimate", "stats"}) {
+    for (const LostWeightStrategy s :
+       {LostWeightStrategy::kFrozen, LostWeightStrategy::kEstimate, LostWeightStrategy::kStats}) {
       RecursiveLost rec(WithStrategy(s));
-      for (const LostView& v : views) ASSERT_TRUE(rec.AddView(v)) << s;
+      for (const LostView& v : views) ASSERT_TRUE(rec.AddView(v)) << ToString(s);
       const LostResult r = rec.Estimate();
-      ASSERT_EQ(r.status, LostStatus::kOk) << s << ": " << ToString(r.status);
-      EXPECT_EQ(r.num_views, batch.num_views) << s;
-      EXPECT_LT((r.p_N - g.p_NF).norm(), 1e-9) << s;
+      ASSERT_EQ(r.status, LostStatus::kOk) << ToString(s) << ": " << ToString(r.status);
+      EXPECT_EQ(r.num_views, batch.num_views) << ToString(s);
+      EXPECT_LT((r.p_N - g.p_NF).norm(), 1e-9) << ToString(s);
       // Noise-free weights are exactly 1/(σ z), so Λ is the same as the batch one.
-      EXPECT_LT((r.Lambda - batch.Lambda).norm() / batch.Lambda.norm(), 1e-10) << s;
-      EXPECT_LT((r.P - batch.P).norm() / batch.P.norm(), 1e-8) << s;
-      EXPECT_LT(r.chi2, 1e-12) << s;
+      EXPECT_LT((r.Lambda - batch.Lambda).norm() / batch.Lambda.norm(), 1e-10) << ToString(s);
+      EXPECT_LT((r.P - batch.P).norm() / batch.P.norm(), 1e-8) << ToString(s);
+      EXPECT_LT(r.chi2, 1e-12) << ToString(s);
     }
   }
 }
@@ -423,14 +417,15 @@ TEST(RecursiveLost, IsUsableAfterTwoViews) {
   // The estimate exists from the second view on (the anchor enters with it).
   const Geometry g = Generic();
   const std::vector<LostView> views = g.Views();
-  for (const char* s : {"frozen", "estimate", "stats"}) {
+  for (const LostWeightStrategy s :
+       {LostWeightStrategy::kFrozen, LostWeightStrategy::kEstimate, LostWeightStrategy::kStats}) {
     RecursiveLost rec(WithStrategy(s));
     ASSERT_TRUE(rec.AddView(views[0]));
-    EXPECT_EQ(rec.Estimate().status, LostStatus::kTooFewViews) << s;
+    EXPECT_EQ(rec.Estimate().status, LostStatus::kTooFewViews) << ToString(s);
     ASSERT_TRUE(rec.AddView(views[1]));
     const LostResult r = rec.Estimate();
-    ASSERT_TRUE(r.ok()) << s << ": " << ToString(r.status);
-    EXPECT_LT((r.p_N - g.p_NF).norm(), 1e-9) << s;
+    ASSERT_TRUE(r.ok()) << ToString(s) << ": " << ToString(r.status);
+    EXPECT_LT((r.p_N - g.p_NF).norm(), 1e-9) << ToString(s);
     EXPECT_EQ(r.dof, 1);
   }
 }
@@ -448,7 +443,7 @@ TEST(RecursiveLost, ReweightedStatsEqualBatchWithNoise) {
     for (int t = 0; t < kTrials; ++t) {
       const std::vector<LostView> views = g.Views(&rng);
       const LostResult batch = TriangulateLost(views);
-      RecursiveLost rec(WithStrategy("stats"));
+      RecursiveLost rec(WithStrategy(LostWeightStrategy::kStats));
       for (const LostView& v : views) rec.AddView(v);
       const LostResult r = rec.Estimate();
       ASSERT_EQ(r.status, batch.status);
@@ -468,7 +463,7 @@ TEST(RecursiveLost, DowndateEqualsBatchWithoutThatView) {
   // Noise-free: exact.
   {
     const std::vector<LostView> views = g.Views();
-    RecursiveLost rec(WithStrategy("stats"));
+    RecursiveLost rec(WithStrategy(LostWeightStrategy::kStats));
     std::vector<int> ids;
     for (const LostView& v : views) ids.push_back(*rec.AddView(v));
     ASSERT_TRUE(rec.RemoveView(ids[2]));
@@ -487,10 +482,10 @@ TEST(RecursiveLost, DowndateEqualsBatchWithoutThatView) {
   Rng rng(4711);
   for (int t = 0; t < 50; ++t) {
     const std::vector<LostView> views = g.Views(&rng);
-    RecursiveLost rec(WithStrategy("stats"));
+    RecursiveLost rec(WithStrategy(LostWeightStrategy::kStats));
     for (const LostView& v : views) rec.AddView(v);
     ASSERT_TRUE(rec.RemoveView(0));  // the first view, whose centre is the reference
-    RecursiveLost fresh(WithStrategy("stats"));
+    RecursiveLost fresh(WithStrategy(LostWeightStrategy::kStats));
     for (std::size_t i = 1; i < views.size(); ++i) fresh.AddView(views[i]);
     const LostResult a = rec.Estimate();
     const LostResult b = fresh.Estimate();
@@ -508,13 +503,13 @@ TEST(RecursiveLost, DowndateEqualsBatchWithoutThatView) {
 
 TEST(RecursiveLost, OnlyStatsCanDowndate) {
   const std::vector<LostView> views = Generic().Views();
-  for (const char* s : {"frozen", "estimate"}) {
+  for (const LostWeightStrategy s : {LostWeightStrategy::kFrozen, LostWeightStrategy::kEstimate}) {
     RecursiveLost rec(WithStrategy(s));
     for (const LostView& v : views) rec.AddView(v);
-    EXPECT_FALSE(rec.RemoveView(1)) << s;
+    EXPECT_FALSE(rec.RemoveView(1)) << ToString(s);
     EXPECT_EQ(rec.num_views(), static_cast<int>(views.size()));
   }
-  RecursiveLost stats(WithStrategy("stats"));
+  RecursiveLost stats(WithStrategy(LostWeightStrategy::kStats));
   EXPECT_FALSE(stats.RemoveView(0));  // unknown id
 }
 
@@ -525,7 +520,7 @@ TEST(RecursiveLost, FrozenAndEstimateWeightsAreConsistentWithNoise) {
   const double tol = 4.0 * std::sqrt(2.0 / kTrials);
   const Geometry g = VaryingDepths();
   const Matrix3d crlb = Crlb(g);
-  for (const char* s : {"frozen", "estimate"}) {
+  for (const LostWeightStrategy s : {LostWeightStrategy::kFrozen, LostWeightStrategy::kEstimate}) {
     LostOptions o = WithStrategy(s);
     o.reprojection_probability = 1.0;
     Rng rng(2024);
@@ -534,22 +529,23 @@ TEST(RecursiveLost, FrozenAndEstimateWeightsAreConsistentWithNoise) {
       RecursiveLost rec(o);
       for (const LostView& v : g.Views(&rng)) ASSERT_TRUE(rec.AddView(v));
       const LostResult r = rec.Estimate();
-      ASSERT_TRUE(r.ok()) << s;
+      ASSERT_TRUE(r.ok()) << ToString(s);
       errors.push_back(r.p_N - g.p_NF);
     }
-    EXPECT_NEAR(SampleMoments(errors).cov.trace() / crlb.trace(), 1.0, tol) << s;
+    EXPECT_NEAR(SampleMoments(errors).cov.trace() / crlb.trace(), 1.0, tol) << ToString(s);
   }
 }
 
 TEST(RecursiveLost, DegenerateViewsGiveAStatusNeverNaN) {
   const Geometry g = NadirFlight();
   const std::vector<LostView> views = g.Views();
-  for (const char* s : {"frozen", "estimate", "stats"}) {
+  for (const LostWeightStrategy s :
+       {LostWeightStrategy::kFrozen, LostWeightStrategy::kEstimate, LostWeightStrategy::kStats}) {
     // NaN measurement: rejected at AddView.
     RecursiveLost rec(WithStrategy(s));
     LostView nan_view = views[1];
     nan_view.x_bar.x() = std::nan("");
-    EXPECT_FALSE(rec.AddView(nan_view)) << s;
+    EXPECT_FALSE(rec.AddView(nan_view)) << ToString(s);
     EXPECT_EQ(rec.Estimate().status, LostStatus::kTooFewViews);
 
     // The same view twice: zero baseline, zero parallax.
@@ -558,16 +554,16 @@ TEST(RecursiveLost, DegenerateViewsGiveAStatusNeverNaN) {
     const std::optional<int> id = same.AddView(views[0]);
     const LostResult r = same.Estimate();
     if (id) {
-      EXPECT_EQ(r.status, LostStatus::kLowParallax) << s;  // stats keeps it, then rejects
+      EXPECT_EQ(r.status, LostStatus::kLowParallax) << ToString(s);  // stats keeps it, then rejects
     } else {
-      EXPECT_EQ(r.status, LostStatus::kTooFewViews) << s;  // no weight against the anchor
+      EXPECT_EQ(r.status, LostStatus::kTooFewViews) << ToString(s);  // no weight against the anchor
     }
-    EXPECT_TRUE(AllFinite(r)) << s;
+    EXPECT_TRUE(AllFinite(r)) << ToString(s);
     // A later good view still gives a solution.
-    ASSERT_TRUE(same.AddView(views[4])) << s;
+    ASSERT_TRUE(same.AddView(views[4])) << ToString(s);
     const LostResult good = same.Estimate();
-    EXPECT_TRUE(good.ok()) << s << ": " << ToString(good.status);
-    EXPECT_LT((good.p_N - g.p_NF).norm(), 1e-9) << s;
+    EXPECT_TRUE(good.ok()) << ToString(s) << ": " << ToString(good.status);
+    EXPECT_LT((good.p_N - g.p_NF).norm(), 1e-9) << ToString(s);
 
     // A point behind the cameras.
     Geometry behind = g;
@@ -575,8 +571,8 @@ TEST(RecursiveLost, DegenerateViewsGiveAStatusNeverNaN) {
     RecursiveLost back(WithStrategy(s));
     for (const LostView& v : behind.Views()) back.AddView(v);
     const LostResult rb = back.Estimate();
-    EXPECT_EQ(rb.status, LostStatus::kBehindCamera) << s;
-    EXPECT_TRUE(AllFinite(rb)) << s;
+    EXPECT_EQ(rb.status, LostStatus::kBehindCamera) << ToString(s);
+    EXPECT_TRUE(AllFinite(rb)) << ToString(s);
   }
 }
 

@@ -6,10 +6,20 @@
 
 #include <string>
 
-#include "vigil/frontend/frontend_options.h"
-#include "vigil/render/render_options.h"
+#include "vigil/core/enum_names.h"
+#include "vigil/vision_options/frontend_options.h"
+#include "vigil/vision_options/render_options.h"
 
 namespace vigil {
+
+/// Where a run's camera images come from (ImagePipelineOptions::source).
+enum class ImageSource { kAuto, kNone, kRender, kFolder };
+constexpr std::array<EnumName<ImageSource>, 4> EnumNames(ImageSource) {
+  return {{{ImageSource::kAuto, "auto"},
+           {ImageSource::kNone, "none"},
+           {ImageSource::kRender, "render"},
+           {ImageSource::kFolder, "folder"}}};
+}
 
 /// The renderer defaults of the image pipeline: RenderOptions with footprint_scale = 2.
 inline RenderOptions AntiAliasedRenderOptions() {
@@ -25,7 +35,7 @@ struct ImagePipelineOptions {
   /// render: images rendered from the dataset's truth at sim.camera_sim.rate_hz with the
   /// sim.camera_sim.camera model (the simulated landmark frames are switched off);
   /// folder: images read from an EuRoC cam0 folder with its own sensor.yaml.
-  std::string source = "auto";
+  ImageSource source = ImageSource::kAuto;
   std::string folder;  ///< source = folder: the cam0 folder; empty = <dataset>/mav0/cam0
   /// The renderer's options, with a 2-pixel anti-aliasing filter (RenderOptions::footprint_scale)
   /// instead of 1: with the one-pixel box the Pix4D texture aliases and KLT tracks drift by

@@ -6,7 +6,32 @@
 #include <cstdint>
 #include <string>
 
+#include "vigil/core/enum_names.h"
+
 namespace vigil {
+
+/// The two-view model the front end fits to reject outlier tracks (none: no geometric check).
+enum class GeometricModel { kEssential, kFundamental, kNone };
+constexpr std::array<EnumName<GeometricModel>, 3> EnumNames(GeometricModel) {
+  return {{{GeometricModel::kEssential, "essential"},
+           {GeometricModel::kFundamental, "fundamental"},
+           {GeometricModel::kNone, "none"}}};
+}
+
+/// The robust estimator of the two-view model (OpenCV RANSAC, LMedS or USAC).
+enum class RansacMethod { kRansac, kLmeds, kUsac };
+constexpr std::array<EnumName<RansacMethod>, 3> EnumNames(RansacMethod) {
+  return {{{RansacMethod::kRansac, "ransac"},
+           {RansacMethod::kLmeds, "lmeds"},
+           {RansacMethod::kUsac, "usac"}}};
+}
+
+/// Where the test-only track corruption is applied: before the forward-backward check, or after it.
+enum class CorruptStage { kTracking, kGeometry };
+constexpr std::array<EnumName<CorruptStage>, 2> EnumNames(CorruptStage) {
+  return {{{CorruptStage::kTracking, "tracking"},
+           {CorruptStage::kGeometry, "geometry"}}};
+}
 
 /// Every threshold of the front end. Pixel thresholds are in pixels of the input image.
 struct FrontEndOptions {
@@ -36,8 +61,8 @@ struct FrontEndOptions {
   double fb_threshold_px = 1.0;  ///< forward-backward round-trip error above which a track ends, px
 
   // Geometric outlier rejection.
-  std::string geometric_model = "essential";  ///< essential | fundamental | none
-  std::string ransac_method = "ransac";       ///< ransac | lmeds | usac
+  GeometricModel geometric_model = GeometricModel::kEssential;  ///< essential | fundamental | none
+  RansacMethod ransac_method = RansacMethod::kRansac; ///< ransac | lmeds | usac
   double ransac_threshold_px = 1.0;           ///< inlier distance, px (converted to normalised units)
   double ransac_confidence = 0.999;           ///< RANSAC success probability, (0, 1)
   int ransac_max_iterations = 1000;           ///< RANSAC iteration cap
@@ -62,7 +87,7 @@ struct FrontEndOptions {
   double corrupt_fraction = 0.0;      ///< fraction of tracked points displaced per frame, [0, 1]
   double corrupt_min_px = 3.0;        ///< smallest displacement, px
   double corrupt_max_px = 15.0;       ///< largest displacement, px
-  std::string corrupt_stage = "geometry";  ///< tracking (before the forward-backward check) | geometry
+  CorruptStage corrupt_stage = CorruptStage::kGeometry;  ///< tracking (before the forward-backward check) | geometry
   std::uint64_t corrupt_seed = 1;     ///< seed of the corruption stream
 
   template <class V>

@@ -6,10 +6,28 @@
 #include <cstdint>
 #include <string>
 
+#include "vigil/core/enum_names.h"
+
 namespace vigil {
 
+/// The ground texture: pix4d when its file exists else procedural (auto), or one of them.
+enum class TextureSource { kAuto, kPix4d, kUsgs, kProcedural };
+constexpr std::array<EnumName<TextureSource>, 4> EnumNames(TextureSource) {
+  return {{{TextureSource::kAuto, "auto"},
+           {TextureSource::kPix4d, "pix4d"},
+           {TextureSource::kUsgs, "usgs"},
+           {TextureSource::kProcedural, "procedural"}}};
+}
+
+/// What the renderer draws: the textured ground, or the procedural city on it.
+enum class RenderWorld { kGround, kCity };
+constexpr std::array<EnumName<RenderWorld>, 2> EnumNames(RenderWorld) {
+  return {{{RenderWorld::kGround, "ground"},
+           {RenderWorld::kCity, "city"}}};
+}
+
 struct GroundTextureOptions {
-  std::string texture = "auto";  ///< auto | pix4d | usgs | procedural
+  TextureSource texture = TextureSource::kAuto;  ///< auto | pix4d | usgs | procedural
   std::string texture_dir = "../shared/data/textures";
   std::uint64_t procedural_seed = 1;
   double procedural_m_per_px = 0.25;  ///< texel size of the procedural texture, m
@@ -74,7 +92,7 @@ struct CityOptions {
 
 struct RenderOptions {
   GroundTextureOptions texture;
-  std::string world = "ground";    ///< ground | city
+  RenderWorld world = RenderWorld::kGround;    ///< ground | city
   TerrainOptions terrain;
   CityOptions city;
   double sky_intensity = 235.0;    ///< grey level of rays that meet nothing

@@ -1,4 +1,4 @@
-#include "vigil/frontend/frontend_options.h"
+#include "vigil/vision_options/frontend_options.h"
 
 #include <sstream>
 
@@ -8,14 +8,9 @@
 namespace vigil {
 namespace {
 
-[[noreturn]] void FailChoice(const std::string& where, const char* field, const std::string& got,
-                             const char* choices) {
-  throw InputError(where + "." + field + ": must be one of " + choices + ", got '" + got + "'");
-}
-
 void RequireIntInRange(int value, int lo, int hi, const std::string& where, const char* field) {
   if (value < lo || value > hi) {
-    throw InputError(where + "." + field + ": must be an integer in [" + std::to_string(lo) +
+    throw InputError(FieldName(where, field) + ": must be an integer in [" + std::to_string(lo) +
                      ", " + std::to_string(hi) + "], got " + std::to_string(value));
   }
 }
@@ -44,13 +39,6 @@ void FrontEndOptions::Validate(const std::string& where) const {
   RequirePositive(epsilon_px, where, "epsilon_px");
   RequireNonNegative(min_eigen, where, "min_eigen");
   RequirePositive(fb_threshold_px, where, "fb_threshold_px");
-  if (geometric_model != "essential" && geometric_model != "fundamental" &&
-      geometric_model != "none") {
-    FailChoice(where, "geometric_model", geometric_model, "essential, fundamental, none");
-  }
-  if (ransac_method != "ransac" && ransac_method != "lmeds" && ransac_method != "usac") {
-    FailChoice(where, "ransac_method", ransac_method, "ransac, lmeds, usac");
-  }
   RequirePositive(ransac_threshold_px, where, "ransac_threshold_px");
   RequireInRange(ransac_confidence, 0.5, 1.0, where, "ransac_confidence");
   if (ransac_confidence >= 1.0) {
@@ -58,7 +46,7 @@ void FrontEndOptions::Validate(const std::string& where) const {
   }
   RequireIntInRange(ransac_max_iterations, 1, 1000000, where, "ransac_max_iterations");
   // Minimal samples: 5 points (essential), 8 (fundamental, RANSAC on the 8-point solver).
-  RequireIntInRange(ransac_min_points, geometric_model == "fundamental" ? 8 : 5, 100000, where,
+  RequireIntInRange(ransac_min_points, geometric_model == GeometricModel::kFundamental ? 8 : 5, 100000, where,
                     "ransac_min_points");
   RequireNonNegative(min_parallax_px, where, "min_parallax_px");
   RequireInRange(planar_inlier_ratio, 0.0, 1.0, where, "planar_inlier_ratio");
@@ -71,9 +59,6 @@ void FrontEndOptions::Validate(const std::string& where) const {
     os << where << ".corrupt_max_px: must be >= corrupt_min_px (" << corrupt_min_px << "), got "
        << corrupt_max_px;
     throw InputError(os.str());
-  }
-  if (corrupt_stage != "tracking" && corrupt_stage != "geometry") {
-    FailChoice(where, "corrupt_stage", corrupt_stage, "tracking, geometry");
   }
 }
 

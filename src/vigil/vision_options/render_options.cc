@@ -1,4 +1,4 @@
-#include "vigil/render/render_options.h"
+#include "vigil/vision_options/render_options.h"
 
 #include <cmath>
 
@@ -13,10 +13,6 @@ constexpr int kPyramidMultiple = 16;  // the texture's pyramid halves exactly 4 
 }  // namespace
 
 void GroundTextureOptions::Validate(const std::string& where) const {
-  if (texture != "auto" && texture != "pix4d" && texture != "usgs" && texture != "procedural") {
-    throw InputError(where + ".texture: unknown texture '" + texture +
-                     "' (auto | pix4d | usgs | procedural)");
-  }
   RequirePositive(procedural_m_per_px, where, "procedural_m_per_px");
   RequireInRange(procedural_size_px, 16, 8192, where, "procedural_size_px");
   if (procedural_size_px % kPyramidMultiple != 0) {
@@ -49,9 +45,6 @@ void CityOptions::Validate(const std::string& where) const {
 
 void RenderOptions::Validate(const std::string& where) const {
   texture.Validate(where + ".texture");
-  if (world != "ground" && world != "city") {
-    throw InputError(where + ".world: unknown world '" + world + "' (ground | city)");
-  }
   terrain.Validate(where + ".terrain");
   city.Validate(where + ".city");
   RequireInRange(sky_intensity, 0.0, 255.0, where, "sky_intensity");
@@ -60,7 +53,7 @@ void RenderOptions::Validate(const std::string& where) const {
   RequireNonNegative(sensor_noise_sigma, where, "sensor_noise_sigma");
   RequirePositive(exposure_gain_min, where, "exposure_gain_min");
   RequireInRange(exposure_gain_max, exposure_gain_min, 1e3, where, "exposure_gain_max");
-  RequirePositive(exposure_period_s, where, "exposure_period_s");
+  RequirePositiveDuration(exposure_period_s, where, "exposure_period_s");
   RequireInRange(exposure_time_s, 0.0, 1.0, where, "exposure_time_s");
   RequireInRange(motion_blur_samples, 1, 64, where, "motion_blur_samples");
 }
