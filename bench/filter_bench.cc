@@ -14,7 +14,8 @@ void BM_KnownLandmarkRun(benchmark::State& state, const char* scenario, VisualMo
   Config config;
   config.sim.scenario = scenario;
   config.estimator.visual.mode = mode;
-  config.integrity.mode = IntegrityMode::kNone;  // the navigation filter alone (the monitor doubles the work)
+  config.integrity.mode =
+      IntegrityMode::kNone;  // the navigation filter alone (the monitor doubles the work)
   const Dataset data = Simulate(config.sim, 1);
   RunRecord last;
   for (auto _ : state) {
@@ -30,11 +31,14 @@ void BM_KnownLandmarkRun(benchmark::State& state, const char* scenario, VisualMo
   state.counters["drift_pct"] = last.metrics.drift_pct_final;
 }
 BENCHMARK_CAPTURE(BM_KnownLandmarkRun, straight_level_msckf, "straight_level", VisualMode::kMsckf)
-    ->Unit(benchmark::kMillisecond)->Iterations(3);
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(3);
 BENCHMARK_CAPTURE(BM_KnownLandmarkRun, zigzag_level_msckf, "zigzag_level", VisualMode::kMsckf)
-    ->Unit(benchmark::kMillisecond)->Iterations(3);
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(3);
 BENCHMARK_CAPTURE(BM_KnownLandmarkRun, straight_level_paper, "straight_level", VisualMode::kPaper)
-    ->Unit(benchmark::kMillisecond)->Iterations(1);
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1);
 
 }  // namespace
 }  // namespace vigil

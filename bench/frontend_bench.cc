@@ -2,11 +2,9 @@
 // (scenarios.md §4: target ≤ 3 ms), on a synthetic nadir sequence flown at 3 px/frame with a slow
 // yaw drift and a roll oscillation (test_scene.h). The sequence is played forwards and backwards
 // so that the motion never jumps. Stage benchmarks show where the time goes.
-#include <benchmark/benchmark.h>
-
 #include <algorithm>
+#include <benchmark/benchmark.h>
 #include <cmath>
-
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
@@ -95,9 +93,10 @@ BENCHMARK(BM_FrontEndPerFrame)
     ->Args({0, 0, -1, 0, 50})  // looser LK convergence
     // The development machine is shared: with --benchmark_repetitions the minimum over the
     // repetitions is the figure least disturbed by other processes.
-    ->ComputeStatistics("min", [](const std::vector<double>& v) {
-      return *std::min_element(v.begin(), v.end());
-    })
+    ->ComputeStatistics("min",
+                        [](const std::vector<double>& v) {
+                          return *std::min_element(v.begin(), v.end());
+                        })
     ->Unit(benchmark::kMillisecond);
 
 // --- Stages, with the front end's default parameters --------------------------------------
@@ -159,8 +158,8 @@ void BM_GeometryEssentialAndHomography150(benchmark::State& state) {
   const test::GroundScene scene(cv::Mat(10, 10, CV_8UC1), 0.25, seq.camera);
   std::vector<cv::Point2d> x0, x1;
   for (const cv::Point2f& p : Corners(seq.images[0])) {
-    const Eigen::Vector2d uv1 = scene.Transfer(Eigen::Vector2d(p.x, p.y), seq.poses[0],
-                                               seq.poses[1]);
+    const Eigen::Vector2d uv1 =
+        scene.Transfer(Eigen::Vector2d(p.x, p.y), seq.poses[0], seq.poses[1]);
     const Eigen::Vector3d r0 = seq.camera.Unproject(Eigen::Vector2d(p.x, p.y));
     const Eigen::Vector3d r1 = seq.camera.Unproject(uv1);
     x0.emplace_back(r0.x(), r0.y());
@@ -172,9 +171,8 @@ void BM_GeometryEssentialAndHomography150(benchmark::State& state) {
     benchmark::DoNotOptimize(cv::findEssentialMat(x0, x1, cv::Mat::eye(3, 3, CV_64F), cv::RANSAC,
                                                   kOptions.ransac_confidence, thr,
                                                   kOptions.ransac_max_iterations, mask));
-    benchmark::DoNotOptimize(cv::findHomography(x0, x1, cv::RANSAC, thr, mask,
-                                                kOptions.ransac_max_iterations,
-                                                kOptions.ransac_confidence));
+    benchmark::DoNotOptimize(cv::findHomography(
+        x0, x1, cv::RANSAC, thr, mask, kOptions.ransac_max_iterations, kOptions.ransac_confidence));
   }
 }
 BENCHMARK(BM_GeometryEssentialAndHomography150)->Unit(benchmark::kMicrosecond);

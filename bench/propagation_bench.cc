@@ -39,9 +39,9 @@ void BM_PropagatePerImuSample(benchmark::State& state) {
     benchmark::DoNotOptimize(est.state());
   }
   state.SetItemsProcessed(state.iterations());
-  state.counters["ns_per_imu_sample"] = benchmark::Counter(
-      static_cast<double>(state.iterations()), benchmark::Counter::kIsRate |
-                                                   benchmark::Counter::kInvert);
+  state.counters["ns_per_imu_sample"] =
+      benchmark::Counter(static_cast<double>(state.iterations()),
+                         benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 BENCHMARK(BM_PropagatePerImuSample)->Arg(0)->Arg(20)->Unit(benchmark::kNanosecond);
 

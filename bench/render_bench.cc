@@ -2,16 +2,14 @@
 // 150 m above ground): frames per second of the flat textured ground (Pix4D orthophoto when the
 // shared data is present, else the procedural texture), of the city world and of the relief
 // variant, one core. A 120 s flight at 20 Hz is 2400 frames.
-#include <benchmark/benchmark.h>
-
 #include <Eigen/Geometry>
-
+#include <benchmark/benchmark.h>
 #include <cmath>
 #include <filesystem>
 
+#include "vigil/core/units.h"
 #include "vigil/render/renderer.h"
 #include "vigil/vision_options/render_options.h"
-#include "vigil/core/units.h"
 
 namespace {
 
@@ -81,7 +79,8 @@ void BM_RenderSensorNoiseBlur(benchmark::State& state) {
   o.motion_blur_samples = 3;
   const vigil::GroundRenderer renderer(o, vigil::Camera{vigil::CameraOptions{}});
   std::vector<vigil::BodyPose> poses(3);
-  for (int i = 0; i < 3; ++i) poses[static_cast<std::size_t>(i)].p_NB = Eigen::Vector3d(0.06 * i, 0, -150);
+  for (int i = 0; i < 3; ++i)
+    poses[static_cast<std::size_t>(i)].p_NB = Eigen::Vector3d(0.06 * i, 0, -150);
   vigil::TimeNs t = 0;
   for (auto _ : state) {
     cv::Mat image = renderer.RenderSensor(t += 50'000'000, poses);

@@ -2,9 +2,8 @@
 // its any-gain expansion) against the former P - W Wᵀ (W = P Hᵀ L⁻ᵀ), on a covariance of the
 // default MSCKF's size (15 + 6 · 12 clones = 87) and m rows (a GPS fix: 3; a keyframe's stacked,
 // QR-compressed visual update: up to 87).
-#include <benchmark/benchmark.h>
-
 #include <Eigen/Cholesky>
+#include <benchmark/benchmark.h>
 
 #include "vigil/core/random.h"
 #include "vigil/estimator/update.h"

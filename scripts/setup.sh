@@ -8,7 +8,7 @@ packages=(
   libeigen3-dev libyaml-cpp-dev libcli11-dev libfmt-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libopencv-dev libceres-dev libgeographiclib-dev libboost-dev
-  chromium
+  chromium clang-format
 )
 
 missing=()

@@ -32,3 +32,7 @@ find_package(Python3 REQUIRED COMPONENTS Interpreter)
 add_test(NAME module_graph
          COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/module_graph.py --check
                  ${PROJECT_SOURCE_DIR}/src/vigil)
+
+# The tree stays formatted (.clang-format; skipped with the reason when clang-format is absent).
+add_test(NAME format_check COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/check-format.sh)
+set_tests_properties(format_check PROPERTIES SKIP_RETURN_CODE 77)

@@ -2,9 +2,6 @@
 // one clear message naming the file/line/field for bad input, and the outputs of `vigil run`.
 #include <gtest/gtest.h>
 
-#include "tool_runner.h"
-#include <sys/wait.h>
-
 #include <array>
 #include <cstdio>
 #include <filesystem>
@@ -12,6 +9,9 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
+#include <sys/wait.h>
+
+#include "tool_runner.h"
 
 namespace vigil {
 namespace {
@@ -81,16 +81,19 @@ TEST(Cli, MissingFileAndFolderExitTwo) {
   const Result folder = Vigil("run --dataset /nonexistent/flight --out /tmp/vigil_cli_x");
   EXPECT_EQ(folder.exit_code, 2);
   EXPECT_TRUE(Contains(folder.output, "/nonexistent/flight")) << folder.output;
-  const Result traj = Vigil("run --scenario from_file --set sim.trajectory.file=/nonexistent.tum "
-                            "--out /tmp/vigil_cli_x");
+  const Result traj = Vigil(
+      "run --scenario from_file --set sim.trajectory.file=/nonexistent.tum "
+      "--out /tmp/vigil_cli_x");
   EXPECT_EQ(traj.exit_code, 2);
   EXPECT_TRUE(Contains(traj.output, "/nonexistent.tum")) << traj.output;
 }
 
 TEST(Cli, MalformedDatasetNamesFileAndLine) {
   const fs::path dir = TempDir("bad_dataset");
-  const Result sim = Vigil("simulate --scenario straight_level --set sim.trajectory.duration_s=2 "
-                           "--out " + dir.string());
+  const Result sim = Vigil(
+      "simulate --scenario straight_level --set sim.trajectory.duration_s=2 "
+      "--out " +
+      dir.string());
   ASSERT_EQ(sim.exit_code, 0) << sim.output;
   const fs::path imu = dir / "mav0" / "imu0" / "data.csv";
   ASSERT_TRUE(fs::exists(imu));
@@ -123,27 +126,29 @@ TEST(Cli, MalformedDatasetNamesFileAndLine) {
 
 TEST(Cli, RunWritesTheContractedOutputsAndEvalAgrees) {
   const fs::path dir = TempDir("run");
-  const Result r = Vigil("run --scenario zigzag_level --seed 3 --set sim.trajectory.duration_s=40 "
-                         "--out " + (dir / "run").string());
+  const Result r = Vigil(
+      "run --scenario zigzag_level --seed 3 --set sim.trajectory.duration_s=40 "
+      "--out " +
+      (dir / "run").string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  for (const char* f : {"trajectory.tum", "metrics.json", "resolved_config.yaml", "estimate.csv",
-                        "report.html"}) {
+  for (const char* f :
+       {"trajectory.tum", "metrics.json", "resolved_config.yaml", "estimate.csv", "report.html"}) {
     EXPECT_TRUE(fs::exists(dir / "run" / f)) << f;
   }
   EXPECT_TRUE(Contains(r.output, "report: "));
   std::ifstream mj(dir / "run" / "metrics.json");
   const nlohmann::json m = nlohmann::json::parse(mj);
-  for (const char* key : {"drift_pct_final", "drift_pct_from_gps_loss", "e2d_final_m",
-                          "e2d_max_m", "ate_m", "nees_pos_mean", "nees_att_mean", "flight_s",
-                          "wall_s", "realtime_factor"}) {
+  for (const char* key :
+       {"drift_pct_final", "drift_pct_from_gps_loss", "e2d_final_m", "e2d_max_m", "ate_m",
+        "nees_pos_mean", "nees_att_mean", "flight_s", "wall_s", "realtime_factor"}) {
     EXPECT_TRUE(m.contains(key)) << key;
   }
   EXPECT_NEAR(m["flight_s"].get<double>(), 40.0, 0.1);
 
   // The resolved config reproduces the run.
-  const Result again = Vigil("run --scenario zigzag_level --config " +
-                             (dir / "run" / "resolved_config.yaml").string() + " --out " +
-                             (dir / "again").string());
+  const Result again =
+      Vigil("run --scenario zigzag_level --config " +
+            (dir / "run" / "resolved_config.yaml").string() + " --out " + (dir / "again").string());
   ASSERT_EQ(again.exit_code, 0) << again.output;
   std::ifstream mj2(dir / "again" / "metrics.json");
   const nlohmann::json m2 = nlohmann::json::parse(mj2);
@@ -164,13 +169,15 @@ TEST(Cli, SimulatedDatasetReplaysLikeTheScenario) {
   const fs::path dir = TempDir("replay");
   const std::string common = "--seed 7 --set sim.trajectory.duration_s=35";
   ASSERT_EQ(Vigil("simulate --scenario straight_descending " + common + " --out " +
-                  (dir / "data").string()).exit_code, 0);
-  const Result from_disk = Vigil("run --dataset " + (dir / "data").string() + " " + common +
-                                 " --set sim.scenario=straight_descending --out " +
-                                 (dir / "disk").string());
+                  (dir / "data").string())
+                .exit_code,
+            0);
+  const Result from_disk =
+      Vigil("run --dataset " + (dir / "data").string() + " " + common +
+            " --set sim.scenario=straight_descending --out " + (dir / "disk").string());
   ASSERT_EQ(from_disk.exit_code, 0) << from_disk.output;
-  const Result direct = Vigil("run --scenario straight_descending " + common + " --out " +
-                              (dir / "direct").string());
+  const Result direct =
+      Vigil("run --scenario straight_descending " + common + " --out " + (dir / "direct").string());
   ASSERT_EQ(direct.exit_code, 0) << direct.output;
   std::ifstream a(dir / "disk" / "metrics.json"), b(dir / "direct" / "metrics.json");
   const nlohmann::json ma = nlohmann::json::parse(a), mb = nlohmann::json::parse(b);

@@ -3,18 +3,16 @@
 // the file, exit code 2) or degraded images (graceful recovery).
 #include <gtest/gtest.h>
 
-#include "tool_runner.h"
-#include <sys/wait.h>
-
 #include <array>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <string>
-
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <string>
+#include <sys/wait.h>
 
+#include "tool_runner.h"
 #include "vigil/frontend/track_stats.h"
 #include "vigil/imaging/image_pipeline.h"
 #include "vigil/io/euroc.h"
@@ -29,7 +27,9 @@ using testing_tool::Contains;
 using testing_tool::Result;
 using testing_tool::Vigil;
 
-fs::path TempDir(const std::string& name) { return testing_tool::TempDir("vigil_image_runs_test_", name); }
+fs::path TempDir(const std::string& name) {
+  return testing_tool::TempDir("vigil_image_runs_test_", name);
+}
 
 const std::string kTextures = std::string(VIGIL_SHARED_DATA_DIR) + "/textures";
 
@@ -92,7 +92,8 @@ TEST(ImageRuns, RealEurocSnippetStaysPut) {
   if (!fs::exists(dir + "/mav0/cam0/data.csv")) GTEST_SKIP() << "shared data absent: " << dir;
   Config config;
   config.images.source = ImageSource::kFolder;
-  config.run.init_source = RunInitSource::kTruth;  // this test measures the visual update, not the start
+  config.run.init_source =
+      RunInitSource::kTruth;  // this test measures the visual update, not the start
   config.run.init_biases_from_truth = true;
   config.run.end_at_last_frame = true;
   config.estimator.imu_noise_from_dataset = true;
@@ -111,10 +112,11 @@ TEST(ImageRuns, RealEurocSnippetStaysPut) {
 // A rendered 1 s dataset folder written by `vigil simulate` with images.source=render.
 fs::path RenderedDataset(const std::string& name) {
   const fs::path dir = TempDir(name);
-  const Result r = Vigil("simulate --scenario straight_level --set sim.trajectory.duration_s=1 "
-                         "--set images.source=render "
-                         "--set images.render.texture.texture=procedural --out " +
-                         (dir / "data").string());
+  const Result r = Vigil(
+      "simulate --scenario straight_level --set sim.trajectory.duration_s=1 "
+      "--set images.source=render "
+      "--set images.render.texture.texture=procedural --out " +
+      (dir / "data").string());
   EXPECT_EQ(r.exit_code, 0) << r.output;
   EXPECT_TRUE(fs::exists(dir / "data" / "mav0" / "cam0" / "sensor.yaml"));
   return dir;
@@ -180,9 +182,10 @@ TEST(ImageCli, BlackAndSaturatedFramesAreSurvived) {
 
 TEST(ImageCli, CityImagesPresetIsResolvedIntoTheWrittenConfig) {
   const fs::path dir = TempDir("city");
-  const Result r = Vigil("run --scenario city_images --set sim.trajectory.duration_s=1 "
-                         "--set images.render.texture.texture=procedural --out " +
-                         (dir / "out").string());
+  const Result r = Vigil(
+      "run --scenario city_images --set sim.trajectory.duration_s=1 "
+      "--set images.render.texture.texture=procedural --out " +
+      (dir / "out").string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   std::ifstream in(dir / "out" / "resolved_config.yaml");
   const std::string yaml((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());

@@ -17,12 +17,12 @@
 namespace vigil::test {
 
 struct TimeAverageNeesTest {
-  int runs = 0;          ///< seeds with a finite average
-  int non_finite = 0;    ///< seeds without one (diverged): the test fails when any
-  double mean = 0.0;     ///< m, mean over seeds of the per-seed time averages
-  double sd = 0.0;       ///< s, their sample standard deviation
-  double lower = 0.0;    ///< d - t s / √N
-  double upper = 0.0;    ///< d + t s / √N
+  int runs = 0;        ///< seeds with a finite average
+  int non_finite = 0;  ///< seeds without one (diverged): the test fails when any
+  double mean = 0.0;   ///< m, mean over seeds of the per-seed time averages
+  double sd = 0.0;     ///< s, their sample standard deviation
+  double lower = 0.0;  ///< d - t s / √N
+  double upper = 0.0;  ///< d + t s / √N
   bool pass() const { return non_finite == 0 && runs >= 2 && mean >= lower && mean <= upper; }
   std::string Describe() const {
     return "mean " + std::to_string(mean) + " over " + std::to_string(runs) + " seeds (" +

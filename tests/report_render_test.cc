@@ -2,7 +2,6 @@
 // Chromium to a PNG, and check that the plots were actually drawn (ink spread down the page, the
 // run's colours present). Skips visibly when Chromium is not installed.
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <cmath>
 #include <cstdlib>
@@ -13,11 +12,12 @@
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
 #include <string>
+#include <unistd.h>
 
 #include "vigil/core/so3.h"
+#include "vigil/core/units.h"
 #include "vigil/eval/metrics.h"
 #include "vigil/io/report_file.h"
-#include "vigil/core/units.h"
 
 namespace vigil {
 namespace {
@@ -64,7 +64,8 @@ RunRecord ZigzagRun() {
     s.beta_w = Eigen::Vector3d(0.04, -0.05, -0.05);
     return s;
   };
-  for (int k = 0; k <= static_cast<int>(duration_s * 200.0); ++k) r.truth.push_back(truth_at(k / 200.0));
+  for (int k = 0; k <= static_cast<int>(duration_s * 200.0); ++k)
+    r.truth.push_back(truth_at(k / 200.0));
   for (int k = 0; k <= static_cast<int>(duration_s * 20.0); ++k) {
     const double t = k / 20.0;
     const TruthSample s = truth_at(t);
@@ -72,9 +73,11 @@ RunRecord ZigzagRun() {
     const double sigma = 0.3 + 0.05 * lost;
     EstimateSample e;
     e.t_ns = s.t_ns;
-    e.p_NB = s.p_NB + Eigen::Vector3d(0.002 * lost * lost + 0.3 * std::sin(t), 0.5 * std::sin(0.2 * t), 0.1);
+    e.p_NB = s.p_NB +
+             Eigen::Vector3d(0.002 * lost * lost + 0.3 * std::sin(t), 0.5 * std::sin(0.2 * t), 0.1);
     e.v_N = s.v_N + Eigen::Vector3d(0.004 * lost, 0.05 * std::cos(0.3 * t), 0.0);
-    e.q_BN = ExpQ(Eigen::Vector3d(0.001, -0.002 * std::sin(0.1 * t), 0.0005 * lost / 10.0)) * s.q_BN;
+    e.q_BN =
+        ExpQ(Eigen::Vector3d(0.001, -0.002 * std::sin(0.1 * t), 0.0005 * lost / 10.0)) * s.q_BN;
     const double c = 1.0 - std::exp(-t / 8.0);
     e.beta_a = s.beta_a * c;
     e.beta_w = s.beta_w * c;
@@ -117,9 +120,9 @@ TEST(ReportRender, ChromiumDrawsThePlots) {
       "timeout 60 '" + chromium +
       "' --headless --no-sandbox --disable-gpu --disable-quic --no-first-run"
       " --disable-background-networking --disable-component-update --disable-sync"
-      " --user-data-dir='" + profile.string() + "' --window-size=1280,4000 --screenshot='" +
-      png.string() + "' 'file://" + html.string() + "' > '" + (dir / "chromium.log").string() +
-      "' 2>&1";
+      " --user-data-dir='" +
+      profile.string() + "' --window-size=1280,4000 --screenshot='" + png.string() + "' 'file://" +
+      html.string() + "' > '" + (dir / "chromium.log").string() + "' 2>&1";
   const int status = std::system(command.c_str());
   ASSERT_TRUE(fs::exists(png)) << "chromium exit status " << status << "; log in " << dir;
 

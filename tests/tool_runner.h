@@ -2,15 +2,14 @@
 // and output, make a fresh temporary folder, write a small file.
 #pragma once
 
-#include <sys/wait.h>
+#include <gtest/gtest.h>
 
 #include <array>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <string>
-
-#include <gtest/gtest.h>
+#include <sys/wait.h>
 
 namespace vigil::testing_tool {
 

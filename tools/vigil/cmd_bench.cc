@@ -1,20 +1,19 @@
 // vigil bench paper: the paper's flights over many seeds, every estimator mode side by side,
 // written as Markdown and JSON tables plus one summary report (a band over seeds) per case.
-#include <fmt/format.h>
-#include <fmt/ranges.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
 #include "common.h"
 #include "vigil/core/error.h"
-#include "vigil/io/report_file.h"
 #include "vigil/io/config_yaml.h"
+#include "vigil/io/report_file.h"
 #include "vigil/pipeline/monte_carlo.h"
 #include "vigil/runtime/parallel.h"
 
@@ -126,7 +125,8 @@ void RegisterBench(CLI::App& app) {
     const std::string json_path = (std::filesystem::path(args->out) / "paper.json").string();
     nlohmann::json json = nlohmann::json::array();
     std::string md =
-        "| flight | mode | seeds | diverged | mean drift % | median % | worst % | paper % | aim % | "
+        "| flight | mode | seeds | diverged | mean drift % | median % | worst % | paper % | aim % "
+        "| "
         "mean drift from GPS loss % | mean e2d final m | MC NEES pos | MC NEES att | "
         "NEES 95 % bounds | NEES pos / att after GPS loss | real-time factor | "
         "ms per frame (mean / p99) |\n"
@@ -135,8 +135,8 @@ void RegisterBench(CLI::App& app) {
       for (const ModeSpec& mode : modes) {
         std::vector<std::string> extra = mode.sets;
         extra.push_back("sim.scenario=" + scenario);
-        McCase mc{scenario + " / " + mode.name, mode.name,
-                  LoadResolvedConfig(args->config, extra), {}};
+        McCase mc{
+            scenario + " / " + mode.name, mode.name, LoadResolvedConfig(args->config, extra), {}};
         mc.file_poses = LoadScenarioPoses(mc.config);
         const McCaseResult r =
             RunMonteCarloCase(mc, seeds, ParallelForEach(args->jobs), TerminalProgress(mc.name));
@@ -148,49 +148,48 @@ void RegisterBench(CLI::App& app) {
             "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | [{}, {}] | {} / {} "
             "| {} | {} / {} |\n",
             scenario, mode.name, seed_range,
-            diverged.empty() ? std::string("0") : fmt::format("{} ({})", diverged.size(),
-                                                              fmt::join(diverged, ", ")),
+            diverged.empty() ? std::string("0")
+                             : fmt::format("{} ({})", diverged.size(), fmt::join(diverged, ", ")),
             MeanCell(r.drift_final), Pct(r.drift_final.median), WorstCell(r.drift_final),
-            Pct(paper),
-            Pct(AimDriftPct(scenario)), Pct(r.drift_from_gps_loss.mean),
+            Pct(paper), Pct(AimDriftPct(scenario)), Pct(r.drift_from_gps_loss.mean),
             Num(r.mean_e2d_final_m, "{:.1f}"), Num(r.nees.grand_mean_pos, "{:.2f}"),
             Num(r.nees.grand_mean_att, "{:.2f}"), Num(r.nees.lower, "{:.2f}"),
             Num(r.nees.upper, "{:.2f}"), Num(r.mean_nees_pos_after_loss, "{:.2f}"),
             Num(r.mean_nees_att_after_loss, "{:.2f}"), Num(r.mean_realtime_factor, "{:.0f}"),
             Num(r.mean_frame_ms, "{:.2f}"), Num(r.mean_frame_ms_p99, "{:.2f}"));
-        json.push_back({{"scenario", scenario},
-                        {"mode", mode.name},
-                        {"seeds", r.runs.size()},
-                        {"seed_first", seeds.front()},
-                        {"seed_last", seeds.back()},
-                        // Seeds without a finite final drift (diverged or failed). mean, median
-                        // and the *_finite worst are over the other seeds; drift_pct_worst is
-                        // null whenever one diverged (a diverged seed is the worst).
-                        {"seeds_diverged", diverged.size()},
-                        {"diverged_seeds", diverged},
-                        {"drift_pct_mean", Finite(r.drift_final.mean)},
-                        {"drift_pct_median", Finite(r.drift_final.median)},
-                        {"drift_pct_worst",
-                         diverged.empty() ? Finite(r.drift_final.worst) : nlohmann::json()},
-                        {"drift_pct_worst_finite", Finite(r.drift_final.worst)},
-                        {"drift_pct_from_gps_loss_mean", Finite(r.drift_from_gps_loss.mean)},
-                        {"e2d_final_m_mean", Finite(r.mean_e2d_final_m)},
-                        {"paper_drift_pct", Finite(paper)},
-                        {"aim_drift_pct", Finite(AimDriftPct(scenario))},
-                        {"mc_nees_pos_mean", Finite(r.nees.grand_mean_pos)},
-                        {"mc_nees_att_mean", Finite(r.nees.grand_mean_att)},
-                        {"mc_nees_fraction_pos_inside", Finite(r.nees.fraction_pos_inside)},
-                        {"mc_nees_fraction_att_inside", Finite(r.nees.fraction_att_inside)},
-                        {"mc_nees_lower", Finite(r.nees.lower)},
-                        {"mc_nees_upper", Finite(r.nees.upper)},
-                        {"nees_pos_after_gps_loss_mean", Finite(r.mean_nees_pos_after_loss)},
-                        {"nees_att_after_gps_loss_mean", Finite(r.mean_nees_att_after_loss)},
-                        {"frame_ms_mean", Finite(r.mean_frame_ms)},
-                        {"frame_ms_p99_mean", Finite(r.mean_frame_ms_p99)},
-                        {"realtime_factor_mean", Finite(r.mean_realtime_factor)}});
+        json.push_back(
+            {{"scenario", scenario},
+             {"mode", mode.name},
+             {"seeds", r.runs.size()},
+             {"seed_first", seeds.front()},
+             {"seed_last", seeds.back()},
+             // Seeds without a finite final drift (diverged or failed). mean, median
+             // and the *_finite worst are over the other seeds; drift_pct_worst is
+             // null whenever one diverged (a diverged seed is the worst).
+             {"seeds_diverged", diverged.size()},
+             {"diverged_seeds", diverged},
+             {"drift_pct_mean", Finite(r.drift_final.mean)},
+             {"drift_pct_median", Finite(r.drift_final.median)},
+             {"drift_pct_worst", diverged.empty() ? Finite(r.drift_final.worst) : nlohmann::json()},
+             {"drift_pct_worst_finite", Finite(r.drift_final.worst)},
+             {"drift_pct_from_gps_loss_mean", Finite(r.drift_from_gps_loss.mean)},
+             {"e2d_final_m_mean", Finite(r.mean_e2d_final_m)},
+             {"paper_drift_pct", Finite(paper)},
+             {"aim_drift_pct", Finite(AimDriftPct(scenario))},
+             {"mc_nees_pos_mean", Finite(r.nees.grand_mean_pos)},
+             {"mc_nees_att_mean", Finite(r.nees.grand_mean_att)},
+             {"mc_nees_fraction_pos_inside", Finite(r.nees.fraction_pos_inside)},
+             {"mc_nees_fraction_att_inside", Finite(r.nees.fraction_att_inside)},
+             {"mc_nees_lower", Finite(r.nees.lower)},
+             {"mc_nees_upper", Finite(r.nees.upper)},
+             {"nees_pos_after_gps_loss_mean", Finite(r.mean_nees_pos_after_loss)},
+             {"nees_att_after_gps_loss_mean", Finite(r.mean_nees_att_after_loss)},
+             {"frame_ms_mean", Finite(r.mean_frame_ms)},
+             {"frame_ms_p99_mean", Finite(r.mean_frame_ms_p99)},
+             {"realtime_factor_mean", Finite(r.mean_realtime_factor)}});
         ReportOptions ro;
-        ro.title = fmt::format("vigil bench: {} over seeds {}..{}", mc.name, seeds.front(),
-                               seeds.back());
+        ro.title =
+            fmt::format("vigil bench: {} over seeds {}..{}", mc.name, seeds.front(), seeds.back());
         ro.reference_drift_pct = paper;
         ro.band = r.runs.size() > 1;
         const std::string case_dir =

@@ -3,22 +3,21 @@
 // and time of detection and the largest horizontal error during the attack, the monitor next to
 // the 5σ baseline; a sweep of slow ramps (the floor where drag-off hides in VIO drift);
 // re-acquisition after 60 s and 600 s of denial. Writes integrity.md and integrity.json.
-#include <fmt/format.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fmt/format.h>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
 #include "common.h"
 #include "vigil/core/error.h"
+#include "vigil/core/stats.h"
 #include "vigil/integrity/monitor.h"
 #include "vigil/pipeline/monte_carlo.h"
 #include "vigil/runtime/parallel.h"
-#include "vigil/core/stats.h"
 
 namespace vigil::cli {
 namespace {
@@ -26,8 +25,8 @@ namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 struct AttackSpec {
-  std::string name;       ///< e.g. "ramp 2 m/s"
-  std::string group;      ///< jump | ramp | freeze | meaconing | tracking | ramp floor
+  std::string name;   ///< e.g. "ramp 2 m/s"
+  std::string group;  ///< jump | ramp | freeze | meaconing | tracking | ramp floor
   std::vector<std::string> sets;
 };
 
@@ -35,24 +34,28 @@ std::vector<AttackSpec> Attacks() {
   std::vector<AttackSpec> a;
   const std::string common = "sim.gps.attack.random_direction=true";
   for (double j : {5.0, 20.0, 50.0, 100.0, 500.0}) {
-    a.push_back({fmt::format("jump {:g} m", j), "jump",
-                 {"sim.gps.attack.type=jump", fmt::format("sim.gps.attack.magnitude_m={}", j),
-                  common}});
+    a.push_back(
+        {fmt::format("jump {:g} m", j),
+         "jump",
+         {"sim.gps.attack.type=jump", fmt::format("sim.gps.attack.magnitude_m={}", j), common}});
   }
   for (double v : {0.2, 0.5, 1.0, 2.0, 5.0, 10.0}) {
-    a.push_back({fmt::format("ramp {:g} m/s", v), "ramp",
-                 {"sim.gps.attack.type=ramp", fmt::format("sim.gps.attack.rate_mps={}", v),
-                  common}});
+    a.push_back(
+        {fmt::format("ramp {:g} m/s", v),
+         "ramp",
+         {"sim.gps.attack.type=ramp", fmt::format("sim.gps.attack.rate_mps={}", v), common}});
   }
   a.push_back({"freeze", "freeze", {"sim.gps.attack.type=freeze"}});
   for (double d : {2.0, 10.0, 30.0}) {
-    a.push_back({fmt::format("meaconing {:g} s", d), "meaconing",
+    a.push_back({fmt::format("meaconing {:g} s", d),
+                 "meaconing",
                  {"sim.gps.attack.type=meaconing", fmt::format("sim.gps.attack.delay_s={}", d)}});
   }
   for (double v : {1.0, 5.0}) {
-    a.push_back({fmt::format("tracking {:g} m/s", v), "tracking",
-                 {"sim.gps.attack.type=tracking", fmt::format("sim.gps.attack.rate_mps={}", v),
-                  common}});
+    a.push_back(
+        {fmt::format("tracking {:g} m/s", v),
+         "tracking",
+         {"sim.gps.attack.type=tracking", fmt::format("sim.gps.attack.rate_mps={}", v), common}});
   }
   return a;
 }
@@ -60,7 +63,8 @@ std::vector<AttackSpec> Attacks() {
 std::vector<AttackSpec> RampFloor() {
   std::vector<AttackSpec> a;
   for (double v : {0.02, 0.05, 0.1, 0.2, 0.3}) {
-    a.push_back({fmt::format("ramp {:g} m/s", v), "ramp floor",
+    a.push_back({fmt::format("ramp {:g} m/s", v),
+                 "ramp floor",
                  {"sim.gps.attack.type=ramp", fmt::format("sim.gps.attack.rate_mps={}", v),
                   "sim.gps.attack.random_direction=true"}});
   }
@@ -79,10 +83,10 @@ std::vector<Shape> Shapes(const std::string& drone, const std::string& glider_th
                           const std::string& glider_glide) {
   const std::string gps = "sim.gps.available_until_s=-1";
   const auto drone_shape = [&](const std::string& name, double scale) {
-    return Shape{name,
-                 {"sim.scenario=from_file", "sim.trajectory.file=" + drone,
-                  "sim.trajectory.file_lift_m=150",
-                  fmt::format("sim.trajectory.file_speed_scale={}", scale), gps}};
+    return Shape{
+        name,
+        {"sim.scenario=from_file", "sim.trajectory.file=" + drone, "sim.trajectory.file_lift_m=150",
+         fmt::format("sim.trajectory.file_speed_scale={}", scale), gps}};
   };
   // Lifts keep the converted segments (z = 0 at their first record) 150 m or more above the
   // ground: the thermal climbs 350 m, the glide sinks 480 m (docs/trajectories.md).
@@ -277,22 +281,23 @@ void RegisterBenchIntegrity(CLI::App& app) {
 
     // ---- flight shapes: false alarms per flight hour -------------------------------------
     if (part("shapes")) {
-      std::vector<Shape> all = Shapes(args->drone_file, args->glider_thermal_file,
-                                      args->glider_glide_file);
+      std::vector<Shape> all =
+          Shapes(args->drone_file, args->glider_thermal_file, args->glider_glide_file);
       if (!args->shapes.empty()) {
         std::vector<Shape> chosen;
         for (const std::string& name : Split(args->shapes)) {
-          const auto it = std::find_if(all.begin(), all.end(),
-                                       [&](const Shape& s) { return s.name == name; });
+          const auto it =
+              std::find_if(all.begin(), all.end(), [&](const Shape& s) { return s.name == name; });
           if (it == all.end()) throw InputError("--shapes: unknown shape '" + name + "'");
           chosen.push_back(*it);
         }
         all = chosen;
       }
-      md += "## False alarms per flight hour, by flight shape (genuine GPS throughout)\n\n"
-            "| shape | flights | flight hours | false alarms | per hour | monitor degraded "
-            "s/h | GPS refused s/h | restores | drift max % (monitor / none) |\n"
-            "|---|---|---|---|---|---|---|---|---|\n";
+      md +=
+          "## False alarms per flight hour, by flight shape (genuine GPS throughout)\n\n"
+          "| shape | flights | flight hours | false alarms | per hour | monitor degraded "
+          "s/h | GPS refused s/h | restores | drift max % (monitor / none) |\n"
+          "|---|---|---|---|---|---|---|---|---|\n";
       nlohmann::json rows = nlohmann::json::array();
       double total_h = 0.0;
       int total_alarms = 0;
@@ -320,17 +325,23 @@ void RegisterBenchIntegrity(CLI::App& app) {
             restores += run.metrics.integrity_restores;
             drift_m = std::max(drift_m, run.metrics.drift_pct_final);
           }
-          for (const RunRecord& run : n.runs) drift_n = std::max(drift_n, run.metrics.drift_pct_final);
+          for (const RunRecord& run : n.runs)
+            drift_n = std::max(drift_n, run.metrics.drift_pct_final);
           if (r.runs.empty()) break;
         }
         total_h += hours;
         total_alarms += alarms;
-        md += fmt::format("| {} | {} | {:.2f} | {} | {} | {:.1f} | {:.1f} | {} | {:.3f} / {:.3f} |\n",
-                          shape.name, flights, hours, alarms, F(alarms / hours, "{:.2f}"),
-                          degraded_s / hours, refused_s / hours, restores, drift_m, drift_n);
-        rows.push_back({{"shape", shape.name}, {"flights", flights}, {"flight_hours", hours},
-                        {"false_alarms", alarms}, {"monitor_degraded_s", degraded_s},
-                        {"gps_refused_s", refused_s}, {"integrity_restores", restores},
+        md +=
+            fmt::format("| {} | {} | {:.2f} | {} | {} | {:.1f} | {:.1f} | {} | {:.3f} / {:.3f} |\n",
+                        shape.name, flights, hours, alarms, F(alarms / hours, "{:.2f}"),
+                        degraded_s / hours, refused_s / hours, restores, drift_m, drift_n);
+        rows.push_back({{"shape", shape.name},
+                        {"flights", flights},
+                        {"flight_hours", hours},
+                        {"false_alarms", alarms},
+                        {"monitor_degraded_s", degraded_s},
+                        {"gps_refused_s", refused_s},
+                        {"integrity_restores", restores},
                         {"drift_pct_final_max", J(drift_m)},
                         {"drift_pct_final_max_none", J(drift_n)}});
       }
@@ -355,7 +366,8 @@ void RegisterBenchIntegrity(CLI::App& app) {
       for (std::size_t i = 0; i < clean_seeds.size(); i += batch) {
         const std::vector<std::uint64_t> part(
             clean_seeds.begin() + static_cast<std::ptrdiff_t>(i),
-            clean_seeds.begin() + static_cast<std::ptrdiff_t>(std::min(clean_seeds.size(), i + batch)));
+            clean_seeds.begin() +
+                static_cast<std::ptrdiff_t>(std::min(clean_seeds.size(), i + batch)));
         const McCaseResult r = run_case("clean", sets, "monitor", part);
         for (const RunRecord& run : r.runs) {
           ++flights;
@@ -378,8 +390,10 @@ void RegisterBenchIntegrity(CLI::App& app) {
           flights, args->scenario, hours, fixes, alarms, F(alarms / hours, "{:.3f}"),
           F(design_per_hour, "{:.3f}"), d.t1_per_fix, d.t2_per_evaluation, d.window_s,
           d.t3_per_aided_fix, alarms_b, F(alarms_b / hours, "{:.3f}"));
-      json["clean"] = {{"flights", flights},       {"flight_hours", hours},
-                       {"fixes", fixes},                 {"monitor_false_alarms", alarms},
+      json["clean"] = {{"flights", flights},
+                       {"flight_hours", hours},
+                       {"fixes", fixes},
+                       {"monitor_false_alarms", alarms},
                        {"baseline_false_alarms", alarms_b},
                        {"designed_per_hour", J(design_per_hour)}};
     }
@@ -387,7 +401,8 @@ void RegisterBenchIntegrity(CLI::App& app) {
     // ---- attacks ---------------------------------------------------------------------------
     auto attack_table = [&](const std::vector<AttackSpec>& specs, const std::string& title,
                             const char* key) {
-      md += "## " + title + "\n\n" + fmt::format("{} seeds per case, attack at 60 s.\n\n", seeds.size()) +
+      md += "## " + title + "\n\n" +
+            fmt::format("{} seeds per case, attack at 60 s.\n\n", seeds.size()) +
             "| attack | P_D | delay median s | delay worst s | e2d max median m | e2d max worst m "
             "| false alarms | baseline P_D | baseline e2d max median m | baseline e2d max worst m "
             "|\n|---|---|---|---|---|---|---|---|---|---|\n";
@@ -424,10 +439,11 @@ void RegisterBenchIntegrity(CLI::App& app) {
 
     // ---- re-acquisition --------------------------------------------------------------------
     if (part("reacq")) {
-      md += "## Re-acquisition after denial\n\nGPS from 0 to 30 s, denied, then genuine fixes "
-            "return; medians (worst) over seeds.\n\n| denial | gate | re-admitted at s | e2d "
-            "before m | e2d 10 s after m | e2d final m | largest output step m |\n|---|---|---|"
-            "---|---|---|---|\n";
+      md +=
+          "## Re-acquisition after denial\n\nGPS from 0 to 30 s, denied, then genuine fixes "
+          "return; medians (worst) over seeds.\n\n| denial | gate | re-admitted at s | e2d "
+          "before m | e2d 10 s after m | e2d final m | largest output step m |\n|---|---|---|"
+          "---|---|---|---|\n";
     }
     nlohmann::json reacq = nlohmann::json::array();
     for (const double denial : {60.0, 600.0}) {

@@ -14,7 +14,8 @@ void RegisterConfig(CLI::App& app) {
   };
   auto args = std::make_shared<Args>();
   CLI::App* cmd = app.add_subcommand("config", "print the resolved configuration as YAML");
-  cmd->add_flag("--dump-defaults", args->dump_defaults, "print the defaults, ignoring --config/--set");
+  cmd->add_flag("--dump-defaults", args->dump_defaults,
+                "print the defaults, ignoring --config/--set");
   AddConfigOptions(*cmd, args->config);
   cmd->callback([args] {
     const Config config = args->dump_defaults ? Config{} : LoadResolvedConfig(args->config, {});

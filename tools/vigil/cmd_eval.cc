@@ -23,8 +23,9 @@ void RegisterEval(CLI::App& app) {
   };
   auto args = std::make_shared<Args>();
   CLI::App* cmd = app.add_subcommand(
-      "eval", "metrics from a ground-truth file (truth.csv, EuRoC GT CSV or TUM) and an estimate "
-              "(estimate.csv or TUM)");
+      "eval",
+      "metrics from a ground-truth file (truth.csv, EuRoC GT CSV or TUM) and an estimate "
+      "(estimate.csv or TUM)");
   cmd->add_option("--groundtruth", args->groundtruth, "ground-truth file")->required();
   cmd->add_option("--estimate", args->estimate, "estimate file")->required();
   cmd->add_option("--out", args->out, "folder for metrics.json and errors.csv");

@@ -9,22 +9,22 @@
 // pipeline's real-time factor).
 #include <cstdio>
 #include <filesystem>
+#include <fmt/format.h>
 #include <stdexcept>
 
 #include "commands.h"
 #include "common.h"
 #include "image_output.h"
-#include "vigil/io/report_file.h"
 #include "vigil/imaging/image_pipeline.h"
 #include "vigil/io/config_yaml.h"
 #include "vigil/io/euroc.h"
 #include "vigil/io/geodetic_gps_csv.h"
+#include "vigil/io/report_file.h"
 #include "vigil/io/run_extras_json.h"
 #include "vigil/io/run_io.h"
 #include "vigil/pipeline/stream_run.h"
 #include "vigil/sensors/stream.h"
 #include "vigil/sim/simulator.h"
-#include <fmt/format.h>
 
 namespace vigil::cli {
 namespace {
@@ -51,7 +51,8 @@ void RegisterRun(CLI::App& app) {
   };
   auto args = std::make_shared<Args>();
   CLI::App* cmd = app.add_subcommand("run", "run the filter on a simulated scenario or a dataset");
-  auto* scen = cmd->add_option("--scenario", args->scenario, "simulate this scenario and run on it");
+  auto* scen =
+      cmd->add_option("--scenario", args->scenario, "simulate this scenario and run on it");
   auto* data = cmd->add_option("--dataset", args->dataset, "EuRoC/ASL dataset folder to run on")
                    ->check(CLI::ExistingDirectory);
   scen->excludes(data);
@@ -103,7 +104,8 @@ void RegisterRun(CLI::App& app) {
 
     if (!args->dataset.empty()) {
       Dataset dataset = ReadAslDataset(args->dataset, config.dataset);
-      for (const std::string& note : dataset.notes) std::fprintf(stderr, "note: %s\n", note.c_str());
+      for (const std::string& note : dataset.notes)
+        std::fprintf(stderr, "note: %s\n", note.c_str());
       seed = 0;  // recorded data has no seed
       images_source = ResolveImageSource(config.images, args->dataset, !dataset.frames.empty());
       const std::string name = dataset.name;
@@ -172,10 +174,10 @@ void RegisterRun(CLI::App& app) {
     }
     if (metrics.status_final == "diverged") {
       // The outputs are written (they show where it went wrong); the run itself failed.
-      throw std::runtime_error("navigation diverged at " +
-                               fmt::format("{:.2f}", metrics.diverged_at_s) + " s: " +
-                               (metrics.diverged_cause.empty() ? std::string("non-finite state or covariance")
-                                                               : metrics.diverged_cause));
+      throw std::runtime_error(
+          "navigation diverged at " + fmt::format("{:.2f}", metrics.diverged_at_s) + " s: " +
+          (metrics.diverged_cause.empty() ? std::string("non-finite state or covariance")
+                                          : metrics.diverged_cause));
     }
   });
 }

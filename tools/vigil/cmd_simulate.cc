@@ -21,16 +21,19 @@ void RegisterSimulate(CLI::App& app) {
     std::string out;
   };
   auto args = std::make_shared<Args>();
-  CLI::App* cmd = app.add_subcommand("simulate", "simulate a flight and write it as a dataset folder");
-  cmd->add_option("--scenario", args->scenario, "scenario name (see `vigil config --dump-defaults`)");
+  CLI::App* cmd =
+      app.add_subcommand("simulate", "simulate a flight and write it as a dataset folder");
+  cmd->add_option("--scenario", args->scenario,
+                  "scenario name (see `vigil config --dump-defaults`)");
   cmd->add_option("--seed", args->seed, "simulator seed (default: run.seed)");
   AddConfigOptions(*cmd, args->config);
   cmd->add_option("--out", args->out, "output folder")->required();
   cmd->callback([args] {
     const Config config = LoadScenarioConfig(args->config, args->scenario, args->seed);
     if (config.images.source == ImageSource::kFolder) {
-      throw InputError("images.source: simulate renders images (render) or writes none (none); "
-                       "folder is for `vigil run --dataset`");
+      throw InputError(
+          "images.source: simulate renders images (render) or writes none (none); "
+          "folder is for `vigil run --dataset`");
     }
     SimOptions sim = config.sim;
     const bool render = config.images.source == ImageSource::kRender;
@@ -38,7 +41,8 @@ void RegisterSimulate(CLI::App& app) {
     const std::optional<GeodeticGpsLog> recorded_gps = LoadScenarioGps(config);
     const Dataset data = Simulate(sim, config.run.seed, LoadScenarioPoses(config),
                                   recorded_gps ? &*recorded_gps : nullptr);
-    for (const std::string& w : data.warnings) std::fprintf(stderr, "vigil: warning: %s\n", w.c_str());
+    for (const std::string& w : data.warnings)
+      std::fprintf(stderr, "vigil: warning: %s\n", w.c_str());
     WriteAslDataset(data, args->out);
     std::printf("wrote %s: %zu IMU samples, %zu GPS fixes, %zu truth samples, %zu camera frames\n",
                 args->out.c_str(), data.imu.size(), data.gps.size(), data.truth.size(),

@@ -1,10 +1,9 @@
 #include "common.h"
 
-#include <fmt/format.h>
-#include <unistd.h>
-
 #include <cmath>
 #include <cstdio>
+#include <fmt/format.h>
+#include <unistd.h>
 
 #include "vigil/core/error.h"
 #include "vigil/io/config_yaml.h"
@@ -44,8 +43,9 @@ Config LoadScenarioConfig(const ConfigArgs& args, const std::string& scenario,
 std::vector<PoseSample> LoadScenarioPoses(const Config& config) {
   if (config.sim.scenario != "from_file") return {};
   if (config.sim.trajectory.file.empty()) {
-    throw InputError("sim.trajectory.file: the from_file scenario needs a trajectory file "
-                     "(TUM or EuRoC ground-truth CSV)");
+    throw InputError(
+        "sim.trajectory.file: the from_file scenario needs a trajectory file "
+        "(TUM or EuRoC ground-truth CSV)");
   }
   try {
     return ReadPoseFile(config.sim.trajectory.file, config.sim.trajectory.file_format);

@@ -1,7 +1,6 @@
 #include "image_output.h"
 
 #include <fmt/format.h>
-
 #include <fstream>
 #include <nlohmann/json.hpp>
 
@@ -54,10 +53,10 @@ void WriteImageRunJson(const ImageRun& run, const std::string& path) {
   t["ended"] = EndCounts(s.tracks.ended);
   t["corrupted"] = s.tracks.corrupted;
   t["corrupted_ended"] = EndCounts(s.tracks.corrupted_ended);
-  t["corrupted_rejected_fraction"] =
-      s.tracks.corrupted > 0 ? static_cast<double>(Sum(s.tracks.corrupted_ended)) /
-                                   static_cast<double>(s.tracks.corrupted)
-                             : 0.0;
+  t["corrupted_rejected_fraction"] = s.tracks.corrupted > 0
+                                         ? static_cast<double>(Sum(s.tracks.corrupted_ended)) /
+                                               static_cast<double>(s.tracks.corrupted)
+                                         : 0.0;
   j["tracks"] = t;
   j["track_length_histogram"] = s.track_lengths;
   if (HasTracks(s.track_lengths)) {
@@ -79,7 +78,8 @@ std::string ImageRunTable(const ImageRun& run) {
   out += fmt::format("  {:<28}{:>12}\n", "image frames (" + s.source + ")", s.frames);
   out += fmt::format("  {:<28}{:>12}\n", "front end ms mean / p99",
                      fmt::format("{:.2f} / {:.2f}", s.frontend_ms_mean, s.frontend_ms_p99));
-  out += fmt::format("  {:<28}{:>12}\n", "image ms per frame", fmt::format("{:.1f}", s.image_ms_mean));
+  out +=
+      fmt::format("  {:<28}{:>12}\n", "image ms per frame", fmt::format("{:.1f}", s.image_ms_mean));
   std::string lengths = "n/a";
   if (HasTracks(s.track_lengths)) {
     const TrackLengthDistribution d = SummariseTrackLengths(s.track_lengths);

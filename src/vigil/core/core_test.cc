@@ -1,9 +1,9 @@
 #include <gtest/gtest.h>
 
-#include "vigil/core/numerical_jacobian.h"
-#include "vigil/core/projection.h"
 #include "vigil/core/chi2.h"
 #include "vigil/core/error.h"
+#include "vigil/core/numerical_jacobian.h"
+#include "vigil/core/projection.h"
 #include "vigil/core/random.h"
 #include "vigil/core/so3.h"
 #include "vigil/core/time.h"
@@ -82,8 +82,8 @@ TEST(So3, RightJacobianMatchesNumeric) {
 }
 
 TEST(Projection, NormalisedProjectionJacobianMatchesNumeric) {
-  for (const Vector3d& p : {Vector3d(3.0, -2.0, 150.0), Vector3d(-40.0, 25.0, 60.0),
-                            Vector3d(0.5, 0.2, 1.5)}) {
+  for (const Vector3d& p :
+       {Vector3d(3.0, -2.0, 150.0), Vector3d(-40.0, 25.0, 60.0), Vector3d(0.5, 0.2, 1.5)}) {
     const NormalisedProjection pi = ProjectNormalised(p);
     EXPECT_NEAR(pi.xn.x(), p.x() / p.z(), 1e-15);
     EXPECT_NEAR(pi.xn.y(), p.y() / p.z(), 1e-15);

@@ -20,7 +20,9 @@ struct EnumName {
 };
 
 template <class E>
-concept NamedEnum = std::is_enum_v<E> && requires(E e) { EnumNames(e); };
+concept NamedEnum = std::is_enum_v<E> && requires(E e) {
+  EnumNames(e);
+};
 
 /// The config word of `value` ("?" for a value outside the table, which a validated option never
 /// holds).

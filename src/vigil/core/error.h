@@ -20,7 +20,7 @@ class InputError : public std::runtime_error {
 }  // namespace vigil
 
 /// Internal invariant: aborts with file and line when broken (never for user input).
-#define VIGIL_CHECK(cond, msg)                                        \
-  do {                                                                \
+#define VIGIL_CHECK(cond, msg)                                         \
+  do {                                                                 \
     if (!(cond)) ::vigil::CheckFailed(#cond, __FILE__, __LINE__, msg); \
   } while (false)

@@ -29,9 +29,8 @@ Eigen::MatrixXd NumericalJacobian(const F& f, const State& x, const Perturb& per
 template <typename F>
 Eigen::MatrixXd NumericalJacobian(const F& f, const Eigen::VectorXd& x, double eps = 1e-6) {
   return NumericalJacobian(
-      f, x, [](const Eigen::VectorXd& v, const Eigen::VectorXd& d) -> Eigen::VectorXd {
-        return v + d;
-      },
+      f, x,
+      [](const Eigen::VectorXd& v, const Eigen::VectorXd& d) -> Eigen::VectorXd { return v + d; },
       static_cast<int>(x.size()), eps);
 }
 

@@ -7,8 +7,8 @@
 namespace vigil {
 
 struct NormalisedProjection {
-  Eigen::Vector2d xn;               ///< π(p_C)
-  Eigen::Matrix<double, 2, 3> J;    ///< ∂π/∂p_C = [1/z 0 −x/z²; 0 1/z −y/z²]
+  Eigen::Vector2d xn;             ///< π(p_C)
+  Eigen::Matrix<double, 2, 3> J;  ///< ∂π/∂p_C = [1/z 0 −x/z²; 0 1/z −y/z²]
 };
 
 /// π(p_C) and its Jacobian. p_C.z() must be non-zero: callers check the depth first.

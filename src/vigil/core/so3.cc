@@ -6,9 +6,7 @@ namespace vigil {
 
 Matrix3d Skew(const Vector3d& v) {
   Matrix3d S;
-  S << 0.0, -v.z(), v.y(),
-       v.z(), 0.0, -v.x(),
-       -v.y(), v.x(), 0.0;
+  S << 0.0, -v.z(), v.y(), v.z(), 0.0, -v.x(), -v.y(), v.x(), 0.0;
   return S;
 }
 

@@ -11,8 +11,8 @@ namespace {
 [[noreturn]] void Fail(const std::string& where, const char* field, const std::string& need,
                        double value) {
   std::ostringstream os;
-  os << (where.empty() ? std::string() : where + ".") << field << ": must be " << need
-     << ", got " << value;
+  os << (where.empty() ? std::string() : where + ".") << field << ": must be " << need << ", got "
+     << value;
   throw InputError(os.str());
 }
 

@@ -91,8 +91,7 @@ void Estimator::Propagate(const ImuSample& imu) {
 
 void Estimator::PropagateTo(TimeNs t_ns) {
   if (!last_imu_ || t_ns <= x_.t_ns) return;
-  ImuStepInput u{last_imu_->w_B - x_.beta_w, last_imu_->a_B - x_.beta_a,
-                 ToSeconds(t_ns - x_.t_ns)};
+  ImuStepInput u{last_imu_->w_B - x_.beta_w, last_imu_->a_B - x_.beta_a, ToSeconds(t_ns - x_.t_ns)};
   Step(u);
   x_.t_ns = t_ns;
 }
@@ -196,7 +195,8 @@ void Estimator::AugmentLandmark(std::uint64_t id, const Vector3d& p_N, const Mat
                      std::to_string(H_x.rows()) + " x " + std::to_string(H_x.cols()));
   }
   if (FindLandmark(id) >= 0) {
-    throw InputError("AugmentLandmark: landmark " + std::to_string(id) + " is already in the state");
+    throw InputError("AugmentLandmark: landmark " + std::to_string(id) +
+                     " is already in the state");
   }
   const Eigen::FullPivLU<Matrix3d> lu(H_f);
   if (!p_N.allFinite() || !H_x.allFinite() || !H_f.allFinite() || !r.allFinite() ||
@@ -206,8 +206,8 @@ void Estimator::AugmentLandmark(std::uint64_t id, const Vector3d& p_N, const Mat
   }
   const MatrixXd P = Covariance();
   const Matrix3d H_f_inv = lu.inverse();
-  const MatrixXd HP = H_x * P;                       // 3 × n
-  const MatrixXd P_fx = -H_f_inv * HP;               // 3 × n
+  const MatrixXd HP = H_x * P;          // 3 × n
+  const MatrixXd P_fx = -H_f_inv * HP;  // 3 × n
   Matrix3d P_ff = H_f_inv * (HP * H_x.transpose() + R) * H_f_inv.transpose();
   P_ff = 0.5 * (P_ff + P_ff.transpose()).eval();
   MatrixXd P_new(n + 3, n + 3);
@@ -293,8 +293,8 @@ void Estimator::Inject(const VectorXd& dx) {
   for (int k = 0; k < num_landmarks(); ++k) landmarks_[k].p_N += dx.segment<3>(LandmarkIndex(k));
 }
 
-UpdateReport Estimator::Update(const MatrixXd& H, const VectorXd& r, const MatrixXd& R,
-                               double gate, MeasurementKind kind) {
+UpdateReport Estimator::Update(const MatrixXd& H, const VectorXd& r, const MatrixXd& R, double gate,
+                               MeasurementKind kind) {
   MatrixXd P = Covariance();
   UpdateSolution sol = EkfUpdate(P, H, r, R, gate, x_.t_ns, kind);
   if (!sol.report.accepted) return sol.report;
@@ -311,8 +311,7 @@ UpdateReport Estimator::Update(const MatrixXd& H, const VectorXd& r, const Matri
   return sol.report;
 }
 
-std::vector<UpdateReport> Estimator::RejectFix(const GpsFix& fix,
-                                               const std::string& reason) const {
+std::vector<UpdateReport> Estimator::RejectFix(const GpsFix& fix, const std::string& reason) const {
   UpdateReport rep;
   rep.t_ns = fix.t_ns;
   rep.kind = MeasurementKind::kGpsPosition;
@@ -340,8 +339,8 @@ std::vector<UpdateReport> Estimator::UpdateGps(const GpsFix& fix) {
     H.block<3, 3>(0, I::kP) = Matrix3d::Identity();
     H.block<3, 3>(0, I::kTheta) = R_NB * Skew(l);
     const VectorXd r = fix.p_N - (x_.p_NB + R_NB * l);
-    const double gate = p_gate >= 1.0 ? std::numeric_limits<double>::infinity()
-                                      : ChiSquareQuantile(p_gate, 3);
+    const double gate =
+        p_gate >= 1.0 ? std::numeric_limits<double>::infinity() : ChiSquareQuantile(p_gate, 3);
     UpdateReport rep = Update(H, r, fix.R_p, gate, MeasurementKind::kGpsPosition);
     rep.t_ns = fix.t_ns;
     reports.push_back(std::move(rep));
@@ -364,8 +363,8 @@ std::vector<UpdateReport> Estimator::UpdateGps(const GpsFix& fix) {
         H.block<3, 3>(0, I::kV) = R_NB;
       }
       const VectorXd r = *fix.v_N - R_NB * x_.v_B;
-      const double gate = p_gate >= 1.0 ? std::numeric_limits<double>::infinity()
-                                        : ChiSquareQuantile(p_gate, 3);
+      const double gate =
+          p_gate >= 1.0 ? std::numeric_limits<double>::infinity() : ChiSquareQuantile(p_gate, 3);
       rep = Update(H, r, fix.R_v, gate, MeasurementKind::kGpsVelocity);
       rep.t_ns = fix.t_ns;
     }

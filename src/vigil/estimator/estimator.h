@@ -8,12 +8,11 @@
 // clones, are constant under propagation.
 #pragma once
 
-#include <deque>
+#include <Eigen/Core>
 #include <cstdint>
+#include <deque>
 #include <optional>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "vigil/estimator/estimate.h"
 #include "vigil/estimator/options.h"
@@ -53,8 +52,8 @@ class Estimator {
   /// Generic update on the full error state (core, clones, landmarks): r = H δx + n,
   /// n ~ N(0, R).
   /// Injects and resets when accepted.
-  UpdateReport Update(const Eigen::MatrixXd& H, const Eigen::VectorXd& r,
-                      const Eigen::MatrixXd& R, double gate, MeasurementKind kind);
+  UpdateReport Update(const Eigen::MatrixXd& H, const Eigen::VectorXd& r, const Eigen::MatrixXd& R,
+                      double gate, MeasurementKind kind);
 
   /// Appends a clone of the current pose (math.md §6.4 augmentation), after the other clones
   /// and before the landmarks.

@@ -1,6 +1,8 @@
 // Numerical twins of every analytic Jacobian of the ESKF (style.md §5 (a), (b)): the error-state
 // transition against perturbed nominal propagation, the noise Jacobian G, the GPS Jacobians, and
 // the lazily propagated cross terms against a dense reference.
+#include "vigil/estimator/estimator.h"
+
 #include <gtest/gtest.h>
 
 #include <Eigen/Eigenvalues>
@@ -12,7 +14,6 @@
 #include "vigil/core/numerical_jacobian.h"
 #include "vigil/core/random.h"
 #include "vigil/core/so3.h"
-#include "vigil/estimator/estimator.h"
 #include "vigil/estimator/propagation.h"
 
 namespace vigil {
@@ -38,7 +39,9 @@ NominalState TurningState() {
 
 constexpr VelocityErrorFrame kFrames[] = {VelocityErrorFrame::kWorld, VelocityErrorFrame::kBody};
 
-const char* Name(VelocityErrorFrame f) { return f == VelocityErrorFrame::kWorld ? "world" : "body"; }
+const char* Name(VelocityErrorFrame f) {
+  return f == VelocityErrorFrame::kWorld ? "world" : "body";
+}
 
 /// x ⊕ δx with the filter's conventions (math.md §3.1; velocity error per `frame`).
 NominalState Perturb(const NominalState& x, const Vector15d& dx,
@@ -62,15 +65,14 @@ Vector15d Difference(const NominalState& t, const NominalState& x,
   Vector15d d;
   d.segment<3>(I::kP) = t.p_NB - x.p_NB;
   d.segment<3>(I::kTheta) = AttitudeError(t.q_BN, x.q_BN);
-  d.segment<3>(I::kV) = frame == VelocityErrorFrame::kWorld ? Vector3d(t.v_N() - x.v_N())
-                                                             : Vector3d(t.v_B - x.v_B);
+  d.segment<3>(I::kV) =
+      frame == VelocityErrorFrame::kWorld ? Vector3d(t.v_N() - x.v_N()) : Vector3d(t.v_B - x.v_B);
   d.segment<3>(I::kBetaA) = t.beta_a - x.beta_a;
   d.segment<3>(I::kBetaW) = t.beta_w - x.beta_w;
   return d;
 }
 
-ImuStepInput InputFor(const NominalState& x, const Vector3d& w_m, const Vector3d& a_m,
-                      double dt) {
+ImuStepInput InputFor(const NominalState& x, const Vector3d& w_m, const Vector3d& a_m, double dt) {
   return ImuStepInput{w_m - x.beta_w, a_m - x.beta_a, dt};
 }
 
@@ -108,8 +110,7 @@ TEST(ErrorTransition, MatchesNumericJacobianOfTheNominalStepToThirdOrder) {
           ComputeErrorTransition(x, PropagateNominal(x, u, kGravityNed), u, kGravityNed, frame)
               .ToDense();
       const double mismatch = (NumericStepJacobian(x, w_m, a_m, dt, frame) - F).norm();
-      EXPECT_LT(mismatch, 1e-3 * (F - Matrix15d::Identity()).norm())
-          << Name(frame) << " dt " << dt;
+      EXPECT_LT(mismatch, 1e-3 * (F - Matrix15d::Identity()).norm()) << Name(frame) << " dt " << dt;
       if (previous > 0.0) {
         EXPECT_GT(previous / mismatch, 6.0) << Name(frame) << " dt " << dt;
       }
@@ -120,26 +121,26 @@ TEST(ErrorTransition, MatchesNumericJacobianOfTheNominalStepToThirdOrder) {
 
 TEST(ErrorTransition, ComposedTransitionMatchesOneSecondOfPropagation) {
   for (const VelocityErrorFrame frame : kFrames) {
-  NominalState x = TurningState();
-  Rng rng(5);
-  const Vector15d dx0 = 1e-6 * rng.NormalVector<15>();
-  NominalState t = Perturb(x, dx0, frame);
-  ErrorTransition phi_acc = ErrorTransition::Identity();
-  const double dt = 0.005;
-  for (int k = 0; k < 200; ++k) {
-    const double s = k * dt;
-    const Vector3d w_m(0.05 * std::sin(s), -0.1, 0.3 * std::cos(2 * s));
-    const Vector3d a_m(0.4, 2.0 * std::cos(s), -9.5);
-    const ImuStepInput u = InputFor(x, w_m, a_m, dt);
-    const NominalState x_next = PropagateNominal(x, u, kGravityNed);
-    phi_acc = Compose(ComputeErrorTransition(x, x_next, u, kGravityNed, frame), phi_acc);
-    x = x_next;
-    t = PropagateNominal(t, InputFor(t, w_m, a_m, dt), kGravityNed);
-  }
-  const Vector15d predicted = phi_acc.ToDense() * dx0;
-  const Vector15d actual = Difference(t, x, frame);
-  // Global error O(Δt²) plus the O(|δx|²) linearisation error.
-  EXPECT_LT((actual - predicted).norm(), 1e-4 * actual.norm()) << Name(frame);
+    NominalState x = TurningState();
+    Rng rng(5);
+    const Vector15d dx0 = 1e-6 * rng.NormalVector<15>();
+    NominalState t = Perturb(x, dx0, frame);
+    ErrorTransition phi_acc = ErrorTransition::Identity();
+    const double dt = 0.005;
+    for (int k = 0; k < 200; ++k) {
+      const double s = k * dt;
+      const Vector3d w_m(0.05 * std::sin(s), -0.1, 0.3 * std::cos(2 * s));
+      const Vector3d a_m(0.4, 2.0 * std::cos(s), -9.5);
+      const ImuStepInput u = InputFor(x, w_m, a_m, dt);
+      const NominalState x_next = PropagateNominal(x, u, kGravityNed);
+      phi_acc = Compose(ComputeErrorTransition(x, x_next, u, kGravityNed, frame), phi_acc);
+      x = x_next;
+      t = PropagateNominal(t, InputFor(t, w_m, a_m, dt), kGravityNed);
+    }
+    const Vector15d predicted = phi_acc.ToDense() * dx0;
+    const Vector15d actual = Difference(t, x, frame);
+    // Global error O(Δt²) plus the O(|δx|²) linearisation error.
+    EXPECT_LT((actual - predicted).norm(), 1e-4 * actual.norm()) << Name(frame);
   }
 }
 
@@ -404,8 +405,8 @@ TEST(Update, JosephKeepsAnIllConditionedCovariancePositiveSemiDefinite) {
   H.row(0) = 1e3 * U.col(n - 1).transpose();
   const MatrixXd R = 1e-12 * MatrixXd::Identity(3, 3);
   MatrixXd P = 0.5 * (P0 + P0.transpose());
-  const UpdateSolution sol = EkfUpdate(P, H, VectorXd::Zero(3), R, 1e9, 0,
-                                       MeasurementKind::kCamera);
+  const UpdateSolution sol =
+      EkfUpdate(P, H, VectorXd::Zero(3), R, 1e9, 0, MeasurementKind::kCamera);
   ASSERT_TRUE(sol.report.accepted);
   EXPECT_TRUE(IsCovariance(P));
   // Definite to 1e-13 of the largest variance (rounding is ~1e-16 of it), and the measured
@@ -503,7 +504,8 @@ TEST(CloneWindow, InflationAddsACommonTranslationAndVelocityNoise) {
   // The translation is common to the pose and every clone: their relative covariance is kept.
   for (int j = 0; j < est.num_clones(); ++j) {
     const int c = I::Clone(j) + I::kCloneP;
-    EXPECT_LT((after.block<3, 3>(c, c) - before.block<3, 3>(c, c) - Q_p).norm(), 1e-12 * after.norm());
+    EXPECT_LT((after.block<3, 3>(c, c) - before.block<3, 3>(c, c) - Q_p).norm(),
+              1e-12 * after.norm());
     EXPECT_LT((after.block<3, 3>(I::kP, c) - before.block<3, 3>(I::kP, c) - Q_p).norm(),
               1e-12 * after.norm());
   }
@@ -615,9 +617,9 @@ TEST(Landmarks, CloneOperationsKeepTheLandmarkBlockLast) {
   est.MarginalizeClone(1);
   ref.MarginalizeClone(1);
   expect_clone_part_equal();
-  EXPECT_EQ((est.Covariance().block<3, 3>(est.LandmarkIndex(0), est.LandmarkIndex(0)) - P_ff)
-                .norm(),
-            0.0);
+  EXPECT_EQ(
+      (est.Covariance().block<3, 3>(est.LandmarkIndex(0), est.LandmarkIndex(0)) - P_ff).norm(),
+      0.0);
 }
 
 TEST(Landmarks, MarginalizeInjectAndInflate) {
@@ -638,8 +640,8 @@ TEST(Landmarks, MarginalizeInjectAndInflate) {
   const Vector3d p_before = est.landmarks()[0].p_N;
   const Vector3d body_before = est.state().p_NB;
   const Vector3d r(0.5, -0.2, 0.1);
-  ASSERT_TRUE(est.Update(H, r, 1e-6 * MatrixXd::Identity(3, 3), 1e9, MeasurementKind::kCamera)
-                  .accepted);
+  ASSERT_TRUE(
+      est.Update(H, r, 1e-6 * MatrixXd::Identity(3, 3), 1e9, MeasurementKind::kCamera).accepted);
   EXPECT_LT((est.landmarks()[0].p_N - (p_before + r)).norm(), 1e-3);
   EXPECT_GT((est.state().p_NB - body_before).norm(), 1e-3);
   // Inflation translates the landmark with the trajectory.
@@ -647,7 +649,8 @@ TEST(Landmarks, MarginalizeInjectAndInflate) {
   est.InflatePositionVelocity(4.0);
   const MatrixXd after = est.Covariance();
   const Matrix3d Q_p = 3.0 * before.block<3, 3>(I::kP, I::kP);
-  EXPECT_LT((after.block<3, 3>(l, l) - before.block<3, 3>(l, l) - Q_p).norm(), 1e-12 * after.norm());
+  EXPECT_LT((after.block<3, 3>(l, l) - before.block<3, 3>(l, l) - Q_p).norm(),
+            1e-12 * after.norm());
   EXPECT_LT((after.block<3, 3>(l, I::kP) - before.block<3, 3>(l, I::kP) - Q_p).norm(),
             1e-12 * after.norm());
 }

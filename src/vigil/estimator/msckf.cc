@@ -8,12 +8,12 @@
 #include <limits>
 #include <unordered_set>
 
-#include "vigil/core/projection.h"
 #include "vigil/core/chi2.h"
 #include "vigil/core/error.h"
+#include "vigil/core/projection.h"
+#include "vigil/core/stats.h"
 #include "vigil/core/time.h"
 #include "vigil/triangulation/lost.h"
-#include "vigil/core/stats.h"
 
 namespace vigil {
 
@@ -54,7 +54,7 @@ ProjectedFeature ProjectFeature(const Estimator& est, const Camera& camera,
     const Eigen::Matrix<double, 2, 3>& J_pi = pi.J;
     r.segment<2>(2 * i) = xn[i] - pi.xn;
     const int o = I::Clone(clone_indices[i]);
-    H_x.block<2, 3>(2 * i, o + I::kCloneP) = J_pi * J.J_pCF_dp;        // math.md (4.4)
+    H_x.block<2, 3>(2 * i, o + I::kCloneP) = J_pi * J.J_pCF_dp;  // math.md (4.4)
     H_x.block<2, 3>(2 * i, o + I::kCloneTheta) = J_pi * J.J_pCF_dtheta;
     H_f.block<2, 3>(2 * i, 0) = J_pi * J.J_pCF_pNF;
   }
@@ -107,16 +107,15 @@ LandmarkObservation ObserveLandmark(const Estimator& est, const Camera& camera, 
   return obs;
 }
 
-bool MsckfUpdater::WellLocated(const Estimator& est, const ProjectedFeature& pf,
-                               const MatrixXd& P, const Vector3d& p_NF) const {
+bool MsckfUpdater::WellLocated(const Estimator& est, const ProjectedFeature& pf, const MatrixXd& P,
+                               const Vector3d& p_NF) const {
   // The landmark's covariance after Estimator::AugmentLandmark: R_f⁻¹(H_xf P H_xfᵀ + σ² I)R_f⁻ᵀ.
-  const double depth =
-      CameraFramePoint(camera_, est.state().R_BN(), est.state().p_NB, p_NF).z();
+  const double depth = CameraFramePoint(camera_, est.state().R_BN(), est.state().p_NB, p_NF).z();
   if (!(depth > 0.0)) return false;
   Eigen::Matrix3d C = pf.H_xf * P * pf.H_xf.transpose();
   C.diagonal().array() += sigma_n_ * sigma_n_;
-  const Eigen::Matrix3d R_inv = pf.R_f.triangularView<Eigen::Upper>().solve(
-      Eigen::Matrix3d::Identity());
+  const Eigen::Matrix3d R_inv =
+      pf.R_f.triangularView<Eigen::Upper>().solve(Eigen::Matrix3d::Identity());
   const Eigen::Matrix3d P_ff = R_inv * C * R_inv.transpose();
   const double sigma_max =
       std::sqrt(Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(P_ff).eigenvalues().maxCoeff());
@@ -133,8 +132,7 @@ void MsckfUpdater::MarginalizeLostLandmarks(Estimator& est, const CameraFrame& f
     const StateLandmark& l = est.landmarks()[k];
     const auto it = tracks_.find(l.id);
     const bool in_frame = seen.count(l.id) > 0;
-    const bool in_front =
-        CameraFramePoint(camera_, R_BN, est.state().p_NB, l.p_N).z() > 0.0;
+    const bool in_front = CameraFramePoint(camera_, R_BN, est.state().p_NB, l.p_N).z() > 0.0;
     const bool missed = it != tracks_.end() && it->second.slam_misses >= options_.slam_max_misses;
     if (in_frame && in_front && !missed) continue;
     est.MarginalizeLandmark(k);
@@ -265,7 +263,7 @@ std::vector<UpdateReport> MsckfUpdater::ProcessFrame(Estimator& est, const Camer
   const auto t_tri = std::chrono::steady_clock::now();
   const MatrixXd P = est.Covariance();
   std::vector<ProjectedFeature> accepted;
-  std::vector<Vector3d> triangulated;                          // p_NF of each accepted feature
+  std::vector<Vector3d> triangulated;  // p_NF of each accepted feature
   struct Promotion {
     std::uint64_t id;
     std::size_t accepted;  // index in `accepted`
@@ -287,8 +285,8 @@ std::vector<UpdateReport> MsckfUpdater::ProcessFrame(Estimator& est, const Camer
       const Eigen::Matrix3d R_BN = c.q_BN.toRotationMatrix();
       idx.push_back(j);
       xn.push_back(z);
-      views.push_back({CameraCentre(camera_, R_BN, c.p_NB), CameraAttitude(camera_, R_BN), z,
-                       sigma_n_});
+      views.push_back(
+          {CameraCentre(camera_, R_BN, c.p_NB), CameraAttitude(camera_, R_BN), z, sigma_n_});
     }
     // A used track's measurements are consumed (each pixel is used once, math.md §6.2 B).
     track.obs.clear();

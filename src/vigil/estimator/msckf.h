@@ -8,13 +8,12 @@
 // track ends.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <map>
 #include <string>
 #include <unordered_map>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "vigil/estimator/estimator.h"
 #include "vigil/estimator/visual_options.h"
@@ -38,9 +37,9 @@ struct VisualStats {
   int slam_rejected_gate = 0;    ///< landmark observations refused by the χ²₂ gate
   int slam_marginalized = 0;     ///< landmarks removed from the state
   int slam_rejected_init = 0;    ///< tracks not kept: triangulated behind or too vaguely
-  std::vector<double> frame_ms;          ///< wall time of ProcessFrame, per frame
-  double triangulation_ms_total = 0.0;   ///< LOST + Jacobians + nullspace projection
-  double update_ms_total = 0.0;          ///< stacked EKF update
+  std::vector<double> frame_ms;  ///< wall time of ProcessFrame, per frame
+  double triangulation_ms_total = 0.0;  ///< LOST + Jacobians + nullspace projection
+  double update_ms_total = 0.0;         ///< stacked EKF update
 };
 
 /// One feature's linearised, nullspace-projected measurement (math.md §6.4), and the three rows
@@ -60,8 +59,8 @@ struct ProjectedFeature {
 /// triangulated p_NF, and projects onto the left nullspace of H_f. Exposed for tests.
 ProjectedFeature ProjectFeature(const Estimator& est, const Camera& camera,
                                 const std::vector<int>& clone_indices,
-                                const std::vector<Eigen::Vector2d>& xn,
-                                const Eigen::Vector3d& p_NF, double sigma_n);
+                                const std::vector<Eigen::Vector2d>& xn, const Eigen::Vector3d& p_NF,
+                                double sigma_n);
 
 /// One observation of state landmark k from the current pose: r = xn − π(p_C) ≈ H_pose [δp; δθ]
 /// + H_f δf + n (math.md 4.4 at the current pose, with f = 1).
@@ -94,7 +93,7 @@ class MsckfUpdater {
  private:
   struct Track {
     std::vector<std::pair<TimeNs, Eigen::Vector2d>> obs;  ///< (clone time, xn) per keyframe
-    TimeNs first_seen_ns = -1;  ///< -1 until the first frame
+    TimeNs first_seen_ns = -1;                            ///< -1 until the first frame
     TimeNs last_seen_ns = 0;
     int slam_misses = 0;  ///< consecutive gate refusals while a landmark
   };
@@ -108,7 +107,7 @@ class MsckfUpdater {
   void MarginalizeLostLandmarks(Estimator& est, const CameraFrame& frame);
   /// Gated landmark observations of this keyframe.
   std::vector<LandmarkObservation> SlamObservations(const Estimator& est, const CameraFrame& frame,
-                                         const Eigen::MatrixXd& P);
+                                                    const Eigen::MatrixXd& P);
 
   VisualOptions options_;
   Camera camera_;

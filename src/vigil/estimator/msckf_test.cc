@@ -89,15 +89,16 @@ TEST(Msckf, ProjectedJacobianMatchesNumericDifferentiation) {
     H_f.col(k) = (residual(-1, z, z, e) - residual(-1, z, z, -e)) / (-2 * eps);
     for (int i = 0; i < M; ++i) {
       const int o = I::Clone(idx[i]);
-      H_x.col(o + I::kCloneP + k) = (residual(idx[i], e, z, z) - residual(idx[i], -e, z, z)) / (-2 * eps);
+      H_x.col(o + I::kCloneP + k) =
+          (residual(idx[i], e, z, z) - residual(idx[i], -e, z, z)) / (-2 * eps);
       H_x.col(o + I::kCloneTheta + k) =
           (residual(idx[i], z, e, z) - residual(idx[i], z, -e, z)) / (-2 * eps);
     }
   }
   // r ≈ -(H δx) convention: the filter's H maps errors to the predicted measurement, and the
   // residual is z - h, hence the minus signs above.
-  const MatrixXd Pi = MatrixXd::Identity(2 * M, 2 * M) -
-                      H_f * (H_f.transpose() * H_f).inverse() * H_f.transpose();
+  const MatrixXd Pi =
+      MatrixXd::Identity(2 * M, 2 * M) - H_f * (H_f.transpose() * H_f).inverse() * H_f.transpose();
   const MatrixXd gram_num = H_x.transpose() * Pi * H_x;
   const MatrixXd gram = pf.H_o.transpose() * pf.H_o;
   EXPECT_LT((gram - gram_num).norm(), 1e-5 * gram_num.norm());
@@ -187,9 +188,8 @@ TEST(Msckf, FrameWhoseTracksAreAllWrongIsGatedOut) {
     updater.ProcessFrame(est, f);
   }
   EXPECT_EQ(updater.stats().features_used, 0);
-  EXPECT_GT(updater.stats().features_rejected_triangulation +
-                updater.stats().features_rejected_gate,
-            0);
+  EXPECT_GT(
+      updater.stats().features_rejected_triangulation + updater.stats().features_rejected_gate, 0);
   EXPECT_TRUE(est.Covariance().allFinite());
   // Straight, level, unaided flight from the origin at 25 m/s: the state only propagated.
   EXPECT_NEAR(est.state().p_NB.x(), 25.0 * ToSeconds(t), 1e-6);
@@ -207,8 +207,8 @@ TEST(Msckf, LandmarkObservationJacobianMatchesNumericDifferentiation) {
   const LandmarkObservation obs = ObserveLandmark(est, cam, 0, xn);
   const NominalState& x = est.state();
   auto residual = [&](const Vector3d& dp, const Vector3d& dtheta, const Vector3d& df) {
-    const Vector3d p_C = CameraFramePoint(cam, Exp(dtheta) * x.R_BN(), x.p_NB + dp,
-                                          est.landmarks()[0].p_N + df);
+    const Vector3d p_C =
+        CameraFramePoint(cam, Exp(dtheta) * x.R_BN(), x.p_NB + dp, est.landmarks()[0].p_N + df);
     return Vector2d(xn - Vector2d(p_C.x() / p_C.z(), p_C.y() / p_C.z()));
   };
   const Vector3d z = Vector3d::Zero();
@@ -239,9 +239,9 @@ TEST(Msckf, FirstEstimateLandmarkJacobianIsTakenAtTheFirstEstimate) {
   const Vector3d p_first = est.landmarks()[0].p_N;
   MatrixXd H = MatrixXd::Zero(3, est.ErrorSize());
   H.block<3, 3>(0, est.LandmarkIndex(0)).setIdentity();
-  const UpdateReport rep = est.Update(H, Vector3d(6.0, -4.0, 3.0), 1e-4 * MatrixXd::Identity(3, 3),
-                                      std::numeric_limits<double>::infinity(),
-                                      MeasurementKind::kCamera);
+  const UpdateReport rep =
+      est.Update(H, Vector3d(6.0, -4.0, 3.0), 1e-4 * MatrixXd::Identity(3, 3),
+                 std::numeric_limits<double>::infinity(), MeasurementKind::kCamera);
   ASSERT_TRUE(rep.accepted);
   const Vector3d p_now = est.landmarks()[0].p_N;
   ASSERT_GT((p_now - p_first).norm(), 5.0);

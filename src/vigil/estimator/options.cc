@@ -29,7 +29,8 @@ void EstimatorOptions::Validate(const std::string& where) const {
   RequireInRange(max_clones, 0, 200, where, "max_clones");
   visual.Validate(where + ".visual");
   if (visual.mode == VisualMode::kMsckf && max_clones < visual.min_clones_per_feature) {
-    throw InputError(where + ".max_clones: the MSCKF needs at least visual.min_clones_per_feature (" +
+    throw InputError(where +
+                     ".max_clones: the MSCKF needs at least visual.min_clones_per_feature (" +
                      std::to_string(visual.min_clones_per_feature) + ") clones");
   }
 }

@@ -31,7 +31,7 @@ struct InitialSigmas {
 
 struct GpsUpdateOptions {
   bool enabled = true;
-  bool use_velocity = false;  ///< fuse the fix's velocity when it has one
+  bool use_velocity = false;         ///< fuse the fix's velocity when it has one
   double gate_probability = 0.9999;  ///< χ² gate quantile on every fix (dof 3); 1 disables the gate
   Eigen::Vector3d lever_arm_B = Eigen::Vector3d::Zero();  ///< antenna position in B, m (eq. 7.1)
 
@@ -49,11 +49,11 @@ struct EstimatorOptions {
   /// Gravity in N, m/s². Not a config key: the world frame belongs to the data, so the runner
   /// sets it from the dataset (NED in the simulator, z-up in EuRoC); library users set it here.
   Eigen::Vector3d g_N = Eigen::Vector3d(0.0, 0.0, 9.81);
-  ImuNoise imu_noise;    ///< filter Q (matched to the simulator by default)
+  ImuNoise imu_noise;                  ///< filter Q (matched to the simulator by default)
   bool imu_noise_from_dataset = true;  ///< use the dataset's noise model when it states one
   InitialSigmas initial;
   GpsUpdateOptions gps;
-  int max_clones = 12;   ///< sliding-window size N of pose clones (math.md §6.4)
+  int max_clones = 12;  ///< sliding-window size N of pose clones (math.md §6.4)
   VisualOptions visual;
   /// world (δv_N) | body (δv_b, math.md §3.1); state.h
   VelocityErrorFrame velocity_error = VelocityErrorFrame::kWorld;

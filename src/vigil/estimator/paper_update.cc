@@ -3,9 +3,9 @@
 #include <chrono>
 #include <limits>
 
-#include "vigil/core/projection.h"
 #include "vigil/core/chi2.h"
 #include "vigil/core/error.h"
+#include "vigil/core/projection.h"
 #include "vigil/core/time.h"
 
 namespace vigil {
@@ -84,10 +84,9 @@ std::vector<UpdateReport> PaperUpdater::ProcessFrame(Estimator& est, const Camer
   stats_.triangulation_ms_total += MsSince(t_tri);
   if (rows > 0) {
     const auto t_upd = std::chrono::steady_clock::now();
-    reports.push_back(est.Update(H_all.topRows(rows), r_all.head(rows),
-                                 R_all.topLeftCorner(rows, rows),
-                                 std::numeric_limits<double>::infinity(),
-                                 MeasurementKind::kCamera));
+    reports.push_back(
+        est.Update(H_all.topRows(rows), r_all.head(rows), R_all.topLeftCorner(rows, rows),
+                   std::numeric_limits<double>::infinity(), MeasurementKind::kCamera));
     ++stats_.updates;
     stats_.update_ms_total += MsSince(t_upd);
   }

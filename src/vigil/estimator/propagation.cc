@@ -8,8 +8,7 @@ using Eigen::Matrix3d;
 using Eigen::Vector3d;
 using I = ErrorIndex;
 
-NominalState PropagateNominal(const NominalState& x, const ImuStepInput& u,
-                              const Vector3d& g_N) {
+NominalState PropagateNominal(const NominalState& x, const ImuStepInput& u, const Vector3d& g_N) {
   // math.md (2.3)
   const double dt = u.dt_s;
   const Matrix3d R_k = x.R_BN();
@@ -42,8 +41,8 @@ Matrix15d ErrorTransition::ToDense() const {
   return F;
 }
 
-Matrix15d ContinuousErrorDynamics(const NominalState& x, const ImuStepInput& u,
-                                  const Vector3d& g_N, VelocityErrorFrame frame) {
+Matrix15d ContinuousErrorDynamics(const NominalState& x, const ImuStepInput& u, const Vector3d& g_N,
+                                  VelocityErrorFrame frame) {
   const Matrix3d R = x.R_BN();
   const Matrix3d Id = Matrix3d::Identity();
   Matrix15d A = Matrix15d::Zero();
@@ -146,8 +145,8 @@ void ApplyLeftImpl(const ErrorTransition& F, Eigen::MatrixBase<Derived>& M) {
   const auto M_v = M.template middleRows<3>(I::kV);
   const auto M_ba = M.template middleRows<3>(I::kBetaA);
   const auto M_bw = M.template middleRows<3>(I::kBetaW);
-  using Rows3 = Eigen::Matrix<double, 3, Derived::ColsAtCompileTime, Eigen::ColMajor,
-                              3, Derived::MaxColsAtCompileTime>;
+  using Rows3 = Eigen::Matrix<double, 3, Derived::ColsAtCompileTime, Eigen::ColMajor, 3,
+                              Derived::MaxColsAtCompileTime>;
   const Rows3 new_p = M_p + F.p_theta * M_th + F.p_v * M_v + F.p_ba * M_ba + F.p_bw * M_bw;
   const Rows3 new_v = F.v_theta * M_th + F.v_v * M_v + F.v_ba * M_ba + F.v_bw * M_bw;
   const Rows3 new_th = F.theta_theta * M_th + F.theta_bw * M_bw;

@@ -1,12 +1,12 @@
 // Nominal state, pose clones and error-state indexing of the ESKF (math.md §3.1, §6.4).
 // Error state: [δp, δθ, δv_b, δβ_a, δβ_ω] (15) followed by one [δp_j, δθ_j] block (6) per pose
-// clone, then one δp_f block (3) per SLAM landmark (math.md §6.2 option B kept in the state). δθ is the left perturbation of q_BN: R_t = Exp(δθ) R (a body-frame error).
+// clone, then one δp_f block (3) per SLAM landmark (math.md §6.2 option B kept in the state). δθ is
+// the left perturbation of q_BN: R_t = Exp(δθ) R (a body-frame error).
 #pragma once
-
-#include <cstdint>
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <cstdint>
 
 #include "vigil/core/enum_names.h"
 #include "vigil/core/time.h"
@@ -43,9 +43,7 @@ struct ErrorIndex {
   /// Size of the error state with n clones (and no landmarks): also the first landmark index.
   static constexpr int Size(int n_clones) { return kCoreSize + kCloneSize * n_clones; }
   /// First index of landmark k's block, with n clones.
-  static constexpr int Landmark(int n_clones, int k) {
-    return Size(n_clones) + kLandmarkSize * k;
-  }
+  static constexpr int Landmark(int n_clones, int k) { return Size(n_clones) + kLandmarkSize * k; }
   /// Size of the error state with n clones and m landmarks.
   static constexpr int Size(int n_clones, int n_landmarks) {
     return Size(n_clones) + kLandmarkSize * n_landmarks;
@@ -59,11 +57,11 @@ using Vector15d = Eigen::Matrix<double, ErrorIndex::kCoreSize, 1>;
 /// v_B, accelerometer bias β_a, gyro bias β_ω.
 struct NominalState {
   TimeNs t_ns = 0;
-  Eigen::Vector3d p_NB = Eigen::Vector3d::Zero();           ///< m
+  Eigen::Vector3d p_NB = Eigen::Vector3d::Zero();            ///< m
   Eigen::Quaterniond q_BN = Eigen::Quaterniond::Identity();  ///< world -> body
-  Eigen::Vector3d v_B = Eigen::Vector3d::Zero();            ///< m/s, in B
-  Eigen::Vector3d beta_a = Eigen::Vector3d::Zero();         ///< m/s²
-  Eigen::Vector3d beta_w = Eigen::Vector3d::Zero();         ///< rad/s
+  Eigen::Vector3d v_B = Eigen::Vector3d::Zero();             ///< m/s, in B
+  Eigen::Vector3d beta_a = Eigen::Vector3d::Zero();          ///< m/s²
+  Eigen::Vector3d beta_w = Eigen::Vector3d::Zero();          ///< rad/s
 
   Eigen::Matrix3d R_BN() const { return q_BN.toRotationMatrix(); }
   Eigen::Vector3d v_N() const { return R_BN().transpose() * v_B; }
@@ -78,7 +76,7 @@ struct PoseClone {
 
 /// A ground point kept in the state (a "SLAM feature"): a track that outlived the clone window.
 struct StateLandmark {
-  std::uint64_t id = 0;                          ///< the feature track's id
+  std::uint64_t id = 0;                           ///< the feature track's id
   Eigen::Vector3d p_N = Eigen::Vector3d::Zero();  ///< m, in N
   /// The estimate it entered the state with: the linearisation point of its observations when
   /// estimator.visual.slam_first_estimate_jacobians is on (first-estimate Jacobians).

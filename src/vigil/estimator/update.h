@@ -49,11 +49,12 @@ struct UpdateSolution {
 /// EKF update on a full covariance (math.md §3.5): S = H P Hᵀ + R, NIS gate against `gate`
 /// (pass +infinity for none), K = P Hᵀ S⁻¹, δx̂ = K r and, when accepted, the Joseph-form
 /// covariance P ← (I - K H) P (I - K H)ᵀ + K R Kᵀ, evaluated in its expansion valid for any
-/// gain, P - K H P - (P Hᵀ - K S) Kᵀ (lower triangle, mirrored: symmetric by construction). In Debug builds, or with VIGIL_CHECK_COVARIANCE defined, the result is checked
-/// with IsCovariance and a failure aborts (VIGIL_CHECK): a non-PSD P is an internal bug.
-/// The caller injects dx into the nominal state and applies the reset.
-/// True when P is square, finite, symmetric and positive semi-definite, each to `rel_tol` times
-/// its largest diagonal entry (smallest eigenvalue ≥ -rel_tol · max diag). O(n³): for checks.
+/// gain, P - K H P - (P Hᵀ - K S) Kᵀ (lower triangle, mirrored: symmetric by construction). In
+/// Debug builds, or with VIGIL_CHECK_COVARIANCE defined, the result is checked with IsCovariance
+/// and a failure aborts (VIGIL_CHECK): a non-PSD P is an internal bug. The caller injects dx into
+/// the nominal state and applies the reset. True when P is square, finite, symmetric and positive
+/// semi-definite, each to `rel_tol` times its largest diagonal entry (smallest eigenvalue ≥
+/// -rel_tol · max diag). O(n³): for checks.
 bool IsCovariance(const Eigen::MatrixXd& P, double rel_tol = 1e-9);
 
 UpdateSolution EkfUpdate(Eigen::Ref<Eigen::MatrixXd> P, const Eigen::MatrixXd& H,

@@ -13,7 +13,8 @@ namespace vigil {
 /// paper's update, math.md §6.2 A).
 enum class VisualMode { kNone, kMsckf, kPaper };
 constexpr std::array<EnumName<VisualMode>, 3> EnumNames(VisualMode) {
-  return {{{VisualMode::kNone, "none"}, {VisualMode::kMsckf, "msckf"}, {VisualMode::kPaper, "paper"}}};
+  return {
+      {{VisualMode::kNone, "none"}, {VisualMode::kMsckf, "msckf"}, {VisualMode::kPaper, "paper"}}};
 }
 
 struct VisualOptions {
@@ -36,8 +37,8 @@ struct VisualOptions {
   /// flights move 12.5 m / 150 m ≈ 0.083 between distance keyframes); 0: off, the default (see
   /// keyframe_max_interval_s).
   double keyframe_parallax = 0.0;
-  int min_clones_per_feature = 3;  ///< MSCKF: clones a track needs before it is used
-  double gate_probability = 0.95;  ///< χ² quantile of the per-feature gate (dof 2M - 3)
+  int min_clones_per_feature = 3;    ///< MSCKF: clones a track needs before it is used
+  double gate_probability = 0.95;    ///< χ² quantile of the per-feature gate (dof 2M - 3)
   int max_features_per_update = 80;  ///< MSCKF: most features stacked into one update
   /// MSCKF: most tracks kept in the state as landmarks when they outlive the clone window
   /// (0 = none, pure MSCKF). Measured, 20 seeds (docs/benchmarks.md): 20 landmarks halve the

@@ -68,7 +68,8 @@ TEST(Zupt, ZeroRateJacobianMatchesNumeric) {
 }
 
 TEST(Zupt, JacobianCoversTheWholeErrorStateWithZerosBeyondTheCore) {
-  const LinearMeasurement m = ZeroVelocityMeasurement(MovingState(), VelocityErrorFrame::kWorld, 27);
+  const LinearMeasurement m =
+      ZeroVelocityMeasurement(MovingState(), VelocityErrorFrame::kWorld, 27);
   ASSERT_EQ(m.H.cols(), 27);
   EXPECT_EQ(m.H.rightCols(12).norm(), 0.0);
 }

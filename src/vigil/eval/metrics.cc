@@ -50,8 +50,8 @@ void RequireTimeOrdered(const std::vector<TruthSample>& truth) {
   for (std::size_t i = 1; i < truth.size(); ++i) {
     if (truth[i].t_ns <= truth[i - 1].t_ns) {
       throw InputError("metrics: truth sample " + std::to_string(i) +
-                       " is not later than the one before (t_ns " +
-                       std::to_string(truth[i].t_ns) + ")");
+                       " is not later than the one before (t_ns " + std::to_string(truth[i].t_ns) +
+                       ")");
     }
   }
 }

@@ -24,8 +24,8 @@ double Fraction(TimeNs t, TimeNs a, TimeNs c) {
 
 ErrorStream::ErrorStream(const Eigen::Vector3d& g_N) : g_hat_(GravityDirection(g_N)) {}
 
-ErrorStream::Paired ErrorStream::Pair(const EstimateSample& est, const TruthSample& a,
-                                      double D_a, const TruthSample* c) const {
+ErrorStream::Paired ErrorStream::Pair(const EstimateSample& est, const TruthSample& a, double D_a,
+                                      const TruthSample* c) const {
   // The arithmetic of ComputeErrors and InterpolateTruth, so that the figures are identical.
   Paired out;
   out.estimate = est;
@@ -211,8 +211,8 @@ Metrics MetricsAccumulator::Finish(TimeNs t_end_ns, bool fuse_gps) {
     const TimeNs interval = fixes_ > 1
                                 ? (fix_last_ns_ - fix_first_ns_) / static_cast<TimeNs>(fixes_ - 1)
                                 : kNsPerSecond;
-    loss_s = t_end_ns - fix_last_ns_ <= 2 * interval ? kNaN
-                                                     : ToSeconds(fix_last_ns_ - t_data_start_ns_);
+    loss_s =
+        t_end_ns - fix_last_ns_ <= 2 * interval ? kNaN : ToSeconds(fix_last_ns_ - t_data_start_ns_);
   }
   m.gps_loss_t_s = loss_s;
 

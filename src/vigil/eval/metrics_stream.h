@@ -71,7 +71,7 @@ class MetricsAccumulator {
   void OnEstimateTime(TimeNs t_ns);        ///< every estimate (flight_s without truth)
   void OnError(const ErrorSample& error);  ///< in time order
   void OnUpdate(const UpdateReport& report);
-  void OnGpsFix(TimeNs t_ns);              ///< every fix of the data, fused or not, in order
+  void OnGpsFix(TimeNs t_ns);  ///< every fix of the data, fused or not, in order
   /// `t_end_ns`: last IMU sample; `fuse_gps`: the run fuses GPS (else the loss time is 0).
   /// Fills every field ComputeMetrics fills plus the NEES means after GPS loss.
   Metrics Finish(TimeNs t_end_ns, bool fuse_gps);

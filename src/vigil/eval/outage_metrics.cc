@@ -17,7 +17,8 @@ double ParseNumber(const std::string& text, const std::string& key, const std::s
   double v = 0.0;
   const auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
   if (text.empty() || ec != std::errc() || ptr != text.data() + text.size() || !std::isfinite(v)) {
-    throw InputError(key + ": '" + item + "' is not START_S:LENGTH_S (seconds from the first IMU "
+    throw InputError(key + ": '" + item +
+                     "' is not START_S:LENGTH_S (seconds from the first IMU "
                      "sample, e.g. 300:60)");
   }
   return v;
@@ -111,7 +112,8 @@ void OutageEvaluator::AddEstimate(TimeNs t_ns, const Eigen::Vector3d& p_N) {
       continue;
     }
     if (have_last_ && last_t_ns_ <= f.t_ns && t_ns > last_t_ns_) {
-      const double a = static_cast<double>(f.t_ns - last_t_ns_) / static_cast<double>(t_ns - last_t_ns_);
+      const double a =
+          static_cast<double>(f.t_ns - last_t_ns_) / static_cast<double>(t_ns - last_t_ns_);
       Compare(f, last_p_N_ + a * (p_N - last_p_N_));
     } else if (f.t_ns == t_ns || !have_last_) {
       // At the sample itself, or a fix older than the first estimate: the nearest sample.
@@ -139,9 +141,9 @@ void OnboardComparator::AddEstimate(TimeNs t_ns, const Eigen::Vector3d& p_N) {
   while (next_ + 1 < s.size() && s[next_ + 1].t_ns < t_ns) ++next_;
   const TruthSample& a = s[next_];
   const TruthSample& b = s[std::min(next_ + 1, s.size() - 1)];
-  const double u = b.t_ns > a.t_ns ? static_cast<double>(t_ns - a.t_ns) /
-                                         static_cast<double>(b.t_ns - a.t_ns)
-                                   : 0.0;
+  const double u = b.t_ns > a.t_ns
+                       ? static_cast<double>(t_ns - a.t_ns) / static_cast<double>(b.t_ns - a.t_ns)
+                       : 0.0;
   const Eigen::Vector3d d = p_N - (a.p_NB + std::clamp(u, 0.0, 1.0) * (b.p_NB - a.p_NB));
   const double v = down_.dot(d);
   sum_v2_ += v * v;

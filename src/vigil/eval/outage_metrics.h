@@ -49,10 +49,10 @@ class GpsOutageMask {
 /// outage had no fix to compare with (e.g. it lies after the end of the run).
 struct OutageMetrics {
   std::vector<double> start_s, length_s;
-  std::vector<int> fixes_masked;           ///< fixes inside the window (not fused)
-  std::vector<int> fixes_compared;         ///< of those, compared with the estimate
-  std::vector<double> e2d_max_m;           ///< e2d_max_during_outage_m: largest error, m
-  std::vector<double> e2d_end_m;           ///< e2d_end_of_outage_m: error at the last fix, m
+  std::vector<int> fixes_masked;    ///< fixes inside the window (not fused)
+  std::vector<int> fixes_compared;  ///< of those, compared with the estimate
+  std::vector<double> e2d_max_m;    ///< e2d_max_during_outage_m: largest error, m
+  std::vector<double> e2d_end_m;    ///< e2d_end_of_outage_m: error at the last fix, m
   bool empty() const { return start_s.empty(); }
 };
 

@@ -1,4 +1,3 @@
-#include "vigil/core/stats.h"
 #include "vigil/eval/report.h"
 
 #include <algorithm>
@@ -7,9 +6,10 @@
 
 #include "vigil/core/chi2.h"
 #include "vigil/core/error.h"
+#include "vigil/core/stats.h"
+#include "vigil/core/units.h"
 #include "vigil/eval/metrics.h"
 #include "vigil/eval/svg_plot.h"
-#include "vigil/core/units.h"
 
 namespace vigil {
 namespace {
@@ -133,7 +133,9 @@ std::vector<RunView> Prepare(const std::vector<RunRecord>& runs) {
       v.t0 = r.estimate.front().t_ns;
     }
     v.t_loss_s = r.metrics.gps_loss_t_s;
-    v.name = !r.label.empty() ? r.label : !r.scenario.empty() ? r.scenario : "run " + std::to_string(k + 1);
+    v.name = !r.label.empty()      ? r.label
+             : !r.scenario.empty() ? r.scenario
+                                   : "run " + std::to_string(k + 1);
     v.style = RunStyle(k);
     v.axes = AxesFor(r.g_N);
   }
@@ -630,7 +632,8 @@ Figure IntegrityFigure(const std::vector<RunView>& views, const ReportOptions& o
   t3.y_label = "CUSUM (–)";
   t1.log_y = t2.log_y = true;
   t1.empty_note = t2.empty_note = t3.empty_note = "not evaluated";
-  const std::size_t cap = std::max<std::size_t>(50, static_cast<std::size_t>(o.max_points_per_series));
+  const std::size_t cap =
+      std::max<std::size_t>(50, static_cast<std::size_t>(o.max_points_per_series));
   const IntegrityRecord* thresholds = nullptr;
   for (std::size_t k = 0; k < views.size(); ++k) {
     const RunView& v = views[k];
@@ -787,8 +790,8 @@ std::vector<MetricField> Fields(const Metrics& m) {
       {"distance_m", "m", "horizontal path length of the truth", m.distance_m, false},
       {"gps_loss_t_s", "s", "GPS lost at (n/a: never)", m.gps_loss_t_s, false},
       {"drift_pct_final", "%", "100 e2d(T) / d(T)", m.drift_pct_final, false},
-      {"drift_pct_from_gps_loss", "%", "100 e2d(T) / (d(T) − d(t_loss))",
-       m.drift_pct_from_gps_loss, false},
+      {"drift_pct_from_gps_loss", "%", "100 e2d(T) / (d(T) − d(t_loss))", m.drift_pct_from_gps_loss,
+       false},
       {"e2d_final_m", "m", "final horizontal error", m.e2d_final_m, false},
       {"e2d_max_m", "m", "largest horizontal error", m.e2d_max_m, false},
       {"e3d_final_m", "m", "final 3-D error", m.e3d_final_m, false},
@@ -830,8 +833,9 @@ std::string Cell(const MetricField& f) {
 std::string Esc(const std::string& s) { return svg::EscapeXml(s); }
 
 std::string RunsTable(const std::vector<RunView>& views) {
-  std::string h = "<table class=\"runs\"><tr><th>label</th><th>scenario</th><th>seed</th>"
-                  "<th>truth samples</th><th>estimate samples</th><th>updates</th></tr>";
+  std::string h =
+      "<table class=\"runs\"><tr><th>label</th><th>scenario</th><th>seed</th>"
+      "<th>truth samples</th><th>estimate samples</th><th>updates</th></tr>";
   for (const RunView& v : views) {
     const RunRecord& r = *v.run;
     h += "<tr><td><span class=\"sw\" style=\"background:" + v.style.color + "\"></span>" +
@@ -898,7 +902,8 @@ const char* const kCss =
 void ReportOptions::Validate(const std::string& where) const {
   if (!std::isnan(reference_drift_pct) &&
       !(std::isfinite(reference_drift_pct) && reference_drift_pct >= 0.0)) {
-    throw InputError(where + ".reference_drift_pct: must be NaN (none) or a finite value >= 0, got " +
+    throw InputError(where +
+                     ".reference_drift_pct: must be NaN (none) or a finite value >= 0, got " +
                      svg::FormatNumber(reference_drift_pct));
   }
   if (max_points_per_series < 10) {
@@ -931,13 +936,15 @@ std::string BuildReportHtml(const std::vector<RunRecord>& runs, const ReportOpti
     const bool ok = std::isfinite(d) && d < options.reference_drift_pct;
     h += std::string("<p class=\"") + (ok ? "verdict-ok" : "verdict-bad") + "\">Final drift " +
          svg::FormatNumber(d, 3) + " % against " + Esc(options.reference_label) + " " +
-         svg::FormatNumber(options.reference_drift_pct, 3) + " %: " +
-         (ok ? "below the reference" : "not below the reference") + ".</p>";
+         svg::FormatNumber(options.reference_drift_pct, 3) +
+         " %: " + (ok ? "below the reference" : "not below the reference") + ".</p>";
   }
   h += "<h2>Metrics</h2>" + MetricsTable(views, options) + "\n";
 
   h += "<h2>Plots</h2>\n";
-  const auto figure = [&](const Figure& f) { h += "<figure>" + svg::RenderFigure(f) + "</figure>\n"; };
+  const auto figure = [&](const Figure& f) {
+    h += "<figure>" + svg::RenderFigure(f) + "</figure>\n";
+  };
   figure(TrajectoryFigure(views, options));
   figure(DistanceFigure(views, options));
   figure(AxisErrorFigure(
@@ -955,9 +962,8 @@ std::string BuildReportHtml(const std::vector<RunRecord>& runs, const ReportOpti
   figure(ConsistencyFigure(views, options));
   figure(BiasFigure(views, options, false));
   figure(BiasFigure(views, options, true));
-  const bool integrity = std::any_of(views.begin(), views.end(), [](const RunView& v) {
-    return !v.run->integrity.empty();
-  });
+  const bool integrity = std::any_of(views.begin(), views.end(),
+                                     [](const RunView& v) { return !v.run->integrity.empty(); });
   if (integrity) figure(IntegrityFigure(views, options));
 
   h += "<h2>Configuration</h2>\n";

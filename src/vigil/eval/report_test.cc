@@ -46,8 +46,8 @@ RunRecord SyntheticRun(double duration_s, const std::string& label, double error
     const double sigma_p = 0.3 + error_gain * 0.004 * since_loss;
     EstimateSample e;
     e.t_ns = s.t_ns;
-    e.p_NB = s.p_NB + Eigen::Vector3d(sigma_p * std::sin(0.3 * t), 0.7 * sigma_p * std::cos(0.2 * t),
-                                      0.2 * std::sin(0.5 * t));
+    e.p_NB = s.p_NB + Eigen::Vector3d(sigma_p * std::sin(0.3 * t),
+                                      0.7 * sigma_p * std::cos(0.2 * t), 0.2 * std::sin(0.5 * t));
     e.v_N = s.v_N + Eigen::Vector3d(0.05 * std::sin(0.4 * t), 0.04 * std::cos(0.3 * t), 0.01);
     const Eigen::Vector3d dtheta(0.001 * std::sin(0.1 * t), -0.0008, 0.002 * std::cos(0.05 * t));
     e.q_BN = ExpQ(-dtheta) * s.q_BN;
@@ -110,12 +110,12 @@ TEST(Report, HasOneSvgPerFigureWithUnitsOnTheAxes) {
   EXPECT_EQ(Count(html, "</svg>"), kFigures);
   for (const char* label :
        {"east (m)", "north (m)", "distance flown (m)", "e2d (m)", "drift (%)", "time (s)",
-        "position error (m)", "velocity error (m/s)", "attitude error (deg)", "NEES (–)",
-        "NIS (–)", "β_a (m/s²)", "β_ω (deg/s)"}) {
+        "position error (m)", "velocity error (m/s)", "attitude error (deg)", "NEES (–)", "NIS (–)",
+        "β_a (m/s²)", "β_ω (deg/s)"}) {
     const std::string text = std::string(">").append(label).append("</text>");
     EXPECT_NE(html.find(text), std::string::npos) << label;
   }
-  EXPECT_NE(html.find("paper: 1 %"), std::string::npos);          // reference line legend
+  EXPECT_NE(html.find("paper: 1 %"), std::string::npos);         // reference line legend
   EXPECT_NE(html.find("χ²(3) 95 % bounds"), std::string::npos);  // consistency bounds
   EXPECT_NE(html.find("GPS fix rejected"), std::string::npos);
   EXPECT_NE(html.find("GPS lost (t = 30 s)"), std::string::npos);
@@ -151,7 +151,7 @@ TEST(Report, OverlaysRunsWithALegendEntryPerRun) {
   EXPECT_NE(html.find(">estimate: msckf &lt;A&gt;</text>"), std::string::npos);
   EXPECT_NE(html.find(">estimate: paper mode</text>"), std::string::npos);
   EXPECT_NE(html.find(">paper mode</text>"), std::string::npos);  // error plots' legend
-  EXPECT_EQ(html.find("msckf <A>"), std::string::npos);            // always escaped
+  EXPECT_EQ(html.find("msckf <A>"), std::string::npos);           // always escaped
   // The summary table has one row per run.
   EXPECT_NE(html.find("<tr><td>msckf &lt;A&gt;</td>"), std::string::npos);
   EXPECT_NE(html.find("<tr><td>paper mode</td>"), std::string::npos);
@@ -159,7 +159,8 @@ TEST(Report, OverlaysRunsWithALegendEntryPerRun) {
 
 TEST(Report, ManySeedsCollapseIntoABandWithMedian) {
   std::vector<RunRecord> runs;
-  for (int k = 1; k <= 20; ++k) runs.push_back(SyntheticRun(60.0, "seed " + std::to_string(k), 0.5 + 0.1 * k));
+  for (int k = 1; k <= 20; ++k)
+    runs.push_back(SyntheticRun(60.0, "seed " + std::to_string(k), 0.5 + 0.1 * k));
   ReportOptions o;
   o.band = true;
   o.reference_drift_pct = 1.0;
@@ -296,7 +297,7 @@ TEST(SvgPlot, DecimationKeepsTheBoundAndTheExtremes) {
     x[i] = static_cast<double>(i);
     y[i] = std::sin(0.001 * i);
   }
-  y[54321] = 50.0;   // a spike must survive
+  y[54321] = 50.0;  // a spike must survive
   y[77777] = -40.0;
   y[1000] = std::nan("");  // and so must a gap
   svg::Series s;
@@ -332,8 +333,8 @@ TEST(SvgPlot, FigureHasLegendAndClipsToTheOverride) {
   EXPECT_EQ(out.rfind("<svg", 0), 0u);
   EXPECT_NE(out.find(">line</text>"), std::string::npos);
   EXPECT_NE(out.find("clip-path=\"url(#t-c0)\""), std::string::npos);
-  EXPECT_NE(out.find(">2.0</text>"), std::string::npos);   // top tick at the override
-  EXPECT_EQ(out.find(">100</text>"), std::string::npos);   // not stretched to the outlier
+  EXPECT_NE(out.find(">2.0</text>"), std::string::npos);  // top tick at the override
+  EXPECT_EQ(out.find(">100</text>"), std::string::npos);  // not stretched to the outlier
 }
 
 }  // namespace

@@ -22,63 +22,63 @@ namespace vigil {
 /// drift from GPS loss in a flight that never loses GPS); written as null in JSON.
 struct Metrics {
   double flight_s = 0.0;
-  double distance_m = 0.0;           ///< horizontal path length of the truth
-  double gps_loss_t_s = 0.0;         ///< NaN when GPS is never lost
-  double drift_pct_final = 0.0;      ///< 100 e2d(T) / d(T)
+  double distance_m = 0.0;               ///< horizontal path length of the truth
+  double gps_loss_t_s = 0.0;             ///< NaN when GPS is never lost
+  double drift_pct_final = 0.0;          ///< 100 e2d(T) / d(T)
   double drift_pct_from_gps_loss = 0.0;  ///< 100 e2d(T) / (d(T) - d(t_loss))
   double e2d_final_m = 0.0;
   double e2d_max_m = 0.0;
   double e3d_final_m = 0.0;
-  double ate_m = 0.0;                ///< position RMSE, no alignment
-  double rpe_100m_m = 0.0;           ///< mean horizontal error growth per 100 m of path
-  double nees_pos_mean = 0.0;        ///< time average of the 3-dof position NEES
-  double nees_att_mean = 0.0;        ///< time average of the 3-dof attitude NEES
-  double nis_gps_mean = 0.0;         ///< mean NIS of the GPS position updates (dof 3)
+  double ate_m = 0.0;          ///< position RMSE, no alignment
+  double rpe_100m_m = 0.0;     ///< mean horizontal error growth per 100 m of path
+  double nees_pos_mean = 0.0;  ///< time average of the 3-dof position NEES
+  double nees_att_mean = 0.0;  ///< time average of the 3-dof attitude NEES
+  double nis_gps_mean = 0.0;   ///< mean NIS of the GPS position updates (dof 3)
   int gps_fixes_accepted = 0;
   int gps_fixes_rejected = 0;
   double wall_s = 0.0;
-  double realtime_factor = 0.0;      ///< flight_s / wall_s
+  double realtime_factor = 0.0;               ///< flight_s / wall_s
   double nees_pos_mean_after_gps_loss = 0.0;  ///< NEES means over t > gps_loss_t_s (NaN if none)
   double nees_att_mean_after_gps_loss = 0.0;
-  int camera_frames = 0;             ///< frames the visual update processed
-  double frame_ms_mean = 0.0;        ///< visual update wall time per frame (NaN without camera)
+  int camera_frames = 0;       ///< frames the visual update processed
+  double frame_ms_mean = 0.0;  ///< visual update wall time per frame (NaN without camera)
   double frame_ms_p99 = 0.0;
   double triangulation_ms_per_frame = 0.0;  ///< LOST + Jacobians + projection, mean per frame
   double update_ms_per_frame = 0.0;         ///< stacked EKF update, mean per frame
   int visual_features_used = 0;
   int visual_features_rejected_triangulation = 0;  ///< LOST refused the feature (any status)
   int visual_features_rejected_gate = 0;           ///< the per-feature χ² gate refused it
-  int visual_slam_initialized = 0;     ///< tracks that became state landmarks (MSCKF)
-  int visual_slam_updates = 0;         ///< landmark observations fused
-  int visual_slam_rejected_gate = 0;   ///< landmark observations refused by their gate
-  int visual_slam_rejected_init = 0;   ///< tracks not kept: behind the camera or too vague
+  int visual_slam_initialized = 0;                 ///< tracks that became state landmarks (MSCKF)
+  int visual_slam_updates = 0;                     ///< landmark observations fused
+  int visual_slam_rejected_gate = 0;               ///< landmark observations refused by their gate
+  int visual_slam_rejected_init = 0;  ///< tracks not kept: behind the camera or too vague
   // GPS integrity (pipeline/integrity_gate.h ComputeIntegrityMetrics), from the attack labels.
-  int gps_attack_detected = 0;       ///< 1: an alarm was raised at an attacked fix
+  int gps_attack_detected = 0;  ///< 1: an alarm was raised at an attacked fix
   double gps_detect_delay_s = std::numeric_limits<double>::quiet_NaN();  ///< first alarm - start
   double e2d_max_during_attack_m = std::numeric_limits<double>::quiet_NaN();  ///< output error, m
-  int gps_false_alarms = 0;          ///< alarms at fixes outside any attack
-  double monitor_degraded_s = 0.0;   ///< time the integrity monitor spent unhealthy, s
-  double gps_refused_s = 0.0;        ///< time GPS (genuine or spoofed) was not fused, s
-  int integrity_restores = 0;        ///< navigation restored from the monitor
-  int gps_readmissions = 0;          ///< GPS re-admitted after a declaration
+  int gps_false_alarms = 0;         ///< alarms at fixes outside any attack
+  double monitor_degraded_s = 0.0;  ///< time the integrity monitor spent unhealthy, s
+  double gps_refused_s = 0.0;       ///< time GPS (genuine or spoofed) was not fused, s
+  int integrity_restores = 0;       ///< navigation restored from the monitor
+  int gps_readmissions = 0;         ///< GPS re-admitted after a declaration
   // Navigator (navigator/navigator.h): how the run started and ended.
-  std::string init_source = "none";  ///< gps | static | truth (none: never initialised)
+  std::string init_source = "none";     ///< gps | static | truth (none: never initialised)
   std::string eval_alignment = "none";  ///< none | posyaw (estimate in its own gauge, eval/align.h)
-  std::string status_final = "ok";   ///< ok | diverged | initialising (never initialised)
+  std::string status_final = "ok";      ///< ok | diverged | initialising (never initialised)
   double diverged_at_s = std::numeric_limits<double>::quiet_NaN();  ///< from the run's start
-  std::string diverged_cause;        ///< empty unless diverged
-  int nav_reinits = 0;               ///< in-flight re-initialisations from GPS + IMU
-  int gps_fixes_late = 0;            ///< fixes fused that arrived after newer IMU samples
-  int imu_refused = 0;               ///< IMU samples refused (non-finite, absurd, not increasing)
-  int zupt_updates = 0;              ///< zero-velocity updates fused (navigator.zupt)
+  std::string diverged_cause;                                       ///< empty unless diverged
+  int nav_reinits = 0;     ///< in-flight re-initialisations from GPS + IMU
+  int gps_fixes_late = 0;  ///< fixes fused that arrived after newer IMU samples
+  int imu_refused = 0;     ///< IMU samples refused (non-finite, absurd, not increasing)
+  int zupt_updates = 0;    ///< zero-velocity updates fused (navigator.zupt)
 };
 
 /// Per-sample errors for plots, at the estimate's timestamps.
 struct ErrorSample {
   TimeNs t_ns = 0;
-  double d_m = 0.0;        ///< horizontal distance flown since the start
+  double d_m = 0.0;  ///< horizontal distance flown since the start
   double e2d_m = 0.0;
-  double drift_pct = 0.0;  ///< NaN while d = 0
+  double drift_pct = 0.0;                                 ///< NaN while d = 0
   Eigen::Vector3d err_p_N = Eigen::Vector3d::Zero();      ///< estimate - truth, m
   Eigen::Vector3d err_v_N = Eigen::Vector3d::Zero();      ///< m/s
   Eigen::Vector3d err_theta_B = Eigen::Vector3d::Zero();  ///< δθ with R_true = Exp(δθ) R̂, rad
@@ -90,11 +90,12 @@ struct ErrorSample {
 };
 
 struct RunRecord {
-  std::string label;      ///< e.g. the scenario and mode, shown in reports
+  std::string label;  ///< e.g. the scenario and mode, shown in reports
   std::string scenario;
   std::uint64_t seed = 0;
   std::string resolved_config_yaml;  ///< the full configuration, as written
-  Eigen::Vector3d g_N = Eigen::Vector3d(0.0, 0.0, 9.81);  ///< gravity in N (sets "horizontal"), m/s²
+  Eigen::Vector3d g_N =
+      Eigen::Vector3d(0.0, 0.0, 9.81);  ///< gravity in N (sets "horizontal"), m/s²
   std::vector<TruthSample> truth;
   std::vector<EstimateSample> estimate;
   std::vector<UpdateReport> updates;
@@ -107,7 +108,7 @@ struct RunRecord {
   OnboardComparison onboard;
   /// Geodetic origin of N, when N is a local NED frame with one (geodetic output is possible).
   std::optional<GeodeticPoint> geo_origin;
-  int imu_repeats_dropped = 0;  ///< repeated IMU samples the dataset reader dropped
+  int imu_repeats_dropped = 0;        ///< repeated IMU samples the dataset reader dropped
   std::vector<std::string> warnings;  ///< the data's warnings (Dataset::warnings), written as-is
 };
 

@@ -16,7 +16,7 @@ constexpr double kBottom = 42.0;
 constexpr double kTitleHeight = 24.0;
 constexpr double kLegendRow = 18.0;
 constexpr double kCharWidth = 5.9;  // average advance of an 11 px sans-serif glyph
-constexpr double kMaxPixel = 1e5;  // far-off points are clamped (they lie outside the clip)
+constexpr double kMaxPixel = 1e5;   // far-off points are clamped (they lie outside the clip)
 
 void AppendNumber(std::string& out, double v) {
   v = std::clamp(v, -kMaxPixel, kMaxPixel);
@@ -268,8 +268,9 @@ class PanelRenderer {
     out += "<text x=\"" + Num(px + pw / 2) + "\" y=\"" + Num(y0_ + h_ - 6) +
            "\" text-anchor=\"middle\">" + EscapeXml(p_.x_label) + "</text>";
     const double ylx = x0_ + 13, yly = py + ph / 2;
-    out += "<text x=\"" + Num(ylx) + "\" y=\"" + Num(yly) + "\" text-anchor=\"middle\" transform=\"rotate(-90 " +
-           Num(ylx) + " " + Num(yly) + ")\">" + EscapeXml(p_.y_label) + "</text>";
+    out += "<text x=\"" + Num(ylx) + "\" y=\"" + Num(yly) +
+           "\" text-anchor=\"middle\" transform=\"rotate(-90 " + Num(ylx) + " " + Num(yly) +
+           ")\">" + EscapeXml(p_.y_label) + "</text>";
     out += "<rect x=\"" + Num(px) + "\" y=\"" + Num(py) + "\" width=\"" + Num(pw) + "\" height=\"" +
            Num(ph) + "\" fill=\"#fff\" stroke=\"#444\"/>";
     if (!has_data) {
@@ -395,8 +396,8 @@ class PanelRenderer {
         if (d[k] == 'L' && (k + 1 == d.size() || d[k + 1] == 'M')) continue;
         clean += d[k];
       }
-      out += "<path d=\"" + clean + "\"" + StrokeAttributes(s.style) +
-             " stroke-linejoin=\"round\"/>";
+      out +=
+          "<path d=\"" + clean + "\"" + StrokeAttributes(s.style) + " stroke-linejoin=\"round\"/>";
     }
     if (s.style.marker != Marker::kNone && !drawn.empty()) {
       std::string md;
@@ -409,8 +410,8 @@ class PanelRenderer {
         std::size_t previous = drawn.size();
         for (int j = 0; j < count; ++j) {
           const double f = (j + 0.5 + s.style.marker_phase) / count;
-          const std::size_t k = std::min(drawn.size() - 1,
-                                         static_cast<std::size_t>(f * drawn.size()) % drawn.size());
+          const std::size_t k =
+              std::min(drawn.size() - 1, static_cast<std::size_t>(f * drawn.size()) % drawn.size());
           if (k == previous) continue;
           previous = k;
           const std::size_t i = drawn[k];
@@ -456,7 +457,8 @@ std::string FormatTick(double value, double step) {
   if (!Finite(value)) return FormatNumber(value);
   const double a = std::max(std::abs(value), std::abs(step));
   if (a >= 1e6 || (a > 0.0 && a < 1e-4)) return FormatNumber(value, 3);
-  const int decimals = step > 0.0 ? std::max(0, -static_cast<int>(std::floor(std::log10(step) + 1e-9))) : 0;
+  const int decimals =
+      step > 0.0 ? std::max(0, -static_cast<int>(std::floor(std::log10(step) + 1e-9))) : 0;
   char buf[48];
   std::snprintf(buf, sizeof buf, "%.*f", decimals, value);
   std::string s(buf);
@@ -488,12 +490,23 @@ std::string EscapeXml(const std::string& text) {
   out.reserve(text.size());
   for (char c : text) {
     switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      case '\'': out += "&#39;"; break;
-      default: out += c;
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      case '\'':
+        out += "&#39;";
+        break;
+      default:
+        out += c;
     }
   }
   return out;
@@ -591,8 +604,8 @@ std::string RenderFigure(const Figure& figure) {
   // Legend entries: the first occurrence of each name, across panels.
   std::vector<LegendItem> items;
   const auto known = [&](const std::string& name) {
-    return name.empty() ||
-           std::any_of(items.begin(), items.end(), [&](const LegendItem& i) { return i.name == name; });
+    return name.empty() || std::any_of(items.begin(), items.end(),
+                                       [&](const LegendItem& i) { return i.name == name; });
   };
   for (const Panel& p : figure.panels) {
     for (const Band& b : p.bands) {
@@ -640,10 +653,11 @@ std::string RenderFigure(const Figure& figure) {
 
   std::string out;
   out += "<svg viewBox=\"0 0 " + Num(width) + " " + Num(height) + "\" width=\"" + Num(width) +
-         "\" height=\"" + Num(height) + "\" font-family=\"sans-serif\" font-size=\"11\" role=\"img\">";
+         "\" height=\"" + Num(height) +
+         "\" font-family=\"sans-serif\" font-size=\"11\" role=\"img\">";
   out += "<title>" + EscapeXml(figure.title) + "</title>";
-  out += "<text x=\"10\" y=\"17\" font-size=\"14\" font-weight=\"bold\">" + EscapeXml(figure.title) +
-         "</text>";
+  out += "<text x=\"10\" y=\"17\" font-size=\"14\" font-weight=\"bold\">" +
+         EscapeXml(figure.title) + "</text>";
   out += legend;
   for (std::size_t k = 0; k < figure.panels.size(); ++k) {
     const double x0 = static_cast<double>(k % columns) * figure.panel_width;

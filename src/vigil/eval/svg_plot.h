@@ -16,12 +16,12 @@ enum class Marker { kNone, kCircle, kSquare, kTriangle, kDiamond, kCross, kPlus 
 
 struct Style {
   std::string color = "#000000";
-  std::string dash;  ///< SVG stroke-dasharray ("6 3"); empty: solid
+  std::string dash;    ///< SVG stroke-dasharray ("6 3"); empty: solid
   double width = 1.5;  ///< stroke width, px
   Marker marker = Marker::kNone;
-  int marker_count = 7;        ///< markers spread along a line series
-  double marker_phase = 0.0;   ///< in [0, 1): shifts the markers so overlaid lines differ
-  double marker_size = 3.6;    ///< marker radius, px
+  int marker_count = 7;       ///< markers spread along a line series
+  double marker_phase = 0.0;  ///< in [0, 1): shifts the markers so overlaid lines differ
+  double marker_size = 3.6;   ///< marker radius, px
 };
 
 /// A polyline in data coordinates; a non-finite point breaks the line (or is skipped).
@@ -55,7 +55,7 @@ struct Panel {
   std::vector<Band> bands;
   std::vector<Series> series;
   std::vector<RefLine> lines;
-  bool log_y = false;  ///< logarithmic y axis (values <= 0 are not drawn)
+  bool log_y = false;                  ///< logarithmic y axis (values <= 0 are not drawn)
   std::optional<double> y_min, y_max;  ///< override the data range (lines are clipped)
   std::optional<double> x_min, x_max;
   std::string empty_note = "no data";  ///< shown when the panel has nothing to draw

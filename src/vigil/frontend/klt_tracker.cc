@@ -3,16 +3,15 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
-#include <sstream>
-
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
+#include <sstream>
 
 #include "vigil/core/error.h"
-#include "vigil/core/validate.h"
-#include "vigil/core/units.h"
 #include "vigil/core/stats.h"
+#include "vigil/core/units.h"
+#include "vigil/core/validate.h"
 
 namespace vigil {
 namespace {
@@ -27,22 +26,28 @@ std::string DescribeType(int type) {
 
 int OpenCvMethod(RansacMethod method) {
   switch (method) {
-    case RansacMethod::kLmeds: return cv::LMEDS;
-    case RansacMethod::kUsac: return cv::USAC_DEFAULT;
-    case RansacMethod::kRansac: break;
+    case RansacMethod::kLmeds:
+      return cv::LMEDS;
+    case RansacMethod::kUsac:
+      return cv::USAC_DEFAULT;
+    case RansacMethod::kRansac:
+      break;
   }
   return cv::RANSAC;
 }
-
 
 }  // namespace
 
 const char* TrackEndName(TrackEnd reason) {
   switch (reason) {
-    case TrackEnd::kLost: return "lost";
-    case TrackEnd::kForwardBackward: return "forward_backward";
-    case TrackEnd::kBorder: return "border";
-    case TrackEnd::kRansac: return "ransac";
+    case TrackEnd::kLost:
+      return "lost";
+    case TrackEnd::kForwardBackward:
+      return "forward_backward";
+    case TrackEnd::kBorder:
+      return "border";
+    case TrackEnd::kRansac:
+      return "ransac";
   }
   return "?";
 }
@@ -196,9 +201,9 @@ void KltFrontEnd::TrackIntoCurrent(const std::optional<Eigen::Matrix3d>& R_C1C0)
     std::vector<cv::Point2f> pts(idx.size());
     for (std::size_t j = 0; j < idx.size(); ++j) pts[j] = cur[idx[j]];
     std::vector<Eigen::Vector2d> d;
-    const std::vector<int> chosen = CorruptPoints(options_.corrupt_fraction,
-                                                  options_.corrupt_min_px, options_.corrupt_max_px,
-                                                  corrupt_rng_, pts, &d);
+    const std::vector<int> chosen =
+        CorruptPoints(options_.corrupt_fraction, options_.corrupt_min_px, options_.corrupt_max_px,
+                      corrupt_rng_, pts, &d);
     for (std::size_t c = 0; c < chosen.size(); ++c) {
       const std::size_t i = idx[static_cast<std::size_t>(chosen[c])];
       cur[i] = pts[static_cast<std::size_t>(chosen[c])];
@@ -271,13 +276,12 @@ void KltFrontEnd::TrackIntoCurrent(const std::optional<Eigen::Matrix3d>& R_C1C0)
     const double thr_n = options_.ransac_threshold_px / f;  // px -> normalised units
     const int method = OpenCvMethod(options_.ransac_method);
     auto count = [](const std::vector<unsigned char>& mask) {
-      return static_cast<int>(std::count_if(mask.begin(), mask.end(),
-                                            [](unsigned char m) { return m != 0; }));
+      return static_cast<int>(
+          std::count_if(mask.begin(), mask.end(), [](unsigned char m) { return m != 0; }));
     };
     auto homography = [&](std::vector<unsigned char>& mask) {
-      const cv::Mat H = cv::findHomography(x0, x1, method, thr_n, mask,
-                                           options_.ransac_max_iterations,
-                                           options_.ransac_confidence);
+      const cv::Mat H = cv::findHomography(
+          x0, x1, method, thr_n, mask, options_.ransac_max_iterations, options_.ransac_confidence);
       return !H.empty() && mask.size() == idx.size();
     };
     std::vector<unsigned char> inlier;
@@ -302,14 +306,13 @@ void KltFrontEnd::TrackIntoCurrent(const std::optional<Eigen::Matrix3d>& R_C1C0)
           u1[j] = cv::Point2d(c.fx * x1[j].x + c.cx, c.fy * x1[j].y + c.cy);
         }
         model = cv::findFundamentalMat(u0, u1, method, options_.ransac_threshold_px,
-                                       options_.ransac_confidence,
-                                       options_.ransac_max_iterations, inlier);
+                                       options_.ransac_confidence, options_.ransac_max_iterations,
+                                       inlier);
       }
       ok = !model.empty() && inlier.size() == idx.size();
       if (ok && options_.select_planar_model) {
         std::vector<unsigned char> planar;
-        if (homography(planar) &&
-            count(planar) >= options_.planar_inlier_ratio * count(inlier)) {
+        if (homography(planar) && count(planar) >= options_.planar_inlier_ratio * count(inlier)) {
           report_.geometry = GeometryCheck::kPlanar;
           inlier = std::move(planar);
         }
@@ -375,9 +378,10 @@ void KltFrontEnd::Detect(const cv::Mat& grey_image) {
   mask_(cv::Rect(b, b, W - 2 * b, H - 2 * b)).setTo(255);
   const int radius = static_cast<int>(std::lround(options_.min_distance_px));
   for (const Track& t : tracks_) {
-    cv::circle(mask_, cv::Point(static_cast<int>(std::lround(t.uv.x)),
-                                static_cast<int>(std::lround(t.uv.y))),
-               radius, cv::Scalar(0), cv::FILLED);
+    cv::circle(
+        mask_,
+        cv::Point(static_cast<int>(std::lround(t.uv.x)), static_cast<int>(std::lround(t.uv.y))),
+        radius, cv::Scalar(0), cv::FILLED);
   }
 
   // Per-cell quotas by water-filling: a common level rises one feature at a time, emptiest cells
@@ -420,9 +424,10 @@ void KltFrontEnd::Detect(const cv::Mat& grey_image) {
       t.xn = camera_.Unproject(Eigen::Vector2d(t.uv.x, t.uv.y)).head<2>();
       t.length = 1;
       tracks_.push_back(t);
-      cv::circle(mask_, cv::Point(static_cast<int>(std::lround(t.uv.x)),
-                                  static_cast<int>(std::lround(t.uv.y))),
-                 radius, cv::Scalar(0), cv::FILLED);
+      cv::circle(
+          mask_,
+          cv::Point(static_cast<int>(std::lround(t.uv.x)), static_cast<int>(std::lround(t.uv.y))),
+          radius, cv::Scalar(0), cv::FILLED);
       ++report_.detected;
       ++stats_.tracks_started;
     }

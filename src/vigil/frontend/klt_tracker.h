@@ -1,25 +1,24 @@
 // KLT front end: Shi-Tomasi corners detected per grid cell, pyramidal Lucas-Kanade tracking with an
-// optional gyro rotation prior, a forward-backward check, geometric outlier rejection (RANSAC on the
-// essential matrix of undistorted normalised points; a homography instead when the parallax is too
-// small or the scene is planar, as flat ground seen from altitude is) and undistortion through the
-// camera model. Output: vigil::CameraFrame (sensors/types.h), the
-// observation type the filter consumes; OpenCV stays inside this module and the renderer.
+// optional gyro rotation prior, a forward-backward check, geometric outlier rejection (RANSAC on
+// the essential matrix of undistorted normalised points; a homography instead when the parallax is
+// too small or the scene is planar, as flat ground seen from altitude is) and undistortion through
+// the camera model. Output: vigil::CameraFrame (sensors/types.h), the observation type the filter
+// consumes; OpenCV stays inside this module and the renderer.
 #pragma once
 
 #include <Eigen/Core>
 #include <array>
 #include <cstdint>
+#include <opencv2/core.hpp>
 #include <optional>
 #include <string>
 #include <vector>
 
-#include <opencv2/core.hpp>
-
 #include "vigil/core/random.h"
 #include "vigil/core/time.h"
-#include "vigil/vision_options/frontend_options.h"
 #include "vigil/sensors/camera.h"
 #include "vigil/sensors/types.h"
+#include "vigil/vision_options/frontend_options.h"
 
 namespace vigil {
 
@@ -41,9 +40,9 @@ enum class GeometryCheck {
 
   kEssential,
   kFundamental,
-  kHomography,    ///< median parallax below min_parallax_px
-  kPlanar,        ///< homography preferred over E / F (select_planar_model)
-  kFailed,        ///< the estimator found no model (degenerate points)
+  kHomography,  ///< median parallax below min_parallax_px
+  kPlanar,      ///< homography preferred over E / F (select_planar_model)
+  kFailed,      ///< the estimator found no model (degenerate points)
 };
 
 /// Counters over the whole run.
@@ -55,8 +54,8 @@ struct TrackStats {
   /// finished_lengths[L]: finished tracks observed in exactly L frames (index 0 unused).
   std::vector<std::uint64_t> finished_lengths;
   // Test hook bookkeeping (zero unless corrupt_fraction > 0).
-  std::uint64_t corrupted = 0;                                   ///< points displaced
-  std::array<std::uint64_t, kNumTrackEnds> corrupted_ended{};    ///< ... and ended in that frame
+  std::uint64_t corrupted = 0;                                 ///< points displaced
+  std::array<std::uint64_t, kNumTrackEnds> corrupted_ended{};  ///< ... and ended in that frame
 
   std::uint64_t Ended(TrackEnd reason) const { return ended[static_cast<int>(reason)]; }
   std::uint64_t CorruptedEnded(TrackEnd reason) const {
@@ -127,9 +126,9 @@ class KltFrontEnd {
  private:
   struct Track {
     std::uint64_t id = 0;
-    cv::Point2f uv;           ///< pixel in the last frame
-    Eigen::Vector2d xn;       ///< undistorted normalised coordinates in the last frame
-    int length = 0;           ///< frames observed
+    cv::Point2f uv;      ///< pixel in the last frame
+    Eigen::Vector2d xn;  ///< undistorted normalised coordinates in the last frame
+    int length = 0;      ///< frames observed
   };
 
   void CheckInput(TimeNs t_ns, const cv::Mat& grey_image) const;

@@ -69,8 +69,8 @@ TEST(KltFrontEndEuroc, TracksThroughAllFramesWithHighInlierRatio) {
       std::optional<Eigen::Matrix3d> prior;
       if (use_prior && k > 0) {
         // math: R_C1C0 = R_CB R_B1B0 R_CBᵀ (klt_tracker.h)
-        prior = camera.R_CB() * GyroRotation(gyro, times[k - 1], times[k]) *
-                camera.R_CB().transpose();
+        prior =
+            camera.R_CB() * GyroRotation(gyro, times[k - 1], times[k]) * camera.R_CB().transpose();
       }
       const CameraFrame frame = fe.Process(times[k], images[k], prior);
       features += frame.features.size();

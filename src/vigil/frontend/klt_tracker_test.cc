@@ -9,8 +9,8 @@
 #include <set>
 
 #include "vigil/core/error.h"
-#include "vigil/frontend/test_scene.h"
 #include "vigil/core/units.h"
+#include "vigil/frontend/test_scene.h"
 
 namespace vigil {
 namespace {
@@ -206,7 +206,8 @@ TEST(KltFrontEnd, ForwardBackwardRejectsInjectedBadTracks) {
   const GroundScene scene = DefaultScene();
   FrontEndOptions o;
   o.corrupt_fraction = 0.1;
-  o.corrupt_stage = CorruptStage::kTracking;  // displaced after the forward LK, before the backward check
+  o.corrupt_stage =
+      CorruptStage::kTracking;  // displaced after the forward LK, before the backward check
   o.corrupt_min_px = 3.0;
   o.corrupt_max_px = 15.0;
   KltFrontEnd fe(o, scene.camera());
@@ -227,8 +228,8 @@ TEST(KltFrontEnd, ForwardBackwardRejectsInjectedBadTracks) {
 }
 
 struct CorruptionResult {
-  int corrupted = 0;           ///< displaced and still in the image
-  int rejected = 0;            ///< ... of which rejected by the geometric check
+  int corrupted = 0;  ///< displaced and still in the image
+  int rejected = 0;   ///< ... of which rejected by the geometric check
   int clean_tested = 0;
   int clean_rejected = 0;
 };
@@ -328,8 +329,8 @@ TEST(KltFrontEnd, FeaturesSpreadOverGridCells) {
   const FrontEndOptions o;
   KltFrontEnd fe(o, scene.camera());
   const CameraFrame frame = fe.Process(0, scene.Render(FlightPose(0)));
-  const int per_cell = (o.max_features + o.grid_cols * o.grid_rows - 1) /
-                       (o.grid_cols * o.grid_rows);
+  const int per_cell =
+      (o.max_features + o.grid_cols * o.grid_rows - 1) / (o.grid_cols * o.grid_rows);
   std::vector<int> count(static_cast<std::size_t>(o.grid_cols * o.grid_rows), 0);
   for (const FeatureObservation& f : frame.features) {
     const int cx = static_cast<int>(f.uv.x() * o.grid_cols / 640.0);
@@ -436,8 +437,8 @@ TEST(KltFrontEnd, BlackAndSaturatedFramesGiveEmptyFramesAndRecover) {
   const std::uint64_t lost_before = fe.stats().Ended(TrackEnd::kLost);
   for (int value : {0, 255}) {
     const std::uint64_t last_id = max_id;
-    const CameraFrame blank = fe.Process(t += kFramePeriodNs, cv::Mat(480, 640, CV_8UC1,
-                                                                      cv::Scalar(value)));
+    const CameraFrame blank =
+        fe.Process(t += kFramePeriodNs, cv::Mat(480, 640, CV_8UC1, cv::Scalar(value)));
     EXPECT_TRUE(blank.features.empty()) << "value " << value;
     EXPECT_TRUE(fe.last_report().textureless);
     const CameraFrame back = good();
@@ -465,11 +466,12 @@ TEST(KltFrontEnd, AllTracksLostRedetects) {
   for (const FeatureObservation& f : b.features) old += f.id <= max_a;
   const int ended = fe.last_report().ended[0] + fe.last_report().ended[1] +
                     fe.last_report().ended[2] + fe.last_report().ended[3];
-  std::cout << "[ metric ] after the jump: " << old << " old ids of " << b.features.size()
-            << "; " << ended << " tracks ended (lost " << fe.last_report().ended[0] << ", fb "
+  std::cout << "[ metric ] after the jump: " << old << " old ids of " << b.features.size() << "; "
+            << ended << " tracks ended (lost " << fe.last_report().ended[0] << ", fb "
             << fe.last_report().ended[1] << ", border " << fe.last_report().ended[2] << ", ransac "
-            << fe.last_report().ended[3] << "); geometry " << static_cast<int>(fe.last_report().geometry)
-            << " tested " << fe.last_report().geometry_tested << "\n";
+            << fe.last_report().ended[3] << "); geometry "
+            << static_cast<int>(fe.last_report().geometry) << " tested "
+            << fe.last_report().geometry_tested << "\n";
   EXPECT_LE(old, 0.05 * a.features.size());
   EXPECT_GE(b.features.size(), o.redetect_fraction * o.max_features);
 }
@@ -516,7 +518,8 @@ TEST(CorruptPoints, DisplacesTheRequestedFractionWithinRange) {
   EXPECT_EQ(std::set<int>(idx.begin(), idx.end()).size(), idx.size());
   std::set<int> moved;
   for (std::size_t c = 0; c < idx.size(); ++c) {
-    const cv::Point2f delta = pts[static_cast<std::size_t>(idx[c])] - original[static_cast<std::size_t>(idx[c])];
+    const cv::Point2f delta =
+        pts[static_cast<std::size_t>(idx[c])] - original[static_cast<std::size_t>(idx[c])];
     EXPECT_NEAR(delta.x, d[c].x(), 1e-4);
     EXPECT_NEAR(delta.y, d[c].y(), 1e-4);
     EXPECT_GE(d[c].norm(), 3.0 - 1e-9);

@@ -7,9 +7,9 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <cstdint>
-#include <utility>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
+#include <utility>
 
 #include "vigil/sensors/camera.h"
 
@@ -87,10 +87,8 @@ class GroundScene {
       for (int u = 0; u < c.width; ++u) {
         const Eigen::Vector3d ray_N = R_NC * camera_.Unproject(Eigen::Vector2d(u, v));
         const Eigen::Vector3d p_N = pose.c_N + ray_N * (-pose.c_N.z() / ray_N.z());
-        map_x.at<float>(v, u) =
-            static_cast<float>(p_N.x() / m_per_px_ + 0.5 * (texture_.cols - 1));
-        map_y.at<float>(v, u) =
-            static_cast<float>(p_N.y() / m_per_px_ + 0.5 * (texture_.rows - 1));
+        map_x.at<float>(v, u) = static_cast<float>(p_N.x() / m_per_px_ + 0.5 * (texture_.cols - 1));
+        map_y.at<float>(v, u) = static_cast<float>(p_N.y() / m_per_px_ + 0.5 * (texture_.rows - 1));
       }
     }
     cv::remap(texture_, out, map_x, map_y, cv::INTER_LINEAR, cv::BORDER_REFLECT_101);

@@ -33,9 +33,9 @@ std::vector<int> DefaultTrackLengthEdges();
 /// `histogram[L]` = number of tracks observed in exactly L frames (index 0 must be 0). `edges` are
 /// the strictly increasing lower bounds of the bins (the first >= 1); the last bin is open.
 /// VIGIL_CHECK on a malformed histogram or edges (both come from code, not from users).
-TrackLengthDistribution SummariseTrackLengths(const std::vector<std::uint64_t>& histogram,
-                                              const std::vector<int>& edges =
-                                                  DefaultTrackLengthEdges());
+TrackLengthDistribution SummariseTrackLengths(
+    const std::vector<std::uint64_t>& histogram,
+    const std::vector<int>& edges = DefaultTrackLengthEdges());
 
 /// Markdown: a summary line and a table "| length (frames) | tracks | fraction | cumulative |".
 std::string TrackLengthMarkdown(const TrackLengthDistribution& distribution);

@@ -1,10 +1,8 @@
 #include "vigil/geodesy/geodetic.h"
 
+#include <Eigen/Eigenvalues>
 #include <GeographicLib/LocalCartesian.hpp>
 #include <GeographicLib/NormalGravity.hpp>
-
-#include <Eigen/Eigenvalues>
-
 #include <cmath>
 #include <sstream>
 #include <vector>

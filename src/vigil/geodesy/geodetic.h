@@ -29,7 +29,8 @@ inline constexpr double kMaxGeodeticHeightM = 100000.0;
 /// Speeds above this (m/s) are refused (GPS receivers stop reporting at 515 m/s).
 inline constexpr double kMaxGpsSpeedMps = 1000.0;
 
-/// One GPS fix as a receiver reports it: WGS-84 position with its accuracy, optionally NED velocity.
+/// One GPS fix as a receiver reports it: WGS-84 position with its accuracy, optionally NED
+/// velocity.
 struct GeodeticFix {
   TimeNs t_ns = 0;  ///< time of validity, ns
   GeodeticPoint position;
@@ -44,8 +45,8 @@ struct GeodeticFix {
 /// the recorded GPS that the simulator replays (sim.gps.file, sim/simulator.h).
 struct GeodeticGpsLog {
   std::vector<GeodeticFix> fixes;  ///< time-ordered
-  std::vector<bool> attacked;  ///< parallel to fixes when the file has an `attacked` column
-  bool has_accuracy = false;   ///< the file states sigma_h and sigma_v (else the defaults apply)
+  std::vector<bool> attacked;      ///< parallel to fixes when the file has an `attacked` column
+  bool has_accuracy = false;  ///< the file states sigma_h and sigma_v (else the defaults apply)
 };
 
 /// A fix with diagonal accuracy: σ_h per horizontal axis, σ_v vertical, σ_vel per velocity axis

@@ -1,8 +1,8 @@
 #include "vigil/geodesy/geodetic.h"
 
-#include <GeographicLib/Geodesic.hpp>
 #include <gtest/gtest.h>
 
+#include <GeographicLib/Geodesic.hpp>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -159,8 +159,9 @@ TEST(NormalGravity, KnownValues) {
   EXPECT_NEAR(NormalGravityMagnitude({0.0, 0.0, 0.0}), 9.7803253359, 1e-8);
   EXPECT_NEAR(NormalGravityMagnitude({90.0, 0.0, 0.0}), 9.8321849378, 1e-8);
   // About 3.1e-6 s^-2 less per metre of height.
-  EXPECT_NEAR(NormalGravityMagnitude({45.0, 0.0, 1000.0}) - NormalGravityMagnitude({45.0, 0.0, 0.0}),
-              -3.08e-3, 0.02e-3);
+  EXPECT_NEAR(
+      NormalGravityMagnitude({45.0, 0.0, 1000.0}) - NormalGravityMagnitude({45.0, 0.0, 0.0}),
+      -3.08e-3, 0.02e-3);
 }
 
 }  // namespace

@@ -66,8 +66,8 @@ class Tracker {
       stats_.frontend_ms_mean = sum / static_cast<double>(frontend_ms_.size());
       std::vector<double> sorted = frontend_ms_;
       std::sort(sorted.begin(), sorted.end());
-      const std::size_t i99 = static_cast<std::size_t>(
-          std::ceil(0.99 * static_cast<double>(sorted.size()))) - 1;
+      const std::size_t i99 =
+          static_cast<std::size_t>(std::ceil(0.99 * static_cast<double>(sorted.size()))) - 1;
       stats_.frontend_ms_p99 = sorted[std::min(i99, sorted.size() - 1)];
       stats_.image_ms_mean = 1e3 * stats_.image_s / static_cast<double>(frontend_ms_.size());
     }
@@ -214,8 +214,9 @@ ImageRun RunScenarioWithImages(const Config& config, std::uint64_t seed,
   seeded.images.source = ResolveImageSource(seeded.images, "", false);
   const ImageSource source = seeded.images.source;
   if (source == ImageSource::kFolder) {
-    throw InputError("images.source: folder needs a dataset (--dataset); a simulated scenario "
-                     "has images only with images.source = render");
+    throw InputError(
+        "images.source: folder needs a dataset (--dataset); a simulated scenario "
+        "has images only with images.source = render");
   }
   ImageRun run;
   if (source == ImageSource::kNone) {
@@ -246,9 +247,8 @@ ImageRun RunDatasetWithImages(Dataset data, const Config& config, const std::str
   }
   ImagePipelineStats stats;
   if (source == ImageSource::kFolder) {
-    const std::string cam_dir = config.images.folder.empty()
-                                    ? CameraFolderOf(dataset_dir).string()
-                                    : config.images.folder;
+    const std::string cam_dir =
+        config.images.folder.empty() ? CameraFolderOf(dataset_dir).string() : config.images.folder;
     stats = TrackImageFolder(data, config.images, cam_dir, Stage(progress, 0.0, kImageStageShare));
   } else {
     stats = RenderAndTrack(data, config.images, config.sim.camera_sim.camera,

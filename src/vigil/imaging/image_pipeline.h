@@ -13,26 +13,26 @@
 
 #include "vigil/eval/run_record.h"
 #include "vigil/frontend/klt_tracker.h"
-#include "vigil/vision_options/image_pipeline_options.h"
 #include "vigil/pipeline/config.h"
 #include "vigil/pipeline/run.h"
 #include "vigil/sensors/types.h"
+#include "vigil/vision_options/image_pipeline_options.h"
 
 namespace vigil {
 
 /// What the image pipeline did and what it cost.
 struct ImagePipelineStats {
-  std::string source;                 ///< render | folder
-  std::size_t frames = 0;             ///< images processed
+  std::string source;                       ///< render | folder
+  std::size_t frames = 0;                   ///< images processed
   std::size_t frames_without_features = 0;  ///< e.g. textureless (black, saturated) images
-  std::size_t observations = 0;       ///< features over all frames
-  double image_s = 0.0;               ///< total time making the images (render or read), s
+  std::size_t observations = 0;             ///< features over all frames
+  double image_s = 0.0;                     ///< total time making the images (render or read), s
   double image_ms_mean = 0.0;
-  double frontend_s = 0.0;            ///< total KLT time, s
+  double frontend_s = 0.0;  ///< total KLT time, s
   double frontend_ms_mean = 0.0;
   double frontend_ms_p99 = 0.0;
-  double pixel_sigma_px = 0.0;        ///< the σ given to the filter
-  TrackStats tracks;                  ///< the front end's counters
+  double pixel_sigma_px = 0.0;               ///< the σ given to the filter
+  TrackStats tracks;                         ///< the front end's counters
   std::vector<std::uint64_t> track_lengths;  ///< histogram, alive tracks at their final length
 };
 

@@ -5,9 +5,8 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
-#include <set>
-
 #include <opencv2/imgcodecs.hpp>
+#include <set>
 
 #include "vigil/core/error.h"
 #include "vigil/core/so3.h"
@@ -90,8 +89,7 @@ TEST(GyroRotation, MatchesTheTrueAttitudeChangeBetweenFramesOfTheZigzag) {
   for (std::size_t k = 0; k + 10 < data.truth.size(); k += 10) {
     const Eigen::Matrix3d R_NB0 = data.truth[k].q_BN.toRotationMatrix().transpose();
     const Eigen::Matrix3d R_NB1 = data.truth[k + 10].q_BN.toRotationMatrix().transpose();
-    const Eigen::Matrix3d R =
-        GyroRotation(data.imu, data.truth[k].t_ns, data.truth[k + 10].t_ns);
+    const Eigen::Matrix3d R = GyroRotation(data.imu, data.truth[k].t_ns, data.truth[k + 10].t_ns);
     worst = std::max(worst, Log(R.transpose() * R_NB0.transpose() * R_NB1).norm());
   }
   EXPECT_LT(worst, 1e-5);  // rad over 50 ms of turning at up to 30° bank
@@ -186,9 +184,9 @@ TEST_F(ImageFolderRun, BlackAndSaturatedFramesGiveNoFeaturesAndTracksRestartAfte
   EXPECT_EQ(stats.frames_without_features, 2u);
   EXPECT_TRUE(data_.frames[8].features.empty());
   EXPECT_TRUE(data_.frames[12].features.empty());
-  EXPECT_GE(data_.frames[9].features.size(), 100u);   // new tracks at once
+  EXPECT_GE(data_.frames[9].features.size(), 100u);              // new tracks at once
   EXPECT_GE(SharedIds(data_.frames[9], data_.frames[10]), 80u);  // and they are tracked
-  EXPECT_EQ(SharedIds(data_.frames[7], data_.frames[9]), 0u);  // the old ones ended
+  EXPECT_EQ(SharedIds(data_.frames[7], data_.frames[9]), 0u);    // the old ones ended
 }
 
 TEST_F(ImageFolderRun, AFrameWhereEveryTrackIsLostRestartsTheTracks) {

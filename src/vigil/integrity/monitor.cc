@@ -108,9 +108,8 @@ std::optional<IntegrityEvent> ParseIntegrityEvent(const std::string& name) {
 }
 
 std::vector<std::string> IntegrityRecord::ColumnNames() {
-  return {"t_ns",         "t1", "t1_gate",      "t1_threshold", "t2",           "t2_threshold",
-          "t3",           "t3_threshold",       "state",        "fuse",         "reset_to_gps",
-          "reason",       "event",              "jamming"};
+  return {"t_ns",         "t1",    "t1_gate", "t1_threshold", "t2",     "t2_threshold", "t3",
+          "t3_threshold", "state", "fuse",    "reset_to_gps", "reason", "event",        "jamming"};
 }
 
 double DesignFalseAlarmRates::PerHour(double fix_rate_hz) const {
@@ -183,9 +182,8 @@ IntegrityRecord IntegrityMonitor::Check(const GpsFix& fix, const MonitorInputs& 
   std::vector<std::string> notes;
   std::optional<Nis> t2;
   if (vio.window) {
-    const auto start = std::find_if(history_.begin(), history_.end(), [&](const GpsFix& f) {
-      return f.t_ns == vio.window->t_km_ns;
-    });
+    const auto start = std::find_if(history_.begin(), history_.end(),
+                                    [&](const GpsFix& f) { return f.t_ns == vio.window->t_km_ns; });
     if (start == history_.end()) {
       notes.push_back("T2 skipped: no usable fix at the window start");
     } else {

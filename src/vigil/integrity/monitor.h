@@ -35,24 +35,24 @@ struct BaselineGateOptions {
 /// Options of IntegrityMonitor. Thresholds are derived, never set: T1 and T2 from χ² quantiles at
 /// their α, T3's κ and h from ARL₀ and the design shift (Siegmund).
 struct IntegrityOptions {
-  bool horizontal_only = true;     ///< test the 2 components perpendicular to g_N (m = 2), else 3
+  bool horizontal_only = true;  ///< test the 2 components perpendicular to g_N (m = 2), else 3
   // Designed together for about one false alarm per 80 flight hours at 5 Hz (0.0122 / h: T1
   // 0.0036, T2 0.0036, T3 0.005), so that 10 clean flight hours expect 0.12 alarms. With T1 at
   // 1e-5, T2 at 1e-3 and T3 at 10 h the design was 0.28 / h, and 10 clean hours measured 3.
-  double t1_alpha = 2e-7;          ///< T1 false-alarm probability per fix for declaring spoofing
-  double t1_gate_alpha = 1e-3;     ///< T1 per-fix gate: above it the fix is not fused (suspect)
-  double t2_alpha = 1e-5;          ///< T2 false-alarm probability per evaluation (one window)
-  int t2_votes = 2;                ///< spoofing when t2_votes of the last t2_of evaluations fail
+  double t1_alpha = 2e-7;       ///< T1 false-alarm probability per fix for declaring spoofing
+  double t1_gate_alpha = 1e-3;  ///< T1 per-fix gate: above it the fix is not fused (suspect)
+  double t2_alpha = 1e-5;       ///< T2 false-alarm probability per evaluation (one window)
+  int t2_votes = 2;             ///< spoofing when t2_votes of the last t2_of evaluations fail
   int t2_of = 3;
-  double window_s = 10.0;          ///< T2 window τ (math.md: 5-20 s)
+  double window_s = 10.0;               ///< T2 window τ (math.md: 5-20 s)
   double gps_correlation_time_s = 0.0;  ///< 0: white GPS noise, R_Δ = 2 R_g; else Gauss–Markov τ_c
   double cusum_arl0_samples = 3.6e6;  ///< T3 in-control ARL in aided fixes (200 h at 5 Hz)
-  double cusum_shift_sigma = 1.0;  ///< T3 design shift δ of the whitened innovation, σ
-  int readmit_passes = 10;         ///< K consecutive passes of T1 and T2 before re-admission
-  bool readmit_requires_t2 = true;  ///< the K passes must include at least one evaluated T2 pass
-  double min_sigma_m = 1e-3;       ///< a fix stating σ below this is rejected as broken
-  double max_sigma_m = 1e4;        ///< a fix stating σ above this is rejected as absurd
-  BaselineGateOptions baseline;    ///< the comparison policy
+  double cusum_shift_sigma = 1.0;     ///< T3 design shift δ of the whitened innovation, σ
+  int readmit_passes = 10;            ///< K consecutive passes of T1 and T2 before re-admission
+  bool readmit_requires_t2 = true;    ///< the K passes must include at least one evaluated T2 pass
+  double min_sigma_m = 1e-3;          ///< a fix stating σ below this is rejected as broken
+  double max_sigma_m = 1e4;           ///< a fix stating σ above this is rejected as absurd
+  BaselineGateOptions baseline;       ///< the comparison policy
 
   template <class V>
   void Visit(V& v) {
@@ -105,21 +105,22 @@ std::optional<IntegrityEvent> ParseIntegrityEvent(const std::string& name);
 
 /// The T2 window start, from the monitor filter's clone of its position at the fix time t_{k-m}.
 struct IncrementWindow {
-  TimeNs t_km_ns = 0;                                      ///< a fix time already Check()ed
-  Eigen::Vector3d p_km_N = Eigen::Vector3d::Zero();        ///< p̂^V_{k-m} (the clone), m
-  Eigen::Matrix3d P_km_km = Eigen::Matrix3d::Identity();   ///< its covariance, m²
-  Eigen::Matrix3d P_k_km = Eigen::Matrix3d::Zero();        ///< E[δp_k δp_{k-m}ᵀ], m²
+  TimeNs t_km_ns = 0;                                     ///< a fix time already Check()ed
+  Eigen::Vector3d p_km_N = Eigen::Vector3d::Zero();       ///< p̂^V_{k-m} (the clone), m
+  Eigen::Matrix3d P_km_km = Eigen::Matrix3d::Identity();  ///< its covariance, m²
+  Eigen::Matrix3d P_k_km = Eigen::Matrix3d::Zero();       ///< E[δp_k δp_{k-m}ᵀ], m²
 };
 
 /// The VIO-only monitor filter at the fix time: antenna position and its covariance, and the T2
 /// window when one is due (see IntegrityMonitor::WindowComplete).
 struct MonitorInputs {
-  Eigen::Vector3d p_N = Eigen::Vector3d::Zero();         ///< p̂^V_k, m
-  Eigen::Matrix3d P_pp = Eigen::Matrix3d::Identity();    ///< P^V_kk, m²
+  Eigen::Vector3d p_N = Eigen::Vector3d::Zero();       ///< p̂^V_k, m
+  Eigen::Matrix3d P_pp = Eigen::Matrix3d::Identity();  ///< P^V_kk, m²
   std::optional<IncrementWindow> window;
 };
 
-/// The GPS-aided filter's innovation for this fix (before fusing it): ν = z - h(x̂), S = H P Hᵀ + R.
+/// The GPS-aided filter's innovation for this fix (before fusing it): ν = z - h(x̂),
+/// S = H P Hᵀ + R.
 struct Innovation {
   Eigen::Vector3d nu = Eigen::Vector3d::Zero();
   Eigen::Matrix3d S = Eigen::Matrix3d::Identity();
@@ -136,11 +137,11 @@ struct IntegrityRecord {
   double t3 = 0.0;            ///< T3: max over axes and signs of the CUSUMs, NaN without input
   double t3_threshold = 0.0;  ///< h
   IntegrityState state = IntegrityState::kTrusted;  ///< state after this fix
-  bool fuse = false;          ///< the navigation filter may fuse this fix
+  bool fuse = false;                                ///< the navigation filter may fuse this fix
   bool reset_to_gps = false;  ///< baseline only: fuse as a reset of the position to GPS
   std::string reason;         ///< why (no commas: safe in a CSV cell)
   IntegrityEvent event = IntegrityEvent::kPass;  ///< what was decided (counted by metrics)
-  bool jamming = false;       ///< jamming declared at this fix (an alarm, whatever the event)
+  bool jamming = false;  ///< jamming declared at this fix (an alarm, whatever the event)
 
   /// CSV columns, one per field above, in this order: t_ns, t1, t1_gate, t1_threshold, t2,
   /// t2_threshold, t3, t3_threshold, state (ToString), fuse (0/1), reset_to_gps (0/1), reason,
@@ -150,10 +151,11 @@ struct IntegrityRecord {
 
 /// Design false-alarm rates under H0 (consistent P^V, white GPS noise, independent evaluations).
 struct DesignFalseAlarmRates {
-  double t1_per_fix = 0.0;         ///< = t1_alpha
-  double t2_per_evaluation = 0.0;  ///< = t2_alpha: a T2 declaration needs the current window to fail
-  double t3_per_aided_fix = 0.0;   ///< = 1 / cusum_arl0_samples
-  double window_s = 0.0;           ///< one T2 evaluation per window (non-overlapping windows)
+  double t1_per_fix = 0.0;  ///< = t1_alpha
+  double t2_per_evaluation =
+      0.0;                        ///< = t2_alpha: a T2 declaration needs the current window to fail
+  double t3_per_aided_fix = 0.0;  ///< = 1 / cusum_arl0_samples
+  double window_s = 0.0;          ///< one T2 evaluation per window (non-overlapping windows)
 
   /// Expected spoofing declarations per flight hour at `fix_rate_hz` fixes (all tested and with an
   /// aided innovation), one T2 evaluation per window_s.
@@ -214,8 +216,8 @@ class IntegrityMonitor {
 
   IntegrityState state_ = IntegrityState::kTrusted;
   std::optional<TimeNs> last_t_ns_;
-  std::deque<GpsFix> history_;     ///< usable fixes of the last 3 τ: the z_{k-m} of T2
-  std::deque<bool> t2_failed_;     ///< outcomes of the last t2_of T2 evaluations, newest last
+  std::deque<GpsFix> history_;        ///< usable fixes of the last 3 τ: the z_{k-m} of T2
+  std::deque<bool> t2_failed_;        ///< outcomes of the last t2_of T2 evaluations, newest last
   Eigen::VectorXd g_plus_, g_minus_;  ///< per-axis CUSUMs of +ν̃ and -ν̃
   int passes_ = 0;
   bool t2_passed_in_streak_ = false;

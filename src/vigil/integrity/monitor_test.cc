@@ -40,8 +40,7 @@ std::string InputErrorOf(F f) {
 // windows, one T2 evaluation per τ).
 class SyntheticFlight {
  public:
-  SyntheticFlight(std::uint64_t seed, double sigma0_h_m, double q_m2ps)
-      : rng_(seed), q_(q_m2ps) {
+  SyntheticFlight(std::uint64_t seed, double sigma0_h_m, double q_m2ps) : rng_(seed), q_(q_m2ps) {
     P_ = Eigen::Vector3d(sigma0_h_m * sigma0_h_m, sigma0_h_m * sigma0_h_m, 25.0).asDiagonal();
     dp_ = Eigen::LLT<Eigen::Matrix3d>(P_).matrixL() * rng_.NormalVector<3>();
     R_ = Eigen::Vector3d(2.25, 2.25, 9.0).asDiagonal();
@@ -63,8 +62,8 @@ class SyntheticFlight {
     Step s;
     s.fix.t_ns = j_ * kFixPeriodNs;
     s.p_true_N = Eigen::Vector3d(25.0 * ToSeconds(s.fix.t_ns), 0.0, -150.0);
-    s.fix.p_N = s.p_true_N + Eigen::LLT<Eigen::Matrix3d>(R_).matrixL() * rng_.NormalVector<3>() +
-                offset_N;
+    s.fix.p_N =
+        s.p_true_N + Eigen::LLT<Eigen::Matrix3d>(R_).matrixL() * rng_.NormalVector<3>() + offset_N;
     s.fix.R_p = R_;
     s.vio.p_N = s.p_true_N - dp_;
     s.vio.P_pp = P_;
@@ -254,8 +253,8 @@ TEST(IntegrityMonitor, ReadmissionWaitsForAnEvaluatedT2Pass) {
   MonitorInputs vio;
   vio.p_N = fix.p_N;
   vio.P_pp = Eigen::Matrix3d::Zero();
-  vio.window = IncrementWindow{drive.t_ns, fix.p_N, Eigen::Matrix3d::Zero(),
-                               Eigen::Matrix3d::Zero()};
+  vio.window =
+      IncrementWindow{drive.t_ns, fix.p_N, Eigen::Matrix3d::Zero(), Eigen::Matrix3d::Zero()};
   const IntegrityRecord r = monitor.Check(fix, vio, std::nullopt);
   EXPECT_NEAR(r.t2, 0.0, 1e-12);
   EXPECT_EQ(r.state, IntegrityState::kTrusted);
@@ -279,8 +278,8 @@ TEST(IntegrityMonitor, T2DetectsARampWithinTheExpectedWindowBeforeT1) {
   IntegrityRecord at_detection;
   for (int j = 0; j < 600 && detected_s < 0.0; ++j) {
     const double t = j * ToSeconds(kFixPeriodNs);
-    const Eigen::Vector3d offset = t >= start_s ? (rate * (t - start_s) * u).eval()
-                                                : Eigen::Vector3d::Zero().eval();
+    const Eigen::Vector3d offset =
+        t >= start_s ? (rate * (t - start_s) * u).eval() : Eigen::Vector3d::Zero().eval();
     const SyntheticFlight::Step s = flight.Next(offset, monitor);
     const IntegrityRecord r = monitor.Check(s.fix, s.vio, std::nullopt);
     if (t < start_s) {
@@ -470,16 +469,16 @@ TEST(IntegrityOptions, ValidateNamesTheBadField) {
     return InputErrorOf([&] { o.Validate("integrity"); });
   };
   EXPECT_EQ(error_of([](IntegrityOptions&) {}), "");
-  EXPECT_TRUE(Contains(error_of([](IntegrityOptions& o) { o.t1_alpha = 0.0; }),
-                       "integrity.t1_alpha"));
+  EXPECT_TRUE(
+      Contains(error_of([](IntegrityOptions& o) { o.t1_alpha = 0.0; }), "integrity.t1_alpha"));
   EXPECT_TRUE(Contains(error_of([](IntegrityOptions& o) { o.t1_alpha = 1e-2; }),
                        "integrity.t1_alpha"));  // above the gate's α
-  EXPECT_TRUE(Contains(error_of([](IntegrityOptions& o) { o.t2_alpha = 0.7; }),
-                       "integrity.t2_alpha"));
-  EXPECT_TRUE(Contains(error_of([](IntegrityOptions& o) { o.t2_votes = 4; }),
-                       "integrity.t2_votes"));
-  EXPECT_TRUE(Contains(error_of([](IntegrityOptions& o) { o.window_s = -1.0; }),
-                       "integrity.window_s"));
+  EXPECT_TRUE(
+      Contains(error_of([](IntegrityOptions& o) { o.t2_alpha = 0.7; }), "integrity.t2_alpha"));
+  EXPECT_TRUE(
+      Contains(error_of([](IntegrityOptions& o) { o.t2_votes = 4; }), "integrity.t2_votes"));
+  EXPECT_TRUE(
+      Contains(error_of([](IntegrityOptions& o) { o.window_s = -1.0; }), "integrity.window_s"));
   EXPECT_TRUE(Contains(error_of([](IntegrityOptions& o) { o.cusum_arl0_samples = 1.0; }),
                        "integrity.cusum_arl0_samples"));
   EXPECT_TRUE(Contains(error_of([](IntegrityOptions& o) { o.cusum_shift_sigma = 0.0; }),
@@ -500,9 +499,9 @@ TEST(IntegrityOptions, ValidateNamesTheBadField) {
 
 TEST(IntegrityRecord, ColumnNamesAreStable) {
   EXPECT_EQ(IntegrityRecord::ColumnNames(),
-            (std::vector<std::string>{"t_ns", "t1", "t1_gate", "t1_threshold", "t2",
-                                      "t2_threshold", "t3", "t3_threshold", "state", "fuse",
-                                      "reset_to_gps", "reason", "event", "jamming"}));
+            (std::vector<std::string>{"t_ns", "t1", "t1_gate", "t1_threshold", "t2", "t2_threshold",
+                                      "t3", "t3_threshold", "state", "fuse", "reset_to_gps",
+                                      "reason", "event", "jamming"}));
   EXPECT_STREQ(ToString(IntegrityState::kSuspect), "suspect");
   for (const IntegrityEvent e :
        {IntegrityEvent::kPass, IntegrityEvent::kInvalid, IntegrityEvent::kNotTested,

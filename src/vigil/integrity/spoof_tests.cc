@@ -141,8 +141,7 @@ std::optional<std::string> FixProblem(const GpsFix& fix, std::optional<TimeNs> p
   if (lo <= 0.0) return "covariance not positive definite";
   std::ostringstream os;
   if (std::sqrt(lo) < limits.min_sigma_m) {
-    os << "covariance too small (sigma " << std::sqrt(lo) << " m < " << limits.min_sigma_m
-       << " m)";
+    os << "covariance too small (sigma " << std::sqrt(lo) << " m < " << limits.min_sigma_m << " m)";
     return os.str();
   }
   if (std::sqrt(hi) > limits.max_sigma_m) {

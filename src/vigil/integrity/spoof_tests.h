@@ -52,16 +52,16 @@ Eigen::Matrix3d IncrementCovariance(const Eigen::Matrix3d& P_kk, const Eigen::Ma
 
 /// The two ends of a T2 window: GPS fixes and VIO estimates at t_{k-m} and t_k.
 struct IncrementInputs {
-  Eigen::Vector3d z_k = Eigen::Vector3d::Zero();       ///< GPS at t_k, m
-  Eigen::Matrix3d R_k = Eigen::Matrix3d::Identity();   ///< its covariance, m²
-  Eigen::Vector3d z_km = Eigen::Vector3d::Zero();      ///< GPS at t_{k-m}
+  Eigen::Vector3d z_k = Eigen::Vector3d::Zero();      ///< GPS at t_k, m
+  Eigen::Matrix3d R_k = Eigen::Matrix3d::Identity();  ///< its covariance, m²
+  Eigen::Vector3d z_km = Eigen::Vector3d::Zero();     ///< GPS at t_{k-m}
   Eigen::Matrix3d R_km = Eigen::Matrix3d::Identity();
-  Eigen::Vector3d p_k = Eigen::Vector3d::Zero();       ///< p̂^V_k
+  Eigen::Vector3d p_k = Eigen::Vector3d::Zero();  ///< p̂^V_k
   Eigen::Matrix3d P_kk = Eigen::Matrix3d::Identity();
-  Eigen::Vector3d p_km = Eigen::Vector3d::Zero();      ///< p̂^V_{k-m} (the clone)
+  Eigen::Vector3d p_km = Eigen::Vector3d::Zero();  ///< p̂^V_{k-m} (the clone)
   Eigen::Matrix3d P_km_km = Eigen::Matrix3d::Identity();
-  Eigen::Matrix3d P_k_km = Eigen::Matrix3d::Zero();    ///< E[δp_k δp_{k-m}ᵀ]
-  double tau_s = 0.0;                                  ///< t_k - t_{k-m}
+  Eigen::Matrix3d P_k_km = Eigen::Matrix3d::Zero();  ///< E[δp_k δp_{k-m}ᵀ]
+  double tau_s = 0.0;                                ///< t_k - t_{k-m}
 };
 
 /// T2, math.md §7.2: ν_Δ = (z_k - z_{k-m}) - (p̂_k - p̂_{k-m}), S_Δ as above with

@@ -258,7 +258,8 @@ TEST(SpoofTests, WhitenedInnovationsHaveUnitCovariance) {
     sum += w * w.transpose();
   }
   // Unit-variance elements: standard error √(2/n) on the diagonal, √(1/n) off it.
-  EXPECT_LT((sum / n - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff(), 4.0 * std::sqrt(2.0 / n));
+  EXPECT_LT((sum / n - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff(),
+            4.0 * std::sqrt(2.0 / n));
   EXPECT_FALSE(Whiten(Eigen::Vector3d::Ones(), Eigen::Matrix3d::Zero()).has_value());
 }
 

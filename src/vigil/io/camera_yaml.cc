@@ -1,14 +1,13 @@
 #include "vigil/io/camera_yaml.h"
 
-#include <fmt/format.h>
-#include <yaml-cpp/yaml.h>
-
 #include <Eigen/Core>
 #include <Eigen/SVD>
 #include <cmath>
+#include <fmt/format.h>
 #include <fstream>
 #include <sstream>
 #include <vector>
+#include <yaml-cpp/yaml.h>
 
 #include "vigil/core/error.h"
 #include "vigil/core/so3.h"
@@ -43,8 +42,8 @@ std::vector<double> NumberList(const YAML::Node& node, const std::string& path,
                                const std::string& key, std::size_t expected) {
   if (!node.IsSequence()) Fail(path, key, "expected a list");
   if (node.size() != expected) {
-    Fail(path, key, "expected " + std::to_string(expected) + " numbers, got " +
-                        std::to_string(node.size()));
+    Fail(path, key,
+         "expected " + std::to_string(expected) + " numbers, got " + std::to_string(node.size()));
   }
   std::vector<double> out;
   for (std::size_t i = 0; i < node.size(); ++i) {
@@ -95,7 +94,8 @@ CameraOptions ReadEurocCameraYaml(const std::string& path) {
   const std::string model = Text(Require(root, path, "camera_model"), path, "camera_model");
   if (model != "pinhole") Fail(path, "camera_model", "unsupported model '" + model + "' (pinhole)");
 
-  const std::vector<double> res = NumberList(Require(root, path, "resolution"), path, "resolution", 2);
+  const std::vector<double> res =
+      NumberList(Require(root, path, "resolution"), path, "resolution", 2);
   for (int i = 0; i < 2; ++i) {
     if (res[i] < 1.0 || res[i] != std::floor(res[i])) {
       Fail(path, "resolution", "expected positive integers");
@@ -104,7 +104,8 @@ CameraOptions ReadEurocCameraYaml(const std::string& path) {
   o.width = static_cast<int>(res[0]);
   o.height = static_cast<int>(res[1]);
 
-  const std::vector<double> k = NumberList(Require(root, path, "intrinsics"), path, "intrinsics", 4);
+  const std::vector<double> k =
+      NumberList(Require(root, path, "intrinsics"), path, "intrinsics", 4);
   o.fx = k[0];
   o.fy = k[1];
   o.cx = k[2];
@@ -136,7 +137,8 @@ CameraOptions ReadEurocCameraYaml(const std::string& path) {
 
   const YAML::Node T_BS = Require(root, path, "T_BS");
   if (!T_BS.IsMap()) Fail(path, "T_BS", "expected a map with rows, cols, data");
-  const std::vector<double> t = NumberList(Require(T_BS, path, "data", "T_BS.data"), path, "T_BS.data", 16);
+  const std::vector<double> t =
+      NumberList(Require(T_BS, path, "data", "T_BS.data"), path, "T_BS.data", 16);
   if (T_BS["rows"] && Number(T_BS["rows"], path, "T_BS.rows") != 4.0) {
     Fail(path, "T_BS.rows", "expected 4");
   }

@@ -1,7 +1,7 @@
 // Reader and writer of EuRoC / Kalibr camera calibration files (mav0/cam0/sensor.yaml): pinhole
 // intrinsics, radial-tangential or equidistant distortion, resolution and the extrinsics T_BS,
-// converted from / to CameraOptions (sensors/camera.h). T_BS maps camera coordinates to body coordinates,
-// p_B = R_BS p_S + t_BS, so R_CB = R_BSᵀ and p_BC = t_BS.
+// converted from / to CameraOptions (sensors/camera.h). T_BS maps camera coordinates to body
+// coordinates, p_B = R_BS p_S + t_BS, so R_CB = R_BSᵀ and p_BC = t_BS.
 #pragma once
 
 #include <string>

@@ -123,8 +123,8 @@ TEST(CameraYaml, BadFilesNameFileAndKey) {
   ExpectError("not_a_number", Replace(GoodYaml(), "401.0", "four-hundred"), "intrinsics[1]");
   ExpectError("model", Replace(GoodYaml(), "camera_model: pinhole", "camera_model: omni"),
               "camera_model");
-  ExpectError("distortion_model",
-              Replace(GoodYaml(), "radial-tangential", "plumb_bob_v2"), "distortion_model");
+  ExpectError("distortion_model", Replace(GoodYaml(), "radial-tangential", "plumb_bob_v2"),
+              "distortion_model");
   ExpectError("not_rotation", Replace(GoodYaml(), "0.0, -1.0, 0.0, 0.1", "0.0, -1.1, 0.0, 0.1"),
               "T_BS.data");
   ExpectError("focal", Replace(GoodYaml(), "400.0, 401.0", "-400.0, 401.0"), "camera.fx");

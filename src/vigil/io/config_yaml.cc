@@ -1,18 +1,17 @@
 #include "vigil/io/config_yaml.h"
 
-#include <fmt/format.h>
-#include <yaml-cpp/yaml.h>
-
 #include <Eigen/Core>
 #include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
+#include <fmt/format.h>
 #include <fstream>
 #include <limits>
 #include <optional>
 #include <sstream>
 #include <type_traits>
+#include <yaml-cpp/yaml.h>
 
 #include "vigil/core/enum_names.h"
 #include "vigil/core/error.h"
@@ -67,8 +66,7 @@ double ParseDouble(const YAML::Node& node, const Where& at, const std::string& k
   if (s == ".nan" || s == ".NaN" || s == ".NAN") return std::numeric_limits<double>::quiet_NaN();
   double value = 0.0;
   if (!ParseWhole(s, value)) {
-    throw InputError(at.Text() + ": " + key + ": expected a number, got '" +
-                     node.Scalar() + "'");
+    throw InputError(at.Text() + ": " + key + ": expected a number, got '" + node.Scalar() + "'");
   }
   return value;
 }
@@ -80,13 +78,11 @@ void Read(const YAML::Node& node, const Where& at, const std::string& key, doubl
 void Read(const YAML::Node& node, const Where& at, const std::string& key, int& field) {
   const std::string s = PlainScalar(node, at, key, "an integer");
   if (!ParseWhole(s, field)) {
-    throw InputError(at.Text() + ": " + key + ": expected an integer, got '" +
-                     node.Scalar() + "'");
+    throw InputError(at.Text() + ": " + key + ": expected an integer, got '" + node.Scalar() + "'");
   }
 }
 
-void Read(const YAML::Node& node, const Where& at, const std::string& key,
-          std::uint64_t& field) {
+void Read(const YAML::Node& node, const Where& at, const std::string& key, std::uint64_t& field) {
   const std::string s = PlainScalar(node, at, key, "a non-negative integer");
   if (!ParseWhole(s, field)) {
     throw InputError(at.Text() + ": " + key + ": expected a non-negative integer, got '" +
@@ -101,8 +97,8 @@ void Read(const YAML::Node& node, const Where& at, const std::string& key, bool&
   } else if (s == "false" || s == "False" || s == "FALSE") {
     field = false;
   } else {
-    throw InputError(at.Text() + ": " + key + ": expected true or false, got '" +
-                     node.Scalar() + "'");
+    throw InputError(at.Text() + ": " + key + ": expected true or false, got '" + node.Scalar() +
+                     "'");
   }
 }
 
@@ -132,8 +128,7 @@ void Read(const YAML::Node& node, const Where& at, const std::string& key, E& fi
   field = *value;
 }
 
-void Read(const YAML::Node& node, const Where& at, const std::string& key,
-          Eigen::Vector3d& field) {
+void Read(const YAML::Node& node, const Where& at, const std::string& key, Eigen::Vector3d& field) {
   if (!node.IsSequence() || node.size() != 3) {
     const std::string got = node.IsSequence()
                                 ? "a sequence of " + std::to_string(node.size())
@@ -144,8 +139,8 @@ void Read(const YAML::Node& node, const Where& at, const std::string& key,
   Eigen::Vector3d value;
   for (int i = 0; i < 3; ++i) {
     const YAML::Node element = node[static_cast<std::size_t>(i)];
-    value[i] = ParseDouble(element, Where{at.src, element.Mark()},
-                           key + "[" + std::to_string(i) + "]");
+    value[i] =
+        ParseDouble(element, Where{at.src, element.Mark()}, key + "[" + std::to_string(i) + "]");
   }
   field = value;
 }
@@ -186,9 +181,9 @@ class Loader {
   void Finish() const {
     for (const Entry& e : entries_) {
       if (e.used) continue;
-      throw InputError(src_.At(e.key_mark) + ": unknown key '" + Path(e.name) +
-                       "' (known keys at this level: " + fmt::format("{}", fmt::join(known_, ", ")) +
-                       ")");
+      throw InputError(
+          src_.At(e.key_mark) + ": unknown key '" + Path(e.name) +
+          "' (known keys at this level: " + fmt::format("{}", fmt::join(known_, ", ")) + ")");
     }
   }
 
@@ -217,7 +212,7 @@ class Loader {
   template <class T>
   void ReadField(const YAML::Node& node, const YAML::Mark& mark, const std::string& path,
                  T& field) {
-    if constexpr (requires(T& t, Loader& l) { t.Visit(l); }) {
+    if constexpr (requires(T & t, Loader & l) { t.Visit(l); }) {
       Apply(node, src_, path, field);
     } else {
       Read(node, Where{src_, mark}, path, field);
@@ -242,8 +237,9 @@ void ApplyText(const std::string& text, const Source& src, Config& config) {
   } catch (const YAML::Exception& e) {
     throw InputError(src.At(e.mark) + ": invalid YAML: " + e.msg);
   }
-  if (docs.size() > 1) throw InputError(src.name + ": expected one YAML document, found " +
-                                        std::to_string(docs.size()));
+  if (docs.size() > 1)
+    throw InputError(src.name + ": expected one YAML document, found " +
+                     std::to_string(docs.size()));
   if (docs.empty()) return;
   Loader::Apply(docs[0], src, "", config);
 }
@@ -280,10 +276,18 @@ std::string QuoteYaml(const std::string& s) {
   std::string out = "\"";
   for (const char c : s) {
     switch (c) {
-      case '"': out += "\\\""; break;
-      case '\\': out += "\\\\"; break;
-      case '\n': out += "\\n"; break;
-      case '\t': out += "\\t"; break;
+      case '"':
+        out += "\\\"";
+        break;
+      case '\\':
+        out += "\\\\";
+        break;
+      case '\n':
+        out += "\\n";
+        break;
+      case '\t':
+        out += "\\t";
+        break;
       default:
         if (static_cast<unsigned char>(c) < 0x20) {
           out += fmt::format("\\x{:02x}", static_cast<unsigned char>(c));
@@ -322,7 +326,7 @@ class Dumper {
   template <class T>
   void operator()(const char* name, T& field, const char* doc) {
     const std::string pad(static_cast<std::size_t>(indent_), ' ');
-    if constexpr (requires(T& t, Dumper& d) { t.Visit(d); }) {
+    if constexpr (requires(T & t, Dumper & d) { t.Visit(d); }) {
       out_ += pad + name + ":  # " + doc + "\n";
       Dumper inner(out_, indent_ + 2);
       field.Visit(inner);
@@ -338,7 +342,8 @@ class Dumper {
 
 }  // namespace
 
-Config LoadConfig(const std::vector<std::string>& yaml_files, const std::vector<std::string>& sets) {
+Config LoadConfig(const std::vector<std::string>& yaml_files,
+                  const std::vector<std::string>& sets) {
   Config config;
   for (const std::string& path : yaml_files) {
     std::ifstream in(path);

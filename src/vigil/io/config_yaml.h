@@ -11,9 +11,10 @@
 
 namespace vigil {
 
-/// Defaults, then each YAML file in order, then each `--set` assignment ("estimator.initial.p_m=0.2",
-/// "sim.imu.initial_beta_a=[0,0,0]"; the value is read as a YAML scalar or flow sequence), then
-/// Config::Validate(). Errors name "<file>:<line>" (or "--set '<assignment>'") and the key.
+/// Defaults, then each YAML file in order, then each `--set` assignment
+/// ("estimator.initial.p_m=0.2", "sim.imu.initial_beta_a=[0,0,0]"; the value is read as a YAML
+/// scalar or flow sequence), then Config::Validate(). Errors name "<file>:<line>" (or "--set
+/// '<assignment>'") and the key.
 Config LoadConfig(const std::vector<std::string>& yaml_files, const std::vector<std::string>& sets);
 
 /// The whole configuration as YAML with doc comments; doubles in shortest round-trip form, so

@@ -1,11 +1,11 @@
 #include "vigil/io/config_yaml.h"
-#include "vigil/core/enum_names.h"
 
-#include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include <fmt/format.h>
 #include <map>
 
+#include "vigil/core/enum_names.h"
 #include "vigil/io/io_test_util.h"
 
 namespace vigil {
@@ -25,7 +25,7 @@ class Flatten {
   template <class T>
   void operator()(const char* name, T& field, const char* /*doc*/) {
     const std::string path = prefix_.empty() ? name : prefix_ + "." + name;
-    if constexpr (requires(T& t, Flatten& f) { t.Visit(f); }) {
+    if constexpr (requires(T & t, Flatten & f) { t.Visit(f); }) {
       Flatten inner(out_, path);
       field.Visit(inner);
     } else if constexpr (std::is_same_v<T, Eigen::Vector3d>) {
@@ -90,12 +90,12 @@ TEST(ConfigYaml, DumpCarriesDocComments) {
 
 TEST(ConfigYaml, FilesOverlayInOrderThenSetsAndMissingKeysKeepDefaults) {
   const std::string dir = FreshDir("cfg_overlay");
-  const std::string a = WriteFile(dir + "/a.yaml",
-                                  "estimator:\n  initial:\n    p_m: 0.2\n    v_mps: 0.7\n");
+  const std::string a =
+      WriteFile(dir + "/a.yaml", "estimator:\n  initial:\n    p_m: 0.2\n    v_mps: 0.7\n");
   const std::string b = WriteFile(dir + "/b.yaml", "estimator:\n  initial:\n    p_m: 0.3\n");
-  const Config c = LoadConfig(
-      {a, b}, {"estimator.initial.v_mps=0.4", "sim.scenario=zigzag_level",
-               "sim.imu.initial_beta_a=[0,0.5,-1e-3]", "run.seed=42", "estimator.gps.enabled=false"});
+  const Config c = LoadConfig({a, b}, {"estimator.initial.v_mps=0.4", "sim.scenario=zigzag_level",
+                                       "sim.imu.initial_beta_a=[0,0.5,-1e-3]", "run.seed=42",
+                                       "estimator.gps.enabled=false"});
   EXPECT_EQ(c.estimator.initial.p_m, 0.3);
   EXPECT_EQ(c.estimator.initial.v_mps, 0.4);
   EXPECT_EQ(c.sim.scenario, "zigzag_level");
@@ -213,8 +213,8 @@ TEST(ConfigYaml, HugeTimesAreRefusedNamingTheKey) {
 }
 
 TEST(ConfigYaml, EmptyValueIsReportedAtItsKeyLine) {
-  const std::string path = WriteFile(FreshDir("cfg_empty_value") + "/c.yaml",
-                                     "run:\n  seed:\n  estimate_rate_hz: 1\n");
+  const std::string path =
+      WriteFile(FreshDir("cfg_empty_value") + "/c.yaml", "run:\n  seed:\n  estimate_rate_hz: 1\n");
   const std::string msg = MessageOf([&] { LoadConfig({path}, {}); });
   EXPECT_TRUE(Contains(msg, path + ":2: run.seed: expected a non-negative integer, got nothing"))
       << msg;
@@ -235,9 +235,9 @@ TEST(ConfigYaml, NegativeNoiseIsRejectedByValidate) {
 }
 
 TEST(ConfigYaml, BadSlamLandmarkOptionsAreRejectedByValidate) {
-  for (const char* set : {"estimator.visual.max_slam_features=-1",
-                          "estimator.visual.slam_max_misses=0",
-                          "estimator.visual.slam_max_relative_sigma=0"}) {
+  for (const char* set :
+       {"estimator.visual.max_slam_features=-1", "estimator.visual.slam_max_misses=0",
+        "estimator.visual.slam_max_relative_sigma=0"}) {
     const std::string msg = MessageOf([&] { LoadConfig({}, {set}); });
     const std::string key = std::string(set).substr(0, std::string(set).find('='));
     EXPECT_TRUE(Contains(msg, key)) << msg;

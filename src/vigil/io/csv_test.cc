@@ -28,8 +28,9 @@ std::string MessageOf(const std::function<void()>& f) {
 }
 
 TEST(Table, ReadsHeaderAndExactTimestamps) {
-  const auto path = WriteTemp("ok.csv", "#timestamp [ns],a,b\n1403715273262142976,1.5,-2\n"
-                                        "1403715273267142912,2.5,3e-3\n");
+  const auto path = WriteTemp("ok.csv",
+                              "#timestamp [ns],a,b\n1403715273262142976,1.5,-2\n"
+                              "1403715273267142912,2.5,3e-3\n");
   const Table t = Table::Read(path);
   ASSERT_EQ(t.rows(), 2u);
   EXPECT_EQ(t.header().size(), 3u);

@@ -1,15 +1,14 @@
 #include "vigil/io/euroc.h"
 
-#include <fmt/format.h>
-#include <yaml-cpp/yaml.h>
-
 #include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <filesystem>
+#include <fmt/format.h>
 #include <fstream>
 #include <set>
 #include <sstream>
+#include <yaml-cpp/yaml.h>
 
 #include "vigil/core/error.h"
 #include "vigil/io/camera_yaml.h"
@@ -75,8 +74,9 @@ double Sigma(const Table& table, std::size_t r, int c) {
 std::vector<GpsFix> ReadGps(const std::string& path) {
   const Table table = Table::Read(path, {Separator::kComma, -1});
   if (table.columns() != kGpsColumns && table.columns() != kGpsVelocityColumns) {
-    throw InputError(table.Where(0) + ": gps0/data.csv needs 7 columns (t, p_N, sigma) or 13 "
-                                      "(with v_N and sigma_v), found " +
+    throw InputError(table.Where(0) +
+                     ": gps0/data.csv needs 7 columns (t, p_N, sigma) or 13 "
+                     "(with v_N and sigma_v), found " +
                      std::to_string(table.columns()));
   }
   std::vector<GpsFix> gps(table.rows());
@@ -110,8 +110,10 @@ std::vector<CameraFrame> ReadFeatures(const std::string& path, const Camera& cam
   const Table table = Table::Read(path, {Separator::kComma, -1});
   if (table.rows() > 0 && table.columns() != kFeatureColumns &&
       table.columns() != kFeatureNormalisedColumns) {
-    throw InputError(table.Where(0) + ": features.csv needs 4 columns (t, id, u, v) or 6 (with "
-                                      "x_n, y_n), found " + std::to_string(table.columns()));
+    throw InputError(table.Where(0) +
+                     ": features.csv needs 4 columns (t, id, u, v) or 6 (with "
+                     "x_n, y_n), found " +
+                     std::to_string(table.columns()));
   }
   std::vector<CameraFrame> frames;
   for (std::size_t r = 0; r < table.rows(); ++r) {
@@ -377,7 +379,8 @@ Dataset ReadAslDataset(const std::string& dir, const DatasetOptions& options) {
   const fs::path onboard_csv = mav0 / "onboard_ekf0" / "data.csv";
   if (fs::is_regular_file(onboard_csv, ec)) {
     if (!dataset.geo_origin) {
-      throw InputError(onboard_csv.string() + ": a geodetic solution needs a geodetic origin "
+      throw InputError(onboard_csv.string() +
+                       ": a geodetic solution needs a geodetic origin "
                        "(a geodetic gps0/data.csv or origin in vigil.yaml)");
     }
     dataset.onboard = ReadOnboardSolution(onboard_csv.string(), LocalFrame(*dataset.geo_origin));
@@ -479,8 +482,8 @@ void WriteAslDataset(const Dataset& dataset, const std::string& dir) {
                          Num(f.p_N.z()), Num(sigma_p.x()), Num(sigma_p.y()), Num(sigma_p.z()));
       if (any_velocity && f.v_N) {
         const Eigen::Vector3d sigma_v = f.R_v.diagonal().cwiseSqrt();
-        out << fmt::format(",{},{},{},{},{},{}", Num(f.v_N->x()), Num(f.v_N->y()),
-                           Num(f.v_N->z()), Num(sigma_v.x()), Num(sigma_v.y()), Num(sigma_v.z()));
+        out << fmt::format(",{},{},{},{},{},{}", Num(f.v_N->x()), Num(f.v_N->y()), Num(f.v_N->z()),
+                           Num(sigma_v.x()), Num(sigma_v.y()), Num(sigma_v.z()));
       } else if (any_velocity) {
         out << ",,,,,,";
       }
@@ -543,8 +546,8 @@ void WriteAslDataset(const Dataset& dataset, const std::string& dir) {
                 << "  # pixel noise of cam0/features.csv per axis, px\n";
   if (dataset.geo_origin) {
     const GeodeticPoint& o = *dataset.geo_origin;
-    file.stream() << "origin: [" << Num(o.lat_deg) << ", " << Num(o.lon_deg) << ", "
-                  << Num(o.h_m) << "]  # geodetic origin of N (NED): lat deg, lon deg, "
+    file.stream() << "origin: [" << Num(o.lat_deg) << ", " << Num(o.lon_deg) << ", " << Num(o.h_m)
+                  << "]  # geodetic origin of N (NED): lat deg, lon deg, "
                   << "WGS-84 height m\n";
   }
   file.Close();

@@ -51,8 +51,9 @@ Dataset ReadAslDataset(const std::string& dir);  ///< with DatasetOptions{}
 /// Writes dir/mav0/{imu0/data.csv, imu0/sensor.yaml (if imu_noise), gps0/data.csv (if fixes),
 /// (geodetic, io/geodetic_gps_csv.h, when geo_origin is set, with the attack labels; else the
 /// local file) state_groundtruth_estimate0/data.csv (if truth), cam0/sensor.yaml (if camera),
-/// cam0/features.csv (if frames), vigil.yaml}; numbers in shortest round-trip form. Optional files of an earlier write that this dataset does not have are removed. Throws
-/// InputError when a fix's covariance is not diagonal (the format stores per-axis σ only).
+/// cam0/features.csv (if frames), vigil.yaml}; numbers in shortest round-trip form. Optional files
+/// of an earlier write that this dataset does not have are removed. Throws InputError when a fix's
+/// covariance is not diagonal (the format stores per-axis σ only).
 void WriteAslDataset(const Dataset& dataset, const std::string& dir);
 
 }  // namespace vigil

@@ -5,9 +5,9 @@
 #include <cmath>
 #include <filesystem>
 
+#include "vigil/io/geodetic_gps_csv.h"
 #include "vigil/io/io_test_util.h"
 #include "vigil/io/io_util.h"
-#include "vigil/io/geodetic_gps_csv.h"
 #include "vigil/sim/simulator.h"
 
 namespace vigil {
@@ -150,13 +150,13 @@ TEST(AslDataset, MissingFolderIsNamed) {
 TEST(AslDataset, MissingImuFileIsNamed) {
   const std::string dir = FreshDir("asl_no_imu");
   fs::create_directories(dir + "/mav0/cam0");
-  EXPECT_TRUE(Contains(MessageOf([&] { ReadAslDataset(dir); }),
-                       dir + "/mav0/imu0/data.csv: missing"));
+  EXPECT_TRUE(
+      Contains(MessageOf([&] { ReadAslDataset(dir); }), dir + "/mav0/imu0/data.csv: missing"));
 }
 
 TEST(AslDataset, TruncatedImuRowNamesFileAndLine) {
-  const std::string dir = FolderWithImu(
-      "asl_trunc", std::string(kImuHeader) + "1,0,0,0,0,0,9.8\n2,0,0,0,0,0\n");
+  const std::string dir =
+      FolderWithImu("asl_trunc", std::string(kImuHeader) + "1,0,0,0,0,0,9.8\n2,0,0,0,0,0\n");
   EXPECT_TRUE(Contains(MessageOf([&] { ReadAslDataset(dir); }),
                        dir + "/mav0/imu0/data.csv:3: expected 7 columns, found 6"));
 }
@@ -170,19 +170,19 @@ TEST(AslDataset, MalformedNumberNamesFileLineAndColumn) {
       "asl_malformed2", std::string(kImuHeader) + "1,0,0,0,0,0,9.8\n2,0,0,1e,0,0,9.8\n");
   EXPECT_TRUE(Contains(MessageOf([&] { ReadAslDataset(dir2); }),
                        dir2 + "/mav0/imu0/data.csv:3: column 4: '1e' is not a number"));
-  const std::string dir3 = FolderWithImu(
-      "asl_malformed3", std::string(kImuHeader) + "1.5,0,0,0,0,0,9.8\n");
+  const std::string dir3 =
+      FolderWithImu("asl_malformed3", std::string(kImuHeader) + "1.5,0,0,0,0,0,9.8\n");
   EXPECT_TRUE(Contains(MessageOf([&] { ReadAslDataset(dir3); }),
                        dir3 + "/mav0/imu0/data.csv:2: column 1: '1.5' is not an integer"));
 }
 
 TEST(AslDataset, NanAndInfiniteSamplesAreRejected) {
-  const std::string nan = FolderWithImu(
-      "asl_nan", std::string(kImuHeader) + "1,0,0,0,0,0,9.8\n2,0,NaN,0,0,0,9.8\n");
+  const std::string nan =
+      FolderWithImu("asl_nan", std::string(kImuHeader) + "1,0,0,0,0,0,9.8\n2,0,NaN,0,0,0,9.8\n");
   EXPECT_TRUE(Contains(MessageOf([&] { ReadAslDataset(nan); }),
                        nan + "/mav0/imu0/data.csv:3: column 3: non-finite value 'NaN'"));
-  const std::string inf = FolderWithImu(
-      "asl_inf", std::string(kImuHeader) + "1,0,0,0,0,0,9.8\n2,0,0,0,0,inf,9.8\n");
+  const std::string inf =
+      FolderWithImu("asl_inf", std::string(kImuHeader) + "1,0,0,0,0,0,9.8\n2,0,0,0,0,inf,9.8\n");
   EXPECT_TRUE(Contains(MessageOf([&] { ReadAslDataset(inf); }),
                        inf + "/mav0/imu0/data.csv:3: column 6: non-finite value 'inf'"));
 }
@@ -193,8 +193,8 @@ TEST(AslDataset, NonMonotonicAndDuplicateTimestampsAreRejected) {
   EXPECT_TRUE(Contains(MessageOf([&] { ReadAslDataset(back); }),
                        back + "/mav0/imu0/data.csv:4: timestamp 4 goes back"));
   // A repeated stamp with other values is an error; an exact repeat is dropped (next test).
-  const std::string dup = FolderWithImu(
-      "asl_dup", std::string(kImuHeader) + "5,0,0,0,0,0,9.8\n5,0,0,0,0,0,9.7\n");
+  const std::string dup =
+      FolderWithImu("asl_dup", std::string(kImuHeader) + "5,0,0,0,0,0,9.8\n5,0,0,0,0,0,9.7\n");
   EXPECT_TRUE(Contains(MessageOf([&] { ReadAslDataset(dup); }),
                        dup + "/mav0/imu0/data.csv:3: timestamp 5 duplicates"));
 }
@@ -202,9 +202,9 @@ TEST(AslDataset, NonMonotonicAndDuplicateTimestampsAreRejected) {
 // A logger that records a stale sample again (same six values, same or later stamp): the
 // sample is dropped, not fused twice, and reported.
 TEST(AslDataset, RepeatedImuSamplesAreDroppedAndReported) {
-  const std::string dir = FolderWithImu(
-      "asl_repeat", std::string(kImuHeader) + "5,0,0,0.1,0,0,9.8\n5,0,0,0.1,0,0,9.8\n"
-                                              "7,0,0,0.1,0,0,9.8\n9,0,0,0.2,0,0,9.8\n");
+  const std::string dir = FolderWithImu("asl_repeat", std::string(kImuHeader) +
+                                                          "5,0,0,0.1,0,0,9.8\n5,0,0,0.1,0,0,9.8\n"
+                                                          "7,0,0,0.1,0,0,9.8\n9,0,0,0.2,0,0,9.8\n");
   const Dataset d = ReadAslDataset(dir);
   ASSERT_EQ(d.imu.size(), 2u);
   EXPECT_EQ(d.imu[0].t_ns, 5);
@@ -240,8 +240,8 @@ TEST(AslDataset, BadSensorAndVigilYamlAreRejected) {
   fs::remove(sensor);
   const std::string vigil = dir + "/mav0/vigil.yaml";
   WriteFile(vigil, "name: x\ngravity: [0, 0, 9.81]\n");
-  EXPECT_TRUE(Contains(MessageOf([&] { ReadAslDataset(dir); }),
-                       vigil + ":2: unknown key 'gravity'"));
+  EXPECT_TRUE(
+      Contains(MessageOf([&] { ReadAslDataset(dir); }), vigil + ":2: unknown key 'gravity'"));
   WriteFile(vigil, "g_N: [0, 9.81]\n");
   EXPECT_TRUE(Contains(MessageOf([&] { ReadAslDataset(dir); }), vigil + ":1: g_N: expected"));
 }
@@ -366,7 +366,6 @@ TEST(RealData, ReadsEurocV101MicroFolder) {
   EXPECT_TRUE(d.frames.empty());
 }
 
-
 // A simulated NED flight is written with geodetic GPS around sim.origin and read back into the
 // same N (vigil.yaml keeps the origin): positions to round-off, covariances to the rotation the
 // file's per-fix NED accuracy implies, attack labels kept.
@@ -409,7 +408,8 @@ TEST(AslDataset, SimulatedGpsIsWrittenGeodeticallyAndReadBackIntoN) {
 }
 
 TEST(AslDataset, BadGeodeticOriginInVigilYamlIsNamed) {
-  const std::string dir = FolderWithImu("asl_bad_origin", std::string(kImuHeader) + "1,0,0,0,0,0,9.8\n");
+  const std::string dir =
+      FolderWithImu("asl_bad_origin", std::string(kImuHeader) + "1,0,0,0,0,0,9.8\n");
   WriteFile(dir + "/mav0/vigil.yaml", "name: x\norigin: [45, 200, 0]\n");
   const std::string e = MessageOf([&] { ReadAslDataset(dir); });
   EXPECT_TRUE(Contains(e, "vigil.yaml:2: origin: longitude 200")) << e;

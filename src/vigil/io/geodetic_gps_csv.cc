@@ -1,10 +1,9 @@
 #include "vigil/io/geodetic_gps_csv.h"
 
-#include <fmt/format.h>
-
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <fmt/format.h>
 #include <fstream>
 
 #include "vigil/core/error.h"
@@ -16,11 +15,24 @@ namespace {
 
 using io_detail::Num;
 
-enum Column { kTime, kLat, kLon, kAlt, kVn, kVe, kVd, kSigmaH, kSigmaV, kSigmaVel, kAttacked, kCount };
+enum Column {
+  kTime,
+  kLat,
+  kLon,
+  kAlt,
+  kVn,
+  kVe,
+  kVd,
+  kSigmaH,
+  kSigmaV,
+  kSigmaVel,
+  kAttacked,
+  kCount
+};
 
 constexpr std::array<const char*, kCount> kNames = {
-    "timestamp [ns]", "latitude [deg]", "longitude [deg]", "altitude [m]",
-    "v_N [m s^-1]",   "v_E [m s^-1]",   "v_D [m s^-1]",    "sigma_h [m]",
+    "timestamp [ns]", "latitude [deg]",     "longitude [deg]", "altitude [m]",
+    "v_N [m s^-1]",   "v_E [m s^-1]",       "v_D [m s^-1]",    "sigma_h [m]",
     "sigma_v [m]",    "sigma_vel [m s^-1]", "attacked"};
 
 std::string KnownNames() {
@@ -84,7 +96,9 @@ double Field(const Table& table, std::size_t r, int c, const char* name) {
 }
 
 /// True when |a - b| <= 1 % of the larger.
-bool Close(double a, double b) { return std::abs(a - b) <= 0.01 * std::max(std::abs(a), std::abs(b)); }
+bool Close(double a, double b) {
+  return std::abs(a - b) <= 0.01 * std::max(std::abs(a), std::abs(b));
+}
 
 bool OffDiagonalSmall(const Eigen::Matrix3d& R) {
   for (int i = 0; i < 3; ++i) {
@@ -134,10 +148,10 @@ GeodeticGpsLog ReadGeodeticGpsCsv(const std::string& path, const GpsAccuracyDefa
                             table.Double(r, at[kVd]));
       }
     }
-    const double sigma_h = log.has_accuracy ? Field(table, r, at[kSigmaH], "sigma_h")
-                                            : defaults.sigma_h_m;
-    const double sigma_v = log.has_accuracy ? Field(table, r, at[kSigmaV], "sigma_v")
-                                            : defaults.sigma_v_m;
+    const double sigma_h =
+        log.has_accuracy ? Field(table, r, at[kSigmaH], "sigma_h") : defaults.sigma_h_m;
+    const double sigma_v =
+        log.has_accuracy ? Field(table, r, at[kSigmaV], "sigma_v") : defaults.sigma_v_m;
     double sigma_vel = defaults.sigma_vel_mps;
     if (at[kSigmaVel] >= 0) {
       if (v) {

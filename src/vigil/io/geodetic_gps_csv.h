@@ -31,7 +31,8 @@ namespace vigil {
 /// from the older local-NED one (io/euroc.h). Throws InputError when it cannot be opened.
 bool IsGeodeticGpsCsv(const std::string& path);
 
-GeodeticGpsLog ReadGeodeticGpsCsv(const std::string& path, const GpsAccuracyDefaults& defaults = {});
+GeodeticGpsLog ReadGeodeticGpsCsv(const std::string& path,
+                                  const GpsAccuracyDefaults& defaults = {});
 
 /// The recorded GPS of sim.gps.file for the simulator (sim/simulator.h): ReadGeodeticGpsCsv with
 /// sim.gps.sigma_horizontal_m, sigma_vertical_m and sigma_velocity_mps as the accuracy of fixes

@@ -71,8 +71,9 @@ TEST(GeodeticGpsCsv, WriteReadRoundTripWithAccuracyAndLabels) {
 
 TEST(GeodeticGpsCsv, StrictErrorsNameFileLineAndField) {
   const std::string dir = FreshDir("geo_bad");
-  const std::string h = "#timestamp [ns],latitude [deg],longitude [deg],altitude [m],"
-                        "sigma_h [m],sigma_v [m]\n";
+  const std::string h =
+      "#timestamp [ns],latitude [deg],longitude [deg],altitude [m],"
+      "sigma_h [m],sigma_v [m]\n";
   const std::string ok = "1000,45.0,7.0,100.0,2.0,4.0\n";
   auto error = [&](const std::string& name, const std::string& text) {
     const std::string path = WriteFile(dir + "/" + name + ".csv", text);
@@ -98,26 +99,31 @@ TEST(GeodeticGpsCsv, StrictErrorsNameFileLineAndField) {
   EXPECT_TRUE(Contains(e, "short.csv:3: expected 6 columns")) << e;
   e = error("word", h + "1000,45.0,seven,100.0,2.0,4.0\n");
   EXPECT_TRUE(Contains(e, "word.csv:2: column 3")) << e;
-  e = error("unknown", "#timestamp [ns],latitude [deg],longitude [deg],altitude [m],hdop\n"
-                       "1000,45.0,7.0,100.0,1.2\n");
+  e = error("unknown",
+            "#timestamp [ns],latitude [deg],longitude [deg],altitude [m],hdop\n"
+            "1000,45.0,7.0,100.0,1.2\n");
   EXPECT_TRUE(Contains(e, "unknown.csv: header column 5 'hdop'")) << e;
   e = error("noheader", ok);
   EXPECT_TRUE(Contains(e, "noheader.csv: missing header")) << e;
-  e = error("order", "#latitude [deg],timestamp [ns],longitude [deg],altitude [m]\n"
-                     "45.0,1000,7.0,100.0\n");
+  e = error("order",
+            "#latitude [deg],timestamp [ns],longitude [deg],altitude [m]\n"
+            "45.0,1000,7.0,100.0\n");
   EXPECT_TRUE(Contains(e, "columns 1-4")) << e;
-  e = error("onlyh", "#timestamp [ns],latitude [deg],longitude [deg],altitude [m],sigma_h [m]\n"
-                     "1000,45.0,7.0,100.0,2.0\n");
+  e = error("onlyh",
+            "#timestamp [ns],latitude [deg],longitude [deg],altitude [m],sigma_h [m]\n"
+            "1000,45.0,7.0,100.0,2.0\n");
   EXPECT_TRUE(Contains(e, "both columns sigma_h and sigma_v")) << e;
   e = error("partial_v", std::string(kAslHeader) + "1000,45.0,7.0,100.0,1.0,,2.0\n");
   EXPECT_TRUE(Contains(e, "partial_v.csv:2: v_N, v_E, v_D")) << e;
   e = error("speed", std::string(kAslHeader) + "1000,45.0,7.0,100.0,3000,0,0\n");
   EXPECT_TRUE(Contains(e, "speed.csv:2: speed 3000")) << e;
-  e = error("label", "#timestamp [ns],latitude [deg],longitude [deg],altitude [m],attacked\n"
-                     "1000,45.0,7.0,100.0,2\n");
+  e = error("label",
+            "#timestamp [ns],latitude [deg],longitude [deg],altitude [m],attacked\n"
+            "1000,45.0,7.0,100.0,2\n");
   EXPECT_TRUE(Contains(e, "label.csv:2: attacked (column 5) must be 0 or 1")) << e;
-  e = error("dup", "#timestamp [ns],latitude [deg],longitude [deg],altitude [m],attacked,attacked\n"
-                   "1000,45.0,7.0,100.0,0,0\n");
+  e = error("dup",
+            "#timestamp [ns],latitude [deg],longitude [deg],altitude [m],attacked,attacked\n"
+            "1000,45.0,7.0,100.0,0,0\n");
   EXPECT_TRUE(Contains(e, "appears twice")) << e;
   GpsAccuracyDefaults bad;
   bad.sigma_v_m = -1.0;
@@ -133,10 +139,11 @@ TEST(GeodeticGpsCsv, WriterRefusesWhatTheFileCannotHold) {
   EXPECT_TRUE(Contains(MessageOf([&] { WriteGeodeticGpsCsv(dir + "/a.csv", fixes); }),
                        "not diag(sigma_h²"));
   fixes[0] = MakeGeodeticFix(1, {95.0, 7.0, 100.0}, 1.0, 2.0);
-  EXPECT_TRUE(Contains(MessageOf([&] { WriteGeodeticGpsCsv(dir + "/b.csv", fixes); }),
-                       "latitude"));
+  EXPECT_TRUE(Contains(MessageOf([&] { WriteGeodeticGpsCsv(dir + "/b.csv", fixes); }), "latitude"));
   fixes[0] = MakeGeodeticFix(1, {45.0, 7.0, 100.0}, 1.0, 2.0);
-  EXPECT_TRUE(Contains(MessageOf([&] { WriteGeodeticGpsCsv(dir + "/c.csv", fixes, {true, false}); }),
+  EXPECT_TRUE(Contains(MessageOf([&] {
+                         WriteGeodeticGpsCsv(dir + "/c.csv", fixes, {true, false});
+                       }),
                        "2 attack labels for 1 fixes"));
 }
 

@@ -1,10 +1,9 @@
 #include "vigil/io/io_util.h"
 
-#include <fmt/format.h>
-
 #include <charconv>
 #include <cmath>
 #include <filesystem>
+#include <fmt/format.h>
 #include <limits>
 #include <system_error>
 
@@ -20,8 +19,7 @@ std::string Num(double x) {
 
 TimeNs ParseSecondsToNs(const std::string& text, const std::string& where, int column) {
   const auto fail = [&](const std::string& why) -> TimeNs {
-    throw InputError(where + ": column " + std::to_string(column + 1) + ": '" + text + "' " +
-                     why);
+    throw InputError(where + ": column " + std::to_string(column + 1) + ": '" + text + "' " + why);
   };
   std::size_t i = 0;
   const bool negative = !text.empty() && text[0] == '-';
@@ -35,8 +33,7 @@ TimeNs ParseSecondsToNs(const std::string& text, const std::string& where, int c
     while (i < text.size() && std::isdigit(static_cast<unsigned char>(text[i]))) ++i;
     frac_end = i;
   }
-  const bool plain_decimal =
-      i == text.size() && (int_end > int_begin || frac_end > frac_begin);
+  const bool plain_decimal = i == text.size() && (int_end > int_begin || frac_end > frac_begin);
   if (!plain_decimal) {
     // Exponent or other forms: accept any finite number, rounded to the nearest nanosecond.
     double t_s = 0.0;
@@ -65,8 +62,8 @@ TimeNs ParseSecondsToNs(const std::string& text, const std::string& where, int c
 std::string SecondsText(TimeNs t_ns) {
   const bool negative = t_ns < 0;
   // Work on the magnitude in unsigned arithmetic so that the most negative value also works.
-  const std::uint64_t mag = negative ? 0 - static_cast<std::uint64_t>(t_ns)
-                                     : static_cast<std::uint64_t>(t_ns);
+  const std::uint64_t mag =
+      negative ? 0 - static_cast<std::uint64_t>(t_ns) : static_cast<std::uint64_t>(t_ns);
   return fmt::format("{}{}.{:09d}", negative ? "-" : "", mag / 1'000'000'000ULL,
                      mag % 1'000'000'000ULL);
 }

@@ -8,7 +8,9 @@
 namespace vigil {
 namespace {
 
-nlohmann::json Number(double x) { return std::isfinite(x) ? nlohmann::json(x) : nlohmann::json(nullptr); }
+nlohmann::json Number(double x) {
+  return std::isfinite(x) ? nlohmann::json(x) : nlohmann::json(nullptr);
+}
 
 nlohmann::json Numbers(const std::vector<double>& xs) {
   nlohmann::json a = nlohmann::json::array();
@@ -22,7 +24,8 @@ double ReadNumber(const nlohmann::json& v, const std::string& where) {
   return v.get<double>();
 }
 
-std::vector<double> ReadNumbers(const nlohmann::json& j, const char* key, const std::string& where) {
+std::vector<double> ReadNumbers(const nlohmann::json& j, const char* key,
+                                const std::string& where) {
   std::vector<double> out;
   if (!j.contains(key)) return out;
   const nlohmann::json& a = j.at(key);
@@ -43,11 +46,12 @@ std::vector<int> ToInts(const std::vector<double>& xs, const char* key, const st
 }  // namespace
 
 const std::vector<std::string>& RunExtrasJsonKeys() {
-  static const std::vector<std::string> keys = {
-      "e2d_max_during_outage_m", "e2d_end_of_outage_m", "outage_start_s",
-      "outage_length_s",         "outage_fixes_masked", "outage_fixes_compared",
-      "onboard_rms_diff_h_m",    "onboard_rms_diff_v_m", "onboard_diff_samples",
-      "geo_origin",              "imu_repeats_dropped"};
+  static const std::vector<std::string> keys = {"e2d_max_during_outage_m", "e2d_end_of_outage_m",
+                                                "outage_start_s",          "outage_length_s",
+                                                "outage_fixes_masked",     "outage_fixes_compared",
+                                                "onboard_rms_diff_h_m",    "onboard_rms_diff_v_m",
+                                                "onboard_diff_samples",    "geo_origin",
+                                                "imu_repeats_dropped"};
   return keys;
 }
 
@@ -65,7 +69,8 @@ void AddRunExtrasToJson(const RunRecord& r, nlohmann::json& j) {
     j["onboard_rms_diff_v_m"] = Number(r.onboard.rms_v_m);
     j["onboard_diff_samples"] = r.onboard.samples;
   }
-  if (r.geo_origin) j["geo_origin"] = {r.geo_origin->lat_deg, r.geo_origin->lon_deg, r.geo_origin->h_m};
+  if (r.geo_origin)
+    j["geo_origin"] = {r.geo_origin->lat_deg, r.geo_origin->lon_deg, r.geo_origin->h_m};
   j["imu_repeats_dropped"] = r.imu_repeats_dropped;
 }
 
@@ -88,7 +93,8 @@ void ReadRunExtrasFromJson(const nlohmann::json& j, const std::string& where, Ru
   r.onboard = OnboardComparison{};
   if (j.contains("onboard_diff_samples")) {
     const nlohmann::json& s = j.at("onboard_diff_samples");
-    if (!s.is_number_integer()) throw InputError(where + ": onboard_diff_samples: expected an integer");
+    if (!s.is_number_integer())
+      throw InputError(where + ": onboard_diff_samples: expected an integer");
     r.onboard.samples = s.get<int>();
     r.onboard.rms_h_m = ReadNumber(j.value("onboard_rms_diff_h_m", nlohmann::json()),
                                    where + ": onboard_rms_diff_h_m");
@@ -102,7 +108,8 @@ void ReadRunExtrasFromJson(const nlohmann::json& j, const std::string& where, Ru
   }
   if (j.contains("imu_repeats_dropped")) {
     const nlohmann::json& v = j.at("imu_repeats_dropped");
-    if (!v.is_number_integer()) throw InputError(where + ": imu_repeats_dropped: expected an integer");
+    if (!v.is_number_integer())
+      throw InputError(where + ": imu_repeats_dropped: expected an integer");
     r.imu_repeats_dropped = v.get<int>();
   }
 }

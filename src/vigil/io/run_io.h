@@ -1,7 +1,8 @@
 // Run folders: the files one run leaves behind (eval/run_record.h), written and read back
 // strictly. trajectory.tum (estimate poses, for standard tools), estimate.csv (state and marginal
 // covariances), truth.csv, updates.csv (one row per UpdateReport), errors.csv, integrity.csv
-// (one row per IntegrityRecord), metrics.json (NaN as null) and resolved_config.yaml. CSV headers carry frames and units (style.md §4).
+// (one row per IntegrityRecord), metrics.json (NaN as null) and resolved_config.yaml. CSV headers
+// carry frames and units (style.md §4).
 #pragma once
 
 #include <memory>
@@ -58,10 +59,10 @@ class RunFolderWriter : public RunSink {
 };
 
 /// Writes the run folder `dir` (created if needed). Covariances are written as their upper
-/// triangle (they are symmetric); the reader mirrors it. updates.csv keeps the first three components
-/// of each innovation and the diagonal of S (a camera update can have dozens of dof); a reason's
-/// commas and line breaks become ';' and ' '. Empty sections are written as header-only files.
-/// `run_info`: extra keys of metrics.json (RunFolderSummary::run_info).
+/// triangle (they are symmetric); the reader mirrors it. updates.csv keeps the first three
+/// components of each innovation and the diagonal of S (a camera update can have dozens of dof); a
+/// reason's commas and line breaks become ';' and ' '. Empty sections are written as header-only
+/// files. `run_info`: extra keys of metrics.json (RunFolderSummary::run_info).
 void WriteRunFolder(const RunRecord& record, const std::string& dir,
                     const nlohmann::json& run_info = nlohmann::json::object());
 

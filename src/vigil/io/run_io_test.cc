@@ -249,11 +249,13 @@ TEST(RunFolder, FilesAreSelfDescribing) {
   const std::string dir = FreshDir("run_headers");
   WriteRunFolder(SmallRecord(), dir);
   const std::string estimate = FirstLine(dir + "/estimate.csv");
-  EXPECT_TRUE(Contains(estimate, "#t_ns,p_NB_x_m,p_NB_y_m,p_NB_z_m,q_BN_w,q_BN_x,q_BN_y,q_BN_z,"
-                                 "v_N_x_mps,"))
+  EXPECT_TRUE(Contains(estimate,
+                       "#t_ns,p_NB_x_m,p_NB_y_m,p_NB_z_m,q_BN_w,q_BN_x,q_BN_y,q_BN_z,"
+                       "v_N_x_mps,"))
       << estimate;
-  EXPECT_TRUE(Contains(estimate, "P_p_xx_m2,P_p_xy_m2,P_p_xz_m2,P_p_yy_m2,P_p_yz_m2,P_p_zz_m2,"
-                                 "P_theta_xx_rad2"));
+  EXPECT_TRUE(Contains(estimate,
+                       "P_p_xx_m2,P_p_xy_m2,P_p_xz_m2,P_p_yy_m2,P_p_yz_m2,P_p_zz_m2,"
+                       "P_theta_xx_rad2"));
   EXPECT_TRUE(Contains(estimate, "P_v_zz_m2ps2,sigma_beta_a_x_mps2"));
   EXPECT_TRUE(Contains(estimate, "sigma_beta_w_z_rps"));
   EXPECT_EQ(FirstLine(dir + "/updates.csv"),
@@ -333,7 +335,8 @@ TEST(RunFolder, BadMetricsJsonIsNamed) {
   const std::string dir = FreshDir("run_bad_json");
   WriteRunFolder(SmallRecord(), dir);
   WriteFile(dir + "/metrics.json", "{\"flight_s\": 1,\n");
-  EXPECT_TRUE(Contains(MessageOf([&] { ReadRunFolder(dir); }), dir + "/metrics.json: invalid JSON"));
+  EXPECT_TRUE(
+      Contains(MessageOf([&] { ReadRunFolder(dir); }), dir + "/metrics.json: invalid JSON"));
 }
 
 TEST(Metrics, JsonRoundTripWithNullForNaN) {
@@ -345,9 +348,9 @@ TEST(Metrics, JsonRoundTripWithNullForNaN) {
   // + 9 of the Navigator (init_source, eval_alignment, status_final, diverged_at_s,
   // diverged_cause, nav_reinits, gps_fixes_late, imu_refused, zupt_updates)
   EXPECT_EQ(j.size(), 48u);
-  for (const char* key : {"init_source", "eval_alignment", "status_final", "diverged_at_s",
-                          "diverged_cause", "nav_reinits", "gps_fixes_late", "imu_refused",
-                          "zupt_updates"}) {
+  for (const char* key :
+       {"init_source", "eval_alignment", "status_final", "diverged_at_s", "diverged_cause",
+        "nav_reinits", "gps_fixes_late", "imu_refused", "zupt_updates"}) {
     EXPECT_TRUE(j.contains(key)) << key;
   }
   ExpectSameMetrics(MetricsFromJson(nlohmann::json::parse(j.dump())), m);
@@ -357,8 +360,8 @@ TEST(Metrics, FromJsonIsStrict) {
   nlohmann::json j = MetricsToJson(Metrics{});
   nlohmann::json extra = j;
   extra["ate"] = 1.0;
-  EXPECT_TRUE(Contains(MessageOf([&] { MetricsFromJson(extra, "m.json"); }),
-                       "m.json: unknown key 'ate'"));
+  EXPECT_TRUE(
+      Contains(MessageOf([&] { MetricsFromJson(extra, "m.json"); }), "m.json: unknown key 'ate'"));
   nlohmann::json missing = j;
   missing.erase("wall_s");
   EXPECT_TRUE(Contains(MessageOf([&] { MetricsFromJson(missing, "m.json"); }),
@@ -414,8 +417,7 @@ TEST(TruthFile, ReadsTruthCsvEurocAndTum) {
 }
 
 TEST(RealData, TruthFileReadsEurocGroundTruth) {
-  const std::string path =
-      SharedData("euroc_v101_micro/mav0/state_groundtruth_estimate0/data.csv");
+  const std::string path = SharedData("euroc_v101_micro/mav0/state_groundtruth_estimate0/data.csv");
   if (!fs::exists(path)) GTEST_SKIP() << "shared data absent: " << path;
   const auto truth = ReadTruthFile(path);
   EXPECT_EQ(truth.size(), 2895u);

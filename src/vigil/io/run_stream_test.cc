@@ -31,7 +31,8 @@ Config Flight() {
   c.sim.scenario = "straight_level";
   c.sim.trajectory.duration_s = 30.0;
   c.sim.gps.available_until_s = 10.0;
-  c.integrity.mode = IntegrityMode::kMonitor;  // the gate's own reports are merged into updates.csv at the end
+  c.integrity.mode =
+      IntegrityMode::kMonitor;  // the gate's own reports are merged into updates.csv at the end
   c.run.seed = 106;
   return c;
 }

@@ -9,9 +9,9 @@
 #include <vector>
 
 #include "vigil/core/so3.h"
+#include "vigil/core/units.h"
 #include "vigil/io/csv.h"
 #include "vigil/sim/simulator.h"
-#include "vigil/core/units.h"
 
 namespace vigil {
 namespace {

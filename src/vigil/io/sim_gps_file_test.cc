@@ -86,10 +86,10 @@ TEST(SimGpsFile, SimulatedFixesWrittenAndReplayedAreTheSameFixes) {
     // angle at the Earth's centre (0.009 deg per km), so the replayed R_p is the file's accuracy
     // rotated into N, and differs from the simulator's diag in N by that rotation only.
     const Eigen::Matrix3d R_NL = frame.R_NL(frame.ToGeodetic(b.p_N));
-    const Eigen::Matrix3d R_file = R_NL * Eigen::Vector3d(0.49, 0.49, 1.69).asDiagonal() *
-                                   R_NL.transpose();
+    const Eigen::Matrix3d R_file =
+        R_NL * Eigen::Vector3d(0.49, 0.49, 1.69).asDiagonal() * R_NL.transpose();
     EXPECT_LT((b.R_p - R_file).norm(), 1e-7) << "fix " << i;  // second order in that angle
-    EXPECT_LT((b.R_p - a.R_p).norm(), 1e-3) << "fix " << i;  // 1 km from the origin at most
+    EXPECT_LT((b.R_p - a.R_p).norm(), 1e-3) << "fix " << i;   // 1 km from the origin at most
     ASSERT_TRUE(b.v_N.has_value());
     EXPECT_LT((*b.v_N - *a.v_N).norm(), 1e-9) << "fix " << i;
     EXPECT_LT((b.R_v - a.R_v).norm(), 1e-9) << "fix " << i;
@@ -110,8 +110,8 @@ TEST(SimGpsFile, FileWithoutSigmasTakesTheConfiguredOnes) {
   const std::vector<GeodeticFix> fixes = Geodetic(sim);
   for (const GeodeticFix& f : fixes) {
     std::ostringstream row;
-    row << std::setprecision(17) << f.t_ns << "," << f.position.lat_deg << ","
-        << f.position.lon_deg << "," << f.position.h_m << "\n";
+    row << std::setprecision(17) << f.t_ns << "," << f.position.lat_deg << "," << f.position.lon_deg
+        << "," << f.position.h_m << "\n";
     text += row.str();
   }
   SimOptions replay_options = o;
@@ -173,8 +173,8 @@ TEST(SimGpsFile, LabelsComeFromTheColumnOrFromTheConfigWhichWins) {
   ASSERT_EQ(from_config.gps.size(), sim.gps.size());
   for (std::size_t i = 0; i < sim.gps.size(); ++i) {
     const TimeNs t = sim.gps[i].t_ns;
-    const bool expected = (t >= 2 * kSecond && t < 3 * kSecond) ||
-                          (t >= 10 * kSecond && t < 12'500'000'000);
+    const bool expected =
+        (t >= 2 * kSecond && t < 3 * kSecond) || (t >= 10 * kSecond && t < 12'500'000'000);
     EXPECT_EQ(from_config.gps_attacked[i], expected) << "fix at " << ToSeconds(t) << " s";
   }
   ASSERT_EQ(from_config.warnings.size(), 1u);
@@ -196,8 +196,8 @@ TEST(SimGpsFile, ASimulatedAttackActsOnTheRecordedFixes) {
   ASSERT_EQ(replay.gps.size(), sim.gps.size());
   for (std::size_t i = 0; i < sim.gps.size(); ++i) {
     const double t = ToSeconds(sim.gps[i].t_ns);
-    const Eigen::Vector3d offset = t >= 10.0 ? Eigen::Vector3d(0.0, 50.0, 0.0)
-                                             : Eigen::Vector3d::Zero();
+    const Eigen::Vector3d offset =
+        t >= 10.0 ? Eigen::Vector3d(0.0, 50.0, 0.0) : Eigen::Vector3d::Zero();
     EXPECT_LT((replay.gps[i].p_N - sim.gps[i].p_N - offset).norm(), 1e-6) << "t = " << t;
     EXPECT_EQ(replay.gps_attacked[i], t >= 10.0 || (t >= 2.0 && t < 3.0)) << "t = " << t;
   }
@@ -273,8 +273,9 @@ TEST(SimGpsFile, AFileOutsideTheFlightIsAnErrorAndPartlyOutsideAWarning) {
   SimOptions o = ShortFlight(10.0);
   const std::string header = "#timestamp [ns],latitude [deg],longitude [deg],altitude [m]\n";
   o.gps.file = WriteFile(FreshDir("sim_gps_no_overlap") + "/gps.csv",
-                         header + "20000000000,47.397742,8.545594,638\n"
-                                  "21000000000,47.39775,8.545594,638\n");
+                         header +
+                             "20000000000,47.397742,8.545594,638\n"
+                             "21000000000,47.39775,8.545594,638\n");
   GeodeticGpsLog log = ReadSimGpsFile(o.gps);
   std::string msg = MessageOf([&] { Simulate(o, 101, {}, &log); });
   EXPECT_TRUE(Contains(msg, "sim.gps.file: " + o.gps.file + ": no fix inside the flight")) << msg;
@@ -289,13 +290,15 @@ TEST(SimGpsFile, AFileOutsideTheFlightIsAnErrorAndPartlyOutsideAWarning) {
 
   o.gps.file_time = GpsFileTime::kFlight;
   o.gps.file = WriteFile(FreshDir("sim_gps_partial") + "/gps.csv",
-                         header + "9000000000,47.397742,8.545594,638\n"
-                                  "11000000000,47.39775,8.545594,638\n");
+                         header +
+                             "9000000000,47.397742,8.545594,638\n"
+                             "11000000000,47.39775,8.545594,638\n");
   log = ReadSimGpsFile(o.gps);
   const Dataset partial = Simulate(o, 101, {}, &log);
   ASSERT_EQ(partial.gps.size(), 1u);
   ASSERT_EQ(partial.warnings.size(), 1u);
-  EXPECT_TRUE(Contains(partial.warnings[0], "dropped 1 fixes outside the flight (0 before, 1 after)"))
+  EXPECT_TRUE(
+      Contains(partial.warnings[0], "dropped 1 fixes outside the flight (0 before, 1 after)"))
       << partial.warnings[0];
 }
 
@@ -312,7 +315,6 @@ TEST(SimGpsFile, ConfigMistakesNameTheirKey) {
   msg = MessageOf([&] { o.Validate("sim"); });
   EXPECT_TRUE(Contains(msg, "length that is not positive")) << msg;
   o.gps.file_attacks = "";
-
 
   o.gps.sigma_horizontal_m = 0.0;
   msg = MessageOf([&] { ReadSimGpsFile(o.gps); });

@@ -24,9 +24,9 @@ std::vector<PoseSample> ReadTum(const std::string& path) {
     PoseSample& s = poses[r];
     s.t_ns = t_ns[r] = io_detail::ParseSecondsToNs(table.Text(r, 0), table.Where(r), 0);
     s.p_NB = {table.Double(r, 1), table.Double(r, 2), table.Double(r, 3)};
-    const Eigen::Quaterniond q_NB = io_detail::CheckedUnitQuaternion(
-        table.Double(r, 7), table.Double(r, 4), table.Double(r, 5), table.Double(r, 6),
-        table.Where(r));
+    const Eigen::Quaterniond q_NB =
+        io_detail::CheckedUnitQuaternion(table.Double(r, 7), table.Double(r, 4), table.Double(r, 5),
+                                         table.Double(r, 6), table.Where(r));
     s.q_BN = q_NB.conjugate();
   }
   RequireStrictlyIncreasing(table, t_ns);
@@ -55,8 +55,9 @@ void WriteTum(const std::string& path, const std::vector<PoseSample>& poses) {
 std::vector<TruthSample> ReadEurocGroundTruth(const std::string& path) {
   const Table table = Table::Read(path, {Separator::kComma, -1});
   if (table.columns() != 17 && table.columns() != 8) {
-    throw InputError(table.Where(0) + ": EuRoC ground truth needs 17 columns (or 8: time, "
-                                      "position, quaternion), found " +
+    throw InputError(table.Where(0) +
+                     ": EuRoC ground truth needs 17 columns (or 8: time, "
+                     "position, quaternion), found " +
                      std::to_string(table.columns()));
   }
   const bool full = table.columns() == 17;
@@ -70,9 +71,9 @@ std::vector<TruthSample> ReadEurocGroundTruth(const std::string& path) {
     s.t_ns = t_ns[r] = table.Int64(r, 0);
     s.p_NB = vec(r, 1);
     // q_RS rotates body S coordinates into world R: it is q_NB (math.md §1.2).
-    const Eigen::Quaterniond q_NB = io_detail::CheckedUnitQuaternion(
-        table.Double(r, 4), table.Double(r, 5), table.Double(r, 6), table.Double(r, 7),
-        table.Where(r));
+    const Eigen::Quaterniond q_NB =
+        io_detail::CheckedUnitQuaternion(table.Double(r, 4), table.Double(r, 5), table.Double(r, 6),
+                                         table.Double(r, 7), table.Where(r));
     s.q_BN = q_NB.conjugate();
     if (full) {
       s.v_N = vec(r, 8);
@@ -101,10 +102,9 @@ void WriteEurocGroundTruth(const std::string& path, const std::vector<TruthSampl
     const Eigen::Quaterniond q_NB = s.q_BN.conjugate();
     out << fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", s.t_ns,
                        Num(s.p_NB.x()), Num(s.p_NB.y()), Num(s.p_NB.z()), Num(q_NB.w()),
-                       Num(q_NB.x()), Num(q_NB.y()), Num(q_NB.z()), Num(s.v_N.x()),
-                       Num(s.v_N.y()), Num(s.v_N.z()), Num(s.beta_w.x()), Num(s.beta_w.y()),
-                       Num(s.beta_w.z()), Num(s.beta_a.x()), Num(s.beta_a.y()),
-                       Num(s.beta_a.z()));
+                       Num(q_NB.x()), Num(q_NB.y()), Num(q_NB.z()), Num(s.v_N.x()), Num(s.v_N.y()),
+                       Num(s.v_N.z()), Num(s.beta_w.x()), Num(s.beta_w.y()), Num(s.beta_w.z()),
+                       Num(s.beta_a.x()), Num(s.beta_a.y()), Num(s.beta_a.z()));
   }
   file.Close();
 }

@@ -68,8 +68,8 @@ TEST(Tum, TruncatedRowNamesFileAndLine) {
 
 TEST(Tum, ExtraColumnsAreIgnoredAndTooFewNamed) {
   // OpenVINS-style files append columns after the eight of TUM.
-  const std::string path = WriteFile(FreshDir("tum_extra") + "/t.tum",
-                                     "0 1 2 3 0 0 0 1 9 9 9\n1 4 5 6 0 0 0 1 9 9 9\n");
+  const std::string path =
+      WriteFile(FreshDir("tum_extra") + "/t.tum", "0 1 2 3 0 0 0 1 9 9 9\n1 4 5 6 0 0 0 1 9 9 9\n");
   const std::vector<PoseSample> poses = ReadTum(path);
   ASSERT_EQ(poses.size(), 2u);
   EXPECT_EQ(poses[1].p_NB, Eigen::Vector3d(4, 5, 6));
@@ -103,8 +103,10 @@ TEST(Tum, NonMonotonicAndDuplicateTimesAreRejected) {
   const std::string back = WriteFile(dir + "/back.tum", "0.5 0 0 0 0 0 0 1\n0.4 0 0 0 0 0 0 1\n");
   const std::string dup =
       WriteFile(dir + "/dup.tum", "0.5 0 0 0 0 0 0 1\n\n0.500000000 0 0 0 0 0 0 1\n");
-  EXPECT_TRUE(Contains(MessageOf([&] { ReadTum(back); }), back + ":2: timestamp 400000000 goes back"));
-  EXPECT_TRUE(Contains(MessageOf([&] { ReadTum(dup); }), dup + ":3: timestamp 500000000 duplicates"));
+  EXPECT_TRUE(
+      Contains(MessageOf([&] { ReadTum(back); }), back + ":2: timestamp 400000000 goes back"));
+  EXPECT_TRUE(
+      Contains(MessageOf([&] { ReadTum(dup); }), dup + ":3: timestamp 500000000 duplicates"));
 }
 
 TEST(Tum, ZeroAndNonUnitQuaternionsAreRejected) {
@@ -123,7 +125,8 @@ TEST(Tum, SlightlyNonUnitQuaternionIsNormalized) {
 TEST(Tum, MissingFileIsNamed) {
   const std::string path = FreshDir("tum_missing") + "/absent.tum";
   EXPECT_TRUE(Contains(MessageOf([&] { ReadTum(path); }), path + ": cannot open"));
-  EXPECT_TRUE(Contains(MessageOf([&] { ReadPoseFile(path, TrajectoryFileFormat::kAuto); }), path + ": cannot open"));
+  EXPECT_TRUE(Contains(MessageOf([&] { ReadPoseFile(path, TrajectoryFileFormat::kAuto); }),
+                       path + ": cannot open"));
 }
 
 TEST(EurocGroundTruth, WriteThenReadIsExact) {
@@ -158,8 +161,8 @@ TEST(EurocGroundTruth, ColumnOrderAndQuaternionConvention) {
   const std::string path = WriteFile(
       FreshDir("euroc_gt_columns") + "/data.csv",
       "#timestamp,px,py,pz,qw,qx,qy,qz,vx,vy,vz,bwx,bwy,bwz,bax,bay,baz\n"
-      "100,1,2,3," + std::to_string(h) + ",0,0," + std::to_string(h) +
-          ",4,5,6,0.1,0.2,0.3,0.4,0.5,0.6\n");
+      "100,1,2,3," +
+          std::to_string(h) + ",0,0," + std::to_string(h) + ",4,5,6,0.1,0.2,0.3,0.4,0.5,0.6\n");
   const TruthSample s = ReadEurocGroundTruth(path).at(0);
   EXPECT_EQ(s.t_ns, 100);
   EXPECT_EQ(s.p_NB, Eigen::Vector3d(1, 2, 3));
@@ -211,7 +214,8 @@ TEST(PoseFile, AutoDetectsTumAndEuroc) {
   EXPECT_EQ(tum[3].t_ns, poses[3].t_ns);
   EXPECT_EQ(ReadPoseFile(dir + "/b.csv", TrajectoryFileFormat::kEuroc).size(), poses.size());
   // Forcing the wrong format fails on the first row instead of guessing.
-  EXPECT_TRUE(Contains(MessageOf([&] { ReadPoseFile(dir + "/b.csv", TrajectoryFileFormat::kTum); }), dir + "/b.csv:2"));
+  EXPECT_TRUE(Contains(MessageOf([&] { ReadPoseFile(dir + "/b.csv", TrajectoryFileFormat::kTum); }),
+                       dir + "/b.csv:2"));
 }
 
 TEST(RealData, ReadsUzhFpvTumTrajectory) {
@@ -228,8 +232,7 @@ TEST(RealData, ReadsUzhFpvTumTrajectory) {
 }
 
 TEST(RealData, ReadsEurocGroundTruth) {
-  const std::string path =
-      SharedData("euroc_v101_micro/mav0/state_groundtruth_estimate0/data.csv");
+  const std::string path = SharedData("euroc_v101_micro/mav0/state_groundtruth_estimate0/data.csv");
   if (!std::filesystem::exists(path)) GTEST_SKIP() << "shared data absent: " << path;
   const std::vector<TruthSample> truth = ReadEurocGroundTruth(path);
   ASSERT_EQ(truth.size(), 2895u);

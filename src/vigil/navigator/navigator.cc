@@ -26,30 +26,42 @@ using I = ErrorIndex;
 
 const char* ToString(NavStatus status) {
   switch (status) {
-    case NavStatus::kInitialising: return "initialising";
-    case NavStatus::kGpsAided: return "gps_aided";
-    case NavStatus::kVisualInertial: return "visual_inertial";
-    case NavStatus::kDeadReckoning: return "dead_reckoning";
-    case NavStatus::kDiverged: return "diverged";
+    case NavStatus::kInitialising:
+      return "initialising";
+    case NavStatus::kGpsAided:
+      return "gps_aided";
+    case NavStatus::kVisualInertial:
+      return "visual_inertial";
+    case NavStatus::kDeadReckoning:
+      return "dead_reckoning";
+    case NavStatus::kDiverged:
+      return "diverged";
   }
   return "?";
 }
 
 const char* ToString(InitSource source) {
   switch (source) {
-    case InitSource::kNone: return "none";
-    case InitSource::kGps: return "gps";
-    case InitSource::kStatic: return "static";
-    case InitSource::kTruth: return "truth";
+    case InitSource::kNone:
+      return "none";
+    case InitSource::kGps:
+      return "gps";
+    case InitSource::kStatic:
+      return "static";
+    case InitSource::kTruth:
+      return "truth";
   }
   return "?";
 }
 
 const char* ToString(SensorKind kind) {
   switch (kind) {
-    case SensorKind::kImu: return "imu";
-    case SensorKind::kGps: return "gps";
-    case SensorKind::kCamera: return "camera";
+    case SensorKind::kImu:
+      return "imu";
+    case SensorKind::kGps:
+      return "gps";
+    case SensorKind::kCamera:
+      return "camera";
   }
   return "?";
 }
@@ -194,9 +206,15 @@ void Navigator::SetInitialState(const NominalState& x0) {
 void Navigator::Refuse(TimeNs t_ns, SensorKind sensor, RefusalCause cause,
                        const std::string& reason) {
   switch (sensor) {
-    case SensorKind::kImu: ++stats_.imu_refused; break;
-    case SensorKind::kGps: ++stats_.gps_refused; break;
-    case SensorKind::kCamera: ++stats_.frames_refused; break;
+    case SensorKind::kImu:
+      ++stats_.imu_refused;
+      break;
+    case SensorKind::kGps:
+      ++stats_.gps_refused;
+      break;
+    case SensorKind::kCamera:
+      ++stats_.frames_refused;
+      break;
   }
   if (sink_) sink_->OnRefusal(Refusal{t_ns, sensor, cause, reason});
 }
@@ -217,13 +235,13 @@ void Navigator::Push(const ImuSample& imu) {
     return;
   }
   if (imu.w_B.norm() > options_.max_gyro_rps) {
-    Refuse(imu.t_ns, SensorKind::kImu,
-           RefusalCause::kInvalid, "angular rate " + Fmt(imu.w_B.norm()) + " rad/s above navigator.max_gyro_rps");
+    Refuse(imu.t_ns, SensorKind::kImu, RefusalCause::kInvalid,
+           "angular rate " + Fmt(imu.w_B.norm()) + " rad/s above navigator.max_gyro_rps");
     return;
   }
   if (imu.a_B.norm() > options_.max_accel_mps2) {
-    Refuse(imu.t_ns, SensorKind::kImu,
-           RefusalCause::kInvalid, "specific force " + Fmt(imu.a_B.norm()) + " m/s² above navigator.max_accel_mps2");
+    Refuse(imu.t_ns, SensorKind::kImu, RefusalCause::kInvalid,
+           "specific force " + Fmt(imu.a_B.norm()) + " m/s² above navigator.max_accel_mps2");
     return;
   }
   if (newest_imu_ && imu.t_ns <= newest_imu_->t_ns) {
@@ -235,8 +253,8 @@ void Navigator::Push(const ImuSample& imu) {
     if (gap_s > options_.max_imu_gap_s) {
       // Too long to integrate: the inertial solution is lost over the gap. Fuse what is
       // buffered, then start again from the sensors with this sample.
-      Refuse(imu.t_ns, SensorKind::kImu,
-             RefusalCause::kImuGap, "IMU gap of " + Fmt(gap_s) + " s above navigator.max_imu_gap_s: restart");
+      Refuse(imu.t_ns, SensorKind::kImu, RefusalCause::kImuGap,
+             "IMU gap of " + Fmt(gap_s) + " s above navigator.max_imu_gap_s: restart");
       Restart("IMU gap");
     } else if (gap_s > options_.imu_max_step_s) {
       // Bridged in steps of at most imu_max_step_s with the input interpolated linearly.
@@ -246,7 +264,8 @@ void Navigator::Push(const ImuSample& imu) {
       for (int i = 1; i < n; ++i) {
         const double u = static_cast<double>(i) / n;
         ImuSample s;
-        s.t_ns = a.t_ns + static_cast<TimeNs>(std::llround(u * static_cast<double>(imu.t_ns - a.t_ns)));
+        s.t_ns =
+            a.t_ns + static_cast<TimeNs>(std::llround(u * static_cast<double>(imu.t_ns - a.t_ns)));
         s.w_B = (1.0 - u) * a.w_B + u * imu.w_B;
         s.a_B = (1.0 - u) * a.a_B + u * imu.a_B;
         if (s.t_ns <= newest_imu_->t_ns) continue;
@@ -279,21 +298,24 @@ void Navigator::Push(const ImuSample& imu) {
 void Navigator::Push(const GpsFix& fix) {
   ++stats_.gps_pushed;
   if (!fix.p_N.allFinite() || !fix.R_p.allFinite()) {
-    Refuse(fix.t_ns, SensorKind::kGps, RefusalCause::kInvalid, "non-finite GPS position or covariance");
+    Refuse(fix.t_ns, SensorKind::kGps, RefusalCause::kInvalid,
+           "non-finite GPS position or covariance");
     return;
   }
   if (fix.v_N && (!fix.v_N->allFinite() || !fix.R_v.allFinite())) {
-    Refuse(fix.t_ns, SensorKind::kGps, RefusalCause::kInvalid, "non-finite GPS velocity or covariance");
+    Refuse(fix.t_ns, SensorKind::kGps, RefusalCause::kInvalid,
+           "non-finite GPS velocity or covariance");
     return;
   }
   if (horizon_ns_ >= 0 && fix.t_ns <= horizon_ns_) {
-    Refuse(fix.t_ns, SensorKind::kGps,
-           RefusalCause::kTooLate, "fix " + Fmt(ToSeconds(newest_imu_->t_ns - fix.t_ns)) +
+    Refuse(fix.t_ns, SensorKind::kGps, RefusalCause::kTooLate,
+           "fix " + Fmt(ToSeconds(newest_imu_->t_ns - fix.t_ns)) +
                " s old, beyond navigator.delay_window_s");
     return;
   }
   if (newest_imu_ && fix.t_ns > newest_imu_->t_ns + AheadTolerance(options_)) {
-    Refuse(fix.t_ns, SensorKind::kGps, RefusalCause::kAhead, "fix time stamp ahead of the IMU by more than the window");
+    Refuse(fix.t_ns, SensorKind::kGps, RefusalCause::kAhead,
+           "fix time stamp ahead of the IMU by more than the window");
     return;
   }
   if (newest_imu_ && fix.t_ns < newest_imu_->t_ns) ++stats_.late_fused;
@@ -308,16 +330,19 @@ void Navigator::Push(const CameraFrame& frame) {
   ++stats_.frames_pushed;
   for (const FeatureObservation& o : frame.features) {
     if (!o.uv.allFinite() || !o.xn.allFinite()) {
-      Refuse(frame.t_ns, SensorKind::kCamera, RefusalCause::kInvalid, "non-finite feature coordinates");
+      Refuse(frame.t_ns, SensorKind::kCamera, RefusalCause::kInvalid,
+             "non-finite feature coordinates");
       return;
     }
   }
   if (horizon_ns_ >= 0 && frame.t_ns <= horizon_ns_) {
-    Refuse(frame.t_ns, SensorKind::kCamera, RefusalCause::kTooLate, "frame older than navigator.delay_window_s");
+    Refuse(frame.t_ns, SensorKind::kCamera, RefusalCause::kTooLate,
+           "frame older than navigator.delay_window_s");
     return;
   }
   if (newest_imu_ && frame.t_ns > newest_imu_->t_ns + AheadTolerance(options_)) {
-    Refuse(frame.t_ns, SensorKind::kCamera, RefusalCause::kAhead, "frame time stamp ahead of the IMU by more than the window");
+    Refuse(frame.t_ns, SensorKind::kCamera, RefusalCause::kAhead,
+           "frame time stamp ahead of the IMU by more than the window");
     return;
   }
   if (newest_imu_ && frame.t_ns < newest_imu_->t_ns) ++stats_.late_fused;
@@ -334,8 +359,8 @@ void Navigator::Flush() {
   // Whatever is left is after the last IMU sample: it cannot be propagated to.
   while (!buffer_.empty()) {
     const Item& it = *buffer_.front();
-    Refuse(it.t_ns, it.rank == 1 ? SensorKind::kGps : SensorKind::kCamera,
-           RefusalCause::kTooLate, "after the last IMU sample");
+    Refuse(it.t_ns, it.rank == 1 ? SensorKind::kGps : SensorKind::kCamera, RefusalCause::kTooLate,
+           "after the last IMU sample");
     buffer_.pop_front();
   }
   if (est_) {
@@ -389,7 +414,8 @@ void Navigator::ProcessImu(const ImuSample& imu) {
 void Navigator::KeepForInitialisation(const ImuSample& imu) {
   init_imu_.push_back(imu);
   const double keep_s = std::max({options_.init.static_s, options_.init.accel_average_s,
-                                  options_.init.gps_window_s}) + 0.5;
+                                  options_.init.gps_window_s}) +
+                        0.5;
   while (!init_imu_.empty() && ToSeconds(imu.t_ns - init_imu_.front().t_ns) > keep_s) {
     init_imu_.pop_front();
   }
@@ -471,8 +497,7 @@ bool Navigator::GpsJumped(const GpsFix& fix) {
   const double sd1 = std::sqrt(u1.dot((a.R_p + b.R_p) * u1)) / dt1;
   const double sd2 = std::sqrt(u2.dot((b.R_p + c.R_p) * u2)) / dt2;
   const double a_max = init_imu_.back().a_B.norm() + est_options_.g_N.norm();
-  const double excess =
-      std::abs(d2.norm() / dt2 - d1.norm() / dt1) - a_max * 0.5 * (dt1 + dt2);
+  const double excess = std::abs(d2.norm() / dt2 - d1.norm() / dt1) - a_max * 0.5 * (dt1 + dt2);
   if (excess <= 0.0) return false;
   const double sd = sd1 + sd2;  // the shared fix b counted in both, conservatively
   return excess * excess > ChiSquareQuantile(p, 1) * sd * sd;
@@ -554,10 +579,10 @@ void Navigator::CheckGpsRefusals(const GpsFix& fix, bool fused, bool accepted, b
   if (last_reinit_ns_ >= 0 &&
       ToSeconds(fix.t_ns - last_reinit_ns_) < options_.gps_reinit_min_interval_s) {
     // Lost again this soon after starting again: not the start, the sensors.
-    SetStatus(NavStatus::kDiverged,
-              "the filter refused " + std::to_string(gps_refused_run_) + " fixes over " +
-                  Fmt(span_s) + " s, " + Fmt(ToSeconds(fix.t_ns - last_reinit_ns_)) +
-                  " s after it was re-initialised");
+    SetStatus(NavStatus::kDiverged, "the filter refused " + std::to_string(gps_refused_run_) +
+                                        " fixes over " + Fmt(span_s) + " s, " +
+                                        Fmt(ToSeconds(fix.t_ns - last_reinit_ns_)) +
+                                        " s after it was re-initialised");
     return;
   }
   // The filter has refused every fix for gps_reinit_after_s while nothing says the GPS is wrong:
@@ -577,12 +602,14 @@ void Navigator::CheckGpsRefusals(const GpsFix& fix, bool fused, bool accepted, b
 void Navigator::ProcessFrame(const CameraFrame& frame) {
   if (zupt_) zupt_->OnFrame(frame);
   if (!est_) {
-    Refuse(frame.t_ns, SensorKind::kCamera, RefusalCause::kNotInitialised, "navigator still initialising");
+    Refuse(frame.t_ns, SensorKind::kCamera, RefusalCause::kNotInitialised,
+           "navigator still initialising");
     return;
   }
   if (!msckf_ && !paper_) {
     if (est_options_.visual.mode != VisualMode::kNone && !camera_) {
-      Refuse(frame.t_ns, SensorKind::kCamera, RefusalCause::kNoCalibration, "camera frames without a calibration");
+      Refuse(frame.t_ns, SensorKind::kCamera, RefusalCause::kNoCalibration,
+             "camera frames without a calibration");
     }
     return;
   }
@@ -628,8 +655,7 @@ void Navigator::Report(const UpdateReport& report) {
   if (sum / n > options_.divergence.nis_ratio) {
     SetStatus(NavStatus::kDiverged,
               "innovations: all " + std::to_string(n) + " updates of the last " +
-                  Fmt(options_.divergence.window_s) + " s rejected, mean NIS/dof " +
-                  Fmt(sum / n));
+                  Fmt(options_.divergence.window_s) + " s rejected, mean NIS/dof " + Fmt(sum / n));
   }
 }
 
@@ -746,7 +772,8 @@ Matrix15d Navigator::InitialCovariance(const Vector3d& f_B, const Matrix3d& R_BN
   Matrix15d P = Matrix15d::Zero();
   const Matrix3d J = -Skew(f_B) / f_B.squaredNorm();
   const Matrix3d P_ba = Matrix3d::Identity() * s0.beta_a_mps2 * s0.beta_a_mps2;
-  const Matrix3d S_w = P_ba + Matrix3d::Identity() * sigma_f * sigma_f + R_BN * S_u * R_BN.transpose();
+  const Matrix3d S_w =
+      P_ba + Matrix3d::Identity() * sigma_f * sigma_f + R_BN * S_u * R_BN.transpose();
   const Vector3d yaw_axis = (R_BN * (-g_N)).normalized();
   P.block<3, 3>(I::kP, I::kP) = P_p;
   P.block<3, 3>(I::kTheta, I::kTheta) =
@@ -805,15 +832,14 @@ void Navigator::GyroBiasInFlight(const Vector3d& v_N, const Vector3d& a_N, const
   const Matrix3d Sv = Skew(v_N) / v2;
   const Matrix3d P_wN = Sv * P_a * Sv.transpose();
   constexpr double kEarthRate = 7.292115e-5;  // rad/s, not modelled by the filter
-  const Vector3d b = mean - R_BN * w_N;  // = mean - w_B
+  const Vector3d b = mean - R_BN * w_N;       // = mean - w_B
   // R_BN is itself uncertain (tilt from the accelerometer with its bias prior, heading σ):
   // δ(R_BN ω_N) = [R_BN ω_N]× δθ, with an isotropic bound on the attitude variance.
   const Vector3d w_B = R_BN * w_N;
   const double g = est_options_.g_N.norm();
   const double att_var = (s0.beta_a_mps2 * s0.beta_a_mps2 + P_a.trace() / 3.0) / (g * g) +
                          std::pow(o.heading_sigma_deg * kDegToRad, 2);
-  const Matrix3d P = R_BN * P_wN * R_BN.transpose() +
-                     att_var * Skew(w_B) * Skew(w_B).transpose() +
+  const Matrix3d P = R_BN * P_wN * R_BN.transpose() + att_var * Skew(w_B) * Skew(w_B).transpose() +
                      Matrix3d::Identity() * (ng * ng / span_s + kEarthRate * kEarthRate);
   const double prior_var = s0.beta_w_rps * s0.beta_w_rps;
   if (b.squaredNorm() / prior_var > ChiSquareQuantile(o.gyro_constant_probability, 3)) return;
@@ -833,8 +859,8 @@ void Navigator::TryInitialise() {
 
   // Mean specific force over the last `avg_s`, rotated into the body frame of the last sample
   // with the gyro (R_B(k+1)B(k) = Exp(-ω dt)), and the mean rate.
-  auto mean_imu = [&](double avg_s, Vector3d* f_B, Vector3d* w_B, Vector3d* f_std,
-                      Vector3d* w_std, double* span_s) {
+  auto mean_imu = [&](double avg_s, Vector3d* f_B, Vector3d* w_B, Vector3d* f_std, Vector3d* w_std,
+                      double* span_s) {
     Matrix3d M = Matrix3d::Identity();
     Vector3d sf = Vector3d::Zero(), sw = Vector3d::Zero();
     Vector3d sf2 = Vector3d::Zero(), sw2 = Vector3d::Zero();
@@ -861,8 +887,6 @@ void Navigator::TryInitialise() {
     *span_s = ToSeconds(t_k - t_first);
     return n;
   };
-
-
 
   // In flight with GPS: quadratic fit p(τ) = p + v τ + ½ a τ² (τ = t − t_last) per axis over the
   // window's fixes (their velocity too, when they carry one).
@@ -920,12 +944,12 @@ void Navigator::TryInitialise() {
       x0.q_BN = Eigen::Quaterniond(R_BN).normalized();
       const Vector3d v_k = v + a * dt_s;
       x0.v_B = R_BN * v_k;
-      x0.p_NB = p + v * dt_s + 0.5 * a * dt_s * dt_s -
-                R_BN.transpose() * est_options_.gps.lever_arm_B;
+      x0.p_NB =
+          p + v * dt_s + 0.5 * a * dt_s * dt_s - R_BN.transpose() * est_options_.gps.lever_arm_B;
       const double sigma_f = na / std::sqrt(std::max(span_s, 1e-3));
       const double perp_var = (P_v(0, 0) + P_v(1, 1) + P_v(2, 2)) / 3.0;
-      const double sigma_yaw = std::sqrt(perp_var / v_h.squaredNorm() +
-                                         std::pow(o.heading_sigma_deg * kDegToRad, 2));
+      const double sigma_yaw =
+          std::sqrt(perp_var / v_h.squaredNorm() + std::pow(o.heading_sigma_deg * kDegToRad, 2));
       Matrix3d P_bw = Matrix3d::Identity() * s0.beta_w_rps * s0.beta_w_rps;
       // The course turned over the window (from the fit's velocity at its two ends): the
       // constant acceleration does not hold, and the alignment over the window's IMU replaces
@@ -936,8 +960,7 @@ void Navigator::TryInitialise() {
       const Vector3d v0 = v - a * span;
       const Vector3d v0_h = v0 - v0.dot(up) * up;
       const double course_turn = std::atan2(up.dot(v0_h.cross(v_h)), v0_h.dot(v_h));
-      if (o.in_flight_alignment &&
-          std::abs(course_turn) >= o.alignment_min_turn_deg * kDegToRad) {
+      if (o.in_flight_alignment && std::abs(course_turn) >= o.alignment_min_turn_deg * kDegToRad) {
         // The fit's attitude is the guess.
         InFlightAlignmentInputs in;
         in.g_N = g_N;
@@ -970,8 +993,7 @@ void Navigator::TryInitialise() {
       if (o.gyro_bias_from_window) {
         GyroBiasInFlight(v, a, P_a, R_BN, &x0.beta_w, &P_bw);
       }
-      const Matrix15d P0 = InitialCovariance(f_B, R_BN, P_a, sigma_f, sigma_yaw, P_p, P_v,
-                                              P_bw);
+      const Matrix15d P0 = InitialCovariance(f_B, R_BN, P_a, sigma_f, sigma_yaw, P_p, P_v, P_bw);
       StartFilter(x0, &P0, InitSource::kGps);
       est_->Propagate(last_imu);  // holds the input of the sample the filter starts at
       return;
@@ -979,11 +1001,12 @@ void Navigator::TryInitialise() {
   }
 
   // Static alignment: the IMU at rest for static_s. Under auto, not while GPS is being
-  // received or expected (ExpectGps): the heading of a vehicle at rest is unknown (no magnetometer yet), and a static
-  // start with a guessed heading meets the first GPS velocities of the take-off with a heading
-  // error far outside its σ (the real fixed-wing log diverged at 94.8 s that way); the GPS + IMU
-  // start above takes over once the ground speed gives the course.
-  if (o.mode == NavInitMode::kStatic || (o.mode == NavInitMode::kAuto && init_gps_.empty() && !gps_expected_)) {
+  // received or expected (ExpectGps): the heading of a vehicle at rest is unknown (no magnetometer
+  // yet), and a static start with a guessed heading meets the first GPS velocities of the take-off
+  // with a heading error far outside its σ (the real fixed-wing log diverged at 94.8 s that way);
+  // the GPS + IMU start above takes over once the ground speed gives the course.
+  if (o.mode == NavInitMode::kStatic ||
+      (o.mode == NavInitMode::kAuto && init_gps_.empty() && !gps_expected_)) {
     Vector3d f_B, w_B, f_std, w_std;
     double span_s = 0.0;
     const int n = mean_imu(o.static_s, &f_B, &w_B, &f_std, &w_std, &span_s);
@@ -1002,7 +1025,9 @@ bool Navigator::StartFromLookAhead(const ImuSample& first) {
   // rotated into the first body frame with the gyro (R_BkBj = Π Exp(ω dt)), gives roll and
   // pitch when it is close to |g| (a vehicle at rest or hovering: not accelerating).
   const NavInitOptions& o = options_.init;
-  if (o.mode == NavInitMode::kGps || !init_gps_.empty() || (o.mode == NavInitMode::kAuto && gps_expected_)) return false;
+  if (o.mode == NavInitMode::kGps || !init_gps_.empty() ||
+      (o.mode == NavInitMode::kAuto && gps_expected_))
+    return false;
   for (const auto& item : buffer_) {
     if (item->rank == 1) return false;  // a fix is coming: the GPS initialisation will do
   }
@@ -1069,10 +1094,9 @@ void Navigator::StartStatic(const ImuSample& at, const Vector3d& f_B, const Vect
   // The noise of the mean specific force: the white noise, or the vibration when larger.
   const double sigma_f = std::max(imu_noise_.accel_noise_density / std::sqrt(span_s),
                                   f_std.maxCoeff() / std::sqrt(static_cast<double>(n)));
-  const Matrix15d P0 = InitialCovariance(f_B, R_BN, Matrix3d::Zero(), sigma_f,
-                                         o.static_yaw_sigma_deg * kDegToRad, P_p,
-                                         Matrix3d::Identity() * sv * sv,
-                                         Matrix3d::Identity() * sigma_bw * sigma_bw);
+  const Matrix15d P0 = InitialCovariance(
+      f_B, R_BN, Matrix3d::Zero(), sigma_f, o.static_yaw_sigma_deg * kDegToRad, P_p,
+      Matrix3d::Identity() * sv * sv, Matrix3d::Identity() * sigma_bw * sigma_bw);
   StartFilter(x0, &P0, InitSource::kStatic);
   est_->Propagate(at);
   // The heading of a static start is a guess (the gauge without GPS): under auto, GPS motion
@@ -1133,15 +1157,16 @@ void Navigator::MaybeZupt(TimeNs t_ns) {
   const int n_w = zupt_->TakeRateMean(&w_mean, &w_var);
   // static_start: the detector is trusted only while the vehicle has not moved since a static
   // initialisation; a start from GPS in flight never fires it.
-  if (o.mode == ZuptMode::kStaticStart && (init_source_ != InitSource::kStatic || zupt_moved_)) return;
+  if (o.mode == ZuptMode::kStaticStart && (init_source_ != InitSource::kStatic || zupt_moved_))
+    return;
   const ZuptDecision d = zupt_->Decide(t_ns);
   if (!d.stationary) {
     if (d.moving) zupt_moved_ = true;
     return;
   }
   const int n = est_->ErrorSize();
-  const LinearMeasurement v = ZeroVelocityMeasurement(est_->state(),
-                                                      est_options_.velocity_error_frame(), n);
+  const LinearMeasurement v =
+      ZeroVelocityMeasurement(est_->state(), est_options_.velocity_error_frame(), n);
   const bool rate = o.angular_rate && n_w > 0;
   const int rows = rate ? 6 : 3;
   Eigen::MatrixXd H(rows, n);

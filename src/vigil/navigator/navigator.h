@@ -35,7 +35,8 @@ namespace vigil {
 /// How the Navigator starts (NavInitOptions::mode).
 enum class NavInitMode { kAuto, kGps, kStatic };
 constexpr std::array<EnumName<NavInitMode>, 3> EnumNames(NavInitMode) {
-  return {{{NavInitMode::kAuto, "auto"}, {NavInitMode::kGps, "gps"}, {NavInitMode::kStatic, "static"}}};
+  return {
+      {{NavInitMode::kAuto, "auto"}, {NavInitMode::kGps, "gps"}, {NavInitMode::kStatic, "static"}}};
 }
 
 class MsckfUpdater;
@@ -68,13 +69,13 @@ const char* ToString(SensorKind kind);  ///< "imu", "gps", "camera"
 
 /// Why a measurement was refused (Refusal::cause); the reason text gives the details.
 enum class RefusalCause {
-  kInvalid,          ///< non-finite or physically out of range
-  kOutOfOrder,       ///< an IMU time stamp that does not increase
-  kTooLate,          ///< older than the delay window, or after the last IMU sample at the end
-  kAhead,            ///< ahead of the IMU by more than the window
-  kImuGap,           ///< an IMU gap too long to integrate (the navigator restarts)
-  kNotInitialised,   ///< a frame before the filter has started
-  kNoCalibration,    ///< camera frames without a camera calibration
+  kInvalid,         ///< non-finite or physically out of range
+  kOutOfOrder,      ///< an IMU time stamp that does not increase
+  kTooLate,         ///< older than the delay window, or after the last IMU sample at the end
+  kAhead,           ///< ahead of the IMU by more than the window
+  kImuGap,          ///< an IMU gap too long to integrate (the navigator restarts)
+  kNotInitialised,  ///< a frame before the filter has started
+  kNoCalibration,   ///< camera frames without a camera calibration
 };
 constexpr std::array<EnumName<RefusalCause>, 7> EnumNames(RefusalCause) {
   return {{{RefusalCause::kInvalid, "invalid"},
@@ -99,7 +100,7 @@ struct NavInitOptions {
   /// auto: GPS + IMU once the ground speed allows a heading, else static alignment when the IMU
   /// is stationary; gps / static: only that one.
   NavInitMode mode = NavInitMode::kAuto;
-  double gps_window_s = 4.0;          ///< fixes fitted for position, velocity, acceleration, s
+  double gps_window_s = 4.0;  ///< fixes fitted for position, velocity, acceleration, s
   /// The GPS + IMU start aligns over the window's IMU (in_flight_alignment.h) instead of taking
   /// the tilt from the fit's constant acceleration when the course turned by at least
   /// alignment_min_turn_deg over the window (a turn); false: the fit alone.
@@ -110,9 +111,9 @@ struct NavInitOptions {
   /// with good GPS velocities qualifies, a hovering one does not.
   double min_ground_speed_mps = 0.5;
   double max_course_sigma_deg = 10.0;
-  double heading_sigma_deg = 2.0;     ///< floor on the heading σ (sideslip, wind crab)
-  double accel_average_s = 0.5;       ///< specific force averaged over this long for roll/pitch
-  double static_s = 1.0;              ///< stationary period for static alignment, s
+  double heading_sigma_deg = 2.0;      ///< floor on the heading σ (sideslip, wind crab)
+  double accel_average_s = 0.5;        ///< specific force averaged over this long for roll/pitch
+  double static_s = 1.0;               ///< stationary period for static alignment, s
   double static_accel_tol_mps2 = 0.3;  ///< max |mean f| − |g| and max std of f while stationary
   double static_gyro_tol_rps = 0.02;   ///< max std of ω while stationary, rad/s
   double static_yaw_sigma_deg = 10.0;  ///< yaw σ after static alignment (the gauge without GPS)
@@ -198,10 +199,13 @@ struct NavigatorOptions {
     v("imu_max_step_s", imu_max_step_s, "IMU gaps integrated in steps of at most this, s");
     v("max_gyro_rps", max_gyro_rps, "angular rate above this is refused, rad/s");
     v("max_accel_mps2", max_accel_mps2, "specific force above this is refused, m/s²");
-    v("gps_timeout_s", gps_timeout_s, "status gps_aided while the last fused fix is this recent, s");
-    v("visual_timeout_s", visual_timeout_s, "status visual_inertial while a visual update is this recent, s");
+    v("gps_timeout_s", gps_timeout_s,
+      "status gps_aided while the last fused fix is this recent, s");
+    v("visual_timeout_s", visual_timeout_s,
+      "status visual_inertial while a visual update is this recent, s");
     v("gps_reinit_after_s", gps_reinit_after_s,
-      "start again from GPS + IMU when the filter's gate refuses every passed fix this long, s; 0 = never");
+      "start again from GPS + IMU when the filter's gate refuses every passed fix this long, s; 0 "
+      "= never");
     v("gps_reinit_min_fixes", gps_reinit_min_fixes, "... and at least this many refused fixes");
     v("gps_reinit_min_interval_s", gps_reinit_min_interval_s,
       "no re-initialisation this soon after one; diverging this soon after one is final, s");
@@ -216,7 +220,7 @@ struct NavigatorOptions {
 struct NavOutput {
   EstimateSample estimate;  ///< predicted to the newest IMU sample
   NavStatus status = NavStatus::kInitialising;
-  TimeNs filter_t_ns = 0;   ///< time of the filter state behind it (the delayed horizon)
+  TimeNs filter_t_ns = 0;  ///< time of the filter state behind it (the delayed horizon)
 };
 
 /// Receives the navigator's outputs, synchronously, from inside Push/Flush. Constant memory:
@@ -254,14 +258,14 @@ class GpsGate {
 struct NavigatorStats {
   std::int64_t imu_pushed = 0, gps_pushed = 0, frames_pushed = 0;
   std::int64_t imu_refused = 0, gps_refused = 0, frames_refused = 0;
-  std::int64_t late_fused = 0;       ///< measurements older than the newest IMU sample, fused
+  std::int64_t late_fused = 0;        ///< measurements older than the newest IMU sample, fused
   std::int64_t imu_gaps_bridged = 0;  ///< gaps integrated in bounded steps
   std::int64_t restarts = 0;          ///< IMU gaps too long: initialised again
   /// In-flight re-initialisations from GPS + IMU: the filter refused the GPS the integrity layer
   /// passed for gps_reinit_after_s.
   std::int64_t gps_reinits = 0;
-  std::int64_t camera_frames = 0;     ///< frames the visual update processed
-  std::int64_t zupt_updates = 0;      ///< zero-velocity updates fused
+  std::int64_t camera_frames = 0;  ///< frames the visual update processed
+  std::int64_t zupt_updates = 0;   ///< zero-velocity updates fused
 };
 
 class Navigator {
@@ -353,8 +357,7 @@ class Navigator {
   void Reinitialised();
   /// Diverged: starts again from GPS + IMU on the fixes the gate passes (gps_reinit_after_s > 0).
   void RecoverFromDivergence(const GpsFix& fix);
-  void CheckGpsRefusals(const GpsFix& fix, bool fused, bool accepted, bool refused,
-                        bool jumped);
+  void CheckGpsRefusals(const GpsFix& fix, bool fused, bool accepted, bool refused, bool jumped);
   /// Whether the GPS track jumped at `fix`: its speed changed from the previous fix interval by
   /// more than the accelerometer allows (at estimator.gps.gate_probability). Remembers `fix`.
   bool GpsJumped(const GpsFix& fix);
@@ -376,15 +379,15 @@ class Navigator {
   std::unique_ptr<ZuptDetector> zupt_;
   TimeNs zupt_armed_start_ns_ = -1;  ///< the start the zero-velocity state below belongs to
   TimeNs zupt_last_ns_ = -1;
-  bool zupt_moved_ = false;          ///< static_start: motion seen since the start
+  bool zupt_moved_ = false;  ///< static_start: motion seen since the start
   std::optional<NominalState> given_x0_;
 
   // Reorder buffer, ordered by (time of validity, IMU < GPS < camera, arrival).
   std::deque<std::unique_ptr<Item>> buffer_;
   std::uint64_t arrivals_ = 0;
-  std::optional<ImuSample> newest_imu_;     ///< last accepted IMU sample (arrival side)
-  TimeNs horizon_ns_ = -1;                  ///< everything up to here has been processed
-  std::deque<ImuSample> pending_imu_;       ///< IMU samples after the horizon (for the output)
+  std::optional<ImuSample> newest_imu_;  ///< last accepted IMU sample (arrival side)
+  TimeNs horizon_ns_ = -1;               ///< everything up to here has been processed
+  std::deque<ImuSample> pending_imu_;    ///< IMU samples after the horizon (for the output)
 
   // Initialisation buffers (bounded by the init windows).
   std::deque<ImuSample> init_imu_;

@@ -286,13 +286,15 @@ TEST(Navigator, GpsInitialisationErrorIsConsistentWithItsCovariance) {
           t.beta_a - sink.x0.beta_a, t.beta_w - sink.x0.beta_w;
       const Matrix15d& P = sink.P0;
       nees_all += e.dot(P.fullPivLu().solve(e));
-      nees_p += e.segment<3>(I::kP).dot(P.block<3, 3>(I::kP, I::kP).inverse() * e.segment<3>(I::kP));
-      nees_v += e.segment<3>(I::kV).dot(P.block<3, 3>(I::kV, I::kV).inverse() * e.segment<3>(I::kV));
+      nees_p +=
+          e.segment<3>(I::kP).dot(P.block<3, 3>(I::kP, I::kP).inverse() * e.segment<3>(I::kP));
+      nees_v +=
+          e.segment<3>(I::kV).dot(P.block<3, 3>(I::kV, I::kV).inverse() * e.segment<3>(I::kV));
       nees_th += e.segment<3>(I::kTheta).dot(P.block<3, 3>(I::kTheta, I::kTheta).inverse() *
-                                              e.segment<3>(I::kTheta));
+                                             e.segment<3>(I::kTheta));
       // The gyro bias from the window's mean rate minus the flight path's rotation.
       nees_bw += e.segment<3>(I::kBetaW).dot(P.block<3, 3>(I::kBetaW, I::kBetaW).inverse() *
-                                              e.segment<3>(I::kBetaW));
+                                             e.segment<3>(I::kBetaW));
       EXPECT_LT((P.block<3, 3>(I::kBetaW, I::kBetaW).trace()), 0.1 * 3 * 0.05 * 0.05)
           << scenario << " seed " << seed << ": gyro bias left at its prior";
     }
@@ -309,8 +311,8 @@ TEST(Navigator, GpsInitialisationErrorIsConsistentWithItsCovariance) {
     EXPECT_LT(nees_v, hi(3)) << scenario;
     EXPECT_LT(nees_th, hi(3)) << scenario;
     RecordProperty(scenario + "_nees15", std::to_string(nees_all));
-    std::printf("%s: initial NEES 15-dof %.2f, p %.2f, v %.2f, θ %.2f, βω %.2f\n",
-                scenario.c_str(), nees_all, nees_p, nees_v, nees_th, nees_bw);
+    std::printf("%s: initial NEES 15-dof %.2f, p %.2f, v %.2f, θ %.2f, βω %.2f\n", scenario.c_str(),
+                nees_all, nees_p, nees_v, nees_th, nees_bw);
   }
 }
 

@@ -5,8 +5,8 @@
 #include <limits>
 
 #include "vigil/core/error.h"
-#include "vigil/core/validate.h"
 #include "vigil/core/stats.h"
+#include "vigil/core/validate.h"
 
 namespace vigil {
 

@@ -13,14 +13,13 @@
 // Memory is bounded by window_s.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <deque>
 #include <optional>
 #include <string>
 #include <utility>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "vigil/core/enum_names.h"
 #include "vigil/core/time.h"
@@ -31,7 +30,9 @@ namespace vigil {
 /// When the zero-velocity update may fire (ZuptOptions::mode).
 enum class ZuptMode { kStaticStart, kAlways, kOff };
 constexpr std::array<EnumName<ZuptMode>, 3> EnumNames(ZuptMode) {
-  return {{{ZuptMode::kStaticStart, "static_start"}, {ZuptMode::kAlways, "always"}, {ZuptMode::kOff, "off"}}};
+  return {{{ZuptMode::kStaticStart, "static_start"},
+           {ZuptMode::kAlways, "always"},
+           {ZuptMode::kOff, "off"}}};
 }
 
 struct ZuptOptions {

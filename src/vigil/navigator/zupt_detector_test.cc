@@ -59,7 +59,8 @@ TEST(Zupt, StationaryImuUpdatesAreConsistent) {
     for (int k = 0; k < 800; ++k) {  // 4 s
       ImuSample s;
       s.t_ns = FromSeconds(k * dt);
-      s.a_B = q_BN * (-g_N) + beta_a + noise.accel_noise_density / std::sqrt(dt) * rng.NormalVector<3>();
+      s.a_B = q_BN * (-g_N) + beta_a +
+              noise.accel_noise_density / std::sqrt(dt) * rng.NormalVector<3>();
       s.w_B = beta_w + noise.gyro_noise_density / std::sqrt(dt) * rng.NormalVector<3>();
       nav.Push(s);
     }
@@ -96,9 +97,10 @@ TEST(Zupt, StationaryImuUpdatesAreConsistent) {
   const double nees = nees_sum / runs;
   const double nees_lo = ChiSquareQuantile(0.005, 6.0 * runs) / runs;
   const double nees_hi = ChiSquareQuantile(0.995, 6.0 * runs) / runs;
-  std::printf("ZUPT NIS/dof %.3f in [%.3f, %.3f] (%d dof); final (v, β_ω) NEES %.2f in "
-              "[%.2f, %.2f] over %d seeds\n",
-              nis, nis_lo, nis_hi, nis_dof, nees, nees_lo, nees_hi, runs);
+  std::printf(
+      "ZUPT NIS/dof %.3f in [%.3f, %.3f] (%d dof); final (v, β_ω) NEES %.2f in "
+      "[%.2f, %.2f] over %d seeds\n",
+      nis, nis_lo, nis_hi, nis_dof, nees, nees_lo, nees_hi, runs);
   std::printf("  marginal NIS/dof: velocity rows %.3f, rate rows %.3f\n", 2.0 * nis_v / nis_dof,
               2.0 * nis_w / nis_dof);
   EXPECT_GT(nis, nis_lo);
@@ -121,7 +123,8 @@ TEST(Zupt, NeverFiresInTheStraightLevelFlight) {
     EXPECT_EQ(rec.metrics.zupt_updates, 0) << ToString(mode);
     EXPECT_GT(rec.metrics.camera_frames, 0) << ToString(mode);
     EXPECT_EQ(rec.metrics.status_final, "ok") << ToString(mode);
-    for (const UpdateReport& u : rec.updates) EXPECT_NE(u.kind, MeasurementKind::kZupt) << ToString(mode);
+    for (const UpdateReport& u : rec.updates)
+      EXPECT_NE(u.kind, MeasurementKind::kZupt) << ToString(mode);
   }
 }
 

@@ -10,9 +10,9 @@
 #include "vigil/estimator/options.h"
 #include "vigil/navigator/navigator.h"
 #include "vigil/pipeline/integrity_options.h"
-#include "vigil/vision_options/image_pipeline_options.h"
 #include "vigil/sensors/dataset_options.h"
 #include "vigil/sim/simulator.h"
+#include "vigil/vision_options/image_pipeline_options.h"
 
 namespace vigil {
 
@@ -23,15 +23,16 @@ constexpr std::array<EnumName<RunInitSource>, 2> EnumNames(RunInitSource) {
 }
 
 struct RunOptions {
-  std::uint64_t seed = 1;              ///< simulator seed (the CLI's --seed overrides it)
-  double estimate_rate_hz = 20.0;      ///< rate of the written estimate trajectory; 0 = every IMU sample
+  std::uint64_t seed = 1;  ///< simulator seed (the CLI's --seed overrides it)
+  double estimate_rate_hz =
+      20.0;  ///< rate of the written estimate trajectory; 0 = every IMU sample
   /// Where the filter starts: "sensors" (GPS + IMU in motion or static alignment,
   /// navigator.init) or "truth" (the true state at the first IMU sample the truth covers: for
   /// evaluation studies only, never needed to navigate).
   RunInitSource init_source = RunInitSource::kSensors;
   bool init_biases_from_truth = false;  ///< init_source truth: start the biases at the truth
-  /// init_source truth: draw the initial position, attitude and velocity error from P0 (seeded by `seed`) instead of
-  /// starting exactly at the truth: what a Monte Carlo consistency check needs.
+  /// init_source truth: draw the initial position, attitude and velocity error from P0 (seeded by
+  /// `seed`) instead of starting exactly at the truth: what a Monte Carlo consistency check needs.
   bool perturb_initial_state = false;
   /// Stop the run this long after its start (the first IMU sample covered by the truth), s;
   /// 0 = run to the end of the IMU data.
@@ -80,7 +81,8 @@ struct Config {
   void Visit(V& v) {
     v("sim", sim, "flight simulator");
     v("estimator", estimator, "navigation filter");
-    v("navigator", navigator, "streaming navigator: late-measurement window, initialisation, divergence");
+    v("navigator", navigator,
+      "streaming navigator: late-measurement window, initialisation, divergence");
     v("run", run, "run and output options");
     v("integrity", integrity, "GPS integrity: spoofing monitor, baseline gate or none");
     v("images", images, "image pipeline: rendered or recorded images through the KLT front end");

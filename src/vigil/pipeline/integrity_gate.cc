@@ -1,12 +1,11 @@
 // GPS gatekeepers around IntegrityMonitor and BaselineGate (see integrity_gate.h).
 #include "vigil/pipeline/integrity_gate.h"
 
+#include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <map>
-
-#include <Eigen/Cholesky>
 
 #include "vigil/core/chi2.h"
 #include "vigil/core/error.h"
@@ -91,7 +90,8 @@ const char* ToString(MonitorHealth health) {
 IntegrityMode ResolveIntegrityMode(const IntegrityRunOptions& options, const EstimatorOptions& eo,
                                    const Dataset& data) {
   if (options.mode != IntegrityMode::kAuto) return options.mode;
-  const bool visual = eo.visual.mode != VisualMode::kNone && !data.frames.empty() && data.camera.has_value();
+  const bool visual =
+      eo.visual.mode != VisualMode::kNone && !data.frames.empty() && data.camera.has_value();
   return visual ? IntegrityMode::kMonitor : IntegrityMode::kNone;
 }
 
@@ -168,8 +168,9 @@ IntegrityGate::IntegrityGate(const IntegrityRunOptions& options, IntegrityMode m
     : options_(options), mode_(mode), data_(data), ramp_index_(options.ramp_fixes) {
   options_.Validate("integrity");
   if (mode_ == IntegrityMode::kAuto) {
-    throw InputError("integrity.mode: the gate needs a resolved mode (monitor, baseline or none), "
-                     "got auto (ResolveIntegrityMode)");
+    throw InputError(
+        "integrity.mode: the gate needs a resolved mode (monitor, baseline or none), "
+        "got auto (ResolveIntegrityMode)");
   }
 }
 
@@ -224,17 +225,16 @@ void IntegrityGate::ClearHealthWindow(std::optional<TimeNs> start_ns) {
 }
 
 void IntegrityGate::UpdateHealth(const Estimator& nav, const IntegrityRecord& r,
-                                 const Innovation& monitor, bool gps_trusted,
-                                 bool nav_consistent) {
+                                 const Innovation& monitor, bool gps_trusted, bool nav_consistent) {
   // Visual liveness first: a monitor that fuses no feature is inertial-only and its verdicts
   // follow its IMU drift.
   // Visual updates come at keyframes (by distance), so a slow flight fuses seldom: blind means
   // no fused update for health_max_blind_s and over health_blind_keyframes keyframes. A blind
   // monitor is re-seeded once; re-seeding it again would only restart its tracks.
-  const bool blind = msckf_ && last_visual_ns_ &&
-                     ToSeconds(r.t_ns - *last_visual_ns_) > options_.health_max_blind_s &&
-                     msckf_->stats().keyframes - keyframes_at_visual_ >=
-                         options_.health_blind_keyframes;
+  const bool blind =
+      msckf_ && last_visual_ns_ &&
+      ToSeconds(r.t_ns - *last_visual_ns_) > options_.health_max_blind_s &&
+      msckf_->stats().keyframes - keyframes_at_visual_ >= options_.health_blind_keyframes;
   if (blind) {
     if (!blind_) {
       Degrade(nav, r.t_ns,
@@ -260,8 +260,7 @@ void IntegrityGate::UpdateHealth(const Estimator& nav, const IntegrityRecord& r,
   // A window judges the monitor only on enough fixes that agree with navigation: one judged on a
   // few (navigation still converging, or GPS disagreeing with it) proves nothing, and the
   // monitor keeps the health it had.
-  const bool conclusive = health_n_ >= options_.health_min_fixes &&
-                          2 * health_n_ >= health_fixes_;
+  const bool conclusive = health_n_ >= options_.health_min_fixes && 2 * health_n_ >= health_fixes_;
   if (conclusive) {
     const double n = static_cast<double>(health_n_);
     const std::optional<Nis> mean = ProjectedNis(health_nu_sum_ / n, health_S_sum_ / n, E_);
@@ -270,8 +269,8 @@ void IntegrityGate::UpdateHealth(const Estimator& nav, const IntegrityRecord& r,
       Degrade(nav, r.t_ns,
               "monitor inconsistent with GPS: mean innovation NIS " +
                   std::to_string(mean->T).substr(0, 7) + " > " +
-                  std::to_string(threshold).substr(0, 6) + " over " +
-                  std::to_string(health_n_) + " fixes");
+                  std::to_string(threshold).substr(0, 6) + " over " + std::to_string(health_n_) +
+                  " fixes");
       return;
     }
     // The mean dilutes a monitor that went wrong late in the window: one that, at the window's
@@ -280,7 +279,8 @@ void IntegrityGate::UpdateHealth(const Estimator& nav, const IntegrityRecord& r,
     if (gps_trusted && nav_consistent && std::isfinite(r.t1) && r.t1 > monitor_->t1_gate()) {
       Degrade(nav, r.t_ns,
               "monitor disagrees with GPS that agrees with navigation at the end of its health "
-              "window: T1 " + std::to_string(r.t1).substr(0, 7));
+              "window: T1 " +
+                  std::to_string(r.t1).substr(0, 7));
       return;
     }
     // Proving an unproven or degraded monitor also needs it to agree with GPS at the window's
@@ -317,8 +317,8 @@ std::optional<IncrementWindow> IntegrityGate::Window(TimeNs t_ns) {
   IncrementWindow w;
   w.t_km_ns = c.t_ns;
   w.p_km_N = AntennaPosition(c.p_NB, c.q_BN, l);
-  const Matrix6d P_cc = PoseBlock(P, o + I::kCloneP, o + I::kCloneTheta, o + I::kCloneP,
-                                  o + I::kCloneTheta);
+  const Matrix6d P_cc =
+      PoseBlock(P, o + I::kCloneP, o + I::kCloneTheta, o + I::kCloneP, o + I::kCloneTheta);
   const Matrix6d P_kc = PoseBlock(P, I::kP, I::kTheta, o + I::kCloneP, o + I::kCloneTheta);
   w.P_km_km = J_km * P_cc * J_km.transpose();
   w.P_k_km = J_k * P_kc * J_km.transpose();
@@ -349,7 +349,8 @@ void IntegrityGate::RecordRejected(const GpsFix& fix, const Innovation& aided,
   rep.nis = kNaN;
   if (aided.nu.allFinite() && aided.S.allFinite()) {
     const Eigen::LDLT<Matrix3d> ldlt(aided.S);
-    if (ldlt.info() == Eigen::Success && ldlt.isPositive()) rep.nis = aided.nu.dot(ldlt.solve(aided.nu));
+    if (ldlt.info() == Eigen::Success && ldlt.isPositive())
+      rep.nis = aided.nu.dot(ldlt.solve(aided.nu));
   }
   rep.gate = kNaN;
   rep.accepted = false;
@@ -367,10 +368,10 @@ void IntegrityGate::CheckJamming(const GpsFix& fix, IntegrityRecord& r) {
   }
   const double ratio = sigma / *sigma_ref_m_;
   if (ratio > options_.jamming_sigma_factor) {
-    const std::string note = "stated sigma " + std::to_string(ratio).substr(0, 5) +
-                             " x the recent";
+    const std::string note = "stated sigma " + std::to_string(ratio).substr(0, 5) + " x the recent";
     r.jamming = !jammed_;
-    r.reason = (jammed_ ? r.reason + "; jamming: " + note : "jamming declared (" + note + "); " + r.reason);
+    r.reason = (jammed_ ? r.reason + "; jamming: " + note
+                        : "jamming declared (" + note + "); " + r.reason);
     jammed_ = true;
     return;
   }
@@ -425,8 +426,8 @@ void IntegrityGate::RestoreIfDragged(Estimator& nav, IntegrityRecord& r) {
   // keyframes are skipped, and the T2 clone leaves the navigation window as it ages.
   nav = *vio_;
   restore_times_.push_back(r.t_ns);
-  r.reason += "; navigation restored from the monitor (drag NIS " + std::to_string(T).substr(0, 6) +
-              ")";
+  r.reason +=
+      "; navigation restored from the monitor (drag NIS " + std::to_string(T).substr(0, 6) + ")";
 }
 
 void IntegrityGate::OnReinitialise(const Estimator& nav) {
@@ -520,8 +521,9 @@ bool IntegrityGate::ShouldFuse(const GpsFix& fix, Estimator& nav) {
       in.window->P_k_km *= lambda;
     }
     const bool window_due = in.window.has_value();
-    const bool settling = after_gap || (t3_settle_from_ns_ && ToSeconds(fix.t_ns - *t3_settle_from_ns_) <
-                                                                options_.t3_settle_s);
+    const bool settling =
+        after_gap ||
+        (t3_settle_from_ns_ && ToSeconds(fix.t_ns - *t3_settle_from_ns_) < options_.t3_settle_s);
     const bool gps_trusted = monitor_->state() != IntegrityState::kRejected;
     r = monitor_->Check(fix, in, settling ? std::nullopt : std::optional<Innovation>(aided));
     if (!IsInvalid(r)) {
@@ -563,8 +565,8 @@ bool IntegrityGate::ShouldFuse(const GpsFix& fix, Estimator& nav) {
         r.reason = std::string("monitor ") + ToString(health_) +
                    (health_note_.empty() ? "" : " (" + health_note_ + ")") +
                    ": to the navigation filter's gate" +
-                   (nav_consistent ? "" : " (outside the T1 gate)") + " [monitor said: " +
-                   r.reason + "]";
+                   (nav_consistent ? "" : " (outside the T1 gate)") +
+                   " [monitor said: " + r.reason + "]";
         nav_consistent_since_ns_.reset();
       } else if (monitor_->state() == IntegrityState::kRejected &&
                  r.event != IntegrityEvent::kSpoofing) {
@@ -578,8 +580,9 @@ bool IntegrityGate::ShouldFuse(const GpsFix& fix, Estimator& nav) {
         if (nav_consistent_since_ns_ &&
             ToSeconds(fix.t_ns - *nav_consistent_since_ns_) >= options_.readmit_window_s) {
           const double streak_s = ToSeconds(fix.t_ns - *nav_consistent_since_ns_);
-          Degrade(nav, fix.t_ns, "disagreed with GPS and navigation for " +
-                                     std::to_string(streak_s).substr(0, 5) + " s");
+          Degrade(nav, fix.t_ns,
+                  "disagreed with GPS and navigation for " + std::to_string(streak_s).substr(0, 5) +
+                      " s");
           nav_consistent_since_ns_.reset();
           r.event = IntegrityEvent::kReadmitted;
           r.fuse = true;
@@ -593,8 +596,7 @@ bool IntegrityGate::ShouldFuse(const GpsFix& fix, Estimator& nav) {
       CheckJamming(fix, r);
       if (!r.fuse || r.state != IntegrityState::kTrusted) passed_since_seed_ = false;
       if (window_due || !clone_t_ns_) {
-        const bool warmup =
-            ToSeconds(fix.t_ns - seed_times_.front()) < options_.reseed_warmup_s;
+        const bool warmup = ToSeconds(fix.t_ns - seed_times_.front()) < options_.reseed_warmup_s;
         const bool due = ToSeconds(fix.t_ns - *last_seed_ns_) >= options_.reseed_period_s;
         // Not while the navigation filter is still converging onto re-admitted GPS (a fix after
         // a gap starts the R_g ramp below): the monitor would inherit its drift as if it were

@@ -27,7 +27,7 @@ namespace vigil {
 /// "auto" becomes "monitor" when eo.visual.mode is not "none" and the data has camera frames with
 /// a calibration, else "none"; the other modes are returned unchanged.
 IntegrityMode ResolveIntegrityMode(const IntegrityRunOptions& options, const EstimatorOptions& eo,
-                                 const Dataset& data);
+                                   const Dataset& data);
 
 /// The gatekeeper of config.integrity for `data` (never null: mode "none" gives a gate that fuses
 /// every fix and only computes the integrity metrics). In mode "baseline" it also switches the
@@ -117,10 +117,10 @@ class IntegrityGate : public GpsGatekeeper {
   std::optional<BaselineGate> baseline_;
   Eigen::MatrixXd E_;  ///< tested subspace (horizontal)
 
-  std::optional<Estimator> vio_;         ///< the VIO-only monitor filter
-  std::optional<MsckfUpdater> msckf_;    ///< its visual update
+  std::optional<Estimator> vio_;       ///< the VIO-only monitor filter
+  std::optional<MsckfUpdater> msckf_;  ///< its visual update
   std::optional<Camera> camera_;
-  std::optional<TimeNs> clone_t_ns_;     ///< time of the T2 position clone (the last clone)
+  std::optional<TimeNs> clone_t_ns_;  ///< time of the T2 position clone (the last clone)
   std::optional<TimeNs> last_seed_ns_;
   bool passed_since_seed_ = true;
   std::vector<TimeNs> seed_times_;
@@ -128,32 +128,32 @@ class IntegrityGate : public GpsGatekeeper {
   std::deque<Innovation> fused_innovations_;  ///< navigation's last fused (restore evidence)
 
   std::optional<TimeNs> last_fused_ns_;
-  double nav_inflation_ = 1.0;            ///< λ applied to the navigation filter in this gap
+  double nav_inflation_ = 1.0;               ///< λ applied to the navigation filter in this gap
   std::optional<TimeNs> t3_settle_from_ns_;  ///< first fix, or first fused after a gap: T3 held
-  int ramp_index_ = 0;                   ///< fixes fused since the ramp started
-  std::optional<double> sigma_ref_m_;    ///< stated horizontal σ of recent trusted fixes
+  int ramp_index_ = 0;                       ///< fixes fused since the ramp started
+  std::optional<double> sigma_ref_m_;        ///< stated horizontal σ of recent trusted fixes
   bool jammed_ = false;
 
   MonitorHealth health_ = MonitorHealth::kUnproven;
-  std::string health_note_;                  ///< why the monitor is not healthy
-  std::optional<TimeNs> health_start_ns_;    ///< start of the current health window
+  std::string health_note_;                                  ///< why the monitor is not healthy
+  std::optional<TimeNs> health_start_ns_;                    ///< start of the current health window
   Eigen::Vector3d health_nu_sum_ = Eigen::Vector3d::Zero();  ///< Σ ν over the window's fixes
   Eigen::Matrix3d health_S_sum_ = Eigen::Matrix3d::Zero();   ///< Σ S over the same fixes
-  int health_n_ = 0;                         ///< fixes in ν̄ (agreeing with navigation)
-  int health_fixes_ = 0;                     ///< valid fixes in the window
-  std::optional<TimeNs> last_visual_ns_;     ///< last frame at which the monitor fused features
-  long visual_fused_ = 0;                    ///< features + landmark observations fused so far
-  int keyframes_at_visual_ = 0;              ///< monitor keyframes at the last fused update
-  bool blind_ = false;                       ///< degraded for want of visual updates
+  int health_n_ = 0;                      ///< fixes in ν̄ (agreeing with navigation)
+  int health_fixes_ = 0;                  ///< valid fixes in the window
+  std::optional<TimeNs> last_visual_ns_;  ///< last frame at which the monitor fused features
+  long visual_fused_ = 0;                 ///< features + landmark observations fused so far
+  int keyframes_at_visual_ = 0;           ///< monitor keyframes at the last fused update
+  bool blind_ = false;                    ///< degraded for want of visual updates
   std::optional<TimeNs> nav_consistent_since_ns_;  ///< rejected: start of the agreement streak
-  std::optional<TimeNs> last_fix_ns_;        ///< last valid fix (time accounting)
-  bool previous_t1_passed_ = false;          ///< the last valid fix passed the T1 gate
-  long frame_count_ = 0;                     ///< frames seen (monitor_frame_stride)
+  std::optional<TimeNs> last_fix_ns_;              ///< last valid fix (time accounting)
+  bool previous_t1_passed_ = false;                ///< the last valid fix passed the T1 gate
+  long frame_count_ = 0;                           ///< frames seen (monitor_frame_stride)
   double monitor_degraded_s_ = 0.0;
   std::vector<TimeNs> degraded_times_;
 
   std::vector<IntegrityRecord> records_;
-  std::vector<UpdateReport> reports_;    ///< fused here or rejected, merged in Finish
+  std::vector<UpdateReport> reports_;  ///< fused here or rejected, merged in Finish
 };
 
 }  // namespace vigil

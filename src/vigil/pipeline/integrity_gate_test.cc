@@ -4,8 +4,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <functional>
 #include <cstdlib>
+#include <functional>
 #include <limits>
 #include <memory>
 
@@ -129,8 +129,8 @@ TEST(IntegrityGate, Jump50mIsDetectedWithinOneSecondAndNeverFused) {
   for (std::size_t i = 0; i < data.gps.size(); ++i) {
     if (!data.gps_attacked[i]) continue;
     ++attacked;
-    EXPECT_FALSE(AcceptedGpsAt(r, data.gps[i].t_ns)) << "attacked fix fused at t = "
-                                                     << ToSeconds(data.gps[i].t_ns) << " s";
+    EXPECT_FALSE(AcceptedGpsAt(r, data.gps[i].t_ns))
+        << "attacked fix fused at t = " << ToSeconds(data.gps[i].t_ns) << " s";
   }
   EXPECT_GT(attacked, 100);
   EXPECT_EQ(r.integrity.size(), data.gps.size());

@@ -80,10 +80,10 @@ struct IntegrityRunOptions {
   /// monitor's error is a slowly varying process, so its T1s are serially correlated and
   /// Σ T1 is far wider than χ²_{m n} (docs/statistics.md "Monitor health"); Cov ν̄ lies between
   /// S̄/n (independent) and S̄ (fully correlated), so the test holds its α whatever the
-  /// correlation and catches what matters: a monitor whose error is many of its σ. A degraded monitor, and one
-  /// seeded since its last passed window (unproven), cannot declare spoofing or refuse a fix: the
-  /// navigation filter's own per-fix χ² gate decides alone, as with mode none. A degraded
-  /// monitor is re-seeded from the navigation filter at once.
+  /// correlation and catches what matters: a monitor whose error is many of its σ. A degraded
+  /// monitor, and one seeded since its last passed window (unproven), cannot declare spoofing or
+  /// refuse a fix: the navigation filter's own per-fix χ² gate decides alone, as with mode none. A
+  /// degraded monitor is re-seeded from the navigation filter at once.
   double health_window_s = 10.0;
   double health_alpha = 1e-4;
   /// A health window is conclusive only with at least this many fixes that agree with the
@@ -96,8 +96,8 @@ struct IntegrityRunOptions {
   /// path: 6 of 16 false alarms came 3-9 s after proving at T1 4.4-13.3.
   double health_prove_probability = 0.9;
   /// The monitor is degraded when its visual update has fused nothing for this long and over
-  /// health_blind_keyframes keyframes or more (camera cut, frames it cannot match, a state so wrong that every feature
-  /// fails its gate), s.
+  /// health_blind_keyframes keyframes or more (camera cut, frames it cannot match, a state so wrong
+  /// that every feature fails its gate), s.
   double health_max_blind_s = 3.0;
   int health_blind_keyframes = 6;
   /// While GPS is rejected: fixes consistent with the navigation filter (aided NIS within the T1

@@ -15,8 +15,8 @@
 namespace vigil {
 
 struct McCase {
-  std::string name;   ///< e.g. "straight_level / inertial"
-  std::string mode;   ///< the estimator mode shown in tables
+  std::string name;  ///< e.g. "straight_level / inertial"
+  std::string mode;  ///< the estimator mode shown in tables
   Config config;
   std::vector<PoseSample> file_poses;  ///< for from_file
 };
@@ -33,7 +33,7 @@ struct McCaseResult {
   double mean_e2d_final_m = 0.0;
   double mean_nees_pos_after_loss = 0.0;  ///< mean over runs of the time-averaged NEES after loss
   double mean_nees_att_after_loss = 0.0;
-  double mean_frame_ms = 0.0;             ///< visual update, mean over runs
+  double mean_frame_ms = 0.0;  ///< visual update, mean over runs
   double mean_frame_ms_p99 = 0.0;
 };
 

@@ -77,9 +77,9 @@ double GpsLossTime(const Dataset& data) {
   const TimeNs t_end = data.imu.back().t_ns;
   const TimeNs t_last = data.gps.back().t_ns;
   // Fixes that last to within two typical intervals of the end: GPS was never lost.
-  const TimeNs interval =
-      data.gps.size() > 1 ? (t_last - data.gps.front().t_ns) / static_cast<TimeNs>(data.gps.size() - 1)
-                          : kNsPerSecond;
+  const TimeNs interval = data.gps.size() > 1 ? (t_last - data.gps.front().t_ns) /
+                                                    static_cast<TimeNs>(data.gps.size() - 1)
+                                              : kNsPerSecond;
   if (t_end - t_last <= 2 * interval) return std::numeric_limits<double>::quiet_NaN();
   return ToSeconds(t_last - t0);
 }

@@ -9,13 +9,10 @@ namespace {
 std::vector<std::string> CitySets(double duration_s, double gps_until_s) {
   return {"sim.trajectory.heading_deg=315",
           "sim.trajectory.duration_s=" + std::to_string(duration_s),
-          "sim.imu.initial_beta_a=[0, 0, 0]",
-          "sim.imu.initial_beta_w=[0, 0, 0]",
+          "sim.imu.initial_beta_a=[0, 0, 0]", "sim.imu.initial_beta_w=[0, 0, 0]",
           "sim.gps.available_until_s=" + std::to_string(gps_until_s),
           // No GPS to start from in flight: the paper's image run starts at the true state.
-          "run.init_source=truth",
-          "images.source=render",
-          "images.render.world=city",
+          "run.init_source=truth", "images.source=render", "images.render.world=city",
           // Buildings of 5-40 m seen from 150 m are far from one plane: the front end's
           // preference for a homography (meant for flat ground) would reject every track on
           // a roof as an outlier (two thirds of the tracks; drift 1.15 % instead of 0.36 %).

@@ -11,9 +11,9 @@
 namespace vigil {
 
 struct ScenarioPreset {
-  std::string name;                 ///< what --scenario accepts, e.g. "city_images"
-  std::string base_scenario;        ///< the simulator scenario it flies (SimOptions::scenario)
-  std::vector<std::string> sets;    ///< "key=value" assignments, as for --set
+  std::string name;               ///< what --scenario accepts, e.g. "city_images"
+  std::string base_scenario;      ///< the simulator scenario it flies (SimOptions::scenario)
+  std::vector<std::string> sets;  ///< "key=value" assignments, as for --set
   std::string description;
 };
 

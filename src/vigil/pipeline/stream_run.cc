@@ -79,7 +79,8 @@ class Thinner : public NavigatorSink {
   using EstimateFn = std::function<void(const EstimateSample&)>;
   using UpdateFn = std::function<void(const UpdateReport&)>;
   Thinner(TimeNs out_dt_ns, EstimateFn on_estimate, UpdateFn on_update)
-      : out_dt_ns_(out_dt_ns), on_estimate_(std::move(on_estimate)),
+      : out_dt_ns_(out_dt_ns),
+        on_estimate_(std::move(on_estimate)),
         on_update_(std::move(on_update)) {}
 
   void OnEstimate(const NavOutput& out) override {
@@ -106,8 +107,8 @@ class Thinner : public NavigatorSink {
     if (r.sensor == SensorKind::kCamera && r.cause == RefusalCause::kNotInitialised) return;
     UpdateReport rep;
     rep.t_ns = r.t_ns;
-    rep.kind = r.sensor == SensorKind::kGps ? MeasurementKind::kGpsPosition
-                                             : MeasurementKind::kCamera;
+    rep.kind =
+        r.sensor == SensorKind::kGps ? MeasurementKind::kGpsPosition : MeasurementKind::kCamera;
     rep.nis = kNaN;
     rep.dof = r.sensor == SensorKind::kGps ? 3 : 0;
     rep.accepted = false;
@@ -183,8 +184,8 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
   out.g_N = info.g_N;
   EstimatorOptions eo = config.estimator;
   eo.g_N = info.g_N;  // the world frame is the data's
-  const ImuNoise noise = (eo.imu_noise_from_dataset && info.imu_noise) ? *info.imu_noise
-                                                                       : eo.imu_noise;
+  const ImuNoise noise =
+      (eo.imu_noise_from_dataset && info.imu_noise) ? *info.imu_noise : eo.imu_noise;
   const bool use_camera = eo.visual.mode != VisualMode::kNone && info.has_frames;
   if (use_camera && !info.camera) {
     throw InputError("dataset '" + info.name + "': camera frames without a calibration");
@@ -270,9 +271,9 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
   }
   if (!imu0) {
     throw InputError("dataset '" + info.name +
-                     (imu_count < 2 ? "': needs at least two IMU samples, has " +
-                                          std::to_string(imu_count)
-                                    : "': ground truth and IMU do not overlap in time"));
+                     (imu_count < 2
+                          ? "': needs at least two IMU samples, has " + std::to_string(imu_count)
+                          : "': ground truth and IMU do not overlap in time"));
   }
   const TimeNs t0_ns = imu0->t_ns;
   metrics.emplace(info.g_N, *t_data_start, t0_ns);
@@ -323,7 +324,7 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
   // for (run.gps_outages) reaches neither the gate nor the filter: it is the reference the outage
   // metrics are measured against.
   std::deque<GpsFix> in_flight;  // fixes on their way (the receiver's latency)
-  auto release_fixes = [&]() {  // the fixes that have arrived by the last IMU sample
+  auto release_fixes = [&]() {   // the fixes that have arrived by the last IMU sample
     while (!in_flight.empty() && in_flight.front().t_ns + gps_latency_ns <= *t_last_imu) {
       nav.Push(in_flight.front());
       in_flight.pop_front();

@@ -37,10 +37,10 @@ struct StreamRunResult {
   std::string name;
   Eigen::Vector3d g_N = Eigen::Vector3d(0.0, 0.0, 9.81);
   Metrics metrics;
-  std::vector<IntegrityRecord> integrity;   ///< one per GPS fix the gate saw
-  std::vector<UpdateReport> gate_updates;   ///< reports of fixes the gate fused or refused itself
-  OutageMetrics outage;                     ///< run.gps_outages: errors against masked fixes
-  std::size_t estimates = 0;                ///< estimates given to the sink
+  std::vector<IntegrityRecord> integrity;  ///< one per GPS fix the gate saw
+  std::vector<UpdateReport> gate_updates;  ///< reports of fixes the gate fused or refused itself
+  OutageMetrics outage;                    ///< run.gps_outages: errors against masked fixes
+  std::size_t estimates = 0;               ///< estimates given to the sink
   std::size_t peak_held = 0;  ///< most samples held at once by the loop and its accumulators
 };
 

@@ -111,8 +111,8 @@ TEST(SimulationStream, IsSimulateSampleForSample) {
   c.sim.gps.attack.start_s = 5.0;
   const Dataset data = Simulate(c.sim, 101);
   // The batch camera simulator on the simulated truth gives the stream's frames.
-  const std::vector<CameraFrame> frames = SimulateCameraFrames(
-      data.truth, 10, c.sim.camera_sim, [] {
+  const std::vector<CameraFrame> frames =
+      SimulateCameraFrames(data.truth, 10, c.sim.camera_sim, [] {
         Rng root(101);
         for (int k = 0; k < 4; ++k) root.Fork();
         return root.NextSeed();
@@ -147,7 +147,9 @@ TEST(SimulationStream, IsSimulateSampleForSample) {
   EXPECT_EQ(replayed, 50);  // 5 s to 15 s at 5 Hz
 }
 
-TEST(RunStream, EqualsRunFilterWithoutIntegrityGate) { ExpectSameRun(ShortFlight(IntegrityMode::kNone), 101); }
+TEST(RunStream, EqualsRunFilterWithoutIntegrityGate) {
+  ExpectSameRun(ShortFlight(IntegrityMode::kNone), 101);
+}
 
 TEST(RunStream, EqualsRunFilterWithTheMonitor) {
   // Re-admitted fixes fused by the gate come at the end: the NIS mean sums them in another order.
@@ -182,8 +184,10 @@ TEST(RunStream, HoldsABoundedNumberOfSamplesOverALongFlight) {
   Config c = ShortFlight(IntegrityMode::kNone);
   c.sim.trajectory.duration_s = 600.0;
   c.sim.gps.available_until_s = 30.0;
-  c.estimator.visual.mode = VisualMode::kNone;  // the container sizes, not the visual update, are tested
-  c.run.init_source = RunInitSource::kTruth;  // an estimate at every 50 ms from the first sample: counted
+  c.estimator.visual.mode =
+      VisualMode::kNone;  // the container sizes, not the visual update, are tested
+  c.run.init_source =
+      RunInitSource::kTruth;  // an estimate at every 50 ms from the first sample: counted
   SimulationStream stream(c.sim, 105);
   Count sink;
   const StreamRunResult r = RunStream(stream, c, sink);

@@ -42,9 +42,8 @@ BodyPose InterpolatePose(const std::vector<TruthSample>& truth, TimeNs t_ns) {
   };
   if (t_ns <= truth.front().t_ns) return pose_of(truth.front());
   if (t_ns >= truth.back().t_ns) return pose_of(truth.back());
-  const auto after = std::upper_bound(
-      truth.begin(), truth.end(), t_ns,
-      [](TimeNs t, const TruthSample& s) { return t < s.t_ns; });
+  const auto after = std::upper_bound(truth.begin(), truth.end(), t_ns,
+                                      [](TimeNs t, const TruthSample& s) { return t < s.t_ns; });
   const TruthSample& b = *after;
   const TruthSample& a = *(after - 1);
   const double s = static_cast<double>(t_ns - a.t_ns) / static_cast<double>(b.t_ns - a.t_ns);

@@ -6,10 +6,9 @@
 
 #include <cstddef>
 #include <functional>
+#include <opencv2/core.hpp>
 #include <string>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 #include "vigil/render/renderer.h"
 #include "vigil/sensors/types.h"
@@ -19,8 +18,7 @@ namespace vigil {
 /// Indices of the truth samples nearest to the camera ticks t_0 + j / rate_hz, for every tick
 /// within [t_0, t_last] (t_0 = the first sample's time). Requires strictly increasing truth;
 /// throws InputError when truth is empty or rate_hz is not positive.
-std::vector<std::size_t> CameraSampleIndices(const std::vector<TruthSample>& truth,
-                                             double rate_hz);
+std::vector<std::size_t> CameraSampleIndices(const std::vector<TruthSample>& truth, double rate_hz);
 
 /// The body pose at t_ns: positions interpolated linearly, attitudes by slerp between the
 /// bracketing truth samples; clamped to the first / last sample outside the truth's span.

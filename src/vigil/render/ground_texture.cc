@@ -4,15 +4,14 @@
 #include <cmath>
 #include <filesystem>
 #include <numbers>
-
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "vigil/core/error.h"
 #include "vigil/core/random.h"
+#include "vigil/core/units.h"
 #include "vigil/core/validate.h"
 #include "vigil/render/noise.h"
-#include "vigil/core/units.h"
 
 namespace vigil {
 namespace {
@@ -259,7 +258,8 @@ cv::Mat ProceduralTexture(int size_px, double m_per_px, std::uint64_t seed) {
   ValueNoise2 grain(seed ^ 0x9a41'0000'0000'0002ULL, 1.5, 1, 0.5);
   for (int r = 0; r < n; ++r) {
     float* row = t.ptr<float>(r);
-    for (int c = 0; c < n; ++c) row[c] = std::clamp(row[c] + 8.0f * static_cast<float>(grain(c, r)), 0.0f, 255.0f);
+    for (int c = 0; c < n; ++c)
+      row[c] = std::clamp(row[c] + 8.0f * static_cast<float>(grain(c, r)), 0.0f, 255.0f);
   }
   return t;
 }
@@ -271,7 +271,8 @@ std::shared_ptr<const GroundTexture> LoadGroundTexture(const GroundTextureOption
   const std::string usgs = (dir / kUsgsTextureFile).string();
   TextureSource choice = options.texture;
   if (choice == TextureSource::kAuto) {
-    choice = std::filesystem::is_regular_file(pix4d) ? TextureSource::kPix4d : TextureSource::kProcedural;
+    choice = std::filesystem::is_regular_file(pix4d) ? TextureSource::kPix4d
+                                                     : TextureSource::kProcedural;
   }
   if (choice == TextureSource::kPix4d) {
     return std::make_shared<GroundTexture>(ReadOrthophotoGrey(pix4d), kPix4dMetresPerPixel,
@@ -284,8 +285,7 @@ std::shared_ptr<const GroundTexture> LoadGroundTexture(const GroundTextureOption
   return std::make_shared<GroundTexture>(
       ProceduralTexture(options.procedural_size_px, options.procedural_m_per_px,
                         options.procedural_seed),
-      options.procedural_m_per_px,
-      "procedural: seed " + std::to_string(options.procedural_seed));
+      options.procedural_m_per_px, "procedural: seed " + std::to_string(options.procedural_seed));
 }
 
 }  // namespace vigil

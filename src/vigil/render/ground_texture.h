@@ -7,10 +7,9 @@
 
 #include <cstdint>
 #include <memory>
+#include <opencv2/core.hpp>
 #include <string>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 #include "vigil/vision_options/render_options.h"
 
@@ -52,8 +51,8 @@ class GroundTexture {
   float SampleLevel(int level, float u, float v) const;
 
   struct Level {
-    cv::Mat texels;  ///< CV_32F, texels of m_per_px·2^k at level k
-    float period_u = 0.0f, period_v = 0.0f;          ///< mirror periods, texels (2·cols, 2·rows)
+    cv::Mat texels;                          ///< CV_32F, texels of m_per_px·2^k at level k
+    float period_u = 0.0f, period_v = 0.0f;  ///< mirror periods, texels (2·cols, 2·rows)
     float inv_period_u = 0.0f, inv_period_v = 0.0f;
     float scale = 1.0f;  ///< 2^-k: level-0 texels per level-k texel, inverted
   };

@@ -3,7 +3,6 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -52,20 +51,20 @@ TEST(GroundTexture, MirrorTilingIsContinuousAndMirroredAcrossTileEdges) {
   for (const double footprint : {0.0, 2.0 * m, 5.0 * m, 12.0 * m}) {
     for (const double x : {-3.1, 0.0, 7.77}) {
       // Continuity: the value just across the edge equals the value just before it.
-      EXPECT_NEAR(tex.Sample(x, east_edge - 1e-4, footprint), tex.Sample(x, east_edge + 1e-4, footprint),
-                  0.05)
+      EXPECT_NEAR(tex.Sample(x, east_edge - 1e-4, footprint),
+                  tex.Sample(x, east_edge + 1e-4, footprint), 0.05)
           << "footprint " << footprint;
       // Mirror symmetry about the edge, and the period of two tiles.
       for (const double a : {0.1, 0.37, 1.9, 6.0}) {
-        EXPECT_NEAR(tex.Sample(x, east_edge - a, footprint), tex.Sample(x, east_edge + a, footprint),
-                    1e-3);
-        EXPECT_NEAR(tex.Sample(south_edge - a, x, footprint), tex.Sample(south_edge + a, x, footprint),
-                    1e-3);
+        EXPECT_NEAR(tex.Sample(x, east_edge - a, footprint),
+                    tex.Sample(x, east_edge + a, footprint), 1e-3);
+        EXPECT_NEAR(tex.Sample(south_edge - a, x, footprint),
+                    tex.Sample(south_edge + a, x, footprint), 1e-3);
       }
-      EXPECT_NEAR(tex.Sample(x, 1.3, footprint), tex.Sample(x, 1.3 + 2.0 * tex.width() * m, footprint),
-                  1e-2);
-      EXPECT_NEAR(tex.Sample(1.3, x, footprint), tex.Sample(1.3 - 6.0 * tex.height() * m, x, footprint),
-                  1e-2);
+      EXPECT_NEAR(tex.Sample(x, 1.3, footprint),
+                  tex.Sample(x, 1.3 + 2.0 * tex.width() * m, footprint), 1e-2);
+      EXPECT_NEAR(tex.Sample(1.3, x, footprint),
+                  tex.Sample(1.3 - 6.0 * tex.height() * m, x, footprint), 1e-2);
     }
   }
 }
@@ -83,7 +82,8 @@ TEST(GroundTexture, LargeFootprintAveragesTexelScaleDetailAway) {
   for (int k = 0; k < 50; ++k) {
     const double x = -20.0 + 0.37 * k;  // on texel centres (±0.5 + integer)
     const double y = 0.5 + std::round(0.8 * k);
-    max_dev_point = std::max(max_dev_point, std::abs(tex.Sample(std::round(x) + 0.5, y, 0.0) - 127.5));
+    max_dev_point =
+        std::max(max_dev_point, std::abs(tex.Sample(std::round(x) + 0.5, y, 0.0) - 127.5));
     max_dev_filtered = std::max(max_dev_filtered, std::abs(tex.Sample(x, y + 0.3, 4.0) - 127.5));
   }
   EXPECT_NEAR(max_dev_point, 127.5, 1e-3);
@@ -100,10 +100,10 @@ TEST(GroundTexture, LargestValidRectangleFindsTheInterior) {
   ASSERT_GT(r.area(), 0);
   EXPECT_EQ(cv::countNonZero(mask(r)), r.area()) << "rectangle contains invalid pixels";
   // No row or column next to it can be added without including an invalid pixel.
-  for (const cv::Rect& grown : {cv::Rect(r.x - 1, r.y, r.width + 1, r.height),
-                                cv::Rect(r.x, r.y - 1, r.width, r.height + 1),
-                                cv::Rect(r.x, r.y, r.width + 1, r.height),
-                                cv::Rect(r.x, r.y, r.width, r.height + 1)}) {
+  for (const cv::Rect& grown :
+       {cv::Rect(r.x - 1, r.y, r.width + 1, r.height),
+        cv::Rect(r.x, r.y - 1, r.width, r.height + 1), cv::Rect(r.x, r.y, r.width + 1, r.height),
+        cv::Rect(r.x, r.y, r.width, r.height + 1)}) {
     const cv::Rect inside = grown & cv::Rect(0, 0, mask.cols, mask.rows);
     if (inside == grown) {
       EXPECT_LT(cv::countNonZero(mask(grown)), grown.area());
@@ -139,7 +139,8 @@ TEST(GroundTexture, ReadsThePix4dOrthophotoWithoutItsNoDataBorder) {
   EXPECT_EQ(grey.type(), CV_8UC1);
   // No black no-data pixels (RGBA 0, 0, 0, 0) left.
   EXPECT_EQ(cv::countNonZero(grey), grey.rows * grey.cols);
-  const auto tex = LoadGroundTexture(GroundTextureOptions{TextureSource::kPix4d, SharedData("textures")});
+  const auto tex =
+      LoadGroundTexture(GroundTextureOptions{TextureSource::kPix4d, SharedData("textures")});
   EXPECT_DOUBLE_EQ(tex->m_per_px(), 0.35);
   EXPECT_TRUE(Contains(tex->source(), "pix4d"));
 }

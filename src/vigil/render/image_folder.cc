@@ -1,9 +1,7 @@
 #include "vigil/render/image_folder.h"
 
-#include <fmt/format.h>
-
 #include <filesystem>
-
+#include <fmt/format.h>
 #include <opencv2/imgcodecs.hpp>
 
 #include "vigil/core/error.h"

@@ -7,11 +7,10 @@
 
 #include <cstddef>
 #include <fstream>
+#include <opencv2/core.hpp>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 #include "vigil/core/time.h"
 #include "vigil/io/camera_yaml.h"

@@ -3,7 +3,6 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
-
 #include <opencv2/imgcodecs.hpp>
 
 #include "vigil/core/random.h"
@@ -60,16 +59,15 @@ void ExpectSameCalibration(const CameraOptions& a, const CameraOptions& b) {
   EXPECT_EQ(a.k4, b.k4);
   EXPECT_EQ(a.p1, b.p1);
   EXPECT_EQ(a.p2, b.p2);
-  EXPECT_LT((a.phi_CB - b.phi_CB).norm(), 1e-12) << a.phi_CB.transpose() << " vs "
-                                                 << b.phi_CB.transpose();
+  EXPECT_LT((a.phi_CB - b.phi_CB).norm(), 1e-12)
+      << a.phi_CB.transpose() << " vs " << b.phi_CB.transpose();
   EXPECT_EQ(a.p_BC, b.p_BC);
 }
 
 TEST(ImageFolder, WriteThenReadRoundTrips) {
   const std::string dir = FreshDir("roundtrip") + "/mav0/cam0";
   const CameraOptions camera = Calibration();
-  const std::vector<TimeNs> times = {1403715273262142976, 1403715273312143104,
-                                     1403715273362142977};
+  const std::vector<TimeNs> times = {1403715273262142976, 1403715273312143104, 1403715273362142977};
   std::vector<cv::Mat> images;
   {
     ImageFolderWriter writer(dir, camera, 20.0);
@@ -118,8 +116,8 @@ TEST(ImageFolder, WriterRejectsWrongImagesAndTimestamps) {
   ImageFolderWriter writer(dir, camera, 20.0);
   writer.Write(100, RandomImage(camera, 1));
   EXPECT_TRUE(Contains(MessageOf([&] { writer.Write(100, RandomImage(camera, 2)); }), "100.png"));
-  EXPECT_TRUE(Contains(MessageOf([&] { writer.Write(200, cv::Mat::zeros(10, 10, CV_8U)); }),
-                       "200.png"));
+  EXPECT_TRUE(
+      Contains(MessageOf([&] { writer.Write(200, cv::Mat::zeros(10, 10, CV_8U)); }), "200.png"));
 }
 
 // A valid folder of 3 frames written by hand, for the error cases.
@@ -155,7 +153,8 @@ TEST(ImageFolder, ReaderErrorsNameTheFileAndLine) {
     EXPECT_TRUE(Contains(message, dir + "/data.csv" + needle)) << row << " -> " << message;
   }
   // A good listing whose image is missing: Load names the png.
-  const std::string dir = HandFolder("missing_png", header + "100,100.png\n200,200.png\n400,400.png\n");
+  const std::string dir =
+      HandFolder("missing_png", header + "100,100.png\n200,200.png\n400,400.png\n");
   const ImageFolder folder(dir);
   ASSERT_EQ(folder.size(), 3u);
   EXPECT_EQ(folder.Load(1).cols, Calibration().width);
@@ -165,10 +164,10 @@ TEST(ImageFolder, ReaderErrorsNameTheFileAndLine) {
   EXPECT_TRUE(Contains(MessageOf([&] { folder.Load(2); }), dir + "/data/400.png"));
   // A BMP header declaring a width beyond OpenCV's limit: imread throws cv::Exception (found by
   // fuzz/image_fuzz.cc), which must reach the user as InputError naming the file.
-  const unsigned char bmp[] = {'B', 'M', 70, 0, 0, 0, 0, 0, 0, 0, 54, 0, 0, 0, 40, 0, 0, 0,
-                               2, 0, 64, 0, 2, 0, 0, 0, 1, 0, 24, 0, 0, 0, 0, 0, 16, 0, 0, 0};
-  WriteFile(dir + "/data/400.png", std::string(reinterpret_cast<const char*>(bmp), sizeof(bmp)) +
-                                       std::string(32, '\0'));
+  const unsigned char bmp[] = {'B', 'M', 70, 0, 0, 0, 0, 0, 0, 0,  54, 0, 0, 0, 40, 0,  0, 0, 2,
+                               0,   64,  0,  2, 0, 0, 0, 1, 0, 24, 0,  0, 0, 0, 0,  16, 0, 0, 0};
+  WriteFile(dir + "/data/400.png",
+            std::string(reinterpret_cast<const char*>(bmp), sizeof(bmp)) + std::string(32, '\0'));
   EXPECT_TRUE(Contains(MessageOf([&] { folder.Load(2); }), dir + "/data/400.png"));
   cv::imwrite(dir + "/data/200.png", cv::Mat::zeros(48, 65, CV_8U));
   const std::string size_message = MessageOf([&] { folder.Load(1); });

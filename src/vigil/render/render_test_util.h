@@ -5,9 +5,8 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
-#include <string>
-
 #include <opencv2/core.hpp>
+#include <string>
 
 #include "vigil/core/error.h"
 

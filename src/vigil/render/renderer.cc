@@ -6,9 +6,9 @@
 #include <numbers>
 
 #include "vigil/core/error.h"
+#include "vigil/core/units.h"
 #include "vigil/core/validate.h"
 #include "vigil/render/noise.h"
-#include "vigil/core/units.h"
 
 namespace vigil {
 namespace {
@@ -103,7 +103,8 @@ void GroundRenderer::Accumulate(const BodyPose& pose, float weight, cv::Mat& acc
   std::vector<Eigen::Vector3d> cur(static_cast<std::size_t>(w));
   std::vector<Eigen::Vector3d> next(static_cast<std::size_t>(w));
   auto rotate_row = [&](int v, std::vector<Eigen::Vector3d>& out) {
-    const Eigen::Vector3d* src = &rays_C_[static_cast<std::size_t>(v) * static_cast<std::size_t>(w)];
+    const Eigen::Vector3d* src =
+        &rays_C_[static_cast<std::size_t>(v) * static_cast<std::size_t>(w)];
     for (int u = 0; u < w; ++u) out[static_cast<std::size_t>(u)] = R_NC * src[u];
   };
   rotate_row(0, cur);
@@ -119,9 +120,11 @@ void GroundRenderer::Accumulate(const BodyPose& pose, float weight, cv::Mat& acc
       }
       // Forward differences, backward at the last column / row; a NaN neighbour (failed
       // undistortion) falls back to the other side.
-      Eigen::Vector3d dd_u = u + 1 < w ? Eigen::Vector3d(cur[iu + 1] - d) : Eigen::Vector3d(d - cur[iu - 1]);
+      Eigen::Vector3d dd_u =
+          u + 1 < w ? Eigen::Vector3d(cur[iu + 1] - d) : Eigen::Vector3d(d - cur[iu - 1]);
       if (!dd_u.allFinite() && u > 0) dd_u = d - cur[iu - 1];
-      Eigen::Vector3d dd_v = v + 1 < h ? Eigen::Vector3d(next[iu] - d) : Eigen::Vector3d(d - prev[iu]);
+      Eigen::Vector3d dd_v =
+          v + 1 < h ? Eigen::Vector3d(next[iu] - d) : Eigen::Vector3d(d - prev[iu]);
       if (!dd_v.allFinite() && v > 0) dd_v = d - prev[iu];
       if (flat_ground) {
         // Fast path: the plane z_N = 0, where the differentials have no z component.
@@ -138,8 +141,7 @@ void GroundRenderer::Accumulate(const BodyPose& pose, float weight, cv::Mat& acc
         const double du_y = dd_u.y() - d.y() * su;
         const double dv_x = dd_v.x() - d.x() * sv;
         const double dv_y = dd_v.y() - d.y() * sv;
-        const double fp_sq =
-            t * t * std::max(du_x * du_x + du_y * du_y, dv_x * dv_x + dv_y * dv_y);
+        const double fp_sq = t * t * std::max(du_x * du_x + du_y * du_y, dv_x * dv_x + dv_y * dv_y);
         out[u] += weight * texture_->SampleFootprintSq(x, y, footprint_scale_sq * fp_sq);
         continue;
       }

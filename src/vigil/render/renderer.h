@@ -9,17 +9,16 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <memory>
+#include <opencv2/core.hpp>
 #include <optional>
 #include <string>
 #include <vector>
 
-#include <opencv2/core.hpp>
-
 #include "vigil/core/time.h"
 #include "vigil/render/ground_texture.h"
-#include "vigil/vision_options/render_options.h"
 #include "vigil/render/world.h"
 #include "vigil/sensors/camera.h"
+#include "vigil/vision_options/render_options.h"
 
 namespace vigil {
 

@@ -4,12 +4,11 @@
 
 #include <cmath>
 #include <numbers>
-
 #include <opencv2/imgproc.hpp>
 
 #include "vigil/core/so3.h"
-#include "vigil/render/render_test_util.h"
 #include "vigil/core/units.h"
+#include "vigil/render/render_test_util.h"
 
 namespace vigil {
 namespace {
@@ -42,11 +41,10 @@ Eigen::Vector3d DotPoint() {
 // R_BN of a body with yaw ψ, pitch θ, roll φ (R_NB = Rz(ψ) Ry(θ) Rx(φ)).
 Eigen::Matrix3d AttitudeBN(double yaw_deg, double pitch_deg, double roll_deg) {
   const double k = kDegToRad;
-  const Eigen::Matrix3d R_NB =
-      (Eigen::AngleAxisd(yaw_deg * k, Eigen::Vector3d::UnitZ()) *
-       Eigen::AngleAxisd(pitch_deg * k, Eigen::Vector3d::UnitY()) *
-       Eigen::AngleAxisd(roll_deg * k, Eigen::Vector3d::UnitX()))
-          .toRotationMatrix();
+  const Eigen::Matrix3d R_NB = (Eigen::AngleAxisd(yaw_deg * k, Eigen::Vector3d::UnitZ()) *
+                                Eigen::AngleAxisd(pitch_deg * k, Eigen::Vector3d::UnitY()) *
+                                Eigen::AngleAxisd(roll_deg * k, Eigen::Vector3d::UnitX()))
+                                   .toRotationMatrix();
   return R_NB.transpose();
 }
 
@@ -82,7 +80,8 @@ Eigen::Vector2d DotCentroid(const cv::Mat& image, const Eigen::Vector2d& around,
   for (int v = v0 - half; v <= v0 + half; ++v) {
     for (int u = u0 - half; u <= u0 + half; ++u) {
       if (u < 0 || v < 0 || u >= image.cols || v >= image.rows) continue;
-      const double w = std::max(0.0, image.at<unsigned char>(v, u) - static_cast<double>(kBackground));
+      const double w =
+          std::max(0.0, image.at<unsigned char>(v, u) - static_cast<double>(kBackground));
       sw += w;
       su += w * u;
       sv += w * v;
@@ -137,8 +136,8 @@ TEST(GroundRenderer, GroundPointImagesAtItsProjectedPixel) {
     ASSERT_EQ(image.rows, camera.options().height);
     ASSERT_EQ(image.type(), CV_8UC1);
     const Eigen::Vector2d centroid = DotCentroid(image, *uv, 10);
-    EXPECT_LT((centroid - *uv).norm(), 0.5) << g.name << ": centroid " << centroid.transpose()
-                                             << " projected " << uv->transpose();
+    EXPECT_LT((centroid - *uv).norm(), 0.5)
+        << g.name << ": centroid " << centroid.transpose() << " projected " << uv->transpose();
   }
 }
 
@@ -146,9 +145,9 @@ TEST(GroundRenderer, RayCastHitProjectsBackToItsPixel) {
   for (const GeometryCase& g : GeometryCases()) {
     const Camera camera(g.camera);
     const GroundRenderer renderer(Procedural(), camera);
-    for (const Eigen::Vector2d& uv : {Eigen::Vector2d(0, 0), Eigen::Vector2d(639, 479),
-                                     Eigen::Vector2d(319.5, 239.5), Eigen::Vector2d(100.25, 400.75),
-                                     Eigen::Vector2d(600, 20)}) {
+    for (const Eigen::Vector2d& uv :
+         {Eigen::Vector2d(0, 0), Eigen::Vector2d(639, 479), Eigen::Vector2d(319.5, 239.5),
+          Eigen::Vector2d(100.25, 400.75), Eigen::Vector2d(600, 20)}) {
       const std::optional<RayHit> hit = renderer.RayCast(g.R_BN, g.p_NB, uv);
       ASSERT_TRUE(hit.has_value()) << g.name << " " << uv.transpose();
       EXPECT_EQ(hit->p_N.z(), 0.0);
@@ -375,7 +374,7 @@ TEST(CityWorld, HorizontalRayMeetsTheWallAndStreetsAreFree) {
   const std::optional<Building> b = SomeBuilding(world);
   ASSERT_TRUE(b.has_value());
   const double y = 0.5 * (b->y0 + b->y1);
-  const double z = b->z_roof + 1.0;  // 1 m below the roof
+  const double z = b->z_roof + 1.0;            // 1 m below the roof
   const Eigen::Vector3d c(b->x0 - 0.3, y, z);  // 0.3 m in front of the south wall (inside the lot)
   const std::optional<RayHit> hit = world.Intersect(c, Eigen::Vector3d(2.0, 0.0, 0.0), 1e4);
   ASSERT_TRUE(hit.has_value());
@@ -423,7 +422,10 @@ TEST(CityWorld, CityIsSeededAndBuildingsVary) {
         EXPECT_EQ(b1->height_m, b2->height_m);
         lo = std::min(lo, b1->height_m);
         hi = std::max(hi, b1->height_m);
-        if (b3 && b3->height_m == b1->height_m) ++same; else ++differ;
+        if (b3 && b3->height_m == b1->height_m)
+          ++same;
+        else
+          ++differ;
       }
     }
   }
@@ -453,7 +455,7 @@ TEST(TerrainWorld, RayCastLandsOnTheReliefWithNothingInFront) {
   const Eigen::Vector3d p(100.0, -50.0, -150.0);
   const Eigen::Vector3d c = CameraCentre(camera, R_BN, p);
   for (const Eigen::Vector2d& uv : {Eigen::Vector2d(0, 0), Eigen::Vector2d(639, 479),
-                                   Eigen::Vector2d(320, 240), Eigen::Vector2d(50, 430)}) {
+                                    Eigen::Vector2d(320, 240), Eigen::Vector2d(50, 430)}) {
     const std::optional<RayHit> hit = renderer.RayCast(R_BN, p, uv);
     ASSERT_TRUE(hit.has_value());
     EXPECT_NEAR(hit->p_N.z(), -world.GroundHeight(hit->p_N.x(), hit->p_N.y()), 1e-3);

@@ -137,8 +137,8 @@ std::optional<Building> World::LotBuilding(std::int64_t i, std::int64_t j) const
   const auto lots = static_cast<std::int64_t>(std::llround(city_.block_m / city_.lot_m));
   const double L = city_.lot_m;
   auto setback = [&](int which) {
-    return 0.5 + HashUnit(Mix64(h + static_cast<std::uint64_t>(which))) *
-                     (city_.setback_max_m - 0.5);
+    return 0.5 +
+           HashUnit(Mix64(h + static_cast<std::uint64_t>(which))) * (city_.setback_max_m - 0.5);
   };
   Building b;
   b.x0 = static_cast<double>(i) * L + setback(1);
@@ -151,12 +151,12 @@ std::optional<Building> World::LotBuilding(std::int64_t i, std::int64_t j) const
   if (FloorMod(j, lots) == 0) b.y0 += 0.5 * StreetWidth(1, FloorDiv(j, lots));
   if (FloorMod(j + 1, lots) == 0) b.y1 -= 0.5 * StreetWidth(1, FloorDiv(j + 1, lots));
   if (b.x1 - b.x0 < kMinFootprintSide_m || b.y1 - b.y0 < kMinFootprintSide_m) return std::nullopt;
-  b.height_m = city_.height_min_m +
-               HashUnit(Mix64(h + 5)) * (city_.height_max_m - city_.height_min_m);
+  b.height_m =
+      city_.height_min_m + HashUnit(Mix64(h + 5)) * (city_.height_max_m - city_.height_min_m);
   b.z_roof = -(GroundHeight(0.5 * (b.x0 + b.x1), 0.5 * (b.y0 + b.y1)) + b.height_m);
   b.tone = static_cast<float>(0.75 + 0.4 * HashUnit(Mix64(h + 6)));
-  b.roof_texture_offset = Eigen::Vector2d(5000.0 * HashUnit(Mix64(h + 7)),
-                                          5000.0 * HashUnit(Mix64(h + 8)));
+  b.roof_texture_offset =
+      Eigen::Vector2d(5000.0 * HashUnit(Mix64(h + 7)), 5000.0 * HashUnit(Mix64(h + 8)));
   return b;
 }
 
@@ -291,9 +291,12 @@ float World::Shade(const RayHit& hit, const GroundTexture& texture, double footp
       const Building& b = *hit.building;
       // Facade shade by facing (sun from the south-west) and a grid of windows, 3.2 m floors.
       float facing = 0.6f;
-      if (hit.n_N.x() < -0.5) facing = 0.9f;        // south face
-      else if (hit.n_N.x() > 0.5) facing = 0.5f;    // north face
-      else if (hit.n_N.y() < -0.5) facing = 0.75f;  // west face
+      if (hit.n_N.x() < -0.5)
+        facing = 0.9f;  // south face
+      else if (hit.n_N.x() > 0.5)
+        facing = 0.5f;  // north face
+      else if (hit.n_N.y() < -0.5)
+        facing = 0.75f;  // west face
       const double along = std::abs(hit.n_N.x()) > 0.5 ? p.y() : p.x();
       const double depth = p.z() - b.z_roof;  // m below the roof
       const double window = PulseCoverage(along, footprint_m, 2.8, 0.7, 1.4) *

@@ -21,17 +21,18 @@ namespace vigil {
 /// walls reaching down below the ground.
 struct Building {
   double x0 = 0.0, x1 = 0.0, y0 = 0.0, y1 = 0.0;
-  double z_roof = 0.0;  ///< NED: negative above the datum, m
+  double z_roof = 0.0;    ///< NED: negative above the datum, m
   double height_m = 0.0;  ///< above the ground at the footprint centre, m
   float tone = 1.0f;      ///< brightness factor of its walls and roof
-  Eigen::Vector2d roof_texture_offset = Eigen::Vector2d::Zero();  ///< m, where its roof samples the texture
+  Eigen::Vector2d roof_texture_offset =
+      Eigen::Vector2d::Zero();  ///< m, where its roof samples the texture
 };
 
 enum class Surface { kGround, kStreet, kRoof, kWall };
 
 /// Where a ray meets the world. The ray is p(t) = c_N + t·d_N (d_N need not be unit).
 struct RayHit {
-  double t = 0.0;        ///< ray parameter
+  double t = 0.0;                                 ///< ray parameter
   Eigen::Vector3d p_N = Eigen::Vector3d::Zero();  ///< hit point, m
   /// Unit surface normal, towards the camera side (up for the ground, relief included).
   Eigen::Vector3d n_N = -Eigen::Vector3d::UnitZ();

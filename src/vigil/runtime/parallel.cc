@@ -24,8 +24,8 @@ ForEachIndex ParallelForEach(int jobs) {
         }
       }
     };
-    const std::size_t n_threads =
-        std::min<std::size_t>(static_cast<std::size_t>(std::max(1, jobs)), std::max<std::size_t>(count, 1));
+    const std::size_t n_threads = std::min<std::size_t>(static_cast<std::size_t>(std::max(1, jobs)),
+                                                        std::max<std::size_t>(count, 1));
     std::vector<std::thread> threads;
     for (std::size_t t = 1; t < n_threads; ++t) threads.emplace_back(worker);
     worker();

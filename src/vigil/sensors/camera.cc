@@ -4,11 +4,11 @@
 #include <cmath>
 #include <numbers>
 
-#include "vigil/core/projection.h"
 #include "vigil/core/error.h"
+#include "vigil/core/projection.h"
 #include "vigil/core/so3.h"
-#include "vigil/core/validate.h"
 #include "vigil/core/units.h"
+#include "vigil/core/validate.h"
 
 namespace vigil {
 namespace {
@@ -229,8 +229,8 @@ Eigen::Vector3d CameraFramePoint(const Eigen::Matrix3d& R_CB, const Eigen::Vecto
   const Eigen::Vector3d w_B = R_BN * (p_NF - p_NB);  // math.md (4.2): w = R (p_NF - p)
   if (J) {
     const Eigen::Matrix3d R_CN = R_CB * R_BN;
-    J->J_pCF_dp = -R_CN;                   // math.md (4.3)
-    J->J_pCF_dtheta = -R_CB * Skew(w_B);   // Exp(δθ) w ≈ w + δθ × w = w - [w]_× δθ
+    J->J_pCF_dp = -R_CN;                  // math.md (4.3)
+    J->J_pCF_dtheta = -R_CB * Skew(w_B);  // Exp(δθ) w ≈ w + δθ × w = w - [w]_× δθ
     J->J_pCF_pNF = R_CN;
   }
   return R_CB * (w_B - p_BC);  // math.md (1.3)

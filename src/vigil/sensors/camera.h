@@ -25,12 +25,12 @@ std::optional<DistortionModel> ParseDistortionModel(const std::string& name);
 ///   equidistant:       k1, k2, k3, k4 (θ³, θ⁵, θ⁷, θ⁹ terms of θ_d);
 ///   none:              all zero.
 struct CameraOptions {
-  int width = 640;     ///< px
-  int height = 480;    ///< px
-  double fx = 400.0;   ///< px
-  double fy = 400.0;   ///< px
-  double cx = 319.5;   ///< px; pixel centres are at integer coordinates
-  double cy = 239.5;   ///< px
+  int width = 640;    ///< px
+  int height = 480;   ///< px
+  double fx = 400.0;  ///< px
+  double fy = 400.0;  ///< px
+  double cx = 319.5;  ///< px; pixel centres are at integer coordinates
+  double cy = 239.5;  ///< px
   std::string distortion = "none";
   double k1 = 0.0;
   double k2 = 0.0;
@@ -39,8 +39,8 @@ struct CameraOptions {
   double p1 = 0.0;
   double p2 = 0.0;
   /// Rotation vector of R_CB = Exp(phi_CB) (body -> camera), rad. 0 is the nadir camera with
-  /// image x -> nose, image y -> right wing, optical axis -> down (scenarios.md §1). math.md (1.2)'s
-  /// image-top-to-nose variant is phi_CB = (0, 0, -π/2).
+  /// image x -> nose, image y -> right wing, optical axis -> down (scenarios.md §1). math.md
+  /// (1.2)'s image-top-to-nose variant is phi_CB = (0, 0, -π/2).
   Eigen::Vector3d phi_CB = Eigen::Vector3d::Zero();
   Eigen::Vector3d p_BC = Eigen::Vector3d::Zero();  ///< camera centre in B, m
 
@@ -125,8 +125,7 @@ struct CameraPointJacobians {
 /// math.md (1.3).
 Eigen::Vector3d CameraFramePoint(const Eigen::Matrix3d& R_CB, const Eigen::Vector3d& p_BC,
                                  const Eigen::Matrix3d& R_BN, const Eigen::Vector3d& p_NB,
-                                 const Eigen::Vector3d& p_NF,
-                                 CameraPointJacobians* J = nullptr);
+                                 const Eigen::Vector3d& p_NF, CameraPointJacobians* J = nullptr);
 
 /// Same, with the camera's extrinsics.
 Eigen::Vector3d CameraFramePoint(const Camera& camera, const Eigen::Matrix3d& R_BN,

@@ -7,9 +7,9 @@
 #include <vector>
 
 #include "vigil/core/error.h"
+#include "vigil/core/numerical_jacobian.h"
 #include "vigil/core/random.h"
 #include "vigil/core/so3.h"
-#include "vigil/core/numerical_jacobian.h"
 #include "vigil/core/units.h"
 
 namespace vigil {
@@ -93,8 +93,8 @@ std::vector<Eigen::Vector2d> TestPoints() {
   pts.emplace_back(1e-10, -2e-10);
   pts.emplace_back(3e-7, 1e-7);
   pts.emplace_back(2e-5, -1e-5);
-  pts.emplace_back(319.5 / 400.0, 239.5 / 400.0);    // image corner
-  pts.emplace_back(-319.0 / 400.0, 0.0);             // left border
+  pts.emplace_back(319.5 / 400.0, 239.5 / 400.0);  // image corner
+  pts.emplace_back(-319.0 / 400.0, 0.0);           // left border
   return pts;
 }
 
@@ -157,10 +157,11 @@ TEST(Camera, DistortJacobianMatchesNumeric) {
     for (const Eigen::Vector2d& xn : TestPoints()) {
       Eigen::Matrix2d J;
       cam.Distort(xn, &J);
-      const Eigen::Matrix2d J_num = NumericJacobian<2, 2>(
-          [&](const Eigen::Vector2d& x) { return cam.Distort(x); }, xn, 1e-6);
+      const Eigen::Matrix2d J_num =
+          NumericJacobian<2, 2>([&](const Eigen::Vector2d& x) { return cam.Distort(x); }, xn, 1e-6);
       EXPECT_LT((J - J_num).norm(), 1e-8) << m.name << " at " << xn.transpose() << "\n"
-                                          << J << "\nvs\n" << J_num;
+                                          << J << "\nvs\n"
+                                          << J_num;
     }
   }
 }
@@ -294,9 +295,8 @@ TEST(CameraFramePoint, JacobiansMatchNumeric) {
     const Eigen::Vector3d p_BC = trial % 2 == 0 ? Eigen::Vector3d::Zero() : rng.NormalVector<3>();
     const Eigen::Matrix3d R_BN = Exp(rng.NormalVector<3>());
     const Eigen::Vector3d p_NB = 100.0 * rng.NormalVector<3>();
-    const Eigen::Vector3d p_NF =
-        trial == 1 ? Eigen::Vector3d(p_NB + 1e-6 * rng.NormalVector<3>())
-                   : Eigen::Vector3d(p_NB + 150.0 * rng.NormalVector<3>());
+    const Eigen::Vector3d p_NF = trial == 1 ? Eigen::Vector3d(p_NB + 1e-6 * rng.NormalVector<3>())
+                                            : Eigen::Vector3d(p_NB + 150.0 * rng.NormalVector<3>());
     CameraPointJacobians J;
     CameraFramePoint(R_CB, p_BC, R_BN, p_NB, p_NF, &J);
 
@@ -315,8 +315,8 @@ TEST(CameraFramePoint, JacobiansMatchNumeric) {
         },
         Eigen::Vector3d::Zero(), h_theta);
     const Eigen::Matrix3d J_pNF = NumericJacobian<3, 3>(
-        [&](const Eigen::Vector3d& p) { return CameraFramePoint(R_CB, p_BC, R_BN, p_NB, p); },
-        p_NF, h);
+        [&](const Eigen::Vector3d& p) { return CameraFramePoint(R_CB, p_BC, R_BN, p_NB, p); }, p_NF,
+        h);
     const double scale = 1.0 + (p_NF - p_NB).norm();
     EXPECT_LT((J.J_pCF_dp - J_dp).norm(), 1e-9) << trial;
     EXPECT_LT((J.J_pCF_dtheta - J_dtheta).norm() / scale, 1e-9) << trial;

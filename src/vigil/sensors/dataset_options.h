@@ -13,9 +13,9 @@ namespace vigil {
 /// GPS accuracy assumed for fixes of a file without accuracy columns (1-σ). The defaults are those
 /// of a single-frequency standalone receiver (no SBAS/RTK): ~2.5 m CEP horizontally.
 struct GpsAccuracyDefaults {
-  double sigma_h_m = 2.0;       ///< per horizontal axis, m
-  double sigma_v_m = 4.0;       ///< vertical, m
-  double sigma_vel_mps = 0.2;   ///< per velocity axis, m/s
+  double sigma_h_m = 2.0;      ///< per horizontal axis, m
+  double sigma_v_m = 4.0;      ///< vertical, m
+  double sigma_vel_mps = 0.2;  ///< per velocity axis, m/s
 
   template <class V>
   void Visit(V& v) {

@@ -6,10 +6,14 @@ namespace vigil {
 
 TimeNs StreamSample::t_ns() const {
   switch (kind) {
-    case SampleKind::kTruth: return truth.t_ns;
-    case SampleKind::kImu: return imu.t_ns;
-    case SampleKind::kGps: return gps.t_ns;
-    case SampleKind::kFrame: return frame.t_ns;
+    case SampleKind::kTruth:
+      return truth.t_ns;
+    case SampleKind::kImu:
+      return imu.t_ns;
+    case SampleKind::kGps:
+      return gps.t_ns;
+    case SampleKind::kFrame:
+      return frame.t_ns;
   }
   return 0;
 }
@@ -35,17 +39,15 @@ DatasetStream::DatasetStream(const Dataset& data) : data_(data) {
 bool DatasetStream::Next(StreamSample& s) {
   constexpr TimeNs kEnd = std::numeric_limits<TimeNs>::max();
   // Candidates in the tie order truth, IMU, GPS, frame: the first smallest time wins.
-  const std::array<TimeNs, 4> t = {
-      truth_ < data_.truth.size() ? data_.truth[truth_].t_ns : kEnd,
-      imu_ < data_.imu.size() ? data_.imu[imu_].t_ns : kEnd,
-      gps_ < data_.gps.size() ? data_.gps[gps_].t_ns : kEnd,
-      frame_ < data_.frames.size() ? data_.frames[frame_].t_ns : kEnd};
+  const std::array<TimeNs, 4> t = {truth_ < data_.truth.size() ? data_.truth[truth_].t_ns : kEnd,
+                                   imu_ < data_.imu.size() ? data_.imu[imu_].t_ns : kEnd,
+                                   gps_ < data_.gps.size() ? data_.gps[gps_].t_ns : kEnd,
+                                   frame_ < data_.frames.size() ? data_.frames[frame_].t_ns : kEnd};
   int best = -1;
   for (int k = 0; k < 4; ++k) {
-    const bool present = (k == 0 && truth_ < data_.truth.size()) ||
-                         (k == 1 && imu_ < data_.imu.size()) ||
-                         (k == 2 && gps_ < data_.gps.size()) ||
-                         (k == 3 && frame_ < data_.frames.size());
+    const bool present =
+        (k == 0 && truth_ < data_.truth.size()) || (k == 1 && imu_ < data_.imu.size()) ||
+        (k == 2 && gps_ < data_.gps.size()) || (k == 3 && frame_ < data_.frames.size());
     if (present && (best < 0 || t[k] < t[best])) best = k;
   }
   if (best < 0) return false;

@@ -40,9 +40,9 @@ struct StreamInfo {
   /// GPS fixes reach the navigator this long after their time of validity, s (the stream gives
   /// them at their time of validity; the run delays them).
   double gps_latency_s = 0.0;
-  bool has_frames = false;   ///< the stream carries camera frames
-  bool has_truth = false;    ///< the stream carries ground truth (for evaluation)
-  bool has_gps = false;      ///< the stream carries GPS fixes (somewhere, not necessarily first)
+  bool has_frames = false;    ///< the stream carries camera frames
+  bool has_truth = false;     ///< the stream carries ground truth (for evaluation)
+  bool has_gps = false;       ///< the stream carries GPS fixes (somewhere, not necessarily first)
   bool gps_labelled = false;  ///< the fixes carry attack labels (simulated data)
   /// Time of the last camera frame when known in advance (run.end_at_last_frame).
   std::optional<TimeNs> last_frame_t_ns;

@@ -39,7 +39,7 @@ struct GeodeticPoint {
 /// One GPS fix: antenna position in N with its covariance, optionally velocity.
 struct GpsFix {
   TimeNs t_ns = 0;
-  Eigen::Vector3d p_N = Eigen::Vector3d::Zero();     ///< m
+  Eigen::Vector3d p_N = Eigen::Vector3d::Zero();      ///< m
   Eigen::Matrix3d R_p = Eigen::Matrix3d::Identity();  ///< position covariance, m²
   std::optional<Eigen::Vector3d> v_N;                 ///< m/s, when the receiver reports it
   Eigen::Matrix3d R_v = Eigen::Matrix3d::Identity();  ///< velocity covariance, (m/s)²
@@ -48,32 +48,34 @@ struct GpsFix {
 /// Ground-truth state of the body at one instant.
 struct TruthSample {
   TimeNs t_ns = 0;
-  Eigen::Vector3d p_NB = Eigen::Vector3d::Zero();           ///< m
+  Eigen::Vector3d p_NB = Eigen::Vector3d::Zero();            ///< m
   Eigen::Quaterniond q_BN = Eigen::Quaterniond::Identity();  ///< world -> body (math.md §1.2)
-  Eigen::Vector3d v_N = Eigen::Vector3d::Zero();            ///< ground velocity in N, m/s
-  Eigen::Vector3d beta_a = Eigen::Vector3d::Zero();         ///< accelerometer bias, m/s²
-  Eigen::Vector3d beta_w = Eigen::Vector3d::Zero();         ///< gyro bias, rad/s
+  Eigen::Vector3d v_N = Eigen::Vector3d::Zero();             ///< ground velocity in N, m/s
+  Eigen::Vector3d beta_a = Eigen::Vector3d::Zero();          ///< accelerometer bias, m/s²
+  Eigen::Vector3d beta_w = Eigen::Vector3d::Zero();          ///< gyro bias, rad/s
 };
 
 /// A timed pose, as read from a trajectory file (TUM or EuRoC ground truth).
 struct PoseSample {
   TimeNs t_ns = 0;
-  Eigen::Vector3d p_NB = Eigen::Vector3d::Zero();           ///< m
+  Eigen::Vector3d p_NB = Eigen::Vector3d::Zero();            ///< m
   Eigen::Quaterniond q_BN = Eigen::Quaterniond::Identity();  ///< world -> body
 };
 
 /// Continuous-time IMU noise model (math.md §3.3, eq. 3.6). Densities, as in EuRoC's sensor.yaml.
 /// A per-sample σ_d at rate 1/Δt corresponds to the density σ_d·√Δt.
 struct ImuNoise {
-  double accel_noise_density = 1.0 * 0.070710678118654752;      ///< N_a, m/s²/√Hz
+  double accel_noise_density = 1.0 * 0.070710678118654752;                   ///< N_a, m/s²/√Hz
   double gyro_noise_density = 1.7453292519943296e-3 * 0.070710678118654752;  ///< N_ω, rad/s/√Hz
-  double accel_random_walk = 1e-6;              ///< N_βa, m/s³/√Hz
+  double accel_random_walk = 1e-6;                                           ///< N_βa, m/s³/√Hz
   double gyro_random_walk = 1.7453292519943296e-9;  ///< N_βω, rad/s²/√Hz
 
   template <class V>
   void Visit(V& v) {
-    v("accel_noise_density", accel_noise_density, "m/s²/√Hz (Table 2: 1 m/s² per sample at 200 Hz)");
-    v("gyro_noise_density", gyro_noise_density, "rad/s/√Hz (Table 2: 0.1 °/s per sample at 200 Hz)");
+    v("accel_noise_density", accel_noise_density,
+      "m/s²/√Hz (Table 2: 1 m/s² per sample at 200 Hz)");
+    v("gyro_noise_density", gyro_noise_density,
+      "rad/s/√Hz (Table 2: 0.1 °/s per sample at 200 Hz)");
     v("accel_random_walk", accel_random_walk, "m/s³/√Hz");
     v("gyro_random_walk", gyro_random_walk, "rad/s²/√Hz (Table 2: 1e-7 °/s²/√Hz)");
   }
@@ -83,9 +85,9 @@ struct ImuNoise {
 
 /// One tracked feature in one camera frame.
 struct FeatureObservation {
-  std::uint64_t id = 0;                           ///< track id, unique over the run
-  Eigen::Vector2d uv = Eigen::Vector2d::Zero();   ///< measured pixel (distorted, as on the sensor)
-  Eigen::Vector2d xn = Eigen::Vector2d::Zero();   ///< undistorted normalised coordinates (x/z, y/z)
+  std::uint64_t id = 0;                          ///< track id, unique over the run
+  Eigen::Vector2d uv = Eigen::Vector2d::Zero();  ///< measured pixel (distorted, as on the sensor)
+  Eigen::Vector2d xn = Eigen::Vector2d::Zero();  ///< undistorted normalised coordinates (x/z, y/z)
 };
 
 /// The features seen in one image (a front end's output, or simulated observations).
@@ -107,10 +109,10 @@ struct Dataset {
   std::vector<bool> gps_attacked;
   std::vector<TruthSample> truth;  ///< may be empty for data without ground truth
   Eigen::Vector3d g_N = Eigen::Vector3d(0.0, 0.0, 9.81);  ///< gravity in N, m/s²
-  std::optional<ImuNoise> imu_noise;  ///< the sensor's noise model, when the data states it
-  std::vector<CameraFrame> frames;     ///< camera observations, time-ordered (may be empty)
-  std::optional<CameraOptions> camera; ///< calibration of the camera the frames come from
-  double pixel_sigma_px = 0.7;         ///< measurement noise of the frames' pixels, per axis
+  std::optional<ImuNoise> imu_noise;    ///< the sensor's noise model, when the data states it
+  std::vector<CameraFrame> frames;      ///< camera observations, time-ordered (may be empty)
+  std::optional<CameraOptions> camera;  ///< calibration of the camera the frames come from
+  double pixel_sigma_px = 0.7;          ///< measurement noise of the frames' pixels, per axis
   /// Geodetic origin of N when N is a local NED tangent frame (geodesy/geodetic.h LocalFrame):
   /// the first geodetic fix of a recorded log, or the simulator's sim.origin. Lets the fixes be
   /// written and the estimate be output as latitude, longitude and height.

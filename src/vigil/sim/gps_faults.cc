@@ -1,5 +1,4 @@
 // The fault models of scenarios.md §5 applied to a genuine fix stream (see gps_faults.h).
-#include "vigil/core/units.h"
 #include "vigil/sim/gps_faults.h"
 
 #include <Eigen/Cholesky>
@@ -11,6 +10,7 @@
 
 #include "vigil/core/error.h"
 #include "vigil/core/random.h"
+#include "vigil/core/units.h"
 #include "vigil/core/validate.h"
 
 namespace vigil {
@@ -87,8 +87,9 @@ GpsFaultStream::GpsFaultStream(const GpsAttackOptions& attack, const GpsOutageOp
   const double azimuth_deg =
       attack.random_direction ? direction_rng.Uniform(0.0, 360.0) : attack.direction_deg;
   u_ = HorizontalDirection(azimuth_deg, g_N);
-  const bool directional =
-      attack.type == GpsAttackType::kJump || attack.type == GpsAttackType::kRamp || attack.type == GpsAttackType::kTracking;
+  const bool directional = attack.type == GpsAttackType::kJump ||
+                           attack.type == GpsAttackType::kRamp ||
+                           attack.type == GpsAttackType::kTracking;
   offset_direction_N_ = directional ? u_ : Eigen::Vector3d::Zero();
 }
 
@@ -157,9 +158,9 @@ std::optional<GpsFix> GpsFaultStream::Apply(const GpsFix& g,
 }
 
 GpsFaultResult ApplyGpsFaults(const std::vector<GpsFix>& genuine,
-                              const std::vector<TruthSample>& truth,
-                              const GpsAttackOptions& attack, const GpsOutageOptions& outage,
-                              const Eigen::Vector3d& g_N, std::uint64_t seed) {
+                              const std::vector<TruthSample>& truth, const GpsAttackOptions& attack,
+                              const GpsOutageOptions& outage, const Eigen::Vector3d& g_N,
+                              std::uint64_t seed) {
   GpsFaultStream stream(attack, outage, g_N, seed);
   GpsFaultResult out;
   out.offset_direction_N = stream.offset_direction_N();

@@ -38,14 +38,14 @@ constexpr std::array<EnumName<GpsAttackType>, 7> EnumNames(GpsAttackType) {
 struct GpsAttackOptions {
   GpsAttackType type = GpsAttackType::kNone;
   double start_s = 60.0;
-  double duration_s = 0.0;    ///< 0: until the end of the flight
-  double magnitude_m = 50.0;  ///< jump: offset J
-  double rate_mps = 2.0;      ///< ramp, tracking drag-off: offset growth v_s
-  double direction_deg = 90.0;   ///< azimuth of the horizontal offset, from north towards east
+  double duration_s = 0.0;        ///< 0: until the end of the flight
+  double magnitude_m = 50.0;      ///< jump: offset J
+  double rate_mps = 2.0;          ///< ramp, tracking drag-off: offset growth v_s
+  double direction_deg = 90.0;    ///< azimuth of the horizontal offset, from north towards east
   bool random_direction = false;  ///< draw the azimuth uniformly in [0, 360) from the seed
-  double delay_s = 5.0;       ///< meaconing: replay delay
-  double capture_s = 10.0;    ///< tracking: time reporting the true position before drag-off
-  double jamming_growth_s = 5.0;      ///< jamming: time over which σ grows, then no fixes
+  double delay_s = 5.0;           ///< meaconing: replay delay
+  double capture_s = 10.0;        ///< tracking: time reporting the true position before drag-off
+  double jamming_growth_s = 5.0;  ///< jamming: time over which σ grows, then no fixes
   double jamming_noise_factor = 10.0;  ///< jamming: σ multiplier reached at the end of the growth
 
   template <class V>
@@ -92,7 +92,8 @@ struct GpsFaultResult {
 };
 
 /// Unit horizontal vector of azimuth `azimuth_deg` in N: north is the world x axis projected on the
-/// plane perpendicular to g_N (the y axis if x is vertical), east = down × north. NED: (cos, sin, 0).
+/// plane perpendicular to g_N (the y axis if x is vertical), east = down × north. NED: (cos, sin,
+/// 0).
 Eigen::Vector3d HorizontalDirection(double azimuth_deg, const Eigen::Vector3d& g_N);
 
 /// ApplyGpsFaults one fix at a time, for a simulator that streams its samples: the same fixes,
@@ -140,8 +141,8 @@ class GpsFaultStream {
 /// (direction, spoofer and jamming noise) come from `seed` alone, so the genuine streams are
 /// untouched. Throws InputError for invalid options, or tracking without truth covering the fixes.
 GpsFaultResult ApplyGpsFaults(const std::vector<GpsFix>& genuine,
-                              const std::vector<TruthSample>& truth,
-                              const GpsAttackOptions& attack, const GpsOutageOptions& outage,
-                              const Eigen::Vector3d& g_N, std::uint64_t seed);
+                              const std::vector<TruthSample>& truth, const GpsAttackOptions& attack,
+                              const GpsOutageOptions& outage, const Eigen::Vector3d& g_N,
+                              std::uint64_t seed);
 
 }  // namespace vigil

@@ -1,4 +1,3 @@
-#include "vigil/core/units.h"
 #include "vigil/sim/gps_faults.h"
 
 #include <gtest/gtest.h>
@@ -8,6 +7,7 @@
 #include <vector>
 
 #include "vigil/core/error.h"
+#include "vigil/core/units.h"
 #include "vigil/sim/simulator.h"
 
 namespace vigil {
@@ -300,17 +300,18 @@ TEST(GpsFaults, ValidateNamesTheBadField) {
     mutate(o);
     return InputErrorOf([&] { o.Validate("sim"); });
   };
-  EXPECT_NE(error_of([](SimOptions& o) { o.gps.attack.rate_mps = -1.0; })
-                .find("sim.gps.attack.rate_mps"),
-            std::string::npos);
-  EXPECT_NE(error_of([](SimOptions& o) { o.gps.attack.start_s = NAN; })
-                .find("sim.gps.attack.start_s"),
-            std::string::npos);
-  EXPECT_NE(error_of([](SimOptions& o) { o.gps.attack.delay_s = 0.0; })
-                .find("sim.gps.attack.delay_s"),
-            std::string::npos);
-  EXPECT_NE(error_of([](SimOptions& o) { o.gps.attack.jamming_noise_factor = 0.5; })
-                .find("sim.gps.attack.jamming_noise_factor"),
+  EXPECT_NE(
+      error_of([](SimOptions& o) { o.gps.attack.rate_mps = -1.0; }).find("sim.gps.attack.rate_mps"),
+      std::string::npos);
+  EXPECT_NE(
+      error_of([](SimOptions& o) { o.gps.attack.start_s = NAN; }).find("sim.gps.attack.start_s"),
+      std::string::npos);
+  EXPECT_NE(
+      error_of([](SimOptions& o) { o.gps.attack.delay_s = 0.0; }).find("sim.gps.attack.delay_s"),
+      std::string::npos);
+  EXPECT_NE(error_of([](SimOptions& o) {
+              o.gps.attack.jamming_noise_factor = 0.5;
+            }).find("sim.gps.attack.jamming_noise_factor"),
             std::string::npos);
   EXPECT_NE(error_of([](SimOptions& o) {
               o.gps.outage.start_s = 50.0;

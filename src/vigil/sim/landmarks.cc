@@ -35,8 +35,8 @@ struct Seen {
 /// the cells of an 8 × 6 image grid with the fewest features, in a seeded pseudo-random order
 /// inside a cell. Returned as the tracked ones in id order, then the new ones in the order chosen.
 std::vector<Seen> SelectTracks(const std::vector<Seen>& visible,
-                               const std::unordered_set<std::uint64_t>& tracked, int cap,
-                               int width, int height, std::uint64_t seed) {
+                               const std::unordered_set<std::uint64_t>& tracked, int cap, int width,
+                               int height, std::uint64_t seed) {
   constexpr int kCols = 8;
   constexpr int kRows = 6;
   auto cell = [&](const Eigen::Vector2d& uv) {
@@ -287,8 +287,7 @@ CameraFrame CameraFrameSimulator::Frame(const TruthSample& t) {
 }
 
 std::vector<CameraFrame> SimulateCameraFrames(const std::vector<TruthSample>& truth,
-                                              int every_n_samples,
-                                              const CameraSimOptions& options,
+                                              int every_n_samples, const CameraSimOptions& options,
                                               std::uint64_t seed, const Eigen::Vector3d& g_N) {
   VIGIL_CHECK(every_n_samples > 0, "SimulateCameraFrames: every_n_samples must be positive");
   CameraFrameSimulator simulator(options, seed, g_N);

@@ -16,14 +16,14 @@
 namespace vigil {
 
 struct CameraSimOptions {
-  bool enabled = true;               ///< simulate camera frames
-  double rate_hz = 20.0;             ///< frames on every (imu.rate_hz / rate_hz)-th IMU sample
-  CameraOptions camera;              ///< intrinsics, distortion, extrinsics (scenarios.md §1)
-  double pixel_sigma_px = 0.7;       ///< white pixel noise per axis
+  bool enabled = true;          ///< simulate camera frames
+  double rate_hz = 20.0;        ///< frames on every (imu.rate_hz / rate_hz)-th IMU sample
+  CameraOptions camera;         ///< intrinsics, distortion, extrinsics (scenarios.md §1)
+  double pixel_sigma_px = 0.7;  ///< white pixel noise per axis
   double landmark_density_per_m2 = 1.0 / 400.0;
-  double terrain_relief_m = 0.0;     ///< amplitude of smooth ground relief; 0 = flat z_N = 0
+  double terrain_relief_m = 0.0;        ///< amplitude of smooth ground relief; 0 = flat z_N = 0
   double terrain_wavelength_m = 300.0;  ///< dominant wavelength of the relief
-  int max_tracks = 150;              ///< most features reported per frame (existing tracks first)
+  int max_tracks = 150;  ///< most features reported per frame (existing tracks first)
 
   template <class V>
   void Visit(V& v) {
@@ -68,12 +68,9 @@ class CameraFrameSimulator {
 /// Camera frames at the truth samples whose index is a multiple of `every_n_samples`.
 /// The ground is the plane z_N = 0; g_N (along ±z_N) says which side is up: heights and the
 /// footprint are measured along gravity. Deterministic for (options, seed).
-std::vector<CameraFrame> SimulateCameraFrames(const std::vector<TruthSample>& truth,
-                                              int every_n_samples,
-                                              const CameraSimOptions& options,
-                                              std::uint64_t seed,
-                                              const Eigen::Vector3d& g_N = Eigen::Vector3d(0.0, 0.0,
-                                                                                           9.81));
+std::vector<CameraFrame> SimulateCameraFrames(
+    const std::vector<TruthSample>& truth, int every_n_samples, const CameraSimOptions& options,
+    std::uint64_t seed, const Eigen::Vector3d& g_N = Eigen::Vector3d(0.0, 0.0, 9.81));
 
 /// The landmark of a simulated track id (for tests and diagnostics): its position in N.
 Eigen::Vector3d SimulatedLandmark(const CameraSimOptions& options, std::uint64_t seed,

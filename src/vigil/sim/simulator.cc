@@ -1,7 +1,6 @@
 // Scenario dispatch, option validation, and the sensor synthesis of math.md §8.1: the ideal IMU
 // (2.1), white noise σ_d = N/√Δt per sample, bias random walks N_β√Δt per step, GPS fixes with
 // horizontal/vertical noise split along g_N.
-#include "vigil/core/units.h"
 #include "vigil/sim/simulator.h"
 
 #include <algorithm>
@@ -12,6 +11,7 @@
 
 #include "vigil/core/error.h"
 #include "vigil/core/random.h"
+#include "vigil/core/units.h"
 #include "vigil/core/validate.h"
 #include "vigil/geodesy/geodetic.h"
 #include "vigil/sim/trajectory.h"
@@ -33,7 +33,8 @@ std::uint64_t MixSeed(std::uint64_t x) {
 }
 
 bool EndsWith(const std::string& s, const std::string& suffix) {
-  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+  return s.size() >= suffix.size() &&
+         s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
 }  // namespace
@@ -80,10 +81,10 @@ void GpsSimOptions::Validate(const std::string& where) const {
   ParseGpsLabelIntervals(file_attacks, FieldName(where, "file_attacks"));
   if (!file.empty()) {
     // They become the accuracy of fixes whose file states none, and a fix needs a positive one.
-    for (const auto& [name, value] : {std::pair<const char*, double>{"sigma_horizontal_m",
-                                                                     sigma_horizontal_m},
-                                      {"sigma_vertical_m", sigma_vertical_m},
-                                      {"sigma_velocity_mps", sigma_velocity_mps}}) {
+    for (const auto& [name, value] :
+         {std::pair<const char*, double>{"sigma_horizontal_m", sigma_horizontal_m},
+          {"sigma_vertical_m", sigma_vertical_m},
+          {"sigma_velocity_mps", sigma_velocity_mps}}) {
       if (!(value > 0.0)) {
         std::ostringstream os;
         os << FieldName(where, name) << ": must be > 0 with " << FieldName(where, "file")
@@ -166,9 +167,8 @@ void SimOptions::Validate(const std::string& where) const {
 }
 
 std::vector<std::string> ScenarioNames() {
-  return {"straight_level",      "straight_descending",      "zigzag_level",
-          "straight_level_long", "straight_descending_long", "zigzag_level_long",
-          "from_file"};
+  return {"straight_level",           "straight_descending", "zigzag_level", "straight_level_long",
+          "straight_descending_long", "zigzag_level_long",   "from_file"};
 }
 
 std::unique_ptr<Trajectory> MakeTrajectory(const SimOptions& options,
@@ -177,8 +177,9 @@ std::unique_ptr<Trajectory> MakeTrajectory(const SimOptions& options,
   const TrajectoryOptions& o = options.trajectory;
   if (options.scenario == "from_file") {
     if (file_poses.empty() && o.file.empty()) {
-      throw InputError("sim.trajectory.file: the from_file scenario needs a trajectory file "
-                       "(TUM or EuRoC ground-truth CSV); none is set and 0 poses were given");
+      throw InputError(
+          "sim.trajectory.file: the from_file scenario needs a trajectory file "
+          "(TUM or EuRoC ground-truth CSV); none is set and 0 poses were given");
     }
     return MakeSplineTrajectory(o, file_poses, options.g_N);
   }
@@ -200,9 +201,8 @@ std::unique_ptr<Trajectory> MakeTrajectory(const SimOptions& options,
   }
 
   if (shape == "straight_level") {
-    return MakeStraightTrajectory(Eigen::Vector3d(0.0, 0.0, -o.altitude_agl_m),
-                                  V * course_N, alpha_rad, options.g_N,
-                                  duration_s);
+    return MakeStraightTrajectory(Eigen::Vector3d(0.0, 0.0, -o.altitude_agl_m), V * course_N,
+                                  alpha_rad, options.g_N, duration_s);
   }
   if (shape == "straight_descending") {
     // The ground speed V is along the flight path: horizontal V cos γ, sink V sin γ.
@@ -211,16 +211,15 @@ std::unique_ptr<Trajectory> MakeTrajectory(const SimOptions& options,
     const double end_agl_m = start_agl_m - V * std::sin(gamma) * duration_s;
     if (end_agl_m <= 0.0) {
       std::ostringstream os;
-      os << "sim.trajectory."
-         << (long_variant ? "descent_start_long_agl_m" : "descent_start_agl_m") << ": a descent from "
-         << start_agl_m << " m over " << duration_s << " s reaches the ground (ends at "
-         << end_agl_m << " m)";
+      os << "sim.trajectory." << (long_variant ? "descent_start_long_agl_m" : "descent_start_agl_m")
+         << ": a descent from " << start_agl_m << " m over " << duration_s
+         << " s reaches the ground (ends at " << end_agl_m << " m)";
       throw InputError(os.str());
     }
-    return MakeStraightTrajectory(Eigen::Vector3d(0.0, 0.0, -start_agl_m),
-                                  V * (std::cos(gamma) * course_N +
-                                       std::sin(gamma) * Eigen::Vector3d::UnitZ()),
-                                  alpha_rad, options.g_N, duration_s);
+    return MakeStraightTrajectory(
+        Eigen::Vector3d(0.0, 0.0, -start_agl_m),
+        V * (std::cos(gamma) * course_N + std::sin(gamma) * Eigen::Vector3d::UnitZ()), alpha_rad,
+        options.g_N, duration_s);
   }
   VIGIL_CHECK(shape == "zigzag_level", "scenario list and dispatch disagree");
   return MakeZigzagTrajectory(o, Eigen::Vector3d(0.0, 0.0, -o.altitude_agl_m), options.g_N,
@@ -280,8 +279,7 @@ SimulationStream::SimulationStream(const SimOptions& options, std::uint64_t seed
   info_.g_N = options_.g_N;
   info_.imu_noise = imu.noise;
   info_.has_truth = true;
-  info_.has_gps = recorded_gps != nullptr ||
-                  options_.gps.available_until_s < 0.0 ||
+  info_.has_gps = recorded_gps != nullptr || options_.gps.available_until_s < 0.0 ||
                   options_.gps.available_until_s > options_.gps.available_from_s;
   info_.gps_latency_s = options_.gps.latency_s;
   info_.gps_labelled = true;
@@ -291,12 +289,12 @@ SimulationStream::SimulationStream(const SimOptions& options, std::uint64_t seed
     const double ratio = imu.rate_hz / options_.camera_sim.rate_hz;
     frame_every_ = static_cast<int>(std::lround(ratio));
     if (frame_every_ < 1 || std::abs(ratio - frame_every_) > 1e-9 * ratio) {
-      throw InputError("sim.camera_sim.rate_hz: must divide imu.rate_hz = " +
-                       std::to_string(imu.rate_hz) + ", got " +
-                       std::to_string(options_.camera_sim.rate_hz));
+      throw InputError(
+          "sim.camera_sim.rate_hz: must divide imu.rate_hz = " + std::to_string(imu.rate_hz) +
+          ", got " + std::to_string(options_.camera_sim.rate_hz));
     }
-    camera_ = std::make_unique<CameraFrameSimulator>(options_.camera_sim, root.NextSeed(),
-                                                   options_.g_N);
+    camera_ =
+        std::make_unique<CameraFrameSimulator>(options_.camera_sim, root.NextSeed(), options_.g_N);
     info_.camera = options_.camera_sim.camera;
     info_.pixel_sigma_px = options_.camera_sim.pixel_sigma_px;
     info_.has_frames = true;
@@ -322,9 +320,10 @@ void SimulationStream::LoadRecorded(const GeodeticGpsLog& log, TimeNs end_ns) {
                                               : "sim.gps.file: " + gps.file;
   const Eigen::Vector3d& g = options_.g_N;
   if (g.x() != 0.0 || g.y() != 0.0 || g.z() <= 0.0) {
-    throw InputError("sim.g_N: recorded GPS (sim.gps.file) is converted into the NED frame at "
-                     "sim.origin, so the simulated world must be NED (g_N = [0, 0, g > 0]); for a "
-                     "z-up trajectory file keep g_N and set sim.trajectory.frame = enu");
+    throw InputError(
+        "sim.g_N: recorded GPS (sim.gps.file) is converted into the NED frame at "
+        "sim.origin, so the simulated world must be NED (g_N = [0, 0, g > 0]); for a "
+        "z-up trajectory file keep g_N and set sim.trajectory.frame = enu");
   }
   if (!log.attacked.empty() && log.attacked.size() != log.fixes.size()) {
     throw InputError(source + ": " + std::to_string(log.attacked.size()) + " attack labels for " +
@@ -377,8 +376,9 @@ void SimulationStream::LoadRecorded(const GeodeticGpsLog& log, TimeNs end_ns) {
   std::ostringstream span;
   span << "the flight spans 0 to " << ToSeconds(end_ns) << " s";
   if (!log.fixes.empty()) {
-    span << ", the file's " << log.fixes.size() << " fixes " << ToSeconds(log.fixes.front().t_ns - shift)
-         << " to " << ToSeconds(log.fixes.back().t_ns - shift) << " s";
+    span << ", the file's " << log.fixes.size() << " fixes "
+         << ToSeconds(log.fixes.front().t_ns - shift) << " to "
+         << ToSeconds(log.fixes.back().t_ns - shift) << " s";
   }
   span << " (sim.gps.file_time = " << ToString(gps.file_time) << ")";
   if (recorded_.empty()) {
@@ -508,13 +508,19 @@ Dataset Simulate(const SimOptions& options, std::uint64_t seed,
   StreamSample s;
   while (stream.Next(s)) {
     switch (s.kind) {
-      case SampleKind::kTruth: data.truth.push_back(s.truth); break;
-      case SampleKind::kImu: data.imu.push_back(s.imu); break;
+      case SampleKind::kTruth:
+        data.truth.push_back(s.truth);
+        break;
+      case SampleKind::kImu:
+        data.imu.push_back(s.imu);
+        break;
       case SampleKind::kGps:
         data.gps.push_back(s.gps);
         data.gps_attacked.push_back(s.gps_attacked);
         break;
-      case SampleKind::kFrame: data.frames.push_back(std::move(s.frame)); break;
+      case SampleKind::kFrame:
+        data.frames.push_back(std::move(s.frame));
+        break;
     }
   }
   // The ground is the plane z_N = 0 (relief aside); heights are measured along gravity.
@@ -562,8 +568,9 @@ Dataset Simulate(const SimOptions& options, std::uint64_t seed,
     if (longest_s > o.camera_blind_max_s) {
       std::ostringstream os;
       os << "sim.trajectory.camera_blind: the camera sees no landmark for " << longest_s
-         << " s from t = " << ToSeconds(longest_from) << " s (sim.trajectory.camera_blind_max_s = "
-         << o.camera_blind_max_s << "; is the camera looking at the ground? check "
+         << " s from t = " << ToSeconds(longest_from)
+         << " s (sim.trajectory.camera_blind_max_s = " << o.camera_blind_max_s
+         << "; is the camera looking at the ground? check "
          << "sim.trajectory.frame and file_body_rpy_deg)";
       if (o.camera_blind == TrajectoryCheck::kError) throw InputError(os.str());
       data.warnings.push_back(os.str());

@@ -5,6 +5,7 @@
 // loaded poses.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <deque>
 #include <memory>
@@ -12,16 +13,13 @@
 #include <vector>
 
 #include "vigil/core/enum_names.h"
-
-#include <Eigen/Core>
-
 #include "vigil/core/random.h"
 #include "vigil/core/so3.h"
 #include "vigil/geodesy/geodetic.h"
-#include "vigil/sim/landmarks.h"
 #include "vigil/sensors/stream.h"
 #include "vigil/sensors/types.h"
 #include "vigil/sim/gps_faults.h"
+#include "vigil/sim/landmarks.h"
 
 namespace vigil {
 
@@ -36,39 +34,37 @@ constexpr std::array<EnumName<TrajectoryFileFormat>, 3> EnumNames(TrajectoryFile
 /// The world / body convention of sim.trajectory.file (docs/trajectories.md).
 enum class TrajectoryFrame { kNed, kEnu };
 constexpr std::array<EnumName<TrajectoryFrame>, 2> EnumNames(TrajectoryFrame) {
-  return {{{TrajectoryFrame::kNed, "ned"},
-           {TrajectoryFrame::kEnu, "enu"}}};
+  return {{{TrajectoryFrame::kNed, "ned"}, {TrajectoryFrame::kEnu, "enu"}}};
 }
 
 /// What a failed check of a trajectory file does: a warning, or an InputError.
 enum class TrajectoryCheck { kWarn, kError };
 constexpr std::array<EnumName<TrajectoryCheck>, 2> EnumNames(TrajectoryCheck) {
-  return {{{TrajectoryCheck::kWarn, "warn"},
-           {TrajectoryCheck::kError, "error"}}};
+  return {{{TrajectoryCheck::kWarn, "warn"}, {TrajectoryCheck::kError, "error"}}};
 }
 
 /// The clock of sim.gps.file: flight time already, or the first fix at t = 0.
 enum class GpsFileTime { kFlight, kFirstFix };
 constexpr std::array<EnumName<GpsFileTime>, 2> EnumNames(GpsFileTime) {
-  return {{{GpsFileTime::kFlight, "flight"},
-           {GpsFileTime::kFirstFix, "first_fix"}}};
+  return {{{GpsFileTime::kFlight, "flight"}, {GpsFileTime::kFirstFix, "first_fix"}}};
 }
 
 /// Shape of the flight. Defaults are the paper's scenarios (scenarios.md §1–2).
 struct TrajectoryOptions {
-  double speed_mps = 25.0;             ///< ground speed along the path (no wind)
-  double altitude_agl_m = 150.0;       ///< level flights; ground is the z_N = 0 plane
-  double alpha_deg = 2.0;              ///< constant angle of attack (pitch offset about y_B)
-  double heading_deg = 0.0;            ///< straight flights: course from north towards east
-  double duration_s = 0.0;             ///< 0: the scenario's own length (120 s, long: 400 s)
-  double descent_start_agl_m = 250.0;  ///< straight_descending
+  double speed_mps = 25.0;                  ///< ground speed along the path (no wind)
+  double altitude_agl_m = 150.0;            ///< level flights; ground is the z_N = 0 plane
+  double alpha_deg = 2.0;                   ///< constant angle of attack (pitch offset about y_B)
+  double heading_deg = 0.0;                 ///< straight flights: course from north towards east
+  double duration_s = 0.0;                  ///< 0: the scenario's own length (120 s, long: 400 s)
+  double descent_start_agl_m = 250.0;       ///< straight_descending
   double descent_start_long_agl_m = 600.0;  ///< straight_descending_long
-  double descent_per_horizontal = 0.05;  ///< 10 m per 200 m
-  double zigzag_amplitude_m = 50.0;    ///< east offset between -A and +A
-  double zigzag_leg_north_m = 300.0;   ///< north distance of one leg
-  double max_bank_deg = 30.0;          ///< corners are smoothed so the bank stays below this
-  std::string file;                    ///< from_file: TUM ("t x y z qx qy qz qw") or EuRoC GT CSV
-  TrajectoryFileFormat file_format = TrajectoryFileFormat::kAuto;///< from_file: auto | tum | euroc
+  double descent_per_horizontal = 0.05;     ///< 10 m per 200 m
+  double zigzag_amplitude_m = 50.0;         ///< east offset between -A and +A
+  double zigzag_leg_north_m = 300.0;        ///< north distance of one leg
+  double max_bank_deg = 30.0;               ///< corners are smoothed so the bank stays below this
+  std::string file;  ///< from_file: TUM ("t x y z qx qy qz qw") or EuRoC GT CSV
+  TrajectoryFileFormat file_format =
+      TrajectoryFileFormat::kAuto;     ///< from_file: auto | tum | euroc
   double file_lift_m = 0.0;            ///< from_file: moved up (against g_N) by this, m
   double file_speed_scale = 1.0;       ///< from_file: time is divided by this factor
   double file_smoothing_knot_s = 0.1;  ///< from_file: B-spline knot spacing, s
@@ -98,7 +94,8 @@ struct TrajectoryOptions {
     v("descent_start_agl_m", descent_start_agl_m, "start altitude of straight_descending, m");
     v("descent_start_long_agl_m", descent_start_long_agl_m,
       "start altitude of straight_descending_long, m");
-    v("descent_per_horizontal", descent_per_horizontal, "sink per horizontal distance (0.05 = 10 m / 200 m)");
+    v("descent_per_horizontal", descent_per_horizontal,
+      "sink per horizontal distance (0.05 = 10 m / 200 m)");
     v("zigzag_amplitude_m", zigzag_amplitude_m, "zigzag east offset amplitude, m");
     v("zigzag_leg_north_m", zigzag_leg_north_m, "zigzag north distance per leg, m");
     v("max_bank_deg", max_bank_deg, "bank limit of smoothed corners, deg");
@@ -112,7 +109,8 @@ struct TrajectoryOptions {
       "from_file: roll, pitch, yaw of the IMU body frame relative to the file's body, deg");
     v("below_ground", below_ground, "trajectory below min_height_m above the ground: warn | error");
     v("min_height_m", min_height_m, "lowest height above the ground along gravity, m");
-    v("camera_blind", camera_blind, "camera seeing no landmark for camera_blind_max_s: warn | error");
+    v("camera_blind", camera_blind,
+      "camera seeing no landmark for camera_blind_max_s: warn | error");
     v("camera_blind_max_s", camera_blind_max_s, "longest tolerated time without landmarks, s");
   }
   void Validate(const std::string& where) const;
@@ -121,7 +119,7 @@ struct TrajectoryOptions {
 struct ImuSimOptions {
   double rate_hz = 200.0;
   ImuNoise noise;  ///< truth noise (Table 2 read as per-sample σ at 200 Hz)
-  Eigen::Vector3d initial_beta_a = Eigen::Vector3d(0.5, -0.4, 0.4);     ///< m/s²
+  Eigen::Vector3d initial_beta_a = Eigen::Vector3d(0.5, -0.4, 0.4);      ///< m/s²
   Eigen::Vector3d initial_beta_w = Eigen::Vector3d(0.04, -0.05, -0.05);  ///< rad/s
 
   template <class V>
@@ -155,7 +153,8 @@ struct GpsSimOptions {
   std::string file;
   /// With `file`: attack labels "START_S:LEN_S,..." (flight seconds, each labelling
   /// START_S <= t < START_S + LEN_S). When set it replaces the file's `attacked` column (a
-  /// warning says so); empty: the column's labels, or none. A simulated attack labels its own fixes too.
+  /// warning says so); empty: the column's labels, or none. A simulated attack labels its own fixes
+  /// too.
   std::string file_attacks;
   /// With `file`: flight time of a fix. flight: its timestamp is the flight time already (files
   /// written by `vigil simulate`); first_fix: the file's first fix is at t = 0 (a receiver log).
@@ -197,7 +196,8 @@ struct SimOptions {
 
   template <class V>
   void Visit(V& v) {
-    v("scenario", scenario, "straight_level | straight_descending | zigzag_level | *_long | from_file");
+    v("scenario", scenario,
+      "straight_level | straight_descending | zigzag_level | *_long | from_file");
     v("trajectory", trajectory, "flight shape");
     v("imu", imu, "simulated IMU");
     v("gps", gps, "simulated GPS");
@@ -238,10 +238,11 @@ class Trajectory {
 };
 
 /// Names accepted by SimOptions::scenario. The flights start at p_N = (0, 0, -start altitude)
-/// heading north (the straight ones at trajectory.heading_deg): straight_level; straight_descending (speed along the path, sink V sin γ,
-/// tan γ = descent_per_horizontal); zigzag_level (smoothed triangle wave whose corners peak at
-/// ±A, one leg per zigzag_leg_north_m, raised-cosine corners at max_bank_deg; see trajectory.cc);
-/// each also as *_long (400 s instead of 120 s); from_file (a spline through loaded poses).
+/// heading north (the straight ones at trajectory.heading_deg): straight_level; straight_descending
+/// (speed along the path, sink V sin γ, tan γ = descent_per_horizontal); zigzag_level (smoothed
+/// triangle wave whose corners peak at ±A, one leg per zigzag_leg_north_m, raised-cosine corners at
+/// max_bank_deg; see trajectory.cc); each also as *_long (400 s instead of 120 s); from_file (a
+/// spline through loaded poses).
 std::vector<std::string> ScenarioNames();
 
 /// Builds the trajectory of a scenario. `file_poses` are the poses of trajectory.file, already

@@ -1,4 +1,3 @@
-#include "vigil/core/units.h"
 #include "vigil/sim/simulator.h"
 
 #include <gtest/gtest.h>
@@ -10,6 +9,7 @@
 #include "vigil/core/error.h"
 #include "vigil/core/random.h"
 #include "vigil/core/so3.h"
+#include "vigil/core/units.h"
 #include "vigil/sim/trajectory.h"
 
 namespace vigil {
@@ -256,8 +256,7 @@ void ExpectKinematicsMatchNumericalDerivatives(const Trajectory& trajectory,
     const Eigen::Vector3d a_from_p =
         (trajectory.At(t + H).p_N - 2.0 * x.p_N + trajectory.At(t - H).p_N) / (H * H);
     const ImuSample m = IdealImu(x, g_N, 0);
-    EXPECT_LT((m.a_B - x.R_NB.transpose() * (a_from_p - g_N)).norm(), 1e-3)
-        << label << " t=" << t;
+    EXPECT_LT((m.a_B - x.R_NB.transpose() * (a_from_p - g_N)).norm(), 1e-3) << label << " t=" << t;
     EXPECT_EQ(m.w_B, x.w_B);
   }
 }
@@ -301,8 +300,7 @@ IntegrationError IntegrateImu(const Dataset& data) {
     if (k + 2 >= n) return (-at(k - 1) + 6.0 * at(k) + 3.0 * at(k + 1)) / 8.0;
     return (-at(k - 1) + 9.0 * at(k) + 9.0 * at(k + 1) - at(k + 2)) / 16.0;
   };
-  State s{data.truth[0].q_BN.toRotationMatrix().transpose(), data.truth[0].v_N,
-          data.truth[0].p_NB};
+  State s{data.truth[0].q_BN.toRotationMatrix().transpose(), data.truth[0].v_N, data.truth[0].p_NB};
   for (std::size_t k = 0; k + 1 < n; ++k) {
     const double h = ToSeconds(data.imu[k + 1].t_ns - data.imu[k].t_ns);
     const Eigen::Vector3d w0 = data.imu[k].w_B, w1 = data.imu[k + 1].w_B;
@@ -535,8 +533,9 @@ TEST(SimOptionsValidate, BadValuesThrowInputErrorNamingTheField) {
     mutate(o);
     return InputErrorOf([&] { o.Validate("sim"); });
   };
-  EXPECT_NE(error_of([](SimOptions& o) { o.imu.noise.accel_noise_density = -1.0; })
-                .find("sim.imu.noise.accel_noise_density"),
+  EXPECT_NE(error_of([](SimOptions& o) {
+              o.imu.noise.accel_noise_density = -1.0;
+            }).find("sim.imu.noise.accel_noise_density"),
             std::string::npos);
   EXPECT_NE(error_of([](SimOptions& o) { o.imu.rate_hz = 0.0; }).find("sim.imu.rate_hz"),
             std::string::npos);
@@ -544,23 +543,29 @@ TEST(SimOptionsValidate, BadValuesThrowInputErrorNamingTheField) {
             std::string::npos);
   EXPECT_NE(error_of([](SimOptions& o) { o.gps.rate_hz = 400.0; }).find("sim.gps.rate_hz"),
             std::string::npos);
-  EXPECT_NE(error_of([](SimOptions& o) { o.gps.sigma_vertical_m = -0.1; })
-                .find("sim.gps.sigma_vertical_m"),
+  EXPECT_NE(error_of([](SimOptions& o) {
+              o.gps.sigma_vertical_m = -0.1;
+            }).find("sim.gps.sigma_vertical_m"),
             std::string::npos);
-  EXPECT_NE(error_of([](SimOptions& o) { o.trajectory.speed_mps = 0.0; })
-                .find("sim.trajectory.speed_mps"),
+  EXPECT_NE(error_of([](SimOptions& o) {
+              o.trajectory.speed_mps = 0.0;
+            }).find("sim.trajectory.speed_mps"),
             std::string::npos);
-  EXPECT_NE(error_of([](SimOptions& o) { o.trajectory.max_bank_deg = 90.0; })
-                .find("sim.trajectory.max_bank_deg"),
+  EXPECT_NE(error_of([](SimOptions& o) {
+              o.trajectory.max_bank_deg = 90.0;
+            }).find("sim.trajectory.max_bank_deg"),
             std::string::npos);
-  EXPECT_NE(error_of([](SimOptions& o) { o.trajectory.file_speed_scale = 0.0; })
-                .find("sim.trajectory.file_speed_scale"),
+  EXPECT_NE(error_of([](SimOptions& o) {
+              o.trajectory.file_speed_scale = 0.0;
+            }).find("sim.trajectory.file_speed_scale"),
             std::string::npos);
-  EXPECT_NE(error_of([](SimOptions& o) { o.imu.initial_beta_a.x() = NAN; })
-                .find("sim.imu.initial_beta_a"),
+  EXPECT_NE(error_of([](SimOptions& o) {
+              o.imu.initial_beta_a.x() = NAN;
+            }).find("sim.imu.initial_beta_a"),
             std::string::npos);
-  EXPECT_NE(error_of([](SimOptions& o) { o.g_N = Eigen::Vector3d(0.0, 0.0, -9.81); }).find("sim.g_N"),
-            std::string::npos);
+  EXPECT_NE(
+      error_of([](SimOptions& o) { o.g_N = Eigen::Vector3d(0.0, 0.0, -9.81); }).find("sim.g_N"),
+      std::string::npos);
 }
 
 TEST(SimOptionsValidate, UnknownScenarioListsTheValidNames) {

@@ -15,6 +15,9 @@
 // tiny second-difference term only makes knot spans without samples (gaps, unequal sampling)
 // well posed; elsewhere its effect is negligible. The normal equations are banded and solved
 // with a sparse Cholesky factorisation (one factorisation for all seven columns).
+#include <Eigen/Geometry>
+#include <Eigen/SparseCholesky>
+#include <Eigen/SparseCore>
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -22,13 +25,9 @@
 #include <utility>
 #include <vector>
 
-#include <Eigen/Geometry>
-#include <Eigen/SparseCholesky>
-#include <Eigen/SparseCore>
-
 #include "vigil/core/error.h"
-#include "vigil/sim/trajectory.h"
 #include "vigil/core/units.h"
+#include "vigil/sim/trajectory.h"
 
 namespace vigil {
 namespace {
@@ -53,7 +52,9 @@ class SplineTrajectory final : public Trajectory {
  public:
   // control: M x 7, columns p_N (3) and s = (w, x, y, z) of q_NB (4).
   SplineTrajectory(double knot_s, int segments, Eigen::MatrixXd control, double duration_s)
-      : knot_s_(knot_s), segments_(segments), control_(std::move(control)),
+      : knot_s_(knot_s),
+        segments_(segments),
+        control_(std::move(control)),
         duration_s_(duration_s) {}
 
   double duration_s() const override { return duration_s_; }
@@ -102,8 +103,8 @@ std::unique_ptr<Trajectory> MakeSplineTrajectory(const TrajectoryOptions& option
                                                  const std::vector<PoseSample>& poses,
                                                  const Eigen::Vector3d& g_N) {
   const auto Fail = [&](const std::string& what) {
-    throw InputError("from_file" + (options.file.empty() ? "" : " '" + options.file + "'") +
-                     ": " + what);
+    throw InputError("from_file" + (options.file.empty() ? "" : " '" + options.file + "'") + ": " +
+                     what);
   };
   const int N = static_cast<int>(poses.size());
   if (N < kMinPoses) {
@@ -145,8 +146,8 @@ std::unique_ptr<Trajectory> MakeSplineTrajectory(const TrajectoryOptions& option
   if (options.duration_s > 0.0) {
     if (options.duration_s > span_s * (1.0 + 1e-12)) {
       std::ostringstream os;
-      os << "trajectory.duration_s = " << options.duration_s << " s exceeds the file's "
-         << span_s << " s (after file_speed_scale)";
+      os << "trajectory.duration_s = " << options.duration_s << " s exceeds the file's " << span_s
+         << " s (after file_speed_scale)";
       Fail(os.str());
     }
     duration_s = options.duration_s;
@@ -161,11 +162,10 @@ std::unique_ptr<Trajectory> MakeSplineTrajectory(const TrajectoryOptions& option
     R_LR = Eigen::Vector3d(1, -1, -1).asDiagonal();
   }
   const Eigen::Vector3d rpy = options.file_body_rpy_deg * kDegToRad;
-  const Eigen::Matrix3d R_file_imu =
-      (Eigen::AngleAxisd(rpy.z(), Eigen::Vector3d::UnitZ()) *
-       Eigen::AngleAxisd(rpy.y(), Eigen::Vector3d::UnitY()) *
-       Eigen::AngleAxisd(rpy.x(), Eigen::Vector3d::UnitX()))
-          .toRotationMatrix();
+  const Eigen::Matrix3d R_file_imu = (Eigen::AngleAxisd(rpy.z(), Eigen::Vector3d::UnitZ()) *
+                                      Eigen::AngleAxisd(rpy.y(), Eigen::Vector3d::UnitY()) *
+                                      Eigen::AngleAxisd(rpy.x(), Eigen::Vector3d::UnitX()))
+                                         .toRotationMatrix();
   const Eigen::Matrix3d R_body = R_LR * R_file_imu;
 
   // Samples: lifted positions and sign-continuous q_NB.
@@ -180,8 +180,9 @@ std::unique_ptr<Trajectory> MakeSplineTrajectory(const TrajectoryOptions& option
       os << "pose " << n << " has a non-finite position or an invalid quaternion";
       Fail(os.str());
     }
-    const Eigen::Quaterniond q_NB(R_NE * (pose.q_BN.conjugate().normalized() *
-                                          Eigen::Quaterniond(R_body)).toRotationMatrix());
+    const Eigen::Quaterniond q_NB(
+        R_NE *
+        (pose.q_BN.conjugate().normalized() * Eigen::Quaterniond(R_body)).toRotationMatrix());
     Eigen::Vector4d q(q_NB.w(), q_NB.x(), q_NB.y(), q_NB.z());
     q.normalize();
     if (q.dot(previous) < 0.0) q = -q;

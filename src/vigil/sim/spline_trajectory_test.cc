@@ -7,9 +7,9 @@
 #include "vigil/core/error.h"
 #include "vigil/core/random.h"
 #include "vigil/core/so3.h"
+#include "vigil/core/units.h"
 #include "vigil/sim/simulator.h"
 #include "vigil/sim/trajectory.h"
-#include "vigil/core/units.h"
 
 namespace vigil {
 namespace {
@@ -18,7 +18,8 @@ namespace {
 // quaternions cross the sign ambiguity. ω_B = J_r(φ) φ̇.
 struct Motion {
   static Eigen::Vector3d p(double t) {
-    return {10.0 * std::sin(0.5 * t) + 3.0 * t, 5.0 * std::cos(0.3 * t), -20.0 + 2.0 * std::sin(0.7 * t)};
+    return {10.0 * std::sin(0.5 * t) + 3.0 * t, 5.0 * std::cos(0.3 * t),
+            -20.0 + 2.0 * std::sin(0.7 * t)};
   }
   static Eigen::Vector3d v(double t) {
     return {5.0 * std::cos(0.5 * t) + 3.0, -1.5 * std::sin(0.3 * t), 1.4 * std::cos(0.7 * t)};
@@ -173,11 +174,9 @@ TEST(SplineTrajectory, SimulateFromPosesGivesTheFileScenarioDataset) {
   ASSERT_FALSE(data.truth.empty());
   EXPECT_EQ(data.truth.front().t_ns, 0);
   EXPECT_LT((data.truth.front().p_NB - Motion::p(0.0)).norm(), 1e-3);
-  EXPECT_LT((data.truth.back().p_NB -
-             Motion::p(ToSeconds(data.truth.back().t_ns)))
-                .norm(),
-            1e-3);
-  EXPECT_EQ(data.gps.size(), static_cast<std::size_t>(std::floor(ToSeconds(data.imu.back().t_ns) * 5.0)) + 1);
+  EXPECT_LT((data.truth.back().p_NB - Motion::p(ToSeconds(data.truth.back().t_ns))).norm(), 1e-3);
+  EXPECT_EQ(data.gps.size(),
+            static_cast<std::size_t>(std::floor(ToSeconds(data.imu.back().t_ns) * 5.0)) + 1);
 }
 
 }  // namespace

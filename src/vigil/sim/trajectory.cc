@@ -5,6 +5,8 @@
 // angle-of-attack pitch; the body rate is the central difference
 // ω_B = Log(R_NB(t - h/2)ᵀ R_NB(t + h/2)) / h of that analytic attitude (math.md §8.2), whose
 // truncation error h²/24·|ω̈| is below 1e-10 rad/s for h = 1e-4 s.
+#include "vigil/sim/trajectory.h"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -13,7 +15,6 @@
 #include "vigil/core/error.h"
 #include "vigil/core/so3.h"
 #include "vigil/core/units.h"
-#include "vigil/sim/trajectory.h"
 
 namespace vigil {
 namespace {
@@ -23,9 +24,7 @@ constexpr double kRateStep_s = 1e-4;  // h of the central difference for ω_B
 Eigen::Matrix3d PitchY(double alpha_rad) {
   const double c = std::cos(alpha_rad), s = std::sin(alpha_rad);
   Eigen::Matrix3d R;
-  R << c, 0.0, s,
-       0.0, 1.0, 0.0,
-       -s, 0.0, c;
+  R << c, 0.0, s, 0.0, 1.0, 0.0, -s, 0.0, c;
   return R;
 }
 
@@ -41,9 +40,9 @@ class CoordinatedFlight : public Trajectory {
     KinematicState x;
     Path(t_s, &x.p_N, &x.v_N, &x.a_N);
     x.R_NB = CoordinatedFlightAttitude(x.v_N, x.a_N, g_N_, alpha_rad_);
-    x.w_B = Log(AttitudeAt(t_s - 0.5 * kRateStep_s).transpose() *
-                AttitudeAt(t_s + 0.5 * kRateStep_s)) /
-            kRateStep_s;
+    x.w_B =
+        Log(AttitudeAt(t_s - 0.5 * kRateStep_s).transpose() * AttitudeAt(t_s + 0.5 * kRateStep_s)) /
+        kRateStep_s;
     return x;
   }
 
@@ -109,11 +108,11 @@ double CornerHeading(double psi0, double u) {
 
 /// (north, east) displacement along the down corner of arc length s_c from u = 0 to u.
 Eigen::Vector2d CornerDisplacement(double psi0, double s_c, double u) {
-  static constexpr std::array<double, 5> kNode = {
-      -0.9061798459386640, -0.5384693101056831, 0.0, 0.5384693101056831, 0.9061798459386640};
-  static constexpr std::array<double, 5> kWeight = {
-      0.2369268850561891, 0.4786286704993665, 0.5688888888888889, 0.4786286704993665,
-      0.2369268850561891};
+  static constexpr std::array<double, 5> kNode = {-0.9061798459386640, -0.5384693101056831, 0.0,
+                                                  0.5384693101056831, 0.9061798459386640};
+  static constexpr std::array<double, 5> kWeight = {0.2369268850561891, 0.4786286704993665,
+                                                    0.5688888888888889, 0.4786286704993665,
+                                                    0.2369268850561891};
   const int panels = std::max(1, static_cast<int>(std::ceil(std::abs(u) * 32.0)));
   const double du = u / panels;
   Eigen::Vector2d d = Eigen::Vector2d::Zero();
@@ -128,10 +127,10 @@ Eigen::Vector2d CornerDisplacement(double psi0, double s_c, double u) {
 }
 
 struct ZigzagShape {
-  double psi0 = 0.0;        // leg heading, rad
-  double s_corner = 0.0;    // arc length of a corner, m
-  double s_leg = 0.0;       // arc length of a straight leg, m
-  double north_leg = 0.0;   // L, m
+  double psi0 = 0.0;                                      // leg heading, rad
+  double s_corner = 0.0;                                  // arc length of a corner, m
+  double s_leg = 0.0;                                     // arc length of a straight leg, m
+  double north_leg = 0.0;                                 // L, m
   Eigen::Vector2d half_corner = Eigen::Vector2d::Zero();  // (N_h, E_h), m
 };
 
@@ -169,9 +168,9 @@ ZigzagShape SolveZigzag(const TrajectoryOptions& o, double g) {
   }
   if (!bracketed || shape.s_leg < 0.0 || 2.0 * A - 2.0 * shape.half_corner.y() < 0.0) {
     std::ostringstream os;
-    os << "trajectory: zig-zag corners flown at speed_mps = " << V << " with max_bank_deg = "
-       << o.max_bank_deg << " do not fit legs of zigzag_leg_north_m = " << L
-       << " and zigzag_amplitude_m = " << A
+    os << "trajectory: zig-zag corners flown at speed_mps = " << V
+       << " with max_bank_deg = " << o.max_bank_deg
+       << " do not fit legs of zigzag_leg_north_m = " << L << " and zigzag_amplitude_m = " << A
        << " (raise the bank limit or the leg length, or lower the speed)";
     throw InputError(os.str());
   }

@@ -4,10 +4,9 @@
 // per scenario; these factories are exposed for tests and for the io module's file scenario.
 #pragma once
 
+#include <Eigen/Core>
 #include <memory>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "vigil/sim/simulator.h"
 

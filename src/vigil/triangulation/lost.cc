@@ -8,11 +8,11 @@
 #include <limits>
 #include <numbers>
 
-#include "vigil/core/projection.h"
 #include "vigil/core/chi2.h"
 #include "vigil/core/error.h"
-#include "vigil/core/validate.h"
+#include "vigil/core/projection.h"
 #include "vigil/core/units.h"
+#include "vigil/core/validate.h"
 
 namespace vigil {
 namespace {
@@ -115,7 +115,8 @@ int RefineGaussNewton(std::span<const LostView> views, int max_steps, Vector3d* 
     for (const LostView& v : views) {
       const Vector3d p_C = v.R_CN * (p - v.r_N);
       const Vector2d e = (v.x_bar - p_C.head<2>() / p_C.z()) / v.sigma_n;
-      const Matrix23d J_e_theta = -NormalisedProjectionJacobian(p_C) * v.R_CN * J_p_theta / v.sigma_n;
+      const Matrix23d J_e_theta =
+          -NormalisedProjectionJacobian(p_C) * v.R_CN * J_p_theta / v.sigma_n;
       H += J_e_theta.transpose() * J_e_theta;
       g += J_e_theta.transpose() * e;
     }
@@ -204,8 +205,8 @@ LostResult SolveBatch(std::span<const LostView> views, const LostOptions& option
   }
   res.p_N = p_N;
   res.P = 0.5 * (P + P.transpose());
-  res.Lambda = weighted ? Matrix3d(0.5 * (res.Lambda + res.Lambda.transpose()))
-                        : Matrix3d(res.P.inverse());
+  res.Lambda =
+      weighted ? Matrix3d(0.5 * (res.Lambda + res.Lambda.transpose())) : Matrix3d(res.P.inverse());
 
   const auto in_front = [&](const Vector3d& p) {
     return std::all_of(views.begin(), views.end(), [&](const LostView& v) {
@@ -228,8 +229,8 @@ LostResult SolveBatch(std::span<const LostView> views, const LostOptions& option
   }
   res.chi2 = ReprojectionChi2(views, res.p_N);
   res.dof = 2 * n - 3;
-  res.status = res.chi2 > Chi2Threshold(options, res.dof) ? LostStatus::kReprojection
-                                                           : LostStatus::kOk;
+  res.status =
+      res.chi2 > Chi2Threshold(options, res.dof) ? LostStatus::kReprojection : LostStatus::kOk;
   return res;
 }
 
@@ -237,13 +238,20 @@ LostResult SolveBatch(std::span<const LostView> views, const LostOptions& option
 
 const char* ToString(LostStatus status) {
   switch (status) {
-    case LostStatus::kOk: return "ok";
-    case LostStatus::kInvalidInput: return "invalid_input";
-    case LostStatus::kTooFewViews: return "too_few_views";
-    case LostStatus::kLowParallax: return "low_parallax";
-    case LostStatus::kIllConditioned: return "ill_conditioned";
-    case LostStatus::kBehindCamera: return "behind_camera";
-    case LostStatus::kReprojection: return "reprojection";
+    case LostStatus::kOk:
+      return "ok";
+    case LostStatus::kInvalidInput:
+      return "invalid_input";
+    case LostStatus::kTooFewViews:
+      return "too_few_views";
+    case LostStatus::kLowParallax:
+      return "low_parallax";
+    case LostStatus::kIllConditioned:
+      return "ill_conditioned";
+    case LostStatus::kBehindCamera:
+      return "behind_camera";
+    case LostStatus::kReprojection:
+      return "reprojection";
   }
   return "unknown";
 }
@@ -284,8 +292,8 @@ std::vector<std::optional<double>> LostWeights(std::span<const LostView> views) 
       // The weight's relative error is ≈ σ_n (2 / sin∠(ℓ_i, ℓ_j) + 1 / sin∠(d_ij, ℓ_j)): rank by
       // the smaller of the two sines. For a nadir camera every baseline–LOS sine is ≈ 1, and the
       // parallax sine makes the first or last view the partner (math.md §5.2).
-      const double sine = std::min(c_dl / (d_ij.norm() * l[j].norm()),
-                                   c_ll / (l[i].norm() * l[j].norm()));
+      const double sine =
+          std::min(c_dl / (d_ij.norm() * l[j].norm()), c_ll / (l[i].norm() * l[j].norm()));
       if (sine > best_sine) {
         best_sine = sine;
         q[i] = (c_ll / c_dl) / views[i].sigma_n;
@@ -392,8 +400,8 @@ std::optional<int> RecursiveLost::AddView(const LostView& view) {
 
 bool RecursiveLost::RemoveView(int id) {
   if (strategy_ != LostWeightStrategy::kStats) return false;
-  const auto it = std::find_if(views_.begin(), views_.end(),
-                               [id](const ViewRecord& r) { return r.id == id; });
+  const auto it =
+      std::find_if(views_.begin(), views_.end(), [id](const ViewRecord& r) { return r.id == id; });
   if (it == views_.end()) return false;
   views_.erase(it);
   return true;
@@ -436,8 +444,8 @@ LostResult RecursiveLost::Finish(const Matrix3d& Lambda, const Vector3d& eta,
   }
   res.chi2 = chi2;
   res.dof = 2 * n - 3;
-  res.status = chi2 > Chi2Threshold(options_, res.dof) ? LostStatus::kReprojection
-                                                       : LostStatus::kOk;
+  res.status =
+      chi2 > Chi2Threshold(options_, res.dof) ? LostStatus::kReprojection : LostStatus::kOk;
   return res;
 }
 

@@ -18,20 +18,21 @@ namespace vigil {
 
 /// One view of a feature.
 struct LostView {
-  Eigen::Vector3d r_N = Eigen::Vector3d::Zero();      ///< camera centre r_i in N, m
+  Eigen::Vector3d r_N = Eigen::Vector3d::Zero();       ///< camera centre r_i in N, m
   Eigen::Matrix3d R_CN = Eigen::Matrix3d::Identity();  ///< attitude T_i = R_CB R_BN,i
-  Eigen::Vector2d x_bar = Eigen::Vector2d::Zero();    ///< undistorted normalised point (x̄, ȳ); ray [x̄, ȳ, 1]
+  Eigen::Vector2d x_bar =
+      Eigen::Vector2d::Zero();   ///< undistorted normalised point (x̄, ȳ); ray [x̄, ȳ, 1]
   double sigma_n = 0.7 / 400.0;  ///< measurement σ in normalised units, σ_px / f
 };
 
 enum class LostStatus {
   kOk,
-  kInvalidInput,     ///< a non-finite value, σ_n <= 0 or a non-rotation attitude
-  kTooFewViews,      ///< fewer than two usable views
-  kLowParallax,      ///< max parallax <= min_parallax_deg and κ(Λ) >= max_condition
-  kIllConditioned,   ///< weights or solution not computable although there is parallax
-  kBehindCamera,     ///< some z_k(p̂) <= 0
-  kReprojection,     ///< reprojection χ² above its quantile
+  kInvalidInput,    ///< a non-finite value, σ_n <= 0 or a non-rotation attitude
+  kTooFewViews,     ///< fewer than two usable views
+  kLowParallax,     ///< max parallax <= min_parallax_deg and κ(Λ) >= max_condition
+  kIllConditioned,  ///< weights or solution not computable although there is parallax
+  kBehindCamera,    ///< some z_k(p̂) <= 0
+  kReprojection,    ///< reprojection χ² above its quantile
 };
 const char* ToString(LostStatus status);
 
@@ -48,18 +49,18 @@ constexpr std::array<EnumName<LostWeightStrategy>, 3> EnumNames(LostWeightStrate
 }
 
 struct LostOptions {
-  double min_parallax_deg = 2.0;   ///< accept when the max parallax exceeds this ...
-  double max_condition = 1e6;      ///< ... or when κ(Λ) is below this (math.md §5.3)
+  double min_parallax_deg = 2.0;  ///< accept when the max parallax exceeds this ...
+  double max_condition = 1e6;     ///< ... or when κ(Λ) is below this (math.md §5.3)
   /// χ² quantile of the reprojection test; 1 = off, the default: the test takes the views'
   /// poses as exact, and while a filter's attitude still carried the initial gyro-bias error it
   /// rejected every feature in 4 of 20 straight_level seeds, locking the filter out of vision.
   /// The MSCKF's χ²(2M − 3) gate tests the same residual with the state covariance included.
   double reprojection_probability = 1.0;
-  int refine_iterations = 0;       ///< Gauss–Newton steps on the reprojection error; 0 = off
+  int refine_iterations = 0;  ///< Gauss–Newton steps on the reprojection error; 0 = off
   /// frozen | estimate | stats (math.md §5.3); frozen, O(1) per view, gave the same drift as
   /// stats in paper mode at 1/17 of the cost on straight_level.
   LostWeightStrategy recursive_weights = LostWeightStrategy::kFrozen;
-  int reweight_iterations = 10;    ///< stats strategy: max re-weighting passes in Estimate()
+  int reweight_iterations = 10;  ///< stats strategy: max re-weighting passes in Estimate()
 
   template <class V>
   void Visit(V& v) {
@@ -81,12 +82,12 @@ struct LostResult {
   Eigen::Vector3d p_N = Eigen::Vector3d::Zero();     ///< feature in N, m
   Eigen::Matrix3d P = Eigen::Matrix3d::Zero();       ///< covariance given the poses, m²
   Eigen::Matrix3d Lambda = Eigen::Matrix3d::Zero();  ///< information Λ = P⁻¹, 1/m²
-  int num_views = 0;              ///< views that entered Λ
-  double max_parallax_deg = 0.0;  ///< largest angle between two views' rays
-  double condition = 0.0;         ///< κ(Λ); 0 when Λ was not formed, +inf when singular
-  double chi2 = 0.0;              ///< reprojection χ² (normalised residuals / σ_n)
-  int dof = 0;                    ///< 2n - 3
-  int refine_iterations = 0;      ///< Gauss–Newton steps taken
+  int num_views = 0;                                 ///< views that entered Λ
+  double max_parallax_deg = 0.0;                     ///< largest angle between two views' rays
+  double condition = 0.0;     ///< κ(Λ); 0 when Λ was not formed, +inf when singular
+  double chi2 = 0.0;          ///< reprojection χ² (normalised residuals / σ_n)
+  int dof = 0;                ///< 2n - 3
+  int refine_iterations = 0;  ///< Gauss–Newton steps taken
 
   bool ok() const { return status == LostStatus::kOk; }
 };
@@ -107,7 +108,8 @@ std::vector<std::optional<double>> LostWeights(std::span<const LostView> views);
 LostResult TriangulateLost(std::span<const LostView> views, const LostOptions& options = {});
 
 /// The unweighted DLT-type solution (all q_i = 1, math.md E5) with the same tests. Its P is the
-/// first-order covariance Λ_u⁻¹ (Σ σ_n,i² z_i(p̂)² B_iᵀB_i) Λ_u⁻¹ of that estimator, and Lambda = P⁻¹.
+/// first-order covariance Λ_u⁻¹ (Σ σ_n,i² z_i(p̂)² B_iᵀB_i) Λ_u⁻¹ of that estimator, and Lambda =
+/// P⁻¹.
 LostResult TriangulateUnweighted(std::span<const LostView> views, const LostOptions& options = {});
 
 /// Σ_i ‖x̄_i - π(T_i (p_N - r_i))‖² / σ_n,i², +inf if some view has z_i(p_N) <= 0.
@@ -150,12 +152,12 @@ class RecursiveLost {
     /// J_k = [I_2, -x̄_k] T_k, so that M_k = J_kᵀ J_k = T_kᵀ N(x̄_k) T_k (math.md §5.1) and
     /// J_k (p - r_k) = z_k (π(p_C) - x̄_k): the residual without the rounding of (p-r)ᵀ M (p-r).
     Eigen::Matrix<double, 2, 3> J;
-    Eigen::Matrix3d M;   ///< J_kᵀ J_k
-    Eigen::Vector3d d;   ///< r_k - r_ref, m
-    Eigen::Vector3d t3;  ///< e3^T T_k as a column: z_k(p) = t3 · (p - r_k)
+    Eigen::Matrix3d M;       ///< J_kᵀ J_k
+    Eigen::Vector3d d;       ///< r_k - r_ref, m
+    Eigen::Vector3d t3;      ///< e3^T T_k as a column: z_k(p) = t3 · (p - r_k)
     Eigen::Vector3d l_unit;  ///< unit LOS in N, for the parallax test
     double sigma_n = 0.0;
-    double q = 0.0;      ///< weight in Λ (frozen / estimate)
+    double q = 0.0;  ///< weight in Λ (frozen / estimate)
   };
 
   ViewRecord MakeRecord(const LostView& view, int id) const;

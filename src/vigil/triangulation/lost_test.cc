@@ -5,8 +5,8 @@
 #include <cmath>
 #include <vector>
 
-#include "vigil/core/projection.h"
 #include "vigil/core/error.h"
+#include "vigil/core/projection.h"
 #include "vigil/core/random.h"
 #include "vigil/core/so3.h"
 #include "vigil/core/units.h"
@@ -18,8 +18,8 @@ using Eigen::Matrix3d;
 using Eigen::Vector2d;
 using Eigen::Vector3d;
 
-constexpr double kF = 400.0;          // px (scenarios.md §1)
-constexpr double kSigmaPx = 0.7;      // px
+constexpr double kF = 400.0;      // px (scenarios.md §1)
+constexpr double kSigmaPx = 0.7;  // px
 constexpr double kSigmaN = kSigmaPx / kF;
 
 // A view of p_NF from centre r_N with attitude R_CN; pixel noise when rng is given.
@@ -53,7 +53,8 @@ struct Geometry {
 
   std::vector<LostView> Views(Rng* rng = nullptr) const {
     std::vector<LostView> views;
-    for (std::size_t i = 0; i < r_N.size(); ++i) views.push_back(MakeView(r_N[i], R_CN[i], p_NF, rng));
+    for (std::size_t i = 0; i < r_N.size(); ++i)
+      views.push_back(MakeView(r_N[i], R_CN[i], p_NF, rng));
     return views;
   }
   double Depth(std::size_t i) const { return R_CN[i].row(2).dot(p_NF - r_N[i]); }
@@ -88,8 +89,8 @@ Geometry Generic() {
   Geometry g;
   g.p_NF = Vector3d(1234.5, -678.9, -12.3);
   for (int k = 0; k < 6; ++k) {
-    const Vector3d r = g.p_NF + Vector3d(rng.Uniform(-120, 120), rng.Uniform(-120, 120),
-                                         rng.Uniform(-200, -60));
+    const Vector3d r =
+        g.p_NF + Vector3d(rng.Uniform(-120, 120), rng.Uniform(-120, 120), rng.Uniform(-200, -60));
     const Vector3d aim = g.p_NF + Vector3d(rng.Uniform(-20, 20), rng.Uniform(-20, 20), 0.0);
     g.r_N.push_back(r);
     g.R_CN.push_back(LookAt(r, aim, rng.Uniform(-3.0, 3.0)));
@@ -398,7 +399,7 @@ TEST(RecursiveLost, EqualsBatchNoiseFreeForEveryStrategy) {
     const LostResult batch = TriangulateLost(views);
     ASSERT_TRUE(batch.ok());
     for (const LostWeightStrategy s :
-       {LostWeightStrategy::kFrozen, LostWeightStrategy::kEstimate, LostWeightStrategy::kStats}) {
+         {LostWeightStrategy::kFrozen, LostWeightStrategy::kEstimate, LostWeightStrategy::kStats}) {
       RecursiveLost rec(WithStrategy(s));
       for (const LostView& v : views) ASSERT_TRUE(rec.AddView(v)) << ToString(s);
       const LostResult r = rec.Estimate();

@@ -32,8 +32,7 @@ void FrontEndOptions::Validate(const std::string& where) const {
   RequireIntInRange(pyramid_levels, 0, 8, where, "pyramid_levels");
   RequireIntInRange(window_size_px, 3, 101, where, "window_size_px");
   if (window_size_px % 2 == 0) {
-    throw InputError(where + ".window_size_px: must be odd, got " +
-                     std::to_string(window_size_px));
+    throw InputError(where + ".window_size_px: must be odd, got " + std::to_string(window_size_px));
   }
   RequireIntInRange(max_iterations, 1, 1000, where, "max_iterations");
   RequirePositive(epsilon_px, where, "epsilon_px");
@@ -46,8 +45,8 @@ void FrontEndOptions::Validate(const std::string& where) const {
   }
   RequireIntInRange(ransac_max_iterations, 1, 1000000, where, "ransac_max_iterations");
   // Minimal samples: 5 points (essential), 8 (fundamental, RANSAC on the 8-point solver).
-  RequireIntInRange(ransac_min_points, geometric_model == GeometricModel::kFundamental ? 8 : 5, 100000, where,
-                    "ransac_min_points");
+  RequireIntInRange(ransac_min_points, geometric_model == GeometricModel::kFundamental ? 8 : 5,
+                    100000, where, "ransac_min_points");
   RequireNonNegative(min_parallax_px, where, "min_parallax_px");
   RequireInRange(planar_inlier_ratio, 0.0, 1.0, where, "planar_inlier_ratio");
   RequirePositive(planar_inlier_ratio, where, "planar_inlier_ratio");

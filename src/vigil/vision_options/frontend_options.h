@@ -29,8 +29,7 @@ constexpr std::array<EnumName<RansacMethod>, 3> EnumNames(RansacMethod) {
 /// Where the test-only track corruption is applied: before the forward-backward check, or after it.
 enum class CorruptStage { kTracking, kGeometry };
 constexpr std::array<EnumName<CorruptStage>, 2> EnumNames(CorruptStage) {
-  return {{{CorruptStage::kTracking, "tracking"},
-           {CorruptStage::kGeometry, "geometry"}}};
+  return {{{CorruptStage::kTracking, "tracking"}, {CorruptStage::kGeometry, "geometry"}}};
 }
 
 /// Every threshold of the front end. Pixel thresholds are in pixels of the input image.
@@ -46,7 +45,7 @@ struct FrontEndOptions {
   /// No detection and no track closer than this to the image edge, px. Below about half the LK
   /// window the window reaches past the image and the tracks bias (up to ~1 px at 4 px).
   double border_px = 12.0;
-  double min_image_std = 1.0;      ///< frames whose grey-level σ is below this are textureless
+  double min_image_std = 1.0;  ///< frames whose grey-level σ is below this are textureless
 
   // Tracking (cv::calcOpticalFlowPyrLK).
   /// maxLevel: 0 = no pyramid. 2 handles ~28 px of motion past the rotation prior (the flights
@@ -54,18 +53,18 @@ struct FrontEndOptions {
   /// (frontend_bench), with the same image-run drift (seed 1: 0.42 / 0.38 % straight_level,
   /// 0.144 / 0.161 % zig-zag).
   int pyramid_levels = 2;
-  int window_size_px = 15;     ///< square LK window side, px (odd)
-  int max_iterations = 30;     ///< LK iterations per level
-  double epsilon_px = 0.01;    ///< LK stops when the update is below this, px
-  double min_eigen = 1e-4;     ///< LK minEigThreshold (normalised by the window area)
+  int window_size_px = 15;       ///< square LK window side, px (odd)
+  int max_iterations = 30;       ///< LK iterations per level
+  double epsilon_px = 0.01;      ///< LK stops when the update is below this, px
+  double min_eigen = 1e-4;       ///< LK minEigThreshold (normalised by the window area)
   double fb_threshold_px = 1.0;  ///< forward-backward round-trip error above which a track ends, px
 
   // Geometric outlier rejection.
   GeometricModel geometric_model = GeometricModel::kEssential;  ///< essential | fundamental | none
-  RansacMethod ransac_method = RansacMethod::kRansac; ///< ransac | lmeds | usac
-  double ransac_threshold_px = 1.0;           ///< inlier distance, px (converted to normalised units)
-  double ransac_confidence = 0.999;           ///< RANSAC success probability, (0, 1)
-  int ransac_max_iterations = 1000;           ///< RANSAC iteration cap
+  RansacMethod ransac_method = RansacMethod::kRansac;           ///< ransac | lmeds | usac
+  double ransac_threshold_px = 1.0;  ///< inlier distance, px (converted to normalised units)
+  double ransac_confidence = 0.999;  ///< RANSAC success probability, (0, 1)
+  int ransac_max_iterations = 1000;  ///< RANSAC iteration cap
   /// The geometric check needs this many points, and its model this many inliers, to vouch for
   /// a frame's tracks (3 × the 5-point minimal sample: with fewer, random tracks fit by chance).
   int ransac_min_points = 15;
@@ -84,11 +83,12 @@ struct FrontEndOptions {
   double planar_inlier_ratio = 0.9;  ///< (0, 1]
 
   // Test hook ("10 % corrupted tracks" experiment). Off in normal use (fraction 0).
-  double corrupt_fraction = 0.0;      ///< fraction of tracked points displaced per frame, [0, 1]
-  double corrupt_min_px = 3.0;        ///< smallest displacement, px
-  double corrupt_max_px = 15.0;       ///< largest displacement, px
-  CorruptStage corrupt_stage = CorruptStage::kGeometry;  ///< tracking (before the forward-backward check) | geometry
-  std::uint64_t corrupt_seed = 1;     ///< seed of the corruption stream
+  double corrupt_fraction = 0.0;  ///< fraction of tracked points displaced per frame, [0, 1]
+  double corrupt_min_px = 3.0;    ///< smallest displacement, px
+  double corrupt_max_px = 15.0;   ///< largest displacement, px
+  CorruptStage corrupt_stage =
+      CorruptStage::kGeometry;     ///< tracking (before the forward-backward check) | geometry
+  std::uint64_t corrupt_seed = 1;  ///< seed of the corruption stream
 
   template <class V>
   void Visit(V& v) {

@@ -60,7 +60,8 @@ struct ImagePipelineOptions {
     v("folder", folder, "source = folder: EuRoC cam0 folder; empty = <dataset>/mav0/cam0");
     v("render", render, "image renderer (source = render)");
     v("frontend", frontend, "KLT front end");
-    v("use_gyro_prior", use_gyro_prior, "rotation prior for the KLT from the raw gyro between frames");
+    v("use_gyro_prior", use_gyro_prior,
+      "rotation prior for the KLT from the raw gyro between frames");
     v("pixel_sigma_px", pixel_sigma_px, "pixel noise per axis assumed for the tracks, px");
   }
   /// Throws InputError naming "<where>.<field>".

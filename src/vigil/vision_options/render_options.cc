@@ -8,7 +8,8 @@
 namespace vigil {
 namespace {
 
-constexpr int kPyramidMultiple = 16;  // the texture's pyramid halves exactly 4 times (ground_texture.cc)
+constexpr int kPyramidMultiple =
+    16;  // the texture's pyramid halves exactly 4 times (ground_texture.cc)
 
 }  // namespace
 

@@ -22,8 +22,7 @@ constexpr std::array<EnumName<TextureSource>, 4> EnumNames(TextureSource) {
 /// What the renderer draws: the textured ground, or the procedural city on it.
 enum class RenderWorld { kGround, kCity };
 constexpr std::array<EnumName<RenderWorld>, 2> EnumNames(RenderWorld) {
-  return {{{RenderWorld::kGround, "ground"},
-           {RenderWorld::kCity, "city"}}};
+  return {{{RenderWorld::kGround, "ground"}, {RenderWorld::kCity, "city"}}};
 }
 
 struct GroundTextureOptions {
@@ -35,8 +34,7 @@ struct GroundTextureOptions {
 
   template <class V>
   void Visit(V& v) {
-    v("texture", texture,
-      "auto (pix4d when present, else procedural) | pix4d | usgs | procedural");
+    v("texture", texture, "auto (pix4d when present, else procedural) | pix4d | usgs | procedural");
     v("texture_dir", texture_dir, "folder with the orthophoto files of the shared data");
     v("procedural_seed", procedural_seed, "seed of the procedural texture");
     v("procedural_m_per_px", procedural_m_per_px, "texel size of the procedural texture, m");
@@ -46,9 +44,9 @@ struct GroundTextureOptions {
 };
 
 struct TerrainOptions {
-  double relief_m = 0.0;         ///< ground heights within ±relief_m; 0 = the flat plane z_N = 0
-  double wavelength_m = 300.0;   ///< lattice spacing of the coarsest relief octave, m
-  int octaves = 3;               ///< relief octaves (each half the spacing, half the amplitude)
+  double relief_m = 0.0;        ///< ground heights within ±relief_m; 0 = the flat plane z_N = 0
+  double wavelength_m = 300.0;  ///< lattice spacing of the coarsest relief octave, m
+  int octaves = 3;              ///< relief octaves (each half the spacing, half the amplitude)
   std::uint64_t seed = 2;
 
   template <class V>
@@ -65,13 +63,13 @@ struct TerrainOptions {
 /// x_N = k·block_m, each with its own width; blocks are cut into lots of lot_m × lot_m, each lot
 /// holding at most one box building set back from the lot edges and the streets.
 struct CityOptions {
-  double block_m = 100.0;          ///< street pitch (centre to centre), m; a multiple of lot_m
-  double lot_m = 25.0;             ///< lot size, m
-  double street_min_m = 10.0;      ///< street widths are uniform in [min, max], m
+  double block_m = 100.0;      ///< street pitch (centre to centre), m; a multiple of lot_m
+  double lot_m = 25.0;         ///< lot size, m
+  double street_min_m = 10.0;  ///< street widths are uniform in [min, max], m
   double street_max_m = 20.0;
-  double height_min_m = 5.0;       ///< building heights are uniform in [min, max], m
+  double height_min_m = 5.0;  ///< building heights are uniform in [min, max], m
   double height_max_m = 40.0;
-  double setback_max_m = 3.0;      ///< building walls are set back by [0.5, max] m from the lot edge
+  double setback_max_m = 3.0;  ///< building walls are set back by [0.5, max] m from the lot edge
   double empty_lot_fraction = 0.15;  ///< share of lots without a building (yards, parks)
   std::uint64_t seed = 3;
 
@@ -92,18 +90,18 @@ struct CityOptions {
 
 struct RenderOptions {
   GroundTextureOptions texture;
-  RenderWorld world = RenderWorld::kGround;    ///< ground | city
+  RenderWorld world = RenderWorld::kGround;  ///< ground | city
   TerrainOptions terrain;
   CityOptions city;
-  double sky_intensity = 235.0;    ///< grey level of rays that meet nothing
-  double max_range_m = 20000.0;    ///< rays are cast this far, m
+  double sky_intensity = 235.0;  ///< grey level of rays that meet nothing
+  double max_range_m = 20000.0;  ///< rays are cast this far, m
   /// Width of the anti-aliasing filter in pixel footprints: the surface patterns are box-filtered
   /// to footprint_scale × the patch one pixel covers. 1 (a one-pixel box) leaves texture detail
   /// near the pixel pitch aliased, which locks KLT tracks towards whole-pixel shifts (a drift of
   /// ~0.005 px per frame at 3.3 px/frame over the Pix4D texture); 2 suppresses it.
   double footprint_scale = 1.0;
   double sensor_noise_sigma = 0.0;  ///< Gaussian pixel noise, grey levels
-  double exposure_gain_min = 1.0;  ///< the gain swings between min and max ...
+  double exposure_gain_min = 1.0;   ///< the gain swings between min and max ...
   double exposure_gain_max = 1.0;
   double exposure_period_s = 20.0;  ///< ... as g(t) = min + (max - min)(1 - cos(2π t / period)) / 2
   bool motion_blur = false;
