@@ -70,7 +70,7 @@ function(vigil_fuzz_instrument target)
 endfunction()
 
 # Where the shared third-party data lives (tests skip visibly when it is absent).
-set(VIGIL_SHARED_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH
+set(VIGIL_SHARED_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH
     "Folder with the shared real data (EuRoC snippet, trajectories, textures)")
 
 if(VIGIL_BUILD_TESTS)

@@ -76,7 +76,8 @@ set(vigil_imaging_srcs
     imaging/image_pipeline.cc)
 set(vigil_vision_tests
     render/flight_test.cc render/ground_texture_test.cc render/image_folder_test.cc
-    render/renderer_test.cc frontend/klt_tracker_euroc_test.cc frontend/klt_tracker_test.cc
+    render/renderer_test.cc frontend/camera_opencv_test.cc frontend/klt_tracker_euroc_test.cc
+    frontend/klt_tracker_test.cc
     frontend/track_stats_test.cc imaging/image_pipeline_test.cc)
 
 # ---- targets ----------------------------------------------------------------------------------
@@ -89,6 +90,8 @@ add_library(vigil_core STATIC
 target_include_directories(vigil_core PUBLIC
     $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(vigil_core PUBLIC Eigen3::Eigen PRIVATE $<BUILD_INTERFACE:Boost::headers>)
+# Consumers of the package compile the headers as C++20 too (CMAKE_CXX_STANDARD is ours only).
+target_compile_features(vigil_core PUBLIC cxx_std_20)
 # GeographicLib (Debian libgeographiclib-dev) ships a find module, not a config package; only
 # geodesy/*.cc include it.
 list(APPEND CMAKE_MODULE_PATH /usr/share/cmake/geographiclib)

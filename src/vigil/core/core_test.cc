@@ -1,11 +1,16 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
 #include "vigil/core/chi2.h"
 #include "vigil/core/error.h"
 #include "vigil/core/numerical_jacobian.h"
 #include "vigil/core/projection.h"
 #include "vigil/core/random.h"
 #include "vigil/core/so3.h"
+#include "vigil/core/stats.h"
 #include "vigil/core/time.h"
 
 namespace vigil {
@@ -135,6 +140,40 @@ TEST(ChiSquare, MonteCarloBoundsShrinkWithRuns) {
   const ChiSquareBounds b100 = MeanChiSquareBounds(3, 100);
   EXPECT_GT(b100.lower, b20.lower);
   EXPECT_LT(b100.upper, b20.upper);
+}
+
+}  // namespace
+}  // namespace vigil
+
+namespace vigil {
+namespace {
+
+TEST(TimingHistogram, MeanIsExactAndQuantilesAreWithinTheBinResolution) {
+  TimingHistogram h;
+  EXPECT_TRUE(std::isnan(h.Mean()));
+  EXPECT_TRUE(std::isnan(h.Quantile(0.5)));
+  std::vector<double> v;
+  Rng rng(7);
+  for (int i = 0; i < 20000; ++i)
+    v.push_back(std::exp(rng.Uniform(std::log(0.05), std::log(80.0))));
+  double sum = 0.0;
+  for (double x : v) {
+    h.Add(x);
+    sum += x;
+  }
+  EXPECT_EQ(h.count(), 20000);
+  EXPECT_NEAR(h.Mean(), sum / v.size(), 1e-12 * sum);
+  std::sort(v.begin(), v.end());
+  for (double q : {0.0, 0.5, 0.9, 0.99, 1.0}) {
+    const double exact = v[static_cast<std::size_t>(q * (v.size() - 1))];
+    EXPECT_NEAR(h.Quantile(q) / exact, 1.0, 0.012) << q;
+  }
+  // Out-of-range and non-positive times land in the end bins, never out of bounds.
+  h.Add(0.0);
+  h.Add(-1.0);
+  h.Add(1e12);
+  EXPECT_TRUE(std::isfinite(h.Quantile(0.0)));
+  EXPECT_TRUE(std::isfinite(h.Quantile(1.0)));
 }
 
 }  // namespace

@@ -231,7 +231,7 @@ std::vector<UpdateReport> MsckfUpdater::ProcessFrame(Estimator& est, const Camer
   if (!keyframe) {
     // Tracks that ended since the last keyframe are processed at the next keyframe; drop tracks
     // that ended without enough clones so the map does not grow.
-    stats_.frame_ms.push_back(MsSince(t_frame));
+    stats_.frame_ms.Add(MsSince(t_frame));
     return reports;
   }
   ++stats_.keyframes;
@@ -383,7 +383,7 @@ std::vector<UpdateReport> MsckfUpdater::ProcessFrame(Estimator& est, const Camer
     stats_.update_ms_total += MsSince(t_upd);
   }
   while (est.num_clones() > est.options().max_clones) DropClone(est, 0);
-  stats_.frame_ms.push_back(MsSince(t_frame));
+  stats_.frame_ms.Add(MsSince(t_frame));
   return reports;
 }
 

@@ -15,6 +15,7 @@
 #include <unordered_map>
 #include <vector>
 
+#include "vigil/core/stats.h"
 #include "vigil/estimator/estimator.h"
 #include "vigil/estimator/visual_options.h"
 #include "vigil/sensors/camera.h"
@@ -32,12 +33,12 @@ struct VisualStats {
   int features_rejected_gate = 0;
   int features_too_short = 0;
   int updates = 0;
-  int slam_initialized = 0;      ///< tracks that became state landmarks
-  int slam_updates = 0;          ///< landmark observations fused (one per landmark and keyframe)
-  int slam_rejected_gate = 0;    ///< landmark observations refused by the χ²₂ gate
-  int slam_marginalized = 0;     ///< landmarks removed from the state
-  int slam_rejected_init = 0;    ///< tracks not kept: triangulated behind or too vaguely
-  std::vector<double> frame_ms;  ///< wall time of ProcessFrame, per frame
+  int slam_initialized = 0;    ///< tracks that became state landmarks
+  int slam_updates = 0;        ///< landmark observations fused (one per landmark and keyframe)
+  int slam_rejected_gate = 0;  ///< landmark observations refused by the χ²₂ gate
+  int slam_marginalized = 0;   ///< landmarks removed from the state
+  int slam_rejected_init = 0;  ///< tracks not kept: triangulated behind or too vaguely
+  TimingHistogram frame_ms;    ///< wall time of ProcessFrame per frame, ms (constant memory)
   double triangulation_ms_total = 0.0;  ///< LOST + Jacobians + nullspace projection
   double update_ms_total = 0.0;         ///< stacked EKF update
 };

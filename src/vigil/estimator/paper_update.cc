@@ -107,7 +107,7 @@ std::vector<UpdateReport> PaperUpdater::ProcessFrame(Estimator& est, const Camer
     it->second.last_seen_ns = frame.t_ns;
   }
   std::erase_if(landmarks_, [&](const auto& kv) { return kv.second.last_seen_ns < frame.t_ns; });
-  stats_.frame_ms.push_back(MsSince(t_frame));
+  stats_.frame_ms.Add(MsSince(t_frame));
   return reports;
 }
 

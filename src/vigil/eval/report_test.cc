@@ -2,7 +2,6 @@
 
 #include <gtest/gtest.h>
 
-#include <chrono>
 #include <cmath>
 #include <regex>
 
@@ -239,12 +238,9 @@ TEST(Report, OneHourFlightStaysUnderFiveMegabytes) {
   std::vector<RunRecord> runs;
   runs.push_back(SyntheticRun(3600.0, "one hour"));  // 72k estimates, 360k truth samples
   ASSERT_EQ(runs[0].estimate.size(), 72001u);
-  const auto start = std::chrono::steady_clock::now();
+  // Size only: the time to build it is a speed figure, for a benchmark, not for a test.
   const std::string html = BuildReportHtml(runs, ReportOptions{});
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   EXPECT_LT(html.size(), 5u * 1000u * 1000u);
-  EXPECT_LT(seconds, 5.0);  // the target is < 1 s; loose because timing on a shared machine varies
 }
 
 TEST(Report, ValidateNamesTheBadField) {

@@ -136,13 +136,8 @@ void FillVisualMetrics(const VisualStats* vs, Metrics& m) {
   m.camera_frames = vs ? vs->frames : 0;
   m.frame_ms_mean = m.frame_ms_p99 = m.triangulation_ms_per_frame = m.update_ms_per_frame = kNaN;
   if (!vs || vs->frames == 0) return;
-  std::vector<double> ms = vs->frame_ms;
-  double sum = 0.0;
-  for (double v : ms) sum += v;
-  m.frame_ms_mean = sum / static_cast<double>(ms.size());
-  const std::size_t k = std::min(ms.size() - 1, static_cast<std::size_t>(0.99 * ms.size()));
-  std::nth_element(ms.begin(), ms.begin() + static_cast<std::ptrdiff_t>(k), ms.end());
-  m.frame_ms_p99 = ms[k];
+  m.frame_ms_mean = vs->frame_ms.Mean();
+  m.frame_ms_p99 = vs->frame_ms.Quantile(0.99);
   m.triangulation_ms_per_frame = vs->triangulation_ms_total / vs->frames;
   m.update_ms_per_frame = vs->update_ms_total / vs->frames;
   m.visual_features_used = vs->features_used;
