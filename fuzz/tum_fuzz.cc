@@ -8,6 +8,6 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   fuzz::WriteFile(path, std::string_view(reinterpret_cast<const char*>(data), size));
   fuzz::ExpectInputErrorOnly([&] { ReadTum(path.string()); });
   fuzz::ExpectInputErrorOnly([&] { ReadEurocGroundTruth(path.string()); });
-  fuzz::ExpectInputErrorOnly([&] { ReadPoseFile(path.string(), "auto"); });
+  fuzz::ExpectInputErrorOnly([&] { ReadPoseFile(path.string(), TrajectoryFileFormat::kAuto); });
   return 0;
 }

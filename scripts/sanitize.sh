@@ -24,15 +24,24 @@ cmake --build "$build_dir" -j "$jobs" --target "${targets[@]}"
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=0:halt_on_error=1}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
 status=0
+# Each test binary runs in `jobs` gtest shards at once (GTEST_TOTAL_SHARDS): under ASan, with the
+# covariance check after every update, the core tests alone take about 50 CPU minutes.
 for t in "${targets[@]}"; do
   bin=$(find "$build_dir" -name "$t" -type f -perm -u+x | head -n 1)
-  echo "sanitize: $t"
+  echo "sanitize: $t ($jobs shards)"
   filter=()
   if [[ $# -gt 0 ]]; then filter=(--gtest_filter="$1"); fi
-  "$bin" --gtest_brief=1 "${filter[@]}" 2>&1 | tee "$build_dir/$t.log" | grep -E \
-    '^\[  (PASSED|FAILED|SKIPPED) |ERROR: AddressSanitizer|runtime error:|LeakSanitizer' \
-    || true
-  rc=${PIPESTATUS[0]}
+  pids=()
+  for ((i = 0; i < jobs; ++i)); do
+    GTEST_TOTAL_SHARDS=$jobs GTEST_SHARD_INDEX=$i "$bin" --gtest_brief=1 "${filter[@]}" \
+      > "$build_dir/$t.shard$i.log" 2>&1 &
+    pids+=($!)
+  done
+  rc=0
+  for pid in "${pids[@]}"; do wait "$pid" || rc=1; done
+  cat "$build_dir/$t".shard*.log > "$build_dir/$t.log"
+  grep -E '^\[  (PASSED|FAILED|SKIPPED) |ERROR: AddressSanitizer|runtime error:|LeakSanitizer' \
+    "$build_dir/$t.log" || true
   reports=$(grep -cE 'ERROR: AddressSanitizer|runtime error:|ERROR: LeakSanitizer' \
     "$build_dir/$t.log" || true)
   echo "sanitize: $t exit $rc, $reports sanitizer reports (log: $build_dir/$t.log)"
