@@ -11,6 +11,7 @@
 #include <optional>
 #include <sstream>
 #include <type_traits>
+#include <yaml-cpp/eventhandler.h>
 #include <yaml-cpp/yaml.h>
 
 #include "vigil/core/enum_names.h"
@@ -230,18 +231,44 @@ class Loader {
   std::vector<std::string> known_;
 };
 
+/// Parses and discards: what counting the documents of a stream needs.
+class DiscardEvents : public YAML::EventHandler {
+ public:
+  void OnDocumentStart(const YAML::Mark&) override {}
+  void OnDocumentEnd() override {}
+  void OnNull(const YAML::Mark&, YAML::anchor_t) override {}
+  void OnAlias(const YAML::Mark&, YAML::anchor_t) override {}
+  void OnScalar(const YAML::Mark&, const std::string&, YAML::anchor_t,
+                const std::string&) override {}
+  void OnSequenceStart(const YAML::Mark&, const std::string&, YAML::anchor_t,
+                       YAML::EmitterStyle::value) override {}
+  void OnSequenceEnd() override {}
+  void OnMapStart(const YAML::Mark&, const std::string&, YAML::anchor_t,
+                  YAML::EmitterStyle::value) override {}
+  void OnMapEnd() override {}
+};
+
 void ApplyText(const std::string& text, const Source& src, Config& config) {
-  std::vector<YAML::Node> docs;
+  // Not YAML::LoadAll: in yaml-cpp 0.7 it loops forever, allocating, on some malformed streams
+  // (a document that fails to parse is reported again and again; found by fuzz/config_fuzz.cc).
+  // The documents are counted with a bounded parse instead: a second one is an error anyway.
+  YAML::Node doc;
+  int documents = 0;
   try {
-    docs = YAML::LoadAll(text);
+    std::istringstream in(text);
+    YAML::Parser parser(in);
+    DiscardEvents discard;
+    while (documents < 2 && parser.HandleNextDocument(discard)) ++documents;
+    if (documents == 1) doc = YAML::Load(text);
   } catch (const YAML::Exception& e) {
     throw InputError(src.At(e.mark) + ": invalid YAML: " + e.msg);
   }
-  if (docs.size() > 1)
-    throw InputError(src.name + ": expected one YAML document, found " +
-                     std::to_string(docs.size()));
-  if (docs.empty()) return;
-  Loader::Apply(docs[0], src, "", config);
+  if (documents > 1)
+    throw InputError(src.name +
+                     ": expected one YAML document, found a second (or a stream that does not "
+                     "split into documents)");
+  if (documents == 0) return;
+  Loader::Apply(doc, src, "", config);
 }
 
 void ApplySet(const std::string& assignment, Config& config) {

@@ -212,6 +212,25 @@ TEST(ConfigYaml, HugeTimesAreRefusedNamingTheKey) {
   EXPECT_TRUE(Contains(outage, "run.gps_outages")) << outage;
 }
 
+// yaml-cpp 0.7's LoadAll never returns on some malformed streams (a lone comma line; the fuzz
+// input kept as fuzz/corpus/config_fuzz/yaml_cpp_loadall_loop): the reader must answer them.
+TEST(ConfigYaml, StreamsThatHangYamlCppLoadAllAreRefused) {
+  const std::string dir = FreshDir("cfg_loadall_loop");
+  for (const std::string& text : {std::string("\n,\n"), std::string("a: 1\n,\n"),
+                                  std::string("# c\n,\xb9\xff\x7f\0\0"
+                                              "6.2 x\n",
+                                              20)}) {
+    const std::string path = WriteFile(dir + "/c.yaml", text);
+    EXPECT_THROW(LoadConfig({path}, {}), InputError);
+  }
+  EXPECT_NO_THROW(LoadConfig({WriteFile(dir + "/ok.yaml", "# only a comment\n")}, {}));
+  EXPECT_TRUE(Contains(
+      MessageOf([&] {
+        LoadConfig({WriteFile(dir + "/two.yaml", "run:\n  seed: 1\n---\nrun:\n  seed: 2\n")}, {});
+      }),
+      "expected one YAML document"));
+}
+
 TEST(ConfigYaml, EmptyValueIsReportedAtItsKeyLine) {
   const std::string path =
       WriteFile(FreshDir("cfg_empty_value") + "/c.yaml", "run:\n  seed:\n  estimate_rate_hz: 1\n");
