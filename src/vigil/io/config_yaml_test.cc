@@ -216,10 +216,12 @@ TEST(ConfigYaml, HugeTimesAreRefusedNamingTheKey) {
 // input kept as fuzz/corpus/config_fuzz/yaml_cpp_loadall_loop): the reader must answer them.
 TEST(ConfigYaml, StreamsThatHangYamlCppLoadAllAreRefused) {
   const std::string dir = FreshDir("cfg_loadall_loop");
+  // A comment, then a comma line with bytes that are not UTF-8 and two NULs (16 bytes).
+  constexpr char kBinary[] =
+      "# c\n,\xb9\xff\x7f\0\0"
+      "6.2 x\n";
   for (const std::string& text : {std::string("\n,\n"), std::string("a: 1\n,\n"),
-                                  std::string("# c\n,\xb9\xff\x7f\0\0"
-                                              "6.2 x\n",
-                                              20)}) {
+                                  std::string(kBinary, sizeof(kBinary) - 1)}) {
     const std::string path = WriteFile(dir + "/c.yaml", text);
     EXPECT_THROW(LoadConfig({path}, {}), InputError);
   }
