@@ -32,8 +32,17 @@ int CloneIndex(const std::deque<PoseClone>& clones, TimeNs t_ns) {
   return -1;
 }
 
-/// A camera-frame point's normalised projection (x/z, y/z) and its Jacobian (math.md 4.2 with
-/// f = 1), shared by the clone rows and the landmark rows.
+/// The error-state columns of the clones `clone_indices` (δp then δθ of each): the only columns
+/// where a feature's nullspace-projected Jacobian H_o is not zero.
+std::vector<int> CloneColumns(const std::vector<int>& clone_indices) {
+  std::vector<int> cols;
+  cols.reserve(I::kCloneSize * clone_indices.size());
+  for (const int j : clone_indices) {
+    for (int k = 0; k < I::kCloneSize; ++k) cols.push_back(I::Clone(j) + k);
+  }
+  return cols;
+}
+
 }  // namespace
 
 ProjectedFeature ProjectFeature(const Estimator& est, const Camera& camera,
@@ -303,8 +312,12 @@ std::vector<UpdateReport> MsckfUpdater::ProcessFrame(Estimator& est, const Camer
       continue;
     }
     ProjectedFeature pf = ProjectFeature(est, camera_, idx, xn, tri.p_N, sigma_n_);
-    // Gate (math.md §6.4): r_oᵀ (H_o P H_oᵀ + σ² I)⁻¹ r_o < χ²_{2M−3}(p).
-    MatrixXd S = pf.H_o * P * pf.H_o.transpose();
+    // Gate (math.md §6.4): r_oᵀ (H_o P H_oᵀ + σ² I)⁻¹ r_o < χ²_{2M−3}(p). H_o is zero outside
+    // the columns of the feature's own clones, so S is formed from those columns alone:
+    // (2M−3)·(6M)² flops instead of (2M−3)·n².
+    const std::vector<int> cols = CloneColumns(idx);
+    const MatrixXd H_c = pf.H_o(Eigen::all, cols);
+    MatrixXd S = H_c * P(cols, cols) * H_c.transpose();
     S.diagonal().array() += sigma2;
     pf.nis = pf.r_o.dot(S.ldlt().solve(pf.r_o));
     if (!(pf.nis < ChiSquareQuantile(options_.gate_probability, pf.dof))) {
@@ -365,13 +378,12 @@ std::vector<UpdateReport> MsckfUpdater::ProcessFrame(Estimator& est, const Camer
       row += 2;
     }
 
-    // QR compression when there are more rows than states (math.md §6.4); R stays σ² I.
+    // QR compression when there are more rows than states (math.md §6.4); R stays σ² I. Qᵀ is
+    // applied to r as its Householder reflectors (O(rows·n)), never formed (rows² entries).
     if (rows > n) {
-      Eigen::HouseholderQR<MatrixXd> qr(H);
-      const MatrixXd Qt = qr.householderQ().transpose();
-      const MatrixXd R_full = qr.matrixQR().triangularView<Eigen::Upper>();
-      H = R_full.topRows(n);
-      r = (Qt * r).head(n).eval();
+      const Eigen::HouseholderQR<MatrixXd> qr(H);
+      H = qr.matrixQR().topRows(n).triangularView<Eigen::Upper>();
+      r = (qr.householderQ().adjoint() * r).head(n).eval();
     }
     const int m = static_cast<int>(r.size());
     reports.push_back(est.Update(H, r, sigma2 * MatrixXd::Identity(m, m),

@@ -112,6 +112,26 @@ TEST(Msckf, ProjectedJacobianMatchesNumericDifferentiation) {
   EXPECT_GT(info_num.norm(), 0.0);
 }
 
+TEST(Msckf, ProjectedJacobianIsZeroOutsideTheFeaturesClones) {
+  // The update's gate forms H_o P H_oᵀ from the feature's own clone columns only; that is exact
+  // because H_o has no other non-zero column (not the core, not the clones that did not see it).
+  const Camera cam{CameraOptions{}};
+  const Estimator est = FlightWithClones(6);
+  const Vector3d p_NF(40.0, 12.0, 3.0);
+  const std::vector<int> idx = {1, 3, 4};
+  std::vector<Vector2d> xn = Observe(est, cam, idx, p_NF);
+  Rng rng(5);
+  for (Vector2d& z : xn) z += 1e-3 * rng.NormalVector<2>();
+  const ProjectedFeature pf = ProjectFeature(est, cam, idx, xn, p_NF, 1e-3);
+  ASSERT_EQ(pf.H_o.cols(), I::Size(est.num_clones()));
+  MatrixXd outside = pf.H_o;
+  for (const int j : idx) outside.middleCols<I::kCloneSize>(I::Clone(j)).setZero();
+  EXPECT_EQ(outside.cwiseAbs().maxCoeff(), 0.0);
+  for (const int j : idx) {
+    EXPECT_GT(pf.H_o.middleCols<I::kCloneSize>(I::Clone(j)).norm(), 0.0) << "clone " << j;
+  }
+}
+
 TEST(Msckf, ProjectionRemovesTheFeatureError) {
   // Moving the feature changes r but not r_o to first order: H_o is orthogonal to H_f.
   const Camera cam{CameraOptions{}};
