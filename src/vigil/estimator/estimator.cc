@@ -96,6 +96,13 @@ void Estimator::PropagateTo(TimeNs t_ns) {
   x_.t_ns = t_ns;
 }
 
+void Estimator::SetMaxClones(int max_clones) {
+  EstimatorOptions o = options_;
+  o.max_clones = max_clones;
+  o.Validate("estimator");
+  options_ = o;
+}
+
 void Estimator::FlushCrossTerms() {
   if (!phi_pending_) return;
   ApplyTransitionLeft(phi_acc_, P_IC_);

@@ -97,6 +97,10 @@ class Estimator {
   /// First error-state index of landmark k.
   int LandmarkIndex(int k) const { return ErrorIndex::Landmark(num_clones(), k); }
   const EstimatorOptions& options() const { return options_; }
+  /// Changes the clone window (options().max_clones); the clones beyond it leave at the next
+  /// keyframe (MsckfUpdater). The integrity monitor runs a copy of this filter in a shorter one.
+  /// Throws InputError outside [visual.min_clones_per_feature, 200].
+  void SetMaxClones(int max_clones);
 
   /// Core covariance P_II (always current).
   const Matrix15d& CoreCovariance() const { return P_II_; }

@@ -489,6 +489,24 @@ TEST(CloneWindow, MarginalizeRemovesExactlyThatBlock) {
   }
 }
 
+TEST(CloneWindow, SetMaxClonesChangesOnlyTheWindowAndRefusesOneNoTrackFits) {
+  // The integrity monitor runs a copy of the navigation filter in a shorter window.
+  Estimator est = EstimatorWithThreeClones();
+  const MatrixXd before = est.Covariance();
+  est.SetMaxClones(5);
+  EXPECT_EQ(est.options().max_clones, 5);
+  EXPECT_EQ(est.num_clones(), 3);
+  EXPECT_EQ((est.Covariance() - before).norm(), 0.0);
+  // Below visual.min_clones_per_feature (3): no MSCKF track would ever be used.
+  try {
+    est.SetMaxClones(2);
+    ADD_FAILURE() << "a window of 2 clones was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("estimator.max_clones"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(est.options().max_clones, 5);
+}
+
 TEST(CloneWindow, InflationAddsACommonTranslationAndVelocityNoise) {
   Estimator est = EstimatorWithThreeClones();
   const MatrixXd before = est.Covariance();

@@ -257,15 +257,23 @@ std::vector<UpdateReport> MsckfUpdater::ProcessFrame(Estimator& est, const Camer
     }
   }
 
-  // Features to use now: tracks that ended, and tracks seen by the clone that is about to leave.
-  const bool window_full = est.num_clones() > est.options().max_clones;
-  const TimeNs t_oldest = est.clones().front().t_ns;
+  // Between updates (update_every_keyframes > 1) the tracks keep their observations and the
+  // window its clones: nothing is used or dropped until the next update.
+  if (++keyframes_since_update_ < options_.update_every_keyframes) {
+    stats_.frame_ms.Add(MsSince(t_frame));
+    return reports;
+  }
+  keyframes_since_update_ = 0;
+  // Features to use now: tracks that ended, and tracks seen by a clone that is about to leave
+  // (the oldest ones beyond max_clones).
+  const int leaving = std::max(0, est.num_clones() - est.options().max_clones);
+  const TimeNs t_last_leaving = leaving > 0 ? est.clones()[leaving - 1].t_ns : 0;
   std::vector<std::uint64_t> candidates;
   for (auto& [id, track] : tracks_) {
     const bool ended = track.last_seen_ns < frame.t_ns;
-    const bool loses_oldest =
-        window_full && !track.obs.empty() && track.obs.front().first == t_oldest;
-    if (ended || loses_oldest) candidates.push_back(id);
+    const bool loses_a_clone =
+        leaving > 0 && !track.obs.empty() && track.obs.front().first <= t_last_leaving;
+    if (ended || loses_a_clone) candidates.push_back(id);
   }
   std::sort(candidates.begin(), candidates.end());
 

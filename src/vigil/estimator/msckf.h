@@ -84,8 +84,9 @@ class MsckfUpdater {
   MsckfUpdater(const VisualOptions& options, const Camera& camera, double pixel_sigma_px);
 
   /// Processes one frame. The estimator must already be propagated to frame.t_ns. Takes a
-  /// clone when the keyframe distance is reached, updates with the features whose tracks ended
-  /// or which the oldest clone is about to take away, and keeps the window at max_clones.
+  /// clone when the keyframe distance is reached, updates (at every visual.update_every_keyframes
+  /// keyframe) with the features whose tracks ended or which the clones about to leave take
+  /// away, and then keeps the window at max_clones.
   /// Returns the update's report (none when nothing was fused).
   std::vector<UpdateReport> ProcessFrame(Estimator& est, const CameraFrame& frame);
 
@@ -121,6 +122,7 @@ class MsckfUpdater {
   Eigen::Vector3d last_clone_p_ = Eigen::Vector3d::Zero();
   Eigen::Quaterniond last_clone_q_ = Eigen::Quaterniond::Identity();
   TimeNs last_clone_t_ns_ = 0;
+  int keyframes_since_update_ = 0;  ///< keyframes since the last update (update_every_keyframes)
   VisualStats stats_;
 };
 

@@ -302,8 +302,9 @@ struct PerfectFlight {
   ImuSample imu{0, Vector3d::Zero(), Vector3d(0, 0, -9.81)};
   TimeNs t = 0;
 
-  explicit PerfectFlight(int max_slam_features)
-      : est(Options(), ImuNoise{}, Start()), updater(Visual(max_slam_features), cam, 0.7) {
+  explicit PerfectFlight(int max_slam_features, int update_every_keyframes = 1)
+      : est(Options(), ImuNoise{}, Start()),
+        updater(Visual(max_slam_features, update_every_keyframes), cam, 0.7) {
     for (int i = -20; i < 400; ++i) {
       for (int j = -8; j <= 8; ++j) ground.emplace_back(10.0 * i + 3.0, 10.0 * j + 1.0, 0.0);
     }
@@ -314,9 +315,10 @@ struct PerfectFlight {
     o.max_clones = 8;
     return o;
   }
-  static VisualOptions Visual(int max_slam_features) {
+  static VisualOptions Visual(int max_slam_features, int update_every_keyframes) {
     VisualOptions v;
     v.max_slam_features = max_slam_features;
+    v.update_every_keyframes = update_every_keyframes;
     return v;
   }
   static NominalState Start() {
@@ -368,6 +370,36 @@ TEST(Msckf, SlamFeaturesAreInitialisedUpdatedAndMarginalisedOnAPerfectFlight) {
   const MatrixXd P = h.est.Covariance();
   EXPECT_TRUE(P.allFinite());
   EXPECT_LT((P - P.transpose()).norm(), 1e-12 * P.norm());
+}
+
+TEST(Msckf, UpdatingAtEverySecondKeyframeUsesTheFeaturesOfBothAndKeepsTheWindow) {
+  // The integrity monitor's cheaper MSCKF: one update per two keyframes, the window one clone
+  // longer in between, and (almost) every feature of the every-keyframe filter still used.
+  PerfectFlight every(10), second(10, 2);
+  int longest = 0;
+  for (int frame = 0; frame < 20 * 40; ++frame) {
+    const CameraFrame f = every.Next();
+    second.Next();
+    every.updater.ProcessFrame(every.est, f);
+    const int updates = second.updater.stats().updates;
+    second.updater.ProcessFrame(second.est, f);
+    longest = std::max(longest, second.est.num_clones());
+    if (second.updater.stats().updates > updates) {
+      ASSERT_LE(second.est.num_clones(), PerfectFlight::Options().max_clones);
+    }
+  }
+  const VisualStats& a = every.updater.stats();
+  const VisualStats& b = second.updater.stats();
+  EXPECT_EQ(longest, PerfectFlight::Options().max_clones + 1);
+  // Keyframes by distance on each filter's own estimate: the two may differ by a frame here and
+  // there (a distance of 12.4999... m waits one frame more).
+  EXPECT_NEAR(b.keyframes, a.keyframes, 0.1 * a.keyframes);
+  EXPECT_NEAR(b.updates, b.keyframes / 2.0, 1.0);
+  EXPECT_GE(a.updates, a.keyframes - 3);
+  EXPECT_GE(b.features_used, 0.9 * a.features_used);
+  EXPECT_GT(b.slam_updates, 0);
+  EXPECT_LT((every.est.state().p_NB - every.TruePosition()).norm(), 1e-3);
+  EXPECT_LT((second.est.state().p_NB - second.TruePosition()).norm(), 1e-3);
 }
 
 TEST(Msckf, SlamLandmarkWhoseTrackGoesWrongLeavesTheState) {

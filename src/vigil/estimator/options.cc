@@ -50,6 +50,7 @@ void VisualOptions::Validate(const std::string& where) const {
   RequireInRange(min_clones_per_feature, 2, 1000, where, "min_clones_per_feature");
   RequireInRange(gate_probability, 0.5, 1.0, where, "gate_probability");
   RequireInRange(max_features_per_update, 1, 100000, where, "max_features_per_update");
+  RequireInRange(update_every_keyframes, 1, 100, where, "update_every_keyframes");
   RequireInRange(max_slam_features, 0, 1000, where, "max_slam_features");
   RequireInRange(slam_max_misses, 1, 1000, where, "slam_max_misses");
   RequireInRange(slam_max_relative_sigma, 1e-6, 10.0, where, "slam_max_relative_sigma");

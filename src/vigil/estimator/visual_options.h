@@ -40,6 +40,12 @@ struct VisualOptions {
   int min_clones_per_feature = 3;    ///< MSCKF: clones a track needs before it is used
   double gate_probability = 0.95;    ///< χ² quantile of the per-feature gate (dof 2M - 3)
   int max_features_per_update = 80;  ///< MSCKF: most features stacked into one update
+  /// MSCKF: the update runs at every n-th keyframe only, with the features of all n (a clone is
+  /// still taken at every keyframe, and the window holds up to max_clones + n - 1 clones until the
+  /// update). The update's cost is one covariance update of the whole window whatever the number
+  /// of features, so n = 2 about halves it; the landmark observations of the keyframes in between
+  /// are not used. The integrity monitor's VIO uses this (integrity.monitor_vio).
+  int update_every_keyframes = 1;
   /// MSCKF: most tracks kept in the state as landmarks when they outlive the clone window
   /// (0 = none, pure MSCKF). Measured, 20 seeds (docs/benchmarks.md): 20 landmarks halve the
   /// straight 3 km drift (0.365 → 0.186 %) and cut the 10 km descent from 600 m from 7.1 % to
@@ -79,6 +85,8 @@ struct VisualOptions {
     v("min_clones_per_feature", min_clones_per_feature, "MSCKF: clones a track needs (>= 2)");
     v("gate_probability", gate_probability, "χ² quantile of the per-feature gate");
     v("max_features_per_update", max_features_per_update, "MSCKF: features per update");
+    v("update_every_keyframes", update_every_keyframes,
+      "MSCKF: update at every n-th keyframe only, with the features of all n");
     v("max_slam_features", max_slam_features,
       "MSCKF: tracks kept in the state as landmarks once they outlive the window; 0 = none");
     v("slam_first_estimate_jacobians", slam_first_estimate_jacobians,

@@ -71,8 +71,29 @@ void IntegrityRunOptions::Validate(const std::string& where) const {
   RequireInRange(health_blind_keyframes, 1, 1000, where, "health_blind_keyframes");
   RequireInRange(health_min_fixes, 1, 100000, where, "health_min_fixes");
   RequirePositiveDuration(readmit_window_s, where, "readmit_window_s");
-  RequireInRange(monitor_frame_stride, 1, 100, where, "monitor_frame_stride");
+  monitor_vio.Validate(where + ".monitor_vio");
   tests.Validate(where);
+}
+
+void MonitorVioOptions::Validate(const std::string& where) const {
+  if (keyframe_distance_m != 0.0) {
+    RequireInRange(keyframe_distance_m, 1e-3, 1e4, where, "keyframe_distance_m");
+  }
+  if (keyframe_max_interval_s != -1.0) {
+    RequireDuration(keyframe_max_interval_s, where, "keyframe_max_interval_s");
+  }
+  RequireInRange(max_clones, 0, 200, where, "max_clones");
+  RequireInRange(max_slam_features, -1, 1000, where, "max_slam_features");
+  RequireInRange(update_every_keyframes, 0, 100, where, "update_every_keyframes");
+}
+
+VisualOptions MonitorVioOptions::Visual(const VisualOptions& navigation) const {
+  VisualOptions v = navigation;
+  if (keyframe_distance_m > 0.0) v.keyframe_distance_m = keyframe_distance_m;
+  if (keyframe_max_interval_s >= 0.0) v.keyframe_max_interval_s = keyframe_max_interval_s;
+  if (max_slam_features >= 0) v.max_slam_features = max_slam_features;
+  if (update_every_keyframes > 0) v.update_every_keyframes = update_every_keyframes;
+  return v;
 }
 
 const char* ToString(MonitorHealth health) {
@@ -97,6 +118,14 @@ IntegrityMode ResolveIntegrityMode(const IntegrityRunOptions& options, const Est
 
 std::unique_ptr<GpsGatekeeper> MakeIntegrityGate(const Dataset& data, Config* config) {
   config->integrity.Validate("integrity");
+  // One slot of the monitor's window holds the T2 clone: the rest must hold a usable track.
+  const int monitor_clones = config->integrity.monitor_vio.MaxClones(config->estimator.max_clones);
+  if (monitor_clones < config->estimator.visual.min_clones_per_feature + 1) {
+    throw InputError("integrity.monitor_vio.max_clones: the monitor's window of " +
+                     std::to_string(monitor_clones) +
+                     " clones needs at least estimator.visual.min_clones_per_feature + 1 (" +
+                     std::to_string(config->estimator.visual.min_clones_per_feature + 1) + ")");
+  }
   const IntegrityMode mode = ResolveIntegrityMode(config->integrity, config->estimator, data);
   // The baseline decides alone: the navigation filter's own χ² gate would hide its behaviour.
   if (mode == IntegrityMode::kBaseline) config->estimator.gps.gate_probability = 1.0;
@@ -193,9 +222,11 @@ void IntegrityGate::Seed(const Estimator& nav, TimeNs t_ns) {
   // covariance (clones included). Its MSCKF restarts with no tracks; the copied clones, which no
   // track references, leave the window as new keyframes come.
   vio_.emplace(nav);
+  vio_->SetMaxClones(options_.monitor_vio.MaxClones(nav.options().max_clones));
   msckf_.reset();
   if (camera_ && nav.options().visual.mode == VisualMode::kMsckf) {
-    msckf_.emplace(nav.options().visual, *camera_, data_.pixel_sigma_px);
+    msckf_.emplace(options_.monitor_vio.Visual(nav.options().visual), *camera_,
+                   data_.pixel_sigma_px);
   }
   visual_fused_ = 0;
   keyframes_at_visual_ = 0;
@@ -424,7 +455,9 @@ void IntegrityGate::RestoreIfDragged(Estimator& nav, IntegrityRecord& r) {
   }
   // The navigation MSCKF's tracks find the clones by time: clones the monitor took at other
   // keyframes are skipped, and the T2 clone leaves the navigation window as it ages.
+  const int nav_clones = nav.options().max_clones;
   nav = *vio_;
+  nav.SetMaxClones(nav_clones);  // navigation keeps its own window (the monitor's may be shorter)
   restore_times_.push_back(r.t_ns);
   r.reason +=
       "; navigation restored from the monitor (drag NIS " + std::to_string(T).substr(0, 6) + ")";
@@ -454,7 +487,6 @@ void IntegrityGate::OnImu(const ImuSample& imu) {
 
 void IntegrityGate::OnFrame(const CameraFrame& frame) {
   if (!vio_ || !msckf_) return;
-  if (frame_count_++ % options_.monitor_frame_stride != 0) return;
   vio_->PropagateTo(frame.t_ns);
   const int n_before = vio_->num_clones();
   const int keyframes_before = msckf_->stats().keyframes;

@@ -148,7 +148,6 @@ class IntegrityGate : public GpsGatekeeper {
   std::optional<TimeNs> nav_consistent_since_ns_;  ///< rejected: start of the agreement streak
   std::optional<TimeNs> last_fix_ns_;              ///< last valid fix (time accounting)
   bool previous_t1_passed_ = false;                ///< the last valid fix passed the T1 gate
-  long frame_count_ = 0;                           ///< frames seen (monitor_frame_stride)
   double monitor_degraded_s_ = 0.0;
   std::vector<TimeNs> degraded_times_;
 

@@ -116,6 +116,25 @@ TEST(IntegrityGate, AutoModeIsMonitorWithCamerasAndNoneWithout) {
   EXPECT_EQ(ResolveIntegrityMode(o, eo, data), IntegrityMode::kBaseline);
 }
 
+TEST(IntegrityGate, AMonitorWindowTooShortForATrackIsRefusedNamingTheKey) {
+  Dataset data;
+  data.frames.resize(1);
+  data.camera = CameraOptions{};
+  Config c;
+  c.integrity.monitor_vio.max_clones = c.estimator.visual.min_clones_per_feature;  // no T2 slot
+  try {
+    MakeIntegrityGate(data, &c);
+    ADD_FAILURE() << "a monitor window with no room for the T2 clone was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("integrity.monitor_vio.max_clones"), std::string::npos)
+        << e.what();
+  }
+  c.integrity.monitor_vio.max_clones = c.estimator.visual.min_clones_per_feature + 1;
+  EXPECT_NE(MakeIntegrityGate(data, &c), nullptr);
+  c.integrity.monitor_vio.keyframe_distance_m = -1.0;
+  EXPECT_THROW(MakeIntegrityGate(data, &c), InputError);
+}
+
 TEST(IntegrityGate, Jump50mIsDetectedWithinOneSecondAndNeverFused) {
   Config c = AttackConfig(90.0, IntegrityMode::kMonitor, GpsAttackType::kJump);
   c.sim.gps.attack.magnitude_m = 50.0;

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "vigil/core/enum_names.h"
+#include "vigil/estimator/visual_options.h"
 #include "vigil/integrity/monitor.h"
 
 namespace vigil {
@@ -19,6 +20,42 @@ constexpr std::array<EnumName<IntegrityMode>, 4> EnumNames(IntegrityMode) {
            {IntegrityMode::kBaseline, "baseline"},
            {IntegrityMode::kNone, "none"}}};
 }
+
+/// Where the monitor's VIO differs from the navigation filter's (estimator.max_clones and
+/// estimator.visual). The monitor runs a second MSCKF over the same frames, and an MSCKF's cost
+/// grows with the rows it stacks: clones × features. Its defaults, chosen on tuning seeds
+/// (docs/benchmarks.md, session 2026-12-20 (c)): a clone every 25 m (navigation: 12.5 m), which
+/// brought the monitor's share of a 3 km straight_level run from 0.77 to 0.17 of the run without
+/// it (instruction counts, seed 7), or 1 s after the last clone, whichever comes first, so that a
+/// slow vehicle's monitor is not starved of clones (drone path at half speed, seeds 1-30: 7
+/// false alarms and 0 restores against 12 and 5 with navigation's keyframes). Each field at its
+/// "same as navigation" value (0, or -1) leaves that choice to estimator.*.
+struct MonitorVioOptions {
+  double keyframe_distance_m = 25.0;  ///< distance between the monitor's clones, m; 0: navigation's
+  double keyframe_max_interval_s = 1.0;  ///< ... or this long after the last, s; -1: navigation's
+  int max_clones = 0;                    ///< the monitor's clone window; 0: navigation's
+  int max_slam_features = -1;            ///< landmarks in the monitor's state; -1: navigation's
+  int update_every_keyframes = 0;        ///< the monitor's MSCKF update rate; 0: navigation's
+
+  template <class V>
+  void Visit(V& v) {
+    v("keyframe_distance_m", keyframe_distance_m,
+      "distance between the monitor's pose clones, m; 0: estimator.visual's");
+    v("keyframe_max_interval_s", keyframe_max_interval_s,
+      "the monitor also takes a clone this long after the last, s; 0: off; -1: estimator.visual's");
+    v("max_clones", max_clones, "the monitor's clone window; 0: estimator.max_clones");
+    v("max_slam_features", max_slam_features,
+      "landmarks in the monitor's state; -1: estimator.visual.max_slam_features");
+    v("update_every_keyframes", update_every_keyframes,
+      "the monitor's MSCKF updates at every n-th keyframe; 0: estimator.visual's");
+  }
+  /// Throws InputError naming "<where>.<field>".
+  void Validate(const std::string& where) const;
+  /// The monitor's visual options: navigation's with the fields above applied.
+  VisualOptions Visual(const VisualOptions& navigation) const;
+  /// The monitor's clone window, given navigation's.
+  int MaxClones(int navigation) const { return max_clones > 0 ? max_clones : navigation; }
+};
 
 struct IntegrityRunOptions {
   /// auto: monitor when the estimator has a visual update and the data has camera frames (a VIO
@@ -104,9 +141,8 @@ struct IntegrityRunOptions {
   /// gate, its covariance inflated by λ(gap)) for this long re-admit GPS even when the monitor
   /// disagrees; the monitor is then found degraded (it disagrees with both) and re-seeded, s.
   double readmit_window_s = 20.0;
-  /// The monitor's visual update runs on every n-th camera frame only (its IMU propagation on
-  /// every sample): the monitor's cost against the navigation filter's (issue 17, ≤ 1.3×).
-  int monitor_frame_stride = 1;
+  /// The monitor's own, cheaper VIO (issue 17: the monitor at most 1.3× a run without it).
+  MonitorVioOptions monitor_vio;
   IntegrityOptions tests;  ///< T1/T2/T3, decision logic and the baseline gate (flattened)
 
   /// λ(τ) above for τ s without GPS (1 when vio_inflation_time_s is 0).
@@ -151,8 +187,7 @@ struct IntegrityRunOptions {
       "... and over at least this many keyframes");
     v("readmit_window_s", readmit_window_s,
       "rejected GPS consistent with navigation this long is re-admitted, s");
-    v("monitor_frame_stride", monitor_frame_stride,
-      "the monitor's visual update runs on every n-th frame");
+    v("monitor_vio", monitor_vio, "the monitor's VIO where it differs from navigation's");
     tests.Visit(v);
   }
   /// Throws InputError naming "<where>.<field>".
