@@ -553,11 +553,16 @@ bool IntegrityGate::ShouldFuse(const GpsFix& fix, Estimator& nav) {
       in.window->P_k_km *= lambda;
     }
     const bool window_due = in.window.has_value();
-    const bool settling =
-        after_gap ||
+    // T3 is the CUSUM of navigation's innovations, white only for a filter that fused the fix
+    // before: after a refused fix (suspect, rejected) the innovation holds the drift of
+    // navigation's coasting, not a pull of fused fixes, and summing it reads that drift as a
+    // drag-off (drone path lifted 150 m: a suspect monitor's 2 s of refusals declared spoofing).
+    const bool previous_fused = last_fix_ns_ && last_fused_ns_ && *last_fused_ns_ == *last_fix_ns_;
+    const bool t3_held =
+        after_gap || !previous_fused ||
         (t3_settle_from_ns_ && ToSeconds(fix.t_ns - *t3_settle_from_ns_) < options_.t3_settle_s);
     const bool gps_trusted = monitor_->state() != IntegrityState::kRejected;
-    r = monitor_->Check(fix, in, settling ? std::nullopt : std::optional<Innovation>(aided));
+    r = monitor_->Check(fix, in, t3_held ? std::nullopt : std::optional<Innovation>(aided));
     if (!IsInvalid(r)) {
       // The per-fix gate on the navigation filter's innovation: the fallback decision, and the
       // reference the monitor's health is judged against.

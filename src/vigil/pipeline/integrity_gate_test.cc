@@ -178,6 +178,34 @@ TEST(IntegrityGate, Ramp2mpsIsDetectedWithin20sAndTheErrorStaysNearVioDrift) {
 // drag-off, not a monitor that jumped: the "monitor jumped" self-check once took it for one,
 // degraded the monitor at the very fix the ramp was detected and let the ramp through (the
 // default GPS + IMU start, seed 103, 1 m/s in a random direction: missed, 15 m dragged).
+TEST(IntegrityGate, T3SumsOnlyTheInnovationsOfAFilterThatFusedTheFixBefore) {
+  // T3's CUSUM assumes white innovations, which only a filter fusing every fix has: after a
+  // refused fix (suspect or rejected) navigation coasts and its next innovation holds that drift.
+  // A 1 m/s ramp spends fixes in the suspect band (T1 above its gate, below the declaration).
+  Config c = AttackConfig(120.0, IntegrityMode::kMonitor, GpsAttackType::kRamp);
+  c.sim.gps.attack.rate_mps = 1.0;
+  const RunRecord r = RunScenario(c, 102);
+  int refused_then_tested = 0;
+  int suspect_then_tested = 0;  // the case the rule is for (rejected fixes never fed T3)
+  int fused_then_summed = 0;
+  for (std::size_t i = 1; i < r.integrity.size(); ++i) {
+    const IntegrityRecord& before = r.integrity[i - 1];
+    const IntegrityRecord& now = r.integrity[i];
+    if (now.event == IntegrityEvent::kInvalid || before.event == IntegrityEvent::kInvalid) continue;
+    if (!before.fuse) {
+      ++refused_then_tested;
+      suspect_then_tested += before.event == IntegrityEvent::kSuspect;
+      EXPECT_TRUE(std::isnan(now.t3))
+          << "T3 summed after a refused fix at t = " << ToSeconds(now.t_ns) << " s";
+    } else if (std::isfinite(now.t3)) {
+      ++fused_then_summed;
+    }
+  }
+  EXPECT_GT(refused_then_tested, 10);
+  EXPECT_GT(suspect_then_tested, 0);
+  EXPECT_GT(fused_then_summed, 100);
+}
+
 TEST(IntegrityGate, ARampDeclaredByT3WhileT1PassesIsNotTakenForAMonitorJump) {
   Config c;
   c.sim.scenario = "straight_level";

@@ -22,16 +22,16 @@ constexpr std::array<EnumName<IntegrityMode>, 4> EnumNames(IntegrityMode) {
 }
 
 /// Where the monitor's VIO differs from the navigation filter's (estimator.max_clones and
-/// estimator.visual). The monitor runs a second MSCKF over the same frames, and an MSCKF's cost
-/// grows with the rows it stacks: clones × features. Its defaults, chosen on tuning seeds
-/// (docs/benchmarks.md, session 2026-12-20 (c)): a clone every 25 m (navigation: 12.5 m), which
-/// brought the monitor's share of a 3 km straight_level run from 0.77 to 0.17 of the run without
-/// it (instruction counts, seed 7), or 1 s after the last clone, whichever comes first, so that a
-/// slow vehicle's monitor is not starved of clones (drone path at half speed, seeds 1-30: 7
-/// false alarms and 0 restores against 12 and 5 with navigation's keyframes). Each field at its
-/// "same as navigation" value (0, or -1) leaves that choice to estimator.*.
+/// estimator.visual). The monitor runs a second MSCKF over the same frames. Default: navigation's
+/// keyframes, and also a clone 1 s after the last, so that a slow vehicle's monitor is not starved
+/// of clones (drone path at half speed, tuning seeds 1-30: 7 false alarms and 0 restores against
+/// 12 and 5; docs/benchmarks.md, session 2026-12-20 (c)). Its cost grows with the rows it stacks
+/// (clones × features): a clone every 25 m instead brings the monitor's share of a 3 km flight
+/// from 0.77 to 0.17 of the run without it (issue 17's ≤ 1.3×), but that weaker monitor
+/// false-alarmed on the drone path sped up ×2, so it is an option, not the default. Each field at
+/// its "same as navigation" value (0, or -1) leaves that choice to estimator.*.
 struct MonitorVioOptions {
-  double keyframe_distance_m = 25.0;  ///< distance between the monitor's clones, m; 0: navigation's
+  double keyframe_distance_m = 0.0;  ///< distance between the monitor's clones, m; 0: navigation's
   double keyframe_max_interval_s = 1.0;  ///< ... or this long after the last, s; -1: navigation's
   int max_clones = 0;                    ///< the monitor's clone window; 0: navigation's
   int max_slam_features = -1;            ///< landmarks in the monitor's state; -1: navigation's
