@@ -116,6 +116,7 @@ void RegisterBench(CLI::App& app) {
     }
     if (modes.empty()) throw InputError("--modes: no known mode selected");
     std::vector<std::uint64_t> seeds;
+    seeds.reserve(static_cast<std::size_t>(args->seeds));
     for (int k = 0; k < args->seeds; ++k) {
       seeds.push_back(static_cast<std::uint64_t>(args->seed_start) + static_cast<std::uint64_t>(k));
     }

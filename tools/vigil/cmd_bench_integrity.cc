@@ -255,6 +255,7 @@ void RegisterBenchIntegrity(CLI::App& app) {
   cmd->callback([args] {
     std::filesystem::create_directories(args->out);
     std::vector<std::uint64_t> seeds;
+    seeds.reserve(static_cast<std::size_t>(args->seeds));
     for (int k = 0; k < args->seeds; ++k) {
       seeds.push_back(static_cast<std::uint64_t>(args->seed_start + k));
     }
@@ -325,8 +326,9 @@ void RegisterBenchIntegrity(CLI::App& app) {
             restores += run.metrics.integrity_restores;
             drift_m = std::max(drift_m, run.metrics.drift_pct_final);
           }
-          for (const RunRecord& run : n.runs)
+          for (const RunRecord& run : n.runs) {
             drift_n = std::max(drift_n, run.metrics.drift_pct_final);
+          }
           if (r.runs.empty()) break;
         }
         total_h += hours;

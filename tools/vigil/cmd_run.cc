@@ -104,8 +104,9 @@ void RegisterRun(CLI::App& app) {
 
     if (!args->dataset.empty()) {
       Dataset dataset = ReadAslDataset(args->dataset, config.dataset);
-      for (const std::string& note : dataset.notes)
+      for (const std::string& note : dataset.notes) {
         std::fprintf(stderr, "note: %s\n", note.c_str());
+      }
       seed = 0;  // recorded data has no seed
       images_source = ResolveImageSource(config.images, args->dataset, !dataset.frames.empty());
       const std::string name = dataset.name;

@@ -41,8 +41,9 @@ void RegisterSimulate(CLI::App& app) {
     const std::optional<GeodeticGpsLog> recorded_gps = LoadScenarioGps(config);
     const Dataset data = Simulate(sim, config.run.seed, LoadScenarioPoses(config),
                                   recorded_gps ? &*recorded_gps : nullptr);
-    for (const std::string& w : data.warnings)
+    for (const std::string& w : data.warnings) {
       std::fprintf(stderr, "vigil: warning: %s\n", w.c_str());
+    }
     WriteAslDataset(data, args->out);
     std::printf("wrote %s: %zu IMU samples, %zu GPS fixes, %zu truth samples, %zu camera frames\n",
                 args->out.c_str(), data.imu.size(), data.gps.size(), data.truth.size(),

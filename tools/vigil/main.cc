@@ -10,30 +10,38 @@
 #include "vigil/core/error.h"
 
 int main(int argc, char** argv) {
-  using namespace vigil::cli;
-  CLI::App app{"vigil: visual-inertial navigation through GPS loss and spoofing"};
-  app.require_subcommand(1);
-  RegisterSimulate(app);
-  RegisterRun(app);
-  RegisterEval(app);
-  RegisterConfig(app);
-  RegisterReport(app);
-  RegisterBench(app);
-  RegisterBenchIntegrity(app);
+  using vigil::cli::kExitFailure;
+  using vigil::cli::kExitInputError;
+  using vigil::cli::kExitOk;
+  // Everything, the registration included, inside the try: no exception leaves main.
   try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::CallForAllHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    app.exit(e);
-    return kExitInputError;
+    CLI::App app{"vigil: visual-inertial navigation through GPS loss and spoofing"};
+    app.require_subcommand(1);
+    vigil::cli::RegisterSimulate(app);
+    vigil::cli::RegisterRun(app);
+    vigil::cli::RegisterEval(app);
+    vigil::cli::RegisterConfig(app);
+    vigil::cli::RegisterReport(app);
+    vigil::cli::RegisterBench(app);
+    vigil::cli::RegisterBenchIntegrity(app);
+    try {
+      app.parse(argc, argv);
+    } catch (const CLI::CallForHelp& e) {
+      return app.exit(e);
+    } catch (const CLI::CallForAllHelp& e) {
+      return app.exit(e);
+    } catch (const CLI::ParseError& e) {
+      app.exit(e);
+      return kExitInputError;
+    }
   } catch (const vigil::InputError& e) {
     std::fprintf(stderr, "vigil: error: %s\n", e.what());
     return kExitInputError;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "vigil: failure: %s\n", e.what());
+    return kExitFailure;
+  } catch (...) {
+    std::fprintf(stderr, "vigil: failure: unknown exception\n");
     return kExitFailure;
   }
   return kExitOk;

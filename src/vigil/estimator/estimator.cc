@@ -38,7 +38,7 @@ std::string CheckCovariance(const Matrix3d& R) {
   if (!R.allFinite()) return "non-finite covariance";
   if ((R - R.transpose()).norm() > 1e-9 * (1.0 + R.norm())) return "covariance not symmetric";
   const Eigen::SelfAdjointEigenSolver<Matrix3d> eig(R);
-  const Vector3d ev = eig.eigenvalues();
+  const Vector3d& ev = eig.eigenvalues();
   if (ev.minCoeff() < kMinGpsVariance) return "covariance not positive definite or below 1 mm²";
   if (ev.maxCoeff() > kMaxGpsVariance) return "covariance absurdly large";
   return "";
@@ -181,6 +181,7 @@ void Estimator::AugmentClone() {
     // Appended after the landmarks: move the new block in front of them.
     const int n_c = I::kCloneSize * num_clones();
     std::vector<int> keep;
+    keep.reserve(static_cast<std::size_t>(c) + I::kCloneSize);
     for (int i = 0; i < n_c; ++i) keep.push_back(i);
     for (int i = 0; i < I::kCloneSize; ++i) keep.push_back(c + i);
     for (int i = n_c; i < c; ++i) keep.push_back(i);
@@ -265,14 +266,14 @@ void Estimator::MoveCloneToBack(int j) {
   // Permutation of the clone blocks: j goes last of the clones, the others and the landmarks
   // keep their order.
   const int n = num_clones();
-  constexpr int b = I::kCloneSize;
+  constexpr int kB = I::kCloneSize;
   std::vector<int> keep;
   for (int i = 0; i < n; ++i) {
     if (i == j) continue;
-    for (int e = 0; e < b; ++e) keep.push_back(b * i + e);
+    for (int e = 0; e < kB; ++e) keep.push_back(kB * i + e);
   }
-  for (int e = 0; e < b; ++e) keep.push_back(b * j + e);
-  for (int i = b * n; i < static_cast<int>(P_IC_.cols()); ++i) keep.push_back(i);
+  for (int e = 0; e < kB; ++e) keep.push_back(kB * j + e);
+  for (int i = kB * n; i < static_cast<int>(P_IC_.cols()); ++i) keep.push_back(i);
   SelectAugmented(keep);
   const PoseClone moved = clones_[j];
   clones_.erase(clones_.begin() + j);

@@ -85,7 +85,7 @@ Eigen::Vector3d Horizontal(const Eigen::Vector3d& v, const Eigen::Vector3d& g_ha
 double Nees(const Eigen::Vector3d& e, const Eigen::Matrix3d& P) {
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(0.5 * (P + P.transpose()));
   if (eig.info() != Eigen::Success) return kNaN;
-  const Eigen::Vector3d lambda = eig.eigenvalues();  // ascending
+  const Eigen::Vector3d& lambda = eig.eigenvalues();  // ascending
   if (!(lambda[0] > 1e-12 * lambda[2]) || !(lambda[0] > 0.0)) return kNaN;
   const Eigen::Vector3d u = eig.eigenvectors().transpose() * e;
   return (u.array().square() / lambda.array()).sum();

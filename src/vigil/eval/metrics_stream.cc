@@ -37,7 +37,7 @@ ErrorStream::Paired ErrorStream::Pair(const EstimateSample& est, const TruthSamp
   TruthSample& s = out.truth;
   s = a;
   s.t_ns = est.t_ns;
-  if (frac > 0.0) {
+  if (c && frac > 0.0) {
     p_NB = (1.0 - frac) * a.p_NB + frac * c->p_NB;
     v_N = (1.0 - frac) * a.v_N + frac * c->v_N;
     q_BN = a.q_BN.slerp(frac, c->q_BN);

@@ -68,9 +68,9 @@ class OutageEvaluator {
 
  private:
   struct Pending {
-    int outage;
-    TimeNs t_ns;
-    Eigen::Vector3d p_N;
+    int outage = 0;
+    TimeNs t_ns = 0;
+    Eigen::Vector3d p_N = Eigen::Vector3d::Zero();
   };
   void Compare(const Pending& fix, const Eigen::Vector3d& p_est);
   Eigen::Vector3d g_N_ = Eigen::Vector3d::UnitZ();

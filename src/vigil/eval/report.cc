@@ -1,6 +1,7 @@
 #include "vigil/eval/report.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
 
@@ -77,7 +78,7 @@ Style GpsLossStyle() {
 
 /// How the world frame's axes are named and which two span the horizontal plane.
 struct WorldAxes {
-  std::string component[3];
+  std::array<std::string, 3> component;
   int plot_x = 1, plot_y = 0;  // trajectory plot: east on x and north on y for NED
 };
 
@@ -801,27 +802,27 @@ std::vector<MetricField> Fields(const Metrics& m) {
       {"nees_att_mean", "–", "mean attitude NEES (consistent: 3)", m.nees_att_mean, false},
       {"nis_gps_mean", "–", "mean NIS of accepted GPS fixes (consistent: dof)", m.nis_gps_mean,
        false},
-      {"gps_fixes_accepted", "count", "GPS position fixes fused", double(m.gps_fixes_accepted),
-       true},
-      {"gps_fixes_rejected", "count", "GPS position fixes rejected", double(m.gps_fixes_rejected),
-       true},
+      {"gps_fixes_accepted", "count", "GPS position fixes fused",
+       static_cast<double>(m.gps_fixes_accepted), true},
+      {"gps_fixes_rejected", "count", "GPS position fixes rejected",
+       static_cast<double>(m.gps_fixes_rejected), true},
       {"wall_s", "s", "wall time of the run", m.wall_s, false},
       {"realtime_factor", "×", "flight time / wall time", m.realtime_factor, false},
       {"gps_attack_detected", "0/1", "an integrity alarm at an attacked fix",
-       double(m.gps_attack_detected), true},
+       static_cast<double>(m.gps_attack_detected), true},
       {"gps_detect_delay_s", "s", "first alarm − attack start (n/a: none)", m.gps_detect_delay_s,
        false},
       {"e2d_max_during_attack_m", "m", "largest horizontal error during the attack",
        m.e2d_max_during_attack_m, false},
       {"gps_false_alarms", "count", "integrity alarms at fixes outside any attack",
-       double(m.gps_false_alarms), true},
+       static_cast<double>(m.gps_false_alarms), true},
       {"monitor_degraded_s", "s", "time the integrity monitor was unhealthy", m.monitor_degraded_s,
        false},
       {"gps_refused_s", "s", "time GPS fixes were not fused", m.gps_refused_s, false},
       {"integrity_restores", "count", "navigation restored from the monitor",
-       double(m.integrity_restores), true},
+       static_cast<double>(m.integrity_restores), true},
       {"gps_readmissions", "count", "GPS re-admitted after a declaration",
-       double(m.gps_readmissions), true},
+       static_cast<double>(m.gps_readmissions), true},
   };
 }
 

@@ -90,7 +90,8 @@ Axis MakeAxis(Extent e, std::optional<double> lo_override, std::optional<double>
     a.lo = lo;
     a.hi = lo + std::ceil((hi - lo) / step) * step;
     a.step = step;
-    for (double t = a.lo; t <= a.hi + 1e-9; t += step) a.ticks.push_back(t);
+    const long n = std::lround((a.hi - a.lo) / step);
+    for (long i = 0; i <= n; ++i) a.ticks.push_back(a.lo + static_cast<double>(i) * step);
     return a;
   }
   if (e.hi - e.lo <= 0.0) {
@@ -445,8 +446,8 @@ std::vector<double> NiceTicks(double lo, double hi, int target) {
   const double first = std::floor(lo / step + 1e-9);
   const double last = std::ceil(hi / step - 1e-9);
   std::vector<double> ticks;
-  for (double k = first; k <= last + 0.5; k += 1.0) {
-    const double t = k * step;
+  for (long i = 0; i <= std::lround(last - first); ++i) {
+    const double t = (first + static_cast<double>(i)) * step;
     ticks.push_back(std::abs(t) < step * 1e-9 ? 0.0 : t);
   }
   if (ticks.size() < 2) ticks.push_back(ticks.back() + step);
@@ -661,7 +662,8 @@ std::string RenderFigure(const Figure& figure) {
   out += legend;
   for (std::size_t k = 0; k < figure.panels.size(); ++k) {
     const double x0 = static_cast<double>(k % columns) * figure.panel_width;
-    const double y0 = panels_top + static_cast<double>(k / columns) * figure.panel_height;
+    const std::size_t row = k / columns;
+    const double y0 = panels_top + static_cast<double>(row) * figure.panel_height;
     PanelRenderer r(figure.panels[k], x0, y0, figure.panel_width, figure.panel_height,
                     figure.id + "-c" + std::to_string(k));
     out += r.Render();

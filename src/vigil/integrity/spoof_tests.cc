@@ -60,7 +60,7 @@ std::optional<Nis> SnapshotNis(const Eigen::Vector3d& z_N, const Eigen::Matrix3d
 
 Eigen::Matrix3d GpsIncrementCovariance(const Eigen::Matrix3d& R_k, const Eigen::Matrix3d& R_km,
                                        double tau_s, double tau_c_s) {
-  const Eigen::Matrix3d white = R_k + R_km;
+  Eigen::Matrix3d white = R_k + R_km;
   if (tau_c_s <= 0.0) return white;
   return white * (1.0 - std::exp(-tau_s / tau_c_s));
 }

@@ -263,10 +263,11 @@ void ApplyText(const std::string& text, const Source& src, Config& config) {
   } catch (const YAML::Exception& e) {
     throw InputError(src.At(e.mark) + ": invalid YAML: " + e.msg);
   }
-  if (documents > 1)
+  if (documents > 1) {
     throw InputError(src.name +
                      ": expected one YAML document, found a second (or a stream that does not "
                      "split into documents)");
+  }
   if (documents == 0) return;
   Loader::Apply(doc, src, "", config);
 }

@@ -43,7 +43,7 @@ std::string KnownNames() {
 
 /// Index of each known column in the file, -1 when absent.
 std::array<int, kCount> MapColumns(const Table& table) {
-  std::array<int, kCount> at;
+  std::array<int, kCount> at{};
   at.fill(-1);
   const std::vector<std::string>& header = table.header();
   if (header.empty()) {

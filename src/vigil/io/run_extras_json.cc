@@ -69,8 +69,9 @@ void AddRunExtrasToJson(const RunRecord& r, nlohmann::json& j) {
     j["onboard_rms_diff_v_m"] = Number(r.onboard.rms_v_m);
     j["onboard_diff_samples"] = r.onboard.samples;
   }
-  if (r.geo_origin)
+  if (r.geo_origin) {
     j["geo_origin"] = {r.geo_origin->lat_deg, r.geo_origin->lon_deg, r.geo_origin->h_m};
+  }
   j["imu_repeats_dropped"] = r.imu_repeats_dropped;
 }
 
@@ -93,8 +94,9 @@ void ReadRunExtrasFromJson(const nlohmann::json& j, const std::string& where, Ru
   r.onboard = OnboardComparison{};
   if (j.contains("onboard_diff_samples")) {
     const nlohmann::json& s = j.at("onboard_diff_samples");
-    if (!s.is_number_integer())
+    if (!s.is_number_integer()) {
       throw InputError(where + ": onboard_diff_samples: expected an integer");
+    }
     r.onboard.samples = s.get<int>();
     r.onboard.rms_h_m = ReadNumber(j.value("onboard_rms_diff_h_m", nlohmann::json()),
                                    where + ": onboard_rms_diff_h_m");
@@ -108,8 +110,9 @@ void ReadRunExtrasFromJson(const nlohmann::json& j, const std::string& where, Ru
   }
   if (j.contains("imu_repeats_dropped")) {
     const nlohmann::json& v = j.at("imu_repeats_dropped");
-    if (!v.is_number_integer())
+    if (!v.is_number_integer()) {
       throw InputError(where + ": imu_repeats_dropped: expected an integer");
+    }
     r.imu_repeats_dropped = v.get<int>();
   }
 }

@@ -490,8 +490,9 @@ bool Navigator::GpsJumped(const GpsFix& fix) {
   const double dt1 = ToSeconds(b.t_ns - a.t_ns), dt2 = ToSeconds(c.t_ns - b.t_ns);
   if (!(dt1 > 0.0) || !(dt2 > 0.0) || dt1 + dt2 > options_.init.gps_window_s) return false;
   const Vector3d d1 = b.p_N - a.p_N, d2 = c.p_N - b.p_N;
-  const auto along = [](const Vector3d& d) {
-    return d.norm() > 1e-9 ? Vector3d(d.normalized()) : Vector3d::UnitX();
+  const auto along = [](const Vector3d& d) -> Vector3d {
+    if (d.norm() > 1e-9) return d.normalized();
+    return Vector3d::UnitX();
   };
   const Vector3d u1 = along(d1), u2 = along(d2);
   const double sd1 = std::sqrt(u1.dot((a.R_p + b.R_p) * u1)) / dt1;
@@ -1026,8 +1027,9 @@ bool Navigator::StartFromLookAhead(const ImuSample& first) {
   // pitch when it is close to |g| (a vehicle at rest or hovering: not accelerating).
   const NavInitOptions& o = options_.init;
   if (o.mode == NavInitMode::kGps || !init_gps_.empty() ||
-      (o.mode == NavInitMode::kAuto && gps_expected_))
+      (o.mode == NavInitMode::kAuto && gps_expected_)) {
     return false;
+  }
   for (const auto& item : buffer_) {
     if (item->rank == 1) return false;  // a fix is coming: the GPS initialisation will do
   }
@@ -1157,8 +1159,9 @@ void Navigator::MaybeZupt(TimeNs t_ns) {
   const int n_w = zupt_->TakeRateMean(&w_mean, &w_var);
   // static_start: the detector is trusted only while the vehicle has not moved since a static
   // initialisation; a start from GPS in flight never fires it.
-  if (o.mode == ZuptMode::kStaticStart && (init_source_ != InitSource::kStatic || zupt_moved_))
+  if (o.mode == ZuptMode::kStaticStart && (init_source_ != InitSource::kStatic || zupt_moved_)) {
     return;
+  }
   const ZuptDecision d = zupt_->Decide(t_ns);
   if (!d.stationary) {
     if (d.moving) zupt_moved_ = true;

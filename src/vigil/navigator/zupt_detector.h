@@ -103,7 +103,7 @@ class ZuptDetector {
 
  private:
   struct Frame {
-    TimeNs t_ns;
+    TimeNs t_ns = 0;
     std::vector<std::pair<std::uint64_t, Eigen::Vector2d>> xn;  // sorted by id
   };
   ZuptOptions o_;

@@ -380,8 +380,9 @@ void IntegrityGate::RecordRejected(const GpsFix& fix, const Innovation& aided,
   rep.nis = kNaN;
   if (aided.nu.allFinite() && aided.S.allFinite()) {
     const Eigen::LDLT<Matrix3d> ldlt(aided.S);
-    if (ldlt.info() == Eigen::Success && ldlt.isPositive())
+    if (ldlt.info() == Eigen::Success && ldlt.isPositive()) {
       rep.nis = aided.nu.dot(ldlt.solve(aided.nu));
+    }
   }
   rep.gate = kNaN;
   rep.accepted = false;

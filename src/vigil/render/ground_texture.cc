@@ -258,8 +258,9 @@ cv::Mat ProceduralTexture(int size_px, double m_per_px, std::uint64_t seed) {
   ValueNoise2 grain(seed ^ 0x9a41'0000'0000'0002ULL, 1.5, 1, 0.5);
   for (int r = 0; r < n; ++r) {
     float* row = t.ptr<float>(r);
-    for (int c = 0; c < n; ++c)
+    for (int c = 0; c < n; ++c) {
       row[c] = std::clamp(row[c] + 8.0f * static_cast<float>(grain(c, r)), 0.0f, 255.0f);
+    }
   }
   return t;
 }

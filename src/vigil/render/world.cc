@@ -291,12 +291,13 @@ float World::Shade(const RayHit& hit, const GroundTexture& texture, double footp
       const Building& b = *hit.building;
       // Facade shade by facing (sun from the south-west) and a grid of windows, 3.2 m floors.
       float facing = 0.6f;
-      if (hit.n_N.x() < -0.5)
+      if (hit.n_N.x() < -0.5) {
         facing = 0.9f;  // south face
-      else if (hit.n_N.x() > 0.5)
+      } else if (hit.n_N.x() > 0.5) {
         facing = 0.5f;  // north face
-      else if (hit.n_N.y() < -0.5)
+      } else if (hit.n_N.y() < -0.5) {
         facing = 0.75f;  // west face
+      }
       const double along = std::abs(hit.n_N.x()) > 0.5 ? p.y() : p.x();
       const double depth = p.z() - b.z_roof;  // m below the roof
       const double window = PulseCoverage(along, footprint_m, 2.8, 0.7, 1.4) *

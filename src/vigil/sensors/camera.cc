@@ -95,8 +95,8 @@ Eigen::Vector2d Camera::Distort(const Eigen::Vector2d& xn, Eigen::Matrix2d* J) c
     case DistortionModel::kRadialTangential: {
       const double r2 = x * x + y * y;
       const double radial = 1.0 + r2 * (o.k1 + r2 * (o.k2 + r2 * o.k3));
-      const Eigen::Vector2d xd(x * radial + 2.0 * o.p1 * x * y + o.p2 * (r2 + 2.0 * x * x),
-                               y * radial + o.p1 * (r2 + 2.0 * y * y) + 2.0 * o.p2 * x * y);
+      Eigen::Vector2d xd(x * radial + 2.0 * o.p1 * x * y + o.p2 * (r2 + 2.0 * x * x),
+                         y * radial + o.p1 * (r2 + 2.0 * y * y) + 2.0 * o.p2 * x * y);
       if (J) {
         const double d_radial_d_r2 = o.k1 + r2 * (2.0 * o.k2 + 3.0 * o.k3 * r2);
         const double off = 2.0 * x * y * d_radial_d_r2 + 2.0 * o.p1 * x + 2.0 * o.p2 * y;

@@ -27,8 +27,8 @@ std::uint64_t Mix(std::uint64_t x) {
 
 /// A landmark in the image: its id and true pixel.
 struct Seen {
-  std::uint64_t id;
-  Eigen::Vector2d uv;
+  std::uint64_t id = 0;
+  Eigen::Vector2d uv = Eigen::Vector2d::Zero();
 };
 
 /// The features a frame reports: every visible tracked one (at most `cap`), then new ones into

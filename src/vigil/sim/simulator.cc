@@ -7,6 +7,8 @@
 #include <cmath>
 #include <limits>
 #include <sstream>
+#include <string>
+#include <string_view>
 #include <utility>
 
 #include "vigil/core/error.h"
@@ -22,7 +24,7 @@ namespace {
 constexpr double kShortDuration_s = 120.0;  // 3 km at 25 m/s (scenarios.md §2)
 constexpr double kLongDuration_s = 400.0;   // 10 km at 25 m/s
 constexpr double kMaxImuRate_hz = 1e6;
-const std::string kLongSuffix = "_long";
+constexpr std::string_view kLongSuffix = "_long";
 
 // SplitMix64 finaliser: a seed for the fault stream that is unrelated to the sensor streams.
 std::uint64_t MixSeed(std::uint64_t x) {
@@ -32,10 +34,7 @@ std::uint64_t MixSeed(std::uint64_t x) {
   return x ^ (x >> 31);
 }
 
-bool EndsWith(const std::string& s, const std::string& suffix) {
-  return s.size() >= suffix.size() &&
-         s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
-}
+bool EndsWith(const std::string& s, std::string_view suffix) { return s.ends_with(suffix); }
 
 }  // namespace
 

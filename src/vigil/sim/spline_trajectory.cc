@@ -45,7 +45,7 @@ struct Basis {
     dB = {-0.5 * w * w, 0.5 * (3.0 * u2 - 4.0 * u), 0.5 * (-3.0 * u2 + 2.0 * u + 1.0), 0.5 * u2};
     ddB = {w, 3.0 * u - 2.0, 1.0 - 3.0 * u, u};
   }
-  std::array<double, 4> B, dB, ddB;
+  std::array<double, 4> B{}, dB{}, ddB{};
 };
 
 class SplineTrajectory final : public Trajectory {

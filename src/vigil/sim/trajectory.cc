@@ -145,9 +145,11 @@ ZigzagShape SolveZigzag(const TrajectoryOptions& o, double g) {
   };
   // residual < 0 at the sharp triangle's heading (a smoothed corner falls short of ±A);
   // scan upwards for the first sign change, then bisect.
-  double lo = std::atan2(2.0 * A, L), hi = lo;
+  const double start = std::atan2(2.0 * A, L);
+  double lo = start, hi = start;
   bool bracketed = false;
-  for (; hi < 0.5 * kPi - 1e-3; hi += 1e-3) {
+  for (int i = 0; start + 1e-3 * i < 0.5 * kPi - 1e-3; ++i) {
+    hi = start + 1e-3 * i;
     if (residual(hi) >= 0.0) {
       bracketed = true;
       break;
