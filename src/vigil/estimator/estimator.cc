@@ -305,18 +305,29 @@ UpdateReport Estimator::Update(const MatrixXd& H, const VectorXd& r, const Matri
                                MeasurementKind kind) {
   MatrixXd P = Covariance();
   UpdateSolution sol = EkfUpdate(P, H, r, R, gate, x_.t_ns, kind);
-  if (!sol.report.accepted) return sol.report;
-  Inject(sol.dx);
+  if (sol.report.accepted) Apply(sol.dx, P);
+  return sol.report;
+}
+
+UpdateReport Estimator::Update(const MatrixXd& H_c, const std::vector<int>& cols, const VectorXd& r,
+                               const MatrixXd& R, double gate, MeasurementKind kind) {
+  MatrixXd P = Covariance();
+  UpdateSolution sol = EkfUpdate(P, H_c, cols, r, R, gate, x_.t_ns, kind);
+  if (sol.report.accepted) Apply(sol.dx, P);
+  return sol.report;
+}
+
+void Estimator::Apply(const VectorXd& dx, MatrixXd& P) {
+  Inject(dx);
   // Reset (math.md §3.5): G_r = blkdiag(..., I + ½[δθ]_×, ...).
   auto reset_block = [&](int o) {
-    const Matrix3d G = Matrix3d::Identity() + 0.5 * Skew(sol.dx.segment<3>(o));
+    const Matrix3d G = Matrix3d::Identity() + 0.5 * Skew(dx.segment<3>(o));
     P.middleRows<3>(o) = G * P.middleRows<3>(o);
     P.middleCols<3>(o) = P.middleCols<3>(o) * G.transpose();
   };
   reset_block(I::kTheta);
   for (int j = 0; j < num_clones(); ++j) reset_block(I::Clone(j) + I::kCloneTheta);
   SetCovariance(0.5 * (P + P.transpose()));
-  return sol.report;
 }
 
 std::vector<UpdateReport> Estimator::RejectFix(const GpsFix& fix, const std::string& reason) const {

@@ -54,6 +54,11 @@ class Estimator {
   /// Injects and resets when accepted.
   UpdateReport Update(const Eigen::MatrixXd& H, const Eigen::VectorXd& r, const Eigen::MatrixXd& R,
                       double gate, MeasurementKind kind);
+  /// The same for an H that is zero outside the columns `cols` (strictly increasing): `H_c`
+  /// holds those columns only (see EkfUpdate).
+  UpdateReport Update(const Eigen::MatrixXd& H_c, const std::vector<int>& cols,
+                      const Eigen::VectorXd& r, const Eigen::MatrixXd& R, double gate,
+                      MeasurementKind kind);
 
   /// Appends a clone of the current pose (math.md §6.4 augmentation), after the other clones
   /// and before the landmarks.
@@ -118,6 +123,8 @@ class Estimator {
  private:
   void Step(const ImuStepInput& u);
   void Inject(const Eigen::VectorXd& dx);
+  /// Injects an accepted update's δx̂ and applies the reset to P (updated), then stores P.
+  void Apply(const Eigen::VectorXd& dx, Eigen::MatrixXd& P);
   void SetCovariance(const Eigen::MatrixXd& P);
   /// Keeps the columns `keep` (indices into the C part) of P_IC and the rows and columns `keep`
   /// of P_CC, in that order: removes or permutes clone and landmark blocks.

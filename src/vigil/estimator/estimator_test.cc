@@ -372,6 +372,38 @@ TEST(Update, ExpandedJosephEqualsTextbookForm) {
   EXPECT_NEAR(sol.report.nis, r.dot(S.inverse() * r), 1e-12);
 }
 
+TEST(Update, ColumnFormEqualsTheDenseUpdate) {
+  // The MSCKF passes only the columns where its H is not zero, and after its QR compression a
+  // square upper-triangular H (which takes the triangular products): both must give the dense
+  // update on the zero-padded H.
+  Rng rng(3);
+  const int n = 27;
+  MatrixXd L(n, n);
+  for (int i = 0; i < L.size(); ++i) L.data()[i] = rng.Normal();
+  const MatrixXd P0 = L * L.transpose() + MatrixXd::Identity(n, n);
+  const std::vector<int> cols = {3, 4, 5, 15, 16, 17, 18, 19, 20, 26};
+  const int c = static_cast<int>(cols.size());
+  for (const int m : {4, c}) {
+    MatrixXd H_c(m, c);
+    for (int i = 0; i < H_c.size(); ++i) H_c.data()[i] = rng.Normal();
+    if (m == c) H_c = H_c.triangularView<Eigen::Upper>().toDenseMatrix().eval();
+    MatrixXd H = MatrixXd::Zero(m, n);
+    for (int k = 0; k < c; ++k) H.col(cols[k]) = H_c.col(k);
+    const MatrixXd R = 0.3 * MatrixXd::Identity(m, m);
+    VectorXd r(m);
+    for (int i = 0; i < m; ++i) r(i) = rng.Normal();
+    MatrixXd P_dense = P0;
+    MatrixXd P_cols = P0;
+    const UpdateSolution dense = EkfUpdate(P_dense, H, r, R, 1e9, 0, MeasurementKind::kCamera);
+    const UpdateSolution sparse =
+        EkfUpdate(P_cols, H_c, cols, r, R, 1e9, 0, MeasurementKind::kCamera);
+    ASSERT_TRUE(dense.report.accepted && sparse.report.accepted) << "m = " << m;
+    EXPECT_LT((P_cols - P_dense).norm(), 1e-12 * P_dense.norm()) << "m = " << m;
+    EXPECT_LT((sparse.dx - dense.dx).norm(), 1e-12 * (1.0 + dense.dx.norm())) << "m = " << m;
+    EXPECT_NEAR(sparse.report.nis, dense.report.nis, 1e-12 * dense.report.nis) << "m = " << m;
+  }
+}
+
 TEST(Update, IsCovarianceRejectsAsymmetricIndefiniteAndNonFinite) {
   Matrix3d P = Matrix3d::Identity();
   EXPECT_TRUE(IsCovariance(P));

@@ -79,6 +79,7 @@ ProjectedFeature ProjectFeature(const Estimator& est, const Camera& camera,
   out.H_xf = QtH.topRows<3>();
   out.r_f = Qtr.head<3>();
   out.R_f = qr.matrixQR().topRows<3>().triangularView<Eigen::Upper>();
+  out.columns = CloneColumns(clone_indices);
   (void)sigma_n;
   return out;
 }
@@ -121,7 +122,8 @@ bool MsckfUpdater::WellLocated(const Estimator& est, const ProjectedFeature& pf,
   // The landmark's covariance after Estimator::AugmentLandmark: R_f⁻¹(H_xf P H_xfᵀ + σ² I)R_f⁻ᵀ.
   const double depth = CameraFramePoint(camera_, est.state().R_BN(), est.state().p_NB, p_NF).z();
   if (!(depth > 0.0)) return false;
-  Eigen::Matrix3d C = pf.H_xf * P * pf.H_xf.transpose();
+  const MatrixXd H_c = pf.H_xf(Eigen::all, pf.columns);  // zero outside the clones' columns
+  Eigen::Matrix3d C = H_c * P(pf.columns, pf.columns) * H_c.transpose();
   C.diagonal().array() += sigma_n_ * sigma_n_;
   const Eigen::Matrix3d R_inv =
       pf.R_f.triangularView<Eigen::Upper>().solve(Eigen::Matrix3d::Identity());
@@ -323,9 +325,8 @@ std::vector<UpdateReport> MsckfUpdater::ProcessFrame(Estimator& est, const Camer
     // Gate (math.md §6.4): r_oᵀ (H_o P H_oᵀ + σ² I)⁻¹ r_o < χ²_{2M−3}(p). H_o is zero outside
     // the columns of the feature's own clones, so S is formed from those columns alone:
     // (2M−3)·(6M)² flops instead of (2M−3)·n².
-    const std::vector<int> cols = CloneColumns(idx);
-    const MatrixXd H_c = pf.H_o(Eigen::all, cols);
-    MatrixXd S = H_c * P(cols, cols) * H_c.transpose();
+    const MatrixXd H_c = pf.H_o(Eigen::all, pf.columns);
+    MatrixXd S = H_c * P(pf.columns, pf.columns) * H_c.transpose();
     S.diagonal().array() += sigma2;
     pf.nis = pf.r_o.dot(S.ldlt().solve(pf.r_o));
     if (!(pf.nis < ChiSquareQuantile(options_.gate_probability, pf.dof))) {
@@ -369,32 +370,56 @@ std::vector<UpdateReport> MsckfUpdater::ProcessFrame(Estimator& est, const Camer
                           sigma2 * Eigen::Matrix3d::Identity());
       ++stats_.slam_initialized;
     }
+    // The stacked H is zero outside the accepted features' clone columns and, for landmark
+    // rows, the current pose's (δp, δθ) and the landmark's columns: it is formed over those
+    // columns only (c of the n), and the update costs n·c·m instead of n²·m (EkfUpdate).
     const int n = est.ErrorSize();
-    MatrixXd H = MatrixXd::Zero(rows, n);
+    std::vector<char> used(n, 0);
+    auto use = [&used](int first, int count) { std::fill_n(used.begin() + first, count, 1); };
+    for (const ProjectedFeature& pf : accepted) {
+      for (const int col : pf.columns) used[col] = 1;
+    }
+    for (const LandmarkObservation& s : slam) {
+      use(I::kP, 3);
+      use(I::kTheta, 3);
+      use(est.LandmarkIndex(s.k), I::kLandmarkSize);
+    }
+    std::vector<int> cols;
+    std::vector<int> position(n, -1);
+    for (int col = 0; col < n; ++col) {
+      if (used[col] == 0) continue;
+      position[col] = static_cast<int>(cols.size());
+      cols.push_back(col);
+    }
+    const int c = static_cast<int>(cols.size());
+    MatrixXd H = MatrixXd::Zero(rows, c);
     VectorXd r(rows);
     int row = 0;
     for (const ProjectedFeature& pf : accepted) {
-      H.block(row, 0, pf.dof, pf.H_o.cols()) = pf.H_o;
+      for (const int col : pf.columns) H.col(position[col]).segment(row, pf.dof) = pf.H_o.col(col);
       r.segment(row, pf.dof) = pf.r_o;
       row += pf.dof;
     }
     for (const LandmarkObservation& s : slam) {
-      H.block<2, 3>(row, I::kP) = s.H_pose.leftCols<3>();
-      H.block<2, 3>(row, I::kTheta) = s.H_pose.rightCols<3>();
-      H.block<2, 3>(row, est.LandmarkIndex(s.k)) = s.H_f;
+      const int l = est.LandmarkIndex(s.k);
+      for (int k = 0; k < 3; ++k) {
+        H.col(position[I::kP + k]).segment<2>(row) = s.H_pose.col(k);
+        H.col(position[I::kTheta + k]).segment<2>(row) = s.H_pose.col(3 + k);
+        H.col(position[l + k]).segment<2>(row) = s.H_f.col(k);
+      }
       r.segment<2>(row) = s.r;
       row += 2;
     }
 
-    // QR compression when there are more rows than states (math.md §6.4); R stays σ² I. Qᵀ is
-    // applied to r as its Householder reflectors (O(rows·n)), never formed (rows² entries).
-    if (rows > n) {
+    // QR compression when there are more rows than columns (math.md §6.4); R stays σ² I. Qᵀ is
+    // applied to r as its Householder reflectors (O(rows·c)), never formed (rows² entries).
+    if (rows > c) {
       const Eigen::HouseholderQR<MatrixXd> qr(H);
-      H = qr.matrixQR().topRows(n).triangularView<Eigen::Upper>();
-      r = (qr.householderQ().adjoint() * r).head(n).eval();
+      H = qr.matrixQR().topRows(c).triangularView<Eigen::Upper>();
+      r = (qr.householderQ().adjoint() * r).head(c).eval();
     }
     const int m = static_cast<int>(r.size());
-    reports.push_back(est.Update(H, r, sigma2 * MatrixXd::Identity(m, m),
+    reports.push_back(est.Update(H, cols, r, sigma2 * MatrixXd::Identity(m, m),
                                  std::numeric_limits<double>::infinity(),
                                  MeasurementKind::kCamera));
     stats_.features_used += static_cast<int>(accepted.size());

@@ -52,6 +52,9 @@ struct ProjectedFeature {
   Eigen::Vector3d r_f = Eigen::Vector3d::Zero();
   Eigen::MatrixXd H_xf;  ///< 3 × n
   Eigen::Matrix3d R_f = Eigen::Matrix3d::Zero();
+  /// The columns of the feature's clones (δp then δθ of each, in clone order): H_o and H_xf are
+  /// zero outside them.
+  std::vector<int> columns;
   double nis = 0.0;
   int dof = 0;
 };

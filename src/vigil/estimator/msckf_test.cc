@@ -130,6 +130,12 @@ TEST(Msckf, ProjectedJacobianIsZeroOutsideTheFeaturesClones) {
   for (const int j : idx) {
     EXPECT_GT(pf.H_o.middleCols<I::kCloneSize>(I::Clone(j)).norm(), 0.0) << "clone " << j;
   }
+  // ... and `columns`, which the gate and the stacked update use, lists exactly those.
+  std::vector<int> expected;
+  for (const int j : idx) {
+    for (int k = 0; k < I::kCloneSize; ++k) expected.push_back(I::Clone(j) + k);
+  }
+  EXPECT_EQ(pf.columns, expected);
 }
 
 TEST(Msckf, ProjectionRemovesTheFeatureError) {

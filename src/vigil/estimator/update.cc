@@ -33,12 +33,23 @@ bool IsCovariance(const Eigen::MatrixXd& P, double rel_tol) {
   return eig.info() == Eigen::Success && eig.eigenvalues().minCoeff() >= -rel_tol * scale;
 }
 
-UpdateSolution EkfUpdate(Eigen::Ref<Eigen::MatrixXd> P, const Eigen::MatrixXd& H,
-                         const Eigen::VectorXd& r, const Eigen::MatrixXd& R, double gate,
-                         TimeNs t_ns, MeasurementKind kind) {
-  VIGIL_CHECK(
-      H.cols() == P.rows() && H.rows() == r.size() && R.rows() == r.size() && R.cols() == r.size(),
-      "EkfUpdate: inconsistent dimensions");
+namespace {
+
+/// Square with exact zeros below the diagonal.
+bool IsUpperTriangular(const Eigen::MatrixXd& H) {
+  if (H.rows() != H.cols()) return false;
+  for (Eigen::Index j = 0; j < H.cols(); ++j) {
+    for (Eigen::Index i = j + 1; i < H.rows(); ++i) {
+      if (H(i, j) != 0.0) return false;
+    }
+  }
+  return true;
+}
+
+/// The update from P Hᵀ (n × m) and S = H P Hᵀ + R, shared by the dense and column forms.
+UpdateSolution UpdateFrom(Eigen::Ref<Eigen::MatrixXd> P, const Eigen::MatrixXd& PHt,
+                          Eigen::MatrixXd S, const Eigen::VectorXd& r, double gate, TimeNs t_ns,
+                          MeasurementKind kind) {
   UpdateSolution out;
   UpdateReport& rep = out.report;
   rep.t_ns = t_ns;
@@ -48,8 +59,6 @@ UpdateSolution EkfUpdate(Eigen::Ref<Eigen::MatrixXd> P, const Eigen::MatrixXd& H
   rep.dof = static_cast<int>(r.size());
   rep.gate = gate;
 
-  const Eigen::MatrixXd PHt = P * H.transpose();  // n × m
-  Eigen::MatrixXd S = H * PHt + R;
   S = 0.5 * (S + S.transpose());
   rep.S = S.topLeftCorner(kept, kept);
   const Eigen::LLT<Eigen::MatrixXd> llt(S);
@@ -90,6 +99,43 @@ UpdateSolution EkfUpdate(Eigen::Ref<Eigen::MatrixXd> P, const Eigen::MatrixXd& H
 #endif
   rep.accepted = true;
   return out;
+}
+
+}  // namespace
+
+UpdateSolution EkfUpdate(Eigen::Ref<Eigen::MatrixXd> P, const Eigen::MatrixXd& H,
+                         const Eigen::VectorXd& r, const Eigen::MatrixXd& R, double gate,
+                         TimeNs t_ns, MeasurementKind kind) {
+  VIGIL_CHECK(
+      H.cols() == P.rows() && H.rows() == r.size() && R.rows() == r.size() && R.cols() == r.size(),
+      "EkfUpdate: inconsistent dimensions");
+  Eigen::MatrixXd PHt = P * H.transpose();  // n × m
+  Eigen::MatrixXd S = H * PHt + R;
+  return UpdateFrom(P, PHt, std::move(S), r, gate, t_ns, kind);
+}
+
+UpdateSolution EkfUpdate(Eigen::Ref<Eigen::MatrixXd> P, const Eigen::MatrixXd& H_c,
+                         const std::vector<int>& cols, const Eigen::VectorXd& r,
+                         const Eigen::MatrixXd& R, double gate, TimeNs t_ns, MeasurementKind kind) {
+  VIGIL_CHECK(H_c.cols() == static_cast<Eigen::Index>(cols.size()) && H_c.rows() == r.size() &&
+                  R.rows() == r.size() && R.cols() == r.size(),
+              "EkfUpdate: inconsistent dimensions");
+  for (std::size_t i = 0; i < cols.size(); ++i) {
+    VIGIL_CHECK(cols[i] >= 0 && cols[i] < P.rows() && (i == 0 || cols[i] > cols[i - 1]),
+                "EkfUpdate: columns not increasing within the state");
+  }
+  const Eigen::MatrixXd P_c = P(Eigen::all, cols);  // n × c
+  // A QR-compressed H (square, upper triangular: the MSCKF's) halves both products.
+  if (IsUpperTriangular(H_c)) {
+    const auto T = H_c.triangularView<Eigen::Upper>();
+    Eigen::MatrixXd PHt = P_c * T.transpose();  // n × m
+    Eigen::MatrixXd S = T * PHt(cols, Eigen::all);
+    S += R;
+    return UpdateFrom(P, PHt, std::move(S), r, gate, t_ns, kind);
+  }
+  Eigen::MatrixXd PHt = P_c * H_c.transpose();  // n × m
+  Eigen::MatrixXd S = H_c * PHt(cols, Eigen::all) + R;
+  return UpdateFrom(P, PHt, std::move(S), r, gate, t_ns, kind);
 }
 
 }  // namespace vigil

@@ -5,6 +5,7 @@
 
 #include <Eigen/Core>
 #include <string>
+#include <vector>
 
 #include "vigil/core/time.h"
 
@@ -60,5 +61,13 @@ bool IsCovariance(const Eigen::MatrixXd& P, double rel_tol = 1e-9);
 UpdateSolution EkfUpdate(Eigen::Ref<Eigen::MatrixXd> P, const Eigen::MatrixXd& H,
                          const Eigen::VectorXd& r, const Eigen::MatrixXd& R, double gate,
                          TimeNs t_ns, MeasurementKind kind);
+
+/// The same update for an H that is zero outside the columns `cols` (strictly increasing, each
+/// in [0, n)): `H_c` holds those columns only (m × c). P Hᵀ = P(:, cols) H_cᵀ and S = H_c (P
+/// Hᵀ)(cols, :)
+/// + R then cost n·c·m and c·m² instead of n²·m and n·m²; the result is the dense update's.
+UpdateSolution EkfUpdate(Eigen::Ref<Eigen::MatrixXd> P, const Eigen::MatrixXd& H_c,
+                         const std::vector<int>& cols, const Eigen::VectorXd& r,
+                         const Eigen::MatrixXd& R, double gate, TimeNs t_ns, MeasurementKind kind);
 
 }  // namespace vigil
