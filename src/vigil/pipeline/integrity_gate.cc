@@ -85,6 +85,7 @@ void MonitorVioOptions::Validate(const std::string& where) const {
   RequireInRange(max_clones, 0, 200, where, "max_clones");
   RequireInRange(max_slam_features, -1, 1000, where, "max_slam_features");
   RequireInRange(update_every_keyframes, 0, 100, where, "update_every_keyframes");
+  RequireInRange(max_features_per_update, 0, 100000, where, "max_features_per_update");
 }
 
 VisualOptions MonitorVioOptions::Visual(const VisualOptions& navigation) const {
@@ -93,6 +94,7 @@ VisualOptions MonitorVioOptions::Visual(const VisualOptions& navigation) const {
   if (keyframe_max_interval_s >= 0.0) v.keyframe_max_interval_s = keyframe_max_interval_s;
   if (max_slam_features >= 0) v.max_slam_features = max_slam_features;
   if (update_every_keyframes > 0) v.update_every_keyframes = update_every_keyframes;
+  if (max_features_per_update > 0) v.max_features_per_update = max_features_per_update;
   return v;
 }
 

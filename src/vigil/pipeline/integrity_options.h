@@ -25,17 +25,20 @@ constexpr std::array<EnumName<IntegrityMode>, 4> EnumNames(IntegrityMode) {
 /// estimator.visual). The monitor runs a second MSCKF over the same frames. Default: navigation's
 /// keyframes, and also a clone 1 s after the last, so that a slow vehicle's monitor is not starved
 /// of clones (drone path at half speed, tuning seeds 1-30: 7 false alarms and 0 restores against
-/// 12 and 5; docs/benchmarks.md, session 2026-12-20 (c)). Its cost grows with the rows it stacks
-/// (clones × features): a clone every 25 m instead brings the monitor's share of a 3 km flight
-/// from 0.77 to 0.17 of the run without it (issue 17's ≤ 1.3×), but that weaker monitor
-/// false-alarmed on the drone path sped up ×2, so it is an option, not the default. Each field at
-/// its "same as navigation" value (0, or -1) leaves that choice to estimator.*.
+/// 12 and 5; docs/benchmarks.md, session 2026-12-20 (c)); a pure MSCKF (no landmarks in its
+/// state) over a window of 10 clones, which brings its cost from 0.65-0.70 of a run without it to
+/// 0.23-0.26 (issue 17's ≤ 1.3×) and kept its detections and false alarms (tuning seeds: the
+/// attack table 1-5, the drone shapes 1-30, where the slow path's false alarms went 7 → 4; the
+/// glider 1-3; docs/benchmarks.md, session 2026-12-23). A clone every 25 m instead of 12.5 m
+/// also meets the cost but false-alarmed on the drone path sped up ×2. Each field at its "same as
+/// navigation" value (0, or -1) leaves that choice to estimator.*.
 struct MonitorVioOptions {
   double keyframe_distance_m = 0.0;  ///< distance between the monitor's clones, m; 0: navigation's
   double keyframe_max_interval_s = 1.0;  ///< ... or this long after the last, s; -1: navigation's
-  int max_clones = 0;                    ///< the monitor's clone window; 0: navigation's
-  int max_slam_features = -1;            ///< landmarks in the monitor's state; -1: navigation's
+  int max_clones = 10;                   ///< the monitor's clone window; 0: navigation's
+  int max_slam_features = 0;             ///< landmarks in the monitor's state; -1: navigation's
   int update_every_keyframes = 0;        ///< the monitor's MSCKF update rate; 0: navigation's
+  int max_features_per_update = 0;       ///< features the monitor stacks; 0: navigation's
 
   template <class V>
   void Visit(V& v) {
@@ -48,6 +51,8 @@ struct MonitorVioOptions {
       "landmarks in the monitor's state; -1: estimator.visual.max_slam_features");
     v("update_every_keyframes", update_every_keyframes,
       "the monitor's MSCKF updates at every n-th keyframe; 0: estimator.visual's");
+    v("max_features_per_update", max_features_per_update,
+      "features the monitor's MSCKF stacks into one update; 0: estimator.visual's");
   }
   /// Throws InputError naming "<where>.<field>".
   void Validate(const std::string& where) const;
