@@ -102,7 +102,7 @@ BENCHMARK(BM_FrontEndPerFrame)
 // --- Stages, with the front end's default parameters --------------------------------------
 
 const FrontEndOptions kOptions;
-const cv::Size kWindow(kOptions.window_size_px, kOptions.window_size_px);
+cv::Size Window() { return {kOptions.window_size_px, kOptions.window_size_px}; }
 
 std::vector<cv::Point2f> Corners(const cv::Mat& image) {
   std::vector<cv::Point2f> pts;
@@ -114,9 +114,10 @@ std::vector<cv::Point2f> Corners(const cv::Mat& image) {
 void BM_Pyramid(benchmark::State& state) {
   cv::setNumThreads(1);
   const Sequence& seq = GetSequence();
+  const cv::Size window = Window();
   std::vector<cv::Mat> pyr;
   for (auto _ : state) {
-    cv::buildOpticalFlowPyramid(seq.images[1], pyr, kWindow, kOptions.pyramid_levels, true,
+    cv::buildOpticalFlowPyramid(seq.images[1], pyr, window, kOptions.pyramid_levels, true,
                                 cv::BORDER_REFLECT_101, cv::BORDER_CONSTANT, false);
     benchmark::DoNotOptimize(pyr.data());
   }
@@ -126,9 +127,10 @@ BENCHMARK(BM_Pyramid)->Unit(benchmark::kMicrosecond);
 void BM_LucasKanade150(benchmark::State& state) {
   cv::setNumThreads(1);
   const Sequence& seq = GetSequence();
+  const cv::Size window = Window();
   std::vector<cv::Mat> p0, p1;
-  cv::buildOpticalFlowPyramid(seq.images[0], p0, kWindow, kOptions.pyramid_levels);
-  cv::buildOpticalFlowPyramid(seq.images[1], p1, kWindow, kOptions.pyramid_levels);
+  cv::buildOpticalFlowPyramid(seq.images[0], p0, window, kOptions.pyramid_levels);
+  cv::buildOpticalFlowPyramid(seq.images[1], p1, window, kOptions.pyramid_levels);
   const std::vector<cv::Point2f> pts = Corners(seq.images[0]);
   const cv::TermCriteria criteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS,
                                   kOptions.max_iterations, kOptions.epsilon_px);
@@ -136,7 +138,7 @@ void BM_LucasKanade150(benchmark::State& state) {
   std::vector<unsigned char> status;
   for (auto _ : state) {
     out = pts;
-    cv::calcOpticalFlowPyrLK(p0, p1, pts, out, status, cv::noArray(), kWindow,
+    cv::calcOpticalFlowPyrLK(p0, p1, pts, out, status, cv::noArray(), window,
                              kOptions.pyramid_levels, criteria, cv::OPTFLOW_USE_INITIAL_FLOW,
                              kOptions.min_eigen);
     benchmark::DoNotOptimize(out.data());

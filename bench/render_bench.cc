@@ -79,8 +79,9 @@ void BM_RenderSensorNoiseBlur(benchmark::State& state) {
   o.motion_blur_samples = 3;
   const vigil::GroundRenderer renderer(o, vigil::Camera{vigil::CameraOptions{}});
   std::vector<vigil::BodyPose> poses(3);
-  for (int i = 0; i < 3; ++i)
+  for (int i = 0; i < 3; ++i) {
     poses[static_cast<std::size_t>(i)].p_NB = Eigen::Vector3d(0.06 * i, 0, -150);
+  }
   vigil::TimeNs t = 0;
   for (auto _ : state) {
     cv::Mat image = renderer.RenderSensor(t += 50'000'000, poses);

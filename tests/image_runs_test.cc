@@ -31,7 +31,7 @@ fs::path TempDir(const std::string& name) {
   return testing_tool::TempDir("vigil_image_runs_test_", name);
 }
 
-const std::string kTextures = std::string(VIGIL_SHARED_DATA_DIR) + "/textures";
+constexpr char kTextures[] = VIGIL_SHARED_DATA_DIR "/textures";
 
 // 20 s of straight_level on rendered images, no GPS, no biases, from the true state: the
 // MSCKF on KLT tracks alone. The bound is the must figure of straight_level (1 % of the path).
@@ -111,7 +111,7 @@ TEST(ImageRuns, RealEurocSnippetStaysPut) {
 
 // A rendered 1 s dataset folder written by `vigil simulate` with images.source=render.
 fs::path RenderedDataset(const std::string& name) {
-  const fs::path dir = TempDir(name);
+  fs::path dir = TempDir(name);
   const Result r = Vigil(
       "simulate --scenario straight_level --set sim.trajectory.duration_s=1 "
       "--set images.source=render "

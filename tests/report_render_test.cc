@@ -64,8 +64,9 @@ RunRecord ZigzagRun() {
     s.beta_w = Eigen::Vector3d(0.04, -0.05, -0.05);
     return s;
   };
-  for (int k = 0; k <= static_cast<int>(duration_s * 200.0); ++k)
+  for (int k = 0; k <= static_cast<int>(duration_s * 200.0); ++k) {
     r.truth.push_back(truth_at(k / 200.0));
+  }
   for (int k = 0; k <= static_cast<int>(duration_s * 20.0); ++k) {
     const double t = k / 20.0;
     const TruthSample s = truth_at(t);
@@ -139,7 +140,7 @@ TEST(ReportRender, ChromiumDrawsThePlots) {
   long ink_total = 0;
   for (int y = 0; y < image.rows; ++y) {
     for (int x = 0; x < image.cols; ++x) {
-      const cv::Vec3b bgr = image.at<cv::Vec3b>(y, x);
+      const cv::Vec3b& bgr = image.at<cv::Vec3b>(y, x);
       if (bgr[0] + bgr[1] + bgr[2] < 3 * 235) {
         ink_fraction[y / strip] += 1.0;
         ++ink_total;
@@ -161,7 +162,7 @@ TEST(ReportRender, ChromiumDrawsThePlots) {
     int n = 0;
     for (int y = 0; y < image.rows; ++y) {
       for (int x = 0; x < image.cols; ++x) {
-        const cv::Vec3b p = image.at<cv::Vec3b>(y, x);
+        const cv::Vec3b& p = image.at<cv::Vec3b>(y, x);
         n += std::abs(p[2] - r) + std::abs(p[1] - g) + std::abs(p[0] - b) < 60;
       }
     }

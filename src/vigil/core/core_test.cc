@@ -153,9 +153,11 @@ TEST(TimingHistogram, MeanIsExactAndQuantilesAreWithinTheBinResolution) {
   EXPECT_TRUE(std::isnan(h.Mean()));
   EXPECT_TRUE(std::isnan(h.Quantile(0.5)));
   std::vector<double> v;
+  v.reserve(20000);
   Rng rng(7);
-  for (int i = 0; i < 20000; ++i)
+  for (int i = 0; i < 20000; ++i) {
     v.push_back(std::exp(rng.Uniform(std::log(0.05), std::log(80.0))));
+  }
   double sum = 0.0;
   for (double x : v) {
     h.Add(x);

@@ -25,7 +25,7 @@ using Eigen::Vector3d;
 using Eigen::VectorXd;
 using I = ErrorIndex;
 
-const Vector3d kGravityNed(0.0, 0.0, 9.81);
+Vector3d GravityNed() { return {0.0, 0.0, 9.81}; }
 
 NominalState TurningState() {
   NominalState x;
@@ -81,15 +81,15 @@ Matrix15d NumericStepJacobian(const NominalState& x, const Vector3d& w_m, const 
                               double dt, VelocityErrorFrame frame) {
   const double eps = 1e-6;
   Matrix15d J;
-  const NominalState x1 = PropagateNominal(x, InputFor(x, w_m, a_m, dt), kGravityNed);
+  const NominalState x1 = PropagateNominal(x, InputFor(x, w_m, a_m, dt), GravityNed());
   for (int i = 0; i < 15; ++i) {
     Vector15d d = Vector15d::Zero();
     d[i] = eps;
     const NominalState tp = Perturb(x, d, frame);
     const NominalState tm = Perturb(x, -d, frame);
     J.col(i) =
-        (Difference(PropagateNominal(tp, InputFor(tp, w_m, a_m, dt), kGravityNed), x1, frame) -
-         Difference(PropagateNominal(tm, InputFor(tm, w_m, a_m, dt), kGravityNed), x1, frame)) /
+        (Difference(PropagateNominal(tp, InputFor(tp, w_m, a_m, dt), GravityNed()), x1, frame) -
+         Difference(PropagateNominal(tm, InputFor(tm, w_m, a_m, dt), GravityNed()), x1, frame)) /
         (2 * eps);
   }
   return J;
@@ -107,7 +107,7 @@ TEST(ErrorTransition, MatchesNumericJacobianOfTheNominalStepToThirdOrder) {
     for (const double dt : {0.02, 0.01, 0.005}) {
       const ImuStepInput u = InputFor(x, w_m, a_m, dt);
       const Matrix15d F =
-          ComputeErrorTransition(x, PropagateNominal(x, u, kGravityNed), u, kGravityNed, frame)
+          ComputeErrorTransition(x, PropagateNominal(x, u, GravityNed()), u, GravityNed(), frame)
               .ToDense();
       const double mismatch = (NumericStepJacobian(x, w_m, a_m, dt, frame) - F).norm();
       EXPECT_LT(mismatch, 1e-3 * (F - Matrix15d::Identity()).norm()) << Name(frame) << " dt " << dt;
@@ -132,10 +132,10 @@ TEST(ErrorTransition, ComposedTransitionMatchesOneSecondOfPropagation) {
       const Vector3d w_m(0.05 * std::sin(s), -0.1, 0.3 * std::cos(2 * s));
       const Vector3d a_m(0.4, 2.0 * std::cos(s), -9.5);
       const ImuStepInput u = InputFor(x, w_m, a_m, dt);
-      const NominalState x_next = PropagateNominal(x, u, kGravityNed);
-      phi_acc = Compose(ComputeErrorTransition(x, x_next, u, kGravityNed, frame), phi_acc);
+      const NominalState x_next = PropagateNominal(x, u, GravityNed());
+      phi_acc = Compose(ComputeErrorTransition(x, x_next, u, GravityNed(), frame), phi_acc);
       x = x_next;
-      t = PropagateNominal(t, InputFor(t, w_m, a_m, dt), kGravityNed);
+      t = PropagateNominal(t, InputFor(t, w_m, a_m, dt), GravityNed());
     }
     const Vector15d predicted = phi_acc.ToDense() * dx0;
     const Vector15d actual = Difference(t, x, frame);
@@ -148,9 +148,9 @@ TEST(ErrorTransition, SecondOrderBlocksEqualDenseSeries) {
   const NominalState x = TurningState();
   const ImuStepInput u{Vector3d(0.1, -0.2, 0.3), Vector3d(1.0, 2.0, -9.0), 0.01};
   for (const VelocityErrorFrame frame : kFrames) {
-    const Matrix15d A = ContinuousErrorDynamics(x, u, kGravityNed, frame) * u.dt_s;
+    const Matrix15d A = ContinuousErrorDynamics(x, u, GravityNed(), frame) * u.dt_s;
     const Matrix15d expected = Matrix15d::Identity() + A + 0.5 * A * A;
-    EXPECT_LT((ComputeErrorTransition(x, x, u, kGravityNed, frame).ToDense() - expected).norm(),
+    EXPECT_LT((ComputeErrorTransition(x, x, u, GravityNed(), frame).ToDense() - expected).norm(),
               1e-13)
         << Name(frame);
   }
@@ -159,10 +159,10 @@ TEST(ErrorTransition, SecondOrderBlocksEqualDenseSeries) {
 TEST(ErrorTransition, ComposeAndApplyLeftMatchDenseProducts) {
   const NominalState x = TurningState();
   const ErrorTransition a = ComputeErrorTransition(
-      x, x, ImuStepInput{Vector3d(0.1, -0.2, 0.3), Vector3d(1.0, 2.0, -9.0), 0.01}, kGravityNed,
+      x, x, ImuStepInput{Vector3d(0.1, -0.2, 0.3), Vector3d(1.0, 2.0, -9.0), 0.01}, GravityNed(),
       VelocityErrorFrame::kBody);
   const ErrorTransition b = ComputeErrorTransition(
-      x, x, ImuStepInput{Vector3d(-0.3, 0.2, 0.1), Vector3d(0.5, -1.0, -9.8), 0.02}, kGravityNed,
+      x, x, ImuStepInput{Vector3d(-0.3, 0.2, 0.1), Vector3d(0.5, -1.0, -9.8), 0.02}, GravityNed(),
       VelocityErrorFrame::kBody);
   EXPECT_LT((Compose(b, a).ToDense() - b.ToDense() * a.ToDense()).norm(), 1e-12);
   Rng rng(1);
@@ -180,14 +180,14 @@ TEST(ProcessNoise, NoiseJacobianMatchesPerturbedInputs) {
   const Vector3d w_m(0.05, -0.1, 0.3);
   const Vector3d a_m(0.4, 2.0, -9.5);
   const double dt = 0.005;
-  const NominalState x1 = PropagateNominal(x, InputFor(x, w_m, a_m, dt), kGravityNed);
+  const NominalState x1 = PropagateNominal(x, InputFor(x, w_m, a_m, dt), GravityNed());
   const Matrix3d Vx = Skew(x.v_B);
   Rng rng(9);
   for (int trial = 0; trial < 10; ++trial) {
     const Vector3d eta_a = 1e-4 * rng.NormalVector<3>();
     const Vector3d eta_w = 1e-5 * rng.NormalVector<3>();
     const NominalState t1 = PropagateNominal(
-        x, ImuStepInput{w_m - x.beta_w - eta_w, a_m - x.beta_a - eta_a, dt}, kGravityNed);
+        x, ImuStepInput{w_m - x.beta_w - eta_w, a_m - x.beta_a - eta_a, dt}, GravityNed());
     const Vector15d d = Difference(t1, x1);
     Vector15d expected = Vector15d::Zero();
     expected.segment<3>(I::kTheta) = eta_w * dt;
@@ -205,13 +205,13 @@ TEST(ProcessNoise, WorldVelocityNoiseJacobianMatchesPerturbedInputs) {
   const Vector3d a_m(0.4, 2.0, -9.5);
   const double dt = 0.005;
   const VelocityErrorFrame world = VelocityErrorFrame::kWorld;
-  const NominalState x1 = PropagateNominal(x, InputFor(x, w_m, a_m, dt), kGravityNed);
+  const NominalState x1 = PropagateNominal(x, InputFor(x, w_m, a_m, dt), GravityNed());
   Rng rng(19);
   for (int trial = 0; trial < 10; ++trial) {
     const Vector3d eta_a = 1e-4 * rng.NormalVector<3>();
     const Vector3d eta_w = 1e-5 * rng.NormalVector<3>();
     const NominalState t1 = PropagateNominal(
-        x, ImuStepInput{w_m - x.beta_w - eta_w, a_m - x.beta_a - eta_a, dt}, kGravityNed);
+        x, ImuStepInput{w_m - x.beta_w - eta_w, a_m - x.beta_a - eta_a, dt}, GravityNed());
     const Vector15d d = Difference(t1, x1, world);
     Vector15d expected = Vector15d::Zero();
     expected.segment<3>(I::kTheta) = eta_w * dt;
@@ -300,7 +300,7 @@ TEST(GpsUpdate, InvalidFixesAreRejectedWithAReasonAndNeverFused) {
   const NominalState x0 = TurningState();
   Estimator est(DefaultOptions(), ImuNoise{}, x0);
   const Matrix15d P0 = est.CoreCovariance();
-  auto expect_rejected = [&](GpsFix fix, const std::string& what) {
+  auto expect_rejected = [&](const GpsFix& fix, const std::string& what) {
     const auto reports = est.UpdateGps(fix);
     ASSERT_EQ(reports.size(), 1u) << what;
     EXPECT_FALSE(reports[0].accepted) << what;

@@ -13,8 +13,8 @@
 namespace vigil {
 namespace {
 
-const Eigen::Vector3d kGravityNed(0.0, 0.0, 9.81);
-const Eigen::Vector3d kGravityZUp(0.0, 0.0, -9.81);
+Eigen::Vector3d GravityNed() { return {0.0, 0.0, 9.81}; }
+Eigen::Vector3d GravityZUp() { return {0.0, 0.0, -9.81}; }
 
 /// Truth flying at 25 m/s along `dir_N` (unit, horizontal) while moving vertically at `climb`
 /// m/s, sampled every `dt_s` seconds for `duration_s`.
@@ -56,7 +56,7 @@ TEST(Metrics, ConstantOffsetGivesExactE2dDriftAndAte) {
   // North at 25 m/s, descending 1.25 m/s (vertical motion is not path length): d(100 s) = 2500 m.
   const auto truth = StraightTruth({1, 0, 0}, {0, 0, 1.25}, 1.0, 100.0);
   const auto est = OffsetEstimate(truth, {3.0, 4.0, 7.0});
-  const Metrics m = ComputeMetrics(truth, est, {}, kGravityNed, std::nan(""));
+  const Metrics m = ComputeMetrics(truth, est, {}, GravityNed(), std::nan(""));
   EXPECT_NEAR(m.flight_s, 100.0, 1e-12);
   EXPECT_NEAR(m.distance_m, 2500.0, 1e-9);
   EXPECT_NEAR(m.e2d_final_m, 5.0, 1e-9);
@@ -68,7 +68,7 @@ TEST(Metrics, ConstantOffsetGivesExactE2dDriftAndAte) {
   EXPECT_TRUE(std::isnan(m.drift_pct_from_gps_loss));
   EXPECT_TRUE(std::isnan(m.gps_loss_t_s));
 
-  const auto errors = ComputeErrors(truth, est, kGravityNed);
+  const auto errors = ComputeErrors(truth, est, GravityNed());
   ASSERT_EQ(errors.size(), truth.size());
   EXPECT_TRUE(std::isnan(errors.front().drift_pct));  // d = 0 at the start
   EXPECT_NEAR(errors[40].d_m, 1000.0, 1e-9);
@@ -80,7 +80,7 @@ TEST(Metrics, RpeMeasuresErrorGrowthPer100m) {
   const auto truth = StraightTruth({1, 0, 0}, {0, 0, 0}, 1.0, 100.0);
   auto est = OffsetEstimate(truth, Eigen::Vector3d::Zero());
   for (std::size_t k = 0; k < est.size(); ++k) est[k].p_NB.y() += 0.01 * 25.0 * k;
-  const Metrics m = ComputeMetrics(truth, est, {}, kGravityNed, std::nan(""));
+  const Metrics m = ComputeMetrics(truth, est, {}, GravityNed(), std::nan(""));
   EXPECT_NEAR(m.rpe_100m_m, 1.0, 1e-9);
   EXPECT_NEAR(m.drift_pct_final, 1.0, 1e-9);
   // The mean square of 0.25 k over k = 0..100.
@@ -93,7 +93,7 @@ TEST(Metrics, HorizontalIsPerpendicularToGravityInNedAndZUp) {
   // z-up world: flying along x, climbing along +z. Vertical error and climb are not horizontal.
   const auto truth = StraightTruth({1, 0, 0}, {0, 0, 2.0}, 0.5, 40.0);
   const auto est = OffsetEstimate(truth, {3.0, 4.0, 7.0});
-  for (const Eigen::Vector3d& g : {kGravityNed, kGravityZUp}) {
+  for (const Eigen::Vector3d& g : {GravityNed(), GravityZUp()}) {
     const Metrics m = ComputeMetrics(truth, est, {}, g, std::nan(""));
     EXPECT_NEAR(m.distance_m, 1000.0, 1e-9);
     EXPECT_NEAR(m.e2d_final_m, 5.0, 1e-9);
@@ -132,7 +132,7 @@ TEST(Metrics, TruthIsInterpolatedAtOffGridTimes) {
     e.P_p = e.P_theta = e.P_v_N = Eigen::Matrix3d::Identity();
     est.push_back(e);
   }
-  const auto errors = ComputeErrors(truth, est, kGravityNed);
+  const auto errors = ComputeErrors(truth, est, GravityNed());
   ASSERT_EQ(errors.size(), 4u);  // -0.5 s and 10.5 s lie outside the truth
   EXPECT_EQ(errors[0].t_ns, FromSeconds(0.25));
   EXPECT_EQ(errors[3].t_ns, FromSeconds(10.0));
@@ -162,7 +162,7 @@ TEST(Metrics, NeesEqualsHandComputedValue) {
   e.P_theta = Eigen::Vector3d(1e-4, 4e-4, 9e-4).asDiagonal();
   e.P_v_N = Eigen::Vector3d(0.04, 0.09, 0.16).asDiagonal();
 
-  auto errors = ComputeErrors(truth, {e}, kGravityNed);
+  auto errors = ComputeErrors(truth, {e}, GravityNed());
   ASSERT_EQ(errors.size(), 1u);
   // [1 1 1] [[2 1 0][1 2 0][0 0 1]]⁻¹ [1 1 1]ᵀ = (2 - 1 - 1 + 2)/3 + 1 = 5/3.
   EXPECT_NEAR(errors[0].nees_pos, 5.0 / 3.0, 1e-12);
@@ -172,16 +172,16 @@ TEST(Metrics, NeesEqualsHandComputedValue) {
   EXPECT_NEAR((errors[0].sigma_theta_B - Eigen::Vector3d(0.01, 0.02, 0.03)).norm(), 0.0, 1e-15);
 
   e.P_p << 1, 1, 0, 1, 1, 0, 0, 0, 1;  // singular
-  errors = ComputeErrors(truth, {e}, kGravityNed);
+  errors = ComputeErrors(truth, {e}, GravityNed());
   EXPECT_TRUE(std::isnan(errors[0].nees_pos));
   EXPECT_TRUE(std::isfinite(errors[0].nees_att));
 
   e.has_covariance = false;
-  errors = ComputeErrors(truth, {e}, kGravityNed);
+  errors = ComputeErrors(truth, {e}, GravityNed());
   EXPECT_TRUE(std::isnan(errors[0].nees_pos));
   EXPECT_TRUE(std::isnan(errors[0].nees_att));
   EXPECT_TRUE(std::isnan(errors[0].sigma_p_N.x()));
-  const Metrics m = ComputeMetrics(truth, {e}, {}, kGravityNed, std::nan(""));
+  const Metrics m = ComputeMetrics(truth, {e}, {}, GravityNed(), std::nan(""));
   EXPECT_TRUE(std::isnan(m.nees_pos_mean));
   EXPECT_TRUE(std::isnan(m.nees_att_mean));
 }
@@ -217,7 +217,7 @@ TEST(Metrics, MeanNeesOfCorrectCovarianceIsInsideChiSquareBounds) {
     e.P_v_N = Eigen::Matrix3d::Identity();
     est.push_back(e);
   }
-  const Metrics m = ComputeMetrics(truth, est, {}, kGravityNed, std::nan(""));
+  const Metrics m = ComputeMetrics(truth, est, {}, GravityNed(), std::nan(""));
   const ChiSquareBounds b = MeanChiSquareBounds(3.0, n, 1e-3);
   EXPECT_GT(m.nees_pos_mean, b.lower);
   EXPECT_LT(m.nees_pos_mean, b.upper);
@@ -225,18 +225,18 @@ TEST(Metrics, MeanNeesOfCorrectCovarianceIsInsideChiSquareBounds) {
   EXPECT_LT(m.nees_att_mean, b.upper);
   // An overconfident filter (covariance 4x too small) must fall outside.
   for (auto& e : est) e.P_p /= 4.0;
-  EXPECT_GT(ComputeMetrics(truth, est, {}, kGravityNed, std::nan("")).nees_pos_mean, b.upper);
+  EXPECT_GT(ComputeMetrics(truth, est, {}, GravityNed(), std::nan("")).nees_pos_mean, b.upper);
 }
 
 TEST(Metrics, DriftFromGpsLossCountsPathSinceTheLoss) {
   const auto truth = StraightTruth({0, 1, 0}, {0, 0, 0}, 1.0, 100.0);
   const auto est = OffsetEstimate(truth, {3.0, 4.0, 0.0});
-  Metrics m = ComputeMetrics(truth, est, {}, kGravityNed, 30.0);
+  Metrics m = ComputeMetrics(truth, est, {}, GravityNed(), 30.0);
   EXPECT_DOUBLE_EQ(m.gps_loss_t_s, 30.0);
   EXPECT_NEAR(m.drift_pct_from_gps_loss, 100.0 * 5.0 / (2500.0 - 750.0), 1e-12);
-  m = ComputeMetrics(truth, est, {}, kGravityNed, 30.5);  // between truth samples
+  m = ComputeMetrics(truth, est, {}, GravityNed(), 30.5);  // between truth samples
   EXPECT_NEAR(m.drift_pct_from_gps_loss, 100.0 * 5.0 / (2500.0 - 762.5), 1e-12);
-  m = ComputeMetrics(truth, est, {}, kGravityNed, 100.0);  // lost at the very end
+  m = ComputeMetrics(truth, est, {}, GravityNed(), 100.0);  // lost at the very end
   EXPECT_TRUE(std::isnan(m.drift_pct_from_gps_loss));
 }
 
@@ -257,18 +257,18 @@ TEST(Metrics, CountsGpsFixesAndAveragesAcceptedNis) {
   add(MeasurementKind::kGpsPosition, 90.0, false);
   add(MeasurementKind::kCamera, 50.0, true);
   add(MeasurementKind::kGpsVelocity, 7.0, true);
-  const Metrics m = ComputeMetrics(truth, est, updates, kGravityNed, std::nan(""));
+  const Metrics m = ComputeMetrics(truth, est, updates, GravityNed(), std::nan(""));
   EXPECT_EQ(m.gps_fixes_accepted, 2);
   EXPECT_EQ(m.gps_fixes_rejected, 1);
   EXPECT_DOUBLE_EQ(m.nis_gps_mean, 3.0);
-  EXPECT_TRUE(std::isnan(ComputeMetrics(truth, est, {}, kGravityNed, std::nan("")).nis_gps_mean));
+  EXPECT_TRUE(std::isnan(ComputeMetrics(truth, est, {}, GravityNed(), std::nan("")).nis_gps_mean));
 }
 
 TEST(Metrics, NoTruthGivesNaNAccuracyAndNoErrors) {
   const auto truth = StraightTruth({1, 0, 0}, {0, 0, 0}, 1.0, 10.0);
   const auto est = OffsetEstimate(truth, Eigen::Vector3d::Zero());
-  EXPECT_TRUE(ComputeErrors({}, est, kGravityNed).empty());
-  const Metrics m = ComputeMetrics({}, est, {}, kGravityNed, std::nan(""));
+  EXPECT_TRUE(ComputeErrors({}, est, GravityNed()).empty());
+  const Metrics m = ComputeMetrics({}, est, {}, GravityNed(), std::nan(""));
   EXPECT_NEAR(m.flight_s, 10.0, 1e-12);
   EXPECT_TRUE(std::isnan(m.drift_pct_final));
   EXPECT_TRUE(std::isnan(m.ate_m));
@@ -280,7 +280,7 @@ TEST(Metrics, RejectsUnorderedTruthAndZeroGravity) {
   const auto est = OffsetEstimate(truth, Eigen::Vector3d::Zero());
   EXPECT_THROW(ComputeErrors(truth, est, Eigen::Vector3d::Zero()), InputError);
   std::swap(truth[3], truth[4]);
-  EXPECT_THROW(ComputeErrors(truth, est, kGravityNed), InputError);
+  EXPECT_THROW(ComputeErrors(truth, est, GravityNed()), InputError);
 }
 
 TEST(Metrics, SummarizeDriftGivesMeanMedianWorst) {

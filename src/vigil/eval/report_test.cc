@@ -158,8 +158,9 @@ TEST(Report, OverlaysRunsWithALegendEntryPerRun) {
 
 TEST(Report, ManySeedsCollapseIntoABandWithMedian) {
   std::vector<RunRecord> runs;
-  for (int k = 1; k <= 20; ++k)
+  for (int k = 1; k <= 20; ++k) {
     runs.push_back(SyntheticRun(60.0, "seed " + std::to_string(k), 0.5 + 0.1 * k));
+  }
   ReportOptions o;
   o.band = true;
   o.reference_drift_pct = 1.0;

@@ -15,7 +15,7 @@
 namespace vigil {
 namespace {
 
-const std::string kMav0 = std::string(VIGIL_SHARED_DATA_DIR) + "/euroc_v101_micro/mav0";
+std::string Mav0Dir() { return std::string(VIGIL_SHARED_DATA_DIR) + "/euroc_v101_micro/mav0"; }
 
 struct GyroSample {
   TimeNs t_ns;
@@ -23,7 +23,7 @@ struct GyroSample {
 };
 
 std::vector<GyroSample> ReadGyro() {
-  const Table t = Table::Read(kMav0 + "/imu0/data.csv", {Separator::kComma, 7});
+  const Table t = Table::Read(Mav0Dir() + "/imu0/data.csv", {Separator::kComma, 7});
   std::vector<GyroSample> out;
   out.reserve(t.rows());
   for (std::size_t r = 0; r < t.rows(); ++r) {
@@ -46,18 +46,19 @@ Eigen::Matrix3d GyroRotation(const std::vector<GyroSample>& gyro, TimeNs t0, Tim
 }
 
 TEST(KltFrontEndEuroc, TracksThroughAllFramesWithHighInlierRatio) {
-  if (!std::filesystem::exists(kMav0 + "/cam0/data.csv")) {
-    GTEST_SKIP() << "EuRoC snippet not found at " << kMav0 << " (see /work/shared/data/README.md)";
+  if (!std::filesystem::exists(Mav0Dir() + "/cam0/data.csv")) {
+    GTEST_SKIP() << "EuRoC snippet not found at " << Mav0Dir()
+                 << " (see /work/shared/data/README.md)";
   }
-  const Camera camera(ReadEurocCameraYaml(kMav0 + "/cam0/sensor.yaml"));
-  const Table list = Table::Read(kMav0 + "/cam0/data.csv", {Separator::kComma, 2});
+  const Camera camera(ReadEurocCameraYaml(Mav0Dir() + "/cam0/sensor.yaml"));
+  const Table list = Table::Read(Mav0Dir() + "/cam0/data.csv", {Separator::kComma, 2});
   ASSERT_EQ(list.rows(), 95u);
   const std::vector<GyroSample> gyro = ReadGyro();
   std::vector<cv::Mat> images;
   std::vector<TimeNs> times;
   for (std::size_t r = 0; r < list.rows(); ++r) {
     times.push_back(list.Int64(r, 0));
-    images.push_back(cv::imread(kMav0 + "/cam0/data/" + list.Text(r, 1), cv::IMREAD_GRAYSCALE));
+    images.push_back(cv::imread(Mav0Dir() + "/cam0/data/" + list.Text(r, 1), cv::IMREAD_GRAYSCALE));
     ASSERT_FALSE(images.back().empty()) << list.Where(r);
   }
 

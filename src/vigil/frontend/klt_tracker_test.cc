@@ -332,10 +332,11 @@ TEST(KltFrontEnd, FeaturesSpreadOverGridCells) {
   const int per_cell =
       (o.max_features + o.grid_cols * o.grid_rows - 1) / (o.grid_cols * o.grid_rows);
   std::vector<int> count(static_cast<std::size_t>(o.grid_cols * o.grid_rows), 0);
+  const auto cols = static_cast<std::size_t>(o.grid_cols);
   for (const FeatureObservation& f : frame.features) {
     const int cx = static_cast<int>(f.uv.x() * o.grid_cols / 640.0);
     const int cy = static_cast<int>(f.uv.y() * o.grid_rows / 480.0);
-    ++count[static_cast<std::size_t>(cy * o.grid_cols + cx)];
+    ++count[static_cast<std::size_t>(cy) * cols + static_cast<std::size_t>(cx)];
     EXPECT_TRUE(scene.camera().InImage(f.uv, o.border_px));
   }
   EXPECT_EQ(frame.features.size(), static_cast<std::size_t>(o.max_features));
@@ -428,7 +429,7 @@ TEST(KltFrontEnd, BlackAndSaturatedFramesGiveEmptyFramesAndRecover) {
   int k = 0;
   std::uint64_t max_id = 0;
   auto good = [&]() {
-    const CameraFrame f = fe.Process(t += kFramePeriodNs, scene.Render(FlightPose(k++)));
+    CameraFrame f = fe.Process(t += kFramePeriodNs, scene.Render(FlightPose(k++)));
     for (const FeatureObservation& o : f.features) max_id = std::max(max_id, o.id);
     return f;
   };

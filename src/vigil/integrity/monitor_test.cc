@@ -15,7 +15,7 @@
 namespace vigil {
 namespace {
 
-const Eigen::Vector3d kGravityNed(0.0, 0.0, 9.81);
+Eigen::Vector3d GravityNed() { return {0.0, 0.0, 9.81}; }
 constexpr TimeNs kFixPeriodNs = 200'000'000;  // 5 Hz
 
 bool Contains(const std::string& text, const std::string& part) {
@@ -90,7 +90,7 @@ class SyntheticFlight {
 
 TEST(IntegrityMonitor, ThresholdsFollowFromTheFalseAlarmRates) {
   IntegrityOptions o;
-  const IntegrityMonitor horizontal(o, kGravityNed);
+  const IntegrityMonitor horizontal(o, GravityNed());
   EXPECT_EQ(horizontal.dof(), 2);
   EXPECT_NEAR(horizontal.t1_threshold(), ChiSquareQuantile(1.0 - 2e-7, 2), 1e-6);
   EXPECT_EQ(horizontal.t1_gate(), ChiSquareQuantile(1.0 - 1e-3, 2));
@@ -101,7 +101,7 @@ TEST(IntegrityMonitor, ThresholdsFollowFromTheFalseAlarmRates) {
   EXPECT_EQ(horizontal.cusum().kappa, 0.5);
   o.horizontal_only = false;
   o.t2_alpha = 1e-2;
-  const IntegrityMonitor full(o, kGravityNed);
+  const IntegrityMonitor full(o, GravityNed());
   EXPECT_EQ(full.dof(), 3);
   EXPECT_EQ(full.t2_threshold(), ChiSquareQuantile(1.0 - 1e-2, 3));
 
@@ -116,7 +116,7 @@ TEST(IntegrityMonitor, ThresholdsFollowFromTheFalseAlarmRates) {
 
 TEST(IntegrityMonitor, BadFixesAreRejectedWithAReasonAndNeverFused) {
   IntegrityOptions o;
-  IntegrityMonitor monitor(o, kGravityNed);
+  IntegrityMonitor monitor(o, GravityNed());
   MonitorInputs vio;
   vio.P_pp = 4.0 * Eigen::Matrix3d::Identity();
   GpsFix good;
@@ -155,7 +155,7 @@ TEST(IntegrityMonitor, BadFixesAreRejectedWithAReasonAndNeverFused) {
   // The next good fix is fused again.
   EXPECT_TRUE(monitor.Check(f, vio, std::nullopt).fuse);
 
-  BaselineGate baseline(o.baseline, kGravityNed);
+  BaselineGate baseline(o.baseline, GravityNed());
   Innovation zero;
   zero.S = good.R_p;
   ASSERT_TRUE(baseline.Check(good, zero).fuse);
@@ -186,7 +186,7 @@ TEST(IntegrityMonitor, StateMachineGoesSuspectRejectedAndBackAfterExactlyKPasses
   IntegrityOptions o;
   o.readmit_passes = 7;
   o.readmit_requires_t2 = false;  // T1 only here; the T2 requirement is tested below
-  IntegrityMonitor monitor(o, kGravityNed);
+  IntegrityMonitor monitor(o, GravityNed());
   T1Driver drive{monitor};
   const double gate = std::sqrt(monitor.t1_gate()), spoof = std::sqrt(monitor.t1_threshold());
   const double between = 0.5 * (gate + spoof);
@@ -237,7 +237,7 @@ TEST(IntegrityMonitor, ReadmissionWaitsForAnEvaluatedT2Pass) {
   IntegrityOptions o;
   o.readmit_passes = 3;
   o.window_s = 2.0;
-  IntegrityMonitor monitor(o, kGravityNed);
+  IntegrityMonitor monitor(o, GravityNed());
   T1Driver drive{monitor};
   ASSERT_EQ(drive.Feed(10.0).state, IntegrityState::kRejected);
   for (int i = 0; i < 5; ++i) {
@@ -265,7 +265,7 @@ TEST(IntegrityMonitor, T2DetectsARampWithinTheExpectedWindowBeforeT1) {
   // math.md §7.2 example: σ_v ≈ 0.2 m/s (q = 0.4 m²/s: a 2 m increment σ over τ = 10 s), σ_g =
   // 1.5 m, so σ_Δ ≈ 2.9 m; VIO σ_h = 15 m makes T1 blind to a slow drag-off for ~36 s.
   IntegrityOptions o;
-  IntegrityMonitor monitor(o, kGravityNed);
+  IntegrityMonitor monitor(o, GravityNed());
   SyntheticFlight flight(707, 15.0, 0.4);
   const double rate = 2.5, start_s = 41.3;
   const Eigen::Vector3d u = Eigen::Vector3d(1.0, 1.0, 0.0).normalized();
@@ -328,8 +328,8 @@ TEST(IntegrityMonitor, BaselineFollowsA5MpsRampWhileT2CatchesIt) {
   // peers.md: a per-fix 5σ gate with a reset to GPS after 5 s hands a slow spoofer the vehicle.
   IntegrityOptions o;
   o.window_s = 5.0;
-  IntegrityMonitor monitor(o, kGravityNed);
-  BaselineGate baseline(o.baseline, kGravityNed);
+  IntegrityMonitor monitor(o, GravityNed());
+  BaselineGate baseline(o.baseline, GravityNed());
   SyntheticFlight flight(808, 20.0, 0.4);
   AidedFilter aided{Eigen::Vector3d(0.0, 0.0, -150.0), 2.25 * Eigen::Matrix3d::Identity(), 0.05};
   const double rate = 5.0, start_s = 30.0, end_s = 90.0, dt = ToSeconds(kFixPeriodNs);
@@ -370,7 +370,7 @@ TEST(IntegrityMonitor, BaselineFollowsA5MpsRampWhileT2CatchesIt) {
 
 TEST(IntegrityMonitor, BaselineResetsToGpsAfterFiveSecondsOfRejections) {
   IntegrityOptions o;
-  BaselineGate baseline(o.baseline, kGravityNed);
+  BaselineGate baseline(o.baseline, GravityNed());
   GpsFix fix;
   fix.R_p = Eigen::Matrix3d::Identity();
   Innovation far;
@@ -414,7 +414,7 @@ TEST(IntegrityMonitor, CombinedCusumInControlRunLengthMatchesTheDesign) {
   const int runs = 1500;
   double total = 0.0;
   for (int run = 0; run < runs; ++run) {
-    IntegrityMonitor monitor(o, kGravityNed);
+    IntegrityMonitor monitor(o, GravityNed());
     GpsFix fix;
     fix.R_p = Eigen::Matrix3d::Identity();
     MonitorInputs vio;
@@ -440,7 +440,7 @@ TEST(IntegrityMonitor, CleanFlightRaisesNoSpoofingAlarmAtTheDesignRate) {
   // flight T1 is strongly time-correlated through the VIO random walk (math.md §7.2), so the count
   // is over-dispersed and only Markov's bound applies: P(≥ 1) ≤ 0.0122. Fixed seed.
   IntegrityOptions o;
-  IntegrityMonitor monitor(o, kGravityNed);
+  IntegrityMonitor monitor(o, GravityNed());
   SyntheticFlight flight(1001, 5.0, 0.4);
   Rng rng(1002);
   int declarations = 0, fused = 0;

@@ -12,7 +12,7 @@
 namespace vigil {
 namespace {
 
-const Eigen::Vector3d kGravityNed(0.0, 0.0, 9.81);
+Eigen::Vector3d GravityNed() { return {0.0, 0.0, 9.81}; }
 
 // A fixed, well-conditioned covariance with cross terms: A Aᵀ + d I.
 Eigen::Matrix3d Covariance(Rng& rng, double scale) {
@@ -43,7 +43,7 @@ TEST(SpoofTests, ThresholdsAreChiSquareQuantilesAndMatchTheSpecTable) {
 }
 
 TEST(SpoofTests, TestedSubspaceIsOrthonormalAndPerpendicularToGravity) {
-  const Eigen::MatrixXd E = TestedSubspace(kGravityNed, true);
+  const Eigen::MatrixXd E = TestedSubspace(GravityNed(), true);
   ASSERT_EQ(E.rows(), 2);
   EXPECT_LT((E.row(0) - Eigen::RowVector3d(1, 0, 0)).norm(), 1e-15);  // north
   EXPECT_LT((E.row(1) - Eigen::RowVector3d(0, 1, 0)).norm(), 1e-15);  // east
@@ -51,7 +51,7 @@ TEST(SpoofTests, TestedSubspaceIsOrthonormalAndPerpendicularToGravity) {
   const Eigen::MatrixXd T = TestedSubspace(g_tilted, true);
   EXPECT_LT((T * T.transpose() - Eigen::Matrix2d::Identity()).norm(), 1e-14);
   EXPECT_LT((T * g_tilted).norm(), 1e-12);
-  EXPECT_EQ(TestedSubspace(kGravityNed, false), Eigen::MatrixXd(Eigen::Matrix3d::Identity()));
+  EXPECT_EQ(TestedSubspace(GravityNed(), false), Eigen::MatrixXd(Eigen::Matrix3d::Identity()));
 }
 
 TEST(SpoofTests, SnapshotFalseAlarmRateUnderH0MatchesAlpha) {
@@ -60,7 +60,7 @@ TEST(SpoofTests, SnapshotFalseAlarmRateUnderH0MatchesAlpha) {
   const Eigen::Matrix3d P = Covariance(rng, 8.0), R = Covariance(rng, 1.5);
   const int n = 100000;
   for (const bool horizontal : {true, false}) {
-    const Eigen::MatrixXd E = TestedSubspace(kGravityNed, horizontal);
+    const Eigen::MatrixXd E = TestedSubspace(GravityNed(), horizontal);
     const int m = static_cast<int>(E.rows());
     const double alphas[] = {1e-2, 1e-3};
     int alarms[2] = {0, 0};
@@ -93,7 +93,7 @@ TEST(SpoofTests, SnapshotDetectsA5SigmaJumpAtTheNoncentralChiSquareProbability) 
   // Monte Carlo: a horizontal jump b with bᵀ S⁻¹ b = 25 (5σ) in a correlated S.
   Rng rng(202);
   const Eigen::Matrix3d P = Covariance(rng, 10.0), R = Covariance(rng, 1.5);
-  const Eigen::MatrixXd E = TestedSubspace(kGravityNed, true);
+  const Eigen::MatrixXd E = TestedSubspace(GravityNed(), true);
   const Eigen::Matrix2d S = E * (P + R) * E.transpose();
   Eigen::Vector3d b(std::cos(0.7), std::sin(0.7), 0.0);
   b *= 5.0 / std::sqrt((E * b).dot(S.inverse() * (E * b)));
@@ -204,7 +204,7 @@ TEST(SpoofTests, IncrementFalseAlarmRateUnderH0MatchesAlpha) {
   ASSERT_EQ(LJ.info(), Eigen::Success);
   Rng rng(404);
   const Eigen::Matrix3d R_k = Covariance(rng, 1.5), R_km = Covariance(rng, 1.5);
-  const Eigen::MatrixXd E = TestedSubspace(kGravityNed, true);
+  const Eigen::MatrixXd E = TestedSubspace(GravityNed(), true);
   const double alphas[] = {1e-2, 1e-3};
   int alarms[2] = {0, 0};
   const int n = 100000;

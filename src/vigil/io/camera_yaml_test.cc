@@ -11,8 +11,7 @@
 namespace vigil {
 namespace {
 
-const std::string kEurocCam0 =
-    std::string(VIGIL_SHARED_DATA_DIR) + "/euroc_v101_micro/mav0/cam0/sensor.yaml";
+constexpr char kEurocCam0[] = VIGIL_SHARED_DATA_DIR "/euroc_v101_micro/mav0/cam0/sensor.yaml";
 
 // A valid Kalibr-style file (the EuRoC layout) with one line replaced or removed.
 std::string GoodYaml() {
@@ -34,7 +33,7 @@ std::string GoodYaml() {
 }
 
 std::string WriteTemp(const std::string& name, const std::string& text) {
-  const std::string path = ::testing::TempDir() + "/vigil_camera_yaml_" + name + ".yaml";
+  std::string path = ::testing::TempDir() + "/vigil_camera_yaml_" + name + ".yaml";
   std::ofstream(path) << text;
   return path;
 }

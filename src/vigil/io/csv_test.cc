@@ -13,7 +13,7 @@ namespace {
 std::string WriteTemp(const std::string& name, const std::string& text) {
   const auto dir = std::filesystem::temp_directory_path() / "vigil_csv_test";
   std::filesystem::create_directories(dir);
-  const std::string path = (dir / name).string();
+  std::string path = (dir / name).string();
   std::ofstream(path) << text;
   return path;
 }

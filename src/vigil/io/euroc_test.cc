@@ -135,7 +135,7 @@ TEST(AslDataset, NonDiagonalGpsCovarianceIsNotWritten) {
 
 /// A dataset folder whose imu0/data.csv is `imu_text`.
 std::string FolderWithImu(const std::string& name, const std::string& imu_text) {
-  const std::string dir = FreshDir(name);
+  std::string dir = FreshDir(name);
   WriteFile(dir + "/mav0/imu0/data.csv", imu_text);
   return dir;
 }
@@ -257,7 +257,7 @@ Dataset WithCamera(Dataset d) {
   const Camera cam(camera);
   for (int f = 0; f < 3; ++f) {
     CameraFrame frame;
-    frame.t_ns = d.imu[static_cast<std::size_t>(10 * f)].t_ns;
+    frame.t_ns = d.imu[10 * static_cast<std::size_t>(f)].t_ns;
     if (f != 1) {  // the middle frame has no features
       for (std::uint64_t id = 0; id < 4; ++id) {
         FeatureObservation o;

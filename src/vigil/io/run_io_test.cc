@@ -386,6 +386,7 @@ TEST(EstimateFile, ReadsEstimateCsvAndTum) {
   EXPECT_FALSE(csv[2].has_covariance);
   // A TUM file: no covariance, velocity from central differences (constant here).
   std::vector<PoseSample> poses;
+  poses.reserve(5);
   for (int i = 0; i < 5; ++i) {
     poses.push_back({i * 250'000'000LL, Eigen::Vector3d(2.0 * i, -1.0 * i, 0.5),
                      Eigen::Quaterniond::Identity()});

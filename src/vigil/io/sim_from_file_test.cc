@@ -16,8 +16,7 @@
 namespace vigil {
 namespace {
 
-const std::string kFile =
-    std::string(VIGIL_SHARED_DATA_DIR) + "/trajectories/uzhfpv_outdoor_forward_1.txt";
+constexpr char kFile[] = VIGIL_SHARED_DATA_DIR "/trajectories/uzhfpv_outdoor_forward_1.txt";
 
 // TUM rows "t x y z qx qy qz qw"; the quaternion is the body-to-world rotation q_NB.
 std::vector<PoseSample> ReadTum(const std::string& path) {

@@ -361,7 +361,7 @@ McNees GpsStartedStraightFlightNees(double alignment_min_turn_deg) {
     EXPECT_EQ(rec.metrics.init_source, "gps") << seed;
     runs.push_back(rec.errors);
   }
-  const McNees mc = MonteCarloNees(runs);
+  McNees mc = MonteCarloNees(runs);
   std::printf("MC NEES att %.2f, pos %.2f, 95 %% bounds [%.2f, %.2f]\n", mc.grand_mean_att,
               mc.grand_mean_pos, mc.lower, mc.upper);
   return mc;

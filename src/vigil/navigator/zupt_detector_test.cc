@@ -123,8 +123,9 @@ TEST(Zupt, NeverFiresInTheStraightLevelFlight) {
     EXPECT_EQ(rec.metrics.zupt_updates, 0) << ToString(mode);
     EXPECT_GT(rec.metrics.camera_frames, 0) << ToString(mode);
     EXPECT_EQ(rec.metrics.status_final, "ok") << ToString(mode);
-    for (const UpdateReport& u : rec.updates)
+    for (const UpdateReport& u : rec.updates) {
       EXPECT_NE(u.kind, MeasurementKind::kZupt) << ToString(mode);
+    }
   }
 }
 

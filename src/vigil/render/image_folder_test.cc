@@ -122,7 +122,7 @@ TEST(ImageFolder, WriterRejectsWrongImagesAndTimestamps) {
 
 // A valid folder of 3 frames written by hand, for the error cases.
 std::string HandFolder(const std::string& name, const std::string& csv) {
-  const std::string dir = FreshDir(name) + "/cam0";
+  std::string dir = FreshDir(name) + "/cam0";
   const CameraOptions camera = Calibration();
   fs::create_directories(dir + "/data");
   for (const char* t : {"100", "200", "300"}) {

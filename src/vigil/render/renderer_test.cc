@@ -422,10 +422,11 @@ TEST(CityWorld, CityIsSeededAndBuildingsVary) {
         EXPECT_EQ(b1->height_m, b2->height_m);
         lo = std::min(lo, b1->height_m);
         hi = std::max(hi, b1->height_m);
-        if (b3 && b3->height_m == b1->height_m)
+        if (b3 && b3->height_m == b1->height_m) {
           ++same;
-        else
+        } else {
           ++differ;
+        }
       }
     }
   }

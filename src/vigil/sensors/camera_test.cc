@@ -87,6 +87,7 @@ std::vector<NamedOptions> AllModels() {
 // (the optical axis, tiny radii, the image corner).
 std::vector<Eigen::Vector2d> TestPoints() {
   std::vector<Eigen::Vector2d> pts;
+  pts.reserve(46);  // 40 random points and the 6 below
   Rng rng(20240611);
   for (int i = 0; i < 40; ++i) pts.emplace_back(rng.Uniform(-0.8, 0.8), rng.Uniform(-0.6, 0.6));
   pts.emplace_back(0.0, 0.0);
@@ -195,8 +196,10 @@ TEST(Camera, ProjectRejectsPointsBehindTheCamera) {
 TEST(Camera, UnprojectInvertsProjectOverTheImage) {
   for (const NamedOptions& m : AllModels()) {
     const Camera cam(m.options);
-    for (double u = -0.5; u <= 639.5; u += 31.9) {
-      for (double v = -0.5; v <= 479.5; v += 23.9) {
+    for (int i = 0; i <= 20; ++i) {  // u from -0.5 to 637.5 px
+      const double u = -0.5 + 31.9 * i;
+      for (int j = 0; j <= 20; ++j) {  // v from -0.5 to 477.5 px
+        const double v = -0.5 + 23.9 * j;
         bool converged = false;
         const Eigen::Vector3d ray = cam.Unproject(Eigen::Vector2d(u, v), &converged);
         EXPECT_TRUE(converged) << m.name << " at " << u << ", " << v;

@@ -32,6 +32,10 @@ const std::vector<std::string>& FlightScenarios() {
 
 bool IsLong(const std::string& name) { return name.find("_long") != std::string::npos; }
 
+// Largest k with k * step <= end: the samples k * step of [0, end]. The tolerance keeps an end
+// that is a whole number of steps (120 s in 5 ms steps) despite the rounding of end / step.
+int LastStep(double end, double step) { return static_cast<int>(std::floor(end / step + 1e-9)); }
+
 // Message of the InputError thrown by f, or "" when it does not throw.
 template <class F>
 std::string InputErrorOf(F f) {
@@ -50,7 +54,8 @@ TEST(SimTrajectory, StraightLevelFliesNorthAtSpeedAndAltitudeWithLevelFlightImu)
   const auto trajectory = MakeTrajectory(o);
   EXPECT_DOUBLE_EQ(trajectory->duration_s(), 120.0);
   const double alpha = o.trajectory.alpha_deg * kDeg, g = 9.81;
-  for (double t = 0.0; t <= 120.0; t += 0.5) {
+  for (int i = 0; i <= 240; ++i) {
+    const double t = 0.5 * i;
     const KinematicState x = trajectory->At(t);
     EXPECT_NEAR((x.p_N - Eigen::Vector3d(25.0 * t, 0.0, -150.0)).norm(), 0.0, 1e-9) << t;
     EXPECT_NEAR((x.v_N - Eigen::Vector3d(25.0, 0.0, 0.0)).norm(), 0.0, 1e-12) << t;
@@ -74,7 +79,8 @@ TEST(SimTrajectory, HeadingTurnsTheStraightFlightsAboutTheVerticalAndLeavesTheIm
     // R_z(ψ) maps the northbound flight onto the one at heading ψ (NED: z down, ψ towards east).
     const Eigen::Matrix3d R_z =
         Eigen::AngleAxisd(315.0 * kDeg, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-    for (double t = 0.0; t <= 120.0; t += 10.0) {
+    for (int i = 0; i <= 12; ++i) {
+      const double t = 10.0 * i;
       const KinematicState xa = a->At(t), xb = b->At(t);
       EXPECT_NEAR((xb.p_N - R_z * xa.p_N).norm(), 0.0, 1e-9) << name << " " << t;
       EXPECT_NEAR((xb.v_N - R_z * xa.v_N).norm(), 0.0, 1e-12) << name << " " << t;
@@ -102,7 +108,9 @@ TEST(SimTrajectory, EveryScenarioStartsAtTheOriginAtItsAltitudeAndKeepsGroundSpe
     if (name == "straight_descending_long") start_agl = 600.0;
     const KinematicState x0 = trajectory->At(0.0);
     EXPECT_NEAR((x0.p_N - Eigen::Vector3d(0.0, 0.0, -start_agl)).norm(), 0.0, 1e-9) << name;
-    for (double t = 0.0; t <= trajectory->duration_s(); t += 0.37) {
+    const int last = LastStep(trajectory->duration_s(), 0.37);
+    for (int i = 0; i <= last; ++i) {
+      const double t = 0.37 * i;
       const KinematicState x = trajectory->At(t);
       EXPECT_NEAR(x.v_N.norm(), 25.0, 1e-9) << name << " t=" << t;
       if (name.find("level") != std::string::npos) {
@@ -140,7 +148,9 @@ TEST(SimTrajectory, StraightDescendingSinksTenMetresPer200MetresFromItsStartAlti
   for (const std::string name : {"straight_descending", "straight_descending_long"}) {
     const auto trajectory = MakeTrajectory(Scenario(name));
     const double T = trajectory->duration_s();
-    for (double t = 0.0; t <= T; t += 1.0) {
+    const int last = LastStep(T, 1.0);
+    for (int i = 0; i <= last; ++i) {
+      const double t = 1.0 * i;
       const KinematicState x = trajectory->At(t);
       EXPECT_NEAR(x.v_N.z() / x.v_N.head<2>().norm(), 0.05, 1e-12) << name;
       EXPECT_NEAR(x.v_N.y(), 0.0, 1e-12);
@@ -165,7 +175,9 @@ TEST(SimTrajectory, ZigzagEastOffsetStaysWithinAmplitudeAndReachesBothPeaks300MA
     std::vector<Eigen::Vector2d> peaks;  // (north, east) of local extrema of the east offset
     const double dt = 0.002;
     double e_prev2 = trajectory->At(0.0).p_N.y(), e_prev = trajectory->At(dt).p_N.y();
-    for (double t = 2 * dt; t <= trajectory->duration_s(); t += dt) {
+    const int last = LastStep(trajectory->duration_s(), dt);
+    for (int k = 2; k <= last; ++k) {
+      const double t = dt * k;
       const KinematicState x = trajectory->At(t);
       const double e = x.p_N.y();
       max_east = std::max(max_east, e);
@@ -200,7 +212,9 @@ TEST(SimTrajectory, ZigzagBankNeverExceedsTheLimitAndUsesItInCorners) {
     o.trajectory.max_bank_deg = max_bank_deg;
     const auto trajectory = MakeTrajectory(o);
     double max_bank = 0.0;
-    for (double t = 0.0; t <= trajectory->duration_s(); t += 0.005) {
+    const int last = LastStep(trajectory->duration_s(), 0.005);
+    for (int i = 0; i <= last; ++i) {
+      const double t = 0.005 * i;
       // The pitch offset α is about y_B, so the bank is the tilt of y_B out of the horizontal.
       const Eigen::Vector3d y_B = trajectory->At(t).R_NB.col(1);
       max_bank = std::max(max_bank, std::abs(std::asin(y_B.z())));
@@ -214,8 +228,9 @@ TEST(SimTrajectory, ZigzagBankNeverExceedsTheLimitAndUsesItInCorners) {
 double MaxRateJump(const Trajectory& trajectory, double dt) {
   double jump = 0.0;
   Eigen::Vector3d w = trajectory.At(0.0).w_B;
-  for (double t = dt; t <= trajectory.duration_s(); t += dt) {
-    const Eigen::Vector3d w_next = trajectory.At(t).w_B;
+  const int last = LastStep(trajectory.duration_s(), dt);
+  for (int k = 1; k <= last; ++k) {
+    const Eigen::Vector3d w_next = trajectory.At(dt * k).w_B;
     jump = std::max(jump, (w_next - w).norm());
     w = w_next;
   }
@@ -230,8 +245,8 @@ TEST(SimTrajectory, ZigzagBodyRateIsContinuous) {
   EXPECT_LT(jump_5ms, 5e-3);
   EXPECT_LT(jump_2_5ms, 0.6 * jump_5ms);
   double max_rate = 0.0;
-  for (double t = 0.0; t <= 120.0; t += 0.01) {
-    max_rate = std::max(max_rate, trajectory->At(t).w_B.norm());
+  for (int i = 0; i < 12000; ++i) {
+    max_rate = std::max(max_rate, trajectory->At(0.01 * i).w_B.norm());
   }
   EXPECT_GT(max_rate, 0.05);  // the corners really turn
 }

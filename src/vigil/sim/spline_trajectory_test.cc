@@ -71,8 +71,11 @@ TEST(SplineTrajectory, FitsASmoothMotionAndItsDerivativesDespiteUnequalSamplingA
   const double span = ToSeconds(poses.back().t_ns - poses.front().t_ns);
   EXPECT_DOUBLE_EQ(trajectory->duration_s(), span);
   double e_p = 0, e_v = 0, e_a = 0, e_R = 0, e_w = 0;
-  // Skip the first and last knot interval, where a smoothing spline has least support.
-  for (double t = 0.1; t <= span - 0.1; t += 0.003) {
+  // Skip the first and last knot interval, where a smoothing spline has least support: every
+  // 3 ms from 0.1 s to span - 0.1 s (the tolerance only absorbs the rounding of the division).
+  const int last = static_cast<int>(std::floor((span - 0.2) / 0.003 + 1e-9));
+  for (int i = 0; i <= last; ++i) {
+    const double t = 0.1 + 0.003 * i;
     const KinematicState x = trajectory->At(t);
     e_p = std::max(e_p, (x.p_N - Motion::p(t)).norm());
     e_v = std::max(e_v, (x.v_N - Motion::v(t)).norm());
@@ -92,7 +95,8 @@ TEST(SplineTrajectory, FitsASmoothMotionAndItsDerivativesDespiteUnequalSamplingA
 TEST(SplineTrajectory, BodyRateAndAccelerationAreConsistentWithTheFittedCurve) {
   const auto trajectory = MakeTrajectory(FromFile(), SampleMotion(0.0, 20.0));
   const double h = 1e-4;
-  for (double t = 0.05; t < 19.9; t += 0.0317) {
+  for (int i = 0; i < 627; ++i) {  // t from 0.05 s to 19.8942 s
+    const double t = 0.05 + 0.0317 * i;
     const KinematicState x = trajectory->At(t), xm = trajectory->At(t - h),
                          xp = trajectory->At(t + h);
     EXPECT_LT(((xp.p_N - xm.p_N) / (2 * h) - x.v_N).norm(), 1e-6) << t;
@@ -109,7 +113,8 @@ TEST(SplineTrajectory, SpeedScaleCompressesTimeAndLiftMovesAgainstGravity) {
   const auto base = MakeTrajectory(FromFile(), poses);
   const auto fast = MakeTrajectory(o, poses);
   EXPECT_NEAR(fast->duration_s(), 0.5 * base->duration_s(), 1e-12);
-  for (double t = 0.5; t < 9.5; t += 0.7) {
+  for (int i = 0; i < 13; ++i) {  // t from 0.5 s to 8.9 s
+    const double t = 0.5 + 0.7 * i;
     const KinematicState x = fast->At(t), y = base->At(2.0 * t);
     EXPECT_LT((x.p_N - (y.p_N + Eigen::Vector3d(0.0, 0.0, -100.0))).norm(), 1e-9) << t;
     EXPECT_LT((x.v_N - 2.0 * y.v_N).norm(), 1e-8) << t;
@@ -201,7 +206,8 @@ TEST(FromFileConventions, EnuFluFileIsFlownAsItsNedFrdEquivalent) {
   const auto a = MakeTrajectory(o, ned);
   o.trajectory.frame = TrajectoryFrame::kEnu;
   const auto b = MakeTrajectory(o, enu);
-  for (double t = 0.5; t < 19.0; t += 1.3) {
+  for (int i = 0; i < 15; ++i) {  // t from 0.5 s to 18.7 s
+    const double t = 0.5 + 1.3 * i;
     EXPECT_LT((a->At(t).p_N - b->At(t).p_N).norm(), 1e-9) << t;
     EXPECT_LT(Log(a->At(t).R_NB.transpose() * b->At(t).R_NB).norm(), 1e-9) << t;
   }
@@ -214,7 +220,8 @@ TEST(FromFileConventions, BodyRotationTurnsTheImuFrameAgainstTheFileBody) {
   o.trajectory.file_body_rpy_deg = Eigen::Vector3d(0.0, 0.0, 90.0);
   const auto b = MakeTrajectory(o, poses);
   const Eigen::Matrix3d Rz = Exp(Eigen::Vector3d(0.0, 0.0, kPi / 2));
-  for (double t = 0.5; t < 19.0; t += 1.3) {
+  for (int i = 0; i < 15; ++i) {  // t from 0.5 s to 18.7 s
+    const double t = 0.5 + 1.3 * i;
     EXPECT_LT(Log((a->At(t).R_NB * Rz).transpose() * b->At(t).R_NB).norm(), 1e-6) << t;
     EXPECT_LT((a->At(t).p_N - b->At(t).p_N).norm(), 1e-9) << t;
   }

@@ -53,8 +53,10 @@ struct Geometry {
 
   std::vector<LostView> Views(Rng* rng = nullptr) const {
     std::vector<LostView> views;
-    for (std::size_t i = 0; i < r_N.size(); ++i)
+    views.reserve(r_N.size());
+    for (std::size_t i = 0; i < r_N.size(); ++i) {
       views.push_back(MakeView(r_N[i], R_CN[i], p_NF, rng));
+    }
     return views;
   }
   double Depth(std::size_t i) const { return R_CN[i].row(2).dot(p_NF - r_N[i]); }
@@ -466,6 +468,7 @@ TEST(RecursiveLost, DowndateEqualsBatchWithoutThatView) {
     const std::vector<LostView> views = g.Views();
     RecursiveLost rec(WithStrategy(LostWeightStrategy::kStats));
     std::vector<int> ids;
+    ids.reserve(views.size());
     for (const LostView& v : views) ids.push_back(*rec.AddView(v));
     ASSERT_TRUE(rec.RemoveView(ids[2]));
     EXPECT_FALSE(rec.RemoveView(ids[2]));  // already gone
