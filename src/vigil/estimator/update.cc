@@ -47,7 +47,7 @@ bool IsUpperTriangular(const Eigen::MatrixXd& H) {
 }
 
 /// The update from P Hᵀ (n × m) and S = H P Hᵀ + R, shared by the dense and column forms.
-UpdateSolution UpdateFrom(Eigen::Ref<Eigen::MatrixXd> P, const Eigen::MatrixXd& PHt,
+UpdateSolution UpdateFrom(Eigen::Ref<Eigen::MatrixXd>& P, const Eigen::MatrixXd& PHt,
                           Eigen::MatrixXd S, const Eigen::VectorXd& r, double gate, TimeNs t_ns,
                           MeasurementKind kind) {
   UpdateSolution out;

@@ -583,10 +583,11 @@ bool IntegrityGate::ShouldFuse(const GpsFix& fix, Estimator& nav) {
       // one fix after the monitor itself agreed with GPS. No drag-off moves that fast (a ramp
       // crosses the band between the T1 gate and the declaration over several fixes, and a jump
       // of the fixes moves them off the navigation filter too): the monitor's state has moved.
-      // Only a declaration by T1 itself: one by T2 or T3 (the CUSUM on navigation's own
-      // innovations catches a drag-off while T1 still passes) says nothing about the monitor's
-      // state, and taking it for a jump let a 1 m/s ramp through (seed 103).
-      const bool t1_declares = std::isfinite(r.t1) && r.t1 > monitor_->t1_gate();
+      // Only a declaration by T1 itself (above its threshold, not merely its gate): one by T2 or
+      // T3 (the CUSUM on navigation's own innovations catches a drag-off while T1 still passes
+      // or sits in its suspect band) says nothing about the monitor's state, and taking it for a
+      // jump let 1 m/s ramps through (seeds 103 and 105).
+      const bool t1_declares = std::isfinite(r.t1) && r.t1 > monitor_->t1_threshold();
       if (health_ == MonitorHealth::kHealthy && r.event == IntegrityEvent::kSpoofing &&
           t1_declares && nav_consistent && previous_t1_passed_) {
         Degrade(nav, fix.t_ns,

@@ -174,10 +174,6 @@ TEST(IntegrityGate, Ramp2mpsIsDetectedWithin20sAndTheErrorStaysNearVioDrift) {
       << "VIO drift " << vio_drift << " m";
 }
 
-// A declaration by T3 (the CUSUM on navigation's innovations) while T1 still passes is a
-// drag-off, not a monitor that jumped: the "monitor jumped" self-check once took it for one,
-// degraded the monitor at the very fix the ramp was detected and let the ramp through (the
-// default GPS + IMU start, seed 103, 1 m/s in a random direction: missed, 15 m dragged).
 TEST(IntegrityGate, T3SumsOnlyTheInnovationsOfAFilterThatFusedTheFixBefore) {
   // T3's CUSUM assumes white innovations, which only a filter fusing every fix has: after a
   // refused fix (suspect or rejected) navigation coasts and its next innovation holds that drift.
@@ -206,21 +202,30 @@ TEST(IntegrityGate, T3SumsOnlyTheInnovationsOfAFilterThatFusedTheFixBefore) {
   EXPECT_GT(fused_then_summed, 100);
 }
 
-TEST(IntegrityGate, ARampDeclaredByT3WhileT1PassesIsNotTakenForAMonitorJump) {
-  Config c;
-  c.sim.scenario = "straight_level";
-  c.sim.trajectory.duration_s = 120.0;
-  c.sim.gps.available_until_s = -1.0;
-  c.sim.gps.attack.type = GpsAttackType::kRamp;
-  c.sim.gps.attack.start_s = 60.0;
-  c.sim.gps.attack.rate_mps = 1.0;
-  c.sim.gps.attack.random_direction = true;
-  c.integrity.mode = IntegrityMode::kMonitor;
-  const RunRecord r = RunScenario(c, 103);
-  EXPECT_EQ(r.metrics.gps_attack_detected, 1);
-  EXPECT_LE(r.metrics.gps_detect_delay_s, 20.0);
-  for (const IntegrityRecord& x : r.integrity) {
-    EXPECT_EQ(x.reason.find("monitor jumped"), std::string::npos) << x.t_ns << ": " << x.reason;
+// A declaration by T3 (the CUSUM on navigation's innovations) while T1 has not itself declared
+// is a drag-off, not a monitor that jumped: the "monitor jumped" self-check once took it for one,
+// degraded the monitor at the very fix the ramp was detected and let the ramp through. Seed 103:
+// T1 still passing (missed, 15 m dragged). Seed 105: T1 just inside its suspect band (14.1, gate
+// 13.8, declaration 30.8) at the fix T3 declared on: missed, 60 m dragged, until the check asked
+// for T1 above its declaration threshold rather than its gate.
+TEST(IntegrityGate, ARampDeclaredByT3IsNotTakenForAMonitorJump) {
+  for (const std::uint64_t seed : {103u, 105u}) {
+    SCOPED_TRACE(seed);
+    Config c;
+    c.sim.scenario = "straight_level";
+    c.sim.trajectory.duration_s = 120.0;
+    c.sim.gps.available_until_s = -1.0;
+    c.sim.gps.attack.type = GpsAttackType::kRamp;
+    c.sim.gps.attack.start_s = 60.0;
+    c.sim.gps.attack.rate_mps = 1.0;
+    c.sim.gps.attack.random_direction = true;
+    c.integrity.mode = IntegrityMode::kMonitor;
+    const RunRecord r = RunScenario(c, seed);
+    EXPECT_EQ(r.metrics.gps_attack_detected, 1);
+    EXPECT_LE(r.metrics.gps_detect_delay_s, 20.0);
+    for (const IntegrityRecord& x : r.integrity) {
+      EXPECT_EQ(x.reason.find("monitor jumped"), std::string::npos) << x.t_ns << ": " << x.reason;
+    }
   }
 }
 
