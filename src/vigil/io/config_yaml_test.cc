@@ -184,7 +184,8 @@ TEST(ConfigYaml, ModeWordsAreReadAsEnumsAndUnknownWordsAreRefusedWithTheChoices)
       {"images.source", EnumChoices<ImageSource>()},
       {"sim.gps.attack.type", EnumChoices<GpsAttackType>()}};
   for (const auto& [key, choices] : keys) {
-    const std::string message = MessageOf([&] { LoadConfig({}, {key + "=sometimes"}); });
+    // The key by an init-capture: clang 14 (clang-tidy) cannot capture a structured binding.
+    const std::string message = MessageOf([&k = key] { LoadConfig({}, {k + "=sometimes"}); });
     EXPECT_TRUE(Contains(message, key + ": expected one of " + choices + ", got 'sometimes'"))
         << message;
   }
