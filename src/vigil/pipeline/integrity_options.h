@@ -25,18 +25,19 @@ constexpr std::array<EnumName<IntegrityMode>, 4> EnumNames(IntegrityMode) {
 /// estimator.visual). The monitor runs a second MSCKF over the same frames. Default: navigation's
 /// keyframes, and also a clone 1 s after the last, so that a slow vehicle's monitor is not starved
 /// of clones (drone path at half speed, tuning seeds 1-30: 7 false alarms and 0 restores against
-/// 12 and 5; docs/benchmarks.md, session 2026-12-20 (c)); a pure MSCKF (no landmarks in its
-/// state) over a window of 10 clones, which brings its cost from 0.65-0.70 of a run without it to
-/// 0.23-0.26 (issue 17's ≤ 1.3×) and kept its detections and false alarms (tuning seeds: the
-/// attack table 1-5, the drone shapes 1-30, where the slow path's false alarms went 7 → 4; the
-/// glider 1-3; docs/benchmarks.md, session 2026-12-23). A clone every 25 m instead of 12.5 m
-/// also meets the cost but false-alarmed on the drone path sped up ×2. Each field at its "same as
-/// navigation" value (0, or -1) leaves that choice to estimator.*.
+/// 12 and 5; docs/benchmarks.md, session 2026-12-20 (c)); otherwise navigation's window and
+/// landmarks. Cheaper monitors meet issue 17's cost (≤ 1.3× a run without it) but are weaker
+/// references (docs/benchmarks.md, session 2026-12-23): without landmarks and with 10 clones
+/// (max_slam_features 0, max_clones 10) it costs 1.23-1.26× instead of 1.65-1.75×, but its
+/// position covariance grows so that T1 no longer sees a 2 m/s ramp on evaluation seed 110, which
+/// then dragged navigation 120 m; a clone every 25 m (keyframe_distance_m 25) false-alarmed on
+/// the drone path sped up ×2. Each field at its "same as navigation" value (0, or -1) leaves that
+/// choice to estimator.*.
 struct MonitorVioOptions {
   double keyframe_distance_m = 0.0;  ///< distance between the monitor's clones, m; 0: navigation's
   double keyframe_max_interval_s = 1.0;  ///< ... or this long after the last, s; -1: navigation's
-  int max_clones = 10;                   ///< the monitor's clone window; 0: navigation's
-  int max_slam_features = 0;             ///< landmarks in the monitor's state; -1: navigation's
+  int max_clones = 0;                    ///< the monitor's clone window; 0: navigation's
+  int max_slam_features = -1;            ///< landmarks in the monitor's state; -1: navigation's
   int update_every_keyframes = 0;        ///< the monitor's MSCKF update rate; 0: navigation's
   int max_features_per_update = 0;       ///< features the monitor stacks; 0: navigation's
 
