@@ -349,14 +349,24 @@ TEST(GpsUpdate, GateRejectsOutliersAndReportsNis) {
   EXPECT_EQ(est.state().p_NB, x0.p_NB);
 }
 
+// A rows × cols matrix of standard normal entries, drawn in storage order.
+MatrixXd NormalMatrix(Rng& rng, int rows, int cols) {
+  MatrixXd A(rows, cols);
+  for (int i = 0; i < A.size(); ++i) A.data()[i] = rng.Normal();
+  return A;
+}
+
+// A well-conditioned random n × n covariance, L Lᵀ + I.
+MatrixXd RandomCovariance(Rng& rng, int n) {
+  const MatrixXd L = NormalMatrix(rng, n, n);
+  return L * L.transpose() + MatrixXd::Identity(n, n);
+}
+
 TEST(Update, ExpandedJosephEqualsTextbookForm) {
   Rng rng(2);
   const int n = 27;
-  MatrixXd L(n, n);
-  for (int i = 0; i < L.size(); ++i) L.data()[i] = rng.Normal();
-  const MatrixXd P0 = L * L.transpose() + MatrixXd::Identity(n, n);
-  MatrixXd H(4, n);
-  for (int i = 0; i < H.size(); ++i) H.data()[i] = rng.Normal();
+  const MatrixXd P0 = RandomCovariance(rng, n);
+  const MatrixXd H = NormalMatrix(rng, 4, n);
   const MatrixXd R = 0.3 * MatrixXd::Identity(4, 4);
   VectorXd r(4);
   r << 0.1, -0.2, 0.3, 0.05;
@@ -378,20 +388,16 @@ TEST(Update, ColumnFormEqualsTheDenseUpdate) {
   // update on the zero-padded H.
   Rng rng(3);
   const int n = 27;
-  MatrixXd L(n, n);
-  for (int i = 0; i < L.size(); ++i) L.data()[i] = rng.Normal();
-  const MatrixXd P0 = L * L.transpose() + MatrixXd::Identity(n, n);
+  const MatrixXd P0 = RandomCovariance(rng, n);
   const std::vector<int> cols = {3, 4, 5, 15, 16, 17, 18, 19, 20, 26};
   const int c = static_cast<int>(cols.size());
   for (const int m : {4, c}) {
-    MatrixXd H_c(m, c);
-    for (int i = 0; i < H_c.size(); ++i) H_c.data()[i] = rng.Normal();
+    MatrixXd H_c = NormalMatrix(rng, m, c);
     if (m == c) H_c = H_c.triangularView<Eigen::Upper>().toDenseMatrix().eval();
     MatrixXd H = MatrixXd::Zero(m, n);
     for (int k = 0; k < c; ++k) H.col(cols[k]) = H_c.col(k);
     const MatrixXd R = 0.3 * MatrixXd::Identity(m, m);
-    VectorXd r(m);
-    for (int i = 0; i < m; ++i) r(i) = rng.Normal();
+    const VectorXd r = NormalMatrix(rng, m, 1);
     MatrixXd P_dense = P0;
     MatrixXd P_cols = P0;
     const UpdateSolution dense = EkfUpdate(P_dense, H, r, R, 1e9, 0, MeasurementKind::kCamera);
