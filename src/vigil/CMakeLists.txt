@@ -30,7 +30,7 @@ set(vigil_integrity_srcs
 set(vigil_navigator_srcs
     navigator/navigator.cc navigator/zupt_detector.cc navigator/in_flight_alignment.cc)
 set(vigil_sim_srcs
-    sim/gps_faults.cc sim/landmarks.cc sim/simulator.cc sim/spline_trajectory.cc
+    sim/air_data.cc sim/gps_faults.cc sim/landmarks.cc sim/simulator.cc sim/spline_trajectory.cc
     sim/trajectory.cc)
 set(vigil_eval_srcs
     eval/align.cc eval/metrics.cc eval/metrics_stream.cc eval/outage_metrics.cc eval/report.cc
@@ -50,7 +50,7 @@ set(vigil_core_tests
     estimator/msckf_test.cc estimator/paper_update_test.cc triangulation/lost_test.cc
     integrity/monitor_test.cc integrity/spoof_tests_test.cc navigator/navigator_test.cc
     navigator/zupt_detector_test.cc estimator/zupt_test.cc navigator/in_flight_alignment_test.cc
-    sim/gps_faults_test.cc
+    sim/air_data_test.cc sim/gps_faults_test.cc
     sim/simulator_test.cc sim/spline_trajectory_test.cc eval/metrics_test.cc
     eval/outage_metrics_test.cc
     eval/report_test.cc pipeline/integrity_gate_test.cc pipeline/stream_run_test.cc)

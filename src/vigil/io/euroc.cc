@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fmt/format.h>
 #include <fstream>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <yaml-cpp/yaml.h>
@@ -102,6 +103,99 @@ std::vector<GpsFix> ReadGps(const std::string& path) {
   }
   RequireStrictlyIncreasing(table, t_ns);
   return gps;
+}
+
+// ICAO standard atmosphere, troposphere (below 11 km): sea-level pressure and temperature, lapse
+// rate, and the exponent R·L/g₀ of p/p₀ (R = 287.05287 J/(kg·K), g₀ = 9.80665 m/s²).
+constexpr double kSeaLevelPressureKpa = 101.325;
+constexpr double kSeaLevelTemperatureK = 288.15;
+constexpr double kLapseRateKpm = 0.0065;
+constexpr double kPressureExponent = 287.05287 * kLapseRateKpm / 9.80665;
+// Static pressures the troposphere formula covers: 11 km (the tropopause) down to ~ -1.45 km. A
+// value outside is not a barometer in kPa (hPa, Pa, or a swapped column).
+constexpr double kMinStaticPressureKpa = 22.632;
+constexpr double kMaxStaticPressureKpa = 120.0;
+
+/// Pressure altitude (m, up) of a static pressure in the standard atmosphere.
+double PressureAltitudeM(double static_pressure_kpa) {
+  return kSeaLevelTemperatureK / kLapseRateKpm *
+         (1.0 - std::pow(static_pressure_kpa / kSeaLevelPressureKpa, kPressureExponent));
+}
+
+/// Its inverse: the static pressure (kPa) of a pressure altitude.
+double StaticPressureKpa(double pressure_altitude_m) {
+  return kSeaLevelPressureKpa *
+         std::pow(1.0 - kLapseRateKpm * pressure_altitude_m / kSeaLevelTemperatureK,
+                  1.0 / kPressureExponent);
+}
+
+/// baro0/data.csv: t, static pressure [kPa], pressure altitude [m]. pressure_altitude_m is the
+/// standard-atmosphere altitude of the static pressure, not the file's altitude column: loggers
+/// re-zero that column on the field (the UMN Thor log does 4 s after its start), which would be a
+/// step in the measurement. When the column departs from the computed altitude by more than
+/// 1 m + 1 %, `notes` says where.
+std::vector<BaroSample> ReadBaro(const std::string& path, std::vector<std::string>* notes) {
+  const Table table = Table::Read(path, {Separator::kComma, 3});
+  std::vector<BaroSample> baro(table.rows());
+  std::vector<TimeNs> t_ns(table.rows());
+  std::optional<std::size_t> first_departure;
+  double max_departure_m = 0.0;
+  for (std::size_t r = 0; r < table.rows(); ++r) {
+    BaroSample& s = baro[r];
+    s.t_ns = t_ns[r] = table.Int64(r, 0);
+    const double p_kpa = table.Double(r, 1);
+    if (p_kpa < kMinStaticPressureKpa || p_kpa > kMaxStaticPressureKpa) {
+      throw InputError(table.Where(r) + ": column 2: static pressure " + Num(p_kpa) +
+                       " kPa is outside the standard troposphere (" + Num(kMinStaticPressureKpa) +
+                       " to " + Num(kMaxStaticPressureKpa) + " kPa); is it in kPa?");
+    }
+    s.static_pressure_kpa = p_kpa;
+    s.pressure_altitude_m = PressureAltitudeM(p_kpa);
+    const double departure_m = std::abs(table.Double(r, 2) - s.pressure_altitude_m);
+    if (departure_m > 1.0 + 0.01 * std::abs(s.pressure_altitude_m)) {
+      if (!first_departure) first_departure = r;
+      max_departure_m = std::max(max_departure_m, departure_m);
+    }
+  }
+  RequireStrictlyIncreasing(table, t_ns);
+  if (first_departure) {
+    notes->push_back(fmt::format(
+        "{}: pressure altitude column departs from the standard-atmosphere altitude of the static "
+        "pressure (by up to {:.1f} m; re-zeroed or offset); pressure altitude computed from the "
+        "static pressure",
+        table.Where(*first_departure), max_departure_m));
+  }
+  return baro;
+}
+
+/// airspeed0/data.csv: t, indicated airspeed [m/s], dynamic pressure [kPa] (checked, not kept).
+/// Negative airspeeds (a pitot's offset at rest) are kept as read.
+std::vector<AirspeedSample> ReadAirspeed(const std::string& path) {
+  const Table table = Table::Read(path, {Separator::kComma, 3});
+  std::vector<AirspeedSample> airspeed(table.rows());
+  std::vector<TimeNs> t_ns(table.rows());
+  for (std::size_t r = 0; r < table.rows(); ++r) {
+    AirspeedSample& s = airspeed[r];
+    s.t_ns = t_ns[r] = table.Int64(r, 0);
+    s.indicated_mps = table.Double(r, 1);
+    static_cast<void>(table.Double(r, 2));  // dynamic pressure: checked like every field, unused
+  }
+  RequireStrictlyIncreasing(table, t_ns);
+  return airspeed;
+}
+
+/// mag0/data.csv: t, h_x, h_y, h_z in the body frame B, in the file's units, uncalibrated.
+std::vector<MagSample> ReadMag(const std::string& path) {
+  const Table table = Table::Read(path, {Separator::kComma, 4});
+  std::vector<MagSample> mag(table.rows());
+  std::vector<TimeNs> t_ns(table.rows());
+  for (std::size_t r = 0; r < table.rows(); ++r) {
+    MagSample& s = mag[r];
+    s.t_ns = t_ns[r] = table.Int64(r, 0);
+    s.m_B = {table.Double(r, 1), table.Double(r, 2), table.Double(r, 3)};
+  }
+  RequireStrictlyIncreasing(table, t_ns);
+  return mag;
 }
 
 /// cam0/features.csv: one row per observation, frames in time order; a row "t,,,[,,]" is a frame
@@ -387,9 +481,26 @@ Dataset ReadAslDataset(const std::string& dir, const DatasetOptions& options) {
   }
   const fs::path truth_csv = mav0 / "state_groundtruth_estimate0" / "data.csv";
   if (fs::is_regular_file(truth_csv, ec)) dataset.truth = ReadEurocGroundTruth(truth_csv.string());
+  const fs::path baro_csv = mav0 / "baro0" / "data.csv";
+  if (fs::is_regular_file(baro_csv, ec)) dataset.baro = ReadBaro(baro_csv.string(), &dataset.notes);
+  const fs::path airspeed_csv = mav0 / "airspeed0" / "data.csv";
+  if (fs::is_regular_file(airspeed_csv, ec)) dataset.airspeed = ReadAirspeed(airspeed_csv.string());
+  const fs::path mag_csv = mav0 / "mag0" / "data.csv";
+  if (fs::is_regular_file(mag_csv, ec)) dataset.mag = ReadMag(mag_csv.string());
+  const fs::path mag_yaml = mav0 / "mag0" / "sensor.yaml";
+  if (fs::is_regular_file(mag_yaml, ec)) {
+    // vigil-specific: the declination at the flight, when the writer knew it.
+    const YAML::Node root = LoadYaml(mag_yaml.string());
+    if (!root.IsMap()) throw InputError(mag_yaml.string() + ": expected a YAML mapping");
+    if (root["declination_deg"]) {
+      dataset.mag_declination_deg =
+          YamlNumber(root["declination_deg"], mag_yaml.string(), "declination_deg");
+    }
+  }
   // Sensor folders this reader does not use (yet): say so instead of ignoring them silently.
-  static const std::set<std::string> kUsed = {"imu0", "gps0", "cam0", "onboard_ekf0",
-                                              "state_groundtruth_estimate0"};
+  static const std::set<std::string> kUsed = {
+      "imu0",  "gps0",      "cam0", "onboard_ekf0",
+      "baro0", "airspeed0", "mag0", "state_groundtruth_estimate0"};
   std::vector<std::string> unused;
   for (const fs::directory_entry& e : fs::directory_iterator(mav0, ec)) {
     if (e.is_directory() && !kUsed.count(e.path().filename().string())) {
@@ -492,6 +603,49 @@ void WriteAslDataset(const Dataset& dataset, const std::string& dir) {
     file.Close();
   } else {
     RemoveIfPresent(gps_csv);
+  }
+
+  // Air data and magnetometer, in the columns ReadAslDataset reads (the baro's static pressure is
+  // the one of its pressure altitude, so that the altitude read back is the one written).
+  auto write_sensor = [&](const char* folder, const char* header, std::size_t n, auto&& row) {
+    const fs::path csv = mav0 / folder / "data.csv";
+    if (n == 0) {
+      RemoveIfPresent(csv);
+      return;
+    }
+    io_detail::CreateFolder((mav0 / folder).string());
+    io_detail::OutputFile file(csv.string());
+    file.stream() << header << "\n";
+    for (std::size_t i = 0; i < n; ++i) file.stream() << row(i) << "\n";
+    file.Close();
+  };
+  write_sensor("baro0", "#timestamp [ns],static pressure [kPa],pressure altitude [m]",
+               dataset.baro.size(), [&](std::size_t i) {
+                 const BaroSample& b = dataset.baro[i];
+                 return fmt::format("{},{},{}", b.t_ns,
+                                    Num(StaticPressureKpa(b.pressure_altitude_m)),
+                                    Num(b.pressure_altitude_m));
+               });
+  write_sensor("airspeed0", "#timestamp [ns],indicated airspeed [m s^-1],dynamic pressure [kPa]",
+               dataset.airspeed.size(), [&](std::size_t i) {
+                 const AirspeedSample& a = dataset.airspeed[i];
+                 // q = ½ ρ₀ IAS² (the definition of the indicated airspeed), in kPa.
+                 const double q_kpa = 0.5 * 1.225 * a.indicated_mps * a.indicated_mps * 1e-3;
+                 return fmt::format("{},{},{}", a.t_ns, Num(a.indicated_mps), Num(q_kpa));
+               });
+  write_sensor("mag0", "#timestamp [ns],h_x,h_y,h_z", dataset.mag.size(), [&](std::size_t i) {
+    const MagSample& m = dataset.mag[i];
+    return fmt::format("{},{},{},{}", m.t_ns, Num(m.m_B.x()), Num(m.m_B.y()), Num(m.m_B.z()));
+  });
+  const fs::path mag_yaml = mav0 / "mag0" / "sensor.yaml";
+  if (!dataset.mag.empty() && dataset.mag_declination_deg) {
+    io_detail::OutputFile file(mag_yaml.string());
+    file.stream() << "sensor_type: magnetometer\n"
+                  << "declination_deg: " << Num(*dataset.mag_declination_deg)
+                  << "  # east of north, at the flight\n";
+    file.Close();
+  } else {
+    RemoveIfPresent(mag_yaml);
   }
 
   const fs::path truth_csv = mav0 / "state_groundtruth_estimate0" / "data.csv";

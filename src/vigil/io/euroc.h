@@ -16,10 +16,29 @@
 //
 // onboard_ekf0/data.csv, when present: a recorded solution (the aircraft's own EKF; geodetic
 // position, NED velocity, roll/pitch/yaw in rad, gyro and accelerometer biases) read into
-// Dataset.onboard in N, for comparison only. Other sensor folders are listed in Dataset.notes as
-// unused. imu0: a sample repeating the previous one exactly (all six values) is dropped and its
-// stamp kept in Dataset.imu_repeats_dropped. A recorded log with neither imu0/sensor.yaml nor
-// vigil.yaml gets DatasetOptions::imu_noise (MEMS defaults) as its IMU noise.
+// Dataset.onboard in N, for comparison only. imu0: a sample repeating the previous one exactly
+// (all six values) is dropped and its stamp kept in Dataset.imu_repeats_dropped. A recorded log
+// with neither imu0/sensor.yaml nor vigil.yaml gets DatasetOptions::imu_noise (MEMS defaults) as
+// its IMU noise.
+//
+// Air data and magnetometer, each read when its data.csv is present, stamps in the IMU's time
+// base, strictly increasing, every sample kept (repeated values are a slow or quantised sensor,
+// not a stale sample):
+//   baro0/data.csv      #timestamp [ns],static pressure [kPa],pressure altitude [m]
+//   airspeed0/data.csv  #timestamp [ns],indicated airspeed [m s^-1],dynamic pressure [kPa]
+//   mag0/data.csv       #timestamp [ns],h_x,h_y,h_z
+// Dataset.baro: static_pressure_kpa as read; pressure_altitude_m is the static pressure's
+// altitude in the ICAO standard atmosphere, not the file's altitude column, which loggers re-zero
+// on the field (the UMN Thor log 4 s after its start): a departure of that column by more than
+// 1 m + 1 % is reported in Dataset.notes. A static pressure outside 22.632-120 kPa (the
+// troposphere model's 11 km to -1.45 km) is an error (not kPa). Dataset.airspeed: the indicated
+// airspeed as read, negative values near zero at rest included (the navigator decides what to
+// fuse); the dynamic pressure is checked but not kept. Dataset.mag: body-frame (x forward, y
+// right, z down, as the IMU) field in the file's units, uncalibrated. The writer writes these
+// three in the same columns (the baro's static pressure from its pressure altitude, the dynamic
+// pressure from the indicated airspeed), and mag0/sensor.yaml with `declination_deg` when the
+// Dataset states one (vigil-specific; read back into Dataset.mag_declination_deg). Other sensor
+// folders are listed in Dataset.notes as unused.
 //
 // Camera: cam0/sensor.yaml (Kalibr calibration, io/camera_yaml.h) sets Dataset.camera. Tracked
 // features (vigil-specific) are in cam0/features.csv, one row per observation, grouped by frame
@@ -42,8 +61,9 @@ namespace vigil {
 
 /// Reads the folder holding mav0/, or mav0/ itself. Throws InputError naming file:line for a
 /// missing folder or imu0/data.csv, malformed or truncated rows, NaN/inf samples, timestamps
-/// that are not strictly increasing, features.csv without cam0/sensor.yaml, a frame listing an
-/// id twice, or a pixel the calibration cannot undistort.
+/// that are not strictly increasing, a static pressure outside 22.632-120 kPa, features.csv
+/// without cam0/sensor.yaml, a frame listing an id twice, or a pixel the calibration cannot
+/// undistort.
 /// `options` supplies what a recorded log does not state (GPS accuracy, IMU noise).
 Dataset ReadAslDataset(const std::string& dir, const DatasetOptions& options);
 Dataset ReadAslDataset(const std::string& dir);  ///< with DatasetOptions{}

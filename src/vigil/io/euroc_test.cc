@@ -2,8 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <string>
+#include <utility>
 
 #include "vigil/io/geodetic_gps_csv.h"
 #include "vigil/io/io_test_util.h"
@@ -224,6 +227,170 @@ TEST(AslDataset, BadGpsRowsAreRejected) {
                        gps + ":1: velocity columns 8-13 must be all present or all empty"));
   WriteFile(gps, "1,0,0,0,0.3\n");
   EXPECT_TRUE(Contains(MessageOf([&] { ReadAslDataset(dir); }), gps + ":1: gps0/data.csv needs 7"));
+}
+
+const char* kBaroHeader = "#timestamp [ns],static pressure [kPa],pressure altitude [m]\n";
+const char* kAirspeedHeader =
+    "#timestamp [ns],indicated airspeed [m s^-1],dynamic pressure [kPa]\n";
+const char* kMagHeader = "#timestamp [ns],h_x,h_y,h_z\n";
+
+std::string AllNotes(const Dataset& d) {
+  std::string notes;
+  for (const std::string& n : d.notes) notes += n + "\n";
+  return notes;
+}
+
+TEST(AslDataset, BaroSamplesAreReadWithTheStandardAtmosphereAltitude) {
+  const std::string dir = FolderWithImu("asl_baro", std::string(kImuHeader) + "1,0,0,0,0,0,9.8\n");
+  WriteFile(dir + "/mav0/baro0/data.csv", std::string(kBaroHeader) +
+                                              "20000000,101.325,0\n40000000,89.8746,1000\n"
+                                              "60000001,98.5084457,237.198883\n");
+  const Dataset d = ReadAslDataset(dir);
+  ASSERT_EQ(d.baro.size(), 3u);
+  EXPECT_EQ(d.baro[0].t_ns, 20000000);
+  EXPECT_EQ(d.baro[1].t_ns, 40000000);
+  EXPECT_EQ(d.baro[2].t_ns, 60000001);
+  ASSERT_TRUE(d.baro[1].static_pressure_kpa.has_value());
+  EXPECT_EQ(*d.baro[1].static_pressure_kpa, 89.8746);  // as read
+  EXPECT_EQ(*d.baro[2].static_pressure_kpa, 98.5084457);
+  // The altitude of the static pressure in the ICAO standard atmosphere (table: 89.8746 kPa at
+  // 1000 m); the file's column agrees within 1 m + 1 %, so no note.
+  EXPECT_EQ(d.baro[0].pressure_altitude_m, 0.0);
+  EXPECT_NEAR(d.baro[1].pressure_altitude_m, 1000.0, 0.01);
+  EXPECT_NEAR(d.baro[2].pressure_altitude_m, 237.14, 0.01);
+  EXPECT_FALSE(Contains(AllNotes(d), "baro0")) << AllNotes(d);
+  EXPECT_TRUE(d.airspeed.empty());
+  EXPECT_TRUE(d.mag.empty());
+}
+
+// A logger that re-zeroes its altitude on the field: the altitude still comes from the static
+// pressure (no step), and a note says where the column departs from it.
+TEST(AslDataset, ReZeroedBaroAltitudeColumnIsNotedAndNotUsed) {
+  const std::string dir =
+      FolderWithImu("asl_baro_zeroed", std::string(kImuHeader) + "1,0,0,0,0,0,9.8\n");
+  const std::string csv = dir + "/mav0/baro0/data.csv";
+  WriteFile(csv, std::string(kBaroHeader) + "1,101.325,0.5\n2,101.325,-50\n3,101.325,-60\n");
+  const Dataset d = ReadAslDataset(dir);
+  ASSERT_EQ(d.baro.size(), 3u);
+  for (const BaroSample& b : d.baro) EXPECT_EQ(b.pressure_altitude_m, 0.0);
+  const std::string notes = AllNotes(d);
+  EXPECT_TRUE(Contains(notes, csv + ":3: pressure altitude column departs")) << notes;
+  EXPECT_TRUE(Contains(notes, "by up to 60.0 m")) << notes;
+}
+
+TEST(AslDataset, BadBaroRowsNameFileAndLine) {
+  const std::string dir =
+      FolderWithImu("asl_baro_bad", std::string(kImuHeader) + "1,0,0,0,0,0,9.8\n");
+  const std::string csv = dir + "/mav0/baro0/data.csv";
+  const std::string head = std::string(kBaroHeader) + "1,101.325,0\n";
+  const std::pair<std::string, std::string> cases[] = {
+      {"2,101.3x,0\n", csv + ":3: column 2: '101.3x' is not a number"},
+      {"2,101.3\n", csv + ":3: expected 3 columns, found 2"},
+      {"2,101.3,nan\n", csv + ":3: column 3: non-finite value 'nan'"},
+      {"2,101325,0\n", csv + ":3: column 2: static pressure 101325 kPa is outside"},
+      {"2,9.8,0\n", csv + ":3: column 2: static pressure 9.8 kPa is outside"},
+      {"1,101.3,0\n", csv + ":3: timestamp 1 duplicates the previous row's (line 2)"},
+      {"0,101.3,0\n", csv + ":3: timestamp 0 goes back"},
+  };
+  for (const auto& [row, expected] : cases) {
+    WriteFile(csv, head + row);
+    const std::string e = MessageOf([&] { ReadAslDataset(dir); });
+    EXPECT_TRUE(Contains(e, expected)) << row << e;
+  }
+}
+
+TEST(AslDataset, AirspeedSamplesAreReadAsIs) {
+  const std::string dir =
+      FolderWithImu("asl_airspeed", std::string(kImuHeader) + "1,0,0,0,0,0,9.8\n");
+  WriteFile(dir + "/mav0/airspeed0/data.csv",
+            std::string(kAirspeedHeader) +
+                "41000001,-5.95921612,-0.0217779018\n61000001,15.25,0.1424\n81000000,0,0\n");
+  const Dataset d = ReadAslDataset(dir);
+  ASSERT_EQ(d.airspeed.size(), 3u);
+  EXPECT_EQ(d.airspeed[0].t_ns, 41000001);
+  EXPECT_EQ(d.airspeed[0].indicated_mps, -5.95921612);  // negative at rest: kept as read
+  EXPECT_EQ(d.airspeed[1].t_ns, 61000001);
+  EXPECT_EQ(d.airspeed[1].indicated_mps, 15.25);
+  EXPECT_EQ(d.airspeed[2].t_ns, 81000000);
+  EXPECT_EQ(d.airspeed[2].indicated_mps, 0.0);
+  EXPECT_TRUE(d.baro.empty());
+  EXPECT_TRUE(d.mag.empty());
+  EXPECT_FALSE(Contains(AllNotes(d), "airspeed0")) << AllNotes(d);
+}
+
+TEST(AslDataset, BadAirspeedRowsNameFileAndLine) {
+  const std::string dir =
+      FolderWithImu("asl_airspeed_bad", std::string(kImuHeader) + "1,0,0,0,0,0,9.8\n");
+  const std::string csv = dir + "/mav0/airspeed0/data.csv";
+  const std::string head = std::string(kAirspeedHeader) + "1,15,0.14\n";
+  const std::pair<std::string, std::string> cases[] = {
+      {"2,abc,0.1\n", csv + ":3: column 2: 'abc' is not a number"},
+      {"2,15,x\n", csv + ":3: column 3: 'x' is not a number"},  // the unused column too
+      {"2,15\n", csv + ":3: expected 3 columns, found 2"},
+      {"2,-inf,0.1\n", csv + ":3: column 2: non-finite value '-inf'"},
+      {"2.5,15,0.1\n", csv + ":3: column 1: '2.5' is not an integer"},
+      {"1,15,0.1\n", csv + ":3: timestamp 1 duplicates"},
+  };
+  for (const auto& [row, expected] : cases) {
+    WriteFile(csv, head + row);
+    const std::string e = MessageOf([&] { ReadAslDataset(dir); });
+    EXPECT_TRUE(Contains(e, expected)) << row << e;
+  }
+}
+
+TEST(AslDataset, MagnetometerSamplesAreReadInTheBodyFrame) {
+  const std::string dir = FolderWithImu("asl_mag", std::string(kImuHeader) + "1,0,0,0,0,0,9.8\n");
+  WriteFile(dir + "/mav0/mag0/data.csv",
+            std::string(kMagHeader) +
+                "41000001,0.300000012,-0.00449999981,-0.84799999\n61000001,0.2975,-0.005,-0.8415\n"
+                "81000000,0.2975,-0.005,-0.8415\n");
+  const Dataset d = ReadAslDataset(dir);
+  ASSERT_EQ(d.mag.size(), 3u);  // a repeated value is a slow sensor, not a stale sample: kept
+  EXPECT_EQ(d.mag[0].t_ns, 41000001);
+  EXPECT_EQ(d.mag[0].m_B, Eigen::Vector3d(0.300000012, -0.00449999981, -0.84799999));
+  EXPECT_EQ(d.mag[1].t_ns, 61000001);
+  EXPECT_EQ(d.mag[1].m_B, Eigen::Vector3d(0.2975, -0.005, -0.8415));
+  EXPECT_EQ(d.mag[2].t_ns, 81000000);
+  EXPECT_EQ(d.mag[2].m_B, d.mag[1].m_B);
+  EXPECT_TRUE(d.baro.empty());
+  EXPECT_TRUE(d.airspeed.empty());
+  EXPECT_FALSE(Contains(AllNotes(d), "mag0")) << AllNotes(d);
+}
+
+TEST(AslDataset, BadMagnetometerRowsNameFileAndLine) {
+  const std::string dir =
+      FolderWithImu("asl_mag_bad", std::string(kImuHeader) + "1,0,0,0,0,0,9.8\n");
+  const std::string csv = dir + "/mav0/mag0/data.csv";
+  const std::string head = std::string(kMagHeader) + "1,0.3,0,-0.8\n";
+  const std::pair<std::string, std::string> cases[] = {
+      {"2,0.3,0\n", csv + ":3: expected 4 columns, found 3"},
+      {"2,0.3,,-0.8\n", csv + ":3: column 3: '' is not a number"},
+      {"2,0.3,inf,-0.8\n", csv + ":3: column 3: non-finite value 'inf'"},
+      {"0,0.3,0,-0.8\n", csv + ":3: timestamp 0 goes back"},
+  };
+  for (const auto& [row, expected] : cases) {
+    WriteFile(csv, head + row);
+    const std::string e = MessageOf([&] { ReadAslDataset(dir); });
+    EXPECT_TRUE(Contains(e, expected)) << row << e;
+  }
+}
+
+TEST(AslDataset, OtherSensorFoldersAreStillNotedAsUnused) {
+  const std::string dir =
+      FolderWithImu("asl_unused", std::string(kImuHeader) + "1,0,0,0,0,0,9.8\n");
+  WriteFile(dir + "/mav0/baro0/data.csv", std::string(kBaroHeader) + "1,101.325,0\n");
+  WriteFile(dir + "/mav0/airspeed0/data.csv", std::string(kAirspeedHeader) + "1,0,0\n");
+  WriteFile(dir + "/mav0/mag0/data.csv", std::string(kMagHeader) + "1,0.3,0,-0.8\n");
+  fs::create_directories(dir + "/mav0/lidar0");
+  const Dataset d = ReadAslDataset(dir);
+  EXPECT_EQ(d.baro.size(), 1u);
+  EXPECT_EQ(d.airspeed.size(), 1u);
+  EXPECT_EQ(d.mag.size(), 1u);
+  const std::string notes = AllNotes(d);
+  EXPECT_TRUE(Contains(notes, dir + "/mav0/lidar0: not used")) << notes;
+  for (const char* used : {"baro0: not used", "airspeed0: not used", "mag0: not used"}) {
+    EXPECT_FALSE(Contains(notes, used)) << notes;
+  }
 }
 
 TEST(AslDataset, BadSensorAndVigilYamlAreRejected) {
@@ -449,10 +616,74 @@ TEST(AslDataset, ReadsTheUmnThorFlightLog) {
   EXPECT_LT(max_h, 3000.0);
   std::string notes;
   for (const std::string& n : d.notes) notes += n + "\n";
-  for (const char* folder : {"airspeed0: not used", "baro0: not used", "mag0: not used",
-                             "sensor.yaml: missing", "no accuracy columns", "dropped 1 sample"}) {
-    EXPECT_TRUE(Contains(notes, folder)) << folder << " not in\n" << notes;
+  // baro0, airspeed0 and mag0 are read (next test); the log re-zeroes its pressure altitude
+  // column on the field 4 s after the start (data row 201, line 202).
+  for (const char* note : {"sensor.yaml: missing", "no accuracy columns", "dropped 1 sample",
+                           "baro0/data.csv:202: pressure altitude column departs"}) {
+    EXPECT_TRUE(Contains(notes, note)) << note << " not in\n" << notes;
   }
+  EXPECT_FALSE(Contains(notes, "not used")) << notes;
+}
+
+// The log's air data and magnetometer: 50 Hz over the whole log, in the IMU's time base.
+TEST(AslDataset, ReadsTheUmnThorAirDataAndMagnetometer) {
+  const std::string dir = SharedData("flight_logs/umn_thor_flight75");
+  for (const char* csv : {"imu0", "baro0", "airspeed0", "mag0"}) {
+    const std::string path = dir + "/mav0/" + csv + "/data.csv";
+    if (!fs::exists(path)) GTEST_SKIP() << path << " is absent";
+  }
+  const Dataset d = ReadAslDataset(dir);
+  ASSERT_FALSE(d.imu.empty());
+  const double span_s = ToSeconds(d.imu.back().t_ns - d.imu.front().t_ns);
+  EXPECT_GT(span_s, 600.0);
+  const auto rate_hz = [](std::size_t n, TimeNs first, TimeNs last) {
+    return static_cast<double>(n - 1) / ToSeconds(last - first);
+  };
+  ASSERT_EQ(d.baro.size(), 34811u);  // every row: repeated values are kept
+  ASSERT_EQ(d.airspeed.size(), 34811u);
+  ASSERT_EQ(d.mag.size(), 34811u);
+  EXPECT_NEAR(rate_hz(d.baro.size(), d.baro.front().t_ns, d.baro.back().t_ns), 50.0, 0.5);
+  EXPECT_NEAR(rate_hz(d.airspeed.size(), d.airspeed.front().t_ns, d.airspeed.back().t_ns), 50.0,
+              0.5);
+  EXPECT_NEAR(rate_hz(d.mag.size(), d.mag.front().t_ns, d.mag.back().t_ns), 50.0, 0.5);
+  // Same time base as the IMU: they start and end with it.
+  for (const TimeNs t : {d.baro.front().t_ns, d.airspeed.front().t_ns, d.mag.front().t_ns}) {
+    EXPECT_EQ(t, d.imu.front().t_ns);
+  }
+  for (const TimeNs t : {d.baro.back().t_ns, d.airspeed.back().t_ns, d.mag.back().t_ns}) {
+    EXPECT_EQ(t, d.imu.back().t_ns);
+  }
+
+  ASSERT_TRUE(d.baro.front().static_pressure_kpa.has_value());
+  EXPECT_EQ(*d.baro.front().static_pressure_kpa, 98.5084457);
+  double h_min = 1e9, h_max = -1e9;
+  for (const BaroSample& b : d.baro) {
+    h_min = std::min(h_min, b.pressure_altitude_m);
+    h_max = std::max(h_max, b.pressure_altitude_m);
+  }
+  // A field ~240 m above sea level, a flight some 70 m above it (the GPS altitude: 244-319 m).
+  EXPECT_GT(h_min, 100.0);
+  EXPECT_LT(h_max, 700.0);
+  EXPECT_GT(h_max - h_min, 40.0);
+
+  double v_min = 1e9, v_max = -1e9;
+  for (const AirspeedSample& a : d.airspeed) {
+    v_min = std::min(v_min, a.indicated_mps);
+    v_max = std::max(v_max, a.indicated_mps);
+  }
+  EXPECT_GT(v_max, 10.0);
+  EXPECT_LT(v_max, 30.0);
+  EXPECT_LT(v_min, 0.0);  // the pitot's offset at rest, kept as read
+  EXPECT_EQ(d.airspeed.front().indicated_mps, -5.95921612);
+
+  double n_min = 1e9, n_max = 0.0;
+  for (const MagSample& m : d.mag) {
+    n_min = std::min(n_min, m.m_B.norm());
+    n_max = std::max(n_max, m.m_B.norm());
+  }
+  EXPECT_GT(n_min, 0.3);
+  EXPECT_LT(n_max, 2.0);
+  EXPECT_EQ(d.mag.front().m_B, Eigen::Vector3d(0.300000012, -0.00449999981, -0.84799999));
 }
 
 }  // namespace

@@ -14,6 +14,12 @@ TimeNs StreamSample::t_ns() const {
       return gps.t_ns;
     case SampleKind::kFrame:
       return frame.t_ns;
+    case SampleKind::kBaro:
+      return baro.t_ns;
+    case SampleKind::kAirspeed:
+      return airspeed.t_ns;
+    case SampleKind::kMag:
+      return mag.t_ns;
   }
   return 0;
 }
@@ -28,6 +34,10 @@ DatasetStream::DatasetStream(const Dataset& data) : data_(data) {
   info_.has_frames = !data.frames.empty();
   info_.has_truth = !data.truth.empty();
   info_.has_gps = !data.gps.empty();
+  info_.has_baro = !data.baro.empty();
+  info_.has_airspeed = !data.airspeed.empty();
+  info_.has_mag = !data.mag.empty();
+  info_.mag_declination_deg = data.mag_declination_deg;
   info_.gps_labelled = !data.gps_attacked.empty();
   info_.warnings = data.warnings;
   if (!data.frames.empty()) info_.last_frame_t_ns = data.frames.back().t_ns;
@@ -38,17 +48,19 @@ DatasetStream::DatasetStream(const Dataset& data) : data_(data) {
 
 bool DatasetStream::Next(StreamSample& s) {
   constexpr TimeNs kEnd = std::numeric_limits<TimeNs>::max();
-  // Candidates in the tie order truth, IMU, GPS, frame: the first smallest time wins.
-  const std::array<TimeNs, 4> t = {truth_ < data_.truth.size() ? data_.truth[truth_].t_ns : kEnd,
-                                   imu_ < data_.imu.size() ? data_.imu[imu_].t_ns : kEnd,
-                                   gps_ < data_.gps.size() ? data_.gps[gps_].t_ns : kEnd,
-                                   frame_ < data_.frames.size() ? data_.frames[frame_].t_ns : kEnd};
+  // Candidates in the tie order of SampleKind: the first smallest time wins.
+  auto at = [&](const auto& v, std::size_t i) { return i < v.size() ? v[i].t_ns : kEnd; };
+  const std::array<TimeNs, 7> t = {at(data_.truth, truth_), at(data_.imu, imu_),
+                                   at(data_.gps, gps_),     at(data_.frames, frame_),
+                                   at(data_.baro, baro_),   at(data_.airspeed, airspeed_),
+                                   at(data_.mag, mag_)};
+  const std::array<bool, 7> present = {
+      truth_ < data_.truth.size(),  imu_ < data_.imu.size(),   gps_ < data_.gps.size(),
+      frame_ < data_.frames.size(), baro_ < data_.baro.size(), airspeed_ < data_.airspeed.size(),
+      mag_ < data_.mag.size()};
   int best = -1;
-  for (int k = 0; k < 4; ++k) {
-    const bool present =
-        (k == 0 && truth_ < data_.truth.size()) || (k == 1 && imu_ < data_.imu.size()) ||
-        (k == 2 && gps_ < data_.gps.size()) || (k == 3 && frame_ < data_.frames.size());
-    if (present && (best < 0 || t[k] < t[best])) best = k;
+  for (int k = 0; k < 7; ++k) {
+    if (present[k] && (best < 0 || t[k] < t[best])) best = k;
   }
   if (best < 0) return false;
   switch (best) {
@@ -65,9 +77,21 @@ bool DatasetStream::Next(StreamSample& s) {
       s.gps_attacked = gps_ < data_.gps_attacked.size() && data_.gps_attacked[gps_];
       s.gps = data_.gps[gps_++];
       break;
-    default:
+    case 3:
       s.kind = SampleKind::kFrame;
       s.frame = data_.frames[frame_++];
+      break;
+    case 4:
+      s.kind = SampleKind::kBaro;
+      s.baro = data_.baro[baro_++];
+      break;
+    case 5:
+      s.kind = SampleKind::kAirspeed;
+      s.airspeed = data_.airspeed[airspeed_++];
+      break;
+    default:
+      s.kind = SampleKind::kMag;
+      s.mag = data_.mag[mag_++];
       break;
   }
   return true;
@@ -83,6 +107,7 @@ Dataset HeaderDataset(const StreamInfo& info) {
   d.gps_latency_s = info.gps_latency_s;
   if (info.has_frames) d.frames.emplace_back();
   d.warnings = info.warnings;
+  d.mag_declination_deg = info.mag_declination_deg;
   return d;
 }
 

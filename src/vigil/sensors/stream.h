@@ -16,7 +16,7 @@
 
 namespace vigil {
 
-enum class SampleKind { kTruth, kImu, kGps, kFrame };
+enum class SampleKind { kTruth, kImu, kGps, kFrame, kBaro, kAirspeed, kMag };
 
 /// One sample of a stream; only the member of `kind` is meaningful.
 struct StreamSample {
@@ -26,6 +26,9 @@ struct StreamSample {
   GpsFix gps;
   bool gps_attacked = false;  ///< evaluation label of a simulated attack; never used to navigate
   CameraFrame frame;
+  BaroSample baro;
+  AirspeedSample airspeed;
+  MagSample mag;
 
   TimeNs t_ns() const;
 };
@@ -43,6 +46,13 @@ struct StreamInfo {
   bool has_frames = false;    ///< the stream carries camera frames
   bool has_truth = false;     ///< the stream carries ground truth (for evaluation)
   bool has_gps = false;       ///< the stream carries GPS fixes (somewhere, not necessarily first)
+  bool has_baro = false;      ///< the stream carries barometer samples
+  bool has_airspeed = false;  ///< the stream carries airspeed samples
+  bool has_mag = false;       ///< the stream carries magnetometer samples
+  /// Magnetic declination at the flight, deg east, when the data states it (the simulator: its
+  /// field's; a user would look it up in a world magnetic model): the filter's
+  /// estimator.mag.declination_deg when that is nan.
+  std::optional<double> mag_declination_deg;
   bool gps_labelled = false;  ///< the fixes carry attack labels (simulated data)
   /// Time of the last camera frame when known in advance (run.end_at_last_frame).
   std::optional<TimeNs> last_frame_t_ns;
@@ -56,7 +66,8 @@ class SampleStream {
  public:
   virtual ~SampleStream() = default;
   virtual const StreamInfo& info() const = 0;
-  /// The next sample, in time order; at equal times truth, then IMU, then GPS, then frames.
+  /// The next sample, in time order; at equal times truth, then IMU, then GPS, then frames, then
+  /// baro, airspeed, magnetometer.
   /// False at the end of the stream.
   virtual bool Next(StreamSample& sample) = 0;
 };
@@ -71,7 +82,7 @@ class DatasetStream : public SampleStream {
  private:
   const Dataset& data_;
   StreamInfo info_;
-  std::size_t truth_ = 0, imu_ = 0, gps_ = 0, frame_ = 0;
+  std::size_t truth_ = 0, imu_ = 0, gps_ = 0, frame_ = 0, baro_ = 0, airspeed_ = 0, mag_ = 0;
 };
 
 /// The stream's metadata as an empty Dataset (for components that take a Dataset's header, such

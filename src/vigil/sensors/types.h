@@ -45,6 +45,29 @@ struct GpsFix {
   Eigen::Matrix3d R_v = Eigen::Matrix3d::Identity();  ///< velocity covariance, (m/s)²
 };
 
+/// One barometer sample (issue 12): the pressure altitude the sensor computes from static
+/// pressure with the standard atmosphere. It differs from the geometric height by an offset that
+/// drifts with the weather and by a few % of the height difference (a non-standard temperature).
+struct BaroSample {
+  TimeNs t_ns = 0;
+  double pressure_altitude_m = 0.0;           ///< m, up
+  std::optional<double> static_pressure_kpa;  ///< kPa, when the log has it (not used to navigate)
+};
+
+/// One pitot-static airspeed sample: the indicated airspeed (IAS, from the dynamic pressure with
+/// sea-level density). True airspeed is IAS·√(ρ₀/ρ).
+struct AirspeedSample {
+  TimeNs t_ns = 0;
+  double indicated_mps = 0.0;  ///< m/s; a pitot cannot measure a negative airspeed
+};
+
+/// One 3-axis magnetometer sample in the body frame B, in the sensor's units (gauss, or the
+/// normalised units of an uncalibrated log): hard- and soft-iron errors included.
+struct MagSample {
+  TimeNs t_ns = 0;
+  Eigen::Vector3d m_B = Eigen::Vector3d::Zero();
+};
+
 /// Ground-truth state of the body at one instant.
 struct TruthSample {
   TimeNs t_ns = 0;
@@ -107,7 +130,12 @@ struct Dataset {
   /// Evaluation label, parallel to gps: true for a fix produced inside a simulated attack window
   /// (sim/gps_faults.h). Empty when the data carries no labels (real data); never used to navigate.
   std::vector<bool> gps_attacked;
-  std::vector<TruthSample> truth;  ///< may be empty for data without ground truth
+  std::vector<TruthSample> truth;        ///< may be empty for data without ground truth
+  std::vector<BaroSample> baro;          ///< barometer, time-ordered (may be empty)
+  std::vector<AirspeedSample> airspeed;  ///< pitot airspeed, time-ordered (may be empty)
+  std::vector<MagSample> mag;            ///< magnetometer, time-ordered (may be empty)
+  /// Magnetic declination at the flight, deg east, when the data states it (StreamInfo).
+  std::optional<double> mag_declination_deg;
   Eigen::Vector3d g_N = Eigen::Vector3d(0.0, 0.0, 9.81);  ///< gravity in N, m/s²
   std::optional<ImuNoise> imu_noise;    ///< the sensor's noise model, when the data states it
   std::vector<CameraFrame> frames;      ///< camera observations, time-ordered (may be empty)

@@ -1,6 +1,6 @@
 // Scenario dispatch, option validation, and the sensor synthesis of math.md §8.1: the ideal IMU
 // (2.1), white noise σ_d = N/√Δt per sample, bias random walks N_β√Δt per step, GPS fixes with
-// horizontal/vertical noise split along g_N.
+// horizontal/vertical noise split along g_N; the air-data samples of sim/air_data.h merged in.
 #include "vigil/sim/simulator.h"
 
 #include <algorithm>
@@ -143,6 +143,10 @@ void SimOptions::Validate(const std::string& where) const {
   imu.Validate(FieldName(where, "imu"));
   gps.Validate(FieldName(where, "gps"));
   camera_sim.Validate(FieldName(where, "camera_sim"));
+  baro.Validate(FieldName(where, "baro"));
+  airspeed.Validate(FieldName(where, "airspeed"));
+  wind.Validate(FieldName(where, "wind"));
+  mag.Validate(FieldName(where, "mag"));
   RequireFinite(g_N, where, "g_N");
   if (const std::string why = ValidateGeodeticPoint(origin); !why.empty()) {
     throw InputError(FieldName(where, "origin") + ": " + why);
@@ -273,6 +277,8 @@ SimulationStream::SimulationStream(const SimOptions& options, std::uint64_t seed
   gps_velocity_rng_ = root.Fork();
   // scenarios.md §5: faults act on the genuine stream, with their own random stream.
   faults_ = std::make_unique<GpsFaultStream>(gps.attack, gps.outage, options_.g_N, MixSeed(seed));
+  // Air data: streams of its own from `seed`, so the samples above are the same without it.
+  air_data_ = std::make_unique<AirDataSimulator>(options_, seed);
 
   info_.name = options_.scenario;
   info_.g_N = options_.g_N;
@@ -280,6 +286,10 @@ SimulationStream::SimulationStream(const SimOptions& options, std::uint64_t seed
   info_.has_truth = true;
   info_.has_gps = recorded_gps != nullptr || options_.gps.available_until_s < 0.0 ||
                   options_.gps.available_until_s > options_.gps.available_from_s;
+  info_.has_baro = options_.baro.enabled;
+  info_.has_airspeed = options_.airspeed.enabled;
+  info_.has_mag = options_.mag.enabled;
+  if (options_.mag.enabled) info_.mag_declination_deg = options_.mag.declination_deg;
   info_.gps_latency_s = options_.gps.latency_s;
   info_.gps_labelled = true;
   info_.duration_s = ToSeconds((samples_ - 1) * dt_ns_);
@@ -417,6 +427,8 @@ std::size_t SimulationStream::landmark_cells_held() const {
   return camera_ ? camera_->cells_held() : 0;
 }
 
+const AirDataTruth& SimulationStream::air_data_truth() const { return air_data_->truth(); }
+
 bool SimulationStream::Next(StreamSample& sample) {
   if (queue_.empty() && k_ < samples_) Step();
   if (queue_.empty()) return false;
@@ -478,11 +490,27 @@ void SimulationStream::Step() {
     fs.kind = SampleKind::kFrame;
     fs.frame = camera_->Frame(frame_truth);
   }
-  // Recorded fixes between this tick and the next come after this tick's frame (time order).
-  if (recorded_used_) QueueRecorded(t_ns + 1, t_ns + dt_ns_);
+  // Air data and the recorded fixes between this tick and the next come after this tick's frame
+  // (time order); the last tick takes the air-data samples at its own time only.
+  QueueAirData(t_ns, k + 1 < samples_ ? t_ns + dt_ns_ : t_ns + 1, x);
 
   beta_a_ += step_beta_a_ * bias_rng_.NormalVector<3>();
   beta_w_ += step_beta_w_ * bias_rng_.NormalVector<3>();
+}
+
+void SimulationStream::QueueAirData(TimeNs t_ns, TimeNs until_ns, const KinematicState& x) {
+  TimeNs recorded_from_ns = t_ns + 1;  // the fixes at t_ns are queued already
+  for (TimeNs ta_ns = air_data_->next_t_ns(); ta_ns < until_ns; ta_ns = air_data_->next_t_ns()) {
+    VIGIL_CHECK(ta_ns >= t_ns, "air-data samples are queued in time order");
+    if (recorded_used_ && ta_ns >= recorded_from_ns) {
+      QueueRecorded(recorded_from_ns, ta_ns + 1);  // a fix at the same time comes first
+      recorded_from_ns = ta_ns + 1;
+    }
+    // Evaluated on the truth at the sample's own time (the IMU tick's when they coincide).
+    const KinematicState xa = ta_ns == t_ns ? x : trajectory_->At(ToSeconds(ta_ns));
+    air_data_->Next(xa, queue_.emplace_back());
+  }
+  if (recorded_used_) QueueRecorded(recorded_from_ns, t_ns + dt_ns_);
 }
 
 Dataset Simulate(const SimOptions& options, std::uint64_t seed,
@@ -497,6 +525,7 @@ Dataset Simulate(const SimOptions& options, std::uint64_t seed,
     data.geo_origin = options.origin;
   }
   data.imu_noise = info.imu_noise;
+  data.mag_declination_deg = info.mag_declination_deg;
   data.gps_latency_s = options.gps.latency_s;
   data.camera = info.camera;
   if (info.has_frames) data.pixel_sigma_px = info.pixel_sigma_px;
@@ -519,6 +548,15 @@ Dataset Simulate(const SimOptions& options, std::uint64_t seed,
         break;
       case SampleKind::kFrame:
         data.frames.push_back(std::move(s.frame));
+        break;
+      case SampleKind::kBaro:
+        data.baro.push_back(s.baro);
+        break;
+      case SampleKind::kAirspeed:
+        data.airspeed.push_back(s.airspeed);
+        break;
+      case SampleKind::kMag:
+        data.mag.push_back(s.mag);
         break;
     }
   }

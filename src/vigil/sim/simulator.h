@@ -1,8 +1,8 @@
 // Flight simulator (scenarios.md §1–2, math.md §8): truth trajectories from coordinated flight
 // (eq. 8.1) or a pose file, IMU synthesis with white noise and bias random walks (§8.1), GPS fixes
-// inside an availability window. Deterministic for a seed: the same options and seed give the
-// same samples bit for bit. Pose files are read by the io module; the simulator takes the
-// loaded poses.
+// inside an availability window, barometer, pitot airspeed in a wind field and magnetometer
+// (sim/air_data.h). Deterministic for a seed: the same options and seed give the same samples bit
+// for bit. Pose files are read by the io module; the simulator takes the loaded poses.
 #pragma once
 
 #include <Eigen/Core>
@@ -18,6 +18,7 @@
 #include "vigil/geodesy/geodetic.h"
 #include "vigil/sensors/stream.h"
 #include "vigil/sensors/types.h"
+#include "vigil/sim/air_data.h"
 #include "vigil/sim/gps_faults.h"
 #include "vigil/sim/landmarks.h"
 
@@ -189,6 +190,10 @@ struct SimOptions {
   ImuSimOptions imu;
   GpsSimOptions gps;
   CameraSimOptions camera_sim;  ///< camera observations of ground landmarks
+  BaroSimOptions baro;          ///< barometer (sim/air_data.h)
+  AirspeedSimOptions airspeed;  ///< pitot airspeed, seeing `wind`
+  WindSimOptions wind;          ///< wind field of the airspeed sensor
+  MagSimOptions mag;            ///< 3-axis magnetometer
   Eigen::Vector3d g_N = Eigen::Vector3d(0.0, 0.0, 9.81);  ///< gravity of the simulated world
   /// Geodetic origin of the simulated NED world (p_N = 0): the GPS fixes written by `vigil
   /// simulate` are geodetic around it. Default: an airfield-like spot near Zurich.
@@ -202,6 +207,10 @@ struct SimOptions {
     v("imu", imu, "simulated IMU");
     v("gps", gps, "simulated GPS");
     v("camera_sim", camera_sim, "simulated camera observations of ground landmarks");
+    v("baro", baro, "simulated barometer: pressure altitude with offset, drift, scale and noise");
+    v("airspeed", airspeed, "simulated pitot airspeed sensor (indicated airspeed in sim.wind)");
+    v("wind", wind, "wind field seen by the airspeed sensor (mean plus Gauss–Markov gusts)");
+    v("mag", mag, "simulated 3-axis magnetometer with hard and soft iron, gauss");
     v("g_N", g_N, "gravity in the world frame, m/s²");
     v("origin", origin, "geodetic origin of the NED world (written GPS fixes are geodetic)");
   }
@@ -256,9 +265,11 @@ ImuSample IdealImu(const KinematicState& x, const Eigen::Vector3d& g_N, TimeNs t
 
 /// The simulated flight of Simulate() one sample at a time (truth, IMU, GPS fix, camera frame of
 /// each IMU tick, in that order; a recorded fix between two IMU ticks after the earlier tick's
-/// frame): the same samples bit for bit, in constant memory whatever the flight's length, except
-/// that recorded GPS (sim.gps.file) is held whole, converted into N (its fixes only: 5 Hz over an
-/// hour is 18 000). Simulate() is this stream collected into a Dataset.
+/// frame; barometer, airspeed and magnetometer samples at their own times, evaluated on the truth
+/// there, after the samples of an IMU tick and a fix of the same time): the same samples bit
+/// for bit, in constant memory whatever the flight's length, except that recorded GPS
+/// (sim.gps.file) is held whole, converted into N (its fixes only: 5 Hz over an hour is 18 000).
+/// Simulate() is this stream collected into a Dataset.
 class SimulationStream : public SampleStream {
  public:
   /// `recorded_gps`: the fixes of options.gps.file (io/geodetic_gps_csv.h ReadSimGpsFile loads
@@ -277,6 +288,9 @@ class SimulationStream : public SampleStream {
   std::size_t queued() const { return queue_.size(); }
   /// Landmark cells held by the camera simulator (bounded; 0 without camera).
   std::size_t landmark_cells_held() const;
+  /// The truth behind the latest air-data samples generated (at most one IMU tick ahead of those
+  /// returned): wind, baro offset, pitot scale, hard and soft iron. For evaluation only.
+  const AirDataTruth& air_data_truth() const;
 
  private:
   void Step();
@@ -287,6 +301,9 @@ class SimulationStream : public SampleStream {
   void QueueGps(const GpsFix& g, bool labelled, const Eigen::Vector3d& p_true);
   /// Queues the recorded fixes with t_ns in [from_ns, to_ns).
   void QueueRecorded(TimeNs from_ns, TimeNs to_ns);
+  /// Queues the air-data samples of [t_ns, until_ns) and the recorded fixes of (t_ns, until_ns)
+  /// in time order (a fix before an air-data sample of the same time); `x` is the truth at t_ns.
+  void QueueAirData(TimeNs t_ns, TimeNs until_ns, const KinematicState& x);
 
   SimOptions options_;
   StreamInfo info_;
@@ -307,14 +324,18 @@ class SimulationStream : public SampleStream {
   std::vector<bool> recorded_attacked_;  ///< their labels (file column or file_attacks)
   std::size_t recorded_next_ = 0;
   std::unique_ptr<CameraFrameSimulator> camera_;
+  std::unique_ptr<AirDataSimulator> air_data_;  ///< streams of its own: IMU and GPS unchanged
   std::deque<StreamSample> queue_;
 };
 
 /// Simulates the whole flight: truth at every IMU sample, IMU with noise and bias random walks,
-/// GPS fixes inside the availability window. The dataset's imu_noise is the truth noise.
+/// GPS fixes inside the availability window, barometer, airspeed and magnetometer samples of the
+/// enabled air-data sensors (sim/air_data.h). The dataset's imu_noise is the truth noise.
 /// IMU samples are at t = k·round(1e9/imu.rate_hz) ns for t in [0, T]; each GPS fix sits on the
 /// IMU sample nearest to its own tick j·round(1e9/gps.rate_hz) ns. IMU noise, bias walks and
-/// GPS noise use separate streams forked from `seed`, so GPS options never change the IMU data.
+/// GPS noise use separate streams forked from `seed`, so GPS options never change the IMU data;
+/// the air-data sensors draw from streams of their own (seed mixed with constants), so that they
+/// and their options never change the IMU, GPS or camera samples.
 /// The attack and outage (gps.attack, gps.outage) are then applied by ApplyGpsFaults with a seed
 /// derived from `seed`, so they never change the genuine IMU and GPS noise; the dataset's
 /// gps_attacked labels the attacked fixes. When g_N points down the z axis (an NED world) the
