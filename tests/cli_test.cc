@@ -182,9 +182,16 @@ TEST(Cli, SimulatedDatasetReplaysLikeTheScenario) {
   std::ifstream a(dir / "disk" / "metrics.json"), b(dir / "direct" / "metrics.json");
   const nlohmann::json ma = nlohmann::json::parse(a), mb = nlohmann::json::parse(b);
   // The dataset's GPS is geodetic (vigil simulate writes WGS-84 fixes): the conversion to N and
-  // back perturbs each fix at the 1e-9 m level, which the filter carries to a few µm.
+  // back perturbs each fix at the 1e-9 m level, and the baro's static pressure round trip each
+  // altitude at 1e-12 m, which the filter carries to a few µm (seed 7: 2 µm without air data,
+  // 14 µm with baro, airspeed and magnetometer, whose states are correlated with the pose).
   EXPECT_NEAR(ma["e2d_final_m"].get<double>(), mb["e2d_final_m"].get<double>(),
-              1e-5 * (1.0 + mb["e2d_final_m"].get<double>()));
+              5e-5 * (1.0 + mb["e2d_final_m"].get<double>()));
+  for (const char* key :
+       {"baro_updates_accepted", "airspeed_updates_accepted", "mag_updates_accepted"}) {
+    EXPECT_EQ(ma[key].get<int>(), mb[key].get<int>()) << key;
+    EXPECT_GT(ma[key].get<int>(), 0) << key;
+  }
 }
 
 TEST(Cli, EurocRunUsesItsCameraImagesByDefault) {

@@ -21,7 +21,7 @@ set(vigil_sensors_srcs
 set(vigil_geodesy_srcs
     geodesy/geodetic.cc)
 set(vigil_estimator_srcs
-    estimator/estimator.cc estimator/msckf.cc estimator/options.cc estimator/paper_update.cc
+    estimator/air_data.cc estimator/estimator.cc estimator/msckf.cc estimator/options.cc estimator/paper_update.cc
     estimator/propagation.cc estimator/update.cc estimator/zupt.cc)
 set(vigil_triangulation_srcs
     triangulation/lost.cc)
@@ -46,14 +46,15 @@ set(vigil_vision_options_srcs
 
 set(vigil_core_tests
     core/core_test.cc sensors/camera_test.cc geodesy/geodetic_test.cc
-    estimator/estimator_test.cc
+    estimator/air_data_test.cc estimator/estimator_test.cc
     estimator/msckf_test.cc estimator/paper_update_test.cc triangulation/lost_test.cc
     integrity/monitor_test.cc integrity/spoof_tests_test.cc navigator/navigator_test.cc
     navigator/zupt_detector_test.cc estimator/zupt_test.cc navigator/in_flight_alignment_test.cc
     sim/air_data_test.cc sim/gps_faults_test.cc
     sim/simulator_test.cc sim/spline_trajectory_test.cc eval/metrics_test.cc
     eval/outage_metrics_test.cc
-    eval/report_test.cc pipeline/integrity_gate_test.cc pipeline/stream_run_test.cc)
+    eval/report_test.cc pipeline/air_data_run_test.cc pipeline/integrity_gate_test.cc
+    pipeline/stream_run_test.cc)
 
 # ---- io ---------------------------------------------------------------------------------------
 set(vigil_io_srcs

@@ -72,6 +72,12 @@ void Estimator::Step(const ImuStepInput& u) {
   const Matrix15d Q_d = DiscreteProcessNoise(x_, imu_noise_, u.dt_s, frame);
   x_ = x_next;
   PropagateCoreCovariance(phi, Q_d, P_II_);
+  // Auxiliary states: Φ = I, random walks (state.h AuxKind).
+  int a = ErrorIndex::Size(num_clones(), num_landmarks()) - I::kCoreSize;
+  for (const AuxBlock& b : aux_) {
+    const double q = b.walk * b.walk * u.dt_s;
+    for (int i = 0; i < b.value.size(); ++i, ++a) P_CC_(a, a) += q;
+  }
   if (P_IC_.cols() > 0) {
     phi_acc_ = Compose(phi, phi_acc_);
     phi_pending_ = true;
@@ -177,8 +183,8 @@ void Estimator::AugmentClone() {
   P_CC.bottomRightCorner<I::kCloneSize, I::kCloneSize>() = 0.5 * (JPJ + JPJ.transpose());
   P_IC_ = std::move(P_IC);
   P_CC_ = std::move(P_CC);
-  if (!landmarks_.empty()) {
-    // Appended after the landmarks: move the new block in front of them.
+  if (c > I::kCloneSize * num_clones()) {
+    // Appended after the landmarks and auxiliary states: move the new block in front of them.
     const int n_c = I::kCloneSize * num_clones();
     std::vector<int> keep;
     keep.reserve(static_cast<std::size_t>(c) + I::kCloneSize);
@@ -224,8 +230,71 @@ void Estimator::AugmentLandmark(std::uint64_t id, const Vector3d& p_N, const Mat
   P_new.bottomLeftCorner(3, n) = P_fx;
   P_new.bottomRightCorner<3, 3>() = P_ff;
   SetCovariance(P_new);
+  if (aux_size_ > 0) MoveBackBlock(I::kLandmarkSize, LandmarkIndex(num_landmarks()) - I::kCoreSize);
   const Vector3d p_new = p_N + H_f_inv * r;
   landmarks_.push_back(StateLandmark{id, p_new, p_new});
+}
+
+void Estimator::MoveBackBlock(int k, int to) {
+  const int c = static_cast<int>(P_IC_.cols());
+  std::vector<int> keep;
+  keep.reserve(static_cast<std::size_t>(c));
+  for (int i = 0; i < to; ++i) keep.push_back(i);
+  for (int i = c - k; i < c; ++i) keep.push_back(i);
+  for (int i = to; i < c - k; ++i) keep.push_back(i);
+  SelectAugmented(keep);
+}
+
+void Estimator::AddAux(AuxKind kind, const VectorXd& value, const MatrixXd& P_ax,
+                       const MatrixXd& P_aa, double walk) {
+  VIGIL_CHECK(AuxIndex(kind) < 0, "AddAux: auxiliary state already present");
+  const int n = ErrorSize();
+  const int k = AuxSize(kind);
+  VIGIL_CHECK(value.size() == k && P_ax.rows() == k && P_ax.cols() == n && P_aa.rows() == k &&
+                  P_aa.cols() == k,
+              "AddAux: wrong sizes");
+  const MatrixXd P = Covariance();
+  MatrixXd P_new(n + k, n + k);
+  P_new.topLeftCorner(n, n) = P;
+  P_new.topRightCorner(n, k) = P_ax.transpose();
+  P_new.bottomLeftCorner(k, n) = P_ax;
+  P_new.bottomRightCorner(k, k) = 0.5 * (P_aa + P_aa.transpose());
+  SetCovariance(P_new);
+  aux_.push_back(AuxBlock{kind, value, walk});
+  aux_size_ += k;
+}
+
+void Estimator::AddIndependentAux(AuxKind kind, const VectorXd& value, const MatrixXd& P_aa,
+                                  double walk) {
+  if (AuxIndex(kind) >= 0 || value.size() != AuxSize(kind) || !value.allFinite() ||
+      !P_aa.allFinite()) {
+    throw InputError("AddIndependentAux: state present, wrong size or non-finite");
+  }
+  AddAux(kind, value, MatrixXd::Zero(AuxSize(kind), ErrorSize()), P_aa, walk);
+}
+
+int Estimator::AuxIndex(AuxKind kind) const {
+  int a = ErrorIndex::Size(num_clones(), num_landmarks());
+  for (const AuxBlock& b : aux_) {
+    if (b.kind == kind) return a;
+    a += static_cast<int>(b.value.size());
+  }
+  return -1;
+}
+
+const VectorXd* Estimator::Aux(AuxKind kind) const {
+  for (const AuxBlock& b : aux_) {
+    if (b.kind == kind) return &b.value;
+  }
+  return nullptr;
+}
+
+MatrixXd Estimator::AuxCovariance(AuxKind kind) {
+  const int a = AuxIndex(kind);
+  if (a < 0) return {};
+  FlushCrossTerms();
+  const int k = AuxSize(kind);
+  return P_CC_.block(a - I::kCoreSize, a - I::kCoreSize, k, k);
 }
 
 void Estimator::MarginalizeLandmark(int k) {
@@ -299,6 +368,11 @@ void Estimator::Inject(const VectorXd& dx) {
     clones_[j].q_BN = (ExpQ(dx.segment<3>(o + I::kCloneTheta)) * clones_[j].q_BN).normalized();
   }
   for (int k = 0; k < num_landmarks(); ++k) landmarks_[k].p_N += dx.segment<3>(LandmarkIndex(k));
+  int a = ErrorIndex::Size(num_clones(), num_landmarks());
+  for (AuxBlock& b : aux_) {
+    b.value += dx.segment(a, b.value.size());
+    a += static_cast<int>(b.value.size());
+  }
 }
 
 UpdateReport Estimator::Update(const MatrixXd& H, const VectorXd& r, const MatrixXd& R, double gate,

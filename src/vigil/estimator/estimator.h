@@ -1,7 +1,8 @@
 // The ESKF that sequences propagation, updates, injection and reset (math.md §3, §6.4, §7.1).
 // It owns the nominal state, a sliding window of pose clones, the SLAM landmarks kept in the
 // state, and the joint covariance
-//   P = [P_II P_IC; P_CI P_CC]   (I: the 15 core errors, C: 6 per clone, then 3 per landmark).
+//   P = [P_II P_IC; P_CI P_CC]   (I: the 15 core errors, C: 6 per clone, then 3 per landmark,
+//   then the auxiliary states of the air data and magnetometer, state.h AuxKind).
 // P_II is propagated at every IMU sample; the cross terms P_IC are not: the step transitions are
 // accumulated into Φ_acc and applied once (P_IC ← Φ_acc P_IC) before anything reads or changes
 // the clone part, i.e. once per camera frame (math.md §6.4 "Propagation"). Landmarks, like
@@ -60,6 +61,33 @@ class Estimator {
                       const Eigen::VectorXd& r, const Eigen::MatrixXd& R, double gate,
                       MeasurementKind kind);
 
+  /// Barometer update (options().baro, docs/estimator.md "Air data"): the first sample adds the
+  /// offset state b_h (fully unknown: it takes the sample's height difference) and reports an
+  /// accepted update of dof 0. Out-of-range or non-finite samples are rejected with a reason.
+  UpdateReport UpdateBaro(const BaroSample& baro);
+  /// Airspeed update (options().airspeed): the true airspeed IAS·√(ρ₀/ρ), ρ from the standard
+  /// atmosphere at `pressure_altitude_m` (NaN: sea level), against |v_N − w|. The first sample
+  /// adds the wind states. Samples below airspeed.min_mps are rejected ("below the pitot's
+  /// range"); so are absurd or non-finite ones.
+  UpdateReport UpdateAirspeed(const AirspeedSample& airspeed, double pressure_altitude_m);
+  /// Magnetometer update (options().mag): the first sample adds the hard-iron offset (prior) and
+  /// the earth field (from the sample), then the declination pseudo-measurement when
+  /// mag.declination_deg is known; later samples the 3-axis field update.
+  std::vector<UpdateReport> UpdateMag(const MagSample& mag);
+
+  /// Error-state index of auxiliary state `kind`, or -1 when it is not in the state.
+  int AuxIndex(AuxKind kind) const;
+  /// Its estimate, or null.
+  const Eigen::VectorXd* Aux(AuxKind kind) const;
+  /// Its marginal covariance (empty when absent).
+  Eigen::MatrixXd AuxCovariance(AuxKind kind);
+  const std::vector<AuxBlock>& aux() const { return aux_; }
+  /// Adds auxiliary state `kind` (absent) with estimate `value`, covariance P_aa, uncorrelated
+  /// with the rest, and random-walk density `walk`.
+  void AddIndependentAux(AuxKind kind, const Eigen::VectorXd& value, const Eigen::MatrixXd& P_aa,
+                         double walk);
+  int aux_size() const { return aux_size_; }
+
   /// Appends a clone of the current pose (math.md §6.4 augmentation), after the other clones
   /// and before the landmarks.
   void AugmentClone();
@@ -97,8 +125,8 @@ class Estimator {
   int num_clones() const { return static_cast<int>(clones_.size()); }
   const std::vector<StateLandmark>& landmarks() const { return landmarks_; }
   int num_landmarks() const { return static_cast<int>(landmarks_.size()); }
-  /// Dimension of the error state: 15 + 6 clones + 3 landmarks.
-  int ErrorSize() const { return ErrorIndex::Size(num_clones(), num_landmarks()); }
+  /// Dimension of the error state: 15 + 6 clones + 3 landmarks + the auxiliary states.
+  int ErrorSize() const { return ErrorIndex::Size(num_clones(), num_landmarks()) + aux_size_; }
   /// First error-state index of landmark k.
   int LandmarkIndex(int k) const { return ErrorIndex::Landmark(num_clones(), k); }
   const EstimatorOptions& options() const { return options_; }
@@ -130,14 +158,24 @@ class Estimator {
   /// of P_CC, in that order: removes or permutes clone and landmark blocks.
   void SelectAugmented(const std::vector<int>& keep);
   std::vector<UpdateReport> RejectFix(const GpsFix& fix, const std::string& reason) const;
+  /// Appends auxiliary state `kind` with estimate `value`, cross covariance P_ax (k × n, over the
+  /// current error state) and covariance P_aa.
+  void AddAux(AuxKind kind, const Eigen::VectorXd& value, const Eigen::MatrixXd& P_ax,
+              const Eigen::MatrixXd& P_aa, double walk);
+  /// Moves the C-part block [from, from + k) (the last k columns) to C-part offset `to`, keeping
+  /// the order of the rest: a new clone or landmark goes in front of the auxiliary states.
+  void MoveBackBlock(int k, int to);
 
   EstimatorOptions options_;
   ImuNoise imu_noise_;
   NominalState x_;
   std::deque<PoseClone> clones_;
   std::vector<StateLandmark> landmarks_;
+  std::vector<AuxBlock> aux_;  ///< after the landmarks, in the order they entered
+  int aux_size_ = 0;
+  double mag_norm_ = 1.0;  ///< |m| of the first magnetometer sample: the scale of its units
   Matrix15d P_II_;
-  Eigen::MatrixXd P_IC_;  ///< 15 × (6N + 3L) cross terms, stale by phi_acc_ until flushed
+  Eigen::MatrixXd P_IC_;  ///< 15 × (6N + 3L + A) cross terms, stale by phi_acc_ until flushed
   Eigen::MatrixXd P_CC_;  ///< clones and landmarks (unchanged by propagation)
   ErrorTransition phi_acc_ = ErrorTransition::Identity();
   bool phi_pending_ = false;

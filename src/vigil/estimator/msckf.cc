@@ -6,6 +6,7 @@
 #include <array>
 #include <chrono>
 #include <limits>
+#include <optional>
 #include <unordered_set>
 
 #include "vigil/core/chi2.h"
@@ -48,12 +49,13 @@ std::vector<int> CloneColumns(const std::vector<int>& clone_indices) {
 ProjectedFeature ProjectFeature(const Estimator& est, const Camera& camera,
                                 const std::vector<int>& clone_indices,
                                 const std::vector<Vector2d>& xn, const Vector3d& p_NF,
-                                double sigma_n) {
+                                double sigma_n, const GroundRow* ground) {
   const int M = static_cast<int>(clone_indices.size());
   const int n = est.ErrorSize();
-  MatrixXd H_x = MatrixXd::Zero(2 * M, n);
-  MatrixXd H_f(2 * M, 3);
-  VectorXd r(2 * M);
+  const int rows = 2 * M + (ground ? 1 : 0);
+  MatrixXd H_x = MatrixXd::Zero(rows, n);
+  MatrixXd H_f(rows, 3);
+  VectorXd r(rows);
   for (int i = 0; i < M; ++i) {
     const PoseClone& c = est.clones()[clone_indices[i]];
     CameraPointJacobians J;
@@ -67,11 +69,18 @@ ProjectedFeature ProjectFeature(const Estimator& est, const Camera& camera,
     H_x.block<2, 3>(2 * i, o + I::kCloneTheta) = J_pi * J.J_pCF_dtheta;
     H_f.block<2, 3>(2 * i, 0) = J_pi * J.J_pCF_pNF;
   }
+  if (ground) {
+    // 0 = u·p_f − h_g + n_g, whitened to the pixels' σ_n.
+    const double s = sigma_n / ground->sigma_m;
+    r(2 * M) = s * (ground->height_m - ground->up.dot(p_NF));
+    H_f.row(2 * M) = s * ground->up.transpose();
+    H_x(2 * M, ground->index) = -s;
+  }
   // Left nullspace of H_f: apply Qᵀ of its QR and drop the first 3 rows (math.md §6.4).
   const Eigen::HouseholderQR<MatrixXd> qr(H_f);
   const MatrixXd Qt = qr.householderQ().transpose();
   ProjectedFeature out;
-  out.dof = 2 * M - 3;
+  out.dof = rows - 3;
   const MatrixXd QtH = Qt * H_x;
   const VectorXd Qtr = Qt * r;
   out.H_o = QtH.bottomRows(out.dof);
@@ -80,8 +89,40 @@ ProjectedFeature ProjectFeature(const Estimator& est, const Camera& camera,
   out.r_f = Qtr.head<3>();
   out.R_f = qr.matrixQR().topRows<3>().triangularView<Eigen::Upper>();
   out.columns = CloneColumns(clone_indices);
-  (void)sigma_n;
+  if (ground) out.columns.push_back(ground->index);  // after the clones: still increasing
   return out;
+}
+
+GroundInnovation GroundRowInnovation(const ProjectedFeature& pf, const GroundRow& g,
+                                     const Vector3d& p_NF, double sigma_n, const MatrixXd& P) {
+  GroundInnovation out;
+  // gᵀ = uᵀ R_f⁻¹: solve R_fᵀ y = u.
+  const Vector3d y = pf.R_f.triangularView<Eigen::Upper>().transpose().solve(g.up);
+  out.r = (g.height_m - g.up.dot(p_NF)) - y.dot(pf.r_f);
+  const int c = static_cast<int>(pf.columns.size());
+  out.H.resize(c + 1);
+  for (int k = 0; k < c; ++k) out.H(k) = -y.dot(pf.H_xf.col(pf.columns[k]));
+  out.H(c) = -1.0;
+  std::vector<int> cols = pf.columns;
+  cols.push_back(g.index);
+  out.noise_var_pixels = sigma_n * sigma_n * y.squaredNorm();
+  out.predicted_var = out.H * P(cols, cols) * out.H.transpose() + out.noise_var_pixels;
+  return out;
+}
+
+void AppendGroundRow(ProjectedFeature& pf, const GroundInnovation& gi, const GroundRow& g,
+                     double sigma_n) {
+  const double k = sigma_n / std::sqrt(g.sigma_m * g.sigma_m + gi.noise_var_pixels);
+  const int n = static_cast<int>(pf.H_o.cols());
+  pf.H_o.conservativeResize(pf.dof + 1, n);
+  pf.H_o.row(pf.dof).setZero();
+  const int c = static_cast<int>(pf.columns.size());
+  for (int i = 0; i < c; ++i) pf.H_o(pf.dof, pf.columns[i]) = k * gi.H(i);
+  pf.H_o(pf.dof, g.index) = k * gi.H(c);
+  pf.r_o.conservativeResize(pf.dof + 1);
+  pf.r_o(pf.dof) = k * gi.r;
+  ++pf.dof;
+  pf.columns.push_back(g.index);
 }
 
 MsckfUpdater::MsckfUpdater(const VisualOptions& options, const Camera& camera,
@@ -281,6 +322,12 @@ std::vector<UpdateReport> MsckfUpdater::ProcessFrame(Estimator& est, const Camer
 
   const auto t_tri = std::chrono::steady_clock::now();
   const MatrixXd P = est.Covariance();
+  // The ground under the camera (visual.ground): its height state, when there is one.
+  const GroundOptions& go = options_.ground;
+  const Vector3d up = -est.options().g_N.normalized();
+  const Vector3d camera_now = CameraCentre(camera_, est.state().R_BN(), est.state().p_NB);
+  const int ig = go.enabled ? est.AuxIndex(AuxKind::kGroundHeight) : -1;
+  std::vector<double> ground_heights;  // of the features below the camera, to start h_g from
   std::vector<ProjectedFeature> accepted;
   std::vector<Vector3d> triangulated;  // p_NF of each accepted feature
   struct Promotion {
@@ -343,6 +390,42 @@ std::vector<UpdateReport> MsckfUpdater::ProcessFrame(Estimator& est, const Camer
         ++stats_.slam_rejected_init;
       }
     }
+    const bool promoted = !promote.empty() && promote.back().accepted == accepted.size();
+    if (go.enabled && up.dot(camera_now - tri.p_N) >= go.min_depth_below_m) {
+      if (ig < 0) {
+        ground_heights.push_back(up.dot(tri.p_N));
+      } else if (!promoted) {  // a new landmark's dropped rows initialise it (no ground row)
+        // The ground row's innovation, with the pose's uncertainty in it (the scale the ground
+        // is there to correct): gated on its own, so that a feature off the ground (a roof, a
+        // tree) keeps its pixel rows. The roughness of the ground is learnt from the same
+        // innovations (the share the filter does not predict).
+        GroundRow g{ig, (*est.Aux(AuxKind::kGroundHeight))(0), 0.0, up};
+        const GroundInnovation gi = GroundRowInnovation(pf, g, tri.p_N, sigma_n_, P);
+        const double rough = std::max(0.0, ground_roughness_var_);
+        const double var_g = go.sigma_m * go.sigma_m + rough;
+        const double var = gi.predicted_var + var_g;
+        const double d2 = gi.r * gi.r;
+        if (go.adaptive_roughness) {
+          // E[d²] = predicted + σ_g² + relief: the running mean of what is left (negative on
+          // flat ground, where n_g is less than sigma_m), the squared innovation capped at 9 σ².
+          // Floored at −sigma_m² (perfectly flat ground), so that the uncertain start of h_g,
+          // whose variance is in the prediction, does not make the relief look negative for long.
+          const double excess =
+              std::max(-go.sigma_m * go.sigma_m,
+                       std::min(d2, 9.0 * var) - gi.predicted_var - go.sigma_m * go.sigma_m);
+          ground_roughness_var_ += go.roughness_gain * (excess - ground_roughness_var_);
+        }
+        if (rough > go.max_roughness_m * go.max_roughness_m) {
+          ++stats_.ground_rows_rough;  // not flat: one ground height does not describe it
+        } else if (d2 < ChiSquareQuantile(options_.gate_probability, 1) * var) {
+          g.sigma_m = std::sqrt(var_g);
+          AppendGroundRow(pf, gi, g, sigma_n_);
+          ++stats_.ground_rows;
+        } else {
+          ++stats_.ground_rows_rejected;
+        }
+      }
+    }
     rows += pf.dof;
     accepted.push_back(std::move(pf));
     triangulated.push_back(tri.p_N);
@@ -362,13 +445,19 @@ std::vector<UpdateReport> MsckfUpdater::ProcessFrame(Estimator& est, const Camer
     const auto t_upd = std::chrono::steady_clock::now();
     // New landmarks first, from the rows the nullspace projection drops (no information about
     // the state); the stacked update then corrects them through their cross-covariance.
+    // Each new landmark goes in front of the auxiliary states (estimator.h): a column of the
+    // projection's layout at or after aux_start moves by 3 per landmark added since.
+    const int aux_start = I::Size(est.num_clones(), est.num_landmarks());
+    int added = 0;
+    auto moved = [&](int col) { return col >= aux_start ? col + 3 * added : col; };
     for (const Promotion& pr : promote) {
       const ProjectedFeature& pf = accepted[pr.accepted];
       MatrixXd H_xf = MatrixXd::Zero(3, est.ErrorSize());
-      H_xf.leftCols(pf.H_xf.cols()) = pf.H_xf;
+      for (const int col : pf.columns) H_xf.col(moved(col)) = pf.H_xf.col(col);
       est.AugmentLandmark(pr.id, triangulated[pr.accepted], H_xf, pf.R_f, pf.r_f,
                           sigma2 * Eigen::Matrix3d::Identity());
       ++stats_.slam_initialized;
+      ++added;
     }
     // The stacked H is zero outside the accepted features' clone columns and, for landmark
     // rows, the current pose's (δp, δθ) and the landmark's columns: it is formed over those
@@ -377,7 +466,7 @@ std::vector<UpdateReport> MsckfUpdater::ProcessFrame(Estimator& est, const Camer
     std::vector<char> used(n, 0);
     auto use = [&used](int first, int count) { std::fill_n(used.begin() + first, count, 1); };
     for (const ProjectedFeature& pf : accepted) {
-      for (const int col : pf.columns) used[col] = 1;
+      for (const int col : pf.columns) used[moved(col)] = 1;
     }
     for (const LandmarkObservation& s : slam) {
       use(I::kP, 3);
@@ -396,7 +485,9 @@ std::vector<UpdateReport> MsckfUpdater::ProcessFrame(Estimator& est, const Camer
     VectorXd r(rows);
     int row = 0;
     for (const ProjectedFeature& pf : accepted) {
-      for (const int col : pf.columns) H.col(position[col]).segment(row, pf.dof) = pf.H_o.col(col);
+      for (const int col : pf.columns) {
+        H.col(position[moved(col)]).segment(row, pf.dof) = pf.H_o.col(col);
+      }
       r.segment(row, pf.dof) = pf.r_o;
       row += pf.dof;
     }
@@ -426,6 +517,16 @@ std::vector<UpdateReport> MsckfUpdater::ProcessFrame(Estimator& est, const Camer
     stats_.slam_updates += static_cast<int>(slam.size());
     ++stats_.updates;
     stats_.update_ms_total += MsSince(t_upd);
+  }
+  if (ig < 0 && !ground_heights.empty()) {
+    // The first features below the camera: the ground height state starts at their median.
+    std::nth_element(ground_heights.begin(),
+                     ground_heights.begin() + static_cast<long>(ground_heights.size() / 2),
+                     ground_heights.end());
+    const double h0 = ground_heights[ground_heights.size() / 2];
+    est.AddIndependentAux(AuxKind::kGroundHeight, VectorXd::Constant(1, h0),
+                          MatrixXd::Constant(1, 1, go.sigma0_m * go.sigma0_m),
+                          go.walk_m_per_sqrt_s);
   }
   while (est.num_clones() > est.options().max_clones) DropClone(est, 0);
   stats_.frame_ms.Add(MsSince(t_frame));

@@ -33,12 +33,15 @@ struct VisualStats {
   int features_rejected_gate = 0;
   int features_too_short = 0;
   int updates = 0;
-  int slam_initialized = 0;    ///< tracks that became state landmarks
-  int slam_updates = 0;        ///< landmark observations fused (one per landmark and keyframe)
-  int slam_rejected_gate = 0;  ///< landmark observations refused by the χ²₂ gate
-  int slam_marginalized = 0;   ///< landmarks removed from the state
-  int slam_rejected_init = 0;  ///< tracks not kept: triangulated behind or too vaguely
-  TimingHistogram frame_ms;    ///< wall time of ProcessFrame per frame, ms (constant memory)
+  int slam_initialized = 0;      ///< tracks that became state landmarks
+  int slam_updates = 0;          ///< landmark observations fused (one per landmark and keyframe)
+  int slam_rejected_gate = 0;    ///< landmark observations refused by the χ²₂ gate
+  int slam_marginalized = 0;     ///< landmarks removed from the state
+  int slam_rejected_init = 0;    ///< tracks not kept: triangulated behind or too vaguely
+  int ground_rows = 0;           ///< features given the ground row (visual.ground)
+  int ground_rows_rejected = 0;  ///< features below the camera whose ground row was gated out
+  int ground_rows_rough = 0;     ///< ... not given one because the learnt relief is too rough
+  TimingHistogram frame_ms;      ///< wall time of ProcessFrame per frame, ms (constant memory)
   double triangulation_ms_total = 0.0;  ///< LOST + Jacobians + nullspace projection
   double update_ms_total = 0.0;         ///< stacked EKF update
 };
@@ -59,12 +62,41 @@ struct ProjectedFeature {
   int dof = 0;
 };
 
+/// The ground row of a feature (visual.ground): 0 = u·p_f − h_g + n_g, n_g ~ N(0, sigma_m²), with
+/// h_g the ground height state at error index `index`.
+struct GroundRow {
+  int index = -1;
+  double height_m = 0.0;  ///< ĥ_g
+  double sigma_m = 1.0;
+  Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
+};
+
 /// Linearises one feature seen at `clone_indices` with normalised measurements `xn` around the
-/// triangulated p_NF, and projects onto the left nullspace of H_f. Exposed for tests.
+/// triangulated p_NF, and projects onto the left nullspace of H_f. With `ground`, the ground row
+/// joins the stack before the projection, scaled by σ_n/σ_g so that every row has the noise σ_n
+/// (dof 2M − 2). Exposed for tests.
 ProjectedFeature ProjectFeature(const Estimator& est, const Camera& camera,
                                 const std::vector<int>& clone_indices,
                                 const std::vector<Eigen::Vector2d>& xn, const Eigen::Vector3d& p_NF,
-                                double sigma_n);
+                                double sigma_n, const GroundRow* ground = nullptr);
+
+/// The ground row of a projected feature `pf` (ProjectFeature without `ground`) with δf eliminated
+/// through its three dropped rows, the Schur complement of the stacked system: the same
+/// information as ProjectFeature with `ground`, for a fraction of the cost. With gᵀ = uᵀ R_f⁻¹:
+///   r' = (ĥ_g − u·p̂_f) − gᵀ r_f = −gᵀ H_xf δx − δh_g + n',  n' ~ N(0, σ_g² + σ_n²|g|²).
+struct GroundInnovation {
+  double r = 0.0;                 ///< r'
+  Eigen::RowVectorXd H;           ///< over pf.columns then g.index
+  double noise_var_pixels = 0.0;  ///< σ_n²|g|² (the triangulation's share of the noise)
+  double predicted_var = 0.0;     ///< H P Hᵀ + σ_n²|g|² (without σ_g²)
+};
+GroundInnovation GroundRowInnovation(const ProjectedFeature& pf, const GroundRow& g,
+                                     const Eigen::Vector3d& p_NF, double sigma_n,
+                                     const Eigen::MatrixXd& P);
+/// Appends the row, whitened to σ_n with σ_g = g.sigma_m, to pf (dof + 1, g.index joins the
+/// columns).
+void AppendGroundRow(ProjectedFeature& pf, const GroundInnovation& gi, const GroundRow& g,
+                     double sigma_n);
 
 /// One observation of state landmark k from the current pose: r = xn − π(p_C) ≈ H_pose [δp; δθ]
 /// + H_f δf + n (math.md 4.4 at the current pose, with f = 1).
@@ -126,6 +158,9 @@ class MsckfUpdater {
   Eigen::Quaterniond last_clone_q_ = Eigen::Quaterniond::Identity();
   TimeNs last_clone_t_ns_ = 0;
   int keyframes_since_update_ = 0;  ///< keyframes since the last update (update_every_keyframes)
+  /// Running mean of the ground rows' unexplained squared innovation (visual.ground), m²: the
+  /// relief's variance about the ground height state when positive.
+  double ground_roughness_var_ = 0.0;
   VisualStats stats_;
 };
 

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <limits>
 #include <string>
 
 #include "vigil/estimator/state.h"
@@ -45,6 +46,105 @@ struct GpsUpdateOptions {
   void Validate(const std::string& where) const;
 };
 
+/// Barometer update (issue 12, docs/estimator.md "Air data"): z = h_p = u·p + b_h + n with u the
+/// up direction (-g_N/|g_N|) and b_h the pressure-altitude offset, a random-walk state that enters
+/// the state at the first sample, fully unknown (delayed initialisation: it is the height
+/// difference the baro cannot know, so the first sample fixes b_h, not the height).
+struct BaroUpdateOptions {
+  bool enabled = true;
+  /// Measurement σ, m. The white noise of a MEMS baro is 0.1–0.5 m, but turbulence and the
+  /// static port's airspeed error make it correlated over seconds; the autopilots use 3–3.5 m
+  /// with 5 Hz updates. Here: 0.5 m at max_rate_hz.
+  double sigma_m = 0.5;
+  double offset_walk_m_per_sqrt_s = 0.05;  ///< random walk of b_h, m/√s (metres per hour)
+  double max_rate_hz = 5.0;                ///< samples are fused at most this often, Hz
+  double gate_probability = 0.9999;        ///< χ² gate quantile (dof 1); 1 = no gate
+  double min_altitude_m = -1000.0;         ///< pressure altitudes outside are refused as absurd
+  double max_altitude_m = 20000.0;
+
+  template <class V>
+  void Visit(V& v) {
+    v("enabled", enabled, "fuse barometric pressure altitude (with an offset state)");
+    v("sigma_m", sigma_m, "baro measurement σ, m");
+    v("offset_walk_m_per_sqrt_s", offset_walk_m_per_sqrt_s,
+      "random walk of the pressure-altitude offset, m/√s");
+    v("max_rate_hz", max_rate_hz, "baro samples fused at most this often, Hz");
+    v("gate_probability", gate_probability, "χ² gate quantile (dof 1); 1 = no gate");
+    v("min_altitude_m", min_altitude_m, "pressure altitude below this is refused, m");
+    v("max_altitude_m", max_altitude_m, "pressure altitude above this is refused, m");
+  }
+  void Validate(const std::string& where) const;
+};
+
+/// Pitot airspeed update (issue 12): z = IAS·√(ρ₀/ρ) = |v_N − w| + n, the true airspeed, with w
+/// the horizontal wind (two random-walk states entering at the first sample with wind_sigma0) and
+/// ρ from the standard atmosphere at the baro's pressure altitude (sea level without a baro).
+struct AirspeedUpdateOptions {
+  bool enabled = true;
+  double sigma_mps = 1.0;        ///< measurement σ, m/s (autopilots: 1.4 m/s; gusts, scale error)
+  double wind_sigma0_mps = 8.0;  ///< prior σ of each wind component, m/s
+  double wind_walk_mps_per_sqrt_s = 0.05;  ///< random walk of the wind, m/s/√s
+  double min_mps = 8.0;    ///< the pitot is blind below this (indicated), m/s: not fused
+  double max_mps = 150.0;  ///< indicated airspeed above this is refused as absurd, m/s
+  double max_rate_hz = 5.0;
+  double gate_probability = 0.9999;
+
+  template <class V>
+  void Visit(V& v) {
+    v("enabled", enabled, "fuse pitot airspeed (with two horizontal wind states)");
+    v("sigma_mps", sigma_mps, "true-airspeed measurement σ, m/s");
+    v("wind_sigma0_mps", wind_sigma0_mps, "prior σ of each horizontal wind component, m/s");
+    v("wind_walk_mps_per_sqrt_s", wind_walk_mps_per_sqrt_s, "random walk of the wind, m/s/√s");
+    v("min_mps", min_mps, "indicated airspeed below this is not fused (pitot blind), m/s");
+    v("max_mps", max_mps, "indicated airspeed above this is refused as absurd, m/s");
+    v("max_rate_hz", max_rate_hz, "airspeed samples fused at most this often, Hz");
+    v("gate_probability", gate_probability, "χ² gate quantile (dof 1); 1 = no gate");
+  }
+  void Validate(const std::string& where) const;
+};
+
+/// Three-axis magnetometer update (issue 12): z = R_BN m_N + b_m + n with the earth field m_N (in
+/// N) and the body-frame hard-iron offset b_m as states, learnt in flight as the autopilots do:
+/// b_m enters with prior bias_sigma0, m_N from the first sample (delayed initialisation), then a
+/// declination pseudo-measurement fixes its horizontal direction (without one, the magnetometer
+/// cannot tell the heading; with GPS the filter learns it). Soft iron is not estimated: it and
+/// what the hard iron leaves are the measurement noise. Units are the sensor's (gauss in the
+/// simulator, normalised in an uncalibrated log: the σ scale with the field's magnitude).
+struct MagUpdateOptions {
+  bool enabled = true;
+  /// Measurement σ per axis as a fraction of the field's magnitude |m_N| (0.02 of 0.5 gauss is
+  /// 0.01 gauss; the autopilots use 0.05 gauss with motor currents and soft iron).
+  double sigma_relative = 0.02;
+  double bias_sigma0_relative = 0.3;  ///< prior σ of the hard-iron offset, fraction of |m|
+  double bias_walk_relative_per_sqrt_s = 1e-4;   ///< random walk of b_m, fraction of |m| per √s
+  double field_walk_relative_per_sqrt_s = 1e-5;  ///< random walk of m_N, fraction of |m| per √s
+  /// Magnetic declination at the flight (from a world magnetic model), deg east of north; NaN:
+  /// the data's when it states one (the simulator does), else unknown (the heading of m_N is
+  /// then learnt from GPS only).
+  double declination_deg = std::numeric_limits<double>::quiet_NaN();
+  double declination_sigma_deg = 1.0;
+  double max_rate_hz = 5.0;
+  double gate_probability = 0.9999;  ///< dof 3
+
+  template <class V>
+  void Visit(V& v) {
+    v("enabled", enabled, "fuse the 3-axis magnetometer (earth-field and hard-iron states)");
+    v("sigma_relative", sigma_relative, "measurement σ per axis, fraction of the field's norm");
+    v("bias_sigma0_relative", bias_sigma0_relative,
+      "prior σ of the hard-iron offset, fraction of the field's norm");
+    v("bias_walk_relative_per_sqrt_s", bias_walk_relative_per_sqrt_s,
+      "random walk of the hard-iron offset, fraction of the norm per √s");
+    v("field_walk_relative_per_sqrt_s", field_walk_relative_per_sqrt_s,
+      "random walk of the earth field, fraction of the norm per √s");
+    v("declination_deg", declination_deg,
+      "magnetic declination, deg east (world magnetic model); nan = the data's, else unknown");
+    v("declination_sigma_deg", declination_sigma_deg, "σ of the declination, deg");
+    v("max_rate_hz", max_rate_hz, "magnetometer samples fused at most this often, Hz");
+    v("gate_probability", gate_probability, "χ² gate quantile (dof 3); 1 = no gate");
+  }
+  void Validate(const std::string& where) const;
+};
+
 struct EstimatorOptions {
   /// Gravity in N, m/s². Not a config key: the world frame belongs to the data, so the runner
   /// sets it from the dataset (NED in the simulator, z-up in EuRoC); library users set it here.
@@ -53,6 +153,9 @@ struct EstimatorOptions {
   bool imu_noise_from_dataset = true;  ///< use the dataset's noise model when it states one
   InitialSigmas initial;
   GpsUpdateOptions gps;
+  BaroUpdateOptions baro;
+  AirspeedUpdateOptions airspeed;
+  MagUpdateOptions mag;
   int max_clones = 12;  ///< sliding-window size N of pose clones (math.md §6.4)
   VisualOptions visual;
   /// world (δv_N) | body (δv_b, math.md §3.1); state.h
@@ -66,6 +169,9 @@ struct EstimatorOptions {
     v("imu_noise_from_dataset", imu_noise_from_dataset, "prefer the dataset's IMU noise model");
     v("initial", initial, "initial covariance P0");
     v("gps", gps, "GPS update");
+    v("baro", baro, "barometer update");
+    v("airspeed", airspeed, "pitot airspeed update");
+    v("mag", mag, "magnetometer update");
     v("max_clones", max_clones, "sliding-window size (pose clones)");
     v("visual", visual, "visual update");
     v("velocity_error", velocity_error,

@@ -6,6 +6,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <array>
 #include <cstdint>
 
 #include "vigil/core/enum_names.h"
@@ -65,6 +66,36 @@ struct NominalState {
 
   Eigen::Matrix3d R_BN() const { return q_BN.toRotationMatrix(); }
   Eigen::Vector3d v_N() const { return R_BN().transpose() * v_B; }
+};
+
+/// Auxiliary states (issue 12): sensor calibration and the environment, kept after the
+/// landmarks, each entering the state at its sensor's first sample. The IMU transition leaves
+/// them constant; each is a random walk. Additive: δa = a_t − â.
+enum class AuxKind {
+  kBaroOffset,    ///< b_h, pressure altitude minus height along the up direction, m (1)
+  kWind,          ///< horizontal wind in N, m/s: the two components orthogonal to gravity (2)
+  kMagField,      ///< earth magnetic field in N, sensor units (3)
+  kMagBias,       ///< magnetometer hard-iron offset in B, sensor units (3)
+  kGroundHeight,  ///< height along up of the ground under the camera, m (1)
+};
+constexpr std::array<EnumName<AuxKind>, 5> EnumNames(AuxKind) {
+  return {{{AuxKind::kBaroOffset, "baro_offset"},
+           {AuxKind::kWind, "wind"},
+           {AuxKind::kMagField, "mag_field"},
+           {AuxKind::kMagBias, "mag_bias"},
+           {AuxKind::kGroundHeight, "ground_height"}}};
+}
+/// Dimension of an auxiliary state.
+constexpr int AuxSize(AuxKind kind) {
+  return kind == AuxKind::kBaroOffset || kind == AuxKind::kGroundHeight ? 1
+         : kind == AuxKind::kWind                                       ? 2
+                                                                        : 3;
+}
+
+struct AuxBlock {
+  AuxKind kind = AuxKind::kBaroOffset;
+  Eigen::VectorXd value;
+  double walk = 0.0;  ///< random-walk density of each component, units/√s
 };
 
 /// A stochastic clone of the body pose at a keyframe (math.md §6.4).

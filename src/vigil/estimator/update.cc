@@ -19,6 +19,14 @@ const char* ToString(MeasurementKind kind) {
       return "camera";
     case MeasurementKind::kZupt:
       return "zupt";
+    case MeasurementKind::kBaro:
+      return "baro";
+    case MeasurementKind::kAirspeed:
+      return "airspeed";
+    case MeasurementKind::kMag:
+      return "mag";
+    case MeasurementKind::kMagDeclination:
+      return "mag_declination";
   }
   return "unknown";
 }

@@ -13,7 +13,18 @@ namespace vigil {
 
 /// kZupt: the zero-velocity (and zero-rate) pseudo-measurement of a vehicle at rest
 /// (estimator/zupt.h, navigator/zupt_detector.h).
-enum class MeasurementKind { kGpsPosition, kGpsVelocity, kCamera, kZupt };
+/// kBaro, kAirspeed, kMag: air data and magnetometer (issue 12); kMagDeclination: the
+/// declination pseudo-measurement on the earth-field state.
+enum class MeasurementKind {
+  kGpsPosition,
+  kGpsVelocity,
+  kCamera,
+  kZupt,
+  kBaro,
+  kAirspeed,
+  kMag,
+  kMagDeclination
+};
 
 /// Stable lower-case name of a kind ("gps_position", ...), used in files.
 const char* ToString(MeasurementKind kind);

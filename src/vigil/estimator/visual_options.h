@@ -17,6 +17,46 @@ constexpr std::array<EnumName<VisualMode>, 3> EnumNames(VisualMode) {
       {{VisualMode::kNone, "none"}, {VisualMode::kMsckf, "msckf"}, {VisualMode::kPaper, "paper"}}};
 }
 
+/// The ground under a downward camera as a constraint on the features it sees (issue 12, docs/
+/// estimator.md "Height above the ground"): a feature far enough below the camera lies on the
+/// local ground, whose height along up is a state h_g (a random walk along the flight, entering
+/// with the first such feature). One more row per MSCKF feature, u·p_f = h_g + n_g, before the
+/// nullspace projection: with the baro holding the height, it fixes the feature depths and so
+/// the scale of the visual update.
+struct GroundOptions {
+  bool enabled = true;
+  double sigma_m = 2.0;            ///< a feature's height about the local ground height, m
+  double walk_m_per_sqrt_s = 0.2;  ///< random walk of h_g (relief under the flight), m/√s
+  double sigma0_m = 100.0;         ///< prior σ of h_g, m
+  /// Features at least this far below the camera centre (along up) only: a camera at altitude
+  /// looking at the ground, not one in a room.
+  double min_depth_below_m = 20.0;
+  /// Learn the relief's spread about h_g from the ground rows' innovations (their excess over
+  /// what the filter predicts) and add it to sigma_m: flat ground keeps sigma_m, hills loosen it.
+  bool adaptive_roughness = true;
+  double roughness_gain = 0.02;  ///< weight of each feature in that running estimate
+  /// Ground whose learnt relief σ exceeds this is not flat enough for one ground height (its
+  /// errors are common to every feature in view): no ground rows until it is again, m.
+  double max_roughness_m = 3.0;
+
+  template <class V>
+  void Visit(V& v) {
+    v("enabled", enabled,
+      "MSCKF: features below the camera constrained to the ground height state");
+    v("sigma_m", sigma_m, "feature height about the local ground height, m");
+    v("walk_m_per_sqrt_s", walk_m_per_sqrt_s, "random walk of the ground height state, m/√s");
+    v("sigma0_m", sigma0_m, "prior σ of the ground height state, m");
+    v("min_depth_below_m", min_depth_below_m,
+      "only features at least this far below the camera (along up), m");
+    v("adaptive_roughness", adaptive_roughness,
+      "learn the relief about the ground height from the innovations and add it to sigma_m");
+    v("roughness_gain", roughness_gain, "weight of one feature in the learnt relief variance");
+    v("max_roughness_m", max_roughness_m,
+      "no ground rows while the learnt relief σ exceeds this (not flat), m");
+  }
+  void Validate(const std::string& where) const;
+};
+
 struct VisualOptions {
   VisualMode mode = VisualMode::kMsckf;  ///< none | msckf | paper
   /// A pose clone is taken when the body has moved this far since the last one (math.md §6.3:
@@ -73,6 +113,7 @@ struct VisualOptions {
   /// by paper mode only; in paper mode the reprojection test is paper_reprojection_probability
   /// (Validate refuses a lost.reprojection_probability set beside it).
   LostOptions lost;
+  GroundOptions ground;
 
   template <class V>
   void Visit(V& v) {
@@ -99,6 +140,7 @@ struct VisualOptions {
     v("paper_reprojection_probability", paper_reprojection_probability,
       "paper mode: χ² quantile of LOST's reprojection test on landmarks; 1 = off");
     v("lost", lost, "LOST triangulation");
+    v("ground", ground, "MSCKF: the ground height as a constraint on the features");
   }
   void Validate(const std::string& where) const;
 };

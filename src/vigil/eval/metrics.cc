@@ -229,6 +229,7 @@ Metrics ComputeMetrics(const std::vector<TruthSample>& truth,
   std::vector<double> nis;
   for (const UpdateReport& u : updates) {
     if (u.kind == MeasurementKind::kZupt && u.accepted) ++m.zupt_updates;
+    CountAirDataUpdate(u, m);
     if (u.kind != MeasurementKind::kGpsPosition) continue;
     if (u.accepted) {
       ++m.gps_fixes_accepted;
@@ -336,6 +337,29 @@ TruthSample InterpolateTruth(const std::vector<TruthSample>& truth, TimeNs t_ns)
     s.beta_w = (1.0 - f) * s.beta_w + f * c.beta_w;
   }
   return s;
+}
+
+void CountAirDataUpdate(const UpdateReport& u, Metrics& m) {
+  int* accepted = nullptr;
+  int* rejected = nullptr;
+  switch (u.kind) {
+    case MeasurementKind::kBaro:
+      accepted = &m.baro_updates_accepted, rejected = &m.baro_updates_rejected;
+      break;
+    case MeasurementKind::kAirspeed:
+      accepted = &m.airspeed_updates_accepted, rejected = &m.airspeed_updates_rejected;
+      break;
+    case MeasurementKind::kMag:
+      accepted = &m.mag_updates_accepted, rejected = &m.mag_updates_rejected;
+      break;
+    default:
+      return;
+  }
+  if (!u.accepted) {
+    ++*rejected;
+  } else if (u.dof > 0) {
+    ++*accepted;  // dof 0: the sample that brought its state in (no innovation)
+  }
 }
 
 }  // namespace vigil

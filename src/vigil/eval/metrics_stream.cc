@@ -177,6 +177,7 @@ void MetricsAccumulator::OnError(const ErrorSample& e) {
 
 void MetricsAccumulator::OnUpdate(const UpdateReport& u) {
   if (u.kind == MeasurementKind::kZupt && u.accepted) ++zupt_;
+  CountAirDataUpdate(u, air_);
   if (u.kind != MeasurementKind::kGpsPosition) return;
   if (u.accepted) {
     ++accepted_;
@@ -245,6 +246,12 @@ Metrics MetricsAccumulator::Finish(TimeNs t_end_ns, bool fuse_gps) {
   m.gps_fixes_accepted = accepted_;
   m.gps_fixes_rejected = rejected_;
   m.zupt_updates = zupt_;
+  m.baro_updates_accepted = air_.baro_updates_accepted;
+  m.baro_updates_rejected = air_.baro_updates_rejected;
+  m.airspeed_updates_accepted = air_.airspeed_updates_accepted;
+  m.airspeed_updates_rejected = air_.airspeed_updates_rejected;
+  m.mag_updates_accepted = air_.mag_updates_accepted;
+  m.mag_updates_rejected = air_.mag_updates_rejected;
 
   const Bucket& after = fuse_gps && fixes_ > 0 ? after_last_fix_ : after_start_;
   const bool lost = std::isfinite(loss_s);

@@ -113,6 +113,7 @@ class MetricsAccumulator {
   std::optional<double> path_at_target_m_;
   double nis_sum_ = 0.0;
   int nis_n_ = 0, accepted_ = 0, rejected_ = 0, zupt_ = 0;
+  Metrics air_;  ///< only the air-data counters (CountAirDataUpdate)
 };
 
 /// The position + yaw (about g_N) alignment that minimises Σ‖R_ψ p̂_i + t − p_i‖² over pairs of

@@ -52,6 +52,9 @@ struct Metrics {
   int visual_slam_updates = 0;                     ///< landmark observations fused
   int visual_slam_rejected_gate = 0;               ///< landmark observations refused by their gate
   int visual_slam_rejected_init = 0;  ///< tracks not kept: behind the camera or too vague
+  /// Features given the ground row (estimator.visual.ground), gated out, or not given one
+  /// because the learnt relief was too rough.
+  int visual_ground_rows = 0, visual_ground_rows_rejected = 0, visual_ground_rows_rough = 0;
   // GPS integrity (pipeline/integrity_gate.h ComputeIntegrityMetrics), from the attack labels.
   int gps_attack_detected = 0;  ///< 1: an alarm was raised at an attacked fix
   double gps_detect_delay_s = std::numeric_limits<double>::quiet_NaN();  ///< first alarm - start
@@ -71,7 +74,15 @@ struct Metrics {
   int gps_fixes_late = 0;  ///< fixes fused that arrived after newer IMU samples
   int imu_refused = 0;     ///< IMU samples refused (non-finite, absurd, not increasing)
   int zupt_updates = 0;    ///< zero-velocity updates fused (navigator.zupt)
+  // Air data and magnetometer (issue 12): measurement updates fused (accepted, an innovation of
+  // dof > 0) and not fused (gated, refused with a reason).
+  int baro_updates_accepted = 0, baro_updates_rejected = 0;
+  int airspeed_updates_accepted = 0, airspeed_updates_rejected = 0;
+  int mag_updates_accepted = 0, mag_updates_rejected = 0;
 };
+
+/// Counts u into the per-sensor air-data counters of m (baro, airspeed, mag).
+void CountAirDataUpdate(const UpdateReport& u, Metrics& m);
 
 /// Per-sample errors for plots, at the estimate's timestamps.
 struct ErrorSample {

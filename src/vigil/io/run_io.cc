@@ -77,8 +77,10 @@ std::vector<std::string> ErrorColumns() {
 
 // ---- measurement kinds ----------------------------------------------------------------------
 
-constexpr MeasurementKind kKinds[] = {MeasurementKind::kGpsPosition, MeasurementKind::kGpsVelocity,
-                                      MeasurementKind::kCamera, MeasurementKind::kZupt};
+constexpr MeasurementKind kKinds[] = {
+    MeasurementKind::kGpsPosition, MeasurementKind::kGpsVelocity,   MeasurementKind::kCamera,
+    MeasurementKind::kZupt,        MeasurementKind::kBaro,          MeasurementKind::kAirspeed,
+    MeasurementKind::kMag,         MeasurementKind::kMagDeclination};
 
 // ---- writing helpers ------------------------------------------------------------------------
 
@@ -378,6 +380,9 @@ void ForEachMetric(M& m, F&& f) {
   f("visual_slam_updates", m.visual_slam_updates);
   f("visual_slam_rejected_gate", m.visual_slam_rejected_gate);
   f("visual_slam_rejected_init", m.visual_slam_rejected_init);
+  f("visual_ground_rows", m.visual_ground_rows);
+  f("visual_ground_rows_rejected", m.visual_ground_rows_rejected);
+  f("visual_ground_rows_rough", m.visual_ground_rows_rough);
   f("gps_attack_detected", m.gps_attack_detected);
   f("gps_detect_delay_s", m.gps_detect_delay_s);
   f("e2d_max_during_attack_m", m.e2d_max_during_attack_m);
@@ -395,6 +400,12 @@ void ForEachMetric(M& m, F&& f) {
   f("gps_fixes_late", m.gps_fixes_late);
   f("imu_refused", m.imu_refused);
   f("zupt_updates", m.zupt_updates);
+  f("baro_updates_accepted", m.baro_updates_accepted);
+  f("baro_updates_rejected", m.baro_updates_rejected);
+  f("airspeed_updates_accepted", m.airspeed_updates_accepted);
+  f("airspeed_updates_rejected", m.airspeed_updates_rejected);
+  f("mag_updates_accepted", m.mag_updates_accepted);
+  f("mag_updates_rejected", m.mag_updates_rejected);
 }
 
 /// Keys of RunFolderSummary::run_info that metrics.json may carry besides the metrics.
@@ -442,7 +453,9 @@ Metrics MetricsFromJson(const nlohmann::json& json, const std::string& where) {
     }
     const std::string key = name;
     if ((key == "diverged_at_s" || key == "gps_fixes_late" || key == "imu_refused" ||
-         key == "zupt_updates") &&
+         key == "zupt_updates" || key.rfind("visual_ground_rows", 0) == 0 ||
+         key.find("_updates_accepted") != std::string::npos ||
+         key.find("_updates_rejected") != std::string::npos) &&
         json.find(name) == json.end()) {
       return;  // added with the Navigator
     }

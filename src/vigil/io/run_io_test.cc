@@ -346,11 +346,14 @@ TEST(Metrics, JsonRoundTripWithNullForNaN) {
   EXPECT_EQ(j.at("gps_fixes_accepted").get<int>(), 2);
   // 17 + 14 timing, consistency, feature and landmark counts + 4 integrity + 4 monitor health
   // + 9 of the Navigator (init_source, eval_alignment, status_final, diverged_at_s,
-  // diverged_cause, nav_reinits, gps_fixes_late, imu_refused, zupt_updates)
-  EXPECT_EQ(j.size(), 48u);
+  // diverged_cause, nav_reinits, gps_fixes_late, imu_refused, zupt_updates) + 6 air-data counts
+  // + 3 ground-row counts
+  EXPECT_EQ(j.size(), 57u);
   for (const char* key :
        {"init_source", "eval_alignment", "status_final", "diverged_at_s", "diverged_cause",
-        "nav_reinits", "gps_fixes_late", "imu_refused", "zupt_updates"}) {
+        "nav_reinits", "gps_fixes_late", "imu_refused", "zupt_updates", "baro_updates_accepted",
+        "baro_updates_rejected", "airspeed_updates_accepted", "airspeed_updates_rejected",
+        "mag_updates_accepted", "mag_updates_rejected"}) {
     EXPECT_TRUE(j.contains(key)) << key;
   }
   ExpectSameMetrics(MetricsFromJson(nlohmann::json::parse(j.dump())), m);

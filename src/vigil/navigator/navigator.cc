@@ -12,6 +12,7 @@
 #include "vigil/core/so3.h"
 #include "vigil/core/units.h"
 #include "vigil/core/validate.h"
+#include "vigil/estimator/air_data.h"
 #include "vigil/estimator/msckf.h"
 #include "vigil/estimator/paper_update.h"
 #include "vigil/estimator/propagation.h"
@@ -62,6 +63,12 @@ const char* ToString(SensorKind kind) {
       return "gps";
     case SensorKind::kCamera:
       return "camera";
+    case SensorKind::kBaro:
+      return "baro";
+    case SensorKind::kAirspeed:
+      return "airspeed";
+    case SensorKind::kMag:
+      return "mag";
   }
   return "?";
 }
@@ -141,6 +148,7 @@ void NavigatorOptions::Validate(const std::string& where) const {
   RequirePositive(max_accel_mps2, where, "max_accel_mps2");
   RequirePositiveDuration(gps_timeout_s, where, "gps_timeout_s");
   RequirePositiveDuration(visual_timeout_s, where, "visual_timeout_s");
+  RequirePositiveDuration(air_data_stuck_s, where, "air_data_stuck_s");
   if (!std::isfinite(gps_reinit_after_s) || gps_reinit_after_s < 0.0 || gps_reinit_after_s > 1e6) {
     throw InputError(where + ".gps_reinit_after_s must be in [0, 1e6] s, got " +
                      std::to_string(gps_reinit_after_s));
@@ -159,7 +167,7 @@ struct Navigator::Item {
   TimeNs t_ns = 0;
   int rank = 0;  // at equal time: IMU, then GPS, then camera (the order of the batch runner)
   std::uint64_t seq = 0;
-  std::variant<ImuSample, GpsFix, CameraFrame> m;
+  std::variant<ImuSample, GpsFix, CameraFrame, BaroSample, AirspeedSample, MagSample> m;
   bool Before(const Item& o) const {
     if (t_ns != o.t_ns) return t_ns < o.t_ns;
     if (rank != o.rank) return rank < o.rank;
@@ -214,6 +222,15 @@ void Navigator::Refuse(TimeNs t_ns, SensorKind sensor, RefusalCause cause,
       break;
     case SensorKind::kCamera:
       ++stats_.frames_refused;
+      break;
+    case SensorKind::kBaro:
+      ++stats_.baro.refused;
+      break;
+    case SensorKind::kAirspeed:
+      ++stats_.airspeed.refused;
+      break;
+    case SensorKind::kMag:
+      ++stats_.mag.refused;
       break;
   }
   if (sink_) sink_->OnRefusal(Refusal{t_ns, sensor, cause, reason});
@@ -353,14 +370,176 @@ void Navigator::Push(const CameraFrame& frame) {
   Enqueue(std::move(item));
 }
 
+bool Navigator::AcceptAirSample(TimeNs t_ns, SensorKind sensor,
+                                NavigatorStats::AirSensor& counters) {
+  ++counters.pushed;
+  if (horizon_ns_ >= 0 && t_ns <= horizon_ns_) {
+    Refuse(t_ns, sensor, RefusalCause::kTooLate, "sample older than navigator.delay_window_s");
+    return false;
+  }
+  if (newest_imu_ && t_ns > newest_imu_->t_ns + AheadTolerance(options_)) {
+    Refuse(t_ns, sensor, RefusalCause::kAhead,
+           "sample time stamp ahead of the IMU by more than the window");
+    return false;
+  }
+  return true;
+}
+
+void Navigator::Push(const BaroSample& baro) {
+  if (!AcceptAirSample(baro.t_ns, SensorKind::kBaro, stats_.baro)) return;
+  if (!std::isfinite(baro.pressure_altitude_m)) {
+    Refuse(baro.t_ns, SensorKind::kBaro, RefusalCause::kInvalid, "non-finite pressure altitude");
+    return;
+  }
+  const BaroUpdateOptions& b = est_options_.baro;
+  if (baro.pressure_altitude_m < b.min_altitude_m || baro.pressure_altitude_m > b.max_altitude_m) {
+    Refuse(baro.t_ns, SensorKind::kBaro, RefusalCause::kInvalid,
+           "pressure altitude " + Fmt(baro.pressure_altitude_m) +
+               " m outside [estimator.baro.min_altitude_m, max_altitude_m]");
+    return;
+  }
+  Item item;
+  item.t_ns = baro.t_ns;
+  item.rank = 3;
+  item.m = baro;
+  Enqueue(std::move(item));
+}
+
+void Navigator::Push(const AirspeedSample& airspeed) {
+  if (!AcceptAirSample(airspeed.t_ns, SensorKind::kAirspeed, stats_.airspeed)) return;
+  if (!std::isfinite(airspeed.indicated_mps)) {
+    Refuse(airspeed.t_ns, SensorKind::kAirspeed, RefusalCause::kInvalid, "non-finite airspeed");
+    return;
+  }
+  if (airspeed.indicated_mps > est_options_.airspeed.max_mps) {
+    Refuse(airspeed.t_ns, SensorKind::kAirspeed, RefusalCause::kInvalid,
+           "airspeed " + Fmt(airspeed.indicated_mps) + " m/s above estimator.airspeed.max_mps");
+    return;
+  }
+  Item item;
+  item.t_ns = airspeed.t_ns;
+  item.rank = 4;
+  item.m = airspeed;
+  Enqueue(std::move(item));
+}
+
+void Navigator::Push(const MagSample& mag) {
+  if (!AcceptAirSample(mag.t_ns, SensorKind::kMag, stats_.mag)) return;
+  if (!mag.m_B.allFinite()) {
+    Refuse(mag.t_ns, SensorKind::kMag, RefusalCause::kInvalid, "non-finite magnetometer sample");
+    return;
+  }
+  Item item;
+  item.t_ns = mag.t_ns;
+  item.rank = 5;
+  item.m = mag;
+  Enqueue(std::move(item));
+}
+
+bool Navigator::Stuck(StuckWatch& w, const Vector3d& value, TimeNs t_ns) const {
+  if (value != w.value || w.since_ns < 0) {
+    w.value = value;
+    w.since_ns = t_ns;
+    return false;
+  }
+  return ToSeconds(t_ns - w.since_ns) > options_.air_data_stuck_s;
+}
+
+void Navigator::ReportAir(const UpdateReport& report) {
+  if (report.accepted) out_stale_ = true;
+  // Air data do not enter the divergence test of Report: a filter whose position has gone can
+  // still agree with a barometer and a magnetometer.
+  if (sink_) sink_->OnUpdate(report);
+}
+
+void Navigator::ProcessBaro(const BaroSample& baro) {
+  if (Stuck(baro_stuck_, Vector3d::Constant(baro.pressure_altitude_m), baro.t_ns)) {
+    Refuse(baro.t_ns, SensorKind::kBaro, RefusalCause::kInvalid,
+           "baro reading unchanged for more than navigator.air_data_stuck_s: stuck sensor");
+    return;
+  }
+  if (!est_ || status_ == NavStatus::kDiverged || !est_options_.baro.enabled) {
+    if (est_options_.baro.enabled) ++stats_.baro.before_start;
+    return;
+  }
+  if (baro_fused_ns_ >= 0 &&
+      ToSeconds(baro.t_ns - baro_fused_ns_) < 1.0 / est_options_.baro.max_rate_hz) {
+    ++stats_.baro.decimated;
+    return;
+  }
+  baro_fused_ns_ = baro.t_ns;
+  const UpdateReport rep = est_->UpdateBaro(baro);
+  if (rep.accepted) pressure_altitude_m_ = baro.pressure_altitude_m;
+  ReportAir(rep);
+}
+
+void Navigator::ProcessAirspeed(const AirspeedSample& airspeed) {
+  if (Stuck(airspeed_stuck_, Vector3d::Constant(airspeed.indicated_mps), airspeed.t_ns)) {
+    Refuse(airspeed.t_ns, SensorKind::kAirspeed, RefusalCause::kInvalid,
+           "airspeed unchanged for more than navigator.air_data_stuck_s: stuck sensor");
+    return;
+  }
+  const AirspeedUpdateOptions& o = est_options_.airspeed;
+  if (!est_ || status_ == NavStatus::kDiverged || !o.enabled) {
+    if (o.enabled) ++stats_.airspeed.before_start;
+    return;
+  }
+  if (airspeed_fused_ns_ >= 0 &&
+      ToSeconds(airspeed.t_ns - airspeed_fused_ns_) < 1.0 / o.max_rate_hz) {
+    ++stats_.airspeed.decimated;
+    return;
+  }
+  airspeed_fused_ns_ = airspeed.t_ns;
+  if (airspeed.indicated_mps < o.min_mps) {
+    // Blind below its range: normal when slow (on the ground), a fault when the filter flies
+    // well above it (a blocked or iced pitot reads zero in flight).
+    est_->PropagateTo(airspeed.t_ns);
+    const Eigen::VectorXd* w = est_->Aux(AuxKind::kWind);
+    const Eigen::Vector2d wind = w ? Eigen::Vector2d(*w) : Eigen::Vector2d::Zero();
+    const double tas =
+        PredictAirspeed(est_->state(), wind, est_options_.velocity_error_frame()).tas_mps;
+    const double sigma_w = w ? std::sqrt(est_->AuxCovariance(AuxKind::kWind).trace())
+                             : o.wind_sigma0_mps * std::sqrt(2.0);
+    if (tas - 3.0 * (sigma_w + o.sigma_mps) > o.min_mps) {
+      Refuse(airspeed.t_ns, SensorKind::kAirspeed, RefusalCause::kInvalid,
+             "pitot reads " + Fmt(airspeed.indicated_mps) +
+                 " m/s while the estimated airspeed is " + Fmt(tas) + " m/s: blocked or iced");
+    } else {
+      ++stats_.airspeed.below_range;
+    }
+    return;
+  }
+  ReportAir(est_->UpdateAirspeed(airspeed, pressure_altitude_m_));
+}
+
+void Navigator::ProcessMag(const MagSample& mag) {
+  if (Stuck(mag_stuck_, mag.m_B, mag.t_ns)) {
+    Refuse(mag.t_ns, SensorKind::kMag, RefusalCause::kInvalid,
+           "magnetometer unchanged for more than navigator.air_data_stuck_s: stuck sensor");
+    return;
+  }
+  if (!est_ || status_ == NavStatus::kDiverged || !est_options_.mag.enabled) {
+    if (est_options_.mag.enabled) ++stats_.mag.before_start;
+    return;
+  }
+  if (mag_fused_ns_ >= 0 &&
+      ToSeconds(mag.t_ns - mag_fused_ns_) < 1.0 / est_options_.mag.max_rate_hz) {
+    ++stats_.mag.decimated;
+    return;
+  }
+  mag_fused_ns_ = mag.t_ns;
+  for (const UpdateReport& r : est_->UpdateMag(mag)) ReportAir(r);
+}
+
 void Navigator::Flush() {
   if (!newest_imu_) return;
   AdvanceHorizon(newest_imu_->t_ns);
   // Whatever is left is after the last IMU sample: it cannot be propagated to.
   while (!buffer_.empty()) {
     const Item& it = *buffer_.front();
-    Refuse(it.t_ns, it.rank == 1 ? SensorKind::kGps : SensorKind::kCamera, RefusalCause::kTooLate,
-           "after the last IMU sample");
+    constexpr SensorKind kByRank[] = {SensorKind::kImu,  SensorKind::kGps,      SensorKind::kCamera,
+                                      SensorKind::kBaro, SensorKind::kAirspeed, SensorKind::kMag};
+    Refuse(it.t_ns, kByRank[it.rank], RefusalCause::kTooLate, "after the last IMU sample");
     buffer_.pop_front();
   }
   if (est_) {
@@ -381,6 +560,12 @@ void Navigator::AdvanceHorizon(TimeNs t_ns) {
       ProcessGps(*fix);
     } else if (const auto* frame = std::get_if<CameraFrame>(&item->m)) {
       ProcessFrame(*frame);
+    } else if (const auto* baro = std::get_if<BaroSample>(&item->m)) {
+      ProcessBaro(*baro);
+    } else if (const auto* air = std::get_if<AirspeedSample>(&item->m)) {
+      ProcessAirspeed(*air);
+    } else if (const auto* mag = std::get_if<MagSample>(&item->m)) {
+      ProcessMag(*mag);
     }
   }
   horizon_ns_ = std::max(horizon_ns_, t_ns);
@@ -756,6 +941,7 @@ void Navigator::Restart(const std::string& reason) {
   newest_imu_.reset();
   horizon_ns_ = -1;
   last_gps_fused_ns_ = last_visual_fused_ns_ = -1;
+  baro_fused_ns_ = airspeed_fused_ns_ = mag_fused_ns_ = -1;
   if (zupt_) zupt_->Reset();
   ++stats_.restarts;
   if (status_ != NavStatus::kDiverged) SetStatus(NavStatus::kInitialising);

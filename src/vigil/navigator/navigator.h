@@ -14,6 +14,7 @@
 
 #include <cstdint>
 #include <deque>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
@@ -64,8 +65,9 @@ enum class InitSource { kNone, kGps, kStatic, kTruth };
 /// "none", "gps", "static", "truth".
 const char* ToString(InitSource source);
 
-enum class SensorKind { kImu, kGps, kCamera };
-const char* ToString(SensorKind kind);  ///< "imu", "gps", "camera"
+enum class SensorKind { kImu, kGps, kCamera, kBaro, kAirspeed, kMag };
+/// "imu", "gps", "camera", "baro", "airspeed", "mag"
+const char* ToString(SensorKind kind);
 
 /// Why a measurement was refused (Refusal::cause); the reason text gives the details.
 enum class RefusalCause {
@@ -188,6 +190,9 @@ struct NavigatorOptions {
   /// No second re-initialisation this soon after one; a filter that diverges this soon after
   /// one stays diverged (the sensors are at fault, not the start), s.
   double gps_reinit_min_interval_s = 20.0;
+  /// A baro, airspeed or magnetometer reading that repeats exactly for longer than this is a
+  /// stuck or frozen sensor: refused until it changes, s.
+  double air_data_stuck_s = 3.0;
   NavInitOptions init;
   DivergenceOptions divergence;
   ZuptOptions zupt;
@@ -209,6 +214,8 @@ struct NavigatorOptions {
     v("gps_reinit_min_fixes", gps_reinit_min_fixes, "... and at least this many refused fixes");
     v("gps_reinit_min_interval_s", gps_reinit_min_interval_s,
       "no re-initialisation this soon after one; diverging this soon after one is final, s");
+    v("air_data_stuck_s", air_data_stuck_s,
+      "baro / airspeed / mag reading unchanged this long: refused as a stuck sensor, s");
     v("init", init, "initialisation from the sensors");
     v("divergence", divergence, "divergence detection");
     v("zupt", zupt, "zero-velocity update of a vehicle at rest");
@@ -266,6 +273,16 @@ struct NavigatorStats {
   std::int64_t gps_reinits = 0;
   std::int64_t camera_frames = 0;  ///< frames the visual update processed
   std::int64_t zupt_updates = 0;   ///< zero-velocity updates fused
+  /// Air data and magnetometer (issue 12): what each sensor's samples became besides the updates
+  /// the filter reported (accepted or rejected, with reasons, through the sink).
+  struct AirSensor {
+    std::int64_t pushed = 0;
+    std::int64_t refused = 0;       ///< non-finite, absurd, stuck, late: Refusal with a reason
+    std::int64_t decimated = 0;     ///< not fused: within 1/max_rate_hz of the last fused one
+    std::int64_t before_start = 0;  ///< not fused: before the filter started, or while diverged
+    std::int64_t below_range = 0;   ///< airspeed below the pitot's range with the aircraft slow
+  };
+  AirSensor baro, airspeed, mag;
 };
 
 class Navigator {
@@ -293,6 +310,13 @@ class Navigator {
   /// anchored at the first fix) before this push; a Push(const GeodeticFix&) belongs here.
   void Push(const GpsFix& fix);
   void Push(const CameraFrame& frame);
+  /// Air data and magnetometer (estimator.baro, .airspeed, .mag): fused at most at each sensor's
+  /// max_rate_hz once the filter runs; a sample repeating the same value for longer than
+  /// air_data_stuck_s is refused as a stuck sensor, an airspeed below the pitot's range while the
+  /// filter flies faster than it as a blocked (iced) pitot.
+  void Push(const BaroSample& baro);
+  void Push(const AirspeedSample& airspeed);
+  void Push(const MagSample& mag);
   /// End of data: fuses everything buffered (the horizon moves to the newest IMU sample) and
   /// emits the final output at the newest IMU sample.
   void Flush();
@@ -320,6 +344,20 @@ class Navigator {
   void ProcessImu(const ImuSample& imu);
   void ProcessGps(const GpsFix& fix);
   void ProcessFrame(const CameraFrame& frame);
+  void ProcessBaro(const BaroSample& baro);
+  void ProcessAirspeed(const AirspeedSample& airspeed);
+  void ProcessMag(const MagSample& mag);
+  /// Common gate of the air-data pushes: time window; false after a refusal.
+  bool AcceptAirSample(TimeNs t_ns, SensorKind sensor, NavigatorStats::AirSensor& counters);
+  /// Whether a sensor's reading has repeated exactly for longer than air_data_stuck_s (stuck or
+  /// frozen): remembers it.
+  struct StuckWatch {
+    Eigen::Vector3d value = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+    TimeNs since_ns = -1;
+  };
+  bool Stuck(StuckWatch& w, const Eigen::Vector3d& value, TimeNs t_ns) const;
+  /// Reports an air-data update; marks the output stale when accepted.
+  void ReportAir(const UpdateReport& report);
   void TryInitialise();
   /// Keeps the recent IMU samples the GPS + IMU start needs (bounded by the init windows).
   void KeepForInitialisation(const ImuSample& imu);
@@ -425,6 +463,11 @@ class Navigator {
   std::deque<GpsFix> passed_fixes_;   ///< the last three fixes passed to the filter (GpsJumped)
   TimeNs last_reinit_ns_ = -1;        ///< start of the last re-initialised filter
   NavigatorStats stats_;
+  // Air data: last fused times (rate), the last accepted pressure altitude (air density), stuck
+  // watches.
+  TimeNs baro_fused_ns_ = -1, airspeed_fused_ns_ = -1, mag_fused_ns_ = -1;
+  double pressure_altitude_m_ = std::numeric_limits<double>::quiet_NaN();
+  StuckWatch baro_stuck_, airspeed_stuck_, mag_stuck_;
 };
 
 }  // namespace vigil

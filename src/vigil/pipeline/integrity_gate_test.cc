@@ -290,9 +290,13 @@ TEST(IntegrityGate, GenuineGpsAfterA600sDenialIsReadmittedAndCorrectsTheDrift) {
   // After 600 s on vision alone the straight flight has drifted by hundreds of metres, several
   // times the VIO covariance: without the calibrated inflation (vio_inflation_time_s) T1 and T2
   // refused the genuine fixes for the rest of the flight.
+  // Without air data and the ground constraint (issue 12), which keep the drift at tens of
+  // metres: this is the re-admission of GPS that has to correct a large drift.
   Config c = FlightConfig(700.0, IntegrityMode::kMonitor);
   c.sim.gps.outage.start_s = 30.0;
   c.sim.gps.outage.end_s = 630.0;
+  c.sim.baro.enabled = c.sim.airspeed.enabled = c.sim.mag.enabled = false;
+  c.estimator.visual.ground.enabled = false;
   const RunRecord r = RunScenario(c, 1);
   const Reacquisition q = ReacquisitionAfter(r, 630.0);
   ASSERT_TRUE(q.t_in.has_value());

@@ -107,10 +107,29 @@ class Thinner : public NavigatorSink {
     if (r.sensor == SensorKind::kCamera && r.cause == RefusalCause::kNotInitialised) return;
     UpdateReport rep;
     rep.t_ns = r.t_ns;
-    rep.kind =
-        r.sensor == SensorKind::kGps ? MeasurementKind::kGpsPosition : MeasurementKind::kCamera;
+    switch (r.sensor) {
+      case SensorKind::kGps:
+        rep.kind = MeasurementKind::kGpsPosition;
+        rep.dof = 3;
+        break;
+      case SensorKind::kBaro:
+        rep.kind = MeasurementKind::kBaro;
+        rep.dof = 1;
+        break;
+      case SensorKind::kAirspeed:
+        rep.kind = MeasurementKind::kAirspeed;
+        rep.dof = 1;
+        break;
+      case SensorKind::kMag:
+        rep.kind = MeasurementKind::kMag;
+        rep.dof = 3;
+        break;
+      default:
+        rep.kind = MeasurementKind::kCamera;
+        rep.dof = 0;
+        break;
+    }
     rep.nis = kNaN;
-    rep.dof = r.sensor == SensorKind::kGps ? 3 : 0;
     rep.accepted = false;
     rep.reason = r.reason;
     on_update_(rep);
@@ -147,6 +166,9 @@ void FillVisualMetrics(const VisualStats* vs, Metrics& m) {
   m.visual_slam_updates = vs->slam_updates;
   m.visual_slam_rejected_gate = vs->slam_rejected_gate;
   m.visual_slam_rejected_init = vs->slam_rejected_init;
+  m.visual_ground_rows = vs->ground_rows;
+  m.visual_ground_rows_rejected = vs->ground_rows_rejected;
+  m.visual_ground_rows_rough = vs->ground_rows_rough;
 }
 
 }  // namespace
@@ -179,6 +201,9 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
   out.g_N = info.g_N;
   EstimatorOptions eo = config.estimator;
   eo.g_N = info.g_N;  // the world frame is the data's
+  if (std::isnan(eo.mag.declination_deg) && info.mag_declination_deg) {
+    eo.mag.declination_deg = *info.mag_declination_deg;  // the place's, stated by the data
+  }
   const ImuNoise noise =
       (eo.imu_noise_from_dataset && info.imu_noise) ? *info.imu_noise : eo.imu_noise;
   const bool use_camera = eo.visual.mode != VisualMode::kNone && info.has_frames;
@@ -338,6 +363,13 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
   auto on_frame = [&](const CameraFrame& f) {
     if (use_camera && f.t_ns >= t0_ns) nav.Push(f);
   };
+  // Air data and magnetometer reach the navigator at their own time, like frames.
+  auto on_air = [&](const StreamSample& a) {
+    if (a.t_ns() < t0_ns) return;
+    if (a.kind == SampleKind::kBaro) nav.Push(a.baro);
+    if (a.kind == SampleKind::kAirspeed) nav.Push(a.airspeed);
+    if (a.kind == SampleKind::kMag) nav.Push(a.mag);
+  };
   auto on_imu = [&](const ImuSample& imu) {
     t_last_imu = imu.t_ns;
     release_fixes();
@@ -359,6 +391,7 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
         if (s.kind == SampleKind::kTruth) on_truth(s.truth);
         if (s.kind == SampleKind::kGps) on_gps(s);
         if (s.kind == SampleKind::kFrame) on_frame(s.frame);
+        on_air(s);
         continue;
       }
       waiting.push_back(std::move(s));
@@ -375,6 +408,7 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
       if (w.kind == SampleKind::kTruth) on_truth(w.truth);
       if (w.kind == SampleKind::kGps) on_gps(w);
       if (w.kind == SampleKind::kFrame) on_frame(w.frame);
+      on_air(w);
     }
     waiting.clear();
     on_imu(s.imu);

@@ -1,0 +1,139 @@
+// Air data and magnetometer through the whole run (issue 12): broken sensors are refused or
+// detected and never drag the estimate; the air-data mode is consistent (NEES against χ²) on the
+// simulator; the metrics count the updates per sensor.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "vigil/core/chi2.h"
+#include "vigil/pipeline/run.h"
+#include "vigil/sim/simulator.h"
+
+namespace vigil {
+namespace {
+
+Config Flight(double duration_s, double gps_until_s) {
+  Config c;
+  c.sim.scenario = "straight_level";
+  c.sim.trajectory.duration_s = duration_s;
+  c.sim.gps.available_until_s = gps_until_s;
+  c.integrity.mode = IntegrityMode::kNone;
+  return c;
+}
+
+TEST(AirDataRun, EverySensorIsFusedAndCounted) {
+  const Config c = Flight(60.0, 30.0);
+  const RunRecord r = RunScenario(c, 3);
+  // 5 Hz each (estimator.*.max_rate_hz) from the start (GPS + IMU, within the first seconds).
+  for (const int n : {r.metrics.baro_updates_accepted, r.metrics.airspeed_updates_accepted,
+                      r.metrics.mag_updates_accepted}) {
+    EXPECT_GT(n, 5 * 50);
+    EXPECT_LE(n, 5 * 60 + 1);
+  }
+  EXPECT_EQ(r.metrics.baro_updates_rejected, 0);
+  EXPECT_EQ(r.metrics.mag_updates_rejected, 0);
+  EXPECT_GT(r.metrics.visual_ground_rows, 0);
+}
+
+TEST(AirDataRun, GpsAidedWithTheMagnetometerTheAttitudeIsConsistent) {
+  // A straight flight with GPS alone leaves yaw unobservable (attitude NEES ≈ 12 over seeds
+  // 101–120 without the magnetometer); the magnetometer with a known declination bounds it.
+  // Mean attitude NEES (dof 3) over 5 flights against the two-sided 99 % χ² bounds of the mean.
+  Config c = Flight(120.0, -1.0);
+  double sum = 0.0;
+  int n = 0;
+  for (const std::uint64_t seed : {21u, 22u, 23u, 24u, 25u}) {
+    const RunRecord r = RunScenario(c, seed);
+    sum += r.metrics.nees_att_mean;
+    ++n;
+  }
+  const double mean = sum / n;
+  // The run's mean NEES averages many correlated samples: bound the mean over 5 flights by the
+  // χ² of 5 independent 3-dof draws (conservative).
+  EXPECT_GT(mean, ChiSquareQuantile(0.005, 3 * n) / n);
+  EXPECT_LT(mean, ChiSquareQuantile(0.995, 3 * n) / n);
+}
+
+/// The flight's dataset with `edit` applied, run with the default configuration.
+template <class Edit>
+RunRecord RunEdited(const Config& c, std::uint64_t seed, Edit edit) {
+  Dataset d = Simulate(c.sim, seed);
+  edit(d);
+  return RunFilter(d, c);
+}
+
+TEST(AirDataRun, AnIcedPitotIsDetectedAndDoesNotDragTheEstimate) {
+  const Config c = Flight(90.0, 30.0);
+  const auto iced = [](Dataset& d) {
+    for (AirspeedSample& a : d.airspeed) {
+      if (a.t_ns > FromSeconds(40.0)) a.indicated_mps = 0.0;  // blocked: reads zero in flight
+    }
+  };
+  const RunRecord r = RunEdited(c, 4, iced);
+  Config off = c;
+  off.estimator.airspeed.enabled = false;
+  const RunRecord ref = RunFilter(Simulate(c.sim, 4), off);
+  // Refused with a reason (one per fused-rate slot after 40 s), never fused.
+  EXPECT_GT(r.metrics.airspeed_updates_rejected, 5 * 45);
+  bool named = false;
+  for (const UpdateReport& u : r.updates) {
+    if (u.kind == MeasurementKind::kAirspeed && !u.accepted) {
+      named = named || u.reason.find("blocked or iced") != std::string::npos;
+    }
+  }
+  EXPECT_TRUE(named);
+  // The estimate is the one without the pitot after 40 s, within the spread of the seed.
+  EXPECT_LT(r.metrics.e2d_final_m, 1.5 * ref.metrics.e2d_final_m + 1.0);
+}
+
+TEST(AirDataRun, AStuckBaroAndAStuckMagnetometerAreRefused) {
+  const Config c = Flight(90.0, 30.0);
+  const auto stuck = [](Dataset& d) {
+    double h = 0.0;
+    Eigen::Vector3d m = Eigen::Vector3d::Zero();
+    for (BaroSample& b : d.baro) {
+      if (b.t_ns <= FromSeconds(40.0))
+        h = b.pressure_altitude_m;
+      else
+        b.pressure_altitude_m = h;
+    }
+    for (MagSample& s : d.mag) {
+      if (s.t_ns <= FromSeconds(40.0))
+        m = s.m_B;
+      else
+        s.m_B = m;
+    }
+  };
+  const RunRecord r = RunEdited(c, 5, stuck);
+  // Refused from navigator.air_data_stuck_s (3 s) after they froze: 47 s at 25 and 50 Hz.
+  EXPECT_GT(r.metrics.baro_updates_rejected, 25 * 45);
+  EXPECT_GT(r.metrics.mag_updates_rejected, 50 * 45);
+  EXPECT_TRUE(std::isfinite(r.metrics.e2d_final_m));
+}
+
+TEST(AirDataRun, OutOfRangeAndNonFiniteSamplesAreRefusedWithAReason) {
+  const Config c = Flight(60.0, 30.0);
+  const auto broken = [](Dataset& d) {
+    for (std::size_t i = 0; i < d.baro.size(); i += 10) {
+      d.baro[i].pressure_altitude_m = i % 20 == 0 ? std::nan("") : 1e6;
+    }
+    for (std::size_t i = 0; i < d.airspeed.size(); i += 10) d.airspeed[i].indicated_mps = 900.0;
+    for (std::size_t i = 0; i < d.mag.size(); i += 10) d.mag[i].m_B.x() = std::nan("");
+  };
+  const RunRecord r = RunEdited(c, 6, broken);
+  const RunRecord clean = RunFilter(Simulate(c.sim, 6), c);
+  EXPECT_GT(r.metrics.baro_updates_rejected, 0);
+  EXPECT_GT(r.metrics.airspeed_updates_rejected, 0);
+  EXPECT_GT(r.metrics.mag_updates_rejected, 0);
+  for (const UpdateReport& u : r.updates) {
+    if (!u.accepted && (u.kind == MeasurementKind::kBaro || u.kind == MeasurementKind::kAirspeed ||
+                        u.kind == MeasurementKind::kMag)) {
+      EXPECT_FALSE(u.reason.empty());
+    }
+  }
+  EXPECT_TRUE(std::isfinite(r.metrics.e2d_final_m));
+  EXPECT_LT(r.metrics.e2d_final_m, 2.0 * clean.metrics.e2d_final_m + 1.0);
+}
+
+}  // namespace
+}  // namespace vigil
