@@ -214,6 +214,7 @@ TEST(AirData, RandomWalkGrowsTheAuxiliaryVariance) {
 TEST(AirData, AKnownDeclinationGivesTheHeading) {
   EstimatorOptions o;
   o.mag.bias_sigma0_relative = 1e-3;  // a calibrated sensor: the mismatch is the heading's
+  o.mag.sigma_relative = 0.02;
   o.mag.declination_deg = 3.0;
   o.mag.declination_sigma_deg = 0.2;
   const NominalState truth = TurningState();

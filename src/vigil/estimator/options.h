@@ -54,8 +54,9 @@ struct BaroUpdateOptions {
   bool enabled = true;
   /// Measurement σ, m. The white noise of a MEMS baro is 0.1–0.5 m, but turbulence and the
   /// static port's airspeed error make it correlated over seconds; the autopilots use 3–3.5 m
-  /// with 5 Hz updates. Here: 0.5 m at max_rate_hz.
-  double sigma_m = 0.5;
+  /// with 5 Hz updates. 2 m at max_rate_hz: 0.5 m (the simulator's white noise) gated 740 of the
+  /// real UMN Thor log's samples and made its GPS outages end diverged (docs/benchmarks.md).
+  double sigma_m = 2.0;
   double offset_walk_m_per_sqrt_s = 0.05;  ///< random walk of b_h, m/√s (metres per hour)
   double max_rate_hz = 5.0;                ///< samples are fused at most this often, Hz
   double gate_probability = 0.9999;        ///< χ² gate quantile (dof 1); 1 = no gate
@@ -112,9 +113,11 @@ struct AirspeedUpdateOptions {
 /// simulator, normalised in an uncalibrated log: the σ scale with the field's magnitude).
 struct MagUpdateOptions {
   bool enabled = true;
-  /// Measurement σ per axis as a fraction of the field's magnitude |m_N| (0.02 of 0.5 gauss is
-  /// 0.01 gauss; the autopilots use 0.05 gauss with motor currents and soft iron).
-  double sigma_relative = 0.02;
+  /// Measurement σ per axis as a fraction of the field's magnitude |m_N|: 0.1, the autopilots'
+  /// 0.05 gauss of a 0.5 gauss field (motor currents, soft iron). The simulator's 2 % soft iron
+  /// would allow 0.02, which the real UMN Thor log (uncalibrated) refuses: 1900 of 2270 samples
+  /// gated and the GPS-aided solution 39 m off the aircraft's own EKF (docs/benchmarks.md).
+  double sigma_relative = 0.1;
   double bias_sigma0_relative = 0.3;  ///< prior σ of the hard-iron offset, fraction of |m|
   double bias_walk_relative_per_sqrt_s = 1e-4;   ///< random walk of b_m, fraction of |m| per √s
   double field_walk_relative_per_sqrt_s = 1e-5;  ///< random walk of m_N, fraction of |m| per √s

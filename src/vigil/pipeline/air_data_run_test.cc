@@ -70,9 +70,10 @@ TEST(AirDataRun, AnIcedPitotIsDetectedAndDoesNotDragTheEstimate) {
     }
   };
   const RunRecord r = RunEdited(c, 4, iced);
-  Config off = c;
-  off.estimator.airspeed.enabled = false;
-  const RunRecord ref = RunFilter(Simulate(c.sim, 4), off);
+  // The reference: the same flight whose pitot stops at 40 s.
+  const RunRecord ref = RunEdited(c, 4, [](Dataset& d) {
+    std::erase_if(d.airspeed, [](const AirspeedSample& a) { return a.t_ns > FromSeconds(40.0); });
+  });
   // Refused with a reason (one per fused-rate slot after 40 s), never fused.
   EXPECT_GT(r.metrics.airspeed_updates_rejected, 5 * 45);
   bool named = false;
@@ -82,8 +83,9 @@ TEST(AirDataRun, AnIcedPitotIsDetectedAndDoesNotDragTheEstimate) {
     }
   }
   EXPECT_TRUE(named);
-  // The estimate is the one without the pitot after 40 s, within the spread of the seed.
-  EXPECT_LT(r.metrics.e2d_final_m, 1.5 * ref.metrics.e2d_final_m + 1.0);
+  // The estimate is the one without the pitot after 40 s.
+  EXPECT_NEAR(r.metrics.e2d_final_m, ref.metrics.e2d_final_m,
+              1e-6 * (1.0 + ref.metrics.e2d_final_m));
 }
 
 TEST(AirDataRun, AStuckBaroAndAStuckMagnetometerAreRefused) {
