@@ -10,6 +10,7 @@
 
 #include "vigil/core/chi2.h"
 #include "vigil/core/error.h"
+#include "vigil/core/input_error_of.h"
 #include "vigil/core/random.h"
 
 namespace vigil {
@@ -20,16 +21,6 @@ constexpr TimeNs kFixPeriodNs = 200'000'000;  // 5 Hz
 
 bool Contains(const std::string& text, const std::string& part) {
   return text.find(part) != std::string::npos;
-}
-
-template <class F>
-std::string InputErrorOf(F f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
 }
 
 // A synthetic flight at 5 Hz, 25 m/s north: genuine GPS z = p + n_g (σ 1.5 m horizontal, 3 m

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "vigil/core/error.h"
+#include "vigil/core/input_error_of.h"
 #include "vigil/core/units.h"
 #include "vigil/geodesy/geodetic.h"
 #include "vigil/sim/simulator.h"
@@ -33,16 +34,6 @@ std::vector<StreamSample> Drain(SampleStream& stream) {
   StreamSample s;
   while (stream.Next(s)) out.push_back(s);
   return out;
-}
-
-template <class F>
-std::string InputErrorOf(F f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
 }
 
 double Mean(const std::vector<double>& x) {

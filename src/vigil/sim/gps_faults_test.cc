@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "vigil/core/error.h"
+#include "vigil/core/input_error_of.h"
 #include "vigil/core/units.h"
 #include "vigil/sim/simulator.h"
 
@@ -29,16 +30,6 @@ const GpsFix& FixAt(const Dataset& clean, TimeNs t_ns) {
   }
   ADD_FAILURE() << "no genuine fix at " << t_ns;
   return clean.gps.front();
-}
-
-template <class F>
-std::string InputErrorOf(F f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
 }
 
 TEST(HorizontalDirection, AzimuthIsFromNorthTowardsEastInTheHorizontalPlane) {

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "vigil/core/error.h"
+#include "vigil/core/input_error_of.h"
 #include "vigil/core/random.h"
 #include "vigil/core/so3.h"
 #include "vigil/core/units.h"
@@ -37,16 +38,6 @@ bool IsLong(const std::string& name) { return name.find("_long") != std::string:
 int LastStep(double end, double step) { return static_cast<int>(std::floor(end / step + 1e-9)); }
 
 // Message of the InputError thrown by f, or "" when it does not throw.
-template <class F>
-std::string InputErrorOf(F f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
-}
-
 // ---- Trajectory shapes ----------------------------------------------------------------------
 
 TEST(SimTrajectory, StraightLevelFliesNorthAtSpeedAndAltitudeWithLevelFlightImu) {
