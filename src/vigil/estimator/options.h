@@ -57,6 +57,9 @@ struct BaroUpdateOptions {
   /// with 5 Hz updates. 2 m at max_rate_hz: 0.5 m (the simulator's white noise) gated 740 of the
   /// real UMN Thor log's samples and made its GPS outages end diverged (docs/benchmarks.md).
   double sigma_m = 2.0;
+  /// Use the data's own statement of the baro's noise when it has one (the simulator states its
+  /// white noise).
+  bool sigma_from_dataset = true;
   double offset_walk_m_per_sqrt_s = 0.05;  ///< random walk of b_h, m/√s (metres per hour)
   double max_rate_hz = 5.0;                ///< samples are fused at most this often, Hz
   double gate_probability = 0.9999;        ///< χ² gate quantile (dof 1); 1 = no gate
@@ -67,6 +70,8 @@ struct BaroUpdateOptions {
   void Visit(V& v) {
     v("enabled", enabled, "fuse barometric pressure altitude (with an offset state)");
     v("sigma_m", sigma_m, "baro measurement σ, m");
+    v("sigma_from_dataset", sigma_from_dataset,
+      "prefer the data's baro σ when it states one (the simulator does)");
     v("offset_walk_m_per_sqrt_s", offset_walk_m_per_sqrt_s,
       "random walk of the pressure-altitude offset, m/√s");
     v("max_rate_hz", max_rate_hz, "baro samples fused at most this often, Hz");
@@ -118,6 +123,9 @@ struct MagUpdateOptions {
   /// would allow 0.02, which the real UMN Thor log (uncalibrated) refuses: 1900 of 2270 samples
   /// gated and the GPS-aided solution 39 m off the aircraft's own EKF (docs/benchmarks.md).
   double sigma_relative = 0.1;
+  /// Use the data's own statement of the magnetometer's error when it has one (the simulator
+  /// states its noise and soft iron, as imu_noise_from_dataset for the IMU).
+  bool sigma_from_dataset = true;
   double bias_sigma0_relative = 0.3;  ///< prior σ of the hard-iron offset, fraction of |m|
   double bias_walk_relative_per_sqrt_s = 1e-4;   ///< random walk of b_m, fraction of |m| per √s
   double field_walk_relative_per_sqrt_s = 1e-5;  ///< random walk of m_N, fraction of |m| per √s
@@ -133,6 +141,8 @@ struct MagUpdateOptions {
   void Visit(V& v) {
     v("enabled", enabled, "fuse the 3-axis magnetometer (earth-field and hard-iron states)");
     v("sigma_relative", sigma_relative, "measurement σ per axis, fraction of the field's norm");
+    v("sigma_from_dataset", sigma_from_dataset,
+      "prefer the data's magnetometer σ when it states one (the simulator does)");
     v("bias_sigma0_relative", bias_sigma0_relative,
       "prior σ of the hard-iron offset, fraction of the field's norm");
     v("bias_walk_relative_per_sqrt_s", bias_walk_relative_per_sqrt_s,

@@ -204,6 +204,12 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
   if (std::isnan(eo.mag.declination_deg) && info.mag_declination_deg) {
     eo.mag.declination_deg = *info.mag_declination_deg;  // the place's, stated by the data
   }
+  if (eo.mag.sigma_from_dataset && info.mag_sigma_relative && *info.mag_sigma_relative > 0.0) {
+    eo.mag.sigma_relative = *info.mag_sigma_relative;  // as imu_noise_from_dataset
+  }
+  if (eo.baro.sigma_from_dataset && info.baro_sigma_m && *info.baro_sigma_m > 0.0) {
+    eo.baro.sigma_m = *info.baro_sigma_m;
+  }
   const ImuNoise noise =
       (eo.imu_noise_from_dataset && info.imu_noise) ? *info.imu_noise : eo.imu_noise;
   const bool use_camera = eo.visual.mode != VisualMode::kNone && info.has_frames;

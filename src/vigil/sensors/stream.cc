@@ -38,6 +38,8 @@ DatasetStream::DatasetStream(const Dataset& data) : data_(data) {
   info_.has_airspeed = !data.airspeed.empty();
   info_.has_mag = !data.mag.empty();
   info_.mag_declination_deg = data.mag_declination_deg;
+  info_.mag_sigma_relative = data.mag_sigma_relative;
+  info_.baro_sigma_m = data.baro_sigma_m;
   info_.gps_labelled = !data.gps_attacked.empty();
   info_.warnings = data.warnings;
   if (!data.frames.empty()) info_.last_frame_t_ns = data.frames.back().t_ns;
@@ -108,6 +110,8 @@ Dataset HeaderDataset(const StreamInfo& info) {
   if (info.has_frames) d.frames.emplace_back();
   d.warnings = info.warnings;
   d.mag_declination_deg = info.mag_declination_deg;
+  d.mag_sigma_relative = info.mag_sigma_relative;
+  d.baro_sigma_m = info.baro_sigma_m;
   return d;
 }
 

@@ -53,6 +53,12 @@ struct StreamInfo {
   /// field's; a user would look it up in a world magnetic model): the filter's
   /// estimator.mag.declination_deg when that is nan.
   std::optional<double> mag_declination_deg;
+  /// The magnetometer's error per axis, fraction of the field, when the data states it
+  /// (Dataset::mag_sigma_relative): the filter's when estimator.mag.sigma_from_dataset.
+  std::optional<double> mag_sigma_relative;
+  /// The barometer's white noise, m, when the data states it (Dataset::baro_sigma_m): the
+  /// filter's when estimator.baro.sigma_from_dataset.
+  std::optional<double> baro_sigma_m;
   bool gps_labelled = false;  ///< the fixes carry attack labels (simulated data)
   /// Time of the last camera frame when known in advance (run.end_at_last_frame).
   std::optional<TimeNs> last_frame_t_ns;

@@ -136,6 +136,11 @@ struct Dataset {
   std::vector<MagSample> mag;            ///< magnetometer, time-ordered (may be empty)
   /// Magnetic declination at the flight, deg east, when the data states it (StreamInfo).
   std::optional<double> mag_declination_deg;
+  /// The magnetometer's error per axis as a fraction of the field, when the data states it (a
+  /// datasheet's noise and the soft iron left after calibration; the simulator states its own).
+  std::optional<double> mag_sigma_relative;
+  /// The barometer's white noise, m, when the data states it (the simulator does).
+  std::optional<double> baro_sigma_m;
   Eigen::Vector3d g_N = Eigen::Vector3d(0.0, 0.0, 9.81);  ///< gravity in N, m/s²
   std::optional<ImuNoise> imu_noise;    ///< the sensor's noise model, when the data states it
   std::vector<CameraFrame> frames;      ///< camera observations, time-ordered (may be empty)

@@ -289,7 +289,14 @@ SimulationStream::SimulationStream(const SimOptions& options, std::uint64_t seed
   info_.has_baro = options_.baro.enabled;
   info_.has_airspeed = options_.airspeed.enabled;
   info_.has_mag = options_.mag.enabled;
-  if (options_.mag.enabled) info_.mag_declination_deg = options_.mag.declination_deg;
+  if (options_.mag.enabled) {
+    info_.mag_declination_deg = options_.mag.declination_deg;
+    // Its error per axis: the white noise and the soft iron (E m, var σ²|m|² per axis); the hard
+    // iron is a state of the filter.
+    const double noise = options_.mag.noise_sigma_gauss / options_.mag.intensity_gauss;
+    info_.mag_sigma_relative = std::hypot(noise, options_.mag.soft_iron_sigma);
+  }
+  if (options_.baro.enabled) info_.baro_sigma_m = options_.baro.noise_sigma_m;
   info_.gps_latency_s = options_.gps.latency_s;
   info_.gps_labelled = true;
   info_.duration_s = ToSeconds((samples_ - 1) * dt_ns_);
@@ -526,6 +533,8 @@ Dataset Simulate(const SimOptions& options, std::uint64_t seed,
   }
   data.imu_noise = info.imu_noise;
   data.mag_declination_deg = info.mag_declination_deg;
+  data.mag_sigma_relative = info.mag_sigma_relative;
+  data.baro_sigma_m = info.baro_sigma_m;
   data.gps_latency_s = options.gps.latency_s;
   data.camera = info.camera;
   if (info.has_frames) data.pixel_sigma_px = info.pixel_sigma_px;
