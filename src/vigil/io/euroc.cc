@@ -496,6 +496,18 @@ Dataset ReadAslDataset(const std::string& dir, const DatasetOptions& options) {
       dataset.mag_declination_deg =
           YamlNumber(root["declination_deg"], mag_yaml.string(), "declination_deg");
     }
+    if (root["sigma_relative"]) {
+      dataset.mag_sigma_relative =
+          YamlNumber(root["sigma_relative"], mag_yaml.string(), "sigma_relative");
+    }
+  }
+  const fs::path baro_yaml = mav0 / "baro0" / "sensor.yaml";
+  if (fs::is_regular_file(baro_yaml, ec)) {
+    const YAML::Node root = LoadYaml(baro_yaml.string());
+    if (!root.IsMap()) throw InputError(baro_yaml.string() + ": expected a YAML mapping");
+    if (root["sigma_m"]) {
+      dataset.baro_sigma_m = YamlNumber(root["sigma_m"], baro_yaml.string(), "sigma_m");
+    }
   }
   // Sensor folders this reader does not use (yet): say so instead of ignoring them silently.
   static const std::set<std::string> kUsed = {
@@ -638,14 +650,29 @@ void WriteAslDataset(const Dataset& dataset, const std::string& dir) {
     return fmt::format("{},{},{},{}", m.t_ns, Num(m.m_B.x()), Num(m.m_B.y()), Num(m.m_B.z()));
   });
   const fs::path mag_yaml = mav0 / "mag0" / "sensor.yaml";
-  if (!dataset.mag.empty() && dataset.mag_declination_deg) {
+  if (!dataset.mag.empty() && (dataset.mag_declination_deg || dataset.mag_sigma_relative)) {
     io_detail::OutputFile file(mag_yaml.string());
-    file.stream() << "sensor_type: magnetometer\n"
-                  << "declination_deg: " << Num(*dataset.mag_declination_deg)
-                  << "  # east of north, at the flight\n";
+    file.stream() << "sensor_type: magnetometer\n";
+    if (dataset.mag_declination_deg) {
+      file.stream() << "declination_deg: " << Num(*dataset.mag_declination_deg)
+                    << "  # east of north, at the flight\n";
+    }
+    if (dataset.mag_sigma_relative) {
+      file.stream() << "sigma_relative: " << Num(*dataset.mag_sigma_relative)
+                    << "  # error per axis, fraction of the field\n";
+    }
     file.Close();
   } else {
     RemoveIfPresent(mag_yaml);
+  }
+  const fs::path baro_yaml = mav0 / "baro0" / "sensor.yaml";
+  if (!dataset.baro.empty() && dataset.baro_sigma_m) {
+    io_detail::OutputFile file(baro_yaml.string());
+    file.stream() << "sensor_type: barometer\n"
+                  << "sigma_m: " << Num(*dataset.baro_sigma_m) << "  # white noise, m\n";
+    file.Close();
+  } else {
+    RemoveIfPresent(baro_yaml);
   }
 
   const fs::path truth_csv = mav0 / "state_groundtruth_estimate0" / "data.csv";

@@ -36,8 +36,10 @@
 // fuse); the dynamic pressure is checked but not kept. Dataset.mag: body-frame (x forward, y
 // right, z down, as the IMU) field in the file's units, uncalibrated. The writer writes these
 // three in the same columns (the baro's static pressure from its pressure altitude, the dynamic
-// pressure from the indicated airspeed), and mag0/sensor.yaml with `declination_deg` when the
-// Dataset states one (vigil-specific; read back into Dataset.mag_declination_deg). Other sensor
+// pressure from the indicated airspeed), mag0/sensor.yaml with `declination_deg` and
+// `sigma_relative` and baro0/sensor.yaml with `sigma_m` when the Dataset states them
+// (vigil-specific; read back into Dataset.mag_declination_deg, mag_sigma_relative,
+// baro_sigma_m). Other sensor
 // folders are listed in Dataset.notes as unused.
 //
 // Camera: cam0/sensor.yaml (Kalibr calibration, io/camera_yaml.h) sets Dataset.camera. Tracked
