@@ -22,9 +22,13 @@ McCaseResult GpsWholeFlight(const std::string& scenario) {
   mc.config.sim.gps.available_until_s = -1.0;  // GPS for the whole flight
   mc.config.run.init_source = RunInitSource::kTruth;
   mc.config.run.perturb_initial_state = true;  // initial errors drawn from P0 around the truth
-  // The GPS-aided ESKF alone: no camera (the visual mode has its own test).
+  // The GPS-aided ESKF alone: no camera (the visual mode has its own test), no air data and no
+  // magnetometer (pipeline/air_data_run_test.cc has theirs).
   mc.config.sim.camera_sim.enabled = false;
   mc.config.estimator.visual.mode = VisualMode::kNone;
+  mc.config.estimator.baro.enabled = false;
+  mc.config.estimator.airspeed.enabled = false;
+  mc.config.estimator.mag.enabled = false;
   return RunMonteCarloCase(mc, test::Seeds(101, kSeeds), ParallelForEach(2));
 }
 

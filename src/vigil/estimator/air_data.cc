@@ -29,8 +29,10 @@ double AirDensityRatio(double pressure_altitude_m) {
   return std::pow(t, kExponent);
 }
 
-double PredictBaro(const Vector3d& up, const Vector3d& p_NB, double offset_m) {
-  return up.dot(p_NB) + offset_m;
+double PredictBaro(const Vector3d& up, const Vector3d& p_NB, double offset_m, double scale,
+                   double ref_height_m) {
+  const double h = up.dot(p_NB);
+  return h + scale * (h - ref_height_m) + offset_m;
 }
 
 AirspeedPrediction PredictAirspeed(const NominalState& x, const Vector2d& wind_xy,
@@ -149,14 +151,29 @@ UpdateReport Estimator::UpdateBaro(const BaroSample& baro) {
     const MatrixXd P_bb = HP * H_x.transpose() + R;
     AddAux(AuxKind::kBaroOffset, VectorXd::Constant(1, baro.pressure_altitude_m - up.dot(x_.p_NB)),
            -HP, P_bb, o.offset_walk_m_per_sqrt_s);
+    // The scale error of height changes is measured from here: at h_ref it contributes nothing.
+    baro_ref_height_m_ = up.dot(x_.p_NB);
+    if (o.scale_sigma0 > 0.0) {
+      AddIndependentAux(AuxKind::kBaroScale, VectorXd::Zero(1),
+                        MatrixXd::Constant(1, 1, o.scale_sigma0 * o.scale_sigma0),
+                        o.scale_walk_per_sqrt_s);
+    }
     return Initialised(baro.t_ns, kKind);
   }
   const double offset = (*Aux(AuxKind::kBaroOffset))(0);
+  const int is = AuxIndex(AuxKind::kBaroScale);
+  const double scale = is >= 0 ? (*Aux(AuxKind::kBaroScale))(0) : 0.0;
   VectorXd r(1);
-  r(0) = baro.pressure_altitude_m - PredictBaro(up, x_.p_NB, offset);
-  MatrixXd H_c(1, 4);
-  H_c << up.transpose(), 1.0;
-  const std::vector<int> cols = {I::kP, I::kP + 1, I::kP + 2, ib};
+  r(0) = baro.pressure_altitude_m - PredictBaro(up, x_.p_NB, offset, scale, baro_ref_height_m_);
+  std::vector<int> cols = {I::kP, I::kP + 1, I::kP + 2, ib};
+  MatrixXd H_c(1, is >= 0 ? 5 : 4);
+  H_c.leftCols<4>() << (1.0 + scale) * up.transpose(), 1.0;
+  if (is >= 0) {
+    // The scale entered after the offset (above): the columns increase.
+    VIGIL_CHECK(ib < is, "UpdateBaro: state order");
+    H_c(0, 4) = up.dot(x_.p_NB) - baro_ref_height_m_;
+    cols.push_back(is);
+  }
   UpdateReport rep = Update(H_c, cols, r, R, Gate(o.gate_probability, 1), kKind);
   rep.t_ns = baro.t_ns;
   return rep;
@@ -188,18 +205,32 @@ UpdateReport Estimator::UpdateAirspeed(const AirspeedSample& airspeed, double pr
     AddAux(AuxKind::kWind, VectorXd::Zero(2), MatrixXd::Zero(2, ErrorSize()),
            Eigen::Matrix2d::Identity() * s0 * s0, o.wind_walk_mps_per_sqrt_s);
   }
-  const int iw = AuxIndex(AuxKind::kWind);
-  const AirspeedPrediction pred =
-      PredictAirspeed(x_, *Aux(AuxKind::kWind), options_.velocity_error_frame());
+  if (o.gust_sigma_mps > 0.0 && AuxIndex(AuxKind::kGust) < 0) {
+    // Stationary start: g ~ N(0, σ_g²), driving density σ_g·√(2/τ).
+    const double sg = o.gust_sigma_mps;
+    AddIndependentAux(AuxKind::kGust, VectorXd::Zero(2), Eigen::Matrix2d::Identity() * sg * sg,
+                      sg * std::sqrt(2.0 / o.gust_tau_s), o.gust_tau_s);
+  }
+  const int iw = AuxIndex(AuxKind::kWind), ig = AuxIndex(AuxKind::kGust);
+  // The air moves at w + g; both enter the prediction alike (H_g = H_w).
+  Vector2d air = *Aux(AuxKind::kWind);
+  if (ig >= 0) air += *Aux(AuxKind::kGust);
+  const AirspeedPrediction pred = PredictAirspeed(x_, air, options_.velocity_error_frame());
   if (pred.tas_mps < 1.0) {
     return Rejected(t, kKind, 1, "the estimated air-relative speed is near zero");
   }
   VectorXd r(1);
   r(0) = tas - pred.tas_mps;
-  MatrixXd H_c(1, 8);
-  H_c << pred.H_theta, pred.H_v, pred.H_w;
-  const std::vector<int> cols = {
-      I::kTheta, I::kTheta + 1, I::kTheta + 2, I::kV, I::kV + 1, I::kV + 2, iw, iw + 1};
+  std::vector<int> cols = {I::kTheta, I::kTheta + 1, I::kTheta + 2, I::kV, I::kV + 1, I::kV + 2,
+                           iw,        iw + 1};
+  MatrixXd H_c(1, ig >= 0 ? 10 : 8);
+  H_c.leftCols<8>() << pred.H_theta, pred.H_v, pred.H_w;
+  if (ig >= 0) {
+    VIGIL_CHECK(iw < ig, "UpdateAirspeed: state order");  // the gust entered after the wind
+    H_c.rightCols<2>() = pred.H_w;
+    cols.push_back(ig);
+    cols.push_back(ig + 1);
+  }
   const MatrixXd R = MatrixXd::Constant(1, 1, o.sigma_mps * o.sigma_mps);
   UpdateReport rep = Update(H_c, cols, r, R, Gate(o.gate_probability, 1), kKind);
   rep.t_ns = t;

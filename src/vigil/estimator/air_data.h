@@ -16,8 +16,10 @@ Eigen::Vector3d UpDirection(const Eigen::Vector3d& g_N);
 /// ρ/ρ₀ of the standard atmosphere (troposphere) at a pressure altitude, m.
 double AirDensityRatio(double pressure_altitude_m);
 
-/// Pressure altitude h = u·p + b_h; H_p = uᵀ, H_b = 1.
-double PredictBaro(const Eigen::Vector3d& up, const Eigen::Vector3d& p_NB, double offset_m);
+/// Pressure altitude z = u·p + s·(u·p − h_ref) + b_h, s the scale error of height changes and
+/// h_ref the height where b_h entered; H_p = (1 + s)·uᵀ, H_b = 1, H_s = u·p − h_ref.
+double PredictBaro(const Eigen::Vector3d& up, const Eigen::Vector3d& p_NB, double offset_m,
+                   double scale, double ref_height_m);
 
 /// True airspeed |v_N − w| with the wind w = (w_x, w_y, 0) in N (gravity along z_N).
 struct AirspeedPrediction {

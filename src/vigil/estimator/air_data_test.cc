@@ -97,13 +97,16 @@ TEST(AirData, BaroAndDeclinationJacobiansMatchNumeric) {
     const MatrixXd H_num = NumericalJacobian(d, VectorXd(m));
     EXPECT_LT((PredictDeclination(m, g).H_field - H_num).norm(), 1e-8);
     const Vector3d up = UpDirection(g);
+    // Over (p, b_h, s), with h_ref = 40 m.
+    const double h_ref = 40.0;
     auto b = [&](const VectorXd& v) {
-      return VectorXd::Constant(1, PredictBaro(up, v.head<3>(), v(3)));
+      return VectorXd::Constant(1, PredictBaro(up, v.head<3>(), v(3), v(4), h_ref));
     };
-    const VectorXd pb = (VectorXd(4) << 10.0, -5.0, -150.0, 488.0).finished();
-    MatrixXd H(1, 4);
-    H << up.transpose(), 1.0;
-    EXPECT_LT((H - NumericalJacobian(b, pb)).norm(), 1e-8);
+    const VectorXd pb = (VectorXd(5) << 10.0, -5.0, -150.0, 488.0, 0.02).finished();
+    const double s = pb(4);
+    MatrixXd H(1, 5);
+    H << (1.0 + s) * up.transpose(), 1.0, up.dot(pb.head<3>()) - h_ref;
+    EXPECT_LT((H - NumericalJacobian(b, pb)).norm(), 1e-7);
   }
   // North is x and east y in NED; in ENU north is y and east x.
   EXPECT_NEAR(PredictDeclination(Vector3d(1, 1, 1), Vector3d(0, 0, 9.81)).rad, kPi / 4, 1e-12);
@@ -172,7 +175,7 @@ TEST(AirData, AuxiliaryStatesStayBehindClonesAndLandmarks) {
   est.UpdateAirspeed(AirspeedSample{0, 25.0}, 0.0);
   const MatrixXd A_before = est.AuxCovariance(AuxKind::kWind);
   const int n_aux = est.aux_size();
-  EXPECT_EQ(n_aux, 3);
+  EXPECT_EQ(n_aux, 6);  // b_h, s, wind, gust
   est.AugmentClone();
   est.AugmentClone();
   EXPECT_EQ(est.AuxIndex(AuxKind::kBaroOffset), I::Size(2));
@@ -181,7 +184,8 @@ TEST(AirData, AuxiliaryStatesStayBehindClonesAndLandmarks) {
                       Matrix3d::Identity());
   EXPECT_EQ(est.LandmarkIndex(0), I::Size(2));
   EXPECT_EQ(est.AuxIndex(AuxKind::kBaroOffset), I::Size(2, 1));
-  EXPECT_EQ(est.AuxIndex(AuxKind::kWind), I::Size(2, 1) + 1);
+  EXPECT_EQ(est.AuxIndex(AuxKind::kWind), I::Size(2, 1) + 2);
+  EXPECT_EQ(est.AuxIndex(AuxKind::kGust), I::Size(2, 1) + 4);
   EXPECT_EQ(est.ErrorSize(), I::Size(2, 1) + n_aux);
   EXPECT_TRUE(est.AuxCovariance(AuxKind::kWind).isApprox(A_before, 1e-12));
   // The baro offset keeps its correlation with the height through the clone and landmark moves.
@@ -209,6 +213,61 @@ TEST(AirData, RandomWalkGrowsTheAuxiliaryVariance) {
     est.Propagate(imu);
   }
   EXPECT_NEAR(est.AuxCovariance(AuxKind::kBaroOffset)(0, 0) - v0, 0.01 * 1.0, 1e-9);
+}
+
+// A Gauss–Markov state decays towards zero with its correlation time and its variance towards
+// the stationary σ², exactly (the discrete transition of the continuous process), and its
+// correlation with the core decays with it.
+TEST(AirData, GaussMarkovStateDecaysToItsStationaryVariance) {
+  ImuSample imu;
+  imu.t_ns = 0;
+  imu.a_B = TurningState().R_BN() * Vector3d(0, 0, -9.81);
+  auto start = [&]() {
+    Estimator e = MakeEstimator();
+    e.Propagate(imu);
+    e.UpdateBaro(BaroSample{0, 650.0, {}});  // an offset correlated with the height
+    return e;
+  };
+  Estimator est = start(), without = start();
+  const double sigma = 1.5, tau = 4.0;
+  est.AddIndependentAux(AuxKind::kGust, Eigen::Vector2d(2.0, -1.0),
+                        Eigen::Matrix2d::Identity() * 9.0 * sigma * sigma,
+                        sigma * std::sqrt(2.0 / tau), tau);
+  const int ig = est.AuxIndex(AuxKind::kGust);
+  for (int k = 1; k <= 200; ++k) {
+    imu.t_ns = FromSeconds(0.01 * k);
+    est.Propagate(imu);
+    without.Propagate(imu);
+  }
+  const double f = std::exp(-2.0 / tau);
+  EXPECT_NEAR((*est.Aux(AuxKind::kGust))(0), 2.0 * f, 1e-9);
+  EXPECT_NEAR((*est.Aux(AuxKind::kGust))(1), -1.0 * f, 1e-9);
+  const MatrixXd P = est.Covariance();
+  const double expected = f * f * 9.0 * sigma * sigma + sigma * sigma * (1.0 - f * f);
+  EXPECT_NEAR(P(ig, ig), expected, 1e-9);
+  EXPECT_NEAR(P(ig + 1, ig + 1), expected, 1e-9);
+  EXPECT_NEAR(P(ig, ig + 1), 0.0, 1e-12);
+  // The rest of the state is untouched by its decay.
+  const int n = without.ErrorSize();
+  EXPECT_TRUE(P.topLeftCorner(n, n).isApprox(without.Covariance(), 1e-12));
+}
+
+// The gust enters the airspeed as the wind does: after one sample both take part of the
+// innovation, in proportion to their variances.
+TEST(AirData, AirspeedSharesItsInnovationBetweenWindAndGust) {
+  EstimatorOptions o;
+  o.airspeed.wind_sigma0_mps = 2.0;
+  o.airspeed.gust_sigma_mps = 1.0;
+  Estimator est = MakeEstimator(o);
+  const double tas = TurningState().v_B.norm();
+  ASSERT_TRUE(est.UpdateAirspeed(AirspeedSample{0, tas + 1.0}, 0.0).accepted);
+  const Eigen::Vector2d w = *est.Aux(AuxKind::kWind), g = *est.Aux(AuxKind::kGust);
+  EXPECT_GT(w.norm(), 0.0);
+  EXPECT_NEAR(g.norm() / w.norm(), 0.25, 1e-6);  // σ_g² / σ_w²
+  o.airspeed.gust_sigma_mps = 0.0;
+  Estimator no_gust = MakeEstimator(o);
+  no_gust.UpdateAirspeed(AirspeedSample{0, tas}, 0.0);
+  EXPECT_LT(no_gust.AuxIndex(AuxKind::kGust), 0);
 }
 
 TEST(AirData, AKnownDeclinationGivesTheHeading) {

@@ -72,11 +72,25 @@ void Estimator::Step(const ImuStepInput& u) {
   const Matrix15d Q_d = DiscreteProcessNoise(x_, imu_noise_, u.dt_s, frame);
   x_ = x_next;
   PropagateCoreCovariance(phi, Q_d, P_II_);
-  // Auxiliary states: Φ = I, random walks (state.h AuxKind).
+  // Auxiliary states (state.h AuxBlock): random walks, Φ = 1, Q = walk²·Δt; Gauss–Markov
+  // processes, Φ = e^{−Δt/τ} on the estimate, its rows and columns, Q = walk²·τ/2·(1 − Φ²).
+  // Scaling P_IC's columns commutes with the pending core transition applied from the left.
   int a = ErrorIndex::Size(num_clones(), num_landmarks()) - I::kCoreSize;
-  for (const AuxBlock& b : aux_) {
-    const double q = b.walk * b.walk * u.dt_s;
-    for (int i = 0; i < b.value.size(); ++i, ++a) P_CC_(a, a) += q;
+  for (AuxBlock& b : aux_) {
+    const int k = static_cast<int>(b.value.size());
+    if (b.tau_s > 0.0) {
+      const double f = std::exp(-u.dt_s / b.tau_s);
+      b.value *= f;
+      P_CC_.middleRows(a, k) *= f;
+      P_CC_.middleCols(a, k) *= f;
+      P_IC_.middleCols(a, k) *= f;
+      const double q = b.walk * b.walk * 0.5 * b.tau_s * (1.0 - f * f);
+      for (int i = 0; i < k; ++i) P_CC_(a + i, a + i) += q;
+    } else {
+      const double q = b.walk * b.walk * u.dt_s;
+      for (int i = 0; i < k; ++i) P_CC_(a + i, a + i) += q;
+    }
+    a += k;
   }
   if (P_IC_.cols() > 0) {
     phi_acc_ = Compose(phi, phi_acc_);
@@ -246,8 +260,9 @@ void Estimator::MoveBackBlock(int k, int to) {
 }
 
 void Estimator::AddAux(AuxKind kind, const VectorXd& value, const MatrixXd& P_ax,
-                       const MatrixXd& P_aa, double walk) {
+                       const MatrixXd& P_aa, double walk, double tau_s) {
   VIGIL_CHECK(AuxIndex(kind) < 0, "AddAux: auxiliary state already present");
+  VIGIL_CHECK(tau_s >= 0.0 && walk >= 0.0, "AddAux: negative walk or correlation time");
   const int n = ErrorSize();
   const int k = AuxSize(kind);
   VIGIL_CHECK(value.size() == k && P_ax.rows() == k && P_ax.cols() == n && P_aa.rows() == k &&
@@ -260,17 +275,17 @@ void Estimator::AddAux(AuxKind kind, const VectorXd& value, const MatrixXd& P_ax
   P_new.bottomLeftCorner(k, n) = P_ax;
   P_new.bottomRightCorner(k, k) = 0.5 * (P_aa + P_aa.transpose());
   SetCovariance(P_new);
-  aux_.push_back(AuxBlock{kind, value, walk});
+  aux_.push_back(AuxBlock{kind, value, walk, tau_s});
   aux_size_ += k;
 }
 
 void Estimator::AddIndependentAux(AuxKind kind, const VectorXd& value, const MatrixXd& P_aa,
-                                  double walk) {
+                                  double walk, double tau_s) {
   if (AuxIndex(kind) >= 0 || value.size() != AuxSize(kind) || !value.allFinite() ||
       !P_aa.allFinite()) {
     throw InputError("AddIndependentAux: state present, wrong size or non-finite");
   }
-  AddAux(kind, value, MatrixXd::Zero(AuxSize(kind), ErrorSize()), P_aa, walk);
+  AddAux(kind, value, MatrixXd::Zero(AuxSize(kind), ErrorSize()), P_aa, walk, tau_s);
 }
 
 int Estimator::AuxIndex(AuxKind kind) const {

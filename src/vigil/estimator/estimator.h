@@ -83,9 +83,10 @@ class Estimator {
   Eigen::MatrixXd AuxCovariance(AuxKind kind);
   const std::vector<AuxBlock>& aux() const { return aux_; }
   /// Adds auxiliary state `kind` (absent) with estimate `value`, covariance P_aa, uncorrelated
-  /// with the rest, and random-walk density `walk`.
+  /// with the rest, and random-walk density `walk` (a Gauss–Markov process when tau_s > 0,
+  /// AuxBlock).
   void AddIndependentAux(AuxKind kind, const Eigen::VectorXd& value, const Eigen::MatrixXd& P_aa,
-                         double walk);
+                         double walk, double tau_s = 0.0);
   int aux_size() const { return aux_size_; }
 
   /// Appends a clone of the current pose (math.md §6.4 augmentation), after the other clones
@@ -161,7 +162,7 @@ class Estimator {
   /// Appends auxiliary state `kind` with estimate `value`, cross covariance P_ax (k × n, over the
   /// current error state) and covariance P_aa.
   void AddAux(AuxKind kind, const Eigen::VectorXd& value, const Eigen::MatrixXd& P_ax,
-              const Eigen::MatrixXd& P_aa, double walk);
+              const Eigen::MatrixXd& P_aa, double walk, double tau_s = 0.0);
   /// Moves the C-part block [from, from + k) (the last k columns) to C-part offset `to`, keeping
   /// the order of the rest: a new clone or landmark goes in front of the auxiliary states.
   void MoveBackBlock(int k, int to);
@@ -173,6 +174,7 @@ class Estimator {
   std::vector<StateLandmark> landmarks_;
   std::vector<AuxBlock> aux_;  ///< after the landmarks, in the order they entered
   int aux_size_ = 0;
+  double baro_ref_height_m_ = 0.0;  ///< h_ref of the baro scale error: u·p at its first sample
   double mag_norm_ = 1.0;  ///< |m| of the first magnetometer sample: the scale of its units
   Matrix15d P_II_;
   Eigen::MatrixXd P_IC_;  ///< 15 × (6N + 3L + A) cross terms, stale by phi_acc_ until flushed

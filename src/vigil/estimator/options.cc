@@ -23,6 +23,8 @@ void GpsUpdateOptions::Validate(const std::string& where) const {
 void BaroUpdateOptions::Validate(const std::string& where) const {
   RequirePositive(sigma_m, where, "sigma_m");
   RequireNonNegative(offset_walk_m_per_sqrt_s, where, "offset_walk_m_per_sqrt_s");
+  RequireInRange(scale_sigma0, 0.0, 0.5, where, "scale_sigma0");
+  RequireNonNegative(scale_walk_per_sqrt_s, where, "scale_walk_per_sqrt_s");
   RequirePositive(max_rate_hz, where, "max_rate_hz");
   RequireInRange(gate_probability, 0.5, 1.0, where, "gate_probability");
   RequireFinite(min_altitude_m, where, "min_altitude_m");
@@ -36,6 +38,8 @@ void AirspeedUpdateOptions::Validate(const std::string& where) const {
   RequirePositive(sigma_mps, where, "sigma_mps");
   RequirePositive(wind_sigma0_mps, where, "wind_sigma0_mps");
   RequireNonNegative(wind_walk_mps_per_sqrt_s, where, "wind_walk_mps_per_sqrt_s");
+  RequireNonNegative(gust_sigma_mps, where, "gust_sigma_mps");
+  RequireInRange(gust_tau_s, 0.01, 3600.0, where, "gust_tau_s");
   RequireNonNegative(min_mps, where, "min_mps");
   RequirePositive(max_mps, where, "max_mps");
   if (min_mps >= max_mps) throw InputError(where + ".min_mps: must be below max_mps");

@@ -61,9 +61,16 @@ struct BaroUpdateOptions {
   /// white noise).
   bool sigma_from_dataset = true;
   double offset_walk_m_per_sqrt_s = 0.05;  ///< random walk of b_h, m/√s (metres per hour)
-  double max_rate_hz = 5.0;                ///< samples are fused at most this often, Hz
-  double gate_probability = 0.9999;        ///< χ² gate quantile (dof 1); 1 = no gate
-  double min_altitude_m = -1000.0;         ///< pressure altitudes outside are refused as absurd
+  /// Prior σ of s, the fractional scale error of pressure-altitude changes against height
+  /// changes: z = u·p + s·(u·p − h_ref) + b_h, h_ref the height of the first sample. Pressure
+  /// altitude assumes the standard temperature; the real air is warmer or colder, and the
+  /// height difference between two pressure levels scales with T/T_ISA (≈ 3.5 % per 10 K).
+  /// 0.03: ±10 K off standard at 1σ, not fitted. 0 = no scale state.
+  double scale_sigma0 = 0.03;
+  double scale_walk_per_sqrt_s = 1e-4;  ///< random walk of s, 1/√s (the air mass changes)
+  double max_rate_hz = 5.0;             ///< samples are fused at most this often, Hz
+  double gate_probability = 0.9999;     ///< χ² gate quantile (dof 1); 1 = no gate
+  double min_altitude_m = -1000.0;      ///< pressure altitudes outside are refused as absurd
   double max_altitude_m = 20000.0;
 
   template <class V>
@@ -74,6 +81,10 @@ struct BaroUpdateOptions {
       "prefer the data's baro σ when it states one (the simulator does)");
     v("offset_walk_m_per_sqrt_s", offset_walk_m_per_sqrt_s,
       "random walk of the pressure-altitude offset, m/√s");
+    v("scale_sigma0", scale_sigma0,
+      "prior σ of the fractional scale error of pressure-altitude changes (non-standard "
+      "temperature: ≈ 0.035 per 10 K); 0 = not estimated");
+    v("scale_walk_per_sqrt_s", scale_walk_per_sqrt_s, "random walk of that scale error, 1/√s");
     v("max_rate_hz", max_rate_hz, "baro samples fused at most this often, Hz");
     v("gate_probability", gate_probability, "χ² gate quantile (dof 1); 1 = no gate");
     v("min_altitude_m", min_altitude_m, "pressure altitude below this is refused, m");
@@ -82,14 +93,26 @@ struct BaroUpdateOptions {
   void Validate(const std::string& where) const;
 };
 
-/// Pitot airspeed update (issue 12): z = IAS·√(ρ₀/ρ) = |v_N − w| + n, the true airspeed, with w
-/// the horizontal wind (two random-walk states entering at the first sample with wind_sigma0) and
-/// ρ from the standard atmosphere at the baro's pressure altitude (sea level without a baro).
+/// Pitot airspeed update (issue 12): z = IAS·√(ρ₀/ρ) = |v_N − w − g| + n, the true airspeed, with
+/// w the horizontal wind (two random-walk states entering at the first sample with wind_sigma0),
+/// g the gust (two Gauss–Markov states: turbulence is correlated over seconds, and fused as white
+/// noise it would hold a velocity error for as long) and ρ from the standard atmosphere at the
+/// baro's pressure altitude (sea level without a baro).
 struct AirspeedUpdateOptions {
   bool enabled = true;
-  double sigma_mps = 1.0;        ///< measurement σ, m/s (autopilots: 1.4 m/s; gusts, scale error)
-  double wind_sigma0_mps = 8.0;  ///< prior σ of each wind component, m/s
+  /// Measurement σ, m/s: the white part (the gust is a state). The autopilots use 1.4 m/s,
+  /// gusts and scale error included; 1 m/s for data that state nothing.
+  double sigma_mps = 1.0;
+  /// Use the data's own statement of the pitot's white noise when it has one (the simulator
+  /// states it, as for the IMU, the baro and the magnetometer).
+  bool sigma_from_dataset = true;
+  double wind_sigma0_mps = 8.0;            ///< prior σ of each wind component, m/s
   double wind_walk_mps_per_sqrt_s = 0.05;  ///< random walk of the wind, m/s/√s
+  /// Gust: stationary σ per horizontal axis and correlation time. 1 m/s and 5 s are light
+  /// turbulence at low altitude (Dryden: σ ≈ 1 m/s, length scale ≈ 150–200 m at 30–40 m/s), a
+  /// physical prior, not fitted. gust_sigma_mps = 0: no gust states.
+  double gust_sigma_mps = 1.0;
+  double gust_tau_s = 5.0;
   double min_mps = 8.0;    ///< the pitot is blind below this (indicated), m/s: not fused
   double max_mps = 150.0;  ///< indicated airspeed above this is refused as absurd, m/s
   double max_rate_hz = 5.0;
@@ -98,9 +121,14 @@ struct AirspeedUpdateOptions {
   template <class V>
   void Visit(V& v) {
     v("enabled", enabled, "fuse pitot airspeed (with two horizontal wind states)");
-    v("sigma_mps", sigma_mps, "true-airspeed measurement σ, m/s");
+    v("sigma_mps", sigma_mps, "true-airspeed measurement σ (white part), m/s");
+    v("sigma_from_dataset", sigma_from_dataset,
+      "prefer the data's pitot σ when it states one (the simulator does)");
     v("wind_sigma0_mps", wind_sigma0_mps, "prior σ of each horizontal wind component, m/s");
     v("wind_walk_mps_per_sqrt_s", wind_walk_mps_per_sqrt_s, "random walk of the wind, m/s/√s");
+    v("gust_sigma_mps", gust_sigma_mps,
+      "stationary σ of the Gauss–Markov gust per horizontal axis, m/s; 0 = no gust states");
+    v("gust_tau_s", gust_tau_s, "correlation time of the gust, s");
     v("min_mps", min_mps, "indicated airspeed below this is not fused (pitot blind), m/s");
     v("max_mps", max_mps, "indicated airspeed above this is refused as absurd, m/s");
     v("max_rate_hz", max_rate_hz, "airspeed samples fused at most this often, Hz");

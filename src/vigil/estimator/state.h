@@ -70,32 +70,42 @@ struct NominalState {
 
 /// Auxiliary states (issue 12): sensor calibration and the environment, kept after the
 /// landmarks, each entering the state at its sensor's first sample. The IMU transition leaves
-/// them constant; each is a random walk. Additive: δa = a_t − â.
+/// them constant; each is a random walk, or a Gauss–Markov process (AuxBlock::tau_s). Additive:
+/// δa = a_t − â.
 enum class AuxKind {
   kBaroOffset,    ///< b_h, pressure altitude minus height along the up direction, m (1)
   kWind,          ///< horizontal wind in N, m/s: the two components orthogonal to gravity (2)
   kMagField,      ///< earth magnetic field in N, sensor units (3)
   kMagBias,       ///< magnetometer hard-iron offset in B, sensor units (3)
   kGroundHeight,  ///< height along up of the ground under the camera, m (1)
+  kBaroScale,     ///< s, fractional scale error of pressure-altitude changes (1)
+  kGust,          ///< horizontal gust in N, m/s: a first-order Gauss–Markov process (2)
 };
-constexpr std::array<EnumName<AuxKind>, 5> EnumNames(AuxKind) {
+constexpr std::array<EnumName<AuxKind>, 7> EnumNames(AuxKind) {
   return {{{AuxKind::kBaroOffset, "baro_offset"},
            {AuxKind::kWind, "wind"},
            {AuxKind::kMagField, "mag_field"},
            {AuxKind::kMagBias, "mag_bias"},
-           {AuxKind::kGroundHeight, "ground_height"}}};
+           {AuxKind::kGroundHeight, "ground_height"},
+           {AuxKind::kBaroScale, "baro_scale"},
+           {AuxKind::kGust, "gust"}}};
 }
 /// Dimension of an auxiliary state.
 constexpr int AuxSize(AuxKind kind) {
-  return kind == AuxKind::kBaroOffset || kind == AuxKind::kGroundHeight ? 1
-         : kind == AuxKind::kWind                                       ? 2
-                                                                        : 3;
+  return kind == AuxKind::kBaroOffset || kind == AuxKind::kGroundHeight ||
+                 kind == AuxKind::kBaroScale
+             ? 1
+         : kind == AuxKind::kWind || kind == AuxKind::kGust ? 2
+                                                            : 3;
 }
 
 struct AuxBlock {
   AuxKind kind = AuxKind::kBaroOffset;
   Eigen::VectorXd value;
   double walk = 0.0;  ///< random-walk density of each component, units/√s
+  /// 0: a random walk. > 0: a first-order Gauss–Markov process of correlation time tau_s,
+  /// ȧ = −a/τ + w with w of density `walk` (stationary σ = walk·√(τ/2)).
+  double tau_s = 0.0;
 };
 
 /// A stochastic clone of the body pose at a keyframe (math.md §6.4).

@@ -509,6 +509,15 @@ Dataset ReadAslDataset(const std::string& dir, const DatasetOptions& options) {
       dataset.baro_sigma_m = YamlNumber(root["sigma_m"], baro_yaml.string(), "sigma_m");
     }
   }
+  const fs::path airspeed_yaml = mav0 / "airspeed0" / "sensor.yaml";
+  if (fs::is_regular_file(airspeed_yaml, ec)) {
+    const YAML::Node root = LoadYaml(airspeed_yaml.string());
+    if (!root.IsMap()) throw InputError(airspeed_yaml.string() + ": expected a YAML mapping");
+    if (root["sigma_mps"]) {
+      dataset.airspeed_sigma_mps =
+          YamlNumber(root["sigma_mps"], airspeed_yaml.string(), "sigma_mps");
+    }
+  }
   // Sensor folders this reader does not use (yet): say so instead of ignoring them silently.
   static const std::set<std::string> kUsed = {
       "imu0",  "gps0",      "cam0", "onboard_ekf0",
@@ -673,6 +682,16 @@ void WriteAslDataset(const Dataset& dataset, const std::string& dir) {
     file.Close();
   } else {
     RemoveIfPresent(baro_yaml);
+  }
+  const fs::path airspeed_yaml = mav0 / "airspeed0" / "sensor.yaml";
+  if (!dataset.airspeed.empty() && dataset.airspeed_sigma_mps) {
+    io_detail::OutputFile file(airspeed_yaml.string());
+    file.stream() << "sensor_type: airspeed\n"
+                  << "sigma_mps: " << Num(*dataset.airspeed_sigma_mps)
+                  << "  # white noise of the indicated airspeed, m/s\n";
+    file.Close();
+  } else {
+    RemoveIfPresent(airspeed_yaml);
   }
 
   const fs::path truth_csv = mav0 / "state_groundtruth_estimate0" / "data.csv";

@@ -273,6 +273,10 @@ TEST(IntegrityGate, GenuineGpsAfterA60sOutageIsReadmittedWithoutAJump) {
   Config c = FlightConfig(120.0, IntegrityMode::kMonitor);
   c.sim.gps.outage.start_s = 30.0;
   c.sim.gps.outage.end_s = 90.0;
+  // The re-admission of a drifted estimate: navigation on camera and IMU alone, whose 60 s drift
+  // (metres) is larger than the GPS noise. With the air data it drifts 0.24 m on this seed, and
+  // there is no jump to look for.
+  c.estimator.baro.enabled = c.estimator.airspeed.enabled = c.estimator.mag.enabled = false;
   const RunRecord r = RunScenario(c, 6);
   const Reacquisition q = ReacquisitionAfter(r, 90.0);
   ASSERT_TRUE(q.t_in.has_value());

@@ -210,6 +210,9 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
   if (eo.baro.sigma_from_dataset && info.baro_sigma_m && *info.baro_sigma_m > 0.0) {
     eo.baro.sigma_m = *info.baro_sigma_m;
   }
+  if (eo.airspeed.sigma_from_dataset && info.airspeed_sigma_mps && *info.airspeed_sigma_mps > 0.0) {
+    eo.airspeed.sigma_mps = *info.airspeed_sigma_mps;
+  }
   const ImuNoise noise =
       (eo.imu_noise_from_dataset && info.imu_noise) ? *info.imu_noise : eo.imu_noise;
   const bool use_camera = eo.visual.mode != VisualMode::kNone && info.has_frames;

@@ -40,6 +40,7 @@ DatasetStream::DatasetStream(const Dataset& data) : data_(data) {
   info_.mag_declination_deg = data.mag_declination_deg;
   info_.mag_sigma_relative = data.mag_sigma_relative;
   info_.baro_sigma_m = data.baro_sigma_m;
+  info_.airspeed_sigma_mps = data.airspeed_sigma_mps;
   info_.gps_labelled = !data.gps_attacked.empty();
   info_.warnings = data.warnings;
   if (!data.frames.empty()) info_.last_frame_t_ns = data.frames.back().t_ns;
@@ -112,6 +113,7 @@ Dataset HeaderDataset(const StreamInfo& info) {
   d.mag_declination_deg = info.mag_declination_deg;
   d.mag_sigma_relative = info.mag_sigma_relative;
   d.baro_sigma_m = info.baro_sigma_m;
+  d.airspeed_sigma_mps = info.airspeed_sigma_mps;
   return d;
 }
 

@@ -59,6 +59,9 @@ struct StreamInfo {
   /// The barometer's white noise, m, when the data states it (Dataset::baro_sigma_m): the
   /// filter's when estimator.baro.sigma_from_dataset.
   std::optional<double> baro_sigma_m;
+  /// The pitot's white noise, m/s, when the data states it (Dataset::airspeed_sigma_mps): the
+  /// filter's when estimator.airspeed.sigma_from_dataset.
+  std::optional<double> airspeed_sigma_mps;
   bool gps_labelled = false;  ///< the fixes carry attack labels (simulated data)
   /// Time of the last camera frame when known in advance (run.end_at_last_frame).
   std::optional<TimeNs> last_frame_t_ns;

@@ -141,6 +141,8 @@ struct Dataset {
   std::optional<double> mag_sigma_relative;
   /// The barometer's white noise, m, when the data states it (the simulator does).
   std::optional<double> baro_sigma_m;
+  /// The pitot's white noise on the indicated airspeed, m/s, when the data states it.
+  std::optional<double> airspeed_sigma_mps;
   Eigen::Vector3d g_N = Eigen::Vector3d(0.0, 0.0, 9.81);  ///< gravity in N, m/s²
   std::optional<ImuNoise> imu_noise;    ///< the sensor's noise model, when the data states it
   std::vector<CameraFrame> frames;      ///< camera observations, time-ordered (may be empty)
