@@ -91,6 +91,7 @@ void RegisterRun(CLI::App& app) {
       summary.run_info = RunInfo(images_source);
       RunRecord extras;  // the outage figures (run.gps_outages), as WriteRunFolder writes them
       extras.outage = streamed->outage;
+      extras.aux_final = streamed->aux_final;
       AddRunExtrasToJson(extras, summary.run_info);
       summary.integrity = streamed->integrity;
       summary.extra_updates = streamed->gate_updates;

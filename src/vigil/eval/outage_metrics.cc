@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "vigil/core/error.h"
+#include "vigil/core/units.h"
 #include "vigil/core/validate.h"
 
 namespace vigil {
@@ -135,20 +136,52 @@ OnboardComparator::OnboardComparator(const std::vector<TruthSample>& solution,
                                      const Eigen::Vector3d& g_N)
     : solution_(&solution), down_(g_N.normalized()) {}
 
-void OnboardComparator::AddEstimate(TimeNs t_ns, const Eigen::Vector3d& p_N) {
+bool OnboardComparator::Compare(TimeNs t_ns, const Eigen::Vector3d& p_N, std::size_t* ia,
+                                double* u_out) {
   const std::vector<TruthSample>& s = *solution_;
-  if (s.size() < 2 || t_ns < s.front().t_ns || t_ns > s.back().t_ns) return;
+  if (s.size() < 2 || t_ns < s.front().t_ns || t_ns > s.back().t_ns) return false;
   while (next_ + 1 < s.size() && s[next_ + 1].t_ns < t_ns) ++next_;
   const TruthSample& a = s[next_];
   const TruthSample& b = s[std::min(next_ + 1, s.size() - 1)];
-  const double u = b.t_ns > a.t_ns
-                       ? static_cast<double>(t_ns - a.t_ns) / static_cast<double>(b.t_ns - a.t_ns)
-                       : 0.0;
-  const Eigen::Vector3d d = p_N - (a.p_NB + std::clamp(u, 0.0, 1.0) * (b.p_NB - a.p_NB));
+  const double u = std::clamp(
+      b.t_ns > a.t_ns ? static_cast<double>(t_ns - a.t_ns) / static_cast<double>(b.t_ns - a.t_ns)
+                      : 0.0,
+      0.0, 1.0);
+  const Eigen::Vector3d d = p_N - (a.p_NB + u * (b.p_NB - a.p_NB));
   const double v = down_.dot(d);
   sum_v2_ += v * v;
   sum_h2_ += (d - v * down_).squaredNorm();
   ++n_;
+  *ia = next_;
+  *u_out = u;
+  return true;
+}
+
+void OnboardComparator::AddEstimate(TimeNs t_ns, const Eigen::Vector3d& p_N) {
+  std::size_t a = 0;
+  double u = 0.0;
+  Compare(t_ns, p_N, &a, &u);
+}
+
+void OnboardComparator::AddEstimate(TimeNs t_ns, const Eigen::Vector3d& p_N,
+                                    const Eigen::Quaterniond& q_BN) {
+  std::size_t ia = 0;
+  double u = 0.0;
+  if (!Compare(t_ns, p_N, &ia, &u)) return;
+  const std::vector<TruthSample>& s = *solution_;
+  const Eigen::Quaterniond q_ref =
+      s[ia].q_BN.slerp(u, s[std::min(ia + 1, s.size() - 1)].q_BN).normalized();
+  // Heading about down: the angle from the solution's horizontal x axis to the estimate's.
+  auto horizontal_x = [&](const Eigen::Quaterniond& q) {
+    const Eigen::Vector3d x = q.conjugate() * Eigen::Vector3d::UnitX();  // body x in N
+    return Eigen::Vector3d(x - down_.dot(x) * down_);
+  };
+  const Eigen::Vector3d x_ref = horizontal_x(q_ref), x_est = horizontal_x(q_BN);
+  if (x_ref.norm() < 1e-6 || x_est.norm() < 1e-6) return;  // pointing along gravity
+  const double yaw = std::atan2(down_.dot(x_ref.cross(x_est)), x_ref.dot(x_est)) * kRadToDeg;
+  sum_yaw_ += yaw;
+  sum_yaw2_ += yaw * yaw;
+  ++n_yaw_;
 }
 
 OnboardComparison OnboardComparator::Result() const {
@@ -156,6 +189,8 @@ OnboardComparison OnboardComparator::Result() const {
   c.samples = n_;
   c.rms_h_m = n_ > 0 ? std::sqrt(sum_h2_ / n_) : kNan;
   c.rms_v_m = n_ > 0 ? std::sqrt(sum_v2_ / n_) : kNan;
+  c.rms_yaw_deg = n_yaw_ > 0 ? std::sqrt(sum_yaw2_ / n_yaw_) : kNan;
+  c.mean_yaw_deg = n_yaw_ > 0 ? sum_yaw_ / n_yaw_ : kNan;
   return c;
 }
 

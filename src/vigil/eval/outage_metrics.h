@@ -88,22 +88,30 @@ struct OnboardComparison {
   int samples = 0;
   double rms_h_m = 0.0;  ///< horizontal (perpendicular to g_N), m; NaN without samples
   double rms_v_m = 0.0;  ///< along g_N, m; NaN without samples
+  /// Heading (the body x axis about g_N) of the estimate minus the solution's, deg: RMS and
+  /// mean (a mean is a calibration difference: declination, the magnetometer's). NaN without
+  /// samples, or for samples compared by position only.
+  double rms_yaw_deg = 0.0, mean_yaw_deg = 0.0;
 };
 
 class OnboardComparator {
  public:
   /// `solution` must be time-ordered and outlive the comparator.
   OnboardComparator(const std::vector<TruthSample>& solution, const Eigen::Vector3d& g_N);
-  /// In time order.
+  /// In time order; with the attitude, the heading is compared too.
   void AddEstimate(TimeNs t_ns, const Eigen::Vector3d& p_N);
+  void AddEstimate(TimeNs t_ns, const Eigen::Vector3d& p_N, const Eigen::Quaterniond& q_BN);
   OnboardComparison Result() const;
 
  private:
   const std::vector<TruthSample>* solution_;
   Eigen::Vector3d down_;
   std::size_t next_ = 0;
-  int n_ = 0;
-  double sum_h2_ = 0.0, sum_v2_ = 0.0;
+  int n_ = 0, n_yaw_ = 0;
+  double sum_h2_ = 0.0, sum_v2_ = 0.0, sum_yaw_ = 0.0, sum_yaw2_ = 0.0;
+  /// The position comparison; the index of the solution sample before t_ns and the fraction
+  /// towards the next, or false when t_ns is outside the solution.
+  bool Compare(TimeNs t_ns, const Eigen::Vector3d& p_N, std::size_t* a, double* u);
 };
 
 }  // namespace vigil

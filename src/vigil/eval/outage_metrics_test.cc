@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "vigil/core/error.h"
+#include "vigil/core/units.h"
 #include "vigil/pipeline/run.h"
 
 namespace vigil {
@@ -94,8 +95,32 @@ TEST(OnboardComparator, RmsOfHorizontalAndVerticalDifferences) {
   EXPECT_EQ(r.samples, 2);
   EXPECT_NEAR(r.rms_h_m, std::sqrt(9.0 / 2.0), 1e-12);
   EXPECT_NEAR(r.rms_v_m, std::sqrt(16.0 / 2.0), 1e-12);
+  EXPECT_TRUE(std::isnan(r.rms_yaw_deg));  // compared by position only
   const std::vector<TruthSample> none;
   EXPECT_TRUE(std::isnan(OnboardComparator(none, Eigen::Vector3d::UnitZ()).Result().rms_h_m));
+}
+
+// The heading about gravity: an estimate turned 3° to the right (NED, about +z down) of a
+// solution that turns from 0° to 10° over the interval, interpolated between its samples; a
+// pitch of the estimate changes nothing.
+TEST(OnboardComparator, HeadingDifferenceAboutGravity) {
+  std::vector<TruthSample> onboard(2);
+  auto yawed = [](double deg) {  // q_BN of a body yawed by deg
+    return Eigen::Quaterniond(Eigen::AngleAxisd(deg * kDegToRad, Eigen::Vector3d::UnitZ()))
+        .conjugate();
+  };
+  onboard[0].t_ns = 0;
+  onboard[0].q_BN = yawed(0.0);
+  onboard[1].t_ns = FromSeconds(10.0);
+  onboard[1].q_BN = yawed(10.0);
+  OnboardComparator c(onboard, Eigen::Vector3d(0, 0, 9.81));
+  const Eigen::Quaterniond pitch(Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitY()));
+  c.AddEstimate(FromSeconds(5.0), Eigen::Vector3d::Zero(), yawed(8.0));             // +3°
+  const Eigen::Quaterniond pitched = (yawed(2.0).conjugate() * pitch).conjugate();  // −3°
+  c.AddEstimate(FromSeconds(5.0), Eigen::Vector3d::Zero(), pitched);
+  const OnboardComparison r = c.Result();
+  EXPECT_NEAR(r.mean_yaw_deg, 0.0, 1e-9);
+  EXPECT_NEAR(r.rms_yaw_deg, 3.0, 1e-9);
 }
 
 // A simulated flight with GPS throughout and a 30 s outage: the masked fixes are neither fused

@@ -100,6 +100,14 @@ struct ErrorSample {
   double nees_att = 0.0;
 };
 
+/// The final estimate of one auxiliary state of the filter (estimator/state.h AuxKind: the
+/// sensors' calibration and the environment), with its marginal σ per component, in the
+/// state's own units and frame (the wind in N; the magnetometer's in its sensor units).
+struct AuxEstimate {
+  std::string name;  ///< AuxKind's name: baro_offset, baro_scale, wind, gust, mag_field, ...
+  std::vector<double> value, sigma;
+};
+
 struct RunRecord {
   std::string label;  ///< e.g. the scenario and mode, shown in reports
   std::string scenario;
@@ -119,8 +127,9 @@ struct RunRecord {
   OnboardComparison onboard;
   /// Geodetic origin of N, when N is a local NED frame with one (geodetic output is possible).
   std::optional<GeodeticPoint> geo_origin;
-  int imu_repeats_dropped = 0;        ///< repeated IMU samples the dataset reader dropped
-  std::vector<std::string> warnings;  ///< the data's warnings (Dataset::warnings), written as-is
+  int imu_repeats_dropped = 0;         ///< repeated IMU samples the dataset reader dropped
+  std::vector<AuxEstimate> aux_final;  ///< the filter's auxiliary states at the end of the run
+  std::vector<std::string> warnings;   ///< the data's warnings (Dataset::warnings), written as-is
 };
 
 }  // namespace vigil

@@ -46,12 +46,14 @@ std::vector<int> ToInts(const std::vector<double>& xs, const char* key, const st
 }  // namespace
 
 const std::vector<std::string>& RunExtrasJsonKeys() {
-  static const std::vector<std::string> keys = {"e2d_max_during_outage_m", "e2d_end_of_outage_m",
-                                                "outage_start_s",          "outage_length_s",
-                                                "outage_fixes_masked",     "outage_fixes_compared",
-                                                "onboard_rms_diff_h_m",    "onboard_rms_diff_v_m",
-                                                "onboard_diff_samples",    "geo_origin",
-                                                "imu_repeats_dropped"};
+  static const std::vector<std::string> keys = {
+      "e2d_max_during_outage_m",  "e2d_end_of_outage_m",
+      "outage_start_s",           "outage_length_s",
+      "outage_fixes_masked",      "outage_fixes_compared",
+      "onboard_rms_diff_h_m",     "onboard_rms_diff_v_m",
+      "onboard_diff_samples",     "geo_origin",
+      "imu_repeats_dropped",      "aux_final",
+      "onboard_rms_diff_yaw_deg", "onboard_mean_diff_yaw_deg"};
   return keys;
 }
 
@@ -68,6 +70,15 @@ void AddRunExtrasToJson(const RunRecord& r, nlohmann::json& j) {
     j["onboard_rms_diff_h_m"] = Number(r.onboard.rms_h_m);
     j["onboard_rms_diff_v_m"] = Number(r.onboard.rms_v_m);
     j["onboard_diff_samples"] = r.onboard.samples;
+    j["onboard_rms_diff_yaw_deg"] = Number(r.onboard.rms_yaw_deg);
+    j["onboard_mean_diff_yaw_deg"] = Number(r.onboard.mean_yaw_deg);
+  }
+  if (!r.aux_final.empty()) {
+    nlohmann::json a = nlohmann::json::object();
+    for (const AuxEstimate& e : r.aux_final) {
+      a[e.name] = {{"value", Numbers(e.value)}, {"sigma", Numbers(e.sigma)}};
+    }
+    j["aux_final"] = a;
   }
   if (r.geo_origin) {
     j["geo_origin"] = {r.geo_origin->lat_deg, r.geo_origin->lon_deg, r.geo_origin->h_m};
@@ -102,6 +113,25 @@ void ReadRunExtrasFromJson(const nlohmann::json& j, const std::string& where, Ru
                                    where + ": onboard_rms_diff_h_m");
     r.onboard.rms_v_m = ReadNumber(j.value("onboard_rms_diff_v_m", nlohmann::json()),
                                    where + ": onboard_rms_diff_v_m");
+    r.onboard.rms_yaw_deg = ReadNumber(j.value("onboard_rms_diff_yaw_deg", nlohmann::json()),
+                                       where + ": onboard_rms_diff_yaw_deg");
+    r.onboard.mean_yaw_deg = ReadNumber(j.value("onboard_mean_diff_yaw_deg", nlohmann::json()),
+                                        where + ": onboard_mean_diff_yaw_deg");
+  }
+  r.aux_final.clear();
+  if (j.contains("aux_final")) {
+    const nlohmann::json& a = j.at("aux_final");
+    if (!a.is_object()) throw InputError(where + ": aux_final: expected an object");
+    for (const auto& [name, e] : a.items()) {
+      const std::string w = where + ": aux_final." + name;
+      if (!e.is_object()) throw InputError(w + ": expected {value, sigma}");
+      AuxEstimate x;
+      x.name = name;
+      x.value = ReadNumbers(e, "value", w);
+      x.sigma = ReadNumbers(e, "sigma", w);
+      if (x.value.size() != x.sigma.size()) throw InputError(w + ": value and sigma differ");
+      r.aux_final.push_back(std::move(x));
+    }
   }
   if (j.contains("geo_origin")) {
     const std::vector<double> o = ReadNumbers(j, "geo_origin", where);

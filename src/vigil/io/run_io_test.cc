@@ -185,7 +185,13 @@ void ExpectSameState(const EstimateSample& a, const EstimateSample& b) {
 
 TEST(RunFolder, WriteThenReadRoundTrips) {
   const std::string dir = FreshDir("run_roundtrip") + "/nested/run";
-  const RunRecord r = SmallRecord();
+  RunRecord r = SmallRecord();
+  r.aux_final = {{"wind", {3.5, -1.25}, {0.5, 0.75}}, {"baro_scale", {0.02}, {0.01}}};
+  r.onboard.samples = 12;
+  r.onboard.rms_h_m = 1.5;
+  r.onboard.rms_v_m = 2.5;
+  r.onboard.rms_yaw_deg = 3.25;
+  r.onboard.mean_yaw_deg = -0.5;
   WriteRunFolder(r, dir);
   for (const char* f : {"trajectory.tum", "estimate.csv", "truth.csv", "updates.csv", "errors.csv",
                         "metrics.json", "resolved_config.yaml"}) {
@@ -239,6 +245,15 @@ TEST(RunFolder, WriteThenReadRoundTrips) {
     ExpectSame(x.nees_att, y.nees_att);
   }
   ExpectSameMetrics(b.metrics, r.metrics);
+  ASSERT_EQ(b.aux_final.size(), 2u);  // by name: JSON objects are ordered by key
+  EXPECT_EQ(b.aux_final[0].name, "baro_scale");
+  EXPECT_EQ(b.aux_final[0].value, r.aux_final[1].value);
+  EXPECT_EQ(b.aux_final[1].name, "wind");
+  EXPECT_EQ(b.aux_final[1].value, r.aux_final[0].value);
+  EXPECT_EQ(b.aux_final[1].sigma, r.aux_final[0].sigma);
+  EXPECT_EQ(b.onboard.samples, 12);
+  EXPECT_EQ(b.onboard.rms_yaw_deg, 3.25);
+  EXPECT_EQ(b.onboard.mean_yaw_deg, -0.5);
   // The TUM trajectory holds the estimate poses.
   const std::vector<PoseSample> tum = ReadTum(dir + "/trajectory.tum");
   ASSERT_EQ(tum.size(), r.estimate.size());

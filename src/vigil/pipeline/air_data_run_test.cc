@@ -7,6 +7,7 @@
 
 #include "vigil/core/chi2.h"
 #include "vigil/pipeline/run.h"
+#include "vigil/sim/air_data.h"
 #include "vigil/sim/simulator.h"
 
 namespace vigil {
@@ -40,18 +41,45 @@ TEST(AirDataRun, GpsAidedWithTheMagnetometerTheAttitudeIsConsistent) {
   // 101–120 without the magnetometer); the magnetometer with a known declination bounds it.
   // Mean attitude NEES (dof 3) over 5 flights against the two-sided 99 % χ² bounds of the mean.
   Config c = Flight(120.0, -1.0);
-  double sum = 0.0;
+  double sum = 0.0, sum_pos = 0.0;
   int n = 0;
   for (const std::uint64_t seed : {21u, 22u, 23u, 24u, 25u}) {
     const RunRecord r = RunScenario(c, seed);
     sum += r.metrics.nees_att_mean;
+    sum_pos += r.metrics.nees_pos_mean;
     ++n;
   }
-  const double mean = sum / n;
+  const double mean = sum / n, mean_pos = sum_pos / n;
   // The run's mean NEES averages many correlated samples: bound the mean over 5 flights by the
   // χ² of 5 independent 3-dof draws (conservative).
   EXPECT_GT(mean, ChiSquareQuantile(0.005, 3 * n) / n);
   EXPECT_LT(mean, ChiSquareQuantile(0.995, 3 * n) / n);
+  EXPECT_GT(mean_pos, ChiSquareQuantile(0.005, 3 * n) / n);
+  EXPECT_LT(mean_pos, ChiSquareQuantile(0.995, 3 * n) / n);
+  RecordProperty("nees_att", std::to_string(mean));
+  RecordProperty("nees_pos", std::to_string(mean_pos));
+}
+
+// The descent changes height by ~300 m: a baro whose height changes read 5 % long is learnt as
+// a scale error (estimator.baro.scale_sigma0), not taken as a climb, and every auxiliary state
+// is reported with its σ.
+TEST(AirDataRun, TheBaroScaleErrorIsLearntOnADescent) {
+  Config c = Flight(120.0, -1.0);
+  c.sim.scenario = "straight_descending";
+  c.sim.baro.scale_sigma = 0.05;
+  for (const std::uint64_t seed : {31u, 32u}) {
+    // The per-flight errors depend on the seed and the sensor's options only.
+    const double s_true = AirDataSimulator(c.sim, seed).truth().baro_scale;
+    const RunRecord r = RunScenario(c, seed);
+    const AuxEstimate* s = nullptr;
+    for (const AuxEstimate& a : r.aux_final) {
+      EXPECT_EQ(a.value.size(), a.sigma.size()) << a.name;
+      if (a.name == "baro_scale") s = &a;
+    }
+    ASSERT_NE(s, nullptr);
+    EXPECT_LT(s->sigma[0], 0.5 * c.estimator.baro.scale_sigma0) << seed;
+    EXPECT_LT(std::abs(s->value[0] - s_true), 3.0 * s->sigma[0]) << seed << ": " << s_true;
+  }
 }
 
 /// The flight's dataset with `edit` applied, run with the default configuration.

@@ -102,6 +102,7 @@ RunRecord RunFilter(const Dataset& data, const Config& config, const ProgressFn&
   std::stable_sort(rec.updates.begin(), rec.updates.end(),
                    [](const UpdateReport& a, const UpdateReport& b) { return a.t_ns < b.t_ns; });
   rec.outage = std::move(run.outage);
+  rec.aux_final = std::move(run.aux_final);
   AlignGaugeToTruth(data, rec);
   // Against the dataset's onboard solution, over the GPS-aided samples (outside the outages).
   if (!data.imu.empty()) {
@@ -109,7 +110,7 @@ RunRecord RunFilter(const Dataset& data, const Config& config, const ProgressFn&
                              data.imu.front().t_ns);
     OnboardComparator onboard(data.onboard, data.g_N);
     for (const EstimateSample& e : rec.estimate) {
-      if (mask.OutageAt(e.t_ns) < 0) onboard.AddEstimate(e.t_ns, e.p_NB);
+      if (mask.OutageAt(e.t_ns) < 0) onboard.AddEstimate(e.t_ns, e.p_NB, e.q_BN);
     }
     rec.onboard = onboard.Result();
   }

@@ -509,6 +509,19 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
   m.nav_reinits = static_cast<int>(nav.stats().gps_reinits);
   m.gps_fixes_late = static_cast<int>(nav.stats().late_fused);
   m.imu_refused = thinner.imu_refused();
+  if (const Estimator* est = nav.estimator(); est && nav.status() != NavStatus::kDiverged) {
+    Estimator copy = *est;  // AuxCovariance composes the pending transition
+    for (const AuxBlock& b : copy.aux()) {
+      AuxEstimate a;
+      a.name = std::string(ToString(b.kind));
+      const Eigen::MatrixXd P = copy.AuxCovariance(b.kind);
+      for (int i = 0; i < b.value.size(); ++i) {
+        a.value.push_back(b.value(i));
+        a.sigma.push_back(std::sqrt(std::max(P(i, i), 0.0)));
+      }
+      out.aux_final.push_back(std::move(a));
+    }
+  }
   m.wall_s = wall_s;
   m.realtime_factor = wall_s > 0.0 ? m.flight_s / wall_s : 0.0;
   return out;

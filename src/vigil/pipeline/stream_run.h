@@ -41,6 +41,7 @@ struct StreamRunResult {
   std::vector<UpdateReport> gate_updates;  ///< reports of fixes the gate fused or refused itself
   OutageMetrics outage;                    ///< run.gps_outages: errors against masked fixes
   std::size_t estimates = 0;               ///< estimates given to the sink
+  std::vector<AuxEstimate> aux_final;  ///< the filter's auxiliary states at the end (if started)
   std::size_t peak_held = 0;  ///< most samples held at once by the loop and its accumulators
 };
 
