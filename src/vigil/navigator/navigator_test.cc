@@ -377,10 +377,12 @@ TEST(Navigator, GpsStartedMsckfStaysConsistentInAttitudeFromTheInFlightAlignment
   EXPECT_GT(mc.grand_mean_pos, mc.lower);
 }
 
-// OPEN (issue 11): the default start on a straight leg is the fit's (the alignment only in a
-// turn: on straight legs its tilt is the looser one and one glider glide diverged from it), and
-// its MC attitude NEES is 5.5 (bounds [1.68, 4.70]). Run with --gtest_also_run_disabled_tests.
-TEST(Navigator, DISABLED_GpsStartedMsckfStaysConsistentInAttitude) {
+// The default start on a straight leg is the fit's (the alignment only in a turn: on straight
+// legs its tilt is the looser one and one glider glide diverged from it). Without the
+// magnetometer its MC attitude NEES was 5.5 (bounds [1.68, 4.70]): yaw and the z-gyro bias are
+// unobservable on a straight leg with GPS alone. The magnetometer with the stated declination
+// (on by default since issue 12) bounds them.
+TEST(Navigator, GpsStartedMsckfStaysConsistentInAttitude) {
   const McNees mc = GpsStartedStraightFlightNees(NavInitOptions{}.alignment_min_turn_deg);
   EXPECT_LT(mc.grand_mean_att, mc.upper);
   EXPECT_GT(mc.grand_mean_att, mc.lower);
