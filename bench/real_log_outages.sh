@@ -6,6 +6,8 @@
 # RMS horizontal/vertical difference to the aircraft's own EKF over the GPS-aided samples.
 #   bash bench/real_log_outages.sh [BUILD_DIR] [OUT_DIR]
 # Each run takes ~1.5 s; the whole table ~20 runs. Extra `vigil run` options: VIGIL_SET="--set k=v".
+# The log's own facts (its magnetometer's axes) come from config/datasets/umn_thor_flight75.yaml;
+# CONFIG= (empty) runs without it.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${1:-$root/build}
@@ -18,6 +20,8 @@ mkdir -p "$out"
 starts=(${STARTS:-250 320 390 450})
 lengths=(${LENGTHS:-30 60 120})
 extra=(${VIGIL_SET:-})
+config=${CONFIG-$root/config/datasets/umn_thor_flight75.yaml}
+[[ -n $config ]] && extra=(--config "$config" "${extra[@]}")
 
 field() {  # field FILE KEY [INDEX]
   python3 - "$@" <<'PY'

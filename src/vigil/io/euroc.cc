@@ -486,7 +486,15 @@ Dataset ReadAslDataset(const std::string& dir, const DatasetOptions& options) {
   const fs::path airspeed_csv = mav0 / "airspeed0" / "data.csv";
   if (fs::is_regular_file(airspeed_csv, ec)) dataset.airspeed = ReadAirspeed(airspeed_csv.string());
   const fs::path mag_csv = mav0 / "mag0" / "data.csv";
-  if (fs::is_regular_file(mag_csv, ec)) dataset.mag = ReadMag(mag_csv.string());
+  if (fs::is_regular_file(mag_csv, ec)) {
+    dataset.mag = ReadMag(mag_csv.string());
+    const Eigen::Matrix3d R = SignedAxes(options.mag_axes, "dataset.mag_axes");
+    if (!R.isIdentity()) {
+      for (MagSample& m : dataset.mag) m.m_B = R * m.m_B;
+      dataset.notes.push_back(mag_csv.string() + ": axes taken as the body's " + options.mag_axes +
+                              " (dataset.mag_axes)");
+    }
+  }
   const fs::path mag_yaml = mav0 / "mag0" / "sensor.yaml";
   if (fs::is_regular_file(mag_yaml, ec)) {
     // vigil-specific: the declination at the flight, when the writer knew it.

@@ -8,6 +8,7 @@
 #include <string>
 #include <utility>
 
+#include "vigil/core/input_error_of.h"
 #include "vigil/io/geodetic_gps_csv.h"
 #include "vigil/io/io_test_util.h"
 #include "vigil/io/io_util.h"
@@ -684,6 +685,22 @@ TEST(AslDataset, ReadsTheUmnThorAirDataAndMagnetometer) {
   EXPECT_GT(n_min, 0.3);
   EXPECT_LT(n_max, 2.0);
   EXPECT_EQ(d.mag.front().m_B, Eigen::Vector3d(0.300000012, -0.00449999981, -0.84799999));
+  // The same samples in the body's axes when the sensor's are stated (dataset.mag_axes).
+  DatasetOptions o;
+  o.mag_axes = "x,-y,-z";
+  const Dataset flipped = ReadAslDataset(dir, o);
+  EXPECT_EQ(flipped.mag.front().m_B, Eigen::Vector3d(0.300000012, 0.00449999981, 0.84799999));
+}
+
+TEST(DatasetOptions, MagAxesAreThreeDistinctSignedAxes) {
+  EXPECT_TRUE(SignedAxes("x,y,z", "k").isIdentity());
+  const Eigen::Matrix3d R = SignedAxes("-y,x,+z", "k");
+  EXPECT_EQ(R * Eigen::Vector3d(1, 2, 3), Eigen::Vector3d(-2, 1, 3));
+  for (const char* bad : {"", "x,y", "x,y,z,x", "x,x,z", "x,y,w", "x,,z", "xy,z", "x;y;z"}) {
+    EXPECT_THROW(SignedAxes(bad, "dataset.mag_axes"), InputError) << bad;
+    EXPECT_NE(InputErrorOf([&] { SignedAxes(bad, "dataset.mag_axes"); }).find("dataset.mag_axes"),
+              std::string::npos);
+  }
 }
 
 }  // namespace

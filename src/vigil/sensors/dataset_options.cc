@@ -1,5 +1,8 @@
 #include "vigil/sensors/dataset_options.h"
 
+#include <algorithm>
+
+#include "vigil/core/error.h"
 #include "vigil/core/validate.h"
 
 namespace vigil {
@@ -27,6 +30,35 @@ ImuNoise MemsImuNoise() {
 void DatasetOptions::Validate(const std::string& where) const {
   gps.Validate(where + ".gps");
   imu_noise.Validate(where + ".imu_noise");
+  SignedAxes(mag_axes, where + ".mag_axes");
+}
+
+Eigen::Matrix3d SignedAxes(const std::string& axes, const std::string& where) {
+  const auto fail = [&] {
+    return InputError(where + ": expected three distinct signed axes such as x,-y,-z, got '" +
+                      axes + "'");
+  };
+  Eigen::Matrix3d R = Eigen::Matrix3d::Zero();
+  std::size_t pos = 0;
+  bool used[3] = {false, false, false};
+  for (int row = 0; row < 3; ++row) {
+    const std::size_t end = std::min(axes.find(',', pos), axes.size());
+    std::string token = axes.substr(pos, end - pos);
+    pos = end + 1;
+    double sign = 1.0;
+    if (!token.empty() && (token[0] == '-' || token[0] == '+')) {
+      sign = token[0] == '-' ? -1.0 : 1.0;
+      token = token.substr(1);
+    }
+    if (token.size() != 1 || token[0] < 'x' || token[0] > 'z') throw fail();
+    const int col = token[0] - 'x';
+    if (used[col]) throw fail();
+    used[col] = true;
+    R(row, col) = sign;
+    if (row < 2 && end == axes.size()) throw fail();
+  }
+  if (pos <= axes.size()) throw fail();  // a fourth field
+  return R;
 }
 
 }  // namespace vigil

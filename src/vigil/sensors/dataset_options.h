@@ -4,6 +4,7 @@
 // everything itself.
 #pragma once
 
+#include <Eigen/Core>
 #include <string>
 
 #include "vigil/sensors/types.h"
@@ -36,13 +37,24 @@ struct DatasetOptions {
   GpsAccuracyDefaults gps;
   /// Used (as if read from imu0/sensor.yaml) when the dataset states no IMU noise.
   ImuNoise imu_noise = MemsImuNoise();
+  /// The magnetometer's axes in the body's (x forward, y right, z down): three signed sensor
+  /// axes, the body's x, y and z in turn. "x,y,z" (default): the sensor's are the body's;
+  /// "x,-y,-z": a sensor with y left and z up (the UMN Thor log's, found by fitting its GPS-aided
+  /// part, docs/benchmarks.md).
+  std::string mag_axes = "x,y,z";
 
   template <class V>
   void Visit(V& v) {
     v("gps", gps, "accuracy of recorded GPS fixes that state none");
     v("imu_noise", imu_noise, "IMU noise of a recorded dataset without imu0/sensor.yaml");
+    v("mag_axes", mag_axes,
+      "mag0's axes as the body's x,y,z: signed sensor axes, e.g. x,-y,-z for y left, z up");
   }
   void Validate(const std::string& where) const;
 };
+
+/// The rotation (or reflection) R with m_B = R·m_sensor for a DatasetOptions::mag_axes string;
+/// throws InputError naming `where` for anything but three distinct signed axes.
+Eigen::Matrix3d SignedAxes(const std::string& axes, const std::string& where);
 
 }  // namespace vigil
