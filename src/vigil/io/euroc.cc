@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fmt/format.h>
 #include <fstream>
+#include <initializer_list>
 #include <optional>
 #include <set>
 #include <sstream>
@@ -495,37 +496,19 @@ Dataset ReadAslDataset(const std::string& dir, const DatasetOptions& options) {
                               " (dataset.mag_axes)");
     }
   }
-  const fs::path mag_yaml = mav0 / "mag0" / "sensor.yaml";
-  if (fs::is_regular_file(mag_yaml, ec)) {
-    // vigil-specific: the declination at the flight, when the writer knew it.
-    const YAML::Node root = LoadYaml(mag_yaml.string());
-    if (!root.IsMap()) throw InputError(mag_yaml.string() + ": expected a YAML mapping");
-    if (root["declination_deg"]) {
-      dataset.mag_declination_deg =
-          YamlNumber(root["declination_deg"], mag_yaml.string(), "declination_deg");
-    }
-    if (root["sigma_relative"]) {
-      dataset.mag_sigma_relative =
-          YamlNumber(root["sigma_relative"], mag_yaml.string(), "sigma_relative");
-    }
-  }
-  const fs::path baro_yaml = mav0 / "baro0" / "sensor.yaml";
-  if (fs::is_regular_file(baro_yaml, ec)) {
-    const YAML::Node root = LoadYaml(baro_yaml.string());
-    if (!root.IsMap()) throw InputError(baro_yaml.string() + ": expected a YAML mapping");
-    if (root["sigma_m"]) {
-      dataset.baro_sigma_m = YamlNumber(root["sigma_m"], baro_yaml.string(), "sigma_m");
-    }
-  }
-  const fs::path airspeed_yaml = mav0 / "airspeed0" / "sensor.yaml";
-  if (fs::is_regular_file(airspeed_yaml, ec)) {
-    const YAML::Node root = LoadYaml(airspeed_yaml.string());
-    if (!root.IsMap()) throw InputError(airspeed_yaml.string() + ": expected a YAML mapping");
-    if (root["sigma_mps"]) {
-      dataset.airspeed_sigma_mps =
-          YamlNumber(root["sigma_mps"], airspeed_yaml.string(), "sigma_mps");
-    }
-  }
+  // vigil-specific sensor.yaml keys: what the writer knew of the sensors (the declination at the
+  // flight, the stated noise).
+  const auto stated = [&](const char* folder, const char* key, std::optional<double>* out) {
+    const fs::path yaml = mav0 / folder / "sensor.yaml";
+    if (!fs::is_regular_file(yaml, ec)) return;
+    const YAML::Node root = LoadYaml(yaml.string());
+    if (!root.IsMap()) throw InputError(yaml.string() + ": expected a YAML mapping");
+    if (root[key]) *out = YamlNumber(root[key], yaml.string(), key);
+  };
+  stated("mag0", "declination_deg", &dataset.mag_declination_deg);
+  stated("mag0", "sigma_relative", &dataset.mag_sigma_relative);
+  stated("baro0", "sigma_m", &dataset.baro_sigma_m);
+  stated("airspeed0", "sigma_mps", &dataset.airspeed_sigma_mps);
   // Sensor folders this reader does not use (yet): say so instead of ignoring them silently.
   static const std::set<std::string> kUsed = {
       "imu0",  "gps0",      "cam0", "onboard_ekf0",
@@ -666,41 +649,38 @@ void WriteAslDataset(const Dataset& dataset, const std::string& dir) {
     const MagSample& m = dataset.mag[i];
     return fmt::format("{},{},{},{}", m.t_ns, Num(m.m_B.x()), Num(m.m_B.y()), Num(m.m_B.z()));
   });
-  const fs::path mag_yaml = mav0 / "mag0" / "sensor.yaml";
-  if (!dataset.mag.empty() && (dataset.mag_declination_deg || dataset.mag_sigma_relative)) {
-    io_detail::OutputFile file(mag_yaml.string());
-    file.stream() << "sensor_type: magnetometer\n";
-    if (dataset.mag_declination_deg) {
-      file.stream() << "declination_deg: " << Num(*dataset.mag_declination_deg)
-                    << "  # east of north, at the flight\n";
+  // What the dataset states of a sensor, as the reader's vigil-specific sensor.yaml keys; the
+  // file is removed when there is nothing to state.
+  struct Stated {
+    const char* key;
+    const std::optional<double>& value;
+    const char* comment;
+  };
+  const auto write_stated = [&](const char* folder, const char* type, bool has_samples,
+                                std::initializer_list<Stated> keys) {
+    const fs::path yaml = mav0 / folder / "sensor.yaml";
+    const bool any =
+        std::any_of(keys.begin(), keys.end(), [](const Stated& k) { return k.value.has_value(); });
+    if (!has_samples || !any) {
+      RemoveIfPresent(yaml);
+      return;
     }
-    if (dataset.mag_sigma_relative) {
-      file.stream() << "sigma_relative: " << Num(*dataset.mag_sigma_relative)
-                    << "  # error per axis, fraction of the field\n";
+    io_detail::OutputFile file(yaml.string());
+    file.stream() << "sensor_type: " << type << "\n";
+    for (const Stated& k : keys) {
+      if (k.value) file.stream() << k.key << ": " << Num(*k.value) << "  # " << k.comment << "\n";
     }
     file.Close();
-  } else {
-    RemoveIfPresent(mag_yaml);
-  }
-  const fs::path baro_yaml = mav0 / "baro0" / "sensor.yaml";
-  if (!dataset.baro.empty() && dataset.baro_sigma_m) {
-    io_detail::OutputFile file(baro_yaml.string());
-    file.stream() << "sensor_type: barometer\n"
-                  << "sigma_m: " << Num(*dataset.baro_sigma_m) << "  # white noise, m\n";
-    file.Close();
-  } else {
-    RemoveIfPresent(baro_yaml);
-  }
-  const fs::path airspeed_yaml = mav0 / "airspeed0" / "sensor.yaml";
-  if (!dataset.airspeed.empty() && dataset.airspeed_sigma_mps) {
-    io_detail::OutputFile file(airspeed_yaml.string());
-    file.stream() << "sensor_type: airspeed\n"
-                  << "sigma_mps: " << Num(*dataset.airspeed_sigma_mps)
-                  << "  # white noise of the indicated airspeed, m/s\n";
-    file.Close();
-  } else {
-    RemoveIfPresent(airspeed_yaml);
-  }
+  };
+  write_stated(
+      "mag0", "magnetometer", !dataset.mag.empty(),
+      {{"declination_deg", dataset.mag_declination_deg, "east of north, at the flight"},
+       {"sigma_relative", dataset.mag_sigma_relative, "error per axis, fraction of the field"}});
+  write_stated("baro0", "barometer", !dataset.baro.empty(),
+               {{"sigma_m", dataset.baro_sigma_m, "white noise, m"}});
+  write_stated(
+      "airspeed0", "airspeed", !dataset.airspeed.empty(),
+      {{"sigma_mps", dataset.airspeed_sigma_mps, "white noise of the indicated airspeed, m/s"}});
 
   const fs::path truth_csv = mav0 / "state_groundtruth_estimate0" / "data.csv";
   if (!dataset.truth.empty()) {

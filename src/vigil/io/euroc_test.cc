@@ -559,6 +559,13 @@ TEST(AslDataset, SimulatedGpsIsWrittenGeodeticallyAndReadBackIntoN) {
   EXPECT_EQ(back.geo_origin->lon_deg, sim.origin.lon_deg);
   EXPECT_EQ(back.geo_origin->h_m, sim.origin.h_m);
   EXPECT_EQ(back.g_N, d.g_N);  // stated in vigil.yaml
+  // What the simulator states of its air-data sensors, kept in their sensor.yaml files.
+  ASSERT_TRUE(d.mag_declination_deg && d.mag_sigma_relative && d.baro_sigma_m &&
+              d.airspeed_sigma_mps);
+  EXPECT_EQ(back.mag_declination_deg, d.mag_declination_deg);
+  EXPECT_EQ(back.mag_sigma_relative, d.mag_sigma_relative);
+  EXPECT_EQ(back.baro_sigma_m, d.baro_sigma_m);
+  EXPECT_EQ(back.airspeed_sigma_mps, d.airspeed_sigma_mps);
   ASSERT_EQ(back.gps.size(), d.gps.size());
   EXPECT_EQ(back.gps_attacked, d.gps_attacked);
   for (std::size_t i = 0; i < d.gps.size(); ++i) {
