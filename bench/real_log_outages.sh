@@ -6,8 +6,8 @@
 # RMS horizontal/vertical difference to the aircraft's own EKF over the GPS-aided samples.
 #   bash bench/real_log_outages.sh [BUILD_DIR] [OUT_DIR]
 # Each run takes ~1.5 s; the whole table ~20 runs. Extra `vigil run` options: VIGIL_SET="--set k=v".
-# The log's own facts (its magnetometer's axes) come from config/datasets/umn_thor_flight75.yaml;
-# CONFIG= (empty) runs without it.
+# As a user runs it, plain: the navigator finds the magnetometer's axes in flight
+# (navigator.mag_orientation). CONFIG=config/datasets/umn_thor_flight75.yaml states them instead.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${1:-$root/build}
@@ -20,7 +20,7 @@ mkdir -p "$out"
 starts=(${STARTS:-250 320 390 450})
 lengths=(${LENGTHS:-30 60 120})
 extra=(${VIGIL_SET:-})
-config=${CONFIG-$root/config/datasets/umn_thor_flight75.yaml}
+config=${CONFIG:-}
 [[ -n $config ]] && extra=(--config "$config" "${extra[@]}")
 
 field() {  # field FILE KEY [INDEX]
@@ -37,14 +37,16 @@ PY
 m=$out/aided/metrics.json
 echo "GPS-aided, whole flight: init_source $(field "$m" init_source), fixes used $(field "$m" gps_fixes_accepted) / rejected $(field "$m" gps_fixes_rejected), RMS difference to the onboard EKF: horizontal $(python3 -c "import json;print('%.2f'%json.load(open('$m'))['onboard_rms_diff_h_m'])") m, vertical $(python3 -c "import json;print('%.2f'%json.load(open('$m'))['onboard_rms_diff_v_m'])") m ($(field "$m" onboard_diff_samples) samples)"
 echo
-echo "| outage start (s) | length (s) | masked fixes | e2d max during outage (m) | e2d at end of outage (m) | fixes rejected after the outage |"
-echo "|---|---|---|---|---|---|"
+echo "| outage start (s) | length (s) | masked fixes | e2d max during outage (m) | e2d at end of outage (m) | fixes rejected after the outage | status at the end |"
+echo "|---|---|---|---|---|---|---|"
 for s in "${starts[@]}"; do
   for l in "${lengths[@]}"; do
     dir=$out/o${s}_${l}
+    # A run that ends diverged exits 1 and is a row of the table, not the end of it.
     "$vigil" run --dataset "$log" --out "$dir" --set run.gps_outages="$s:$l" "${extra[@]}" \
-      >/dev/null 2>"$dir.log"
+      >/dev/null 2>"$dir.log" || true
     m=$dir/metrics.json
-    echo "| $s | $l | $(field "$m" outage_fixes_masked 0) | $(field "$m" e2d_max_during_outage_m 0) | $(field "$m" e2d_end_of_outage_m 0) | $(field "$m" gps_fixes_rejected) |"
+    [[ -f $m ]] || { echo "| $s | $l | run failed: $(tail -n 1 "$dir.log") | | | |"; continue; }
+    echo "| $s | $l | $(field "$m" outage_fixes_masked 0) | $(field "$m" e2d_max_during_outage_m 0) | $(field "$m" e2d_end_of_outage_m 0) | $(field "$m" gps_fixes_rejected) | $(field "$m" status_final) |"
   done
 done

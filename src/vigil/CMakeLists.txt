@@ -28,7 +28,8 @@ set(vigil_triangulation_srcs
 set(vigil_integrity_srcs
     integrity/monitor.cc integrity/spoof_tests.cc)
 set(vigil_navigator_srcs
-    navigator/navigator.cc navigator/zupt_detector.cc navigator/in_flight_alignment.cc)
+    navigator/navigator.cc navigator/zupt_detector.cc navigator/in_flight_alignment.cc
+    navigator/mag_orientation.cc)
 set(vigil_sim_srcs
     sim/air_data.cc sim/gps_faults.cc sim/landmarks.cc sim/simulator.cc sim/spline_trajectory.cc
     sim/trajectory.cc)
@@ -50,6 +51,7 @@ set(vigil_core_tests
     estimator/msckf_test.cc estimator/paper_update_test.cc triangulation/lost_test.cc
     integrity/monitor_test.cc integrity/spoof_tests_test.cc navigator/navigator_test.cc
     navigator/zupt_detector_test.cc estimator/zupt_test.cc navigator/in_flight_alignment_test.cc
+    navigator/mag_orientation_test.cc
     sim/air_data_test.cc sim/gps_faults_test.cc
     sim/simulator_test.cc sim/spline_trajectory_test.cc eval/metrics_test.cc
     eval/outage_metrics_test.cc

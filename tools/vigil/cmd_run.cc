@@ -92,6 +92,8 @@ void RegisterRun(CLI::App& app) {
       RunRecord extras;  // the outage figures (run.gps_outages), as WriteRunFolder writes them
       extras.outage = streamed->outage;
       extras.aux_final = streamed->aux_final;
+      extras.mag_axes = streamed->mag_axes;
+      extras.mag_axes_decided_s = streamed->mag_axes_decided_s;
       AddRunExtrasToJson(extras, summary.run_info);
       summary.integrity = streamed->integrity;
       summary.extra_updates = streamed->gate_updates;

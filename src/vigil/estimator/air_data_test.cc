@@ -198,6 +198,31 @@ TEST(AirData, AuxiliaryStatesStayBehindClonesAndLandmarks) {
   EXPECT_TRUE(est.AuxCovariance(AuxKind::kWind).isApprox(A_before, 1e-12));
 }
 
+// Removing an auxiliary state takes its rows and columns and nothing else; it can enter again.
+TEST(AirData, RemovingAnAuxiliaryStateKeepsTheRestAsItWas) {
+  Estimator est = MakeEstimator();
+  est.UpdateBaro(BaroSample{0, 650.0, {}});
+  est.UpdateMag(MagSample{0, Vector3d(0.2, 0.05, 0.4)});
+  est.UpdateAirspeed(AirspeedSample{0, 25.0}, 0.0);
+  est.AugmentClone();
+  const MatrixXd P = est.Covariance();
+  const int im = est.AuxIndex(AuxKind::kMagField), n = est.ErrorSize();
+  est.RemoveAux(AuxKind::kMagField);
+  EXPECT_LT(est.AuxIndex(AuxKind::kMagField), 0);
+  EXPECT_EQ(est.ErrorSize(), n - 3);
+  std::vector<int> keep;
+  for (int i = 0; i < n; ++i) {
+    if (i < im || i >= im + 3) keep.push_back(i);
+  }
+  EXPECT_TRUE(est.Covariance().isApprox(P(keep, keep), 1e-12));
+  est.RemoveAux(AuxKind::kMagField);  // absent: nothing happens
+  EXPECT_EQ(est.ErrorSize(), n - 3);
+  est.RemoveAux(AuxKind::kMagBias);
+  est.UpdateMag(MagSample{0, Vector3d(0.2, 0.05, 0.4)});  // enters again from its sample
+  EXPECT_GE(est.AuxIndex(AuxKind::kMagField), 0);
+  EXPECT_EQ(est.ErrorSize(), n);
+}
+
 TEST(AirData, RandomWalkGrowsTheAuxiliaryVariance) {
   EstimatorOptions o;
   o.baro.offset_walk_m_per_sqrt_s = 0.1;

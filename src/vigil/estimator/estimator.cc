@@ -2,6 +2,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <vector>
@@ -286,6 +287,23 @@ void Estimator::AddIndependentAux(AuxKind kind, const VectorXd& value, const Mat
     throw InputError("AddIndependentAux: state present, wrong size or non-finite");
   }
   AddAux(kind, value, MatrixXd::Zero(AuxSize(kind), ErrorSize()), P_aa, walk, tau_s);
+}
+
+void Estimator::RemoveAux(AuxKind kind) {
+  const int index = AuxIndex(kind);
+  if (index < 0) return;
+  const int k = AuxSize(kind);
+  const int c = ErrorSize() - I::kCoreSize;
+  const int from = index - I::kCoreSize;
+  std::vector<int> keep;
+  keep.reserve(static_cast<std::size_t>(c - k));
+  for (int i = 0; i < c; ++i) {
+    if (i < from || i >= from + k) keep.push_back(i);
+  }
+  SelectAugmented(keep);
+  aux_.erase(
+      std::find_if(aux_.begin(), aux_.end(), [kind](const AuxBlock& b) { return b.kind == kind; }));
+  aux_size_ -= k;
 }
 
 int Estimator::AuxIndex(AuxKind kind) const {

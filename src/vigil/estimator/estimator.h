@@ -88,6 +88,9 @@ class Estimator {
   void AddIndependentAux(AuxKind kind, const Eigen::VectorXd& value, const Eigen::MatrixXd& P_aa,
                          double walk, double tau_s = 0.0);
   int aux_size() const { return aux_size_; }
+  /// Removes auxiliary state `kind` (if present) with its rows and columns: its model no longer
+  /// holds (e.g. the magnetometer's axes were wrong) and it is to enter again from its sensor.
+  void RemoveAux(AuxKind kind);
 
   /// Appends a clone of the current pose (math.md §6.4 augmentation), after the other clones
   /// and before the landmarks.

@@ -129,7 +129,12 @@ struct RunRecord {
   std::optional<GeodeticPoint> geo_origin;
   int imu_repeats_dropped = 0;         ///< repeated IMU samples the dataset reader dropped
   std::vector<AuxEstimate> aux_final;  ///< the filter's auxiliary states at the end of the run
-  std::vector<std::string> warnings;   ///< the data's warnings (Dataset::warnings), written as-is
+  /// The magnetometer's axes the run used, relative to the data's (navigator.mag_orientation),
+  /// and when the flight decided them (NaN: not decided, e.g. no turn with GPS); empty without
+  /// a magnetometer.
+  std::string mag_axes;
+  double mag_axes_decided_s = std::numeric_limits<double>::quiet_NaN();
+  std::vector<std::string> warnings;  ///< the data's warnings (Dataset::warnings), written as-is
 };
 
 }  // namespace vigil

@@ -490,6 +490,8 @@ Dataset ReadAslDataset(const std::string& dir, const DatasetOptions& options) {
   if (fs::is_regular_file(mag_csv, ec)) {
     dataset.mag = ReadMag(mag_csv.string());
     const Eigen::Matrix3d R = SignedAxes(options.mag_axes, "dataset.mag_axes");
+    dataset.mag_axes_stated =
+        !R.isIdentity() || fs::is_regular_file(mav0 / "mag0" / "sensor.yaml", ec);
     if (!R.isIdentity()) {
       for (MagSample& m : dataset.mag) m.m_B = R * m.m_B;
       dataset.notes.push_back(mag_csv.string() + ": axes taken as the body's " + options.mag_axes +

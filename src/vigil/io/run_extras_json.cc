@@ -46,14 +46,22 @@ std::vector<int> ToInts(const std::vector<double>& xs, const char* key, const st
 }  // namespace
 
 const std::vector<std::string>& RunExtrasJsonKeys() {
-  static const std::vector<std::string> keys = {
-      "e2d_max_during_outage_m",  "e2d_end_of_outage_m",
-      "outage_start_s",           "outage_length_s",
-      "outage_fixes_masked",      "outage_fixes_compared",
-      "onboard_rms_diff_h_m",     "onboard_rms_diff_v_m",
-      "onboard_diff_samples",     "geo_origin",
-      "imu_repeats_dropped",      "aux_final",
-      "onboard_rms_diff_yaw_deg", "onboard_mean_diff_yaw_deg"};
+  static const std::vector<std::string> keys = {"e2d_max_during_outage_m",
+                                                "e2d_end_of_outage_m",
+                                                "outage_start_s",
+                                                "outage_length_s",
+                                                "outage_fixes_masked",
+                                                "outage_fixes_compared",
+                                                "onboard_rms_diff_h_m",
+                                                "onboard_rms_diff_v_m",
+                                                "onboard_diff_samples",
+                                                "geo_origin",
+                                                "imu_repeats_dropped",
+                                                "aux_final",
+                                                "onboard_rms_diff_yaw_deg",
+                                                "onboard_mean_diff_yaw_deg",
+                                                "mag_axes",
+                                                "mag_axes_decided_s"};
   return keys;
 }
 
@@ -72,6 +80,10 @@ void AddRunExtrasToJson(const RunRecord& r, nlohmann::json& j) {
     j["onboard_diff_samples"] = r.onboard.samples;
     j["onboard_rms_diff_yaw_deg"] = Number(r.onboard.rms_yaw_deg);
     j["onboard_mean_diff_yaw_deg"] = Number(r.onboard.mean_yaw_deg);
+  }
+  if (!r.mag_axes.empty()) {
+    j["mag_axes"] = r.mag_axes;
+    j["mag_axes_decided_s"] = Number(r.mag_axes_decided_s);
   }
   if (!r.aux_final.empty()) {
     nlohmann::json a = nlohmann::json::object();
@@ -117,6 +129,15 @@ void ReadRunExtrasFromJson(const nlohmann::json& j, const std::string& where, Ru
                                        where + ": onboard_rms_diff_yaw_deg");
     r.onboard.mean_yaw_deg = ReadNumber(j.value("onboard_mean_diff_yaw_deg", nlohmann::json()),
                                         where + ": onboard_mean_diff_yaw_deg");
+  }
+  r.mag_axes.clear();
+  r.mag_axes_decided_s = std::numeric_limits<double>::quiet_NaN();
+  if (j.contains("mag_axes")) {
+    const nlohmann::json& v = j.at("mag_axes");
+    if (!v.is_string()) throw InputError(where + ": mag_axes: expected a string");
+    r.mag_axes = v.get<std::string>();
+    r.mag_axes_decided_s =
+        ReadNumber(j.value("mag_axes_decided_s", nlohmann::json()), where + ": mag_axes_decided_s");
   }
   r.aux_final.clear();
   if (j.contains("aux_final")) {

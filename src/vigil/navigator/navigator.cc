@@ -161,6 +161,7 @@ void NavigatorOptions::Validate(const std::string& where) const {
   init.Validate(where + ".init");
   divergence.Validate(where + ".divergence");
   zupt.Validate(where + ".zupt");
+  mag_orientation.Validate(where + ".mag_orientation");
 }
 
 struct Navigator::Item {
@@ -512,14 +513,43 @@ void Navigator::ProcessAirspeed(const AirspeedSample& airspeed) {
   ReportAir(est_->UpdateAirspeed(airspeed, pressure_altitude_m_));
 }
 
-void Navigator::ProcessMag(const MagSample& mag) {
-  if (Stuck(mag_stuck_, mag.m_B, mag.t_ns)) {
-    Refuse(mag.t_ns, SensorKind::kMag, RefusalCause::kInvalid,
+void Navigator::ProcessMag(const MagSample& raw) {
+  if (Stuck(mag_stuck_, raw.m_B, raw.t_ns)) {
+    Refuse(raw.t_ns, SensorKind::kMag, RefusalCause::kInvalid,
            "magnetometer unchanged for more than navigator.air_data_stuck_s: stuck sensor");
     return;
   }
   if (!est_ || status_ == NavStatus::kDiverged || !est_options_.mag.enabled) {
     if (est_options_.mag.enabled) ++stats_.mag.before_start;
+    return;
+  }
+  MagSample mag = raw;
+  mag.m_B = mag_R_ * raw.m_B;
+  const MagOrientationOptions& mo = options_.mag_orientation;
+  if (mo.enabled && stats_.mag_axes_decided_ns < 0 && status_ == NavStatus::kGpsAided &&
+      (mag_pair_ns_ < 0 || ToSeconds(mag.t_ns - mag_pair_ns_) >= mo.pair_interval_s)) {
+    if (!mag_fit_) mag_fit_.emplace(mo);
+    est_->PropagateTo(mag.t_ns);
+    mag_fit_->Add(est_->state().R_BN(), mag.m_B);
+    mag_pair_ns_ = mag.t_ns;
+    if (mag_fit_->Ready()) {
+      // Decided once per flight: the axes that fit the GPS-held attitude clearly best. A
+      // change voids what the filter learnt of the field and the hard iron with the old ones.
+      const MagOrientationFit::Result fit = mag_fit_->Fit();
+      if (!fit.R.isIdentity() && fit.rms < mo.max_residual_ratio * fit.rms_identity) {
+        mag_R_ = fit.R * mag_R_;
+        stats_.mag_axes = SignedAxesName(mag_R_);
+        est_->RemoveAux(AuxKind::kMagField);
+        est_->RemoveAux(AuxKind::kMagBias);
+        mag.m_B = mag_R_ * raw.m_B;
+        mag_fused_ns_ = -1;
+      }
+      stats_.mag_axes_decided_ns = mag.t_ns;
+      mag_fit_.reset();
+    }
+  }
+  if (mo.enabled && !mag_axes_stated_ && stats_.mag_axes_decided_ns < 0) {
+    ++stats_.mag.awaiting_orientation;
     return;
   }
   if (mag_fused_ns_ >= 0 &&

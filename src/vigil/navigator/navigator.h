@@ -27,6 +27,7 @@
 #include "vigil/estimator/estimator.h"
 #include "vigil/estimator/options.h"
 #include "vigil/estimator/update.h"
+#include "vigil/navigator/mag_orientation.h"
 #include "vigil/navigator/zupt_detector.h"
 #include "vigil/sensors/camera.h"
 #include "vigil/sensors/types.h"
@@ -196,6 +197,7 @@ struct NavigatorOptions {
   NavInitOptions init;
   DivergenceOptions divergence;
   ZuptOptions zupt;
+  MagOrientationOptions mag_orientation;
 
   template <class V>
   void Visit(V& v) {
@@ -219,6 +221,7 @@ struct NavigatorOptions {
     v("init", init, "initialisation from the sensors");
     v("divergence", divergence, "divergence detection");
     v("zupt", zupt, "zero-velocity update of a vehicle at rest");
+    v("mag_orientation", mag_orientation, "the magnetometer's axes found in flight");
   }
   void Validate(const std::string& where) const;
 };
@@ -281,8 +284,14 @@ struct NavigatorStats {
     std::int64_t decimated = 0;     ///< not fused: within 1/max_rate_hz of the last fused one
     std::int64_t before_start = 0;  ///< not fused: before the filter started, or while diverged
     std::int64_t below_range = 0;   ///< airspeed below the pitot's range with the aircraft slow
+    /// magnetometer: not fused, its axes not stated and not yet found (navigator.mag_orientation)
+    std::int64_t awaiting_orientation = 0;
   };
   AirSensor baro, airspeed, mag;
+  /// The magnetometer's axes in use, relative to the data's (navigator.mag_orientation): "x,y,z"
+  /// unless the flight showed others; and when that was decided (-1: not decided).
+  std::string mag_axes = "x,y,z";
+  TimeNs mag_axes_decided_ns = -1;
 };
 
 class Navigator {
@@ -333,6 +342,10 @@ class Navigator {
   const VisualStats* visual_stats() const;
   /// The filter at the delayed horizon (null before initialisation).
   const Estimator* estimator() const { return est_.get(); }
+  /// Whether the magnetometer's axes are stated (StreamInfo::mag_axes_stated; default true).
+  /// When not, and navigator.mag_orientation is on, the magnetometer is not fused until the
+  /// flight has shown its axes: an uncalibrated compass is not used, as on an autopilot.
+  void SetMagAxesStated(bool stated) { mag_axes_stated_ = stated; }
   const NavigatorOptions& options() const { return options_; }
 
  private:
@@ -468,6 +481,11 @@ class Navigator {
   TimeNs baro_fused_ns_ = -1, airspeed_fused_ns_ = -1, mag_fused_ns_ = -1;
   double pressure_altitude_m_ = std::numeric_limits<double>::quiet_NaN();
   StuckWatch baro_stuck_, airspeed_stuck_, mag_stuck_;
+  // navigator.mag_orientation: pairs while undecided, and the rotation applied to the samples.
+  std::optional<MagOrientationFit> mag_fit_;
+  Eigen::Matrix3d mag_R_ = Eigen::Matrix3d::Identity();
+  TimeNs mag_pair_ns_ = -1;
+  bool mag_axes_stated_ = true;
 };
 
 }  // namespace vigil

@@ -165,5 +165,59 @@ TEST(AirDataRun, OutOfRangeAndNonFiniteSamplesAreRefusedWithAReason) {
   EXPECT_LT(r.metrics.e2d_final_m, 2.0 * clean.metrics.e2d_final_m + 1.0);
 }
 
+// A magnetometer mounted with y and z reversed (as the real UMN Thor log's): the navigator finds
+// its axes from the GPS-aided zig-zag and fuses it in the body's axes from then on; a correctly
+// mounted one is left as it is.
+TEST(AirDataRun, AMagnetometerMountedUpsideDownIsFoundInFlight) {
+  Config c = Flight(120.0, -1.0);
+  c.sim.scenario = "zigzag_level";
+  // Wide legs: the heading swings ±59° (the default zig-zag's ±22° is too little to tell a
+  // field from a hard iron, and navigator.mag_orientation waits for 90°).
+  c.sim.trajectory.zigzag_amplitude_m = 250.0;
+  const RunRecord right = RunEdited(c, 41, [](Dataset&) {});
+  EXPECT_EQ(right.mag_axes, "x,y,z");
+  EXPECT_TRUE(std::isfinite(right.mag_axes_decided_s));  // decided: the stated axes fit best
+  const RunRecord flipped = RunEdited(c, 41, [](Dataset& d) {
+    for (MagSample& m : d.mag) m.m_B = Eigen::Vector3d(m.m_B.x(), -m.m_B.y(), -m.m_B.z());
+  });
+  EXPECT_EQ(flipped.mag_axes, "x,-y,-z");
+  EXPECT_LT(flipped.mag_axes_decided_s, 90.0);
+  EXPECT_EQ(flipped.metrics.status_final, "ok");
+  // Before the decision the gate refuses much of what the wrong axes say; after it the
+  // magnetometer is fused as the correctly mounted one is.
+  const auto rejected_after = [](const RunRecord& r, double t_s) {
+    int n = 0;
+    for (const UpdateReport& u : r.updates) {
+      n += u.kind == MeasurementKind::kMag && !u.accepted &&
+           ToSeconds(u.t_ns) > t_s;  // from the first IMU sample, stamped 0
+    }
+    return n;
+  };
+  const double t = flipped.mag_axes_decided_s + 1.0;
+  std::printf("decided at %.1f s; magnetometer updates refused %d before, %d after (right: %d)\n",
+              flipped.mag_axes_decided_s, flipped.metrics.mag_updates_rejected,
+              rejected_after(flipped, t), rejected_after(right, t));
+  EXPECT_LE(rejected_after(flipped, t), rejected_after(right, t) + 5);
+  EXPECT_LT(flipped.metrics.nees_att_mean, 2.0 * right.metrics.nees_att_mean + 1.0);
+  // Data that do not state the axes (a recorded log without mag0/sensor.yaml): nothing of the
+  // magnetometer is fused before its axes are found, and all of it after.
+  const RunRecord unstated = RunEdited(c, 41, [](Dataset& d) {
+    for (MagSample& m : d.mag) m.m_B = Eigen::Vector3d(m.m_B.x(), -m.m_B.y(), -m.m_B.z());
+    d.mag_axes_stated = false;
+  });
+  ASSERT_EQ(unstated.mag_axes, "x,-y,-z");
+  // mag_axes_decided_s counts from the first IMU sample, which the simulator stamps 0.
+  const TimeNs t_decided = FromSeconds(unstated.mag_axes_decided_s);
+  int before = 0, after = 0;
+  for (const UpdateReport& u : unstated.updates) {
+    if (u.kind != MeasurementKind::kMag) continue;
+    (u.t_ns < t_decided ? before : after) += 1;
+  }
+  EXPECT_EQ(before, 0);
+  EXPECT_GT(after, 100);
+  // A few are gated while the field and hard iron, entering mid-flight, converge (17 here).
+  EXPECT_LT(unstated.metrics.mag_updates_rejected, after / 10);
+}
+
 }  // namespace
 }  // namespace vigil

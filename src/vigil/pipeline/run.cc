@@ -103,6 +103,8 @@ RunRecord RunFilter(const Dataset& data, const Config& config, const ProgressFn&
                    [](const UpdateReport& a, const UpdateReport& b) { return a.t_ns < b.t_ns; });
   rec.outage = std::move(run.outage);
   rec.aux_final = std::move(run.aux_final);
+  rec.mag_axes = run.mag_axes;
+  rec.mag_axes_decided_s = run.mag_axes_decided_s;
   AlignGaugeToTruth(data, rec);
   // Against the dataset's onboard solution, over the GPS-aided samples (outside the outages).
   if (!data.imu.empty()) {

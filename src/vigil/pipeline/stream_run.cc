@@ -280,6 +280,7 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
                 &thinner, gate);
 
   if (info.has_gps && fuse_gps) nav.ExpectGps();
+  nav.SetMagAxesStated(info.mag_axes_stated);
 
   // ---- the start: the first IMU sample (covered by the truth when starting from it) ---------
   Reader reader(stream);
@@ -509,6 +510,12 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
   m.nav_reinits = static_cast<int>(nav.stats().gps_reinits);
   m.gps_fixes_late = static_cast<int>(nav.stats().late_fused);
   m.imu_refused = thinner.imu_refused();
+  if (info.has_mag) {
+    out.mag_axes = nav.stats().mag_axes;
+    if (nav.stats().mag_axes_decided_ns >= 0) {
+      out.mag_axes_decided_s = ToSeconds(nav.stats().mag_axes_decided_ns - t0_ns);
+    }
+  }
   if (const Estimator* est = nav.estimator(); est && nav.status() != NavStatus::kDiverged) {
     Estimator copy = *est;  // AuxCovariance composes the pending transition
     for (const AuxBlock& b : copy.aux()) {

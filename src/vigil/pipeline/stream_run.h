@@ -42,6 +42,8 @@ struct StreamRunResult {
   OutageMetrics outage;                    ///< run.gps_outages: errors against masked fixes
   std::size_t estimates = 0;               ///< estimates given to the sink
   std::vector<AuxEstimate> aux_final;  ///< the filter's auxiliary states at the end (if started)
+  std::string mag_axes;                ///< RunRecord::mag_axes
+  double mag_axes_decided_s = std::numeric_limits<double>::quiet_NaN();
   std::size_t peak_held = 0;  ///< most samples held at once by the loop and its accumulators
 };
 

@@ -143,6 +143,9 @@ struct Dataset {
   std::optional<double> baro_sigma_m;
   /// The pitot's white noise on the indicated airspeed, m/s, when the data states it.
   std::optional<double> airspeed_sigma_mps;
+  /// The magnetometer's axes are stated (the simulator's, a mag0/sensor.yaml, a non-default
+  /// dataset.mag_axes); otherwise the navigator finds them before it fuses the magnetometer.
+  bool mag_axes_stated = false;
   Eigen::Vector3d g_N = Eigen::Vector3d(0.0, 0.0, 9.81);  ///< gravity in N, m/s²
   std::optional<ImuNoise> imu_noise;    ///< the sensor's noise model, when the data states it
   std::vector<CameraFrame> frames;      ///< camera observations, time-ordered (may be empty)

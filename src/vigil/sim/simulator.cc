@@ -298,6 +298,7 @@ SimulationStream::SimulationStream(const SimOptions& options, std::uint64_t seed
   }
   if (options_.baro.enabled) info_.baro_sigma_m = options_.baro.noise_sigma_m;
   if (options_.airspeed.enabled) info_.airspeed_sigma_mps = options_.airspeed.noise_sigma_mps;
+  info_.mag_axes_stated = options_.mag.enabled;  // the simulator's are the body's
   info_.gps_latency_s = options_.gps.latency_s;
   info_.gps_labelled = true;
   info_.duration_s = ToSeconds((samples_ - 1) * dt_ns_);
@@ -537,6 +538,7 @@ Dataset Simulate(const SimOptions& options, std::uint64_t seed,
   data.mag_sigma_relative = info.mag_sigma_relative;
   data.baro_sigma_m = info.baro_sigma_m;
   data.airspeed_sigma_mps = info.airspeed_sigma_mps;
+  data.mag_axes_stated = info.mag_axes_stated;
   data.gps_latency_s = options.gps.latency_s;
   data.camera = info.camera;
   if (info.has_frames) data.pixel_sigma_px = info.pixel_sigma_px;
