@@ -15,7 +15,7 @@
 
 # ---- core modules ---------------------------------------------------------------------------
 set(vigil_core_srcs
-    core/chi2.cc core/error.cc core/so3.cc core/validate.cc)
+    core/chi2.cc core/error.cc core/ned_axes.cc core/so3.cc core/validate.cc)
 set(vigil_sensors_srcs
     sensors/camera.cc sensors/dataset_options.cc sensors/stream.cc sensors/types.cc)
 set(vigil_geodesy_srcs

@@ -7,6 +7,7 @@
 
 #include "vigil/core/chi2.h"
 #include "vigil/core/error.h"
+#include "vigil/core/ned_axes.h"
 #include "vigil/core/so3.h"
 #include "vigil/core/units.h"
 #include "vigil/estimator/estimator.h"
@@ -66,16 +67,6 @@ MagPrediction PredictMag(const NominalState& x, const Vector3d& m_N, const Vecto
 
 namespace {
 
-void NorthEast(const Vector3d& g_N, Vector3d* north, Vector3d* east) {
-  if (g_N.z() >= 0.0) {  // NED
-    *north = Vector3d::UnitX();
-    *east = Vector3d::UnitY();
-  } else {  // ENU
-    *north = Vector3d::UnitY();
-    *east = Vector3d::UnitX();
-  }
-}
-
 double WrapPi(double a) { return std::atan2(std::sin(a), std::cos(a)); }
 
 UpdateReport Rejected(TimeNs t_ns, MeasurementKind kind, int dof, std::string reason) {
@@ -114,8 +105,8 @@ bool GravityAlongZ(const Vector3d& g_N) {
 }  // namespace
 
 DeclinationPrediction PredictDeclination(const Vector3d& m_N, const Vector3d& g_N) {
-  Vector3d north, east;
-  NorthEast(g_N, &north, &east);
+  const Matrix3d ned = NedAxesInWorld(g_N);
+  const Vector3d north = ned.col(0), east = ned.col(1);
   const double a = m_N.dot(north), b = m_N.dot(east);
   DeclinationPrediction out;
   out.rad = std::atan2(b, a);

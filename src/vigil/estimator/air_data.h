@@ -42,7 +42,8 @@ MagPrediction PredictMag(const NominalState& x, const Eigen::Vector3d& m_N,
                          const Eigen::Vector3d& b_B);
 
 /// Declination of the field m_N, rad east of north: atan2(m·east, m·north), with north and east
-/// the x and y axes of a NED world (g_N along +z) and y and x of an ENU one (g_N along −z).
+/// those of core/ned_axes.h NedAxesInWorld: the x and y axes of a NED world (g_N along +z) and y
+/// and x of an ENU one (g_N along −z).
 struct DeclinationPrediction {
   double rad = 0.0;
   Eigen::RowVector3d H_field = Eigen::RowVector3d::Zero();

@@ -16,6 +16,7 @@
 #include <limits>
 #include <string>
 
+#include "vigil/core/ned_axes.h"
 #include "vigil/core/random.h"
 #include "vigil/core/time.h"
 #include "vigil/sensors/stream.h"
@@ -144,14 +145,6 @@ struct MagSimOptions {
   }
   void Validate(const std::string& where) const;
 };
-
-/// The north, east and down axes as the columns of a matrix in N: down = g_N/|g_N|; north is
-/// the x axis (g_N towards +z_N, NED) or the y axis (g_N towards -z_N, ENU) made perpendicular to
-/// gravity; east = down × north. Exact NED (identity) or ENU for gravity along ±z_N.
-Eigen::Matrix3d NedAxesInWorld(const Eigen::Vector3d& g_N);
-
-/// A north/east/down vector expressed in N (NedAxesInWorld(g_N)·v_ned).
-Eigen::Vector3d NedToWorld(const Eigen::Vector3d& v_ned, const Eigen::Vector3d& g_N);
 
 /// ISA static pressure at pressure altitude h, kPa: 101.325·(1 - 2.25577e-5·h)^5.25588
 /// (troposphere; 0 above the formula's range).
