@@ -1,6 +1,7 @@
-# Google Benchmark programs; the image ones (render_*, frontend_*) need the vision library.
+# Google Benchmark programs; the image and map ones (render_*, frontend_*, map_*) need the vision
+# library.
 set(vigil_core_benches filter_bench propagation_bench update_bench)
-set(vigil_vision_benches frontend_bench render_bench)
+set(vigil_vision_benches frontend_bench map_bench render_bench)
 set(benches ${vigil_core_benches})
 if(VIGIL_WITH_VISION)
   list(APPEND benches ${vigil_vision_benches})
@@ -14,3 +15,7 @@ foreach(name IN LISTS benches)
     target_compile_definitions(${name} PRIVATE VIGIL_SHARED_DATA_DIR="${VIGIL_SHARED_DATA_DIR}")
   endif()
 endforeach()
+if(VIGIL_WITH_VISION)
+  find_package(GDAL REQUIRED)
+  target_link_libraries(map_bench PRIVATE GDAL::GDAL)
+endif()

@@ -7,7 +7,7 @@ A module is a folder under src/vigil/; module A depends on B when a non-test fil
   * every module belongs to a library (LIBRARIES below), and a library's modules include only
     modules of the same or a lower library (core < io < vision);
   * the rules of issue 15: estimator includes nothing of eval, pipeline or io; pipeline nothing
-    of imaging, render or frontend;
+    of imaging, render, frontend or map;
   * the core library's files include no header that does file I/O or starts threads.
 
 usage: module_graph.py [--check] [--markdown] [SRC_DIR]   (default SRC_DIR: src/vigil)
@@ -22,9 +22,9 @@ LIBRARIES = {  # library -> (rank, modules)
     "vigil_core": (0, ["core", "sensors", "geodesy", "estimator", "triangulation", "integrity",
                        "navigator", "sim", "eval", "vision_options", "pipeline"]),
     "vigil_io": (1, ["io", "runtime"]),
-    "vigil_vision": (2, ["render", "frontend", "imaging"]),
+    "vigil_vision": (2, ["render", "frontend", "imaging", "map"]),
 }
-FORBIDDEN = {"estimator": {"eval", "pipeline", "io"}, "pipeline": {"imaging", "render", "frontend"}}
+FORBIDDEN = {"estimator": {"eval", "pipeline", "io"}, "pipeline": {"imaging", "render", "frontend", "map"}}
 CORE_FORBIDDEN_HEADERS = {"fstream", "thread", "future", "filesystem"}
 CORE_FORBIDDEN_CALLS = re.compile(r"\b(fopen|freopen|std::thread|std::jthread|std::async)\b")
 INCLUDE = re.compile(r'^\s*#\s*include\s+[<"]([^">]+)[">]')

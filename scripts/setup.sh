@@ -7,7 +7,7 @@ packages=(
   build-essential cmake ninja-build pkg-config
   libeigen3-dev libyaml-cpp-dev libcli11-dev libfmt-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  libopencv-dev libceres-dev libgeographiclib-dev libboost-dev
+  libopencv-dev libceres-dev libgeographiclib-dev libboost-dev libgdal-dev
   chromium clang-format
 )
 

@@ -5,7 +5,8 @@
 #   vigil_io     (vigil::io)    : what touches the operating system: io (datasets, trajectory
 #                                 files, YAML config, JSON/CSV outputs, the report file; yaml-cpp,
 #                                 fmt, json) and runtime (threads for the Monte Carlo)
-#   vigil_vision (vigil::vision): image renderer, KLT front end and the image pipeline (OpenCV; the
+#   vigil_vision (vigil::vision): image renderer, KLT front end, the image pipeline and map
+#                                 matching (OpenCV; the
 #                                 only modules that use it; VIGIL_WITH_VISION). Their options
 #                                 (vision_options/, plain OpenCV-free structs) are a module of
 #                                 vigil_core, so that the run configuration (pipeline/config.h) holds
@@ -21,8 +22,8 @@ set(vigil_sensors_srcs
 set(vigil_geodesy_srcs
     geodesy/geodetic.cc)
 set(vigil_estimator_srcs
-    estimator/air_data.cc estimator/estimator.cc estimator/msckf.cc estimator/options.cc estimator/paper_update.cc
-    estimator/propagation.cc estimator/update.cc estimator/zupt.cc)
+    estimator/air_data.cc estimator/estimator.cc estimator/map_update.cc estimator/msckf.cc
+    estimator/options.cc estimator/paper_update.cc estimator/propagation.cc estimator/update.cc estimator/zupt.cc)
 set(vigil_triangulation_srcs
     triangulation/lost.cc)
 set(vigil_integrity_srcs
@@ -43,11 +44,11 @@ set(vigil_pipeline_srcs
 # OpenCV-free options of the vision modules (see above).
 set(vigil_vision_options_srcs
     vision_options/render_options.cc vision_options/frontend_options.cc
-    vision_options/image_pipeline_options.cc)
+    vision_options/image_pipeline_options.cc vision_options/map_options.cc)
 
 set(vigil_core_tests
     core/core_test.cc sensors/camera_test.cc geodesy/geodetic_test.cc
-    estimator/air_data_test.cc estimator/estimator_test.cc
+    estimator/air_data_test.cc estimator/estimator_test.cc estimator/map_update_test.cc
     estimator/msckf_test.cc estimator/paper_update_test.cc triangulation/lost_test.cc
     integrity/monitor_test.cc integrity/spoof_tests_test.cc navigator/navigator_test.cc
     navigator/zupt_detector_test.cc estimator/zupt_test.cc navigator/in_flight_alignment_test.cc
@@ -77,11 +78,14 @@ set(vigil_frontend_srcs
     frontend/klt_tracker.cc frontend/track_stats.cc)
 set(vigil_imaging_srcs
     imaging/image_pipeline.cc)
+set(vigil_map_srcs
+    map/geotiff_map.cc map/map_matcher.cc map/rendered_map_fixes.cc map/texture_map.cc)
 set(vigil_vision_tests
     render/flight_test.cc render/ground_texture_test.cc render/image_folder_test.cc
     render/renderer_test.cc frontend/camera_opencv_test.cc frontend/klt_tracker_euroc_test.cc
     frontend/klt_tracker_test.cc
-    frontend/track_stats_test.cc imaging/image_pipeline_test.cc)
+    frontend/track_stats_test.cc imaging/image_pipeline_test.cc map/geotiff_map_test.cc
+    map/map_matcher_test.cc)
 
 # ---- targets ----------------------------------------------------------------------------------
 find_package(Boost 1.74 REQUIRED)  # header-only Boost.Math (χ² quantiles), private to the core
@@ -112,8 +116,12 @@ target_link_libraries(vigil_io PUBLIC vigil_core yaml-cpp fmt::fmt nlohmann_json
 
 set(vigil_libraries vigil_core vigil_io)
 if(VIGIL_WITH_VISION)
-  add_library(vigil_vision STATIC ${vigil_render_srcs} ${vigil_frontend_srcs} ${vigil_imaging_srcs})
+  add_library(vigil_vision STATIC ${vigil_render_srcs} ${vigil_frontend_srcs} ${vigil_imaging_srcs}
+              ${vigil_map_srcs})
   target_link_libraries(vigil_vision PUBLIC vigil_io ${OpenCV_LIBS})
+  # GDAL (Debian libgdal-dev; CMake's FindGDAL): only map/geotiff_map.cc includes it.
+  find_package(GDAL REQUIRED)
+  target_link_libraries(vigil_vision PRIVATE GDAL::GDAL)
   target_include_directories(vigil_vision SYSTEM PUBLIC $<BUILD_INTERFACE:${OpenCV_INCLUDE_DIRS}>)
   list(APPEND vigil_libraries vigil_vision)
 endif()
@@ -152,6 +160,7 @@ if(VIGIL_BUILD_TESTS)
   if(VIGIL_WITH_VISION)
     add_executable(vigil_vision_tests ${vigil_vision_tests})
     target_link_libraries(vigil_vision_tests PRIVATE vigil_vision GTest::gtest_main)
+    target_link_libraries(vigil_vision_tests PRIVATE GDAL::GDAL)  # the test writes GeoTIFFs
     target_compile_definitions(vigil_vision_tests PRIVATE
         VIGIL_SHARED_DATA_DIR="${VIGIL_SHARED_DATA_DIR}")
     vigil_target_options(vigil_vision_tests)

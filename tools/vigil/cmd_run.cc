@@ -22,6 +22,7 @@
 #include "vigil/io/report_file.h"
 #include "vigil/io/run_extras_json.h"
 #include "vigil/io/run_io.h"
+#include "vigil/map/rendered_map_fixes.h"
 #include "vigil/pipeline/stream_run.h"
 #include "vigil/sensors/stream.h"
 #include "vigil/sim/simulator.h"
@@ -35,6 +36,26 @@ constexpr std::size_t kReportRows = 4000;  // rows per file the report reads bac
 nlohmann::json RunInfo(ImageSource images_source) {
   nlohmann::json j;
   j["images_source"] = std::string(ToString(images_source));
+  return j;
+}
+
+// metrics.json "map": what the map matching did (map/rendered_map_fixes.h).
+nlohmann::json MapInfo(const MapFixStats& s) {
+  nlohmann::json j;
+  j["map"] = s.map;
+  j["images"] = s.images;
+  j["no_prior"] = s.no_prior;
+  j["matched"] = s.matched;
+  j["refused"] = s.refused;
+  j["fused"] = s.fused;
+  j["gated"] = s.gated;
+  j["fused_wrong"] = s.fused_wrong;
+  j["offered_wrong"] = s.offered_wrong;
+  j["fused_error_rms_m"] = s.fused_error_rms_m;
+  j["fix_nees_mean"] = s.fix_nees_mean;
+  j["match_ms_mean"] = s.match_ms_mean;
+  j["match_ms_max"] = s.match_ms_max;
+  j["render_ms_mean"] = s.render_ms_mean;
   return j;
 }
 
@@ -75,9 +96,11 @@ void RegisterRun(CLI::App& app) {
     ImageSource images_source = ImageSource::kNone;
 
     // The streaming run of `stream` into --out.
-    auto stream_run = [&](SampleStream& stream, const std::string& what) {
+    auto stream_run = [&](SampleStream& stream, const std::string& what,
+                          RenderedMapFixes* map_fixes = nullptr) {
       RunFolderWriter writer(args->out);
-      streamed = RunStream(stream, config, writer, TerminalProgress("run " + what));
+      streamed =
+          RunStream(stream, config, writer, TerminalProgress("run " + what), nullptr, map_fixes);
       scenario = label = streamed->name;
       if (preset) scenario = label = preset->name;
       if (!args->label.empty()) label = args->label;
@@ -89,6 +112,7 @@ void RegisterRun(CLI::App& app) {
       summary.g_N = streamed->g_N;
       summary.metrics = metrics;
       summary.run_info = RunInfo(images_source);
+      if (map_fixes) summary.run_info["map"] = MapInfo(map_fixes->stats());
       RunRecord extras;  // the outage figures (run.gps_outages), as WriteRunFolder writes them
       extras.outage = streamed->outage;
       extras.aux_final = streamed->aux_final;
@@ -105,6 +129,13 @@ void RegisterRun(CLI::App& app) {
       writer.Finish(summary);
     };
 
+    if (config.map.enabled &&
+        (!args->dataset.empty() ||
+         ResolveImageSource(config.images, "", false) != ImageSource::kNone)) {
+      throw std::runtime_error(
+          "map.enabled: map matching runs on simulated flights with the landmark camera "
+          "(images.source none) for now; recorded images are not matched yet");
+    }
     if (!args->dataset.empty()) {
       Dataset dataset = ReadAslDataset(args->dataset, config.dataset);
       for (const std::string& note : dataset.notes) {
@@ -132,7 +163,9 @@ void RegisterRun(CLI::App& app) {
         const std::optional<GeodeticGpsLog> recorded_gps = LoadScenarioGps(config);
         SimulationStream stream(config.sim, config.run.seed, LoadScenarioPoses(config),
                                 recorded_gps ? &*recorded_gps : nullptr);
-        stream_run(stream, config.sim.scenario);
+        std::optional<RenderedMapFixes> map_fixes;
+        if (config.map.enabled) map_fixes.emplace(config);
+        stream_run(stream, config.sim.scenario, map_fixes ? &*map_fixes : nullptr);
       }
     }
     if (image_run) record_run = std::move(image_run->record);

@@ -59,6 +59,10 @@ void MagUpdateOptions::Validate(const std::string& where) const {
   RequireInRange(gate_probability, 0.5, 1.0, where, "gate_probability");
 }
 
+void MapUpdateOptions::Validate(const std::string& where) const {
+  RequireInRange(gate_probability, 0.5, 1.0, where, "gate_probability");
+}
+
 void EstimatorOptions::Validate(const std::string& where) const {
   RequireFinite(g_N, where, "g_N");
   if (g_N.norm() < 1.0 || g_N.norm() > 20.0) {
@@ -70,6 +74,7 @@ void EstimatorOptions::Validate(const std::string& where) const {
   baro.Validate(where + ".baro");
   airspeed.Validate(where + ".airspeed");
   mag.Validate(where + ".mag");
+  map.Validate(where + ".map");
   RequireInRange(max_clones, 0, 200, where, "max_clones");
   visual.Validate(where + ".visual");
   if (visual.mode == VisualMode::kMsckf && max_clones < visual.min_clones_per_feature) {

@@ -186,6 +186,19 @@ struct MagUpdateOptions {
   void Validate(const std::string& where) const;
 };
 
+/// Map-matched position fixes (estimator/map_update.h; the matcher is map/map_matcher.h).
+struct MapUpdateOptions {
+  bool enabled = true;              ///< fuse the map fixes the caller pushes
+  double gate_probability = 0.999;  ///< χ² gate quantile (dof 2); 1 = no gate
+
+  template <class V>
+  void Visit(V& v) {
+    v("enabled", enabled, "fuse map-matched position fixes when the run makes them (map.*)");
+    v("gate_probability", gate_probability, "χ² gate quantile (dof 2); 1 = no gate");
+  }
+  void Validate(const std::string& where) const;
+};
+
 struct EstimatorOptions {
   /// Gravity in N, m/s². Not a config key: the world frame belongs to the data, so the runner
   /// sets it from the dataset (NED in the simulator, z-up in EuRoC); library users set it here.
@@ -197,6 +210,7 @@ struct EstimatorOptions {
   BaroUpdateOptions baro;
   AirspeedUpdateOptions airspeed;
   MagUpdateOptions mag;
+  MapUpdateOptions map;
   int max_clones = 12;  ///< sliding-window size N of pose clones (math.md §6.4)
   VisualOptions visual;
   /// world (δv_N) | body (δv_b, math.md §3.1); state.h
@@ -213,6 +227,7 @@ struct EstimatorOptions {
     v("baro", baro, "barometer update");
     v("airspeed", airspeed, "pitot airspeed update");
     v("mag", mag, "magnetometer update");
+    v("map", map, "map-matched position update");
     v("max_clones", max_clones, "sliding-window size (pose clones)");
     v("visual", visual, "visual update");
     v("velocity_error", velocity_error,

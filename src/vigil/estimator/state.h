@@ -80,23 +80,27 @@ enum class AuxKind {
   kGroundHeight,  ///< height along up of the ground under the camera, m (1)
   kBaroScale,     ///< s, fractional scale error of pressure-altitude changes (1)
   kGust,          ///< horizontal gust in N, m/s: a first-order Gauss–Markov process (2)
+  /// the map's georeferencing error under the aircraft, x and y in N, m: a Gauss–Markov process
+  /// over the distance flown (estimator/map_update.h) (2)
+  kMapBias,
 };
-constexpr std::array<EnumName<AuxKind>, 7> EnumNames(AuxKind) {
+constexpr std::array<EnumName<AuxKind>, 8> EnumNames(AuxKind) {
   return {{{AuxKind::kBaroOffset, "baro_offset"},
            {AuxKind::kWind, "wind"},
            {AuxKind::kMagField, "mag_field"},
            {AuxKind::kMagBias, "mag_bias"},
            {AuxKind::kGroundHeight, "ground_height"},
            {AuxKind::kBaroScale, "baro_scale"},
-           {AuxKind::kGust, "gust"}}};
+           {AuxKind::kGust, "gust"},
+           {AuxKind::kMapBias, "map_bias"}}};
 }
 /// Dimension of an auxiliary state.
 constexpr int AuxSize(AuxKind kind) {
   return kind == AuxKind::kBaroOffset || kind == AuxKind::kGroundHeight ||
                  kind == AuxKind::kBaroScale
              ? 1
-         : kind == AuxKind::kWind || kind == AuxKind::kGust ? 2
-                                                            : 3;
+         : kind == AuxKind::kWind || kind == AuxKind::kGust || kind == AuxKind::kMapBias ? 2
+                                                                                         : 3;
 }
 
 struct AuxBlock {

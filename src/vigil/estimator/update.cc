@@ -27,6 +27,8 @@ const char* ToString(MeasurementKind kind) {
       return "mag";
     case MeasurementKind::kMagDeclination:
       return "mag_declination";
+    case MeasurementKind::kMapPosition:
+      return "map_position";
   }
   return "unknown";
 }

@@ -23,7 +23,8 @@ enum class MeasurementKind {
   kBaro,
   kAirspeed,
   kMag,
-  kMagDeclination
+  kMagDeclination,
+  kMapPosition  ///< a map-matched ground point (estimator/map_update.h, issue 13)
 };
 
 /// Stable lower-case name of a kind ("gps_position", ...), used in files.

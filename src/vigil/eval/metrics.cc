@@ -200,6 +200,12 @@ Metrics ComputeMetrics(const std::vector<TruthSample>& truth,
         const double flown = last.d_m - PathAt(truth, D, g_hat, t_loss);
         if (flown >= 1e-9) m.drift_pct_from_gps_loss = 100.0 * last.e2d_m / flown;
       }
+      double sq = 0.0;
+      int n = 0;
+      for (const ErrorSample& e : errors) {
+        if (e.t_ns > t_loss) sq += e.e2d_m * e.e2d_m, ++n;
+      }
+      if (n > 0) m.e2d_rms_after_gps_loss_m = std::sqrt(sq / n);
     }
 
     // RPE per 100 m of path: two pointers over the (non-decreasing) path length.
@@ -352,6 +358,16 @@ void CountAirDataUpdate(const UpdateReport& u, Metrics& m) {
     case MeasurementKind::kMag:
       accepted = &m.mag_updates_accepted, rejected = &m.mag_updates_rejected;
       break;
+    case MeasurementKind::kMapPosition:
+      if (!u.accepted) {
+        ++m.map_fixes_rejected;
+      } else if (std::isfinite(u.nis)) {
+        ++m.map_fixes_accepted;
+        m.map_nis_mean = m.map_fixes_accepted == 1
+                             ? u.nis
+                             : m.map_nis_mean + (u.nis - m.map_nis_mean) / m.map_fixes_accepted;
+      }
+      return;
     default:
       return;
   }

@@ -112,6 +112,7 @@ std::vector<ErrorStream::Paired> ErrorStream::Finish() {
 void MetricsAccumulator::Bucket::Add(const ErrorSample& e) {
   if (std::isfinite(e.nees_pos)) sp += e.nees_pos, ++np;
   if (std::isfinite(e.nees_att)) sa += e.nees_att, ++na;
+  if (std::isfinite(e.e2d_m)) se += e.e2d_m * e.e2d_m, ++ne;
 }
 
 MetricsAccumulator::MetricsAccumulator(const Eigen::Vector3d& g_N, TimeNs t_data_start_ns,
@@ -252,11 +253,15 @@ Metrics MetricsAccumulator::Finish(TimeNs t_end_ns, bool fuse_gps) {
   m.airspeed_updates_rejected = air_.airspeed_updates_rejected;
   m.mag_updates_accepted = air_.mag_updates_accepted;
   m.mag_updates_rejected = air_.mag_updates_rejected;
+  m.map_fixes_accepted = air_.map_fixes_accepted;
+  m.map_fixes_rejected = air_.map_fixes_rejected;
+  m.map_nis_mean = air_.map_nis_mean;
 
   const Bucket& after = fuse_gps && fixes_ > 0 ? after_last_fix_ : after_start_;
   const bool lost = std::isfinite(loss_s);
   m.nees_pos_mean_after_gps_loss = lost && after.np > 0 ? after.sp / after.np : kNaN;
   m.nees_att_mean_after_gps_loss = lost && after.na > 0 ? after.sa / after.na : kNaN;
+  m.e2d_rms_after_gps_loss_m = lost && after.ne > 0 ? std::sqrt(after.se / after.ne) : kNaN;
   return m;
 }
 

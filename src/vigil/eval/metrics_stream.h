@@ -80,8 +80,8 @@ class MetricsAccumulator {
 
  private:
   struct Bucket {
-    double sp = 0.0, sa = 0.0;
-    int np = 0, na = 0;
+    double sp = 0.0, sa = 0.0, se = 0.0;  // NEES sums and the sum of e2d²
+    int np = 0, na = 0, ne = 0;
     void Add(const ErrorSample& e);
   };
   void ResolvePathTarget();

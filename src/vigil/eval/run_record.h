@@ -40,6 +40,8 @@ struct Metrics {
   double realtime_factor = 0.0;               ///< flight_s / wall_s
   double nees_pos_mean_after_gps_loss = 0.0;  ///< NEES means over t > gps_loss_t_s (NaN if none)
   double nees_att_mean_after_gps_loss = 0.0;
+  /// RMS of the horizontal error over t > gps_loss_t_s, m (NaN if GPS is never lost).
+  double e2d_rms_after_gps_loss_m = std::numeric_limits<double>::quiet_NaN();
   int camera_frames = 0;       ///< frames the visual update processed
   double frame_ms_mean = 0.0;  ///< visual update wall time per frame (NaN without camera)
   double frame_ms_p99 = 0.0;
@@ -79,9 +81,14 @@ struct Metrics {
   int baro_updates_accepted = 0, baro_updates_rejected = 0;
   int airspeed_updates_accepted = 0, airspeed_updates_rejected = 0;
   int mag_updates_accepted = 0, mag_updates_rejected = 0;
+  // Map-matched fixes (issue 13): fused, not fused (gated, refused), and the mean NIS (dof 2) of
+  // those fused (NaN when none).
+  int map_fixes_accepted = 0, map_fixes_rejected = 0;
+  double map_nis_mean = std::numeric_limits<double>::quiet_NaN();
 };
 
-/// Counts u into the per-sensor air-data counters of m (baro, airspeed, mag).
+/// Counts u into the per-sensor air-data counters of m (baro, airspeed, mag) and the map-fix
+/// counters (map_fixes_*, map_nis_mean as a running mean).
 void CountAirDataUpdate(const UpdateReport& u, Metrics& m);
 
 /// Per-sample errors for plots, at the estimate's timestamps.

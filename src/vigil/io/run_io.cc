@@ -78,9 +78,9 @@ std::vector<std::string> ErrorColumns() {
 // ---- measurement kinds ----------------------------------------------------------------------
 
 constexpr MeasurementKind kKinds[] = {
-    MeasurementKind::kGpsPosition, MeasurementKind::kGpsVelocity,   MeasurementKind::kCamera,
-    MeasurementKind::kZupt,        MeasurementKind::kBaro,          MeasurementKind::kAirspeed,
-    MeasurementKind::kMag,         MeasurementKind::kMagDeclination};
+    MeasurementKind::kGpsPosition, MeasurementKind::kGpsVelocity,    MeasurementKind::kCamera,
+    MeasurementKind::kZupt,        MeasurementKind::kBaro,           MeasurementKind::kAirspeed,
+    MeasurementKind::kMag,         MeasurementKind::kMagDeclination, MeasurementKind::kMapPosition};
 
 // ---- writing helpers ------------------------------------------------------------------------
 
@@ -368,6 +368,7 @@ void ForEachMetric(M& m, F&& f) {
   f("realtime_factor", m.realtime_factor);
   f("nees_pos_mean_after_gps_loss", m.nees_pos_mean_after_gps_loss);
   f("nees_att_mean_after_gps_loss", m.nees_att_mean_after_gps_loss);
+  f("e2d_rms_after_gps_loss_m", m.e2d_rms_after_gps_loss_m);
   f("camera_frames", m.camera_frames);
   f("frame_ms_mean", m.frame_ms_mean);
   f("frame_ms_p99", m.frame_ms_p99);
@@ -406,10 +407,13 @@ void ForEachMetric(M& m, F&& f) {
   f("airspeed_updates_rejected", m.airspeed_updates_rejected);
   f("mag_updates_accepted", m.mag_updates_accepted);
   f("mag_updates_rejected", m.mag_updates_rejected);
+  f("map_fixes_accepted", m.map_fixes_accepted);
+  f("map_fixes_rejected", m.map_fixes_rejected);
+  f("map_nis_mean", m.map_nis_mean);
 }
 
 /// Keys of RunFolderSummary::run_info that metrics.json may carry besides the metrics.
-constexpr const char* kRunInfoKeys[] = {"images_source"};
+constexpr const char* kRunInfoKeys[] = {"images_source", "map"};
 
 const nlohmann::json& Member(const nlohmann::json& j, const char* key, const std::string& where) {
   const auto it = j.find(key);

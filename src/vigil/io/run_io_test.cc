@@ -362,13 +362,15 @@ TEST(Metrics, JsonRoundTripWithNullForNaN) {
   // 17 + 14 timing, consistency, feature and landmark counts + 4 integrity + 4 monitor health
   // + 9 of the Navigator (init_source, eval_alignment, status_final, diverged_at_s,
   // diverged_cause, nav_reinits, gps_fixes_late, imu_refused, zupt_updates) + 6 air-data counts
-  // + 3 ground-row counts
-  EXPECT_EQ(j.size(), 57u);
+  // + 3 ground-row counts + 4 of the map fixes (e2d_rms_after_gps_loss_m, map_fixes_accepted,
+  // map_fixes_rejected, map_nis_mean)
+  EXPECT_EQ(j.size(), 61u);
   for (const char* key :
        {"init_source", "eval_alignment", "status_final", "diverged_at_s", "diverged_cause",
         "nav_reinits", "gps_fixes_late", "imu_refused", "zupt_updates", "baro_updates_accepted",
         "baro_updates_rejected", "airspeed_updates_accepted", "airspeed_updates_rejected",
-        "mag_updates_accepted", "mag_updates_rejected"}) {
+        "mag_updates_accepted", "mag_updates_rejected", "e2d_rms_after_gps_loss_m",
+        "map_fixes_accepted", "map_fixes_rejected", "map_nis_mean"}) {
     EXPECT_TRUE(j.contains(key)) << key;
   }
   ExpectSameMetrics(MetricsFromJson(nlohmann::json::parse(j.dump())), m);

@@ -13,6 +13,7 @@
 #include "vigil/core/units.h"
 #include "vigil/core/validate.h"
 #include "vigil/estimator/air_data.h"
+#include "vigil/estimator/map_update.h"
 #include "vigil/estimator/msckf.h"
 #include "vigil/estimator/paper_update.h"
 #include "vigil/estimator/propagation.h"
@@ -69,6 +70,8 @@ const char* ToString(SensorKind kind) {
       return "airspeed";
     case SensorKind::kMag:
       return "mag";
+    case SensorKind::kMap:
+      return "map";
   }
   return "?";
 }
@@ -168,7 +171,7 @@ struct Navigator::Item {
   TimeNs t_ns = 0;
   int rank = 0;  // at equal time: IMU, then GPS, then camera (the order of the batch runner)
   std::uint64_t seq = 0;
-  std::variant<ImuSample, GpsFix, CameraFrame, BaroSample, AirspeedSample, MagSample> m;
+  std::variant<ImuSample, GpsFix, CameraFrame, BaroSample, AirspeedSample, MagSample, MapFix> m;
   bool Before(const Item& o) const {
     if (t_ns != o.t_ns) return t_ns < o.t_ns;
     if (rank != o.rank) return rank < o.rank;
@@ -232,6 +235,9 @@ void Navigator::Refuse(TimeNs t_ns, SensorKind sensor, RefusalCause cause,
       break;
     case SensorKind::kMag:
       ++stats_.mag.refused;
+      break;
+    case SensorKind::kMap:
+      ++stats_.map_refused;
       break;
   }
   if (sink_) sink_->OnRefusal(Refusal{t_ns, sensor, cause, reason});
@@ -368,6 +374,30 @@ void Navigator::Push(const CameraFrame& frame) {
   item.t_ns = frame.t_ns;
   item.rank = 2;
   item.m = frame;
+  Enqueue(std::move(item));
+}
+
+void Navigator::Push(const MapFix& fix) {
+  ++stats_.map_pushed;
+  if (const std::string why = ValidateMapFix(fix); !why.empty()) {
+    Refuse(fix.t_ns, SensorKind::kMap, RefusalCause::kInvalid, why);
+    return;
+  }
+  if (horizon_ns_ >= 0 && fix.t_ns <= horizon_ns_) {
+    Refuse(fix.t_ns, SensorKind::kMap, RefusalCause::kTooLate,
+           "map fix older than navigator.delay_window_s");
+    return;
+  }
+  if (newest_imu_ && fix.t_ns > newest_imu_->t_ns + AheadTolerance(options_)) {
+    Refuse(fix.t_ns, SensorKind::kMap, RefusalCause::kAhead,
+           "map fix time stamp ahead of the IMU by more than the window");
+    return;
+  }
+  if (newest_imu_ && fix.t_ns < newest_imu_->t_ns) ++stats_.late_fused;
+  Item item;
+  item.t_ns = fix.t_ns;
+  item.rank = 6;
+  item.m = fix;
   Enqueue(std::move(item));
 }
 
@@ -561,6 +591,21 @@ void Navigator::ProcessMag(const MagSample& raw) {
   for (const UpdateReport& r : est_->UpdateMag(mag)) ReportAir(r);
 }
 
+void Navigator::ProcessMapFix(const MapFix& fix) {
+  if (!est_ || status_ == NavStatus::kDiverged || !est_options_.map.enabled) {
+    ++stats_.map_not_fused;
+    return;
+  }
+  const UpdateReport rep = UpdateMapFix(*est_, fix);
+  if (rep.accepted) {
+    last_visual_fused_ns_ = fix.t_ns;
+    out_stale_ = true;
+  }
+  if (gate_) gate_->OnMapFix(fix, rep);
+  Report(rep);
+  CheckHealth();
+}
+
 void Navigator::Flush() {
   if (!newest_imu_) return;
   AdvanceHorizon(newest_imu_->t_ns);
@@ -568,7 +613,8 @@ void Navigator::Flush() {
   while (!buffer_.empty()) {
     const Item& it = *buffer_.front();
     constexpr SensorKind kByRank[] = {SensorKind::kImu,  SensorKind::kGps,      SensorKind::kCamera,
-                                      SensorKind::kBaro, SensorKind::kAirspeed, SensorKind::kMag};
+                                      SensorKind::kBaro, SensorKind::kAirspeed, SensorKind::kMag,
+                                      SensorKind::kMap};
     Refuse(it.t_ns, kByRank[it.rank], RefusalCause::kTooLate, "after the last IMU sample");
     buffer_.pop_front();
   }
@@ -596,6 +642,8 @@ void Navigator::AdvanceHorizon(TimeNs t_ns) {
       ProcessAirspeed(*air);
     } else if (const auto* mag = std::get_if<MagSample>(&item->m)) {
       ProcessMag(*mag);
+    } else if (const auto* map = std::get_if<MapFix>(&item->m)) {
+      ProcessMapFix(*map);
     }
   }
   horizon_ns_ = std::max(horizon_ns_, t_ns);

@@ -66,8 +66,8 @@ enum class InitSource { kNone, kGps, kStatic, kTruth };
 /// "none", "gps", "static", "truth".
 const char* ToString(InitSource source);
 
-enum class SensorKind { kImu, kGps, kCamera, kBaro, kAirspeed, kMag };
-/// "imu", "gps", "camera", "baro", "airspeed", "mag"
+enum class SensorKind { kImu, kGps, kCamera, kBaro, kAirspeed, kMag, kMap };
+/// "imu", "gps", "camera", "baro", "airspeed", "mag", "map"
 const char* ToString(SensorKind kind);
 
 /// Why a measurement was refused (Refusal::cause); the reason text gives the details.
@@ -262,6 +262,11 @@ class GpsGate {
   /// The navigator has started a new filter `nav` in flight (re-initialisation from GPS + IMU,
   /// Navigator::gps_reinit_after_s): whatever the gate derived from the old one is void.
   virtual void OnReinitialise(const Estimator& nav) { (void)nav; }
+  /// A map fix the navigation filter has just processed, with its verdict: a third source,
+  /// independent of GPS, that the gate may fuse into filters of its own (issue 13).
+  virtual void OnMapFix(const MapFix& fix, const UpdateReport& navigation) {
+    (void)fix, (void)navigation;
+  }
 };
 
 /// Counters of what the navigator received and did.
@@ -292,6 +297,9 @@ struct NavigatorStats {
   /// unless the flight showed others; and when that was decided (-1: not decided).
   std::string mag_axes = "x,y,z";
   TimeNs mag_axes_decided_ns = -1;
+  /// Map-matched fixes (Push(const MapFix&)): pushed, refused as input (late, invalid), and not
+  /// fused because the filter had not started, was diverged or estimator.map is off.
+  std::int64_t map_pushed = 0, map_refused = 0, map_not_fused = 0;
 };
 
 class Navigator {
@@ -326,6 +334,9 @@ class Navigator {
   void Push(const BaroSample& baro);
   void Push(const AirspeedSample& airspeed);
   void Push(const MagSample& mag);
+  /// A map-matched position fix (estimator/map_update.h), fused at its own time with the χ² gate
+  /// of estimator.map; an accepted one counts as a visual update for the status.
+  void Push(const MapFix& fix);
   /// End of data: fuses everything buffered (the horizon moves to the newest IMU sample) and
   /// emits the final output at the newest IMU sample.
   void Flush();
@@ -360,6 +371,7 @@ class Navigator {
   void ProcessBaro(const BaroSample& baro);
   void ProcessAirspeed(const AirspeedSample& airspeed);
   void ProcessMag(const MagSample& mag);
+  void ProcessMapFix(const MapFix& fix);
   /// Common gate of the air-data pushes: time window; false after a refusal.
   bool AcceptAirSample(TimeNs t_ns, SensorKind sensor, NavigatorStats::AirSensor& counters);
   /// Whether a sensor's reading has repeated exactly for longer than air_data_stuck_s (stuck or

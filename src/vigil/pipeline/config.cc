@@ -24,6 +24,7 @@ void Config::Validate() const {
   integrity.Validate("integrity");
   images.Validate("images");
   dataset.Validate("dataset");
+  map.Validate("map");
 }
 
 }  // namespace vigil

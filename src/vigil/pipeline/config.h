@@ -13,6 +13,7 @@
 #include "vigil/sensors/dataset_options.h"
 #include "vigil/sim/simulator.h"
 #include "vigil/vision_options/image_pipeline_options.h"
+#include "vigil/vision_options/map_options.h"
 
 namespace vigil {
 
@@ -76,6 +77,9 @@ struct Config {
   ImagePipelineOptions images;
   /// What a recorded dataset does not state (GPS accuracy, IMU noise); read by the dataset reader.
   DatasetOptions dataset;
+  /// Map matching (issue 13): fixes from the images against a georeferenced map; applied by the
+  /// vision library (map/rendered_map_fixes.h), which RunStream takes as a MapFixSource.
+  MapOptions map;
 
   template <class V>
   void Visit(V& v) {
@@ -87,6 +91,7 @@ struct Config {
     v("integrity", integrity, "GPS integrity: spoofing monitor, baseline gate or none");
     v("images", images, "image pipeline: rendered or recorded images through the KLT front end");
     v("dataset", dataset, "recorded datasets: assumed GPS accuracy and IMU noise when not stated");
+    v("map", map, "map matching: absolute position from the camera against a georeferenced map");
   }
   /// Validates every section; throws InputError naming the field ("estimator.initial.p_m").
   void Validate() const;

@@ -11,6 +11,7 @@
 #include "vigil/core/error.h"
 #include "vigil/core/so3.h"
 #include "vigil/core/validate.h"
+#include "vigil/estimator/map_update.h"
 #include "vigil/eval/metrics.h"
 #include "vigil/integrity/spoof_tests.h"
 
@@ -427,7 +428,7 @@ void IntegrityGate::RestoreIfDragged(Estimator& nav, IntegrityRecord& r) {
   if (health_ != MonitorHealth::kHealthy) return;
   const EstimateSample a = nav.Snapshot();
   const EstimateSample b = vio_->Snapshot();
-  const double lambda = options_.VioInflation(ToSeconds(r.t_ns - *last_seed_ns_));
+  const double lambda = MonitorInflation(r.t_ns);
   const int m = static_cast<int>(E_.rows());
   Eigen::VectorXd d(2 * m);
   d << E_ * (a.p_NB - b.p_NB), E_ * (a.v_N - b.v_N);
@@ -464,6 +465,18 @@ void IntegrityGate::RestoreIfDragged(Estimator& nav, IntegrityRecord& r) {
   restore_times_.push_back(r.t_ns);
   r.reason +=
       "; navigation restored from the monitor (drag NIS " + std::to_string(T).substr(0, 6) + ")";
+}
+
+double IntegrityGate::MonitorInflation(TimeNs t_ns) const {
+  TimeNs since = *last_seed_ns_;
+  if (last_map_vio_ns_) since = std::max(since, *last_map_vio_ns_);
+  return options_.VioInflation(ToSeconds(t_ns - since));
+}
+
+void IntegrityGate::OnMapFix(const MapFix& fix, const UpdateReport& navigation) {
+  if (navigation.accepted) last_map_nav_ns_ = fix.t_ns;
+  if (mode_ != IntegrityMode::kMonitor || !vio_ || fix.t_ns < vio_->state().t_ns) return;
+  if (UpdateMapFix(*vio_, fix).accepted) last_map_vio_ns_ = fix.t_ns;
 }
 
 void IntegrityGate::OnReinitialise(const Estimator& nav) {
@@ -523,7 +536,10 @@ bool IntegrityGate::ShouldFuse(const GpsFix& fix, Estimator& nav) {
   const bool after_gap = mode_ == IntegrityMode::kMonitor && last_fused_ns_ &&
                          ToSeconds(fix.t_ns - *last_fused_ns_) >= options_.ramp_after_gap_s;
   if (after_gap) {
-    const double target = options_.VioInflation(ToSeconds(fix.t_ns - *last_fused_ns_));
+    // Dead reckoning since the last absolute fix: GPS, or a map fix navigation accepted.
+    TimeNs since = *last_fused_ns_;
+    if (last_map_nav_ns_) since = std::max(since, *last_map_nav_ns_);
+    const double target = options_.VioInflation(ToSeconds(fix.t_ns - since));
     if (target > nav_inflation_) {
       nav.InflatePositionVelocity(target / nav_inflation_);
       nav_inflation_ = target;
@@ -549,7 +565,7 @@ bool IntegrityGate::ShouldFuse(const GpsFix& fix, Estimator& nav) {
     in.window = Window(fix.t_ns);
     // The monitor has run on vision alone since its seed: its covariance, too small over long
     // stretches, is inflated by the calibrated λ(τ) (integrity_options.h).
-    const double lambda = options_.VioInflation(ToSeconds(fix.t_ns - *last_seed_ns_));
+    const double lambda = MonitorInflation(fix.t_ns);
     in.P_pp *= lambda;
     if (in.window) {
       in.window->P_km_km *= lambda;

@@ -76,6 +76,10 @@ class IntegrityGate : public GpsGatekeeper {
   /// Monitor: tests the fix; re-admitted fixes after a gap are fused here with ramped R_g (then
   /// false is returned and the report kept for Finish); rejected fixes leave a rejected report.
   bool ShouldFuse(const GpsFix& fix, Estimator& nav) override;
+  /// Monitor: the map fix is fused into the monitor filter too, so that GPS after a long denial
+  /// is checked against the map, not only against dead reckoning; the drift inflation λ of both
+  /// filters then runs from the last map fix each accepted, not from the last GPS fix.
+  void OnMapFix(const MapFix& fix, const UpdateReport& navigation) override;
   /// Adds the records, merges the gate's update reports by time, recomputes the metrics from the
   /// data's full-rate truth and adds the integrity metrics.
   void Finish(RunRecord& record) override;
@@ -122,6 +126,10 @@ class IntegrityGate : public GpsGatekeeper {
   std::optional<Camera> camera_;
   std::optional<TimeNs> clone_t_ns_;  ///< time of the T2 position clone (the last clone)
   std::optional<TimeNs> last_seed_ns_;
+  std::optional<TimeNs> last_map_vio_ns_;  ///< last map fix the monitor filter accepted
+  std::optional<TimeNs> last_map_nav_ns_;  ///< last map fix the navigation filter accepted
+  /// λ(τ) of the monitor: τ since its seed or the last map fix it accepted, whichever is later.
+  double MonitorInflation(TimeNs t_ns) const;
   bool passed_since_seed_ = true;
   std::vector<TimeNs> seed_times_;
   std::vector<TimeNs> restore_times_;

@@ -63,6 +63,7 @@ bool AlignGaugeToTruth(const Dataset& data, RunRecord& rec) {
   m.e3d_final_m = aligned.e3d_final_m;
   m.ate_m = aligned.ate_m;
   m.rpe_100m_m = aligned.rpe_100m_m;
+  m.e2d_rms_after_gps_loss_m = aligned.e2d_rms_after_gps_loss_m;
   m.nees_pos_mean = aligned.nees_pos_mean;
   m.nees_att_mean = aligned.nees_att_mean;
   m.eval_alignment = "posyaw";

@@ -84,6 +84,7 @@ class Thinner : public NavigatorSink {
         on_update_(std::move(on_update)) {}
 
   void OnEstimate(const NavOutput& out) override {
+    latest_ = out;
     const TimeNs t = out.estimate.t_ns;
     if (held_ && held_->t_ns == t) {  // the final output after Flush
       *held_ = out.estimate;
@@ -124,6 +125,10 @@ class Thinner : public NavigatorSink {
         rep.kind = MeasurementKind::kMag;
         rep.dof = 3;
         break;
+      case SensorKind::kMap:
+        rep.kind = MeasurementKind::kMapPosition;
+        rep.dof = 2;
+        break;
       default:
         rep.kind = MeasurementKind::kCamera;
         rep.dof = 0;
@@ -140,8 +145,11 @@ class Thinner : public NavigatorSink {
     held_.reset();
   }
   int imu_refused() const { return imu_refused_; }
+  /// The navigator's newest output (null before it has started).
+  const NavOutput* latest() const { return latest_ ? &*latest_ : nullptr; }
 
  private:
+  std::optional<NavOutput> latest_;
   TimeNs out_dt_ns_;
   EstimateFn on_estimate_;
   UpdateFn on_update_;
@@ -174,7 +182,8 @@ void FillVisualMetrics(const VisualStats* vs, Metrics& m) {
 }  // namespace
 
 StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink& sink,
-                          const ProgressFn& progress, GpsGatekeeper* gatekeeper) {
+                          const ProgressFn& progress, GpsGatekeeper* gatekeeper,
+                          MapFixSource* map_source) {
   config_in.Validate();
   const StreamInfo& info = stream.info();
   if (!info.g_N.allFinite() || info.g_N.norm() < 1.0 || info.g_N.norm() > 20.0) {
@@ -246,6 +255,7 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
     }
   };
   auto on_truth = [&](const TruthSample& t) {
+    if (map_source) map_source->OnTruth(t);
     if (!truth_first) truth_first = t;
     truth_last = t;
     metrics->OnTruth(t);
@@ -274,6 +284,7 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
       [&](const UpdateReport& r) {
         metrics->OnUpdate(r);
         sink.OnUpdate(r);
+        if (map_source && r.kind == MeasurementKind::kMapPosition) map_source->OnUpdate(r);
       });
   Navigator nav(config.navigator, eo, noise,
                 use_camera ? info.camera : std::optional<CameraOptions>{}, info.pixel_sigma_px,
@@ -384,6 +395,9 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
     t_last_imu = imu.t_ns;
     release_fixes();
     nav.Push(imu);
+    if (map_source) {
+      for (const MapFix& f : map_source->Poll(imu.t_ns, thinner.latest())) nav.Push(f);
+    }
   };
 
   // ---- the loop: samples later than the last IMU sample wait for the next one --------------

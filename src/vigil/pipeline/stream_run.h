@@ -13,6 +13,7 @@
 #include "vigil/eval/outage_metrics.h"
 #include "vigil/eval/run_record.h"
 #include "vigil/pipeline/config.h"
+#include "vigil/pipeline/map_fix_source.h"
 #include "vigil/pipeline/run.h"
 #include "vigil/sensors/stream.h"
 
@@ -57,7 +58,10 @@ struct StreamRunResult {
 /// InputError when the stream cannot be run (fewer than two IMU samples, IMU timestamps not
 /// increasing, non-finite samples, frames without a calibration, run.init_source truth without
 /// a truth covering the IMU).
+/// `map_source`, when given, makes map-matched fixes from the run's images (pipeline/
+/// map_fix_source.h), pushed into the navigator as they are made.
 StreamRunResult RunStream(SampleStream& stream, const Config& config, RunSink& sink,
-                          const ProgressFn& progress = {}, GpsGatekeeper* gatekeeper = nullptr);
+                          const ProgressFn& progress = {}, GpsGatekeeper* gatekeeper = nullptr,
+                          MapFixSource* map_source = nullptr);
 
 }  // namespace vigil

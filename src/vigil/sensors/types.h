@@ -68,6 +68,26 @@ struct MagSample {
   Eigen::Vector3d m_B = Eigen::Vector3d::Zero();
 };
 
+/// An absolute horizontal position from matching a camera image against a georeferenced map
+/// (map/map_matcher.h): the ground point seen along the line of sight `ray_B` from the camera
+/// centre lies at ground_N, its x and y from the map with covariance R_xy and its height from the
+/// map's elevation (z = ground_N.z(), σ ground_height_sigma_m). The filter predicts the same
+/// point from its own pose (estimator/map_update.h), so the fix constrains attitude as well as
+/// position.
+struct MapFix {
+  TimeNs t_ns = 0;                                     ///< exposure time of the image
+  Eigen::Vector3d ray_B = Eigen::Vector3d::UnitZ();    ///< line of sight in B (any length)
+  Eigen::Vector3d p_BC = Eigen::Vector3d::Zero();      ///< camera centre in B, m
+  Eigen::Vector3d ground_N = Eigen::Vector3d::Zero();  ///< the ground point in N, m
+  Eigen::Matrix2d R_xy = Eigen::Matrix2d::Identity();  ///< covariance of ground_N.x, .y, m²
+  double ground_height_sigma_m = 0.0;                  ///< σ of the map's ground height, m
+  /// The map's georeferencing error as its maker states it: σ per axis, m, correlated over
+  /// georeference_correlation_m of distance (0: a map placed exactly, as the simulator's own).
+  double georeference_sigma_m = 0.0;
+  double georeference_correlation_m = 500.0;
+  double score = 0.0;  ///< the match's correlation peak (for the record; not used to fuse)
+};
+
 /// Ground-truth state of the body at one instant.
 struct TruthSample {
   TimeNs t_ns = 0;
