@@ -49,6 +49,7 @@ nlohmann::json MapInfo(const MapFixStats& s) {
   j["refused"] = s.refused;
   j["fused"] = s.fused;
   j["gated"] = s.gated;
+  j["refused_by_filter"] = s.refused_by_filter;
   j["fused_wrong"] = s.fused_wrong;
   j["offered_wrong"] = s.offered_wrong;
   j["fused_error_rms_m"] = s.fused_error_rms_m;

@@ -117,6 +117,13 @@ void Estimator::PropagateTo(TimeNs t_ns) {
   x_.t_ns = t_ns;
 }
 
+void Estimator::SetAuxProcess(AuxKind kind, double walk, double tau_s) {
+  VIGIL_CHECK(tau_s >= 0.0 && walk >= 0.0, "SetAuxProcess: negative walk or correlation time");
+  for (AuxBlock& b : aux_) {
+    if (b.kind == kind) b.walk = walk, b.tau_s = tau_s;
+  }
+}
+
 void Estimator::SetMaxClones(int max_clones) {
   EstimatorOptions o = options_;
   o.max_clones = max_clones;

@@ -91,6 +91,10 @@ class Estimator {
   /// Removes auxiliary state `kind` (if present) with its rows and columns: its model no longer
   /// holds (e.g. the magnetometer's axes were wrong) and it is to enter again from its sensor.
   void RemoveAux(AuxKind kind);
+  /// Changes the process of auxiliary state `kind` from the next step on (AuxBlock::walk,
+  /// tau_s), e.g. a correlation over distance turned into time at the current speed. Nothing
+  /// when the state is absent.
+  void SetAuxProcess(AuxKind kind, double walk, double tau_s);
 
   /// Appends a clone of the current pose (math.md §6.4 augmentation), after the other clones
   /// and before the landmarks.

@@ -85,11 +85,18 @@ UpdateReport UpdateMapFix(Estimator& est, const MapFix& fix) {
   const std::optional<MapFixPrediction> pred = PredictMapFix(est.state(), fix);
   if (!pred) return Rejected(fix.t_ns, "line of sight does not meet the ground below the camera");
   const double sb = fix.georeference_sigma_m;
-  if (sb > 0.0 && est.AuxIndex(AuxKind::kMapBias) < 0) {
+  if (sb > 0.0) {
+    // The error is correlated over distance: its correlation time follows the speed, set at
+    // every fix (a first fix at take-off must not make it persist for the whole flight).
     const double speed = std::max(est.state().v_N().norm(), 1.0);
     const double tau = fix.georeference_correlation_m / speed;
-    est.AddIndependentAux(AuxKind::kMapBias, VectorXd::Zero(2), Matrix2d::Identity() * sb * sb,
-                          sb * std::sqrt(2.0 / tau), tau);
+    const double walk = sb * std::sqrt(2.0 / tau);
+    if (est.AuxIndex(AuxKind::kMapBias) < 0) {
+      est.AddIndependentAux(AuxKind::kMapBias, VectorXd::Zero(2), Matrix2d::Identity() * sb * sb,
+                            walk, tau);
+    } else {
+      est.SetAuxProcess(AuxKind::kMapBias, walk, tau);
+    }
   }
   const int ib = est.AuxIndex(AuxKind::kMapBias);
   VectorXd r = fix.ground_N.head<2>() - pred->g_xy;

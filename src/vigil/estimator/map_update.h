@@ -15,8 +15,8 @@
 // overconfident. When the fix states that error (MapFix::georeference_sigma_m), the filter
 // carries it as a state b (AuxKind::kMapBias, z = g.xy + b + n): a first-order Gauss–Markov
 // process of stationary σ_b and correlation time τ = georeference_correlation_m / |v| (distance
-// turned into time at the speed when it is added), started at N(0, σ_b² I). The position is then
-// known no better than the map is placed, which is the truth.
+// turned into time at the speed of each fix, at least 1 m/s), started at N(0, σ_b² I). The position
+// is then known no better than the map is placed, which is the truth.
 #pragma once
 
 #include <Eigen/Core>

@@ -135,5 +135,30 @@ TEST(MapUpdate, NisOfFixesFromThePriorIsChiSquareTwo) {
   EXPECT_LT(mean, b.upper);
 }
 
+// A stated georeferencing error enters as the map-bias state: N(0, σ_b² I), correlated over the
+// stated distance at the current speed; the fix's innovation covariance carries it.
+TEST(MapUpdate, StatedGeoreferencingErrorBecomesAMapBiasState) {
+  Estimator est(EstimatorOptions{}, ImuNoise{}, Flying());  // 25 m/s
+  MapFix fix = OffNadirFix();
+  fix.t_ns = 1;
+  fix.georeference_sigma_m = 0.8;
+  fix.georeference_correlation_m = 500.0;
+  fix.ground_N.head<2>() = PredictMapFix(est.state(), fix)->g_xy;
+  const UpdateReport r = UpdateMapFix(est, fix);
+  ASSERT_GE(est.AuxIndex(AuxKind::kMapBias), 0);
+  for (const AuxBlock& b : est.aux()) {
+    if (b.kind != AuxKind::kMapBias) continue;
+    EXPECT_NEAR(b.tau_s, 20.0, 1e-9);                         // 500 m at 25 m/s
+    EXPECT_NEAR(b.walk * std::sqrt(b.tau_s / 2.0), 0.8, 1e-12);  // stationary σ_b
+  }
+  // S = H P Hᵀ + R + σ_b² I: larger than without the state by σ_b² on the diagonal.
+  Estimator plain(EstimatorOptions{}, ImuNoise{}, Flying());
+  MapFix no_bias = fix;
+  no_bias.georeference_sigma_m = 0.0;
+  const UpdateReport q = UpdateMapFix(plain, no_bias);
+  EXPECT_NEAR(r.S(0, 0) - q.S(0, 0), 0.64, 1e-6);
+  EXPECT_NEAR(r.S(1, 1) - q.S(1, 1), 0.64, 1e-6);
+}
+
 }  // namespace
 }  // namespace vigil

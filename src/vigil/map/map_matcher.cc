@@ -19,6 +19,7 @@ using Eigen::Vector3d;
 
 constexpr float kNaNf = std::numeric_limits<float>::quiet_NaN();
 constexpr int kMinTemplatePx = 16;
+constexpr int kMaxPatchPx = 4096;
 
 MapMatch Refused(MapMatch m, MapRefusal why) {
   m.refusal = why;
@@ -57,6 +58,8 @@ const char* ToString(MapRefusal refusal) {
       return "";
     case MapRefusal::kBadImage:
       return "bad_image";
+    case MapRefusal::kBadPrior:
+      return "bad_prior";
     case MapRefusal::kNoGround:
       return "no_ground";
     case MapRefusal::kTooHigh:
@@ -99,6 +102,11 @@ MapMatch MapMatcher::Match(const cv::Mat& image_in, TimeNs t_ns,
   }
   cv::Mat image;
   image_in.convertTo(image, CV_32F);
+  if (!cv::checkRange(image)) return Refused(out, MapRefusal::kBadImage);  // NaN or infinite
+  if (!prior.p_NB.allFinite() || !prior.q_BN.coeffs().allFinite() || !prior.P_p.allFinite() ||
+      !prior.P_theta.allFinite()) {
+    return Refused(out, MapRefusal::kBadPrior);
+  }
 
   // ---- the ground point of the image centre's line of sight, from the prior -------------------
   NominalState x;
@@ -142,7 +150,10 @@ MapMatch MapMatcher::Match(const cv::Mat& image_in, TimeNs t_ns,
       std::max(Eigen::SelfAdjointEigenSolver<Matrix2d>(S_g).eigenvalues().maxCoeff(), 0.0));
   const double half_m = std::clamp(o.search_sigma * sigma_max, o.min_search_m, o.max_search_m);
   out.search_half_m = half_m;
-  const int R = static_cast<int>(std::ceil(half_m / m));
+  if (!std::isfinite(half_m)) return Refused(out, MapRefusal::kBadPrior);
+  // At most kMaxPatchPx texels a side: a wider area is searched as far as that reaches (a truth
+  // beyond it shows as a peak at the edge, refused).
+  const int R = std::min(static_cast<int>(std::ceil(half_m / m)), (kMaxPatchPx - T) / 2);
 
   // ---- orthorectify: the image at the template's ground points, through the prior pose -------
   int level = 0;
@@ -178,7 +189,8 @@ MapMatch MapMatcher::Match(const cv::Mat& image_in, TimeNs t_ns,
 
   // ---- search: a coarse pass first when the area is wide, then the full resolution ----------
   Vector2d centre = g0;  // where the full-resolution search is centred, m
-  Matrix2d J;            // (x north, y east) per (column, row) at m per texel, m
+  bool coarse_done = false;
+  Matrix2d J;  // (x north, y east) per (column, row) at m per texel, m
   J << 0.0, -m, m, 0.0;
   if (R > o.coarse_above_px) {
     const int k = o.coarse_factor;
@@ -194,9 +206,10 @@ MapMatch MapMatcher::Match(const cv::Mat& image_in, TimeNs t_ns,
         return Refused(out, coarse.refusal);
       }
       centre = g0 + k * J * Vector2d(coarse.at.x - Rc, coarse.at.y - Rc);
+      coarse_done = true;
     }
   }
-  const int R_fine = centre == g0 ? R : 2 * o.coarse_factor;
+  const int R_fine = coarse_done ? 2 * o.coarse_factor : R;
   const Search fine = SearchMap(tmpl, centre, R_fine, m);
   out.peak = fine.peak;
   out.second_peak = fine.second_peak;

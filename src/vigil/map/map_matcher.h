@@ -4,7 +4,7 @@
 // from the map's elevation), and searched for in the map only inside search_sigma of the
 // predicted ground point's uncertainty (position and attitude of the prior); a wide area is first
 // searched coarse_factor times coarser, then at full resolution around the coarse peak. The score
-// is the normalised cross-correlation of gradient magnitude (or grey levels). A match is refused
+// is the normalised cross-correlation of grey levels (or of gradient magnitude). A match is refused
 // when the template or the map is blank, the map has no data there, the peak is weak, at the edge
 // of the search area (the truth may lie outside it), flat, or not unique (a second peak close to
 // the first). An accepted match becomes a MapFix: the ground point seen along the image centre's
@@ -27,7 +27,8 @@ namespace vigil {
 /// Why a match was refused (MapMatch::refusal); "" text when accepted.
 enum class MapRefusal {
   kNone,
-  kBadImage,    ///< empty, wrong size or type
+  kBadImage,    ///< empty, wrong size or type, non-finite pixels
+  kBadPrior,    ///< the prior's pose or covariance is not finite
   kNoGround,    ///< the line of sight misses the ground, or the map has no height there
   kTooHigh,     ///< the template would be smaller than 16 px (too low, too coarse)
   kOffImage,    ///< the template leaves the image

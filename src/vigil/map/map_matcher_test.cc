@@ -144,6 +144,10 @@ TEST(MapMatcher, RefusesWhatItCannotMatch) {
   const MapMatcher matcher(MapMatcherOptions{}, Camera(s.co), map);
   EXPECT_EQ(matcher.Match(cv::Mat(480, 640, CV_8U, cv::Scalar(200)), 0, prior).refusal,
             MapRefusal::kBlankImage);
+  // A prior that is not a number (a filter gone wrong upstream).
+  EstimateSample nan_prior = prior;
+  nan_prior.P_p(0, 0) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(matcher.Match(image, 0, nan_prior).refusal, MapRefusal::kBadPrior);
   // The wrong size.
   EXPECT_EQ(matcher.Match(cv::Mat(10, 10, CV_8U, cv::Scalar(0)), 0, prior).refusal,
             MapRefusal::kBadImage);

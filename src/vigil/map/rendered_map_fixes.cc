@@ -41,7 +41,9 @@ RenderedMapFixes::~RenderedMapFixes() = default;
 
 void RenderedMapFixes::OnTruth(const TruthSample& truth) {
   if (next_ns_ >= 0 && truth.t_ns < next_ns_) return;
-  next_ns_ = (next_ns_ < 0 ? truth.t_ns : next_ns_) + period_ns_;
+  // On the period's grid; after a gap in the truth, from its first sample (no burst of images).
+  next_ns_ = next_ns_ < 0 ? truth.t_ns + period_ns_ : next_ns_ + period_ns_;
+  if (next_ns_ <= truth.t_ns) next_ns_ = truth.t_ns + period_ns_;
   const auto t0 = std::chrono::steady_clock::now();
   BodyPose pose;
   pose.R_BN = truth.q_BN.toRotationMatrix();
@@ -99,7 +101,7 @@ void RenderedMapFixes::OnUpdate(const UpdateReport& report) {
   const Offered o = offered_.front();
   offered_.pop_front();
   if (!report.accepted) {
-    ++stats_.gated;
+    ++(report.reason == "gate" ? stats_.gated : stats_.refused_by_filter);
     return;
   }
   ++stats_.fused;

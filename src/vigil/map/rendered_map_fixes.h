@@ -28,7 +28,9 @@ struct MapFixStats {
   std::int64_t no_prior = 0;                    ///< before the navigator had an estimate
   std::int64_t matched = 0;                     ///< fixes offered to the filter
   std::map<std::string, std::int64_t> refused;  ///< by MapRefusal name
-  std::int64_t fused = 0, gated = 0;            ///< the filter's verdict on the fixes offered
+  /// The filter's verdict on the fixes offered: fused, refused by its χ² gate, refused for
+  /// another reason (too late, invalid, not started).
+  std::int64_t fused = 0, gated = 0, refused_by_filter = 0;
   /// Fused fixes whose error against the truth exceeds the 3σ-equivalent of the error they state
   /// (eᵀ S⁻¹ e above the χ²(2) quantile 0.9973: 11.8; S = R_xy + σ_georeference² I).
   std::int64_t fused_wrong = 0;

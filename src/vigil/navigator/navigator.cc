@@ -393,7 +393,6 @@ void Navigator::Push(const MapFix& fix) {
            "map fix time stamp ahead of the IMU by more than the window");
     return;
   }
-  if (newest_imu_ && fix.t_ns < newest_imu_->t_ns) ++stats_.late_fused;
   Item item;
   item.t_ns = fix.t_ns;
   item.rank = 6;

@@ -84,7 +84,7 @@ class Thinner : public NavigatorSink {
         on_update_(std::move(on_update)) {}
 
   void OnEstimate(const NavOutput& out) override {
-    latest_ = out;
+    if (keep_latest_) latest_ = out;
     const TimeNs t = out.estimate.t_ns;
     if (held_ && held_->t_ns == t) {  // the final output after Flush
       *held_ = out.estimate;
@@ -145,10 +145,13 @@ class Thinner : public NavigatorSink {
     held_.reset();
   }
   int imu_refused() const { return imu_refused_; }
-  /// The navigator's newest output (null before it has started).
+  /// Keep the navigator's newest output (a map-fix source needs it as its prior).
+  void KeepLatest() { keep_latest_ = true; }
+  /// The navigator's newest output (null before it has started, or unless KeepLatest).
   const NavOutput* latest() const { return latest_ ? &*latest_ : nullptr; }
 
  private:
+  bool keep_latest_ = false;
   std::optional<NavOutput> latest_;
   TimeNs out_dt_ns_;
   EstimateFn on_estimate_;
@@ -286,6 +289,7 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
         sink.OnUpdate(r);
         if (map_source && r.kind == MeasurementKind::kMapPosition) map_source->OnUpdate(r);
       });
+  if (map_source) thinner.KeepLatest();
   Navigator nav(config.navigator, eo, noise,
                 use_camera ? info.camera : std::optional<CameraOptions>{}, info.pixel_sigma_px,
                 &thinner, gate);
@@ -394,10 +398,13 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
   auto on_imu = [&](const ImuSample& imu) {
     t_last_imu = imu.t_ns;
     release_fixes();
-    nav.Push(imu);
+    // Map fixes of images up to this instant, matched with the output at the previous sample:
+    // like frames, before the IMU sample of their instant (after it, a zero delay window would
+    // find them too late).
     if (map_source) {
       for (const MapFix& f : map_source->Poll(imu.t_ns, thinner.latest())) nav.Push(f);
     }
+    nav.Push(imu);
   };
 
   // ---- the loop: samples later than the last IMU sample wait for the next one --------------

@@ -80,8 +80,10 @@ struct MapMatcherOptions {
   /// then at full resolution within ±2 coarse texels of the coarse peak.
   int coarse_above_px = 32;
   int coarse_factor = 4;
-  /// Images are matched as gradient magnitude (true) or grey levels (false).
-  bool gradient = true;
+  /// Images are matched as gradient magnitude (true) or grey levels (false). Grey levels: on a
+  /// map twice as coarse and more changed, gradients matched no image of six flights and grey
+  /// levels 41 % (tuning seeds 1–6, docs/benchmarks.md).
+  bool gradient = false;
   double min_peak = 0.35;         ///< lowest correlation peak accepted
   double max_peak_ratio = 0.85;   ///< second peak / first peak above this: ambiguous, refused
   double min_template_std = 2.0;  ///< a template flatter than this (grey levels) is blank, refused
