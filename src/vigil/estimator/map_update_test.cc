@@ -148,7 +148,7 @@ TEST(MapUpdate, StatedGeoreferencingErrorBecomesAMapBiasState) {
   ASSERT_GE(est.AuxIndex(AuxKind::kMapBias), 0);
   for (const AuxBlock& b : est.aux()) {
     if (b.kind != AuxKind::kMapBias) continue;
-    EXPECT_NEAR(b.tau_s, 20.0, 1e-9);                         // 500 m at 25 m/s
+    EXPECT_NEAR(b.tau_s, 20.0, 1e-9);                            // 500 m at 25 m/s
     EXPECT_NEAR(b.walk * std::sqrt(b.tau_s / 2.0), 0.8, 1e-12);  // stationary σ_b
   }
   // S = H P Hᵀ + R + σ_b² I: larger than without the state by σ_b² on the diagonal.
