@@ -121,18 +121,18 @@ MapMatch MapMatcher::Match(const cv::Mat& image_in, TimeNs t_ns,
   fix.ray_B = camera_.R_CB().transpose() * ray_C;
   fix.p_BC = camera_.p_BC();
   double h = map_->GroundHeight(prior.p_NB.x(), prior.p_NB.y());
+  // The ground height where the line of sight lands: three fixed-point steps from the height
+  // below the aircraft.
+  constexpr int kHeightSteps = 3;
   std::optional<MapFixPrediction> pred;
-  for (int it = 0; it < 3; ++it) {  // the ground height where the line of sight lands
+  for (int it = 0;; ++it) {
     if (!std::isfinite(h)) return Refused(out, MapRefusal::kNoGround);
     fix.ground_N.z() = -h;
     pred = PredictMapFix(x, fix);
     if (!pred) return Refused(out, MapRefusal::kNoGround);
+    if (it == kHeightSteps) break;
     h = map_->GroundHeight(pred->g_xy.x(), pred->g_xy.y());
   }
-  if (!std::isfinite(h)) return Refused(out, MapRefusal::kNoGround);
-  fix.ground_N.z() = -h;
-  pred = PredictMapFix(x, fix);
-  if (!pred) return Refused(out, MapRefusal::kNoGround);
   const Vector2d g0 = pred->g_xy;
   out.predicted_xy = g0;
 

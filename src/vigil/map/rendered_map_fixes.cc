@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 
+#include "vigil/core/chi2.h"
 #include "vigil/core/error.h"
 #include "vigil/estimator/map_update.h"
 #include "vigil/map/texture_map.h"
@@ -10,7 +11,8 @@
 namespace vigil {
 namespace {
 
-constexpr double kWrongNees = 11.829;  // χ²(2) quantile 0.9973: the 3σ of one dimension
+// A fix is wrong when eᵀS⁻¹e exceeds the χ²(2) quantile of 3σ in one dimension (0.9973).
+constexpr double kWrongProbability = 0.9973;
 
 double ElapsedMs(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
@@ -87,7 +89,7 @@ std::vector<MapFix> RenderedMapFixes::Poll(TimeNs t_ns, const NavOutput* latest)
       nees = e.dot(S.ldlt().solve(e));
     }
     if (std::isfinite(nees)) nees_sum_ += nees;
-    const bool wrong = !(nees <= kWrongNees);
+    const bool wrong = !(nees <= ChiSquareQuantile(kWrongProbability, 2.0));
     if (wrong) ++stats_.offered_wrong;
     offered_.push_back({m.fix.t_ns, err, wrong});
     fixes.push_back(m.fix);

@@ -6,6 +6,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "vigil/core/error.h"
+#include "vigil/core/units.h"
 #include "vigil/render/noise.h"
 
 namespace vigil {
@@ -15,7 +16,7 @@ namespace {
 double HashNormal(std::uint64_t h) {
   const double u1 = std::max(HashUnit(h), 1e-300);
   const double u2 = HashUnit(Mix64(h));
-  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * 3.14159265358979323846 * u2);
+  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * kPi * u2);
 }
 
 }  // namespace
