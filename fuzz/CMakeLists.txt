@@ -2,7 +2,7 @@
 # clang, in a build folder of their own; the readers' libraries and these targets are compiled
 # with -fsanitize=fuzzer-no-link,address,undefined (vigil_fuzz_instrument, top-level CMake).
 set(vigil_fuzz_io_targets csv_fuzz tum_fuzz euroc_fuzz config_fuzz camera_yaml_fuzz
-    geodetic_gps_fuzz run_folder_fuzz)
+    geodetic_gps_fuzz run_folder_fuzz mavlink_fuzz)
 set(vigil_fuzz_vision_targets image_fuzz)
 foreach(name IN LISTS vigil_fuzz_io_targets vigil_fuzz_vision_targets)
   add_executable(${name} ${name}.cc)

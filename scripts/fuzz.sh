@@ -14,7 +14,7 @@ jobs=${JOBS:-$(nproc)}
 cxx=${CXX:-clang++}
 command -v "$cxx" > /dev/null || { echo "fuzz: $cxx not found (apt-get install clang)"; exit 1; }
 all_targets=(csv_fuzz tum_fuzz euroc_fuzz config_fuzz camera_yaml_fuzz geodetic_gps_fuzz
-  run_folder_fuzz image_fuzz)
+  run_folder_fuzz image_fuzz mavlink_fuzz)
 targets=("$@")
 if ((${#targets[@]} == 0)); then targets=("${all_targets[@]}"); fi
 launcher=()

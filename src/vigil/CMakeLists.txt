@@ -63,12 +63,13 @@ set(vigil_core_tests
 set(vigil_io_srcs
     io/camera_yaml.cc io/config_yaml.cc io/csv.cc io/euroc.cc io/geodetic_gps_csv.cc
     io/io_util.cc io/report_file.cc io/run_extras_json.cc io/run_io.cc io/trajectory_io.cc
-    runtime/parallel.cc)
+    runtime/parallel.cc mavlink/codec.cc mavlink/messages.cc)
 set(vigil_io_tests
     io/camera_yaml_test.cc io/config_yaml_test.cc io/csv_test.cc io/euroc_test.cc
     io/geodetic_gps_csv_test.cc io/report_file_test.cc runtime/parallel_test.cc
     io/run_io_integrity_test.cc io/run_io_test.cc io/run_stream_test.cc io/scenario_preset_test.cc
-    io/sim_from_file_test.cc io/sim_gps_file_test.cc io/trajectory_io_test.cc)
+    io/sim_from_file_test.cc io/sim_gps_file_test.cc io/trajectory_io_test.cc
+    mavlink/codec_test.cc mavlink/messages_test.cc)
 
 # ---- vision -----------------------------------------------------------------------------------
 set(vigil_render_srcs
@@ -154,6 +155,8 @@ if(VIGIL_BUILD_TESTS)
   target_link_libraries(vigil_io_tests PRIVATE vigil_io GTest::gtest_main)
   target_compile_definitions(vigil_io_tests PRIVATE
       VIGIL_SHARED_DATA_DIR="${VIGIL_SHARED_DATA_DIR}")
+  target_compile_definitions(vigil_io_tests PRIVATE
+      VIGIL_MAVLINK_SPEC_DIR="${PROJECT_SOURCE_DIR}/../shared/spec/mavlink")
   vigil_target_options(vigil_io_tests)
   gtest_discover_tests(vigil_io_tests DISCOVERY_TIMEOUT 60)
 
