@@ -21,6 +21,9 @@ option(VIGIL_SANITIZE "Instrument everything with AddressSanitizer + UndefinedBe
 option(VIGIL_CHECK_COVARIANCE
        "Check P symmetric PSD after every EKF update also when NDEBUG is set (always on in Debug)"
        OFF)
+option(VIGIL_BUILD_PYTHON
+       "Build the Python module into <build>/python (skipped when pybind11 or Python is missing)"
+       ON)
 
 if(VIGIL_SANITIZE)
   # Global on purpose: every translation unit (library, tests, tools) must be instrumented, or
@@ -92,6 +95,9 @@ if(VIGIL_BUILD_BENCH)
 endif()
 if(VIGIL_BUILD_FUZZ)
   add_subdirectory(fuzz)
+endif()
+if(VIGIL_BUILD_PYTHON)
+  add_subdirectory(python)  # finds pybind11 and Python itself; skips with a message without them
 endif()
 
 # Package: `find_package(vigil)` gives vigil::core, vigil::io and (when built) vigil::vision.

@@ -9,6 +9,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libopencv-dev libceres-dev libgeographiclib-dev libboost-dev libgdal-dev
   chromium clang-format
+  pybind11-dev python3-dev python3-matplotlib  # the Python module (python/) and its example
 )
 
 missing=()
