@@ -312,10 +312,14 @@ void Navigator::Push(const ImuSample& imu) {
   pending_imu_.push_back(imu);
   newest_imu_ = imu;
   if (est_ && !out_stale_) StepOutput(imu);
+  // output_first: the prediction through this sample goes out now; what the horizon fuses
+  // below reaches the output at the next sample.
+  const bool emitted = options_.output_first && est_ && !out_stale_;
+  if (emitted) EmitOutput();
   AdvanceHorizon(imu.t_ns - FromSeconds(options_.delay_window_s));
   if (est_) {
     if (out_stale_) RepredictOutput();
-    EmitOutput();
+    if (!emitted) EmitOutput();
   }
 }
 

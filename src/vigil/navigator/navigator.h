@@ -194,6 +194,11 @@ struct NavigatorOptions {
   /// A baro, airspeed or magnetometer reading that repeats exactly for longer than this is a
   /// stuck or frozen sensor: refused until it changes, s.
   double air_data_stuck_s = 3.0;
+  /// The output at a new IMU sample is handed out before the measurements reaching the horizon
+  /// with it are fused: it then carries the fusion up to the previous sample (one IMU period
+  /// older), and a consumer waiting for it (an autopilot, vigil live) does not wait for a camera
+  /// update. false: after, as a batch run wants it.
+  bool output_first = false;
   NavInitOptions init;
   DivergenceOptions divergence;
   ZuptOptions zupt;
@@ -218,6 +223,9 @@ struct NavigatorOptions {
       "no re-initialisation this soon after one; diverging this soon after one is final, s");
     v("air_data_stuck_s", air_data_stuck_s,
       "baro / airspeed / mag reading unchanged this long: refused as a stuck sensor, s");
+    v("output_first", output_first,
+      "hand out the output at each IMU sample before fusing at the horizon (lower latency; "
+      "vigil live sets it)");
     v("init", init, "initialisation from the sensors");
     v("divergence", divergence, "divergence detection");
     v("zupt", zupt, "zero-velocity update of a vehicle at rest");

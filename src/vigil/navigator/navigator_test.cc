@@ -105,6 +105,54 @@ TEST(Navigator, FixDelivered200msLateGivesTheOnTimeEstimate) {
   EXPECT_EQ(a.status(), NavStatus::kGpsAided);
 }
 
+// Keeps every output and counts the GPS updates.
+class OutputsSink : public NavigatorSink {
+ public:
+  void OnEstimate(const NavOutput& out) override { outputs.push_back(out); }
+  void OnUpdate(const UpdateReport& r) override {
+    if (r.kind == MeasurementKind::kGpsPosition && r.accepted) ++fixes;
+  }
+  std::vector<NavOutput> outputs;
+  int fixes = 0;
+};
+
+TEST(Navigator, OutputFirstHandsOutThePredictionBeforeFusing) {
+  const Config c = ShortGpsFlight(20.0);
+  const Dataset data = Simulate(c.sim, 111);
+  EstimatorOptions eo = c.estimator;
+  eo.g_N = data.g_N;
+  NavigatorOptions first = c.navigator;
+  first.output_first = true;
+  OutputsSink after_sink, first_sink;
+  Navigator a(c.navigator, eo, *data.imu_noise, std::nullopt, 0.7, &after_sink);
+  Navigator b(first, eo, *data.imu_noise, std::nullopt, 0.7, &first_sink);
+  Stream(data, a, 0.0);
+  Stream(data, b, 0.0);
+  // The same filter: the same updates, an output at every sample.
+  ASSERT_EQ(after_sink.fixes, first_sink.fixes);
+  ASSERT_GT(first_sink.fixes, 50);
+  ASSERT_EQ(after_sink.outputs.size(), first_sink.outputs.size());
+  // The outputs differ only at the samples whose push fused a fix (there the output went out
+  // before the fix), by less than the fix's correction; one sample later both have it.
+  int differ = 0;
+  double worst_equal = 0.0;
+  for (std::size_t k = 0; k < first_sink.outputs.size(); ++k) {
+    const EstimateSample& x = after_sink.outputs[k].estimate;
+    const EstimateSample& y = first_sink.outputs[k].estimate;
+    ASSERT_EQ(x.t_ns, y.t_ns);
+    const double d = (x.p_NB - y.p_NB).norm();
+    if (d > 1e-6) {
+      ++differ;
+      EXPECT_LT(d, 10.0) << "at " << x.t_ns;  // one fix's correction: metres at most
+    } else {
+      worst_equal = std::max(worst_equal, d);
+    }
+  }
+  EXPECT_GT(differ, first_sink.fixes / 2);
+  EXPECT_LE(differ, first_sink.fixes);
+  EXPECT_LT(worst_equal, 1e-6);
+}
+
 TEST(Navigator, FixLaterThanTheWindowIsRefusedWithAReason) {
   const Config c = ShortGpsFlight(10.0);
   const Dataset data = Simulate(c.sim, 102);

@@ -78,12 +78,15 @@ class Thinner : public NavigatorSink {
  public:
   using EstimateFn = std::function<void(const EstimateSample&)>;
   using UpdateFn = std::function<void(const UpdateReport&)>;
-  Thinner(TimeNs out_dt_ns, EstimateFn on_estimate, UpdateFn on_update)
+  using OutputFn = std::function<void(const NavOutput&)>;
+  Thinner(TimeNs out_dt_ns, EstimateFn on_estimate, UpdateFn on_update, OutputFn on_output)
       : out_dt_ns_(out_dt_ns),
         on_estimate_(std::move(on_estimate)),
-        on_update_(std::move(on_update)) {}
+        on_update_(std::move(on_update)),
+        on_output_(std::move(on_output)) {}
 
   void OnEstimate(const NavOutput& out) override {
+    on_output_(out);
     if (keep_latest_) latest_ = out;
     const TimeNs t = out.estimate.t_ns;
     if (held_ && held_->t_ns == t) {  // the final output after Flush
@@ -156,6 +159,7 @@ class Thinner : public NavigatorSink {
   TimeNs out_dt_ns_;
   EstimateFn on_estimate_;
   UpdateFn on_update_;
+  OutputFn on_output_;
   std::optional<EstimateSample> held_;
   bool held_due_ = false;
   TimeNs next_out_ns_ = -1;
@@ -288,7 +292,8 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
         metrics->OnUpdate(r);
         sink.OnUpdate(r);
         if (map_source && r.kind == MeasurementKind::kMapPosition) map_source->OnUpdate(r);
-      });
+      },
+      [&](const NavOutput& o) { sink.OnOutput(o); });
   if (map_source) thinner.KeepLatest();
   Navigator nav(config.navigator, eo, noise,
                 use_camera ? info.camera : std::optional<CameraOptions>{}, info.pixel_sigma_px,

@@ -12,6 +12,7 @@
 
 #include "vigil/eval/outage_metrics.h"
 #include "vigil/eval/run_record.h"
+#include "vigil/navigator/navigator.h"
 #include "vigil/pipeline/config.h"
 #include "vigil/pipeline/map_fix_source.h"
 #include "vigil/pipeline/run.h"
@@ -24,6 +25,10 @@ class RunSink {
  public:
   virtual ~RunSink() = default;
   virtual void OnEstimate(const EstimateSample& estimate) { (void)estimate; }
+  /// Every output of the navigator as soon as it is made: at IMU rate, not thinned and not held
+  /// back (OnEstimate's outputs are, by one, for the final re-emission). For a live consumer
+  /// such as an autopilot link; outputs re-emitted by the final flush come again.
+  virtual void OnOutput(const NavOutput& output) { (void)output; }
   /// The navigation filter's update reports (the integrity gate's own come in the result).
   virtual void OnUpdate(const UpdateReport& report) { (void)report; }
   /// The truth at an estimate's time and the estimate's errors (estimates inside the truth).
