@@ -52,7 +52,7 @@ function(vigil_target_options target)
 endfunction()
 
 if(VIGIL_WITH_VISION)
-  find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs video calib3d)
+  find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs video videoio calib3d)
 endif()
 
 if(VIGIL_BUILD_FUZZ)

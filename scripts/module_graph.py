@@ -21,7 +21,7 @@ import sys
 LIBRARIES = {  # library -> (rank, modules)
     "vigil_core": (0, ["core", "sensors", "geodesy", "estimator", "triangulation", "integrity",
                        "navigator", "sim", "eval", "vision_options", "pipeline"]),
-    "vigil_io": (1, ["io", "runtime", "mavlink"]),
+    "vigil_io": (1, ["io", "runtime", "mavlink", "link"]),
     "vigil_vision": (2, ["render", "frontend", "imaging", "map"]),
 }
 FORBIDDEN = {"estimator": {"eval", "pipeline", "io"}, "pipeline": {"imaging", "render", "frontend", "map"}}

@@ -8,6 +8,9 @@ namespace vigil::cli {
 
 void RegisterSimulate(CLI::App& app);
 void RegisterRun(CLI::App& app);
+/// `live` and `replay`: the autopilot link (issue 16).
+void RegisterLive(CLI::App& app);
+void RegisterReplay(CLI::App& app);
 void RegisterEval(CLI::App& app);
 void RegisterConfig(CLI::App& app);
 void RegisterReport(CLI::App& app);

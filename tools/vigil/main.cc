@@ -1,6 +1,6 @@
 // vigil: navigation through GPS loss and spoofing with an IMU and a downward camera.
-// Subcommands: simulate, run, eval, config, report, bench. Exit codes: 0 success, 1 runtime
-// failure, 2 usage, config or input error.
+// Subcommands: simulate, run, live, replay, eval, config, report, bench. Exit codes: 0 success, 1
+// runtime failure, 2 usage, config or input error.
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <exception>
@@ -19,6 +19,8 @@ int main(int argc, char** argv) {
     app.require_subcommand(1);
     vigil::cli::RegisterSimulate(app);
     vigil::cli::RegisterRun(app);
+    vigil::cli::RegisterLive(app);
+    vigil::cli::RegisterReplay(app);
     vigil::cli::RegisterEval(app);
     vigil::cli::RegisterConfig(app);
     vigil::cli::RegisterReport(app);
