@@ -1,6 +1,7 @@
 # End-to-end tests: scenarios driven through the simulator and the estimator, and the CLI.
 set(vigil_e2e_tests
     cli_test.cc golden_test.cc gps_consistency_test.cc image_runs_test.cc inertial_truth_test.cc
+    live_loopback_test.cc
     map_matching_test.cc report_render_test.cc visual_flight_test.cc)
 if(VIGIL_WITH_VISION)
   add_executable(vigil_e2e_tests ${vigil_e2e_tests})

@@ -186,7 +186,10 @@ void RegisterReplay(CLI::App& app) {
       // What a user of vigil live configures for the aircraft (datasheets, a world magnetic
       // model), stated by the flight: so that the live run knows what `vigil run` reads from
       // the dataset's files.
-      std::ofstream f(args->aircraft_config);
+      // Written under another name and renamed: a live run started on its appearance reads
+      // it whole.
+      const std::string tmp = args->aircraft_config + ".tmp";
+      std::ofstream f(tmp);
       f << "# The sensors of the flight played by vigil replay, as a vigil config for vigil "
            "live.\n";
       f << fmt::format("# gravity of the flight's world: {:.6f} m/s² (vigil live --gravity)\n",
@@ -213,8 +216,9 @@ void RegisterReplay(CLI::App& app) {
       if (data.airspeed_sigma_mps) {
         f << fmt::format("  airspeed:\n    sigma_mps: {:.17g}\n", *data.airspeed_sigma_mps);
       }
-      f.flush();
-      if (!f) throw InputError(args->aircraft_config + ": cannot write");
+      f.close();
+      if (!f) throw InputError(tmp + ": cannot write");
+      fs::rename(tmp, args->aircraft_config);
     }
 
     // ---- the link ----------------------------------------------------------------------------
