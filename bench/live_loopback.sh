@@ -5,8 +5,15 @@
 # and of the ODOMETRY the autopilot decoded, the latency from an IMU message received to the
 # ODOMETRY that includes it (p50, p99, max), and what was lost on the way.
 #
+# With SIM_ARGS (e.g. "--config config/attacks/jump.yaml") the flight is simulated with them;
+# a flight with an attack also prints the batch run's detection delay and the delay of the
+# rejected verdict that reached the replay (the fix's time, and its arrival).
+#
 # usage: bench/live_loopback.sh [SPEED] [SEEDS...]     (default: 1, seeds 101-105)
 #   VIGIL=path/to/vigil  WORK=folder (default: a temporary one)  SCENARIO=straight_level
+#   SIM_ARGS="extra simulate arguments"
+# Run it from the project root: the renderer's default texture folder is ../shared/data/textures
+# relative to the working directory (elsewhere it falls back to the procedural texture).
 set -euo pipefail
 speed=${1:-1}
 shift || true
@@ -15,6 +22,7 @@ if ((${#seeds[@]} == 0)); then seeds=(101 102 103 104 105); fi
 vigil=${VIGIL:-build/tools/vigil/vigil}
 vigil=$(realpath "$vigil")
 scenario=${SCENARIO:-straight_level}
+read -r -a sim_args <<< "${SIM_ARGS:-}"
 work=${WORK:-$(mktemp -d)}
 mkdir -p "$work"
 echo "# $scenario, speed ${speed}x, work folder $work"
@@ -25,7 +33,7 @@ for seed in "${seeds[@]}"; do
   d="$work/s$seed"
   rm -rf "$d" && mkdir -p "$d/cam"
   "$vigil" simulate --scenario "$scenario" --seed "$seed" --set images.source=render \
-    --out "$d/data" > "$d/simulate.log" 2>&1
+    "${sim_args[@]}" --out "$d/data" > "$d/simulate.log" 2>&1
   "$vigil" run --dataset "$d/data" --out "$d/batch" > "$d/batch.log" 2>&1
   flight_s=$(python3 -c "import json; print(json.load(open('$d/batch/metrics.json'))['flight_s'])")
   duration=$(python3 -c "print(int($flight_s / $speed + 8))")
@@ -53,8 +61,13 @@ lost = (l["stream"]["dropped_queue_full"] + l["parser"]["bad_crc"] + l["parser"]
         + r["sent"]["GPS_RAW_INT"] - l["received"].get("GPS_RAW_INT", 0))
 imgs = f'{l["camera"]["tracked"]}/{r["frames_written"]}'
 lat = l["latency_ms"]
+attack = ""
+if "attack_start_s" in r:
+    f = lambda v: "n/a" if v is None else f"{v:.2f}"
+    attack = (f' detect batch {f(b.get("gps_detect_delay_s"))} s, live {f(r["detection_delay_s"])} s'
+              f' (arrived {f(r["alarm_arrival_delay_s"])} s)')
 print(f'{seed:<5} {b["drift_pct_final"]:10.4f} {e["drift_pct_final"]:10.4f} {lat["p50"]:8.2f} '
       f'{lat["p99"]:8.2f} {lat["max"]:8.2f} {lost:7d} {r["late_sends"]:7d} {imgs:>7} '
-      f'{l["clock"]["source"]:>6}')
+      f'{l["clock"]["source"]:>6}{attack}')
 PY
 done

@@ -100,26 +100,6 @@ PyRunResult FromRecord(RunRecord&& rec, bool keep) {
 }
 
 #ifdef VIGIL_PYTHON_WITH_VISION
-// metrics.json "map" of `vigil run` (tools/vigil/cmd_run.cc MapInfo).
-nlohmann::json MapInfo(const MapFixStats& s) {
-  nlohmann::json j;
-  j["map"] = s.map;
-  j["images"] = s.images;
-  j["no_prior"] = s.no_prior;
-  j["matched"] = s.matched;
-  j["refused"] = s.refused;
-  j["fused"] = s.fused;
-  j["gated"] = s.gated;
-  j["refused_by_filter"] = s.refused_by_filter;
-  j["fused_wrong"] = s.fused_wrong;
-  j["offered_wrong"] = s.offered_wrong;
-  j["fused_error_rms_m"] = s.fused_error_rms_m;
-  j["fix_nees_mean"] = s.fix_nees_mean;
-  j["match_ms_mean"] = s.match_ms_mean;
-  j["match_ms_max"] = s.match_ms_max;
-  j["render_ms_mean"] = s.render_ms_mean;
-  return j;
-}
 
 PyRunResult FromImageRun(ImageRun&& run, bool keep) {
   const ImagePipelineStats images = run.images;
@@ -188,7 +168,7 @@ PyRunResult RunScenarioImpl(Config c, bool keep, const ProgressFn& progress) {
   extras.mag_axes_decided_s = r.mag_axes_decided_s;
   AddRunExtrasToJson(extras, out.extras);
 #ifdef VIGIL_PYTHON_WITH_VISION
-  if (map_fixes) out.extras["map"] = MapInfo(map_fixes->stats());
+  if (map_fixes) out.extras["map"] = ToJson(map_fixes->stats());
 #endif
   if (keep) MergeUpdates(out.updates, r.gate_updates);
   out.warnings = stream.info().warnings;

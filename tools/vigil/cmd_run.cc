@@ -39,27 +39,6 @@ nlohmann::json RunInfo(ImageSource images_source) {
   return j;
 }
 
-// metrics.json "map": what the map matching did (map/rendered_map_fixes.h).
-nlohmann::json MapInfo(const MapFixStats& s) {
-  nlohmann::json j;
-  j["map"] = s.map;
-  j["images"] = s.images;
-  j["no_prior"] = s.no_prior;
-  j["matched"] = s.matched;
-  j["refused"] = s.refused;
-  j["fused"] = s.fused;
-  j["gated"] = s.gated;
-  j["refused_by_filter"] = s.refused_by_filter;
-  j["fused_wrong"] = s.fused_wrong;
-  j["offered_wrong"] = s.offered_wrong;
-  j["fused_error_rms_m"] = s.fused_error_rms_m;
-  j["fix_nees_mean"] = s.fix_nees_mean;
-  j["match_ms_mean"] = s.match_ms_mean;
-  j["match_ms_max"] = s.match_ms_max;
-  j["render_ms_mean"] = s.render_ms_mean;
-  return j;
-}
-
 }  // namespace
 
 void RegisterRun(CLI::App& app) {
@@ -113,7 +92,7 @@ void RegisterRun(CLI::App& app) {
       summary.g_N = streamed->g_N;
       summary.metrics = metrics;
       summary.run_info = RunInfo(images_source);
-      if (map_fixes) summary.run_info["map"] = MapInfo(map_fixes->stats());
+      if (map_fixes) summary.run_info["map"] = ToJson(map_fixes->stats());
       RunRecord extras;  // the outage figures (run.gps_outages), as WriteRunFolder writes them
       extras.outage = streamed->outage;
       extras.aux_final = streamed->aux_final;

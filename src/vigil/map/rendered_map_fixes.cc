@@ -20,6 +20,26 @@ double ElapsedMs(std::chrono::steady_clock::time_point t0) {
 
 }  // namespace
 
+nlohmann::json ToJson(const MapFixStats& s) {
+  nlohmann::json j;
+  j["map"] = s.map;
+  j["images"] = s.images;
+  j["no_prior"] = s.no_prior;
+  j["matched"] = s.matched;
+  j["refused"] = s.refused;
+  j["fused"] = s.fused;
+  j["gated"] = s.gated;
+  j["refused_by_filter"] = s.refused_by_filter;
+  j["fused_wrong"] = s.fused_wrong;
+  j["offered_wrong"] = s.offered_wrong;
+  j["fused_error_rms_m"] = s.fused_error_rms_m;
+  j["fix_nees_mean"] = s.fix_nees_mean;
+  j["match_ms_mean"] = s.match_ms_mean;
+  j["match_ms_max"] = s.match_ms_max;
+  j["render_ms_mean"] = s.render_ms_mean;
+  return j;
+}
+
 RenderedMapFixes::RenderedMapFixes(const Config& config) {
   const MapOptions& mo = config.map;
   mo.Validate("map");

@@ -10,6 +10,7 @@
 #include <deque>
 #include <map>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -40,6 +41,9 @@ struct MapFixStats {
   double match_ms_mean = 0.0, match_ms_max = 0.0;  ///< matcher CPU per image, ms
   double render_ms_mean = 0.0;  ///< making the image (not the matcher's cost), ms
 };
+
+/// The stats as metrics.json's "map" block (vigil run, the Python module).
+nlohmann::json ToJson(const MapFixStats& s);
 
 class RenderedMapFixes : public MapFixSource {
  public:
