@@ -14,11 +14,13 @@
 // simulated attack. truth.csv is the truth that was played (for `vigil eval`).
 #include <algorithm>
 #include <chrono>
+#include <condition_variable>
 #include <cstdio>
 #include <deque>
 #include <filesystem>
 #include <fmt/format.h>
 #include <fstream>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <thread>
@@ -322,28 +324,85 @@ void RegisterReplay(CLI::App& app) {
       send(*pending);
       pending.reset();
     };
+    // The images are made ahead of their time by a thread of their own (rendering one takes
+    // longer than the IMU period, and the pacing of the messages must not wait for it), as
+    // hidden files; at its time an image is renamed into view, named by its capture time in the
+    // companion's clock.
+    auto hidden_path = [&](std::size_t i) {
+      return fs::path(args->camera_out) / fmt::format(".{}.png", i);
+    };
+    std::mutex ready_mutex;
+    std::condition_variable ready_cv;
+    std::size_t ready = 0;     // images [0, ready) are written
+    std::size_t consumed = 0;  // images [0, consumed) are shown
+    bool stop_maker = false;
+    std::exception_ptr maker_error;
+    constexpr std::size_t kAhead = 40;  // 2 s of a 20 Hz camera
+    std::thread maker;
+    if (!frames.empty()) {
+      maker = std::thread([&] {
+        try {
+          for (std::size_t i = 0; i < frames.size(); ++i) {
+            {
+              std::unique_lock<std::mutex> lock(ready_mutex);
+              ready_cv.wait(lock, [&] { return stop_maker || i < consumed + kAhead; });
+              if (stop_maker) return;
+            }
+            const PlayFrame& f = frames[i];
+            const fs::path tmp = hidden_path(i);
+            if (f.path.empty()) {
+              std::vector<BodyPose> poses;
+              for (const TimeNs dt : renderer->ExposureOffsets()) {
+                poses.push_back(InterpolatePose(data.truth, f.t_ns + dt));
+              }
+              if (!cv::imwrite(tmp.string(), renderer->RenderSensor(f.t_ns, poses))) {
+                throw InputError(tmp.string() + ": cannot write");
+              }
+            } else {
+              fs::copy_file(f.path, tmp, fs::copy_options::overwrite_existing);
+            }
+            {
+              std::lock_guard<std::mutex> lock(ready_mutex);
+              ready = i + 1;
+            }
+            ready_cv.notify_all();
+          }
+        } catch (...) {
+          std::lock_guard<std::mutex> lock(ready_mutex);
+          maker_error = std::current_exception();
+          ready_cv.notify_all();
+        }
+      });
+    }
+    std::uint64_t frames_late = 0;  // not made by their time: shown when made
     auto play_frames_until = [&](TimeNs t) {
       while (next_frame < frames.size() && frames[next_frame].t_ns <= t) {
-        const PlayFrame& f = frames[next_frame++];
-        send_at(f.t_ns);
+        const std::size_t i = next_frame++;
+        send_at(frames[i].t_ns);
         flush_imu();
-        // Named by the capture time in the companion's clock; written whole, then renamed.
-        const TimeNs stamp = wall_of(f.t_ns);
-        const fs::path final_path = fs::path(args->camera_out) / fmt::format("{}.png", stamp);
-        const fs::path tmp = fs::path(args->camera_out) / fmt::format(".{}.png", stamp);
-        if (f.path.empty()) {
-          const std::vector<TimeNs> offsets = renderer->ExposureOffsets();
-          std::vector<BodyPose> poses;
-          for (const TimeNs dt : offsets) poses.push_back(InterpolatePose(data.truth, f.t_ns + dt));
-          if (!cv::imwrite(tmp.string(), renderer->RenderSensor(f.t_ns, poses))) {
-            throw InputError(tmp.string() + ": cannot write");
-          }
-        } else {
-          fs::copy_file(f.path, tmp, fs::copy_options::overwrite_existing);
+        {
+          std::unique_lock<std::mutex> lock(ready_mutex);
+          if (ready <= i) ++frames_late;
+          ready_cv.wait(lock, [&] { return ready > i || maker_error; });
+          if (maker_error) std::rethrow_exception(maker_error);
         }
-        fs::rename(tmp, final_path);
+        const TimeNs stamp = wall_of(frames[i].t_ns);
+        fs::rename(hidden_path(i), fs::path(args->camera_out) / fmt::format("{}.png", stamp));
         ++frames_written;
+        {
+          std::lock_guard<std::mutex> lock(ready_mutex);
+          consumed = i + 1;
+        }
+        ready_cv.notify_all();
       }
+    };
+    auto stop_images = [&] {
+      {
+        std::lock_guard<std::mutex> lock(ready_mutex);
+        stop_maker = true;
+      }
+      ready_cv.notify_all();
+      if (maker.joinable()) maker.join();
     };
     auto release_fixes_until = [&](TimeNs t) {
       while (!fixes.empty() && fixes.front().first <= t) {
@@ -370,86 +429,92 @@ void RegisterReplay(CLI::App& app) {
       }
     };
 
-    while (stream.Next(s)) {
-      const TimeNs t = s.t_ns();
-      play_frames_until(t);
-      release_fixes_until(t);
-      switch (s.kind) {
-        case SampleKind::kTruth:
-          if (t >= next_attitude) {
-            send_at(t);
-            flush_imu();
-            const Eigen::Vector3d rpy = RollPitchYaw(s.truth.q_BN);
-            mavlink::Attitude a;
-            a.time_boot_ms = static_cast<std::uint32_t>(t / 1'000'000);
-            a.roll = static_cast<float>(rpy(0));
-            a.pitch = static_cast<float>(rpy(1));
-            a.yaw = static_cast<float>(rpy(2));
-            send(a);
-            next_attitude = t + 100'000'000;
-          }
-          break;
-        case SampleKind::kImu: {
-          flush_imu();
-          send_at(t);
-          if (t >= next_system_time) {
-            mavlink::SystemTime st;
-            st.time_boot_ms = static_cast<std::uint32_t>(t / 1'000'000);
-            send(st);
-            next_system_time = t + 1'000'000'000;
-          }
-          mavlink::HighresImu m;
-          m.time_usec = Us(t);
-          m.xacc = static_cast<float>(s.imu.a_B.x());
-          m.yacc = static_cast<float>(s.imu.a_B.y());
-          m.zacc = static_cast<float>(s.imu.a_B.z());
-          m.xgyro = static_cast<float>(s.imu.w_B.x());
-          m.ygyro = static_cast<float>(s.imu.w_B.y());
-          m.zgyro = static_cast<float>(s.imu.w_B.z());
-          m.fields_updated = kImuBits;
-          pending = m;
-          break;
-        }
-        case SampleKind::kGps: {
-          if (s.gps_attacked && !first_attack_ns) first_attack_ns = t;  // the evaluation label
-          fixes.emplace_back(t + latency_ns, s.gps);
-          release_fixes_until(t);
-          break;
-        }
-        case SampleKind::kBaro:
-        case SampleKind::kAirspeed:
-        case SampleKind::kMag: {
-          // Into the IMU message of the same instant, else a message of its own.
-          if (!pending || Us(t) != pending->time_usec) {
+    try {
+      while (stream.Next(s)) {
+        const TimeNs t = s.t_ns();
+        play_frames_until(t);
+        release_fixes_until(t);
+        switch (s.kind) {
+          case SampleKind::kTruth:
+            if (t >= next_attitude) {
+              send_at(t);
+              flush_imu();
+              const Eigen::Vector3d rpy = RollPitchYaw(s.truth.q_BN);
+              mavlink::Attitude a;
+              a.time_boot_ms = static_cast<std::uint32_t>(t / 1'000'000);
+              a.roll = static_cast<float>(rpy(0));
+              a.pitch = static_cast<float>(rpy(1));
+              a.yaw = static_cast<float>(rpy(2));
+              send(a);
+              next_attitude = t + 100'000'000;
+            }
+            break;
+          case SampleKind::kImu: {
             flush_imu();
             send_at(t);
-            pending = mavlink::HighresImu{};
-            pending->time_usec = Us(t);
+            if (t >= next_system_time) {
+              mavlink::SystemTime st;
+              st.time_boot_ms = static_cast<std::uint32_t>(t / 1'000'000);
+              send(st);
+              next_system_time = t + 1'000'000'000;
+            }
+            mavlink::HighresImu m;
+            m.time_usec = Us(t);
+            m.xacc = static_cast<float>(s.imu.a_B.x());
+            m.yacc = static_cast<float>(s.imu.a_B.y());
+            m.zacc = static_cast<float>(s.imu.a_B.z());
+            m.xgyro = static_cast<float>(s.imu.w_B.x());
+            m.ygyro = static_cast<float>(s.imu.w_B.y());
+            m.zgyro = static_cast<float>(s.imu.w_B.z());
+            m.fields_updated = kImuBits;
+            pending = m;
+            break;
           }
-          if (s.kind == SampleKind::kBaro) {
-            pending->pressure_alt = static_cast<float>(s.baro.pressure_altitude_m);
-            pending->abs_pressure =
-                static_cast<float>(StaticPressureHpa(s.baro.pressure_altitude_m));
-            pending->fields_updated |= kPressureAltBit;
-          } else if (s.kind == SampleKind::kAirspeed) {
-            pending->diff_pressure =
-                static_cast<float>(DifferentialPressureHpa(s.airspeed.indicated_mps));
-            pending->fields_updated |= kDiffPressureBit;
-          } else {
-            pending->xmag = static_cast<float>(s.mag.m_B.x());
-            pending->ymag = static_cast<float>(s.mag.m_B.y());
-            pending->zmag = static_cast<float>(s.mag.m_B.z());
-            pending->fields_updated |= kMagBits;
+          case SampleKind::kGps: {
+            if (s.gps_attacked && !first_attack_ns) first_attack_ns = t;  // the evaluation label
+            fixes.emplace_back(t + latency_ns, s.gps);
+            release_fixes_until(t);
+            break;
           }
-          break;
+          case SampleKind::kBaro:
+          case SampleKind::kAirspeed:
+          case SampleKind::kMag: {
+            // Into the IMU message of the same instant, else a message of its own.
+            if (!pending || Us(t) != pending->time_usec) {
+              flush_imu();
+              send_at(t);
+              pending = mavlink::HighresImu{};
+              pending->time_usec = Us(t);
+            }
+            if (s.kind == SampleKind::kBaro) {
+              pending->pressure_alt = static_cast<float>(s.baro.pressure_altitude_m);
+              pending->abs_pressure =
+                  static_cast<float>(StaticPressureHpa(s.baro.pressure_altitude_m));
+              pending->fields_updated |= kPressureAltBit;
+            } else if (s.kind == SampleKind::kAirspeed) {
+              pending->diff_pressure =
+                  static_cast<float>(DifferentialPressureHpa(s.airspeed.indicated_mps));
+              pending->fields_updated |= kDiffPressureBit;
+            } else {
+              pending->xmag = static_cast<float>(s.mag.m_B.x());
+              pending->ymag = static_cast<float>(s.mag.m_B.y());
+              pending->zmag = static_cast<float>(s.mag.m_B.z());
+              pending->fields_updated |= kMagBits;
+            }
+            break;
+          }
+          case SampleKind::kFrame:
+            break;  // landmark observations are the simulator's, not a camera's
         }
-        case SampleKind::kFrame:
-          break;  // landmark observations are the simulator's, not a camera's
       }
+      flush_imu();
+      play_frames_until(std::numeric_limits<TimeNs>::max());
+      release_fixes_until(std::numeric_limits<TimeNs>::max());
+    } catch (...) {
+      stop_images();
+      throw;
     }
-    flush_imu();
-    play_frames_until(std::numeric_limits<TimeNs>::max());
-    release_fixes_until(std::numeric_limits<TimeNs>::max());
+    stop_images();
     const TimeNs t_end = data.imu.back().t_ns;
     wait_until(SteadyNowNs() + FromSeconds(args->linger_s));
 
@@ -472,6 +537,7 @@ void RegisterReplay(CLI::App& app) {
     j["max_behind_ms"] = 1e-6 * static_cast<double>(max_behind_ns);
     j["link_send_dropped"] = link->dropped();
     j["frames_written"] = frames_written;
+    j["frames_late"] = frames_late;
     j["timesync_answered"] = heard.timesync_answered;
     j["odometry_resets_seen"] = heard.resets_seen;
     const mavlink::ParserStats ps = parser.stats();
