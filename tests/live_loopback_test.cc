@@ -84,7 +84,7 @@ TEST(LiveLoopback, CameraFlightAtTwiceRealTimeMatchesTheBatchRun) {
                " --speed 2 --lead 2",
            "--mavlink udp:127.0.0.1:" + port + " --camera " + cam + " --camera-calib " + data +
                "/mav0/cam0/sensor.yaml --gravity 9.81 --origin 47.397742,8.545594,488 --config " +
-               air + " --out " + (dir / "live").string() + " --duration 17",
+               air + " --out " + (dir / "live").string() + " --duration 90 --stop-when-quiet 2",
            air, &replay, &live);
   ASSERT_EQ(replay.exit_code, 0) << replay.output;
   ASSERT_EQ(live.exit_code, 0) << live.output;
@@ -151,7 +151,7 @@ TEST(LiveLoopback, SpoofingAlarmReachesTheAutopilot) {
                " --speed 2 --lead 2",
            "--mavlink udp:127.0.0.1:" + port + " --camera " + cam + " --camera-calib " + data +
                "/mav0/cam0/sensor.yaml --gravity 9.81 --origin 47.397742,8.545594,488 --config " +
-               air + " --out " + (dir / "live").string() + " --duration 20",
+               air + " --out " + (dir / "live").string() + " --duration 90 --stop-when-quiet 2",
            air, &replay, &live);
   ASSERT_EQ(replay.exit_code, 0) << replay.output;
   ASSERT_EQ(live.exit_code, 0) << live.output;
@@ -192,7 +192,7 @@ TEST(LiveLoopback, BrokenFramesAreCountedAndSkipped) {
   testing_tool::Result replay, live;
   Loopback(flight + " --mavlink udp:127.0.0.1:" + port + " --speed 4 --lead 2",
            "--mavlink udp:127.0.0.1:" + port + " --gravity 9.81 --out " + (dir / "live").string() +
-               " --duration 6",
+               " --duration 90 --stop-when-quiet 2",
            "", &replay, &live);
   noise.join();
   ASSERT_EQ(live.exit_code, 0) << live.output;

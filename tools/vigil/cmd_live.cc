@@ -312,6 +312,7 @@ void RegisterLive(CLI::App& app) {
     std::optional<double> gravity_mps2;
     std::string out;
     double duration_s = 0.0;
+    double quiet_s = 0.0;
     double rate_hz = 50.0;
     std::vector<std::string> messages{"odometry"};
     int sysid = 1;
@@ -345,6 +346,10 @@ void RegisterLive(CLI::App& app) {
       ->check(CLI::Range(1.0, 20.0));
   cmd->add_option("--out", args->out, "output folder (written when stopped)")->required();
   cmd->add_option("--duration", args->duration_s, "stop after this many seconds (0: at Ctrl-C)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--stop-when-quiet", args->quiet_s,
+                  "stop when the autopilot has sent nothing for this long, s (0: never; for "
+                  "replays and tests: in flight a quiet link is an outage to navigate through)")
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--rate", args->rate_hz, "output rate to the autopilot, Hz")
       ->check(CLI::PositiveNumber);
@@ -431,9 +436,12 @@ void RegisterLive(CLI::App& app) {
         std::vector<std::uint8_t> bytes;
         std::vector<StreamSample> samples;
         TimeNs next_sync = wall0;
+        TimeNs last_rx = -1;
+        const TimeNs quiet_ns = FromSeconds(args->quiet_s);
         while (!g_stop.load()) {
           const TimeNs now0 = SteadyNowNs();
-          if (stop_at >= 0 && now0 >= stop_at) {
+          if ((stop_at >= 0 && now0 >= stop_at) ||
+              (quiet_ns > 0 && last_rx >= 0 && now0 - last_rx > quiet_ns)) {
             g_stop.store(true);
             break;
           }
@@ -448,6 +456,7 @@ void RegisterLive(CLI::App& app) {
           bytes.clear();
           if (link->Read(bytes, 20) == 0) continue;
           const TimeNs now = SteadyNowNs();
+          last_rx = now;
           parser.Feed(bytes, [&](const mavlink::RawFrame& f) {
             std::optional<mavlink::Message> m = mavlink::Decode(f);
             if (!m) return;
