@@ -128,12 +128,14 @@ TEST(LiveLoopback, CameraFlightAtTwiceRealTimeMatchesTheBatchRun) {
 TEST(LiveLoopback, SpoofingAlarmReachesTheAutopilot) {
   const auto dir = TempDir("vigil_loopback_", "spoof");
   const std::string data = (dir / "data").string();
-  // A 50 m jump 15 s into a 30 s flight with GPS throughout, played at 2x. The monitor that
+  // A 50 m jump 24 s into a 34 s flight with GPS throughout, played at 2x. The monitor that
   // catches it is the camera's (without a camera integrity.mode auto is none): rendered images.
+  // It may declare only once proven (integrity.health_*: a 10 s window of agreeing fixes after
+  // the start), which a flight's first 15 s do not always give: the attack comes later.
   const std::string flight =
-      "--scenario straight_level --seed 106 --set sim.trajectory.duration_s=30 "
+      "--scenario straight_level --seed 106 --set sim.trajectory.duration_s=34 "
       "--set sim.gps.available_until_s=-1 --set sim.gps.attack.type=jump "
-      "--set sim.gps.attack.start_s=15 --set sim.gps.attack.magnitude_m=50 "
+      "--set sim.gps.attack.start_s=24 --set sim.gps.attack.magnitude_m=50 "
       "--set images.source=render";
   ASSERT_EQ(Vigil("simulate " + flight + " --out " + data).exit_code, 0);
   const auto batch = Vigil("run --dataset " + data + " --out " + (dir / "batch").string());
