@@ -17,6 +17,7 @@
 #include <filesystem>
 #include <fmt/format.h>
 #include <fstream>
+#include <functional>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -212,14 +213,15 @@ OutputChoice ParseOutputs(const std::vector<std::string>& names) {
 class LiveSink : public RunSink {
  public:
   LiveSink(const std::string& out, Sender& sender, const LiveStream& stream, OutputChoice choice,
-           double rate_hz, const LocalFrame& frame, const MavlinkSensorDecoder& decoder)
+           double rate_hz, const LocalFrame& frame,
+           std::function<std::optional<double>()> geoid_separation_m)
       : writer_(out),
         sender_(sender),
         stream_(stream),
         choice_(choice),
         dt_ns_(rate_hz > 0.0 ? FromSeconds(1.0 / rate_hz) : 0),
         frame_(frame),
-        decoder_(decoder) {}
+        geoid_separation_m_(std::move(geoid_separation_m)) {}
 
   void OnEstimate(const EstimateSample& e) override { writer_.OnEstimate(e); }
   void OnUpdate(const UpdateReport& r) override {
@@ -246,7 +248,7 @@ class LiveSink : public RunSink {
         imu.t_ns == t ? Eigen::Vector3d(imu.w_B - out.estimate.beta_w) : Eigen::Vector3d::Zero();
     if (choice_.odometry) sender_.Send(MakeOdometry(out, w_B, reset_counter_, t));
     if (choice_.gps_input) {
-      sender_.Send(MakeGpsInput(out, frame_, t, decoder_.geoid_separation_m()));
+      sender_.Send(MakeGpsInput(out, frame_, t, geoid_separation_m_()));
     }
     if (choice_.global_position) {
       const TimeNs busy_ns = SteadyNowNs() - stream_.last_imu_rx_ns();
@@ -273,7 +275,8 @@ class LiveSink : public RunSink {
   OutputChoice choice_;
   TimeNs dt_ns_;
   const LocalFrame& frame_;
-  const MavlinkSensorDecoder& decoder_;
+  // The decoder's, read under its lock (the reader thread updates it).
+  std::function<std::optional<double>()> geoid_separation_m_;
   TimeNs next_ns_ = -1, last_sent_t_ns_ = -1;
   std::uint8_t reset_counter_ = 0;
   bool had_solution_ = false;
@@ -558,7 +561,10 @@ void RegisterLive(CLI::App& app) {
 
     // The run.
     std::optional<LiveSink> sink_holder;
-    sink_holder.emplace(args->out, sender, stream, choice, args->rate_hz, *frame, decoder);
+    sink_holder.emplace(args->out, sender, stream, choice, args->rate_hz, *frame, [&] {
+      std::lock_guard<std::mutex> lock(decoder_mutex);
+      return decoder.geoid_separation_m();
+    });
     LiveSink& sink = *sink_holder;
     sink.PublishStatus(&nav_status);
     std::optional<IntegrityState> verdict;
