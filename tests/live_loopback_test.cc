@@ -45,6 +45,34 @@ void Loopback(const std::string& replay_args, const std::string& live_args,
   r.join();
 }
 
+/// Simulates `flight` (with rendered images) into dir/data and runs it in batch into dir/batch.
+void SimulateAndRun(const std::filesystem::path& dir, const std::string& flight) {
+  const std::string data = (dir / "data").string();
+  ASSERT_EQ(Vigil("simulate " + flight + " --out " + data).exit_code, 0);
+  const auto batch = Vigil("run --dataset " + data + " --out " + (dir / "batch").string());
+  ASSERT_EQ(batch.exit_code, 0) << batch.output;
+}
+
+/// Plays dir/data at 2x into a live run, camera included (images through dir/cam, the aircraft
+/// config the replay states), with the replay's records in dir/replay and live's in dir/live.
+void PlayIntoLive(const std::filesystem::path& dir, int port_number) {
+  const std::string data = (dir / "data").string();
+  const std::string cam = (dir / "cam").string();
+  std::filesystem::create_directories(cam);
+  const std::string port = std::to_string(port_number);
+  const std::string air = (dir / "aircraft.yaml").string();
+  testing_tool::Result replay, live;
+  Loopback("--dataset " + data + " --mavlink udp:127.0.0.1:" + port + " --camera-out " + cam +
+               " --out " + (dir / "replay").string() + " --aircraft-config " + air +
+               " --speed 2 --lead 2",
+           "--mavlink udp:127.0.0.1:" + port + " --camera " + cam + " --camera-calib " + data +
+               "/mav0/cam0/sensor.yaml --gravity 9.81 --origin 47.397742,8.545594,488 --config " +
+               air + " --out " + (dir / "live").string() + " --duration 90 --stop-when-quiet 2",
+           air, &replay, &live);
+  ASSERT_EQ(replay.exit_code, 0) << replay.output;
+  ASSERT_EQ(live.exit_code, 0) << live.output;
+}
+
 /// RMS of the horizontal distance between two trajectories at the times of `a` inside `b`.
 double RmsHorizontalDifference(const std::vector<EstimateSample>& a,
                                const std::vector<EstimateSample>& b, std::size_t* n) {
@@ -65,29 +93,15 @@ double RmsHorizontalDifference(const std::vector<EstimateSample>& a,
 
 TEST(LiveLoopback, CameraFlightAtTwiceRealTimeMatchesTheBatchRun) {
   const auto dir = TempDir("vigil_loopback_", "camera");
-  const std::string data = (dir / "data").string();
   // 24 s: GPS for the first 12 s, then camera and air data alone.
   const std::string flight =
       "--scenario straight_level --seed 105 --set sim.trajectory.duration_s=24 "
       "--set sim.gps.available_until_s=12 --set images.source=render";
-  ASSERT_EQ(Vigil("simulate " + flight + " --out " + data).exit_code, 0);
-  const auto batch = Vigil("run --dataset " + data + " --out " + (dir / "batch").string());
-  ASSERT_EQ(batch.exit_code, 0) << batch.output;
+  SimulateAndRun(dir, flight);
+  if (HasFatalFailure()) return;
 
-  const std::string cam = (dir / "cam").string();
-  std::filesystem::create_directories(cam);
-  const std::string port = std::to_string(Port(1));
-  const std::string air = (dir / "aircraft.yaml").string();
-  testing_tool::Result replay, live;
-  Loopback("--dataset " + data + " --mavlink udp:127.0.0.1:" + port + " --camera-out " + cam +
-               " --out " + (dir / "replay").string() + " --aircraft-config " + air +
-               " --speed 2 --lead 2",
-           "--mavlink udp:127.0.0.1:" + port + " --camera " + cam + " --camera-calib " + data +
-               "/mav0/cam0/sensor.yaml --gravity 9.81 --origin 47.397742,8.545594,488 --config " +
-               air + " --out " + (dir / "live").string() + " --duration 90 --stop-when-quiet 2",
-           air, &replay, &live);
-  ASSERT_EQ(replay.exit_code, 0) << replay.output;
-  ASSERT_EQ(live.exit_code, 0) << live.output;
+  PlayIntoLive(dir, Port(1));
+  if (HasFatalFailure()) return;
 
   const nlohmann::json lj = ReadJson(dir / "live" / "live.json");
   const nlohmann::json rj = ReadJson(dir / "replay" / "replay.json");
@@ -127,7 +141,6 @@ TEST(LiveLoopback, CameraFlightAtTwiceRealTimeMatchesTheBatchRun) {
 
 TEST(LiveLoopback, SpoofingAlarmReachesTheAutopilot) {
   const auto dir = TempDir("vigil_loopback_", "spoof");
-  const std::string data = (dir / "data").string();
   // A 50 m jump 24 s into a 34 s flight with GPS throughout, played at 2x. The monitor that
   // catches it is the camera's (without a camera integrity.mode auto is none): rendered images.
   // It may declare only once proven (integrity.health_*: a 10 s window of agreeing fixes after
@@ -137,26 +150,13 @@ TEST(LiveLoopback, SpoofingAlarmReachesTheAutopilot) {
       "--set sim.gps.available_until_s=-1 --set sim.gps.attack.type=jump "
       "--set sim.gps.attack.start_s=24 --set sim.gps.attack.magnitude_m=50 "
       "--set images.source=render";
-  ASSERT_EQ(Vigil("simulate " + flight + " --out " + data).exit_code, 0);
-  const auto batch = Vigil("run --dataset " + data + " --out " + (dir / "batch").string());
-  ASSERT_EQ(batch.exit_code, 0) << batch.output;
+  SimulateAndRun(dir, flight);
+  if (HasFatalFailure()) return;
   const nlohmann::json bj = ReadJson(dir / "batch" / "metrics.json");
   ASSERT_GT(bj["gps_attack_detected"].get<double>(), 0.5) << "the batch run detects it";
 
-  const std::string cam = (dir / "cam").string();
-  std::filesystem::create_directories(cam);
-  const std::string port = std::to_string(Port(2));
-  const std::string air = (dir / "aircraft.yaml").string();
-  testing_tool::Result replay, live;
-  Loopback("--dataset " + data + " --mavlink udp:127.0.0.1:" + port + " --camera-out " + cam +
-               " --out " + (dir / "replay").string() + " --aircraft-config " + air +
-               " --speed 2 --lead 2",
-           "--mavlink udp:127.0.0.1:" + port + " --camera " + cam + " --camera-calib " + data +
-               "/mav0/cam0/sensor.yaml --gravity 9.81 --origin 47.397742,8.545594,488 --config " +
-               air + " --out " + (dir / "live").string() + " --duration 90 --stop-when-quiet 2",
-           air, &replay, &live);
-  ASSERT_EQ(replay.exit_code, 0) << replay.output;
-  ASSERT_EQ(live.exit_code, 0) << live.output;
+  PlayIntoLive(dir, Port(2));
+  if (HasFatalFailure()) return;
   const nlohmann::json rj = ReadJson(dir / "replay" / "replay.json");
   ASSERT_FALSE(rj["detection_delay_s"].is_null()) << "no rejected verdict reached the replay";
   // The verdict of the same fix as the batch run's detection (the same filter and monitor; the
