@@ -12,6 +12,8 @@
 # usage: bench/live_loopback.sh [SPEED] [SEEDS...]     (default: 1, seeds 101-105)
 #   VIGIL=path/to/vigil  WORK=folder (default: a temporary one)  SCENARIO=straight_level
 #   SIM_ARGS="extra simulate arguments"
+#   CAMERA_CLOCK=autopilot: the images named by the flight's time (exact), not the companion's
+#   clock mapped through TIMESYNC; REUSE=1: keep a work folder's simulated data and batch runs
 # Run it from the project root: the renderer's default texture folder is ../shared/data/textures
 # relative to the working directory (elsewhere it falls back to the procedural texture).
 set -euo pipefail
@@ -31,20 +33,26 @@ printf "%-5s %10s %10s %8s %8s %8s %7s %7s %7s %6s\n" seed batch_%% live_%% p50_
 port=$((15000 + $$ % 5000))
 for seed in "${seeds[@]}"; do
   d="$work/s$seed"
-  rm -rf "$d" && mkdir -p "$d/cam"
-  "$vigil" simulate --scenario "$scenario" --seed "$seed" --set images.source=render \
-    "${sim_args[@]}" --out "$d/data" > "$d/simulate.log" 2>&1
-  "$vigil" run --dataset "$d/data" --out "$d/batch" > "$d/batch.log" 2>&1
+  if [[ -z "${REUSE:-}" || ! -f "$d/batch/metrics.json" ]]; then
+    rm -rf "$d" && mkdir -p "$d"
+    "$vigil" simulate --scenario "$scenario" --seed "$seed" --set images.source=render \
+      "${sim_args[@]}" --out "$d/data" > "$d/simulate.log" 2>&1
+    "$vigil" run --dataset "$d/data" --out "$d/batch" > "$d/batch.log" 2>&1
+  fi
+  rm -rf "$d/cam" "$d/live" "$d/replay" "$d/aircraft.yaml" && mkdir -p "$d/cam"
+  clock=${CAMERA_CLOCK:-companion}
   flight_s=$(python3 -c "import json; print(json.load(open('$d/batch/metrics.json'))['flight_s'])")
   duration=$(python3 -c "print(int($flight_s / $speed + 8))")
   "$vigil" replay --dataset "$d/data" --mavlink "udp:127.0.0.1:$port" --camera-out "$d/cam" \
     --out "$d/replay" --aircraft-config "$d/aircraft.yaml" --speed "$speed" --lead 3 \
+    --camera-clock "$clock" \
     > "$d/replay.log" 2>&1 &
   replay=$!
   while [[ ! -f "$d/aircraft.yaml" ]]; do sleep 0.1; done
   "$vigil" live --mavlink "udp:127.0.0.1:$port" --camera "$d/cam" \
     --camera-calib "$d/data/mav0/cam0/sensor.yaml" --gravity 9.81 \
     --origin 47.397742,8.545594,488 --config "$d/aircraft.yaml" --out "$d/live" \
+    --camera-clock "$clock" \
     --duration "$duration" > "$d/live.log" 2>&1
   wait "$replay"
   "$vigil" eval --groundtruth "$d/replay/truth.csv" --estimate "$d/replay/odometry.tum" \

@@ -91,6 +91,7 @@ void RegisterReplay(CLI::App& app) {
     std::string camera_out;
     std::string out;
     std::string aircraft_config;
+    std::string camera_clock = "companion";
     double speed = 1.0;
     double linger_s = 2.0;
     double lead_s = 1.0;
@@ -113,6 +114,10 @@ void RegisterReplay(CLI::App& app) {
   cmd->add_option("--aircraft-config", args->aircraft_config,
                   "write what the flight states about its sensors as a vigil config for live "
                   "(declination, sensor σ, IMU noise), before playing");
+  cmd->add_option("--camera-clock", args->camera_clock,
+                  "clock the image file names are stamped in: companion (the steady clock, as a "
+                  "camera on the companion computer) or autopilot (the flight's time, exact)")
+      ->check(CLI::IsMember({"companion", "autopilot"}));
   cmd->add_option("--speed", args->speed, "times real time")->check(CLI::Range(0.01, 1000.0));
   cmd->add_option("--linger", args->linger_s, "listen this long after the end, s")
       ->check(CLI::NonNegativeNumber);
@@ -386,7 +391,8 @@ void RegisterReplay(CLI::App& app) {
           ready_cv.wait(lock, [&] { return ready > i || maker_error; });
           if (maker_error) std::rethrow_exception(maker_error);
         }
-        const TimeNs stamp = wall_of(frames[i].t_ns);
+        const TimeNs stamp =
+            args->camera_clock == "autopilot" ? frames[i].t_ns : wall_of(frames[i].t_ns);
         fs::rename(hidden_path(i), fs::path(args->camera_out) / fmt::format("{}.png", stamp));
         ++frames_written;
         {
