@@ -55,9 +55,10 @@ TimeNs SteadyNowNs() {
 
 std::uint64_t Us(TimeNs t) { return t > 0 ? static_cast<std::uint64_t>(t / 1000) : 0; }
 
-// HIGHRES_IMU fields_updated bits.
-constexpr std::uint16_t kImuBits = 0x3f, kMagBits = 0x1c0, kDiffPressureBit = 0x400,
-                        kPressureAltBit = 0x800;
+constexpr std::uint16_t kImuBits = mav_enum::kHighresAcc | mav_enum::kHighresGyro;
+constexpr std::uint16_t kMagBits = mav_enum::kHighresMag;
+constexpr std::uint16_t kDiffPressureBit = mav_enum::kHighresDiffPressure;
+constexpr std::uint16_t kPressureAltBit = mav_enum::kHighresPressureAlt;
 
 /// What the replay heard back from vigil live.
 struct Heard {

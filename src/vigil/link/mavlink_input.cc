@@ -4,6 +4,7 @@
 #include <type_traits>
 
 #include "vigil/core/error.h"
+#include "vigil/link/mav_enum.h"
 
 namespace vigil {
 namespace {
@@ -15,9 +16,7 @@ constexpr double kBaroExponent = 0.190263;  // R L / (g M) of the ICAO standard 
 constexpr double kSeaLevelDensity = 1.225;  // kg/m³
 constexpr double kG0 = 9.80665;             // m/s² per g (SCALED_IMU's mG)
 
-// HIGHRES_IMU fields_updated bits (HIGHRES_IMU_UPDATED_FLAGS).
-constexpr std::uint16_t kAccBits = 0x7, kGyroBits = 0x38, kMagBits = 0x1c0;
-constexpr std::uint16_t kDiffPressureBit = 0x400, kPressureAltBit = 0x800;
+constexpr std::uint16_t kImuBits = mav_enum::kHighresAcc | mav_enum::kHighresGyro;
 
 TimeNs UsToNs(std::uint64_t us) { return static_cast<TimeNs>(us) * 1000; }
 
@@ -73,15 +72,15 @@ void MavlinkSensorDecoder::Decode(const mavlink::Received& r, TimeNs now_ns, Clo
         if constexpr (std::is_same_v<M, mavlink::HighresImu>) {
           const TimeNs t = UsToNs(m.time_usec);
           clock.OnArrival(t, now_ns);
-          if ((m.fields_updated & (kAccBits | kGyroBits)) == (kAccBits | kGyroBits)) {
+          if ((m.fields_updated & kImuBits) == kImuBits) {
             OnImu(t, Eigen::Vector3d(m.xacc, m.yacc, m.zacc),
                   Eigen::Vector3d(m.xgyro, m.ygyro, m.zgyro), out);
           }
-          if ((m.fields_updated & kMagBits) == kMagBits) {
+          if ((m.fields_updated & mav_enum::kHighresMag) == mav_enum::kHighresMag) {
             OnMag(t, Eigen::Vector3d(m.xmag, m.ymag, m.zmag), out);
           }
-          if (m.fields_updated & kPressureAltBit) OnBaro(t, m.pressure_alt, out);
-          if (m.fields_updated & kDiffPressureBit) {
+          if (m.fields_updated & mav_enum::kHighresPressureAlt) OnBaro(t, m.pressure_alt, out);
+          if (m.fields_updated & mav_enum::kHighresDiffPressure) {
             if (std::isfinite(m.diff_pressure)) {
               OnAirspeed(t, IndicatedAirspeedMps(m.diff_pressure), out);
             } else {

@@ -19,22 +19,11 @@
 #include <string>
 
 #include "vigil/geodesy/geodetic.h"
+#include "vigil/link/mav_enum.h"
 #include "vigil/mavlink/messages.h"
 #include "vigil/navigator/navigator.h"
 
 namespace vigil {
-
-/// MAVLink enum values used (MAV_FRAME, MAV_ESTIMATOR_TYPE, MAV_SEVERITY, GPS_FIX_TYPE,
-/// GLOBAL_POSITION_SRC, MAV_TYPE, MAV_AUTOPILOT, MAV_STATE).
-namespace mav_enum {
-inline constexpr std::uint8_t kFrameLocalNed = 1, kFrameBodyFrd = 12;
-inline constexpr std::uint8_t kEstimatorVio = 3;  // MAV_ESTIMATOR_TYPE_VIO
-inline constexpr std::uint8_t kSeverityCritical = 2, kSeverityWarning = 4, kSeverityInfo = 6;
-inline constexpr std::uint8_t kFixNone = 0, kFix3d = 3;
-inline constexpr std::uint8_t kTypeOnboardController = 18, kAutopilotInvalid = 8;
-inline constexpr std::uint8_t kStateStandby = 3, kStateActive = 4, kStateCritical = 5;
-inline constexpr std::uint8_t kCompVisualInertialOdometry = 197;
-}  // namespace mav_enum
 
 /// Roll, pitch, yaw (ZYX) of q_BN, rad.
 Eigen::Vector3d RollPitchYaw(const Eigen::Quaterniond& q_BN);
