@@ -29,8 +29,9 @@ nlohmann::json ReadJson(const std::filesystem::path& p) {
   return j;
 }
 
-/// A UDP port of this process's own (parallel ctest runs must not share one).
-int Port(int k) { return 30000 + static_cast<int>((::getpid() * 7 + k) % 20000); }
+/// A UDP port of this process's own (parallel ctest runs must not share one), below Linux's
+/// ephemeral range (32768-60999) so that no sender's own port can hold it.
+int Port(int k) { return 20000 + static_cast<int>((::getpid() * 7 + k) % 12000); }
 
 /// Runs `replay_args` in the background and `live_args` in the foreground, the latter once
 /// `wait_for` exists (the aircraft config the replay writes before it starts playing).

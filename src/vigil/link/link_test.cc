@@ -46,7 +46,8 @@ TEST(LinkEndpoint, RefusesBadOnesNamingTheOption) {
 
 TEST(LinkUdp, LoopbackBothWays) {
   // A port of this process's own, so that parallel test runs do not collide.
-  const int port = 20000 + static_cast<int>(::getpid() % 20000);
+  // Below the ephemeral range (32768-60999), where a sender's own port could hold it.
+  const int port = 20000 + static_cast<int>(::getpid() % 12000);
   const Endpoint e = ParseEndpoint("udp:127.0.0.1:" + std::to_string(port), "test");
   std::unique_ptr<ByteLink> server = OpenListening(e);
   std::unique_ptr<ByteLink> client = OpenConnecting(e);
