@@ -214,9 +214,15 @@ TEST(LiveLoopback, RefusesBadArgumentsNamingThem) {
   r = Vigil("live --mavlink udp:127.0.0.1:14550 --origin 91,8,400" + out);
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_TRUE(Contains(r.output, "--origin")) << r.output;
-  r = Vigil("live --mavlink udp:127.0.0.1:14550 --camera " + (dir / "nope").string() + out);
+  r = Vigil("live --mavlink udp:127.0.0.1:14550 --camera " + (dir / "nope.mp4").string() + out);
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_TRUE(Contains(r.output, "calibration")) << r.output;
+  EXPECT_TRUE(Contains(r.output, "--camera-calib")) << r.output;
+  // A camera folder without its sensor.yaml: waited for, then refused at the end of --duration.
+  std::filesystem::create_directories(dir / "cam_empty");
+  r = Vigil("live --mavlink udp:127.0.0.1:14550 --duration 1 --camera " +
+            (dir / "cam_empty").string() + out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_TRUE(Contains(r.output, "no calibration")) << r.output;
   r = Vigil("live --mavlink udp:127.0.0.1:14550 --send-messages odometry --send-messages fly" +
             out);
   EXPECT_EQ(r.exit_code, 2);
@@ -225,10 +231,12 @@ TEST(LiveLoopback, RefusesBadArgumentsNamingThem) {
   r = Vigil("live --mavlink udp:127.0.0.1:" + std::to_string(Port(4)) + " --duration 1" + out);
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_TRUE(Contains(r.output, "GPS fix")) << r.output;
-  r = Vigil("replay --scenario straight_level --mavlink udp:127.0.0.1:9 --camera-out " +
-            (dir / "cam").string());
+  r = Vigil(
+      "replay --scenario straight_level --set images.source=none --mavlink "
+      "udp:127.0.0.1:9 --camera-out " +
+      (dir / "cam").string());
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_TRUE(Contains(r.output, "images.source=render")) << r.output;
+  EXPECT_TRUE(Contains(r.output, "images.source none")) << r.output;
 }
 
 }  // namespace

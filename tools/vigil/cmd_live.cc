@@ -384,9 +384,31 @@ void RegisterLive(CLI::App& app) {
     std::unique_ptr<LiveTracker> tracker;
     if (!args->camera.empty()) {
       std::string calib = args->camera_calib;
-      if (calib.empty()) calib = (std::filesystem::path(args->camera) / "sensor.yaml").string();
+      if (calib.empty()) {
+        if (!std::filesystem::is_directory(args->camera)) {
+          throw InputError("--camera " + args->camera +
+                           ": not a folder, so no sensor.yaml beside it (give --camera-calib)");
+        }
+        // A camera folder gets its sensor.yaml from whoever writes the images (vigil replay
+        // writes it when it starts): wait for it, as for the autopilot's first message.
+        calib = (std::filesystem::path(args->camera) / "sensor.yaml").string();
+        g_stop.store(false);
+        std::signal(SIGINT, OnStopSignal);
+        std::signal(SIGTERM, OnStopSignal);
+        const auto wait0 = std::chrono::steady_clock::now();
+        for (int k = 0; !std::filesystem::is_regular_file(calib) && !g_stop.load(); ++k) {
+          if (k % 50 == 0) std::fprintf(stderr, "vigil live: waiting for %s\n", calib.c_str());
+          if (args->duration_s > 0.0 &&
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - wait0).count() >
+                  args->duration_s) {
+            break;
+          }
+          std::this_thread::sleep_for(std::chrono::milliseconds(100));
+        }
+      }
       if (!std::filesystem::is_regular_file(calib)) {
-        throw InputError("--camera " + args->camera + ": no calibration (give --camera-calib)");
+        throw InputError("--camera " + args->camera + ": no calibration " + calib +
+                         " (give --camera-calib)");
       }
       calibration = ReadEurocCameraYaml(calib);
       images = OpenLiveImageSource(args->camera);

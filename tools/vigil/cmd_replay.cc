@@ -152,7 +152,9 @@ void RegisterReplay(CLI::App& app) {
       }
     } else {
       SimOptions sim = config.sim;
-      const bool render = config.images.source == ImageSource::kRender;
+      // A camera folder asked for: its images are rendered unless images.source says otherwise.
+      const bool render = config.images.source == ImageSource::kRender ||
+                          (config.images.source == ImageSource::kAuto && !args->camera_out.empty());
       sim.camera_sim.enabled = false;  // landmark observations do not go over MAVLink
       const std::optional<GeodeticGpsLog> recorded_gps = LoadScenarioGps(config);
       data = Simulate(sim, config.run.seed, LoadScenarioPoses(config),
@@ -169,7 +171,7 @@ void RegisterReplay(CLI::App& app) {
     if (!args->camera_out.empty() && frames.empty()) {
       throw InputError(
           "--camera-out: the flight has no camera images (a dataset without "
-          "mav0/cam0, or a scenario without --set images.source=render)");
+          "mav0/cam0, or a scenario with images.source none)");
     }
     if (!data.geo_origin) {
       throw InputError(
