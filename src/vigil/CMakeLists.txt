@@ -30,7 +30,7 @@ set(vigil_integrity_srcs
     integrity/monitor.cc integrity/spoof_tests.cc)
 set(vigil_navigator_srcs
     navigator/navigator.cc navigator/zupt_detector.cc navigator/in_flight_alignment.cc
-    navigator/mag_orientation.cc)
+    navigator/mag_orientation.cc navigator/keyframes.cc)
 set(vigil_sim_srcs
     sim/air_data.cc sim/gps_faults.cc sim/landmarks.cc sim/simulator.cc sim/spline_trajectory.cc
     sim/trajectory.cc)
@@ -40,7 +40,7 @@ set(vigil_eval_srcs
 set(vigil_pipeline_srcs
     pipeline/config.cc pipeline/integrity_gate.cc
     pipeline/monte_carlo.cc pipeline/run.cc pipeline/scenario_presets.cc
-    pipeline/stream_run.cc)
+    pipeline/smoother.cc pipeline/stream_run.cc)
 # OpenCV-free options of the vision modules (see above).
 set(vigil_vision_options_srcs
     vision_options/render_options.cc vision_options/frontend_options.cc
@@ -55,9 +55,9 @@ set(vigil_core_tests
     navigator/mag_orientation_test.cc
     sim/air_data_test.cc sim/gps_faults_test.cc
     sim/simulator_test.cc sim/spline_trajectory_test.cc eval/metrics_test.cc
-    eval/outage_metrics_test.cc
+    eval/outage_metrics_test.cc eval/outage_rms_test.cc
     eval/report_test.cc pipeline/air_data_run_test.cc pipeline/integrity_gate_test.cc
-    pipeline/stream_run_test.cc)
+    pipeline/stream_run_test.cc navigator/keyframes_test.cc)
 
 # ---- io ---------------------------------------------------------------------------------------
 set(vigil_io_srcs
@@ -116,8 +116,8 @@ endif()
 
 find_package(Threads REQUIRED)
 add_library(vigil_io STATIC ${vigil_io_srcs} ${vigil_link_srcs})
-target_link_libraries(vigil_io PUBLIC vigil_core yaml-cpp fmt::fmt nlohmann_json::nlohmann_json
-                      Threads::Threads)
+target_link_libraries(vigil_io PUBLIC vigil_core yaml-cpp fmt::fmt
+                      nlohmann_json::nlohmann_json Threads::Threads)
 
 set(vigil_libraries vigil_core vigil_io)
 if(VIGIL_WITH_VISION)

@@ -368,6 +368,19 @@ void Estimator::MarginalizeClone(int j) {
   clones_.erase(clones_.begin() + j);
 }
 
+Eigen::Matrix<double, 12, 12> Estimator::ClonePairCovariance(int j, int k) const {
+  VIGIL_CHECK(j >= 0 && j < num_clones() && k >= 0 && k < num_clones(),
+              "ClonePairCovariance: no such clone");
+  constexpr int n = I::kCloneSize;
+  const int a = n * j, b = n * k;
+  Eigen::Matrix<double, 12, 12> P;
+  P.block<n, n>(0, 0) = P_CC_.block<n, n>(a, a);
+  P.block<n, n>(0, n) = P_CC_.block<n, n>(a, b);
+  P.block<n, n>(n, 0) = P_CC_.block<n, n>(b, a);
+  P.block<n, n>(n, n) = P_CC_.block<n, n>(b, b);
+  return P;
+}
+
 void Estimator::MoveCloneToBack(int j) {
   VIGIL_CHECK(j >= 0 && j < num_clones(), "MoveCloneToBack: no such clone");
   if (j + 1 == num_clones()) return;

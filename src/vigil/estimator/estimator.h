@@ -143,6 +143,10 @@ class Estimator {
   /// Throws InputError outside [visual.min_clones_per_feature, 200].
   void SetMaxClones(int max_clones);
 
+  /// Joint covariance (12 × 12) of clones j and k over [δp_j, δθ_j, δp_k, δθ_k] (propagation
+  /// leaves the clone part alone, so it is always current).
+  Eigen::Matrix<double, 12, 12> ClonePairCovariance(int j, int k) const;
+
   /// Core covariance P_II (always current).
   const Matrix15d& CoreCovariance() const { return P_II_; }
   /// Full covariance with the cross terms brought up to date.

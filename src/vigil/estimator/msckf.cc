@@ -234,6 +234,7 @@ std::vector<LandmarkObservation> MsckfUpdater::SlamObservations(const Estimator&
 }
 
 void MsckfUpdater::DropClone(Estimator& est, int j) {
+  if (on_clone_leaving_) on_clone_leaving_(est, j);
   const TimeNs t = est.clones()[j].t_ns;
   for (auto& [id, track] : tracks_) {
     std::erase_if(track.obs, [t](const auto& o) { return o.first == t; });

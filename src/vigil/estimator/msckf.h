@@ -10,6 +10,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <string>
 #include <unordered_map>
@@ -127,6 +128,12 @@ class MsckfUpdater {
 
   const VisualStats& stats() const { return stats_; }
 
+  /// Called with the estimator and the clone's index just before a clone leaves the window
+  /// (after the last update it takes part in): e.g. a back end's keyframe link
+  /// (navigator/keyframes.h).
+  using CloneLeavingFn = std::function<void(const Estimator&, int)>;
+  void SetCloneLeavingHook(CloneLeavingFn fn) { on_clone_leaving_ = std::move(fn); }
+
  private:
   struct Track {
     std::vector<std::pair<TimeNs, Eigen::Vector2d>> obs;  ///< (clone time, xn) per keyframe
@@ -162,6 +169,7 @@ class MsckfUpdater {
   /// relief's variance about the ground height state when positive.
   double ground_roughness_var_ = 0.0;
   VisualStats stats_;
+  CloneLeavingFn on_clone_leaving_;
 };
 
 }  // namespace vigil

@@ -85,6 +85,27 @@ struct Metrics {
   // those fused (NaN when none).
   int map_fixes_accepted = 0, map_fixes_rejected = 0;
   double map_nis_mean = std::numeric_limits<double>::quiet_NaN();
+  // The global back end (issue 14, backend/backend.h): RMS of the 3-D position error of the
+  // written trajectory (the back end's when on) and of the filter's live output, over the run
+  // and over its GPS outages (gaps between fused fixes longer than backend.outage_min_s; NaN
+  // without one, or without a truth).
+  std::string backend = "off";  ///< "pose_graph", or "off" with the reason
+  double backend_ate_m = std::numeric_limits<double>::quiet_NaN();
+  double filter_ate_m = std::numeric_limits<double>::quiet_NaN();
+  double backend_ate_outage_m = std::numeric_limits<double>::quiet_NaN();
+  double filter_ate_outage_m = std::numeric_limits<double>::quiet_NaN();
+  /// Largest jump of the live output (LiveOutput) and of the filter's own output: the position
+  /// change between two outputs beyond what the velocity explains, m (NaN: back end off).
+  double live_step_max_m = std::numeric_limits<double>::quiet_NaN();
+  double filter_step_max_m = std::numeric_limits<double>::quiet_NaN();
+  int backend_resets = 0;      ///< corrections of the live output above backend.reset_threshold_m
+  int backend_keyframes = 0;   ///< keyframes that entered the pose graph
+  int backend_fixes = 0;       ///< fixes in the pose graph
+  int backend_window_max = 0;  ///< most keyframes held at once
+  double backend_solve_ms_mean = std::numeric_limits<double>::quiet_NaN();  ///< per solve
+  double backend_solve_ms_p99 = std::numeric_limits<double>::quiet_NaN();
+  /// All the graph's work (links, fixes, solves, marginalisation) per keyframe, ms.
+  double backend_ms_per_keyframe = std::numeric_limits<double>::quiet_NaN();
 };
 
 /// Counts u into the per-sensor air-data counters of m (baro, airspeed, mag) and the map-fix

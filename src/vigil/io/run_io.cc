@@ -410,6 +410,20 @@ void ForEachMetric(M& m, F&& f) {
   f("map_fixes_accepted", m.map_fixes_accepted);
   f("map_fixes_rejected", m.map_fixes_rejected);
   f("map_nis_mean", m.map_nis_mean);
+  f("backend", m.backend);
+  f("backend_ate_m", m.backend_ate_m);
+  f("filter_ate_m", m.filter_ate_m);
+  f("backend_ate_outage_m", m.backend_ate_outage_m);
+  f("filter_ate_outage_m", m.filter_ate_outage_m);
+  f("live_step_max_m", m.live_step_max_m);
+  f("filter_step_max_m", m.filter_step_max_m);
+  f("backend_resets", m.backend_resets);
+  f("backend_keyframes", m.backend_keyframes);
+  f("backend_fixes", m.backend_fixes);
+  f("backend_window_max", m.backend_window_max);
+  f("backend_solve_ms_mean", m.backend_solve_ms_mean);
+  f("backend_solve_ms_p99", m.backend_solve_ms_p99);
+  f("backend_ms_per_keyframe", m.backend_ms_per_keyframe);
 }
 
 /// Keys of RunFolderSummary::run_info that metrics.json may carry besides the metrics.
@@ -520,17 +534,19 @@ std::string UpdateLine(const UpdateReport& u) {
 struct RunFolderWriter::Files {
   explicit Files(const fs::path& root)
       : tum((root / "trajectory.tum").string()),
+        tum_live((root / "trajectory_live.tum").string()),
         estimate((root / "estimate.csv").string()),
         truth((root / "truth.csv").string()),
         updates((root / "updates.csv").string()),
         errors((root / "errors.csv").string()) {}
-  io_detail::OutputFile tum, estimate, truth, updates, errors;
+  io_detail::OutputFile tum, tum_live, estimate, truth, updates, errors;
 };
 
 RunFolderWriter::RunFolderWriter(const std::string& dir) : dir_(dir) {
   io_detail::CreateFolder(dir);
   files_ = std::make_unique<Files>(fs::path(dir));
   files_->tum.stream() << TumHeaderLine();
+  files_->tum_live.stream() << TumHeaderLine();
   files_->estimate.stream() << io_detail::HeaderLine(EstimateColumns()) << "\n";
   files_->truth.stream() << io_detail::HeaderLine(StateColumns()) << "\n";
   files_->updates.stream() << io_detail::HeaderLine(UpdateColumns()) << "\n";
@@ -540,8 +556,12 @@ RunFolderWriter::RunFolderWriter(const std::string& dir) : dir_(dir) {
 RunFolderWriter::~RunFolderWriter() = default;
 
 void RunFolderWriter::OnEstimate(const EstimateSample& e) {
-  files_->tum.stream() << TumLine({e.t_ns, e.p_NB, e.q_BN});
+  files_->tum_live.stream() << TumLine({e.t_ns, e.p_NB, e.q_BN});
   files_->estimate.stream() << EstimateLine(e);
+}
+
+void RunFolderWriter::OnWritten(const PoseSample& p) {
+  files_->tum.stream() << TumLine({p.t_ns, p.p_NB, p.q_BN});
 }
 
 void RunFolderWriter::OnUpdate(const UpdateReport& u) {
@@ -568,6 +588,7 @@ void RunFolderWriter::WriteError(const ErrorSample& e) {
 
 void RunFolderWriter::Finish(const RunFolderSummary& summary) {
   files_->tum.Close();
+  files_->tum_live.Close();
   files_->estimate.Close();
   files_->truth.Close();
   files_->updates.Close();
@@ -632,7 +653,10 @@ void RunFolderWriter::Finish(const RunFolderSummary& summary) {
 void WriteRunFolder(const RunRecord& record, const std::string& dir,
                     const nlohmann::json& run_info) {
   RunFolderWriter writer(dir);
-  for (const EstimateSample& e : record.estimate) writer.OnEstimate(e);
+  for (const EstimateSample& e : record.estimate) {
+    writer.OnEstimate(e);
+    writer.OnWritten({e.t_ns, e.p_NB, e.q_BN});
+  }
   for (const TruthSample& s : record.truth) writer.WriteTruth(s);
   for (const UpdateReport& u : record.updates) writer.OnUpdate(u);
   for (const ErrorSample& e : record.errors) writer.WriteError(e);

@@ -1,5 +1,6 @@
 // Run folders: the files one run leaves behind (eval/run_record.h), written and read back
-// strictly. trajectory.tum (estimate poses, for standard tools), estimate.csv (state and marginal
+// strictly. trajectory.tum (the written trajectory, for standard tools: the back end's when the
+// run has one), trajectory_live.tum (the filter's live output), estimate.csv (state and marginal
 // covariances), truth.csv, updates.csv (one row per UpdateReport), errors.csv, integrity.csv
 // (one row per IntegrityRecord), metrics.json (NaN as null) and resolved_config.yaml. CSV headers
 // carry frames and units (style.md §4).
@@ -32,9 +33,10 @@ struct RunFolderSummary {
   std::string resolved_config_yaml;
 };
 
-/// The run folder written as the run goes (a RunSink): trajectory.tum and estimate.csv per
-/// estimate, truth.csv and errors.csv per error sample, updates.csv per report, the rest at
-/// Finish. The files are those of WriteRunFolder, row for row; nothing is held in memory.
+/// The run folder written as the run goes (a RunSink): trajectory.tum per written pose,
+/// trajectory_live.tum and estimate.csv per estimate, truth.csv and errors.csv per error sample,
+/// updates.csv per report, the rest at Finish. The files are those of WriteRunFolder, row for row;
+/// nothing is held in memory.
 class RunFolderWriter : public RunSink {
  public:
   /// Creates `dir` and opens the files; throws InputError when it cannot.
@@ -42,6 +44,7 @@ class RunFolderWriter : public RunSink {
   ~RunFolderWriter() override;
 
   void OnEstimate(const EstimateSample& estimate) override;
+  void OnWritten(const PoseSample& pose) override;
   void OnUpdate(const UpdateReport& report) override;
   void OnError(const TruthSample& truth, const ErrorSample& error) override;
   void WriteTruth(const TruthSample& truth);

@@ -210,6 +210,15 @@ const VisualStats* Navigator::visual_stats() const {
   return nullptr;
 }
 
+void Navigator::SetKeyframeSink(KeyframeSink* sink, int every) {
+  if (every < 1 || every >= est_options_.max_clones) {
+    throw InputError("navigator keyframes: every " + std::to_string(every) +
+                     " must be in [1, estimator.max_clones - 1 = " +
+                     std::to_string(est_options_.max_clones - 1) + "]");
+  }
+  keyframes_ = sink ? std::make_unique<KeyframeChain>(every, sink) : nullptr;
+}
+
 void Navigator::SetInitialState(const NominalState& x0) {
   VIGIL_CHECK(!newest_imu_ && !est_, "Navigator::SetInitialState after the first Push");
   given_x0_ = x0;
@@ -603,6 +612,21 @@ void Navigator::ProcessMapFix(const MapFix& fix) {
   if (rep.accepted) {
     last_visual_fused_ns_ = fix.t_ns;
     out_stale_ = true;
+    if (keyframes_) {
+      // For the back end, as a 2-D fix of the body: the matched ground point less the filter's
+      // own body-to-ground offset along the line of sight (the attitude's part of the fix is
+      // left to the filter), with the map's georeferencing error as noise.
+      const NominalState& x = est_->state();
+      if (const std::optional<MapFixPrediction> pred = PredictMapFix(x, fix)) {
+        Vector3d z = x.p_NB;
+        z.head<2>() = fix.ground_N.head<2>() - (pred->g_xy - x.p_NB.head<2>());
+        Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+        R.topLeftCorner<2, 2>() = fix.R_xy + fix.georeference_sigma_m * fix.georeference_sigma_m *
+                                                 Eigen::Matrix2d::Identity();
+        keyframes_->OnFixFused(*est_, fix.t_ns, MeasurementKind::kMapPosition, 2, Vector3d::Zero(),
+                               z, R);
+      }
+    }
   }
   if (gate_) gate_->OnMapFix(fix, rep);
   Report(rep);
@@ -624,6 +648,7 @@ void Navigator::Flush() {
   if (est_) {
     RepredictOutput();
     EmitOutput();
+    if (keyframes_ && status_ != NavStatus::kDiverged) keyframes_->Flush(*est_);
   }
 }
 
@@ -717,6 +742,10 @@ void Navigator::ProcessGps(const GpsFix& fix) {
     out_stale_ = true;
   }
   if (!fuse) {
+    if (keyframes_ && gate_->FusedItself()) {  // fused by the gate, with the fix's own R here
+      keyframes_->OnFixFused(*est_, fix.t_ns, MeasurementKind::kGpsPosition, 3,
+                             est_options_.gps.lever_arm_B, fix.p_N, fix.R_p);
+    }
     CheckGpsRefusals(fix, /*fused=*/false, false, false, false);
     return;
   }
@@ -731,6 +760,10 @@ void Navigator::ProcessGps(const GpsFix& fix) {
       accepted = true;
       last_gps_fused_ns_ = fix.t_ns;
       out_stale_ = true;
+      if (keyframes_ && r.kind == MeasurementKind::kGpsPosition) {
+        keyframes_->OnFixFused(*est_, fix.t_ns, r.kind, 3, est_options_.gps.lever_arm_B, fix.p_N,
+                               fix.R_p);
+      }
     } else {
       refused = true;
     }
@@ -885,6 +918,7 @@ void Navigator::ProcessFrame(const CameraFrame& frame) {
   if (gate_) gate_->OnFrame(frame);
   std::vector<UpdateReport> reports =
       msckf_ ? msckf_->ProcessFrame(*est_, frame) : paper_->ProcessFrame(*est_, frame);
+  if (keyframes_ && msckf_) keyframes_->AfterFrame(*est_);
   ++stats_.camera_frames;
   for (const UpdateReport& r : reports) {
     if (r.accepted) {
@@ -990,6 +1024,11 @@ void Navigator::StartFilter(const NominalState& x0, const Matrix15d* P0, InitSou
     const Camera camera(*camera_);
     if (est_options_.visual.mode == VisualMode::kMsckf) {
       msckf_ = std::make_unique<MsckfUpdater>(est_options_.visual, camera, pixel_sigma_px_);
+      if (keyframes_) {
+        keyframes_->Reset();  // a new filter: a new chain
+        msckf_->SetCloneLeavingHook(
+            [this](const Estimator& est, int j) { keyframes_->OnCloneLeaving(est, j); });
+      }
     } else if (est_options_.visual.mode == VisualMode::kPaper) {
       paper_ = std::make_unique<PaperUpdater>(est_options_.visual, camera, pixel_sigma_px_);
     }
@@ -1015,6 +1054,7 @@ void Navigator::Restart(const std::string& reason) {
   est_.reset();
   msckf_.reset();
   paper_.reset();
+  if (keyframes_) keyframes_->Reset();
   given_x0_.reset();  // a given state is a start, not a state to return to
   init_imu_.clear();
   init_gps_.clear();
@@ -1406,6 +1446,7 @@ void Navigator::EmitOutput() {
   out.estimate.t_ns = newest_imu_->t_ns;
   out.status = status_;
   out.filter_t_ns = est_->state().t_ns;
+  if (keyframes_) out.keyframes = keyframes_->InWindow(*est_);
   sink_->OnEstimate(out);
 }
 

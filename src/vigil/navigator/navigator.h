@@ -27,6 +27,7 @@
 #include "vigil/estimator/estimator.h"
 #include "vigil/estimator/options.h"
 #include "vigil/estimator/update.h"
+#include "vigil/navigator/keyframes.h"
 #include "vigil/navigator/mag_orientation.h"
 #include "vigil/navigator/zupt_detector.h"
 #include "vigil/sensors/camera.h"
@@ -239,6 +240,10 @@ struct NavOutput {
   EstimateSample estimate;  ///< predicted to the newest IMU sample
   NavStatus status = NavStatus::kInitialising;
   TimeNs filter_t_ns = 0;  ///< time of the filter state behind it (the delayed horizon)
+  /// The keyframes of the chain (SetKeyframeSink) still in the filter, oldest first, as the
+  /// filter estimates them now: the node frames a back end relates the output to
+  /// (navigator/keyframes.h).
+  std::vector<KeyframePose> keyframes;
 };
 
 /// Receives the navigator's outputs, synchronously, from inside Push/Flush. Constant memory:
@@ -267,6 +272,10 @@ class GpsGate {
   virtual void OnFrame(const CameraFrame& frame) { (void)frame; }
   /// Called for each fix with the filter propagated to the fix time; returns whether to fuse.
   virtual bool ShouldFuse(const GpsFix& fix, Estimator& nav) = 0;
+  /// The last ShouldFuse returned false because the gate fused the fix into `nav` itself (e.g.
+  /// with an inflated covariance after a gap) and the filter accepted it: a fix fused all the
+  /// same, for whatever else takes the fixes the filter fused (a back end).
+  virtual bool FusedItself() const { return false; }
   /// The navigator has started a new filter `nav` in flight (re-initialisation from GPS + IMU,
   /// Navigator::gps_reinit_after_s): whatever the gate derived from the old one is void.
   virtual void OnReinitialise(const Estimator& nav) { (void)nav; }
@@ -365,6 +374,12 @@ class Navigator {
   /// When not, and navigator.mag_orientation is on, the magnetometer is not fused until the
   /// flight has shown its axes: an uncalibrated compass is not used, as on an autopilot.
   void SetMagAxesStated(bool stated) { mag_axes_stated_ = stated; }
+  /// Emits the keyframe chain (navigator/keyframes.h) to `sink`: every `every`-th MSCKF pose
+  /// clone (1 <= every < estimator.max_clones), the links between them and the GPS fixes fused,
+  /// tied to them; the outputs then carry their keyframe (NavOutput::keyframe). Only with the
+  /// MSCKF visual update (the keyframes are its clones). Call before the first Push; throws
+  /// InputError for an `every` out of range.
+  void SetKeyframeSink(KeyframeSink* sink, int every);
   const NavigatorOptions& options() const { return options_; }
 
  private:
@@ -446,6 +461,7 @@ class Navigator {
 
   std::unique_ptr<Estimator> est_;
   std::unique_ptr<MsckfUpdater> msckf_;
+  std::unique_ptr<KeyframeChain> keyframes_;  ///< SetKeyframeSink
   std::unique_ptr<PaperUpdater> paper_;
   std::unique_ptr<ZuptDetector> zupt_;
   TimeNs zupt_armed_start_ns_ = -1;  ///< the start the zero-velocity state below belongs to

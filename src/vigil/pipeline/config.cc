@@ -25,6 +25,13 @@ void Config::Validate() const {
   images.Validate("images");
   dataset.Validate("dataset");
   map.Validate("map");
+  backend.Validate("backend");
+  if (backend.mode == BackendMode::kOn && backend.keyframe_every >= estimator.max_clones) {
+    throw InputError("backend.keyframe_every (" + std::to_string(backend.keyframe_every) +
+                     ") must be below estimator.max_clones (" +
+                     std::to_string(estimator.max_clones) +
+                     "): both ends of a link must be in the filter at once");
+  }
 }
 
 }  // namespace vigil

@@ -10,6 +10,7 @@
 #include "vigil/estimator/options.h"
 #include "vigil/navigator/navigator.h"
 #include "vigil/pipeline/integrity_options.h"
+#include "vigil/pipeline/smoother.h"
 #include "vigil/sensors/dataset_options.h"
 #include "vigil/sim/simulator.h"
 #include "vigil/vision_options/image_pipeline_options.h"
@@ -80,6 +81,10 @@ struct Config {
   /// Map matching (issue 13): fixes from the images against a georeferenced map; applied by the
   /// vision library (map/rendered_map_fixes.h), which RunStream takes as a MapFixSource.
   MapOptions map;
+  /// The global back end (issue 14, pipeline/smoother.h): a pose graph over the keyframes,
+  /// applied by the back-end library (backend/backend.h), which RunStream takes as a
+  /// TrajectorySmoother.
+  BackendOptions backend;
 
   template <class V>
   void Visit(V& v) {
@@ -92,6 +97,8 @@ struct Config {
     v("images", images, "image pipeline: rendered or recorded images through the KLT front end");
     v("dataset", dataset, "recorded datasets: assumed GPS accuracy and IMU noise when not stated");
     v("map", map, "map matching: absolute position from the camera against a georeferenced map");
+    v("backend", backend,
+      "global back end: pose graph over the front end's keyframes, the written trajectory");
   }
   /// Validates every section; throws InputError naming the field ("estimator.initial.p_m").
   void Validate() const;

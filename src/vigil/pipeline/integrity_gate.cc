@@ -527,6 +527,7 @@ void IntegrityGate::OnFrame(const CameraFrame& frame) {
 }
 
 bool IntegrityGate::ShouldFuse(const GpsFix& fix, Estimator& nav) {
+  fused_itself_ = false;
   if (mode_ == IntegrityMode::kNone) return true;
   if (!initialized_) Initialize();
   // A fix after a gap (an outage, or a rejection period): the navigation filter has been on
@@ -695,7 +696,10 @@ bool IntegrityGate::ShouldFuse(const GpsFix& fix, Estimator& nav) {
   GpsFix ramped = fix;
   ramped.R_p *= factor;
   ramped.R_v *= factor;
-  for (UpdateReport& rep : nav.UpdateGps(ramped)) reports_.push_back(std::move(rep));
+  for (UpdateReport& rep : nav.UpdateGps(ramped)) {
+    if (rep.accepted && rep.kind == MeasurementKind::kGpsPosition) fused_itself_ = true;
+    reports_.push_back(std::move(rep));
+  }
   records_.back().reason += "; fused with R_g x " + std::to_string(factor).substr(0, 6);
   return false;
 }

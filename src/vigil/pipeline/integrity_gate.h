@@ -76,6 +76,7 @@ class IntegrityGate : public GpsGatekeeper {
   /// Monitor: tests the fix; re-admitted fixes after a gap are fused here with ramped R_g (then
   /// false is returned and the report kept for Finish); rejected fixes leave a rejected report.
   bool ShouldFuse(const GpsFix& fix, Estimator& nav) override;
+  bool FusedItself() const override { return fused_itself_; }
   /// Monitor: the map fix is fused into the monitor filter too, so that GPS after a long denial
   /// is checked against the map, not only against dead reckoning; the drift inflation λ of both
   /// filters then runs from the last map fix each accepted, not from the last GPS fix.
@@ -153,6 +154,7 @@ class IntegrityGate : public GpsGatekeeper {
   long visual_fused_ = 0;                 ///< features + landmark observations fused so far
   int keyframes_at_visual_ = 0;           ///< monitor keyframes at the last fused update
   bool blind_ = false;                    ///< degraded for want of visual updates
+  bool fused_itself_ = false;             ///< the last fix was fused here (FusedItself)
   std::optional<TimeNs> nav_consistent_since_ns_;  ///< rejected: start of the agreement streak
   std::optional<TimeNs> last_fix_ns_;              ///< last valid fix (time accounting)
   bool previous_t1_passed_ = false;                ///< the last valid fix passed the T1 gate

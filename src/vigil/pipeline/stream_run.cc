@@ -15,6 +15,7 @@
 #include "vigil/estimator/msckf.h"
 #include "vigil/eval/metrics.h"
 #include "vigil/eval/metrics_stream.h"
+#include "vigil/eval/outage_rms.h"
 #include "vigil/navigator/navigator.h"
 #include "vigil/pipeline/integrity_gate.h"
 
@@ -76,7 +77,7 @@ TruthSample Interpolated(const TruthSample& a, const TruthSample& c, TimeNs t_ns
 /// one replaces it. The last output of the run is always recorded.
 class Thinner : public NavigatorSink {
  public:
-  using EstimateFn = std::function<void(const EstimateSample&)>;
+  using EstimateFn = std::function<void(const EstimateSample&, const std::optional<KeyframePose>&)>;
   using UpdateFn = std::function<void(const UpdateReport&)>;
   using OutputFn = std::function<void(const NavOutput&)>;
   Thinner(TimeNs out_dt_ns, EstimateFn on_estimate, UpdateFn on_update, OutputFn on_output)
@@ -89,12 +90,16 @@ class Thinner : public NavigatorSink {
     on_output_(out);
     if (keep_latest_) latest_ = out;
     const TimeNs t = out.estimate.t_ns;
+    std::optional<KeyframePose> keyframe;
+    if (!out.keyframes.empty()) keyframe = out.keyframes.back();
     if (held_ && held_->t_ns == t) {  // the final output after Flush
       *held_ = out.estimate;
+      held_keyframe_ = keyframe;
       return;
     }
-    if (held_ && held_due_) on_estimate_(*held_);
+    if (held_ && held_due_) on_estimate_(*held_, held_keyframe_);
     held_ = out.estimate;
+    held_keyframe_ = keyframe;
     held_due_ = next_out_ns_ < 0 || t >= next_out_ns_;
     if (held_due_) {
       if (next_out_ns_ < 0) next_out_ns_ = t;
@@ -144,7 +149,7 @@ class Thinner : public NavigatorSink {
   }
   /// Records the held output (the run's last).
   void Finish() {
-    if (held_) on_estimate_(*held_);
+    if (held_) on_estimate_(*held_, held_keyframe_);
     held_.reset();
   }
   int imu_refused() const { return imu_refused_; }
@@ -161,6 +166,7 @@ class Thinner : public NavigatorSink {
   UpdateFn on_update_;
   OutputFn on_output_;
   std::optional<EstimateSample> held_;
+  std::optional<KeyframePose> held_keyframe_;
   bool held_due_ = false;
   TimeNs next_out_ns_ = -1;
   int imu_refused_ = 0;
@@ -188,9 +194,23 @@ void FillVisualMetrics(const VisualStats* vs, Metrics& m) {
 
 }  // namespace
 
+std::string BackendOffReason(const StreamInfo& info, const Config& config, bool has_map_fixes) {
+  const BackendOptions& b = config.backend;
+  if (b.mode == BackendMode::kOff) return "off: backend.mode off";
+  if (config.estimator.visual.mode != VisualMode::kMsckf || !info.has_frames) {
+    return "off: the keyframes are the MSCKF's (camera frames and estimator.visual.mode msckf)";
+  }
+  if (b.keyframe_every >= config.estimator.max_clones) {
+    return "off: backend.keyframe_every is not below estimator.max_clones";
+  }
+  const bool gps = info.has_gps && config.estimator.gps.enabled;
+  if (b.mode == BackendMode::kAuto && !gps && !has_map_fixes) return "off: no GPS or map fixes";
+  return "";
+}
+
 StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink& sink,
                           const ProgressFn& progress, GpsGatekeeper* gatekeeper,
-                          MapFixSource* map_source) {
+                          MapFixSource* map_source, TrajectorySmoother* smoother) {
   config_in.Validate();
   const StreamInfo& info = stream.info();
   if (!info.g_N.allFinite() || info.g_N.norm() < 1.0 || info.g_N.norm() > 20.0) {
@@ -251,11 +271,44 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
   std::vector<bool> attacked;
   std::optional<TimeNs> first_attacked;
   std::vector<std::pair<TimeNs, double>> e2d_in_attack;
+  // The back end (issue 14): on when given and the run allows it; the written trajectory is then
+  // its, and its errors are found against the truth at the estimates' times, kept until the
+  // back end writes them (bounded by its window).
+  const std::string backend_off =
+      smoother ? BackendOffReason(info, config, map_source != nullptr) : "off: not given";
+  TrajectorySmoother* const backend = backend_off.empty() ? smoother : nullptr;
+  std::optional<OutageRms> filter_rms, backend_rms;
+  std::deque<std::pair<TimeNs, Eigen::Vector3d>> truth_at_estimates;
+  std::deque<PoseSample> written_unscored;
+  std::vector<PoseSample> written;
+  auto score_written = [&]() {
+    while (!written_unscored.empty() && !truth_at_estimates.empty()) {
+      const PoseSample& w = written_unscored.front();
+      const auto& [t, p_true] = truth_at_estimates.front();
+      if (t < w.t_ns) {
+        truth_at_estimates.pop_front();
+      } else {
+        if (t == w.t_ns) backend_rms->AddSample(t, (w.p_NB - p_true).squaredNorm());
+        written_unscored.pop_front();
+      }
+    }
+  };
+  auto drain_backend = [&]() {
+    written.clear();
+    backend->TakeWritten(&written);
+    for (const PoseSample& w : written) {
+      sink.OnWritten(w);
+      written_unscored.push_back(w);
+    }
+    score_written();
+  };
 
   auto evaluate = [&](const std::vector<ErrorStream::Paired>& paired) {
     for (const ErrorStream::Paired& p : paired) {
       metrics->OnError(p.error);
       sink.OnError(p.truth, p.error);
+      filter_rms->AddSample(p.error.t_ns, p.error.err_p_N.squaredNorm());
+      if (backend) truth_at_estimates.emplace_back(p.error.t_ns, p.truth.p_NB);
       if (first_attacked && p.error.t_ns >= *first_attacked) {
         e2d_in_attack.emplace_back(p.error.t_ns, p.error.e2d_m);
       }
@@ -281,8 +334,13 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
                                : TimeNs{0};
   Thinner thinner(
       out_dt_ns,
-      [&](const EstimateSample& e) {
+      [&](const EstimateSample& e, const std::optional<KeyframePose>& keyframe) {
         sink.OnEstimate(e);
+        if (backend) {
+          backend->AddEstimate(e, keyframe);
+        } else {
+          sink.OnWritten({e.t_ns, e.p_NB, e.q_BN});
+        }
         metrics->OnEstimateTime(e.t_ns);
         outage_eval->AddEstimate(e.t_ns, e.p_NB);
         ++out.estimates;
@@ -293,13 +351,17 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
         sink.OnUpdate(r);
         if (map_source && r.kind == MeasurementKind::kMapPosition) map_source->OnUpdate(r);
       },
-      [&](const NavOutput& o) { sink.OnOutput(o); });
+      [&](const NavOutput& o) {
+        sink.OnOutput(o);
+        if (backend) backend->Live(o);
+      });
   if (map_source) thinner.KeepLatest();
   Navigator nav(config.navigator, eo, noise,
                 use_camera ? info.camera : std::optional<CameraOptions>{}, info.pixel_sigma_px,
                 &thinner, gate);
 
   if (info.has_gps && fuse_gps) nav.ExpectGps();
+  if (backend) nav.SetKeyframeSink(backend, config.backend.keyframe_every);
   nav.SetMagAxesStated(info.mag_axes_stated);
 
   // ---- the start: the first IMU sample (covered by the truth when starting from it) ---------
@@ -329,6 +391,8 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
   metrics.emplace(info.g_N, *t_data_start, t0_ns);
   outage_mask.emplace(ParseGpsOutages(config.run.gps_outages, "run.gps_outages"), *t_data_start);
   outage_eval.emplace(*outage_mask, info.g_N);
+  filter_rms.emplace(config.backend.outage_min_s, t0_ns);
+  backend_rms.emplace(config.backend.outage_min_s, t0_ns);
   truth_first.reset();
   for (const StreamSample& e : early) {
     if (e.kind == SampleKind::kTruth) on_truth(e.truth);
@@ -388,6 +452,8 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
       return;
     }
     in_flight.push_back(g.gps);
+    filter_rms->AddFix(g.gps.t_ns);
+    backend_rms->AddFix(g.gps.t_ns);
     release_fixes();  // arrived already (a fix at the time of the last IMU sample, no latency)
   };
   auto on_frame = [&](const CameraFrame& f) {
@@ -410,6 +476,10 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
       for (const MapFix& f : map_source->Poll(imu.t_ns, thinner.latest())) nav.Push(f);
     }
     nav.Push(imu);
+    if (backend) {
+      backend->Step();
+      drain_backend();
+    }
   };
 
   // ---- the loop: samples later than the last IMU sample wait for the next one --------------
@@ -459,6 +529,10 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
   }
   nav.Flush();
   thinner.Finish();  // the last sample of a run is always written
+  if (backend) {
+    backend->Finish();
+    drain_backend();
+  }
   if (progress) progress(1.0);
   const double wall_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
@@ -487,6 +561,9 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
   for (const StreamSample& w : waiting) after_end(w);
   while (!clipped && reader.Next(s)) after_end(s);
   evaluate(errors.Finish());
+  if (backend) score_written();
+  filter_rms->Finish(t_end_ns);
+  backend_rms->Finish(t_end_ns);
 
   out.metrics = metrics->Finish(t_end_ns, fuse_gps);
   if (gate) {
@@ -554,6 +631,23 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
       }
       out.aux_final.push_back(std::move(a));
     }
+  }
+  m.filter_ate_m = filter_rms->rms();
+  m.filter_ate_outage_m = filter_rms->outage_rms();
+  m.backend = backend ? "pose_graph" : backend_off;
+  if (backend) {
+    const SmootherStats bs = backend->stats();
+    m.backend_ate_m = backend_rms->rms();
+    m.backend_ate_outage_m = backend_rms->outage_rms();
+    m.live_step_max_m = bs.live_step_max_m;
+    m.filter_step_max_m = bs.filter_step_max_m;
+    m.backend_resets = static_cast<int>(bs.resets);
+    m.backend_keyframes = static_cast<int>(bs.keyframes);
+    m.backend_fixes = static_cast<int>(bs.fixes);
+    m.backend_window_max = bs.window_max;
+    m.backend_solve_ms_mean = bs.solve_ms_mean;
+    m.backend_solve_ms_p99 = bs.solve_ms_p99;
+    if (bs.keyframes > 0) m.backend_ms_per_keyframe = bs.ms_total / bs.keyframes;
   }
   m.wall_s = wall_s;
   m.realtime_factor = wall_s > 0.0 ? m.flight_s / wall_s : 0.0;

@@ -16,6 +16,7 @@
 #include "vigil/pipeline/config.h"
 #include "vigil/pipeline/map_fix_source.h"
 #include "vigil/pipeline/run.h"
+#include "vigil/pipeline/smoother.h"
 #include "vigil/sensors/stream.h"
 
 namespace vigil {
@@ -29,6 +30,9 @@ class RunSink {
   /// back (OnEstimate's outputs are, by one, for the final re-emission). For a live consumer
   /// such as an autopilot link; outputs re-emitted by the final flush come again.
   virtual void OnOutput(const NavOutput& output) { (void)output; }
+  /// The written trajectory (trajectory.tum): the back end's, late and in time order, when the
+  /// run has one; otherwise the estimates' poses as they come.
+  virtual void OnWritten(const PoseSample& pose) { (void)pose; }
   /// The navigation filter's update reports (the integrity gate's own come in the result).
   virtual void OnUpdate(const UpdateReport& report) { (void)report; }
   /// The truth at an estimate's time and the estimate's errors (estimates inside the truth).
@@ -65,8 +69,17 @@ struct StreamRunResult {
 /// a truth covering the IMU).
 /// `map_source`, when given, makes map-matched fixes from the run's images (pipeline/
 /// map_fix_source.h), pushed into the navigator as they are made.
+/// `smoother`, when given and config.backend allows it (BackendApplies), is the global back end
+/// (pipeline/smoother.h): it gets the navigator's keyframe chain and the estimates, and the
+/// written trajectory is its; metrics backend_* and filter_* compare the two.
 StreamRunResult RunStream(SampleStream& stream, const Config& config, RunSink& sink,
                           const ProgressFn& progress = {}, GpsGatekeeper* gatekeeper = nullptr,
-                          MapFixSource* map_source = nullptr);
+                          MapFixSource* map_source = nullptr,
+                          TrajectorySmoother* smoother = nullptr);
+
+/// Whether a run over `info` with `config` has the back end: "" when it has, else why not
+/// (backend.mode off; no GPS or map fixes under auto; no MSCKF keyframes; keyframe_every not
+/// below estimator.max_clones under auto).
+std::string BackendOffReason(const StreamInfo& info, const Config& config, bool has_map_fixes);
 
 }  // namespace vigil

@@ -1,0 +1,121 @@
+// A back end behind the navigator (issue 14, docs/backend.md). RunStream hands it the
+// navigator's keyframe chain (navigator/keyframes.h), the fixes the filter fused tied to it, and
+// the written estimates; it gives back the smoothed trajectory, written when its keyframes are
+// final (late: they leave the back end's window, or the run ends), and the live output moved to
+// the corrected solution at a bounded rate. The Ceres pose graph that implements it is
+// backend/backend.h, a library of its own; RunStream takes it as this interface, as it takes the
+// map-fix source.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "vigil/core/enum_names.h"
+#include "vigil/core/time.h"
+#include "vigil/estimator/estimate.h"
+#include "vigil/navigator/keyframes.h"
+#include "vigil/navigator/navigator.h"
+
+namespace vigil {
+
+/// Whether a run has the back end (BackendOptions::mode).
+enum class BackendMode { kAuto, kOn, kOff };
+constexpr std::array<EnumName<BackendMode>, 3> EnumNames(BackendMode) {
+  return {{{BackendMode::kAuto, "auto"}, {BackendMode::kOn, "on"}, {BackendMode::kOff, "off"}}};
+}
+
+struct BackendOptions {
+  /// auto: on when the run fuses GPS or map fixes with the MSCKF visual update (the keyframes
+  /// are its clones); on: the same, and a run that cannot have it says why in its metrics; off.
+  BackendMode mode = BackendMode::kAuto;
+  /// A back-end keyframe every this many MSCKF clones (< estimator.max_clones: both ends of a
+  /// link are in the filter at once). 8 × visual.keyframe_distance_m 12.5 m = 100 m.
+  int keyframe_every = 8;
+  /// Keyframes in the pose graph before the oldest is marginalised into a prior: the longest
+  /// stretch of the past a returning fix can still correct (300 × 100 m = 30 km).
+  int window_keyframes = 300;
+  /// Cauchy loss on the fixes, in σ of the whitened residual (0: plain least squares).
+  double loss_scale = 3.0;
+  int max_iterations = 20;  ///< Levenberg–Marquardt iterations per solve
+  /// The live output moves to the corrected solution (a filter that jumps at a returning fix, a
+  /// back end that re-anchors) at most this fast, m/s.
+  double max_correction_mps = 5.0;
+  /// A correction larger than this counts as a reset (LiveOutput::reset_counter), m: above
+  /// the filter's own visual updates through a long outage (up to about 1 m on the tuning seeds
+  /// 1-10 of reacquisition_600s), below a returning GPS's pull (tens of metres).
+  double reset_threshold_m = 5.0;
+  /// A gap between the fixes fused longer than this is an outage in the metrics
+  /// (backend_ate_outage_m, filter_ate_outage_m), s.
+  double outage_min_s = 2.0;
+
+  template <class V>
+  void Visit(V& v) {
+    v("mode", mode, "auto (on with GPS or map fixes and the MSCKF) | on | off");
+    v("keyframe_every", keyframe_every,
+      "a back-end keyframe every this many MSCKF clones (< estimator.max_clones)");
+    v("window_keyframes", window_keyframes,
+      "keyframes in the pose graph before the oldest is marginalised into a prior");
+    v("loss_scale", loss_scale, "Cauchy loss scale on fixes, σ; 0 = least squares");
+    v("max_iterations", max_iterations, "Levenberg-Marquardt iterations per solve");
+    v("max_correction_mps", max_correction_mps,
+      "the live output moves to a corrected solution at most this fast, m/s");
+    v("reset_threshold_m", reset_threshold_m,
+      "a live-output correction larger than this counts as a reset, m");
+    v("outage_min_s", outage_min_s, "gap between fused fixes counted as an outage (metrics), s");
+  }
+  void Validate(const std::string& where) const;
+};
+
+/// What a live consumer (an autopilot) is given at a navigator output: continuous in position,
+/// moving to the corrected solution at most max_correction_mps, with a count of the corrections
+/// larger than reset_threshold_m (MAVLink ODOMETRY reset_counter, modulo 256).
+struct LiveOutput {
+  TimeNs t_ns = 0;
+  Eigen::Vector3d p_NB = Eigen::Vector3d::Zero();
+  Eigen::Quaterniond q_BN = Eigen::Quaterniond::Identity();
+  Eigen::Vector3d v_N = Eigen::Vector3d::Zero();
+  std::uint32_t reset_counter = 0;
+  /// Distance to the corrected solution still to go, m.
+  double correction_left_m = 0.0;
+};
+
+struct SmootherStats {
+  std::int64_t keyframes = 0;       ///< nodes that entered the pose graph
+  std::int64_t chains = 0;          ///< chains started (KeyframeStart)
+  std::int64_t fixes = 0;           ///< fixes given to the pose graph
+  std::int64_t fixes_orphaned = 0;  ///< fixes whose keyframe never entered (a broken chain)
+  std::int64_t solves = 0;
+  double solve_ms_mean = 0.0;  ///< per solve (at most one per new keyframe)
+  double solve_ms_p99 = 0.0;
+  double solve_ms_max = 0.0;
+  double ms_total = 0.0;           ///< all the graph's work: links, fixes, solves, marginalisation
+  int window_max = 0;              ///< most nodes held at once
+  std::size_t held_max = 0;        ///< most written samples held at once
+  std::int64_t resets = 0;         ///< LiveOutput::reset_counter at the end
+  double live_step_max_m = 0.0;    ///< largest jump of the live output
+  double filter_step_max_m = 0.0;  ///< largest jump of the filter's own output
+};
+
+class TrajectorySmoother : public KeyframeSink {
+ public:
+  /// A written estimate (RunStream's thinned output) and the keyframe it is relative to (none
+  /// before the chain's first keyframe).
+  virtual void AddEstimate(const EstimateSample& estimate,
+                           const std::optional<KeyframePose>& keyframe) = 0;
+  /// The work due: a solve after new keyframes, marginalisation beyond the window. An explicit
+  /// step: the caller runs it where it can wait (never inside the IMU-rate output path).
+  virtual void Step() = 0;
+  /// End of data: the last solve; everything becomes final.
+  virtual void Finish() = 0;
+  /// Appends the written samples that became final since the last call, in time order.
+  virtual void TakeWritten(std::vector<PoseSample>* out) = 0;
+  /// The live output at navigator output `out` (every output, in time order).
+  virtual LiveOutput Live(const NavOutput& out) = 0;
+  virtual SmootherStats stats() const = 0;
+};
+
+}  // namespace vigil
