@@ -26,7 +26,7 @@ message(STATUS "vigil: Python module for ${Python3_EXECUTABLE} (${Python3_VERSIO
 # The static libraries go into a shared object: their code must be position-independent. Set on
 # the targets rather than globally, so that a build without the module keeps its objects as they
 # were; the executables linking them are unaffected.
-set(vigil_python_libraries vigil_core vigil_io)
+set(vigil_python_libraries vigil_core vigil_backend vigil_io)
 if(TARGET vigil_vision)
   list(APPEND vigil_python_libraries vigil_vision)
 endif()

@@ -5,7 +5,7 @@ A module is a folder under src/vigil/; module A depends on B when a non-test fil
 (*.h, *.cc, not *_test.cc or test helpers) includes "vigil/B/...". Checked:
   * no cycle between modules;
   * every module belongs to a library (LIBRARIES below), and a library's modules include only
-    modules of the same or a lower library (core < io < vision);
+    modules of the same or a lower library (core < backend < io < vision);
   * the rules of issue 15: estimator includes nothing of eval, pipeline or io; pipeline nothing
     of imaging, render, frontend or map;
   * the core library's files include no header that does file I/O or starts threads.
@@ -21,8 +21,9 @@ import sys
 LIBRARIES = {  # library -> (rank, modules)
     "vigil_core": (0, ["core", "sensors", "geodesy", "estimator", "triangulation", "integrity",
                        "navigator", "sim", "eval", "vision_options", "pipeline"]),
-    "vigil_io": (1, ["io", "runtime", "mavlink", "link"]),
-    "vigil_vision": (2, ["render", "frontend", "imaging", "map"]),
+    "vigil_backend": (1, ["backend"]),
+    "vigil_io": (2, ["io", "runtime", "mavlink", "link"]),
+    "vigil_vision": (3, ["render", "frontend", "imaging", "map"]),
 }
 FORBIDDEN = {"estimator": {"eval", "pipeline", "io"}, "pipeline": {"imaging", "render", "frontend", "map"}}
 CORE_FORBIDDEN_HEADERS = {"fstream", "thread", "future", "filesystem"}

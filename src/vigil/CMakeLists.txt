@@ -2,6 +2,8 @@
 #   vigil_core   (vigil::core)  : core, sensors, geodesy, estimator, triangulation, integrity,
 #                                 navigator, sim, eval, vision_options, pipeline (Eigen,
 #                                 GeographicLib; no OpenCV, no yaml, no file I/O, no threads)
+#   vigil_backend (vigil::backend): the global back end, a pose graph over the front end's
+#                                 keyframes (Ceres; the only module that uses it)
 #   vigil_io     (vigil::io)    : what touches the operating system: io (datasets, trajectory
 #                                 files, YAML config, JSON/CSV outputs, the report file; yaml-cpp,
 #                                 fmt, json) and runtime (threads for the Monte Carlo)
@@ -59,6 +61,12 @@ set(vigil_core_tests
     eval/report_test.cc pipeline/air_data_run_test.cc pipeline/integrity_gate_test.cc
     pipeline/stream_run_test.cc navigator/keyframes_test.cc)
 
+# ---- back end ---------------------------------------------------------------------------------
+set(vigil_backend_srcs
+    backend/pose_graph.cc backend/backend.cc)
+set(vigil_backend_tests
+    backend/pose_graph_test.cc backend/backend_test.cc)
+
 # ---- io ---------------------------------------------------------------------------------------
 set(vigil_io_srcs
     io/camera_yaml.cc io/config_yaml.cc io/csv.cc io/euroc.cc io/geodetic_gps_csv.cc
@@ -114,12 +122,17 @@ if(VIGIL_CHECK_COVARIANCE)
   target_compile_definitions(vigil_core PRIVATE VIGIL_CHECK_COVARIANCE)
 endif()
 
+# Ceres (Debian libceres-dev): the back end's solver.
+find_package(Ceres REQUIRED)
+add_library(vigil_backend STATIC ${vigil_backend_srcs})
+target_link_libraries(vigil_backend PUBLIC vigil_core PRIVATE Ceres::ceres)
+
 find_package(Threads REQUIRED)
 add_library(vigil_io STATIC ${vigil_io_srcs} ${vigil_link_srcs})
-target_link_libraries(vigil_io PUBLIC vigil_core yaml-cpp fmt::fmt
+target_link_libraries(vigil_io PUBLIC vigil_core vigil_backend yaml-cpp fmt::fmt
                       nlohmann_json::nlohmann_json Threads::Threads)
 
-set(vigil_libraries vigil_core vigil_io)
+set(vigil_libraries vigil_core vigil_backend vigil_io)
 if(VIGIL_WITH_VISION)
   add_library(vigil_vision STATIC ${vigil_render_srcs} ${vigil_frontend_srcs} ${vigil_imaging_srcs}
               ${vigil_map_srcs})
@@ -154,6 +167,11 @@ if(VIGIL_BUILD_TESTS)
   target_link_libraries(vigil_core_tests PRIVATE vigil_core GTest::gtest_main)
   vigil_target_options(vigil_core_tests)
   gtest_discover_tests(vigil_core_tests DISCOVERY_TIMEOUT 60)
+
+  add_executable(vigil_backend_tests ${vigil_backend_tests})
+  target_link_libraries(vigil_backend_tests PRIVATE vigil_backend Ceres::ceres GTest::gtest_main)
+  vigil_target_options(vigil_backend_tests)
+  gtest_discover_tests(vigil_backend_tests DISCOVERY_TIMEOUT 60)
 
   add_executable(vigil_io_tests ${vigil_io_tests})
   target_link_libraries(vigil_io_tests PRIVATE vigil_io GTest::gtest_main)

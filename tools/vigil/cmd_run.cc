@@ -1,5 +1,6 @@
 // vigil run: runs the navigation filter on a simulated scenario (or a scenario preset such as
-// city_images) or a dataset folder and writes trajectory.tum, estimate/truth/updates/errors CSVs,
+// city_images) or a dataset folder and writes trajectory.tum (the back end's smoothed trajectory
+// when the run has one), trajectory_live.tum (the filter's), estimate/truth/updates/errors CSVs,
 // metrics.json, resolved_config.yaml and report.html into --out. The run streams: samples go from
 // the simulator (or the dataset) through the filter to the files and the metric accumulators as
 // they are made (pipeline/stream_run.h), so memory does not grow with the flight; the report is
@@ -15,6 +16,7 @@
 #include "commands.h"
 #include "common.h"
 #include "image_output.h"
+#include "vigil/backend/backend.h"
 #include "vigil/imaging/image_pipeline.h"
 #include "vigil/io/config_yaml.h"
 #include "vigil/io/euroc.h"
@@ -79,8 +81,12 @@ void RegisterRun(CLI::App& app) {
     auto stream_run = [&](SampleStream& stream, const std::string& what,
                           RenderedMapFixes* map_fixes = nullptr) {
       RunFolderWriter writer(args->out);
-      streamed =
-          RunStream(stream, config, writer, TerminalProgress("run " + what), nullptr, map_fixes);
+      // The global back end (backend.mode; RunStream says in the metrics when the run cannot
+      // have it): trajectory.tum is then its smoothed trajectory.
+      std::optional<Backend> backend;
+      if (config.backend.mode != BackendMode::kOff) backend.emplace(config.backend);
+      streamed = RunStream(stream, config, writer, TerminalProgress("run " + what), nullptr,
+                           map_fixes, backend ? &*backend : nullptr);
       scenario = label = streamed->name;
       if (preset) scenario = label = preset->name;
       if (!args->label.empty()) label = args->label;

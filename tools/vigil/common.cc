@@ -88,6 +88,17 @@ std::string MetricsTable(const Metrics& m) {
   s += fmt::format("  {:<28}{:>12}\n", "e2d final / max",
                    Fmt(m.e2d_final_m, "{:.1f}") + " / " + Fmt(m.e2d_max_m, "{:.1f} m"));
   s += fmt::format("  {:<28}{:>12}\n", "ATE", Fmt(m.ate_m, "{:.2f} m"));
+  if (m.backend == "pose_graph") {
+    s += fmt::format("  {:<28}{:>12}\n", "ATE back end / filter",
+                     Fmt(m.backend_ate_m, "{:.2f}") + " / " + Fmt(m.filter_ate_m, "{:.2f} m"));
+    if (std::isfinite(m.filter_ate_outage_m)) {
+      s += fmt::format(
+          "  {:<28}{:>12}\n", "ATE outages b.end / filter",
+          Fmt(m.backend_ate_outage_m, "{:.2f}") + " / " + Fmt(m.filter_ate_outage_m, "{:.2f} m"));
+    }
+    s += fmt::format("  {:<28}{:>12}\n", "live step max / resets",
+                     Fmt(m.live_step_max_m, "{:.2f} m") + fmt::format(" / {}", m.backend_resets));
+  }
   s += fmt::format("  {:<28}{:>12}\n", "NEES pos / att (3 dof)",
                    Fmt(m.nees_pos_mean, "{:.2f}") + " / " + Fmt(m.nees_att_mean, "{:.2f}"));
   s += fmt::format("  {:<28}{:>12}\n", "GPS fixes used / rejected",

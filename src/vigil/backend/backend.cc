@@ -1,0 +1,271 @@
+#include "vigil/backend/backend.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "vigil/core/error.h"
+
+namespace vigil {
+namespace {
+
+KeyframePose PoseOf(const EstimateSample& e) { return {e.t_ns, e.p_NB, e.q_BN}; }
+
+PositionFix FixOf(const AnchoredFix& f) {
+  PositionFix p;
+  p.t_ns = f.t_ns;
+  p.dims = f.dims;
+  p.offset_B = f.offset_B;
+  p.z_N = f.z_N;
+  p.R = f.R;
+  return p;
+}
+
+}  // namespace
+
+Backend::Backend(const BackendOptions& options) : options_(options) {
+  options_.Validate("backend");
+}
+
+Backend::~Backend() = default;
+
+void Backend::OnKeyframeStart(const KeyframeStart& start) {
+  if (graph_) EndChain();
+  PoseGraphOptions go;
+  go.max_nodes = options_.window_keyframes;
+  go.loss_scale = options_.loss_scale;
+  go.max_iterations = options_.max_iterations;
+  graph_ = std::make_unique<PoseGraph>(go);
+  graph_->Start(start.pose, start.cov);
+  node_filter_.assign(1, start.pose);
+  ++stats_.chains;
+  ++stats_.keyframes;
+  // Fixes of the old chain's keyframes that never entered are lost with it.
+  while (!pending_fixes_.empty() && pending_fixes_.front().anchor_t_ns < start.pose.t_ns) {
+    pending_fixes_.pop_front();
+    ++stats_.fixes_orphaned;
+  }
+  AttachPendingFixes();
+  dirty_ = true;
+}
+
+void Backend::OnKeyframeLink(const KeyframeLink& link) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (!graph_ || graph_->node(graph_->size() - 1).t_ns != link.from.t_ns ||
+      link.to.t_ns <= link.from.t_ns) {
+    return;  // not the chain's next link (a chain that broke): its keyframes never enter
+  }
+  // The new node starts where the filter puts it relative to the newest node's back-end pose:
+  // the newest node as the filter estimated it when it entered, mapped to its back-end pose.
+  // After a returning fix moved the filter, the new node therefore starts where the fix is, and
+  // the link stretched between them is what the solve spreads over the chain.
+  const KeyframePose initial = Compose(graph_->node(graph_->size() - 1),
+                                       Between(node_filter_.back(), link.to), link.to.t_ns);
+  // A node that starts where its link puts it adds no information to the solution: solve only
+  // when the link is stretched (the filter was moved by a fix) or fixes came.
+  const KeyframePose chained =
+      Compose(graph_->node(graph_->size() - 1), link.relative, link.to.t_ns);
+  if ((chained.p_NB - initial.p_NB).norm() > 1e-3) dirty_ = true;
+  graph_->Append(link.to.t_ns, link.relative, initial);
+  appended_ = true;
+  node_filter_.push_back(link.to);
+  ++stats_.keyframes;
+  stats_.window_max = std::max(stats_.window_max, graph_->size());
+  AttachPendingFixes();
+  stats_.ms_total +=
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+void Backend::AttachPendingFixes() {
+  while (!pending_fixes_.empty()) {
+    const AnchoredFix& f = pending_fixes_.front();
+    const int k = graph_->Find(f.anchor_t_ns);
+    if (k < 0) {
+      if (f.anchor_t_ns > graph_->node(graph_->size() - 1).t_ns) return;  // still to come
+      ++stats_.fixes_orphaned;
+    } else {
+      graph_->AddPosition(k, FixOf(f));
+      ++stats_.fixes;
+      dirty_ = true;
+    }
+    pending_fixes_.pop_front();
+  }
+}
+
+void Backend::OnAnchoredFix(const AnchoredFix& fix) {
+  if (graph_) {
+    if (const int k = graph_->Find(fix.anchor_t_ns); k >= 0) {
+      graph_->AddPosition(k, FixOf(fix));
+      ++stats_.fixes;
+      dirty_ = true;
+      return;
+    }
+  }
+  pending_fixes_.push_back(fix);
+  if (graph_) AttachPendingFixes();
+}
+
+void Backend::AddEstimate(const EstimateSample& estimate,
+                          const std::optional<KeyframePose>& keyframe) {
+  Sample s;
+  s.t_ns = estimate.t_ns;
+  s.filter = PoseOf(estimate);
+  s.keyframe = keyframe;
+  samples_.push_back(std::move(s));
+  stats_.held_max = std::max(stats_.held_max, samples_.size());
+  Release(false);
+}
+
+void Backend::Solve() {
+  if (!graph_ || !dirty_) return;
+  const SolveReport rep = graph_->Optimize();
+  dirty_ = false;
+  ++stats_.solves;
+  solve_ms_.Add(rep.ms);
+  stats_.solve_ms_max = std::max(stats_.solve_ms_max, rep.ms);
+}
+
+void Backend::Step() {
+  if (!graph_) return;
+  // One solve per keyframe at most: fixes wait for the next node (they come at 5 Hz; a solve
+  // per fix would cost the filter's time for nothing the written trajectory needs now).
+  if (!appended_ && graph_->size() <= options_.window_keyframes) return;
+  appended_ = false;
+  const auto t0 = std::chrono::steady_clock::now();
+  Solve();
+  bool released = false;
+  while (graph_->size() > options_.window_keyframes) {
+    const KeyframePose be = graph_->MarginalizeOldest();
+    final_nodes_.emplace_back(node_filter_.front(), be);
+    node_filter_.pop_front();
+    released = true;
+  }
+  if (released) Release(false);
+  stats_.ms_total +=
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+PoseSample Backend::Written(const Sample& s, const KeyframePose& node_be) {
+  const KeyframePose w = Compose(node_be, Between(*s.keyframe, s.filter), s.t_ns);
+  return {s.t_ns, w.p_NB, w.q_BN};
+}
+
+void Backend::Release(bool all) {
+  while (!samples_.empty()) {
+    const Sample& s = samples_.front();
+    if (!s.keyframe) {
+      written_.push_back({s.t_ns, s.filter.p_NB, s.filter.q_BN});
+      samples_.pop_front();
+      continue;
+    }
+    const TimeNs k = s.keyframe->t_ns;
+    // A final node: the sample's own, or (a keyframe that never entered) the newest before it.
+    while (final_nodes_.size() > 1 && final_nodes_[1].first.t_ns <= k) final_nodes_.pop_front();
+    if (!final_nodes_.empty() && final_nodes_.front().first.t_ns == k) {
+      written_.push_back(Written(s, final_nodes_.front().second));
+      samples_.pop_front();
+      continue;
+    }
+    if (!all) return;
+    // The chain ends: the sample's node in the graph, or the newest node before its keyframe.
+    int n = -1;
+    if (graph_) {
+      for (int j = graph_->size() - 1; j >= 0; --j) {
+        if (graph_->node(j).t_ns <= k) {
+          n = j;
+          break;
+        }
+      }
+    }
+    if (n >= 0) {
+      // Its keyframe as the node's back-end pose would carry it: node ⊕ (filter: node → keyframe).
+      const KeyframePose node_be = graph_->node(n);
+      const KeyframePose kf_be = graph_->node(n).t_ns == k
+                                     ? node_be
+                                     : Compose(node_be, Between(node_filter_[n], *s.keyframe), k);
+      written_.push_back(Written(s, kf_be));
+    } else if (!final_nodes_.empty() && final_nodes_.front().first.t_ns <= k) {
+      const auto& [filter, be] = final_nodes_.front();
+      written_.push_back(Written(s, Compose(be, Between(filter, *s.keyframe), k)));
+    } else {
+      written_.push_back({s.t_ns, s.filter.p_NB, s.filter.q_BN});
+    }
+    samples_.pop_front();
+  }
+}
+
+void Backend::EndChain() {
+  Solve();
+  Release(true);
+  graph_.reset();
+  node_filter_.clear();
+  final_nodes_.clear();
+}
+
+void Backend::Finish() {
+  if (graph_) {
+    EndChain();
+  } else {
+    Release(true);
+  }
+  stats_.resets = live_ ? live_->reset_counter : 0;
+}
+
+void Backend::TakeWritten(std::vector<PoseSample>* out) {
+  out->insert(out->end(), written_.begin(), written_.end());
+  written_.clear();
+}
+
+LiveOutput Backend::Live(const NavOutput& out) {
+  const EstimateSample& e = out.estimate;
+  if (live_ && e.t_ns <= live_->t_ns) return *live_;  // re-emitted at the end
+  // The target is the filter's own pose: the filter fuses every fix the graph holds, so its
+  // present is at least as well anchored as the graph's newest node, which lags it by a window
+  // of clones. The back end's work is the past (Release); the live output only never jumps.
+  const KeyframePose target = PoseOf(e);
+  LiveOutput o;
+  o.t_ns = e.t_ns;
+  o.q_BN = target.q_BN;
+  o.v_N = e.v_N;
+  if (!live_) {
+    o.p_NB = target.p_NB;
+  } else {
+    const double dt = ToSeconds(e.t_ns - live_->t_ns);
+    const Eigen::Vector3d v = 0.5 * (e.v_N + live_->v_N);
+    const Eigen::Vector3d predicted = live_->p_NB + v * dt;
+    const Eigen::Vector3d to_go = target.p_NB - predicted;
+    const double step_max = options_.max_correction_mps * dt;
+    o.reset_counter = live_->reset_counter;
+    if (to_go.norm() > options_.reset_threshold_m && !correcting_) {
+      ++o.reset_counter;  // a correction starts
+      correcting_ = true;
+    }
+    if (to_go.norm() <= step_max) {
+      o.p_NB = target.p_NB;
+      correcting_ = false;
+    } else {
+      o.p_NB = predicted + to_go * (step_max / to_go.norm());
+    }
+    o.correction_left_m = (target.p_NB - o.p_NB).norm();
+    stats_.live_step_max_m = std::max(stats_.live_step_max_m, (o.p_NB - predicted).norm());
+    if (last_filter_) {
+      const Eigen::Vector3d filter_predicted =
+          last_filter_->p_NB + 0.5 * (e.v_N + last_filter_->v_N) * dt;
+      stats_.filter_step_max_m =
+          std::max(stats_.filter_step_max_m, (e.p_NB - filter_predicted).norm());
+    }
+  }
+  last_filter_ = e;
+  live_ = o;
+  return o;
+}
+
+SmootherStats Backend::stats() const {
+  SmootherStats s = stats_;
+  s.solve_ms_mean = solve_ms_.Mean();
+  s.solve_ms_p99 = solve_ms_.Quantile(0.99);
+  s.resets = live_ ? live_->reset_counter : 0;
+  return s;
+}
+
+}  // namespace vigil

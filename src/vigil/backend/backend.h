@@ -1,0 +1,82 @@
+// The global back end (issue 14, docs/backend.md): a sliding-window pose graph (pose_graph.h)
+// over the front end's keyframe chain (navigator/keyframes.h), held to the world by the GPS
+// fixes the filter fused, behind the real-time filter. The transform chain from the front end to
+// the global output, for a filter pose X(t) whose keyframe (node frame) is k:
+//   written(t) = T_k^BE ⊕ Between(T_k^F, X(t))
+// with T_k^F the filter's estimate of keyframe k when X(t) was made and T_k^BE the back end's
+// final estimate of it: the filter's pose relative to its node frame, carried by the node's
+// global pose. The written trajectory is therefore late: a sample is final when its keyframe
+// leaves the window (or at the end). The live output is the filter's X(t) itself, approached at
+// a bounded rate when it jumps (LiveOutput): the filter fuses every fix the graph holds, so the
+// graph knows nothing of the present that the filter does not (its newest node lags the filter
+// by the MSCKF's window), and only the past gains from the smoothing.
+#pragma once
+
+#include <deque>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include "vigil/backend/pose_graph.h"
+#include "vigil/core/stats.h"
+#include "vigil/pipeline/smoother.h"
+
+namespace vigil {
+
+class Backend : public TrajectorySmoother {
+ public:
+  /// Throws InputError for options out of range (BackendOptions::Validate).
+  explicit Backend(const BackendOptions& options);
+  ~Backend() override;
+
+  void OnKeyframeStart(const KeyframeStart& start) override;
+  void OnKeyframeLink(const KeyframeLink& link) override;
+  void OnAnchoredFix(const AnchoredFix& fix) override;
+  void AddEstimate(const EstimateSample& estimate,
+                   const std::optional<KeyframePose>& keyframe) override;
+  void Step() override;
+  void Finish() override;
+  void TakeWritten(std::vector<PoseSample>* out) override;
+  LiveOutput Live(const NavOutput& out) override;
+  SmootherStats stats() const override;
+
+  /// The pose graph of the current chain (null before the first keyframe).
+  const PoseGraph* graph() const { return graph_.get(); }
+
+ private:
+  struct Sample {
+    TimeNs t_ns = 0;
+    KeyframePose filter;                   ///< the filter's pose
+    std::optional<KeyframePose> keyframe;  ///< its keyframe as the filter estimated it then
+  };
+  void Solve();
+  /// Writes the samples whose keyframe is final; all of them when `all` (the chain ends).
+  void Release(bool all);
+  /// The written pose of a sample from its keyframe's back-end estimate `node_be`.
+  static PoseSample Written(const Sample& s, const KeyframePose& node_be);
+  void EndChain();
+  void AttachPendingFixes();
+
+  BackendOptions options_;
+  std::unique_ptr<PoseGraph> graph_;
+  /// The filter's estimate of each node of graph_ when it entered (the link's `to`).
+  std::deque<KeyframePose> node_filter_;
+  /// Nodes that left the window: (the filter's estimate when it entered, final back-end pose),
+  /// kept while samples tied to them wait.
+  std::deque<std::pair<KeyframePose, KeyframePose>> final_nodes_;
+  std::deque<AnchoredFix> pending_fixes_;  ///< fixes of keyframes not yet in the graph
+  std::deque<Sample> samples_;             ///< written estimates not yet final
+  std::vector<PoseSample> written_;
+  bool dirty_ = false;     ///< new information (fixes, a stretched link) since the last solve
+  bool appended_ = false;  ///< a node entered since the last Step
+
+  // The live output.
+  std::optional<LiveOutput> live_;
+  std::optional<EstimateSample> last_filter_;
+  bool correcting_ = false;
+
+  SmootherStats stats_;
+  TimingHistogram solve_ms_;  ///< constant memory
+};
+
+}  // namespace vigil

@@ -1,0 +1,348 @@
+// The pose graph: each factor's autodiff Jacobian against numerical differentiation on the
+// manifold (and the relative pose's against the analytic form the navigator uses for its
+// covariance), a noise-free chain recovered exactly, marginalisation equal to the dense Schur
+// complement, and a wrong fix down-weighted.
+#include "vigil/backend/pose_graph.h"
+
+#include <gtest/gtest.h>
+
+#include <ceres/autodiff_cost_function.h>
+#include <ceres/autodiff_manifold.h>
+#include <cmath>
+
+#include "vigil/backend/factors.h"
+#include "vigil/core/chi2.h"
+#include "vigil/core/random.h"
+#include "vigil/core/so3.h"
+
+namespace vigil {
+namespace {
+
+using backend_detail::BetweenResidual;
+using backend_detail::LeftQuaternionPlus;
+using backend_detail::PositionResidual;
+using backend_detail::PriorResidual;
+
+KeyframePose RandomPose(Rng& rng, TimeNs t_ns, double spread_m) {
+  KeyframePose k;
+  k.t_ns = t_ns;
+  k.p_NB = spread_m * rng.NormalVector<3>();
+  k.q_BN = ExpQ(rng.NormalVector<3>());
+  return k;
+}
+
+/// pose ⊕ δ in the filter's convention: p + δp, Exp(δθ) R.
+KeyframePose Perturbed(const KeyframePose& k, const Eigen::Matrix<double, 6, 1>& d) {
+  KeyframePose o = k;
+  o.p_NB += d.head<3>();
+  o.q_BN = (ExpQ(d.tail<3>()) * k.q_BN).normalized();
+  return o;
+}
+
+/// The residual of `f` over the poses `poses` (p, q of each) and its Jacobian over their
+/// tangent spaces ([δp, δθ] of each): autodiff through the manifold, and central differences.
+template <class Functor, int kRes, int... kBlocks>
+void CheckJacobian(Functor* functor, const std::vector<KeyframePose>& poses) {
+  ceres::AutoDiffCostFunction<Functor, kRes, kBlocks...> cost(functor);
+  const ceres::AutoDiffManifold<LeftQuaternionPlus, 4, 3> manifold;
+  const int n = static_cast<int>(poses.size());
+  auto evaluate = [&](const std::vector<KeyframePose>& ps, Eigen::VectorXd* r,
+                      Eigen::MatrixXd* J_tangent) {
+    std::vector<Eigen::Vector3d> p(n);
+    std::vector<Eigen::Vector4d> q(n);
+    std::vector<const double*> params;
+    for (int i = 0; i < n; ++i) {
+      p[i] = ps[i].p_NB;
+      q[i] = ps[i].q_BN.coeffs();
+      params.push_back(p[i].data());
+      params.push_back(q[i].data());
+    }
+    r->resize(kRes);
+    std::vector<Eigen::Matrix<double, kRes, 4, Eigen::RowMajor>> Jq(n);
+    std::vector<Eigen::Matrix<double, kRes, 3, Eigen::RowMajor>> Jp(n);
+    std::vector<double*> jac;
+    for (int i = 0; i < n; ++i) {
+      jac.push_back(Jp[i].data());
+      jac.push_back(Jq[i].data());
+    }
+    ASSERT_TRUE(cost.Evaluate(params.data(), r->data(), J_tangent ? jac.data() : nullptr));
+    if (!J_tangent) return;
+    J_tangent->resize(kRes, 6 * n);
+    for (int i = 0; i < n; ++i) {
+      Eigen::Matrix<double, 4, 3, Eigen::RowMajor> plus;
+      ASSERT_TRUE(manifold.PlusJacobian(q[i].data(), plus.data()));
+      J_tangent->block(0, 6 * i, kRes, 3) = Jp[i];
+      J_tangent->block(0, 6 * i + 3, kRes, 3) = Jq[i] * plus;
+    }
+  };
+  Eigen::VectorXd r0;
+  Eigen::MatrixXd J;
+  evaluate(poses, &r0, &J);
+  const double h = 1e-6;
+  for (int c = 0; c < 6 * n; ++c) {
+    Eigen::Matrix<double, 6, 1> d = Eigen::Matrix<double, 6, 1>::Zero();
+    d(c % 6) = h;
+    std::vector<KeyframePose> plus = poses, minus = poses;
+    plus[c / 6] = Perturbed(poses[c / 6], d);
+    minus[c / 6] = Perturbed(poses[c / 6], -d);
+    Eigen::VectorXd rp, rm;
+    evaluate(plus, &rp, nullptr);
+    evaluate(minus, &rm, nullptr);
+    const Eigen::VectorXd numeric = (rp - rm) / (2.0 * h);
+    EXPECT_LT((J.col(c) - numeric).norm(), 1e-6 * std::max(1.0, numeric.norm()))
+        << "column " << c << ": autodiff " << J.col(c).transpose() << ", numeric "
+        << numeric.transpose();
+  }
+}
+
+Matrix6d RandomCovariance(Rng& rng, double scale) {
+  Eigen::Matrix<double, 6, 6> A;
+  for (int i = 0; i < 36; ++i) A(i / 6, i % 6) = rng.Normal();
+  return scale * (A * A.transpose() + Matrix6d::Identity());
+}
+
+TEST(PoseGraphFactors, JacobiansMatchNumericalDifferentiation) {
+  Rng rng(11);
+  for (int trial = 0; trial < 5; ++trial) {
+    const KeyframePose a = RandomPose(rng, 0, 50.0), b = RandomPose(rng, 1, 50.0);
+    const KeyframePose lin = Perturbed(a, 0.1 * RandomCovariance(rng, 1.0).col(0));
+    const Matrix6d S = SqrtInformation(RandomCovariance(rng, 0.5), 1e-9);
+    Eigen::Matrix<double, 6, 1> e = rng.NormalVector<6>();
+    CheckJacobian<PriorResidual, 6, 3, 4>(new PriorResidual{lin.p_NB, lin.q_BN, S, e}, {a});
+    RelativePose rel = Between(a, b);
+    rel = Between(a, Perturbed(b, 0.05 * rng.NormalVector<6>()));  // a residual away from zero
+    CheckJacobian<BetweenResidual, 6, 3, 4, 3, 4>(new BetweenResidual{rel.dp_B, rel.dq, S}, {a, b});
+    const Eigen::Vector3d offset = 3.0 * rng.NormalVector<3>();
+    const Eigen::Vector3d z = a.p_NB + 2.0 * rng.NormalVector<3>();
+    CheckJacobian<PositionResidual<3>, 3, 3, 4>(
+        new PositionResidual<3>{offset, z, 0.5 * Eigen::Matrix3d::Identity()}, {a});
+    CheckJacobian<PositionResidual<2>, 2, 3, 4>(
+        new PositionResidual<2>{offset, z, 0.5 * Eigen::Matrix2d::Identity()}, {a});
+  }
+}
+
+TEST(PoseGraphFactors, BetweenJacobianIsTheAnalyticFormOfTheNavigator) {
+  // At a zero residual the between factor's Jacobian is S ∂[δΔp, ε]/∂[δx_i, δx_j]: the form
+  // navigator/keyframes.h propagates the clones' covariance through.
+  Rng rng(12);
+  for (int trial = 0; trial < 5; ++trial) {
+    const KeyframePose a = RandomPose(rng, 0, 80.0), b = RandomPose(rng, 1, 80.0);
+    const RelativePose rel = Between(a, b);
+    const Eigen::Matrix<double, 6, 12> J_analytic = BetweenJacobian(a, b);
+    const double h = 1e-6;
+    for (int c = 0; c < 12; ++c) {
+      Eigen::Matrix<double, 6, 1> d = Eigen::Matrix<double, 6, 1>::Zero();
+      d(c % 6) = h;
+      auto residual = [&](double sign) {
+        const KeyframePose ai = c < 6 ? Perturbed(a, sign * d) : a;
+        const KeyframePose bj = c < 6 ? b : Perturbed(b, sign * d);
+        const RelativePose r = Between(ai, bj);
+        Eigen::Matrix<double, 6, 1> out;
+        out.head<3>() = r.dp_B - rel.dp_B;
+        out.tail<3>() = AttitudeError(r.dq, rel.dq);
+        return out;
+      };
+      const Eigen::Matrix<double, 6, 1> numeric = (residual(1.0) - residual(-1.0)) / (2.0 * h);
+      EXPECT_LT((J_analytic.col(c) - numeric).norm(), 1e-5 * std::max(1.0, numeric.norm()))
+          << "column " << c;
+    }
+  }
+}
+
+/// A curved flight of n keyframes 100 m apart, yawing and climbing gently.
+std::vector<KeyframePose> Flight(int n) {
+  std::vector<KeyframePose> k;
+  for (int i = 0; i < n; ++i) {
+    KeyframePose p;
+    p.t_ns = FromSeconds(4.0 * i);
+    const double yaw = 0.05 * i, s = 100.0 * i;
+    p.p_NB = Eigen::Vector3d(800.0 * std::sin(s / 800.0), 800.0 * (1.0 - std::cos(s / 800.0)),
+                             -150.0 - 0.2 * i);
+    p.q_BN = ExpQ(Eigen::Vector3d(0.02 * std::sin(0.3 * i), 0.01, -yaw));
+    k.push_back(p);
+  }
+  return k;
+}
+
+Matrix6d RelativeCov() {
+  Matrix6d c = Matrix6d::Zero();
+  c.diagonal() << 0.05, 0.05, 0.05, 1e-6, 1e-6, 4e-6;  // 0.22 m, 1 mrad, 2 mrad per link
+  return c;
+}
+
+TEST(PoseGraph, RecoversANoiseFreeChainExactly) {
+  const std::vector<KeyframePose> truth = Flight(30);
+  PoseGraphOptions o;
+  o.function_tolerance = o.parameter_tolerance = 1e-14;  // to the last digits
+  PoseGraph g(o);
+  Matrix6d P0 = Matrix6d::Identity();
+  g.Start(truth[0], P0);
+  for (std::size_t i = 1; i < truth.size(); ++i) {
+    RelativePose rel = Between(truth[i - 1], truth[i]);
+    rel.cov = RelativeCov();
+    g.Append(truth[i].t_ns, rel);
+  }
+  for (int i = 0; i < g.size(); i += 3) {
+    PositionFix f;
+    f.offset_B = Eigen::Vector3d(0.3, -0.1, -0.2);
+    f.z_N = truth[i].p_NB + truth[i].q_BN.conjugate() * f.offset_B;
+    f.R = 4.0 * Eigen::Matrix3d::Identity();
+    g.AddPosition(i, f);
+  }
+  Rng rng(13);
+  for (int i = 0; i < g.size(); ++i) {
+    Eigen::Matrix<double, 6, 1> d;
+    d << 20.0 * rng.NormalVector<3>(), 0.05 * rng.NormalVector<3>();
+    g.SetEstimate(i, Perturbed(truth[i], d));
+  }
+  const SolveReport rep = g.Optimize();
+  EXPECT_TRUE(rep.usable);
+  for (int i = 0; i < g.size(); ++i) {
+    EXPECT_LT((g.node(i).p_NB - truth[i].p_NB).norm(), 1e-6) << "node " << i;
+    EXPECT_LT(AttitudeError(truth[i].q_BN, g.node(i).q_BN).norm(), 1e-8) << "node " << i;
+  }
+}
+
+TEST(PoseGraph, MarginalisationPriorEqualsTheDenseSchurComplement) {
+  Rng rng(14);
+  const std::vector<KeyframePose> truth = Flight(5);
+  PoseGraph g;
+  g.Start(truth[0], RandomCovariance(rng, 0.2));
+  for (std::size_t i = 1; i < truth.size(); ++i) {
+    RelativePose rel = Between(truth[i - 1], Perturbed(truth[i], 0.1 * rng.NormalVector<6>()));
+    rel.cov = RandomCovariance(rng, 0.01);
+    g.Append(truth[i].t_ns, rel);
+  }
+  for (int i : {0, 0, 1, 3}) {
+    PositionFix f;
+    f.offset_B = rng.NormalVector<3>();
+    f.z_N = truth[i].p_NB + 2.0 * rng.NormalVector<3>();  // 2-σ-ish: robust weights below 1
+    f.R = 1.5 * Eigen::Matrix3d::Identity();
+    g.AddPosition(i, f);
+  }
+  g.Optimize();
+  Eigen::MatrixXd H;
+  Eigen::VectorXd b;
+  g.Linearize(&H, &b);
+  // Eliminate node 0 densely.
+  const int m = 6, r = static_cast<int>(H.rows()) - m;
+  const Eigen::MatrixXd H_mm_inv = H.topLeftCorner(m, m).inverse();
+  const Eigen::MatrixXd H_schur =
+      H.bottomRightCorner(r, r) - H.bottomLeftCorner(r, m) * H_mm_inv * H.topRightCorner(m, r);
+  const Eigen::VectorXd b_schur = b.tail(r) - H.bottomLeftCorner(r, m) * H_mm_inv * b.head(m);
+  g.MarginalizeOldest();
+  Eigen::MatrixXd H2;
+  Eigen::VectorXd b2;
+  g.Linearize(&H2, &b2);
+  ASSERT_EQ(H2.rows(), r);
+  EXPECT_LT((H2 - H_schur).norm(), 1e-6 * H_schur.norm()) << H2 - H_schur;
+  EXPECT_LT((b2 - b_schur).norm(), 1e-6 * std::max(1.0, b_schur.norm()));
+}
+
+TEST(PoseGraph, AWrongFixMovesThePathLessThanItsSigma) {
+  // A 500 m jump that a wrong gate admitted, among fixes of σ 2 m on a chain of 50 keyframes.
+  const std::vector<KeyframePose> truth = Flight(50);
+  auto solve = [&](bool with_outlier, double loss_scale) {
+    Rng rng(15);  // the same noise in every variant
+    PoseGraphOptions o;
+    o.loss_scale = loss_scale;
+    PoseGraph g(o);
+    g.Start(truth[0], Matrix6d::Identity());
+    for (std::size_t i = 1; i < truth.size(); ++i) {
+      const Matrix6d C = RelativeCov();
+      Eigen::Matrix<double, 6, 1> n;
+      for (int j = 0; j < 6; ++j) n(j) = std::sqrt(C(j, j)) * rng.Normal();
+      RelativePose rel = Between(truth[i - 1], truth[i]);
+      rel.dp_B += n.head<3>();
+      rel.dq = (ExpQ(n.tail<3>()) * rel.dq).normalized();
+      rel.cov = C;
+      g.Append(truth[i].t_ns, rel);
+    }
+    for (int i = 0; i < g.size(); ++i) {
+      PositionFix f;
+      f.z_N = truth[i].p_NB + 2.0 * rng.NormalVector<3>();
+      f.R = 4.0 * Eigen::Matrix3d::Identity();
+      if (with_outlier && i == 25) f.z_N += Eigen::Vector3d(500.0, 0.0, 0.0);
+      g.AddPosition(i, f);
+    }
+    g.Optimize();
+    std::vector<Eigen::Vector3d> p;
+    for (int i = 0; i < g.size(); ++i) p.push_back(g.node(i).p_NB);
+    return std::make_pair(p, g.Covariance());
+  };
+  const auto [clean, P] = solve(false, 3.0);
+  const auto [robust, P_unused] = solve(true, 3.0);
+  const auto [plain, P_unused2] = solve(true, 0.0);
+  double moved = 0.0, moved_plain = 0.0;
+  for (std::size_t i = 0; i < clean.size(); ++i) {
+    moved = std::max(moved, (robust[i] - clean[i]).norm());
+    moved_plain = std::max(moved_plain, (plain[i] - clean[i]).norm());
+  }
+  const double sigma_25 = std::sqrt(P.block<3, 3>(6 * 25, 6 * 25).diagonal().minCoeff());
+  EXPECT_LT(moved, sigma_25) << "σ " << sigma_25 << " m";
+  EXPECT_GT(moved_plain, 10.0 * sigma_25);  // without the robust loss it would drag the path
+}
+
+TEST(PoseGraph, CovarianceTellsTheTruth) {
+  // Links and fixes drawn from their stated covariances: the solved nodes' errors, whitened by
+  // the graph's own covariance (H⁻¹ of the 6 errors of each node), have χ²₆ statistics. Mean
+  // NEES over 20 chains × 3 nodes (start, middle, end) inside the two-sided 99 % bounds.
+  const std::vector<KeyframePose> truth = Flight(40);
+  const Matrix6d C = RelativeCov();
+  double sum = 0.0;
+  int n = 0;
+  for (int trial = 0; trial < 20; ++trial) {
+    Rng rng(1000 + trial);
+    PoseGraphOptions o;
+    o.loss_scale = 0.0;  // the Gaussian estimator: a robust loss discounts inliers too
+    PoseGraph g(o);
+    g.Start(truth[0], Matrix6d::Identity());
+    for (std::size_t i = 1; i < truth.size(); ++i) {
+      Eigen::Matrix<double, 6, 1> e;
+      for (int j = 0; j < 6; ++j) e(j) = std::sqrt(C(j, j)) * rng.Normal();
+      RelativePose rel = Between(truth[i - 1], truth[i]);
+      rel.dp_B += e.head<3>();
+      rel.dq = (ExpQ(e.tail<3>()) * rel.dq).normalized();
+      rel.cov = C;
+      g.Append(truth[i].t_ns, rel);
+    }
+    for (int i = 0; i < g.size(); i += 5) {  // a fix every 500 m, σ 2 m
+      PositionFix f;
+      f.z_N = truth[i].p_NB + 2.0 * rng.NormalVector<3>();
+      f.R = 4.0 * Eigen::Matrix3d::Identity();
+      g.AddPosition(i, f);
+    }
+    g.Optimize();
+    const Eigen::MatrixXd P = g.Covariance();
+    for (const int i : {0, 20, 39}) {
+      Eigen::Matrix<double, 6, 1> e;
+      e.head<3>() = truth[i].p_NB - g.node(i).p_NB;
+      e.tail<3>() = AttitudeError(truth[i].q_BN, g.node(i).q_BN);
+      sum += e.dot(P.block<6, 6>(6 * i, 6 * i).ldlt().solve(e));
+      ++n;
+    }
+  }
+  const ChiSquareBounds b = MeanChiSquareBounds(6, n, 0.01);
+  EXPECT_GT(sum / n, b.lower);
+  EXPECT_LT(sum / n, b.upper);
+}
+
+TEST(PoseGraph, RefusesBadInput) {
+  PoseGraphOptions o;
+  o.max_nodes = 1;
+  EXPECT_THROW(PoseGraph{o}, InputError);
+  PoseGraph g;
+  g.Start(KeyframePose{}, Matrix6d::Identity());
+  PositionFix f;
+  f.z_N.x() = std::nan("");
+  EXPECT_THROW(g.AddPosition(0, f), InputError);
+  f.z_N.setZero();
+  f.dims = 4;
+  EXPECT_THROW(g.AddPosition(0, f), InputError);
+  RelativePose rel;
+  rel.cov(0, 0) = std::numeric_limits<double>::infinity();
+  EXPECT_THROW(g.Append(1, rel), InputError);
+}
+
+}  // namespace
+}  // namespace vigil
