@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "bindings.h"
+#include "vigil/backend/backend.h"
 #include "vigil/core/error.h"
 #include "vigil/eval/metrics.h"
 #include "vigil/io/config_yaml.h"
@@ -156,7 +157,12 @@ PyRunResult RunScenarioImpl(Config c, bool keep, const ProgressFn& progress) {
   std::optional<RenderedMapFixes> map_fixes;
   if (c.map.enabled) map_source = &map_fixes.emplace(c);
 #endif
-  StreamRunResult r = RunStream(stream, c, sink, progress, nullptr, map_source);
+  // The global back end as in `vigil run` (its figures in the metrics; the written trajectory
+  // itself is not returned yet).
+  std::optional<Backend> backend;
+  if (c.backend.mode != BackendMode::kOff) backend.emplace(c.backend);
+  StreamRunResult r =
+      RunStream(stream, c, sink, progress, nullptr, map_source, backend ? &*backend : nullptr);
   out.name = r.name;
   out.seed = c.run.seed;
   out.g_N = r.g_N;

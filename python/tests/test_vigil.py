@@ -20,7 +20,8 @@ SEED = 5
 DURATION_S = 40.0
 # Timing figures differ from run to run; every other metric must be identical for one seed.
 TIMING_KEYS = {"wall_s", "realtime_factor", "frame_ms_mean", "frame_ms_p99",
-               "triangulation_ms_per_frame", "update_ms_per_frame"}
+               "triangulation_ms_per_frame", "update_ms_per_frame", "backend_solve_ms_mean",
+               "backend_solve_ms_p99", "backend_ms_per_keyframe"}
 
 
 def short_flight_config(seed=SEED):

@@ -25,6 +25,7 @@
 
 #include "commands.h"
 #include "common.h"
+#include "vigil/backend/backend.h"
 #include "vigil/core/error.h"
 #include "vigil/imaging/live_camera.h"
 #include "vigil/integrity/monitor.h"
@@ -228,15 +229,38 @@ class LiveSink : public RunSink {
     writer_.OnUpdate(r);
     if (r.kind == MeasurementKind::kGpsPosition && r.accepted) ++gps_fused_;
   }
+  /// With a back end the outputs go out from OnLiveOutput: its position never jumps.
+  void UseLiveOutput() { use_live_ = true; }
   void OnOutput(const NavOutput& out) override {
     last_status_ = out.status;
     if (status_out_) status_out_->store(out.status);
     // A restart (IMU gap, re-initialisation): the estimate jumps; the counter says so.
     if (out.status == NavStatus::kInitialising && had_solution_) {
-      ++reset_counter_;
+      ++restarts_;
       had_solution_ = false;
     }
     if (out.status != NavStatus::kInitialising) had_solution_ = true;
+    if (!use_live_) Send(out, restarts_);
+  }
+  void OnLiveOutput(const NavOutput& out, const LiveOutput& live) override {
+    // The back end's live output: the filter's pose, moved to a jump of it at a bounded rate;
+    // its corrections count as resets as the restarts do.
+    NavOutput moved = out;
+    moved.estimate.p_NB = live.p_NB;
+    Send(moved, static_cast<std::uint8_t>(restarts_ + live.reset_counter));
+  }
+
+  void Finish(const RunFolderSummary& summary) { writer_.Finish(summary); }
+  const LatencyHistogram& latency() const { return latency_; }
+  std::uint64_t outputs_sent() const { return outputs_sent_; }
+  std::uint64_t gps_fused() const { return gps_fused_; }
+  NavStatus status() const { return last_status_.load(); }
+  std::uint8_t reset_counter() const { return reset_counter_; }
+  const std::optional<NavOutput>& last_output() const { return last_output_; }
+
+ private:
+  void Send(const NavOutput& out, std::uint8_t reset_counter) {
+    reset_counter_ = reset_counter;
     const TimeNs t = out.estimate.t_ns;
     if (t <= last_sent_t_ns_) return;  // Flush's re-emission: already sent
     if (next_ns_ >= 0 && t < next_ns_) return;
@@ -260,15 +284,6 @@ class LiveSink : public RunSink {
     last_output_ = out;
   }
 
-  void Finish(const RunFolderSummary& summary) { writer_.Finish(summary); }
-  const LatencyHistogram& latency() const { return latency_; }
-  std::uint64_t outputs_sent() const { return outputs_sent_; }
-  std::uint64_t gps_fused() const { return gps_fused_; }
-  NavStatus status() const { return last_status_.load(); }
-  std::uint8_t reset_counter() const { return reset_counter_; }
-  const std::optional<NavOutput>& last_output() const { return last_output_; }
-
- private:
   RunFolderWriter writer_;
   Sender& sender_;
   const LiveStream& stream_;
@@ -278,7 +293,9 @@ class LiveSink : public RunSink {
   // The decoder's, read under its lock (the reader thread updates it).
   std::function<std::optional<double>()> geoid_separation_m_;
   TimeNs next_ns_ = -1, last_sent_t_ns_ = -1;
-  std::uint8_t reset_counter_ = 0;
+  std::uint8_t reset_counter_ = 0;  ///< the last one sent
+  std::uint8_t restarts_ = 0;       ///< the navigator's restarts (modulo 256)
+  bool use_live_ = false;
   bool had_solution_ = false;
   std::atomic<NavStatus> last_status_{NavStatus::kInitialising};  // read by the status thread
   LatencyHistogram latency_;
@@ -589,6 +606,12 @@ void RegisterLive(CLI::App& app) {
     });
     LiveSink& sink = *sink_holder;
     sink.PublishStatus(&nav_status);
+    // The global back end, as in vigil run (backend.mode): ODOMETRY then carries its live output.
+    std::optional<Backend> backend;
+    if (BackendOffReason(stream.info(), config, false).empty()) {
+      backend.emplace(config.backend);
+      sink.UseLiveOutput();
+    }
     std::optional<IntegrityState> verdict;
     TimeNs next_named = 0;
     const Dataset header = HeaderDataset(stream.info());
@@ -647,7 +670,7 @@ void RegisterLive(CLI::App& app) {
 
     StreamRunResult result;
     try {
-      result = RunStream(stream, config, sink, {}, &gate);
+      result = RunStream(stream, config, sink, {}, &gate, nullptr, backend ? &*backend : nullptr);
     } catch (...) {
       run_done.store(true);
       status.join();

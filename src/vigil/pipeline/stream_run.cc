@@ -353,7 +353,7 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
       },
       [&](const NavOutput& o) {
         sink.OnOutput(o);
-        if (backend) backend->Live(o);
+        if (backend) sink.OnLiveOutput(o, backend->Live(o));
       });
   if (map_source) thinner.KeepLatest();
   Navigator nav(config.navigator, eo, noise,

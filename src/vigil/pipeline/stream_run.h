@@ -30,6 +30,11 @@ class RunSink {
   /// back (OnEstimate's outputs are, by one, for the final re-emission). For a live consumer
   /// such as an autopilot link; outputs re-emitted by the final flush come again.
   virtual void OnOutput(const NavOutput& output) { (void)output; }
+  /// With a back end, after OnOutput of the same output: what a live consumer is to be given
+  /// (LiveOutput: the filter's pose, never jumping, with a count of its corrections).
+  virtual void OnLiveOutput(const NavOutput& output, const LiveOutput& live) {
+    (void)output, (void)live;
+  }
   /// The written trajectory (trajectory.tum): the back end's, late and in time order, when the
   /// run has one; otherwise the estimates' poses as they come.
   virtual void OnWritten(const PoseSample& pose) { (void)pose; }
