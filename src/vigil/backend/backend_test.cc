@@ -132,10 +132,7 @@ Flown Fly(const BackendOptions& options, std::uint64_t seed) {
     out.estimate.t_ns = FromSeconds(t);
     out.estimate.p_NB = x.p_NB;
     out.estimate.v_N = Eigen::Vector3d(25.0, 0.0, 0.0);
-    for (std::size_t j = keyframes.size() >= 2 ? keyframes.size() - 2 : 0; j < keyframes.size();
-         ++j) {
-      out.keyframes.push_back(filter_at(keyframes[j], t));
-    }
+    out.keyframe = filter_at(k, t);
     const LiveOutput live = be.Live(out);
     if (previous) {
       f.max_live_step_m =

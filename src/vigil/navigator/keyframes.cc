@@ -113,15 +113,6 @@ std::optional<KeyframePose> KeyframeChain::Newest(const Estimator& est) const {
   return PoseOf(est.clones()[j]);
 }
 
-std::vector<KeyframePose> KeyframeChain::InWindow(const Estimator& est) const {
-  std::vector<KeyframePose> out;
-  out.reserve(keyframes_.size());
-  for (const TimeNs t : keyframes_) {
-    if (const int j = CloneAt(est, t); j >= 0) out.push_back(PoseOf(est.clones()[j]));
-  }
-  return out;
-}
-
 void KeyframeChain::OnFixFused(const Estimator& est, TimeNs t_ns, MeasurementKind kind, int dims,
                                const Eigen::Vector3d& lever_B, const Eigen::Vector3d& z_N,
                                const Eigen::Matrix3d& R) {

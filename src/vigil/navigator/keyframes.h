@@ -104,8 +104,6 @@ class KeyframeChain {
   void Reset();
   /// The newest keyframe as the filter estimates it now, if any.
   std::optional<KeyframePose> Newest(const Estimator& est) const;
-  /// The keyframes in the filter's window as it estimates them now, oldest first.
-  std::vector<KeyframePose> InWindow(const Estimator& est) const;
   /// A position fix fused at the estimator's current state (propagated to the fix time): the
   /// point at lever_B from the body, tied to the newest keyframe. Nothing without a keyframe.
   void OnFixFused(const Estimator& est, TimeNs t_ns, MeasurementKind kind, int dims,

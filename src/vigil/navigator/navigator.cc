@@ -1446,7 +1446,7 @@ void Navigator::EmitOutput() {
   out.estimate.t_ns = newest_imu_->t_ns;
   out.status = status_;
   out.filter_t_ns = est_->state().t_ns;
-  if (keyframes_) out.keyframes = keyframes_->InWindow(*est_);
+  if (keyframes_) out.keyframe = keyframes_->Newest(*est_);
   sink_->OnEstimate(out);
 }
 

@@ -240,10 +240,9 @@ struct NavOutput {
   EstimateSample estimate;  ///< predicted to the newest IMU sample
   NavStatus status = NavStatus::kInitialising;
   TimeNs filter_t_ns = 0;  ///< time of the filter state behind it (the delayed horizon)
-  /// The keyframes of the chain (SetKeyframeSink) still in the filter, oldest first, as the
-  /// filter estimates them now: the node frames a back end relates the output to
-  /// (navigator/keyframes.h).
-  std::vector<KeyframePose> keyframes;
+  /// The newest keyframe of the chain (SetKeyframeSink) as the filter estimates it now: the
+  /// node frame a back end relates the output to (navigator/keyframes.h).
+  std::optional<KeyframePose> keyframe;
 };
 
 /// Receives the navigator's outputs, synchronously, from inside Push/Flush. Constant memory:

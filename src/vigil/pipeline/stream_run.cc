@@ -90,8 +90,7 @@ class Thinner : public NavigatorSink {
     on_output_(out);
     if (keep_latest_) latest_ = out;
     const TimeNs t = out.estimate.t_ns;
-    std::optional<KeyframePose> keyframe;
-    if (!out.keyframes.empty()) keyframe = out.keyframes.back();
+    const std::optional<KeyframePose>& keyframe = out.keyframe;
     if (held_ && held_->t_ns == t) {  // the final output after Flush
       *held_ = out.estimate;
       held_keyframe_ = keyframe;
