@@ -39,6 +39,8 @@ struct PyRunResult {
   Metrics metrics;
   nlohmann::json extras = nlohmann::json::object();  ///< metrics.json's keys besides Metrics
   std::vector<EstimateSample> estimate;
+  /// The written trajectory (trajectory.tum): the back end's when the run had one.
+  std::vector<PoseSample> written;
   std::vector<ErrorSample> errors;
   std::vector<TruthSample> truth;  ///< at the errors' times
   std::vector<UpdateReport> updates;
@@ -57,6 +59,9 @@ class CollectSink : public RunSink {
   }
   void OnUpdate(const UpdateReport& r) override {
     if (keep_) out_.updates.push_back(r);
+  }
+  void OnWritten(const PoseSample& p) override {
+    if (keep_) out_.written.push_back(p);
   }
   void OnError(const TruthSample& truth, const ErrorSample& error) override {
     if (!keep_) return;
@@ -88,6 +93,8 @@ PyRunResult FromRecord(RunRecord&& rec, bool keep) {
   out.warnings = rec.warnings;
   out.resolved_config_yaml = rec.resolved_config_yaml;
   if (keep) {
+    // An in-memory run has no back end: its written trajectory is the estimate's poses.
+    for (const EstimateSample& e : rec.estimate) out.written.push_back({e.t_ns, e.p_NB, e.q_BN});
     out.estimate = std::move(rec.estimate);
     out.updates = std::move(rec.updates);
     out.errors = std::move(rec.errors);
@@ -157,8 +164,8 @@ PyRunResult RunScenarioImpl(Config c, bool keep, const ProgressFn& progress) {
   std::optional<RenderedMapFixes> map_fixes;
   if (c.map.enabled) map_source = &map_fixes.emplace(c);
 #endif
-  // The global back end as in `vigil run` (its figures in the metrics; the written trajectory
-  // itself is not returned yet).
+  // The global back end as in `vigil run`: its figures in the metrics, its trajectory in
+  // `written`.
   std::optional<Backend> backend;
   if (c.backend.mode != BackendMode::kOff) backend.emplace(c.backend);
   StreamRunResult r =
@@ -235,6 +242,20 @@ py::dict EstimateColumns(const std::vector<EstimateSample>& est) {
   out["sigma_v_N"] = sv;
   out["sigma_beta_a"] = sba;
   out["sigma_beta_w"] = sbw;
+  return out;
+}
+
+py::dict PoseColumns(const std::vector<PoseSample>& poses) {
+  py::list t, p, q;
+  for (const PoseSample& s : poses) {
+    t.append(s.t_ns);
+    p.append(ToList(s.p_NB));
+    q.append(ToList(s.q_BN));
+  }
+  py::dict out;
+  out["t_ns"] = t;
+  out["p_NB"] = p;
+  out["q_BN"] = q;
   return out;
 }
 
@@ -347,6 +368,12 @@ returns normally: status_final says so.)doc")
           "The estimate at run.estimate_rate_hz: {t_ns, p_NB (m), q_BN ([w, x, y, z], world -> "
           "body), v_N (m/s), beta_a (m/s²), beta_w (rad/s), sigma_p_N (m), sigma_theta_B (rad, "
           "left body-frame error), sigma_v_N (m/s), sigma_beta_a, sigma_beta_w}.")
+      .def_property_readonly(
+          "written", [](const PyRunResult& r) { return PoseColumns(r.written); },
+          "The written trajectory (vigil run's trajectory.tum): the global back end's smoothed "
+          "poses when the run had one (metrics['backend'] == 'pose_graph'), else the estimate's "
+          "(recorded datasets and image runs, which run in memory without it): {t_ns, p_NB (m), "
+          "q_BN ([w, x, y, z])}.")
       .def_property_readonly(
           "errors", [](const PyRunResult& r) { return ErrorColumns(r.errors); },
           "Errors against the truth at the estimates inside it (eval/metrics.h ComputeErrors): "

@@ -156,6 +156,15 @@ class ShortFlightTest(unittest.TestCase):
         self.assertIn("gps_position", kinds)
         self.assertIn("camera", kinds)
 
+    def test_written_trajectory_is_the_back_ends(self):
+        # GPS and the MSCKF: the back end is on, and writes a pose at every estimate's time.
+        r = self.result
+        self.assertEqual(r.metrics["backend"], "pose_graph")
+        written = r.written
+        self.assertEqual(written["t_ns"], r.estimate["t_ns"])
+        self.assertEqual(len(written["p_NB"]), len(written["t_ns"]))
+        self.assertTrue(math.isfinite(r.metrics["backend_ate_m"]))
+
     def test_same_seed_same_result_other_seed_another(self):
         again = vigil.run_scenario(short_flight_config())
         for key, value in self.result.metrics.items():
