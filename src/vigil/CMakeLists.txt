@@ -63,9 +63,9 @@ set(vigil_core_tests
 
 # ---- back end ---------------------------------------------------------------------------------
 set(vigil_backend_srcs
-    backend/pose_graph.cc backend/backend.cc)
+    backend/pose_graph.cc backend/backend.cc backend/batch_map.cc)
 set(vigil_backend_tests
-    backend/pose_graph_test.cc backend/backend_test.cc)
+    backend/pose_graph_test.cc backend/backend_test.cc backend/batch_map_test.cc)
 
 # ---- io ---------------------------------------------------------------------------------------
 set(vigil_io_srcs

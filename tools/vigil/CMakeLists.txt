@@ -1,5 +1,5 @@
 set(vigil_tool_srcs
-    main.cc common.cc image_output.cc cmd_bench.cc cmd_bench_integrity.cc cmd_config.cc
+    main.cc common.cc image_output.cc cmd_bench.cc cmd_bench_integrity.cc cmd_bench_optimum.cc cmd_config.cc
     cmd_eval.cc cmd_live.cc cmd_replay.cc cmd_report.cc cmd_run.cc cmd_simulate.cc)
 add_executable(vigil ${vigil_tool_srcs})
 target_link_libraries(vigil PRIVATE vigil::vision CLI11::CLI11)

@@ -17,5 +17,7 @@ void RegisterReport(CLI::App& app);
 void RegisterBench(CLI::App& app);
 /// `bench integrity`, added under the `bench` subcommand (call after RegisterBench).
 void RegisterBenchIntegrity(CLI::App& app);
+/// `bench optimum`, the filter beside the full-batch MAP estimate (issue 14).
+void RegisterBenchOptimum(CLI::App& app);
 
 }  // namespace vigil::cli

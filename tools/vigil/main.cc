@@ -26,6 +26,7 @@ int main(int argc, char** argv) {
     vigil::cli::RegisterReport(app);
     vigil::cli::RegisterBench(app);
     vigil::cli::RegisterBenchIntegrity(app);
+    vigil::cli::RegisterBenchOptimum(app);
     try {
       app.parse(argc, argv);
     } catch (const CLI::CallForHelp& e) {

@@ -6,8 +6,12 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <cmath>
+#include <cstddef>
+#include <vector>
 
+#include "vigil/core/time.h"
 #include "vigil/navigator/keyframes.h"
+#include "vigil/sensors/types.h"
 
 namespace vigil {
 namespace backend_detail {
@@ -110,6 +114,99 @@ struct PositionResidual {
     const Matrix<T, 3, 1> d = p_NB + q_BN.conjugate() * o_B - z_N.cast<T>();
     Eigen::Map<Matrix<T, kDims, 1>> r(residual);
     r = S.template cast<T>() * d.template head<kDims>();
+    return true;
+  }
+};
+
+// ---- the full-batch problem's factors (batch_map.h) -------------------------------------------
+
+/// The IMU between two nodes: the filter's nominal steps (estimator/propagation.h
+/// PropagateNominal, trapezoidal input) from node i with the segment's biases b = [β_a; β_ω],
+/// compared with node j; r = S [p_j − p̂; Log(R_j R̂ᵀ); v_j − v̂].
+struct ImuResidual {
+  std::vector<ImuSample> imu;  ///< the samples from node i's time to node j's, both included
+  Eigen::Vector3d g_N;
+  Matrix<double, 9, 9> S;
+  template <typename T>
+  bool operator()(const T* p_i, const T* q_i, const T* v_i, const T* b, const T* p_j, const T* q_j,
+                  const T* v_j, T* residual) const {
+    using V3 = Matrix<T, 3, 1>;
+    V3 p = Eigen::Map<const V3>(p_i);
+    V3 v = Eigen::Map<const V3>(v_i);
+    Quaternion<T> q = Eigen::Map<const Quaternion<T>>(q_i);
+    const V3 beta_a = Eigen::Map<const V3>(b);
+    const V3 beta_w = Eigen::Map<const V3>(b + 3);
+    const V3 g = g_N.cast<T>();
+    for (std::size_t k = 1; k < imu.size(); ++k) {
+      const T dt = T(ToSeconds(imu[k].t_ns - imu[k - 1].t_ns));
+      const V3 w = (0.5 * (imu[k - 1].w_B + imu[k].w_B)).cast<T>() - beta_w;
+      const V3 a = (0.5 * (imu[k - 1].a_B + imu[k].a_B)).cast<T>() - beta_a;
+      const V3 half = w * (-dt / T(2)), full = w * (-dt);
+      const Quaternion<T> q_half = ExpQT(half.data()) * q;
+      const V3 a_N = q_half.conjugate() * a + g;
+      p += v * dt + a_N * (dt * dt / T(2));
+      v += a_N * dt;
+      q = (ExpQT(full.data()) * q).normalized();
+    }
+    const Eigen::Map<const V3> pj(p_j), vj(v_j);
+    const Eigen::Map<const Quaternion<T>> qj(q_j);
+    Matrix<T, 9, 1> d;
+    d.template segment<3>(0) = pj - p;
+    d.template segment<3>(3) = LogQT(Quaternion<T>(qj * q.conjugate()));
+    d.template segment<3>(6) = vj - v;
+    Eigen::Map<Matrix<T, 9, 1>> r(residual);
+    r = S.cast<T>() * d;
+    return true;
+  }
+};
+
+/// The prior at the first node: r = S [p − p̄; Log(R R̄ᵀ); v − v̄; b − b̄].
+struct StatePriorResidual {
+  Eigen::Vector3d p, v;
+  Eigen::Quaterniond q;
+  Matrix<double, 6, 1> b;
+  Matrix<double, 15, 15> S;
+  template <typename T>
+  bool operator()(const T* p_x, const T* q_x, const T* v_x, const T* b_x, T* residual) const {
+    using V3 = Matrix<T, 3, 1>;
+    Matrix<T, 15, 1> d;
+    d.template segment<3>(0) = Eigen::Map<const V3>(p_x) - p.cast<T>();
+    d.template segment<3>(3) =
+        LogQT(Quaternion<T>(Eigen::Map<const Quaternion<T>>(q_x) * q.cast<T>().conjugate()));
+    d.template segment<3>(6) = Eigen::Map<const V3>(v_x) - v.cast<T>();
+    d.template segment<6>(9) = Eigen::Map<const Matrix<T, 6, 1>>(b_x) - b.cast<T>();
+    Eigen::Map<Matrix<T, 15, 1>> r(residual);
+    r = S.cast<T>() * d;
+    return true;
+  }
+};
+
+/// The biases' random walk from one segment to the next: r = W (b_next − b), W diagonal.
+struct BiasWalkResidual {
+  Matrix<double, 6, 1> w;
+  template <typename T>
+  bool operator()(const T* b, const T* b_next, T* residual) const {
+    for (int i = 0; i < 6; ++i) residual[i] = T(w[i]) * (b_next[i] - b[i]);
+    return true;
+  }
+};
+
+/// One camera observation of a landmark: r = ((x_C, y_C) / z_C − x̄n) / σ_n,
+/// p_C = R_CB (R_BN (l − p) − p_BC). Fails (Ceres rejects the step) behind the camera.
+struct ReprojectionResidual {
+  Eigen::Matrix3d R_CB;
+  Eigen::Vector3d p_BC;
+  Eigen::Vector2d xn;
+  double inv_sigma = 1.0;
+  template <typename T>
+  bool operator()(const T* p_x, const T* q_x, const T* l_x, T* residual) const {
+    using V3 = Matrix<T, 3, 1>;
+    const Eigen::Map<const V3> p(p_x), l(l_x);
+    const Eigen::Map<const Quaternion<T>> q(q_x);
+    const V3 p_C = R_CB.cast<T>() * (q * (l - p) - p_BC.cast<T>());
+    if (!(p_C.z() > T(1e-6))) return false;
+    residual[0] = (p_C.x() / p_C.z() - T(xn.x())) * T(inv_sigma);
+    residual[1] = (p_C.y() / p_C.z() - T(xn.y())) * T(inv_sigma);
     return true;
   }
 };
