@@ -17,6 +17,7 @@
 #include "vigil/backend/batch_map.h"
 #include "vigil/core/error.h"
 #include "vigil/core/stats.h"
+#include "vigil/eval/outage_rms.h"
 #include "vigil/pipeline/run.h"
 #include "vigil/runtime/parallel.h"
 #include "vigil/sim/simulator.h"
@@ -24,12 +25,16 @@
 namespace vigil::cli {
 namespace {
 
+/// An outage: a gap between fused fixes longer than this (backend.outage_min_s's default).
+constexpr double kOutageMinGapS = 2.0;
+
 struct FlightResult {
   std::string scenario;
   std::uint64_t seed = 0;
   double distance_m = 0.0;
   double filter_e2d_m = 0.0, map_e2d_m = 0.0;
-  double filter_ate_m = 0.0, map_ate_m = 0.0;  ///< RMS 3-D error over the nodes
+  double filter_ate_m = 0.0, map_ate_m = 0.0;        ///< RMS 3-D error over the nodes
+  double filter_outage_m = 0.0, map_outage_m = 0.0;  ///< RMS 3-D error over the GPS outages
   double filter_wall_s = 0.0;
   BatchMapResult map;
 };
@@ -48,7 +53,7 @@ const TruthSample& TruthAt(const std::vector<TruthSample>& truth, TimeNs t_ns) {
 }
 
 FlightResult RunFlight(const Config& base, const std::string& scenario, std::uint64_t seed,
-                       const BatchMapOptions& map_options) {
+                       const BatchMapOptions& map_options, bool all_fixes) {
   Config config = base;
   config.sim.scenario = scenario;
   config.run.seed = seed;
@@ -68,8 +73,11 @@ FlightResult RunFlight(const Config& base, const std::string& scenario, std::uin
   in.camera = data.camera ? *data.camera : config.sim.camera_sim.camera;
   in.pixel_sigma_px = data.pixel_sigma_px;
   in.gps_lever_arm_B = config.estimator.gps.lever_arm_B;
-  // The fixes the filter accepted (its χ² gate, the integrity monitor when one ran).
+  // The fixes the filter accepted (its χ² gate), or all of them (a re-acquisition, whose
+  // returning fixes the filter alone may refuse: the flight has no attack).
+  if (all_fixes) in.gps = data.gps;
   for (const UpdateReport& u : rec.updates) {
+    if (all_fixes) break;
     if (u.kind != MeasurementKind::kGpsPosition || !u.accepted) continue;
     const auto it = std::find_if(data.gps.begin(), data.gps.end(),
                                  [&](const GpsFix& g) { return g.t_ns == u.t_ns; });
@@ -85,11 +93,23 @@ FlightResult RunFlight(const Config& base, const std::string& scenario, std::uin
   const std::vector<BatchMapNode>& sol = r.map.solution;
   const std::vector<BatchMapNode>& ini = r.map.initial;
   double se_f = 0.0, se_m = 0.0;
+  OutageRms outage_f(kOutageMinGapS, sol.front().t_ns), outage_m(kOutageMinGapS, sol.front().t_ns);
+  for (const GpsFix& g : in.gps) {
+    if (g.t_ns < sol.front().t_ns) continue;
+    outage_f.AddFix(g.t_ns);
+    outage_m.AddFix(g.t_ns);
+  }
   for (std::size_t i = 0; i < sol.size(); ++i) {
     const TruthSample& t = TruthAt(data.truth, sol[i].t_ns);
     se_f += (ini[i].p_NB - t.p_NB).squaredNorm();
     se_m += (sol[i].p_NB - t.p_NB).squaredNorm();
+    outage_f.AddSample(sol[i].t_ns, (ini[i].p_NB - t.p_NB).squaredNorm());
+    outage_m.AddSample(sol[i].t_ns, (sol[i].p_NB - t.p_NB).squaredNorm());
   }
+  outage_f.Finish(sol.back().t_ns);
+  outage_m.Finish(sol.back().t_ns);
+  r.filter_outage_m = outage_f.outage_rms();
+  r.map_outage_m = outage_m.outage_rms();
   r.filter_ate_m = std::sqrt(se_f / static_cast<double>(sol.size()));
   r.map_ate_m = std::sqrt(se_m / static_cast<double>(sol.size()));
   const TimeNs t_last = sol.back().t_ns;
@@ -135,6 +155,7 @@ void RegisterBenchOptimum(CLI::App& app) {
     int jobs = 1;
     std::string out = "results/bench_optimum";
     BatchMapOptions map;
+    std::string fixes = "accepted";
   };
   auto args = std::make_shared<Args>();
   CLI::App* bench = app.get_subcommand("bench");
@@ -155,6 +176,9 @@ void RegisterBenchOptimum(CLI::App& app) {
   cmd->add_option("--min-observations", args->map.min_observations,
                   "batch problem: landmarks seen fewer times are left out")
       ->check(CLI::Range(2, 100000));
+  cmd->add_option("--fixes", args->fixes,
+                  "GPS fixes of the batch problem: accepted (those the filter fused) | all")
+      ->check(CLI::IsMember({"accepted", "all"}));
   AddConfigOptions(*cmd, args->config);
   cmd->callback([args] {
     std::filesystem::create_directories(args->out);
@@ -174,7 +198,7 @@ void RegisterBenchOptimum(CLI::App& app) {
     std::mutex print;
     std::size_t done = 0;
     ParallelForEach(args->jobs)(jobs.size(), [&](std::size_t j) {
-      results[j] = RunFlight(base, jobs[j].scenario, jobs[j].seed, args->map);
+      results[j] = RunFlight(base, jobs[j].scenario, jobs[j].seed, args->map, args->fixes == "all");
       const FlightResult& r = results[j];
       const std::lock_guard<std::mutex> lock(print);
       ++done;
@@ -189,17 +213,19 @@ void RegisterBenchOptimum(CLI::App& app) {
     json["seed_start"] = args->seed_start;
     json["seeds"] = args->seeds;
     json["bias_segment_s"] = args->map.bias_segment_s;
+    json["fixes"] = args->fixes;
     std::string md = fmt::format(
         "# The filter beside the full-batch MAP estimate\n\n"
         "Seeds {}–{}. Final horizontal error at the last node as % of the distance flown; ATE over "
         "the nodes (camera frames and GPS fixes). Ratio: filter / MAP, per flight.\n\n"
         "| scenario | flights | filter drift % mean / median / max | MAP drift % mean / median / "
         "max "
-        "| ratio mean (min–max) | ratio of means | ATE m filter / MAP | MAP solve s mean / max | "
-        "converged |\n|---|---|---|---|---|---|---|---|---|\n",
+        "| ratio mean (min–max) | ratio of means | ATE m filter / MAP | outage RMS m filter / MAP "
+        "| "
+        "MAP solve s mean / max | converged |\n|---|---|---|---|---|---|---|---|---|---|\n",
         args->seed_start, args->seed_start + args->seeds - 1);
     for (const std::string& s : scenarios) {
-      std::vector<double> df, dm, ratio, af, am, solve;
+      std::vector<double> df, dm, ratio, af, am, of, om, solve;
       int converged = 0;
       nlohmann::json flights = nlohmann::json::array();
       for (const FlightResult& r : results) {
@@ -209,6 +235,8 @@ void RegisterBenchOptimum(CLI::App& app) {
         ratio.push_back(r.filter_e2d_m / r.map_e2d_m);
         af.push_back(r.filter_ate_m);
         am.push_back(r.map_ate_m);
+        of.push_back(r.filter_outage_m);
+        om.push_back(r.map_outage_m);
         solve.push_back(r.map.solve_s);
         converged += r.map.converged ? 1 : 0;
         flights.push_back({{"seed", r.seed},
@@ -217,6 +245,8 @@ void RegisterBenchOptimum(CLI::App& app) {
                            {"map_e2d_final_m", r.map_e2d_m},
                            {"filter_ate_m", r.filter_ate_m},
                            {"map_ate_m", r.map_ate_m},
+                           {"filter_outage_rms_m", r.filter_outage_m},
+                           {"map_outage_rms_m", r.map_outage_m},
                            {"nodes", r.map.solution.size()},
                            {"landmarks", r.map.landmarks},
                            {"landmarks_dropped", r.map.landmarks_dropped},
@@ -238,15 +268,17 @@ void RegisterBenchOptimum(CLI::App& app) {
       md += fmt::format(
           "| {} | {} | {:.3f} / {:.3f} / {:.3f} | {:.3f} / {:.3f} / {:.3f} | {:.2f} "
           "({:.2f}–{:.2f}) "
-          "| {:.2f} | {:.2f} / {:.2f} | {:.0f} / {:.0f} | {} of {} |\n",
+          "| {:.2f} | {:.2f} / {:.2f} | {:.2f} / {:.2f} | {:.0f} / {:.0f} | {} of {} |\n",
           s, df.size(), mean(df), Median(df), Max(df), mean(dm), Median(dm), Max(dm), mean(ratio),
           *std::min_element(ratio.begin(), ratio.end()),
           *std::max_element(ratio.begin(), ratio.end()), mean(df) / mean(dm), mean(af), mean(am),
-          mean(solve), Max(solve), converged, df.size());
+          mean(of), mean(om), mean(solve), Max(solve), converged, df.size());
       json["scenarios"][s] = {{"filter_drift_pct_mean", mean(df)},
                               {"map_drift_pct_mean", mean(dm)},
                               {"ratio_mean", mean(ratio)},
                               {"ratio_of_means", mean(df) / mean(dm)},
+                              {"filter_outage_rms_m_mean", mean(of)},
+                              {"map_outage_rms_m_mean", mean(om)},
                               {"flights", flights}};
     }
     std::ofstream(args->out + "/optimum.md") << md;
