@@ -203,10 +203,11 @@ void RegisterBenchOptimum(CLI::App& app) {
       const std::lock_guard<std::mutex> lock(print);
       ++done;
       fmt::print(stderr,
-                 "[{}/{}] {} seed {}: final e2d filter {:.2f} m, MAP {:.2f} m ({} iterations, "
-                 "{:.0f} s, {})\n",
+                 "[{}/{}] {} seed {}: final e2d filter {:.2f} m, MAP {:.2f} m; outage RMS filter "
+                 "{:.2f} m, MAP {:.2f} m ({} iterations, {:.0f} s, {})\n",
                  done, jobs.size(), r.scenario, r.seed, r.filter_e2d_m, r.map_e2d_m,
-                 r.map.iterations, r.map.solve_s, r.map.converged ? "converged" : "not converged");
+                 r.filter_outage_m, r.map_outage_m, r.map.iterations, r.map.solve_s,
+                 r.map.converged ? "converged" : "not converged");
     });
 
     nlohmann::json json;
