@@ -90,8 +90,8 @@ FlightResult RunFlight(const Config& base, const std::string& scenario, std::uin
   r.filter_wall_s = rec.metrics.wall_s;
   r.map = SolveBatchMap(in, map_options);
 
-  const std::vector<BatchMapNode>& sol = r.map.solution;
-  const std::vector<BatchMapNode>& ini = r.map.initial;
+  const std::vector<EstimateSample>& sol = r.map.solution;
+  const std::vector<EstimateSample>& ini = r.map.initial;
   double se_f = 0.0, se_m = 0.0;
   OutageRms outage_f(kOutageMinGapS, sol.front().t_ns), outage_m(kOutageMinGapS, sol.front().t_ns);
   for (const GpsFix& g : in.gps) {

@@ -49,18 +49,20 @@ Eigen::Matrix<double, N, N> Whitening(const Eigen::Matrix<double, N, N>& C,
   return llt.matrixL().solve(Eigen::Matrix<double, N, N>::Identity());
 }
 
-BatchMapNode NodeFromEstimate(const EstimateSample& e) {
-  BatchMapNode n;
+/// The state of an estimate, without its covariances.
+EstimateSample StateOf(const EstimateSample& e) {
+  EstimateSample n;
   n.t_ns = e.t_ns;
   n.p_NB = e.p_NB;
   n.q_BN = e.q_BN.normalized();
   n.v_N = e.v_N;
   n.beta_a = e.beta_a;
   n.beta_w = e.beta_w;
+  n.has_covariance = false;
   return n;
 }
 
-NominalState ToNominal(const BatchMapNode& n) {
+NominalState ToNominal(const EstimateSample& n) {
   NominalState x;
   x.t_ns = n.t_ns;
   x.p_NB = n.p_NB;
@@ -168,7 +170,7 @@ BatchMapResult SolveBatchMap(const BatchMapInput& in, const BatchMapOptions& opt
     auto it = std::upper_bound(est.begin(), est.end(), t,
                                [](TimeNs a, const EstimateSample& e) { return a < e.t_ns; });
     const EstimateSample& e = *std::prev(it == est.begin() ? std::next(it) : it);
-    BatchMapNode n = NodeFromEstimate(e);
+    EstimateSample n = StateOf(e);
     if (e.t_ns < t) {
       const std::size_t from = NearestImu(imu_t, e.t_ns);
       NominalState x = ToNominal(n);
@@ -204,7 +206,7 @@ BatchMapResult SolveBatchMap(const BatchMapInput& in, const BatchMapOptions& opt
   std::vector<std::array<double, 4>> q(n_nodes);
   std::vector<std::array<double, 6>> b(n_segments);
   for (int i = 0; i < n_nodes; ++i) {
-    const BatchMapNode& n = result.initial[i];
+    const EstimateSample& n = result.initial[i];
     Eigen::Map<Vector3d>(p[i].data()) = n.p_NB;
     Eigen::Map<Vector3d>(v[i].data()) = n.v_N;
     Eigen::Map<Quaterniond>(q[i].data()) = n.q_BN;
@@ -235,7 +237,7 @@ BatchMapResult SolveBatchMap(const BatchMapInput& in, const BatchMapOptions& opt
     C.block<3, 3>(9, 9) = e0.sigma_beta_a.cwiseAbs2().asDiagonal();
     C.block<3, 3>(12, 12) = e0.sigma_beta_w.cwiseAbs2().asDiagonal();
     auto* f = new StatePriorResidual;
-    const BatchMapNode& n0 = result.initial.front();
+    const EstimateSample& n0 = result.initial.front();
     f->p = n0.p_NB, f->q = n0.q_BN, f->v = n0.v_N;
     f->b << n0.beta_a, n0.beta_w;
     f->S = Whitening<15>(C, "batch map: the initial estimate's prior");
@@ -252,7 +254,7 @@ BatchMapResult SolveBatchMap(const BatchMapInput& in, const BatchMapOptions& opt
     f->imu.assign(imu.begin() + static_cast<std::ptrdiff_t>(node_imu[i]),
                   imu.begin() + static_cast<std::ptrdiff_t>(node_imu[i + 1]) + 1);
     f->g_N = in.g_N;
-    BatchMapNode start = result.initial[i];
+    EstimateSample start = result.initial[i];
     start.beta_a = Eigen::Map<const Vector3d>(b[segment_of[i]].data());
     start.beta_w = Eigen::Map<const Vector3d>(b[segment_of[i]].data() + 3);
     Matrix15d Q;
@@ -315,7 +317,7 @@ BatchMapResult SolveBatchMap(const BatchMapInput& in, const BatchMapOptions& opt
     Vector3d first_ray = Vector3d::Zero();
     double min_cos = 1.0;
     for (std::size_t k = 0; ok && k < obs.size(); ++k) {
-      const BatchMapNode& n = result.initial[obs[k].node];
+      const EstimateSample& n = result.initial[obs[k].node];
       const Matrix3d R_NB = n.q_BN.toRotationMatrix().transpose();
       const Vector3d c = n.p_NB + R_NB * p_BC;
       const Vector3d d = (R_NB * R_CB.transpose() * obs[k].xn.homogeneous()).normalized();
@@ -331,7 +333,7 @@ BatchMapResult SolveBatchMap(const BatchMapInput& in, const BatchMapOptions& opt
       l = A.ldlt().solve(rhs);
       ok = l.allFinite();
       for (std::size_t k = 0; ok && k < obs.size(); ++k) {
-        const BatchMapNode& n = result.initial[obs[k].node];
+        const EstimateSample& n = result.initial[obs[k].node];
         ok = (R_CB * (n.q_BN * (l - n.p_NB) - p_BC)).z() > 1e-3;
       }
     }
@@ -399,7 +401,8 @@ BatchMapResult SolveBatchMap(const BatchMapInput& in, const BatchMapOptions& opt
 
   result.solution.resize(n_nodes);
   for (int i = 0; i < n_nodes; ++i) {
-    BatchMapNode& n = result.solution[i];
+    EstimateSample& n = result.solution[i];
+    n.has_covariance = false;
     n.t_ns = imu_t[node_imu[i]];
     n.p_NB = Eigen::Map<const Vector3d>(p[i].data());
     n.q_BN = Eigen::Map<const Quaterniond>(q[i].data()).normalized();

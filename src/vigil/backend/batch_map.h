@@ -44,16 +44,6 @@ struct BatchMapOptions {
   void Validate(const std::string& where) const;
 };
 
-/// One node of the solution, at a camera frame or a GPS fix.
-struct BatchMapNode {
-  TimeNs t_ns = 0;
-  Eigen::Vector3d p_NB = Eigen::Vector3d::Zero();
-  Eigen::Quaterniond q_BN = Eigen::Quaterniond::Identity();
-  Eigen::Vector3d v_N = Eigen::Vector3d::Zero();
-  Eigen::Vector3d beta_a = Eigen::Vector3d::Zero();
-  Eigen::Vector3d beta_w = Eigen::Vector3d::Zero();
-};
-
 /// What goes into the problem: the flight's IMU, the frames and fixes to use, the filter's
 /// estimate (the initial guess at every node, and at its first sample the prior with its
 /// marginal covariances), the noise model.
@@ -70,8 +60,9 @@ struct BatchMapInput {
 };
 
 struct BatchMapResult {
-  std::vector<BatchMapNode> initial;   ///< the filter's estimate at the nodes
-  std::vector<BatchMapNode> solution;  ///< the optimum
+  /// The nodes, at the camera frames and GPS fixes: the filter's estimate there, and the optimum.
+  /// States only (has_covariance false): the solution is not given a covariance.
+  std::vector<EstimateSample> initial, solution;
   int imu_factors = 0, camera_observations = 0, gps_fixes = 0, bias_segments = 0;
   int landmarks = 0;
   int landmarks_dropped = 0;     ///< seen too rarely or without parallax

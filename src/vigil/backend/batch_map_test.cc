@@ -143,7 +143,7 @@ TEST(BatchMap, NoiseFreeFlightIsRecoveredExactly) {
   EXPECT_EQ(res.snapped, 0);
   EXPECT_GT(res.landmarks, 100);
   double max_p = 0.0, max_theta = 0.0;
-  for (const BatchMapNode& n : res.solution) {
+  for (const EstimateSample& n : res.solution) {
     const auto it = std::lower_bound(data.truth.begin(), data.truth.end(), n.t_ns,
                                      [](const TruthSample& s, TimeNs t) { return s.t_ns < t; });
     max_p = std::max(max_p, (n.p_NB - it->p_NB).norm());
