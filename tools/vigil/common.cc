@@ -112,7 +112,9 @@ std::string MetricsTable(const Metrics& m) {
   }
   s += fmt::format("  {:<28}{:>12}\n", "GPS integrity false alarms",
                    fmt::format("{}", m.gps_false_alarms));
-  s += fmt::format("  {:<28}{:>12}\n", "real-time factor", Fmt(m.realtime_factor, "{:.0f}x"));
+  // Two decimals near real time (a live run is about 1x, and "{:.0f}" printed it as 0x or 1x).
+  s += fmt::format("  {:<28}{:>12}\n", "real-time factor",
+                   Fmt(m.realtime_factor, m.realtime_factor < 10.0 ? "{:.2f}x" : "{:.0f}x"));
   return s;
 }
 
