@@ -76,17 +76,18 @@ void RegisterRun(CLI::App& app) {
     std::optional<RunRecord> record_run;
     std::optional<StreamRunResult> streamed;
     ImageSource images_source = ImageSource::kNone;
+    // The global back end (backend.mode; RunStream says in the metrics when the run cannot have
+    // it): trajectory.tum is then its smoothed trajectory, trajectory_live.tum the filter's.
+    std::optional<Backend> backend;
+    if (config.backend.mode != BackendMode::kOff) backend.emplace(config.backend);
+    TrajectorySmoother* smoother = backend ? &*backend : nullptr;
 
     // The streaming run of `stream` into --out.
     auto stream_run = [&](SampleStream& stream, const std::string& what,
                           RenderedMapFixes* map_fixes = nullptr) {
       RunFolderWriter writer(args->out);
-      // The global back end (backend.mode; RunStream says in the metrics when the run cannot
-      // have it): trajectory.tum is then its smoothed trajectory.
-      std::optional<Backend> backend;
-      if (config.backend.mode != BackendMode::kOff) backend.emplace(config.backend);
       streamed = RunStream(stream, config, writer, TerminalProgress("run " + what), nullptr,
-                           map_fixes, backend ? &*backend : nullptr);
+                           map_fixes, smoother);
       scenario = label = streamed->name;
       if (preset) scenario = label = preset->name;
       if (!args->label.empty()) label = args->label;
@@ -132,17 +133,17 @@ void RegisterRun(CLI::App& app) {
       const std::string name = dataset.name;
       if (images_source != ImageSource::kNone) {
         image_run = RunDatasetWithImages(std::move(dataset), config, args->dataset,
-                                         TerminalProgress("run " + name));
+                                         TerminalProgress("run " + name), smoother);
       } else {
         // A recorded dataset is read whole (bounded by its files): it runs in memory, with the
         // GPS outages and the onboard comparison of eval/outage_metrics.h.
-        record_run = RunFilter(dataset, config, TerminalProgress("run " + name));
+        record_run = RunFilter(dataset, config, TerminalProgress("run " + name), nullptr, smoother);
       }
     } else {
       images_source = ResolveImageSource(config.images, "", false);
       if (images_source != ImageSource::kNone) {
         image_run = RunScenarioWithImages(config, config.run.seed, LoadScenarioPoses(config),
-                                          TerminalProgress("run " + args->scenario));
+                                          TerminalProgress("run " + args->scenario), smoother);
       } else {
         // A simulated flight streams: memory does not grow with its length. Recorded GPS
         // (sim.gps.file) replaces the simulated fixes.

@@ -145,6 +145,9 @@ struct RunRecord {
       Eigen::Vector3d(0.0, 0.0, 9.81);  ///< gravity in N (sets "horizontal"), m/s²
   std::vector<TruthSample> truth;
   std::vector<EstimateSample> estimate;
+  /// The back end's written trajectory (trajectory.tum) when the run had one (pipeline/
+  /// smoother.h); empty: the estimate is the written trajectory.
+  std::vector<PoseSample> written;
   std::vector<UpdateReport> updates;
   std::vector<ErrorSample> errors;
   std::vector<IntegrityRecord> integrity;  ///< one per GPS fix the integrity gate saw

@@ -97,10 +97,10 @@ ProgressFn Stage(const ProgressFn& progress, double lo, double hi) {
 constexpr double kImageStageShare = 0.9;  // of the progress bar: images and tracking
 
 ImageRun RunOnFrames(const Dataset& data, const Config& config, ImagePipelineStats stats,
-                     const ProgressFn& progress) {
+                     const ProgressFn& progress, TrajectorySmoother* smoother) {
   ImageRun run;
   run.images = std::move(stats);
-  run.record = RunFilter(data, config, Stage(progress, kImageStageShare, 1.0));
+  run.record = RunFilter(data, config, Stage(progress, kImageStageShare, 1.0), nullptr, smoother);
   const double busy_s = run.images.frontend_s + run.record.metrics.wall_s;
   run.realtime_factor = busy_s > 0.0 ? run.record.metrics.flight_s / busy_s : 0.0;
   return run;
@@ -207,7 +207,7 @@ ImageSource ResolveImageSource(const ImagePipelineOptions& options, const std::s
 
 ImageRun RunScenarioWithImages(const Config& config, std::uint64_t seed,
                                const std::vector<PoseSample>& file_poses,
-                               const ProgressFn& progress) {
+                               const ProgressFn& progress, TrajectorySmoother* smoother) {
   Config seeded = config;
   seeded.run.seed = seed;
   seeded.Validate();
@@ -220,7 +220,9 @@ ImageRun RunScenarioWithImages(const Config& config, std::uint64_t seed,
   }
   ImageRun run;
   if (source == ImageSource::kNone) {
-    run.record = RunScenario(seeded, seed, file_poses, Stage(progress, 0.0, 1.0));
+    const Dataset data = Simulate(seeded.sim, seed, file_poses);
+    run.record = RunFilter(data, seeded, Stage(progress, 0.0, 1.0), nullptr, smoother);
+    run.record.seed = seed;
     run.realtime_factor = run.record.metrics.realtime_factor;
     return run;
   }
@@ -230,18 +232,18 @@ ImageRun RunScenarioWithImages(const Config& config, std::uint64_t seed,
   ImagePipelineStats stats =
       RenderAndTrack(data, seeded.images, sim.camera_sim.camera, sim.camera_sim.rate_hz,
                      Stage(progress, 0.0, kImageStageShare));
-  run = RunOnFrames(data, seeded, std::move(stats), progress);
+  run = RunOnFrames(data, seeded, std::move(stats), progress, smoother);
   run.record.seed = seed;
   return run;
 }
 
 ImageRun RunDatasetWithImages(Dataset data, const Config& config, const std::string& dataset_dir,
-                              const ProgressFn& progress) {
+                              const ProgressFn& progress, TrajectorySmoother* smoother) {
   config.Validate();
   const ImageSource source = ResolveImageSource(config.images, dataset_dir, !data.frames.empty());
   ImageRun run;
   if (source == ImageSource::kNone) {
-    run.record = RunFilter(data, config, progress);
+    run.record = RunFilter(data, config, progress, nullptr, smoother);
     run.realtime_factor = run.record.metrics.realtime_factor;
     return run;
   }
@@ -254,7 +256,7 @@ ImageRun RunDatasetWithImages(Dataset data, const Config& config, const std::str
     stats = RenderAndTrack(data, config.images, config.sim.camera_sim.camera,
                            config.sim.camera_sim.rate_hz, Stage(progress, 0.0, kImageStageShare));
   }
-  return RunOnFrames(data, config, std::move(stats), progress);
+  return RunOnFrames(data, config, std::move(stats), progress, smoother);
 }
 
 }  // namespace vigil

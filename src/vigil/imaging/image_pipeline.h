@@ -82,14 +82,17 @@ struct ImageRun {
 /// = render, rendered at sim.camera_sim.rate_hz with sim.camera_sim.camera, tracked and run
 /// through the filter. source = none runs the simulated landmarks as RunScenario does; folder is
 /// an InputError (a simulated flight has no recorded images).
+/// `smoother`: the global back end behind the filter (RunFilter).
 ImageRun RunScenarioWithImages(const Config& config, std::uint64_t seed,
                                const std::vector<PoseSample>& file_poses = {},
-                               const ProgressFn& progress = {});
+                               const ProgressFn& progress = {},
+                               TrajectorySmoother* smoother = nullptr);
 
 /// `data` read from dataset folder `dataset_dir` with its frames made by config.images: folder
 /// (images.folder, or <dataset_dir>/mav0/cam0 when empty), render (from the dataset's truth with
 /// sim.camera_sim's camera and rate), none (the dataset's own frames).
 ImageRun RunDatasetWithImages(Dataset data, const Config& config, const std::string& dataset_dir,
-                              const ProgressFn& progress = {});
+                              const ProgressFn& progress = {},
+                              TrajectorySmoother* smoother = nullptr);
 
 }  // namespace vigil

@@ -655,8 +655,9 @@ void WriteRunFolder(const RunRecord& record, const std::string& dir,
   RunFolderWriter writer(dir);
   for (const EstimateSample& e : record.estimate) {
     writer.OnEstimate(e);
-    writer.OnWritten({e.t_ns, e.p_NB, e.q_BN});
+    if (record.written.empty()) writer.OnWritten({e.t_ns, e.p_NB, e.q_BN});
   }
+  for (const PoseSample& p : record.written) writer.OnWritten(p);
   for (const TruthSample& s : record.truth) writer.WriteTruth(s);
   for (const UpdateReport& u : record.updates) writer.OnUpdate(u);
   for (const ErrorSample& e : record.errors) writer.WriteError(e);

@@ -6,6 +6,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "vigil/backend/backend.h"
 #include "vigil/io/io_test_util.h"
 #include "vigil/io/run_io.h"
 #include "vigil/pipeline/run.h"
@@ -67,6 +68,42 @@ TEST(RunFolderWriter, StreamedFolderIsTheBatchFolder) {
   EXPECT_EQ(back.updates.size(), batch.updates.size());
   EXPECT_EQ(back.metrics.camera_frames, batch.metrics.camera_frames);
   EXPECT_TRUE(Contains(Slurp(fs::path(stream_dir) / "metrics.json"), "\"status_final\": \"ok\""));
+}
+
+TEST(RunFolderWriter, InMemoryRunWithTheBackEndWritesWhatTheStreamWrites) {
+  // Recorded datasets and image runs go through RunFilter: with the back end, their folder is
+  // that of the streamed run, trajectory.tum the back end's and trajectory_live.tum the filter's.
+  Config c = Flight();
+  c.sim.gps.available_until_s = -1.0;
+  c.sim.gps.outage.start_s = 10.0;
+  c.sim.gps.outage.end_s = 22.0;
+  c.Validate();
+  const std::string batch_dir = FreshDir("stream_backend_batch");
+  const std::string stream_dir = FreshDir("stream_backend_streamed");
+  const Dataset data = Simulate(c.sim, 106);
+  Backend batch_backend(c.backend);
+  const RunRecord batch = RunFilter(data, c, {}, nullptr, &batch_backend);
+  ASSERT_EQ(batch.metrics.backend, "pose_graph");
+  EXPECT_FALSE(batch.written.empty());
+  EXPECT_GT(batch.metrics.backend_keyframes, 2);
+  WriteRunFolder(batch, batch_dir);
+
+  SimulationStream stream(c.sim, 106);
+  Backend stream_backend(c.backend);
+  RunFolderWriter writer(stream_dir);
+  const StreamRunResult r = RunStream(stream, c, writer, {}, nullptr, nullptr, &stream_backend);
+  RunFolderSummary summary;
+  summary.label = summary.scenario = r.name;
+  summary.metrics = r.metrics;
+  writer.Finish(summary);
+  EXPECT_EQ(r.metrics.backend_ate_m, batch.metrics.backend_ate_m);
+  for (const char* name : {"trajectory.tum", "trajectory_live.tum"}) {
+    const std::string a = Slurp(fs::path(batch_dir) / name);
+    EXPECT_FALSE(a.empty()) << name;
+    EXPECT_TRUE(a == Slurp(fs::path(stream_dir) / name)) << name << " differs";
+  }
+  EXPECT_NE(Slurp(fs::path(batch_dir) / "trajectory.tum"),
+            Slurp(fs::path(batch_dir) / "trajectory_live.tum"));
 }
 
 TEST(RunFolderWriter, DecimatedReadIsBoundedAndKeepsTheEnds) {

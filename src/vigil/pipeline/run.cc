@@ -18,8 +18,12 @@ namespace {
 /// Collects a run's outputs into a record.
 class RecordingSink : public RunSink {
  public:
-  explicit RecordingSink(RunRecord& rec) : rec_(rec) {}
+  /// keep_written: a back end writes the trajectory (otherwise it is the estimate, kept once).
+  RecordingSink(RunRecord& rec, bool keep_written) : rec_(rec), keep_written_(keep_written) {}
   void OnEstimate(const EstimateSample& e) override { rec_.estimate.push_back(e); }
+  void OnWritten(const PoseSample& pose) override {
+    if (keep_written_) rec_.written.push_back(pose);
+  }
   void OnUpdate(const UpdateReport& r) override { rec_.updates.push_back(r); }
   void OnError(const TruthSample& truth, const ErrorSample& error) override {
     rec_.truth.push_back(truth);
@@ -28,6 +32,7 @@ class RecordingSink : public RunSink {
 
  private:
   RunRecord& rec_;
+  bool keep_written_ = false;
 };
 
 /// The estimate lives in its own gauge when it started from a static alignment and nothing
@@ -86,7 +91,7 @@ double GpsLossTime(const Dataset& data) {
 }
 
 RunRecord RunFilter(const Dataset& data, const Config& config, const ProgressFn& progress,
-                    GpsGatekeeper* gatekeeper) {
+                    GpsGatekeeper* gatekeeper, TrajectorySmoother* smoother) {
   config.Validate();
   RunRecord rec;
   rec.scenario = data.name;
@@ -94,8 +99,9 @@ RunRecord RunFilter(const Dataset& data, const Config& config, const ProgressFn&
   rec.g_N = data.g_N;
   rec.warnings = data.warnings;
   DatasetStream stream(data);
-  RecordingSink sink(rec);
-  StreamRunResult run = RunStream(stream, config, sink, progress, gatekeeper);
+  RecordingSink sink(rec, smoother != nullptr);
+  StreamRunResult run = RunStream(stream, config, sink, progress, gatekeeper, nullptr, smoother);
+  if (run.metrics.backend.rfind("off", 0) == 0) rec.written.clear();
   rec.metrics = run.metrics;
   rec.integrity = std::move(run.integrity);
   // The gate's reports (known only at the end) by time; at equal times the filter's first.

@@ -11,6 +11,7 @@
 #include "vigil/eval/run_record.h"
 #include "vigil/navigator/navigator.h"
 #include "vigil/pipeline/config.h"
+#include "vigil/pipeline/smoother.h"
 #include "vigil/sensors/types.h"
 
 namespace vigil {
@@ -34,8 +35,10 @@ class GpsGatekeeper : public GpsGate {
 /// read here: the image pipeline (vigil_vision, imaging/image_pipeline.h) fills data.frames
 /// before. Throws InputError when the dataset cannot be run (fewer than two IMU samples, IMU
 /// timestamps not increasing, non-finite samples, run.init_source truth without a truth).
+/// `smoother`: the global back end (backend/backend.h) behind the filter, as RunStream takes it;
+/// its written trajectory goes into RunRecord::written, and its figures into the metrics.
 RunRecord RunFilter(const Dataset& data, const Config& config, const ProgressFn& progress = {},
-                    GpsGatekeeper* gatekeeper = nullptr);
+                    GpsGatekeeper* gatekeeper = nullptr, TrajectorySmoother* smoother = nullptr);
 
 /// Simulates config.sim with `seed` (poses for from_file) and runs the filter on it.
 RunRecord RunScenario(const Config& config, std::uint64_t seed,
