@@ -53,9 +53,16 @@ const TruthSample& TruthAt(const std::vector<TruthSample>& truth, TimeNs t_ns) {
 }
 
 FlightResult RunFlight(const Config& base, const std::string& scenario, std::uint64_t seed,
-                       const BatchMapOptions& map_options, bool all_fixes) {
+                       const BatchMapOptions& map_options, bool all_fixes, bool air_data) {
   Config config = base;
   config.sim.scenario = scenario;
+  if (!air_data) {
+    // The batch problem has no barometer, pitot or magnetometer factors: the filter beside it
+    // fuses what it fuses.
+    config.estimator.baro.enabled = false;
+    config.estimator.airspeed.enabled = false;
+    config.estimator.mag.enabled = false;
+  }
   config.run.seed = seed;
   config.Validate();
   const std::vector<PoseSample> poses = LoadScenarioPoses(config);
@@ -156,6 +163,7 @@ void RegisterBenchOptimum(CLI::App& app) {
     std::string out = "results/bench_optimum";
     BatchMapOptions map;
     std::string fixes = "accepted";
+    bool air_data = false;
   };
   auto args = std::make_shared<Args>();
   CLI::App* bench = app.get_subcommand("bench");
@@ -179,6 +187,8 @@ void RegisterBenchOptimum(CLI::App& app) {
   cmd->add_option("--fixes", args->fixes,
                   "GPS fixes of the batch problem: accepted (those the filter fused) | all")
       ->check(CLI::IsMember({"accepted", "all"}));
+  cmd->add_flag("--filter-air-data", args->air_data,
+                "let the filter fuse baro, pitot and magnetometer (the batch problem does not)");
   AddConfigOptions(*cmd, args->config);
   cmd->callback([args] {
     std::filesystem::create_directories(args->out);
@@ -198,7 +208,8 @@ void RegisterBenchOptimum(CLI::App& app) {
     std::mutex print;
     std::size_t done = 0;
     ParallelForEach(args->jobs)(jobs.size(), [&](std::size_t j) {
-      results[j] = RunFlight(base, jobs[j].scenario, jobs[j].seed, args->map, args->fixes == "all");
+      results[j] = RunFlight(base, jobs[j].scenario, jobs[j].seed, args->map, args->fixes == "all",
+                             args->air_data);
       const FlightResult& r = results[j];
       const std::lock_guard<std::mutex> lock(print);
       ++done;
@@ -215,6 +226,7 @@ void RegisterBenchOptimum(CLI::App& app) {
     json["seeds"] = args->seeds;
     json["bias_segment_s"] = args->map.bias_segment_s;
     json["fixes"] = args->fixes;
+    json["filter_air_data"] = args->air_data;
     std::string md = fmt::format(
         "# The filter beside the full-batch MAP estimate\n\n"
         "Seeds {}–{}. Final horizontal error at the last node as % of the distance flown; ATE over "
