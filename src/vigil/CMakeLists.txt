@@ -63,9 +63,10 @@ set(vigil_core_tests
 
 # ---- back end ---------------------------------------------------------------------------------
 set(vigil_backend_srcs
-    backend/pose_graph.cc backend/backend.cc backend/batch_map.cc)
+    backend/pose_graph.cc backend/backend.cc backend/batch_map.cc backend/preintegration.cc)
 set(vigil_backend_tests
-    backend/pose_graph_test.cc backend/backend_test.cc backend/batch_map_test.cc)
+    backend/pose_graph_test.cc backend/backend_test.cc backend/batch_map_test.cc
+    backend/preintegration_test.cc)
 
 # ---- io ---------------------------------------------------------------------------------------
 set(vigil_io_srcs

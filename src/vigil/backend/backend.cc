@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 
+#include "vigil/backend/preintegration.h"
 #include "vigil/core/error.h"
 
 namespace vigil {
@@ -35,8 +36,16 @@ void Backend::OnKeyframeStart(const KeyframeStart& start) {
   go.max_nodes = options_.window_keyframes;
   go.loss_scale = options_.loss_scale;
   go.max_iterations = options_.max_iterations;
+  go.motion = options_.imu_factors;
+  go.imu_noise = start.imu_noise;
+  go.g_N = start.g_N;
   graph_ = std::make_unique<PoseGraph>(go);
-  graph_->Start(start.pose, start.cov);
+  if (go.motion) {
+    graph_->Start(start.pose, start.motion, start.cov_state);
+  } else {
+    graph_->Start(start.pose, start.cov);
+  }
+  DropImuBefore(start.pose.t_ns);
   node_filter_.assign(1, start.pose);
   ++stats_.chains;
   ++stats_.keyframes;
@@ -66,7 +75,29 @@ void Backend::OnKeyframeLink(const KeyframeLink& link) {
   const KeyframePose chained =
       Compose(graph_->node(graph_->size() - 1), link.relative, link.to.t_ns);
   if ((chained.p_NB - initial.p_NB).norm() > 1e-3) dirty_ = true;
-  graph_->Append(link.to.t_ns, link.relative, initial);
+  if (graph_->options().motion) {
+    // The velocity turned as the node's pose was (the back end's newest node against the
+    // filter's estimate of it), the biases as the filter had them; the IMU integrated from the
+    // newest node with its current biases.
+    const int last = graph_->size() - 1;
+    const KeyframePose be = graph_->node(last);
+    const Eigen::Quaterniond turn = be.q_BN.conjugate() * node_filter_.back().q_BN;
+    NodeMotion motion = link.to_motion;
+    motion.v_N = turn * motion.v_N;
+    const NodeMotion m_i = graph_->motion(last);
+    std::optional<ImuPreintegration> pre;
+    if (!imu_.empty() && imu_.front().t_ns <= link.from.t_ns && imu_.back().t_ns >= link.to.t_ns) {
+      pre = Preintegrate(imu_, link.from.t_ns, link.to.t_ns, m_i.beta_a, m_i.beta_w,
+                         graph_->options().imu_noise);
+      ++stats_.imu_links;
+    } else {
+      ++stats_.imu_links_missing;
+    }
+    graph_->Append(link.to.t_ns, link.relative, initial, motion, pre ? &*pre : nullptr);
+    DropImuBefore(link.to.t_ns);
+  } else {
+    graph_->Append(link.to.t_ns, link.relative, initial);
+  }
   appended_ = true;
   node_filter_.push_back(link.to);
   ++stats_.keyframes;
@@ -90,6 +121,20 @@ void Backend::AttachPendingFixes() {
     }
     pending_fixes_.pop_front();
   }
+}
+
+void Backend::OnImu(const ImuSample& imu) {
+  if (!imu_.empty() && imu.t_ns <= imu_.back().t_ns) return;  // the filter's order is kept
+  imu_.push_back(imu);
+  // Before the first keyframe only the newest sample can be needed (the one before it).
+  if (!graph_ && imu_.size() > 1) imu_.erase(imu_.begin(), imu_.end() - 1);
+}
+
+void Backend::DropImuBefore(TimeNs t_ns) {
+  // Keep the last sample at or before t_ns: the interpolation at the next link's start needs it.
+  std::size_t k = 0;
+  while (k + 1 < imu_.size() && imu_[k + 1].t_ns <= t_ns) ++k;
+  imu_.erase(imu_.begin(), imu_.begin() + static_cast<std::ptrdiff_t>(k));
 }
 
 void Backend::OnAnchoredFix(const AnchoredFix& fix) {

@@ -32,6 +32,7 @@ class Backend : public TrajectorySmoother {
   void OnKeyframeStart(const KeyframeStart& start) override;
   void OnKeyframeLink(const KeyframeLink& link) override;
   void OnAnchoredFix(const AnchoredFix& fix) override;
+  void OnImu(const ImuSample& imu) override;
   void AddEstimate(const EstimateSample& estimate,
                    const std::optional<KeyframePose>& keyframe) override;
   void Step() override;
@@ -55,6 +56,8 @@ class Backend : public TrajectorySmoother {
   /// The written pose of a sample from its keyframe's back-end estimate `node_be`.
   static PoseSample Written(const Sample& s, const KeyframePose& node_be);
   void EndChain();
+  /// Drops the IMU samples no later link needs: those before the last one at or before t_ns.
+  void DropImuBefore(TimeNs t_ns);
   void AttachPendingFixes();
 
   BackendOptions options_;
@@ -65,7 +68,10 @@ class Backend : public TrajectorySmoother {
   /// kept while samples tied to them wait.
   std::deque<std::pair<KeyframePose, KeyframePose>> final_nodes_;
   std::deque<AnchoredFix> pending_fixes_;  ///< fixes of keyframes not yet in the graph
-  std::deque<Sample> samples_;             ///< written estimates not yet final
+  /// IMU samples from the newest node's time on (the one before it included): what the next
+  /// link integrates (bounded by the filter's clone window).
+  std::vector<ImuSample> imu_;
+  std::deque<Sample> samples_;  ///< written estimates not yet final
   std::vector<PoseSample> written_;
   bool dirty_ = false;     ///< new information (fixes, a stretched link) since the last solve
   bool appended_ = false;  ///< a node entered since the last Step

@@ -9,6 +9,7 @@
 #include <cstddef>
 #include <vector>
 
+#include "vigil/backend/preintegration.h"
 #include "vigil/core/time.h"
 #include "vigil/navigator/keyframes.h"
 #include "vigil/sensors/types.h"
@@ -114,6 +115,61 @@ struct PositionResidual {
     const Matrix<T, 3, 1> d = p_NB + q_BN.conjugate() * o_B - z_N.cast<T>();
     Eigen::Map<Matrix<T, kDims, 1>> r(residual);
     r = S.template cast<T>() * d.template head<kDims>();
+    return true;
+  }
+};
+
+/// The IMU between two keyframes from their preintegration (preintegration.h), node i's biases
+/// b_i = [β_a; β_ω] corrected to first order:
+///   r = S [Log(ΔR(b_i)ᵀ R_iᵀ R_j); R_iᵀ (v_j − v_i − g Δt) − Δv(b_i);
+///          R_iᵀ (p_j − p_i − v_i Δt − ½ g Δt²) − Δp(b_i)],   R_i = R_NB,i.
+struct PreintegratedImuResidual {
+  ImuPreintegration pre;
+  Eigen::Vector3d g_N;
+  Matrix<double, 9, 9> S;
+  template <typename T>
+  bool operator()(const T* p_i, const T* q_i, const T* v_i, const T* b_i, const T* p_j,
+                  const T* q_j, const T* v_j, T* residual) const {
+    using V3 = Matrix<T, 3, 1>;
+    const Eigen::Map<const V3> pi(p_i), vi(v_i), pj(p_j), vj(v_j);
+    const Eigen::Map<const Quaternion<T>> qi(q_i), qj(q_j);  // q_BN: R_iᵀ x = q_i x
+    const V3 dba = Eigen::Map<const V3>(b_i) - pre.beta_a_lin.cast<T>();
+    const V3 dbw = Eigen::Map<const V3>(b_i + 3) - pre.beta_w_lin.cast<T>();
+    const T dt = T(pre.dt_s);
+    const V3 g = g_N.cast<T>();
+    const V3 phi = pre.dR_dbw.cast<T>() * dbw;
+    const Quaternion<T> dR = pre.dR.cast<T>() * ExpQT(phi.data());
+    const V3 dv = pre.dv.cast<T>() + pre.dv_dba.cast<T>() * dba + pre.dv_dbw.cast<T>() * dbw;
+    const V3 dp = pre.dp.cast<T>() + pre.dp_dba.cast<T>() * dba + pre.dp_dbw.cast<T>() * dbw;
+    Matrix<T, 9, 1> d;
+    d.template segment<3>(0) = LogQT(Quaternion<T>(dR.conjugate() * (qi * qj.conjugate())));
+    d.template segment<3>(3) = qi * V3(vj - vi - g * dt) - dv;
+    d.template segment<3>(6) = qi * V3(pj - pi - vi * dt - g * (T(0.5) * dt * dt)) - dp;
+    Eigen::Map<Matrix<T, 9, 1>> r(residual);
+    r = S.cast<T>() * d;
+    return true;
+  }
+};
+
+/// A Gaussian prior on a whole keyframe state (the marginalisation's, or the first node's):
+/// r = S [p − p̄; Log(R R̄ᵀ); v − v̄; b − b̄] + e.
+struct MotionPriorResidual {
+  Eigen::Vector3d p, v;
+  Eigen::Quaterniond q;
+  Matrix<double, 6, 1> b;
+  Matrix<double, 15, 15> S;
+  Matrix<double, 15, 1> e;
+  template <typename T>
+  bool operator()(const T* p_x, const T* q_x, const T* v_x, const T* b_x, T* residual) const {
+    using V3 = Matrix<T, 3, 1>;
+    Matrix<T, 15, 1> d;
+    d.template segment<3>(0) = Eigen::Map<const V3>(p_x) - p.cast<T>();
+    d.template segment<3>(3) =
+        LogQT(Quaternion<T>(Eigen::Map<const Quaternion<T>>(q_x) * q.cast<T>().conjugate()));
+    d.template segment<3>(6) = Eigen::Map<const V3>(v_x) - v.cast<T>();
+    d.template segment<6>(9) = Eigen::Map<const Matrix<T, 6, 1>>(b_x) - b.cast<T>();
+    Eigen::Map<Matrix<T, 15, 1>> r(residual);
+    r = S.cast<T>() * d + e.cast<T>();
     return true;
   }
 };

@@ -3,6 +3,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <ceres/autodiff_cost_function.h>
 #include <ceres/autodiff_manifold.h>
 #include <ceres/crs_matrix.h>
@@ -11,6 +12,7 @@
 #include <ceres/solver.h>
 #include <chrono>
 #include <cmath>
+#include <string>
 
 #include "vigil/backend/factors.h"
 #include "vigil/core/error.h"
@@ -19,8 +21,11 @@ namespace vigil {
 namespace {
 
 using backend_detail::BetweenResidual;
+using backend_detail::BiasWalkResidual;
 using backend_detail::LeftQuaternionPlus;
+using backend_detail::MotionPriorResidual;
 using backend_detail::PositionResidual;
+using backend_detail::PreintegratedImuResidual;
 using backend_detail::PriorResidual;
 
 /// Residuals and dense Jacobian (tangent space, robust weights applied) of `blocks` over
@@ -48,9 +53,14 @@ void EvaluateBlocks(ceres::Problem& problem, const std::vector<double*>& params,
 struct PoseGraph::Node {
   TimeNs t_ns = 0;
   double p[3] = {0.0, 0.0, 0.0};
-  double q[4] = {0.0, 0.0, 0.0, 1.0};  ///< q_BN, Eigen's (x, y, z, w)
+  double q[4] = {0.0, 0.0, 0.0, 1.0};            ///< q_BN, Eigen's (x, y, z, w)
+  double v[3] = {0.0, 0.0, 0.0};                 ///< v_N (options.motion)
+  double b[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};  ///< [β_a; β_ω] (options.motion)
   ceres::ResidualBlockId prior = nullptr;
   ceres::ResidualBlockId link_to_next = nullptr;
+  ceres::ResidualBlockId imu_to_next = nullptr;   ///< the IMU factor to the next node, or null
+  ceres::ResidualBlockId walk_to_next = nullptr;  ///< the biases' walk to the next node
+  ceres::ResidualBlockId motion_prior = nullptr;  ///< weak prior of a node without IMU
   std::vector<ceres::ResidualBlockId> positions;
 
   KeyframePose Pose() const {
@@ -65,6 +75,19 @@ struct PoseGraph::Node {
     Eigen::Map<Eigen::Quaterniond> q_BN(q);
     p_NB = k.p_NB;
     q_BN = k.q_BN.normalized();
+  }
+  NodeMotion Motion() const {
+    NodeMotion m;
+    m.v_N = Eigen::Map<const Eigen::Vector3d>(v);
+    m.beta_a = Eigen::Map<const Eigen::Vector3d>(b);
+    m.beta_w = Eigen::Map<const Eigen::Vector3d>(b + 3);
+    return m;
+  }
+  void SetMotion(const NodeMotion& m) {
+    Eigen::Map<Eigen::Vector3d> v_N(v), beta_a(b), beta_w(b + 3);
+    v_N = m.v_N;
+    beta_a = m.beta_a;
+    beta_w = m.beta_w;
   }
 };
 
@@ -91,11 +114,41 @@ PoseGraph::PoseGraph(const PoseGraphOptions& options) : options_(options) {
 
 PoseGraph::~PoseGraph() = default;
 
-void PoseGraph::AddPrior(Node& node, const Matrix6d& S, const Eigen::Matrix<double, 6, 1>& e) {
-  auto* f = new ceres::AutoDiffCostFunction<PriorResidual, 6, 3, 4>(
-      new PriorResidual{Eigen::Map<const Eigen::Vector3d>(node.p),
-                        Eigen::Map<const Eigen::Quaterniond>(node.q), S, e});
-  node.prior = problem_->AddResidualBlock(f, nullptr, node.p, node.q);
+void PoseGraph::AddPrior(Node& node, const Eigen::MatrixXd& S, const Eigen::VectorXd& e) {
+  if (!options_.motion) {
+    auto* f = new ceres::AutoDiffCostFunction<PriorResidual, 6, 3, 4>(
+        new PriorResidual{Eigen::Map<const Eigen::Vector3d>(node.p),
+                          Eigen::Map<const Eigen::Quaterniond>(node.q), S, e});
+    node.prior = problem_->AddResidualBlock(f, nullptr, node.p, node.q);
+    return;
+  }
+  auto* f =
+      new ceres::AutoDiffCostFunction<MotionPriorResidual, 15, 3, 4, 3, 6>(new MotionPriorResidual{
+          Eigen::Map<const Eigen::Vector3d>(node.p), Eigen::Map<const Eigen::Vector3d>(node.v),
+          Eigen::Map<const Eigen::Quaterniond>(node.q),
+          Eigen::Map<const Eigen::Matrix<double, 6, 1>>(node.b), S, e});
+  node.prior = problem_->AddResidualBlock(f, nullptr, node.p, node.q, node.v, node.b);
+}
+
+PoseGraph::Node& PoseGraph::AddNode(TimeNs t_ns, const KeyframePose& pose,
+                                    const NodeMotion& motion) {
+  Node& n = *nodes_.emplace_back(std::make_unique<Node>());
+  n.t_ns = t_ns;
+  n.Set(pose);
+  problem_->AddParameterBlock(n.p, 3);
+  problem_->AddParameterBlock(n.q, 4, quaternion_manifold_.get());
+  if (options_.motion) {
+    n.SetMotion(motion);
+    problem_->AddParameterBlock(n.v, 3);
+    problem_->AddParameterBlock(n.b, 6);
+  }
+  return n;
+}
+
+std::vector<double*> PoseGraph::Blocks(const Node& n) const {
+  auto* m = const_cast<Node*>(&n);
+  if (options_.motion) return {m->p, m->q, m->v, m->b};
+  return {m->p, m->q};
 }
 
 void PoseGraph::Start(const KeyframePose& pose, const Matrix6d& cov) {
@@ -103,13 +156,22 @@ void PoseGraph::Start(const KeyframePose& pose, const Matrix6d& cov) {
   if (!pose.p_NB.allFinite() || !pose.q_BN.coeffs().allFinite()) {
     throw InputError("pose graph: the first keyframe is not finite");
   }
-  const Matrix6d S = SqrtInformation(cov, options_.min_sigma);
-  Node& n = *nodes_.emplace_back(std::make_unique<Node>());
-  n.t_ns = pose.t_ns;
-  n.Set(pose);
-  problem_->AddParameterBlock(n.p, 3);
-  problem_->AddParameterBlock(n.q, 4, quaternion_manifold_.get());
-  AddPrior(n, S, Eigen::Matrix<double, 6, 1>::Zero());
+  VIGIL_CHECK(!options_.motion, "PoseGraph::Start: a graph with motion starts with a NodeMotion");
+  const Eigen::MatrixXd S = SqrtInformation(cov, options_.min_sigma);
+  Node& n = AddNode(pose.t_ns, pose, {});
+  AddPrior(n, S, Eigen::VectorXd::Zero(6));
+}
+
+void PoseGraph::Start(const KeyframePose& pose, const NodeMotion& motion, const Matrix15d& cov) {
+  VIGIL_CHECK(nodes_.empty(), "PoseGraph::Start: the graph has started");
+  VIGIL_CHECK(options_.motion, "PoseGraph::Start: a graph without motion starts with a pose");
+  if (!pose.p_NB.allFinite() || !pose.q_BN.coeffs().allFinite() || !motion.v_N.allFinite() ||
+      !motion.beta_a.allFinite() || !motion.beta_w.allFinite()) {
+    throw InputError("pose graph: the first keyframe is not finite");
+  }
+  const Eigen::MatrixXd S = SqrtInformation(cov, options_.min_sigma);
+  Node& n = AddNode(pose.t_ns, pose, motion);
+  AddPrior(n, S, Eigen::VectorXd::Zero(15));
 }
 
 void PoseGraph::Append(TimeNs t_ns, const RelativePose& relative) {
@@ -124,16 +186,65 @@ void PoseGraph::Append(TimeNs t_ns, const RelativePose& relative, const Keyframe
       !initial.p_NB.allFinite() || !initial.q_BN.coeffs().allFinite()) {
     throw InputError("pose graph: the link to t = " + std::to_string(t_ns) + " ns is not finite");
   }
+  VIGIL_CHECK(!options_.motion, "PoseGraph::Append: a graph with motion appends a NodeMotion");
   const Matrix6d S = SqrtInformation(relative.cov, options_.min_sigma);  // throws first
   Node& prev = *nodes_.back();
-  Node& n = *nodes_.emplace_back(std::make_unique<Node>());
-  n.t_ns = t_ns;
-  n.Set(initial);
-  problem_->AddParameterBlock(n.p, 3);
-  problem_->AddParameterBlock(n.q, 4, quaternion_manifold_.get());
+  Node& n = AddNode(t_ns, initial, {});
   auto* f = new ceres::AutoDiffCostFunction<BetweenResidual, 6, 3, 4, 3, 4>(
       new BetweenResidual{relative.dp_B, relative.dq.normalized(), S});
   prev.link_to_next = problem_->AddResidualBlock(f, nullptr, prev.p, prev.q, n.p, n.q);
+}
+
+void PoseGraph::Append(TimeNs t_ns, const RelativePose& relative, const KeyframePose& initial,
+                       const NodeMotion& motion, const ImuPreintegration* pre) {
+  VIGIL_CHECK(!nodes_.empty(), "PoseGraph::Append: the graph has not started");
+  VIGIL_CHECK(options_.motion, "PoseGraph::Append: a graph without motion appends a pose");
+  VIGIL_CHECK(t_ns > nodes_.back()->t_ns, "PoseGraph::Append: nodes must come in time order");
+  const std::string at = "pose graph: the link to t = " + std::to_string(t_ns) + " ns";
+  if (!relative.dp_B.allFinite() || !relative.dq.coeffs().allFinite() ||
+      !initial.p_NB.allFinite() || !initial.q_BN.coeffs().allFinite() || !motion.v_N.allFinite() ||
+      !motion.beta_a.allFinite() || !motion.beta_w.allFinite()) {
+    throw InputError(at + " is not finite");
+  }
+  if (pre && (pre->t_i_ns != nodes_.back()->t_ns || pre->t_j_ns != t_ns)) {
+    throw InputError(at + ": the IMU was preintegrated over another interval");
+  }
+  const Matrix6d S = SqrtInformation(relative.cov, options_.min_sigma);  // throws first
+  Eigen::Matrix<double, 9, 9> S_imu = Eigen::Matrix<double, 9, 9>::Zero();
+  if (pre) S_imu = SqrtInformation(pre->cov, options_.min_sigma);
+  Node& prev = *nodes_.back();
+  Node& n = AddNode(t_ns, initial, motion);
+  prev.link_to_next = problem_->AddResidualBlock(
+      new ceres::AutoDiffCostFunction<BetweenResidual, 6, 3, 4, 3, 4>(
+          new BetweenResidual{relative.dp_B, relative.dq.normalized(), S}),
+      nullptr, prev.p, prev.q, n.p, n.q);
+  if (pre) {
+    prev.imu_to_next = problem_->AddResidualBlock(
+        new ceres::AutoDiffCostFunction<PreintegratedImuResidual, 9, 3, 4, 3, 6, 3, 4, 3>(
+            new PreintegratedImuResidual{*pre, options_.g_N, S_imu}),
+        nullptr, prev.p, prev.q, prev.v, prev.b, n.p, n.q, n.v);
+  } else {
+    // No IMU between them: the velocity only weakly held where the filter had it.
+    Eigen::Matrix<double, 15, 15> Sm = Eigen::Matrix<double, 15, 15>::Zero();
+    Sm.block<3, 3>(6, 6) = Eigen::Matrix3d::Identity() / 100.0;
+    n.motion_prior = problem_->AddResidualBlock(
+        new ceres::AutoDiffCostFunction<MotionPriorResidual, 15, 3, 4, 3, 6>(
+            new MotionPriorResidual{
+                initial.p_NB, motion.v_N, initial.q_BN.normalized(),
+                (Eigen::Matrix<double, 6, 1>() << motion.beta_a, motion.beta_w).finished(), Sm,
+                Eigen::Matrix<double, 15, 1>::Zero()}),
+        nullptr, n.p, n.q, n.v, n.b);
+  }
+  // The biases' random walk over the interval, floored so that a zero density stays solvable.
+  const double dt = std::max(ToSeconds(t_ns - prev.t_ns), 1e-9);
+  Eigen::Matrix<double, 6, 1> w;
+  w << Eigen::Vector3d::Constant(
+      1.0 / std::max(options_.imu_noise.accel_random_walk * std::sqrt(dt), options_.min_sigma)),
+      Eigen::Vector3d::Constant(
+          1.0 / std::max(options_.imu_noise.gyro_random_walk * std::sqrt(dt), options_.min_sigma));
+  prev.walk_to_next = problem_->AddResidualBlock(
+      new ceres::AutoDiffCostFunction<BiasWalkResidual, 6, 6, 6>(new BiasWalkResidual{w}), nullptr,
+      prev.b, n.b);
 }
 
 void PoseGraph::AddPosition(int k, const PositionFix& fix) {
@@ -195,30 +306,34 @@ KeyframePose PoseGraph::MarginalizeOldest() {
   Node& old = *nodes_[0];
   Node& next = *nodes_[1];
   std::vector<ceres::ResidualBlockId> blocks = old.positions;
-  if (old.prior) blocks.push_back(old.prior);
-  blocks.push_back(old.link_to_next);
+  for (ceres::ResidualBlockId id :
+       {old.prior, old.link_to_next, old.imu_to_next, old.walk_to_next, old.motion_prior}) {
+    if (id) blocks.push_back(id);
+  }
+  std::vector<double*> params = Blocks(old);
+  for (double* x : Blocks(next)) params.push_back(x);
   Eigen::MatrixXd J;
   Eigen::VectorXd r;
-  EvaluateBlocks(*problem_, {old.p, old.q, next.p, next.q}, blocks, &J, &r);
+  EvaluateBlocks(*problem_, params, blocks, &J, &r);
   // H = JᵀJ, b = Jᵀr over [x_old, x_next]; eliminate x_old (its block is positive definite: it
   // had a prior and a link).
+  const int d = node_dims();
   const Eigen::MatrixXd H = J.transpose() * J;
   const Eigen::VectorXd b = J.transpose() * r;
-  const Matrix6d H_mm = H.topLeftCorner<6, 6>();
-  const Matrix6d H_rm = H.bottomLeftCorner<6, 6>();
-  const Eigen::LDLT<Matrix6d> ldlt(H_mm);
-  const Matrix6d H_p = H.bottomRightCorner<6, 6>() - H_rm * ldlt.solve(H_rm.transpose());
-  const Eigen::Matrix<double, 6, 1> b_p = b.tail<6>() - H_rm * ldlt.solve(b.head<6>());
+  const Eigen::MatrixXd H_mm = H.topLeftCorner(d, d);
+  const Eigen::MatrixXd H_rm = H.bottomLeftCorner(d, d);
+  const Eigen::LDLT<Eigen::MatrixXd> ldlt(H_mm);
+  const Eigen::MatrixXd H_p = H.bottomRightCorner(d, d) - H_rm * ldlt.solve(H_rm.transpose());
+  const Eigen::VectorXd b_p = b.tail(d) - H_rm * ldlt.solve(b.head(d));
   // ½δᵀH_pδ + b_pᵀδ = ½|Sδ + e|² + const with SᵀS = H_p, Sᵀe = b_p.
-  const Matrix6d H_sym = 0.5 * (H_p + H_p.transpose());
-  const Eigen::SelfAdjointEigenSolver<Matrix6d> es(H_sym);
+  const Eigen::MatrixXd H_sym = 0.5 * (H_p + H_p.transpose());
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(H_sym);
   const double floor = 1.0 / (1e6 * 1e6);  // information of a σ of 10⁶ (m, rad): a gauge kept
-  const Eigen::Matrix<double, 6, 1> lambda = es.eigenvalues().cwiseMax(floor);
-  const Matrix6d S = lambda.cwiseSqrt().asDiagonal() * es.eigenvectors().transpose();
-  const Eigen::Matrix<double, 6, 1> e = S.transpose().fullPivLu().solve(b_p);
+  const Eigen::VectorXd lambda = es.eigenvalues().cwiseMax(floor);
+  const Eigen::MatrixXd S = lambda.cwiseSqrt().asDiagonal() * es.eigenvectors().transpose();
+  const Eigen::VectorXd e = S.transpose().fullPivLu().solve(b_p);
   const KeyframePose removed = old.Pose();
-  problem_->RemoveParameterBlock(old.p);  // with every residual that depends on it
-  problem_->RemoveParameterBlock(old.q);
+  for (double* x : Blocks(old)) problem_->RemoveParameterBlock(x);  // with their residuals
   nodes_.pop_front();
   Node& first = *nodes_.front();
   if (first.prior) {
@@ -242,9 +357,20 @@ int PoseGraph::Find(TimeNs t_ns) const {
   return -1;
 }
 
+NodeMotion PoseGraph::motion(int k) const {
+  VIGIL_CHECK(k >= 0 && k < size(), "PoseGraph::motion: no such node");
+  return nodes_[k]->Motion();
+}
+
 void PoseGraph::SetEstimate(int k, const KeyframePose& pose) {
   VIGIL_CHECK(k >= 0 && k < size(), "PoseGraph::SetEstimate: no such node");
   nodes_[k]->Set(pose);
+}
+
+void PoseGraph::SetMotion(int k, const NodeMotion& motion) {
+  VIGIL_CHECK(k >= 0 && k < size(), "PoseGraph::SetMotion: no such node");
+  VIGIL_CHECK(options_.motion, "PoseGraph::SetMotion: the graph has no motion");
+  nodes_[k]->SetMotion(motion);
 }
 
 void PoseGraph::Linearize(Eigen::MatrixXd* H, Eigen::VectorXd* b) const {
@@ -252,10 +378,11 @@ void PoseGraph::Linearize(Eigen::MatrixXd* H, Eigen::VectorXd* b) const {
   std::vector<ceres::ResidualBlockId> blocks;
   for (const auto& node : nodes_) {
     const Node& n = *node;
-    params.push_back(const_cast<double*>(n.p));
-    params.push_back(const_cast<double*>(n.q));
-    if (n.prior) blocks.push_back(n.prior);
-    if (n.link_to_next) blocks.push_back(n.link_to_next);
+    for (double* x : Blocks(n)) params.push_back(x);
+    for (ceres::ResidualBlockId id :
+         {n.prior, n.link_to_next, n.imu_to_next, n.walk_to_next, n.motion_prior}) {
+      if (id) blocks.push_back(id);
+    }
     for (ceres::ResidualBlockId id : n.positions) blocks.push_back(id);
   }
   Eigen::MatrixXd J;

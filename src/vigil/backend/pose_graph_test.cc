@@ -14,6 +14,8 @@
 #include "vigil/core/chi2.h"
 #include "vigil/core/random.h"
 #include "vigil/core/so3.h"
+#include "vigil/pipeline/config.h"
+#include "vigil/sim/simulator.h"
 
 namespace vigil {
 namespace {
@@ -325,6 +327,164 @@ TEST(PoseGraph, CovarianceTellsTheTruth) {
   const ChiSquareBounds b = MeanChiSquareBounds(6, n, 0.01);
   EXPECT_GT(sum / n, b.lower);
   EXPECT_LT(sum / n, b.upper);
+}
+
+// ---- nodes with velocity and biases, linked by the IMU too (PoseGraphOptions::motion) --------
+
+KeyframePose PoseAt(const TruthSample& t) { return {t.t_ns, t.p_NB, t.q_BN}; }
+NodeMotion MotionAt(const TruthSample& t) { return {t.v_N, t.beta_a, t.beta_w}; }
+
+/// A graph with motion over a simulated zigzag flight (noise-free IMU unless `noise`): a node
+/// every 4 s, linked by the relative pose of the truth (with noise of `link_sigma` if > 0) and
+/// by the IMU preintegrated at the truth's biases; a fix every third node.
+struct MotionChain {
+  Dataset data;
+  std::vector<TruthSample> truth;
+  std::unique_ptr<PoseGraph> graph;
+};
+
+MotionChain MakeMotionChain(int nodes, bool noise, double link_sigma, std::uint64_t seed,
+                            const PoseGraphOptions& base = {}) {
+  MotionChain c;
+  Config config;
+  config.sim.scenario = "zigzag_level";
+  config.sim.trajectory.duration_s = 4.0 * nodes + 2.0;
+  if (!noise) config.sim.imu.noise = ImuNoise{0.0, 0.0, 0.0, 0.0};
+  c.data = Simulate(config.sim, seed);
+  PoseGraphOptions o = base;
+  o.motion = true;
+  o.imu_noise = config.estimator.imu_noise;
+  o.g_N = c.data.g_N;
+  c.graph = std::make_unique<PoseGraph>(o);
+  Rng rng(seed + 1000);
+  for (int i = 0; i < nodes; ++i) c.truth.push_back(c.data.truth[200 + 800 * i]);
+  Matrix15d P0 = Matrix15d::Identity() * 0.01;
+  P0.block<6, 6>(9, 9) *= 1e-2;
+  c.graph->Start(PoseAt(c.truth[0]), MotionAt(c.truth[0]), P0);
+  for (int i = 1; i < nodes; ++i) {
+    const TruthSample &a = c.truth[i - 1], &b = c.truth[i];
+    Eigen::Matrix<double, 6, 1> d = Eigen::Matrix<double, 6, 1>::Zero();
+    if (link_sigma > 0.0) d << link_sigma * rng.NormalVector<3>(), 1e-3 * rng.NormalVector<3>();
+    RelativePose rel = Between(PoseAt(a), Perturbed(PoseAt(b), d));
+    rel.cov = Matrix6d::Identity() * std::max(link_sigma * link_sigma, 1e-4);
+    rel.cov.bottomRightCorner<3, 3>() = Eigen::Matrix3d::Identity() * 1e-6;
+    const ImuPreintegration pre =
+        Preintegrate(c.data.imu, a.t_ns, b.t_ns, a.beta_a, a.beta_w, o.imu_noise);
+    c.graph->Append(b.t_ns, rel, PoseAt(b), MotionAt(b), &pre);
+  }
+  for (int i = 0; i < nodes; i += 3) {
+    PositionFix f;
+    f.offset_B = Eigen::Vector3d(0.3, -0.1, -0.2);
+    f.z_N = c.truth[i].p_NB + c.truth[i].q_BN.conjugate() * f.offset_B;
+    if (noise) f.z_N += 1.5 * rng.NormalVector<3>();
+    f.R = 2.25 * Eigen::Matrix3d::Identity();
+    c.graph->AddPosition(i, f);
+  }
+  return c;
+}
+
+TEST(PoseGraphWithMotion, RecoversANoiseFreeFlight) {
+  PoseGraphOptions o;
+  o.function_tolerance = o.parameter_tolerance = 1e-14;
+  o.max_iterations = 50;
+  MotionChain c = MakeMotionChain(12, false, 0.0, 21, o);
+  PoseGraph& g = *c.graph;
+  Rng rng(22);
+  for (int i = 0; i < g.size(); ++i) {
+    Eigen::Matrix<double, 6, 1> d;
+    d << 20.0 * rng.NormalVector<3>(), 0.02 * rng.NormalVector<3>();
+    g.SetEstimate(i, Perturbed(PoseAt(c.truth[i]), d));
+    NodeMotion m = MotionAt(c.truth[i]);
+    m.v_N += rng.NormalVector<3>();
+    m.beta_a += 0.05 * rng.NormalVector<3>();
+    m.beta_w += 1e-3 * rng.NormalVector<3>();
+    g.SetMotion(i, m);
+  }
+  const SolveReport rep = g.Optimize();
+  EXPECT_TRUE(rep.usable);
+  // What is left is the nominal steps' discretisation of the simulator's motion (millimetres
+  // over 4 s, Preintegration.NoiseFreeTruthHasASmallResidual).
+  for (int i = 0; i < g.size(); ++i) {
+    EXPECT_LT((g.node(i).p_NB - c.truth[i].p_NB).norm(), 0.01) << "node " << i;
+    EXPECT_LT(AttitudeError(c.truth[i].q_BN, g.node(i).q_BN).norm(), 1e-4) << "node " << i;
+    EXPECT_LT((g.motion(i).v_N - c.truth[i].v_N).norm(), 5e-3) << "node " << i;
+    EXPECT_LT((g.motion(i).beta_a - c.truth[i].beta_a).norm(), 5e-3) << "node " << i;
+  }
+}
+
+TEST(PoseGraphWithMotion, MarginalisationPriorEqualsTheDenseSchurComplement) {
+  MotionChain c = MakeMotionChain(6, true, 0.5, 23);
+  PoseGraph& g = *c.graph;
+  ASSERT_EQ(g.node_dims(), 15);
+  g.Optimize();
+  Eigen::MatrixXd H;
+  Eigen::VectorXd b;
+  g.Linearize(&H, &b);
+  ASSERT_EQ(H.rows(), 15 * g.size());
+  const int m = 15, r = static_cast<int>(H.rows()) - m;
+  const Eigen::MatrixXd H_mm_inv = H.topLeftCorner(m, m).inverse();
+  const Eigen::MatrixXd H_schur =
+      H.bottomRightCorner(r, r) - H.bottomLeftCorner(r, m) * H_mm_inv * H.topRightCorner(m, r);
+  const Eigen::VectorXd b_schur = b.tail(r) - H.bottomLeftCorner(r, m) * H_mm_inv * b.head(m);
+  g.MarginalizeOldest();
+  Eigen::MatrixXd H2;
+  Eigen::VectorXd b2;
+  g.Linearize(&H2, &b2);
+  ASSERT_EQ(H2.rows(), r);
+  EXPECT_LT((H2 - H_schur).norm(), 1e-6 * H_schur.norm());
+  EXPECT_LT((b2 - b_schur).norm(), 1e-6 * std::max(1.0, b_schur.norm()));
+  // And the solution does not move when it is solved again: the prior keeps what node 0 knew.
+  const KeyframePose before = g.node(2);
+  g.Optimize();
+  EXPECT_LT((g.node(2).p_NB - before.p_NB).norm(), 1e-4);
+}
+
+TEST(PoseGraphWithMotion, CovarianceTellsTheTruth) {
+  // Noisy IMU, links noisy by their covariance, noisy fixes, least squares: the solved nodes'
+  // errors against the truth fill the graph's covariance (NEES over the positions and
+  // velocities of every node, pooled over flights).
+  PoseGraphOptions o;
+  o.loss_scale = 0.0;
+  double nees = 0.0;
+  int dof = 0;
+  for (std::uint64_t seed = 31; seed < 41; ++seed) {
+    MotionChain c = MakeMotionChain(8, true, 0.5, seed, o);
+    PoseGraph& g = *c.graph;
+    g.Optimize();
+    const Eigen::MatrixXd P = g.Covariance();
+    for (int i = 0; i < g.size(); ++i) {
+      Eigen::Matrix<double, 6, 1> e;
+      e << c.truth[i].p_NB - g.node(i).p_NB, c.truth[i].v_N - g.motion(i).v_N;
+      Eigen::Matrix<double, 6, 6> Pi;
+      Pi << P.block<3, 3>(15 * i, 15 * i), P.block<3, 3>(15 * i, 15 * i + 6),
+          P.block<3, 3>(15 * i + 6, 15 * i), P.block<3, 3>(15 * i + 6, 15 * i + 6);
+      nees += e.dot(Pi.ldlt().solve(e));
+      dof += 6;
+    }
+  }
+  // Neighbouring nodes are correlated, so the pooled sum is only roughly χ²(dof): a factor-of-2
+  // band around its mean catches an over- or under-confident graph.
+  EXPECT_GT(nees / dof, 0.5) << nees / dof;
+  EXPECT_LT(nees / dof, 2.0) << nees / dof;
+}
+
+TEST(PoseGraphWithMotion, RefusesBadInput) {
+  PoseGraphOptions o;
+  o.motion = true;
+  PoseGraph g(o);
+  NodeMotion m;
+  m.v_N.x() = std::nan("");
+  EXPECT_THROW(g.Start(KeyframePose{}, m, Matrix15d::Identity()), InputError);
+  g.Start(KeyframePose{}, NodeMotion{}, Matrix15d::Identity());
+  ImuPreintegration pre;
+  pre.t_i_ns = 5;  // not the newest node's time
+  pre.t_j_ns = 10;
+  KeyframePose at10;  // (Eigen's own default constructors leave the values unset: not {})
+  at10.t_ns = 10;
+  EXPECT_THROW(g.Append(10, RelativePose{}, at10, NodeMotion{}, &pre), InputError);
+  // Without the IMU the node is still solvable (a weak prior on its velocity).
+  g.Append(10, RelativePose{}, at10, NodeMotion{}, nullptr);
+  EXPECT_TRUE(g.Optimize().usable);
 }
 
 TEST(PoseGraph, RefusesBadInput) {

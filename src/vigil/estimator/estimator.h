@@ -138,6 +138,8 @@ class Estimator {
   /// First error-state index of landmark k.
   int LandmarkIndex(int k) const { return ErrorIndex::Landmark(num_clones(), k); }
   const EstimatorOptions& options() const { return options_; }
+  /// The IMU noise the filter's Q is made from.
+  const ImuNoise& imu_noise() const { return imu_noise_; }
   /// Changes the clone window (options().max_clones); the clones beyond it leave at the next
   /// keyframe (MsckfUpdater). The integrity monitor runs a copy of this filter in a shorter one.
   /// Throws InputError outside [visual.min_clones_per_feature, 200].

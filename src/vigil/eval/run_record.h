@@ -102,6 +102,9 @@ struct Metrics {
   int backend_keyframes = 0;   ///< keyframes that entered the pose graph
   int backend_fixes = 0;       ///< fixes in the pose graph
   int backend_window_max = 0;  ///< most keyframes held at once
+  /// Links whose IMU samples did not cover them (the nodes then have no IMU factor between
+  /// them, only the filter's relative pose): 0 unless the IMU stream broke.
+  int backend_imu_links_missing = 0;
   double backend_solve_ms_mean = std::numeric_limits<double>::quiet_NaN();  ///< per solve
   double backend_solve_ms_p99 = std::numeric_limits<double>::quiet_NaN();
   /// All the graph's work (links, fixes, solves, marginalisation) per keyframe, ms.

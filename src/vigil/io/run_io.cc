@@ -421,6 +421,7 @@ void ForEachMetric(M& m, F&& f) {
   f("backend_keyframes", m.backend_keyframes);
   f("backend_fixes", m.backend_fixes);
   f("backend_window_max", m.backend_window_max);
+  f("backend_imu_links_missing", m.backend_imu_links_missing);
   f("backend_solve_ms_mean", m.backend_solve_ms_mean);
   f("backend_solve_ms_p99", m.backend_solve_ms_p99);
   f("backend_ms_per_keyframe", m.backend_ms_per_keyframe);

@@ -2,6 +2,7 @@
 // WriteRunFolder byte for byte, they read back, and the thinned read for reports is bounded.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -104,6 +105,30 @@ TEST(RunFolderWriter, InMemoryRunWithTheBackEndWritesWhatTheStreamWrites) {
   }
   EXPECT_NE(Slurp(fs::path(batch_dir) / "trajectory.tum"),
             Slurp(fs::path(batch_dir) / "trajectory_live.tum"));
+}
+
+TEST(RunFolderWriter, TheBackEndWithImuFactorsIntegratesEveryLink) {
+  // backend.imu_factors: the navigator's IMU stream reaches the back end, every link between
+  // keyframes is preintegrated (none missing), and the written trajectory through a 12 s outage
+  // is still better than the filter's.
+  Config c = Flight();
+  c.sim.gps.available_until_s = -1.0;
+  c.sim.gps.outage.start_s = 10.0;
+  c.sim.gps.outage.end_s = 22.0;
+  c.backend.imu_factors = true;
+  c.Validate();
+  SimulationStream stream(c.sim, 108);
+  Backend backend(c.backend);
+  RunFolderWriter writer(FreshDir("stream_backend_imu"));
+  const StreamRunResult r = RunStream(stream, c, writer, {}, nullptr, nullptr, &backend);
+  ASSERT_EQ(r.metrics.backend, "pose_graph");
+  EXPECT_GT(r.metrics.backend_keyframes, 2);
+  EXPECT_EQ(r.metrics.backend_imu_links_missing, 0);
+  EXPECT_EQ(backend.stats().imu_links, backend.stats().keyframes - backend.stats().chains);
+  ASSERT_TRUE(std::isfinite(r.metrics.backend_ate_outage_m));
+  EXPECT_LT(r.metrics.backend_ate_outage_m, r.metrics.filter_ate_outage_m)
+      << "back end " << r.metrics.backend_ate_outage_m << " m, filter "
+      << r.metrics.filter_ate_outage_m << " m";
 }
 
 TEST(RunFolderWriter, DecimatedReadIsBoundedAndKeepsTheEnds) {

@@ -18,6 +18,27 @@ int CloneAt(const Estimator& est, TimeNs t_ns) {
   return -1;
 }
 
+/// The estimator's motion now (at a clone just taken) and the covariance of its core errors as
+/// [δp, δθ, δv_N, δβ_a, δβ_ω]: the velocity error moved to N if the filter keeps it in B
+/// (δv_N = R_NB [v_B]_× δθ + R_NB δv_B, math.md §3.4).
+KeyframeMotion MotionOf(const Estimator& est) {
+  const NominalState& x = est.state();
+  return {x.v_N(), x.beta_a, x.beta_w};
+}
+
+Matrix15d StateCovariance(const Estimator& est) {
+  using I = ErrorIndex;
+  const NominalState& x = est.state();
+  Matrix15d J = Matrix15d::Identity();
+  if (est.options().velocity_error_frame() == VelocityErrorFrame::kBody) {
+    const Matrix3d R_NB = x.R_BN().transpose();
+    J.block<3, 3>(I::kV, I::kTheta) = R_NB * Skew(x.v_B);
+    J.block<3, 3>(I::kV, I::kV) = R_NB;
+  }
+  const Matrix15d P = J * est.CoreCovariance() * J.transpose();
+  return 0.5 * (P + P.transpose());
+}
+
 }  // namespace
 
 RelativePose Between(const KeyframePose& i, const KeyframePose& j) {
@@ -56,18 +77,26 @@ void KeyframeChain::AfterFrame(const Estimator& est) {
     if (started_ && ++clones_since_ < every_) continue;
     clones_since_ = 0;
     keyframes_.push_back(c.t_ns);
+    // The state is at the newest clone's time (the frame just processed); an older clone's
+    // motion is not known any more, and the newest's stands in for it.
+    motions_.push_back(MotionOf(est));
     if (!started_) {
       started_ = true;
       const int j = CloneAt(est, c.t_ns);
       KeyframeStart s;
       s.pose = PoseOf(c);
       s.cov = est.ClonePairCovariance(j, j).topLeftCorner<6, 6>();
+      s.motion = motions_.back();
+      s.cov_state = StateCovariance(est);
+      s.cov_state.topLeftCorner<6, 6>() = s.cov;
+      s.imu_noise = est.imu_noise();
+      s.g_N = est.options().g_N;
       if (sink_) sink_->OnKeyframeStart(s);
     }
   }
 }
 
-void KeyframeChain::Link(const Estimator& est, int i, int j) {
+void KeyframeChain::Link(const Estimator& est, int i, int j, const KeyframeMotion& to_motion) {
   const KeyframePose from = PoseOf(est.clones()[i]), to = PoseOf(est.clones()[j]);
   const Eigen::Matrix<double, 6, 12> J = BetweenJacobian(from, to);
   KeyframeLink link;
@@ -76,32 +105,36 @@ void KeyframeChain::Link(const Estimator& est, int i, int j) {
   link.relative = Between(from, to);
   const Matrix6d cov = J * est.ClonePairCovariance(i, j) * J.transpose();
   link.relative.cov = 0.5 * (cov + cov.transpose());
+  link.to_motion = to_motion;
   if (sink_) sink_->OnKeyframeLink(link);
 }
 
 void KeyframeChain::OnCloneLeaving(const Estimator& est, int j) {
   if (keyframes_.empty() || est.clones()[j].t_ns != keyframes_.front()) return;
   keyframes_.pop_front();
+  motions_.pop_front();
   const int k = keyframes_.empty() ? -1 : CloneAt(est, keyframes_.front());
   if (k < 0) {
     // Its successor is not in the window: the chain breaks and starts again.
     Reset();
     return;
   }
-  Link(est, j, k);
+  Link(est, j, k, motions_.front());
 }
 
 void KeyframeChain::Flush(const Estimator& est) {
   while (keyframes_.size() >= 2) {
     const int i = CloneAt(est, keyframes_[0]), j = CloneAt(est, keyframes_[1]);
     keyframes_.pop_front();
+    motions_.pop_front();
     if (i < 0 || j < 0) continue;
-    Link(est, i, j);
+    Link(est, i, j, motions_.front());
   }
 }
 
 void KeyframeChain::Reset() {
   keyframes_.clear();
+  motions_.clear();
   clones_since_ = 0;
   started_ = false;
 }

@@ -19,6 +19,7 @@
 
 #include "vigil/core/time.h"
 #include "vigil/estimator/update.h"
+#include "vigil/sensors/types.h"
 
 namespace vigil {
 
@@ -32,6 +33,16 @@ struct KeyframePose {
   Eigen::Vector3d p_NB = Eigen::Vector3d::Zero();
   Eigen::Quaterniond q_BN = Eigen::Quaterniond::Identity();
 };
+
+/// A keyframe's velocity and the IMU biases, as the filter estimated them when it took the
+/// keyframe (at the keyframe's time): what a back end with IMU factors starts its nodes at.
+struct KeyframeMotion {
+  Eigen::Vector3d v_N = Eigen::Vector3d::Zero();
+  Eigen::Vector3d beta_a = Eigen::Vector3d::Zero();
+  Eigen::Vector3d beta_w = Eigen::Vector3d::Zero();
+};
+
+using Matrix15d = Eigen::Matrix<double, 15, 15>;
 
 /// The relative pose [Δp, ΔR] of one keyframe seen from another, with the covariance of its
 /// error [δΔp, ε] (6 × 6).
@@ -51,10 +62,16 @@ KeyframePose Compose(const KeyframePose& i, const RelativePose& rel, TimeNs t_ns
 Eigen::Matrix<double, 6, 12> BetweenJacobian(const KeyframePose& i, const KeyframePose& j);
 
 /// The first keyframe of a chain (at the start, or after the filter started again): its pose and
-/// the filter's marginal covariance of it over [δp, δθ].
+/// the filter's marginal covariance of it over [δp, δθ]; its motion and the covariance of the
+/// whole state's errors [δp, δθ, δv_N, δβ_a, δβ_ω]; and the filter's IMU model (its noise and
+/// gravity in N), for a back end that integrates the IMU between keyframes (KeyframeSink::OnImu).
 struct KeyframeStart {
   KeyframePose pose;
   Matrix6d cov = Matrix6d::Identity();
+  KeyframeMotion motion;
+  Matrix15d cov_state = Matrix15d::Identity();
+  ImuNoise imu_noise;
+  Eigen::Vector3d g_N = Eigen::Vector3d(0.0, 0.0, 9.81);
 };
 
 /// Keyframe `to` linked to the keyframe before it, `from`: both as the filter estimates them when
@@ -63,6 +80,7 @@ struct KeyframeLink {
   KeyframePose from;
   KeyframePose to;
   RelativePose relative;
+  KeyframeMotion to_motion;  ///< `to`'s motion as the filter estimated it when it took `to`
 };
 
 /// A fix the filter fused, tied to the newest keyframe at its time: the measured point (the GPS
@@ -85,6 +103,10 @@ class KeyframeSink {
   virtual void OnKeyframeStart(const KeyframeStart& start) = 0;
   virtual void OnKeyframeLink(const KeyframeLink& link) = 0;
   virtual void OnAnchoredFix(const AnchoredFix& fix) = 0;
+  /// Each IMU sample the navigator processes, in time order (samples bridging a gap included;
+  /// also before the filter starts, so that the first keyframe is covered). The chain's
+  /// keyframes are camera-frame times inside this stream.
+  virtual void OnImu(const ImuSample& /*imu*/) {}
 };
 
 /// Picks every `every`-th pose clone of the MSCKF as a keyframe and emits the chain. Needs
@@ -104,6 +126,10 @@ class KeyframeChain {
   void Reset();
   /// The newest keyframe as the filter estimates it now, if any.
   std::optional<KeyframePose> Newest(const Estimator& est) const;
+  /// An IMU sample the navigator processed: passed to the sink.
+  void OnImu(const ImuSample& imu) {
+    if (sink_) sink_->OnImu(imu);
+  }
   /// A position fix fused at the estimator's current state (propagated to the fix time): the
   /// point at lever_B from the body, tied to the newest keyframe. Nothing without a keyframe.
   void OnFixFused(const Estimator& est, TimeNs t_ns, MeasurementKind kind, int dims,
@@ -111,14 +137,15 @@ class KeyframeChain {
                   const Eigen::Matrix3d& R);
 
  private:
-  void Link(const Estimator& est, int i, int j);
+  void Link(const Estimator& est, int i, int j, const KeyframeMotion& to_motion);
 
   int every_;
   KeyframeSink* sink_;
-  std::deque<TimeNs> keyframes_;  ///< the keyframes in the filter's window, oldest first
-  TimeNs newest_clone_ns_ = -1;   ///< the newest clone seen by AfterFrame
-  int clones_since_ = 0;          ///< clones since the last keyframe
-  bool started_ = false;          ///< the chain has its KeyframeStart
+  std::deque<TimeNs> keyframes_;        ///< the keyframes in the filter's window, oldest first
+  std::deque<KeyframeMotion> motions_;  ///< their motion when taken, as keyframes_
+  TimeNs newest_clone_ns_ = -1;         ///< the newest clone seen by AfterFrame
+  int clones_since_ = 0;                ///< clones since the last keyframe
+  bool started_ = false;                ///< the chain has its KeyframeStart
 };
 
 }  // namespace vigil

@@ -679,6 +679,8 @@ void Navigator::AdvanceHorizon(TimeNs t_ns) {
 
 void Navigator::ProcessImu(const ImuSample& imu) {
   if (zupt_) zupt_->OnImu(imu);
+  // Every sample, also those the filter starts from: the first keyframe may be at the start.
+  if (keyframes_) keyframes_->OnImu(imu);
   if (!est_) {
     if (given_x0_) {
       if (imu.t_ns < given_x0_->t_ns) return;

@@ -40,6 +40,11 @@ struct BackendOptions {
   int window_keyframes = 300;
   /// Cauchy loss on the fixes, in σ of the whitened residual (0: plain least squares).
   double loss_scale = 3.0;
+  /// The nodes carry velocity and biases and are linked by the IMU preintegrated between them
+  /// as well as by the filter's relative pose (docs/backend.md). Off by default: on the tuning
+  /// seeds 1-5 of reacquisition_600s it moved the outage RMS by 1 % (17.51 against 17.67 m) for
+  /// ten times the solve time.
+  bool imu_factors = false;
   int max_iterations = 20;  ///< Levenberg–Marquardt iterations per solve
   /// The live output moves to the corrected solution (a filter that jumps at a returning fix, a
   /// back end that re-anchors) at most this fast, m/s.
@@ -60,6 +65,8 @@ struct BackendOptions {
     v("window_keyframes", window_keyframes,
       "keyframes in the pose graph before the oldest is marginalised into a prior");
     v("loss_scale", loss_scale, "Cauchy loss scale on fixes, σ; 0 = least squares");
+    v("imu_factors", imu_factors,
+      "nodes with velocity and biases, linked by preintegrated IMU too; false: poses only");
     v("max_iterations", max_iterations, "Levenberg-Marquardt iterations per solve");
     v("max_correction_mps", max_correction_mps,
       "the live output moves to a corrected solution at most this fast, m/s");
@@ -92,12 +99,14 @@ struct SmootherStats {
   double solve_ms_mean = 0.0;  ///< per solve (at most one per new keyframe)
   double solve_ms_p99 = 0.0;
   double solve_ms_max = 0.0;
-  double ms_total = 0.0;           ///< all the graph's work: links, fixes, solves, marginalisation
-  int window_max = 0;              ///< most nodes held at once
-  std::size_t held_max = 0;        ///< most written samples held at once
-  std::int64_t resets = 0;         ///< LiveOutput::reset_counter at the end
-  double live_step_max_m = 0.0;    ///< largest jump of the live output
-  double filter_step_max_m = 0.0;  ///< largest jump of the filter's own output
+  double ms_total = 0.0;       ///< all the graph's work: links, fixes, solves, marginalisation
+  int window_max = 0;          ///< most nodes held at once
+  std::int64_t imu_links = 0;  ///< links with an IMU factor (backend.imu_factors)
+  std::int64_t imu_links_missing = 0;  ///< links whose IMU samples did not cover them
+  std::size_t held_max = 0;            ///< most written samples held at once
+  std::int64_t resets = 0;             ///< LiveOutput::reset_counter at the end
+  double live_step_max_m = 0.0;        ///< largest jump of the live output
+  double filter_step_max_m = 0.0;      ///< largest jump of the filter's own output
 };
 
 class TrajectorySmoother : public KeyframeSink {

@@ -644,6 +644,7 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
     m.backend_keyframes = static_cast<int>(bs.keyframes);
     m.backend_fixes = static_cast<int>(bs.fixes);
     m.backend_window_max = bs.window_max;
+    m.backend_imu_links_missing = static_cast<int>(bs.imu_links_missing);
     m.backend_solve_ms_mean = bs.solve_ms_mean;
     m.backend_solve_ms_p99 = bs.solve_ms_p99;
     if (bs.keyframes > 0) m.backend_ms_per_keyframe = bs.ms_total / bs.keyframes;
