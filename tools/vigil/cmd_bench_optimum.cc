@@ -135,6 +135,11 @@ double Mean(const std::vector<double>& x) {
   return x.empty() ? std::numeric_limits<double>::quiet_NaN() : s / static_cast<double>(x.size());
 }
 
+/// A figure with `digits` decimals, or "n/a" (an outage RMS of a flight without an outage).
+std::string Num(double x, int digits) {
+  return std::isfinite(x) ? fmt::format("{:.{}f}", x, digits) : std::string("n/a");
+}
+
 double Max(const std::vector<double>& x) {
   return x.empty() ? std::numeric_limits<double>::quiet_NaN()
                    : *std::max_element(x.begin(), x.end());
@@ -215,9 +220,9 @@ void RegisterBenchOptimum(CLI::App& app) {
       ++done;
       fmt::print(stderr,
                  "[{}/{}] {} seed {}: final e2d filter {:.2f} m, MAP {:.2f} m; outage RMS filter "
-                 "{:.2f} m, MAP {:.2f} m ({} iterations, {:.0f} s, {})\n",
+                 "{} m, MAP {} m ({} iterations, {:.0f} s, {})\n",
                  done, jobs.size(), r.scenario, r.seed, r.filter_e2d_m, r.map_e2d_m,
-                 r.filter_outage_m, r.map_outage_m, r.map.iterations, r.map.solve_s,
+                 Num(r.filter_outage_m, 2), Num(r.map_outage_m, 2), r.map.iterations, r.map.solve_s,
                  r.map.converged ? "converged" : "not converged");
     });
 
@@ -281,11 +286,11 @@ void RegisterBenchOptimum(CLI::App& app) {
       md += fmt::format(
           "| {} | {} | {:.3f} / {:.3f} / {:.3f} | {:.3f} / {:.3f} / {:.3f} | {:.2f} "
           "({:.2f}–{:.2f}) "
-          "| {:.2f} | {:.2f} / {:.2f} | {:.2f} / {:.2f} | {:.0f} / {:.0f} | {} of {} |\n",
+          "| {:.2f} | {:.2f} / {:.2f} | {} / {} | {:.0f} / {:.0f} | {} of {} |\n",
           s, df.size(), mean(df), Median(df), Max(df), mean(dm), Median(dm), Max(dm), mean(ratio),
           *std::min_element(ratio.begin(), ratio.end()),
           *std::max_element(ratio.begin(), ratio.end()), mean(df) / mean(dm), mean(af), mean(am),
-          mean(of), mean(om), mean(solve), Max(solve), converged, df.size());
+          Num(mean(of), 2), Num(mean(om), 2), mean(solve), Max(solve), converged, df.size());
       json["scenarios"][s] = {{"filter_drift_pct_mean", mean(df)},
                               {"map_drift_pct_mean", mean(dm)},
                               {"ratio_mean", mean(ratio)},

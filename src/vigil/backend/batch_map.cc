@@ -359,18 +359,23 @@ BatchMapResult SolveBatchMap(const BatchMapInput& in, const BatchMapOptions& opt
   }
   result.landmarks = static_cast<int>(landmarks.size());
 
-  // Solve: landmarks are eliminated first (the Schur complement onto the states).
+  // Solve: landmarks are eliminated first (the Schur complement onto the states); without
+  // landmarks (no camera) the states' normal equations directly.
   ceres::Solver::Options so;
-  so.linear_solver_type = ceres::SPARSE_SCHUR;
-  auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
-  for (auto& l : landmarks) ordering->AddElementToGroup(l.data(), 0);
-  for (int i = 0; i < n_nodes; ++i) {
-    ordering->AddElementToGroup(p[i].data(), 1);
-    ordering->AddElementToGroup(q[i].data(), 1);
-    ordering->AddElementToGroup(v[i].data(), 1);
+  if (landmarks.empty()) {
+    so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+  } else {
+    so.linear_solver_type = ceres::SPARSE_SCHUR;
+    auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
+    for (auto& l : landmarks) ordering->AddElementToGroup(l.data(), 0);
+    for (int i = 0; i < n_nodes; ++i) {
+      ordering->AddElementToGroup(p[i].data(), 1);
+      ordering->AddElementToGroup(q[i].data(), 1);
+      ordering->AddElementToGroup(v[i].data(), 1);
+    }
+    for (auto& bs : b) ordering->AddElementToGroup(bs.data(), 1);
+    so.linear_solver_ordering = ordering;
   }
-  for (auto& bs : b) ordering->AddElementToGroup(bs.data(), 1);
-  so.linear_solver_ordering = ordering;
   so.max_num_iterations = options.max_iterations;
   so.function_tolerance = 1e-10;
   so.gradient_tolerance = 1e-12;
@@ -383,9 +388,13 @@ BatchMapResult SolveBatchMap(const BatchMapInput& in, const BatchMapOptions& opt
   // against 7 to the same optimum on tuning seed 1 (docs/benchmarks.md).
   so.initial_trust_region_radius = 1e16;
   std::string why;
-  if (!so.IsValid(&why)) {
-    so.linear_solver_type = ceres::ITERATIVE_SCHUR;  // Ceres without a sparse library
-    so.preconditioner_type = ceres::SCHUR_JACOBI;
+  if (!so.IsValid(&why)) {  // Ceres without a sparse library
+    if (landmarks.empty()) {
+      so.linear_solver_type = ceres::DENSE_QR;
+    } else {
+      so.linear_solver_type = ceres::ITERATIVE_SCHUR;
+      so.preconditioner_type = ceres::SCHUR_JACOBI;
+    }
   }
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);

@@ -154,6 +154,38 @@ TEST(BatchMap, NoiseFreeFlightIsRecoveredExactly) {
   EXPECT_LT(res.final_cost, 1e-6);
 }
 
+TEST(BatchMap, WithoutACameraSolvesTheInertialProblemWithItsFixes) {
+  // No frames: no landmarks to eliminate, so the states' normal equations are solved directly.
+  // Noise-free IMU, GPS to the millimetre: the truth is within millimetres of the optimum.
+  Config config;
+  config.sim.trajectory.duration_s = 8.0;
+  config.sim.imu.noise = ImuNoise{0.0, 0.0, 0.0, 0.0};
+  config.sim.gps.sigma_horizontal_m = config.sim.gps.sigma_vertical_m = 1e-3;  // millimetres
+  Dataset data = Simulate(config.sim, 12);
+  data.frames.clear();
+  ASSERT_GT(data.gps.size(), 10u);
+  const std::vector<EstimateSample> truth = TruthAsEstimate(data, config.estimator.initial);
+  std::vector<EstimateSample> guess = truth;
+  for (std::size_t k = 1; k < guess.size(); ++k) {
+    guess[k].p_NB += Vector3d(1.0, -0.5, 0.3);
+    guess[k].v_N += Vector3d(0.1, 0.1, -0.05);
+  }
+  Config weights;
+  BatchMapInput in = InputFor(data, guess, weights);
+  in.noise = weights.estimator.imu_noise;
+  const BatchMapResult res = SolveBatchMap(in);
+  ASSERT_TRUE(res.converged) << res.termination;
+  EXPECT_EQ(res.landmarks, 0);
+  EXPECT_EQ(res.gps_fixes, static_cast<int>(data.gps.size()));
+  double max_p = 0.0;
+  for (const EstimateSample& n : res.solution) {
+    const auto it = std::lower_bound(data.truth.begin(), data.truth.end(), n.t_ns,
+                                     [](const TruthSample& s, TimeNs t) { return s.t_ns < t; });
+    max_p = std::max(max_p, (n.p_NB - it->p_NB).norm());
+  }
+  EXPECT_LT(max_p, 0.01);
+}
+
 TEST(BatchMap, OptimumCostIsChiSquareOnTheSimulator) {
   // The whitened residuals at the optimum of a linear-Gaussian problem sum to χ² with
   // (residuals − parameters) degrees of freedom. A noise model that is wrong anywhere (the IMU
