@@ -24,7 +24,7 @@ import xml.etree.ElementTree as ET
 
 WANTED = ["HEARTBEAT", "SYSTEM_TIME", "GPS_RAW_INT", "SCALED_IMU", "SCALED_PRESSURE", "ATTITUDE",
           "GLOBAL_POSITION_INT", "VFR_HUD", "VISION_POSITION_ESTIMATE", "HIGHRES_IMU", "TIMESYNC",
-          "GPS_INPUT", "NAMED_VALUE_INT", "STATUSTEXT", "AIRSPEED", "GLOBAL_POSITION_SENSOR",
+          "GPS_INPUT", "HOME_POSITION", "NAMED_VALUE_INT", "STATUSTEXT", "AIRSPEED", "GLOBAL_POSITION_SENSOR",
           "ODOMETRY"]
 
 # XML type -> (struct format character, size in bytes)
@@ -174,6 +174,9 @@ FULL = {
                       lon=85455940, alt=488.25, hdop=0.75, vdop=1.25, vn=12.5, ve=-3.25, vd=0.5,
                       speed_accuracy=0.375, horiz_accuracy=1.5, vert_accuracy=2.5,
                       satellites_visible=17, yaw=9000),
+    "HOME_POSITION": dict(latitude=473977420, longitude=85455940, altitude=488250, x=1.5,
+                          y=-2.25, z=-0.125, q=[0.5, 0.5, -0.5, 0.5], approach_x=-50.5,
+                          approach_y=10.25, approach_z=-15.75, time_usec=1700000000250000),
     "NAMED_VALUE_INT": dict(time_boot_ms=424242, name="feat_count", value=-73),
     "STATUSTEXT": dict(severity=4, text="vigil: GPS spoofing suspected", id=515, chunk_seq=2),
     "AIRSPEED": dict(id=1, airspeed=21.75, temperature=1875, raw_press=2.875, flags=1),

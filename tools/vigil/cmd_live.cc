@@ -328,6 +328,7 @@ void RegisterLive(CLI::App& app) {
     std::string camera_calib;
     std::string camera_clock = "companion";
     std::string origin;
+    bool ignore_home = false;
     std::optional<double> clock_offset_s;
     std::optional<double> gravity_mps2;
     std::string out;
@@ -358,8 +359,11 @@ void RegisterLive(CLI::App& app) {
       ->check(CLI::IsMember({"companion", "autopilot"}));
   cmd->add_option("--clock-offset-s", args->clock_offset_s,
                   "autopilot time - companion time, s (instead of TIMESYNC)");
+  cmd->add_flag("--ignore-home", args->ignore_home,
+                "do not take the origin from the autopilot's HOME_POSITION");
   cmd->add_option("--origin", args->origin,
-                  "origin of the local NED frame LAT,LON,HEIGHT (default: the first GPS fix)");
+                  "origin of the local NED frame LAT,LON,HEIGHT (default: the autopilot's "
+                  "HOME_POSITION when it comes before the first GPS fix, else that fix)");
   cmd->add_option("--gravity", args->gravity_mps2,
                   "gravity, m/s² (default: WGS-84 normal gravity at the origin; a simulated "
                   "world states its own)")
@@ -394,6 +398,7 @@ void RegisterLive(CLI::App& app) {
     if (!args->send.empty()) send_to = ParseEndpoint(args->send, "--send");
     MavlinkInputOptions input;
     if (!args->origin.empty()) input.origin = ParseOrigin(args->origin);
+    input.use_home_position = !args->ignore_home;
 
     // The camera: its calibration, its source and the front end.
     std::optional<CameraOptions> calibration;
@@ -569,7 +574,7 @@ void RegisterLive(CLI::App& app) {
       if (thread_error) std::rethrow_exception(thread_error);
     };
 
-    // Wait for the origin of N (the first fix, or --origin).
+    // Wait for the origin of N (--origin, the autopilot's HOME_POSITION, or the first fix).
     std::optional<LocalFrame> frame;
     std::fprintf(stderr, "vigil live: listening on %s%s\n", endpoint.text.c_str(),
                  images ? (", camera " + args->camera).c_str() : "");
@@ -582,15 +587,17 @@ void RegisterLive(CLI::App& app) {
       if (frame) break;
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
       if (SteadyNowNs() >= next_note) {
-        std::fprintf(stderr, "vigil live: waiting for a 3-D GPS fix to anchor the local frame\n");
+        std::fprintf(stderr,
+                     "vigil live: waiting for HOME_POSITION or a 3-D GPS fix to anchor the local "
+                     "frame\n");
         next_note += 5'000'000'000;
       }
     }
     if (!frame) {
       join();
       throw std::runtime_error(
-          "stopped before a GPS fix anchored the local frame (give --origin to start without "
-          "one); nothing was navigated");
+          "stopped before HOME_POSITION or a GPS fix anchored the local frame (give --origin to "
+          "start without one); nothing was navigated");
     }
     const double g = args->gravity_mps2.value_or(NormalGravityMagnitude(frame->origin()));
     // The header is final now: the gravity of the place.
@@ -718,6 +725,9 @@ void RegisterLive(CLI::App& app) {
                   {"gps_no_fix", st.gps_no_fix},
                   {"gps_invalid", st.gps_invalid},
                   {"gps_msl_height", st.gps_msl_height},
+                  {"gps_velocity", st.gps_velocity},
+                  {"origin_from_home", st.origin_from_home},
+                  {"home_ignored", st.home_ignored},
                   {"air_invalid", st.air_invalid},
                   {"other_system", st.other_system},
                   {"last_problem", st.last_problem}};

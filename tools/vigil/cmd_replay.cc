@@ -14,6 +14,7 @@
 // simulated attack. truth.csv is the truth that was played (for `vigil eval`).
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <condition_variable>
 #include <cstdio>
 #include <deque>
@@ -413,12 +414,26 @@ void RegisterReplay(CLI::App& app) {
       ready_cv.notify_all();
       if (maker.joinable()) maker.join();
     };
+    bool home_sent = false;
     auto release_fixes_until = [&](TimeNs t) {
       while (!fixes.empty() && fixes.front().first <= t) {
         const auto [t_send, fix] = fixes.front();
         fixes.pop_front();
         send_at(t_send);
         flush_imu();
+        if (!home_sent) {
+          // Home is set where the data's frame has its origin, as an autopilot sets it at the
+          // first GPS lock: the receiver's local frame is then the data's.
+          const GeodeticPoint& o = frame.origin();
+          mavlink::HomePosition h;
+          h.latitude = static_cast<std::int32_t>(std::llround(o.lat_deg * 1e7));
+          h.longitude = static_cast<std::int32_t>(std::llround(o.lon_deg * 1e7));
+          h.altitude = static_cast<std::int32_t>(std::llround(o.h_m * 1e3));  // no geoid here
+          h.q = {std::nanf(""), std::nanf(""), std::nanf(""), std::nanf("")};
+          h.time_usec = Us(fix.t_ns);
+          send(h);
+          home_sent = true;
+        }
         const GeodeticFix g = frame.ToGeodetic(fix);
         mavlink::GpsRawInt m;
         m.time_usec = Us(fix.t_ns);
@@ -433,6 +448,17 @@ void RegisterReplay(CLI::App& app) {
         m.eph = m.epv = UINT16_MAX;
         m.vel = UINT16_MAX;
         m.cog = UINT16_MAX;
+        if (g.v_NED) {
+          // Ground speed and course over ground, as a receiver states them (no vertical).
+          const double vn = g.v_NED->x(), ve = g.v_NED->y();
+          double course_deg = std::atan2(ve, vn) * 180.0 / M_PI;
+          if (course_deg < 0.0) course_deg += 360.0;
+          m.vel =
+              static_cast<std::uint16_t>(std::min(65534.0, std::round(100.0 * std::hypot(vn, ve))));
+          m.cog = static_cast<std::uint16_t>(std::llround(100.0 * course_deg) % 36000);
+          m.vel_acc = static_cast<std::uint32_t>(
+              std::llround(1e3 * std::sqrt(0.5 * (g.R_v_NED(0, 0) + g.R_v_NED(1, 1)))));
+        }
         m.satellites_visible = 12;
         send(m);
       }

@@ -184,12 +184,59 @@ TEST(LinkInput, ScaledImuUnits) {
   EXPECT_NEAR(out[1].mag.m_B.x(), 0.25, 1e-12);
 }
 
+TEST(LinkInput, HomePositionBeforeTheFirstFixIsTheOrigin) {
+  MavlinkSensorDecoder d({});
+  ClockSync clock;
+  mavlink::HomePosition home;
+  home.latitude = 473977420;
+  home.longitude = 85455940;
+  home.altitude = 440000;  // MSL
+  std::vector<StreamSample> out;
+  d.Decode(Wrap(home), 0, clock, out);
+  EXPECT_TRUE(out.empty());
+  ASSERT_TRUE(d.frame());
+  EXPECT_TRUE(d.stats().origin_from_home);
+  EXPECT_NEAR(d.frame()->origin().lat_deg, 47.397742, 1e-9);
+  EXPECT_NEAR(d.frame()->origin().h_m, 440.0, 1e-9);
+  // A fix 100 m north of home, 60 m above its altitude: in N from home, not its own origin.
+  mavlink::GpsRawInt m;
+  m.time_usec = 10'000'000;
+  m.fix_type = 3;
+  m.lat = home.latitude + 8993;
+  m.lon = home.longitude;
+  m.alt = m.alt_ellipsoid = 500000;
+  m.vel = m.cog = UINT16_MAX;
+  d.Decode(Wrap(m), 0, clock, out);
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_NEAR(out[0].gps.p_N.x(), 100.0, 0.2);
+  EXPECT_NEAR(out[0].gps.p_N.z(), -60.0, 0.01);
+  // A later home does not move N; one that is not a position is refused and counted.
+  home.latitude += 100000;
+  d.Decode(Wrap(home), 0, clock, out);
+  EXPECT_NEAR(d.frame()->origin().lat_deg, 47.397742, 1e-9);
+  EXPECT_EQ(d.stats().home_ignored, 1u);
+  MavlinkSensorDecoder d2({});
+  home.latitude = 950000000;
+  d2.Decode(Wrap(home), 0, clock, out);
+  EXPECT_FALSE(d2.frame());
+  EXPECT_EQ(d2.stats().home_ignored, 1u);
+  EXPECT_FALSE(d2.stats().last_problem.empty());
+  // --origin (or use_home_position false) keeps home out.
+  MavlinkInputOptions o;
+  o.use_home_position = false;
+  MavlinkSensorDecoder d3(o);
+  home.latitude = 473977420;
+  d3.Decode(Wrap(home), 0, clock, out);
+  EXPECT_FALSE(d3.frame());
+}
+
 TEST(LinkInput, GpsInTheLocalFrameOfTheFirstFix) {
   MavlinkSensorDecoder d({});
   ClockSync clock;
   mavlink::GpsRawInt m;
   m.time_usec = 10'000'000;
-  m.fix_type = 2;  // 2-D: not a fix to navigate with
+  m.vel = m.cog = UINT16_MAX;  // no velocity stated
+  m.fix_type = 2;              // 2-D: not a fix to navigate with
   m.lat = 473977420;
   m.lon = 85455940;
   m.alt = 440000;
@@ -226,6 +273,28 @@ TEST(LinkInput, GpsInTheLocalFrameOfTheFirstFix) {
   EXPECT_EQ(d.stats().gps_msl_height, 1u);
   // 100 m from the origin the fix's vertical σ leans into N's horizontal by 0.0009 deg.
   EXPECT_NEAR(out[0].gps.R_p(0, 0), 2.5 * 2.5, 1e-6);
+
+  // No velocity stated (vel and cog UINT16_MAX): the fix has none.
+  EXPECT_FALSE(out[0].gps.v_N);
+  EXPECT_EQ(d.stats().gps_velocity, 0u);
+
+  // 20 m/s on a course of 120°, ±0.3 m/s: north −10, east 17.32, nothing down.
+  m.time_usec += 200'000;
+  m.vel = 2000;
+  m.cog = 12000;
+  m.vel_acc = 300;
+  out.clear();
+  d.Decode(Wrap(m), 0, clock, out);
+  ASSERT_EQ(out.size(), 1u);
+  ASSERT_TRUE(out[0].gps.v_N);
+  EXPECT_NEAR(out[0].gps.v_N->x(), -10.0, 1e-3);
+  EXPECT_NEAR(out[0].gps.v_N->y(), 17.3205, 1e-3);
+  EXPECT_NEAR(out[0].gps.v_N->z(), 0.0, 1e-3);
+  EXPECT_NEAR(out[0].gps.R_v(0, 0), 0.09, 1e-3);
+  EXPECT_GT(out[0].gps.R_v(2, 2), 1e3) << "no vertical velocity in GPS_RAW_INT";
+  EXPECT_EQ(d.stats().gps_velocity, 1u);
+  m.vel = m.cog = UINT16_MAX;
+  m.vel_acc = 0;
 
   // An absurd latitude: refused with the reason.
   m.lat = 950000000;

@@ -97,6 +97,8 @@ void MavlinkSensorDecoder::Decode(const mavlink::Received& r, TimeNs now_ns, Clo
           }
         } else if constexpr (std::is_same_v<M, mavlink::GpsRawInt>) {
           OnGps(m, out);
+        } else if constexpr (std::is_same_v<M, mavlink::HomePosition>) {
+          OnHome(m);
         } else if constexpr (std::is_same_v<M, mavlink::ScaledPressure>) {
           const TimeNs t = FromBootMs(m.time_boot_ms);
           if (std::isfinite(m.press_abs) && m.press_abs > 0.0f) {
@@ -162,7 +164,17 @@ void MavlinkSensorDecoder::OnGps(const mavlink::GpsRawInt& m, std::vector<Stream
   }
   const double sigma_h = m.h_acc > 0 ? m.h_acc * 1e-3 : options_.gps_sigma_h_m;
   const double sigma_v = m.v_acc > 0 ? m.v_acc * 1e-3 : options_.gps_sigma_v_m;
-  const GeodeticFix fix = MakeGeodeticFix(UsToNs(m.time_usec), p, sigma_h, sigma_v);
+  GeodeticFix fix = MakeGeodeticFix(UsToNs(m.time_usec), p, sigma_h, sigma_v);
+  if (m.vel != UINT16_MAX && m.cog != UINT16_MAX) {
+    // Ground speed along the course over ground, north and east; no vertical velocity in the
+    // message (a large σ down keeps a fused velocity horizontal).
+    const double speed = m.vel * 1e-2, course = m.cog * 1e-2 * M_PI / 180.0;
+    const double sigma = m.vel_acc > 0 ? m.vel_acc * 1e-3 : options_.gps_sigma_vel_mps;
+    fix.v_NED = Eigen::Vector3d(speed * std::cos(course), speed * std::sin(course), 0.0);
+    fix.R_v_NED = Eigen::Vector3d(sigma * sigma, sigma * sigma,
+                                  options_.gps_sigma_vel_down_mps * options_.gps_sigma_vel_down_mps)
+                      .asDiagonal();
+  }
   if (const std::string why = ValidateGeodeticFix(fix); !why.empty()) {
     Drop(stats_.gps_invalid, "GPS_RAW_INT: " + why);
     return;
@@ -173,6 +185,26 @@ void MavlinkSensorDecoder::OnGps(const mavlink::GpsRawInt& m, std::vector<Stream
   s.gps = frame_->ToLocal(fix);
   out.push_back(s);
   ++stats_.gps;
+  if (fix.v_NED) ++stats_.gps_velocity;
+}
+
+void MavlinkSensorDecoder::OnHome(const mavlink::HomePosition& m) {
+  if (frame_ || !options_.use_home_position) {
+    ++stats_.home_ignored;  // the origin is set (given, or the first fix): N does not move
+    return;
+  }
+  GeodeticPoint p;
+  p.lat_deg = m.latitude * 1e-7;
+  p.lon_deg = m.longitude * 1e-7;
+  // HOME_POSITION states the MSL altitude only: N's origin sits at it, off the ellipsoid by the
+  // geoid undulation, which is a constant offset of N's down axis and nothing else.
+  p.h_m = m.altitude * 1e-3;
+  if (const std::string why = ValidateGeodeticPoint(p); !why.empty()) {
+    Drop(stats_.home_ignored, "HOME_POSITION: " + why);
+    return;
+  }
+  frame_.emplace(p);
+  stats_.origin_from_home = true;
 }
 
 void MavlinkSensorDecoder::OnBaro(TimeNs t_ns, double h_m, std::vector<StreamSample>& out) {

@@ -35,11 +35,18 @@
 namespace vigil {
 
 struct MavlinkInputOptions {
-  /// Origin of N; none: the first valid 3-D fix.
+  /// Origin of N; none: the autopilot's HOME_POSITION when it comes before the first valid 3-D
+  /// fix (use_home_position), else that fix.
   std::optional<GeodeticPoint> origin;
+  bool use_home_position = true;
   double gps_sigma_h_m = 2.5;  ///< σ per horizontal axis when the fix states no accuracy, m
   double gps_sigma_v_m = 5.0;  ///< σ vertical when the fix states none, m
-  int gps_min_fix_type = 3;    ///< GPS_FIX_TYPE: 3 = 3-D fix
+  /// σ per horizontal axis of GPS_RAW_INT's velocity (vel, cog) when it states no vel_acc, m/s.
+  /// The message has no vertical velocity: its σ is gps_sigma_vel_down_mps, large enough that
+  /// a fused velocity (estimator.gps.use_velocity) is in effect horizontal.
+  double gps_sigma_vel_mps = 0.5;
+  double gps_sigma_vel_down_mps = 100.0;
+  int gps_min_fix_type = 3;  ///< GPS_FIX_TYPE: 3 = 3-D fix
   /// The autopilot's system id; 0: the first system that sends an IMU message.
   std::uint8_t autopilot_sysid = 0;
 };
@@ -54,8 +61,11 @@ struct MavlinkInputStats {
   std::uint64_t gps_no_fix = 0;          ///< fix_type below gps_min_fix_type: not a fix
   std::uint64_t gps_invalid = 0;         ///< refused by ValidateGeodeticFix
   std::uint64_t gps_msl_height = 0;      ///< fixes without alt_ellipsoid: MSL height used
-  std::uint64_t air_invalid = 0;         ///< non-finite or negative air data: dropped
-  std::string last_problem;              ///< the last reason a sample was dropped
+  std::uint64_t gps_velocity = 0;        ///< fixes with a velocity (vel and cog both known)
+  bool origin_from_home = false;         ///< N's origin is the autopilot's HOME_POSITION
+  std::uint64_t home_ignored = 0;  ///< HOME_POSITION after the origin was set, or not a position
+  std::uint64_t air_invalid = 0;   ///< non-finite or negative air data: dropped
+  std::string last_problem;        ///< the last reason a sample was dropped
 };
 
 /// The autopilot's own attitude (ATTITUDE), for the status line.
@@ -86,6 +96,7 @@ class MavlinkSensorDecoder {
   void OnImu(TimeNs t_ns, const Eigen::Vector3d& f_B, const Eigen::Vector3d& w_B,
              std::vector<StreamSample>& out);
   void OnGps(const mavlink::GpsRawInt& m, std::vector<StreamSample>& out);
+  void OnHome(const mavlink::HomePosition& m);
   void OnBaro(TimeNs t_ns, double pressure_altitude_m, std::vector<StreamSample>& out);
   void OnAirspeed(TimeNs t_ns, double indicated_mps, std::vector<StreamSample>& out);
   void OnMag(TimeNs t_ns, const Eigen::Vector3d& m_B, std::vector<StreamSample>& out);

@@ -88,7 +88,7 @@ TEST(MavlinkCrc, ByteWiseStepEqualsBitWise) {
 
 TEST(MavlinkKnownMessages, SortedByIdAndFindable) {
   const auto known = KnownMessages();
-  ASSERT_EQ(known.size(), 17u);
+  ASSERT_EQ(known.size(), 18u);
   for (std::size_t i = 0; i < known.size(); ++i) {
     if (i > 0) {
       EXPECT_LT(known[i - 1].id, known[i].id);

@@ -374,6 +374,40 @@ struct GpsInput {
   }
 };
 
+/// HOME_POSITION: where the autopilot set home (at arming or take-off): vigil's origin of N
+/// when none is given, so that the local frame is the autopilot's.
+struct HomePosition {
+  static constexpr std::uint32_t kId = 242;
+  static constexpr const char* kName = "HOME_POSITION";
+  std::int32_t latitude = 0;   ///< degE7, WGS-84
+  std::int32_t longitude = 0;  ///< degE7, WGS-84
+  std::int32_t altitude = 0;   ///< mm, MSL, up
+  float x = 0;                 ///< m, in the autopilot's local NED frame
+  float y = 0;
+  float z = 0;
+  std::array<float, 4> q{};  ///< world to surface normal and heading; NaN: unknown
+  float approach_x = 0;      ///< m, end of the approach vector, local NED
+  float approach_y = 0;
+  float approach_z = 0;
+  std::uint64_t time_usec = 0;  ///< µs, UNIX epoch or since boot (extension)
+  bool operator==(const HomePosition&) const = default;
+  template <class V>
+  constexpr void Visit(V& v) {
+    v("latitude", latitude);
+    v("longitude", longitude);
+    v("altitude", altitude);
+    v("x", x);
+    v("y", y);
+    v("z", z);
+    v("q", q);
+    v("approach_x", approach_x);
+    v("approach_y", approach_y);
+    v("approach_z", approach_z);
+    v.Extensions();
+    v("time_usec", time_usec);
+  }
+};
+
 /// NAMED_VALUE_INT: a named integer (debug output).
 struct NamedValueInt {
   static constexpr std::uint32_t kId = 252;
@@ -518,7 +552,7 @@ struct Odometry {
 using Message =
     std::variant<Heartbeat, SystemTime, GpsRawInt, ScaledImu, ScaledPressure, Attitude,
                  GlobalPositionInt, VfrHud, VisionPositionEstimate, HighresImu, Timesync, GpsInput,
-                 NamedValueInt, Statustext, Airspeed, GlobalPositionSensor, Odometry>;
+                 HomePosition, NamedValueInt, Statustext, Airspeed, GlobalPositionSensor, Odometry>;
 
 std::uint32_t IdOf(const Message& m);
 /// A whole MAVLink 2 frame of `m` (EncodeFrame: trailing zeros truncated, no signature).

@@ -60,6 +60,7 @@ const ExpectedInfo kExpectedInfo[] = {
     {105, "HIGHRES_IMU", 93, 62, 63},
     {111, "TIMESYNC", 34, 16, 18},
     {232, "GPS_INPUT", 151, 63, 65},
+    {242, "HOME_POSITION", 104, 52, 60},
     {252, "NAMED_VALUE_INT", 44, 18, 18},
     {253, "STATUSTEXT", 83, 51, 54},
     {295, "AIRSPEED", 234, 12, 12},
@@ -166,35 +167,46 @@ const GoldenFrame kGoldenFrames[] = {
      .vert_accuracy = 2.5f}, {211, 1, 1},
      "fd3e0000d30101e8000000401e18240a0600007099144c52401c44f417050020f4430000403f0000a03f0000"
      "4841000050c00000003f0000c03e0000c03f00002040a00056090103a16e"},
+    {"HOME_POSITION full", HomePosition{.latitude = 473977420, .longitude = 85455940,
+     .altitude = 488250, .x = 1.5f, .y = -2.25f, .z = -0.125f, .q = {0.5f, 0.5f, -0.5f, 0.5f},
+     .approach_x = -50.5f, .approach_y = 10.25f, .approach_z = -15.75f,
+     .time_usec = 1700000000250000ULL}, {13, 42, 191},
+     "fd3b00000d2abff200004c52401c44f417053a7307000000c03f000010c0000000be0000003f0000003f0000"
+     "00bf0000003f00004ac20000244100007cc190102218240a06e0a7"},
+    {"HOME_POSITION truncated", HomePosition{.latitude = 473977420, .longitude = 85455940,
+     .altitude = 488250, .x = 1.5f, .y = -2.25f, .z = -0.125f, .q = {0.5f, 0.5f, -0.5f, 0.5f},
+     .approach_x = -50.5f, .approach_y = 10.25f}, {212, 1, 1},
+     "fd300000d40101f200004c52401c44f417053a7307000000c03f000010c0000000be0000003f0000003f0000"
+     "00bf0000003f00004ac2000024416b4e"},
     {"NAMED_VALUE_INT full", NamedValueInt{.time_boot_ms = 424242U, .name = Chars<10>("feat_count"),
-     .value = -73}, {13, 42, 191},
-     "fd1200000d2abffc000032790600b7ffffff666561745f636f756e748c4d"},
-    {"NAMED_VALUE_INT truncated", NamedValueInt{.time_boot_ms = 424242U, .value = -73}, {212, 1, 1},
-     "fd080000d40101fc000032790600b7ffffff5521"},
+     .value = -73}, {14, 42, 191},
+     "fd1200000e2abffc000032790600b7ffffff666561745f636f756e740141"},
+    {"NAMED_VALUE_INT truncated", NamedValueInt{.time_boot_ms = 424242U, .value = -73}, {213, 1, 1},
+     "fd080000d50101fc000032790600b7ffffff7f69"},
     {"STATUSTEXT full", Statustext{.severity = 4,
-     .text = Chars<50>("vigil: GPS spoofing suspected"), .id = 515, .chunk_seq = 2}, {14, 42, 191},
-     "fd3600000e2abffd000004766967696c3a204750532073706f6f66696e672073757370656374656400000000"
-     "0000000000000000000000000000000000030202b108"},
-    {"STATUSTEXT truncated", Statustext{.severity = 4}, {213, 1, 1},
-     "fd010000d50101fd000004e2b8"},
+     .text = Chars<50>("vigil: GPS spoofing suspected"), .id = 515, .chunk_seq = 2}, {15, 42, 191},
+     "fd3600000f2abffd000004766967696c3a204750532073706f6f66696e672073757370656374656400000000"
+     "00000000000000000000000000000000000302020d7f"},
+    {"STATUSTEXT truncated", Statustext{.severity = 4}, {214, 1, 1},
+     "fd010000d60101fd0000043232"},
     {"AIRSPEED full", Airspeed{.id = 1, .airspeed = 21.75f, .temperature = 1875,
-     .raw_press = 2.875f, .flags = 1}, {15, 42, 191},
-     "fd0c00000f2abf2701000000ae410000384053070101e326"},
+     .raw_press = 2.875f, .flags = 1}, {16, 42, 191},
+     "fd0c0000102abf2701000000ae4100003840530701012a00"},
     {"AIRSPEED truncated", Airspeed{.id = 1, .airspeed = 21.75f, .temperature = 1875,
-     .raw_press = 2.875f}, {214, 1, 1},
-     "fd0b0000d601012701000000ae4100003840530701e3b8"},
+     .raw_press = 2.875f}, {215, 1, 1},
+     "fd0b0000d701012701000000ae41000038405307010440"},
     {"GLOBAL_POSITION_SENSOR full", GlobalPositionSensor{.target_system = 1, .target_component = 1,
      .id = 3, .time_usec = 1700000000500000ULL, .processing_time = 25000U, .source = 2, .flags = 5,
      .lat = 473977420, .lon = 85455940, .alt_ellipsoid = 535.5f, .alt = 488.25f, .eph = 2.5f,
-     .epv = 4.75f}, {16, 42, 191},
-     "fd290000102abf28010020e12518240a0600a86100004c52401c44f4170500e005440020f443000020400000"
-     "98400101030205bcd0"},
+     .epv = 4.75f}, {17, 42, 191},
+     "fd290000112abf28010020e12518240a0600a86100004c52401c44f4170500e005440020f443000020400000"
+     "98400101030205c69d"},
     {"GLOBAL_POSITION_SENSOR truncated", GlobalPositionSensor{.target_system = 1,
      .target_component = 1, .id = 3, .time_usec = 1700000000500000ULL, .processing_time = 25000U,
      .source = 2, .lat = 473977420, .lon = 85455940, .alt_ellipsoid = 535.5f, .alt = 488.25f,
-     .eph = 2.5f, .epv = 4.75f}, {215, 1, 1},
-     "fd280000d7010128010020e12518240a0600a86100004c52401c44f4170500e005440020f443000020400000"
-     "9840010103028bac"},
+     .eph = 2.5f, .epv = 4.75f}, {216, 1, 1},
+     "fd280000d8010128010020e12518240a0600a86100004c52401c44f4170500e005440020f443000020400000"
+     "9840010103024e88"},
     {"ODOMETRY full", Odometry{.time_usec = 1700000001000000ULL, .frame_id = 20,
      .child_frame_id = 12, .x = 1.5f, .y = -2.5f, .z = -30.25f, .q = {0.5f, -0.5f, 0.5f, -0.5f},
      .vx = 20.5f, .vy = -0.75f, .vz = 0.125f, .rollspeed = 0.0625f, .pitchspeed = -0.03125f,
@@ -203,13 +215,13 @@ const GoldenFrame kGoldenFrames[] = {
      .velocity_covariance = {-1.0f, -1.0625f, -1.125f, -1.1875f, -1.25f, -1.3125f, -1.375f,
      -1.4375f, -1.5f, -1.5625f, -1.625f, -1.6875f, -1.75f, -1.8125f, -1.875f, -1.9375f, -2.0f,
      -2.0625f, -2.125f, -2.1875f, -2.25f}, .reset_counter = 3, .estimator_type = 6, .quality = -1},
-     {17, 42, 191},
-     "fde90000112abf4b010040822d18240a06000000c03f000020c00000f2c10000003f000000bf0000003f0000"
+     {18, 42, 191},
+     "fde90000122abf4b010040822d18240a06000000c03f000020c00000f2c10000003f000000bf0000003f0000"
      "00bf0000a441000040bf0000003e0000803d000000bd0000803c0000803f0000a03f0000c03f0000e03f0000"
      "0040000010400000204000003040000040400000504000006040000070400000804000008840000090400000"
      "98400000a0400000a8400000b0400000b8400000c040000080bf000088bf000090bf000098bf0000a0bf0000"
      "a8bf0000b0bf0000b8bf0000c0bf0000c8bf0000d0bf0000d8bf0000e0bf0000e8bf0000f0bf0000f8bf0000"
-     "00c0000004c0000008c000000cc0000010c0140c0306ff41e7"},
+     "00c0000004c0000008c000000cc0000010c0140c0306ff3494"},
     {"ODOMETRY truncated", Odometry{.time_usec = 1700000001000000ULL, .frame_id = 20, .x = 1.5f,
      .y = -2.5f, .z = -30.25f, .q = {0.5f, -0.5f, 0.5f, -0.5f}, .vx = 20.5f, .vy = -0.75f,
      .vz = 0.125f, .rollspeed = 0.0625f, .pitchspeed = -0.03125f, .yawspeed = 0.015625f,
@@ -217,13 +229,13 @@ const GoldenFrame kGoldenFrames[] = {
      3.75f, 4.0f, 4.25f, 4.5f, 4.75f, 5.0f, 5.25f, 5.5f, 5.75f, 6.0f},
      .velocity_covariance = {-1.0f, -1.0625f, -1.125f, -1.1875f, -1.25f, -1.3125f, -1.375f,
      -1.4375f, -1.5f, -1.5625f, -1.625f, -1.6875f, -1.75f, -1.8125f, -1.875f, -1.9375f, -2.0f,
-     -2.0625f, -2.125f, -2.1875f, -2.25f}}, {216, 1, 1},
-     "fde50000d801014b010040822d18240a06000000c03f000020c00000f2c10000003f000000bf0000003f0000"
+     -2.0625f, -2.125f, -2.1875f, -2.25f}}, {217, 1, 1},
+     "fde50000d901014b010040822d18240a06000000c03f000020c00000f2c10000003f000000bf0000003f0000"
      "00bf0000a441000040bf0000003e0000803d000000bd0000803c0000803f0000a03f0000c03f0000e03f0000"
      "0040000010400000204000003040000040400000504000006040000070400000804000008840000090400000"
      "98400000a0400000a8400000b0400000b8400000c040000080bf000088bf000090bf000098bf0000a0bf0000"
      "a8bf0000b0bf0000b8bf0000c0bf0000c8bf0000d0bf0000d8bf0000e0bf0000e8bf0000f0bf0000f8bf0000"
-     "00c0000004c0000008c000000cc0000010c014711b"},
+     "00c0000004c0000008c000000cc0000010c01491a5"},
     {"ATTITUDE all zero", Attitude{}, {0, 255, 0},
      "fd01000000ff001e0000005aab"},
 };
@@ -286,11 +298,11 @@ TEST(MavlinkMessages, StructIdsMatchTable) {
     EXPECT_STREQ(KnownMessages()[index].name, M::kName);
     ++index;
   };
-  std::apply(
-      [&](auto... m) { (check(m), ...); },
-      std::tuple<Heartbeat, SystemTime, GpsRawInt, ScaledImu, ScaledPressure, Attitude,
-                 GlobalPositionInt, VfrHud, VisionPositionEstimate, HighresImu, Timesync, GpsInput,
-                 NamedValueInt, Statustext, Airspeed, GlobalPositionSensor, Odometry>{});
+  std::apply([&](auto... m) { (check(m), ...); },
+             std::tuple<Heartbeat, SystemTime, GpsRawInt, ScaledImu, ScaledPressure, Attitude,
+                        GlobalPositionInt, VfrHud, VisionPositionEstimate, HighresImu, Timesync,
+                        GpsInput, HomePosition, NamedValueInt, Statustext, Airspeed,
+                        GlobalPositionSensor, Odometry>{});
   EXPECT_EQ(index, std::variant_size_v<Message>);
 }
 
