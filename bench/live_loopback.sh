@@ -51,7 +51,7 @@ for seed in "${seeds[@]}"; do
   while [[ ! -f "$d/aircraft.yaml" ]]; do sleep 0.1; done
   "$vigil" live --mavlink "udp:127.0.0.1:$port" --camera "$d/cam" \
     --camera-calib "$d/data/mav0/cam0/sensor.yaml" --gravity 9.81 \
-    --origin 47.397742,8.545594,488 --config "$d/aircraft.yaml" --out "$d/live" \
+    --config "$d/aircraft.yaml" --out "$d/live" \
     --camera-clock "$clock" \
     --duration "$duration" > "$d/live.log" 2>&1
   wait "$replay"

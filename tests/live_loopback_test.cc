@@ -67,8 +67,8 @@ void PlayIntoLive(const std::filesystem::path& dir, int port_number) {
                " --out " + (dir / "replay").string() + " --aircraft-config " + air +
                " --speed 2 --lead 2",
            "--mavlink udp:127.0.0.1:" + port + " --camera " + cam + " --camera-calib " + data +
-               "/mav0/cam0/sensor.yaml --gravity 9.81 --origin 47.397742,8.545594,488 --config " +
-               air + " --out " + (dir / "live").string() + " --duration 90 --stop-when-quiet 2",
+               "/mav0/cam0/sensor.yaml --gravity 9.81 --config " + air + " --out " +
+               (dir / "live").string() + " --duration 90 --stop-when-quiet 2",
            air, &replay, &live);
   ASSERT_EQ(replay.exit_code, 0) << replay.output;
   ASSERT_EQ(live.exit_code, 0) << live.output;
@@ -113,6 +113,9 @@ TEST(LiveLoopback, CameraFlightAtTwiceRealTimeMatchesTheBatchRun) {
   EXPECT_EQ(lj["camera"]["tracked"].get<int>(), rj["frames_written"].get<int>());
   EXPECT_EQ(lj["camera"]["before_clock"].get<int>(), 0) << "TIMESYNC answered before the images";
   EXPECT_EQ(lj["clock"]["source"].get<std::string>(), "timesync");
+  // No --origin: N is anchored at the HOME_POSITION the replay sent, the data's own origin, so
+  // the estimates below compare with the batch run's without an offset.
+  EXPECT_TRUE(lj["input"]["origin_from_home"].get<bool>());
   EXPECT_NEAR(lj["clock"]["rate"].get<double>(), 2.0, 1e-3) << "the autopilot's clock runs 2x";
   // ODOMETRY at the configured 50 Hz from the start of the solution to the end.
   const int odometry = rj["received"]["ODOMETRY"].get<int>();
