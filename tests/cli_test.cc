@@ -21,6 +21,7 @@ namespace fs = std::filesystem;
 using testing_tool::Contains;
 using testing_tool::Result;
 using testing_tool::Vigil;
+using testing_tool::VigilIn;
 using testing_tool::WriteFile;
 
 fs::path TempDir(const std::string& name) { return testing_tool::TempDir("vigil_cli_test_", name); }
@@ -192,6 +193,35 @@ TEST(Cli, SimulatedDatasetReplaysLikeTheScenario) {
     EXPECT_EQ(ma[key].get<int>(), mb[key].get<int>()) << key;
     EXPECT_GT(ma[key].get<int>(), 0) << key;
   }
+}
+
+TEST(Cli, TheTextureFolderIsFoundFromAnyWorkingDirectory) {
+  // The default texture folder is relative (the shared data beside the checkout): run from
+  // elsewhere, vigil finds it beside the source tree instead of rendering another texture.
+  const fs::path beside_source = fs::path(VIGIL_SOURCE_DIR) / "../shared/data/textures";
+  if (!fs::is_regular_file(beside_source / "pix4d_orthophoto_0p35m.tif")) {
+    GTEST_SKIP() << "no orthophoto at " << beside_source << " to be found";
+  }
+  const fs::path elsewhere = TempDir("texture_cwd");
+  const Result r = VigilIn(elsewhere.string(),
+                           "run --scenario straight_level --set sim.trajectory.duration_s=8 "
+                           "--set images.source=render --out run");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_FALSE(Contains(r.output, "no orthophoto")) << r.output;
+}
+
+TEST(Cli, RenderingWithoutAnOrthophotoSaysSo) {
+  const fs::path elsewhere = TempDir("texture_none");
+  const Result r = VigilIn(elsewhere.string(),
+                           "run --scenario straight_level --set sim.trajectory.duration_s=8 "
+                           "--set images.source=render --set "
+                           "images.render.texture.texture_dir=no_such_folder --out run");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_TRUE(Contains(r.output,
+                       "no orthophoto in images.render.texture.texture_dir "
+                       "'no_such_folder'"))
+      << r.output;
+  EXPECT_TRUE(Contains(r.output, "procedural texture")) << r.output;
 }
 
 TEST(Cli, EurocRunUsesItsCameraImagesByDefault) {

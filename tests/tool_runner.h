@@ -18,9 +18,11 @@ struct Result {
   std::string output;  // stdout and stderr
 };
 
-/// Runs `vigil <args>` (the binary this build made) and returns its exit code and output.
-inline Result Vigil(const std::string& args) {
-  const std::string cmd = std::string(VIGIL_TOOL_PATH) + " " + args + " 2>&1";
+/// Runs `vigil <args>` (the binary this build made) in the working directory `cwd` (empty: this
+/// process's) and returns its exit code and output.
+inline Result VigilIn(const std::string& cwd, const std::string& args) {
+  const std::string cd = cwd.empty() ? "" : "cd '" + cwd + "' && ";
+  const std::string cmd = cd + std::string(VIGIL_TOOL_PATH) + " " + args + " 2>&1";
   FILE* pipe = popen(cmd.c_str(), "r");
   EXPECT_NE(pipe, nullptr);
   std::string out;
@@ -29,6 +31,9 @@ inline Result Vigil(const std::string& args) {
   const int status = pipe != nullptr ? pclose(pipe) : -1;
   return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
 }
+
+/// Runs `vigil <args>` (the binary this build made) and returns its exit code and output.
+inline Result Vigil(const std::string& args) { return VigilIn("", args); }
 
 /// An empty folder <tmp>/<prefix><name>, removed first if it exists.
 inline std::filesystem::path TempDir(const std::string& prefix, const std::string& name) {

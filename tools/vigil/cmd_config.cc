@@ -18,7 +18,9 @@ void RegisterConfig(CLI::App& app) {
                 "print the defaults, ignoring --config/--set");
   AddConfigOptions(*cmd, args->config);
   cmd->callback([args] {
-    const Config config = args->dump_defaults ? Config{} : LoadResolvedConfig(args->config, {});
+    // The configuration as the files and --set make it (data folders are looked up when used).
+    const Config config =
+        args->dump_defaults ? Config{} : LoadConfig(args->config.files, args->config.sets);
     std::printf("%s", DumpConfig(config).c_str());
   });
 }

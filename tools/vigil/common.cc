@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fmt/format.h>
 #include <unistd.h>
 
@@ -9,6 +10,7 @@
 #include "vigil/io/config_yaml.h"
 #include "vigil/io/geodetic_gps_csv.h"
 #include "vigil/io/trajectory_io.h"
+#include "vigil/render/ground_texture.h"
 
 namespace vigil::cli {
 
@@ -18,10 +20,48 @@ void AddConfigOptions(CLI::App& cmd, ConfigArgs& args) {
   cmd.add_option("--set", args.sets, "override one key, e.g. --set estimator.initial.p_m=0.2");
 }
 
+namespace {
+
+/// A relative images.render.texture.texture_dir (the default ../shared/data/textures is the shared
+/// data beside the checkout) is looked for from the working directory, then from the source tree
+/// the tool was built from, so that the same seed renders the same images wherever vigil runs;
+/// when `auto` finds no orthophoto either way and the run renders, it says so.
+void ResolveTextureDir(Config& config) {
+  namespace fs = std::filesystem;
+  GroundTextureOptions& t = config.images.render.texture;
+  const fs::path dir(t.texture_dir);
+  const auto has_texture = [](const fs::path& d) {
+    std::error_code ec;
+    return fs::is_regular_file(d / kPix4dTextureFile, ec) ||
+           fs::is_regular_file(d / kUsgsTextureFile, ec);
+  };
+  if (dir.is_relative() && !has_texture(dir)) {
+#ifdef VIGIL_SOURCE_DIR
+    const fs::path beside_source = fs::path(VIGIL_SOURCE_DIR) / dir;
+    if (has_texture(beside_source)) {
+      t.texture_dir = beside_source.lexically_normal().string();
+      return;
+    }
+#endif
+  }
+  const bool renders = config.images.source == ImageSource::kRender || config.map.enabled;
+  if (renders && t.texture == TextureSource::kAuto && !has_texture(t.texture_dir)) {
+    std::error_code ec;
+    std::fprintf(stderr,
+                 "vigil: note: no orthophoto in images.render.texture.texture_dir '%s' (from %s "
+                 "or the source tree): the images are rendered on the procedural texture\n",
+                 t.texture_dir.c_str(), fs::current_path(ec).string().c_str());
+  }
+}
+
+}  // namespace
+
 Config LoadResolvedConfig(const ConfigArgs& args, const std::vector<std::string>& extra_sets) {
   std::vector<std::string> sets = args.sets;
   sets.insert(sets.end(), extra_sets.begin(), extra_sets.end());
-  return LoadConfig(args.files, sets);
+  Config config = LoadConfig(args.files, sets);
+  ResolveTextureDir(config);
+  return config;
 }
 
 Config LoadScenarioConfig(const ConfigArgs& args, const std::string& scenario,
