@@ -151,29 +151,6 @@ struct PreintegratedImuResidual {
   }
 };
 
-/// A Gaussian prior on a whole keyframe state (the marginalisation's, or the first node's):
-/// r = S [p − p̄; Log(R R̄ᵀ); v − v̄; b − b̄] + e.
-struct MotionPriorResidual {
-  Eigen::Vector3d p, v;
-  Eigen::Quaterniond q;
-  Matrix<double, 6, 1> b;
-  Matrix<double, 15, 15> S;
-  Matrix<double, 15, 1> e;
-  template <typename T>
-  bool operator()(const T* p_x, const T* q_x, const T* v_x, const T* b_x, T* residual) const {
-    using V3 = Matrix<T, 3, 1>;
-    Matrix<T, 15, 1> d;
-    d.template segment<3>(0) = Eigen::Map<const V3>(p_x) - p.cast<T>();
-    d.template segment<3>(3) =
-        LogQT(Quaternion<T>(Eigen::Map<const Quaternion<T>>(q_x) * q.cast<T>().conjugate()));
-    d.template segment<3>(6) = Eigen::Map<const V3>(v_x) - v.cast<T>();
-    d.template segment<6>(9) = Eigen::Map<const Matrix<T, 6, 1>>(b_x) - b.cast<T>();
-    Eigen::Map<Matrix<T, 15, 1>> r(residual);
-    r = S.cast<T>() * d + e.cast<T>();
-    return true;
-  }
-};
-
 // ---- the full-batch problem's factors (batch_map.h) -------------------------------------------
 
 /// The IMU between two nodes: the filter's nominal steps (estimator/propagation.h
@@ -216,12 +193,14 @@ struct ImuResidual {
   }
 };
 
-/// The prior at the first node: r = S [p − p̄; Log(R R̄ᵀ); v − v̄; b − b̄].
+/// A Gaussian prior on a whole state (the batch problem's first node; a pose graph's with motion,
+/// first or left by marginalisation): r = S [p − p̄; Log(R R̄ᵀ); v − v̄; b − b̄] + e.
 struct StatePriorResidual {
   Eigen::Vector3d p, v;
   Eigen::Quaterniond q;
   Matrix<double, 6, 1> b;
   Matrix<double, 15, 15> S;
+  Matrix<double, 15, 1> e = Matrix<double, 15, 1>::Zero();
   template <typename T>
   bool operator()(const T* p_x, const T* q_x, const T* v_x, const T* b_x, T* residual) const {
     using V3 = Matrix<T, 3, 1>;
@@ -232,7 +211,7 @@ struct StatePriorResidual {
     d.template segment<3>(6) = Eigen::Map<const V3>(v_x) - v.cast<T>();
     d.template segment<6>(9) = Eigen::Map<const Matrix<T, 6, 1>>(b_x) - b.cast<T>();
     Eigen::Map<Matrix<T, 15, 1>> r(residual);
-    r = S.cast<T>() * d;
+    r = S.cast<T>() * d + e.cast<T>();
     return true;
   }
 };

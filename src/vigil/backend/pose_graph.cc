@@ -23,10 +23,10 @@ namespace {
 using backend_detail::BetweenResidual;
 using backend_detail::BiasWalkResidual;
 using backend_detail::LeftQuaternionPlus;
-using backend_detail::MotionPriorResidual;
 using backend_detail::PositionResidual;
 using backend_detail::PreintegratedImuResidual;
 using backend_detail::PriorResidual;
+using backend_detail::StatePriorResidual;
 
 /// Residuals and dense Jacobian (tangent space, robust weights applied) of `blocks` over
 /// `params`, in their order.
@@ -123,7 +123,7 @@ void PoseGraph::AddPrior(Node& node, const Eigen::MatrixXd& S, const Eigen::Vect
     return;
   }
   auto* f =
-      new ceres::AutoDiffCostFunction<MotionPriorResidual, 15, 3, 4, 3, 6>(new MotionPriorResidual{
+      new ceres::AutoDiffCostFunction<StatePriorResidual, 15, 3, 4, 3, 6>(new StatePriorResidual{
           Eigen::Map<const Eigen::Vector3d>(node.p), Eigen::Map<const Eigen::Vector3d>(node.v),
           Eigen::Map<const Eigen::Quaterniond>(node.q),
           Eigen::Map<const Eigen::Matrix<double, 6, 1>>(node.b), S, e});
@@ -228,11 +228,10 @@ void PoseGraph::Append(TimeNs t_ns, const RelativePose& relative, const Keyframe
     Eigen::Matrix<double, 15, 15> Sm = Eigen::Matrix<double, 15, 15>::Zero();
     Sm.block<3, 3>(6, 6) = Eigen::Matrix3d::Identity() / 100.0;
     n.motion_prior = problem_->AddResidualBlock(
-        new ceres::AutoDiffCostFunction<MotionPriorResidual, 15, 3, 4, 3, 6>(
-            new MotionPriorResidual{
-                initial.p_NB, motion.v_N, initial.q_BN.normalized(),
-                (Eigen::Matrix<double, 6, 1>() << motion.beta_a, motion.beta_w).finished(), Sm,
-                Eigen::Matrix<double, 15, 1>::Zero()}),
+        new ceres::AutoDiffCostFunction<StatePriorResidual, 15, 3, 4, 3, 6>(new StatePriorResidual{
+            initial.p_NB, motion.v_N, initial.q_BN.normalized(),
+            (Eigen::Matrix<double, 6, 1>() << motion.beta_a, motion.beta_w).finished(), Sm,
+            Eigen::Matrix<double, 15, 1>::Zero()}),
         nullptr, n.p, n.q, n.v, n.b);
   }
   // The biases' random walk over the interval, floored so that a zero density stays solvable.

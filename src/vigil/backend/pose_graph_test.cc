@@ -205,6 +205,27 @@ TEST(PoseGraph, RecoversANoiseFreeChainExactly) {
   }
 }
 
+/// Marginalising the oldest node of `g` leaves the system the dense Schur complement of the one
+/// before: node 0's node_dims() columns eliminated from JᵀJ and Jᵀr.
+void ExpectMarginalisationIsTheDenseSchurComplement(PoseGraph& g) {
+  Eigen::MatrixXd H;
+  Eigen::VectorXd b;
+  g.Linearize(&H, &b);
+  ASSERT_EQ(H.rows(), g.node_dims() * g.size());
+  const int m = g.node_dims(), r = static_cast<int>(H.rows()) - m;
+  const Eigen::MatrixXd H_mm_inv = H.topLeftCorner(m, m).inverse();
+  const Eigen::MatrixXd H_schur =
+      H.bottomRightCorner(r, r) - H.bottomLeftCorner(r, m) * H_mm_inv * H.topRightCorner(m, r);
+  const Eigen::VectorXd b_schur = b.tail(r) - H.bottomLeftCorner(r, m) * H_mm_inv * b.head(m);
+  g.MarginalizeOldest();
+  Eigen::MatrixXd H2;
+  Eigen::VectorXd b2;
+  g.Linearize(&H2, &b2);
+  ASSERT_EQ(H2.rows(), r);
+  EXPECT_LT((H2 - H_schur).norm(), 1e-6 * H_schur.norm()) << H2 - H_schur;
+  EXPECT_LT((b2 - b_schur).norm(), 1e-6 * std::max(1.0, b_schur.norm()));
+}
+
 TEST(PoseGraph, MarginalisationPriorEqualsTheDenseSchurComplement) {
   Rng rng(14);
   const std::vector<KeyframePose> truth = Flight(5);
@@ -223,22 +244,7 @@ TEST(PoseGraph, MarginalisationPriorEqualsTheDenseSchurComplement) {
     g.AddPosition(i, f);
   }
   g.Optimize();
-  Eigen::MatrixXd H;
-  Eigen::VectorXd b;
-  g.Linearize(&H, &b);
-  // Eliminate node 0 densely.
-  const int m = 6, r = static_cast<int>(H.rows()) - m;
-  const Eigen::MatrixXd H_mm_inv = H.topLeftCorner(m, m).inverse();
-  const Eigen::MatrixXd H_schur =
-      H.bottomRightCorner(r, r) - H.bottomLeftCorner(r, m) * H_mm_inv * H.topRightCorner(m, r);
-  const Eigen::VectorXd b_schur = b.tail(r) - H.bottomLeftCorner(r, m) * H_mm_inv * b.head(m);
-  g.MarginalizeOldest();
-  Eigen::MatrixXd H2;
-  Eigen::VectorXd b2;
-  g.Linearize(&H2, &b2);
-  ASSERT_EQ(H2.rows(), r);
-  EXPECT_LT((H2 - H_schur).norm(), 1e-6 * H_schur.norm()) << H2 - H_schur;
-  EXPECT_LT((b2 - b_schur).norm(), 1e-6 * std::max(1.0, b_schur.norm()));
+  ExpectMarginalisationIsTheDenseSchurComplement(g);
 }
 
 TEST(PoseGraph, AWrongFixMovesThePathLessThanItsSigma) {
@@ -417,22 +423,8 @@ TEST(PoseGraphWithMotion, MarginalisationPriorEqualsTheDenseSchurComplement) {
   PoseGraph& g = *c.graph;
   ASSERT_EQ(g.node_dims(), 15);
   g.Optimize();
-  Eigen::MatrixXd H;
-  Eigen::VectorXd b;
-  g.Linearize(&H, &b);
-  ASSERT_EQ(H.rows(), 15 * g.size());
-  const int m = 15, r = static_cast<int>(H.rows()) - m;
-  const Eigen::MatrixXd H_mm_inv = H.topLeftCorner(m, m).inverse();
-  const Eigen::MatrixXd H_schur =
-      H.bottomRightCorner(r, r) - H.bottomLeftCorner(r, m) * H_mm_inv * H.topRightCorner(m, r);
-  const Eigen::VectorXd b_schur = b.tail(r) - H.bottomLeftCorner(r, m) * H_mm_inv * b.head(m);
-  g.MarginalizeOldest();
-  Eigen::MatrixXd H2;
-  Eigen::VectorXd b2;
-  g.Linearize(&H2, &b2);
-  ASSERT_EQ(H2.rows(), r);
-  EXPECT_LT((H2 - H_schur).norm(), 1e-6 * H_schur.norm());
-  EXPECT_LT((b2 - b_schur).norm(), 1e-6 * std::max(1.0, b_schur.norm()));
+  ExpectMarginalisationIsTheDenseSchurComplement(g);
+  if (HasFatalFailure()) return;
   // And the solution does not move when it is solved again: the prior keeps what node 0 knew.
   const KeyframePose before = g.node(2);
   g.Optimize();

@@ -24,8 +24,8 @@ namespace vigil {
 namespace {
 
 using backend_detail::LeftQuaternionPlus;
-using backend_detail::MotionPriorResidual;
 using backend_detail::PreintegratedImuResidual;
+using backend_detail::StatePriorResidual;
 using Eigen::Quaterniond;
 using Eigen::Vector3d;
 using Vector9d = Eigen::Matrix<double, 9, 1>;
@@ -208,8 +208,8 @@ TEST(Preintegration, FactorJacobiansMatchNumericalDifferentiation) {
   Sp(3, 4) = 0.2;
   Sp(7, 12) = -0.4;
   Eigen::Matrix<double, 15, 1> e = Eigen::Matrix<double, 15, 1>::Constant(0.1);
-  const ceres::AutoDiffCostFunction<MotionPriorResidual, 15, 3, 4, 3, 6> prior_cost(
-      new MotionPriorResidual{pc, vc + Vector3d(0.3, 0.0, 0.0), c.q_BN, bias * 0.5, Sp, e});
+  const ceres::AutoDiffCostFunction<StatePriorResidual, 15, 3, 4, 3, 6> prior_cost(
+      new StatePriorResidual{pc, vc + Vector3d(0.3, 0.0, 0.0), c.q_BN, bias * 0.5, Sp, e});
   const std::vector<const ceres::Manifold*> prior_manifolds = {nullptr, &qm, nullptr, nullptr};
   const double* prior_params[] = {pa.data(), qa.coeffs().data(), va.data(), bias.data()};
   ceres::GradientChecker prior_check(&prior_cost, &prior_manifolds, nd);

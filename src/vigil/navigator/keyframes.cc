@@ -87,8 +87,7 @@ void KeyframeChain::AfterFrame(const Estimator& est) {
       s.pose = PoseOf(c);
       s.cov = est.ClonePairCovariance(j, j).topLeftCorner<6, 6>();
       s.motion = motions_.back();
-      s.cov_state = StateCovariance(est);
-      s.cov_state.topLeftCorner<6, 6>() = s.cov;
+      s.cov_state = StateCovariance(est);  // the core's: the clone is its pose at this instant
       s.imu_noise = est.imu_noise();
       s.g_N = est.options().g_N;
       if (sink_) sink_->OnKeyframeStart(s);
