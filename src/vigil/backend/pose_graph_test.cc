@@ -366,7 +366,19 @@ MotionChain MakeMotionChain(int nodes, bool noise, double link_sigma, std::uint6
   for (int i = 0; i < nodes; ++i) c.truth.push_back(c.data.truth[200 + 800 * i]);
   Matrix15d P0 = Matrix15d::Identity() * 0.01;
   P0.block<6, 6>(9, 9) *= 1e-2;
-  c.graph->Start(PoseAt(c.truth[0]), MotionAt(c.truth[0]), P0);
+  // With noise, the prior's mean is drawn from the prior too (a graph that starts at the truth
+  // would be closer to it than its covariance says).
+  KeyframePose start = PoseAt(c.truth[0]);
+  NodeMotion start_motion = MotionAt(c.truth[0]);
+  if (noise) {
+    Eigen::Matrix<double, 6, 1> d;
+    d << 0.1 * rng.NormalVector<3>(), 0.1 * rng.NormalVector<3>();
+    start = Perturbed(start, d);
+    start_motion.v_N += 0.1 * rng.NormalVector<3>();
+    start_motion.beta_a += 0.01 * rng.NormalVector<3>();
+    start_motion.beta_w += 0.01 * rng.NormalVector<3>();
+  }
+  c.graph->Start(start, start_motion, P0);
   for (int i = 1; i < nodes; ++i) {
     const TruthSample &a = c.truth[i - 1], &b = c.truth[i];
     Eigen::Matrix<double, 6, 1> d = Eigen::Matrix<double, 6, 1>::Zero();
@@ -432,32 +444,30 @@ TEST(PoseGraphWithMotion, MarginalisationPriorEqualsTheDenseSchurComplement) {
 }
 
 TEST(PoseGraphWithMotion, CovarianceTellsTheTruth) {
-  // Noisy IMU, links noisy by their covariance, noisy fixes, least squares: the solved nodes'
-  // errors against the truth fill the graph's covariance (NEES over the positions and
-  // velocities of every node, pooled over flights).
+  // Simulated IMU noise, links and fixes noisy by their covariance, the prior's mean drawn from
+  // it, least squares: the middle node's error [δp, δθ, δv] against the truth fills the graph's
+  // marginal covariance. One node per flight, so the flights' NEES are independent and their
+  // sum is χ² with 9 per flight.
   PoseGraphOptions o;
   o.loss_scale = 0.0;
   double nees = 0.0;
   int dof = 0;
-  for (std::uint64_t seed = 31; seed < 41; ++seed) {
+  for (std::uint64_t seed = 31; seed < 51; ++seed) {
     MotionChain c = MakeMotionChain(8, true, 0.5, seed, o);
     PoseGraph& g = *c.graph;
     g.Optimize();
     const Eigen::MatrixXd P = g.Covariance();
-    for (int i = 0; i < g.size(); ++i) {
-      Eigen::Matrix<double, 6, 1> e;
-      e << c.truth[i].p_NB - g.node(i).p_NB, c.truth[i].v_N - g.motion(i).v_N;
-      Eigen::Matrix<double, 6, 6> Pi;
-      Pi << P.block<3, 3>(15 * i, 15 * i), P.block<3, 3>(15 * i, 15 * i + 6),
-          P.block<3, 3>(15 * i + 6, 15 * i), P.block<3, 3>(15 * i + 6, 15 * i + 6);
-      nees += e.dot(Pi.ldlt().solve(e));
-      dof += 6;
-    }
+    const int i = g.size() / 2;
+    Eigen::Matrix<double, 9, 1> e;
+    e << c.truth[i].p_NB - g.node(i).p_NB, AttitudeError(c.truth[i].q_BN, g.node(i).q_BN),
+        c.truth[i].v_N - g.motion(i).v_N;
+    const Eigen::Matrix<double, 9, 9> Pi = P.block<9, 9>(15 * i, 15 * i);
+    nees += e.dot(Pi.ldlt().solve(e));
+    dof += 9;
   }
-  // Neighbouring nodes are correlated, so the pooled sum is only roughly χ²(dof): a factor-of-2
-  // band around its mean catches an over- or under-confident graph.
-  EXPECT_GT(nees / dof, 0.5) << nees / dof;
-  EXPECT_LT(nees / dof, 2.0) << nees / dof;
+  RecordProperty("nees_sum", std::to_string(nees));
+  EXPECT_GT(nees, ChiSquareQuantile(0.005, dof)) << nees << " of " << dof;
+  EXPECT_LT(nees, ChiSquareQuantile(0.995, dof)) << nees << " of " << dof;
 }
 
 TEST(PoseGraphWithMotion, RefusesBadInput) {
