@@ -40,7 +40,8 @@ set_target_properties(vigil_python PROPERTIES
     OUTPUT_NAME vigil
     LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 target_link_libraries(vigil_python PRIVATE vigil_io)
-target_compile_definitions(vigil_python PRIVATE VIGIL_VERSION="${PROJECT_VERSION}")
+target_compile_definitions(vigil_python PRIVATE VIGIL_VERSION="${PROJECT_VERSION}"
+                                                  VIGIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 if(TARGET vigil_vision)
   # Runs with images (rendered or a dataset's camera folder) and map matching, as `vigil run`.
   target_link_libraries(vigil_python PRIVATE vigil_vision)

@@ -26,6 +26,7 @@
 #ifdef VIGIL_PYTHON_WITH_VISION
 #include "vigil/imaging/image_pipeline.h"
 #include "vigil/map/rendered_map_fixes.h"
+#include "vigil/render/ground_texture.h"
 #endif
 
 namespace vigil::python {
@@ -145,6 +146,11 @@ void RequireVisionFor(const Config& c, bool dataset) {
 
 PyRunResult RunScenarioImpl(Config c, bool keep, const ProgressFn& progress) {
   RequireVisionFor(c, false);
+#ifdef VIGIL_PYTHON_WITH_VISION
+  // A relative texture folder from the source tree too, as `vigil run` (render/ground_texture.h).
+  c.images.render.texture.texture_dir =
+      FindTextureDir(c.images.render.texture.texture_dir, VIGIL_SOURCE_DIR);
+#endif
   const std::vector<PoseSample> poses = LoadScenarioPoses(c);
 #ifdef VIGIL_PYTHON_WITH_VISION
   if (ResolveImageSource(c.images, "", false) != ImageSource::kNone) {

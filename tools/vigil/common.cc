@@ -22,35 +22,20 @@ void AddConfigOptions(CLI::App& cmd, ConfigArgs& args) {
 
 namespace {
 
-/// A relative images.render.texture.texture_dir (the default ../shared/data/textures is the shared
-/// data beside the checkout) is looked for from the working directory, then from the source tree
-/// the tool was built from, so that the same seed renders the same images wherever vigil runs;
-/// when `auto` finds no orthophoto either way and the run renders, it says so.
+/// The texture folder looked for from the source tree too (FindTextureDir); when `auto` finds
+/// no orthophoto and the run renders, vigil says so.
 void ResolveTextureDir(Config& config) {
-  namespace fs = std::filesystem;
   GroundTextureOptions& t = config.images.render.texture;
-  const fs::path dir(t.texture_dir);
-  const auto has_texture = [](const fs::path& d) {
-    std::error_code ec;
-    return fs::is_regular_file(d / kPix4dTextureFile, ec) ||
-           fs::is_regular_file(d / kUsgsTextureFile, ec);
-  };
-  if (dir.is_relative() && !has_texture(dir)) {
 #ifdef VIGIL_SOURCE_DIR
-    const fs::path beside_source = fs::path(VIGIL_SOURCE_DIR) / dir;
-    if (has_texture(beside_source)) {
-      t.texture_dir = beside_source.lexically_normal().string();
-      return;
-    }
+  t.texture_dir = FindTextureDir(t.texture_dir, VIGIL_SOURCE_DIR);
 #endif
-  }
   const bool renders = config.images.source == ImageSource::kRender || config.map.enabled;
-  if (renders && t.texture == TextureSource::kAuto && !has_texture(t.texture_dir)) {
+  if (renders && t.texture == TextureSource::kAuto && !HasOrthophoto(t.texture_dir)) {
     std::error_code ec;
     std::fprintf(stderr,
                  "vigil: note: no orthophoto in images.render.texture.texture_dir '%s' (from %s "
                  "or the source tree): the images are rendered on the procedural texture\n",
-                 t.texture_dir.c_str(), fs::current_path(ec).string().c_str());
+                 t.texture_dir.c_str(), std::filesystem::current_path(ec).string().c_str());
   }
 }
 

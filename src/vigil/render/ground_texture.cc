@@ -265,6 +265,20 @@ cv::Mat ProceduralTexture(int size_px, double m_per_px, std::uint64_t seed) {
   return t;
 }
 
+bool HasOrthophoto(const std::string& dir) {
+  std::error_code ec;
+  const std::filesystem::path d(dir);
+  return std::filesystem::is_regular_file(d / kPix4dTextureFile, ec) ||
+         std::filesystem::is_regular_file(d / kUsgsTextureFile, ec);
+}
+
+std::string FindTextureDir(const std::string& dir, const std::string& root) {
+  const std::filesystem::path d(dir);
+  if (d.is_absolute() || HasOrthophoto(dir) || root.empty()) return dir;
+  const std::filesystem::path beside_root = std::filesystem::path(root) / d;
+  return HasOrthophoto(beside_root.string()) ? beside_root.lexically_normal().string() : dir;
+}
+
 std::shared_ptr<const GroundTexture> LoadGroundTexture(const GroundTextureOptions& options) {
   options.Validate("texture");
   const std::filesystem::path dir(options.texture_dir);

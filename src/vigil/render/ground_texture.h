@@ -62,6 +62,15 @@ class GroundTexture {
   std::string source_;
 };
 
+/// Whether folder `dir` holds one of the real orthophotos (kPix4dTextureFile, kUsgsTextureFile).
+bool HasOrthophoto(const std::string& dir);
+
+/// A relative texture folder (the default ../shared/data/textures is the shared data beside the
+/// checkout) looked for from the working directory, then from `root` (a tool passes the source
+/// tree it was built from): the first that holds an orthophoto; `dir` itself when it is absolute
+/// or neither does. So that a seed renders the same images wherever the tool runs.
+std::string FindTextureDir(const std::string& dir, const std::string& root);
+
 /// Loads the texture the options choose. texture = "auto" uses the Pix4D orthophoto when its file
 /// exists and the procedural texture otherwise; "pix4d" / "usgs" throw InputError naming the file
 /// when it is missing or unreadable. Validates the options (where = "texture").

@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -173,6 +175,23 @@ TEST(GroundTexture, AutoFallsBackToProceduralWithoutTheData) {
     hi = std::max<double>(hi, v);
   }
   EXPECT_GT(hi - lo, 100.0) << "procedural texture has too little contrast";
+}
+
+TEST(GroundTexture, ARelativeFolderIsFoundBesideTheRootWhenNotHere) {
+  namespace fs = std::filesystem;
+  const fs::path root = fs::temp_directory_path() / "vigil_texture_root";
+  const std::string rel = "vigil_texture_rel_8f3a/textures";  // not below the working directory
+  fs::remove_all(root);
+  fs::create_directories(root / rel);
+  EXPECT_FALSE(HasOrthophoto((root / rel).string()));
+  EXPECT_EQ(FindTextureDir(rel, root.string()), rel) << "no orthophoto beside the root either";
+  std::ofstream(root / rel / kPix4dTextureFile) << "";
+  EXPECT_TRUE(HasOrthophoto((root / rel).string()));
+  EXPECT_EQ(FindTextureDir(rel, root.string()), (root / rel).lexically_normal().string());
+  EXPECT_EQ(FindTextureDir(rel, ""), rel) << "no root: as given";
+  const std::string absolute = (root / "elsewhere").string();
+  EXPECT_EQ(FindTextureDir(absolute, root.string()), absolute) << "absolute: as given";
+  fs::remove_all(root);
 }
 
 TEST(GroundTexture, NamedRealTextureThatIsMissingThrowsNamingTheFile) {
