@@ -11,11 +11,9 @@ namespace {
 /// The input at t_ns, interpolated linearly between samples a and b (a.t_ns ≤ t_ns ≤ b.t_ns).
 ImuSample At(const ImuSample& a, const ImuSample& b, TimeNs t_ns) {
   if (b.t_ns == a.t_ns) return a;
-  const double u = static_cast<double>(t_ns - a.t_ns) / static_cast<double>(b.t_ns - a.t_ns);
-  ImuSample s;
-  s.t_ns = t_ns;
-  s.w_B = (1.0 - u) * a.w_B + u * b.w_B;
-  s.a_B = (1.0 - u) * a.a_B + u * b.a_B;
+  ImuSample s = InterpolateImu(
+      a, b, static_cast<double>(t_ns - a.t_ns) / static_cast<double>(b.t_ns - a.t_ns));
+  s.t_ns = t_ns;  // exactly, whatever the rounding
   return s;
 }
 

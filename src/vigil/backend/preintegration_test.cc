@@ -79,8 +79,9 @@ TEST(Preintegration, IsTheFiltersNominalStepsExactly) {
   x.beta_w = bw;
   const NominalState x_i = x;
   auto at = [](const ImuSample& a, const ImuSample& b, TimeNs t) {
-    const double u = static_cast<double>(t - a.t_ns) / static_cast<double>(b.t_ns - a.t_ns);
-    ImuSample s{t, (1.0 - u) * a.w_B + u * b.w_B, (1.0 - u) * a.a_B + u * b.a_B};
+    ImuSample s = InterpolateImu(
+        a, b, static_cast<double>(t - a.t_ns) / static_cast<double>(b.t_ns - a.t_ns));
+    s.t_ns = t;
     return s;
   };
   std::vector<ImuSample> s = {at(data.imu[i0], data.imu[i0 + 1], t_i)};

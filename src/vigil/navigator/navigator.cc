@@ -295,12 +295,7 @@ void Navigator::Push(const ImuSample& imu) {
       const ImuSample a = *newest_imu_;
       const int n = static_cast<int>(std::ceil(gap_s / options_.imu_max_step_s));
       for (int i = 1; i < n; ++i) {
-        const double u = static_cast<double>(i) / n;
-        ImuSample s;
-        s.t_ns =
-            a.t_ns + static_cast<TimeNs>(std::llround(u * static_cast<double>(imu.t_ns - a.t_ns)));
-        s.w_B = (1.0 - u) * a.w_B + u * imu.w_B;
-        s.a_B = (1.0 - u) * a.a_B + u * imu.a_B;
+        const ImuSample s = InterpolateImu(a, imu, static_cast<double>(i) / n);
         if (s.t_ns <= newest_imu_->t_ns) continue;
         Item item;
         item.t_ns = s.t_ns;

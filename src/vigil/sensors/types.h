@@ -22,6 +22,10 @@ struct ImuSample {
   Eigen::Vector3d a_B = Eigen::Vector3d::Zero();  ///< measured specific force a_m, m/s²
 };
 
+/// The input a fraction u ∈ [0, 1] of the way from sample a to sample b, linear in u, at
+/// a.t_ns + round(u (b.t_ns − a.t_ns)).
+ImuSample InterpolateImu(const ImuSample& a, const ImuSample& b, double u);
+
 /// A point on or above the WGS-84 ellipsoid (geodesy/geodetic.h converts it to and from N).
 struct GeodeticPoint {
   double lat_deg = 0.0;  ///< latitude, deg, positive north
