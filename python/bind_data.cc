@@ -13,6 +13,9 @@
 #include "vigil/io/geodetic_gps_csv.h"
 #include "vigil/io/trajectory_io.h"
 #include "vigil/sim/simulator.h"
+#ifdef VIGIL_PYTHON_WITH_VISION
+#include "vigil/map/terrain_grid.h"
+#endif
 
 namespace vigil::python {
 namespace {
@@ -101,7 +104,11 @@ std::vector<PoseSample> ScenarioPoses(const Config& config) {
 
 }  // namespace
 
-DatasetPtr SimulateDataset(const Config& config, std::uint64_t seed) {
+DatasetPtr SimulateDataset(const Config& given, std::uint64_t seed) {
+  Config config = given;
+#ifdef VIGIL_PYTHON_WITH_VISION
+  LoadTerrain(config);  // sim.terrain.dem (map/terrain_grid.h); without it the simulator refuses
+#endif
   const std::vector<PoseSample> poses = ScenarioPoses(config);
   std::optional<GeodeticGpsLog> gps;
   if (!config.sim.gps.file.empty()) gps = ReadSimGpsFile(config.sim.gps);

@@ -26,6 +26,7 @@
 #ifdef VIGIL_PYTHON_WITH_VISION
 #include "vigil/imaging/image_pipeline.h"
 #include "vigil/map/rendered_map_fixes.h"
+#include "vigil/map/terrain_grid.h"
 #include "vigil/render/ground_texture.h"
 #endif
 
@@ -150,6 +151,7 @@ PyRunResult RunScenarioImpl(Config c, bool keep, const ProgressFn& progress) {
   // A relative texture folder from the source tree too, as `vigil run` (render/ground_texture.h).
   c.images.render.texture.texture_dir =
       FindTextureDir(c.images.render.texture.texture_dir, VIGIL_SOURCE_DIR);
+  LoadTerrain(c);  // sim.terrain.dem (map/terrain_grid.h)
 #endif
   const std::vector<PoseSample> poses = LoadScenarioPoses(c);
 #ifdef VIGIL_PYTHON_WITH_VISION

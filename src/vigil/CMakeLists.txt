@@ -34,7 +34,7 @@ set(vigil_navigator_srcs
     navigator/navigator.cc navigator/zupt_detector.cc navigator/in_flight_alignment.cc
     navigator/mag_orientation.cc navigator/keyframes.cc)
 set(vigil_sim_srcs
-    sim/air_data.cc sim/gps_faults.cc sim/landmarks.cc sim/simulator.cc sim/spline_trajectory.cc
+    sim/air_data.cc sim/gps_faults.cc sim/height_grid.cc sim/landmarks.cc sim/simulator.cc sim/spline_trajectory.cc
     sim/trajectory.cc)
 set(vigil_eval_srcs
     eval/align.cc eval/metrics.cc eval/metrics_stream.cc eval/outage_metrics.cc eval/report.cc
@@ -56,7 +56,8 @@ set(vigil_core_tests
     navigator/zupt_detector_test.cc estimator/zupt_test.cc navigator/in_flight_alignment_test.cc
     navigator/mag_orientation_test.cc
     sim/air_data_test.cc sim/gps_faults_test.cc
-    sim/simulator_test.cc sim/spline_trajectory_test.cc eval/metrics_test.cc
+    sim/height_grid_test.cc sim/simulator_test.cc sim/spline_trajectory_test.cc
+    eval/metrics_test.cc
     eval/outage_metrics_test.cc eval/outage_rms_test.cc
     eval/report_test.cc pipeline/air_data_run_test.cc pipeline/integrity_gate_test.cc
     pipeline/stream_run_test.cc navigator/keyframes_test.cc)
@@ -93,12 +94,14 @@ set(vigil_frontend_srcs
 set(vigil_imaging_srcs
     imaging/image_pipeline.cc imaging/live_camera.cc)
 set(vigil_map_srcs
-    map/geotiff_map.cc map/map_matcher.cc map/rendered_map_fixes.cc map/texture_map.cc)
+    map/geotiff_map.cc map/map_matcher.cc map/rendered_map_fixes.cc map/terrain_grid.cc
+    map/texture_map.cc)
 set(vigil_vision_tests
     render/flight_test.cc render/ground_texture_test.cc render/image_folder_test.cc
     render/renderer_test.cc frontend/camera_opencv_test.cc frontend/klt_tracker_euroc_test.cc
     frontend/klt_tracker_test.cc
     frontend/track_stats_test.cc imaging/image_pipeline_test.cc map/geotiff_map_test.cc
+    map/terrain_grid_test.cc
     map/map_matcher_test.cc)
 
 # ---- targets ----------------------------------------------------------------------------------

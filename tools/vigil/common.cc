@@ -10,6 +10,7 @@
 #include "vigil/io/config_yaml.h"
 #include "vigil/io/geodetic_gps_csv.h"
 #include "vigil/io/trajectory_io.h"
+#include "vigil/map/terrain_grid.h"
 #include "vigil/render/ground_texture.h"
 
 namespace vigil::cli {
@@ -46,6 +47,7 @@ Config LoadResolvedConfig(const ConfigArgs& args, const std::vector<std::string>
   sets.insert(sets.end(), extra_sets.begin(), extra_sets.end());
   Config config = LoadConfig(args.files, sets);
   ResolveTextureDir(config);
+  LoadTerrain(config);
   return config;
 }
 

@@ -2,9 +2,13 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
+#include <memory>
 #include <numbers>
 #include <opencv2/imgproc.hpp>
+#include <utility>
+#include <vector>
 
 #include "vigil/core/so3.h"
 #include "vigil/core/units.h"
@@ -465,6 +469,67 @@ TEST(TerrainWorld, RayCastLandsOnTheReliefWithNothingInFront) {
       ASSERT_LT(q.z(), -world.GroundHeight(q.x(), q.y())) << uv.transpose() << " step " << s;
     }
   }
+}
+
+/// Steep seeded relief on a 10 m grid (slopes up to about 2), 1 km square.
+std::shared_ptr<const HeightGrid> SteepGrid() {
+  const int n = 101;
+  std::vector<float> h(static_cast<std::size_t>(n * n));
+  for (int r = 0; r < n; ++r) {
+    for (int c = 0; c < n; ++c) {
+      h[static_cast<std::size_t>(r * n + c)] =
+          static_cast<float>(60.0 * std::sin(0.21 * r + 0.4) * std::cos(0.13 * c) +
+                             15.0 * std::sin(1.9 * r + 2.3 * c));
+    }
+  }
+  return std::make_shared<const HeightGrid>(n, n, 10.0, 500.0, -500.0, std::move(h), "steep");
+}
+
+TEST(TerrainWorld, ElevationModelRaysLandOnItWithNothingInFrontAndItsNormal) {
+  RenderOptions o = Procedural();
+  o.terrain.grid = SteepGrid();
+  const Camera camera(CameraOptions{});
+  const GroundRenderer renderer(o, camera);
+  const World& world = renderer.world();
+  EXPECT_FALSE(world.flat());
+  EXPECT_EQ(world.GroundHeight(123.0, -77.0), o.terrain.grid->Height(123.0, -77.0));
+  // Oblique views from above the highest ground and from a valley below it, inside the grid
+  // and over its mirror image.
+  const std::array<std::pair<Eigen::Matrix3d, Eigen::Vector3d>, 3> views = {{
+      {AttitudeBN(-45, 20, 15), Eigen::Vector3d(100.0, -50.0, -250.0)},
+      {AttitudeBN(30, -35, 0),
+       Eigen::Vector3d(-300.0, 200.0, -(world.GroundHeight(-300, 200) + 40))},
+      {AttitudeBN(100, 10, -25), Eigen::Vector3d(1400.0, 900.0, -200.0)},
+  }};
+  int hits = 0;
+  for (const auto& [R_BN, p] : views) {
+    const Eigen::Vector3d c = CameraCentre(camera, R_BN, p);
+    for (int v = 0; v < 480; v += 37) {
+      for (int u = 0; u < 640; u += 41) {
+        const std::optional<RayHit> hit = renderer.RayCast(R_BN, p, Eigen::Vector2d(u, v));
+        if (!hit) continue;
+        ++hits;
+        EXPECT_NEAR(hit->p_N.z(), -world.GroundHeight(hit->p_N.x(), hit->p_N.y()), 1e-6);
+        for (int s = 1; s < 400; ++s) {  // every point of the ray before the hit is above ground
+          const Eigen::Vector3d q = c + (s / 400.0) * (hit->p_N - c);
+          ASSERT_LT(q.z(), -world.GroundHeight(q.x(), q.y()) + 1e-9)
+              << u << " " << v << " step " << s;
+        }
+        // The normal is the surface's: perpendicular to a small step along the ground.
+        const double e = 0.01;
+        const Eigen::Vector3d a(hit->p_N.x() + e, hit->p_N.y(),
+                                -world.GroundHeight(hit->p_N.x() + e, hit->p_N.y()));
+        const Eigen::Vector3d b(hit->p_N.x(), hit->p_N.y() + e,
+                                -world.GroundHeight(hit->p_N.x(), hit->p_N.y() + e));
+        EXPECT_LT(std::abs(hit->n_N.dot((a - hit->p_N).normalized())), 0.05);
+        EXPECT_LT(std::abs(hit->n_N.dot((b - hit->p_N).normalized())), 0.05);
+        EXPECT_LT(hit->n_N.z(), 0.0);  // up
+      }
+    }
+  }
+  EXPECT_GT(hits, 300);
+  // A ray climbing from above all ground sees the sky.
+  EXPECT_FALSE(world.Intersect(Eigen::Vector3d(0, 0, -500), Eigen::Vector3d(1, 0, -0.1), 1e6));
 }
 
 }  // namespace

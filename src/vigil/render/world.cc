@@ -15,6 +15,7 @@ constexpr int kMaxMarchSteps = 256;
 // Vertical distance at which the relief march stops (1 mm: below 0.003 px at 150 m, f = 400 px).
 constexpr double kGroundTolerance_m = 1e-3;
 constexpr int kMaxLotSteps = 8192;
+constexpr long kMaxGridSteps = 1L << 20;     // cells a ray crosses at most (10 000 km at 10 m)
 constexpr double kMinFootprintSide_m = 3.0;  // narrower lots stay empty
 
 // Floor division for negative lattice indices.
@@ -106,14 +107,18 @@ std::optional<RayHit> IntersectBuilding(const Building& b, const Eigen::Vector3d
 }  // namespace
 
 World::World(RenderWorld kind, const TerrainOptions& terrain, const CityOptions& city)
-    : relief_m_(terrain.relief_m),
+    : relief_m_(terrain.grid ? 0.0 : terrain.relief_m),
+      grid_(terrain.grid),
       relief_(terrain.seed, terrain.wavelength_m, terrain.octaves, 0.5),
       city_enabled_(kind == RenderWorld::kCity),
       city_(city) {
-  relief_slope_bound_ = relief_m_ * relief_.LipschitzBound();
+  relief_slope_bound_ = grid_ ? grid_->slope_bound() : relief_m_ * relief_.LipschitzBound();
+  // Over a model the march starts at its highest ground (heights may be negative too).
+  top_m_ = grid_ ? grid_->max_height() : relief_m_;
 }
 
 double World::GroundHeight(double x_N, double y_N) const {
+  if (grid_) return grid_->Height(x_N, y_N);
   return relief_m_ == 0.0 ? 0.0 : relief_m_ * relief_(x_N, y_N);
 }
 
@@ -160,9 +165,80 @@ std::optional<Building> World::LotBuilding(std::int64_t i, std::int64_t j) const
   return b;
 }
 
+std::optional<double> World::IntersectGrid(const Eigen::Vector3d& c, const Eigen::Vector3d& d,
+                                           double t_max) const {
+  // Exact: the ray walks the grid's cells (a 2-D DDA over the mirrored nodes); in a cell the
+  // ground is the bilinear patch h = h00 + h_a·a + h_b·b + h_ab·a·b (a, b the fractions along
+  // the rows and columns), so f(t) = z(t) + h(t) is quadratic in t and its first root in the
+  // cell is the hit. Cells the ray passes above their highest node are skipped.
+  const HeightGrid& g = *grid_;
+  const double s = g.spacing_m();
+  double t = 0.0;
+  if (-c.z() > top_m_) {  // above the highest ground: start where the ray comes down to it
+    if (!(d.z() > 0.0)) return std::nullopt;
+    t = (-top_m_ - c.z()) / d.z();
+  } else if (c.z() + g.Height(c.x(), c.y()) >= 0.0) {
+    return std::nullopt;  // at or under the ground
+  }
+  // Cell coordinates: u along the rows (south), v along the columns (east).
+  const double du = -d.x() / s, dv = d.y() / s;
+  const double u_at = (g.north_m() - c.x()) / s, v_at = (c.y() - g.west_m()) / s;
+  double u = u_at + du * t, v = v_at + dv * t;
+  auto r = static_cast<long>(std::floor(u));
+  auto col = static_cast<long>(std::floor(v));
+  const int step_r = du > 0.0 ? 1 : -1, step_c = dv > 0.0 ? 1 : -1;
+  const double dt_r = du != 0.0 ? 1.0 / std::abs(du) : kInf;
+  const double dt_c = dv != 0.0 ? 1.0 / std::abs(dv) : kInf;
+  double t_r = du != 0.0 ? (static_cast<double>(du > 0.0 ? r + 1 : r) - u_at) / du : kInf;
+  double t_c = dv != 0.0 ? (static_cast<double>(dv > 0.0 ? col + 1 : col) - v_at) / dv : kInf;
+  for (long steps = 0; steps < kMaxGridSteps && t <= t_max; ++steps) {
+    const double t_out = std::min({t_r, t_c, t_max});
+    const double h00 = g.Node(r, col), h10 = g.Node(r + 1, col);
+    const double h01 = g.Node(r, col + 1), h11 = g.Node(r + 1, col + 1);
+    const double cell_top = std::max({h00, h10, h01, h11});
+    const double z_low = std::max(c.z() + d.z() * t, c.z() + d.z() * t_out);  // lower end (NED)
+    if (-z_low <= cell_top) {
+      const double ha = h10 - h00, hb = h01 - h00, hab = h00 - h10 - h01 + h11;
+      const double a0 = u_at - static_cast<double>(r), b0 = v_at - static_cast<double>(col);
+      // f(t) = A t² + B t + C with a = a0 + du·t, b = b0 + dv·t.
+      const double A = hab * du * dv;
+      const double B = d.z() + ha * du + hb * dv + hab * (a0 * dv + b0 * du);
+      const double C = c.z() + h00 + ha * a0 + hb * b0 + hab * a0 * b0;
+      auto f = [&](double x) { return (A * x + B) * x + C; };
+      double root = kInf;
+      if (f(t) >= 0.0) {
+        root = t;  // the cell edge is already at the ground (round-off at the edge)
+      } else if (std::abs(A) < 1e-12 * (std::abs(B) + 1e-300)) {
+        if (B != 0.0) root = -C / B;
+      } else {
+        const double disc = B * B - 4.0 * A * C;
+        if (disc >= 0.0) {
+          const double q = -0.5 * (B + std::copysign(std::sqrt(disc), B));
+          const double x1 = q / A, x2 = q != 0.0 ? C / q : kInf;
+          const double lo = std::min(x1, x2), hi = std::max(x1, x2);
+          root = lo >= t ? lo : hi;
+        }
+      }
+      if (root >= t && root <= t_out) return root;
+    }
+    if (t_out >= t_max) break;
+    if (-c.z() - d.z() * t_out > top_m_ && d.z() <= 0.0) break;  // climbing above all ground
+    t = t_out;
+    if (t_r < t_c) {
+      r += step_r;
+      t_r += dt_r;
+    } else {
+      col += step_c;
+      t_c += dt_c;
+    }
+  }
+  return std::nullopt;
+}
+
 std::optional<double> World::IntersectGround(const Eigen::Vector3d& c, const Eigen::Vector3d& d,
                                              double t_max) const {
-  if (relief_m_ == 0.0) {
+  if (grid_) return IntersectGrid(c, d, t_max);
+  if (flat()) {
     if (d.z() == 0.0) return std::nullopt;
     const double t = -c.z() / d.z();
     if (!(t > 0.0) || t > t_max) return std::nullopt;
@@ -175,9 +251,9 @@ std::optional<double> World::IntersectGround(const Eigen::Vector3d& c, const Eig
   const double rate = d.z() + relief_slope_bound_ * d_xy;
   if (!(rate > 0.0)) return std::nullopt;
   double t = 0.0;
-  if (c.z() < -relief_m_) {  // above the highest ground: start where the ray reaches that level
+  if (c.z() < -top_m_) {  // above the highest ground: start where the ray reaches that level
     if (!(d.z() > 0.0)) return std::nullopt;
-    t = (-relief_m_ - c.z()) / d.z();
+    t = (-top_m_ - c.z()) / d.z();
   }
   for (int it = 0; it < kMaxMarchSteps && t <= t_max; ++it) {
     const Eigen::Vector3d p = c + t * d;
@@ -195,7 +271,7 @@ std::optional<RayHit> World::Intersect(const Eigen::Vector3d& c, const Eigen::Ve
   const double t_end = t_ground ? *t_ground : t_max;
   if (city_enabled_) {
     // Only the part of the ray below the highest roof can meet a building.
-    const double z_top = -(city_.height_max_m + relief_m_);
+    const double z_top = -(city_.height_max_m + top_m_);
     double t_start = 0.0;
     bool reachable = true;
     if (c.z() < z_top) {
@@ -248,7 +324,12 @@ std::optional<RayHit> World::Intersect(const Eigen::Vector3d& c, const Eigen::Ve
   hit.p_N = c + hit.t * d;
   // The normal of the relief is taken as up: it only sizes the texture footprint, and the relief's
   // slopes (a few degrees for ±10 m over 300 m) change that by a few per cent.
-  if (relief_m_ == 0.0) hit.p_N.z() = 0.0;
+  if (flat()) hit.p_N.z() = 0.0;
+  if (grid_) {
+    // The elevation model's slopes are steep (tens of degrees): the patch's own normal.
+    const Eigen::Vector2d grad = grid_->Gradient(hit.p_N.x(), hit.p_N.y());
+    hit.n_N = Eigen::Vector3d(-grad.x(), -grad.y(), -1.0).normalized();
+  }
   hit.surface = OnStreet(hit.p_N.x(), hit.p_N.y()) ? Surface::kStreet : Surface::kGround;
   return hit;
 }

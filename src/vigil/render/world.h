@@ -1,5 +1,6 @@
 // Geometry of the rendered worlds and exact ray casting against it: the ground z_N = -h(x_N, y_N)
-// of the NED world frame (h = 0, or a smooth relief of value noise within ±relief_m), and an
+// of the NED world frame (h = 0, a smooth relief of value noise within ±relief_m, or an elevation
+// model's height grid, sim/height_grid.h), and an
 // optional procedural city of box buildings on a grid of blocks separated by streets, all derived
 // from seeds by hashing (infinite, stateless, independent of the flight's heading). Surfaces are
 // shaded from the ground texture (roofs), window patterns (walls) and asphalt (streets), each
@@ -8,6 +9,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
 
@@ -47,7 +49,7 @@ class World {
 
   /// Height of the ground above the datum at (x_N, y_N), m (ground at z_N = -h).
   double GroundHeight(double x_N, double y_N) const;
-  bool flat() const { return relief_m_ == 0.0; }
+  bool flat() const { return relief_m_ == 0.0 && !grid_; }
   bool has_city() const { return city_enabled_; }
 
   /// The building of lot (i, j) (lot = [i·lot_m, (i+1)·lot_m) × [j·lot_m, (j+1)·lot_m)), if any.
@@ -67,9 +69,13 @@ class World {
  private:
   std::optional<double> IntersectGround(const Eigen::Vector3d& c_N, const Eigen::Vector3d& d_N,
                                         double t_max) const;
+  std::optional<double> IntersectGrid(const Eigen::Vector3d& c_N, const Eigen::Vector3d& d_N,
+                                      double t_max) const;
   double StreetWidth(int axis, std::int64_t k) const;
 
   double relief_m_ = 0.0;
+  std::shared_ptr<const HeightGrid> grid_;  ///< the elevation model, when given (replaces relief)
+  double top_m_ = 0.0;                      ///< the highest ground, m
   ValueNoise2 relief_;
   double relief_slope_bound_ = 0.0;
   bool city_enabled_ = false;

@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <map>
+#include <memory>
 #include <unordered_set>
 
 #include "vigil/core/error.h"
@@ -93,7 +94,9 @@ struct Landmark {
 
 class LandmarkField {
  public:
-  LandmarkField(const CameraSimOptions& o, std::uint64_t seed) : o_(o), seed_(seed) {}
+  LandmarkField(const CameraSimOptions& o, std::uint64_t seed,
+                std::shared_ptr<const HeightGrid> ground)
+      : o_(o), seed_(seed), ground_(std::move(ground)) {}
 
   const std::vector<Landmark>& Cell(std::int64_t i, std::int64_t j) {
     const std::uint64_t key = CellKey(i, j);
@@ -118,7 +121,7 @@ class LandmarkField {
     for (int k = 0; k < n; ++k) {
       const double x = (static_cast<double>(i) + rng.Uniform(0.0, 1.0)) * kCellM;
       const double y = (static_cast<double>(j) + rng.Uniform(0.0, 1.0)) * kCellM;
-      const double h = TerrainHeight(o_, seed_, x, y);
+      const double h = ground_ ? ground_->Height(x, y) : TerrainHeight(o_, seed_, x, y);
       v.push_back({(key << 12) + static_cast<std::uint64_t>(k), {x, y, -h}});
     }
     return cells_.emplace(key, Entry{std::move(v), epoch_}).first->second.landmarks;
@@ -142,6 +145,7 @@ class LandmarkField {
   };
   const CameraSimOptions& o_;
   std::uint64_t seed_;
+  std::shared_ptr<const HeightGrid> ground_;
   std::uint64_t epoch_ = 0;
   std::map<std::uint64_t, Entry> cells_;
 };
@@ -175,11 +179,11 @@ double TerrainHeight(const CameraSimOptions& o, std::uint64_t seed, double x, do
 }
 
 Eigen::Vector3d SimulatedLandmark(const CameraSimOptions& options, std::uint64_t seed,
-                                  std::uint64_t id) {
+                                  std::uint64_t id, std::shared_ptr<const HeightGrid> ground) {
   const std::uint64_t key = id >> 12;
   const std::int64_t i = static_cast<std::int64_t>(key >> 21) - kCellOffset;
   const std::int64_t j = static_cast<std::int64_t>(key & ((1ULL << 21) - 1)) - kCellOffset;
-  LandmarkField field(options, seed);
+  LandmarkField field(options, seed, std::move(ground));
   for (const Landmark& l : field.Cell(i, j)) {
     if (l.id == id) return l.p_NF;
   }
@@ -187,14 +191,17 @@ Eigen::Vector3d SimulatedLandmark(const CameraSimOptions& options, std::uint64_t
 }
 
 struct CameraFrameSimulator::Impl {
-  Impl(const CameraSimOptions& o, std::uint64_t s, const Eigen::Vector3d& g_N)
+  Impl(const CameraSimOptions& o, std::uint64_t s, const Eigen::Vector3d& g_N,
+       std::shared_ptr<const HeightGrid> ground_grid)
       : options(o),
+        ground(std::move(ground_grid)),
         seed(s),
         down_sign(g_N.z() < 0.0 ? -1.0 : 1.0),
         camera(o.camera),
-        field(options, s),
+        field(options, s, ground),
         noise(Mix(s ^ 0x9a1e5ULL)) {}
   CameraSimOptions options;
+  std::shared_ptr<const HeightGrid> ground;
   std::uint64_t seed;
   double down_sign;  ///< +1 when +z_N points down (along g_N), -1 when it points up
   Camera camera;
@@ -204,9 +211,13 @@ struct CameraFrameSimulator::Impl {
 };
 
 CameraFrameSimulator::CameraFrameSimulator(const CameraSimOptions& options, std::uint64_t seed,
-                                           const Eigen::Vector3d& g_N) {
+                                           const Eigen::Vector3d& g_N,
+                                           std::shared_ptr<const HeightGrid> ground) {
   options.Validate("sim.camera_sim");
-  impl_ = std::make_unique<Impl>(options, seed, g_N);
+  if (ground && (g_N.x() != 0.0 || g_N.y() != 0.0 || g_N.z() <= 0.0)) {
+    throw InputError("sim.g_N: a ground from an elevation model needs NED gravity [0, 0, g > 0]");
+  }
+  impl_ = std::make_unique<Impl>(options, seed, g_N, std::move(ground));
 }
 CameraFrameSimulator::~CameraFrameSimulator() = default;
 CameraFrameSimulator::CameraFrameSimulator(CameraFrameSimulator&&) noexcept = default;
@@ -231,23 +242,30 @@ CameraFrame CameraFrameSimulator::Frame(const TruthSample& t) {
   const Eigen::Matrix3d R_CN = camera.R_CB() * R_BN;
   const Eigen::Vector3d r_N = CameraCentre(camera, R_BN, t.p_NB);
 
-  // Ground footprint: the image corners' rays on the plane z_N = 0, padded for the relief;
-  // rays that miss the ground (camera looking above the horizon) bound it by 10× the height.
-  // Height and "down" are along gravity (g_N along ±z_N, SimOptions::Validate).
-  const double height = std::max(1.0, -down_sign * r_N.z());
-  double x_lo = r_N.x(), x_hi = r_N.x(), y_lo = r_N.y(), y_hi = r_N.y();
-  for (const Eigen::Vector2d& c : corners) {
-    const Eigen::Vector3d ray_N = R_CN.transpose() * camera.Unproject(c);
-    const double ray_down = down_sign * ray_N.z();
-    double s = ray_down > 1e-6 ? height / ray_down : 10.0 * height;
-    s = std::min(s, 10.0 * height / std::max(1e-6, ray_N.head<2>().norm()));
-    const Eigen::Vector2d g = r_N.head<2>() + s * ray_N.head<2>();
-    x_lo = std::min(x_lo, g.x());
-    x_hi = std::max(x_hi, g.x());
-    y_lo = std::min(y_lo, g.y());
-    y_hi = std::max(y_hi, g.y());
-  }
-  const double pad = 2.0 * options.terrain_relief_m + 5.0;
+  // Ground footprint: the image corners' rays on the level ground under the camera (z_N = 0, or
+  // the elevation model's height at the nadir), padded for the relief; rays that miss the ground
+  // (camera looking above the horizon) bound it by 10× the height. Over an elevation model the
+  // footprint is taken again on the lowest ground of the first one, so that valleys beside the
+  // nadir are covered. Height and "down" are along gravity (g_N along ±z_N,
+  // SimOptions::Validate).
+  auto footprint = [&](double ground_height) {
+    const double height = std::max(1.0, -down_sign * r_N.z() - ground_height);
+    Eigen::AlignedBox2d box(r_N.head<2>());
+    for (const Eigen::Vector2d& c : corners) {
+      const Eigen::Vector3d ray_N = R_CN.transpose() * camera.Unproject(c);
+      const double ray_down = down_sign * ray_N.z();
+      double s = ray_down > 1e-6 ? height / ray_down : 10.0 * height;
+      s = std::min(s, 10.0 * height / std::max(1e-6, ray_N.head<2>().norm()));
+      box.extend(Eigen::Vector2d(r_N.head<2>() + s * ray_N.head<2>()));
+    }
+    return box;
+  };
+  const HeightGrid* ground = impl_->ground.get();
+  Eigen::AlignedBox2d box = footprint(ground ? ground->Height(r_N.x(), r_N.y()) : 0.0);
+  if (ground) box = footprint(ground->MinHeightOver(box));
+  const double pad = ground ? ground->spacing_m() + 5.0 : 2.0 * options.terrain_relief_m + 5.0;
+  const double x_lo = box.min().x(), x_hi = box.max().x();
+  const double y_lo = box.min().y(), y_hi = box.max().y();
   const auto i0 = static_cast<std::int64_t>(std::floor((x_lo - pad) / kCellM));
   const auto i1 = static_cast<std::int64_t>(std::floor((x_hi + pad) / kCellM));
   const auto j0 = static_cast<std::int64_t>(std::floor((y_lo - pad) / kCellM));
@@ -288,9 +306,10 @@ CameraFrame CameraFrameSimulator::Frame(const TruthSample& t) {
 
 std::vector<CameraFrame> SimulateCameraFrames(const std::vector<TruthSample>& truth,
                                               int every_n_samples, const CameraSimOptions& options,
-                                              std::uint64_t seed, const Eigen::Vector3d& g_N) {
+                                              std::uint64_t seed, const Eigen::Vector3d& g_N,
+                                              std::shared_ptr<const HeightGrid> ground) {
   VIGIL_CHECK(every_n_samples > 0, "SimulateCameraFrames: every_n_samples must be positive");
-  CameraFrameSimulator simulator(options, seed, g_N);
+  CameraFrameSimulator simulator(options, seed, g_N, std::move(ground));
   std::vector<CameraFrame> frames;
   for (std::size_t k = 0; k < truth.size(); k += static_cast<std::size_t>(every_n_samples)) {
     frames.push_back(simulator.Frame(truth[k]));

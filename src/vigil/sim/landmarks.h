@@ -12,6 +12,7 @@
 
 #include "vigil/sensors/camera.h"
 #include "vigil/sensors/types.h"
+#include "vigil/sim/height_grid.h"
 
 namespace vigil {
 
@@ -49,9 +50,11 @@ double TerrainHeight(const CameraSimOptions& options, std::uint64_t seed, double
 class CameraFrameSimulator {
  public:
   /// Throws InputError for invalid options. g_N (along ±z_N) says which side of the ground
-  /// plane is up.
+  /// plane is up. With `ground` (an elevation model, sim/height_grid.h) the landmarks lie on it
+  /// instead of the plane or the procedural relief (g_N must then be NED).
   CameraFrameSimulator(const CameraSimOptions& options, std::uint64_t seed,
-                       const Eigen::Vector3d& g_N = Eigen::Vector3d(0.0, 0.0, 9.81));
+                       const Eigen::Vector3d& g_N = Eigen::Vector3d(0.0, 0.0, 9.81),
+                       std::shared_ptr<const HeightGrid> ground = nullptr);
   ~CameraFrameSimulator();
   CameraFrameSimulator(CameraFrameSimulator&&) noexcept;
   CameraFrameSimulator& operator=(CameraFrameSimulator&&) noexcept;
@@ -70,10 +73,12 @@ class CameraFrameSimulator {
 /// footprint are measured along gravity. Deterministic for (options, seed).
 std::vector<CameraFrame> SimulateCameraFrames(
     const std::vector<TruthSample>& truth, int every_n_samples, const CameraSimOptions& options,
-    std::uint64_t seed, const Eigen::Vector3d& g_N = Eigen::Vector3d(0.0, 0.0, 9.81));
+    std::uint64_t seed, const Eigen::Vector3d& g_N = Eigen::Vector3d(0.0, 0.0, 9.81),
+    std::shared_ptr<const HeightGrid> ground = nullptr);
 
 /// The landmark of a simulated track id (for tests and diagnostics): its position in N.
 Eigen::Vector3d SimulatedLandmark(const CameraSimOptions& options, std::uint64_t seed,
-                                  std::uint64_t id);
+                                  std::uint64_t id,
+                                  std::shared_ptr<const HeightGrid> ground = nullptr);
 
 }  // namespace vigil

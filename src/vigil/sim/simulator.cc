@@ -131,6 +131,12 @@ std::vector<GpsLabelInterval> ParseGpsLabelIntervals(const std::string& text,
   return out;
 }
 
+void SimTerrainOptions::Validate(const std::string& where) const {
+  RequireFinite(start_north_m, where, "start_north_m");
+  RequireFinite(start_east_m, where, "start_east_m");
+  RequireInRange(follow_smoothing_m, 1.0, 1e5, where, "follow_smoothing_m");
+}
+
 void SimOptions::Validate(const std::string& where) const {
   const std::vector<std::string> names = ScenarioNames();
   if (std::find(names.begin(), names.end(), scenario) == names.end()) {
@@ -161,6 +167,16 @@ void SimOptions::Validate(const std::string& where) const {
     throw InputError(FieldName(where, "g_N") +
                      ": the coordinated-flight scenarios fly in NED and need g_N = [0, 0, g > 0]");
   }
+  terrain.Validate(FieldName(where, "terrain"));
+  if (!terrain.dem.empty() && camera_sim.terrain_relief_m > 0.0) {
+    throw InputError(FieldName(where, "camera_sim.terrain_relief_m") +
+                     ": the ground is the elevation model sim.terrain.dem; set the procedural "
+                     "relief to 0 or remove the model");
+  }
+  if (!terrain.dem.empty() && (g_N.x() != 0.0 || g_N.y() != 0.0 || g_N.z() <= 0.0)) {
+    throw InputError(FieldName(where, "g_N") +
+                     ": a world over an elevation model is NED and needs g_N = [0, 0, g > 0]");
+  }
   if (gps.rate_hz > imu.rate_hz) {
     std::ostringstream os;
     os << FieldName(where, "gps.rate_hz") << ": must not exceed imu.rate_hz = " << imu.rate_hz
@@ -174,9 +190,11 @@ std::vector<std::string> ScenarioNames() {
           "straight_descending_long", "zigzag_level_long",   "from_file"};
 }
 
-std::unique_ptr<Trajectory> MakeTrajectory(const SimOptions& options,
-                                           const std::vector<PoseSample>& file_poses) {
-  options.Validate("sim");
+namespace {
+
+/// The scenario's flight over the flat ground z_N = 0.
+std::unique_ptr<Trajectory> MakeFlatTrajectory(const SimOptions& options,
+                                               const std::vector<PoseSample>& file_poses) {
   const TrajectoryOptions& o = options.trajectory;
   if (options.scenario == "from_file") {
     if (file_poses.empty() && o.file.empty()) {
@@ -227,6 +245,26 @@ std::unique_ptr<Trajectory> MakeTrajectory(const SimOptions& options,
   VIGIL_CHECK(shape == "zigzag_level", "scenario list and dispatch disagree");
   return MakeZigzagTrajectory(o, Eigen::Vector3d(0.0, 0.0, -o.altitude_agl_m), options.g_N,
                               duration_s);
+}
+
+}  // namespace
+
+void RequireTerrainGrid(const SimTerrainOptions& terrain, const std::string& where) {
+  if (!terrain.dem.empty() && terrain.grid == nullptr) {
+    throw InputError(where + ".dem: the elevation model '" + terrain.dem +
+                     "' was not loaded (the map module's LoadTerrain reads it; vigil run and the "
+                     "Python module do)");
+  }
+}
+
+std::unique_ptr<Trajectory> MakeTrajectory(const SimOptions& options,
+                                           const std::vector<PoseSample>& file_poses) {
+  options.Validate("sim");
+  RequireTerrainGrid(options.terrain, "sim.terrain");
+  std::unique_ptr<Trajectory> flat = MakeFlatTrajectory(options, file_poses);
+  if (options.terrain.grid == nullptr) return flat;
+  return LiftOverTerrain(std::move(flat), options.terrain, options.scenario != "from_file",
+                         options.trajectory.alpha_deg * kPi / 180.0, options.g_N);
 }
 
 ImuSample IdealImu(const KinematicState& x, const Eigen::Vector3d& g_N, TimeNs t_ns) {
@@ -311,8 +349,8 @@ SimulationStream::SimulationStream(const SimOptions& options, std::uint64_t seed
           "sim.camera_sim.rate_hz: must divide imu.rate_hz = " + std::to_string(imu.rate_hz) +
           ", got " + std::to_string(options_.camera_sim.rate_hz));
     }
-    camera_ =
-        std::make_unique<CameraFrameSimulator>(options_.camera_sim, root.NextSeed(), options_.g_N);
+    camera_ = std::make_unique<CameraFrameSimulator>(options_.camera_sim, root.NextSeed(),
+                                                     options_.g_N, options_.terrain.grid);
     info_.camera = options_.camera_sim.camera;
     info_.pixel_sigma_px = options_.camera_sim.pixel_sigma_px;
     info_.has_frames = true;
@@ -573,14 +611,17 @@ Dataset Simulate(const SimOptions& options, std::uint64_t seed,
         break;
     }
   }
-  // The ground is the plane z_N = 0 (relief aside); heights are measured along gravity.
+  // The ground is the plane z_N = 0 (procedural relief aside) or the elevation model; heights
+  // are measured along gravity.
   const double up_sign = options.g_N.z() > 0.0 ? -1.0 : 1.0;  // +z_N is up when g_N points to -z
   if (options.scenario == "from_file") {
     const TrajectoryOptions& o = options.trajectory;
+    const HeightGrid* ground = options.terrain.grid.get();
     double lowest = std::numeric_limits<double>::infinity();
     TimeNs lowest_t = 0;
     for (const TruthSample& t : data.truth) {
-      const double h = up_sign * t.p_NB.z();
+      const double h =
+          up_sign * t.p_NB.z() - (ground ? ground->Height(t.p_NB.x(), t.p_NB.y()) : 0.0);
       if (h < lowest) {
         lowest = h;
         lowest_t = t.t_ns;

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
 #include <cstdint>
 #include <deque>
 #include <memory>
@@ -20,6 +21,7 @@
 #include "vigil/sensors/types.h"
 #include "vigil/sim/air_data.h"
 #include "vigil/sim/gps_faults.h"
+#include "vigil/sim/height_grid.h"
 #include "vigil/sim/landmarks.h"
 
 namespace vigil {
@@ -184,6 +186,49 @@ struct GpsSimOptions {
   void Validate(const std::string& where) const;
 };
 
+/// How a flight over an elevation model holds its height (SimTerrainOptions::altitude).
+enum class TerrainAltitude { kConstant, kFollow };
+constexpr std::array<EnumName<TerrainAltitude>, 2> EnumNames(TerrainAltitude) {
+  return {{{TerrainAltitude::kConstant, "constant"}, {TerrainAltitude::kFollow, "follow"}}};
+}
+
+/// The simulated world's relief from an elevation model (issue 13; sim/height_grid.h). With a
+/// model, the landmarks lie on it, the renderer casts its rays against it and the flight is
+/// lifted over it: trajectory.altitude_agl_m (and the descents' start heights) become the least
+/// height above the terrain under the flight path. constant: the whole flight raised by one
+/// amount, so that its lowest height over the terrain is the configured one; follow: the flight
+/// also follows the terrain smoothed by a Gaussian of follow_smoothing_m (a cubic B-spline of it,
+/// so acceleration and attitude stay smooth), coordinated-flight attitude recomputed for the new
+/// path (the parametric scenarios only).
+struct SimTerrainOptions {
+  /// Elevation model (GeoTIFF or any raster GDAL reads) in a projected CRS in metres; empty: the
+  /// flat ground or camera_sim.terrain_relief_m. Read by the map module (map/terrain_grid.h),
+  /// which fills `grid`; a simulator given a dem without its grid refuses to run.
+  std::string dem;
+  /// Where N's origin (the flight's start) lies in the model, relative to its centre, m along its
+  /// grid north and east. The heights are taken relative to the ground there.
+  double start_north_m = 0.0;
+  double start_east_m = 0.0;
+  TerrainAltitude altitude = TerrainAltitude::kConstant;
+  double follow_smoothing_m = 300.0;
+  /// The model's relief in N, filled from `dem` (not a configuration key).
+  std::shared_ptr<const HeightGrid> grid;
+
+  template <class V>
+  void Visit(V& v) {
+    v("dem", dem,
+      "elevation model under the simulated world (GeoTIFF, projected CRS in m); empty: flat");
+    v("start_north_m", start_north_m, "the flight's start north of the model's centre, m");
+    v("start_east_m", start_east_m, "the flight's start east of the model's centre, m");
+    v("altitude", altitude,
+      "constant (raised to clear the terrain by altitude_agl_m) | follow (follows the smoothed "
+      "terrain)");
+    v("follow_smoothing_m", follow_smoothing_m,
+      "follow: σ of the Gaussian smoothing of the terrain the flight follows, m");
+  }
+  void Validate(const std::string& where) const;
+};
+
 struct SimOptions {
   std::string scenario = "straight_level";  ///< see ScenarioNames()
   TrajectoryOptions trajectory;
@@ -194,6 +239,7 @@ struct SimOptions {
   AirspeedSimOptions airspeed;  ///< pitot airspeed, seeing `wind`
   WindSimOptions wind;          ///< wind field of the airspeed sensor
   MagSimOptions mag;            ///< 3-axis magnetometer
+  SimTerrainOptions terrain;    ///< relief from an elevation model
   Eigen::Vector3d g_N = Eigen::Vector3d(0.0, 0.0, 9.81);  ///< gravity of the simulated world
   /// Geodetic origin of the simulated NED world (p_N = 0): the GPS fixes written by `vigil
   /// simulate` are geodetic around it. Default: an airfield-like spot near Zurich.
@@ -211,6 +257,7 @@ struct SimOptions {
     v("airspeed", airspeed, "simulated pitot airspeed sensor (indicated airspeed in sim.wind)");
     v("wind", wind, "wind field seen by the airspeed sensor (mean plus Gauss–Markov gusts)");
     v("mag", mag, "simulated 3-axis magnetometer with hard and soft iron, gauss");
+    v("terrain", terrain, "relief of the simulated world from an elevation model");
     v("g_N", g_N, "gravity in the world frame, m/s²");
     v("origin", origin, "geodetic origin of the NED world (written GPS fixes are geodetic)");
   }
@@ -259,6 +306,9 @@ std::vector<std::string> ScenarioNames();
 /// poses that cannot make a smooth trajectory (too few, time not increasing, too short).
 std::unique_ptr<Trajectory> MakeTrajectory(const SimOptions& options,
                                            const std::vector<PoseSample>& file_poses = {});
+
+/// Throws InputError naming `where`.dem when terrain.dem is set but terrain.grid is not loaded.
+void RequireTerrainGrid(const SimTerrainOptions& terrain, const std::string& where);
 
 /// Noise-free specific force and rate of a kinematic state: a_m = R_BN (a_N - g_N), ω_m = ω_B.
 ImuSample IdealImu(const KinematicState& x, const Eigen::Vector3d& g_N, TimeNs t_ns);

@@ -10,7 +10,9 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <sstream>
+#include <utility>
 
 #include "vigil/core/error.h"
 #include "vigil/core/so3.h"
@@ -239,6 +241,137 @@ class ZigzagFlight final : public CoordinatedFlight {
   double period_s_ = 0.0;
 };
 
+// ---- Flights over an elevation model -------------------------------------------------------
+
+/// A trajectory moved by a constant offset: the same velocity, acceleration and attitude.
+class ShiftedTrajectory final : public Trajectory {
+ public:
+  ShiftedTrajectory(std::unique_ptr<Trajectory> base, const Eigen::Vector3d& offset_N)
+      : base_(std::move(base)), offset_N_(offset_N) {}
+  double duration_s() const override { return base_->duration_s(); }
+  KinematicState At(double t_s) const override {
+    KinematicState x = base_->At(t_s);
+    x.p_N += offset_N_;
+    return x;
+  }
+
+ private:
+  std::unique_ptr<Trajectory> base_;
+  Eigen::Vector3d offset_N_;
+};
+
+/// The uniform cubic B-spline surface whose control points are a height grid's nodes: C², with
+/// its value, gradient and Hessian in N (x north, y east).
+class SplineSurface {
+ public:
+  explicit SplineSurface(HeightGrid grid) : grid_(std::move(grid)) {}
+
+  /// h, ∇h = (∂h/∂x, ∂h/∂y), and the Hessian at (x_N, y_N).
+  void Eval(double x_N, double y_N, double* h, Eigen::Vector2d* g, Eigen::Matrix2d* H) const {
+    const double s = grid_.spacing_m();
+    const double u = (grid_.north_m() - x_N) / s;  // along rows (south)
+    const double v = (y_N - grid_.west_m()) / s;   // along columns (east)
+    const double fu = std::floor(u), fv = std::floor(v);
+    double bu[4], du[4], ddu[4], bv[4], dv[4], ddv[4];
+    Basis(u - fu, bu, du, ddu);
+    Basis(v - fv, bv, dv, ddv);
+    double f = 0.0, fu1 = 0.0, fv1 = 0.0, fuu = 0.0, fuv = 0.0, fvv = 0.0;
+    for (int a = 0; a < 4; ++a) {
+      for (int b = 0; b < 4; ++b) {
+        const double c = grid_.Node(static_cast<long>(fu) - 1 + a, static_cast<long>(fv) - 1 + b);
+        f += bu[a] * bv[b] * c;
+        fu1 += du[a] * bv[b] * c;
+        fv1 += bu[a] * dv[b] * c;
+        fuu += ddu[a] * bv[b] * c;
+        fuv += du[a] * dv[b] * c;
+        fvv += bu[a] * ddv[b] * c;
+      }
+    }
+    // x = north - u·s, y = west + v·s: ∂/∂x = -∂/∂u / s, ∂/∂y = ∂/∂v / s.
+    *h = f;
+    *g = Eigen::Vector2d(-fu1 / s, fv1 / s);
+    *H << fuu / (s * s), -fuv / (s * s), -fuv / (s * s), fvv / (s * s);
+  }
+
+ private:
+  /// The four cubic B-spline weights at fraction t of a span, and their first and second
+  /// derivatives in t.
+  static void Basis(double t, double* b, double* d, double* dd) {
+    const double t2 = t * t, t3 = t2 * t, m = 1.0 - t;
+    b[0] = m * m * m / 6.0;
+    b[1] = (3.0 * t3 - 6.0 * t2 + 4.0) / 6.0;
+    b[2] = (-3.0 * t3 + 3.0 * t2 + 3.0 * t + 1.0) / 6.0;
+    b[3] = t3 / 6.0;
+    d[0] = -m * m / 2.0;
+    d[1] = (3.0 * t2 - 4.0 * t) / 2.0;
+    d[2] = (-3.0 * t2 + 2.0 * t + 1.0) / 2.0;
+    d[3] = t2 / 2.0;
+    dd[0] = m;
+    dd[1] = 3.0 * t - 2.0;
+    dd[2] = -3.0 * t + 1.0;
+    dd[3] = t;
+  }
+
+  HeightGrid grid_;
+};
+
+/// A parametric flight lifted onto a smooth terrain surface S: p_z = p_z,base - S(x, y) - lift,
+/// with v_z and a_z from the chain rule (v_z -= ∇S·v_xy, a_z -= v_xyᵀ H v_xy + ∇S·a_xy), flown in
+/// coordinated flight along the new path.
+class TerrainFollowingFlight final : public CoordinatedFlight {
+ public:
+  TerrainFollowingFlight(std::unique_ptr<Trajectory> base, SplineSurface surface, double lift_m,
+                         double alpha_rad, const Eigen::Vector3d& g_N)
+      : CoordinatedFlight(alpha_rad, g_N, base->duration_s()),
+        base_(std::move(base)),
+        surface_(std::move(surface)),
+        lift_m_(lift_m) {}
+
+  /// The surface's height minus the flight's lift under the base path at t: how far the base
+  /// path is lowered (negative: raised).
+  double Raise(double t_s) const {
+    const KinematicState b = base_->At(t_s);
+    double h;
+    Eigen::Vector2d g;
+    Eigen::Matrix2d H;
+    surface_.Eval(b.p_N.x(), b.p_N.y(), &h, &g, &H);
+    return h + lift_m_;
+  }
+
+ protected:
+  void Path(double t_s, Eigen::Vector3d* p_N, Eigen::Vector3d* v_N,
+            Eigen::Vector3d* a_N) const override {
+    const KinematicState b = base_->At(t_s);
+    double h;
+    Eigen::Vector2d g;
+    Eigen::Matrix2d H;
+    surface_.Eval(b.p_N.x(), b.p_N.y(), &h, &g, &H);
+    const Eigen::Vector2d v_xy = b.v_N.head<2>(), a_xy = b.a_N.head<2>();
+    if (p_N != nullptr) *p_N = b.p_N - (h + lift_m_) * Eigen::Vector3d::UnitZ();
+    *v_N = b.v_N - g.dot(v_xy) * Eigen::Vector3d::UnitZ();
+    *a_N = b.a_N - (v_xy.dot(H * v_xy) + g.dot(a_xy)) * Eigen::Vector3d::UnitZ();
+  }
+
+ private:
+  std::unique_ptr<Trajectory> base_;
+  SplineSurface surface_;
+  double lift_m_;
+};
+
+/// The greatest of f(t) over the flight, sampled so that the nadir moves at most a quarter of
+/// the grid spacing between samples, each sample taking the greatest node within a spacing.
+template <class F>
+double MaxAlongPath(const Trajectory& base, const HeightGrid& grid, F f) {
+  const double T = base.duration_s();
+  double speed = 1.0;
+  for (int k = 0; k <= 64; ++k) {
+    speed = std::max(speed, base.At(T * k / 64.0).v_N.head<2>().norm());
+  }
+  const int n = std::max(2, static_cast<int>(std::ceil(T * speed / (0.25 * grid.spacing_m()))));
+  double best = -std::numeric_limits<double>::infinity();
+  for (int k = 0; k <= n; ++k) best = std::max(best, f(T * k / n));
+  return best;
+}
 }  // namespace
 
 Eigen::Matrix3d CoordinatedFlightAttitude(const Eigen::Vector3d& v_N, const Eigen::Vector3d& a_N,
@@ -268,6 +401,46 @@ std::unique_ptr<Trajectory> MakeZigzagTrajectory(const TrajectoryOptions& option
   const ZigzagShape shape = SolveZigzag(options, g_N.norm());
   return std::make_unique<ZigzagFlight>(shape, options.speed_mps, p0_N,
                                         options.alpha_deg * kPi / 180.0, g_N, duration_s);
+}
+
+}  // namespace vigil
+
+namespace vigil {
+
+std::unique_ptr<Trajectory> LiftOverTerrain(std::unique_ptr<Trajectory> base,
+                                            const SimTerrainOptions& terrain, bool parametric,
+                                            double alpha_rad, const Eigen::Vector3d& g_N) {
+  VIGIL_CHECK(terrain.grid != nullptr, "LiftOverTerrain needs the terrain grid");
+  const HeightGrid& grid = *terrain.grid;
+  const Trajectory& b = *base;
+  // The highest ground within a node spacing of the nadir (a bilinear surface peaks at nodes).
+  auto ground_near = [&](double t_s) {
+    const Eigen::Vector2d xy = b.At(t_s).p_N.head<2>();
+    const Eigen::Vector2d pad = Eigen::Vector2d::Constant(grid.spacing_m());
+    return grid.MaxHeightOver(Eigen::AlignedBox2d(xy - pad, xy + pad));
+  };
+  if (terrain.altitude == TerrainAltitude::kConstant) {
+    const double raise = MaxAlongPath(b, grid, ground_near);
+    return std::make_unique<ShiftedTrajectory>(std::move(base), -raise * Eigen::Vector3d::UnitZ());
+  }
+  if (!parametric) {
+    throw InputError(
+        "sim.terrain.altitude: follow recomputes coordinated flight and applies to the parametric "
+        "scenarios only; a from_file trajectory takes constant");
+  }
+  SplineSurface surface(grid.Smoothed(terrain.follow_smoothing_m));
+  // Lift so that the flight's lowest height above the (unsmoothed) terrain is the configured one.
+  auto excess = [&](double t_s) {
+    const Eigen::Vector2d xy = b.At(t_s).p_N.head<2>();
+    double h;
+    Eigen::Vector2d g;
+    Eigen::Matrix2d H;
+    surface.Eval(xy.x(), xy.y(), &h, &g, &H);
+    return ground_near(t_s) - h;
+  };
+  const double lift = MaxAlongPath(b, grid, excess);
+  return std::make_unique<TerrainFollowingFlight>(std::move(base), std::move(surface), lift,
+                                                  alpha_rad, g_N);
 }
 
 }  // namespace vigil

@@ -35,4 +35,14 @@ std::unique_ptr<Trajectory> MakeSplineTrajectory(const TrajectoryOptions& option
                                                  const std::vector<PoseSample>& poses,
                                                  const Eigen::Vector3d& g_N);
 
+/// The flight of `base` over sim.terrain's elevation model (terrain.grid must be set): with
+/// altitude constant, raised by the greatest terrain height near the nadir along the path; with
+/// follow, also following the terrain smoothed by follow_smoothing_m (a C² cubic B-spline of the
+/// smoothed grid), raised so that its least height over the terrain near the nadir is the base
+/// path's height above z_N = 0, in coordinated flight at alpha_rad (`parametric` flights only:
+/// InputError otherwise).
+std::unique_ptr<Trajectory> LiftOverTerrain(std::unique_ptr<Trajectory> base,
+                                            const SimTerrainOptions& terrain, bool parametric,
+                                            double alpha_rad, const Eigen::Vector3d& g_N);
+
 }  // namespace vigil

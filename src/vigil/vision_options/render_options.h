@@ -4,9 +4,11 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <string>
 
 #include "vigil/core/enum_names.h"
+#include "vigil/sim/height_grid.h"
 
 namespace vigil {
 
@@ -48,6 +50,10 @@ struct TerrainOptions {
   double wavelength_m = 300.0;  ///< lattice spacing of the coarsest relief octave, m
   int octaves = 3;              ///< relief octaves (each half the spacing, half the amplitude)
   std::uint64_t seed = 2;
+  /// An elevation model's relief (sim.terrain.dem, loaded by map/terrain_grid.h), replacing the
+  /// procedural one: the renderer casts its rays against the ground the landmark camera and the
+  /// flight see. Not a configuration key.
+  std::shared_ptr<const HeightGrid> grid;
 
   template <class V>
   void Visit(V& v) {
