@@ -18,7 +18,11 @@ using Eigen::Vector2d;
 using Eigen::Vector3d;
 
 constexpr float kNaNf = std::numeric_limits<float>::quiet_NaN();
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr int kMinTemplatePx = 16;
+// Half side of a refinement pass's search, texels: the residual parallax of pass 0 is a share of
+// the prior's error, a texel or two.
+constexpr int kRefineSearchPx = 4;
 constexpr int kMaxPatchPx = 4096;
 
 MapMatch Refused(MapMatch m, MapRefusal why) {
@@ -120,119 +124,135 @@ MapMatch MapMatcher::Match(const cv::Mat& image_in, TimeNs t_ns,
   fix.t_ns = t_ns;
   fix.ray_B = camera_.R_CB().transpose() * ray_C;
   fix.p_BC = camera_.p_BC();
-  double h = map_->GroundHeight(prior.p_NB.x(), prior.p_NB.y());
-  // The ground height where the line of sight lands: three fixed-point steps from the height
-  // below the aircraft.
-  constexpr int kHeightSteps = 3;
-  std::optional<MapFixPrediction> pred;
-  for (int it = 0;; ++it) {
-    if (!std::isfinite(h)) return Refused(out, MapRefusal::kNoGround);
-    fix.ground_N.z() = -h;
-    pred = PredictMapFix(x, fix);
-    if (!pred) return Refused(out, MapRefusal::kNoGround);
-    if (it == kHeightSteps) break;
-    h = map_->GroundHeight(pred->g_xy.x(), pred->g_xy.y());
-  }
-  const Vector2d g0 = pred->g_xy;
-  out.predicted_xy = g0;
-
-  // ---- sizes: template from the footprint, search from the prior's uncertainty --------------
   const double m = o.m_per_px;
-  const double gsd = pred->range_scale / std::max(co.fx, co.fy);  // depth / f at the centre
-  const int T = std::min(
-      o.max_template_px,
-      static_cast<int>(std::floor(o.template_fraction * std::min(co.width, co.height) * gsd / m)));
-  out.template_px = T;
-  if (T < kMinTemplatePx) return Refused(out, MapRefusal::kTooHigh);
-  const Matrix2d S_g = pred->H_p * prior.P_p * pred->H_p.transpose() +
-                       pred->H_theta * prior.P_theta * pred->H_theta.transpose();
-  const double sigma_max = std::sqrt(
-      std::max(Eigen::SelfAdjointEigenSolver<Matrix2d>(S_g).eigenvalues().maxCoeff(), 0.0));
-  const double half_m = std::clamp(o.search_sigma * sigma_max, o.min_search_m, o.max_search_m);
-  out.search_half_m = half_m;
-  if (!std::isfinite(half_m)) return Refused(out, MapRefusal::kBadPrior);
-  // At most kMaxPatchPx texels a side: a wider area is searched as far as that reaches (a truth
-  // beyond it shows as a peak at the edge, refused).
-  const int R = std::min(static_cast<int>(std::ceil(half_m / m)), (kMaxPatchPx - T) / 2);
-
-  // ---- orthorectify: the image at the template's ground points, through the prior pose -------
-  int level = 0;
-  cv::Mat pyr = image;
-  while (m / (gsd * std::pow(2.0, level)) >= 2.0 && level < 4) {
-    cv::pyrDown(pyr, pyr);
-    ++level;
-  }
-  const double scale = std::pow(0.5, level);
-  cv::Mat mx(T, T, CV_32F), my(T, T, CV_32F);
-  const double t0 = 0.5 * (T - 1);
-  for (int r = 0; r < T; ++r) {
-    for (int c = 0; c < T; ++c) {
-      const double qx = g0.x() + (t0 - r) * m, qy = g0.y() + (c - t0) * m;
-      double hq = map_->GroundHeight(qx, qy);
-      if (!std::isfinite(hq)) hq = h;
-      const Vector3d p_C = CameraFramePoint(camera_, R_BN, prior.p_NB, Vector3d(qx, qy, -hq));
-      const std::optional<Vector2d> uv = camera_.Project(p_C);
-      if (!uv || !camera_.InImage(*uv, 1.0)) {
-        mx.at<float>(r, c) = my.at<float>(r, c) = -1e6f;
-        continue;
-      }
-      // cv::pyrDown keeps the even pixels: pixel 2i of a level is pixel i of the next.
-      mx.at<float>(r, c) = static_cast<float>(uv->x() * scale);
-      my.at<float>(r, c) = static_cast<float>(uv->y() * scale);
-    }
-  }
-  cv::Mat tmpl;
-  cv::remap(pyr, tmpl, mx, my, cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(kNaNf));
-  double t_mean = 0.0, t_std = 0.0;
-  if (FiniteStats(tmpl, &t_mean, &t_std) < T * T) return Refused(out, MapRefusal::kOffImage);
-  if (t_std < o.min_template_std) return Refused(out, MapRefusal::kBlankImage);
-
-  // ---- search: a coarse pass first when the area is wide, then the full resolution ----------
-  Vector2d centre = g0;  // where the full-resolution search is centred, m
-  bool coarse_done = false;
   Matrix2d J;  // (x north, y east) per (column, row) at m per texel, m
   J << 0.0, -m, m, 0.0;
-  if (R > o.coarse_above_px) {
-    const int k = o.coarse_factor;
-    const int Tc = T / k;
-    if (Tc >= 8) {
-      cv::Mat tmpl_c;
-      cv::resize(tmpl, tmpl_c, cv::Size(Tc, Tc), 0.0, 0.0, cv::INTER_AREA);
-      const int Rc = static_cast<int>(std::ceil(half_m / (m * k)));
-      const Search coarse = SearchMap(tmpl_c, g0, Rc, m * k);
-      if (coarse.refusal != MapRefusal::kNone) {
-        out.peak = coarse.peak;
-        out.second_peak = coarse.second_peak;
-        return Refused(out, coarse.refusal);
-      }
-      centre = g0 + k * J * Vector2d(coarse.at.x - Rc, coarse.at.y - Rc);
-      coarse_done = true;
-    }
-  }
-  const int R_fine = coarse_done ? 2 * o.coarse_factor : R;
-  const Search fine = SearchMap(tmpl, centre, R_fine, m);
-  out.peak = fine.peak;
-  out.second_peak = fine.second_peak;
-  if (fine.refusal != MapRefusal::kNone) return Refused(out, fine.refusal);
-  const cv::Point at = fine.at;
-  const double rho1 = fine.peak;
-  auto s = [&](int dx, int dy) {
-    return static_cast<double>(fine.score.at<float>(at.y + dy, at.x + dx));
-  };
-  const double gx = 0.5 * (s(1, 0) - s(-1, 0)), gy = 0.5 * (s(0, 1) - s(0, -1));
-  const double dxx = s(1, 0) - 2.0 * s(0, 0) + s(-1, 0);
-  const double dyy = s(0, 1) - 2.0 * s(0, 0) + s(0, -1);
-  const double dxy = 0.25 * (s(1, 1) - s(1, -1) - s(-1, 1) + s(-1, -1));
+
+  // Over relief, an image orthorectified through a displaced position is warped by parallax, so
+  // the peak of pass 0 is biased by a share of the prior's error; each refinement pass
+  // orthorectifies again through the position that pass 0 found and searches a few texels around.
+  int T = 0, R_fine = 0;
+  double h = kNaN, rho1 = 0.0;
+  Vector2d g0, ground_xy, centre;
   Matrix2d A;  // −Hessian of the correlation in (column, row), px⁻²
-  A << -dxx, -dxy, -dxy, -dyy;
-  if (!(A(0, 0) > 0.0) || !(A.determinant() > 0.0)) return Refused(out, MapRefusal::kFlatPeak);
-  Vector2d d_uv = A.inverse() * Vector2d(gx, gy);  // sub-pixel: the quadratic's maximum
-  d_uv = d_uv.cwiseMax(-1.0).cwiseMin(1.0);
+  for (int pass = 0; pass <= o.refine_passes; ++pass) {
+    // ---- the ground point of the image centre's line of sight through x ------------------------
+    h = map_->GroundHeight(x.p_NB.x(), x.p_NB.y());
+    // The ground height where the line of sight lands: three fixed-point steps from the height
+    // below the aircraft.
+    constexpr int kHeightSteps = 3;
+    std::optional<MapFixPrediction> pred;
+    for (int it = 0;; ++it) {
+      if (!std::isfinite(h)) return Refused(out, MapRefusal::kNoGround);
+      fix.ground_N.z() = -h;
+      pred = PredictMapFix(x, fix);
+      if (!pred) return Refused(out, MapRefusal::kNoGround);
+      if (it == kHeightSteps) break;
+      h = map_->GroundHeight(pred->g_xy.x(), pred->g_xy.y());
+    }
+    g0 = pred->g_xy;
+    if (pass == 0) out.predicted_xy = g0;
+
+    // ---- sizes: template from the footprint, search from the prior's uncertainty ------------
+    const double gsd = pred->range_scale / std::max(co.fx, co.fy);  // depth / f at the centre
+    int R = 0;
+    if (pass == 0) {
+      T = std::min(o.max_template_px,
+                   static_cast<int>(
+                       std::floor(o.template_fraction * std::min(co.width, co.height) * gsd / m)));
+      out.template_px = T;
+      if (T < kMinTemplatePx) return Refused(out, MapRefusal::kTooHigh);
+      const Matrix2d S_g = pred->H_p * prior.P_p * pred->H_p.transpose() +
+                           pred->H_theta * prior.P_theta * pred->H_theta.transpose();
+      const double sigma_max = std::sqrt(
+          std::max(Eigen::SelfAdjointEigenSolver<Matrix2d>(S_g).eigenvalues().maxCoeff(), 0.0));
+      const double half_m = std::clamp(o.search_sigma * sigma_max, o.min_search_m, o.max_search_m);
+      out.search_half_m = half_m;
+      if (!std::isfinite(half_m)) return Refused(out, MapRefusal::kBadPrior);
+      // At most kMaxPatchPx texels a side: a wider area is searched as far as that reaches (a
+      // truth beyond it shows as a peak at the edge, refused).
+      R = std::min(static_cast<int>(std::ceil(half_m / m)), (kMaxPatchPx - T) / 2);
+    }
+
+    // ---- orthorectify: the image at the template's ground points, through the pose x --------
+    int level = 0;
+    cv::Mat pyr = image;
+    while (m / (gsd * std::pow(2.0, level)) >= 2.0 && level < 4) {
+      cv::pyrDown(pyr, pyr);
+      ++level;
+    }
+    const double scale = std::pow(0.5, level);
+    cv::Mat mx(T, T, CV_32F), my(T, T, CV_32F);
+    const double t0 = 0.5 * (T - 1);
+    for (int r = 0; r < T; ++r) {
+      for (int c = 0; c < T; ++c) {
+        const double qx = g0.x() + (t0 - r) * m, qy = g0.y() + (c - t0) * m;
+        double hq = map_->GroundHeight(qx, qy);
+        if (!std::isfinite(hq)) hq = h;
+        const Vector3d p_C = CameraFramePoint(camera_, R_BN, x.p_NB, Vector3d(qx, qy, -hq));
+        const std::optional<Vector2d> uv = camera_.Project(p_C);
+        if (!uv || !camera_.InImage(*uv, 1.0)) {
+          mx.at<float>(r, c) = my.at<float>(r, c) = -1e6f;
+          continue;
+        }
+        // cv::pyrDown keeps the even pixels: pixel 2i of a level is pixel i of the next.
+        mx.at<float>(r, c) = static_cast<float>(uv->x() * scale);
+        my.at<float>(r, c) = static_cast<float>(uv->y() * scale);
+      }
+    }
+    cv::Mat tmpl;
+    cv::remap(pyr, tmpl, mx, my, cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(kNaNf));
+    double t_mean = 0.0, t_std = 0.0;
+    if (FiniteStats(tmpl, &t_mean, &t_std) < T * T) return Refused(out, MapRefusal::kOffImage);
+    if (t_std < o.min_template_std) return Refused(out, MapRefusal::kBlankImage);
+
+    // ---- search: a coarse pass first when the area is wide, then the full resolution --------
+    centre = g0;  // where the full-resolution search is centred, m
+    bool coarse_done = false;
+    if (pass == 0 && R > o.coarse_above_px) {
+      const int k = o.coarse_factor;
+      const int Tc = T / k;
+      if (Tc >= 8) {
+        cv::Mat tmpl_c;
+        cv::resize(tmpl, tmpl_c, cv::Size(Tc, Tc), 0.0, 0.0, cv::INTER_AREA);
+        const int Rc = static_cast<int>(std::ceil(out.search_half_m / (m * k)));
+        const Search coarse = SearchMap(tmpl_c, g0, Rc, m * k);
+        if (coarse.refusal != MapRefusal::kNone) {
+          out.peak = coarse.peak;
+          out.second_peak = coarse.second_peak;
+          return Refused(out, coarse.refusal);
+        }
+        centre = g0 + k * J * Vector2d(coarse.at.x - Rc, coarse.at.y - Rc);
+        coarse_done = true;
+      }
+    }
+    R_fine = pass > 0 ? kRefineSearchPx : coarse_done ? 2 * o.coarse_factor : R;
+    const Search fine = SearchMap(tmpl, centre, R_fine, m);
+    out.peak = fine.peak;
+    out.second_peak = fine.second_peak;
+    if (fine.refusal != MapRefusal::kNone) return Refused(out, fine.refusal);
+    const cv::Point at = fine.at;
+    rho1 = fine.peak;
+    auto s = [&](int dx, int dy) {
+      return static_cast<double>(fine.score.at<float>(at.y + dy, at.x + dx));
+    };
+    const double gx = 0.5 * (s(1, 0) - s(-1, 0)), gy = 0.5 * (s(0, 1) - s(0, -1));
+    const double dxx = s(1, 0) - 2.0 * s(0, 0) + s(-1, 0);
+    const double dyy = s(0, 1) - 2.0 * s(0, 0) + s(0, -1);
+    const double dxy = 0.25 * (s(1, 1) - s(1, -1) - s(-1, 1) + s(-1, -1));
+    A << -dxx, -dxy, -dxy, -dyy;
+    if (!(A(0, 0) > 0.0) || !(A.determinant() > 0.0)) return Refused(out, MapRefusal::kFlatPeak);
+    Vector2d d_uv = A.inverse() * Vector2d(gx, gy);  // sub-pixel: the quadratic's maximum
+    d_uv = d_uv.cwiseMax(-1.0).cwiseMin(1.0);
+    // Columns east, rows south, from the centre of the search.
+    const Vector2d offset_uv(at.x - R_fine + d_uv.x(), at.y - R_fine + d_uv.y());
+    ground_xy = centre + J * offset_uv;
+    // The next pass looks through the position that explains the match (the ground point moves
+    // with the camera for a fixed attitude).
+    x.p_NB.head<2>() += ground_xy - g0;
+  }
 
   // ---- the fix --------------------------------------------------------------------------------
-  // Columns east, rows south, from the centre of the search.
-  const Vector2d offset_uv(at.x - R_fine + d_uv.x(), at.y - R_fine + d_uv.y());
-  const Vector2d ground_xy = centre + J * offset_uv;
   const double n = static_cast<double>(T) * T;
   const Matrix2d S_uv =
       o.sigma_scale * o.sigma_scale * 2.0 * std::max(1.0 - rho1, 1e-3) / n * A.inverse();

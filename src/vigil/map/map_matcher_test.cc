@@ -5,7 +5,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <limits>
+#include <memory>
+#include <vector>
 
 #include "vigil/core/so3.h"
 #include "vigil/estimator/map_update.h"
@@ -88,6 +91,49 @@ TEST(MapMatcher, CorrectsAPriorMetresOffOnTheIdenticalMap) {
   EXPECT_GT(m.peak, 0.8);
   EXPECT_GT(m.fix.R_xy.determinant(), 0.0);
   EXPECT_LT(std::sqrt(m.fix.R_xy.trace()), 3.0);
+}
+
+TEST(MapMatcher, RefinementRemovesTheParallaxOfADisplacedPriorOverRelief) {
+  // 80 m of relief in hills 300 m across (10 m grid) under the same texture; the camera 200 m
+  // above the ground.
+  const int n = 121;
+  std::vector<float> h(static_cast<std::size_t>(n * n));
+  for (int r = 0; r < n; ++r) {
+    for (int c = 0; c < n; ++c) {
+      h[static_cast<std::size_t>(r * n + c)] =
+          static_cast<float>(40.0 * std::sin(0.2 * r + 0.3) * std::cos(0.17 * c - 0.2));
+    }
+  }
+  Scene& s = TheScene();
+  RenderOptions ro;
+  ro.sensor_noise_sigma = 2.0;
+  ro.terrain.grid =
+      std::make_shared<const HeightGrid>(n, n, 10.0, 600.0, -600.0, std::move(h), "relief");
+  const GroundRenderer renderer(ro, Camera(s.co), s.texture);
+  auto map = std::make_shared<TextureMap>(s.texture, &renderer.world(), nullptr);
+  TruthSample truth = TruePose();
+  truth.p_NB.z() = -(renderer.world().GroundHeight(truth.p_NB.x(), truth.p_NB.y()) + 200.0);
+  BodyPose pose{truth.q_BN.toRotationMatrix(), truth.p_NB};
+  const cv::Mat image = renderer.RenderSensor(0, {pose});
+  double err[2] = {0.0, 0.0};
+  for (int passes : {0, 1}) {
+    MapMatcherOptions o;
+    o.refine_passes = passes;
+    const MapMatcher matcher(o, Camera(s.co), map);
+    double sq = 0.0;
+    int k = 0;
+    for (const Vector3d& dp : {Vector3d(15.0, -12.0, 4.0), Vector3d(-20.0, 6.0, -2.0),
+                               Vector3d(8.0, 18.0, 0.0), Vector3d(-12.0, -14.0, 6.0)}) {
+      const MapMatch m =
+          matcher.Match(image, 0, PriorOff(truth, dp, Vector3d::Zero(), 10.0, 0.005));
+      ASSERT_TRUE(m.accepted()) << ToString(m.refusal) << " peak " << m.peak;
+      sq += FixError(m.fix, truth).squaredNorm();
+      ++k;
+    }
+    err[passes] = std::sqrt(sq / k);
+  }
+  EXPECT_LT(err[1], 0.5 * err[0]) << err[0] << " → " << err[1];
+  EXPECT_LT(err[1], 0.3);
 }
 
 TEST(MapMatcher, MatchesADegradedMapWithinItsCovariance) {

@@ -38,6 +38,7 @@ void MapMatcherOptions::Validate(const std::string& where) const {
   RequireInRange(min_map_valid, 0.0, 1.0, where, "min_map_valid");
   RequirePositive(sigma_scale, where, "sigma_scale");
   RequireNonNegative(sigma_floor_m, where, "sigma_floor_m");
+  RequireInRange(refine_passes, 0, 5, where, "refine_passes");
 }
 
 void MapOptions::Validate(const std::string& where) const {

@@ -92,6 +92,11 @@ struct MapMatcherOptions {
   /// texels, A the correlation peak's curvature); docs/map_matching.md.
   double sigma_scale = 5.0;
   double sigma_floor_m = 0.035;
+  /// Passes after the first that orthorectify the image again through the position the previous
+  /// pass found and search a few texels around it: an image rectified through a displaced pose is
+  /// warped, by parallax over relief and by perspective on flat ground. Default 1, chosen on
+  /// tuning seeds 1–5 over the Davos relief and 1–3 on the flat straight flight.
+  int refine_passes = 1;
 
   template <class V>
   void Visit(V& v) {
@@ -113,6 +118,8 @@ struct MapMatcherOptions {
     v("min_map_valid", min_map_valid, "share of the map patch with data required");
     v("sigma_scale", sigma_scale, "scale of the match's curvature covariance");
     v("sigma_floor_m", sigma_floor_m, "σ added to every match, m");
+    v("refine_passes", refine_passes,
+      "passes re-rectifying the image through the position found (relief parallax)");
   }
   void Validate(const std::string& where) const;
 };
