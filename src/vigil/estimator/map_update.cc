@@ -20,7 +20,8 @@ using Eigen::Vector3d;
 using Eigen::VectorXd;
 using I = ErrorIndex;
 
-constexpr double kMinDownCosine = 0.05;  // the line of sight at least ~3° below the horizon
+constexpr double kMinDownCosine = 0.05;    // the line of sight at least ~3° below the horizon
+constexpr double kMaxGroundSlope = 11.43;  // tan 85°
 
 UpdateReport Rejected(TimeNs t_ns, std::string reason) {
   UpdateReport rep;
@@ -39,19 +40,21 @@ std::optional<MapFixPrediction> PredictMapFix(const NominalState& x, const MapFi
   const Matrix3d R_NB = x.q_BN.toRotationMatrix().transpose();
   const Vector3d c = x.p_NB + R_NB * fix.p_BC;
   const Vector3d d = R_NB * fix.ray_B;
-  const double z_g = fix.ground_N.z();
+  // The ground's tangent plane at the fix: nᵀ(p − ground_N) = 0, n = (∂h/∂x, ∂h/∂y, 1).
+  const Vector3d n(fix.ground_slope.x(), fix.ground_slope.y(), 1.0);
+  const double nd = n.dot(d);
   if (!(d.z() > kMinDownCosine * d.norm())) return std::nullopt;
-  const double s = (z_g - c.z()) / d.z();
+  if (!(nd > kMinDownCosine * n.norm() * d.norm())) return std::nullopt;  // grazing the slope
+  const double s = n.dot(fix.ground_N - c) / nd;
   if (!(s > 0.0)) return std::nullopt;  // the ground is not below the camera
   MapFixPrediction out;
   out.range_scale = s;
   out.g_xy = (c + s * d).head<2>();
-  Matrix3d M = Matrix3d::Identity();
-  M.col(2) -= d / d.z();  // M = I − d e_zᵀ / d_z
+  const Matrix3d M = Matrix3d::Identity() - d * n.transpose() / nd;  // ∂g/∂c; ∂g/∂d = s M
   const Eigen::Matrix<double, 2, 3> M_xy = M.topRows<2>();
   out.H_p = M_xy;
   out.H_theta = M_xy * (R_NB * Skew(fix.p_BC) + s * R_NB * Skew(fix.ray_B));
-  out.dg_dz_ground = d.head<2>() / d.z();
+  out.dg_dz_ground = d.head<2>() / nd;
   return out;
 }
 
@@ -60,6 +63,9 @@ std::string ValidateMapFix(const MapFix& fix) {
     return "non-finite line of sight, camera offset or ground point";
   }
   if (fix.ray_B.norm() <= 0.0) return "zero line of sight";
+  if (!fix.ground_slope.allFinite() || fix.ground_slope.norm() > kMaxGroundSlope) {
+    return "ground slope not finite or steeper than 85°";
+  }
   if (!fix.R_xy.allFinite() ||
       std::abs(fix.R_xy(0, 1) - fix.R_xy(1, 0)) >
           1e-9 * std::max(1.0, fix.R_xy.diagonal().cwiseAbs().maxCoeff())) {

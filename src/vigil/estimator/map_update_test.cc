@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Cholesky>
+#include <limits>
 
 #include "vigil/core/chi2.h"
 #include "vigil/core/numerical_jacobian.h"
@@ -17,6 +18,7 @@ namespace vigil {
 namespace {
 
 using Eigen::Matrix2d;
+using Eigen::Matrix3d;
 using Eigen::Vector3d;
 using Eigen::VectorXd;
 using I = ErrorIndex;
@@ -62,6 +64,38 @@ TEST(MapUpdate, JacobianMatchesNumericalTwin) {
   down.ground_N.z() -= 1e-4;
   const Eigen::Vector2d dz = (PredictMapFix(x, up)->g_xy - PredictMapFix(x, down)->g_xy) / 2e-4;
   EXPECT_LT((dz - pred->dg_dz_ground).cwiseAbs().maxCoeff(), 1e-7);
+}
+
+TEST(MapUpdate, OnASlopeTheLineOfSightMeetsTheTangentPlane) {
+  const NominalState x = Flying();
+  MapFix fix = OffNadirFix();
+  fix.ground_slope = Eigen::Vector2d(0.45, -0.3);
+  const auto pred = PredictMapFix(x, fix);
+  ASSERT_TRUE(pred.has_value());
+  // The predicted point lies on the plane through ground_N with that slope.
+  const Matrix3d R_NB = x.q_BN.toRotationMatrix().transpose();
+  const Vector3d c = x.p_NB + R_NB * fix.p_BC, d = R_NB * fix.ray_B;
+  const Vector3d g = c + pred->range_scale * d;
+  EXPECT_NEAR(g.z(), fix.ground_N.z() - fix.ground_slope.dot(g.head<2>() - fix.ground_N.head<2>()),
+              1e-9);
+  EXPECT_LT((g.head<2>() - pred->g_xy).norm(), 1e-9);
+  auto h = [&](const NominalState& s) -> VectorXd { return PredictMapFix(s, fix)->g_xy; };
+  const Eigen::MatrixXd H_num = NumericalJacobian(h, x, Perturb, 6);
+  EXPECT_LT((H_num.leftCols<3>() - pred->H_p).cwiseAbs().maxCoeff(), 1e-6);
+  EXPECT_LT((H_num.rightCols<3>() - pred->H_theta).cwiseAbs().maxCoeff(), 1e-5);
+  MapFix up = fix, down = fix;
+  up.ground_N.z() += 1e-4;
+  down.ground_N.z() -= 1e-4;
+  const Eigen::Vector2d dz = (PredictMapFix(x, up)->g_xy - PredictMapFix(x, down)->g_xy) / 2e-4;
+  EXPECT_LT((dz - pred->dg_dz_ground).cwiseAbs().maxCoeff(), 1e-7);
+  // It differs from the level plane's: the slope changes how the point moves with the pose.
+  const auto level = PredictMapFix(x, OffNadirFix());
+  EXPECT_GT((level->H_p - pred->H_p).cwiseAbs().maxCoeff(), 0.05);
+  // A slope the line of sight grazes, and one that is not finite, are refused.
+  fix.ground_slope = -8.0 * d.head<2>().normalized();
+  EXPECT_FALSE(PredictMapFix(x, fix).has_value());
+  fix.ground_slope.x() = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_NE(ValidateMapFix(fix).find("slope"), std::string::npos);
 }
 
 TEST(MapUpdate, NadirLineOfSightFallsBelowTheCamera) {

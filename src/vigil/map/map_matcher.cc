@@ -261,6 +261,14 @@ MapMatch MapMatcher::Match(const cv::Mat& image_in, TimeNs t_ns,
   double h_fix = map_->GroundHeight(ground_xy.x(), ground_xy.y());
   if (!std::isfinite(h_fix)) h_fix = h;
   fix.ground_N = Vector3d(ground_xy.x(), ground_xy.y(), -h_fix);
+  // The slope of the map's ground there, by central differences over a texel (0 where the map
+  // has no heights around it): the filter meets its tangent plane (estimator/map_update.h).
+  const double hxp = map_->GroundHeight(ground_xy.x() + m, ground_xy.y());
+  const double hxm = map_->GroundHeight(ground_xy.x() - m, ground_xy.y());
+  const double hyp = map_->GroundHeight(ground_xy.x(), ground_xy.y() + m);
+  const double hym = map_->GroundHeight(ground_xy.x(), ground_xy.y() - m);
+  const Vector2d slope((hxp - hxm) / (2.0 * m), (hyp - hym) / (2.0 * m));
+  fix.ground_slope = slope.allFinite() ? slope : Vector2d::Zero();
   fix.ground_height_sigma_m = map_->ground_height_sigma_m();
   fix.georeference_sigma_m = map_->georeference_sigma_m();
   fix.georeference_correlation_m = map_->georeference_correlation_m();

@@ -85,6 +85,9 @@ struct MapFix {
   Eigen::Vector3d ground_N = Eigen::Vector3d::Zero();  ///< the ground point in N, m
   Eigen::Matrix2d R_xy = Eigen::Matrix2d::Identity();  ///< covariance of ground_N.x, .y, m²
   double ground_height_sigma_m = 0.0;                  ///< σ of the map's ground height, m
+  /// Slope of the ground at ground_N, ∇h = (∂h/∂x_N, ∂h/∂y_N) of the height h = -z_N (m/m): the
+  /// filter's line of sight meets the tangent plane there, not a level plane (0: level ground).
+  Eigen::Vector2d ground_slope = Eigen::Vector2d::Zero();
   /// The map's georeferencing error as its maker states it: σ per axis, m, correlated over
   /// georeference_correlation_m of distance (0: a map placed exactly, as the simulator's own).
   double georeference_sigma_m = 0.0;
