@@ -107,7 +107,8 @@ std::vector<PoseSample> ScenarioPoses(const Config& config) {
 DatasetPtr SimulateDataset(const Config& given, std::uint64_t seed) {
   Config config = given;
 #ifdef VIGIL_PYTHON_WITH_VISION
-  LoadTerrain(config);  // sim.terrain.dem (map/terrain_grid.h); without it the simulator refuses
+  // sim.terrain.dem (map/terrain_grid.h); without it the simulator refuses.
+  LoadTerrain(config, VIGIL_SOURCE_DIR);
 #endif
   const std::vector<PoseSample> poses = ScenarioPoses(config);
   std::optional<GeodeticGpsLog> gps;

@@ -151,7 +151,7 @@ PyRunResult RunScenarioImpl(Config c, bool keep, const ProgressFn& progress) {
   // A relative texture folder from the source tree too, as `vigil run` (render/ground_texture.h).
   c.images.render.texture.texture_dir =
       FindTextureDir(c.images.render.texture.texture_dir, VIGIL_SOURCE_DIR);
-  LoadTerrain(c);  // sim.terrain.dem (map/terrain_grid.h)
+  LoadTerrain(c, VIGIL_SOURCE_DIR);  // sim.terrain.dem (map/terrain_grid.h)
 #endif
   const std::vector<PoseSample> poses = LoadScenarioPoses(c);
 #ifdef VIGIL_PYTHON_WITH_VISION

@@ -47,7 +47,11 @@ Config LoadResolvedConfig(const ConfigArgs& args, const std::vector<std::string>
   sets.insert(sets.end(), extra_sets.begin(), extra_sets.end());
   Config config = LoadConfig(args.files, sets);
   ResolveTextureDir(config);
+#ifdef VIGIL_SOURCE_DIR
+  LoadTerrain(config, VIGIL_SOURCE_DIR);
+#else
   LoadTerrain(config);
+#endif
   return config;
 }
 

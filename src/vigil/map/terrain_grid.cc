@@ -1,6 +1,7 @@
 #include "vigil/map/terrain_grid.h"
 
 #include <cmath>
+#include <filesystem>
 #include <sstream>
 #include <utility>
 #include <vector>
@@ -78,9 +79,14 @@ HeightGrid LoadTerrainGrid(const std::string& path, double start_north_m, double
                     "sim.terrain.dem " + name);
 }
 
-void LoadTerrain(Config& config) {
+void LoadTerrain(Config& config, const std::string& root) {
   SimTerrainOptions& t = config.sim.terrain;
   if (t.dem.empty()) return;
+  if (const std::filesystem::path dem(t.dem);
+      !root.empty() && dem.is_relative() && !std::filesystem::exists(dem)) {
+    const std::filesystem::path beside_root = std::filesystem::path(root) / dem;
+    if (std::filesystem::exists(beside_root)) t.dem = beside_root.lexically_normal().string();
+  }
   if (config.images.render.terrain.relief_m > 0.0) {
     throw InputError(
         "images.render.terrain.relief_m: the ground is the elevation model sim.terrain.dem; set "

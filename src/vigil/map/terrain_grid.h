@@ -26,9 +26,12 @@ namespace vigil {
 HeightGrid LoadTerrainGrid(const std::string& path, double start_north_m, double start_east_m);
 
 /// When config.sim.terrain.dem is set: loads it (LoadTerrainGrid) into config.sim.terrain.grid
-/// and config.images.render.terrain.grid. Throws InputError (naming the keys) when a procedural
-/// relief is configured beside it (images.render.terrain.relief_m), and what LoadTerrainGrid
-/// throws, prefixed with "sim.terrain.dem: ".
-void LoadTerrain(Config& config);
+/// and config.images.render.terrain.grid. A relative path that does not exist from the working
+/// directory is also looked for under `root` (the source tree, as the texture folder is:
+/// render/ground_texture.h), and sim.terrain.dem becomes the path found. Throws InputError
+/// (naming the keys) when a procedural relief is configured beside it
+/// (images.render.terrain.relief_m), and what LoadTerrainGrid throws, prefixed with
+/// "sim.terrain.dem: ".
+void LoadTerrain(Config& config, const std::string& root = "");
 
 }  // namespace vigil

@@ -113,6 +113,18 @@ TEST(TerrainGrid, RefusesModelsItCannotLayOut) {
   EXPECT_EQ(c.sim.terrain.grid, c.images.render.terrain.grid);
 }
 
+TEST(TerrainGrid, ARelativeModelIsAlsoLookedForUnderTheRoot) {
+  const std::string dir = FreshDir("terrain_grid_root");
+  Write(dir + "/ramp.tif", Ramp());
+  Config c;
+  c.sim.terrain.dem = "terrain_grid_root_not_here/../ramp.tif";
+  EXPECT_TRUE(Contains(MessageOf([&] { LoadTerrain(c); }), "sim.terrain.dem: "));
+  c.sim.terrain.dem = "ramp.tif";
+  LoadTerrain(c, dir);
+  ASSERT_NE(c.sim.terrain.grid, nullptr);
+  EXPECT_EQ(c.sim.terrain.dem, dir + "/ramp.tif");
+}
+
 TEST(TerrainGrid, TheDavosModelUnderAFlight) {
   const std::string path = TerrainFile("davos_dem_10m.tif");
   if (!Exists(path)) {
