@@ -167,6 +167,7 @@ class GeoTiffMap : public MapSource {
   /// the orthophoto (NaN outside it). Exact in N (see the file comment).
   double GroundHeight(double x_N, double y_N) const override;
   double ground_height_sigma_m() const override { return ground_height_sigma_m_; }
+  bool has_relief() const override { return dem_ != nullptr; }
   /// The orthophoto's native pixel size, m.
   double m_per_px() const override { return orthophoto_.pixel_size_m(); }
   /// "geotiff: <orthophoto path>" or "geotiff: <orthophoto path> + dem <dem path>".

@@ -23,6 +23,8 @@ constexpr int kMinTemplatePx = 16;
 // Half side of a refinement pass's search, texels: the residual parallax of pass 0 is a share of
 // the prior's error, a texel or two.
 constexpr int kRefineSearchPx = 4;
+// Horizontal step of the occlusion check along a line of sight, m (half a 10 m model cell).
+constexpr double kOcclusionStep_m = 5.0;
 constexpr int kMaxPatchPx = 4096;
 
 MapMatch Refused(MapMatch m, MapRefusal why) {
@@ -84,6 +86,8 @@ const char* ToString(MapRefusal refusal) {
       return "ambiguous";
     case MapRefusal::kFlatPeak:
       return "flat_peak";
+    case MapRefusal::kOccluded:
+      return "occluded";
   }
   return "?";
 }
@@ -205,6 +209,38 @@ MapMatch MapMatcher::Match(const cv::Mat& image_in, TimeNs t_ns,
     double t_mean = 0.0, t_std = 0.0;
     if (FiniteStats(tmpl, &t_mean, &t_std) < T * T) return Refused(out, MapRefusal::kOffImage);
     if (t_std < o.min_template_std) return Refused(out, MapRefusal::kBlankImage);
+    if (o.max_occluded < 1.0 && map_->has_relief()) {
+      // Ground the terrain hides shows the terrain in front of it instead, which no map has
+      // there: the line of sight from each 2×2 block's ground point to the camera, sampled every
+      // kOcclusionStep_m horizontally, must stay above the map's ground.
+      const Vector3d cam = CameraCentre(camera_, R_BN, x.p_NB);
+      int hidden = 0, blocks = 0;
+      for (int r = 0; r < T; r += 2) {
+        for (int c = 0; c < T; c += 2) {
+          const double qx = g0.x() + (t0 - r) * m, qy = g0.y() + (c - t0) * m;
+          double hq = map_->GroundHeight(qx, qy);
+          if (!std::isfinite(hq)) hq = h;
+          const Vector3d q(qx, qy, -hq);
+          const Vector3d to_cam = cam - q;
+          const int K = std::clamp(
+              static_cast<int>(std::ceil(to_cam.head<2>().norm() / kOcclusionStep_m)), 1, 64);
+          bool seen = true;
+          for (int k = 1; k < K && seen; ++k) {
+            const Vector3d p = q + (static_cast<double>(k) / K) * to_cam;
+            const double hp = map_->GroundHeight(p.x(), p.y());
+            seen = !(std::isfinite(hp) && -p.z() < hp);
+          }
+          ++blocks;
+          if (seen) continue;
+          ++hidden;
+          for (int i = r; i < std::min(r + 2, T); ++i) {
+            for (int j = c; j < std::min(c + 2, T); ++j)
+              tmpl.at<float>(i, j) = static_cast<float>(t_mean);
+          }
+        }
+      }
+      if (hidden > o.max_occluded * blocks) return Refused(out, MapRefusal::kOccluded);
+    }
 
     // ---- search: a coarse pass first when the area is wide, then the full resolution --------
     centre = g0;  // where the full-resolution search is centred, m

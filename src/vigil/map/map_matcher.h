@@ -39,6 +39,7 @@ enum class MapRefusal {
   kEdgePeak,    ///< the peak is on the edge of the search area
   kAmbiguous,   ///< a second peak within max_peak_ratio of the first
   kFlatPeak,    ///< the peak's curvature is not positive definite
+  kOccluded,    ///< too much of the template's ground is hidden from the camera by the relief
 };
 const char* ToString(MapRefusal refusal);
 

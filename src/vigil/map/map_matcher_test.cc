@@ -136,6 +136,54 @@ TEST(MapMatcher, RefinementRemovesTheParallaxOfADisplacedPriorOverRelief) {
   EXPECT_LT(err[1], 0.3);
 }
 
+TEST(MapMatcher, RefusesATemplateTheReliefHidesFromTheCamera) {
+  // Level ground with one steep hill 110 m high beside the line of sight of a camera looking
+  // 53° forward from 200 m south and 150 m up: part of the ground east of the target is behind it.
+  const int n = 101;
+  std::vector<float> h(static_cast<std::size_t>(n * n));
+  for (int r = 0; r < n; ++r) {
+    for (int c = 0; c < n; ++c) {
+      const double x = 500.0 - 10.0 * r, y = -500.0 + 10.0 * c;
+      const double d2 = (x + 60.0) * (x + 60.0) + (y - 28.0) * (y - 28.0);
+      h[static_cast<std::size_t>(r * n + c)] = static_cast<float>(110.0 * std::exp(-d2 / 450.0));
+    }
+  }
+  Scene& s = TheScene();
+  RenderOptions ro;
+  ro.sensor_noise_sigma = 2.0;
+  ro.terrain.grid =
+      std::make_shared<const HeightGrid>(n, n, 10.0, 500.0, -500.0, std::move(h), "hill");
+  const GroundRenderer renderer(ro, Camera(s.co), s.texture);
+  auto map = std::make_shared<TextureMap>(s.texture, &renderer.world(), nullptr);
+  TruthSample truth;
+  truth.p_NB = Vector3d(-200.0, 0.0, -150.0);
+  const double pitch = std::atan2(200.0, 150.0);  // nose up: the body-down camera looks forward
+  Matrix3d R_NB;
+  R_NB << std::cos(pitch), 0.0, std::sin(pitch), 0.0, 1.0, 0.0, -std::sin(pitch), 0.0,
+      std::cos(pitch);
+  truth.q_BN = Eigen::Quaterniond(Matrix3d(R_NB.transpose()));
+  BodyPose pose{R_NB.transpose(), truth.p_NB};
+  const cv::Mat image = renderer.RenderSensor(0, {pose});
+  const EstimateSample prior =
+      PriorOff(truth, Vector3d(2.0, -1.0, 0.0), Vector3d::Zero(), 3.0, 0.002);
+  MapMatcherOptions o;
+  o.max_occluded = 0.0;
+  const MapMatch strict = MapMatcher(o, Camera(s.co), map).Match(image, 0, prior);
+  EXPECT_EQ(strict.refusal, MapRefusal::kOccluded) << ToString(strict.refusal);
+  o.max_occluded = 1.0;  // no check: whatever it decides, not for occlusion
+  const MapMatch unchecked = MapMatcher(o, Camera(s.co), map).Match(image, 0, prior);
+  EXPECT_NE(unchecked.refusal, MapRefusal::kOccluded);
+  // Without the hill nothing is hidden.
+  RenderOptions flat_ro = ro;
+  flat_ro.terrain.grid = nullptr;
+  const GroundRenderer flat(flat_ro, Camera(s.co), s.texture);
+  auto flat_map = std::make_shared<TextureMap>(s.texture, &flat.world(), nullptr);
+  o.max_occluded = 0.0;
+  const MapMatch level =
+      MapMatcher(o, Camera(s.co), flat_map).Match(flat.RenderSensor(0, {pose}), 0, prior);
+  EXPECT_NE(level.refusal, MapRefusal::kOccluded);
+}
+
 TEST(MapMatcher, MatchesADegradedMapWithinItsCovariance) {
   Scene& s = TheScene();
   MapDegradationOptions d;  // the defaults: coarser, blurred, another radiometry, changes

@@ -33,6 +33,10 @@ class MapSource {
   virtual double georeference_sigma_m() const { return 0.0; }
   virtual double georeference_correlation_m() const { return 500.0; }
 
+  /// Whether the ground has relief (an elevation model); a map without it is level, so nothing on
+  /// it hides the ground from the camera.
+  virtual bool has_relief() const { return true; }
+
   /// The map's own resolution, m per texel.
   virtual double m_per_px() const = 0;
 

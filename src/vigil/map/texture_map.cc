@@ -62,6 +62,8 @@ double TextureMap::GroundHeight(double x_N, double y_N) const {
   return world_ ? world_->GroundHeight(x_N, y_N) : 0.0;
 }
 
+bool TextureMap::has_relief() const { return world_ != nullptr && !world_->flat(); }
+
 float TextureMap::DegradedTexel(std::int64_t i, std::int64_t j) const {
   const double r = d_.resolution_m;
   const double x = static_cast<double>(i) * r, y = static_cast<double>(j) * r;

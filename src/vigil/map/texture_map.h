@@ -26,6 +26,7 @@ class TextureMap : public MapSource {
   cv::Mat Patch(const Eigen::Vector2d& centre_N, int rows, int cols,
                 double m_per_px) const override;
   double GroundHeight(double x_N, double y_N) const override;
+  bool has_relief() const override;
   double ground_height_sigma_m() const override { return height_sigma_m_; }
   double m_per_px() const override;
   /// Degraded: the RMS per axis of the warp (what the map's maker would state), and its

@@ -36,6 +36,7 @@ void MapMatcherOptions::Validate(const std::string& where) const {
   RequireInRange(max_peak_ratio, 0.0, 1.0, where, "max_peak_ratio");
   RequireNonNegative(min_template_std, where, "min_template_std");
   RequireInRange(min_map_valid, 0.0, 1.0, where, "min_map_valid");
+  RequireInRange(max_occluded, 0.0, 1.0, where, "max_occluded");
   RequirePositive(sigma_scale, where, "sigma_scale");
   RequireNonNegative(sigma_floor_m, where, "sigma_floor_m");
   RequireInRange(refine_passes, 0, 5, where, "refine_passes");

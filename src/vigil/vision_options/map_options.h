@@ -88,6 +88,10 @@ struct MapMatcherOptions {
   double max_peak_ratio = 0.85;   ///< second peak / first peak above this: ambiguous, refused
   double min_template_std = 2.0;  ///< a template flatter than this (grey levels) is blank, refused
   double min_map_valid = 0.98;    ///< share of the map patch with data, else refused
+  /// Over relief, the share of the template's ground points hidden from the camera by the map's
+  /// own terrain (their line of sight passes under it) above which the match is refused; hidden
+  /// texels take the template's mean. 1: no check.
+  double max_occluded = 0.02;
   /// Covariance of the match: sigma_scale² · 2(1 − ρ)(N A)⁻¹ + sigma_floor_m² I (N template
   /// texels, A the correlation peak's curvature); docs/map_matching.md.
   double sigma_scale = 5.0;
@@ -116,6 +120,8 @@ struct MapMatcherOptions {
     v("max_peak_ratio", max_peak_ratio, "second / first peak above this: ambiguous, refused");
     v("min_template_std", min_template_std, "template std below this (grey levels): blank");
     v("min_map_valid", min_map_valid, "share of the map patch with data required");
+    v("max_occluded", max_occluded,
+      "share of the template hidden by the relief above which a match is refused; 1 = no check");
     v("sigma_scale", sigma_scale, "scale of the match's curvature covariance");
     v("sigma_floor_m", sigma_floor_m, "σ added to every match, m");
     v("refine_passes", refine_passes,
