@@ -49,21 +49,24 @@ NominalState Perturb(const NominalState& x, const VectorXd& d) {
   return t;
 }
 
-TEST(MapUpdate, JacobianMatchesNumericalTwin) {
-  const NominalState x = Flying();
-  const MapFix fix = OffNadirFix();
+/// The prediction's Jacobians against their numerical twins: pose, and the ground height by
+/// moving the plane.
+void ExpectJacobiansMatchNumericalTwins(const NominalState& x, const MapFix& fix) {
   const auto pred = PredictMapFix(x, fix);
   ASSERT_TRUE(pred.has_value());
   auto h = [&](const NominalState& s) -> VectorXd { return PredictMapFix(s, fix)->g_xy; };
   const Eigen::MatrixXd H_num = NumericalJacobian(h, x, Perturb, 6);
   EXPECT_LT((H_num.leftCols<3>() - pred->H_p).cwiseAbs().maxCoeff(), 1e-6);
   EXPECT_LT((H_num.rightCols<3>() - pred->H_theta).cwiseAbs().maxCoeff(), 1e-5);
-  // The ground height's derivative, by moving the plane.
   MapFix up = fix, down = fix;
   up.ground_N.z() += 1e-4;
   down.ground_N.z() -= 1e-4;
   const Eigen::Vector2d dz = (PredictMapFix(x, up)->g_xy - PredictMapFix(x, down)->g_xy) / 2e-4;
   EXPECT_LT((dz - pred->dg_dz_ground).cwiseAbs().maxCoeff(), 1e-7);
+}
+
+TEST(MapUpdate, JacobianMatchesNumericalTwin) {
+  ExpectJacobiansMatchNumericalTwins(Flying(), OffNadirFix());
 }
 
 TEST(MapUpdate, OnASlopeTheLineOfSightMeetsTheTangentPlane) {
@@ -79,15 +82,7 @@ TEST(MapUpdate, OnASlopeTheLineOfSightMeetsTheTangentPlane) {
   EXPECT_NEAR(g.z(), fix.ground_N.z() - fix.ground_slope.dot(g.head<2>() - fix.ground_N.head<2>()),
               1e-9);
   EXPECT_LT((g.head<2>() - pred->g_xy).norm(), 1e-9);
-  auto h = [&](const NominalState& s) -> VectorXd { return PredictMapFix(s, fix)->g_xy; };
-  const Eigen::MatrixXd H_num = NumericalJacobian(h, x, Perturb, 6);
-  EXPECT_LT((H_num.leftCols<3>() - pred->H_p).cwiseAbs().maxCoeff(), 1e-6);
-  EXPECT_LT((H_num.rightCols<3>() - pred->H_theta).cwiseAbs().maxCoeff(), 1e-5);
-  MapFix up = fix, down = fix;
-  up.ground_N.z() += 1e-4;
-  down.ground_N.z() -= 1e-4;
-  const Eigen::Vector2d dz = (PredictMapFix(x, up)->g_xy - PredictMapFix(x, down)->g_xy) / 2e-4;
-  EXPECT_LT((dz - pred->dg_dz_ground).cwiseAbs().maxCoeff(), 1e-7);
+  ExpectJacobiansMatchNumericalTwins(x, fix);
   // It differs from the level plane's: the slope changes how the point moves with the pose.
   const auto level = PredictMapFix(x, OffNadirFix());
   EXPECT_GT((level->H_p - pred->H_p).cwiseAbs().maxCoeff(), 0.05);

@@ -5,20 +5,14 @@
 #include <cmath>
 
 #include "vigil/core/error.h"
+#include "vigil/core/error_test_util.h"
 #include "vigil/core/units.h"
 #include "vigil/pipeline/run.h"
 
 namespace vigil {
 namespace {
 
-std::string MessageOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
-}
+using test::MessageOf;
 
 TEST(GpsOutages, ParseAndRefuseNamingTheKey) {
   const std::vector<GpsOutage> o = ParseGpsOutages("212:30,300.5:60", "run.gps_outages");

@@ -9,6 +9,7 @@
 #include <set>
 
 #include "vigil/core/error.h"
+#include "vigil/core/error_test_util.h"
 #include "vigil/core/so3.h"
 #include "vigil/render/flight.h"
 #include "vigil/render/renderer.h"
@@ -19,14 +20,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string MessageOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
-}
+using test::MessageOf;
 
 bool Contains(const std::string& text, const std::string& part) {
   return text.find(part) != std::string::npos;

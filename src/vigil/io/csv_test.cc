@@ -6,6 +6,7 @@
 #include <fstream>
 
 #include "vigil/core/error.h"
+#include "vigil/core/error_test_util.h"
 
 namespace vigil {
 namespace {
@@ -18,14 +19,7 @@ std::string WriteTemp(const std::string& name, const std::string& text) {
   return path;
 }
 
-std::string MessageOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
-}
+using test::MessageOf;
 
 TEST(Table, ReadsHeaderAndExactTimestamps) {
   const auto path = WriteTemp("ok.csv",

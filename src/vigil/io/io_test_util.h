@@ -8,6 +8,7 @@
 #include <string>
 
 #include "vigil/core/error.h"
+#include "vigil/core/error_test_util.h"
 
 namespace vigil::io_test {
 
@@ -26,14 +27,7 @@ inline std::string WriteFile(const std::string& path, const std::string& text) {
 }
 
 /// The InputError message of f(), or "" when it does not throw one.
-inline std::string MessageOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
-}
+using ::vigil::test::MessageOf;
 
 inline std::string SharedData(const std::string& relative) {
   return std::string(VIGIL_SHARED_DATA_DIR) + "/" + relative;

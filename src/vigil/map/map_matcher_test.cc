@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <vector>
@@ -93,22 +94,26 @@ TEST(MapMatcher, CorrectsAPriorMetresOffOnTheIdenticalMap) {
   EXPECT_LT(std::sqrt(m.fix.R_xy.trace()), 3.0);
 }
 
+/// An n × n height grid at 10 m centred on N's origin, node (r, c) at height(r, c).
+std::shared_ptr<const HeightGrid> GridOf(int n, const std::function<double(int, int)>& height) {
+  std::vector<float> h(static_cast<std::size_t>(n * n));
+  for (int r = 0; r < n; ++r) {
+    for (int c = 0; c < n; ++c)
+      h[static_cast<std::size_t>(r * n + c)] = static_cast<float>(height(r, c));
+  }
+  const double half = 5.0 * (n - 1);
+  return std::make_shared<const HeightGrid>(n, n, 10.0, half, -half, std::move(h), "test relief");
+}
+
 TEST(MapMatcher, RefinementRemovesTheParallaxOfADisplacedPriorOverRelief) {
   // 80 m of relief in hills 300 m across (10 m grid) under the same texture; the camera 200 m
   // above the ground.
-  const int n = 121;
-  std::vector<float> h(static_cast<std::size_t>(n * n));
-  for (int r = 0; r < n; ++r) {
-    for (int c = 0; c < n; ++c) {
-      h[static_cast<std::size_t>(r * n + c)] =
-          static_cast<float>(40.0 * std::sin(0.2 * r + 0.3) * std::cos(0.17 * c - 0.2));
-    }
-  }
+  const auto grid = GridOf(
+      121, [](int r, int c) { return 40.0 * std::sin(0.2 * r + 0.3) * std::cos(0.17 * c - 0.2); });
   Scene& s = TheScene();
   RenderOptions ro;
   ro.sensor_noise_sigma = 2.0;
-  ro.terrain.grid =
-      std::make_shared<const HeightGrid>(n, n, 10.0, 600.0, -600.0, std::move(h), "relief");
+  ro.terrain.grid = grid;
   const GroundRenderer renderer(ro, Camera(s.co), s.texture);
   auto map = std::make_shared<TextureMap>(s.texture, &renderer.world(), nullptr);
   TruthSample truth = TruePose();
@@ -139,20 +144,15 @@ TEST(MapMatcher, RefinementRemovesTheParallaxOfADisplacedPriorOverRelief) {
 TEST(MapMatcher, RefusesATemplateTheReliefHidesFromTheCamera) {
   // Level ground with one steep hill 110 m high beside the line of sight of a camera looking
   // 53° forward from 200 m south and 150 m up: part of the ground east of the target is behind it.
-  const int n = 101;
-  std::vector<float> h(static_cast<std::size_t>(n * n));
-  for (int r = 0; r < n; ++r) {
-    for (int c = 0; c < n; ++c) {
-      const double x = 500.0 - 10.0 * r, y = -500.0 + 10.0 * c;
-      const double d2 = (x + 60.0) * (x + 60.0) + (y - 28.0) * (y - 28.0);
-      h[static_cast<std::size_t>(r * n + c)] = static_cast<float>(110.0 * std::exp(-d2 / 450.0));
-    }
-  }
+  const auto grid = GridOf(101, [](int r, int c) {
+    const double x = 500.0 - 10.0 * r, y = -500.0 + 10.0 * c;
+    const double d2 = (x + 60.0) * (x + 60.0) + (y - 28.0) * (y - 28.0);
+    return 110.0 * std::exp(-d2 / 450.0);
+  });
   Scene& s = TheScene();
   RenderOptions ro;
   ro.sensor_noise_sigma = 2.0;
-  ro.terrain.grid =
-      std::make_shared<const HeightGrid>(n, n, 10.0, 500.0, -500.0, std::move(h), "hill");
+  ro.terrain.grid = grid;
   const GroundRenderer renderer(ro, Camera(s.co), s.texture);
   auto map = std::make_shared<TextureMap>(s.texture, &renderer.world(), nullptr);
   TruthSample truth;

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "vigil/core/error.h"
+#include "vigil/core/error_test_util.h"
 
 namespace vigil::render_test {
 
@@ -26,14 +27,7 @@ inline void WriteFile(const std::string& path, const std::string& text) {
 }
 
 /// The InputError message of f(), or "" when it does not throw one.
-inline std::string MessageOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
-}
+using ::vigil::test::MessageOf;
 
 inline bool Contains(const std::string& text, const std::string& part) {
   return text.find(part) != std::string::npos;

@@ -77,32 +77,37 @@ double HeightGrid::Node(long r, long c) const {
   return h_[static_cast<std::size_t>(Fold(r, rows_) * cols_ + Fold(c, cols_))];
 }
 
-double HeightGrid::Height(double x_N, double y_N) const {
-  if (!std::isfinite(x_N) || !std::isfinite(y_N)) return std::numeric_limits<double>::quiet_NaN();
+HeightGrid::Cell HeightGrid::CellAt(double x_N, double y_N) const {
   const double u = (north_ - x_N) / spacing_;
   const double v = (y_N - west_) / spacing_;
   const double fu = std::floor(u), fv = std::floor(v);
+  Cell cell;
+  cell.a = u - fu;
+  cell.b = v - fv;
   const auto r = static_cast<long>(fu);
   const auto c = static_cast<long>(fv);
-  const double a = u - fu, b = v - fv;
-  return (1.0 - a) * ((1.0 - b) * Node(r, c) + b * Node(r, c + 1)) +
-         a * ((1.0 - b) * Node(r + 1, c) + b * Node(r + 1, c + 1));
+  cell.h00 = Node(r, c);
+  cell.h10 = Node(r + 1, c);
+  cell.h01 = Node(r, c + 1);
+  cell.h11 = Node(r + 1, c + 1);
+  return cell;
+}
+
+double HeightGrid::Height(double x_N, double y_N) const {
+  if (!std::isfinite(x_N) || !std::isfinite(y_N)) return std::numeric_limits<double>::quiet_NaN();
+  const Cell k = CellAt(x_N, y_N);
+  return (1.0 - k.a) * ((1.0 - k.b) * k.h00 + k.b * k.h01) +
+         k.a * ((1.0 - k.b) * k.h10 + k.b * k.h11);
 }
 
 Eigen::Vector2d HeightGrid::Gradient(double x_N, double y_N) const {
   if (!std::isfinite(x_N) || !std::isfinite(y_N)) {
     return Eigen::Vector2d::Constant(std::numeric_limits<double>::quiet_NaN());
   }
-  const double u = (north_ - x_N) / spacing_;
-  const double v = (y_N - west_) / spacing_;
-  const double fu = std::floor(u), fv = std::floor(v);
-  const auto r = static_cast<long>(fu);
-  const auto c = static_cast<long>(fv);
-  const double a = u - fu, b = v - fv;
-  const double h00 = Node(r, c), h10 = Node(r + 1, c), h01 = Node(r, c + 1),
-               h11 = Node(r + 1, c + 1);
-  const double dh_du = (h10 - h00) + (h00 - h10 - h01 + h11) * b;
-  const double dh_dv = (h01 - h00) + (h00 - h10 - h01 + h11) * a;
+  const Cell k = CellAt(x_N, y_N);
+  const double twist = k.h00 - k.h10 - k.h01 + k.h11;
+  const double dh_du = (k.h10 - k.h00) + twist * k.b;
+  const double dh_dv = (k.h01 - k.h00) + twist * k.a;
   // x = north - u·s, y = west + v·s.
   return Eigen::Vector2d(-dh_du / spacing_, dh_dv / spacing_);
 }

@@ -62,6 +62,14 @@ class HeightGrid {
   double Node(long r, long c) const;
 
  private:
+  /// The cell holding (x_N, y_N): the fractions a (along the rows, south) and b (along the
+  /// columns, east) and its corner heights.
+  struct Cell {
+    double a = 0.0, b = 0.0;
+    double h00 = 0.0, h10 = 0.0, h01 = 0.0, h11 = 0.0;
+  };
+  Cell CellAt(double x_N, double y_N) const;
+
   template <class Pick>
   double ExtremeOver(const Eigen::AlignedBox2d& box_N, double all, Pick pick) const;
 

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "vigil/core/error.h"
+#include "vigil/core/error_test_util.h"
 #include "vigil/core/random.h"
 #include "vigil/core/so3.h"
 #include "vigil/core/units.h"
@@ -33,14 +34,7 @@ HeightGrid RoughGrid(int rows = 41, int cols = 61, double amplitude = 80.0) {
   return HeightGrid(rows, cols, 10.0, 200.0, -300.0, std::move(h), "test");
 }
 
-std::string MessageOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
-}
+using test::MessageOf;
 
 TEST(HeightGrid, IsBilinearBetweenNodes) {
   const HeightGrid g = RoughGrid();

@@ -327,17 +327,6 @@ class TerrainFollowingFlight final : public CoordinatedFlight {
         surface_(std::move(surface)),
         lift_m_(lift_m) {}
 
-  /// The surface's height minus the flight's lift under the base path at t: how far the base
-  /// path is lowered (negative: raised).
-  double Raise(double t_s) const {
-    const KinematicState b = base_->At(t_s);
-    double h;
-    Eigen::Vector2d g;
-    Eigen::Matrix2d H;
-    surface_.Eval(b.p_N.x(), b.p_N.y(), &h, &g, &H);
-    return h + lift_m_;
-  }
-
  protected:
   void Path(double t_s, Eigen::Vector3d* p_N, Eigen::Vector3d* v_N,
             Eigen::Vector3d* a_N) const override {
