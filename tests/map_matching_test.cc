@@ -10,11 +10,16 @@
 //     re-admitted with no false alarm.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <filesystem>
+#include <string>
 #include <vector>
 
 #include "nees_test_util.h"
+#include "vigil/io/config_yaml.h"
 #include "vigil/map/rendered_map_fixes.h"
+#include "vigil/map/terrain_grid.h"
 #include "vigil/pipeline/stream_run.h"
 #include "vigil/runtime/parallel.h"
 #include "vigil/sim/simulator.h"
@@ -109,6 +114,46 @@ TEST(MapMatching, ChecksReturningGpsAgainstTheMapAfterALongDenial) {
   ASSERT_GT(after, 100);
   EXPECT_GE(fused_after, after * 9 / 10) << fused_after << " of " << after << " fused";
   EXPECT_LT(g.e2d_final_m, 2.0);
+}
+
+// The contract's run over the Davos relief (config/map/davos_straight_level_long.yaml), cut to
+// 100 s: the elevation model is under the flight, the images match, the error stays at the map's
+// level. Skipped, with the reason, without the shared data.
+TEST(MapMatching, TheDavosContractRunOverTheRelief) {
+  const std::string dem = std::string(VIGIL_SHARED_DATA_DIR) + "/terrain/davos_dem_10m.tif";
+  if (!std::filesystem::exists(dem)) {
+    GTEST_SKIP() << "Davos elevation model not found at " << dem << " (see shared/data/README.md)";
+  }
+  Config c =
+      LoadConfig({std::string(VIGIL_SOURCE_DIR) + "/config/map/davos_straight_level_long.yaml"},
+                 {"sim.terrain.dem=" + dem, "sim.trajectory.duration_s=100", "run.seed=101"});
+  EXPECT_EQ(c.sim.scenario, "straight_level_long");
+  LoadTerrain(c);
+  ASSERT_NE(c.sim.terrain.grid, nullptr);
+  struct TruthSink : RunSink {
+    std::vector<TruthSample> truth;
+    void OnError(const TruthSample& t, const ErrorSample&) override { truth.push_back(t); }
+  };
+  SimulationStream stream(c.sim, c.run.seed);
+  RenderedMapFixes fixes(c);
+  TruthSink sink;
+  const StreamRunResult r = RunStream(stream, c, sink, {}, nullptr, &fixes);
+  EXPECT_EQ(r.metrics.status_final, "ok");
+  EXPECT_LT(r.metrics.e2d_rms_after_gps_loss_m, 2.0);
+  const MapFixStats m = fixes.stats();
+  EXPECT_GT(m.fused, 25);  // 35 images after GPS loss
+  EXPECT_LT(m.fused_error_rms_m, 1.0);
+  // It flew over the relief: the lowest height above the terrain is the configured 150 m, the
+  // highest well above it (the terrain falls away under the smoothed path).
+  double lowest = 1e9, highest = -1e9;
+  ASSERT_FALSE(sink.truth.empty());
+  for (const TruthSample& t : sink.truth) {
+    const double agl = -t.p_NB.z() - c.sim.terrain.grid->Height(t.p_NB.x(), t.p_NB.y());
+    lowest = std::min(lowest, agl);
+    highest = std::max(highest, agl);
+  }
+  EXPECT_GE(lowest, 150.0 - 1e-6);
+  EXPECT_GT(highest, lowest + 20.0);
 }
 
 }  // namespace

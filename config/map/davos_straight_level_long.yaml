@@ -6,10 +6,11 @@
 # odometry between fixes. The flight starts 2.4 km south of the model's centre heading north and
 # follows the terrain (smoothed over 300 m) at 150 m or more above it; --set
 # sim.terrain.altitude=constant flies level instead, clearing the highest ground by 150 m.
-# Run: vigil run --scenario straight_level_long --config config/map/davos_straight_level_long.yaml \
-#        --seed 101 --out DIR          (the degraded map: --set map.degraded=true)
+# Run: vigil run --config config/map/davos_straight_level_long.yaml --seed 101 --out DIR
+#        (the degraded map: --set map.degraded=true)
 # The model is read from ../shared/data (run from the project root) or --set sim.terrain.dem=PATH.
 sim:
+  scenario: straight_level_long
   terrain:
     dem: ../shared/data/terrain/davos_dem_10m.tif
     start_north_m: -2400
