@@ -166,6 +166,19 @@ TEST(Cli, RunWritesTheContractedOutputsAndEvalAgrees) {
   EXPECT_NEAR(e["ate_m"].get<double>(), m["ate_m"].get<double>(), 1e-3);
 }
 
+TEST(Cli, AConfigFileAloneFliesItsScenario) {
+  const fs::path dir = TempDir("run_config_only");
+  const std::string yaml = (dir / "flight.yaml").string();
+  std::ofstream(yaml) << "sim:\n  scenario: zigzag_level\n  trajectory:\n    duration_s: 20\n";
+  const Result r = Vigil("run --config " + yaml + " --seed 3 --out " + (dir / "run").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_TRUE(Contains(r.output, "zigzag_level (seed 3)")) << r.output;
+  // Nothing to say what to fly: a usage error.
+  const Result none = Vigil("run --seed 3 --out " + (dir / "none").string());
+  EXPECT_EQ(none.exit_code, 2) << none.output;
+  EXPECT_TRUE(Contains(none.output, "--scenario, --dataset or a --config")) << none.output;
+}
+
 TEST(Cli, SimulatedDatasetReplaysLikeTheScenario) {
   const fs::path dir = TempDir("replay");
   const std::string common = "--seed 7 --set sim.trajectory.duration_s=35";

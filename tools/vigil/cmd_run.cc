@@ -54,8 +54,9 @@ void RegisterRun(CLI::App& app) {
   };
   auto args = std::make_shared<Args>();
   CLI::App* cmd = app.add_subcommand("run", "run the filter on a simulated scenario or a dataset");
-  auto* scen =
-      cmd->add_option("--scenario", args->scenario, "simulate this scenario and run on it");
+  auto* scen = cmd->add_option("--scenario", args->scenario,
+                               "simulate this scenario and run on it (default with --config: its "
+                               "sim.scenario)");
   auto* data = cmd->add_option("--dataset", args->dataset, "EuRoC/ASL dataset folder to run on")
                    ->check(CLI::ExistingDirectory);
   scen->excludes(data);
@@ -64,8 +65,10 @@ void RegisterRun(CLI::App& app) {
   cmd->add_option("--out", args->out, "output folder")->required();
   cmd->add_option("--label", args->label, "label of the run in reports");
   cmd->callback([args] {
-    if (args->scenario.empty() && args->dataset.empty()) {
-      throw CLI::RequiredError("--scenario or --dataset");
+    // Without either, a configuration file says what to fly: its sim.scenario (the issue 13
+    // contract: `vigil run --config config/map/davos_straight_level_long.yaml`).
+    if (args->scenario.empty() && args->dataset.empty() && args->config.files.empty()) {
+      throw CLI::RequiredError("--scenario, --dataset or a --config naming sim.scenario");
     }
     const ScenarioPreset* preset = nullptr;
     const Config config = LoadScenarioConfig(args->config, args->scenario, args->seed, &preset);
@@ -143,7 +146,7 @@ void RegisterRun(CLI::App& app) {
       images_source = ResolveImageSource(config.images, "", false);
       if (images_source != ImageSource::kNone) {
         image_run = RunScenarioWithImages(config, config.run.seed, LoadScenarioPoses(config),
-                                          TerminalProgress("run " + args->scenario), smoother);
+                                          TerminalProgress("run " + config.sim.scenario), smoother);
       } else {
         // A simulated flight streams: memory does not grow with its length. Recorded GPS
         // (sim.gps.file) replaces the simulated fixes.
