@@ -105,17 +105,30 @@ std::shared_ptr<const HeightGrid> GridOf(int n, const std::function<double(int, 
   return std::make_shared<const HeightGrid>(n, n, 10.0, half, -half, std::move(h), "test relief");
 }
 
+/// The scene's texture over `grid` (level ground for null): its renderer, with the scene's pixel
+/// noise, and the identical map of it.
+struct ReliefWorld {
+  explicit ReliefWorld(std::shared_ptr<const HeightGrid> grid) {
+    Scene& s = TheScene();
+    RenderOptions ro;
+    ro.sensor_noise_sigma = 2.0;
+    ro.terrain.grid = std::move(grid);
+    renderer = std::make_unique<GroundRenderer>(ro, Camera(s.co), s.texture);
+    map = std::make_shared<TextureMap>(s.texture, &renderer->world(), nullptr);
+  }
+  std::unique_ptr<GroundRenderer> renderer;
+  std::shared_ptr<TextureMap> map;
+};
+
 TEST(MapMatcher, RefinementRemovesTheParallaxOfADisplacedPriorOverRelief) {
   // 80 m of relief in hills 300 m across (10 m grid) under the same texture; the camera 200 m
   // above the ground.
   const auto grid = GridOf(
       121, [](int r, int c) { return 40.0 * std::sin(0.2 * r + 0.3) * std::cos(0.17 * c - 0.2); });
   Scene& s = TheScene();
-  RenderOptions ro;
-  ro.sensor_noise_sigma = 2.0;
-  ro.terrain.grid = grid;
-  const GroundRenderer renderer(ro, Camera(s.co), s.texture);
-  auto map = std::make_shared<TextureMap>(s.texture, &renderer.world(), nullptr);
+  const ReliefWorld world(grid);
+  const GroundRenderer& renderer = *world.renderer;
+  const auto& map = world.map;
   TruthSample truth = TruePose();
   truth.p_NB.z() = -(renderer.world().GroundHeight(truth.p_NB.x(), truth.p_NB.y()) + 200.0);
   BodyPose pose{truth.q_BN.toRotationMatrix(), truth.p_NB};
@@ -150,11 +163,9 @@ TEST(MapMatcher, RefusesATemplateTheReliefHidesFromTheCamera) {
     return 110.0 * std::exp(-d2 / 450.0);
   });
   Scene& s = TheScene();
-  RenderOptions ro;
-  ro.sensor_noise_sigma = 2.0;
-  ro.terrain.grid = grid;
-  const GroundRenderer renderer(ro, Camera(s.co), s.texture);
-  auto map = std::make_shared<TextureMap>(s.texture, &renderer.world(), nullptr);
+  const ReliefWorld world(grid);
+  const GroundRenderer& renderer = *world.renderer;
+  const auto& map = world.map;
   TruthSample truth;
   truth.p_NB = Vector3d(-200.0, 0.0, -150.0);
   const double pitch = std::atan2(200.0, 150.0);  // nose up: the body-down camera looks forward
@@ -174,13 +185,10 @@ TEST(MapMatcher, RefusesATemplateTheReliefHidesFromTheCamera) {
   const MapMatch unchecked = MapMatcher(o, Camera(s.co), map).Match(image, 0, prior);
   EXPECT_NE(unchecked.refusal, MapRefusal::kOccluded);
   // Without the hill nothing is hidden.
-  RenderOptions flat_ro = ro;
-  flat_ro.terrain.grid = nullptr;
-  const GroundRenderer flat(flat_ro, Camera(s.co), s.texture);
-  auto flat_map = std::make_shared<TextureMap>(s.texture, &flat.world(), nullptr);
+  const ReliefWorld flat(nullptr);
   o.max_occluded = 0.0;
   const MapMatch level =
-      MapMatcher(o, Camera(s.co), flat_map).Match(flat.RenderSensor(0, {pose}), 0, prior);
+      MapMatcher(o, Camera(s.co), flat.map).Match(flat.renderer->RenderSensor(0, {pose}), 0, prior);
   EXPECT_NE(level.refusal, MapRefusal::kOccluded);
 }
 
