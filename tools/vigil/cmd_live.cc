@@ -172,6 +172,13 @@ class VerdictGate : public GpsGatekeeper {
   void OnMapFix(const MapFix& fix, const UpdateReport& navigation) override {
     inner_->OnMapFix(fix, navigation);
   }
+  void OnBaro(const BaroSample& baro) override { inner_->OnBaro(baro); }
+  void OnAirspeed(const AirspeedSample& airspeed, double pressure_altitude_m) override {
+    inner_->OnAirspeed(airspeed, pressure_altitude_m);
+  }
+  void OnMag(const MagSample& mag_B, bool axes_changed) override {
+    inner_->OnMag(mag_B, axes_changed);
+  }
   bool ShouldFuse(const GpsFix& fix, Estimator& nav) override {
     const bool fuse = inner_->ShouldFuse(fix, nav);
     if (records_ && records_->records().size() > seen_) {

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 #include <sstream>
+#include <utility>
 
 #include "vigil/core/chi2.h"
 #include "vigil/core/error.h"
@@ -509,6 +510,7 @@ void Navigator::ProcessBaro(const BaroSample& baro) {
   const UpdateReport rep = est_->UpdateBaro(baro);
   if (rep.accepted) pressure_altitude_m_ = baro.pressure_altitude_m;
   ReportAir(rep);
+  if (gate_) gate_->OnBaro(baro);
 }
 
 void Navigator::ProcessAirspeed(const AirspeedSample& airspeed) {
@@ -548,6 +550,7 @@ void Navigator::ProcessAirspeed(const AirspeedSample& airspeed) {
     return;
   }
   ReportAir(est_->UpdateAirspeed(airspeed, pressure_altitude_m_));
+  if (gate_) gate_->OnAirspeed(airspeed, pressure_altitude_m_);
 }
 
 void Navigator::ProcessMag(const MagSample& raw) {
@@ -580,6 +583,7 @@ void Navigator::ProcessMag(const MagSample& raw) {
         est_->RemoveAux(AuxKind::kMagBias);
         mag.m_B = mag_R_ * raw.m_B;
         mag_fused_ns_ = -1;
+        mag_axes_changed_ = true;
       }
       stats_.mag_axes_decided_ns = mag.t_ns;
       mag_fit_.reset();
@@ -596,6 +600,7 @@ void Navigator::ProcessMag(const MagSample& raw) {
   }
   mag_fused_ns_ = mag.t_ns;
   for (const UpdateReport& r : est_->UpdateMag(mag)) ReportAir(r);
+  if (gate_) gate_->OnMag(mag, std::exchange(mag_axes_changed_, false));
 }
 
 void Navigator::ProcessMapFix(const MapFix& fix) {

@@ -283,6 +283,17 @@ class GpsGate {
   virtual void OnMapFix(const MapFix& fix, const UpdateReport& navigation) {
     (void)fix, (void)navigation;
   }
+  /// Air data and magnetometer samples the navigation filter has just been given, after the
+  /// navigator's checks (stuck, out of range, decimation): GPS-independent references of height,
+  /// air-relative velocity and heading the gate may fuse into filters of its own (issue 12).
+  /// `pressure_altitude_m` is the last baro sample the navigation filter accepted (the air
+  /// density of the true airspeed). The magnetometer is in the body axes the navigator decided;
+  /// `axes_changed` says they have just changed, voiding what was learnt of the field.
+  virtual void OnBaro(const BaroSample& baro) { (void)baro; }
+  virtual void OnAirspeed(const AirspeedSample& airspeed, double pressure_altitude_m) {
+    (void)airspeed, (void)pressure_altitude_m;
+  }
+  virtual void OnMag(const MagSample& mag_B, bool axes_changed) { (void)mag_B, (void)axes_changed; }
 };
 
 /// Counters of what the navigator received and did.
@@ -514,6 +525,7 @@ class Navigator {
   // Air data: last fused times (rate), the last accepted pressure altitude (air density), stuck
   // watches.
   TimeNs baro_fused_ns_ = -1, airspeed_fused_ns_ = -1, mag_fused_ns_ = -1;
+  bool mag_axes_changed_ = false;  ///< not yet told to the gate (GpsGate::OnMag)
   double pressure_altitude_m_ = std::numeric_limits<double>::quiet_NaN();
   StuckWatch baro_stuck_, airspeed_stuck_, mag_stuck_;
   // navigator.mag_orientation: pairs while undecided, and the rotation applied to the samples.

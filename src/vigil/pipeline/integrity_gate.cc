@@ -479,6 +479,37 @@ void IntegrityGate::OnMapFix(const MapFix& fix, const UpdateReport& navigation) 
   if (UpdateMapFix(*vio_, fix).accepted) last_map_vio_ns_ = fix.t_ns;
 }
 
+Estimator* IntegrityGate::AirDataMonitor(TimeNs t_ns) {
+  if (mode_ != IntegrityMode::kMonitor || !vio_ || !options_.monitor_vio.air_data) return nullptr;
+  return t_ns < vio_->state().t_ns ? nullptr : &*vio_;
+}
+
+void IntegrityGate::Count(const UpdateReport& report) {
+  ++(report.accepted ? air_data_counts_.accepted : air_data_counts_.rejected);
+}
+
+void IntegrityGate::OnBaro(const BaroSample& baro) {
+  if (Estimator* vio = AirDataMonitor(baro.t_ns)) Count(vio->UpdateBaro(baro));
+}
+
+void IntegrityGate::OnAirspeed(const AirspeedSample& airspeed, double pressure_altitude_m) {
+  if (Estimator* vio = AirDataMonitor(airspeed.t_ns)) {
+    Count(vio->UpdateAirspeed(airspeed, pressure_altitude_m));
+  }
+}
+
+void IntegrityGate::OnMag(const MagSample& mag_B, bool axes_changed) {
+  if (!vio_) return;
+  if (axes_changed) {
+    // What the monitor learnt of the field and the hard iron was in the old axes.
+    vio_->RemoveAux(AuxKind::kMagField);
+    vio_->RemoveAux(AuxKind::kMagBias);
+  }
+  if (Estimator* vio = AirDataMonitor(mag_B.t_ns)) {
+    for (const UpdateReport& r : vio->UpdateMag(mag_B)) Count(r);
+  }
+}
+
 void IntegrityGate::OnReinitialise(const Estimator& nav) {
   if (mode_ != IntegrityMode::kMonitor || !vio_) return;
   const TimeNs t = nav.state().t_ns;

@@ -81,6 +81,11 @@ class IntegrityGate : public GpsGatekeeper {
   /// is checked against the map, not only against dead reckoning; the drift inflation λ of both
   /// filters then runs from the last map fix each accepted, not from the last GPS fix.
   void OnMapFix(const MapFix& fix, const UpdateReport& navigation) override;
+  /// Monitor with monitor_vio.air_data: fused into the monitor filter with its own χ² gates
+  /// (the verdicts are the monitor's, not recorded in the run's updates).
+  void OnBaro(const BaroSample& baro) override;
+  void OnAirspeed(const AirspeedSample& airspeed, double pressure_altitude_m) override;
+  void OnMag(const MagSample& mag_B, bool axes_changed) override;
   /// Adds the records, merges the gate's update reports by time, recomputes the metrics from the
   /// data's full-rate truth and adds the integrity metrics.
   void Finish(RunRecord& record) override;
@@ -94,9 +99,20 @@ class IntegrityGate : public GpsGatekeeper {
   /// Times at which the monitor was found degraded (and re-seeded).
   const std::vector<TimeNs>& degraded_times() const { return degraded_times_; }
   MonitorHealth health() const { return health_; }
+  /// The monitor filter (null before the first fix and in the other modes).
+  const Estimator* monitor_filter() const { return vio_ ? &*vio_ : nullptr; }
+  /// Air-data and magnetometer updates the monitor filter accepted and rejected
+  /// (monitor_vio.air_data).
+  struct AirDataCounts {
+    long accepted = 0, rejected = 0;
+  };
+  const AirDataCounts& monitor_air_data() const { return air_data_counts_; }
 
  private:
   void Initialize();
+  /// The monitor filter, when it runs and takes air data at t_ns (not before its own time).
+  Estimator* AirDataMonitor(TimeNs t_ns);
+  void Count(const UpdateReport& report);
   void Seed(const Estimator& nav, TimeNs t_ns);
   void TakeClone(TimeNs t_ns);
   std::optional<IncrementWindow> Window(TimeNs t_ns);
@@ -160,6 +176,8 @@ class IntegrityGate : public GpsGatekeeper {
   bool previous_t1_passed_ = false;                ///< the last valid fix passed the T1 gate
   double monitor_degraded_s_ = 0.0;
   std::vector<TimeNs> degraded_times_;
+
+  AirDataCounts air_data_counts_;
 
   std::vector<IntegrityRecord> records_;
   std::vector<UpdateReport> reports_;  ///< fused here or rejected, merged in Finish

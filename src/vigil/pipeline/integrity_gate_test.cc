@@ -9,6 +9,7 @@
 #include <limits>
 #include <memory>
 
+#include "vigil/core/chi2.h"
 #include "vigil/core/error.h"
 #include "vigil/core/random.h"
 #include "vigil/eval/metrics.h"
@@ -405,6 +406,64 @@ TEST(IntegrityGate, CleanFlightHasNoFalseAlarmAndFusesEveryFix) {
   EXPECT_LE(r.metrics.e2d_final_m, 1.1 * n.metrics.e2d_final_m + 0.05);
 }
 
+/// The monitor filter at the end of a flight of FlightConfig(duration_s) with GPS for the first
+/// 30 s (so that it runs its last minute unseeded), air data in the monitor on or off: its
+/// horizontal velocity NEES against the truth and its height σ.
+struct MonitorEnd {
+  double nees_v = 0.0, sigma_up_m = 0.0;
+  IntegrityGate::AirDataCounts counts;
+};
+MonitorEnd RunMonitor(std::uint64_t seed, double duration_s, bool air_data) {
+  Config c = FlightConfig(duration_s, IntegrityMode::kMonitor);
+  c.sim.gps.available_until_s = 30.0;
+  c.integrity.monitor_vio.air_data = air_data;
+  c.run.seed = seed;
+  const Dataset data = Simulate(c.sim, seed);
+  std::unique_ptr<GpsGatekeeper> gate = MakeIntegrityGate(data, &c);
+  RunFilter(data, c, {}, gate.get());
+  const auto& g = static_cast<const IntegrityGate&>(*gate);
+  const Estimator* vio = g.monitor_filter();
+  MonitorEnd out;
+  out.counts = g.monitor_air_data();
+  if (vio == nullptr) {  // fails the test's checks
+    out.nees_v = out.sigma_up_m = std::numeric_limits<double>::quiet_NaN();
+    return out;
+  }
+  const EstimateSample x = vio->Snapshot();
+  const auto truth = std::min_element(data.truth.begin(), data.truth.end(), [&](auto& a, auto& b) {
+    return std::abs(a.t_ns - x.t_ns) < std::abs(b.t_ns - x.t_ns);
+  });
+  const Eigen::Vector2d e = (x.v_N - truth->v_N).head<2>();  // NED: north, east
+  const Eigen::Matrix2d P = x.P_v_N.topLeftCorner<2, 2>();
+  out.nees_v = e.dot(P.ldlt().solve(e));
+  out.sigma_up_m = std::sqrt(x.P_p(2, 2));
+  return out;
+}
+
+// issue 12 item 5: the monitor fuses the baro, pitot and magnetometer samples navigation is
+// given, and stays consistent with them: after a minute without GPS, MC mean NEES of its
+// horizontal velocity over 10 flights inside the two-sided 95 % bounds of χ²₂ (2.37 measured,
+// 1.89 without air data). The baro holds its height: σ 0.43 m against 1.36 m without. (Its
+// horizontal velocity σ, 0.11 m/s, is the camera's either way: the pitot's 1 m/s gusts add
+// little to it on a straight leg.)
+TEST(IntegrityGate, TheMonitorFusesAirDataAndStaysConsistentWithIt) {
+  constexpr int kRuns = 10;
+  double nees = 0.0;
+  for (std::uint64_t seed = 101; seed < 101 + kRuns; ++seed) {
+    const MonitorEnd on = RunMonitor(seed, 90.0, true);
+    const MonitorEnd off = RunMonitor(seed, 90.0, false);
+    // Baro 5 Hz, pitot 5 Hz and the magnetometer's field rows over 90 s.
+    EXPECT_GT(on.counts.accepted, 500) << "seed " << seed;
+    EXPECT_LT(on.counts.rejected, on.counts.accepted / 20) << "seed " << seed;
+    EXPECT_EQ(off.counts.accepted + off.counts.rejected, 0) << "seed " << seed;
+    EXPECT_LT(on.sigma_up_m, 0.5 * off.sigma_up_m) << "seed " << seed;
+    nees += on.nees_v / kRuns;
+  }
+  const ChiSquareBounds b = MeanChiSquareBounds(2.0, kRuns);
+  EXPECT_GT(nees, b.lower);
+  EXPECT_LT(nees, b.upper);
+}
+
 // A health window proves the monitor only on enough fixes that agree with navigation (issue 17:
 // on the circling glider the first window had one such fix, its T1 17.6 passed the mean test,
 // the monitor was proven at a fix it disagreed with and declared spoofing on genuine GPS at once).
@@ -501,6 +560,13 @@ class AlteringGate : public GpsGatekeeper {
     gate_->OnImu(biased);
   }
   void OnReinitialise(const Estimator& nav) override { gate_->OnReinitialise(nav); }
+  void OnBaro(const BaroSample& baro) override { gate_->OnBaro(baro); }
+  void OnAirspeed(const AirspeedSample& airspeed, double pressure_altitude_m) override {
+    gate_->OnAirspeed(airspeed, pressure_altitude_m);
+  }
+  void OnMag(const MagSample& mag_B, bool axes_changed) override {
+    gate_->OnMag(mag_B, axes_changed);
+  }
   void OnFrame(const CameraFrame& frame) override {
     if (frame.t_ns < corrupt_from_ns) return gate_->OnFrame(frame);
     CameraFrame bad = frame;

@@ -40,6 +40,11 @@ struct MonitorVioOptions {
   int max_slam_features = -1;            ///< landmarks in the monitor's state; -1: navigation's
   int update_every_keyframes = 0;        ///< the monitor's MSCKF update rate; 0: navigation's
   int max_features_per_update = 0;       ///< features the monitor stacks; 0: navigation's
+  /// The monitor also fuses the baro, pitot and magnetometer samples navigation is given (with
+  /// navigation's estimator.baro/airspeed/mag options): height, air-relative velocity and heading
+  /// that no GPS fix has touched since the seed (the wind then moves only with the pitot and the
+  /// camera).
+  bool air_data = true;
 
   template <class V>
   void Visit(V& v) {
@@ -54,6 +59,8 @@ struct MonitorVioOptions {
       "the monitor's MSCKF updates at every n-th keyframe; 0: estimator.visual's");
     v("max_features_per_update", max_features_per_update,
       "features the monitor's MSCKF stacks into one update; 0: estimator.visual's");
+    v("air_data", air_data,
+      "the monitor fuses the baro, airspeed and magnetometer samples navigation is given");
   }
   /// Throws InputError naming "<where>.<field>".
   void Validate(const std::string& where) const;
