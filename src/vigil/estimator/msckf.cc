@@ -314,6 +314,9 @@ std::vector<UpdateReport> MsckfUpdater::ProcessFrame(Estimator& est, const Camer
   const TimeNs t_last_leaving = leaving > 0 ? est.clones()[leaving - 1].t_ns : 0;
   std::vector<std::uint64_t> candidates;
   for (auto& [id, track] : tracks_) {
+    // A state copied in from another filter (the integrity gate's restore from its monitor) can
+    // hold a landmark this updater still tracks: the state owns the feature from then on.
+    if (!track.obs.empty() && est.FindLandmark(id) >= 0) track.obs.clear();
     const bool ended = track.last_seen_ns < frame.t_ns;
     const bool loses_a_clone =
         leaving > 0 && !track.obs.empty() && track.obs.front().first <= t_last_leaving;

@@ -230,6 +230,28 @@ TEST(IntegrityGate, ARampDeclaredByT3IsNotTakenForAMonitorJump) {
   }
 }
 
+// Navigation restored from the monitor takes the monitor's landmarks while its own MSCKF still
+// tracks some of the same features: the MSCKF promoted such a track again and the run ended in
+// "AugmentLandmark: landmark ... is already in the state" (evaluation seed 103, a 0.5 m/s ramp,
+// once the monitor fused air data). The state owns those features from the restore on
+// (MsckfUpdater). The flight must include the restore for the test to mean anything.
+TEST(IntegrityGate, NavigationRestoredFromTheMonitorDoesNotTakeItsLandmarksTwice) {
+  Config c;
+  c.sim.scenario = "straight_level";
+  c.sim.trajectory.duration_s = 120.0;
+  c.sim.gps.available_until_s = -1.0;
+  c.sim.gps.attack.type = GpsAttackType::kRamp;
+  c.sim.gps.attack.start_s = 60.0;
+  c.sim.gps.attack.rate_mps = 0.5;
+  c.sim.gps.attack.random_direction = true;
+  c.integrity.mode = IntegrityMode::kMonitor;
+  RunRecord r;
+  ASSERT_NO_THROW(r = RunScenario(c, 103));
+  ASSERT_EQ(r.metrics.integrity_restores, 1);
+  EXPECT_EQ(r.metrics.gps_attack_detected, 1);
+  EXPECT_LT(r.metrics.e2d_max_during_attack_m, 10.0);
+}
+
 TEST(IntegrityGate, BaselineFollowsA5mpsRampWhileTheMonitorDoesNot) {
   const std::uint64_t seed = 5;
   Config c = AttackConfig(120.0, IntegrityMode::kBaseline, GpsAttackType::kRamp);
