@@ -94,10 +94,12 @@ void Backend::OnKeyframeLink(const KeyframeLink& link) {
       ++stats_.imu_links_missing;
     }
     graph_->Append(link.to.t_ns, link.relative, initial, motion, pre ? &*pre : nullptr);
-    DropImuBefore(link.to.t_ns);
   } else {
     graph_->Append(link.to.t_ns, link.relative, initial);
   }
+  // Only the next link integrates the samples: poses-only graphs too, or the samples of the
+  // whole flight pile up (40 MB an hour at 200 Hz).
+  DropImuBefore(link.to.t_ns);
   appended_ = true;
   node_filter_.push_back(link.to);
   ++stats_.keyframes;
@@ -128,6 +130,7 @@ void Backend::OnImu(const ImuSample& imu) {
   imu_.push_back(imu);
   // Before the first keyframe only the newest sample can be needed (the one before it).
   if (!graph_ && imu_.size() > 1) imu_.erase(imu_.begin(), imu_.end() - 1);
+  stats_.imu_held_max = std::max(stats_.imu_held_max, imu_.size());
 }
 
 void Backend::DropImuBefore(TimeNs t_ns) {

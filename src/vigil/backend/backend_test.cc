@@ -58,11 +58,13 @@ struct Flown {
   int window_max = 0;
   std::size_t written_before_end = 0;
   bool in_order = true;
+  std::size_t imu_held_max = 0;
 };
 
 /// Feeds the back end as the navigator would: keyframes every 4 s, each linked when it is two
 /// keyframes old; fixes at 5 Hz outside the outage tied to the newest keyframe; estimates at
-/// 10 Hz; live outputs at 100 Hz.
+/// 10 Hz; IMU samples (level, at rest: only their number matters here) and live outputs at
+/// 100 Hz.
 Flown Fly(const BackendOptions& options, std::uint64_t seed) {
   Backend be(options);
   const Drift drift(seed);
@@ -85,6 +87,7 @@ Flown Fly(const BackendOptions& options, std::uint64_t seed) {
   std::optional<LiveOutput> previous;
   for (int i = 0; i * dt <= kEndS; ++i) {
     const double t = i * dt;
+    be.OnImu({FromSeconds(t), Eigen::Vector3d::Zero(), Eigen::Vector3d(0.0, 0.0, -9.81)});
     if (i % static_cast<int>(kKeyframeS / dt) == 0) {
       keyframes.push_back(t);
       if (keyframes.size() == 1) {
@@ -160,6 +163,7 @@ Flown Fly(const BackendOptions& options, std::uint64_t seed) {
   f.correction_left_end_m = previous->correction_left_m;
   f.written = written.size();
   f.window_max = be.stats().window_max;
+  f.imu_held_max = be.stats().imu_held_max;
   if (std::getenv("VIGIL_DEBUG_BACKEND")) {
     const SmootherStats st = be.stats();
     std::fprintf(stderr, "keyframes %lld fixes %lld orphaned %lld solves %lld\n",
@@ -197,6 +201,9 @@ TEST(Backend, WindowIsBounded) {
   o.window_keyframes = 40;
   const Flown f = Fly(o, 104);
   EXPECT_LE(f.window_max, 41);  // one more between a link and the step that marginalises
+  // The IMU samples since the last link's end: a link ends at the keyframe before the newest,
+  // so at most two keyframe intervals of samples (100 Hz), in a poses-only graph too.
+  EXPECT_LE(f.imu_held_max, static_cast<std::size_t>(2 * kKeyframeS / 0.01) + 2);
   EXPECT_GT(f.written_before_end, f.estimates / 2);  // written as keyframes leave, not at the end
   EXPECT_EQ(f.written, f.estimates);
   EXPECT_TRUE(f.in_order);

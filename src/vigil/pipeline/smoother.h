@@ -104,6 +104,7 @@ struct SmootherStats {
   std::int64_t imu_links = 0;  ///< links with an IMU factor (backend.imu_factors)
   std::int64_t imu_links_missing = 0;  ///< links whose IMU samples did not cover them
   std::size_t held_max = 0;            ///< most written samples held at once
+  std::size_t imu_held_max = 0;        ///< most IMU samples held at once
   std::int64_t resets = 0;             ///< LiveOutput::reset_counter at the end
   double live_step_max_m = 0.0;        ///< largest jump of the live output
   double filter_step_max_m = 0.0;      ///< largest jump of the filter's own output
