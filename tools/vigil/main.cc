@@ -4,6 +4,9 @@
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <exception>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 
 #include "commands.h"
 #include "common.h"
@@ -13,6 +16,15 @@ int main(int argc, char** argv) {
   using vigil::cli::kExitFailure;
   using vigil::cli::kExitInputError;
   using vigil::cli::kExitOk;
+#if defined(__GLIBC__)
+  // The filters' products allocate temporaries of hundreds of kB at every update (a window's
+  // covariance, the stacked Jacobian). By default glibc maps each from the kernel and returns it
+  // at its free, and trims the heap as soon as its top is free, so the same pages fault in again
+  // at the next update: 40-45 % of a run's wall time (docs/benchmarks.md, session 2026-12-24 (h)).
+  // Kept in the heap instead, at ~8 MB more resident memory.
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, 128 << 20);
+#endif
   // Everything, the registration included, inside the try: no exception leaves main.
   try {
     CLI::App app{"vigil: visual-inertial navigation through GPS loss and spoofing"};
