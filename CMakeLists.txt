@@ -80,6 +80,10 @@ if(VIGIL_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
   include(GoogleTest)
+  # The test binaries keep the filters' large temporaries in the heap as the vigil tool does
+  # (tools/vigil/main.cc, docs/architecture.md "Heap"): the same results, about twice as fast.
+  set(VIGIL_TEST_ENVIRONMENT
+      "GLIBC_TUNABLES=glibc.malloc.mmap_threshold=33554432:glibc.malloc.trim_threshold=134217728")
 endif()
 
 add_subdirectory(src/vigil)

@@ -12,7 +12,8 @@ if(VIGIL_WITH_VISION)
       VIGIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   vigil_target_options(vigil_e2e_tests)
   add_dependencies(vigil_e2e_tests vigil)
-  gtest_discover_tests(vigil_e2e_tests DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(vigil_e2e_tests DISCOVERY_TIMEOUT 60
+                       PROPERTIES ENVIRONMENT "${VIGIL_TEST_ENVIRONMENT}")
 endif()
 
 # The installed package works for an outside project: install this build into a scratch prefix,

@@ -170,12 +170,14 @@ if(VIGIL_BUILD_TESTS)
   add_executable(vigil_core_tests ${vigil_core_tests})
   target_link_libraries(vigil_core_tests PRIVATE vigil_core GTest::gtest_main)
   vigil_target_options(vigil_core_tests)
-  gtest_discover_tests(vigil_core_tests DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(vigil_core_tests DISCOVERY_TIMEOUT 60
+                       PROPERTIES ENVIRONMENT "${VIGIL_TEST_ENVIRONMENT}")
 
   add_executable(vigil_backend_tests ${vigil_backend_tests})
   target_link_libraries(vigil_backend_tests PRIVATE vigil_backend Ceres::ceres GTest::gtest_main)
   vigil_target_options(vigil_backend_tests)
-  gtest_discover_tests(vigil_backend_tests DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(vigil_backend_tests DISCOVERY_TIMEOUT 60
+                       PROPERTIES ENVIRONMENT "${VIGIL_TEST_ENVIRONMENT}")
 
   add_executable(vigil_io_tests ${vigil_io_tests})
   target_link_libraries(vigil_io_tests PRIVATE vigil_io GTest::gtest_main)
@@ -184,7 +186,8 @@ if(VIGIL_BUILD_TESTS)
   target_compile_definitions(vigil_io_tests PRIVATE
       VIGIL_MAVLINK_SPEC_DIR="${PROJECT_SOURCE_DIR}/../shared/spec/mavlink")
   vigil_target_options(vigil_io_tests)
-  gtest_discover_tests(vigil_io_tests DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(vigil_io_tests DISCOVERY_TIMEOUT 60
+                       PROPERTIES ENVIRONMENT "${VIGIL_TEST_ENVIRONMENT}")
 
   if(VIGIL_WITH_VISION)
     add_executable(vigil_vision_tests ${vigil_vision_tests})
@@ -193,6 +196,7 @@ if(VIGIL_BUILD_TESTS)
     target_compile_definitions(vigil_vision_tests PRIVATE
         VIGIL_SHARED_DATA_DIR="${VIGIL_SHARED_DATA_DIR}")
     vigil_target_options(vigil_vision_tests)
-    gtest_discover_tests(vigil_vision_tests DISCOVERY_TIMEOUT 60)
+    gtest_discover_tests(vigil_vision_tests DISCOVERY_TIMEOUT 60
+                       PROPERTIES ENVIRONMENT "${VIGIL_TEST_ENVIRONMENT}")
   endif()
 endif()
