@@ -203,6 +203,21 @@ TEST(IntegrityGate, T3SumsOnlyTheInnovationsOfAFilterThatFusedTheFixBefore) {
   EXPECT_GT(fused_then_summed, 100);
 }
 
+/// The attack table's ramp case (vigil bench integrity): straight_level, GPS throughout, a ramp
+/// of `rate_mps` in a random direction from 60 s, the monitor from the default GPS + IMU start.
+Config RampFlight(double rate_mps) {
+  Config c;
+  c.sim.scenario = "straight_level";
+  c.sim.trajectory.duration_s = 120.0;
+  c.sim.gps.available_until_s = -1.0;
+  c.sim.gps.attack.type = GpsAttackType::kRamp;
+  c.sim.gps.attack.start_s = 60.0;
+  c.sim.gps.attack.rate_mps = rate_mps;
+  c.sim.gps.attack.random_direction = true;
+  c.integrity.mode = IntegrityMode::kMonitor;
+  return c;
+}
+
 // A declaration by T3 (the CUSUM on navigation's innovations) while T1 has not itself declared
 // is a drag-off, not a monitor that jumped: the "monitor jumped" self-check once took it for one,
 // degraded the monitor at the very fix the ramp was detected and let the ramp through. Seed 103:
@@ -212,16 +227,7 @@ TEST(IntegrityGate, T3SumsOnlyTheInnovationsOfAFilterThatFusedTheFixBefore) {
 TEST(IntegrityGate, ARampDeclaredByT3IsNotTakenForAMonitorJump) {
   for (const std::uint64_t seed : {103u, 105u}) {
     SCOPED_TRACE(seed);
-    Config c;
-    c.sim.scenario = "straight_level";
-    c.sim.trajectory.duration_s = 120.0;
-    c.sim.gps.available_until_s = -1.0;
-    c.sim.gps.attack.type = GpsAttackType::kRamp;
-    c.sim.gps.attack.start_s = 60.0;
-    c.sim.gps.attack.rate_mps = 1.0;
-    c.sim.gps.attack.random_direction = true;
-    c.integrity.mode = IntegrityMode::kMonitor;
-    const RunRecord r = RunScenario(c, seed);
+    const RunRecord r = RunScenario(RampFlight(1.0), seed);
     EXPECT_EQ(r.metrics.gps_attack_detected, 1);
     EXPECT_LE(r.metrics.gps_detect_delay_s, 20.0);
     for (const IntegrityRecord& x : r.integrity) {
@@ -236,17 +242,8 @@ TEST(IntegrityGate, ARampDeclaredByT3IsNotTakenForAMonitorJump) {
 // once the monitor fused air data). The state owns those features from the restore on
 // (MsckfUpdater). The flight must include the restore for the test to mean anything.
 TEST(IntegrityGate, NavigationRestoredFromTheMonitorDoesNotTakeItsLandmarksTwice) {
-  Config c;
-  c.sim.scenario = "straight_level";
-  c.sim.trajectory.duration_s = 120.0;
-  c.sim.gps.available_until_s = -1.0;
-  c.sim.gps.attack.type = GpsAttackType::kRamp;
-  c.sim.gps.attack.start_s = 60.0;
-  c.sim.gps.attack.rate_mps = 0.5;
-  c.sim.gps.attack.random_direction = true;
-  c.integrity.mode = IntegrityMode::kMonitor;
   RunRecord r;
-  ASSERT_NO_THROW(r = RunScenario(c, 103));
+  ASSERT_NO_THROW(r = RunScenario(RampFlight(0.5), 103));
   ASSERT_EQ(r.metrics.integrity_restores, 1);
   EXPECT_EQ(r.metrics.gps_attack_detected, 1);
   EXPECT_LT(r.metrics.e2d_max_during_attack_m, 10.0);
