@@ -175,7 +175,9 @@ struct Reacq {
 Reacq Reacquisition(const RunRecord& run, double outage_end_s) {
   Reacq q;
   if (run.errors.empty()) return q;
-  const TimeNs t0 = run.errors.front().t_ns;
+  // The simulated clock, which sim.gps.outage counts in, starts at 0; the errors start only when
+  // the filter does (a few seconds later from the GPS + IMU start), so they are no origin.
+  const TimeNs t0 = 0;
   std::optional<TimeNs> t_in;
   for (const UpdateReport& u : run.updates) {
     if (u.kind == MeasurementKind::kGpsPosition && u.accepted &&
