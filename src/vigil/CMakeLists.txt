@@ -60,6 +60,7 @@ set(vigil_core_tests
     eval/metrics_test.cc
     eval/outage_metrics_test.cc eval/outage_rms_test.cc
     eval/report_test.cc pipeline/air_data_run_test.cc pipeline/integrity_gate_test.cc
+    pipeline/monte_carlo_test.cc
     pipeline/stream_run_test.cc navigator/keyframes_test.cc)
 
 # ---- back end ---------------------------------------------------------------------------------

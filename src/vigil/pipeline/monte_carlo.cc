@@ -2,6 +2,8 @@
 
 #include <atomic>
 #include <mutex>
+#include <stdexcept>
+#include <string>
 
 #include "vigil/core/error.h"
 
@@ -18,7 +20,15 @@ McCaseResult RunMonteCarloCase(const McCase& mc_case, const std::vector<std::uin
   std::atomic<std::size_t> done{0};
   std::mutex progress_mutex;
   for_each(seeds.size(), [&](std::size_t i) {
-    out.runs[i] = RunScenario(mc_case.config, seeds[i], mc_case.file_poses);
+    // A failing run names its case and seed, so that it can be flown again on its own.
+    const auto where = [&] { return mc_case.name + ", seed " + std::to_string(seeds[i]) + ": "; };
+    try {
+      out.runs[i] = RunScenario(mc_case.config, seeds[i], mc_case.file_poses);
+    } catch (const InputError& e) {
+      throw InputError(where() + e.what());
+    } catch (const std::exception& e) {
+      throw std::runtime_error(where() + e.what());
+    }
     out.runs[i].label = mc_case.name;
     const std::size_t finished = ++done;
     if (progress) {

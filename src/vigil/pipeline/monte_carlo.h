@@ -40,7 +40,8 @@ struct McCaseResult {
 /// Runs one case for every seed through `for_each` (one seed per index; SerialForEach, or
 /// ParallelForEach(jobs) of runtime/parallel.h for threads; results do not depend on it).
 /// progress receives the fraction of runs finished; it is called from the bodies, one call at a
-/// time.
+/// time. A run that throws is rethrown with "<case name>, seed <seed>: " before its message
+/// (an InputError stays one).
 McCaseResult RunMonteCarloCase(const McCase& mc_case, const std::vector<std::uint64_t>& seeds,
                                const ForEachIndex& for_each = SerialForEach,
                                const ProgressFn& progress = {});
