@@ -431,7 +431,7 @@ void Estimator::Inject(const VectorXd& dx) {
 UpdateReport Estimator::Update(const MatrixXd& H, const VectorXd& r, const MatrixXd& R, double gate,
                                MeasurementKind kind) {
   MatrixXd P = Covariance();
-  UpdateSolution sol = EkfUpdate(P, H, r, R, gate, x_.t_ns, kind);
+  UpdateSolution sol = EkfUpdate(P, H, r, R, gate, x_.t_ns, kind, options_.covariance_form);
   if (sol.report.accepted) Apply(sol.dx, P);
   return sol.report;
 }
@@ -439,7 +439,15 @@ UpdateReport Estimator::Update(const MatrixXd& H, const VectorXd& r, const Matri
 UpdateReport Estimator::Update(const MatrixXd& H_c, const std::vector<int>& cols, const VectorXd& r,
                                const MatrixXd& R, double gate, MeasurementKind kind) {
   MatrixXd P = Covariance();
-  UpdateSolution sol = EkfUpdate(P, H_c, cols, r, R, gate, x_.t_ns, kind);
+  UpdateSolution sol = EkfUpdate(P, H_c, cols, r, R, gate, x_.t_ns, kind, options_.covariance_form);
+  if (sol.report.accepted) Apply(sol.dx, P);
+  return sol.report;
+}
+
+UpdateReport Estimator::Update(const std::vector<UpdateBlock>& blocks, double gate,
+                               MeasurementKind kind) {
+  MatrixXd P = Covariance();
+  UpdateSolution sol = EkfUpdate(P, blocks, gate, x_.t_ns, kind, options_.covariance_form);
   if (sol.report.accepted) Apply(sol.dx, P);
   return sol.report;
 }

@@ -60,6 +60,9 @@ class Estimator {
   UpdateReport Update(const Eigen::MatrixXd& H_c, const std::vector<int>& cols,
                       const Eigen::VectorXd& r, const Eigen::MatrixXd& R, double gate,
                       MeasurementKind kind);
+  /// The same for a measurement stacked from independent blocks, processed block after block
+  /// (EkfUpdate over UpdateBlocks: the stacked update, at the blocks' cost).
+  UpdateReport Update(const std::vector<UpdateBlock>& blocks, double gate, MeasurementKind kind);
 
   /// Barometer update (options().baro, docs/estimator.md "Air data"): the first sample adds the
   /// offset state b_h (fully unknown: it takes the sample's height difference) and reports an
@@ -144,6 +147,8 @@ class Estimator {
   /// keyframe (MsckfUpdater). The integrity monitor runs a copy of this filter in a shorter one.
   /// Throws InputError outside [visual.min_clones_per_feature, 200].
   void SetMaxClones(int max_clones);
+  /// Changes how later updates evaluate the covariance (EstimatorOptions::covariance_form).
+  void SetCovarianceForm(CovarianceForm form) { options_.covariance_form = form; }
 
   /// Joint covariance (12 × 12) of clones j and k over [δp_j, δθ_j, δp_k, δθ_k] (propagation
   /// leaves the clone part alone, so it is always current).

@@ -410,6 +410,93 @@ TEST(Update, ColumnFormEqualsTheDenseUpdate) {
   }
 }
 
+TEST(Update, OptimalGainFormEqualsTheJosephFormForTheOptimalGain) {
+  // The two covariance forms differ only in how the computed gain's rounding enters P: on a
+  // well-conditioned covariance they give the same posterior, state correction and NIS, through
+  // the dense update, the column form and its triangular (QR-compressed) path.
+  Rng rng(4);
+  const int n = 31;
+  const MatrixXd P0 = RandomCovariance(rng, n);
+  const std::vector<int> cols = {0, 1, 2, 6, 7, 8, 21, 22, 23, 24, 30};
+  const int c = static_cast<int>(cols.size());
+  for (const int m : {1, 5, c}) {
+    MatrixXd H_c = NormalMatrix(rng, m, c);
+    if (m == c) H_c = H_c.triangularView<Eigen::Upper>().toDenseMatrix().eval();
+    MatrixXd H = MatrixXd::Zero(m, n);
+    for (int k = 0; k < c; ++k) H.col(cols[k]) = H_c.col(k);
+    const MatrixXd R = 0.2 * MatrixXd::Identity(m, m);
+    const VectorXd r = NormalMatrix(rng, m, 1);
+    MatrixXd P_joseph = P0, P_dense = P0, P_cols = P0;
+    const UpdateSolution joseph = EkfUpdate(P_joseph, H, r, R, 1e9, 0, MeasurementKind::kCamera);
+    const UpdateSolution dense =
+        EkfUpdate(P_dense, H, r, R, 1e9, 0, MeasurementKind::kCamera, CovarianceForm::kOptimalGain);
+    const UpdateSolution sparse = EkfUpdate(P_cols, H_c, cols, r, R, 1e9, 0,
+                                            MeasurementKind::kCamera, CovarianceForm::kOptimalGain);
+    ASSERT_TRUE(joseph.report.accepted && dense.report.accepted && sparse.report.accepted);
+    for (const auto* P : {&P_dense, &P_cols}) {
+      EXPECT_LT((*P - P_joseph).norm(), 1e-11 * P_joseph.norm()) << "m = " << m;
+      EXPECT_TRUE(P->isApprox(P->transpose(), 0.0)) << "m = " << m << ": not exactly symmetric";
+    }
+    EXPECT_LT((dense.dx - joseph.dx).norm(), 1e-12 * (1.0 + joseph.dx.norm())) << "m = " << m;
+    EXPECT_LT((sparse.dx - joseph.dx).norm(), 1e-12 * (1.0 + joseph.dx.norm())) << "m = " << m;
+    EXPECT_NEAR(sparse.report.nis, joseph.report.nis, 1e-12 * joseph.report.nis) << "m = " << m;
+  }
+}
+
+TEST(Update, BlockAfterBlockEqualsTheStackedUpdate) {
+  // The MSCKF's two blocks: a square upper-triangular one over some columns (its features'
+  // QR-compressed rows) and a short one over others, overlapping in two (the current pose that
+  // both see). Fused block after block they must give the stacked dense update: posterior, δx̂,
+  // NIS (the sum) and dof, in either covariance form.
+  Rng rng(5);
+  const int n = 33;
+  const MatrixXd P0 = RandomCovariance(rng, n);
+  const std::vector<int> cols_a = {0, 1, 2, 9, 10, 11, 12, 13, 14, 15};
+  const std::vector<int> cols_b = {1, 2, 27, 28, 29, 30};
+  const int ma = static_cast<int>(cols_a.size());
+  const int mb = 4;
+  UpdateBlock a{NormalMatrix(rng, ma, ma).triangularView<Eigen::Upper>().toDenseMatrix(), cols_a,
+                NormalMatrix(rng, ma, 1), 0.3 * MatrixXd::Identity(ma, ma)};
+  UpdateBlock b{NormalMatrix(rng, mb, static_cast<int>(cols_b.size())), cols_b,
+                NormalMatrix(rng, mb, 1), 0.5 * MatrixXd::Identity(mb, mb)};
+  MatrixXd H = MatrixXd::Zero(ma + mb, n);
+  for (int k = 0; k < ma; ++k) H.block(0, cols_a[k], ma, 1) = a.H_c.col(k);
+  for (int k = 0; k < static_cast<int>(cols_b.size()); ++k) {
+    H.block(ma, cols_b[k], mb, 1) = b.H_c.col(k);
+  }
+  VectorXd r(ma + mb);
+  r << a.r, b.r;
+  MatrixXd R = MatrixXd::Zero(ma + mb, ma + mb);
+  R.topLeftCorner(ma, ma) = a.R;
+  R.bottomRightCorner(mb, mb) = b.R;
+  MatrixXd P_stacked = P0;
+  const UpdateSolution stacked = EkfUpdate(P_stacked, H, r, R, 1e9, 0, MeasurementKind::kCamera);
+  ASSERT_TRUE(stacked.report.accepted);
+  for (const CovarianceForm form : {CovarianceForm::kJoseph, CovarianceForm::kOptimalGain}) {
+    MatrixXd P = P0;
+    const UpdateSolution blocks = EkfUpdate(P, {a, b}, 1e9, 7, MeasurementKind::kCamera, form);
+    ASSERT_TRUE(blocks.report.accepted) << ToString(form);
+    EXPECT_LT((P - P_stacked).norm(), 1e-11 * P_stacked.norm()) << ToString(form);
+    EXPECT_LT((blocks.dx - stacked.dx).norm(), 1e-11 * (1.0 + stacked.dx.norm())) << ToString(form);
+    EXPECT_NEAR(blocks.report.nis, stacked.report.nis, 1e-10 * stacked.report.nis);
+    EXPECT_EQ(blocks.report.dof, ma + mb);
+    EXPECT_EQ(blocks.report.t_ns, 7);
+  }
+  // The gate applies to the stack's NIS, and a rejected or ill-posed stack leaves P alone.
+  MatrixXd P = P0;
+  const UpdateSolution gated =
+      EkfUpdate(P, {a, b}, 0.5 * stacked.report.nis, 0, MeasurementKind::kCamera);
+  EXPECT_FALSE(gated.report.accepted);
+  EXPECT_EQ(gated.report.reason, "gate");
+  EXPECT_EQ(P, P0);
+  UpdateBlock broken = b;
+  broken.R(0, 0) = -1e6;  // S not positive definite in the second block
+  const UpdateSolution bad = EkfUpdate(P, {a, broken}, 1e9, 0, MeasurementKind::kCamera);
+  EXPECT_FALSE(bad.report.accepted);
+  EXPECT_EQ(bad.report.reason, "innovation covariance not positive definite");
+  EXPECT_EQ(P, P0);
+}
+
 TEST(Update, IsCovarianceRejectsAsymmetricIndefiniteAndNonFinite) {
   Matrix3d P = Matrix3d::Identity();
   EXPECT_TRUE(IsCovariance(P));

@@ -53,18 +53,23 @@ ProjectedFeature ProjectFeature(const Estimator& est, const Camera& camera,
   const int M = static_cast<int>(clone_indices.size());
   const int n = est.ErrorSize();
   const int rows = 2 * M + (ground ? 1 : 0);
-  MatrixXd H_x = MatrixXd::Zero(rows, n);
+  // H_x over the feature's own columns only (its clones', then the ground height's): zero
+  // elsewhere, and so is its projection.
+  std::vector<int> columns = CloneColumns(clone_indices);
+  if (ground) columns.push_back(ground->index);  // after the clones: still increasing
+  const int c = static_cast<int>(columns.size());
+  MatrixXd H_x = MatrixXd::Zero(rows, c);
   MatrixXd H_f(rows, 3);
   VectorXd r(rows);
   for (int i = 0; i < M; ++i) {
-    const PoseClone& c = est.clones()[clone_indices[i]];
+    const PoseClone& cl = est.clones()[clone_indices[i]];
     CameraPointJacobians J;
-    const Vector3d p_C = CameraFramePoint(camera, c.q_BN.toRotationMatrix(), c.p_NB, p_NF, &J);
+    const Vector3d p_C = CameraFramePoint(camera, cl.q_BN.toRotationMatrix(), cl.p_NB, p_NF, &J);
     // Normalised projection (x/z, y/z) and its Jacobian (math.md 4.2 with f = 1).
     const NormalisedProjection pi = ProjectNormalised(p_C);
     const Eigen::Matrix<double, 2, 3>& J_pi = pi.J;
     r.segment<2>(2 * i) = xn[i] - pi.xn;
-    const int o = I::Clone(clone_indices[i]);
+    const int o = I::kCloneSize * i;
     H_x.block<2, 3>(2 * i, o + I::kCloneP) = J_pi * J.J_pCF_dp;  // math.md (4.4)
     H_x.block<2, 3>(2 * i, o + I::kCloneTheta) = J_pi * J.J_pCF_dtheta;
     H_f.block<2, 3>(2 * i, 0) = J_pi * J.J_pCF_pNF;
@@ -74,22 +79,23 @@ ProjectedFeature ProjectFeature(const Estimator& est, const Camera& camera,
     const double s = sigma_n / ground->sigma_m;
     r(2 * M) = s * (ground->height_m - ground->up.dot(p_NF));
     H_f.row(2 * M) = s * ground->up.transpose();
-    H_x(2 * M, ground->index) = -s;
+    H_x(2 * M, c - 1) = -s;
   }
-  // Left nullspace of H_f: apply Qᵀ of its QR and drop the first 3 rows (math.md §6.4).
+  // Left nullspace of H_f: apply Qᵀ of its QR (its three reflectors, O(rows·c)) and drop the
+  // first 3 rows (math.md §6.4).
   const Eigen::HouseholderQR<MatrixXd> qr(H_f);
-  const MatrixXd Qt = qr.householderQ().transpose();
+  H_x.applyOnTheLeft(qr.householderQ().adjoint());
+  r.applyOnTheLeft(qr.householderQ().adjoint());
   ProjectedFeature out;
   out.dof = rows - 3;
-  const MatrixXd QtH = Qt * H_x;
-  const VectorXd Qtr = Qt * r;
-  out.H_o = QtH.bottomRows(out.dof);
-  out.r_o = Qtr.tail(out.dof);
-  out.H_xf = QtH.topRows<3>();
-  out.r_f = Qtr.head<3>();
+  out.H_o = MatrixXd::Zero(out.dof, n);
+  out.H_o(Eigen::all, columns) = H_x.bottomRows(out.dof);
+  out.r_o = r.tail(out.dof);
+  out.H_xf = MatrixXd::Zero(3, n);
+  out.H_xf(Eigen::all, columns) = H_x.topRows<3>();
+  out.r_f = r.head<3>();
   out.R_f = qr.matrixQR().topRows<3>().triangularView<Eigen::Upper>();
-  out.columns = CloneColumns(clone_indices);
-  if (ground) out.columns.push_back(ground->index);  // after the clones: still increasing
+  out.columns = std::move(columns);
   return out;
 }
 
@@ -463,60 +469,73 @@ std::vector<UpdateReport> MsckfUpdater::ProcessFrame(Estimator& est, const Camer
       ++stats_.slam_initialized;
       ++added;
     }
-    // The stacked H is zero outside the accepted features' clone columns and, for landmark
-    // rows, the current pose's (δp, δθ) and the landmark's columns: it is formed over those
-    // columns only (c of the n), and the update costs n·c·m instead of n²·m (EkfUpdate).
-    const int n = est.ErrorSize();
-    std::vector<char> used(n, 0);
-    auto use = [&used](int first, int count) { std::fill_n(used.begin() + first, count, 1); };
-    for (const ProjectedFeature& pf : accepted) {
-      for (const int col : pf.columns) used[moved(col)] = 1;
-    }
-    for (const LandmarkObservation& s : slam) {
-      use(I::kP, 3);
-      use(I::kTheta, 3);
-      use(est.LandmarkIndex(s.k), I::kLandmarkSize);
-    }
-    std::vector<int> cols;
-    std::vector<int> position(n, -1);
-    for (int col = 0; col < n; ++col) {
-      if (used[col] == 0) continue;
-      position[col] = static_cast<int>(cols.size());
-      cols.push_back(col);
-    }
-    const int c = static_cast<int>(cols.size());
-    MatrixXd H = MatrixXd::Zero(rows, c);
-    VectorXd r(rows);
-    int row = 0;
-    for (const ProjectedFeature& pf : accepted) {
-      for (const int col : pf.columns) {
-        H.col(position[moved(col)]).segment(row, pf.dof) = pf.H_o.col(col);
+    // Two independent blocks, each formed over the columns where it is not zero (c of the n):
+    // the features' rows over their clones' columns (and the ground height's), QR-compressed,
+    // and the landmarks' two rows each over the current pose and the landmark. Estimator::Update
+    // fuses them as one stacked measurement, block after block, which is the stacked update
+    // exactly at the blocks' cost: the stack's compression would have filled the landmark rows
+    // into every clone column (m = c of the whole stack instead of c_features + 2 landmarks).
+    std::vector<UpdateBlock> blocks;
+    if (!accepted.empty()) {
+      std::vector<int> cols;
+      for (const ProjectedFeature& pf : accepted) {
+        for (const int col : pf.columns) cols.push_back(moved(col));
       }
-      r.segment(row, pf.dof) = pf.r_o;
-      row += pf.dof;
-    }
-    for (const LandmarkObservation& s : slam) {
-      const int l = est.LandmarkIndex(s.k);
-      for (int k = 0; k < 3; ++k) {
-        H.col(position[I::kP + k]).segment<2>(row) = s.H_pose.col(k);
-        H.col(position[I::kTheta + k]).segment<2>(row) = s.H_pose.col(3 + k);
-        H.col(position[l + k]).segment<2>(row) = s.H_f.col(k);
+      std::sort(cols.begin(), cols.end());
+      cols.erase(std::unique(cols.begin(), cols.end()), cols.end());
+      const int c = static_cast<int>(cols.size());
+      const int feature_rows = rows - 2 * static_cast<int>(slam.size());
+      MatrixXd H = MatrixXd::Zero(feature_rows, c);
+      VectorXd r(feature_rows);
+      int row = 0;
+      for (const ProjectedFeature& pf : accepted) {
+        for (const int col : pf.columns) {
+          const auto at = std::lower_bound(cols.begin(), cols.end(), moved(col)) - cols.begin();
+          H.col(at).segment(row, pf.dof) = pf.H_o.col(col);
+        }
+        r.segment(row, pf.dof) = pf.r_o;
+        row += pf.dof;
       }
-      r.segment<2>(row) = s.r;
-      row += 2;
+      // QR compression when there are more rows than columns (math.md §6.4); R stays σ² I. Qᵀ
+      // is applied to r as its Householder reflectors (O(rows·c)), never formed (rows² entries).
+      if (feature_rows > c) {
+        const Eigen::HouseholderQR<MatrixXd> qr(H);
+        H = qr.matrixQR().topRows(c).triangularView<Eigen::Upper>();
+        r = (qr.householderQ().adjoint() * r).head(c).eval();
+      }
+      const auto m = r.size();
+      blocks.push_back(
+          {std::move(H), std::move(cols), std::move(r), sigma2 * MatrixXd::Identity(m, m)});
     }
-
-    // QR compression when there are more rows than columns (math.md §6.4); R stays σ² I. Qᵀ is
-    // applied to r as its Householder reflectors (O(rows·c)), never formed (rows² entries).
-    if (rows > c) {
-      const Eigen::HouseholderQR<MatrixXd> qr(H);
-      H = qr.matrixQR().topRows(c).triangularView<Eigen::Upper>();
-      r = (qr.householderQ().adjoint() * r).head(c).eval();
+    if (!slam.empty()) {
+      // Columns: δp and δθ of the current pose, then each landmark's in state order (landmarks
+      // follow the core states and the clones).
+      std::vector<std::pair<int, std::size_t>> order;  // (landmark column, observation)
+      for (std::size_t k = 0; k < slam.size(); ++k) {
+        order.emplace_back(est.LandmarkIndex(slam[k].k), k);
+      }
+      std::sort(order.begin(), order.end());
+      static_assert(I::kP + 3 == I::kTheta, "the pose's δp and δθ are adjacent");
+      std::vector<int> cols;
+      for (int k = 0; k < 6; ++k) cols.push_back(I::kP + k);
+      const int landmark_rows = 2 * static_cast<int>(slam.size());
+      MatrixXd H = MatrixXd::Zero(landmark_rows, 6 + I::kLandmarkSize * slam.size());
+      VectorXd r(landmark_rows);
+      int row = 0;
+      for (const auto& [l, k] : order) {
+        const LandmarkObservation& o = slam[k];
+        const int at = static_cast<int>(cols.size());
+        for (int d = 0; d < I::kLandmarkSize; ++d) cols.push_back(l + d);
+        H.block<2, 6>(row, 0) = o.H_pose;
+        H.block<2, 3>(row, at) = o.H_f;
+        r.segment<2>(row) = o.r;
+        row += 2;
+      }
+      blocks.push_back({std::move(H), std::move(cols), std::move(r),
+                        sigma2 * MatrixXd::Identity(landmark_rows, landmark_rows)});
     }
-    const int m = static_cast<int>(r.size());
-    reports.push_back(est.Update(H, cols, r, sigma2 * MatrixXd::Identity(m, m),
-                                 std::numeric_limits<double>::infinity(),
-                                 MeasurementKind::kCamera));
+    reports.push_back(
+        est.Update(blocks, std::numeric_limits<double>::infinity(), MeasurementKind::kCamera));
     stats_.features_used += static_cast<int>(accepted.size());
     stats_.slam_updates += static_cast<int>(slam.size());
     ++stats_.updates;

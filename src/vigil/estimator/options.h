@@ -7,6 +7,7 @@
 #include <string>
 
 #include "vigil/estimator/state.h"
+#include "vigil/estimator/update.h"
 #include "vigil/estimator/visual_options.h"
 #include "vigil/sensors/types.h"
 
@@ -215,6 +216,9 @@ struct EstimatorOptions {
   VisualOptions visual;
   /// world (δv_N) | body (δv_b, math.md §3.1); state.h
   VelocityErrorFrame velocity_error = VelocityErrorFrame::kWorld;
+  /// How every update evaluates the covariance (estimator/update.h): the Joseph form, or the
+  /// optimal-gain form P - W Wᵀ at about half the cost of a keyframe update.
+  CovarianceForm covariance_form = CovarianceForm::kJoseph;
 
   VelocityErrorFrame velocity_error_frame() const { return velocity_error; }
 
@@ -232,6 +236,8 @@ struct EstimatorOptions {
     v("visual", visual, "visual update");
     v("velocity_error", velocity_error,
       "velocity error of the covariance: world (δv_N, default) | body (δv_b, math.md §3.1)");
+    v("covariance_form", covariance_form,
+      "covariance update: joseph (default; any-gain expansion) | optimal_gain (P - W Wᵀ, cheaper)");
   }
   void Validate(const std::string& where) const;
 };

@@ -56,10 +56,45 @@ bool IsUpperTriangular(const Eigen::MatrixXd& H) {
   return true;
 }
 
+// K = P Hᵀ S⁻¹ and the Joseph form P ← (I - K H) P (I - K H)ᵀ + K R Kᵀ, evaluated in its
+// expansion, which is the same matrix for ANY gain K:
+//   P ← P - K (H P) - (P Hᵀ - K S) Kᵀ          (S = H P Hᵀ + R).
+// P - K S Kᵀ (= P - W Wᵀ, CovarianceForm::kOptimalGain) drops the term (P Hᵀ - K S) Kᵀ, which is
+// zero only for the exact optimal gain; keeping it makes the error of the computed K enter P to
+// second order only, which is the Joseph form's point. Only the lower triangle is computed, as
+// one product [K, N] [P Hᵀ, K]ᵀ with N = P Hᵀ - K S (n² m / 2 ... n² m flops): about 1.5-2× the
+// cost of P - W Wᵀ (docs/benchmarks.md, "Numerics").
+void JosephLowerUpdate(Eigen::Ref<Eigen::MatrixXd>& P, const Eigen::MatrixXd& PHt,
+                       const Eigen::MatrixXd& S, const Eigen::LLT<Eigen::MatrixXd>& llt,
+                       const Eigen::VectorXd& r, Eigen::VectorXd& dx) {
+  const Eigen::MatrixXd K = llt.solve(PHt.transpose()).transpose();  // n × m
+  dx = K * r;
+  const Eigen::Index n = P.rows();
+  const Eigen::Index m = r.size();
+  Eigen::MatrixXd left(n, 2 * m), right(n, 2 * m);
+  left.leftCols(m) = K;
+  left.rightCols(m) = PHt;
+  left.rightCols(m).noalias() -= K * S;  // N = P Hᵀ - K S
+  right.leftCols(m) = PHt;
+  right.rightCols(m) = K;
+  P.triangularView<Eigen::Lower>() -= left * right.transpose();
+}
+
+// P - K S Kᵀ = P - W Wᵀ with W = P Hᵀ L⁻ᵀ (S = L Lᵀ), and δx̂ = K r = W L⁻¹ r: n m² / 2 + n² m / 2
+// flops against the Joseph expansion's 2 n m² + n² m. Exact for the optimal gain only.
+void OptimalGainLowerUpdate(Eigen::Ref<Eigen::MatrixXd>& P, const Eigen::MatrixXd& PHt,
+                            const Eigen::LLT<Eigen::MatrixXd>& llt, const Eigen::VectorXd& r,
+                            Eigen::VectorXd& dx) {
+  Eigen::MatrixXd W = PHt;
+  llt.matrixU().solveInPlace<Eigen::OnTheRight>(W);
+  dx = W * llt.matrixL().solve(r);
+  P.triangularView<Eigen::Lower>() -= W * W.transpose();
+}
+
 /// The update from P Hᵀ (n × m) and S = H P Hᵀ + R, shared by the dense and column forms.
 UpdateSolution UpdateFrom(Eigen::Ref<Eigen::MatrixXd>& P, const Eigen::MatrixXd& PHt,
                           Eigen::MatrixXd S, const Eigen::VectorXd& r, double gate, TimeNs t_ns,
-                          MeasurementKind kind) {
+                          MeasurementKind kind, CovarianceForm form) {
   UpdateSolution out;
   UpdateReport& rep = out.report;
   rep.t_ns = t_ns;
@@ -84,25 +119,11 @@ UpdateSolution UpdateFrom(Eigen::Ref<Eigen::MatrixXd>& P, const Eigen::MatrixXd&
     rep.reason = "gate";
     return out;
   }
-  // K = P Hᵀ S⁻¹ and the Joseph form P ← (I - K H) P (I - K H)ᵀ + K R Kᵀ, evaluated in its
-  // expansion, which is the same matrix for ANY gain K:
-  //   P ← P - K (H P) - (P Hᵀ - K S) Kᵀ          (S = H P Hᵀ + R).
-  // P - K S Kᵀ (= P - W Wᵀ, the former evaluation) drops the term (P Hᵀ - K S) Kᵀ, which is zero
-  // only for the exact optimal gain; keeping it makes the error of the computed K enter P to
-  // second order only, which is the Joseph form's point. Only the lower triangle is computed, as
-  // one product [K, N] [P Hᵀ, K]ᵀ with N = P Hᵀ - K S (n² m / 2 ... n² m flops), then mirrored:
-  // symmetric by construction, about 1.5× the former cost (docs/benchmarks.md, "Numerics").
-  const Eigen::MatrixXd K = llt.solve(PHt.transpose()).transpose();  // n × m
-  out.dx = K * r;
-  const Eigen::Index n = P.rows();
-  const Eigen::Index m = r.size();
-  Eigen::MatrixXd left(n, 2 * m), right(n, 2 * m);
-  left.leftCols(m) = K;
-  left.rightCols(m) = PHt;
-  left.rightCols(m).noalias() -= K * S;  // N = P Hᵀ - K S
-  right.leftCols(m) = PHt;
-  right.rightCols(m) = K;
-  P.triangularView<Eigen::Lower>() -= left * right.transpose();
+  if (form == CovarianceForm::kOptimalGain) {
+    OptimalGainLowerUpdate(P, PHt, llt, r, out.dx);
+  } else {
+    JosephLowerUpdate(P, PHt, S, llt, r, out.dx);
+  }
   P.triangularView<Eigen::StrictlyUpper>() = P.transpose();
 #if !defined(NDEBUG) || defined(VIGIL_CHECK_COVARIANCE)
   VIGIL_CHECK(IsCovariance(P), "EkfUpdate: covariance not symmetric positive semi-definite");
@@ -115,18 +136,19 @@ UpdateSolution UpdateFrom(Eigen::Ref<Eigen::MatrixXd>& P, const Eigen::MatrixXd&
 
 UpdateSolution EkfUpdate(Eigen::Ref<Eigen::MatrixXd> P, const Eigen::MatrixXd& H,
                          const Eigen::VectorXd& r, const Eigen::MatrixXd& R, double gate,
-                         TimeNs t_ns, MeasurementKind kind) {
+                         TimeNs t_ns, MeasurementKind kind, CovarianceForm form) {
   VIGIL_CHECK(
       H.cols() == P.rows() && H.rows() == r.size() && R.rows() == r.size() && R.cols() == r.size(),
       "EkfUpdate: inconsistent dimensions");
   Eigen::MatrixXd PHt = P * H.transpose();  // n × m
   Eigen::MatrixXd S = H * PHt + R;
-  return UpdateFrom(P, PHt, std::move(S), r, gate, t_ns, kind);
+  return UpdateFrom(P, PHt, std::move(S), r, gate, t_ns, kind, form);
 }
 
 UpdateSolution EkfUpdate(Eigen::Ref<Eigen::MatrixXd> P, const Eigen::MatrixXd& H_c,
                          const std::vector<int>& cols, const Eigen::VectorXd& r,
-                         const Eigen::MatrixXd& R, double gate, TimeNs t_ns, MeasurementKind kind) {
+                         const Eigen::MatrixXd& R, double gate, TimeNs t_ns, MeasurementKind kind,
+                         CovarianceForm form) {
   VIGIL_CHECK(H_c.cols() == static_cast<Eigen::Index>(cols.size()) && H_c.rows() == r.size() &&
                   R.rows() == r.size() && R.cols() == r.size(),
               "EkfUpdate: inconsistent dimensions");
@@ -141,11 +163,51 @@ UpdateSolution EkfUpdate(Eigen::Ref<Eigen::MatrixXd> P, const Eigen::MatrixXd& H
     Eigen::MatrixXd PHt = P_c * T.transpose();  // n × m
     Eigen::MatrixXd S = T * PHt(cols, Eigen::all);
     S += R;
-    return UpdateFrom(P, PHt, std::move(S), r, gate, t_ns, kind);
+    return UpdateFrom(P, PHt, std::move(S), r, gate, t_ns, kind, form);
   }
   Eigen::MatrixXd PHt = P_c * H_c.transpose();  // n × m
   Eigen::MatrixXd S = H_c * PHt(cols, Eigen::all) + R;
-  return UpdateFrom(P, PHt, std::move(S), r, gate, t_ns, kind);
+  return UpdateFrom(P, PHt, std::move(S), r, gate, t_ns, kind, form);
+}
+
+UpdateSolution EkfUpdate(Eigen::Ref<Eigen::MatrixXd> P, const std::vector<UpdateBlock>& blocks,
+                         double gate, TimeNs t_ns, MeasurementKind kind, CovarianceForm form) {
+  VIGIL_CHECK(!blocks.empty(), "EkfUpdate: no blocks");
+  Eigen::MatrixXd P_work = P;
+  UpdateSolution out;
+  out.dx = Eigen::VectorXd::Zero(P.rows());
+  UpdateReport& rep = out.report;
+  rep.nis = 0.0;
+  for (std::size_t b = 0; b < blocks.size(); ++b) {
+    const UpdateBlock& k = blocks[b];
+    // The block's residual after the blocks before it: r - H δx̂ (H is zero outside its cols).
+    const Eigen::VectorXd r = k.r - k.H_c * out.dx(k.cols);
+    const UpdateSolution sol = EkfUpdate(P_work, k.H_c, k.cols, r, k.R,
+                                         std::numeric_limits<double>::infinity(), t_ns, kind, form);
+    if (b == 0) {
+      rep = sol.report;
+    } else {
+      rep.nis += sol.report.nis;
+      rep.dof += sol.report.dof;
+    }
+    if (!sol.report.accepted) {
+      rep.accepted = false;
+      rep.reason = sol.report.reason;
+      rep.nis = std::numeric_limits<double>::quiet_NaN();
+      out.dx.resize(0);
+      return out;
+    }
+    out.dx += sol.dx;
+  }
+  rep.gate = gate;
+  if (!(rep.nis <= gate)) {
+    rep.accepted = false;
+    rep.reason = "gate";
+    out.dx.resize(0);
+    return out;
+  }
+  P = P_work;
+  return out;
 }
 
 }  // namespace vigil

@@ -7,9 +7,20 @@
 #include <string>
 #include <vector>
 
+#include "vigil/core/enum_names.h"
 #include "vigil/core/time.h"
 
 namespace vigil {
+
+/// How an update evaluates the covariance (EkfUpdate). kJoseph: the Joseph form in its
+/// expansion valid for any gain, P - K H P - (P Hᵀ - K S) Kᵀ, so that the rounding error of the
+/// computed K enters P to second order only. kOptimalGain: P - W Wᵀ with W = P Hᵀ L⁻ᵀ, S = L Lᵀ,
+/// the form that holds for the optimal gain only, at about half the cost of a full keyframe
+/// update (docs/benchmarks.md, "Numerics"; symmetric by construction as well).
+enum class CovarianceForm { kJoseph, kOptimalGain };
+constexpr std::array<EnumName<CovarianceForm>, 2> EnumNames(CovarianceForm) {
+  return {{{CovarianceForm::kJoseph, "joseph"}, {CovarianceForm::kOptimalGain, "optimal_gain"}}};
+}
 
 /// kZupt: the zero-velocity (and zero-rate) pseudo-measurement of a vehicle at rest
 /// (estimator/zupt.h, navigator/zupt_detector.h).
@@ -60,9 +71,10 @@ struct UpdateSolution {
 };
 
 /// EKF update on a full covariance (math.md §3.5): S = H P Hᵀ + R, NIS gate against `gate`
-/// (pass +infinity for none), K = P Hᵀ S⁻¹, δx̂ = K r and, when accepted, the Joseph-form
-/// covariance P ← (I - K H) P (I - K H)ᵀ + K R Kᵀ, evaluated in its expansion valid for any
-/// gain, P - K H P - (P Hᵀ - K S) Kᵀ (lower triangle, mirrored: symmetric by construction). In
+/// (pass +infinity for none), K = P Hᵀ S⁻¹, δx̂ = K r and, when accepted, the covariance in
+/// `form`: by default the Joseph form P ← (I - K H) P (I - K H)ᵀ + K R Kᵀ, evaluated in its
+/// expansion valid for any gain, P - K H P - (P Hᵀ - K S) Kᵀ; or P - W Wᵀ (CovarianceForm). Both
+/// compute the lower triangle and mirror it (symmetric by construction). In
 /// Debug builds, or with VIGIL_CHECK_COVARIANCE defined, the result is checked with IsCovariance
 /// and a failure aborts (VIGIL_CHECK): a non-PSD P is an internal bug. The caller injects dx into
 /// the nominal state and applies the reset. True when P is square, finite, symmetric and positive
@@ -72,7 +84,8 @@ bool IsCovariance(const Eigen::MatrixXd& P, double rel_tol = 1e-9);
 
 UpdateSolution EkfUpdate(Eigen::Ref<Eigen::MatrixXd> P, const Eigen::MatrixXd& H,
                          const Eigen::VectorXd& r, const Eigen::MatrixXd& R, double gate,
-                         TimeNs t_ns, MeasurementKind kind);
+                         TimeNs t_ns, MeasurementKind kind,
+                         CovarianceForm form = CovarianceForm::kJoseph);
 
 /// The same update for an H that is zero outside the columns `cols` (strictly increasing, each
 /// in [0, n)): `H_c` holds those columns only (m × c). P Hᵀ = P(:, cols) H_cᵀ and S = H_c (P
@@ -80,6 +93,29 @@ UpdateSolution EkfUpdate(Eigen::Ref<Eigen::MatrixXd> P, const Eigen::MatrixXd& H
 /// + R then cost n·c·m and c·m² instead of n²·m and n·m²; the result is the dense update's.
 UpdateSolution EkfUpdate(Eigen::Ref<Eigen::MatrixXd> P, const Eigen::MatrixXd& H_c,
                          const std::vector<int>& cols, const Eigen::VectorXd& r,
-                         const Eigen::MatrixXd& R, double gate, TimeNs t_ns, MeasurementKind kind);
+                         const Eigen::MatrixXd& R, double gate, TimeNs t_ns, MeasurementKind kind,
+                         CovarianceForm form = CovarianceForm::kJoseph);
+
+/// One block of a stacked measurement r = H δx + n: H is zero outside `cols` (strictly
+/// increasing) and `H_c` holds those columns; n ~ N(0, R), independent of the other blocks'.
+struct UpdateBlock {
+  Eigen::MatrixXd H_c;
+  std::vector<int> cols;
+  Eigen::VectorXd r;
+  Eigen::MatrixXd R;
+};
+
+/// The update by the blocks stacked into one measurement, computed block after block: each
+/// block's residual is taken at the correction of the blocks before it (r - H δx̂), which for a
+/// linearised measurement is the stacked update exactly (posterior, δx̂ and NIS, the NIS being
+/// the sum of the blocks'), at the cost of the blocks' sizes instead of the stack's (an MSCKF
+/// update: its features' QR-compressed rows over their clones, and its landmarks' few rows over
+/// the current pose and the landmarks; docs/estimator.md "Visual update"). The report has the
+/// stack's dof and NIS, the first block's leading innovation and S, and `gate` applies to the
+/// total. All or nothing: P is changed only when every block is well posed and the total
+/// passes the gate.
+UpdateSolution EkfUpdate(Eigen::Ref<Eigen::MatrixXd> P, const std::vector<UpdateBlock>& blocks,
+                         double gate, TimeNs t_ns, MeasurementKind kind,
+                         CovarianceForm form = CovarianceForm::kJoseph);
 
 }  // namespace vigil
