@@ -226,6 +226,7 @@ void IntegrityGate::Seed(const Estimator& nav, TimeNs t_ns) {
   // track references, leave the window as new keyframes come.
   vio_.emplace(nav);
   vio_->SetMaxClones(options_.monitor_vio.MaxClones(nav.options().max_clones));
+  vio_->SetCovarianceForm(options_.monitor_vio.covariance_form);
   msckf_.reset();
   if (camera_ && nav.options().visual.mode == VisualMode::kMsckf) {
     msckf_.emplace(options_.monitor_vio.Visual(nav.options().visual), *camera_,
@@ -460,8 +461,11 @@ void IntegrityGate::RestoreIfDragged(Estimator& nav, IntegrityRecord& r) {
   // The navigation MSCKF's tracks find the clones by time: clones the monitor took at other
   // keyframes are skipped, and the T2 clone leaves the navigation window as it ages.
   const int nav_clones = nav.options().max_clones;
+  const CovarianceForm nav_form = nav.options().covariance_form;
   nav = *vio_;
-  nav.SetMaxClones(nav_clones);  // navigation keeps its own window (the monitor's may be shorter)
+  // Navigation keeps its own window (the monitor's may be shorter) and covariance form.
+  nav.SetMaxClones(nav_clones);
+  nav.SetCovarianceForm(nav_form);
   restore_times_.push_back(r.t_ns);
   r.reason +=
       "; navigation restored from the monitor (drag NIS " + std::to_string(T).substr(0, 6) + ")";

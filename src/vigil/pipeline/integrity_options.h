@@ -7,6 +7,7 @@
 #include <string>
 
 #include "vigil/core/enum_names.h"
+#include "vigil/estimator/update.h"
 #include "vigil/estimator/visual_options.h"
 #include "vigil/integrity/monitor.h"
 
@@ -45,6 +46,11 @@ struct MonitorVioOptions {
   /// that no GPS fix has touched since the seed (the wind then moves only with the pitot and the
   /// camera).
   bool air_data = true;
+  /// How the monitor's updates evaluate the covariance (estimator/update.h). The optimal-gain
+  /// form is the same update to rounding at about half the cost of a keyframe update: the attack
+  /// table of tuning seeds 1-10 came out identical to the Joseph form's, and the run 8 % cheaper
+  /// (docs/benchmarks.md, session 2026-12-24 (i)). Navigation keeps its own form.
+  CovarianceForm covariance_form = CovarianceForm::kOptimalGain;
 
   template <class V>
   void Visit(V& v) {
@@ -61,6 +67,8 @@ struct MonitorVioOptions {
       "features the monitor's MSCKF stacks into one update; 0: estimator.visual's");
     v("air_data", air_data,
       "the monitor fuses the baro, airspeed and magnetometer samples navigation is given");
+    v("covariance_form", covariance_form,
+      "the monitor's covariance update: joseph | optimal_gain (estimator.covariance_form)");
   }
   /// Throws InputError naming "<where>.<field>".
   void Validate(const std::string& where) const;
