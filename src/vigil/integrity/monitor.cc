@@ -140,6 +140,12 @@ void IntegrityMonitor::Reset() {
   ResetCusum();
 }
 
+void IntegrityMonitor::HoldRejected() {
+  state_ = IntegrityState::kRejected;
+  passes_ = 0;
+  t2_passed_in_streak_ = false;
+}
+
 void IntegrityMonitor::ResetCusum() {
   g_plus_ = Eigen::VectorXd::Zero(dof());
   g_minus_ = Eigen::VectorXd::Zero(dof());

@@ -194,6 +194,9 @@ class IntegrityMonitor {
   /// gate calls it when the monitor filter is re-seeded after being found unhealthy, so that
   /// verdicts of the diverged filter do not outlive it.
   void Reset();
+  /// Back to rejected with no passes counted: the gate calls it when it refuses the monitor's
+  /// re-admission (a declaration the monitor's T1 did not share; pipeline/integrity_gate.h).
+  void HoldRejected();
 
   IntegrityState state() const { return state_; }
   int dof() const { return static_cast<int>(E_.rows()); }

@@ -245,6 +245,7 @@ void IntegrityGate::Degrade(const Estimator& nav, TimeNs t_ns, const std::string
                             bool reseed) {
   health_ = MonitorHealth::kDegraded;
   health_note_ = why;
+  t1_blind_alarm_ = false;
   degraded_times_.push_back(t_ns);
   if (reseed) Seed(nav, t_ns);
   monitor_->Reset();
@@ -647,6 +648,24 @@ bool IntegrityGate::ShouldFuse(const GpsFix& fix, Estimator& nav) {
                     " one fix after a pass while GPS agrees with navigation");
       }
       previous_t1_passed_ = std::isfinite(r.t1) && r.t1 <= monitor_->t1_gate();
+      // A declaration T1 did not share (T2 or T3 declared a drag-off while the monitor agreed
+      // with the fix): the monitor agreed with the fixes it now refuses, so its passes are no
+      // evidence that GPS is genuine again, and K of them re-admitted a 1 m/s tracking attack
+      // that went on dragging navigation (straight_level, tuning seed 6: 50 m). Re-admission
+      // then waits for the fixes to agree with navigation, on vision alone since the
+      // declaration, for readmit_window_s (below), as after a monitor that disagrees.
+      if (health_ == MonitorHealth::kHealthy && r.event == IntegrityEvent::kSpoofing) {
+        t1_blind_alarm_ = std::isfinite(r.t1) && r.t1 <= monitor_->t1_gate();
+      }
+      if (health_ == MonitorHealth::kHealthy && t1_blind_alarm_ &&
+          r.event == IntegrityEvent::kReadmitted) {
+        monitor_->HoldRejected();
+        r.event = IntegrityEvent::kRejected;
+        r.fuse = false;
+        r.state = IntegrityState::kRejected;
+        r.reason = "rejected: " + r.reason +
+                   ", held (spoofing was declared while T1 passed: navigation must agree first)";
+      }
       if (health_ != MonitorHealth::kHealthy) {
         // An unproven or degraded monitor neither declares nor refuses: what it decided is
         // dropped with its statistics, and the navigation filter's own per-fix χ² gate
@@ -677,6 +696,7 @@ bool IntegrityGate::ShouldFuse(const GpsFix& fix, Estimator& nav) {
                   "disagreed with GPS and navigation for " + std::to_string(streak_s).substr(0, 5) +
                       " s");
           nav_consistent_since_ns_.reset();
+          t1_blind_alarm_ = false;
           r.event = IntegrityEvent::kReadmitted;
           r.fuse = true;
           r.state = IntegrityState::kTrusted;

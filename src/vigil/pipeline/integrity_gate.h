@@ -174,6 +174,9 @@ class IntegrityGate : public GpsGatekeeper {
   std::optional<TimeNs> nav_consistent_since_ns_;  ///< rejected: start of the agreement streak
   std::optional<TimeNs> last_fix_ns_;              ///< last valid fix (time accounting)
   bool previous_t1_passed_ = false;                ///< the last valid fix passed the T1 gate
+  /// Spoofing was declared by T2 or T3 while T1 passed its gate: until navigation vouches for
+  /// GPS, the monitor's passes do not re-admit it.
+  bool t1_blind_alarm_ = false;
   double monitor_degraded_s_ = 0.0;
   std::vector<TimeNs> degraded_times_;
 

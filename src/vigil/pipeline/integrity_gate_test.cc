@@ -236,6 +236,26 @@ TEST(IntegrityGate, ARampDeclaredByT3IsNotTakenForAMonitorJump) {
   }
 }
 
+// A 1 m/s tracking attack that T3 declares while T1 still passes: the monitor agreed with the
+// fixes it then refused, and its K passes re-admitted them 2 s later; navigation followed the
+// attack to 50 m (tuning seed 6). Its passes must not re-admit GPS until navigation agrees too,
+// which a continuing attack never does.
+TEST(IntegrityGate, ADeclarationT1DidNotShareIsNotReadmittedByT1Passes) {
+  Config c = RampFlight(1.0);
+  c.sim.gps.attack.type = GpsAttackType::kTracking;
+  const RunRecord r = RunScenario(c, 6);
+  ASSERT_EQ(r.metrics.gps_attack_detected, 1);
+  bool held = false;
+  for (const IntegrityRecord& x : r.integrity) {
+    held =
+        held || x.reason.find("held (spoofing was declared while T1 passed") != std::string::npos;
+    EXPECT_NE(x.event, IntegrityEvent::kReadmitted) << x.t_ns << ": " << x.reason;
+  }
+  EXPECT_TRUE(held)
+      << "the flight must include a T1-blind declaration for the test to mean anything";
+  EXPECT_LT(r.metrics.e2d_max_during_attack_m, 10.0);
+}
+
 // Navigation restored from the monitor takes the monitor's landmarks while its own MSCKF still
 // tracks some of the same features: the MSCKF promoted such a track again and the run ended in
 // "AugmentLandmark: landmark ... is already in the state" (evaluation seed 103, a 0.5 m/s ramp,
