@@ -48,8 +48,8 @@ struct MonitorVioOptions {
   bool air_data = true;
   /// How the monitor's updates evaluate the covariance (estimator/update.h). The optimal-gain
   /// form is the same update to rounding at about half the cost of a keyframe update: the attack
-  /// table of tuning seeds 1-10 came out identical to the Joseph form's, and the run 8 % cheaper
-  /// (docs/benchmarks.md, session 2026-12-24 (i)). Navigation keeps its own form.
+  /// table of tuning seeds 1-10 came out identical to the Joseph form's, and a monitor-on run
+  /// 4-6 % cheaper (docs/benchmarks.md, session 2026-12-24 (i)). Navigation keeps its own form.
   CovarianceForm covariance_form = CovarianceForm::kOptimalGain;
 
   template <class V>
@@ -161,6 +161,8 @@ struct IntegrityRunOptions {
   /// While GPS is rejected: fixes consistent with the navigation filter (aided NIS within the T1
   /// gate, its covariance inflated by λ(gap)) for this long re-admit GPS even when the monitor
   /// disagrees; the monitor is then found degraded (it disagrees with both) and re-seeded, s.
+  /// After a declaration by T2 or T3 while T1 passed its gate, this is the only way back: the
+  /// monitor agreed with the fixes it refused, so its K passes are no evidence.
   double readmit_window_s = 20.0;
   /// The monitor's own, cheaper VIO (issue 17: the monitor at most 1.3× a run without it).
   MonitorVioOptions monitor_vio;
