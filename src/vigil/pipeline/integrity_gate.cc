@@ -658,7 +658,7 @@ bool IntegrityGate::ShouldFuse(const GpsFix& fix, Estimator& nav) {
         t1_blind_alarm_ = std::isfinite(r.t1) && r.t1 <= monitor_->t1_gate();
       }
       if (health_ == MonitorHealth::kHealthy && t1_blind_alarm_ &&
-          r.event == IntegrityEvent::kReadmitted) {
+          !options_.readmit_blind_alarm_by_passes && r.event == IntegrityEvent::kReadmitted) {
         monitor_->HoldRejected();
         r.event = IntegrityEvent::kRejected;
         r.fuse = false;

@@ -260,10 +260,14 @@ TEST(IntegrityGate, ADeclarationT1DidNotShareIsNotReadmittedByT1Passes) {
 // tracks some of the same features: the MSCKF promoted such a track again and the run ended in
 // "AugmentLandmark: landmark ... is already in the state" (evaluation seed 103, a 0.5 m/s ramp,
 // once the monitor fused air data). The state owns those features from the restore on
-// (MsckfUpdater). The flight must include the restore for the test to mean anything.
+// (MsckfUpdater). The flight must include the restore for the test to mean anything: it came
+// after T1 passes re-admitted the ramp that T3 had declared, which the gate now holds by
+// default (integrity.readmit_blind_alarm_by_passes), and no flight of the attack table restores.
 TEST(IntegrityGate, NavigationRestoredFromTheMonitorDoesNotTakeItsLandmarksTwice) {
+  Config c = RampFlight(0.5);
+  c.integrity.readmit_blind_alarm_by_passes = true;
   RunRecord r;
-  ASSERT_NO_THROW(r = RunScenario(RampFlight(0.5), 103));
+  ASSERT_NO_THROW(r = RunScenario(c, 103));
   ASSERT_EQ(r.metrics.integrity_restores, 1);
   EXPECT_EQ(r.metrics.gps_attack_detected, 1);
   EXPECT_LT(r.metrics.e2d_max_during_attack_m, 10.0);

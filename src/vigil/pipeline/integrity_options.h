@@ -164,6 +164,11 @@ struct IntegrityRunOptions {
   /// After a declaration by T2 or T3 while T1 passed its gate, this is the only way back: the
   /// monitor agreed with the fixes it refused, so its K passes are no evidence.
   double readmit_window_s = 20.0;
+  /// After a declaration by T2 or T3 while T1 passed its gate, let the monitor's K passes re-admit
+  /// GPS anyway (the behaviour before session 2026-12-24 (i)): back within seconds after a T3
+  /// false alarm, but a 1 m/s tracking attack was re-admitted that way and dragged navigation
+  /// 50 m (tuning seed 6; docs/benchmarks.md).
+  bool readmit_blind_alarm_by_passes = false;
   /// The monitor's own, cheaper VIO (issue 17: the monitor at most 1.3× a run without it).
   MonitorVioOptions monitor_vio;
   IntegrityOptions tests;  ///< T1/T2/T3, decision logic and the baseline gate (flattened)
@@ -210,6 +215,8 @@ struct IntegrityRunOptions {
       "... and over at least this many keyframes");
     v("readmit_window_s", readmit_window_s,
       "rejected GPS consistent with navigation this long is re-admitted, s");
+    v("readmit_blind_alarm_by_passes", readmit_blind_alarm_by_passes,
+      "after a T2/T3 declaration while T1 passed, the monitor's passes may re-admit GPS");
     v("monitor_vio", monitor_vio, "the monitor's VIO where it differs from navigation's");
     tests.Visit(v);
   }
