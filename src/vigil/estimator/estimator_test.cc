@@ -382,6 +382,26 @@ TEST(Update, ExpandedJosephEqualsTextbookForm) {
   EXPECT_NEAR(sol.report.nis, r.dot(S.inverse() * r), 1e-12);
 }
 
+// A random m-row measurement over the columns `cols` of an n-state: H_c over those columns
+// (square upper-triangular when m is their count, like the MSCKF's QR factor), H the same
+// zero-padded to n columns, r ~ N(0, 1) and R = noise_var I.
+struct ColumnMeasurement {
+  MatrixXd H_c, H, R;
+  VectorXd r;
+};
+ColumnMeasurement RandomColumnMeasurement(Rng& rng, int n, const std::vector<int>& cols, int m,
+                                          double noise_var) {
+  const int c = static_cast<int>(cols.size());
+  ColumnMeasurement z;
+  z.H_c = NormalMatrix(rng, m, c);
+  if (m == c) z.H_c = z.H_c.triangularView<Eigen::Upper>().toDenseMatrix().eval();
+  z.H = MatrixXd::Zero(m, n);
+  for (int k = 0; k < c; ++k) z.H.col(cols[k]) = z.H_c.col(k);
+  z.R = noise_var * MatrixXd::Identity(m, m);
+  z.r = NormalMatrix(rng, m, 1);
+  return z;
+}
+
 TEST(Update, ColumnFormEqualsTheDenseUpdate) {
   // The MSCKF passes only the columns where its H is not zero, and after its QR compression a
   // square upper-triangular H (which takes the triangular products): both must give the dense
@@ -392,12 +412,7 @@ TEST(Update, ColumnFormEqualsTheDenseUpdate) {
   const std::vector<int> cols = {3, 4, 5, 15, 16, 17, 18, 19, 20, 26};
   const int c = static_cast<int>(cols.size());
   for (const int m : {4, c}) {
-    MatrixXd H_c = NormalMatrix(rng, m, c);
-    if (m == c) H_c = H_c.triangularView<Eigen::Upper>().toDenseMatrix().eval();
-    MatrixXd H = MatrixXd::Zero(m, n);
-    for (int k = 0; k < c; ++k) H.col(cols[k]) = H_c.col(k);
-    const MatrixXd R = 0.3 * MatrixXd::Identity(m, m);
-    const VectorXd r = NormalMatrix(rng, m, 1);
+    const auto [H_c, H, R, r] = RandomColumnMeasurement(rng, n, cols, m, 0.3);
     MatrixXd P_dense = P0;
     MatrixXd P_cols = P0;
     const UpdateSolution dense = EkfUpdate(P_dense, H, r, R, 1e9, 0, MeasurementKind::kCamera);
@@ -420,12 +435,7 @@ TEST(Update, OptimalGainFormEqualsTheJosephFormForTheOptimalGain) {
   const std::vector<int> cols = {0, 1, 2, 6, 7, 8, 21, 22, 23, 24, 30};
   const int c = static_cast<int>(cols.size());
   for (const int m : {1, 5, c}) {
-    MatrixXd H_c = NormalMatrix(rng, m, c);
-    if (m == c) H_c = H_c.triangularView<Eigen::Upper>().toDenseMatrix().eval();
-    MatrixXd H = MatrixXd::Zero(m, n);
-    for (int k = 0; k < c; ++k) H.col(cols[k]) = H_c.col(k);
-    const MatrixXd R = 0.2 * MatrixXd::Identity(m, m);
-    const VectorXd r = NormalMatrix(rng, m, 1);
+    const auto [H_c, H, R, r] = RandomColumnMeasurement(rng, n, cols, m, 0.2);
     MatrixXd P_joseph = P0, P_dense = P0, P_cols = P0;
     const UpdateSolution joseph = EkfUpdate(P_joseph, H, r, R, 1e9, 0, MeasurementKind::kCamera);
     const UpdateSolution dense =
