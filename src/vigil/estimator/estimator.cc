@@ -240,31 +240,41 @@ void Estimator::AugmentLandmark(std::uint64_t id, const Vector3d& p_N, const Mat
     throw InputError("AugmentLandmark: landmark " + std::to_string(id) +
                      ": non-finite input or singular H_f");
   }
-  const MatrixXd P = Covariance();
+  // On the stored blocks (the whole P is neither assembled nor permuted): H_x P from the
+  // columns where H_x is not zero (a feature's clones), and the new rows and columns inserted in
+  // front of the auxiliary states.
+  FlushCrossTerms();
+  std::vector<int> nz;
+  for (int k = 0; k < n; ++k) {
+    if (!H_x.col(k).isZero(0.0)) nz.push_back(k);
+  }
   const Matrix3d H_f_inv = lu.inverse();
-  const MatrixXd HP = H_x * P;          // 3 × n
-  const MatrixXd P_fx = -H_f_inv * HP;  // 3 × n
-  Matrix3d P_ff = H_f_inv * (HP * H_x.transpose() + R) * H_f_inv.transpose();
+  const MatrixXd H_nz = H_x(Eigen::all, nz);
+  const MatrixXd HP = H_nz * CovarianceColumns(nz).transpose();  // 3 × n
+  const MatrixXd P_fx = -H_f_inv * HP;                           // 3 × n
+  Matrix3d P_ff = H_f_inv * (HP(Eigen::all, nz) * H_nz.transpose() + R) * H_f_inv.transpose();
   P_ff = 0.5 * (P_ff + P_ff.transpose()).eval();
-  MatrixXd P_new(n + 3, n + 3);
-  P_new.topLeftCorner(n, n) = P;
-  P_new.topRightCorner(n, 3) = P_fx.transpose();
-  P_new.bottomLeftCorner(3, n) = P_fx;
-  P_new.bottomRightCorner<3, 3>() = P_ff;
-  SetCovariance(P_new);
-  if (aux_size_ > 0) MoveBackBlock(I::kLandmarkSize, LandmarkIndex(num_landmarks()) - I::kCoreSize);
+  const int c = static_cast<int>(P_IC_.cols());
+  const int at = c - aux_size_;  // the new landmark's offset in the C part
+  const int after = c - at;
+  constexpr int kL = I::kLandmarkSize;
+  const auto P_fC = P_fx.rightCols(c);
+  MatrixXd P_IC(I::kCoreSize, c + kL);
+  P_IC << P_IC_.leftCols(at), P_fx.leftCols<I::kCoreSize>().transpose(), P_IC_.rightCols(after);
+  MatrixXd P_CC(c + kL, c + kL);
+  P_CC.topLeftCorner(at, at) = P_CC_.topLeftCorner(at, at);
+  P_CC.topRightCorner(at, after) = P_CC_.topRightCorner(at, after);
+  P_CC.bottomLeftCorner(after, at) = P_CC_.bottomLeftCorner(after, at);
+  P_CC.bottomRightCorner(after, after) = P_CC_.bottomRightCorner(after, after);
+  P_CC.block(at, 0, kL, at) = P_fC.leftCols(at);
+  P_CC.block(at, at + kL, kL, after) = P_fC.rightCols(after);
+  P_CC.block(0, at, at, kL) = P_fC.leftCols(at).transpose();
+  P_CC.block(at + kL, at, after, kL) = P_fC.rightCols(after).transpose();
+  P_CC.block<kL, kL>(at, at) = P_ff;
+  P_IC_ = std::move(P_IC);
+  P_CC_ = std::move(P_CC);
   const Vector3d p_new = p_N + H_f_inv * r;
   landmarks_.push_back(StateLandmark{id, p_new, p_new});
-}
-
-void Estimator::MoveBackBlock(int k, int to) {
-  const int c = static_cast<int>(P_IC_.cols());
-  std::vector<int> keep;
-  keep.reserve(static_cast<std::size_t>(c));
-  for (int i = 0; i < to; ++i) keep.push_back(i);
-  for (int i = c - k; i < c; ++i) keep.push_back(i);
-  for (int i = to; i < c - k; ++i) keep.push_back(i);
-  SelectAugmented(keep);
 }
 
 void Estimator::AddAux(AuxKind kind, const VectorXd& value, const MatrixXd& P_ax,
@@ -438,10 +448,83 @@ UpdateReport Estimator::Update(const MatrixXd& H, const VectorXd& r, const Matri
 
 UpdateReport Estimator::Update(const MatrixXd& H_c, const std::vector<int>& cols, const VectorXd& r,
                                const MatrixXd& R, double gate, MeasurementKind kind) {
-  MatrixXd P = Covariance();
-  UpdateSolution sol = EkfUpdate(P, H_c, cols, r, R, gate, x_.t_ns, kind, options_.covariance_form);
-  if (sol.report.accepted) Apply(sol.dx, P);
-  return sol.report;
+  // On the stored blocks: the whole P is neither assembled nor split again (a scalar air-data
+  // update then costs one pass over it instead of five).
+  const int n = ErrorSize();
+  for (const int c : cols)
+    VIGIL_CHECK(c >= 0 && c < n, "Estimator::Update: column outside the state");
+  FlushCrossTerms();
+  UpdateFactors f = EkfUpdateFactors(CovarianceColumns(cols), H_c, cols, r, R, gate, x_.t_ns, kind,
+                                     options_.covariance_form);
+  if (f.solution.report.accepted) ApplyInPlace(f.decrement, f.solution.dx);
+#if !defined(NDEBUG) || defined(VIGIL_CHECK_COVARIANCE)
+  VIGIL_CHECK(IsCovariance(Covariance()), "Estimator::Update: covariance not PSD");
+#endif
+  return f.solution.report;
+}
+
+MatrixXd Estimator::CovarianceColumns(const std::vector<int>& cols) const {
+  VIGIL_CHECK(!phi_pending_, "CovarianceColumns: cross terms not flushed");
+  const int c = static_cast<int>(P_IC_.cols());
+  MatrixXd P_c(I::kCoreSize + c, cols.size());
+  for (std::size_t k = 0; k < cols.size(); ++k) {
+    const int j = cols[k];
+    if (j < I::kCoreSize) {
+      P_c.col(k).head<I::kCoreSize>() = P_II_.col(j);
+      P_c.col(k).tail(c) = P_IC_.row(j).transpose();
+    } else {
+      P_c.col(k).head<I::kCoreSize>() = P_IC_.col(j - I::kCoreSize);
+      P_c.col(k).tail(c) = P_CC_.col(j - I::kCoreSize);
+    }
+  }
+  return P_c;
+}
+
+void Estimator::ApplyInPlace(const CovarianceDecrement& d, const VectorXd& dx) {
+  // P ← P − L Rᵀ, the update's decrement, on each stored block (the cross block P_IC from the
+  // decrement's rows I and columns C), in full: the symmetrisation after the reset below takes
+  // the place of the dense update's lower triangle and mirror.
+  const MatrixXd& right = d.right.size() == 0 ? d.left : d.right;
+  const int c = static_cast<int>(P_IC_.cols());
+  P_II_.noalias() -= d.left.topRows<I::kCoreSize>() * right.topRows<I::kCoreSize>().transpose();
+  if (c > 0) {
+    P_IC_.noalias() -= d.left.topRows<I::kCoreSize>() * right.bottomRows(c).transpose();
+    P_CC_.noalias() -= d.left.bottomRows(c) * right.bottomRows(c).transpose();
+  }
+  Inject(dx);
+  // The reset (Apply): G = I + ½[δθ]_× on the rows and columns of the core attitude and of every
+  // clone's. The clones' rows of P_CC are transformed column by column (one pass over the
+  // column-major storage instead of one strided pass per clone).
+  const Matrix3d G_I = Matrix3d::Identity() + 0.5 * Skew(dx.segment<3>(I::kTheta));
+  P_II_.middleRows<3>(I::kTheta) = G_I * P_II_.middleRows<3>(I::kTheta);
+  P_II_.middleCols<3>(I::kTheta) = P_II_.middleCols<3>(I::kTheta) * G_I.transpose();
+  P_II_ = (0.5 * (P_II_ + P_II_.transpose())).eval();
+  if (c == 0) return;
+  P_IC_.middleRows<3>(I::kTheta) = G_I * P_IC_.middleRows<3>(I::kTheta);
+  std::vector<Matrix3d> G(num_clones());
+  for (int j = 0; j < num_clones(); ++j) {
+    G[j] = Matrix3d::Identity() + 0.5 * Skew(dx.segment<3>(I::Clone(j) + I::kCloneTheta));
+  }
+  auto theta = [](int j) { return I::Clone(j) + I::kCloneTheta - I::kCoreSize; };
+  for (int j = 0; j < num_clones(); ++j) {
+    P_IC_.middleCols<3>(theta(j)) = P_IC_.middleCols<3>(theta(j)) * G[j].transpose();
+  }
+  for (int k = 0; k < c; ++k) {
+    auto column = P_CC_.col(k);
+    for (int j = 0; j < num_clones(); ++j) {
+      column.segment<3>(theta(j)) = G[j] * column.segment<3>(theta(j));
+    }
+  }
+  for (int j = 0; j < num_clones(); ++j) {
+    P_CC_.middleCols<3>(theta(j)) = P_CC_.middleCols<3>(theta(j)) * G[j].transpose();
+  }
+  for (int j = 0; j < c; ++j) {
+    for (int i = j + 1; i < c; ++i) {
+      const double v = 0.5 * (P_CC_(i, j) + P_CC_(j, i));
+      P_CC_(i, j) = v;
+      P_CC_(j, i) = v;
+    }
+  }
 }
 
 UpdateReport Estimator::Update(const std::vector<UpdateBlock>& blocks, double gate,

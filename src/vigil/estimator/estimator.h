@@ -173,6 +173,12 @@ class Estimator {
   /// Injects an accepted update's δx̂ and applies the reset to P (updated), then stores P.
   void Apply(const Eigen::VectorXd& dx, Eigen::MatrixXd& P);
   void SetCovariance(const Eigen::MatrixXd& P);
+  /// P(:, cols) (n × cols) from the stored blocks; the cross terms must be flushed.
+  Eigen::MatrixXd CovarianceColumns(const std::vector<int>& cols) const;
+  /// An accepted column update on the stored blocks, without assembling P: P ← P − L Rᵀ
+  /// (EkfUpdateFactors), then Apply's injection of δx̂ and reset; symmetric as the dense
+  /// update's.
+  void ApplyInPlace(const CovarianceDecrement& d, const Eigen::VectorXd& dx);
   /// Keeps the columns `keep` (indices into the C part) of P_IC and the rows and columns `keep`
   /// of P_CC, in that order: removes or permutes clone and landmark blocks.
   void SelectAugmented(const std::vector<int>& keep);
@@ -181,9 +187,6 @@ class Estimator {
   /// current error state) and covariance P_aa.
   void AddAux(AuxKind kind, const Eigen::VectorXd& value, const Eigen::MatrixXd& P_ax,
               const Eigen::MatrixXd& P_aa, double walk, double tau_s = 0.0);
-  /// Moves the C-part block [from, from + k) (the last k columns) to C-part offset `to`, keeping
-  /// the order of the rest: a new clone or landmark goes in front of the auxiliary states.
-  void MoveBackBlock(int k, int to);
 
   EstimatorOptions options_;
   ImuNoise imu_noise_;

@@ -733,6 +733,93 @@ Estimator EstimatorWithClonesAndALandmark() {
   return est;
 }
 
+TEST(Update, ColumnUpdateOnTheStoredBlocksEqualsTheDenseUpdate) {
+  // Estimator::Update over columns works on the stored core, cross and clone blocks (with cross
+  // terms still pending from propagation) and never assembles P: it must give the dense update
+  // over the whole state, with the same injection and attitude reset, in both covariance forms.
+  for (const CovarianceForm form : {CovarianceForm::kJoseph, CovarianceForm::kOptimalGain}) {
+    Estimator a = EstimatorWithClonesAndALandmark();
+    a.AddIndependentAux(AuxKind::kWind, Eigen::Vector2d(1.0, -2.0),
+                        4.0 * Eigen::Matrix2d::Identity(), 0.1);
+    for (int s = 1; s <= 7; ++s) {  // the cross terms are stale from here
+      a.Propagate(ImuSample{150'000'000LL + s * 5'000'000LL, Vector3d(0.1, 0.02, 0),
+                            Vector3d(0.1, 0, -9.81)});
+    }
+    a.SetCovarianceForm(form);
+    Estimator b = a;
+    const int n = a.ErrorSize();
+    const int landmark = a.LandmarkIndex(0);
+    const int wind = a.AuxIndex(AuxKind::kWind);
+    const std::vector<int> cols = {I::kP + 2,
+                                   I::kTheta,
+                                   I::kTheta + 1,
+                                   I::kTheta + 2,
+                                   I::kV,
+                                   I::Clone(1) + I::kCloneTheta,
+                                   I::Clone(2) + I::kCloneP,
+                                   landmark,
+                                   landmark + 2,
+                                   wind,
+                                   wind + 1};
+    Rng rng(form == CovarianceForm::kJoseph ? 11 : 12);
+    for (const int m : {1, 3}) {
+      const auto [H_c, H, R, r] = RandomColumnMeasurement(rng, n, cols, m, 0.05);
+      const UpdateReport blocks = a.Update(H_c, cols, r, R, 1e9, MeasurementKind::kAirspeed);
+      const UpdateReport dense = b.Update(H, r, R, 1e9, MeasurementKind::kAirspeed);
+      ASSERT_TRUE(blocks.accepted && dense.accepted) << "m = " << m;
+      EXPECT_NEAR(blocks.nis, dense.nis, 1e-12 * dense.nis) << "m = " << m;
+      const MatrixXd P_a = a.Covariance(), P_b = b.Covariance();
+      EXPECT_LT((P_a - P_b).norm(), 1e-12 * P_b.norm()) << "m = " << m;
+      EXPECT_TRUE(P_a.isApprox(P_a.transpose(), 0.0)) << "m = " << m << ": not exactly symmetric";
+      EXPECT_LT((a.state().p_NB - b.state().p_NB).norm(), 1e-12) << "m = " << m;
+      EXPECT_LT(AttitudeError(a.state().q_BN, b.state().q_BN).norm(), 1e-14) << "m = " << m;
+      EXPECT_LT(AttitudeError(a.clones()[1].q_BN, b.clones()[1].q_BN).norm(), 1e-14);
+      EXPECT_LT((a.landmarks()[0].p_N - b.landmarks()[0].p_N).norm(), 1e-12);
+      EXPECT_LT((*a.Aux(AuxKind::kWind) - *b.Aux(AuxKind::kWind)).norm(), 1e-12);
+    }
+  }
+}
+
+TEST(Landmarks, AugmentationGoesInFrontOfTheAuxiliaryStates) {
+  // With a landmark and an auxiliary state already in, and cross terms pending, the new landmark
+  // enters between them: its rows and columns are the closed form's (P_fx = −H_f⁻¹ H_x P,
+  // P_ff = H_f⁻¹(H_x P H_xᵀ + R)H_f⁻ᵀ) and every other entry keeps its value.
+  Estimator est = EstimatorWithClonesAndALandmark();
+  est.AddIndependentAux(AuxKind::kWind, Eigen::Vector2d(1.0, -2.0),
+                        4.0 * Eigen::Matrix2d::Identity(), 0.1);
+  for (int s = 1; s <= 5; ++s) {
+    est.Propagate(
+        ImuSample{150'000'000LL + s * 5'000'000LL, Vector3d(0.1, 0, 0), Vector3d(0, 0, -9.81)});
+  }
+  const int n = est.ErrorSize();
+  const MatrixXd P = est.Covariance();
+  MatrixXd H_x = MatrixXd::Zero(3, n);
+  Rng rng(22);
+  for (const int col : {I::kP, I::kP + 1, I::Clone(0) + 2, I::Clone(2) + 4, n - 1}) {
+    H_x.col(col) = 0.1 * rng.NormalVector<3>();
+  }
+  Matrix3d H_f;
+  H_f << 1.5, 0.2, 0.0, -0.1, 1.1, 0.3, 0.0, 0.2, 0.9;
+  const Matrix3d R = 1e-4 * Matrix3d::Identity();
+  est.AugmentLandmark(8, Vector3d(10, 20, 0), H_x, H_f, Vector3d(0.1, 0, -0.1), R);
+  const Matrix3d H_f_inv = H_f.inverse();
+  const MatrixXd P_fx = -H_f_inv * H_x * P;
+  const Matrix3d P_ff = H_f_inv * (H_x * P * H_x.transpose() + R) * H_f_inv.transpose();
+  const int at = est.LandmarkIndex(1);
+  ASSERT_EQ(at, n - 2);  // in front of the two wind states
+  ASSERT_EQ(est.AuxIndex(AuxKind::kWind), n + 1);
+  std::vector<int> old;  // the old states' indices in the new layout
+  for (int k = 0; k < n + 3; ++k) {
+    if (k < at || k >= at + 3) old.push_back(k);
+  }
+  const MatrixXd P_new = est.Covariance();
+  EXPECT_LT((MatrixXd(P_new(old, old)) - P).norm(), 1e-15 * P.norm());
+  EXPECT_LT((MatrixXd(P_new(Eigen::seqN(at, 3), old)) - P_fx).norm(), 1e-13 * P_fx.norm());
+  EXPECT_LT((P_new.block<3, 3>(at, at) - P_ff).norm(), 1e-13 * P_ff.norm());
+  EXPECT_TRUE(P_new.isApprox(P_new.transpose(), 0.0));
+  EXPECT_EQ(est.FindLandmark(8), 1);
+}
+
 TEST(Landmarks, CloneOperationsKeepTheLandmarkBlockLast) {
   // A clone taken, moved or marginalised with a landmark in the state: the landmark's rows and
   // columns move with it, unchanged, and the clone blocks behave as without a landmark.

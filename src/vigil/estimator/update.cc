@@ -61,42 +61,40 @@ bool IsUpperTriangular(const Eigen::MatrixXd& H) {
 //   P ← P - K (H P) - (P Hᵀ - K S) Kᵀ          (S = H P Hᵀ + R).
 // P - K S Kᵀ (= P - W Wᵀ, CovarianceForm::kOptimalGain) drops the term (P Hᵀ - K S) Kᵀ, which is
 // zero only for the exact optimal gain; keeping it makes the error of the computed K enter P to
-// second order only, which is the Joseph form's point. Only the lower triangle is computed, as
-// one product [K, N] [P Hᵀ, K]ᵀ with N = P Hᵀ - K S (n² m / 2 ... n² m flops): about 1.5-2× the
-// cost of P - W Wᵀ (docs/benchmarks.md, "Numerics").
-void JosephLowerUpdate(Eigen::Ref<Eigen::MatrixXd>& P, const Eigen::MatrixXd& PHt,
-                       const Eigen::MatrixXd& S, const Eigen::LLT<Eigen::MatrixXd>& llt,
-                       const Eigen::VectorXd& r, Eigen::VectorXd& dx) {
+// second order only, which is the Joseph form's point. The decrement is one product
+// [K, N] [P Hᵀ, K]ᵀ with N = P Hᵀ - K S, of which only the lower triangle is evaluated
+// (n² m / 2 ... n² m flops): about 1.5-2× the cost of P - W Wᵀ (docs/benchmarks.md, "Numerics").
+void JosephDecrement(const Eigen::MatrixXd& PHt, const Eigen::MatrixXd& S,
+                     const Eigen::LLT<Eigen::MatrixXd>& llt, const Eigen::VectorXd& r,
+                     Eigen::VectorXd& dx, CovarianceDecrement& d) {
   const Eigen::MatrixXd K = llt.solve(PHt.transpose()).transpose();  // n × m
   dx = K * r;
-  const Eigen::Index n = P.rows();
+  const Eigen::Index n = PHt.rows();
   const Eigen::Index m = r.size();
-  Eigen::MatrixXd left(n, 2 * m), right(n, 2 * m);
-  left.leftCols(m) = K;
-  left.rightCols(m) = PHt;
-  left.rightCols(m).noalias() -= K * S;  // N = P Hᵀ - K S
-  right.leftCols(m) = PHt;
-  right.rightCols(m) = K;
-  P.triangularView<Eigen::Lower>() -= left * right.transpose();
+  d.left.resize(n, 2 * m);
+  d.right.resize(n, 2 * m);
+  d.left.leftCols(m) = K;
+  d.left.rightCols(m) = PHt;
+  d.left.rightCols(m).noalias() -= K * S;  // N = P Hᵀ - K S
+  d.right.leftCols(m) = PHt;
+  d.right.rightCols(m) = K;
 }
 
 // P - K S Kᵀ = P - W Wᵀ with W = P Hᵀ L⁻ᵀ (S = L Lᵀ), and δx̂ = K r = W L⁻¹ r: n m² / 2 + n² m / 2
 // flops against the Joseph expansion's 2 n m² + n² m. Exact for the optimal gain only.
-void OptimalGainLowerUpdate(Eigen::Ref<Eigen::MatrixXd>& P, const Eigen::MatrixXd& PHt,
-                            const Eigen::LLT<Eigen::MatrixXd>& llt, const Eigen::VectorXd& r,
-                            Eigen::VectorXd& dx) {
-  Eigen::MatrixXd W = PHt;
-  llt.matrixU().solveInPlace<Eigen::OnTheRight>(W);
-  dx = W * llt.matrixL().solve(r);
-  P.triangularView<Eigen::Lower>() -= W * W.transpose();
+void OptimalGainDecrement(const Eigen::MatrixXd& PHt, const Eigen::LLT<Eigen::MatrixXd>& llt,
+                          const Eigen::VectorXd& r, Eigen::VectorXd& dx, CovarianceDecrement& d) {
+  d.left = PHt;
+  llt.matrixU().solveInPlace<Eigen::OnTheRight>(d.left);
+  dx = d.left * llt.matrixL().solve(r);
+  d.right.resize(0, 0);  // W Wᵀ
 }
 
 /// The update from P Hᵀ (n × m) and S = H P Hᵀ + R, shared by the dense and column forms.
-UpdateSolution UpdateFrom(Eigen::Ref<Eigen::MatrixXd>& P, const Eigen::MatrixXd& PHt,
-                          Eigen::MatrixXd S, const Eigen::VectorXd& r, double gate, TimeNs t_ns,
-                          MeasurementKind kind, CovarianceForm form) {
-  UpdateSolution out;
-  UpdateReport& rep = out.report;
+UpdateFactors UpdateFrom(const Eigen::MatrixXd& PHt, Eigen::MatrixXd S, const Eigen::VectorXd& r,
+                         double gate, TimeNs t_ns, MeasurementKind kind, CovarianceForm form) {
+  UpdateFactors out;
+  UpdateReport& rep = out.solution.report;
   rep.t_ns = t_ns;
   rep.kind = kind;
   const int kept = std::min<int>(static_cast<int>(r.size()), UpdateReport::kKeptRows);
@@ -120,16 +118,27 @@ UpdateSolution UpdateFrom(Eigen::Ref<Eigen::MatrixXd>& P, const Eigen::MatrixXd&
     return out;
   }
   if (form == CovarianceForm::kOptimalGain) {
-    OptimalGainLowerUpdate(P, PHt, llt, r, out.dx);
+    OptimalGainDecrement(PHt, llt, r, out.solution.dx, out.decrement);
   } else {
-    JosephLowerUpdate(P, PHt, S, llt, r, out.dx);
+    JosephDecrement(PHt, S, llt, r, out.solution.dx, out.decrement);
   }
+  rep.accepted = true;
+  return out;
+}
+
+/// P ← P - L Rᵀ in the lower triangle, mirrored; checked in Debug builds.
+void ApplyDecrement(Eigen::Ref<Eigen::MatrixXd>& P, const CovarianceDecrement& d) {
+  const Eigen::MatrixXd& right = d.right.size() == 0 ? d.left : d.right;
+  P.triangularView<Eigen::Lower>() -= d.left * right.transpose();
   P.triangularView<Eigen::StrictlyUpper>() = P.transpose();
 #if !defined(NDEBUG) || defined(VIGIL_CHECK_COVARIANCE)
   VIGIL_CHECK(IsCovariance(P), "EkfUpdate: covariance not symmetric positive semi-definite");
 #endif
-  rep.accepted = true;
-  return out;
+}
+
+UpdateSolution Applied(Eigen::Ref<Eigen::MatrixXd>& P, UpdateFactors f) {
+  if (f.solution.report.accepted) ApplyDecrement(P, f.decrement);
+  return std::move(f.solution);
 }
 
 }  // namespace
@@ -142,32 +151,41 @@ UpdateSolution EkfUpdate(Eigen::Ref<Eigen::MatrixXd> P, const Eigen::MatrixXd& H
       "EkfUpdate: inconsistent dimensions");
   Eigen::MatrixXd PHt = P * H.transpose();  // n × m
   Eigen::MatrixXd S = H * PHt + R;
-  return UpdateFrom(P, PHt, std::move(S), r, gate, t_ns, kind, form);
+  return Applied(P, UpdateFrom(PHt, std::move(S), r, gate, t_ns, kind, form));
 }
 
-UpdateSolution EkfUpdate(Eigen::Ref<Eigen::MatrixXd> P, const Eigen::MatrixXd& H_c,
-                         const std::vector<int>& cols, const Eigen::VectorXd& r,
-                         const Eigen::MatrixXd& R, double gate, TimeNs t_ns, MeasurementKind kind,
-                         CovarianceForm form) {
+UpdateFactors EkfUpdateFactors(const Eigen::MatrixXd& P_c, const Eigen::MatrixXd& H_c,
+                               const std::vector<int>& cols, const Eigen::VectorXd& r,
+                               const Eigen::MatrixXd& R, double gate, TimeNs t_ns,
+                               MeasurementKind kind, CovarianceForm form) {
   VIGIL_CHECK(H_c.cols() == static_cast<Eigen::Index>(cols.size()) && H_c.rows() == r.size() &&
-                  R.rows() == r.size() && R.cols() == r.size(),
+                  R.rows() == r.size() && R.cols() == r.size() && P_c.cols() == H_c.cols(),
               "EkfUpdate: inconsistent dimensions");
   for (std::size_t i = 0; i < cols.size(); ++i) {
-    VIGIL_CHECK(cols[i] >= 0 && cols[i] < P.rows() && (i == 0 || cols[i] > cols[i - 1]),
+    VIGIL_CHECK(cols[i] >= 0 && cols[i] < P_c.rows() && (i == 0 || cols[i] > cols[i - 1]),
                 "EkfUpdate: columns not increasing within the state");
   }
-  const Eigen::MatrixXd P_c = P(Eigen::all, cols);  // n × c
   // A QR-compressed H (square, upper triangular: the MSCKF's) halves both products.
   if (IsUpperTriangular(H_c)) {
     const auto T = H_c.triangularView<Eigen::Upper>();
     Eigen::MatrixXd PHt = P_c * T.transpose();  // n × m
     Eigen::MatrixXd S = T * PHt(cols, Eigen::all);
     S += R;
-    return UpdateFrom(P, PHt, std::move(S), r, gate, t_ns, kind, form);
+    return UpdateFrom(PHt, std::move(S), r, gate, t_ns, kind, form);
   }
   Eigen::MatrixXd PHt = P_c * H_c.transpose();  // n × m
   Eigen::MatrixXd S = H_c * PHt(cols, Eigen::all) + R;
-  return UpdateFrom(P, PHt, std::move(S), r, gate, t_ns, kind, form);
+  return UpdateFrom(PHt, std::move(S), r, gate, t_ns, kind, form);
+}
+
+UpdateSolution EkfUpdate(Eigen::Ref<Eigen::MatrixXd> P, const Eigen::MatrixXd& H_c,
+                         const std::vector<int>& cols, const Eigen::VectorXd& r,
+                         const Eigen::MatrixXd& R, double gate, TimeNs t_ns, MeasurementKind kind,
+                         CovarianceForm form) {
+  VIGIL_CHECK(P.rows() == P.cols(), "EkfUpdate: P not square");
+  for (const int c : cols) VIGIL_CHECK(c >= 0 && c < P.rows(), "EkfUpdate: column outside P");
+  const Eigen::MatrixXd P_c = P(Eigen::all, cols);  // n × c
+  return Applied(P, EkfUpdateFactors(P_c, H_c, cols, r, R, gate, t_ns, kind, form));
 }
 
 UpdateSolution EkfUpdate(Eigen::Ref<Eigen::MatrixXd> P, const std::vector<UpdateBlock>& blocks,

@@ -96,6 +96,30 @@ UpdateSolution EkfUpdate(Eigen::Ref<Eigen::MatrixXd> P, const Eigen::MatrixXd& H
                          const Eigen::MatrixXd& R, double gate, TimeNs t_ns, MeasurementKind kind,
                          CovarianceForm form = CovarianceForm::kJoseph);
 
+/// An accepted update's covariance change as two factors: the posterior is P - L Rᵀ, of which
+/// the lower triangle is evaluated and mirrored. `right` empty: R = L (the optimal-gain form's
+/// W Wᵀ).
+struct CovarianceDecrement {
+  Eigen::MatrixXd left;   ///< n × k
+  Eigen::MatrixXd right;  ///< n × k, or empty
+};
+
+/// The column-form update's solution and covariance change.
+struct UpdateFactors {
+  UpdateSolution solution;
+  CovarianceDecrement decrement;  ///< empty when rejected
+};
+
+/// The column-form update from P(:, cols) alone (`P_c`, n × c), without P: the report, δx̂ and,
+/// when accepted, the covariance change, for a caller that stores P in blocks (Estimator keeps
+/// its core, cross and clone parts apart, and a scalar air-data update then touches each once
+/// instead of assembling and splitting the whole matrix). EkfUpdate(P, H_c, cols, ...) is this
+/// followed by P ← P - L Rᵀ.
+UpdateFactors EkfUpdateFactors(const Eigen::MatrixXd& P_c, const Eigen::MatrixXd& H_c,
+                               const std::vector<int>& cols, const Eigen::VectorXd& r,
+                               const Eigen::MatrixXd& R, double gate, TimeNs t_ns,
+                               MeasurementKind kind, CovarianceForm form = CovarianceForm::kJoseph);
+
 /// One block of a stacked measurement r = H δx + n: H is zero outside `cols` (strictly
 /// increasing) and `H_c` holds those columns; n ~ N(0, R), independent of the other blocks'.
 struct UpdateBlock {
