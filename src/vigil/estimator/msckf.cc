@@ -84,9 +84,10 @@ ProjectedFeature ProjectFeature(const Estimator& est, const Camera& camera,
   // Left nullspace of H_f: apply Qᵀ of its QR (its three reflectors, O(rows·c)) and drop the
   // first 3 rows (math.md §6.4).
   const Eigen::HouseholderQR<MatrixXd> qr(H_f);
+  ProjectedFeature out;
+  out.H_x_c = H_x;
   H_x.applyOnTheLeft(qr.householderQ().adjoint());
   r.applyOnTheLeft(qr.householderQ().adjoint());
-  ProjectedFeature out;
   out.dof = rows - 3;
   out.H_o = MatrixXd::Zero(out.dof, n);
   out.H_o(Eigen::all, columns) = H_x.bottomRows(out.dof);
@@ -96,7 +97,41 @@ ProjectedFeature ProjectFeature(const Estimator& est, const Camera& camera,
   out.r_f = r.head<3>();
   out.R_f = qr.matrixQR().topRows<3>().triangularView<Eigen::Upper>();
   out.columns = std::move(columns);
+  out.qr_f = qr;
   return out;
+}
+
+MatrixXd ProjectedCovariance(const ProjectedFeature& pf, const MatrixXd& P) {
+  const auto rows = pf.H_x_c.rows();
+  const auto c = static_cast<Eigen::Index>(pf.columns.size());
+  if (pf.dof != rows - 3 || pf.H_x_c.cols() != c) {
+    // A ground row appended after the projection (AppendGroundRow): over the columns, densely.
+    const MatrixXd H_c = pf.H_o(Eigen::all, pf.columns);
+    MatrixXd out = MatrixXd::Zero(3 + pf.dof, 3 + pf.dof);
+    out.bottomRightCorner(pf.dof, pf.dof) = H_c * P(pf.columns, pf.columns) * H_c.transpose();
+    return out;
+  }
+  MatrixXd A(rows, rows);
+  if (c == 3 * rows) {
+    // Block diagonal: clone i's rows 2i, 2i + 1 over its columns 6i .. 6i + 5 (contiguous in P).
+    constexpr int kB = I::kCloneSize;
+    const auto M = rows / 2;
+    for (Eigen::Index i = 0; i < M; ++i) {
+      const auto h_i = pf.H_x_c.block<2, kB>(2 * i, kB * i);
+      for (Eigen::Index j = 0; j <= i; ++j) {
+        const Eigen::Matrix<double, 2, kB> T =
+            h_i * P.block<kB, kB>(pf.columns[kB * i], pf.columns[kB * j]);
+        const Eigen::Matrix2d A_ij = T * pf.H_x_c.block<2, kB>(2 * j, kB * j).transpose();
+        A.block<2, 2>(2 * i, 2 * j) = A_ij;
+        A.block<2, 2>(2 * j, 2 * i) = A_ij.transpose();
+      }
+    }
+  } else {
+    A = pf.H_x_c * P(pf.columns, pf.columns) * pf.H_x_c.transpose();  // with the ground row
+  }
+  A.applyOnTheLeft(pf.qr_f.householderQ().adjoint());
+  A.applyOnTheRight(pf.qr_f.householderQ());
+  return A;
 }
 
 GroundInnovation GroundRowInnovation(const ProjectedFeature& pf, const GroundRow& g,
@@ -164,13 +199,12 @@ LandmarkObservation ObserveLandmark(const Estimator& est, const Camera& camera, 
   return obs;
 }
 
-bool MsckfUpdater::WellLocated(const Estimator& est, const ProjectedFeature& pf, const MatrixXd& P,
-                               const Vector3d& p_NF) const {
+bool MsckfUpdater::WellLocated(const Estimator& est, const ProjectedFeature& pf,
+                               const Eigen::Matrix3d& C_f, const Vector3d& p_NF) const {
   // The landmark's covariance after Estimator::AugmentLandmark: R_f⁻¹(H_xf P H_xfᵀ + σ² I)R_f⁻ᵀ.
   const double depth = CameraFramePoint(camera_, est.state().R_BN(), est.state().p_NB, p_NF).z();
   if (!(depth > 0.0)) return false;
-  const MatrixXd H_c = pf.H_xf(Eigen::all, pf.columns);  // zero outside the clones' columns
-  Eigen::Matrix3d C = H_c * P(pf.columns, pf.columns) * H_c.transpose();
+  Eigen::Matrix3d C = C_f;
   C.diagonal().array() += sigma_n_ * sigma_n_;
   const Eigen::Matrix3d R_inv =
       pf.R_f.triangularView<Eigen::Upper>().solve(Eigen::Matrix3d::Identity());
@@ -379,11 +413,10 @@ std::vector<UpdateReport> MsckfUpdater::ProcessFrame(Estimator& est, const Camer
       continue;
     }
     ProjectedFeature pf = ProjectFeature(est, camera_, idx, xn, tri.p_N, sigma_n_);
-    // Gate (math.md §6.4): r_oᵀ (H_o P H_oᵀ + σ² I)⁻¹ r_o < χ²_{2M−3}(p). H_o is zero outside
-    // the columns of the feature's own clones, so S is formed from those columns alone:
-    // (2M−3)·(6M)² flops instead of (2M−3)·n².
-    const MatrixXd H_c = pf.H_o(Eigen::all, pf.columns);
-    MatrixXd S = H_c * P(pf.columns, pf.columns) * H_c.transpose();
+    // Gate (math.md §6.4): r_oᵀ (H_o P H_oᵀ + σ² I)⁻¹ r_o < χ²_{2M−3}(p), S from the structure
+    // of H_x and the projection (ProjectedCovariance).
+    const MatrixXd C = ProjectedCovariance(pf, P);
+    MatrixXd S = C.bottomRightCorner(pf.dof, pf.dof);
     S.diagonal().array() += sigma2;
     pf.nis = pf.r_o.dot(S.ldlt().solve(pf.r_o));
     if (!(pf.nis < ChiSquareQuantile(options_.gate_probability, pf.dof))) {
@@ -394,7 +427,7 @@ std::vector<UpdateReport> MsckfUpdater::ProcessFrame(Estimator& est, const Camer
     // located (a chance-consistent wrong track triangulates far or vaguely, and once in the
     // state it would be updated again at every keyframe).
     if (!ended && est.num_landmarks() < options_.max_slam_features) {
-      if (WellLocated(est, pf, P, tri.p_N)) {
+      if (WellLocated(est, pf, C.topLeftCorner<3, 3>(), tri.p_N)) {
         promote.push_back({id, accepted.size(), track.first_seen_ns});
       } else {
         ++stats_.slam_rejected_init;

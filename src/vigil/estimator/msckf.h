@@ -9,6 +9,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/QR>
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -61,7 +62,21 @@ struct ProjectedFeature {
   std::vector<int> columns;
   double nis = 0.0;
   int dof = 0;
+  /// H_x before the projection, over `columns` (2M rows, and the ground row), and the QR of H_f
+  /// whose reflectors projected it: ProjectedCovariance forms H_o P H_oᵀ from their structure.
+  Eigen::MatrixXd H_x_c;
+  Eigen::HouseholderQR<Eigen::MatrixXd> qr_f;
 };
+
+/// Qᵀ H_x P H_xᵀ Q of a projected feature for the full covariance P at projection: its leading
+/// 3 × 3 block is H_xf P H_xfᵀ (the new landmark's covariance before R_f⁻¹) and its trailing
+/// dof × dof block H_o P H_oᵀ (the χ² gate's S without the pixel noise). Without a ground row
+/// H_x is block diagonal (each clone's two rows see only its own six columns), so H_x P H_xᵀ
+/// takes M² products of 2 × 6 blocks and the three reflectors of H_f's QR then project it:
+/// about (6M)²·2M flops less than the products over the feature's columns, the same to
+/// rounding. After AppendGroundRow only the trailing block is formed (densely, over the
+/// columns), and the leading one is zero.
+Eigen::MatrixXd ProjectedCovariance(const ProjectedFeature& pf, const Eigen::MatrixXd& P);
 
 /// The ground row of a feature (visual.ground): 0 = u·p_f − h_g + n_g, n_g ~ N(0, sigma_m²), with
 /// h_g the ground height state at error index `index`.
@@ -145,7 +160,8 @@ class MsckfUpdater {
   void DropClone(Estimator& est, int j);
   /// Whether a feature triangulated at p_NF would enter the state in front of the camera with
   /// its largest σ below visual.slam_max_relative_sigma × depth.
-  bool WellLocated(const Estimator& est, const ProjectedFeature& pf, const Eigen::MatrixXd& P,
+  /// `C_f`: H_xf P H_xfᵀ (ProjectedCovariance's leading block).
+  bool WellLocated(const Estimator& est, const ProjectedFeature& pf, const Eigen::Matrix3d& C_f,
                    const Eigen::Vector3d& p_NF) const;
   /// Landmarks whose track is not in this frame (or lost behind the camera) leave the state.
   void MarginalizeLostLandmarks(Estimator& est, const CameraFrame& frame);

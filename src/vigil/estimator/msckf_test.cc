@@ -112,6 +112,44 @@ TEST(Msckf, ProjectedJacobianMatchesNumericDifferentiation) {
   EXPECT_GT(info_num.norm(), 0.0);
 }
 
+TEST(Msckf, ProjectedCovarianceEqualsTheDenseProduct) {
+  // From the block structure of H_x and the reflectors of H_f's QR: the gate's S must be
+  // H_o P H_oᵀ and the new landmark's block H_xf P H_xfᵀ, without a ground row (the block path),
+  // with one joined before the projection (dense over the columns) and, for S, with one
+  // appended after it (AppendGroundRow).
+  const Camera cam{CameraOptions{}};
+  Estimator est = FlightWithClones(7);
+  est.AddIndependentAux(AuxKind::kGroundHeight, VectorXd::Zero(1), MatrixXd::Constant(1, 1, 4.0),
+                        0.0);
+  const Vector3d p_NF(40.0, 12.0, 3.0);
+  const std::vector<int> idx = {0, 2, 3, 5, 6};
+  std::vector<Vector2d> xn = Observe(est, cam, idx, p_NF);
+  Rng rng(6);
+  for (Vector2d& z : xn) z += 1e-3 * rng.NormalVector<2>();
+  MatrixXd L(est.ErrorSize(), est.ErrorSize());
+  for (int i = 0; i < L.size(); ++i) L.data()[i] = rng.Normal();
+  const MatrixXd P = L * L.transpose() + MatrixXd::Identity(L.rows(), L.rows());
+  const GroundRow g{est.AuxIndex(AuxKind::kGroundHeight), 2.0, 1.5, Vector3d(0, 0, -1)};
+  const ProjectedFeature plain = ProjectFeature(est, cam, idx, xn, p_NF, 1e-3);
+  const ProjectedFeature joined = ProjectFeature(est, cam, idx, xn, p_NF, 1e-3, &g);
+  ProjectedFeature appended = ProjectFeature(est, cam, idx, xn, p_NF, 1e-3);
+  AppendGroundRow(appended, GroundRowInnovation(plain, g, p_NF, 1e-3, P), g, 1e-3);
+  for (const ProjectedFeature* pf :
+       std::vector<const ProjectedFeature*>{&plain, &joined, &appended}) {
+    const MatrixXd S_dense = pf->H_o * P * pf->H_o.transpose();
+    const MatrixXd C = ProjectedCovariance(*pf, P);
+    ASSERT_EQ(C.rows(), 3 + pf->dof);
+    EXPECT_LT((C.bottomRightCorner(pf->dof, pf->dof) - S_dense).norm(), 1e-12 * S_dense.norm())
+        << "dof " << pf->dof;
+    if (pf != &appended) {
+      const MatrixXd C_f = pf->H_xf * P * pf->H_xf.transpose();
+      EXPECT_LT((C.topLeftCorner<3, 3>() - C_f).norm(), 1e-12 * C_f.norm()) << "dof " << pf->dof;
+    }
+  }
+  EXPECT_EQ(joined.dof, plain.dof + 1);
+  EXPECT_EQ(appended.dof, plain.dof + 1);
+}
+
 TEST(Msckf, ProjectedJacobianIsZeroOutsideTheFeaturesClones) {
   // The update's gate forms H_o P H_oᵀ from the feature's own clone columns only; that is exact
   // because H_o has no other non-zero column (not the core, not the clones that did not see it).
