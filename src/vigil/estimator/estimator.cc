@@ -442,7 +442,10 @@ UpdateReport Estimator::Update(const MatrixXd& H, const VectorXd& r, const Matri
                                MeasurementKind kind) {
   MatrixXd P = Covariance();
   UpdateSolution sol = EkfUpdate(P, H, r, R, gate, x_.t_ns, kind, options_.covariance_form);
-  if (sol.report.accepted) Apply(sol.dx, P);
+  if (sol.report.accepted) {
+    SetCovariance(P);
+    InjectAndReset(sol.dx);
+  }
   return sol.report;
 }
 
@@ -491,10 +494,15 @@ void Estimator::ApplyInPlace(const CovarianceDecrement& d, const VectorXd& dx) {
     P_IC_.noalias() -= d.left.topRows<I::kCoreSize>() * right.bottomRows(c).transpose();
     P_CC_.noalias() -= d.left.bottomRows(c) * right.bottomRows(c).transpose();
   }
+  InjectAndReset(dx);
+}
+
+void Estimator::InjectAndReset(const VectorXd& dx) {
   Inject(dx);
-  // The reset (Apply): G = I + ½[δθ]_× on the rows and columns of the core attitude and of every
-  // clone's. The clones' rows of P_CC are transformed column by column (one pass over the
-  // column-major storage instead of one strided pass per clone).
+  const int c = static_cast<int>(P_IC_.cols());
+  // Reset (math.md §3.5): P ← G_r P G_rᵀ, G_r = blkdiag(..., I + ½[δθ]_×, ...) on the core
+  // attitude and every clone's. The clones' rows of P_CC are transformed column by column (one pass
+  // over the column-major storage instead of one strided pass per clone).
   const Matrix3d G_I = Matrix3d::Identity() + 0.5 * Skew(dx.segment<3>(I::kTheta));
   P_II_.middleRows<3>(I::kTheta) = G_I * P_II_.middleRows<3>(I::kTheta);
   P_II_.middleCols<3>(I::kTheta) = P_II_.middleCols<3>(I::kTheta) * G_I.transpose();
@@ -531,21 +539,11 @@ UpdateReport Estimator::Update(const std::vector<UpdateBlock>& blocks, double ga
                                MeasurementKind kind) {
   MatrixXd P = Covariance();
   UpdateSolution sol = EkfUpdate(P, blocks, gate, x_.t_ns, kind, options_.covariance_form);
-  if (sol.report.accepted) Apply(sol.dx, P);
+  if (sol.report.accepted) {
+    SetCovariance(P);
+    InjectAndReset(sol.dx);
+  }
   return sol.report;
-}
-
-void Estimator::Apply(const VectorXd& dx, MatrixXd& P) {
-  Inject(dx);
-  // Reset (math.md §3.5): G_r = blkdiag(..., I + ½[δθ]_×, ...).
-  auto reset_block = [&](int o) {
-    const Matrix3d G = Matrix3d::Identity() + 0.5 * Skew(dx.segment<3>(o));
-    P.middleRows<3>(o) = G * P.middleRows<3>(o);
-    P.middleCols<3>(o) = P.middleCols<3>(o) * G.transpose();
-  };
-  reset_block(I::kTheta);
-  for (int j = 0; j < num_clones(); ++j) reset_block(I::Clone(j) + I::kCloneTheta);
-  SetCovariance(0.5 * (P + P.transpose()));
 }
 
 std::vector<UpdateReport> Estimator::RejectFix(const GpsFix& fix, const std::string& reason) const {

@@ -170,14 +170,14 @@ class Estimator {
  private:
   void Step(const ImuStepInput& u);
   void Inject(const Eigen::VectorXd& dx);
-  /// Injects an accepted update's δx̂ and applies the reset to P (updated), then stores P.
-  void Apply(const Eigen::VectorXd& dx, Eigen::MatrixXd& P);
+  /// Injects an accepted update's δx̂ into the state and applies the reset to the stored
+  /// covariance (its blocks, symmetrised).
+  void InjectAndReset(const Eigen::VectorXd& dx);
   void SetCovariance(const Eigen::MatrixXd& P);
   /// P(:, cols) (n × cols) from the stored blocks; the cross terms must be flushed.
   Eigen::MatrixXd CovarianceColumns(const std::vector<int>& cols) const;
   /// An accepted column update on the stored blocks, without assembling P: P ← P − L Rᵀ
-  /// (EkfUpdateFactors), then Apply's injection of δx̂ and reset; symmetric as the dense
-  /// update's.
+  /// (EkfUpdateFactors), then InjectAndReset; symmetric as the dense update's.
   void ApplyInPlace(const CovarianceDecrement& d, const Eigen::VectorXd& dx);
   /// Keeps the columns `keep` (indices into the C part) of P_IC and the rows and columns `keep`
   /// of P_CC, in that order: removes or permutes clone and landmark blocks.
