@@ -55,6 +55,31 @@ AirspeedPrediction PredictAirspeed(const NominalState& x, const Vector2d& wind_x
   return out;
 }
 
+SideslipPrediction PredictSideslip(const NominalState& x, const Vector2d& wind_xy,
+                                   VelocityErrorFrame frame) {
+  SideslipPrediction out;
+  const Matrix3d R_BN = x.R_BN();
+  const Vector3d w_N(wind_xy.x(), wind_xy.y(), 0.0);
+  const Vector3d a_B = x.v_B - R_BN * w_N;
+  out.air_speed_mps = a_B.norm();
+  if (out.air_speed_mps <= 0.0) return out;
+  out.sin_beta = a_B.y() / out.air_speed_mps;
+  // ∂s/∂a_B = (e_y − s a_B/|a|)ᵀ / |a|
+  const Eigen::RowVector3d g =
+      (Vector3d::UnitY() - out.sin_beta * a_B / out.air_speed_mps).transpose() / out.air_speed_mps;
+  if (frame == VelocityErrorFrame::kWorld) {
+    // a_B = R_BN (v_N − w): δa_B = −[a_B]_× δθ + R_BN δv_N.
+    out.H_theta = -g * Skew(a_B);
+    out.H_v = g * R_BN;
+  } else {
+    // a_B = v_B − R_BN w: δa_B = δv_B + [R_BN w]_× δθ.
+    out.H_theta = g * Skew(R_BN * w_N);
+    out.H_v = g;
+  }
+  out.H_w = -(g * R_BN).head<2>();
+  return out;
+}
+
 MagPrediction PredictMag(const NominalState& x, const Vector3d& m_N, const Vector3d& b_B) {
   MagPrediction out;
   const Matrix3d R = x.R_BN();
@@ -224,6 +249,31 @@ UpdateReport Estimator::UpdateAirspeed(const AirspeedSample& airspeed, double pr
   }
   const MatrixXd R = MatrixXd::Constant(1, 1, o.sigma_mps * o.sigma_mps);
   UpdateReport rep = Update(H_c, cols, r, R, Gate(o.gate_probability, 1), kKind);
+  rep.t_ns = t;
+  return rep;
+}
+
+UpdateReport Estimator::UpdateSideslip(TimeNs t) {
+  constexpr MeasurementKind kKind = MeasurementKind::kSideslip;
+  const AirspeedUpdateOptions& o = options_.airspeed;
+  if (t < x_.t_ns) return Rejected(t, kKind, 1, "older than the filter state");
+  const int iw = AuxIndex(AuxKind::kWind);
+  if (iw < 0) return Rejected(t, kKind, 1, "no wind state yet (no airspeed fused)");
+  PropagateTo(t);
+  const SideslipPrediction pred =
+      PredictSideslip(x_, *Aux(AuxKind::kWind), options_.velocity_error_frame());
+  if (pred.air_speed_mps < 1.0) {
+    return Rejected(t, kKind, 1, "the estimated air-relative speed is near zero");
+  }
+  VectorXd r(1);
+  r(0) = -pred.sin_beta;
+  const std::vector<int> cols = {
+      I::kTheta, I::kTheta + 1, I::kTheta + 2, I::kV, I::kV + 1, I::kV + 2, iw, iw + 1};
+  MatrixXd H_c(1, 8);
+  H_c << pred.H_theta, pred.H_v, pred.H_w;
+  const double s = std::sin(o.sideslip_sigma_deg * kDegToRad);
+  UpdateReport rep =
+      Update(H_c, cols, r, MatrixXd::Constant(1, 1, s * s), Gate(o.gate_probability, 1), kKind);
   rep.t_ns = t;
   return rep;
 }

@@ -31,6 +31,19 @@ struct AirspeedPrediction {
 AirspeedPrediction PredictAirspeed(const NominalState& x, const Eigen::Vector2d& wind_xy,
                                    VelocityErrorFrame frame);
 
+/// Sideslip of a fixed-wing in coordinated flight: s = e_yᵀ a_B / |a_B| = sin β, the body-y share
+/// of the air-relative velocity a_B = R_BN (v_N − w), w = (w_x, w_y, 0) the wind state without the
+/// gust (the aircraft turns into the air it flies in, not into a gust it passes through).
+struct SideslipPrediction {
+  double sin_beta = 0.0;
+  double air_speed_mps = 0.0;  ///< |a_B|
+  Eigen::RowVector3d H_theta = Eigen::RowVector3d::Zero();
+  Eigen::RowVector3d H_v = Eigen::RowVector3d::Zero();
+  Eigen::RowVector2d H_w = Eigen::RowVector2d::Zero();
+};
+SideslipPrediction PredictSideslip(const NominalState& x, const Eigen::Vector2d& wind_xy,
+                                   VelocityErrorFrame frame);
+
 /// Magnetometer reading R_BN m_N + b_m.
 struct MagPrediction {
   Eigen::Vector3d m_B = Eigen::Vector3d::Zero();

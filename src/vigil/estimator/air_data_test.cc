@@ -72,6 +72,27 @@ TEST(AirData, AirspeedJacobianMatchesNumericInBothVelocityFrames) {
   }
 }
 
+TEST(AirData, SideslipJacobianMatchesNumericInBothVelocityFrames) {
+  for (const VelocityErrorFrame frame : kFrames) {
+    const Augmented a{TurningState(), Vector2d(3.0, -4.0)};
+    auto h = [&](const Augmented& s) {
+      return VectorXd::Constant(1, PredictSideslip(s.x, s.extra, frame).sin_beta);
+    };
+    auto perturb = [&](const Augmented& s, const VectorXd& d) { return Perturb(s, d, frame); };
+    const MatrixXd H_num = NumericalJacobian(h, a, perturb, 17);
+    const SideslipPrediction p = PredictSideslip(a.x, a.extra, frame);
+    MatrixXd H = MatrixXd::Zero(1, 17);
+    H.block<1, 3>(0, I::kTheta) = p.H_theta;
+    H.block<1, 3>(0, I::kV) = p.H_v;
+    H.block<1, 2>(0, 15) = p.H_w;
+    EXPECT_LT((H - H_num).norm(), 1e-8) << "frame " << static_cast<int>(frame);
+    // The prediction is the body-y share of the air-relative velocity.
+    const Vector3d air_B = a.x.R_BN() * (a.x.v_N() - Vector3d(3.0, -4.0, 0.0));
+    EXPECT_NEAR(p.sin_beta, air_B.y() / air_B.norm(), 1e-12);
+    EXPECT_NEAR(p.air_speed_mps, air_B.norm(), 1e-12);
+  }
+}
+
 TEST(AirData, MagnetometerJacobianMatchesNumeric) {
   const Augmented a{TurningState(),
                     (VectorXd(6) << 0.21, 0.01, 0.43, 0.02, -0.03, 0.015).finished()};
@@ -167,6 +188,35 @@ TEST(AirData, AirspeedBelowThePitotRangeOrAbsurdIsRefused) {
   const UpdateReport blocked = est.UpdateAirspeed(AirspeedSample{0, 0.2 * tas + 8.0}, 0.0);
   EXPECT_FALSE(blocked.accepted);
   EXPECT_EQ(blocked.reason, "gate");
+}
+
+// The sideslip needs the wind state; with it, a crosswind the pitot alone cannot see (it reads
+// the same airspeed) is what the sideslip measures.
+TEST(AirData, SideslipTellsTheCrosswindThePitotCannot) {
+  EstimatorOptions o;
+  o.airspeed.gust_sigma_mps = 0.0;
+  o.airspeed.sideslip_sigma_deg = 1.0;
+  Estimator est = MakeEstimator(o);
+  const UpdateReport none = est.UpdateSideslip(0);
+  EXPECT_FALSE(none.accepted);
+  EXPECT_FALSE(none.reason.empty());
+  // The state's body velocity has a body-y part of 0.5 m/s at 25 m/s: with no wind, a sideslip
+  // of 1.1°. Wind that makes the air-relative velocity lie along x_B is 0.5 m/s along y_B, in N.
+  const NominalState x = TurningState();
+  const double tas = x.v_B.norm();
+  ASSERT_TRUE(est.UpdateAirspeed(AirspeedSample{0, tas}, 0.0).accepted);
+  const Eigen::Matrix2d P_w0 = est.AuxCovariance(AuxKind::kWind);
+  for (int k = 0; k < 20; ++k) {
+    const UpdateReport r = est.UpdateSideslip(0);
+    ASSERT_TRUE(r.accepted) << r.reason;
+    EXPECT_EQ(r.kind, MeasurementKind::kSideslip);
+  }
+  const Vector3d y_N = x.R_BN().transpose().col(1);
+  const Vector2d w = *est.Aux(AuxKind::kWind);
+  // The wind moved towards the body's y axis, and its variance across the air-relative velocity
+  // shrank.
+  EXPECT_GT(Vector2d(y_N.head<2>()).dot(w), 0.1);
+  EXPECT_LT(est.AuxCovariance(AuxKind::kWind).trace(), P_w0.trace());
 }
 
 TEST(AirData, AuxiliaryStatesStayBehindClonesAndLandmarks) {

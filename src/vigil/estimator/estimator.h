@@ -73,6 +73,11 @@ class Estimator {
   /// adds the wind states. Samples below airspeed.min_mps are rejected ("below the pitot's
   /// range"); so are absurd or non-finite ones.
   UpdateReport UpdateAirspeed(const AirspeedSample& airspeed, double pressure_altitude_m);
+  /// Zero-sideslip pseudo-measurement at t_ns (options().airspeed.sideslip_sigma_deg): sin β of
+  /// the air-relative velocity against the wind state (PredictSideslip) is 0. Needs the wind
+  /// state (the first airspeed sample adds it): rejected with a reason without one, and when the
+  /// air-relative speed is near zero. Whether to call it is the caller's (the navigator's).
+  UpdateReport UpdateSideslip(TimeNs t_ns);
   /// Magnetometer update (options().mag): the first sample adds the hard-iron offset (prior) and
   /// the earth field (from the sample), then the declination pseudo-measurement when
   /// mag.declination_deg is known; later samples the 3-axis field update.

@@ -40,6 +40,8 @@ void AirspeedUpdateOptions::Validate(const std::string& where) const {
   RequireNonNegative(wind_walk_mps_per_sqrt_s, where, "wind_walk_mps_per_sqrt_s");
   RequireNonNegative(gust_sigma_mps, where, "gust_sigma_mps");
   RequireInRange(gust_tau_s, 0.01, 3600.0, where, "gust_tau_s");
+  RequireInRange(sideslip_sigma_deg, 0.01, 45.0, where, "sideslip_sigma_deg");
+  RequirePositive(sideslip_max_rate_hz, where, "sideslip_max_rate_hz");
   RequireNonNegative(min_mps, where, "min_mps");
   RequirePositive(max_mps, where, "max_mps");
   if (min_mps >= max_mps) throw InputError(where + ".min_mps: must be below max_mps");

@@ -3,9 +3,11 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
 #include <limits>
 #include <string>
 
+#include "vigil/core/enum_names.h"
 #include "vigil/estimator/state.h"
 #include "vigil/estimator/update.h"
 #include "vigil/estimator/visual_options.h"
@@ -94,6 +96,13 @@ struct BaroUpdateOptions {
   void Validate(const std::string& where) const;
 };
 
+/// The zero-sideslip pseudo-measurement: on, off, or auto (on unless the data states that its
+/// vehicle does not fly at zero sideslip: a multicopter, a trajectory file's attitude).
+enum class SideslipMode { kAuto, kOn, kOff };
+constexpr std::array<EnumName<SideslipMode>, 3> EnumNames(SideslipMode) {
+  return {{{SideslipMode::kAuto, "auto"}, {SideslipMode::kOn, "on"}, {SideslipMode::kOff, "off"}}};
+}
+
 /// Pitot airspeed update (issue 12): z = IAS·√(ρ₀/ρ) = |v_N − w − g| + n, the true airspeed, with
 /// w the horizontal wind (two random-walk states entering at the first sample with wind_sigma0),
 /// g the gust (two Gauss–Markov states: turbulence is correlated over seconds, and fused as white
@@ -114,6 +123,14 @@ struct AirspeedUpdateOptions {
   /// physical prior, not fitted. gust_sigma_mps = 0: no gust states.
   double gust_sigma_mps = 1.0;
   double gust_tau_s = 5.0;
+  /// Zero sideslip (docs/estimator.md "Sideslip"): sin β = e_yᵀ R_BN (v_N − w)/|v_N − w| = 0 with
+  /// σ sideslip_sigma_deg, fused with the airspeed samples in the pitot's range (flying) at most
+  /// sideslip_max_rate_hz. 5°: the UMN Thor log's sideslip against its own EKF's attitude and a
+  /// constant wind is 6.1° RMS, the EKF's yaw error included. 1 Hz: what is not zero is
+  /// turbulence the aircraft has not yet turned into, correlated over the gust time.
+  SideslipMode sideslip = SideslipMode::kAuto;
+  double sideslip_sigma_deg = 5.0;
+  double sideslip_max_rate_hz = 1.0;
   double min_mps = 8.0;    ///< the pitot is blind below this (indicated), m/s: not fused
   double max_mps = 150.0;  ///< indicated airspeed above this is refused as absurd, m/s
   double max_rate_hz = 5.0;
@@ -130,6 +147,11 @@ struct AirspeedUpdateOptions {
     v("gust_sigma_mps", gust_sigma_mps,
       "stationary σ of the Gauss–Markov gust per horizontal axis, m/s; 0 = no gust states");
     v("gust_tau_s", gust_tau_s, "correlation time of the gust, s");
+    v("sideslip", sideslip,
+      "zero-sideslip pseudo-measurement of a fixed-wing: auto (on unless the data states its "
+      "vehicle sideslips) | on | off");
+    v("sideslip_sigma_deg", sideslip_sigma_deg, "σ of the sideslip angle, deg");
+    v("sideslip_max_rate_hz", sideslip_max_rate_hz, "sideslip fused at most this often, Hz");
     v("min_mps", min_mps, "indicated airspeed below this is not fused (pitot blind), m/s");
     v("max_mps", max_mps, "indicated airspeed above this is refused as absurd, m/s");
     v("max_rate_hz", max_rate_hz, "airspeed samples fused at most this often, Hz");

@@ -29,6 +29,8 @@ const char* ToString(MeasurementKind kind) {
       return "mag_declination";
     case MeasurementKind::kMapPosition:
       return "map_position";
+    case MeasurementKind::kSideslip:
+      return "sideslip";
   }
   return "unknown";
 }

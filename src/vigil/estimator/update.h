@@ -25,7 +25,8 @@ constexpr std::array<EnumName<CovarianceForm>, 2> EnumNames(CovarianceForm) {
 /// kZupt: the zero-velocity (and zero-rate) pseudo-measurement of a vehicle at rest
 /// (estimator/zupt.h, navigator/zupt_detector.h).
 /// kBaro, kAirspeed, kMag: air data and magnetometer (issue 12); kMagDeclination: the
-/// declination pseudo-measurement on the earth-field state.
+/// declination pseudo-measurement on the earth-field state; kSideslip: the zero-sideslip
+/// pseudo-measurement of a fixed-wing in coordinated flight.
 enum class MeasurementKind {
   kGpsPosition,
   kGpsVelocity,
@@ -35,7 +36,8 @@ enum class MeasurementKind {
   kAirspeed,
   kMag,
   kMagDeclination,
-  kMapPosition  ///< a map-matched ground point (estimator/map_update.h, issue 13)
+  kMapPosition,  ///< a map-matched ground point (estimator/map_update.h, issue 13)
+  kSideslip
 };
 
 /// Stable lower-case name of a kind ("gps_position", ...), used in files.

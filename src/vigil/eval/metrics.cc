@@ -358,6 +358,9 @@ void CountAirDataUpdate(const UpdateReport& u, Metrics& m) {
     case MeasurementKind::kMag:
       accepted = &m.mag_updates_accepted, rejected = &m.mag_updates_rejected;
       break;
+    case MeasurementKind::kSideslip:
+      accepted = &m.sideslip_updates_accepted, rejected = &m.sideslip_updates_rejected;
+      break;
     case MeasurementKind::kMapPosition:
       if (!u.accepted) {
         ++m.map_fixes_rejected;

@@ -253,6 +253,8 @@ Metrics MetricsAccumulator::Finish(TimeNs t_end_ns, bool fuse_gps) {
   m.airspeed_updates_rejected = air_.airspeed_updates_rejected;
   m.mag_updates_accepted = air_.mag_updates_accepted;
   m.mag_updates_rejected = air_.mag_updates_rejected;
+  m.sideslip_updates_accepted = air_.sideslip_updates_accepted;
+  m.sideslip_updates_rejected = air_.sideslip_updates_rejected;
   m.map_fixes_accepted = air_.map_fixes_accepted;
   m.map_fixes_rejected = air_.map_fixes_rejected;
   m.map_nis_mean = air_.map_nis_mean;

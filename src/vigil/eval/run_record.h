@@ -81,6 +81,7 @@ struct Metrics {
   int baro_updates_accepted = 0, baro_updates_rejected = 0;
   int airspeed_updates_accepted = 0, airspeed_updates_rejected = 0;
   int mag_updates_accepted = 0, mag_updates_rejected = 0;
+  int sideslip_updates_accepted = 0, sideslip_updates_rejected = 0;
   // Map-matched fixes (issue 13): fused, not fused (gated, refused), and the mean NIS (dof 2) of
   // those fused (NaN when none).
   int map_fixes_accepted = 0, map_fixes_rejected = 0;

@@ -80,7 +80,8 @@ std::vector<std::string> ErrorColumns() {
 constexpr MeasurementKind kKinds[] = {
     MeasurementKind::kGpsPosition, MeasurementKind::kGpsVelocity,    MeasurementKind::kCamera,
     MeasurementKind::kZupt,        MeasurementKind::kBaro,           MeasurementKind::kAirspeed,
-    MeasurementKind::kMag,         MeasurementKind::kMagDeclination, MeasurementKind::kMapPosition};
+    MeasurementKind::kMag,         MeasurementKind::kMagDeclination, MeasurementKind::kMapPosition,
+    MeasurementKind::kSideslip};
 
 // ---- writing helpers ------------------------------------------------------------------------
 
@@ -407,6 +408,8 @@ void ForEachMetric(M& m, F&& f) {
   f("airspeed_updates_rejected", m.airspeed_updates_rejected);
   f("mag_updates_accepted", m.mag_updates_accepted);
   f("mag_updates_rejected", m.mag_updates_rejected);
+  f("sideslip_updates_accepted", m.sideslip_updates_accepted);
+  f("sideslip_updates_rejected", m.sideslip_updates_rejected);
   f("map_fixes_accepted", m.map_fixes_accepted);
   f("map_fixes_rejected", m.map_fixes_rejected);
   f("map_nis_mean", m.map_nis_mean);

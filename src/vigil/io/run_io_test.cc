@@ -361,14 +361,14 @@ TEST(Metrics, JsonRoundTripWithNullForNaN) {
   EXPECT_EQ(j.at("gps_fixes_accepted").get<int>(), 2);
   // 17 + 14 timing, consistency, feature and landmark counts + 4 integrity + 4 monitor health
   // + 9 of the Navigator (init_source, eval_alignment, status_final, diverged_at_s,
-  // diverged_cause, nav_reinits, gps_fixes_late, imu_refused, zupt_updates) + 6 air-data counts
+  // diverged_cause, nav_reinits, gps_fixes_late, imu_refused, zupt_updates) + 8 air-data counts
   // + 3 ground-row counts + 4 of the map fixes (e2d_rms_after_gps_loss_m, map_fixes_accepted,
   // map_fixes_rejected, map_nis_mean) + 15 of the back end (backend, backend_ate_m,
   // filter_ate_m, backend_ate_outage_m, filter_ate_outage_m, live_step_max_m, filter_step_max_m,
   // backend_resets, backend_keyframes, backend_fixes, backend_window_max,
   // backend_imu_links_missing, backend_solve_ms_mean, backend_solve_ms_p99,
   // backend_ms_per_keyframe)
-  EXPECT_EQ(j.size(), 76u);
+  EXPECT_EQ(j.size(), 78u);
   EXPECT_EQ(j.at("backend").get<std::string>(), "off");
   EXPECT_TRUE(j.at("backend_ate_outage_m").is_null());
   for (const char* key :
