@@ -92,6 +92,7 @@ py::dict AirDict(const NavigatorStats::AirSensor& a) {
   d["before_start"] = a.before_start;
   d["below_range"] = a.below_range;
   d["awaiting_orientation"] = a.awaiting_orientation;
+  d["awaiting_attitude"] = a.awaiting_attitude;
   return d;
 }
 
@@ -178,7 +179,7 @@ body, Hamilton), v_N in m/s in N, biases in the body frame B (FRD).
       .def_property_readonly(
           "kind", [](const UpdateReport& u) { return std::string(ToString(u.kind)); },
           "gps_position | gps_velocity | camera | zupt | baro | airspeed | mag | "
-          "mag_declination | map_position.")
+          "mag_declination | map_position | sideslip.")
       .def_readonly("accepted", &UpdateReport::accepted, "False when gated or unusable.")
       .def_readonly("nis", &UpdateReport::nis, "Normalised innovation squared rᵀ S⁻¹ r.")
       .def_readonly("dof", &UpdateReport::dof, "Degrees of freedom of the innovation.")

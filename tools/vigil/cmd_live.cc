@@ -173,8 +173,9 @@ class VerdictGate : public GpsGatekeeper {
     inner_->OnMapFix(fix, navigation);
   }
   void OnBaro(const BaroSample& baro) override { inner_->OnBaro(baro); }
-  void OnAirspeed(const AirspeedSample& airspeed, double pressure_altitude_m) override {
-    inner_->OnAirspeed(airspeed, pressure_altitude_m);
+  void OnAirspeed(const AirspeedSample& airspeed, double pressure_altitude_m,
+                  bool sideslip) override {
+    inner_->OnAirspeed(airspeed, pressure_altitude_m, sideslip);
   }
   void OnMag(const MagSample& mag_B, bool axes_changed) override {
     inner_->OnMag(mag_B, axes_changed);

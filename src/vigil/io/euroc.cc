@@ -291,6 +291,14 @@ double YamlNumber(const YAML::Node& node, const std::string& path, const std::st
   return value;
 }
 
+bool YamlBool(const YAML::Node& node, const std::string& path, const std::string& key) {
+  const std::string s = node.IsScalar() ? node.Scalar() : "";
+  if (s == "true") return true;
+  if (s == "false") return false;
+  throw InputError(path + ":" + std::to_string(node.Mark().line + 1) + ": " + key +
+                   ": expected true or false, got '" + s + "'");
+}
+
 /// Noise densities from an EuRoC imu0/sensor.yaml; none when the file states none of them.
 std::optional<ImuNoise> ReadImuNoise(const std::string& path) {
   const YAML::Node root = LoadYaml(path);
@@ -511,6 +519,12 @@ Dataset ReadAslDataset(const std::string& dir, const DatasetOptions& options) {
   stated("mag0", "sigma_relative", &dataset.mag_sigma_relative);
   stated("baro0", "sigma_m", &dataset.baro_sigma_m);
   stated("airspeed0", "sigma_mps", &dataset.airspeed_sigma_mps);
+  if (const fs::path yaml = mav0 / "airspeed0" / "sensor.yaml"; fs::is_regular_file(yaml, ec)) {
+    const YAML::Node root = LoadYaml(yaml.string());
+    if (root.IsMap() && root["zero_sideslip"]) {
+      dataset.zero_sideslip = YamlBool(root["zero_sideslip"], yaml.string(), "zero_sideslip");
+    }
+  }
   // Sensor folders this reader does not use (yet): say so instead of ignoring them silently.
   static const std::set<std::string> kUsed = {
       "imu0",  "gps0",      "cam0", "onboard_ekf0",
@@ -659,11 +673,12 @@ void WriteAslDataset(const Dataset& dataset, const std::string& dir) {
     const char* comment;
   };
   const auto write_stated = [&](const char* folder, const char* type, bool has_samples,
-                                std::initializer_list<Stated> keys) {
+                                std::initializer_list<Stated> keys,
+                                const std::optional<bool>& zero_sideslip = std::nullopt) {
     const fs::path yaml = mav0 / folder / "sensor.yaml";
     const bool any =
         std::any_of(keys.begin(), keys.end(), [](const Stated& k) { return k.value.has_value(); });
-    if (!has_samples || !any) {
+    if (!has_samples || (!any && !zero_sideslip)) {
       RemoveIfPresent(yaml);
       return;
     }
@@ -671,6 +686,10 @@ void WriteAslDataset(const Dataset& dataset, const std::string& dir) {
     file.stream() << "sensor_type: " << type << "\n";
     for (const Stated& k : keys) {
       if (k.value) file.stream() << k.key << ": " << Num(*k.value) << "  # " << k.comment << "\n";
+    }
+    if (zero_sideslip) {
+      file.stream() << "zero_sideslip: " << (*zero_sideslip ? "true" : "false")
+                    << "  # the vehicle flies with no sideslip against the air\n";
     }
     file.Close();
   };
@@ -682,7 +701,8 @@ void WriteAslDataset(const Dataset& dataset, const std::string& dir) {
                {{"sigma_m", dataset.baro_sigma_m, "white noise, m"}});
   write_stated(
       "airspeed0", "airspeed", !dataset.airspeed.empty(),
-      {{"sigma_mps", dataset.airspeed_sigma_mps, "white noise of the indicated airspeed, m/s"}});
+      {{"sigma_mps", dataset.airspeed_sigma_mps, "white noise of the indicated airspeed, m/s"}},
+      dataset.zero_sideslip);
 
   const fs::path truth_csv = mav0 / "state_groundtruth_estimate0" / "data.csv";
   if (!dataset.truth.empty()) {

@@ -38,8 +38,9 @@
 // three in the same columns (the baro's static pressure from its pressure altitude, the dynamic
 // pressure from the indicated airspeed), mag0/sensor.yaml with `declination_deg` and
 // `sigma_relative`, baro0/sensor.yaml with `sigma_m` and airspeed0/sensor.yaml with `sigma_mps`
-// when the Dataset states them (vigil-specific; read back into Dataset.mag_declination_deg,
-// mag_sigma_relative, baro_sigma_m, airspeed_sigma_mps). Other sensor
+// and `zero_sideslip` (true | false) when the Dataset states them (vigil-specific; read back into
+// Dataset.mag_declination_deg, mag_sigma_relative, baro_sigma_m, airspeed_sigma_mps,
+// zero_sideslip). Other sensor
 // folders are listed in Dataset.notes as unused.
 //
 // Camera: cam0/sensor.yaml (Kalibr calibration, io/camera_yaml.h) sets Dataset.camera. Tracked

@@ -561,7 +561,9 @@ TEST(AslDataset, SimulatedGpsIsWrittenGeodeticallyAndReadBackIntoN) {
   EXPECT_EQ(back.g_N, d.g_N);  // stated in vigil.yaml
   // What the simulator states of its air-data sensors, kept in their sensor.yaml files.
   ASSERT_TRUE(d.mag_declination_deg && d.mag_sigma_relative && d.baro_sigma_m &&
-              d.airspeed_sigma_mps);
+              d.airspeed_sigma_mps && d.zero_sideslip);
+  EXPECT_TRUE(*d.zero_sideslip);  // a parametric flight crabbed into the wind
+  EXPECT_EQ(back.zero_sideslip, d.zero_sideslip);
   EXPECT_EQ(back.mag_declination_deg, d.mag_declination_deg);
   EXPECT_EQ(back.mag_sigma_relative, d.mag_sigma_relative);
   EXPECT_EQ(back.baro_sigma_m, d.baro_sigma_m);

@@ -118,6 +118,7 @@ void NavInitOptions::Validate(const std::string& where) const {
   RequirePositive(min_ground_speed_mps, where, "min_ground_speed_mps");
   RequirePositive(max_course_sigma_deg, where, "max_course_sigma_deg");
   RequirePositive(heading_sigma_deg, where, "heading_sigma_deg");
+  RequireNonNegative(crab_wind_sigma_mps, where, "crab_wind_sigma_mps");
   RequirePositiveDuration(accel_average_s, where, "accel_average_s");
   RequirePositiveDuration(static_s, where, "static_s");
   RequirePositive(static_accel_tol_mps2, where, "static_accel_tol_mps2");
@@ -153,6 +154,8 @@ void NavigatorOptions::Validate(const std::string& where) const {
   RequirePositiveDuration(gps_timeout_s, where, "gps_timeout_s");
   RequirePositiveDuration(visual_timeout_s, where, "visual_timeout_s");
   RequirePositiveDuration(air_data_stuck_s, where, "air_data_stuck_s");
+  RequireInRange(mag_start_max_attitude_sigma_deg, 0.01, 180.0, where,
+                 "mag_start_max_attitude_sigma_deg");
   if (!std::isfinite(gps_reinit_after_s) || gps_reinit_after_s < 0.0 || gps_reinit_after_s > 1e6) {
     throw InputError(where + ".gps_reinit_after_s must be in [0, 1e6] s, got " +
                      std::to_string(gps_reinit_after_s));
@@ -519,6 +522,7 @@ void Navigator::ProcessAirspeed(const AirspeedSample& airspeed) {
            "airspeed unchanged for more than navigator.air_data_stuck_s: stuck sensor");
     return;
   }
+  last_pitot_ = airspeed;
   const AirspeedUpdateOptions& o = est_options_.airspeed;
   if (!est_ || status_ == NavStatus::kDiverged || !o.enabled) {
     if (o.enabled) ++stats_.airspeed.before_start;
@@ -550,7 +554,15 @@ void Navigator::ProcessAirspeed(const AirspeedSample& airspeed) {
     return;
   }
   ReportAir(est_->UpdateAirspeed(airspeed, pressure_altitude_m_));
-  if (gate_) gate_->OnAirspeed(airspeed, pressure_altitude_m_);
+  // Flying (the pitot in its range): a fixed-wing's air-relative velocity is along its body.
+  const bool sideslip = o.sideslip != SideslipMode::kOff &&
+                        (sideslip_fused_ns_ < 0 || ToSeconds(airspeed.t_ns - sideslip_fused_ns_) >=
+                                                       1.0 / o.sideslip_max_rate_hz);
+  if (sideslip) {
+    sideslip_fused_ns_ = airspeed.t_ns;
+    ReportAir(est_->UpdateSideslip(airspeed.t_ns));
+  }
+  if (gate_) gate_->OnAirspeed(airspeed, pressure_altitude_m_, sideslip);
 }
 
 void Navigator::ProcessMag(const MagSample& raw) {
@@ -592,6 +604,17 @@ void Navigator::ProcessMag(const MagSample& raw) {
   if (mo.enabled && !mag_axes_stated_ && stats_.mag_axes_decided_ns < 0) {
     ++stats_.mag.awaiting_orientation;
     return;
+  }
+  if (est_->AuxIndex(AuxKind::kMagField) < 0) {
+    // The earth field enters from a sample through the attitude (R̂ᵀ(z − b)): an attitude error
+    // then becomes the field's, and the magnetometer holds it there. Wait until it is known.
+    est_->PropagateTo(mag.t_ns);
+    const double var_max =
+        est_->CoreCovariance().block<3, 3>(I::kTheta, I::kTheta).diagonal().maxCoeff();
+    if (var_max > std::pow(options_.mag_start_max_attitude_sigma_deg * kDegToRad, 2)) {
+      ++stats_.mag.awaiting_attitude;
+      return;
+    }
   }
   if (mag_fused_ns_ >= 0 &&
       ToSeconds(mag.t_ns - mag_fused_ns_) < 1.0 / est_options_.mag.max_rate_hz) {
@@ -1064,7 +1087,7 @@ void Navigator::Restart(const std::string& reason) {
   newest_imu_.reset();
   horizon_ns_ = -1;
   last_gps_fused_ns_ = last_visual_fused_ns_ = -1;
-  baro_fused_ns_ = airspeed_fused_ns_ = mag_fused_ns_ = -1;
+  baro_fused_ns_ = airspeed_fused_ns_ = mag_fused_ns_ = sideslip_fused_ns_ = -1;
   if (zupt_) zupt_->Reset();
   ++stats_.restarts;
   if (status_ != NavStatus::kDiverged) SetStatus(NavStatus::kInitialising);
@@ -1101,6 +1124,18 @@ Matrix15d Navigator::InitialCovariance(const Vector3d& f_B, const Matrix3d& R_BN
   // construction (e.g. tilt about f).
   P.diagonal().array() += 1e-12;
   return Matrix15d(0.5 * (P + P.transpose()));
+}
+
+double Navigator::StartHeadingSigmaRad(double ground_speed_mps) const {
+  const NavInitOptions& o = options_.init;
+  double var = std::pow(o.heading_sigma_deg * kDegToRad, 2);
+  // The latest pitot sample read below its range: on the ground (taxiing), no crab.
+  const bool not_flying =
+      last_pitot_.t_ns >= 0 && last_pitot_.indicated_mps < est_options_.airspeed.min_mps;
+  if (!not_flying && o.crab_wind_sigma_mps > 0.0) {
+    var += std::pow(std::atan2(o.crab_wind_sigma_mps, std::max(ground_speed_mps, 1e-3)), 2);
+  }
+  return std::sqrt(var);
 }
 
 void Navigator::GyroBiasInFlight(const Vector3d& v_N, const Vector3d& a_N, const Matrix3d& P_a,
@@ -1148,7 +1183,7 @@ void Navigator::GyroBiasInFlight(const Vector3d& v_N, const Vector3d& a_N, const
   const Vector3d w_B = R_BN * w_N;
   const double g = est_options_.g_N.norm();
   const double att_var = (s0.beta_a_mps2 * s0.beta_a_mps2 + P_a.trace() / 3.0) / (g * g) +
-                         std::pow(o.heading_sigma_deg * kDegToRad, 2);
+                         std::pow(StartHeadingSigmaRad(std::sqrt(v2)), 2);
   const Matrix3d P = R_BN * P_wN * R_BN.transpose() + att_var * Skew(w_B) * Skew(w_B).transpose() +
                      Matrix3d::Identity() * (ng * ng / span_s + kEarthRate * kEarthRate);
   const double prior_var = s0.beta_w_rps * s0.beta_w_rps;
@@ -1259,7 +1294,7 @@ void Navigator::TryInitialise() {
       const double sigma_f = na / std::sqrt(std::max(span_s, 1e-3));
       const double perp_var = (P_v(0, 0) + P_v(1, 1) + P_v(2, 2)) / 3.0;
       const double sigma_yaw =
-          std::sqrt(perp_var / v_h.squaredNorm() + std::pow(o.heading_sigma_deg * kDegToRad, 2));
+          std::sqrt(perp_var / v_h.squaredNorm() + std::pow(StartHeadingSigmaRad(v_h.norm()), 2));
       Matrix3d P_bw = Matrix3d::Identity() * s0.beta_w_rps * s0.beta_w_rps;
       // The course turned over the window (from the fit's velocity at its two ends): the
       // constant acceleration does not hold, and the alignment over the window's IMU replaces
@@ -1277,7 +1312,7 @@ void Navigator::TryInitialise() {
         in.lever_arm_B = est_options_.gps.lever_arm_B;
         in.use_velocity = est_options_.gps.use_velocity;
         in.sigma_beta_a_mps2 = s0.beta_a_mps2;
-        in.sigma_heading_rad = o.heading_sigma_deg * kDegToRad;
+        in.sigma_heading_rad = StartHeadingSigmaRad(v_h.norm());
         in.R_BN_guess = R_BN;
         // The gyro bias prior: the window's mean rate minus the flight path's rotation when that
         // test passes (GyroBiasInFlight), else zero with the configured σ.

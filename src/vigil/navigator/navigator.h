@@ -115,7 +115,11 @@ struct NavInitOptions {
   /// with good GPS velocities qualifies, a hovering one does not.
   double min_ground_speed_mps = 0.5;
   double max_course_sigma_deg = 10.0;
-  double heading_sigma_deg = 2.0;      ///< floor on the heading σ (sideslip, wind crab)
+  double heading_sigma_deg = 2.0;  ///< floor on the heading σ (sideslip)
+  /// σ of the crosswind a flying aircraft may crab into at the start, m/s: its heading differs
+  /// from the GPS course by atan(w / ground speed), unknown until the wind is (the estimator's
+  /// airspeed.wind_sigma0_mps prior). Not added while the pitot says the vehicle is not flying.
+  double crab_wind_sigma_mps = 8.0;
   double accel_average_s = 0.5;        ///< specific force averaged over this long for roll/pitch
   double static_s = 1.0;               ///< stationary period for static alignment, s
   double static_accel_tol_mps2 = 0.3;  ///< max |mean f| − |g| and max std of f while stationary
@@ -143,6 +147,8 @@ struct NavInitOptions {
     v("max_course_sigma_deg", max_course_sigma_deg,
       "heading from GPS course once its σ (σ_v / speed) is below this, deg");
     v("heading_sigma_deg", heading_sigma_deg, "floor on the initial heading σ (sideslip), deg");
+    v("crab_wind_sigma_mps", crab_wind_sigma_mps,
+      "σ of the crosswind a flying aircraft crabs into at the start (heading ≠ course), m/s");
     v("accel_average_s", accel_average_s, "specific force averaged for roll/pitch, s");
     v("static_s", static_s, "stationary period for static alignment, s");
     v("static_accel_tol_mps2", static_accel_tol_mps2, "stationary: max |f|-g and std of f, m/s²");
@@ -195,6 +201,10 @@ struct NavigatorOptions {
   /// A baro, airspeed or magnetometer reading that repeats exactly for longer than this is a
   /// stuck or frozen sensor: refused until it changes, s.
   double air_data_stuck_s = 3.0;
+  /// The magnetometer's earth-field state enters (and the magnetometer is fused) only once the
+  /// attitude σ is below this on every axis, deg: the field is learnt through the attitude, and
+  /// one learnt from a start's crab-sized heading error keeps it (docs/estimator.md).
+  double mag_start_max_attitude_sigma_deg = 5.0;
   /// The output at a new IMU sample is handed out before the measurements reaching the horizon
   /// with it are fused: it then carries the fusion up to the previous sample (one IMU period
   /// older), and a consumer waiting for it (an autopilot, vigil live) does not wait for a camera
@@ -224,6 +234,8 @@ struct NavigatorOptions {
       "no re-initialisation this soon after one; diverging this soon after one is final, s");
     v("air_data_stuck_s", air_data_stuck_s,
       "baro / airspeed / mag reading unchanged this long: refused as a stuck sensor, s");
+    v("mag_start_max_attitude_sigma_deg", mag_start_max_attitude_sigma_deg,
+      "the magnetometer's field enters once the attitude σ is below this on every axis, deg");
     v("output_first", output_first,
       "hand out the output at each IMU sample before fusing at the horizon (lower latency; "
       "vigil live sets it)");
@@ -289,9 +301,11 @@ class GpsGate {
   /// `pressure_altitude_m` is the last baro sample the navigation filter accepted (the air
   /// density of the true airspeed). The magnetometer is in the body axes the navigator decided;
   /// `axes_changed` says they have just changed, voiding what was learnt of the field.
+  /// `sideslip`: navigation fused the zero-sideslip pseudo-measurement at this sample.
   virtual void OnBaro(const BaroSample& baro) { (void)baro; }
-  virtual void OnAirspeed(const AirspeedSample& airspeed, double pressure_altitude_m) {
-    (void)airspeed, (void)pressure_altitude_m;
+  virtual void OnAirspeed(const AirspeedSample& airspeed, double pressure_altitude_m,
+                          bool sideslip) {
+    (void)airspeed, (void)pressure_altitude_m, (void)sideslip;
   }
   virtual void OnMag(const MagSample& mag_B, bool axes_changed) { (void)mag_B, (void)axes_changed; }
 };
@@ -318,6 +332,8 @@ struct NavigatorStats {
     std::int64_t below_range = 0;   ///< airspeed below the pitot's range with the aircraft slow
     /// magnetometer: not fused, its axes not stated and not yet found (navigator.mag_orientation)
     std::int64_t awaiting_orientation = 0;
+    /// magnetometer: not fused, the attitude not yet known to mag_start_max_attitude_sigma_deg
+    std::int64_t awaiting_attitude = 0;
   };
   AirSensor baro, airspeed, mag;
   /// The magnetometer's axes in use, relative to the data's (navigator.mag_orientation): "x,y,z"
@@ -431,6 +447,8 @@ class Navigator {
   /// In flight: the gyro bias as the mean rate over the GPS window minus the rotation of the
   /// flight path, v × a / |v|² (docs/estimator.md "Initialisation"). Leaves the prior when the
   /// rate varied over the window by more than the gyro noise explains.
+  /// σ of "body x along the GPS course" at the start: the floor, and the crab while flying.
+  double StartHeadingSigmaRad(double ground_speed_mps) const;
   void GyroBiasInFlight(const Eigen::Vector3d& v_N, const Eigen::Vector3d& a_N,
                         const Eigen::Matrix3d& P_a, const Eigen::Matrix3d& R_BN,
                         Eigen::Vector3d* beta_w, Eigen::Matrix3d* P_bw) const;
@@ -525,7 +543,9 @@ class Navigator {
   // Air data: last fused times (rate), the last accepted pressure altitude (air density), stuck
   // watches.
   TimeNs baro_fused_ns_ = -1, airspeed_fused_ns_ = -1, mag_fused_ns_ = -1;
-  bool mag_axes_changed_ = false;  ///< not yet told to the gate (GpsGate::OnMag)
+  TimeNs sideslip_fused_ns_ = -1;
+  AirspeedSample last_pitot_{-1, 0.0};  ///< the latest pitot sample (StartHeadingSigmaRad)
+  bool mag_axes_changed_ = false;       ///< not yet told to the gate (GpsGate::OnMag)
   double pressure_altitude_m_ = std::numeric_limits<double>::quiet_NaN();
   StuckWatch baro_stuck_, airspeed_stuck_, mag_stuck_;
   // navigator.mag_orientation: pairs while undecided, and the rotation applied to the samples.

@@ -282,8 +282,9 @@ TEST(Navigator, AFilterStartedWrongIsReinitialisedFromGps) {
 
 // ... but fixes that jump (a spoofer's step, a receiver glitch) are the GPS's fault: the
 // filter refuses them and flies on, neither starting again from them nor calling itself
-// diverged, for the 15 s until the flight ends. (Without an integrity monitor nothing stops
-// the filter from accepting the jumped track once its own σ has grown to cover the jump.)
+// diverged. (Without an integrity monitor nothing stops the filter from accepting the jumped
+// track once its own σ has grown to cover the jump: here, with the camera off and the start's
+// heading σ covering the crab, after about 13 s of the 15.)
 TEST(Navigator, FixesThatJumpDoNotReinitialiseTheFilter) {
   Config c = ShortGpsFlight(30.0);
   c.sim.gps.attack.type = GpsAttackType::kJump;
@@ -297,7 +298,8 @@ TEST(Navigator, FixesThatJumpDoNotReinitialiseTheFilter) {
   Stream(data, nav, 0.0);
   EXPECT_EQ(nav.init_source(), InitSource::kGps);
   EXPECT_EQ(nav.stats().gps_reinits, 0);
-  EXPECT_EQ(nav.status(), NavStatus::kDeadReckoning);
+  EXPECT_NE(nav.status(), NavStatus::kDiverged);
+  EXPECT_NE(nav.status(), NavStatus::kInitialising);
   int refused_after_jump = 0;
   for (const UpdateReport& u : sink.updates) {
     if (u.kind == MeasurementKind::kGpsPosition && u.t_ns > FromSeconds(15.5) && !u.accepted) {

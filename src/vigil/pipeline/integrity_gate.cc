@@ -497,9 +497,11 @@ void IntegrityGate::OnBaro(const BaroSample& baro) {
   if (Estimator* vio = AirDataMonitor(baro.t_ns)) Count(vio->UpdateBaro(baro));
 }
 
-void IntegrityGate::OnAirspeed(const AirspeedSample& airspeed, double pressure_altitude_m) {
+void IntegrityGate::OnAirspeed(const AirspeedSample& airspeed, double pressure_altitude_m,
+                               bool sideslip) {
   if (Estimator* vio = AirDataMonitor(airspeed.t_ns)) {
     Count(vio->UpdateAirspeed(airspeed, pressure_altitude_m));
+    if (sideslip) Count(vio->UpdateSideslip(airspeed.t_ns));
   }
 }
 

@@ -84,7 +84,8 @@ class IntegrityGate : public GpsGatekeeper {
   /// Monitor with monitor_vio.air_data: fused into the monitor filter with its own χ² gates
   /// (the verdicts are the monitor's, not recorded in the run's updates).
   void OnBaro(const BaroSample& baro) override;
-  void OnAirspeed(const AirspeedSample& airspeed, double pressure_altitude_m) override;
+  void OnAirspeed(const AirspeedSample& airspeed, double pressure_altitude_m,
+                  bool sideslip) override;
   void OnMag(const MagSample& mag_B, bool axes_changed) override;
   /// Adds the records, merges the gate's update reports by time, recomputes the metrics from the
   /// data's full-rate truth and adds the integrity metrics.

@@ -243,6 +243,7 @@ TEST(IntegrityGate, ARampDeclaredByT3IsNotTakenForAMonitorJump) {
 TEST(IntegrityGate, ADeclarationT1DidNotShareIsNotReadmittedByT1Passes) {
   Config c = RampFlight(1.0);
   c.sim.gps.attack.type = GpsAttackType::kTracking;
+  c.sim.trajectory.crab = false;  // the flight the case was found on (before the crab)
   const RunRecord r = RunScenario(c, 6);
   ASSERT_EQ(r.metrics.gps_attack_detected, 1);
   bool held = false;
@@ -266,6 +267,7 @@ TEST(IntegrityGate, ADeclarationT1DidNotShareIsNotReadmittedByT1Passes) {
 TEST(IntegrityGate, NavigationRestoredFromTheMonitorDoesNotTakeItsLandmarksTwice) {
   Config c = RampFlight(0.5);
   c.integrity.readmit_blind_alarm_by_passes = true;
+  c.sim.trajectory.crab = false;  // the flight the case was found on (before the crab)
   RunRecord r;
   ASSERT_NO_THROW(r = RunScenario(c, 103));
   ASSERT_EQ(r.metrics.integrity_restores, 1);
@@ -604,8 +606,9 @@ class AlteringGate : public GpsGatekeeper {
   }
   void OnReinitialise(const Estimator& nav) override { gate_->OnReinitialise(nav); }
   void OnBaro(const BaroSample& baro) override { gate_->OnBaro(baro); }
-  void OnAirspeed(const AirspeedSample& airspeed, double pressure_altitude_m) override {
-    gate_->OnAirspeed(airspeed, pressure_altitude_m);
+  void OnAirspeed(const AirspeedSample& airspeed, double pressure_altitude_m,
+                  bool sideslip) override {
+    gate_->OnAirspeed(airspeed, pressure_altitude_m, sideslip);
   }
   void OnMag(const MagSample& mag_B, bool axes_changed) override {
     gate_->OnMag(mag_B, axes_changed);

@@ -41,6 +41,7 @@ DatasetStream::DatasetStream(const Dataset& data) : data_(data) {
   info_.mag_sigma_relative = data.mag_sigma_relative;
   info_.baro_sigma_m = data.baro_sigma_m;
   info_.airspeed_sigma_mps = data.airspeed_sigma_mps;
+  info_.zero_sideslip = data.zero_sideslip;
   info_.mag_axes_stated = data.mag_axes_stated;
   info_.gps_labelled = !data.gps_attacked.empty();
   info_.warnings = data.warnings;
@@ -115,6 +116,7 @@ Dataset HeaderDataset(const StreamInfo& info) {
   d.mag_sigma_relative = info.mag_sigma_relative;
   d.baro_sigma_m = info.baro_sigma_m;
   d.airspeed_sigma_mps = info.airspeed_sigma_mps;
+  d.zero_sideslip = info.zero_sideslip;
   d.mag_axes_stated = info.mag_axes_stated;
   return d;
 }

@@ -62,6 +62,8 @@ struct StreamInfo {
   /// The pitot's white noise, m/s, when the data states it (Dataset::airspeed_sigma_mps): the
   /// filter's when estimator.airspeed.sigma_from_dataset.
   std::optional<double> airspeed_sigma_mps;
+  /// Dataset::zero_sideslip: the vehicle flies with zero sideslip against the air, when stated.
+  std::optional<bool> zero_sideslip;
   bool mag_axes_stated = false;  ///< Dataset::mag_axes_stated
   bool gps_labelled = false;     ///< the fixes carry attack labels (simulated data)
   /// Time of the last camera frame when known in advance (run.end_at_last_frame).

@@ -170,6 +170,10 @@ struct Dataset {
   std::optional<double> baro_sigma_m;
   /// The pitot's white noise on the indicated airspeed, m/s, when the data states it.
   std::optional<double> airspeed_sigma_mps;
+  /// Whether the vehicle flies with zero sideslip against the air (a fixed-wing in coordinated
+  /// flight: true; a multicopter, or a trajectory whose attitude ignores the wind: false), when
+  /// the data states it; estimator.airspeed.sideslip = auto follows it.
+  std::optional<bool> zero_sideslip;
   /// The magnetometer's axes are stated (the simulator's, a mag0/sensor.yaml, a non-default
   /// dataset.mag_axes); otherwise the navigator finds them before it fuses the magnetometer.
   bool mag_axes_stated = false;

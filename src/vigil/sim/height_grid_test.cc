@@ -196,7 +196,9 @@ TEST(TerrainFlight, FollowingFlightIsSmoothAndItsDerivativesAreConsistent) {
                  ? o.trajectory.descent_start_agl_m - 25.0 * 0.05 / std::hypot(1.0, 0.05) * 60.0
                  : o.trajectory.altitude_agl_m),
         -1e-6);
-    // v and a are the derivatives of p and v; ω_B of R_NB; attitude is coordinated flight.
+    // v and a are the derivatives of p and v; ω_B of R_NB; attitude is coordinated flight,
+    // crabbed into the mean wind.
+    const Eigen::Vector3d wind = MeanWind(o.wind, o.g_N);
     const double h = 1e-4;
     for (double s = 1.0; s < 59.0; s += 3.7) {
       const KinematicState x = t->At(s), xm = t->At(s - h), xp = t->At(s + h);
@@ -204,7 +206,8 @@ TEST(TerrainFlight, FollowingFlightIsSmoothAndItsDerivativesAreConsistent) {
       EXPECT_LT((x.a_N - (xp.v_N - xm.v_N) / (2 * h)).norm(), 1e-4) << s;
       const Eigen::Vector3d w = Log(xm.R_NB.transpose() * xp.R_NB) / (2 * h);
       EXPECT_LT((x.w_B - w).norm(), 1e-6) << s;
-      EXPECT_GT(x.R_NB.col(0).dot(x.v_N.normalized()), std::cos(3.0 * kPi / 180.0));
+      EXPECT_GT(x.R_NB.col(0).dot((x.v_N - wind).normalized()), std::cos(3.0 * kPi / 180.0));
+      EXPECT_NEAR(x.R_NB.col(1).dot(x.v_N - wind), 0.0, 1e-9);
     }
   }
 }

@@ -192,6 +192,20 @@ std::vector<std::string> ScenarioNames() {
 
 namespace {
 
+/// The mean wind the parametric flights crab into (sim.trajectory.crab), zero without crab.
+Eigen::Vector3d FlightWind(const SimOptions& options) {
+  if (!options.trajectory.crab) return Eigen::Vector3d::Zero();
+  if (options.wind.speed_mps >= options.trajectory.speed_mps) {
+    std::ostringstream os;
+    os << "sim.wind.speed_mps: a crabbed flight (sim.trajectory.crab) needs the ground speed "
+          "above the wind speed (wind "
+       << options.wind.speed_mps << " m/s, sim.trajectory.speed_mps "
+       << options.trajectory.speed_mps << " m/s)";
+    throw InputError(os.str());
+  }
+  return MeanWind(options.wind, options.g_N);
+}
+
 /// The scenario's flight over the flat ground z_N = 0.
 std::unique_ptr<Trajectory> MakeFlatTrajectory(const SimOptions& options,
                                                const std::vector<PoseSample>& file_poses) {
@@ -216,6 +230,7 @@ std::unique_ptr<Trajectory> MakeFlatTrajectory(const SimOptions& options,
   // Unit horizontal course of the straight flights (north = x_N, east = y_N).
   const double psi = o.heading_deg * kPi / 180.0;
   const Eigen::Vector3d course_N(std::cos(psi), std::sin(psi), 0.0);
+  const Eigen::Vector3d wind_N = FlightWind(options);
   if (o.heading_deg != 0.0 && shape != "straight_level" && shape != "straight_descending") {
     throw InputError("sim.trajectory.heading_deg: only the straight scenarios take a heading; " +
                      options.scenario + " flies north (heading_deg must be 0)");
@@ -223,7 +238,7 @@ std::unique_ptr<Trajectory> MakeFlatTrajectory(const SimOptions& options,
 
   if (shape == "straight_level") {
     return MakeStraightTrajectory(Eigen::Vector3d(0.0, 0.0, -o.altitude_agl_m), V * course_N,
-                                  alpha_rad, options.g_N, duration_s);
+                                  alpha_rad, options.g_N, wind_N, duration_s);
   }
   if (shape == "straight_descending") {
     // The ground speed V is along the flight path: horizontal V cos γ, sink V sin γ.
@@ -240,10 +255,10 @@ std::unique_ptr<Trajectory> MakeFlatTrajectory(const SimOptions& options,
     return MakeStraightTrajectory(
         Eigen::Vector3d(0.0, 0.0, -start_agl_m),
         V * (std::cos(gamma) * course_N + std::sin(gamma) * Eigen::Vector3d::UnitZ()), alpha_rad,
-        options.g_N, duration_s);
+        options.g_N, wind_N, duration_s);
   }
   VIGIL_CHECK(shape == "zigzag_level", "scenario list and dispatch disagree");
-  return MakeZigzagTrajectory(o, Eigen::Vector3d(0.0, 0.0, -o.altitude_agl_m), options.g_N,
+  return MakeZigzagTrajectory(o, Eigen::Vector3d(0.0, 0.0, -o.altitude_agl_m), options.g_N, wind_N,
                               duration_s);
 }
 
@@ -263,8 +278,10 @@ std::unique_ptr<Trajectory> MakeTrajectory(const SimOptions& options,
   RequireTerrainGrid(options.terrain, "sim.terrain");
   std::unique_ptr<Trajectory> flat = MakeFlatTrajectory(options, file_poses);
   if (options.terrain.grid == nullptr) return flat;
-  return LiftOverTerrain(std::move(flat), options.terrain, options.scenario != "from_file",
-                         options.trajectory.alpha_deg * kPi / 180.0, options.g_N);
+  return LiftOverTerrain(
+      std::move(flat), options.terrain, options.scenario != "from_file",
+      options.trajectory.alpha_deg * kPi / 180.0, options.g_N,
+      options.scenario != "from_file" ? FlightWind(options) : Eigen::Vector3d::Zero());
 }
 
 ImuSample IdealImu(const KinematicState& x, const Eigen::Vector3d& g_N, TimeNs t_ns) {
@@ -336,6 +353,10 @@ SimulationStream::SimulationStream(const SimOptions& options, std::uint64_t seed
   }
   if (options_.baro.enabled) info_.baro_sigma_m = options_.baro.noise_sigma_m;
   if (options_.airspeed.enabled) info_.airspeed_sigma_mps = options_.airspeed.noise_sigma_mps;
+  // The parametric flights are a fixed-wing's, with no sideslip against the mean wind when they
+  // crab into it (or there is none); a file's attitude is whatever the file's vehicle flew.
+  info_.zero_sideslip = options_.scenario != "from_file" &&
+                        (options_.trajectory.crab || options_.wind.speed_mps == 0.0);
   info_.mag_axes_stated = options_.mag.enabled;  // the simulator's are the body's
   info_.gps_latency_s = options_.gps.latency_s;
   info_.gps_labelled = true;
@@ -576,6 +597,7 @@ Dataset Simulate(const SimOptions& options, std::uint64_t seed,
   data.mag_sigma_relative = info.mag_sigma_relative;
   data.baro_sigma_m = info.baro_sigma_m;
   data.airspeed_sigma_mps = info.airspeed_sigma_mps;
+  data.zero_sideslip = info.zero_sideslip;
   data.mag_axes_stated = info.mag_axes_stated;
   data.gps_latency_s = options.gps.latency_s;
   data.camera = info.camera;

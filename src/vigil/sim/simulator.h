@@ -65,6 +65,11 @@ struct TrajectoryOptions {
   double zigzag_amplitude_m = 50.0;         ///< east offset between -A and +A
   double zigzag_leg_north_m = 300.0;        ///< north distance of one leg
   double max_bank_deg = 30.0;               ///< corners are smoothed so the bank stays below this
+  /// Parametric flights: the body's x axis along the air-relative velocity (ground velocity minus
+  /// sim.wind's mean wind), as a fixed-wing in coordinated flight crabs into a crosswind; false:
+  /// along the ground track (zero sideslip over the ground, the simulator before 2026-12-25,
+  /// which a pitot in a crosswind contradicts). Gusts do not turn the aircraft: they are sideslip.
+  bool crab = true;
   std::string file;  ///< from_file: TUM ("t x y z qx qy qz qw") or EuRoC GT CSV
   TrajectoryFileFormat file_format =
       TrajectoryFileFormat::kAuto;     ///< from_file: auto | tum | euroc
@@ -102,6 +107,9 @@ struct TrajectoryOptions {
     v("zigzag_amplitude_m", zigzag_amplitude_m, "zigzag east offset amplitude, m");
     v("zigzag_leg_north_m", zigzag_leg_north_m, "zigzag north distance per leg, m");
     v("max_bank_deg", max_bank_deg, "bank limit of smoothed corners, deg");
+    v("crab", crab,
+      "parametric flights: body x along the air velocity (crabbed into sim.wind's mean wind); "
+      "false: along the ground track");
     v("file", file, "from_file: trajectory file (TUM or EuRoC ground truth CSV)");
     v("file_format", file_format, "from_file: auto | tum | euroc");
     v("file_lift_m", file_lift_m, "from_file: height added to the file's trajectory, m");

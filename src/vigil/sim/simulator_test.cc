@@ -63,6 +63,7 @@ TEST(SimTrajectory, StraightLevelFliesNorthAtSpeedAndAltitudeWithLevelFlightImu)
 TEST(SimTrajectory, HeadingTurnsTheStraightFlightsAboutTheVerticalAndLeavesTheImuUnchanged) {
   for (const std::string name : {"straight_level", "straight_descending"}) {
     SimOptions north = Scenario(name);
+    north.wind.speed_mps = 0.0;  // the crab into a wind from a fixed direction is not turned
     SimOptions north_west = north;
     north_west.trajectory.heading_deg = 315.0;
     const auto a = MakeTrajectory(north);
@@ -87,6 +88,46 @@ TEST(SimTrajectory, HeadingTurnsTheStraightFlightsAboutTheVerticalAndLeavesTheIm
   SimOptions zigzag = Scenario("zigzag_level");
   zigzag.trajectory.heading_deg = 10.0;
   EXPECT_NE(InputErrorOf([&] { MakeTrajectory(zigzag); }).find("sim.trajectory.heading_deg"),
+            std::string::npos);
+}
+
+// A fixed-wing in coordinated flight points its nose along the air it flies in: crabbed into the
+// mean wind, the air-relative velocity has no body-y part on every parametric flight; flown
+// along the ground track (crab off), the crosswind is all sideslip. The data say which.
+TEST(SimTrajectory, CrabbedFlightsHaveNoSideslipAgainstTheMeanWind) {
+  for (const std::string name : {"straight_level", "straight_descending", "zigzag_level"}) {
+    SimOptions crabbed = Scenario(name);
+    SimOptions along_track = crabbed;
+    along_track.trajectory.crab = false;
+    const Eigen::Vector3d w = MeanWind(crabbed.wind, crabbed.g_N);
+    const auto a = MakeTrajectory(crabbed);
+    const auto b = MakeTrajectory(along_track);
+    double max_sideslip_along_track = 0.0;
+    for (int i = 0; i <= 60; ++i) {
+      const double t = 2.0 * i;
+      const KinematicState xa = a->At(t), xb = b->At(t);
+      EXPECT_NEAR((xa.p_N - xb.p_N).norm(), 0.0, 1e-12) << name << " " << t;  // same path
+      const Eigen::Vector3d air_a = xa.R_NB.transpose() * (xa.v_N - w);
+      EXPECT_NEAR(air_a.y(), 0.0, 1e-9) << name << " " << t;
+      const Eigen::Vector3d air_b = xb.R_NB.transpose() * (xb.v_N - w);
+      max_sideslip_along_track = std::max(max_sideslip_along_track, std::abs(air_b.y()));
+      // Still coordinated: no side force.
+      EXPECT_NEAR(IdealImu(xa, crabbed.g_N, 0).a_B.y(), 0.0, 1e-9) << name << " " << t;
+    }
+    // The default wind, 5 m/s from 250°, is 4.7 m/s across a northbound flight.
+    EXPECT_GT(max_sideslip_along_track, 4.0) << name;
+    crabbed.trajectory.duration_s = along_track.trajectory.duration_s = 1.0;
+    EXPECT_TRUE(*Simulate(crabbed, 1).zero_sideslip);
+    EXPECT_FALSE(*Simulate(along_track, 1).zero_sideslip);
+  }
+  SimOptions calm = Scenario("straight_level");
+  calm.trajectory.duration_s = 1.0;
+  calm.trajectory.crab = false;
+  calm.wind.speed_mps = 0.0;
+  EXPECT_TRUE(*Simulate(calm, 1).zero_sideslip);
+  SimOptions gale = Scenario("straight_level");
+  gale.wind.speed_mps = 30.0;
+  EXPECT_NE(InputErrorOf([&] { MakeTrajectory(gale); }).find("sim.wind.speed_mps"),
             std::string::npos);
 }
 
@@ -201,6 +242,8 @@ TEST(SimTrajectory, ZigzagBankNeverExceedsTheLimitAndUsesItInCorners) {
   for (const double max_bank_deg : {30.0, 45.0}) {
     SimOptions o = Scenario("zigzag_level");
     o.trajectory.max_bank_deg = max_bank_deg;
+    // The corners are sized over the ground; crabbed into a wind, the bank differs a little.
+    o.wind.speed_mps = 0.0;
     const auto trajectory = MakeTrajectory(o);
     double max_bank = 0.0;
     const int last = LastStep(trajectory->duration_s(), 0.005);

@@ -30,18 +30,20 @@ Eigen::Matrix3d PitchY(double alpha_rad) {
   return R;
 }
 
-/// A flight path (p, v, a in N) flown in coordinated flight at a constant angle of attack.
+/// A flight path (p, v, a in N) flown in coordinated flight at a constant angle of attack, with
+/// zero sideslip relative to air moving at the constant wind_N.
 class CoordinatedFlight : public Trajectory {
  public:
-  CoordinatedFlight(double alpha_rad, const Eigen::Vector3d& g_N, double duration_s)
-      : alpha_rad_(alpha_rad), g_N_(g_N), duration_s_(duration_s) {}
+  CoordinatedFlight(double alpha_rad, const Eigen::Vector3d& g_N, const Eigen::Vector3d& wind_N,
+                    double duration_s)
+      : alpha_rad_(alpha_rad), g_N_(g_N), wind_N_(wind_N), duration_s_(duration_s) {}
 
   double duration_s() const override { return duration_s_; }
 
   KinematicState At(double t_s) const override {
     KinematicState x;
     Path(t_s, &x.p_N, &x.v_N, &x.a_N);
-    x.R_NB = CoordinatedFlightAttitude(x.v_N, x.a_N, g_N_, alpha_rad_);
+    x.R_NB = CoordinatedFlightAttitude(x.v_N - wind_N_, x.a_N, g_N_, alpha_rad_);
     x.w_B =
         Log(AttitudeAt(t_s - 0.5 * kRateStep_s).transpose() * AttitudeAt(t_s + 0.5 * kRateStep_s)) /
         kRateStep_s;
@@ -58,19 +60,20 @@ class CoordinatedFlight : public Trajectory {
   Eigen::Matrix3d AttitudeAt(double t_s) const {
     Eigen::Vector3d v_N, a_N;
     Path(t_s, nullptr, &v_N, &a_N);
-    return CoordinatedFlightAttitude(v_N, a_N, g_N_, alpha_rad_);
+    return CoordinatedFlightAttitude(v_N - wind_N_, a_N, g_N_, alpha_rad_);
   }
 
   double alpha_rad_;
   Eigen::Vector3d g_N_;
+  Eigen::Vector3d wind_N_;
   double duration_s_;
 };
 
 class StraightFlight final : public CoordinatedFlight {
  public:
   StraightFlight(const Eigen::Vector3d& p0_N, const Eigen::Vector3d& v_N, double alpha_rad,
-                 const Eigen::Vector3d& g_N, double duration_s)
-      : CoordinatedFlight(alpha_rad, g_N, duration_s), p0_N_(p0_N), v_N_(v_N) {}
+                 const Eigen::Vector3d& g_N, const Eigen::Vector3d& wind_N, double duration_s)
+      : CoordinatedFlight(alpha_rad, g_N, wind_N, duration_s), p0_N_(p0_N), v_N_(v_N) {}
 
  protected:
   void Path(double t_s, Eigen::Vector3d* p_N, Eigen::Vector3d* v_N,
@@ -184,8 +187,12 @@ ZigzagShape SolveZigzag(const TrajectoryOptions& o, double g) {
 class ZigzagFlight final : public CoordinatedFlight {
  public:
   ZigzagFlight(const ZigzagShape& shape, double speed_mps, const Eigen::Vector3d& p0_N,
-               double alpha_rad, const Eigen::Vector3d& g_N, double duration_s)
-      : CoordinatedFlight(alpha_rad, g_N, duration_s), shape_(shape), V_(speed_mps), p0_N_(p0_N) {
+               double alpha_rad, const Eigen::Vector3d& g_N, const Eigen::Vector3d& wind_N,
+               double duration_s)
+      : CoordinatedFlight(alpha_rad, g_N, wind_N, duration_s),
+        shape_(shape),
+        V_(speed_mps),
+        p0_N_(p0_N) {
     const double c = std::cos(shape.psi0), s = std::sin(shape.psi0);
     const double l = shape.s_leg, sc = shape.s_corner;
     const Eigen::Vector2d corner(2.0 * shape.half_corner.x(), 0.0);
@@ -321,8 +328,9 @@ class SplineSurface {
 class TerrainFollowingFlight final : public CoordinatedFlight {
  public:
   TerrainFollowingFlight(std::unique_ptr<Trajectory> base, SplineSurface surface, double lift_m,
-                         double alpha_rad, const Eigen::Vector3d& g_N)
-      : CoordinatedFlight(alpha_rad, g_N, base->duration_s()),
+                         double alpha_rad, const Eigen::Vector3d& g_N,
+                         const Eigen::Vector3d& wind_N)
+      : CoordinatedFlight(alpha_rad, g_N, wind_N, base->duration_s()),
         base_(std::move(base)),
         surface_(std::move(surface)),
         lift_m_(lift_m) {}
@@ -365,7 +373,7 @@ double MaxAlongPath(const Trajectory& base, const HeightGrid& grid, F f) {
 
 Eigen::Matrix3d CoordinatedFlightAttitude(const Eigen::Vector3d& v_N, const Eigen::Vector3d& a_N,
                                           const Eigen::Vector3d& g_N, double alpha_rad) {
-  // math.md (8.1)
+  // math.md (8.1), with v_N the air-relative velocity (a constant wind leaves a_N as it is)
   const Eigen::Vector3d x_b = v_N.normalized();
   const Eigen::Vector3d f_N = a_N - g_N;
   const Eigen::Vector3d f_normal = f_N - f_N.dot(x_b) * x_b;
@@ -380,16 +388,19 @@ Eigen::Matrix3d CoordinatedFlightAttitude(const Eigen::Vector3d& v_N, const Eige
 
 std::unique_ptr<Trajectory> MakeStraightTrajectory(const Eigen::Vector3d& p0_N,
                                                    const Eigen::Vector3d& v_N, double alpha_rad,
-                                                   const Eigen::Vector3d& g_N, double duration_s) {
-  return std::make_unique<StraightFlight>(p0_N, v_N, alpha_rad, g_N, duration_s);
+                                                   const Eigen::Vector3d& g_N,
+                                                   const Eigen::Vector3d& wind_N,
+                                                   double duration_s) {
+  return std::make_unique<StraightFlight>(p0_N, v_N, alpha_rad, g_N, wind_N, duration_s);
 }
 
 std::unique_ptr<Trajectory> MakeZigzagTrajectory(const TrajectoryOptions& options,
                                                  const Eigen::Vector3d& p0_N,
-                                                 const Eigen::Vector3d& g_N, double duration_s) {
+                                                 const Eigen::Vector3d& g_N,
+                                                 const Eigen::Vector3d& wind_N, double duration_s) {
   const ZigzagShape shape = SolveZigzag(options, g_N.norm());
   return std::make_unique<ZigzagFlight>(shape, options.speed_mps, p0_N,
-                                        options.alpha_deg * kPi / 180.0, g_N, duration_s);
+                                        options.alpha_deg * kPi / 180.0, g_N, wind_N, duration_s);
 }
 
 }  // namespace vigil
@@ -398,7 +409,8 @@ namespace vigil {
 
 std::unique_ptr<Trajectory> LiftOverTerrain(std::unique_ptr<Trajectory> base,
                                             const SimTerrainOptions& terrain, bool parametric,
-                                            double alpha_rad, const Eigen::Vector3d& g_N) {
+                                            double alpha_rad, const Eigen::Vector3d& g_N,
+                                            const Eigen::Vector3d& wind_N) {
   VIGIL_CHECK(terrain.grid != nullptr, "LiftOverTerrain needs the terrain grid");
   const HeightGrid& grid = *terrain.grid;
   const Trajectory& b = *base;
@@ -429,7 +441,7 @@ std::unique_ptr<Trajectory> LiftOverTerrain(std::unique_ptr<Trajectory> base,
   };
   const double lift = MaxAlongPath(b, grid, excess);
   return std::make_unique<TerrainFollowingFlight>(std::move(base), std::move(surface), lift,
-                                                  alpha_rad, g_N);
+                                                  alpha_rad, g_N, wind_N);
 }
 
 }  // namespace vigil
