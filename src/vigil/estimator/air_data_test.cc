@@ -52,45 +52,47 @@ Augmented Perturb(const Augmented& a, const VectorXd& dx, VelocityErrorFrame fra
   return t;
 }
 
-TEST(AirData, AirspeedJacobianMatchesNumericInBothVelocityFrames) {
+const Vector2d kWind(3.0, -4.0);
+
+/// The Jacobian of a scalar prediction over [core (15) | wind (2)] of TurningState() against
+/// its numerical twin, in both velocity-error frames. `predict(x, wind, frame)` returns the
+/// prediction (a struct with H_theta, H_v, H_w); `value` takes the predicted scalar from it.
+template <class Predict, class Value>
+void ExpectWindJacobianMatchesNumeric(Predict predict, Value value, double tol) {
   for (const VelocityErrorFrame frame : kFrames) {
-    const Augmented a{TurningState(), Vector2d(3.0, -4.0)};
+    const Augmented a{TurningState(), kWind};
     auto h = [&](const Augmented& s) {
-      return VectorXd::Constant(1, PredictAirspeed(s.x, s.extra, frame).tas_mps);
+      return VectorXd::Constant(1, value(predict(s.x, s.extra, frame)));
     };
     auto perturb = [&](const Augmented& s, const VectorXd& d) { return Perturb(s, d, frame); };
     const MatrixXd H_num = NumericalJacobian(h, a, perturb, 17);
-    const AirspeedPrediction p = PredictAirspeed(a.x, a.extra, frame);
+    const auto p = predict(a.x, a.extra, frame);
     MatrixXd H = MatrixXd::Zero(1, 17);
     H.block<1, 3>(0, I::kTheta) = p.H_theta;
     H.block<1, 3>(0, I::kV) = p.H_v;
     H.block<1, 2>(0, 15) = p.H_w;
-    EXPECT_LT((H - H_num).norm(), 1e-7) << "frame " << static_cast<int>(frame);
-    // The prediction is the air-relative speed.
-    const Vector3d air = a.x.v_N() - Vector3d(3.0, -4.0, 0.0);
-    EXPECT_NEAR(p.tas_mps, air.norm(), 1e-12);
+    EXPECT_LT((H - H_num).norm(), tol) << "frame " << static_cast<int>(frame);
   }
 }
 
+TEST(AirData, AirspeedJacobianMatchesNumericInBothVelocityFrames) {
+  ExpectWindJacobianMatchesNumeric(
+      PredictAirspeed, [](const AirspeedPrediction& p) { return p.tas_mps; }, 1e-7);
+  // The prediction is the air-relative speed.
+  const Vector3d air = TurningState().v_N() - Vector3d(kWind.x(), kWind.y(), 0.0);
+  EXPECT_NEAR(PredictAirspeed(TurningState(), kWind, VelocityErrorFrame::kWorld).tas_mps,
+              air.norm(), 1e-12);
+}
+
 TEST(AirData, SideslipJacobianMatchesNumericInBothVelocityFrames) {
-  for (const VelocityErrorFrame frame : kFrames) {
-    const Augmented a{TurningState(), Vector2d(3.0, -4.0)};
-    auto h = [&](const Augmented& s) {
-      return VectorXd::Constant(1, PredictSideslip(s.x, s.extra, frame).sin_beta);
-    };
-    auto perturb = [&](const Augmented& s, const VectorXd& d) { return Perturb(s, d, frame); };
-    const MatrixXd H_num = NumericalJacobian(h, a, perturb, 17);
-    const SideslipPrediction p = PredictSideslip(a.x, a.extra, frame);
-    MatrixXd H = MatrixXd::Zero(1, 17);
-    H.block<1, 3>(0, I::kTheta) = p.H_theta;
-    H.block<1, 3>(0, I::kV) = p.H_v;
-    H.block<1, 2>(0, 15) = p.H_w;
-    EXPECT_LT((H - H_num).norm(), 1e-8) << "frame " << static_cast<int>(frame);
-    // The prediction is the body-y share of the air-relative velocity.
-    const Vector3d air_B = a.x.R_BN() * (a.x.v_N() - Vector3d(3.0, -4.0, 0.0));
-    EXPECT_NEAR(p.sin_beta, air_B.y() / air_B.norm(), 1e-12);
-    EXPECT_NEAR(p.air_speed_mps, air_B.norm(), 1e-12);
-  }
+  ExpectWindJacobianMatchesNumeric(
+      PredictSideslip, [](const SideslipPrediction& p) { return p.sin_beta; }, 1e-8);
+  // The prediction is the body-y share of the air-relative velocity.
+  const NominalState x = TurningState();
+  const Vector3d air_B = x.R_BN() * (x.v_N() - Vector3d(kWind.x(), kWind.y(), 0.0));
+  const SideslipPrediction p = PredictSideslip(x, kWind, VelocityErrorFrame::kBody);
+  EXPECT_NEAR(p.sin_beta, air_B.y() / air_B.norm(), 1e-12);
+  EXPECT_NEAR(p.air_speed_mps, air_B.norm(), 1e-12);
 }
 
 TEST(AirData, MagnetometerJacobianMatchesNumeric) {
