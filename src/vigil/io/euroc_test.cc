@@ -584,6 +584,21 @@ TEST(AslDataset, SimulatedGpsIsWrittenGeodeticallyAndReadBackIntoN) {
   EXPECT_TRUE(back.notes.empty()) << back.notes.front();
 }
 
+// What a log states of its vehicle's sideslip is true or false, and anything else is named.
+TEST(AslDataset, ZeroSideslipInTheAirspeedYamlIsReadOrNamed) {
+  const std::string dir =
+      FolderWithImu("asl_sideslip", std::string(kImuHeader) + "1,0,0,0,0,0,9.8\n");
+  fs::create_directories(dir + "/mav0/airspeed0");
+  WriteFile(dir + "/mav0/airspeed0/data.csv",
+            "#timestamp [ns],indicated airspeed [m s^-1],dynamic pressure [kPa]\n1,20,0.245\n");
+  EXPECT_FALSE(ReadAslDataset(dir).zero_sideslip.has_value());  // a log that says nothing
+  WriteFile(dir + "/mav0/airspeed0/sensor.yaml", "sensor_type: airspeed\nzero_sideslip: false\n");
+  EXPECT_EQ(ReadAslDataset(dir).zero_sideslip, std::optional<bool>(false));
+  WriteFile(dir + "/mav0/airspeed0/sensor.yaml", "sensor_type: airspeed\nzero_sideslip: maybe\n");
+  const std::string e = MessageOf([&] { ReadAslDataset(dir); });
+  EXPECT_TRUE(Contains(e, "airspeed0/sensor.yaml:2: zero_sideslip: expected true or false")) << e;
+}
+
 TEST(AslDataset, BadGeodeticOriginInVigilYamlIsNamed) {
   const std::string dir =
       FolderWithImu("asl_bad_origin", std::string(kImuHeader) + "1,0,0,0,0,0,9.8\n");
