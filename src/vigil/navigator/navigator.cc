@@ -154,6 +154,7 @@ void NavigatorOptions::Validate(const std::string& where) const {
   RequirePositiveDuration(gps_timeout_s, where, "gps_timeout_s");
   RequirePositiveDuration(visual_timeout_s, where, "visual_timeout_s");
   RequirePositiveDuration(air_data_stuck_s, where, "air_data_stuck_s");
+  RequireNonNegative(mag_start_wait_s, where, "mag_start_wait_s");
   RequireInRange(mag_start_max_attitude_sigma_deg, 0.01, 180.0, where,
                  "mag_start_max_attitude_sigma_deg");
   if (!std::isfinite(gps_reinit_after_s) || gps_reinit_after_s < 0.0 || gps_reinit_after_s > 1e6) {
@@ -609,9 +610,12 @@ void Navigator::ProcessMag(const MagSample& raw) {
     // The earth field enters from a sample through the attitude (R̂ᵀ(z − b)): an attitude error
     // then becomes the field's, and the magnetometer holds it there. Wait until it is known.
     est_->PropagateTo(mag.t_ns);
-    const double var_max =
-        est_->CoreCovariance().block<3, 3>(I::kTheta, I::kTheta).diagonal().maxCoeff();
-    if (var_max > std::pow(options_.mag_start_max_attitude_sigma_deg * kDegToRad, 2)) {
+    // Without the camera a straight leg's heading σ stays large, and the magnetometer is then
+    // the heading: after mag_start_wait_s it enters with the tilt known alone.
+    const Vector3d var = est_->CoreCovariance().block<3, 3>(I::kTheta, I::kTheta).diagonal();
+    const double limit = std::pow(options_.mag_start_max_attitude_sigma_deg * kDegToRad, 2);
+    const bool waited = ToSeconds(mag.t_ns - start_ns_) >= options_.mag_start_wait_s;
+    if (var.head<2>().maxCoeff() > limit || (var(2) > limit && !waited)) {
       ++stats_.mag.awaiting_attitude;
       return;
     }

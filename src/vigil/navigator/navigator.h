@@ -203,8 +203,12 @@ struct NavigatorOptions {
   double air_data_stuck_s = 3.0;
   /// The magnetometer's earth-field state enters (and the magnetometer is fused) only once the
   /// attitude σ is below this on every axis, deg: the field is learnt through the attitude, and
-  /// one learnt from a start's crab-sized heading error keeps it (docs/estimator.md).
+  /// one learnt from a start's crab-sized heading error keeps it (docs/estimator.md) ...
   double mag_start_max_attitude_sigma_deg = 5.0;
+  /// ... or, mag_start_wait_s after the filter started, once roll and pitch are: without the
+  /// camera a straight leg's heading σ stays above it, and the magnetometer is then the only
+  /// heading there is, s.
+  double mag_start_wait_s = 10.0;
   /// The output at a new IMU sample is handed out before the measurements reaching the horizon
   /// with it are fused: it then carries the fusion up to the previous sample (one IMU period
   /// older), and a consumer waiting for it (an autopilot, vigil live) does not wait for a camera
@@ -236,6 +240,8 @@ struct NavigatorOptions {
       "baro / airspeed / mag reading unchanged this long: refused as a stuck sensor, s");
     v("mag_start_max_attitude_sigma_deg", mag_start_max_attitude_sigma_deg,
       "the magnetometer's field enters once the attitude σ is below this on every axis, deg");
+    v("mag_start_wait_s", mag_start_wait_s,
+      "... or this long after the filter started, with roll and pitch below it, s");
     v("output_first", output_first,
       "hand out the output at each IMU sample before fusing at the horizon (lower latency; "
       "vigil live sets it)");
