@@ -96,8 +96,9 @@ struct BaroUpdateOptions {
   void Validate(const std::string& where) const;
 };
 
-/// The zero-sideslip pseudo-measurement: on, off, or auto (on unless the data states that its
-/// vehicle does not fly at zero sideslip: a multicopter, a trajectory file's attitude).
+/// The zero-sideslip pseudo-measurement: on, off, or auto (on where the data state that their
+/// vehicle flies at zero sideslip: the simulator's fixed-wing flights; off for data that state
+/// nothing, a real log, or deny it, a trajectory file's attitude).
 enum class SideslipMode { kAuto, kOn, kOff };
 constexpr std::array<EnumName<SideslipMode>, 3> EnumNames(SideslipMode) {
   return {{{SideslipMode::kAuto, "auto"}, {SideslipMode::kOn, "on"}, {SideslipMode::kOff, "off"}}};
@@ -148,8 +149,8 @@ struct AirspeedUpdateOptions {
       "stationary σ of the Gauss–Markov gust per horizontal axis, m/s; 0 = no gust states");
     v("gust_tau_s", gust_tau_s, "correlation time of the gust, s");
     v("sideslip", sideslip,
-      "zero-sideslip pseudo-measurement of a fixed-wing: auto (on unless the data states its "
-      "vehicle sideslips) | on | off");
+      "zero-sideslip pseudo-measurement of a fixed-wing: auto (on where the data state zero "
+      "sideslip, as the simulator's fixed-wing flights do) | on | off");
     v("sideslip_sigma_deg", sideslip_sigma_deg, "σ of the sideslip angle, deg");
     v("sideslip_max_rate_hz", sideslip_max_rate_hz, "sideslip fused at most this often, Hz");
     v("min_mps", min_mps, "indicated airspeed below this is not fused (pitot blind), m/s");

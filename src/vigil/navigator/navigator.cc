@@ -556,7 +556,8 @@ void Navigator::ProcessAirspeed(const AirspeedSample& airspeed) {
   }
   ReportAir(est_->UpdateAirspeed(airspeed, pressure_altitude_m_));
   // Flying (the pitot in its range): a fixed-wing's air-relative velocity is along its body.
-  const bool sideslip = o.sideslip != SideslipMode::kOff &&
+  // auto is resolved by the data's statement (RunStream); unresolved, it is off.
+  const bool sideslip = o.sideslip == SideslipMode::kOn &&
                         (sideslip_fused_ns_ < 0 || ToSeconds(airspeed.t_ns - sideslip_fused_ns_) >=
                                                        1.0 / o.sideslip_max_rate_hz);
   if (sideslip) {

@@ -248,8 +248,11 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
   if (eo.airspeed.sigma_from_dataset && info.airspeed_sigma_mps && *info.airspeed_sigma_mps > 0.0) {
     eo.airspeed.sigma_mps = *info.airspeed_sigma_mps;
   }
-  if (eo.airspeed.sideslip == SideslipMode::kAuto && info.zero_sideslip) {
-    eo.airspeed.sideslip = *info.zero_sideslip ? SideslipMode::kOn : SideslipMode::kOff;
+  if (eo.airspeed.sideslip == SideslipMode::kAuto) {
+    // On only where the data say their vehicle flies at zero sideslip: on the one real
+    // fixed-wing log, which says nothing, the constraint costs (docs/estimator.md "Sideslip").
+    eo.airspeed.sideslip =
+        info.zero_sideslip.value_or(false) ? SideslipMode::kOn : SideslipMode::kOff;
   }
   const ImuNoise noise =
       (eo.imu_noise_from_dataset && info.imu_noise) ? *info.imu_noise : eo.imu_noise;
