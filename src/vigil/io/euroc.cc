@@ -10,6 +10,7 @@
 #include <optional>
 #include <set>
 #include <sstream>
+#include <type_traits>
 #include <yaml-cpp/yaml.h>
 
 #include "vigil/core/error.h"
@@ -508,23 +509,23 @@ Dataset ReadAslDataset(const std::string& dir, const DatasetOptions& options) {
   }
   // vigil-specific sensor.yaml keys: what the writer knew of the sensors (the declination at the
   // flight, the stated noise).
-  const auto stated = [&](const char* folder, const char* key, std::optional<double>* out) {
+  const auto stated = [&](const char* folder, const char* key, auto* out) {
     const fs::path yaml = mav0 / folder / "sensor.yaml";
     if (!fs::is_regular_file(yaml, ec)) return;
     const YAML::Node root = LoadYaml(yaml.string());
     if (!root.IsMap()) throw InputError(yaml.string() + ": expected a YAML mapping");
-    if (root[key]) *out = YamlNumber(root[key], yaml.string(), key);
+    if (!root[key]) return;
+    if constexpr (std::is_same_v<std::remove_pointer_t<decltype(out)>, std::optional<bool>>) {
+      *out = YamlBool(root[key], yaml.string(), key);
+    } else {
+      *out = YamlNumber(root[key], yaml.string(), key);
+    }
   };
   stated("mag0", "declination_deg", &dataset.mag_declination_deg);
   stated("mag0", "sigma_relative", &dataset.mag_sigma_relative);
   stated("baro0", "sigma_m", &dataset.baro_sigma_m);
   stated("airspeed0", "sigma_mps", &dataset.airspeed_sigma_mps);
-  if (const fs::path yaml = mav0 / "airspeed0" / "sensor.yaml"; fs::is_regular_file(yaml, ec)) {
-    const YAML::Node root = LoadYaml(yaml.string());
-    if (root.IsMap() && root["zero_sideslip"]) {
-      dataset.zero_sideslip = YamlBool(root["zero_sideslip"], yaml.string(), "zero_sideslip");
-    }
-  }
+  stated("airspeed0", "zero_sideslip", &dataset.zero_sideslip);
   // Sensor folders this reader does not use (yet): say so instead of ignoring them silently.
   static const std::set<std::string> kUsed = {
       "imu0",  "gps0",      "cam0", "onboard_ekf0",
