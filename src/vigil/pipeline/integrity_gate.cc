@@ -258,10 +258,13 @@ void IntegrityGate::ClearHealthWindow(std::optional<TimeNs> start_ns) {
   health_S_sum_.setZero();
   health_n_ = 0;
   health_fixes_ = 0;
+  health_nav_nis_sum_ = 0.0;
+  health_nav_n_ = 0;
 }
 
 void IntegrityGate::UpdateHealth(const Estimator& nav, const IntegrityRecord& r,
-                                 const Innovation& monitor, bool gps_trusted, bool nav_consistent) {
+                                 const Innovation& monitor, std::optional<double> nav_nis,
+                                 bool gps_trusted, bool nav_consistent) {
   // Visual liveness first: a monitor that fuses no feature is inertial-only and its verdicts
   // follow its IMU drift.
   // Visual updates come at keyframes (by distance), so a slow flight fuses seldom: blind means
@@ -290,6 +293,10 @@ void IntegrityGate::UpdateHealth(const Estimator& nav, const IntegrityRecord& r,
     health_nu_sum_ += monitor.nu;
     health_S_sum_ += monitor.S;
     ++health_n_;
+  }
+  if (gps_trusted && nav_nis && std::isfinite(*nav_nis)) {
+    health_nav_nis_sum_ += *nav_nis;
+    ++health_nav_n_;
   }
   if (!health_start_ns_) health_start_ns_ = r.t_ns;
   if (ToSeconds(r.t_ns - *health_start_ns_) < options_.health_window_s) return;
@@ -324,7 +331,16 @@ void IntegrityGate::UpdateHealth(const Estimator& nav, const IntegrityRecord& r,
     const bool agrees_now =
         std::isfinite(r.t1) &&
         r.t1 <= ChiSquareQuantile(options_.health_prove_probability, monitor_->dof());
-    if (health_ == MonitorHealth::kHealthy || agrees_now) {
+    // ... and the navigation filter it is seeded from to be consistent with GPS.
+    const double nav_dof = static_cast<double>(health_nav_n_ * E_.rows());
+    const bool nav_inconsistent =
+        options_.health_prove_needs_consistent_navigation && health_nav_n_ > 0 &&
+        health_nav_nis_sum_ > ChiSquareQuantile(1.0 - options_.health_alpha, nav_dof);
+    if (health_ != MonitorHealth::kHealthy && agrees_now && nav_inconsistent) {
+      health_note_ = "navigation inconsistent with GPS: mean NIS " +
+                     std::to_string(health_nav_nis_sum_ / health_nav_n_).substr(0, 5) + " over " +
+                     std::to_string(health_nav_n_) + " fixes";
+    } else if (health_ == MonitorHealth::kHealthy || agrees_now) {
       health_ = MonitorHealth::kHealthy;
       health_note_.clear();
     }
@@ -633,7 +649,9 @@ bool IntegrityGate::ShouldFuse(const GpsFix& fix, Estimator& nav) {
       Innovation mon;
       mon.nu = fix.p_N - in.p_N;
       mon.S = in.P_pp + fix.R_p;
-      UpdateHealth(nav, r, mon, gps_trusted, nav_consistent);
+      UpdateHealth(nav, r, mon,
+                   nav_nis ? std::optional<double>(nav_nis->T) : std::optional<double>(),
+                   gps_trusted, nav_consistent);
       // A monitor that jumps: a declaration on a fix that agrees with the navigation filter,
       // one fix after the monitor itself agreed with GPS. No drag-off moves that fast (a ramp
       // crosses the band between the T1 gate and the declaration over several fixes, and a jump

@@ -128,8 +128,9 @@ class IntegrityGate : public GpsGatekeeper {
   void ClearHealthWindow(std::optional<TimeNs> start_ns);
   /// Health bookkeeping of one tested fix (see integrity_options.h); may call Degrade.
   /// `monitor` is the monitor's innovation against the fix (ν = z - p̂^V, S = P^V_pp + R).
+  /// `nav_nis` is the navigation filter's horizontal NIS of the fix before fusion.
   void UpdateHealth(const Estimator& nav, const IntegrityRecord& r, const Innovation& monitor,
-                    bool gps_trusted, bool nav_consistent);
+                    std::optional<double> nav_nis, bool gps_trusted, bool nav_consistent);
 
   IntegrityRunOptions options_;
   IntegrityMode mode_;
@@ -167,6 +168,8 @@ class IntegrityGate : public GpsGatekeeper {
   Eigen::Matrix3d health_S_sum_ = Eigen::Matrix3d::Zero();   ///< Σ S over the same fixes
   int health_n_ = 0;                      ///< fixes in ν̄ (agreeing with navigation)
   int health_fixes_ = 0;                  ///< valid fixes in the window
+  double health_nav_nis_sum_ = 0.0;       ///< Σ navigation NIS over the window's trusted fixes
+  int health_nav_n_ = 0;                  ///< fixes in that sum
   std::optional<TimeNs> last_visual_ns_;  ///< last frame at which the monitor fused features
   long visual_fused_ = 0;                 ///< features + landmark observations fused so far
   int keyframes_at_visual_ = 0;           ///< monitor keyframes at the last fused update

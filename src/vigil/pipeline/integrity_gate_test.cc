@@ -623,10 +623,12 @@ class AlteringGate : public GpsGatekeeper {
     gate_->OnFrame(bad);
   }
   bool ShouldFuse(const GpsFix& fix, Estimator& nav) override {
+    GpsFix stated = fix;
+    stated.R_p *= stated_covariance_scale;
     if (fix.t_ns < displace_from_ns || fix.t_ns >= displace_until_ns) {
-      return gate_->ShouldFuse(fix, nav);
+      return gate_->ShouldFuse(stated, nav);
     }
-    GpsFix moved = fix;
+    GpsFix moved = stated;
     moved.p_N += displacement_N;
     return gate_->ShouldFuse(moved, nav);
   }
@@ -638,6 +640,9 @@ class AlteringGate : public GpsGatekeeper {
   Eigen::Vector3d accel_bias_B = Eigen::Vector3d::Zero();
   TimeNs displace_from_ns = 0, displace_until_ns = 0;
   Eigen::Vector3d displacement_N = Eigen::Vector3d::Zero();
+  /// The gate is told this multiple of each fix's covariance (its NIS of navigation grows by
+  /// about its inverse).
+  double stated_covariance_scale = 1.0;
 
  private:
   std::unique_ptr<GpsGatekeeper> gate_;
@@ -662,6 +667,40 @@ AlteredRuns RunAltered(std::uint64_t seed, const std::function<void(AlteringGate
   off.integrity.mode = IntegrityMode::kNone;
   out.off = RunFilter(data, off);
   return out;
+}
+
+// A monitor is not proven while the navigation filter it is seeded from is inconsistent with GPS
+// (issue 17, drone path x2, seed 113: a navigation filter overconfident after its start, GPS NIS
+// 5-7, seeded a monitor that was proven at 13 s and declared spoofing on genuine GPS at 19 s).
+// The gate is told half of each fix's covariance, so navigation's NIS against the fixes is about
+// twice χ²'s: the monitor is never proven and says why; with the rule off the same flight proves
+// it.
+TEST(IntegrityGate, TheMonitorIsNotProvenWhileNavigationIsInconsistentWithGps) {
+  Config c = FlightConfig(60.0, IntegrityMode::kMonitor);
+  c.run.seed = 8;
+  const Dataset data = Simulate(c.sim, 8);
+  auto proven_fixes = [&](bool rule, std::string* reason) {
+    Config gated = c;
+    gated.integrity.health_prove_needs_consistent_navigation = rule;
+    AlteringGate gate(data, &gated);
+    gate.stated_covariance_scale = 0.5;
+    const RunRecord r = RunFilter(data, gated, {}, &gate);
+    EXPECT_EQ(r.metrics.gps_false_alarms, 0);
+    int proven = 0;
+    for (const IntegrityRecord& x : r.integrity) {
+      if (x.event == IntegrityEvent::kInvalid) continue;
+      if (x.event != IntegrityEvent::kMonitorDegraded) ++proven;
+      if (x.reason.find("navigation inconsistent") != std::string::npos) *reason = x.reason;
+    }
+    return proven;
+  };
+  std::string reason_on, reason_off;
+  EXPECT_EQ(proven_fixes(true, &reason_on), 0);
+  EXPECT_NE(reason_on.find("monitor unproven (navigation inconsistent with GPS: mean NIS"),
+            std::string::npos)
+      << reason_on;
+  EXPECT_GT(proven_fixes(false, &reason_off), 100);
+  EXPECT_TRUE(reason_off.empty()) << reason_off;
 }
 
 TEST(IntegrityGate, MonitorWithACorruptedCameraIsDegradedDeclaresNothingAndNavigationIsUnaffected) {

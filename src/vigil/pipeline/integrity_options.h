@@ -153,6 +153,15 @@ struct IntegrityRunOptions {
   /// time, one proven just inside the T1 gate (13.8) was not. Tuning seeds 1-30 of the slow drone
   /// path: 6 of 16 false alarms came 3-9 s after proving at T1 4.4-13.3.
   double health_prove_probability = 0.9;
+  /// Proving also needs the navigation filter, which seeds the monitor, to be consistent with
+  /// GPS over the window: the sum of its horizontal NIS over the fused fixes below the
+  /// χ²_{m n}(1 − health_alpha) quantile (its innovations are white when it is consistent). A
+  /// navigation filter overconfident after a start from large attitude errors (drone path ×2,
+  /// tuning seeds: attitude NEES 30-80 for seconds, its GPS NIS 5-7) hands the monitor a
+  /// covariance its drift soon leaves, and that monitor declared spoofing on genuine GPS 6 s after
+  /// it was proven. It does not degrade a healthy monitor: under a drag-off the navigation filter's
+  /// innovations are biased too. false: the monitor's own test alone.
+  bool health_prove_needs_consistent_navigation = true;
   /// The monitor is degraded when its visual update has fused nothing for this long and over
   /// health_blind_keyframes keyframes or more (camera cut, frames it cannot match, a state so wrong
   /// that every feature fails its gate), s.
@@ -209,6 +218,9 @@ struct IntegrityRunOptions {
       "fixes agreeing with navigation a health window needs to judge the monitor");
     v("health_prove_probability", health_prove_probability,
       "an unproven or degraded monitor is proven only at a fix with T1 below this χ² quantile");
+    v("health_prove_needs_consistent_navigation", health_prove_needs_consistent_navigation,
+      "proving the monitor also needs navigation's GPS NIS over the window to pass χ² at "
+      "health_alpha");
     v("health_max_blind_s", health_max_blind_s,
       "monitor degraded after this long without a fused visual update, s");
     v("health_blind_keyframes", health_blind_keyframes,
