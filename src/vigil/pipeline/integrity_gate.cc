@@ -87,6 +87,9 @@ void MonitorVioOptions::Validate(const std::string& where) const {
   RequireInRange(max_slam_features, -1, 1000, where, "max_slam_features");
   RequireInRange(update_every_keyframes, 0, 100, where, "update_every_keyframes");
   RequireInRange(max_features_per_update, 0, 100000, where, "max_features_per_update");
+  if (pause_without_fixes_s != 0.0) {
+    RequireDuration(pause_without_fixes_s, where, "pause_without_fixes_s");
+  }
 }
 
 VisualOptions MonitorVioOptions::Visual(const VisualOptions& navigation) const {
@@ -235,6 +238,9 @@ void IntegrityGate::Seed(const Estimator& nav, TimeNs t_ns) {
   visual_fused_ = 0;
   keyframes_at_visual_ = 0;
   clone_t_ns_.reset();
+  paused_since_ns_.reset();
+  inflation_origin_ns_ = t_ns;
+  seed_inflation_ = 1.0;
   last_seed_ns_ = t_ns;
   last_visual_ns_ = t_ns;  // a fresh filter gets the blind time to find features
   passed_since_seed_ = true;
@@ -489,9 +495,41 @@ void IntegrityGate::RestoreIfDragged(Estimator& nav, IntegrityRecord& r) {
 }
 
 double IntegrityGate::MonitorInflation(TimeNs t_ns) const {
-  TimeNs since = *last_seed_ns_;
-  if (last_map_vio_ns_) since = std::max(since, *last_map_vio_ns_);
-  return options_.VioInflation(ToSeconds(t_ns - since));
+  // A monitor resumed after a pause holds navigation's covariance, already raised by
+  // seed_inflation_ for the gap: only the rest of λ is applied.
+  if (last_map_vio_ns_ && *last_map_vio_ns_ > *inflation_origin_ns_) {
+    return options_.VioInflation(ToSeconds(t_ns - *last_map_vio_ns_));
+  }
+  return std::max(1.0,
+                  options_.VioInflation(ToSeconds(t_ns - *inflation_origin_ns_)) / seed_inflation_);
+}
+
+void IntegrityGate::PauseIfNoFixes(TimeNs t_ns) {
+  const double pause_s = options_.monitor_vio.pause_without_fixes_s;
+  if (!vio_ || pause_s <= 0.0 || !last_fix_ns_ || ToSeconds(t_ns - *last_fix_ns_) < pause_s) {
+    return;
+  }
+  vio_.reset();
+  msckf_.reset();
+  clone_t_ns_.reset();
+  paused_since_ns_ = *last_fix_ns_;
+  ClearHealthWindow(std::nullopt);
+  blind_ = false;
+}
+
+void IntegrityGate::Resume(const Estimator& nav, TimeNs t_ns, IntegrityRecord* note) {
+  // The navigation filter has fused no GPS since last_fused_ns_ (nor a map fix since
+  // last_map_nav_ns_): its state is what the monitor would have reached on the same sensors, and
+  // its covariance already carries nav_inflation_ of this gap.
+  const TimeNs paused_since = *paused_since_ns_;
+  Seed(nav, t_ns);
+  TimeNs since = last_fused_ns_ ? *last_fused_ns_ : t_ns;
+  if (last_map_nav_ns_) since = std::max(since, *last_map_nav_ns_);
+  inflation_origin_ns_ = std::min(since, t_ns);
+  seed_inflation_ = nav_inflation_;
+  last_map_vio_ns_.reset();
+  note->reason = "monitor resumed from navigation after " +
+                 std::to_string(ToSeconds(t_ns - paused_since)).substr(0, 5) + " s without fixes";
 }
 
 void IntegrityGate::OnMapFix(const MapFix& fix, const UpdateReport& navigation) {
@@ -534,7 +572,7 @@ void IntegrityGate::OnMag(const MagSample& mag_B, bool axes_changed) {
 }
 
 void IntegrityGate::OnReinitialise(const Estimator& nav) {
-  if (mode_ != IntegrityMode::kMonitor || !vio_) return;
+  if (mode_ != IntegrityMode::kMonitor || (!vio_ && !paused_since_ns_)) return;
   const TimeNs t = nav.state().t_ns;
   Seed(nav, t);
   health_ = MonitorHealth::kUnproven;
@@ -552,6 +590,7 @@ void IntegrityGate::OnReinitialise(const Estimator& nav) {
 }
 
 void IntegrityGate::OnImu(const ImuSample& imu) {
+  PauseIfNoFixes(imu.t_ns);
   if (vio_) vio_->Propagate(imu);
 }
 
@@ -584,6 +623,10 @@ bool IntegrityGate::ShouldFuse(const GpsFix& fix, Estimator& nav) {
   fused_itself_ = false;
   if (mode_ == IntegrityMode::kNone) return true;
   if (!initialized_) Initialize();
+  // Resumed before this fix's gap inflation of the navigation filter below (the monitor's
+  // own λ covers the gap).
+  IntegrityRecord resumed;
+  if (mode_ == IntegrityMode::kMonitor && paused_since_ns_) Resume(nav, fix.t_ns, &resumed);
   // A fix after a gap (an outage, or a rejection period): the navigation filter has been on
   // vision alone since its last fused fix, and its covariance gets the monitor's calibrated
   // inflation λ(gap) before it is compared with the fix (raised, not compounded, at each fix of
@@ -726,6 +769,7 @@ bool IntegrityGate::ShouldFuse(const GpsFix& fix, Estimator& nav) {
       } else {
         nav_consistent_since_ns_.reset();
       }
+      if (!resumed.reason.empty()) r.reason = resumed.reason + "; " + r.reason;
       CheckJamming(fix, r);
       if (!r.fuse || r.state != IntegrityState::kTrusted) passed_since_seed_ = false;
       if (window_due || !clone_t_ns_) {

@@ -147,8 +147,16 @@ class IntegrityGate : public GpsGatekeeper {
   std::optional<TimeNs> last_seed_ns_;
   std::optional<TimeNs> last_map_vio_ns_;  ///< last map fix the monitor filter accepted
   std::optional<TimeNs> last_map_nav_ns_;  ///< last map fix the navigation filter accepted
-  /// λ(τ) of the monitor: τ since its seed or the last map fix it accepted, whichever is later.
+  /// λ(τ) of the monitor: τ since its seed or the last map fix it accepted, whichever is later
+  /// (after a resume, since navigation's last absolute fix, less what navigation already has).
   double MonitorInflation(TimeNs t_ns) const;
+  /// monitor_vio.pause_without_fixes_s: stops the monitor after that long without a valid fix.
+  void PauseIfNoFixes(TimeNs t_ns);
+  /// Re-seeds a paused monitor from the navigation filter at the fix at t_ns; says so in `note`.
+  void Resume(const Estimator& nav, TimeNs t_ns, IntegrityRecord* note);
+  std::optional<TimeNs> paused_since_ns_;      ///< paused: the last valid fix before the pause
+  std::optional<TimeNs> inflation_origin_ns_;  ///< τ = 0 of the monitor's λ (seed, or resume)
+  double seed_inflation_ = 1.0;                ///< λ already in the seed's covariance
   bool passed_since_seed_ = true;
   std::vector<TimeNs> seed_times_;
   std::vector<TimeNs> restore_times_;

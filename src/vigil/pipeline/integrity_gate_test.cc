@@ -134,6 +134,16 @@ TEST(IntegrityGate, AMonitorWindowTooShortForATrackIsRefusedNamingTheKey) {
   EXPECT_NE(MakeIntegrityGate(data, &c), nullptr);
   c.integrity.monitor_vio.keyframe_distance_m = -1.0;
   EXPECT_THROW(MakeIntegrityGate(data, &c), InputError);
+  c.integrity.monitor_vio.keyframe_distance_m = 0.0;
+  c.integrity.monitor_vio.pause_without_fixes_s = -1.0;
+  try {
+    MakeIntegrityGate(data, &c);
+    ADD_FAILURE() << "a negative pause was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("integrity.monitor_vio.pause_without_fixes_s"),
+              std::string::npos)
+        << e.what();
+  }
 }
 
 TEST(IntegrityGate, Jump50mIsDetectedWithinOneSecondAndNeverFused) {
@@ -358,6 +368,58 @@ TEST(IntegrityGate, GenuineGpsAfterA600sDenialIsReadmittedAndCorrectsTheDrift) {
   EXPECT_EQ(r.metrics.gps_false_alarms, 0);
 }
 
+// Without fixes the monitor stops (monitor_vio.pause_without_fixes_s) and the first fix back
+// re-seeds it from navigation, which fused no GPS in the gap either. Jammed for 30 s, then the
+// first fixes back are spoofed by 20 m: declared at the first one, as by a monitor that ran
+// through the gap; genuine fixes after the same gap are re-admitted at once, with the same
+// error at the end as with the monitor never paused.
+TEST(IntegrityGate, APausedMonitorResumesFromNavigationAndJudgesTheFixesThatReturn) {
+  Config c = FlightConfig(120.0, IntegrityMode::kMonitor);
+  c.sim.gps.outage.start_s = 60.0;
+  c.sim.gps.outage.end_s = 90.0;
+  auto first_back = [](const RunRecord& r) -> const IntegrityRecord* {
+    for (const IntegrityRecord& x : r.integrity) {
+      if (x.t_ns >= 90 * kSecond && x.event != IntegrityEvent::kInvalid) return &x;
+    }
+    return nullptr;
+  };
+  {
+    Config spoofed = c;
+    spoofed.sim.gps.attack.type = GpsAttackType::kJump;
+    spoofed.sim.gps.attack.magnitude_m = 20.0;
+    spoofed.sim.gps.attack.start_s = 90.0;
+    spoofed.sim.gps.attack.direction_deg = 90.0;
+    const RunRecord r = RunScenario(spoofed, 8);
+    const IntegrityRecord* x = first_back(r);
+    ASSERT_NE(x, nullptr);
+    EXPECT_EQ(x->event, IntegrityEvent::kSpoofing) << x->reason;
+    EXPECT_NE(x->reason.find("monitor resumed from navigation after"), std::string::npos)
+        << x->reason;
+    EXPECT_EQ(r.metrics.gps_attack_detected, 1);
+    EXPECT_EQ(r.metrics.gps_false_alarms, 0);
+    // Nothing spoofed is fused: the error is the 60 s of vision since the outage began, as with
+    // the monitor run through the gap.
+    spoofed.integrity.monitor_vio.pause_without_fixes_s = 0.0;
+    const RunRecord ran = RunScenario(spoofed, 8);
+    EXPECT_EQ(ran.metrics.gps_attack_detected, 1);
+    EXPECT_NEAR(r.metrics.e2d_max_during_attack_m, ran.metrics.e2d_max_during_attack_m, 0.5);
+  }
+  const RunRecord paused = RunScenario(c, 8);
+  Config running = c;
+  running.integrity.monitor_vio.pause_without_fixes_s = 0.0;
+  const RunRecord ran = RunScenario(running, 8);
+  for (const RunRecord* r : {&paused, &ran}) {
+    const IntegrityRecord* x = first_back(*r);
+    ASSERT_NE(x, nullptr);
+    EXPECT_TRUE(x->fuse) << x->reason;
+    EXPECT_EQ(r->metrics.gps_false_alarms, 0);
+    EXPECT_DOUBLE_EQ(r->metrics.gps_refused_s, 0.0);
+  }
+  EXPECT_NE(first_back(paused)->reason.find("monitor resumed"), std::string::npos);
+  EXPECT_EQ(first_back(ran)->reason.find("monitor resumed"), std::string::npos);
+  EXPECT_NEAR(paused.metrics.e2d_final_m, ran.metrics.e2d_final_m, 0.05);
+}
+
 TEST(IntegrityGate, VioInflationIsOneAtTheSeedAndGrowsQuadratically) {
   IntegrityRunOptions o;
   o.vio_inflation_time_s = 80.0;
@@ -462,6 +524,7 @@ MonitorEnd RunMonitor(std::uint64_t seed, double duration_s, bool air_data) {
   Config c = FlightConfig(duration_s, IntegrityMode::kMonitor);
   c.sim.gps.available_until_s = 30.0;
   c.integrity.monitor_vio.air_data = air_data;
+  c.integrity.monitor_vio.pause_without_fixes_s = 0.0;  // the monitor itself, run through the gap
   c.run.seed = seed;
   const Dataset data = Simulate(c.sim, seed);
   std::unique_ptr<GpsGatekeeper> gate = MakeIntegrityGate(data, &c);

@@ -51,6 +51,13 @@ struct MonitorVioOptions {
   /// table of tuning seeds 1-10 came out identical to the Joseph form's, and a monitor-on run
   /// 4-6 % cheaper (docs/benchmarks.md, session 2026-12-24 (i)). Navigation keeps its own form.
   CovarianceForm covariance_form = CovarianceForm::kOptimalGain;
+  /// After this long without a GPS fix the monitor stops, and the next fix re-seeds it from the
+  /// navigation filter, s; 0: it runs on. Without fixes both filters fuse the same sensors and
+  /// neither touches GPS, so the navigation filter at the returning fix is the GPS-free estimate
+  /// the monitor would have been; its λ(τ) then counts from navigation's last absolute fix, as a
+  /// monitor run through the gap would. It saves the monitor's cost through outages and denial
+  /// (the paper's flights: 90 of their 120 s).
+  double pause_without_fixes_s = 5.0;
 
   template <class V>
   void Visit(V& v) {
@@ -69,6 +76,9 @@ struct MonitorVioOptions {
       "the monitor fuses the baro, airspeed and magnetometer samples navigation is given");
     v("covariance_form", covariance_form,
       "the monitor's covariance update: joseph | optimal_gain (estimator.covariance_form)");
+    v("pause_without_fixes_s", pause_without_fixes_s,
+      "the monitor stops after this long without a GPS fix and is re-seeded from navigation at "
+      "the next, s; 0: never");
   }
   /// Throws InputError naming "<where>.<field>".
   void Validate(const std::string& where) const;
