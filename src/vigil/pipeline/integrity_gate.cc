@@ -517,7 +517,7 @@ void IntegrityGate::PauseIfNoFixes(TimeNs t_ns) {
   blind_ = false;
 }
 
-void IntegrityGate::Resume(const Estimator& nav, TimeNs t_ns, IntegrityRecord* note) {
+std::string IntegrityGate::Resume(const Estimator& nav, TimeNs t_ns) {
   // The navigation filter has fused no GPS since last_fused_ns_ (nor a map fix since
   // last_map_nav_ns_): its state is what the monitor would have reached on the same sensors, and
   // its covariance already carries nav_inflation_ of this gap.
@@ -528,8 +528,8 @@ void IntegrityGate::Resume(const Estimator& nav, TimeNs t_ns, IntegrityRecord* n
   inflation_origin_ns_ = std::min(since, t_ns);
   seed_inflation_ = nav_inflation_;
   last_map_vio_ns_.reset();
-  note->reason = "monitor resumed from navigation after " +
-                 std::to_string(ToSeconds(t_ns - paused_since)).substr(0, 5) + " s without fixes";
+  return "monitor resumed from navigation after " +
+         std::to_string(ToSeconds(t_ns - paused_since)).substr(0, 5) + " s without fixes";
 }
 
 void IntegrityGate::OnMapFix(const MapFix& fix, const UpdateReport& navigation) {
@@ -625,8 +625,8 @@ bool IntegrityGate::ShouldFuse(const GpsFix& fix, Estimator& nav) {
   if (!initialized_) Initialize();
   // Resumed before this fix's gap inflation of the navigation filter below (the monitor's
   // own λ covers the gap).
-  IntegrityRecord resumed;
-  if (mode_ == IntegrityMode::kMonitor && paused_since_ns_) Resume(nav, fix.t_ns, &resumed);
+  std::string resumed;
+  if (mode_ == IntegrityMode::kMonitor && paused_since_ns_) resumed = Resume(nav, fix.t_ns);
   // A fix after a gap (an outage, or a rejection period): the navigation filter has been on
   // vision alone since its last fused fix, and its covariance gets the monitor's calibrated
   // inflation λ(gap) before it is compared with the fix (raised, not compounded, at each fix of
@@ -769,7 +769,7 @@ bool IntegrityGate::ShouldFuse(const GpsFix& fix, Estimator& nav) {
       } else {
         nav_consistent_since_ns_.reset();
       }
-      if (!resumed.reason.empty()) r.reason = resumed.reason + "; " + r.reason;
+      if (!resumed.empty()) r.reason = resumed + "; " + r.reason;
       CheckJamming(fix, r);
       if (!r.fuse || r.state != IntegrityState::kTrusted) passed_since_seed_ = false;
       if (window_due || !clone_t_ns_) {

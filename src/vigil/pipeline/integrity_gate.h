@@ -152,8 +152,9 @@ class IntegrityGate : public GpsGatekeeper {
   double MonitorInflation(TimeNs t_ns) const;
   /// monitor_vio.pause_without_fixes_s: stops the monitor after that long without a valid fix.
   void PauseIfNoFixes(TimeNs t_ns);
-  /// Re-seeds a paused monitor from the navigation filter at the fix at t_ns; says so in `note`.
-  void Resume(const Estimator& nav, TimeNs t_ns, IntegrityRecord* note);
+  /// Re-seeds a paused monitor from the navigation filter at the fix at t_ns; returns the note
+  /// for that fix's record.
+  std::string Resume(const Estimator& nav, TimeNs t_ns);
   std::optional<TimeNs> paused_since_ns_;      ///< paused: the last valid fix before the pause
   std::optional<TimeNs> inflation_origin_ns_;  ///< τ = 0 of the monitor's λ (seed, or resume)
   double seed_inflation_ = 1.0;                ///< λ already in the seed's covariance
