@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
@@ -277,6 +278,32 @@ TEST(Cli, ABrokenImuIsReportedDivergedAndTheRunExitsOne) {
   EXPECT_EQ(m["status_final"], "diverged");
   EXPECT_TRUE(m["diverged_at_s"].is_number());
   EXPECT_FALSE(m["diverged_cause"].get<std::string>().empty());
+}
+
+TEST(Cli, ABenchTableCountsAndNamesADivergedSeed) {
+  // The broken IMU of the test above, through `vigil bench paper`: the navigator detects the
+  // divergence while the drift stays a finite number, so the seed would otherwise sit unmarked
+  // in the mean. The table and the JSON must count it, name it and refuse a plain worst.
+  const fs::path dir = TempDir("bench_diverged");
+  const Result r = Vigil(
+      "bench paper --seeds 1 --seed-start 106 --scenarios straight_level"
+      " --modes msckf --jobs 1 --out " +
+      dir.string() +
+      " --set sim.trajectory.duration_s=60 --set sim.gps.available_until_s=-1"
+      " --set sim.imu.noise.gyro_noise_density=0.1234134149488435"
+      " --set estimator.imu_noise_from_dataset=false");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::ifstream mj(dir / "paper.json");
+  const nlohmann::json j = nlohmann::json::parse(mj);
+  ASSERT_EQ(j.size(), 1u);
+  EXPECT_EQ(j[0]["seeds_diverged"], 1);
+  EXPECT_EQ(j[0]["diverged_seeds"], nlohmann::json::array({106}));
+  EXPECT_TRUE(j[0]["drift_pct_worst"].is_null());
+  EXPECT_TRUE(j[0]["drift_pct_worst_finite"].is_number());
+  std::ifstream md(dir / "paper.md");
+  const std::string table((std::istreambuf_iterator<char>(md)), std::istreambuf_iterator<char>());
+  EXPECT_TRUE(Contains(table, "| 1 (106) |")) << table;
+  EXPECT_TRUE(Contains(table, "diverged (finite worst")) << table;
 }
 
 }  // namespace

@@ -51,17 +51,6 @@ std::string Num(double v, const char* spec) {
 
 nlohmann::json Finite(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
 
-/// The seeds whose final drift has no finite value: the filter diverged (NaN/inf state) or the
-/// run ended without a figure. They are counted and named in every table, never dropped silently.
-std::vector<std::uint64_t> DivergedSeeds(const McCaseResult& r,
-                                         const std::vector<std::uint64_t>& seeds) {
-  std::vector<std::uint64_t> out;
-  for (std::size_t i = 0; i < r.runs.size() && i < seeds.size(); ++i) {
-    if (!std::isfinite(r.runs[i].metrics.drift_pct_final)) out.push_back(seeds[i]);
-  }
-  return out;
-}
-
 /// Mean over the finite seeds, with how many that is when some diverged ("1.23 (18 of 20)").
 std::string MeanCell(const DriftSummary& s) {
   if (s.non_finite == 0) return Pct(s.mean);
@@ -69,8 +58,8 @@ std::string MeanCell(const DriftSummary& s) {
 }
 
 /// The worst seed; a diverged seed is worse than any figure, so the cell says so.
-std::string WorstCell(const DriftSummary& s) {
-  if (s.non_finite == 0) return Pct(s.worst);
+std::string WorstCell(const DriftSummary& s, std::size_t diverged) {
+  if (diverged == 0) return Pct(s.worst);
   return fmt::format("diverged (finite worst {})", Pct(s.worst));
 }
 
@@ -151,22 +140,24 @@ void RegisterBench(CLI::App& app) {
             scenario, mode.name, seed_range,
             diverged.empty() ? std::string("0")
                              : fmt::format("{} ({})", diverged.size(), fmt::join(diverged, ", ")),
-            MeanCell(r.drift_final), Pct(r.drift_final.median), WorstCell(r.drift_final),
-            Pct(paper), Pct(AimDriftPct(scenario)), Pct(r.drift_from_gps_loss.mean),
-            Num(r.mean_e2d_final_m, "{:.1f}"), Num(r.nees.grand_mean_pos, "{:.2f}"),
-            Num(r.nees.grand_mean_att, "{:.2f}"), Num(r.nees.lower, "{:.2f}"),
-            Num(r.nees.upper, "{:.2f}"), Num(r.mean_nees_pos_after_loss, "{:.2f}"),
-            Num(r.mean_nees_att_after_loss, "{:.2f}"), Num(r.mean_realtime_factor, "{:.0f}"),
-            Num(r.mean_frame_ms, "{:.2f}"), Num(r.mean_frame_ms_p99, "{:.2f}"));
+            MeanCell(r.drift_final), Pct(r.drift_final.median),
+            WorstCell(r.drift_final, diverged.size()), Pct(paper), Pct(AimDriftPct(scenario)),
+            Pct(r.drift_from_gps_loss.mean), Num(r.mean_e2d_final_m, "{:.1f}"),
+            Num(r.nees.grand_mean_pos, "{:.2f}"), Num(r.nees.grand_mean_att, "{:.2f}"),
+            Num(r.nees.lower, "{:.2f}"), Num(r.nees.upper, "{:.2f}"),
+            Num(r.mean_nees_pos_after_loss, "{:.2f}"), Num(r.mean_nees_att_after_loss, "{:.2f}"),
+            Num(r.mean_realtime_factor, "{:.0f}"), Num(r.mean_frame_ms, "{:.2f}"),
+            Num(r.mean_frame_ms_p99, "{:.2f}"));
         json.push_back(
             {{"scenario", scenario},
              {"mode", mode.name},
              {"seeds", r.runs.size()},
              {"seed_first", seeds.front()},
              {"seed_last", seeds.back()},
-             // Seeds without a finite final drift (diverged or failed). mean, median
-             // and the *_finite worst are over the other seeds; drift_pct_worst is
-             // null whenever one diverged (a diverged seed is the worst).
+             // Seeds that diverged (RunDiverged: detected by the navigator, or without
+             // a finite final drift). mean, median and the *_finite worst are over the
+             // seeds with a finite drift, a detected divergence's included;
+             // drift_pct_worst is null whenever one diverged (it is the worst).
              {"seeds_diverged", diverged.size()},
              {"diverged_seeds", diverged},
              {"drift_pct_mean", Finite(r.drift_final.mean)},

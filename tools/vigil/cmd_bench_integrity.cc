@@ -10,6 +10,8 @@
 #include <fmt/format.h>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <utility>
+#include <vector>
 
 #include "commands.h"
 #include "common.h"
@@ -269,12 +271,18 @@ void RegisterBenchIntegrity(CLI::App& app) {
     const std::vector<std::string> base = {"sim.scenario=" + args->scenario,
                                            "sim.gps.available_until_s=-1",
                                            "sim.gps.attack.start_s=60"};
+    // Every run that diverged, in any part (RunDiverged): listed at the end of the tables, so
+    // that no figure above stands for a run it silently left out.
+    std::vector<std::pair<std::string, std::uint64_t>> diverged;
     auto run_case = [&](const std::string& name, std::vector<std::string> sets,
                         const std::string& mode, const std::vector<std::uint64_t>& s) {
       sets.push_back("integrity.mode=" + mode);
       McCase mc{name + " / " + mode, mode, LoadResolvedConfig(args->config, sets), {}};
       mc.file_poses = LoadScenarioPoses(mc.config);
-      return RunMonteCarloCase(mc, s, ParallelForEach(args->jobs), TerminalProgress(mc.name));
+      McCaseResult r =
+          RunMonteCarloCase(mc, s, ParallelForEach(args->jobs), TerminalProgress(mc.name));
+      for (std::uint64_t seed : DivergedSeeds(r, s)) diverged.push_back({mc.name, seed});
+      return r;
     };
     nlohmann::json json = nlohmann::json::object();
     std::string md = "# GPS integrity benchmark\n\n";
@@ -485,6 +493,16 @@ void RegisterBenchIntegrity(CLI::App& app) {
       }
     }
     json["reacquisition"] = reacq;
+
+    md += fmt::format("## Diverged runs\n\n{} (navigator status diverged, or no finite drift)",
+                      diverged.size());
+    nlohmann::json div = nlohmann::json::array();
+    for (const auto& [name, seed] : diverged) {
+      md += fmt::format("{} {}, seed {}", &name == &diverged.front().first ? ":" : ";", name, seed);
+      div.push_back({{"case", name}, {"seed", seed}});
+    }
+    md += ".\n";
+    json["diverged_runs"] = div;
 
     const std::string md_path = (std::filesystem::path(args->out) / "integrity.md").string();
     const std::string json_path = (std::filesystem::path(args->out) / "integrity.json").string();

@@ -1,6 +1,7 @@
 #include "vigil/pipeline/monte_carlo.h"
 
 #include <atomic>
+#include <cmath>
 #include <mutex>
 #include <stdexcept>
 #include <string>
@@ -61,6 +62,19 @@ McCaseResult RunMonteCarloCase(const McCase& mc_case, const std::vector<std::uin
   out.mean_nees_att_after_loss = mean_of(&Metrics::nees_att_mean_after_gps_loss);
   out.mean_frame_ms = mean_of(&Metrics::frame_ms_mean);
   out.mean_frame_ms_p99 = mean_of(&Metrics::frame_ms_p99);
+  return out;
+}
+
+bool RunDiverged(const RunRecord& run) {
+  return run.metrics.status_final == "diverged" || !std::isfinite(run.metrics.drift_pct_final);
+}
+
+std::vector<std::uint64_t> DivergedSeeds(const McCaseResult& r,
+                                         const std::vector<std::uint64_t>& seeds) {
+  std::vector<std::uint64_t> out;
+  for (std::size_t i = 0; i < r.runs.size() && i < seeds.size(); ++i) {
+    if (RunDiverged(r.runs[i])) out.push_back(seeds[i]);
+  }
   return out;
 }
 

@@ -37,6 +37,16 @@ struct McCaseResult {
   double mean_frame_ms_p99 = 0.0;
 };
 
+/// Whether a run ended diverged: the navigator said so (status_final "diverged", a detected
+/// divergence whose drift may still be a finite number) or its final drift has no finite value
+/// (a NaN/inf state, or a run that ended without a figure). Bench tables count and name these
+/// runs (issue 11), they never leave them out silently.
+bool RunDiverged(const RunRecord& run);
+
+/// The seeds of r.runs (in seed order, as `seeds`) that RunDiverged.
+std::vector<std::uint64_t> DivergedSeeds(const McCaseResult& r,
+                                         const std::vector<std::uint64_t>& seeds);
+
 /// Runs one case for every seed through `for_each` (one seed per index; SerialForEach, or
 /// ParallelForEach(jobs) of runtime/parallel.h for threads; results do not depend on it).
 /// progress receives the fraction of runs finished; it is called from the bodies, one call at a
