@@ -7,6 +7,7 @@
 #include <cmath>
 
 #include "nees_test_util.h"
+#include "vigil/core/chi2.h"
 #include "vigil/pipeline/monte_carlo.h"
 #include "vigil/runtime/parallel.h"
 
@@ -80,6 +81,41 @@ TEST(GpsAidedConsistency, ZigzagAttitudeNeesInsideBoundsAndBiasesConvergeWithin3
     }
   }
   EXPECT_LE(outside, 2) << "bias components outside 3σ at the end of the flight";
+}
+
+// run.perturb_initial_state draws the start's errors from the P0 the filter is given. With a
+// large attitude σ (4°) the draw must keep the velocity error in the frame the covariance states
+// it (world): a draw on v_B under the turned attitude added δθ × v, 1.7 m/s at 25 m/s against a
+// stated σ of 0.3 m/s. The first error sample of 20 seeds, summed, is χ² with 60 dof per block.
+TEST(PerturbedStart, InitialErrorsFollowTheStatedCovariance) {
+  McCase mc;
+  mc.name = "straight_level / perturbed start";
+  mc.config.sim.scenario = "straight_level";
+  mc.config.sim.trajectory.duration_s = 2.0;
+  mc.config.sim.gps.available_until_s = -1.0;
+  mc.config.run.init_source = RunInitSource::kTruth;
+  mc.config.run.perturb_initial_state = true;
+  mc.config.estimator.initial.theta_deg = 4.0;
+  mc.config.estimator.initial.v_mps = 0.3;
+  mc.config.estimator.initial.p_m = 0.3;
+  mc.config.sim.camera_sim.enabled = false;
+  mc.config.estimator.visual.mode = VisualMode::kNone;
+  const McCaseResult r = RunMonteCarloCase(mc, test::Seeds(101, kSeeds), ParallelForEach(2));
+  double sum_v = 0.0, sum_att = 0.0;
+  int n = 0;
+  for (const RunRecord& run : r.runs) {
+    ASSERT_FALSE(run.errors.empty());
+    const ErrorSample& e = run.errors.front();
+    sum_v += e.err_v_N.cwiseQuotient(e.sigma_v_N).squaredNorm();
+    sum_att += e.err_theta_B.cwiseQuotient(e.sigma_theta_B).squaredNorm();
+    ++n;
+  }
+  const double dof = 3.0 * n;
+  const double lo = ChiSquareQuantile(0.001, dof), hi = ChiSquareQuantile(0.999, dof);
+  EXPECT_GT(sum_v, lo);
+  EXPECT_LT(sum_v, hi) << "velocity errors at the start: Σ (e/σ)² over " << n << " seeds";
+  EXPECT_GT(sum_att, lo);
+  EXPECT_LT(sum_att, hi) << "attitude errors at the start: Σ (e/σ)² over " << n << " seeds";
 }
 
 }  // namespace

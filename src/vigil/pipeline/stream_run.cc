@@ -425,9 +425,18 @@ StreamRunResult RunStream(SampleStream& stream, const Config& config_in, RunSink
       // A stream of its own, so that the sensors' noise does not change with this option.
       Rng rng(config.run.seed ^ 0x9e3779b97f4a7c15ULL);
       const InitialSigmas& sg = eo.initial;
+      // Each error as P0 states it: the attitude as the filter's left perturbation of R_BN, the
+      // velocity in the frame of its error (estimator.velocity_error). A world-frame error is
+      // drawn on v_N and carried into v_B by the perturbed attitude: perturbing v_B under a
+      // turned attitude would add an unstated δθ × v to v_N (1.7 m/s for 4° at 25 m/s).
       x0.p_NB += sg.p_m * rng.NormalVector<3>();
       x0.q_BN = (ExpQ(sg.theta_deg * kDegToRad * rng.NormalVector<3>()) * x0.q_BN).normalized();
-      x0.v_B += sg.v_mps * rng.NormalVector<3>();
+      const Eigen::Vector3d dv = sg.v_mps * rng.NormalVector<3>();
+      if (eo.velocity_error_frame() == VelocityErrorFrame::kWorld) {
+        x0.v_B = x0.q_BN.toRotationMatrix() * (truth0.v_N + dv);
+      } else {
+        x0.v_B += dv;
+      }
     }
     nav.SetInitialState(x0);
   }
