@@ -22,6 +22,7 @@
 #include "vigil/io/run_extras_json.h"
 #include "vigil/io/run_io.h"
 #include "vigil/pipeline/stream_run.h"
+#include "vigil/runtime/async_smoother.h"
 #include "vigil/sim/simulator.h"
 #ifdef VIGIL_PYTHON_WITH_VISION
 #include "vigil/imaging/image_pipeline.h"
@@ -174,10 +175,9 @@ PyRunResult RunScenarioImpl(Config c, bool keep, const ProgressFn& progress) {
 #endif
   // The global back end as in `vigil run`: its figures in the metrics, its trajectory in
   // `written`.
-  std::optional<Backend> backend;
-  if (c.backend.mode != BackendMode::kOff) backend.emplace(c.backend);
-  StreamRunResult r =
-      RunStream(stream, c, sink, progress, nullptr, map_source, backend ? &*backend : nullptr);
+  std::unique_ptr<TrajectorySmoother> backend;
+  if (c.backend.mode != BackendMode::kOff) backend = MakeBackend(c.backend, false);
+  StreamRunResult r = RunStream(stream, c, sink, progress, nullptr, map_source, backend.get());
   out.name = r.name;
   out.seed = c.run.seed;
   out.g_N = r.g_N;

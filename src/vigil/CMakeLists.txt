@@ -74,14 +74,14 @@ set(vigil_backend_tests
 set(vigil_io_srcs
     io/camera_yaml.cc io/config_yaml.cc io/csv.cc io/euroc.cc io/geodetic_gps_csv.cc
     io/io_util.cc io/report_file.cc io/run_extras_json.cc io/run_io.cc io/trajectory_io.cc
-    runtime/parallel.cc mavlink/codec.cc mavlink/messages.cc)
+    runtime/async_smoother.cc runtime/parallel.cc mavlink/codec.cc mavlink/messages.cc)
 # The autopilot link (issue 16): transports, the sensors from MAVLink, the outputs to it.
 set(vigil_link_srcs
     link/byte_link.cc link/clock_sync.cc link/latency.cc link/live_stream.cc
     link/mavlink_input.cc link/mavlink_output.cc)
 set(vigil_io_tests
     io/camera_yaml_test.cc io/config_yaml_test.cc io/csv_test.cc io/euroc_test.cc
-    io/geodetic_gps_csv_test.cc io/report_file_test.cc runtime/parallel_test.cc
+    io/geodetic_gps_csv_test.cc io/report_file_test.cc runtime/async_smoother_test.cc runtime/parallel_test.cc
     io/run_io_integrity_test.cc io/run_io_test.cc io/run_stream_test.cc io/scenario_preset_test.cc
     io/sim_from_file_test.cc io/sim_gps_file_test.cc io/trajectory_io_test.cc
     mavlink/codec_test.cc mavlink/messages_test.cc link/link_test.cc)

@@ -43,6 +43,7 @@
 #include "vigil/mavlink/messages.h"
 #include "vigil/pipeline/integrity_gate.h"
 #include "vigil/pipeline/stream_run.h"
+#include "vigil/runtime/async_smoother.h"
 
 namespace vigil::cli {
 namespace {
@@ -622,9 +623,10 @@ void RegisterLive(CLI::App& app) {
     LiveSink& sink = *sink_holder;
     sink.PublishStatus(&nav_status);
     // The global back end, as in vigil run (backend.mode): ODOMETRY then carries its live output.
-    std::optional<Backend> backend;
+    // On a thread of its own by default (backend.thread auto): no output waits for a solve.
+    std::unique_ptr<TrajectorySmoother> backend;
     if (BackendOffReason(stream.info(), config, false).empty()) {
-      backend.emplace(config.backend);
+      backend = MakeBackend(config.backend, /*live=*/true);
       sink.UseLiveOutput();
     }
     std::optional<IntegrityState> verdict;
@@ -685,7 +687,7 @@ void RegisterLive(CLI::App& app) {
 
     StreamRunResult result;
     try {
-      result = RunStream(stream, config, sink, {}, &gate, nullptr, backend ? &*backend : nullptr);
+      result = RunStream(stream, config, sink, {}, &gate, nullptr, backend.get());
     } catch (...) {
       run_done.store(true);
       status.join();

@@ -26,6 +26,7 @@
 #include "vigil/io/run_io.h"
 #include "vigil/map/rendered_map_fixes.h"
 #include "vigil/pipeline/stream_run.h"
+#include "vigil/runtime/async_smoother.h"
 #include "vigil/sensors/stream.h"
 #include "vigil/sim/simulator.h"
 
@@ -81,9 +82,9 @@ void RegisterRun(CLI::App& app) {
     ImageSource images_source = ImageSource::kNone;
     // The global back end (backend.mode; RunStream says in the metrics when the run cannot have
     // it): trajectory.tum is then its smoothed trajectory, trajectory_live.tum the filter's.
-    std::optional<Backend> backend;
-    if (config.backend.mode != BackendMode::kOff) backend.emplace(config.backend);
-    TrajectorySmoother* smoother = backend ? &*backend : nullptr;
+    std::unique_ptr<TrajectorySmoother> backend;
+    if (config.backend.mode != BackendMode::kOff) backend = MakeBackend(config.backend, false);
+    TrajectorySmoother* smoother = backend.get();
 
     // The streaming run of `stream` into --out.
     auto stream_run = [&](SampleStream& stream, const std::string& what,

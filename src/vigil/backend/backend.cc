@@ -24,7 +24,8 @@ PositionFix FixOf(const AnchoredFix& f) {
 
 }  // namespace
 
-Backend::Backend(const BackendOptions& options) : options_(options) {
+Backend::Backend(const BackendOptions& options)
+    : options_(options), live_(options.max_correction_mps, options.reset_threshold_m) {
   options_.Validate("backend");
 }
 
@@ -256,7 +257,7 @@ void Backend::Finish() {
   } else {
     Release(true);
   }
-  stats_.resets = live_ ? live_->reset_counter : 0;
+  stats_.resets = live_.resets();
 }
 
 void Backend::TakeWritten(std::vector<PoseSample>* out) {
@@ -264,55 +265,15 @@ void Backend::TakeWritten(std::vector<PoseSample>* out) {
   written_.clear();
 }
 
-LiveOutput Backend::Live(const NavOutput& out) {
-  const EstimateSample& e = out.estimate;
-  if (live_ && e.t_ns <= live_->t_ns) return *live_;  // re-emitted at the end
-  // The target is the filter's own pose: the filter fuses every fix the graph holds, so its
-  // present is at least as well anchored as the graph's newest node, which lags it by a window
-  // of clones. The back end's work is the past (Release); the live output only never jumps.
-  const KeyframePose target = PoseOf(e);
-  LiveOutput o;
-  o.t_ns = e.t_ns;
-  o.q_BN = target.q_BN;
-  o.v_N = e.v_N;
-  if (!live_) {
-    o.p_NB = target.p_NB;
-  } else {
-    const double dt = ToSeconds(e.t_ns - live_->t_ns);
-    const Eigen::Vector3d v = 0.5 * (e.v_N + live_->v_N);
-    const Eigen::Vector3d predicted = live_->p_NB + v * dt;
-    const Eigen::Vector3d to_go = target.p_NB - predicted;
-    const double step_max = options_.max_correction_mps * dt;
-    o.reset_counter = live_->reset_counter;
-    if (to_go.norm() > options_.reset_threshold_m && !correcting_) {
-      ++o.reset_counter;  // a correction starts
-      correcting_ = true;
-    }
-    if (to_go.norm() <= step_max) {
-      o.p_NB = target.p_NB;
-      correcting_ = false;
-    } else {
-      o.p_NB = predicted + to_go * (step_max / to_go.norm());
-    }
-    o.correction_left_m = (target.p_NB - o.p_NB).norm();
-    stats_.live_step_max_m = std::max(stats_.live_step_max_m, (o.p_NB - predicted).norm());
-    if (last_filter_) {
-      const Eigen::Vector3d filter_predicted =
-          last_filter_->p_NB + 0.5 * (e.v_N + last_filter_->v_N) * dt;
-      stats_.filter_step_max_m =
-          std::max(stats_.filter_step_max_m, (e.p_NB - filter_predicted).norm());
-    }
-  }
-  last_filter_ = e;
-  live_ = o;
-  return o;
-}
+LiveOutput Backend::Live(const NavOutput& out) { return live_.Next(out.estimate); }
 
 SmootherStats Backend::stats() const {
   SmootherStats s = stats_;
   s.solve_ms_mean = solve_ms_.Mean();
   s.solve_ms_p99 = solve_ms_.Quantile(0.99);
-  s.resets = live_ ? live_->reset_counter : 0;
+  s.resets = live_.resets();
+  s.live_step_max_m = live_.live_step_max_m();
+  s.filter_step_max_m = live_.filter_step_max_m();
   return s;
 }
 

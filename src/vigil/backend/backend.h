@@ -76,10 +76,7 @@ class Backend : public TrajectorySmoother {
   bool dirty_ = false;     ///< new information (fixes, a stretched link) since the last solve
   bool appended_ = false;  ///< a node entered since the last Step
 
-  // The live output.
-  std::optional<LiveOutput> live_;
-  std::optional<EstimateSample> last_filter_;
-  bool correcting_ = false;
+  LiveOutputShaper live_;  ///< the live output
 
   SmootherStats stats_;
   TimingHistogram solve_ms_;  ///< constant memory

@@ -9,6 +9,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -26,6 +27,13 @@ namespace vigil {
 enum class BackendMode { kAuto, kOn, kOff };
 constexpr std::array<EnumName<BackendMode>, 3> EnumNames(BackendMode) {
   return {{{BackendMode::kAuto, "auto"}, {BackendMode::kOn, "on"}, {BackendMode::kOff, "off"}}};
+}
+
+/// Where the back end runs (BackendOptions::thread).
+enum class BackendThread { kAuto, kOn, kOff };
+constexpr std::array<EnumName<BackendThread>, 3> EnumNames(BackendThread) {
+  return {
+      {{BackendThread::kAuto, "auto"}, {BackendThread::kOn, "on"}, {BackendThread::kOff, "off"}}};
 }
 
 struct BackendOptions {
@@ -46,6 +54,12 @@ struct BackendOptions {
   /// ten times the solve time.
   bool imu_factors = false;
   int max_iterations = 20;  ///< Levenberg–Marquardt iterations per solve
+  /// on: the back end runs on a thread of its own (AsyncSmoother), so that no IMU-rate output
+  /// waits for a solve (18 ms every 4 s of flight with GPS; 108 ms p99 with imu_factors); off: as
+  /// an explicit step after each IMU sample, in the caller's thread; auto: on in `vigil live`,
+  /// off in offline runs (which run faster than real time and would only queue behind it). The
+  /// written trajectory is the same either way.
+  BackendThread thread = BackendThread::kAuto;
   /// The live output moves to the corrected solution (a filter that jumps at a returning fix, a
   /// back end that re-anchors) at most this fast, m/s.
   double max_correction_mps = 5.0;
@@ -68,6 +82,9 @@ struct BackendOptions {
     v("imu_factors", imu_factors,
       "nodes with velocity and biases, linked by preintegrated IMU too; false: poses only");
     v("max_iterations", max_iterations, "Levenberg-Marquardt iterations per solve");
+    v("thread", thread,
+      "auto (on in vigil live) | on: the back end on a thread of its own | off: a step in the "
+      "run loop");
     v("max_correction_mps", max_correction_mps,
       "the live output moves to a corrected solution at most this fast, m/s");
     v("reset_threshold_m", reset_threshold_m,
@@ -88,6 +105,29 @@ struct LiveOutput {
   std::uint32_t reset_counter = 0;
   /// Distance to the corrected solution still to go, m.
   double correction_left_m = 0.0;
+};
+
+/// The live output's shaping: the filter's own pose, approached at most max_correction_mps after
+/// it jumps (a returning fix, a re-anchoring), a reset counted when a correction larger than
+/// reset_threshold_m starts. A function of the filter's outputs alone, so that it runs where the
+/// outputs are made while a back end solves elsewhere (AsyncSmoother).
+class LiveOutputShaper {
+ public:
+  LiveOutputShaper(double max_correction_mps, double reset_threshold_m)
+      : max_correction_mps_(max_correction_mps), reset_threshold_m_(reset_threshold_m) {}
+  /// The live output at the filter's estimate `e` (every output, in time order; an estimate not
+  /// later than the last one gives the last output again).
+  LiveOutput Next(const EstimateSample& e);
+  std::uint32_t resets() const { return live_ ? live_->reset_counter : 0; }
+  double live_step_max_m() const { return live_step_max_m_; }      ///< largest jump of the output
+  double filter_step_max_m() const { return filter_step_max_m_; }  ///< ... of the filter's
+
+ private:
+  double max_correction_mps_, reset_threshold_m_;
+  std::optional<LiveOutput> live_;
+  std::optional<EstimateSample> last_filter_;
+  bool correcting_ = false;
+  double live_step_max_m_ = 0.0, filter_step_max_m_ = 0.0;
 };
 
 struct SmootherStats {

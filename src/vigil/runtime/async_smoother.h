@@ -1,0 +1,95 @@
+// A back end on a thread of its own (issue 14: it "runs behind the front end, never blocking the
+// IMU-rate output"; backend.thread). The caller's calls are queued and applied on a worker thread
+// in their order; Step() queues the solve and returns; TakeWritten() hands over what the worker
+// has released; Live() is shaped here, on the caller's thread, from the filter's outputs alone
+// (LiveOutputShaper), so that no call of the IMU-rate path waits for a solve. The inner smoother
+// is given exactly the calls, in exactly the order, it would be given without the thread: its
+// written trajectory is the same sample for sample and only reaches the caller later.
+#pragma once
+
+#include <condition_variable>
+#include <cstddef>
+#include <deque>
+#include <exception>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <thread>
+#include <variant>
+#include <vector>
+
+#include "vigil/pipeline/smoother.h"
+
+namespace vigil {
+
+class AsyncSmoother : public TrajectorySmoother {
+ public:
+  /// Runs `inner` on a worker thread. The live output is shaped with `options`'
+  /// max_correction_mps and reset_threshold_m (as the inner back end would). At most
+  /// `max_queued` calls wait for the worker: a caller faster than the back end (an offline run
+  /// at hundreds of times real time) waits there, so memory stays bounded.
+  AsyncSmoother(std::unique_ptr<TrajectorySmoother> inner, const BackendOptions& options,
+                std::size_t max_queued = std::size_t{1} << 16);
+  /// Stops the worker (after the calls already queued) and joins it.
+  ~AsyncSmoother() override;
+  AsyncSmoother(const AsyncSmoother&) = delete;
+  AsyncSmoother& operator=(const AsyncSmoother&) = delete;
+
+  void OnKeyframeStart(const KeyframeStart& start) override;
+  void OnKeyframeLink(const KeyframeLink& link) override;
+  void OnAnchoredFix(const AnchoredFix& fix) override;
+  void OnImu(const ImuSample& imu) override;
+  void AddEstimate(const EstimateSample& estimate,
+                   const std::optional<KeyframePose>& keyframe) override;
+  /// Queues the inner Step() and returns at once.
+  void Step() override;
+  /// Waits for the worker to apply every queued call, then finishes the inner smoother (its last
+  /// solve) on this thread. An exception the inner smoother threw on the worker is rethrown here
+  /// (or at the next call).
+  void Finish() override;
+  void TakeWritten(std::vector<PoseSample>* out) override;
+  LiveOutput Live(const NavOutput& out) override;
+  /// The inner smoother's statistics (waits for a solve in progress) with the live output's
+  /// from this side.
+  SmootherStats stats() const override;
+
+ private:
+  struct Estimate {
+    EstimateSample estimate;
+    std::optional<KeyframePose> keyframe;
+  };
+  struct StepCall {};
+  using Call =
+      std::variant<KeyframeStart, KeyframeLink, AnchoredFix, ImuSample, Estimate, StepCall>;
+
+  void Push(Call call);
+  void Apply(const Call& call);
+  void Run();
+  void Stop();
+  void RethrowWorkerError();
+
+  std::unique_ptr<TrajectorySmoother> inner_;
+  LiveOutputShaper live_;
+  const std::size_t max_queued_;
+
+  mutable std::mutex queue_mutex_;    ///< guards the members from here to inner_mutex_
+  std::condition_variable work_cv_;   ///< the worker waits for calls
+  std::condition_variable space_cv_;  ///< callers wait for room, Finish for the drain
+  std::deque<Call> queue_;
+  std::vector<PoseSample> written_;  ///< released by the inner smoother, not yet taken
+  bool stopping_ = false;
+  bool busy_ = false;      ///< the worker is applying a batch
+  bool finished_ = false;  ///< Finish was called
+  /// What the inner smoother threw on the worker: rethrown at every later call; nothing more is
+  /// applied to it.
+  std::exception_ptr error_;
+
+  mutable std::mutex inner_mutex_;  ///< held while the inner smoother is called
+  std::thread worker_;
+};
+
+/// The back end for a run (backend/backend.h), on a thread of its own when options.thread says
+/// so (auto: when `live`, a run paced by real time).
+std::unique_ptr<TrajectorySmoother> MakeBackend(const BackendOptions& options, bool live);
+
+}  // namespace vigil
