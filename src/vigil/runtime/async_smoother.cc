@@ -38,13 +38,17 @@ void AsyncSmoother::RethrowWorkerError() {
 
 void AsyncSmoother::Push(Call call) {
   RethrowWorkerError();
+  bool wake = false;
   {
     std::unique_lock<std::mutex> lock(queue_mutex_);
     if (finished_) throw std::logic_error("AsyncSmoother: a call after Finish");
     space_cv_.wait(lock, [&] { return queue_.size() < max_queued_ || error_ || stopping_; });
+    // The worker waits only on an empty queue; a call joining a non-empty one needs no wake-up
+    // (one per IMU sample would be a context switch per sample).
+    wake = queue_.empty();
     queue_.push_back(std::move(call));
   }
-  work_cv_.notify_one();
+  if (wake) work_cv_.notify_one();
 }
 
 void AsyncSmoother::Apply(const Call& call) {
