@@ -1,5 +1,6 @@
 #include "vigil/runtime/async_smoother.h"
 
+#include <algorithm>
 #include <stdexcept>
 #include <utility>
 
@@ -8,10 +9,12 @@
 namespace vigil {
 
 AsyncSmoother::AsyncSmoother(std::unique_ptr<TrajectorySmoother> inner,
-                             const BackendOptions& options, std::size_t max_queued)
+                             const BackendOptions& options, std::size_t wake_every,
+                             std::size_t max_queued)
     : inner_(std::move(inner)),
       live_(options.max_correction_mps, options.reset_threshold_m),
-      max_queued_(max_queued == 0 ? 1 : max_queued) {
+      wake_every_(std::max<std::size_t>(1, wake_every)),
+      max_queued_(std::max(wake_every_, max_queued)) {
   if (!inner_) throw std::invalid_argument("AsyncSmoother: no back end to run");
   worker_ = std::thread([this] { Run(); });
 }
@@ -43,10 +46,8 @@ void AsyncSmoother::Push(Call call) {
     std::unique_lock<std::mutex> lock(queue_mutex_);
     if (finished_) throw std::logic_error("AsyncSmoother: a call after Finish");
     space_cv_.wait(lock, [&] { return queue_.size() < max_queued_ || error_ || stopping_; });
-    // The worker waits only on an empty queue; a call joining a non-empty one needs no wake-up
-    // (one per IMU sample would be a context switch per sample).
-    wake = queue_.empty();
     queue_.push_back(std::move(call));
+    wake = queue_.size() == wake_every_;
   }
   if (wake) work_cv_.notify_one();
 }
@@ -69,7 +70,10 @@ void AsyncSmoother::Run() {
     std::deque<Call> batch;
     {
       std::unique_lock<std::mutex> lock(queue_mutex_);
-      work_cv_.wait(lock, [&] { return !queue_.empty() || stopping_; });
+      work_cv_.wait(lock, [&] {
+        return queue_.size() >= wake_every_ || ((flush_ || stopping_) && !queue_.empty()) ||
+               stopping_;
+      });
       if (queue_.empty()) return;  // stopping, and nothing left to apply
       batch.swap(queue_);
       if (error_) continue;  // the inner smoother failed: nothing more is applied to it
@@ -113,6 +117,8 @@ void AsyncSmoother::Step() { Push(StepCall{}); }
 void AsyncSmoother::Finish() {
   {
     std::unique_lock<std::mutex> lock(queue_mutex_);
+    flush_ = true;
+    work_cv_.notify_all();
     space_cv_.wait(lock, [&] { return (queue_.empty() && !busy_) || error_; });
     finished_ = true;
   }

@@ -25,11 +25,14 @@ namespace vigil {
 class AsyncSmoother : public TrajectorySmoother {
  public:
   /// Runs `inner` on a worker thread. The live output is shaped with `options`'
-  /// max_correction_mps and reset_threshold_m (as the inner back end would). At most
-  /// `max_queued` calls wait for the worker: a caller faster than the back end (an offline run
-  /// at hundreds of times real time) waits there, so memory stays bounded.
+  /// max_correction_mps and reset_threshold_m (as the inner back end would). The worker is woken
+  /// once `wake_every` calls wait (and by Finish): nothing the caller needs now depends on the
+  /// back end, and a wake-up per IMU sample would compete for the cores with the run loop and the
+  /// camera (512 calls: about 1.3 s of flight at 200 Hz). At most `max_queued` calls wait: a
+  /// caller faster than the back end (an offline run at hundreds of times real time) waits
+  /// there, so memory stays bounded.
   AsyncSmoother(std::unique_ptr<TrajectorySmoother> inner, const BackendOptions& options,
-                std::size_t max_queued = std::size_t{1} << 16);
+                std::size_t wake_every = 512, std::size_t max_queued = std::size_t{1} << 16);
   /// Stops the worker (after the calls already queued) and joins it.
   ~AsyncSmoother() override;
   AsyncSmoother(const AsyncSmoother&) = delete;
@@ -70,7 +73,7 @@ class AsyncSmoother : public TrajectorySmoother {
 
   std::unique_ptr<TrajectorySmoother> inner_;
   LiveOutputShaper live_;
-  const std::size_t max_queued_;
+  const std::size_t wake_every_, max_queued_;
 
   mutable std::mutex queue_mutex_;    ///< guards the members from here to inner_mutex_
   std::condition_variable work_cv_;   ///< the worker waits for calls
@@ -80,6 +83,7 @@ class AsyncSmoother : public TrajectorySmoother {
   bool stopping_ = false;
   bool busy_ = false;      ///< the worker is applying a batch
   bool finished_ = false;  ///< Finish was called
+  bool flush_ = false;     ///< Finish is waiting: apply whatever waits, however little
   /// What the inner smoother threw on the worker: rethrown at every later call; nothing more is
   /// applied to it.
   std::exception_ptr error_;

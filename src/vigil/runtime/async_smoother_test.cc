@@ -71,9 +71,9 @@ TEST(AsyncSmoother, NoCallWaitsForASolveAndEveryCallArrivesInOrder) {
   FakeSmoother* fake = fake_owned.get();
   fake->hold = true;
   std::future<void> stepping = fake->in_step.get_future();
-  AsyncSmoother async(std::move(fake_owned), BackendOptions{});
+  AsyncSmoother async(std::move(fake_owned), BackendOptions{}, /*wake_every=*/2);
   async.OnImu({1, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()});
-  async.Step();
+  async.Step();  // the second call: the worker wakes
   ASSERT_EQ(stepping.wait_for(std::chrono::seconds(30)), std::future_status::ready)
       << "the worker never reached the held solve";
   // The solve is held: the run loop's calls must all return meanwhile. They run on a helper
