@@ -23,7 +23,7 @@ TEST(Backend, CorrectsTheTrajectoryThroughAnOutage) {
   for (const std::uint64_t seed : {101, 102, 103}) {
     Backend be(o);
     const Flown f = Fly(be, seed);
-    EXPECT_EQ(f.written, f.estimates);
+    EXPECT_EQ(f.written_all.size(), f.estimates);
     EXPECT_TRUE(f.in_order);
     // The heading drift is undone entirely; what is left is the random walk's bridge.
     EXPECT_LT(f.written_rms_outage, 0.3 * f.filter_rms_outage)
@@ -46,7 +46,7 @@ TEST(Backend, WindowIsBounded) {
   // so at most two keyframe intervals of samples (100 Hz), in a poses-only graph too.
   EXPECT_LE(f.imu_held_max, static_cast<std::size_t>(2 * kKeyframeS / 0.01) + 2);
   EXPECT_GT(f.written_before_end, f.estimates / 2);  // written as keyframes leave, not at the end
-  EXPECT_EQ(f.written, f.estimates);
+  EXPECT_EQ(f.written_all.size(), f.estimates);
   EXPECT_TRUE(f.in_order);
 }
 

@@ -58,7 +58,7 @@ struct Flown {
   double max_live_step_m = 0.0;
   std::uint32_t resets = 0;
   double correction_left_end_m = 0.0;
-  std::size_t written = 0, estimates = 0;
+  std::size_t estimates = 0;
   int window_max = 0;
   std::size_t written_before_end = 0;
   bool in_order = true;
@@ -166,7 +166,6 @@ inline Flown Fly(TrajectorySmoother& be, std::uint64_t seed) {
   f.written_rms_outage = std::sqrt(written_sq / n_outage);
   f.resets = previous->reset_counter;
   f.correction_left_end_m = previous->correction_left_m;
-  f.written = written.size();
   f.written_all = written;
   f.solves = be.stats().solves;
   f.window_max = be.stats().window_max;
