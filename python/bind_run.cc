@@ -10,6 +10,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "bindings.h"
@@ -173,10 +174,11 @@ PyRunResult RunScenarioImpl(Config c, bool keep, const ProgressFn& progress) {
   std::optional<RenderedMapFixes> map_fixes;
   if (c.map.enabled) map_source = &map_fixes.emplace(c);
 #endif
-  // The global back end as in `vigil run`: its figures in the metrics, its trajectory in
-  // `written`.
+  // The global back end as in `vigil run` (on its own thread when there is a second core for
+  // it): its figures in the metrics, its trajectory in `written`.
   std::unique_ptr<TrajectorySmoother> backend;
-  if (c.backend.mode != BackendMode::kOff) backend = MakeBackend(c.backend, false);
+  if (c.backend.mode != BackendMode::kOff)
+    backend = MakeBackend(c.backend, std::thread::hardware_concurrency() >= 2);
   StreamRunResult r = RunStream(stream, c, sink, progress, nullptr, map_source, backend.get());
   out.name = r.name;
   out.seed = c.run.seed;

@@ -1,7 +1,6 @@
 # End-to-end tests: scenarios driven through the simulator and the estimator, and the CLI.
 set(vigil_e2e_tests
     cli_test.cc golden_test.cc gps_consistency_test.cc image_runs_test.cc inertial_truth_test.cc
-    live_loopback_test.cc
     map_matching_test.cc report_render_test.cc visual_flight_test.cc)
 if(VIGIL_WITH_VISION)
   add_executable(vigil_e2e_tests ${vigil_e2e_tests})
@@ -14,6 +13,20 @@ if(VIGIL_WITH_VISION)
   add_dependencies(vigil_e2e_tests vigil)
   gtest_discover_tests(vigil_e2e_tests DISCOVERY_TIMEOUT 60
                        PROPERTIES ENVIRONMENT "${VIGIL_TEST_ENVIRONMENT}")
+
+  # The live loopback flights are paced by the wall clock: a verdict compared fix for fix with the
+  # batch run holds only when the run gets the cores it asks for, so these run alone (RUN_SERIAL),
+  # not beside the other tests of `ctest -j`.
+  add_executable(vigil_live_tests live_loopback_test.cc)
+  target_link_libraries(vigil_live_tests PRIVATE vigil::vision GTest::gtest_main)
+  target_compile_definitions(vigil_live_tests PRIVATE
+      VIGIL_SHARED_DATA_DIR="${VIGIL_SHARED_DATA_DIR}"
+      VIGIL_TOOL_PATH="$<TARGET_FILE:vigil>"
+      VIGIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  vigil_target_options(vigil_live_tests)
+  add_dependencies(vigil_live_tests vigil)
+  gtest_discover_tests(vigil_live_tests DISCOVERY_TIMEOUT 60
+                       PROPERTIES ENVIRONMENT "${VIGIL_TEST_ENVIRONMENT}" RUN_SERIAL TRUE)
 endif()
 
 # The installed package works for an outside project: install this build into a scratch prefix,

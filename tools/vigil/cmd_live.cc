@@ -626,7 +626,7 @@ void RegisterLive(CLI::App& app) {
     // On a thread of its own by default (backend.thread auto): no output waits for a solve.
     std::unique_ptr<TrajectorySmoother> backend;
     if (BackendOffReason(stream.info(), config, false).empty()) {
-      backend = MakeBackend(config.backend, /*live=*/true);
+      backend = MakeBackend(config.backend, /*auto_thread=*/true);
       sink.UseLiveOutput();
     }
     std::optional<IntegrityState> verdict;

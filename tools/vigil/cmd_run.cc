@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <fmt/format.h>
 #include <stdexcept>
+#include <thread>
 
 #include "commands.h"
 #include "common.h"
@@ -81,9 +82,11 @@ void RegisterRun(CLI::App& app) {
     std::optional<StreamRunResult> streamed;
     ImageSource images_source = ImageSource::kNone;
     // The global back end (backend.mode; RunStream says in the metrics when the run cannot have
-    // it): trajectory.tum is then its smoothed trajectory, trajectory_live.tum the filter's.
+    // it): trajectory.tum is then its smoothed trajectory, trajectory_live.tum the filter's. On
+    // a thread of its own when there is a second core for it (backend.thread auto).
     std::unique_ptr<TrajectorySmoother> backend;
-    if (config.backend.mode != BackendMode::kOff) backend = MakeBackend(config.backend, false);
+    if (config.backend.mode != BackendMode::kOff)
+      backend = MakeBackend(config.backend, std::thread::hardware_concurrency() >= 2);
     TrajectorySmoother* smoother = backend.get();
 
     // The streaming run of `stream` into --out.

@@ -57,8 +57,9 @@ struct BackendOptions {
   /// on: the back end runs on a thread of its own (AsyncSmoother), so that no IMU-rate output
   /// waits for a solve (18 ms every 4 s of flight with GPS; 108 ms p99 with imu_factors); off: as
   /// an explicit step after each IMU sample, in the caller's thread; auto: on in `vigil live`,
-  /// off in offline runs (which run faster than real time and would only queue behind it). The
-  /// written trajectory is the same either way.
+  /// and in `vigil run` and Python's run on a machine with two cores or more (an offline 600 s
+  /// flight with GPS throughout runs 17 % faster: the solves take the second core), a step
+  /// otherwise. The written trajectory is the same either way.
   BackendThread thread = BackendThread::kAuto;
   /// The live output moves to the corrected solution (a filter that jumps at a returning fix, a
   /// back end that re-anchors) at most this fast, m/s.
@@ -83,8 +84,8 @@ struct BackendOptions {
       "nodes with velocity and biases, linked by preintegrated IMU too; false: poses only");
     v("max_iterations", max_iterations, "Levenberg-Marquardt iterations per solve");
     v("thread", thread,
-      "auto (on in vigil live) | on: the back end on a thread of its own | off: a step in the "
-      "run loop");
+      "auto (on in vigil live, and in vigil run with two cores or more) | on: the back end on a "
+      "thread of its own | off: a step in the run loop");
     v("max_correction_mps", max_correction_mps,
       "the live output moves to a corrected solution at most this fast, m/s");
     v("reset_threshold_m", reset_threshold_m,

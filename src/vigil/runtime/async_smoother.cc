@@ -16,6 +16,7 @@ AsyncSmoother::AsyncSmoother(std::unique_ptr<TrajectorySmoother> inner,
       wake_every_(std::max<std::size_t>(1, wake_every)),
       max_queued_(std::max(wake_every_, max_queued)) {
   if (!inner_) throw std::invalid_argument("AsyncSmoother: no back end to run");
+  queue_.reserve(wake_every_);
   worker_ = std::thread([this] { Run(); });
 }
 
@@ -66,8 +67,9 @@ void AsyncSmoother::Apply(const Call& call) {
 }
 
 void AsyncSmoother::Run() {
+  std::vector<Call> batch;
   for (;;) {
-    std::deque<Call> batch;
+    batch.clear();
     {
       std::unique_lock<std::mutex> lock(queue_mutex_);
       work_cv_.wait(lock, [&] {
@@ -154,10 +156,10 @@ SmootherStats AsyncSmoother::stats() const {
   return s;
 }
 
-std::unique_ptr<TrajectorySmoother> MakeBackend(const BackendOptions& options, bool live) {
+std::unique_ptr<TrajectorySmoother> MakeBackend(const BackendOptions& options, bool auto_thread) {
   auto backend = std::make_unique<Backend>(options);
-  const bool thread =
-      options.thread == BackendThread::kOn || (options.thread == BackendThread::kAuto && live);
+  const bool thread = options.thread == BackendThread::kOn ||
+                      (options.thread == BackendThread::kAuto && auto_thread);
   if (!thread) return backend;
   return std::make_unique<AsyncSmoother>(std::move(backend), options);
 }

@@ -9,7 +9,6 @@
 
 #include <condition_variable>
 #include <cstddef>
-#include <deque>
 #include <exception>
 #include <memory>
 #include <mutex>
@@ -29,10 +28,11 @@ class AsyncSmoother : public TrajectorySmoother {
   /// once `wake_every` calls wait (and by Finish): nothing the caller needs now depends on the
   /// back end, and a wake-up per IMU sample would compete for the cores with the run loop and the
   /// camera (512 calls: about 1.3 s of flight at 200 Hz). At most `max_queued` calls wait: a
-  /// caller faster than the back end (an offline run at hundreds of times real time) waits
-  /// there, so memory stays bounded.
+  /// caller faster than the back end (an offline run at a hundred times real time) waits
+  /// there, so memory stays bounded (8192 calls: about 14 s of flight, a few MB; an offline run
+  /// fills it in about 0.1 s, longer than a solve).
   AsyncSmoother(std::unique_ptr<TrajectorySmoother> inner, const BackendOptions& options,
-                std::size_t wake_every = 512, std::size_t max_queued = std::size_t{1} << 16);
+                std::size_t wake_every = 512, std::size_t max_queued = 8192);
   /// Stops the worker (after the calls already queued) and joins it.
   ~AsyncSmoother() override;
   AsyncSmoother(const AsyncSmoother&) = delete;
@@ -78,7 +78,10 @@ class AsyncSmoother : public TrajectorySmoother {
   mutable std::mutex queue_mutex_;    ///< guards the members from here to inner_mutex_
   std::condition_variable work_cv_;   ///< the worker waits for calls
   std::condition_variable space_cv_;  ///< callers wait for room, Finish for the drain
-  std::deque<Call> queue_;
+  /// The calls waiting, in order. The worker swaps it with its own emptied batch, so both
+  /// buffers keep their capacity and a queued call costs no allocation (a deque of these large
+  /// calls allocated, and the worker freed, one block per call).
+  std::vector<Call> queue_;
   std::vector<PoseSample> written_;  ///< released by the inner smoother, not yet taken
   bool stopping_ = false;
   bool busy_ = false;      ///< the worker is applying a batch
@@ -93,7 +96,8 @@ class AsyncSmoother : public TrajectorySmoother {
 };
 
 /// The back end for a run (backend/backend.h), on a thread of its own when options.thread says
-/// so (auto: when `live`, a run paced by real time).
-std::unique_ptr<TrajectorySmoother> MakeBackend(const BackendOptions& options, bool live);
+/// so; `auto_thread` is what `auto` means for this caller (vigil live: always; vigil run and
+/// Python's run: when the machine has a second core for it).
+std::unique_ptr<TrajectorySmoother> MakeBackend(const BackendOptions& options, bool auto_thread);
 
 }  // namespace vigil

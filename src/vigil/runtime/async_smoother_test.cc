@@ -134,10 +134,10 @@ TEST(AsyncSmoother, TheBackEndOnItsOwnThreadWritesTheSameTrajectory) {
   EXPECT_EQ(b.window_max, a.window_max);
 }
 
-TEST(AsyncSmoother, TheBackEndIsMadeForAThreadWhenLiveOrAsked) {
+TEST(AsyncSmoother, TheBackEndIsMadeForAThreadWhenTheCallerOrTheKeySaysSo) {
   BackendOptions o;
-  EXPECT_NE(dynamic_cast<Backend*>(MakeBackend(o, /*live=*/false).get()), nullptr);
-  EXPECT_NE(dynamic_cast<AsyncSmoother*>(MakeBackend(o, /*live=*/true).get()), nullptr);
+  EXPECT_NE(dynamic_cast<Backend*>(MakeBackend(o, /*auto_thread=*/false).get()), nullptr);
+  EXPECT_NE(dynamic_cast<AsyncSmoother*>(MakeBackend(o, /*auto_thread=*/true).get()), nullptr);
   o.thread = BackendThread::kOn;
   EXPECT_NE(dynamic_cast<AsyncSmoother*>(MakeBackend(o, false).get()), nullptr);
   o.thread = BackendThread::kOff;
