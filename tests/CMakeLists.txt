@@ -3,30 +3,27 @@ set(vigil_e2e_tests
     cli_test.cc golden_test.cc gps_consistency_test.cc image_runs_test.cc inertial_truth_test.cc
     map_matching_test.cc report_render_test.cc visual_flight_test.cc)
 if(VIGIL_WITH_VISION)
-  add_executable(vigil_e2e_tests ${vigil_e2e_tests})
-  target_link_libraries(vigil_e2e_tests PRIVATE vigil::vision GTest::gtest_main)
-  target_compile_definitions(vigil_e2e_tests PRIVATE
-      VIGIL_SHARED_DATA_DIR="${VIGIL_SHARED_DATA_DIR}"
-      VIGIL_TOOL_PATH="$<TARGET_FILE:vigil>"
-      VIGIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  vigil_target_options(vigil_e2e_tests)
-  add_dependencies(vigil_e2e_tests vigil)
-  gtest_discover_tests(vigil_e2e_tests DISCOVERY_TIMEOUT 60
-                       PROPERTIES ENVIRONMENT "${VIGIL_TEST_ENVIRONMENT}")
+  # An end-to-end test executable: it runs the built tool and reads the shared data.
+  # vigil_e2e_executable(NAME SOURCES... [PROPERTIES ...]): the PROPERTIES go to every test.
+  function(vigil_e2e_executable name)
+    cmake_parse_arguments(E "" "" "SOURCES;PROPERTIES" ${ARGN})
+    add_executable(${name} ${E_SOURCES})
+    target_link_libraries(${name} PRIVATE vigil::vision GTest::gtest_main)
+    target_compile_definitions(${name} PRIVATE
+        VIGIL_SHARED_DATA_DIR="${VIGIL_SHARED_DATA_DIR}"
+        VIGIL_TOOL_PATH="$<TARGET_FILE:vigil>"
+        VIGIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+    vigil_target_options(${name})
+    add_dependencies(${name} vigil)
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+                         PROPERTIES ENVIRONMENT "${VIGIL_TEST_ENVIRONMENT}" ${E_PROPERTIES})
+  endfunction()
 
+  vigil_e2e_executable(vigil_e2e_tests SOURCES ${vigil_e2e_tests})
   # The live loopback flights are paced by the wall clock: a verdict compared fix for fix with the
   # batch run holds only when the run gets the cores it asks for, so these run alone (RUN_SERIAL),
   # not beside the other tests of `ctest -j`.
-  add_executable(vigil_live_tests live_loopback_test.cc)
-  target_link_libraries(vigil_live_tests PRIVATE vigil::vision GTest::gtest_main)
-  target_compile_definitions(vigil_live_tests PRIVATE
-      VIGIL_SHARED_DATA_DIR="${VIGIL_SHARED_DATA_DIR}"
-      VIGIL_TOOL_PATH="$<TARGET_FILE:vigil>"
-      VIGIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  vigil_target_options(vigil_live_tests)
-  add_dependencies(vigil_live_tests vigil)
-  gtest_discover_tests(vigil_live_tests DISCOVERY_TIMEOUT 60
-                       PROPERTIES ENVIRONMENT "${VIGIL_TEST_ENVIRONMENT}" RUN_SERIAL TRUE)
+  vigil_e2e_executable(vigil_live_tests SOURCES live_loopback_test.cc PROPERTIES RUN_SERIAL TRUE)
 endif()
 
 # The installed package works for an outside project: install this build into a scratch prefix,
