@@ -58,7 +58,7 @@ struct BackendOptions {
   /// waits for a solve (18 ms every 4 s of flight with GPS; 108 ms p99 with imu_factors); off: as
   /// an explicit step after each IMU sample, in the caller's thread; auto: on in `vigil live`,
   /// and in `vigil run` and Python's run on a machine with two cores or more (an offline 600 s
-  /// flight with GPS throughout runs 17 % faster: the solves take the second core), a step
+  /// flight with GPS throughout takes 18 % less time: the solves take the second core), a step
   /// otherwise. The written trajectory is the same either way.
   BackendThread thread = BackendThread::kAuto;
   /// The live output moves to the corrected solution (a filter that jumps at a returning fix, a
