@@ -41,6 +41,9 @@ void Backend::OnKeyframeStart(const KeyframeStart& start) {
   go.imu_noise = start.imu_noise;
   go.g_N = start.g_N;
   graph_ = std::make_unique<PoseGraph>(go);
+  last_fix_node_t_ = -1;
+  last_fix_final_.reset();
+  last_fix_filter_final_.reset();
   if (go.motion) {
     graph_->Start(start.pose, start.motion, start.cov_state);
   } else {
@@ -65,6 +68,8 @@ void Backend::OnKeyframeLink(const KeyframeLink& link) {
       link.to.t_ns <= link.from.t_ns) {
     return;  // not the chain's next link (a chain that broke): its keyframes never enter
   }
+  // The newest node leaves the filter's window: its final estimate there.
+  if (link.from.t_ns == last_fix_node_t_) last_fix_filter_final_ = link.from;
   // The new node starts where the filter puts it relative to the newest node's back-end pose:
   // the newest node as the filter estimated it when it entered, mapped to its back-end pose.
   // After a returning fix moved the filter, the new node therefore starts where the fix is, and
@@ -119,6 +124,7 @@ void Backend::AttachPendingFixes() {
       ++stats_.fixes_orphaned;
     } else {
       graph_->AddPosition(k, FixOf(f));
+      NoteFixAt(k);
       ++stats_.fixes;
       dirty_ = true;
     }
@@ -145,6 +151,7 @@ void Backend::OnAnchoredFix(const AnchoredFix& fix) {
   if (graph_) {
     if (const int k = graph_->Find(fix.anchor_t_ns); k >= 0) {
       graph_->AddPosition(k, FixOf(fix));
+      NoteFixAt(k);
       ++stats_.fixes;
       dirty_ = true;
       return;
@@ -152,6 +159,32 @@ void Backend::OnAnchoredFix(const AnchoredFix& fix) {
   }
   pending_fixes_.push_back(fix);
   if (graph_) AttachPendingFixes();
+}
+
+void Backend::NoteFixAt(int node) {
+  const TimeNs t = graph_->node(node).t_ns;
+  if (t > last_fix_node_t_) last_fix_filter_final_.reset();
+  last_fix_node_t_ = std::max(last_fix_node_t_, t);
+}
+
+std::optional<Backend::NodePair> Backend::LastFixedNode() const {
+  if (last_fix_node_t_ < 0) return std::nullopt;
+  if (graph_) {
+    if (const int k = graph_->Find(last_fix_node_t_); k >= 0) {
+      return NodePair{node_filter_[static_cast<std::size_t>(k)], graph_->node(k)};
+    }
+  }
+  return last_fix_final_;
+}
+
+PoseSample Backend::Trailing(const Sample& s) const {
+  std::optional<NodePair> a = LastFixedNode();
+  if (!a) return {s.t_ns, s.filter.p_NB, s.filter.q_BN};
+  if (last_fix_filter_final_) a->filter = *last_fix_filter_final_;  // the filter's final estimate
+  // Translation only: a poses-only graph knows the node's position better than the filter did
+  // (the fixes on both sides of it), but not its attitude, and a turn of 0.05° about the node
+  // would move a trailing 3 km by 2.6 m.
+  return {s.t_ns, s.filter.p_NB + (a->be.p_NB - a->filter.p_NB), s.filter.q_BN};
 }
 
 void Backend::AddEstimate(const EstimateSample& estimate,
@@ -185,6 +218,8 @@ void Backend::Step() {
   bool released = false;
   while (graph_->size() > options_.window_keyframes) {
     const KeyframePose be = graph_->MarginalizeOldest();
+    if (node_filter_.front().t_ns == last_fix_node_t_)
+      last_fix_final_ = NodePair{node_filter_.front(), be};
     final_nodes_.emplace_back(node_filter_.front(), be);
     node_filter_.pop_front();
     released = true;
@@ -208,6 +243,17 @@ void Backend::Release(bool all) {
       continue;
     }
     const TimeNs k = s.keyframe->t_ns;
+    if (k > last_fix_node_t_) {
+      // No fix at or after its keyframe (yet): the chain since the last fixed node holds only the
+      // filter's relative poses, without the absolute information the filter kept fusing (baro,
+      // gravity, the camera's ground), so the filter's own pose is written, carried by the last
+      // fixed node's correction. Final once its keyframe has left the window, or at the end.
+      const bool final = all || !graph_ || graph_->node(0).t_ns > k;
+      if (!final) return;
+      written_.push_back(Trailing(s));
+      samples_.pop_front();
+      continue;
+    }
     // A final node: the sample's own, or (a keyframe that never entered) the newest before it.
     while (final_nodes_.size() > 1 && final_nodes_[1].first.t_ns <= k) final_nodes_.pop_front();
     if (!final_nodes_.empty() && final_nodes_.front().first.t_ns == k) {

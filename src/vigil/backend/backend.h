@@ -55,6 +55,16 @@ class Backend : public TrajectorySmoother {
   void Release(bool all);
   /// The written pose of a sample from its keyframe's back-end estimate `node_be`.
   static PoseSample Written(const Sample& s, const KeyframePose& node_be);
+  /// A node as the filter estimated it when it entered, and its back-end pose.
+  struct NodePair {
+    KeyframePose filter, be;
+  };
+  /// The newest node a fix is tied to (nullopt: no fix in this chain yet).
+  std::optional<NodePair> LastFixedNode() const;
+  /// The written pose of a sample after the last fixed node: the filter's pose carried by that
+  /// node's correction (the graph holds nothing after it that the filter lacked).
+  PoseSample Trailing(const Sample& s) const;
+  void NoteFixAt(int node);
   void EndChain();
   /// Drops the IMU samples no later link needs: those before the last one at or before t_ns.
   void DropImuBefore(TimeNs t_ns);
@@ -67,7 +77,11 @@ class Backend : public TrajectorySmoother {
   /// Nodes that left the window: (the filter's estimate when it entered, final back-end pose),
   /// kept while samples tied to them wait.
   std::deque<std::pair<KeyframePose, KeyframePose>> final_nodes_;
-  std::deque<AnchoredFix> pending_fixes_;  ///< fixes of keyframes not yet in the graph
+  std::deque<AnchoredFix> pending_fixes_;   ///< fixes of keyframes not yet in the graph
+  TimeNs last_fix_node_t_ = -1;             ///< the newest node a fix is tied to, this chain
+  std::optional<NodePair> last_fix_final_;  ///< that node once it left the window
+  /// Its final estimate in the filter (the link from it), in the frame of the later samples.
+  std::optional<KeyframePose> last_fix_filter_final_;
   /// IMU samples from the newest node's time on (the one before it included): what the next
   /// link integrates (bounded by the filter's clone window).
   std::vector<ImuSample> imu_;

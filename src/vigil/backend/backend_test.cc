@@ -50,6 +50,78 @@ TEST(Backend, WindowIsBounded) {
   EXPECT_TRUE(f.in_order);
 }
 
+// GPS for 30 s and never again, as on the paper's flights: the filter keeps its absolute
+// information (here: it knows the truth), while the relative poses of its links drift 0.15 m/s
+// sideways as a chain of them would. After the last fix the graph knows nothing the filter did not,
+// so the written trajectory is the filter's, carried by the last fixed node's correction, and not
+// the chain's composition (20 m off at the end here).
+TEST(Backend, AfterTheLastFixTheFilterIsWrittenNotTheChain) {
+  BackendOptions o;
+  Backend be(o);
+  Rng rng(105);
+  const double dt = 0.01, end_s = 200.0, fixes_until_s = 30.0;
+  std::vector<double> keyframes;
+  std::vector<PoseSample> written;
+  for (int i = 0; i * dt <= end_s; ++i) {
+    const double t = i * dt;
+    be.OnImu({FromSeconds(t), Eigen::Vector3d::Zero(), Eigen::Vector3d(0.0, 0.0, -9.81)});
+    if (i % static_cast<int>(kKeyframeS / dt) == 0) {
+      keyframes.push_back(t);
+      if (keyframes.size() == 1) {
+        KeyframeStart st;
+        st.pose = test::TruthAt(t);
+        st.cov = 0.01 * Matrix6d::Identity();
+        be.OnKeyframeStart(st);
+      }
+      if (keyframes.size() >= 3) {
+        const double a = keyframes[keyframes.size() - 3], b = keyframes[keyframes.size() - 2];
+        KeyframeLink l;
+        l.from = test::TruthAt(a);
+        l.to = test::TruthAt(b);
+        l.relative = Between(l.from, l.to);
+        l.relative.dp_B.y() += 0.15 * (b - a);
+        l.relative.cov = (Eigen::Matrix<double, 6, 1>() << 0.1, 0.1, 0.02, 1e-6, 1e-6, 1e-6)
+                             .finished()
+                             .asDiagonal();
+        be.OnKeyframeLink(l);
+      }
+    }
+    const double k = keyframes.back();
+    if (i % 20 == 0 && t < fixes_until_s) {
+      AnchoredFix fx;
+      fx.t_ns = FromSeconds(t);
+      fx.anchor_t_ns = FromSeconds(k);
+      fx.offset_B = test::TruthAt(t).p_NB - test::TruthAt(k).p_NB;
+      fx.z_N = test::TruthAt(t).p_NB + rng.NormalVector<3>();
+      fx.R = Eigen::Matrix3d::Identity();
+      be.OnAnchoredFix(fx);
+    }
+    if (i % 10 == 0) {
+      EstimateSample e;
+      e.t_ns = FromSeconds(t);
+      e.p_NB = test::TruthAt(t).p_NB;
+      be.AddEstimate(e, test::TruthAt(k));
+    }
+    be.Step();
+    be.TakeWritten(&written);
+  }
+  be.Finish();
+  be.TakeWritten(&written);
+  ASSERT_FALSE(written.empty());
+  // One correction for every sample after the last fixed node: the smoothed position of that node
+  // (its fixes' noise averaged), the same vector for all of them.
+  std::optional<Eigen::Vector3d> shift;
+  for (const PoseSample& w : written) {
+    const double t = ToSeconds(w.t_ns);
+    if (t < fixes_until_s + 2.0 * kKeyframeS) continue;
+    const Eigen::Vector3d d = w.p_NB - test::TruthAt(t).p_NB;
+    if (!shift) shift = d;
+    EXPECT_LT((d - *shift).norm(), 1e-9) << "at " << t << " s";
+  }
+  ASSERT_TRUE(shift.has_value());
+  EXPECT_LT(shift->norm(), 1.0);  // about 1 m / sqrt(the fixes of the last node)
+}
+
 TEST(Backend, RefusesBadOptions) {
   BackendOptions o;
   o.window_keyframes = 1;
