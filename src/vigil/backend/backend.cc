@@ -182,8 +182,8 @@ PoseSample Backend::Trailing(const Sample& s) const {
   if (!a) return {s.t_ns, s.filter.p_NB, s.filter.q_BN};
   if (last_fix_filter_final_) a->filter = *last_fix_filter_final_;  // the filter's final estimate
   // Translation only: a poses-only graph knows the node's position better than the filter did
-  // (the fixes on both sides of it), but not its attitude, and a turn of 0.05° about the node
-  // would move a trailing 3 km by 2.6 m.
+  // (its fixes smoothed with those before it), but not its attitude, and a turn of 0.05° about
+  // the node would move a trailing 3 km by 2.6 m.
   return {s.t_ns, s.filter.p_NB + (a->be.p_NB - a->filter.p_NB), s.filter.q_BN};
 }
 

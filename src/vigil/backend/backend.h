@@ -5,11 +5,14 @@
 //   written(t) = T_k^BE ⊕ Between(T_k^F, X(t))
 // with T_k^F the filter's estimate of keyframe k when X(t) was made and T_k^BE the back end's
 // final estimate of it: the filter's pose relative to its node frame, carried by the node's
-// global pose. The written trajectory is therefore late: a sample is final when its keyframe
-// leaves the window (or at the end). The live output is the filter's X(t) itself, approached at
-// a bounded rate when it jumps (LiveOutput): the filter fuses every fix the graph holds, so the
-// graph knows nothing of the present that the filter does not (its newest node lags the filter
-// by the MSCKF's window), and only the past gains from the smoothing.
+// global pose. After the last node a fix is tied to, the chain holds only the filter's relative
+// poses, without the absolute information the filter kept fusing, so a sample there is written as
+// the filter's pose shifted by that node's position correction (docs/backend.md). The written
+// trajectory is therefore late: a sample is final when its keyframe leaves the window (or at the
+// end). The live output is the filter's X(t) itself, approached at a bounded rate when it jumps
+// (LiveOutput): the filter fuses every fix the graph holds, so the graph knows nothing of the
+// present that the filter does not (its newest node lags the filter by the MSCKF's window), and
+// only the past gains from the smoothing.
 #pragma once
 
 #include <deque>
