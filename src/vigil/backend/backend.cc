@@ -218,9 +218,9 @@ void Backend::Step() {
   bool released = false;
   while (graph_->size() > options_.window_keyframes) {
     const KeyframePose be = graph_->MarginalizeOldest();
-    if (node_filter_.front().t_ns == last_fix_node_t_)
-      last_fix_final_ = NodePair{node_filter_.front(), be};
-    final_nodes_.emplace_back(node_filter_.front(), be);
+    const NodePair left{node_filter_.front(), be};
+    if (left.filter.t_ns == last_fix_node_t_) last_fix_final_ = left;
+    final_nodes_.push_back(left);
     node_filter_.pop_front();
     released = true;
   }
@@ -255,9 +255,9 @@ void Backend::Release(bool all) {
       continue;
     }
     // A final node: the sample's own, or (a keyframe that never entered) the newest before it.
-    while (final_nodes_.size() > 1 && final_nodes_[1].first.t_ns <= k) final_nodes_.pop_front();
-    if (!final_nodes_.empty() && final_nodes_.front().first.t_ns == k) {
-      written_.push_back(Written(s, final_nodes_.front().second));
+    while (final_nodes_.size() > 1 && final_nodes_[1].filter.t_ns <= k) final_nodes_.pop_front();
+    if (!final_nodes_.empty() && final_nodes_.front().filter.t_ns == k) {
+      written_.push_back(Written(s, final_nodes_.front().be));
       samples_.pop_front();
       continue;
     }
@@ -279,7 +279,7 @@ void Backend::Release(bool all) {
                                      ? node_be
                                      : Compose(node_be, Between(node_filter_[n], *s.keyframe), k);
       written_.push_back(Written(s, kf_be));
-    } else if (!final_nodes_.empty() && final_nodes_.front().first.t_ns <= k) {
+    } else if (!final_nodes_.empty() && final_nodes_.front().filter.t_ns <= k) {
       const auto& [filter, be] = final_nodes_.front();
       written_.push_back(Written(s, Compose(be, Between(filter, *s.keyframe), k)));
     } else {

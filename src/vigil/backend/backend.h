@@ -77,9 +77,9 @@ class Backend : public TrajectorySmoother {
   std::unique_ptr<PoseGraph> graph_;
   /// The filter's estimate of each node of graph_ when it entered (the link's `to`).
   std::deque<KeyframePose> node_filter_;
-  /// Nodes that left the window: (the filter's estimate when it entered, final back-end pose),
-  /// kept while samples tied to them wait.
-  std::deque<std::pair<KeyframePose, KeyframePose>> final_nodes_;
+  /// Nodes that left the window (their final back-end pose), kept while samples tied to them
+  /// wait.
+  std::deque<NodePair> final_nodes_;
   std::deque<AnchoredFix> pending_fixes_;   ///< fixes of keyframes not yet in the graph
   TimeNs last_fix_node_t_ = -1;             ///< the newest node a fix is tied to, this chain
   std::optional<NodePair> last_fix_final_;  ///< that node once it left the window
