@@ -16,7 +16,7 @@ PositionFix FixOf(const AnchoredFix& f) {
   PositionFix p;
   p.t_ns = f.t_ns;
   p.dims = f.dims;
-  p.offset_B = f.offset_B;
+  p.offset_N = f.offset_N;
   p.z_N = f.z_N;
   p.R = f.R;
   return p;
@@ -181,10 +181,7 @@ PoseSample Backend::Trailing(const Sample& s) const {
   std::optional<NodePair> a = LastFixedNode();
   if (!a) return {s.t_ns, s.filter.p_NB, s.filter.q_BN};
   if (last_fix_filter_final_) a->filter = *last_fix_filter_final_;  // the filter's final estimate
-  // Translation only: a poses-only graph knows the node's position better than the filter did
-  // (its fixes smoothed with those before it), but not its attitude, and a turn of 0.05° about
-  // the node would move a trailing 3 km by 2.6 m.
-  return {s.t_ns, s.filter.p_NB + (a->be.p_NB - a->filter.p_NB), s.filter.q_BN};
+  return Written(s, *a);
 }
 
 void Backend::AddEstimate(const EstimateSample& estimate,
@@ -229,9 +226,13 @@ void Backend::Step() {
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
 
-PoseSample Backend::Written(const Sample& s, const KeyframePose& node_be) {
-  const KeyframePose w = Compose(node_be, Between(*s.keyframe, s.filter), s.t_ns);
-  return {s.t_ns, w.p_NB, w.q_BN};
+PoseSample Backend::Written(const Sample& s, const NodePair& node) {
+  // Translation only: a poses-only graph knows a node's position better than the filter did (its
+  // fixes smoothed with those of its neighbours) but not its attitude. Composed in the node's body
+  // frame, a yaw the graph holds 10° from the filter's at the sample's time (the start, whose
+  // heading comes from the course) moved a sample 30 m ahead by 5 m; and after the last fix a turn
+  // of 0.05° about the node would move a trailing 3 km by 2.6 m.
+  return {s.t_ns, s.filter.p_NB + (node.be.p_NB - node.filter.p_NB), s.filter.q_BN};
 }
 
 void Backend::Release(bool all) {
@@ -257,7 +258,7 @@ void Backend::Release(bool all) {
     // A final node: the sample's own, or (a keyframe that never entered) the newest before it.
     while (final_nodes_.size() > 1 && final_nodes_[1].filter.t_ns <= k) final_nodes_.pop_front();
     if (!final_nodes_.empty() && final_nodes_.front().filter.t_ns == k) {
-      written_.push_back(Written(s, final_nodes_.front().be));
+      written_.push_back(Written(s, {*s.keyframe, final_nodes_.front().be}));
       samples_.pop_front();
       continue;
     }
@@ -273,15 +274,12 @@ void Backend::Release(bool all) {
       }
     }
     if (n >= 0) {
-      // Its keyframe as the node's back-end pose would carry it: node ⊕ (filter: node → keyframe).
-      const KeyframePose node_be = graph_->node(n);
-      const KeyframePose kf_be = graph_->node(n).t_ns == k
-                                     ? node_be
-                                     : Compose(node_be, Between(node_filter_[n], *s.keyframe), k);
-      written_.push_back(Written(s, kf_be));
+      // Its own node, with the filter's estimate of it at the sample's time; or the newest node
+      // before its keyframe, with the filter's estimate of that node when it entered.
+      const KeyframePose& filter = graph_->node(n).t_ns == k ? *s.keyframe : node_filter_[n];
+      written_.push_back(Written(s, {filter, graph_->node(n)}));
     } else if (!final_nodes_.empty() && final_nodes_.front().filter.t_ns <= k) {
-      const auto& [filter, be] = final_nodes_.front();
-      written_.push_back(Written(s, Compose(be, Between(filter, *s.keyframe), k)));
+      written_.push_back(Written(s, final_nodes_.front()));
     } else {
       written_.push_back({s.t_ns, s.filter.p_NB, s.filter.q_BN});
     }

@@ -56,12 +56,14 @@ class Backend : public TrajectorySmoother {
   void Solve();
   /// Writes the samples whose keyframe is final; all of them when `all` (the chain ends).
   void Release(bool all);
-  /// The written pose of a sample from its keyframe's back-end estimate `node_be`.
-  static PoseSample Written(const Sample& s, const KeyframePose& node_be);
-  /// A node as the filter estimated it when it entered, and its back-end pose.
+  /// A node as the filter estimated it (when it entered, or at a sample's time), and its
+  /// back-end pose.
   struct NodePair {
     KeyframePose filter, be;
   };
+  /// The written pose of a sample: the filter's, shifted by the correction of its node,
+  /// node.be − node.filter, in position (docs/backend.md, "Frames").
+  static PoseSample Written(const Sample& s, const NodePair& node);
   /// The newest node a fix is tied to (nullopt: no fix in this chain yet).
   std::optional<NodePair> LastFixedNode() const;
   /// The written pose of a sample after the last fixed node: the filter's pose carried by that

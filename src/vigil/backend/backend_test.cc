@@ -91,7 +91,7 @@ TEST(Backend, AfterTheLastFixTheFilterIsWrittenNotTheChain) {
       AnchoredFix fx;
       fx.t_ns = FromSeconds(t);
       fx.anchor_t_ns = FromSeconds(k);
-      fx.offset_B = test::TruthAt(t).p_NB - test::TruthAt(k).p_NB;
+      fx.offset_N = test::TruthAt(t).p_NB - test::TruthAt(k).p_NB;
       fx.z_N = test::TruthAt(t).p_NB + rng.NormalVector<3>();
       fx.R = Eigen::Matrix3d::Identity();
       be.OnAnchoredFix(fx);
@@ -120,6 +120,81 @@ TEST(Backend, AfterTheLastFixTheFilterIsWrittenNotTheChain) {
   }
   ASSERT_TRUE(shift.has_value());
   EXPECT_LT(shift->norm(), 1.0);  // about 1 m / sqrt(the fixes of the last node)
+}
+
+// The start from the sensors takes the heading from the course, 10-20° from the true yaw under a
+// crab, and the filter corrects it over the next seconds: its estimate of the first keyframe's yaw
+// at a sample's time is not the one the graph ends with. The filter knows the positions (GPS);
+// the written samples must stay on them, not swing about the node by that yaw (5 m at 30 m out).
+TEST(Backend, AYawTheFilterCorrectsLaterDoesNotSwingTheWrittenSamples) {
+  BackendOptions o;
+  Backend be(o);
+  Rng rng(106);
+  const double dt = 0.01, end_s = 40.0;
+  // The filter's estimate at time t of the keyframe at time k: 10° off in yaw until 2 s after it.
+  auto keyframe_at = [](double k, double t) {
+    KeyframePose kf = test::TruthAt(k);
+    if (t < k + 2.0)
+      kf.q_BN = kf.q_BN * Eigen::Quaterniond(Eigen::AngleAxisd(0.17, Eigen::Vector3d::UnitZ()));
+    return kf;
+  };
+  std::vector<double> keyframes;
+  std::vector<PoseSample> written;
+  for (int i = 0; i * dt <= end_s; ++i) {
+    const double t = i * dt;
+    be.OnImu({FromSeconds(t), Eigen::Vector3d::Zero(), Eigen::Vector3d(0.0, 0.0, -9.81)});
+    if (i % static_cast<int>(kKeyframeS / dt) == 0) {
+      keyframes.push_back(t);
+      if (keyframes.size() == 1) {
+        KeyframeStart st;
+        st.pose = keyframe_at(t, t);
+        st.cov = (Eigen::Matrix<double, 6, 1>() << 0.1, 0.1, 0.1, 0.01, 0.01, 0.1)
+                     .finished()
+                     .asDiagonal();
+        be.OnKeyframeStart(st);
+      }
+      if (keyframes.size() >= 3) {
+        const double a = keyframes[keyframes.size() - 3], b = keyframes[keyframes.size() - 2];
+        KeyframeLink l;
+        l.from = keyframe_at(a, t);
+        l.to = keyframe_at(b, t);
+        l.relative = Between(l.from, l.to);
+        l.relative.cov = (Eigen::Matrix<double, 6, 1>() << 0.1, 0.1, 0.02, 1e-6, 1e-6, 1e-6)
+                             .finished()
+                             .asDiagonal();
+        be.OnKeyframeLink(l);
+      }
+    }
+    const double k = keyframes.back();
+    const KeyframePose kf = keyframe_at(k, t);
+    if (i % 20 == 0) {  // the filter's antenna offset from the keyframe, as it estimated both
+      AnchoredFix fx;
+      fx.t_ns = FromSeconds(t);
+      fx.anchor_t_ns = FromSeconds(k);
+      fx.offset_N = test::TruthAt(t).p_NB - kf.p_NB;
+      fx.z_N = test::TruthAt(t).p_NB + 0.3 * rng.NormalVector<3>();
+      fx.R = 0.09 * Eigen::Matrix3d::Identity();
+      be.OnAnchoredFix(fx);
+    }
+    if (i % 10 == 0) {
+      EstimateSample e;
+      e.t_ns = FromSeconds(t);
+      e.p_NB = test::TruthAt(t).p_NB;
+      be.AddEstimate(e, kf);
+    }
+    be.Step();
+    be.TakeWritten(&written);
+  }
+  be.Finish();
+  be.TakeWritten(&written);
+  ASSERT_FALSE(written.empty());
+  double worst = 0.0;
+  for (const PoseSample& w : written) {
+    worst = std::max(worst, (w.p_NB - test::TruthAt(ToSeconds(w.t_ns)).p_NB).norm());
+  }
+  // The fixes' noise averaged over a node (about 0.3 m / sqrt(20)), with room; a sample composed
+  // in the node's body frame at the yaw of its time was up to 100 m × sin 10° = 17 m off.
+  EXPECT_LT(worst, 0.5);
 }
 
 TEST(Backend, RefusesBadOptions) {

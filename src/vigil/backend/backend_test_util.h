@@ -118,7 +118,7 @@ inline Flown Fly(TrajectorySmoother& be, std::uint64_t seed) {
       fx.t_ns = FromSeconds(t);
       fx.anchor_t_ns = FromSeconds(k);
       const KeyframePose kf = filter_at(k, t);
-      fx.offset_B = kf.q_BN * (TruthAt(t).p_NB - kf.p_NB);
+      fx.offset_N = TruthAt(t).p_NB - kf.p_NB;
       fx.z_N = TruthAt(t).p_NB + 1.0 * rng.NormalVector<3>();
       fx.R = Eigen::Matrix3d::Identity();
       be.OnAnchoredFix(fx);

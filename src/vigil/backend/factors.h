@@ -105,6 +105,7 @@ struct BetweenResidual {
 template <int kDims>
 struct PositionResidual {
   Eigen::Vector3d offset_B;
+  Eigen::Vector3d offset_N = Eigen::Vector3d::Zero();
   Eigen::Vector3d z_N;
   Matrix<double, kDims, kDims> S;
   template <typename T>
@@ -112,7 +113,7 @@ struct PositionResidual {
     const Eigen::Map<const Matrix<T, 3, 1>> p_NB(p);
     const Eigen::Map<const Quaternion<T>> q_BN(q);
     const Matrix<T, 3, 1> o_B = offset_B.cast<T>();
-    const Matrix<T, 3, 1> d = p_NB + q_BN.conjugate() * o_B - z_N.cast<T>();
+    const Matrix<T, 3, 1> d = p_NB + q_BN.conjugate() * o_B + offset_N.cast<T>() - z_N.cast<T>();
     Eigen::Map<Matrix<T, kDims, 1>> r(residual);
     r = S.template cast<T>() * d.template head<kDims>();
     return true;

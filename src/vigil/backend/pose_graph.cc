@@ -250,7 +250,7 @@ void PoseGraph::AddPosition(int k, const PositionFix& fix) {
   VIGIL_CHECK(k >= 0 && k < size(), "PoseGraph::AddPosition: no such node");
   if (fix.dims != 2 && fix.dims != 3)
     throw InputError("pose graph: a position fix has 2 or 3 dims");
-  if (!fix.z_N.allFinite() || !fix.offset_B.allFinite()) {
+  if (!fix.z_N.allFinite() || !fix.offset_B.allFinite() || !fix.offset_N.allFinite()) {
     throw InputError("pose graph: position fix at t = " + std::to_string(fix.t_ns) +
                      " ns is not finite");
   }
@@ -262,10 +262,10 @@ void PoseGraph::AddPosition(int k, const PositionFix& fix) {
   ceres::CostFunction* f = nullptr;
   if (fix.dims == 3) {
     f = new ceres::AutoDiffCostFunction<PositionResidual<3>, 3, 3, 4>(
-        new PositionResidual<3>{fix.offset_B, fix.z_N, S});
+        new PositionResidual<3>{fix.offset_B, fix.offset_N, fix.z_N, S});
   } else {
     f = new ceres::AutoDiffCostFunction<PositionResidual<2>, 2, 3, 4>(
-        new PositionResidual<2>{fix.offset_B, fix.z_N, S});
+        new PositionResidual<2>{fix.offset_B, fix.offset_N, fix.z_N, S});
   }
   n.positions.push_back(problem_->AddResidualBlock(f, loss, n.p, n.q));
   ++num_positions_;

@@ -60,12 +60,14 @@ struct PoseGraphOptions {
 /// What a node carries besides its pose with PoseGraphOptions::motion.
 using NodeMotion = KeyframeMotion;
 
-/// A position fix of the point at offset_B from a node, in the node's body frame:
-/// z ~ N(p_NB + R_BNᵀ offset_B, R); dims 2 measures x and y only.
+/// A position fix of the point at offset_B from a node in the node's body frame (a lever arm,
+/// turning with the node) and then offset_N in N (a displacement the front end measured):
+/// z ~ N(p_NB + R_BNᵀ offset_B + offset_N, R); dims 2 measures x and y only.
 struct PositionFix {
   TimeNs t_ns = 0;
   int dims = 3;
   Eigen::Vector3d offset_B = Eigen::Vector3d::Zero();
+  Eigen::Vector3d offset_N = Eigen::Vector3d::Zero();
   Eigen::Vector3d z_N = Eigen::Vector3d::Zero();
   Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
 };

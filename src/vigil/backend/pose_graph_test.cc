@@ -115,11 +115,12 @@ TEST(PoseGraphFactors, JacobiansMatchNumericalDifferentiation) {
     rel = Between(a, Perturbed(b, 0.05 * rng.NormalVector<6>()));  // a residual away from zero
     CheckJacobian<BetweenResidual, 6, 3, 4, 3, 4>(new BetweenResidual{rel.dp_B, rel.dq, S}, {a, b});
     const Eigen::Vector3d offset = 3.0 * rng.NormalVector<3>();
-    const Eigen::Vector3d z = a.p_NB + 2.0 * rng.NormalVector<3>();
+    const Eigen::Vector3d offset_N = 40.0 * rng.NormalVector<3>();
+    const Eigen::Vector3d z = a.p_NB + offset_N + 2.0 * rng.NormalVector<3>();
     CheckJacobian<PositionResidual<3>, 3, 3, 4>(
-        new PositionResidual<3>{offset, z, 0.5 * Eigen::Matrix3d::Identity()}, {a});
+        new PositionResidual<3>{offset, offset_N, z, 0.5 * Eigen::Matrix3d::Identity()}, {a});
     CheckJacobian<PositionResidual<2>, 2, 3, 4>(
-        new PositionResidual<2>{offset, z, 0.5 * Eigen::Matrix2d::Identity()}, {a});
+        new PositionResidual<2>{offset, offset_N, z, 0.5 * Eigen::Matrix2d::Identity()}, {a});
   }
 }
 

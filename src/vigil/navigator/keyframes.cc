@@ -157,7 +157,7 @@ void KeyframeChain::OnFixFused(const Estimator& est, TimeNs t_ns, MeasurementKin
   f.anchor_t_ns = a->t_ns;
   f.kind = kind;
   f.dims = dims;
-  f.offset_B = a->q_BN * (point_N - a->p_NB);
+  f.offset_N = point_N - a->p_NB;
   f.z_N = z_N;
   f.R = R;
   sink_->OnAnchoredFix(f);

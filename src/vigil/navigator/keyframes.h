@@ -84,14 +84,18 @@ struct KeyframeLink {
 };
 
 /// A fix the filter fused, tied to the newest keyframe at its time: the measured point (the GPS
-/// antenna) lies at `offset_B` from keyframe `anchor_t_ns`, in that keyframe's body frame, as the
-/// filter estimated it at the fix time; z_N ~ N(point, R). A 2-D fix (dims 2) measures x and y.
+/// antenna) lies at `offset_N` from keyframe `anchor_t_ns`'s position, in N, as the filter
+/// estimated both at the fix time; z_N ~ N(point, R). A 2-D fix (dims 2) measures x and y.
+/// The offset is in N, not in the keyframe's body frame: the filter knows where the antenna is
+/// relative to the keyframe far better than it knows the keyframe's yaw (at the start, from the
+/// course, 10-20° off), and a body-frame offset rotated by a yaw the filter corrected later put the
+/// back end's first nodes metres off (docs/backend.md, "Frames").
 struct AnchoredFix {
   TimeNs t_ns = 0;
   TimeNs anchor_t_ns = 0;
   MeasurementKind kind = MeasurementKind::kGpsPosition;
   int dims = 3;
-  Eigen::Vector3d offset_B = Eigen::Vector3d::Zero();
+  Eigen::Vector3d offset_N = Eigen::Vector3d::Zero();
   Eigen::Vector3d z_N = Eigen::Vector3d::Zero();
   Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
 };

@@ -103,7 +103,7 @@ TEST(Keyframes, ChainOfASimulatedFlightTellsTheTruth) {
     EXPECT_GT(rec.fixes.size(), 200u);
     for (const AnchoredFix& f : rec.fixes) {
       EXPECT_LE(f.anchor_t_ns, f.t_ns);
-      EXPECT_LT(f.offset_B.norm(), 150.0);
+      EXPECT_LT(f.offset_N.norm(), 150.0);
     }
     // The written trajectory is what the back end wrote: here every estimate, in order.
     ASSERT_EQ(sink.poses.size(), rec.estimates.size());
