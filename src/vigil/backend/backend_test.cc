@@ -18,6 +18,31 @@ using test::Flown;
 using test::Fly;
 using test::kKeyframeS;
 
+/// A keyframe taken at t, as the navigator does it: the chain starts at the first keyframe with
+/// `start_cov`, and keyframe k-2 is linked to k-1 once k is taken. pose(s) is the filter's pose of
+/// the keyframe at s as of t; the link's relative pose is theirs, drifting `lateral_mps` sideways.
+template <class PoseAt>
+void TakeKeyframe(Backend& be, std::vector<double>& keyframes, double t, const Matrix6d& start_cov,
+                  PoseAt pose, double lateral_mps) {
+  keyframes.push_back(t);
+  if (keyframes.size() == 1) {
+    KeyframeStart st;
+    st.pose = pose(t);
+    st.cov = start_cov;
+    be.OnKeyframeStart(st);
+  }
+  if (keyframes.size() < 3) return;
+  const double a = keyframes[keyframes.size() - 3], b = keyframes[keyframes.size() - 2];
+  KeyframeLink l;
+  l.from = pose(a);
+  l.to = pose(b);
+  l.relative = Between(l.from, l.to);
+  l.relative.dp_B.y() += lateral_mps * (b - a);
+  l.relative.cov =
+      (Eigen::Matrix<double, 6, 1>() << 0.1, 0.1, 0.02, 1e-6, 1e-6, 1e-6).finished().asDiagonal();
+  be.OnKeyframeLink(l);
+}
+
 TEST(Backend, CorrectsTheTrajectoryThroughAnOutage) {
   BackendOptions o;
   for (const std::uint64_t seed : {101, 102, 103}) {
@@ -66,25 +91,7 @@ TEST(Backend, AfterTheLastFixTheFilterIsWrittenNotTheChain) {
     const double t = i * dt;
     be.OnImu({FromSeconds(t), Eigen::Vector3d::Zero(), Eigen::Vector3d(0.0, 0.0, -9.81)});
     if (i % static_cast<int>(kKeyframeS / dt) == 0) {
-      keyframes.push_back(t);
-      if (keyframes.size() == 1) {
-        KeyframeStart st;
-        st.pose = test::TruthAt(t);
-        st.cov = 0.01 * Matrix6d::Identity();
-        be.OnKeyframeStart(st);
-      }
-      if (keyframes.size() >= 3) {
-        const double a = keyframes[keyframes.size() - 3], b = keyframes[keyframes.size() - 2];
-        KeyframeLink l;
-        l.from = test::TruthAt(a);
-        l.to = test::TruthAt(b);
-        l.relative = Between(l.from, l.to);
-        l.relative.dp_B.y() += 0.15 * (b - a);
-        l.relative.cov = (Eigen::Matrix<double, 6, 1>() << 0.1, 0.1, 0.02, 1e-6, 1e-6, 1e-6)
-                             .finished()
-                             .asDiagonal();
-        be.OnKeyframeLink(l);
-      }
+      TakeKeyframe(be, keyframes, t, 0.01 * Matrix6d::Identity(), test::TruthAt, 0.15);
     }
     const double k = keyframes.back();
     if (i % 20 == 0 && t < fixes_until_s) {
@@ -144,26 +151,10 @@ TEST(Backend, AYawTheFilterCorrectsLaterDoesNotSwingTheWrittenSamples) {
     const double t = i * dt;
     be.OnImu({FromSeconds(t), Eigen::Vector3d::Zero(), Eigen::Vector3d(0.0, 0.0, -9.81)});
     if (i % static_cast<int>(kKeyframeS / dt) == 0) {
-      keyframes.push_back(t);
-      if (keyframes.size() == 1) {
-        KeyframeStart st;
-        st.pose = keyframe_at(t, t);
-        st.cov = (Eigen::Matrix<double, 6, 1>() << 0.1, 0.1, 0.1, 0.01, 0.01, 0.1)
-                     .finished()
-                     .asDiagonal();
-        be.OnKeyframeStart(st);
-      }
-      if (keyframes.size() >= 3) {
-        const double a = keyframes[keyframes.size() - 3], b = keyframes[keyframes.size() - 2];
-        KeyframeLink l;
-        l.from = keyframe_at(a, t);
-        l.to = keyframe_at(b, t);
-        l.relative = Between(l.from, l.to);
-        l.relative.cov = (Eigen::Matrix<double, 6, 1>() << 0.1, 0.1, 0.02, 1e-6, 1e-6, 1e-6)
-                             .finished()
-                             .asDiagonal();
-        be.OnKeyframeLink(l);
-      }
+      const Matrix6d start_cov =
+          (Eigen::Matrix<double, 6, 1>() << 0.1, 0.1, 0.1, 0.01, 0.01, 0.1).finished().asDiagonal();
+      TakeKeyframe(
+          be, keyframes, t, start_cov, [&](double s) { return keyframe_at(s, t); }, 0.0);
     }
     const double k = keyframes.back();
     const KeyframePose kf = keyframe_at(k, t);
