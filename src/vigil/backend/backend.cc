@@ -163,6 +163,12 @@ void Backend::OnAnchoredFix(const AnchoredFix& fix) {
 
 void Backend::NoteFixAt(int node) {
   const TimeNs t = graph_->node(node).t_ns;
+  if (last_fix_node_t_ >= 0 && t > last_fix_node_t_) {
+    // The end of an outage: a node between this one and the last fixed one had no fix (or the
+    // last fixed one has left the window).
+    const int previous = graph_->Find(last_fix_node_t_);
+    if (previous < 0 || node - previous > 1) gap_closed_ = true;
+  }
   if (t > last_fix_node_t_) last_fix_filter_final_.reset();
   last_fix_node_t_ = std::max(last_fix_node_t_, t);
 }
@@ -199,6 +205,8 @@ void Backend::Solve() {
   if (!graph_ || !dirty_) return;
   const SolveReport rep = graph_->Optimize();
   dirty_ = false;
+  gap_closed_ = false;
+  keyframes_since_solve_ = 0;
   ++stats_.solves;
   solve_ms_.Add(rep.ms);
   stats_.solve_ms_max = std::max(stats_.solve_ms_max, rep.ms);
@@ -207,11 +215,13 @@ void Backend::Solve() {
 void Backend::Step() {
   if (!graph_) return;
   // One solve per keyframe at most: fixes wait for the next node (they come at 5 Hz; a solve
-  // per fix would cost the filter's time for nothing the written trajectory needs now).
+  // per fix would cost the filter's time for nothing the written trajectory needs now). While
+  // the fixes are continuous, one every solve_every_keyframes; at an outage's end, at once.
   if (!appended_ && graph_->size() <= options_.window_keyframes) return;
+  if (appended_) ++keyframes_since_solve_;
   appended_ = false;
   const auto t0 = std::chrono::steady_clock::now();
-  Solve();
+  if (gap_closed_ || keyframes_since_solve_ >= options_.solve_every_keyframes) Solve();
   bool released = false;
   while (graph_->size() > options_.window_keyframes) {
     const KeyframePose be = graph_->MarginalizeOldest();

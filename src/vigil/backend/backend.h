@@ -94,6 +94,8 @@ class Backend : public TrajectorySmoother {
   std::vector<PoseSample> written_;
   bool dirty_ = false;     ///< new information (fixes, a stretched link) since the last solve
   bool appended_ = false;  ///< a node entered since the last Step
+  int keyframes_since_solve_ = 0;  ///< nodes appended since the last solve
+  bool gap_closed_ = false;        ///< a fix came after a node without any since the last solve
 
   LiveOutputShaper live_;  ///< the live output
 

@@ -11,6 +11,7 @@ void BackendOptions::Validate(const std::string& where) const {
   RequireInRange(window_keyframes, 2, 100000, where, "window_keyframes");
   RequireInRange(loss_scale, 0.0, 1e6, where, "loss_scale");
   RequireInRange(max_iterations, 1, 1000, where, "max_iterations");
+  RequireInRange(solve_every_keyframes, 1, 1000, where, "solve_every_keyframes");
   RequireInRange(max_correction_mps, 1e-3, 1e6, where, "max_correction_mps");
   RequireInRange(reset_threshold_m, 0.0, 1e9, where, "reset_threshold_m");
   RequireDuration(outage_min_s, where, "outage_min_s");

@@ -54,6 +54,13 @@ struct BackendOptions {
   /// ten times the solve time.
   bool imu_factors = false;
   int max_iterations = 20;  ///< Levenberg–Marquardt iterations per solve
+  /// While the fixes are continuous (every node since the last solve has one), a solve every
+  /// this many keyframes; a fix at a node after one without any (an outage's end) is solved at
+  /// once. The written trajectory is final only when a node leaves the window (300 keyframes
+  /// later) or at the end, where a solve always runs; a solve per keyframe (1) spent the second
+  /// core's time, and with it 2-3 % of the front end's, on re-solving a graph that fixes every
+  /// 100 m had hardly moved (docs/backend.md, "Running it").
+  int solve_every_keyframes = 10;
   /// on: the back end runs on a thread of its own (AsyncSmoother), so that no IMU-rate output
   /// waits for a solve (18 ms every 4 s of flight with GPS; 108 ms p99 with imu_factors); off: as
   /// an explicit step after each IMU sample, in the caller's thread; auto: on in `vigil live`,
@@ -83,6 +90,9 @@ struct BackendOptions {
     v("imu_factors", imu_factors,
       "nodes with velocity and biases, linked by preintegrated IMU too; false: poses only");
     v("max_iterations", max_iterations, "Levenberg-Marquardt iterations per solve");
+    v("solve_every_keyframes", solve_every_keyframes,
+      "while fixes are continuous, a solve every this many keyframes (a fix after an outage: at "
+      "once); 1 = every keyframe");
     v("thread", thread,
       "auto (on in vigil live, and in vigil run with two cores or more) | on: the back end on a "
       "thread of its own | off: a step in the run loop");

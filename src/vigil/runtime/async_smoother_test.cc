@@ -117,7 +117,8 @@ TEST(AsyncSmoother, WhatTheBackEndThrowsReachesTheCaller) {
 // backend.thread: the back end gets the same calls in the same order on the worker, so it writes
 // the same trajectory sample for sample (only later), with the same solves and live output.
 TEST(AsyncSmoother, TheBackEndOnItsOwnThreadWritesTheSameTrajectory) {
-  const BackendOptions o;
+  BackendOptions o;
+  o.solve_every_keyframes = 1;  // a solve at every keyframe: as many interleavings as there can be
   Backend step(o);
   AsyncSmoother thread(std::make_unique<Backend>(o), o);
   const test::Flown a = test::Fly(step, 105);
