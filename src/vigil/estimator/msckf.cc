@@ -144,10 +144,16 @@ GroundInnovation GroundRowInnovation(const ProjectedFeature& pf, const GroundRow
   out.H.resize(c + 1);
   for (int k = 0; k < c; ++k) out.H(k) = -y.dot(pf.H_xf.col(pf.columns[k]));
   out.H(c) = -1.0;
-  std::vector<int> cols = pf.columns;
-  cols.push_back(g.index);
   out.noise_var_pixels = sigma_n * sigma_n * y.squaredNorm();
-  out.predicted_var = out.H * P(cols, cols) * out.H.transpose() + out.noise_var_pixels;
+  // H P Hᵀ over the feature's columns and h_g's, read from P in place (no block copied).
+  const auto column = [&](int k) { return k < c ? pf.columns[k] : g.index; };
+  double hph = 0.0;
+  for (int a = 0; a <= c; ++a) {
+    double s = 0.0;
+    for (int b = 0; b <= c; ++b) s += P(column(b), column(a)) * out.H(b);
+    hph += out.H(a) * s;
+  }
+  out.predicted_var = hph + out.noise_var_pixels;
   return out;
 }
 

@@ -5,7 +5,6 @@
 #include <cmath>
 #include <map>
 #include <memory>
-#include <unordered_set>
 
 #include "vigil/core/error.h"
 #include "vigil/core/random.h"
@@ -34,10 +33,10 @@ struct Seen {
 
 /// The features a frame reports: every visible tracked one (at most `cap`), then new ones into
 /// the cells of an 8 × 6 image grid with the fewest features, in a seeded pseudo-random order
-/// inside a cell. Returned as the tracked ones in id order, then the new ones in the order chosen.
-std::vector<Seen> SelectTracks(const std::vector<Seen>& visible,
-                               const std::unordered_set<std::uint64_t>& tracked, int cap, int width,
-                               int height, std::uint64_t seed) {
+/// inside a cell. Written to `out` as the tracked ones in id order, then the new ones in the order
+/// chosen; `tracked` holds the previous frame's ids in increasing order.
+void SelectTracks(const std::vector<Seen>& visible, const std::vector<std::uint64_t>& tracked,
+                  int cap, int width, int height, std::uint64_t seed, std::vector<Seen>& out) {
   constexpr int kCols = 8;
   constexpr int kRows = 6;
   auto cell = [&](const Eigen::Vector2d& uv) {
@@ -45,11 +44,11 @@ std::vector<Seen> SelectTracks(const std::vector<Seen>& visible,
     const int r = std::clamp(static_cast<int>((uv.y() + 0.5) * kRows / height), 0, kRows - 1);
     return r * kCols + c;
   };
-  std::vector<Seen> out;
+  out.clear();
   std::array<int, kCols * kRows> count{};
   std::array<std::vector<std::pair<std::uint64_t, Seen>>, kCols * kRows> fresh;
   for (const Seen& s : visible) {
-    if (tracked.count(s.id) > 0) {
+    if (std::binary_search(tracked.begin(), tracked.end(), s.id)) {
       out.push_back(s);
       ++count[cell(s.uv)];
     } else {
@@ -59,7 +58,7 @@ std::vector<Seen> SelectTracks(const std::vector<Seen>& visible,
   std::sort(out.begin(), out.end(), [](const Seen& a, const Seen& b) { return a.id < b.id; });
   if (static_cast<int>(out.size()) >= cap) {
     out.resize(cap);
-    return out;
+    return;
   }
   std::array<std::size_t, kCols * kRows> next{};
   for (auto& f : fresh) {
@@ -74,7 +73,6 @@ std::vector<Seen> SelectTracks(const std::vector<Seen>& visible,
     out.push_back(fresh[best][next[best]++].second);
     ++count[best];
   }
-  return out;
 }
 
 // Cell (i, j) → 42-bit key (21 bits each, ±1M cells of 50 m: ±52 000 km); a landmark id is the
@@ -207,7 +205,8 @@ struct CameraFrameSimulator::Impl {
   Camera camera;
   LandmarkField field;
   Rng noise;
-  std::unordered_set<std::uint64_t> tracked;
+  std::vector<std::uint64_t> tracked;   ///< the ids of the last frame's features, increasing
+  std::vector<Seen> visible, selected;  ///< a frame's scratch, kept for its capacity
 };
 
 CameraFrameSimulator::CameraFrameSimulator(const CameraSimOptions& options, std::uint64_t seed,
@@ -271,7 +270,8 @@ CameraFrame CameraFrameSimulator::Frame(const TruthSample& t) {
   const auto j0 = static_cast<std::int64_t>(std::floor((y_lo - pad) / kCellM));
   const auto j1 = static_cast<std::int64_t>(std::floor((y_hi + pad) / kCellM));
 
-  std::vector<Seen> visible;
+  std::vector<Seen>& visible = impl_->visible;
+  visible.clear();
   for (std::int64_t i = i0; i <= i1; ++i) {
     for (std::int64_t j = j0; j <= j1; ++j) {
       for (const Landmark& l : field.Cell(i, j)) {
@@ -285,22 +285,23 @@ CameraFrame CameraFrameSimulator::Frame(const TruthSample& t) {
   // a detector with a spatial grid does (ids follow the ground cells, so taking new tracks in
   // id order would start them all at one edge of the footprint: at the trailing edge when
   // flying north, where they die within seconds).
-  visible = SelectTracks(visible, impl_->tracked, options.max_tracks, co.width, co.height, seed);
+  std::vector<Seen>& selected = impl_->selected;
+  SelectTracks(visible, impl_->tracked, options.max_tracks, co.width, co.height, seed, selected);
 
   CameraFrame frame;
   frame.t_ns = t.t_ns;
-  std::unordered_set<std::uint64_t> now;
-  for (const Seen& s : visible) {
+  frame.features.reserve(selected.size());
+  for (const Seen& s : selected) {
     FeatureObservation f;
     f.id = s.id;
     f.uv = s.uv + sigma * impl_->noise.NormalVector<2>();
     f.xn = camera.Unproject(f.uv).head<2>();
     frame.features.push_back(f);
-    now.insert(s.id);
   }
   std::sort(frame.features.begin(), frame.features.end(),
             [](const FeatureObservation& a, const FeatureObservation& b) { return a.id < b.id; });
-  impl_->tracked = std::move(now);
+  impl_->tracked.clear();
+  for (const FeatureObservation& f : frame.features) impl_->tracked.push_back(f.id);
   return frame;
 }
 
