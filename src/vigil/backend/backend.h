@@ -2,17 +2,18 @@
 // over the front end's keyframe chain (navigator/keyframes.h), held to the world by the GPS
 // fixes the filter fused, behind the real-time filter. The transform chain from the front end to
 // the global output, for a filter pose X(t) whose keyframe (node frame) is k:
-//   written(t) = T_k^BE ⊕ Between(T_k^F, X(t))
-// with T_k^F the filter's estimate of keyframe k when X(t) was made and T_k^BE the back end's
-// final estimate of it: the filter's pose relative to its node frame, carried by the node's
-// global pose. After the last node a fix is tied to, the chain holds only the filter's relative
-// poses, without the absolute information the filter kept fusing, so a sample there is written as
-// the filter's pose shifted by that node's position correction (docs/backend.md). The written
-// trajectory is therefore late: a sample is final when its keyframe leaves the window (or at the
-// end). The live output is the filter's X(t) itself, approached at a bounded rate when it jumps
-// (LiveOutput): the filter fuses every fix the graph holds, so the graph knows nothing of the
-// present that the filter does not (its newest node lags the filter by the MSCKF's window), and
-// only the past gains from the smoothing.
+//   written(t) = X(t) + (p_k^BE − p_k^F),   attitude: the filter's
+// with p_k^F the filter's estimate of keyframe k when X(t) was made and p_k^BE the back end's
+// final estimate of it: the filter's pose shifted by the correction the graph made to its node's
+// position, not rotated by the node's attitude, which a poses-only graph does not know better than
+// the filter (docs/backend.md, "Frames"). After the last node a fix is tied to, the chain holds
+// only the filter's relative poses, without the absolute information the filter kept fusing, so a
+// sample there is shifted by that node's correction instead. The written trajectory is therefore
+// late: a sample is final when its keyframe leaves the window (or at the end). The live output is
+// the filter's X(t) itself, approached at a bounded rate when it jumps (LiveOutput): the filter
+// fuses every fix the graph holds, so the graph knows nothing of the present that the filter does
+// not (its newest node lags the filter by the MSCKF's window), and only the past gains from the
+// smoothing.
 #pragma once
 
 #include <deque>
